@@ -1,0 +1,136 @@
+"""``seal-rig`` command line: offline simulation without ROS.
+
+    seal-rig simulate CONFIG [--set NAME=VALUE]... [--tau-end TAU] --out DIR
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .params import PARAMETER_SPECS, ParameterError, SealParameters, load_parameter_file, preset_path
+
+__all__ = ["main", "simulate_to_dir", "write_series"]
+
+
+def _parse_set(items: list[str]) -> dict[str, object]:
+    out: dict[str, object] = {}
+    for item in items:
+        if "=" not in item:
+            raise ParameterError(f"--set expects NAME=VALUE, got {item!r}")
+        name, value = item.split("=", 1)
+        name = name.strip()
+        if name not in PARAMETER_SPECS:
+            raise ParameterError(f"unknown parameter '{name}' in --set; see docs/parameters.md")
+        spec = PARAMETER_SPECS[name]
+        out[name] = value.strip() if spec.choices is not None else value.strip()
+    return out
+
+
+class _Progress:
+    """One-line progress display on stderr (rig time, fraction, achieved real-time factor)."""
+
+    def __init__(self, total_s: float, stream=sys.stderr) -> None:
+        self.total = total_s
+        self.start = time.perf_counter()
+        self.stream = stream
+        self.last = 0.0
+        self.tty = stream.isatty()
+
+    def __call__(self, fraction: float, sim_t: float) -> None:
+        now = time.perf_counter()
+        if now - self.last < (0.2 if self.tty else 5.0) and fraction < 1.0:
+            return
+        self.last = now
+        wall = now - self.start
+        rtf = sim_t / wall if wall > 0 else 0.0
+        bar = "#" * int(30 * fraction)
+        line = f"[{bar:<30}] {100 * fraction:5.1f}%  t = {sim_t:8.4f} s  x{rtf:5.2f} real time"
+        self.stream.write(("\r" if self.tty else "") + line + ("" if self.tty else "\n"))
+        if fraction >= 1.0 and self.tty:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def write_series(path: Path, series, params) -> None:
+    """Write the time series as a compressed npz (one array per channel, SI units)."""
+    from .kernels import SAMPLE_COLUMNS
+
+    arrays = {name: series.data[:, i] for i, name in enumerate(SAMPLE_COLUMNS)}
+    arrays["tau"] = series.t * params.shaft_speed
+    arrays["shaft_angle_wrapped"] = series.shaft_angle_wrapped
+    arrays["probes"] = series.probes
+    arrays["probe_angles_rad"] = series.probe_angles_rad
+    arrays["probe_radius_m"] = np.array(series.probe_radius_m)
+    np.savez_compressed(path, **arrays)
+
+
+def simulate_to_dir(params: SealParameters, out_dir: Path, title: str = "", progress: bool = True) -> dict:
+    """Run ``params`` and write summary.json, series.npz and the plots into ``out_dir``."""
+    from .analysis import summarize
+    from .plots import plot_run
+    from .simulation import Simulation
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    sim = Simulation(params)
+    t_end = params.tau_end / params.shaft_speed
+    series = sim.run(progress=_Progress(t_end) if progress else None)
+    summary = summarize(series, params, sim.derived, sim.status, sim.wall_time_s)
+    summary["config"] = title
+    summary["parameters"] = params.as_dict()
+    summary["solver"] = sim.counters
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    write_series(out_dir / "series.npz", series, params)
+    summary["plots"] = [str(p) for p in plot_run(series, params, summary, out_dir, title)]
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    path = preset_path(args.config)
+    overrides = _parse_set(args.set or [])
+    if args.tau_end is not None:
+        overrides["tau_end"] = args.tau_end
+    values = load_parameter_file(path)
+    values.update(overrides)
+    params = SealParameters.from_mapping(values)
+    out = Path(args.out)
+    print(f"simulating {path.name} ({params.fidelity} fidelity, tau_end = {params.tau_end:g}) -> {out}", file=sys.stderr)
+    summary = simulate_to_dir(params, out, title=path.stem, progress=not args.quiet)
+    print(f"status: {summary['status']}; real-time factor {summary['real_time_factor']:.2f}")
+    if "h_min_over_C0" in summary:
+        print(
+            f"h_min/C0 in [{summary['h_min_over_C0']['min']:.3f}, {summary['h_min_over_C0']['max']:.3f}], "
+            f"h_min/sigma >= {summary['h_min_over_sigma_min']:.2f}, contact force max {summary['contact_force_max_N']:.3g} N, "
+            f"contact time fraction {summary['contact_time_fraction']:.3f}"
+        )
+    print(f"summary: {out / 'summary.json'}")
+    print("plots:   " + "  ".join(summary["plots"]))
+    return 0 if summary["status"] == "ok" else 3
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="seal-rig", description="seal_rig offline tools (no ROS needed)")
+    sub = parser.add_subparsers(dest="command", required=True)
+    sp = sub.add_parser("simulate", help="run one case offline and write summary, series and plots")
+    sp.add_argument("config", help="parameter file (ROS 2 params YAML) or preset name, e.g. set2_heavy_contact")
+    sp.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter (repeatable)")
+    sp.add_argument("--tau-end", type=float, default=None, help="run length in tau = n t (rad)")
+    sp.add_argument("--out", required=True, help="output folder")
+    sp.add_argument("--quiet", action="store_true", help="no progress display")
+    sp.set_defaults(func=_cmd_simulate)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ParameterError as exc:
+        print(f"seal-rig: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,602 @@
+"""Compiled (numba) twin of :mod:`seal_sim_pkg.model` and the stiff integrator.
+
+Why hand-written and compiled: the implicit solvers in scipy cost tens of
+microseconds of Python per step, and the seal needs hundreds of steps per
+revolution at 150-320 rev/s, so no Python may run per step. The whole
+integration loop therefore lives here:
+
+* :func:`loads` -- film + contact loads (Eqs. 1-3, 15, 18, 19, 26, 27) and
+  their analytic Jacobian with respect to the kinematic variables, in one
+  pass over the grid (same quadrature as model.py; tests check they agree);
+* :func:`rhs_jac` -- the first-order equations of motion and their 8x8 Jacobian;
+* :func:`advance` -- ROS34PW2 (Rang & Angermann 2005), a 4-stage, order-3(2),
+  L-stable, stiffly accurate Rosenbrock-W method. W-methods keep their order
+  with an inexact Jacobian, which matters here: the theta grid follows the line
+  of thinnest film, and the Jacobian omits the (tiny) derivative of the
+  quadrature with respect to that grid shift. Dense output is cubic Hermite
+  between accepted steps. Steps never depend on where output is requested, so
+  a run advanced in chunks gives exactly the samples of one long run.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .model import (
+    C_ACCEL, C_BETA, C_C0, C_DS, C_DSZ, C_FCLS, C_GR, C_GST, C_HCUT, C_HFLOOR, C_IT, C_KS,
+    C_KSZ, C_M, C_MU, C_PI, C_PO, C_RI, C_RO, C_SIGMA, C_TDX, C_TX0,
+)
+
+# ---------------------------------------------------------------- ROS34PW2 coefficients
+GAMMA = 0.435866521508459
+A21 = 0.87173304301691801
+A31 = 0.84457060015369423
+A32 = -0.11299064236484185
+A41 = 0.0
+A42 = 0.0
+A43 = 1.0
+G21 = -0.87173304301691801
+G31 = -0.90338057013044082
+G32 = 0.054180672388095326
+G41 = 0.24212380706095346
+G42 = -1.2232505839045147
+G43 = 0.54526025533510214
+B1 = 0.24212380706095346
+B2 = -1.2232505839045147
+B3 = 1.5452602553351020
+B4 = 0.435866521508459
+BH1 = 0.37810903145819369
+BH2 = -0.096042292212423178
+BH3 = 0.5
+BH4 = 0.2179332607542295
+E1, E2, E3, E4 = B1 - BH1, B2 - BH2, B3 - BH3, B4 - BH4
+
+# integrator status codes
+ST_RUNNING = 0
+ST_STEP_COLLAPSE = 1
+ST_NONFINITE = 2
+ST_TOO_MANY_REJECTS = 3
+STATUS_TEXT = {
+    ST_RUNNING: "ok",
+    ST_STEP_COLLAPSE: "step size collapsed below 1e-12 of a revolution",
+    ST_NONFINITE: "non-finite state or load",
+    ST_TOO_MANY_REJECTS: "more than 60 consecutive rejected steps",
+}
+
+# layout of the integrator's persistent float state (``ws``)
+W_T0, W_T1, W_H, W_NSTEP, W_NREJ, W_NFEV, W_NJEV, W_STATUS, W_HMAX = range(9)
+N_WS = 9
+#: columns of the sample rows written by :func:`advance`
+SAMPLE_COLUMNS = (
+    "t", "gamma_xi", "gamma_eta", "u_z", "gamma_xi_dot", "gamma_eta_dot", "u_z_dot",
+    "shaft_angle", "shaft_speed", "h_min", "h_min_at_inner", "contact_f_z", "contact_m_xi", "contact_m_eta",
+)
+N_SAMPLE_COLS = len(SAMPLE_COLUMNS)
+
+
+@njit(cache=True, inline="always")
+def _table_eval(coeffs, x0, dx, x):
+    """log P_c and d log P_c / dx at x = h/sigma (cubic spline, linear below the table)."""
+    n = coeffs.shape[1]
+    if x < x0:
+        return coeffs[3, 0] + coeffs[2, 0] * (x - x0), coeffs[2, 0]
+    i = int((x - x0) / dx)
+    if i > n - 1:
+        i = n - 1
+    t = x - (x0 + i * dx)
+    c0 = coeffs[0, i]
+    c1 = coeffs[1, i]
+    c2 = coeffs[2, i]
+    c3 = coeffs[3, i]
+    return ((c0 * t + c1) * t + c2) * t + c3, (3.0 * c0 * t + 2.0 * c1) * t + c2
+
+
+@njit(cache=True)
+def loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, out_total, out_contact, dload):
+    """Film + contact loads (M_xi, M_eta, F_z) at state y, and d loads / d v.
+
+    v = (u_z, a, b, u_z', a', b', n) are the kinematic variables of film_geometry;
+    ``dload`` (3 x 7) is filled only when ``want_jac``.
+    """
+    ri = c[C_RI]
+    ro = c[C_RO]
+    dr = ro - ri
+    rm = 0.5 * (ri + ro)
+    c0 = c[C_C0]
+    beta = c[C_BETA]
+    p_i = c[C_PI]
+    p_o = c[C_PO]
+    dp = p_o - p_i
+    mu = c[C_MU]
+    gr = c[C_GR]
+    sigma = c[C_SIGMA]
+    h_cut = c[C_HCUT]
+    tx0 = c[C_TX0]
+    tdx = c[C_TDX]
+    floor = c[C_HFLOOR]
+    uz = y[2]
+    psi = y[6]
+    n = y[7]
+    cp = math.cos(psi)
+    sp = math.sin(psi)
+    a = y[0] - gr * cp
+    b = y[1] - gr * sp
+    ad = y[3] + gr * n * sp
+    bd = y[4] - gr * n * cp
+    uzd = y[5]
+    theta0 = math.atan2(b, a) - 0.5 * math.pi
+    w_theta = 2.0 * math.pi / n_theta
+    nr = fx.shape[0]
+    nc = cx.shape[0]
+    for k in range(3):
+        out_total[k] = 0.0
+        out_contact[k] = 0.0
+        if want_jac:
+            for q in range(7):
+                dload[k, q] = 0.0
+    base = c0 + uz
+    for j in range(n_theta):
+        th = theta0 + w_theta * j
+        st = math.sin(th)
+        ct = math.cos(th)
+        g = a * st - b * ct
+        g_th = a * ct + b * st
+        g_t = ad * st - bd * ct
+        hi = base + ri * g
+        ho = base + beta * dr + ro * g
+        hm = base + 0.5 * beta * dr + rm * g
+        hi_f = hi if hi > floor else floor
+        ho_f = ho if ho > floor else floor
+        hm_f = hm if hm > floor else floor
+        dhi_on = 1.0 if hi > floor else 0.0
+        dho_on = 1.0 if ho > floor else 0.0
+        dhm_on = 1.0 if hm > floor else 0.0
+        # radial sums for basis u in (r^2, r): P, dP/dh_i, dP/dh_o, dP/dh_m, dP/dh, dP/dh*r,
+        # dP/dh_theta*r, dP/dh_t, dP/dh_t*r, dP/dn
+        s2_p = 0.0
+        s1_p = 0.0
+        s2_i = s1_i = s2_o = s1_o = s2_m = s1_m = 0.0
+        s2_h = s1_h = s2_hr = s1_hr = s2_thr = s1_thr = 0.0
+        s2_t = s1_t = s2_tr = s1_tr = s2_n = s1_n = 0.0
+        inv_hohi = 1.0 / (ho_f + hi_f)
+        for q in range(nr):
+            s = fx[q]
+            wq = fw[q] * dr * w_theta
+            r = ri + dr * s
+            h = base + beta * (r - ri) + r * g
+            h_on = 1.0
+            if h < floor:
+                h = floor
+                h_on = 0.0
+            h_th = r * g_th
+            h_t = uzd + r * g_t
+            inv_h = 1.0 / h
+            qq = (1.0 - s) * hi_f * hi_f * (ho_f + h) * inv_h * inv_h * inv_hohi  # Eq. 15 (regular form)
+            p_s = p_o - dp * qq
+            gg = (ro - r) * (r - ri) / hm_f * inv_h * inv_h
+            p_d = -3.0 * mu * (n * h_th + 2.0 * h_t) * gg  # Eq. 18
+            p_f = p_s + p_d  # Eq. 19
+            if p_f <= 0.0:  # cavitation
+                continue
+            r2 = r * r
+            s2_p += wq * p_f * r2
+            s1_p += wq * p_f * r
+            if want_jac:
+                inv_hoh = 1.0 / (ho_f + h)
+                d_hi = -dp * qq * (2.0 / hi_f - inv_hohi) * dhi_on
+                d_ho = -dp * qq * (inv_hoh - inv_hohi) * dho_on
+                d_hm = -p_d / hm_f * dhm_on
+                d_h = (-dp * qq * (inv_hoh - 2.0 * inv_h) - 2.0 * p_d * inv_h) * h_on
+                d_th = -3.0 * mu * n * gg
+                d_t = -6.0 * mu * gg
+                d_n = -3.0 * mu * h_th * gg
+                w2 = wq * r2
+                w1 = wq * r
+                s2_i += w2 * d_hi
+                s1_i += w1 * d_hi
+                s2_o += w2 * d_ho
+                s1_o += w1 * d_ho
+                s2_m += w2 * d_hm
+                s1_m += w1 * d_hm
+                s2_h += w2 * d_h
+                s1_h += w1 * d_h
+                s2_hr += w2 * d_h * r
+                s1_hr += w1 * d_h * r
+                s2_thr += w2 * d_th * r
+                s1_thr += w1 * d_th * r
+                s2_t += w2 * d_t
+                s1_t += w1 * d_t
+                s2_tr += w2 * d_t * r
+                s1_tr += w1 * d_t * r
+                s2_n += w2 * d_n
+                s1_n += w1 * d_n
+        # contact on the part of the line below h_cut
+        c2_p = 0.0
+        c1_p = 0.0
+        hmin_line = hi if hi < ho else ho
+        if hmin_line < h_cut:
+            dh = ho - hi
+            s0 = 0.0
+            s1 = 1.0
+            if dh > 0.0:
+                sc = (h_cut - hi) / dh
+                if sc < 1.0:
+                    s1 = sc
+            elif dh < 0.0:
+                sc = (h_cut - hi) / dh
+                if sc > 0.0:
+                    s0 = sc
+            span = s1 - s0
+            for q in range(nc):
+                s = s0 + span * cx[q]
+                wq = cw[q] * span * dr * w_theta
+                r = ri + dr * s
+                h = hi + dh * s
+                x = h / sigma
+                lp, dlp = _table_eval(coeffs, tx0, tdx, x)
+                pc = math.exp(lp)
+                r2 = r * r
+                c2_p += wq * pc * r2
+                c1_p += wq * pc * r
+                if want_jac:
+                    d_h = pc * dlp / sigma
+                    s2_h += wq * r2 * d_h
+                    s1_h += wq * r * d_h
+                    s2_hr += wq * r2 * d_h * r
+                    s1_hr += wq * r * d_h * r
+        # project on the basis (r^2 sin th, -r^2 cos th, r)
+        out_total[0] += (s2_p + c2_p) * st
+        out_total[1] += -(s2_p + c2_p) * ct
+        out_total[2] += s1_p + c1_p
+        out_contact[0] += c2_p * st
+        out_contact[1] += -c2_p * ct
+        out_contact[2] += c1_p
+        if want_jac:
+            for k in range(3):
+                if k == 0:
+                    fac = st
+                    si, so, sm, sh, shr, sthr, sT, sTr, sn = s2_i, s2_o, s2_m, s2_h, s2_hr, s2_thr, s2_t, s2_tr, s2_n
+                elif k == 1:
+                    fac = -ct
+                    si, so, sm, sh, shr, sthr, sT, sTr, sn = s2_i, s2_o, s2_m, s2_h, s2_hr, s2_thr, s2_t, s2_tr, s2_n
+                else:
+                    fac = 1.0
+                    si, so, sm, sh, shr, sthr, sT, sTr, sn = s1_i, s1_o, s1_m, s1_h, s1_hr, s1_thr, s1_t, s1_tr, s1_n
+                lin = ri * si + ro * so + rm * sm + shr
+                dload[k, 0] += fac * (si + so + sm + sh)
+                dload[k, 1] += fac * (st * lin + ct * sthr)
+                dload[k, 2] += fac * (-ct * lin + st * sthr)
+                dload[k, 3] += fac * sT
+                dload[k, 4] += fac * st * sTr
+                dload[k, 5] += fac * (-ct * sTr)
+                dload[k, 6] += fac * sn
+
+
+@njit(cache=True)
+def rhs_jac(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, dy, jac, tot, con, dload):
+    """Equations of motion (Eqs. 1-3) as dy = f(y), and J = df/dy when ``want_jac``."""
+    loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, tot, con, dload)
+    it = c[C_IT]
+    ks = c[C_KS]
+    ds = c[C_DS]
+    m = c[C_M]
+    ksz = c[C_KSZ]
+    dsz = c[C_DSZ]
+    dy[0] = y[3]
+    dy[1] = y[4]
+    dy[2] = y[5]
+    dy[3] = (ks * c[C_GST] + tot[0] - ds * y[3] - ks * y[0]) / it  # Eq. 1
+    dy[4] = (tot[1] - ds * y[4] - ks * y[1]) / it  # Eq. 2
+    dy[5] = (tot[2] - c[C_FCLS] - dsz * y[5] - ksz * y[2]) / m  # Eq. 3
+    dy[6] = y[7]
+    dy[7] = c[C_ACCEL]
+    if not want_jac:
+        return
+    gr = c[C_GR]
+    psi = y[6]
+    n = y[7]
+    sp = math.sin(psi)
+    cp = math.cos(psi)
+    for i in range(8):
+        for k in range(8):
+            jac[i, k] = 0.0
+    jac[0, 3] = 1.0
+    jac[1, 4] = 1.0
+    jac[2, 5] = 1.0
+    jac[6, 7] = 1.0
+    scale = (1.0 / it, 1.0 / it, 1.0 / m)
+    for k in range(3):
+        d = dload
+        row = 3 + k
+        sc = scale[k]
+        jac[row, 0] += sc * d[k, 1]
+        jac[row, 1] += sc * d[k, 2]
+        jac[row, 2] += sc * d[k, 0]
+        jac[row, 3] += sc * d[k, 4]
+        jac[row, 4] += sc * d[k, 5]
+        jac[row, 5] += sc * d[k, 3]
+        jac[row, 6] += sc * (
+            d[k, 1] * gr * sp - d[k, 2] * gr * cp + d[k, 4] * gr * n * cp + d[k, 5] * gr * n * sp
+        )
+        jac[row, 7] += sc * (d[k, 6] + d[k, 4] * gr * sp - d[k, 5] * gr * cp)
+    jac[3, 0] -= ks / it
+    jac[3, 3] -= ds / it
+    jac[4, 1] -= ks / it
+    jac[4, 4] -= ds / it
+    jac[5, 2] -= ksz / m
+    jac[5, 5] -= dsz / m
+
+
+@njit(cache=True)
+def _lu_factor(a, piv):
+    """In-place LU with partial pivoting of a small dense matrix (8x8 here); False if singular."""
+    n = a.shape[0]
+    for k in range(n):
+        p = k
+        amax = abs(a[k, k])
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > amax:
+                amax = abs(a[i, k])
+                p = i
+        piv[k] = p
+        if amax == 0.0:
+            return False
+        if p != k:
+            for j in range(n):
+                tmp = a[k, j]
+                a[k, j] = a[p, j]
+                a[p, j] = tmp
+        inv = 1.0 / a[k, k]
+        for i in range(k + 1, n):
+            a[i, k] *= inv
+            f = a[i, k]
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    a[i, j] -= f * a[k, j]
+    return True
+
+
+@njit(cache=True)
+def _lu_solve(a, piv, b):
+    n = a.shape[0]
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            tmp = b[k]
+            b[k] = b[p]
+            b[p] = tmp
+    for i in range(1, n):
+        s = b[i]
+        for j in range(i):
+            s -= a[i, j] * b[j]
+        b[i] = s
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, n):
+            s -= a[i, j] * b[j]
+        b[i] = s / a[i, i]
+
+
+@njit(cache=True)
+def _sample_row(c, coeffs, cx, cw, n_theta, t, y, row, tot, con, dload, fx_dummy, fw_dummy):
+    """Fill one output row at state y (contact loads evaluated at the sample state)."""
+    row[0] = t
+    for i in range(8):
+        row[1 + i] = y[i]
+    gr = c[C_GR]
+    a = y[0] - gr * math.cos(y[6])
+    b = y[1] - gr * math.sin(y[6])
+    g = math.sqrt(a * a + b * b)
+    inner = -c[C_RI] * g
+    outer = c[C_BETA] * (c[C_RO] - c[C_RI]) - c[C_RO] * g
+    if inner <= outer:
+        row[9] = c[C_C0] + y[2] + inner
+        row[10] = 1.0
+    else:
+        row[9] = c[C_C0] + y[2] + outer
+        row[10] = 0.0
+    # contact loads only: an empty fluid rule skips the film
+    loads(c, coeffs, y, fx_dummy, fw_dummy, cx, cw, n_theta, False, tot, con, dload)
+    row[11] = con[2]
+    row[12] = con[0]
+    row[13] = con[1]
+
+
+@njit(cache=True)
+def _error_norm(err, y0, y1, scale, rtol, atol):
+    acc = 0.0
+    for i in range(6):
+        yi = abs(y0[i]) if abs(y0[i]) > abs(y1[i]) else abs(y1[i])
+        tol = atol + rtol * yi / scale[i]
+        e = err[i] / scale[i] / tol
+        acc += e * e
+    return math.sqrt(acc / 6.0)
+
+
+@njit(cache=True)
+def advance(
+    c, coeffs, fx, fw, cx, cw, n_theta, rtol, atol, scale,
+    ws, y0, f0, y1, f1, jac1, sample_times, t_stop, out,
+):
+    """Integrate until every sample time <= t_stop is written and t1 >= t_stop.
+
+    Persistent state between calls: ``ws`` (t0, t1, step, counters, status,
+    h_max), the last accepted step (y0, f0) -> (y1, f1) and the Jacobian at y1.
+    Samples at ``sample_times`` (ascending, all > ws[W_T0]) are interpolated on the
+    accepted step that contains them. Steps are never shortened to hit t_stop or a
+    sample; only a t_stop with ``ws[W_HMAX] < 0`` (a hard stop: control change or
+    ramp end) lands a step exactly on t_stop.
+
+    Returns the number of sample rows written to ``out``.
+    """
+    n = 8
+    hard = ws[W_HMAX] < 0.0
+    h_max = abs(ws[W_HMAX])
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    yt = np.empty(n)
+    ft = np.empty(n)
+    tmp = np.empty(n)
+    err = np.empty(n)
+    wmat = np.empty((n, n))
+    piv = np.empty(n, dtype=np.int64)
+    tot = np.empty(3)
+    con = np.empty(3)
+    dload = np.empty((3, 7))
+    dummy_jac = np.empty((n, n))
+    empty = np.empty(0)
+    ns = sample_times.shape[0]
+    isample = 0
+    consecutive_rejects = 0
+    while True:
+        # emit every sample inside the current step (t0, t1]
+        t0 = ws[W_T0]
+        t1 = ws[W_T1]
+        dt = t1 - t0
+        while isample < ns and sample_times[isample] <= t1 and sample_times[isample] <= t_stop:
+            ts = sample_times[isample]
+            if dt > 0.0:
+                th = (ts - t0) / dt
+                h00 = (1.0 + 2.0 * th) * (1.0 - th) ** 2
+                h10 = th * (1.0 - th) ** 2
+                h01 = th * th * (3.0 - 2.0 * th)
+                h11 = th * th * (th - 1.0)
+                for i in range(n):
+                    yt[i] = h00 * y0[i] + h10 * dt * f0[i] + h01 * y1[i] + h11 * dt * f1[i]
+            else:
+                for i in range(n):
+                    yt[i] = y1[i]
+            _sample_row(c, coeffs, cx, cw, n_theta, ts, yt, out[isample], tot, con, dload, empty, empty)
+            isample += 1
+        if t1 >= t_stop and (isample >= ns or sample_times[isample] > t_stop):
+            return isample
+        if ws[W_STATUS] != ST_RUNNING:
+            return isample
+        # take one step from (t1, y1)
+        h = ws[W_H]
+        if h > h_max:
+            h = h_max
+        landing = False
+        if hard and t1 + h >= t_stop:
+            h = t_stop - t1
+            landing = True
+        t_now = t1
+        rev = 2.0 * math.pi / max(abs(y1[7]), 1e-9)
+        while True:
+            if h < 1e-12 * rev:
+                ws[W_STATUS] = ST_STEP_COLLAPSE
+                return isample
+            # W = I - h gamma J
+            for i in range(n):
+                for k in range(n):
+                    wmat[i, k] = -h * GAMMA * jac1[i, k]
+                wmat[i, i] += 1.0
+            if not _lu_factor(wmat, piv):
+                h *= 0.25
+                landing = False
+                continue
+            # stage 1
+            for i in range(n):
+                k1[i] = h * f1[i]
+            _lu_solve(wmat, piv, k1)
+            # stage 2
+            for i in range(n):
+                yt[i] = y1[i] + A21 * k1[i]
+            rhs_jac(c, coeffs, yt, fx, fw, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
+            for i in range(n):
+                tmp[i] = G21 * k1[i]
+            for i in range(n):
+                s = 0.0
+                for k in range(n):
+                    s += jac1[i, k] * tmp[k]
+                k2[i] = h * (ft[i] + s)
+            _lu_solve(wmat, piv, k2)
+            # stage 3
+            for i in range(n):
+                yt[i] = y1[i] + A31 * k1[i] + A32 * k2[i]
+            rhs_jac(c, coeffs, yt, fx, fw, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
+            for i in range(n):
+                tmp[i] = G31 * k1[i] + G32 * k2[i]
+            for i in range(n):
+                s = 0.0
+                for k in range(n):
+                    s += jac1[i, k] * tmp[k]
+                k3[i] = h * (ft[i] + s)
+            _lu_solve(wmat, piv, k3)
+            # stage 4
+            for i in range(n):
+                yt[i] = y1[i] + A41 * k1[i] + A42 * k2[i] + A43 * k3[i]
+            rhs_jac(c, coeffs, yt, fx, fw, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
+            for i in range(n):
+                tmp[i] = G41 * k1[i] + G42 * k2[i] + G43 * k3[i]
+            for i in range(n):
+                s = 0.0
+                for k in range(n):
+                    s += jac1[i, k] * tmp[k]
+                k4[i] = h * (ft[i] + s)
+            _lu_solve(wmat, piv, k4)
+            ws[W_NFEV] += 3
+            finite = True
+            for i in range(n):
+                yt[i] = y1[i] + B1 * k1[i] + B2 * k2[i] + B3 * k3[i] + B4 * k4[i]
+                err[i] = E1 * k1[i] + E2 * k2[i] + E3 * k3[i] + E4 * k4[i]
+                if not math.isfinite(yt[i]):
+                    finite = False
+            if finite:
+                en = _error_norm(err, y1, yt, scale, rtol, atol)
+            else:
+                en = 1e10
+            if en <= 1.0:
+                break
+            ws[W_NREJ] += 1
+            consecutive_rejects += 1
+            if consecutive_rejects > 60:
+                ws[W_STATUS] = ST_TOO_MANY_REJECTS if finite else ST_NONFINITE
+                return isample
+            fac = 0.9 * en ** (-1.0 / 3.0) if finite else 0.1
+            if fac < 0.1:
+                fac = 0.1
+            h *= fac
+            landing = False
+        consecutive_rejects = 0
+        # accept: shift (y1, f1) -> (y0, f0), new point -> (y1, f1, jac1)
+        for i in range(n):
+            y0[i] = y1[i]
+            f0[i] = f1[i]
+            y1[i] = yt[i]
+        rhs_jac(c, coeffs, y1, fx, fw, cx, cw, n_theta, True, f1, jac1, tot, con, dload)
+        ws[W_NFEV] += 1
+        ws[W_NJEV] += 1
+        finite = True
+        for i in range(n):
+            if not math.isfinite(f1[i]):
+                finite = False
+        ws[W_T0] = t_now
+        ws[W_T1] = t_stop if landing else t_now + h
+        ws[W_NSTEP] += 1
+        if not finite:
+            ws[W_STATUS] = ST_NONFINITE
+            return isample
+        fac = 0.9 * (en if en > 1e-10 else 1e-10) ** (-1.0 / 3.0)
+        if fac > 4.0:
+            fac = 4.0
+        if fac < 0.2:
+            fac = 0.2
+        ws[W_H] = h * fac if not landing else max(ws[W_H], h)
+
+
+@njit(cache=True)
+def eval_rhs(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac):
+    """Convenience wrapper returning (f, J, total loads, contact loads) for tests and baselines."""
+    dy = np.empty(8)
+    jac = np.zeros((8, 8))
+    tot = np.empty(3)
+    con = np.empty(3)
+    dload = np.empty((3, 7))
+    rhs_jac(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, dy, jac, tot, con, dload)
+    return dy, jac, tot, con

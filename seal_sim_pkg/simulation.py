@@ -1,0 +1,294 @@
+"""Chunked, streamable simulation of the FMS seal: the public Python API.
+
+Example (no ROS needed)::
+
+    from seal_sim_pkg import SealParameters, Simulation
+    p = SealParameters.from_file("config/set1_light_contact.yaml", {"tau_end": 600.0})
+    sim = Simulation(p)
+    series = sim.run()               # or: block = sim.advance(t_stop) repeatedly
+    print(sim.status, series.h_min.min())
+
+Samples are taken at t_k = k / sample_rate (k = 0, 1, ...). Integration steps never
+depend on where samples or chunk ends fall, so advancing in blocks yields exactly
+the samples of one long run (the simulator node relies on this).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from . import kernels
+from .kernels import SAMPLE_COLUMNS
+from .model import C_ACCEL, C_BETA, C_GR, C_GST, C_PI, C_PO, ModelSetup, initial_state, setup_model
+from .params import ParameterError, SealParameters
+
+__all__ = ["Simulation", "Series", "SolverFailure", "DEFAULT_PROBE_ANGLES_DEG"]
+
+DEFAULT_PROBE_ANGLES_DEG = (0.0, 120.0, 240.0)
+#: Largest step as a fraction of a revolution: no contact event can hide inside one step.
+MAX_STEP_FRACTION_OF_REV = 1.0 / 32.0
+MAX_STEP_S = 1.0e-3
+
+
+class SolverFailure(RuntimeError):
+    """The integrator stopped (step-size collapse, non-finite state, endless rejections)."""
+
+
+@dataclass
+class Series:
+    """Sampled time series of a run (SI). Columns as in kernels.SAMPLE_COLUMNS plus probes."""
+
+    data: np.ndarray  # (N, len(SAMPLE_COLUMNS))
+    probes: np.ndarray  # (N, n_probes) gap at the proximity probes (m)
+    probe_angles_rad: np.ndarray
+    probe_radius_m: float
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        try:
+            return self.data[:, SAMPLE_COLUMNS.index(name)]
+        except ValueError:
+            raise AttributeError(name) from None
+
+    @property
+    def shaft_angle_wrapped(self) -> np.ndarray:
+        """Keyphasor angle n t wrapped to [0, 2 pi)."""
+        return np.mod(self.shaft_angle, 2.0 * math.pi)
+
+    def __len__(self) -> int:
+        return self.data.shape[0]
+
+    @staticmethod
+    def concatenate(parts: list["Series"]) -> "Series":
+        if not parts:
+            raise ValueError("no series to concatenate")
+        return Series(
+            np.concatenate([p.data for p in parts]),
+            np.concatenate([p.probes for p in parts]),
+            parts[0].probe_angles_rad,
+            parts[0].probe_radius_m,
+        )
+
+
+class Simulation:
+    """One run of the seal model, advanced in chunks.
+
+    Parameters
+    ----------
+    params:
+        validated :class:`SealParameters`.
+    probe_angles_deg, probe_radius_m:
+        proximity probes (stator-fixed angles, degrees from xi; radius in m,
+        default the outer radius).
+    """
+
+    def __init__(
+        self,
+        params: SealParameters,
+        probe_angles_deg: tuple[float, ...] = DEFAULT_PROBE_ANGLES_DEG,
+        probe_radius_m: float | None = None,
+    ) -> None:
+        self.params = params
+        self.setup: ModelSetup = setup_model(params)
+        self.derived = self.setup.derived
+        self.const = self.setup.const.copy()
+        r_probe = params.outer_radius if probe_radius_m is None else float(probe_radius_m)
+        if not params.inner_radius <= r_probe <= params.outer_radius:
+            raise ParameterError(
+                f"parameter 'probe_radius' = {r_probe!r} is out of range: must be in "
+                f"[{params.inner_radius:g}, {params.outer_radius:g}] m (on the sealing dam)"
+            )
+        self.probe_angles_rad = np.radians(np.asarray(probe_angles_deg, dtype=float))
+        self.probe_radius_m = r_probe
+        num = params.numerics()
+        self.rtol = float(num["rtol"])
+        self.atol = float(num["atol"])
+        n_ref = params.shaft_speed
+        tilt = params.clearance / params.outer_radius
+        self.scale = np.array([tilt, tilt, params.clearance, tilt * n_ref, tilt * n_ref, params.clearance * n_ref, 1.0, n_ref])
+        self.sample_rate = float(params.sample_rate)
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        """Back to the initial state of the paper (t = 0)."""
+        self.const[:] = self.setup.const
+        self.y0 = initial_state(self.params)
+        self.y1 = self.y0.copy()
+        self.f0 = np.zeros(8)
+        self.f1 = np.zeros(8)
+        self.jac1 = np.zeros((8, 8))
+        self.ws = np.zeros(kernels.N_WS)
+        rev = 2.0 * math.pi / self.params.shaft_speed
+        self.ws[kernels.W_H] = 1.0e-3 * rev
+        self._eval_at_y1()
+        self.f0[:] = self.f1
+        self.next_sample = 0
+        self.wall_time_s = 0.0
+        self._target_speed = self.params.shaft_speed
+        self._ramp_end_t: float | None = None
+
+    def _eval_at_y1(self) -> None:
+        s = self.setup
+        f, j, _, _ = kernels.eval_rhs(
+            self.const, s.table.coeffs, self.y1, s.fluid_nodes, s.fluid_weights, s.contact_nodes, s.contact_weights, s.n_theta, True
+        )
+        self.f1[:] = f
+        self.jac1[:] = j
+
+    @property
+    def time(self) -> float:
+        """Time (s) of the last emitted sample."""
+        return (self.next_sample - 1) / self.sample_rate if self.next_sample else 0.0
+
+    @property
+    def state(self) -> np.ndarray:
+        return self.y1.copy()
+
+    @property
+    def status_code(self) -> int:
+        return int(self.ws[kernels.W_STATUS])
+
+    @property
+    def failed(self) -> bool:
+        return self.status_code != kernels.ST_RUNNING
+
+    @property
+    def status(self) -> str:
+        if not self.failed:
+            return "ok"
+        return f"failed: {kernels.STATUS_TEXT[self.status_code]} at t = {self.ws[kernels.W_T1]:.9g} s"
+
+    @property
+    def counters(self) -> dict[str, int]:
+        w = self.ws
+        return {
+            "steps": int(w[kernels.W_NSTEP]),
+            "rejected": int(w[kernels.W_NREJ]),
+            "rhs_evaluations": int(w[kernels.W_NFEV]),
+            "jacobians": int(w[kernels.W_NJEV]),
+        }
+
+    # ------------------------------------------------------------------ control
+    def set_controls(self, **changes: float) -> None:
+        """Change operating conditions from the current state on (t = end of the current step).
+
+        Accepts shaft_speed (ramps at ``speed_ramp_rate`` rad/s^2 when given, else a step),
+        rotor_runout, static_misalignment, inner_pressure, outer_pressure, coning.
+        The closing force follows Eq. 17 at the design balance radius.
+        """
+        ramp = changes.pop("speed_ramp_rate", None)
+        candidate = self.params.replace(**changes)  # validates
+        c = self.const
+        if "rotor_runout" in changes:
+            c[C_GR] = candidate.rotor_runout
+        if "static_misalignment" in changes:
+            c[C_GST] = candidate.static_misalignment
+        if "coning" in changes:
+            c[C_BETA] = candidate.coning
+        if "inner_pressure" in changes or "outer_pressure" in changes:
+            from .model import C_FCLS
+
+            rb2 = self.derived.balance_radius ** 2
+            c[C_PI], c[C_PO] = candidate.inner_pressure, candidate.outer_pressure
+            c[C_FCLS] = candidate.spring_force + math.pi * (
+                candidate.outer_pressure * (candidate.outer_radius ** 2 - rb2)
+                + candidate.inner_pressure * (rb2 - candidate.inner_radius ** 2)
+            )
+        if "shaft_speed" in changes:
+            target = candidate.shaft_speed
+            if ramp is None or ramp <= 0:
+                self.y1[7] = target
+                c[C_ACCEL] = 0.0
+                self._ramp_end_t = None
+            else:
+                dn = target - self.y1[7]
+                c[C_ACCEL] = math.copysign(float(ramp), dn) if dn else 0.0
+                self._ramp_end_t = self.ws[kernels.W_T1] + abs(dn) / float(ramp) if dn else None
+            self._target_speed = target
+        self.params = candidate
+        self._eval_at_y1()
+
+    # ------------------------------------------------------------------ stepping
+    def advance(self, t_stop: float) -> Series:
+        """Integrate to ``t_stop`` (s) and return the samples with time in (last, t_stop]."""
+        t0 = time.perf_counter()
+        parts = []
+        while True:
+            stop = t_stop
+            hard = False
+            if self._ramp_end_t is not None and self._ramp_end_t <= t_stop:
+                stop, hard = self._ramp_end_t, True
+            parts.append(self._advance_kernel(stop, hard))
+            if hard and not self.failed and self.ws[kernels.W_T1] >= stop:
+                self.y1[7] = self._target_speed
+                self.const[C_ACCEL] = 0.0
+                self._ramp_end_t = None
+                self._eval_at_y1()
+                continue
+            break
+        self.wall_time_s += time.perf_counter() - t0
+        return Series.concatenate(parts)
+
+    def _advance_kernel(self, t_stop: float, hard: bool) -> Series:
+        fs = self.sample_rate
+        k_end = int(math.floor(t_stop * fs + 1e-9))
+        ks = np.arange(self.next_sample, k_end + 1, dtype=np.float64)
+        times = ks / fs
+        out = np.empty((times.size, kernels.N_SAMPLE_COLS))
+        n = max(abs(self.y1[7]), 1e-6)
+        h_max = min(2.0 * math.pi / n * MAX_STEP_FRACTION_OF_REV, MAX_STEP_S)
+        self.ws[kernels.W_HMAX] = -h_max if hard else h_max
+        s = self.setup
+        written = kernels.advance(
+            self.const, s.table.coeffs, s.fluid_nodes, s.fluid_weights, s.contact_nodes, s.contact_weights,
+            s.n_theta, self.rtol, self.atol, self.scale,
+            self.ws, self.y0, self.f0, self.y1, self.f1, self.jac1, times, float(t_stop), out,
+        )
+        self.next_sample += written
+        data = out[:written]
+        return Series(data, self._probe_gaps(data), self.probe_angles_rad, self.probe_radius_m)
+
+    def _probe_gaps(self, data: np.ndarray) -> np.ndarray:
+        """Gap at the probes, Eq. 12 at (r_probe, theta_probe) (m)."""
+        c = self.const
+        gr = c[C_GR]
+        i = SAMPLE_COLUMNS.index
+        a = data[:, i("gamma_xi")] - gr * np.cos(data[:, i("shaft_angle")])
+        b = data[:, i("gamma_eta")] - gr * np.sin(data[:, i("shaft_angle")])
+        r = self.probe_radius_m
+        th = self.probe_angles_rad[None, :]
+        from .model import C_C0, C_RI
+
+        return (
+            c[C_C0] + data[:, i("u_z")][:, None] + r * (a[:, None] * np.sin(th) - b[:, None] * np.cos(th))
+            + c[C_BETA] * (r - c[C_RI])
+        )
+
+    def run(
+        self,
+        tau_end: float | None = None,
+        chunk_s: float = 0.05,
+        progress: Callable[[float, float], None] | None = None,
+    ) -> Series:
+        """Run from the current state to tau_end (tau = n t, default params.tau_end).
+
+        ``progress(fraction, sim_time_s)`` is called after every chunk. Stops early,
+        keeping every sample so far, if the solver fails (see :attr:`status`).
+        """
+        tau_end = self.params.tau_end if tau_end is None else float(tau_end)
+        t_end = tau_end / self.params.shaft_speed
+        parts = []
+        t = self.time
+        while t < t_end - 1e-12 and not self.failed:
+            t = min(t + chunk_s, t_end)
+            parts.append(self.advance(t))
+            if progress is not None:
+                progress(min(1.0, t / t_end), t)
+        if not parts:
+            parts.append(self.advance(self.time))
+        return Series.concatenate(parts)

@@ -1,0 +1,33 @@
+"""ament_python package seal_rig: builds with colcon on a ROS 2 Jazzy install and with pip anywhere."""
+
+from glob import glob
+
+from setuptools import setup
+
+package_name = "seal_rig"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=["seal_sim_pkg", "seal_monitor_pkg"],
+    package_data={"seal_sim_pkg": ["py.typed"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
+    ],
+    # The ROS 2 client libraries come from the ROS install (or, on machines without one,
+    # from requirements-ros.txt); they are deliberately not listed here.
+    install_requires=["numpy>=1.24", "scipy>=1.10", "numba>=0.58", "matplotlib>=3.6", "PyYAML>=6"],
+    zip_safe=True,
+    maintainer="seal_rig developers",
+    maintainer_email="dev@seal-rig.local",
+    description="Simulated instrumented mechanical face seal test rig (ROS 2)",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            "seal-rig = seal_sim_pkg.cli:main",
+        ],
+    },
+)
