@@ -64,11 +64,11 @@ def poincare_points(series: Series) -> np.ndarray:
     return np.column_stack([np.interp(targets, ang, series.gamma_xi), np.interp(targets, ang, series.gamma_eta)])
 
 
-def distinct_fraction(points: np.ndarray, rel_tol: float = 0.01, scale: float | None = None) -> float:
+def distinct_fraction(points: np.ndarray, rel_tol: float = 1e-3, scale: float | None = None) -> float:
     """Number of distinct Poincare points over the number of points.
 
-    Points closer than ``rel_tol`` x ``scale`` (default: the orbit's peak-to-peak
-    size) are one point. Periodic motion gives 1/K, period-k about k/K,
+    Points closer than ``rel_tol`` x ``scale`` (``scale`` should be the tilt orbit's
+    peak-to-peak size; 0.1 % of it is far above the solver's noise on a periodic orbit) are one point. Periodic motion gives 1/K, period-k about k/K,
     aperiodic (quasi-periodic, chaotic) motion close to 1.
     """
     if len(points) == 0:
@@ -83,6 +83,24 @@ def distinct_fraction(points: np.ndarray, rel_tol: float = 0.01, scale: float | 
             reps[count] = pt
             count += 1
     return count / len(points)
+
+
+def return_error(points: np.ndarray, scale: float, max_period: int = 8) -> tuple[int, float]:
+    """Best period k (1..max_period) of the Poincare sequence and its return error.
+
+    rel_rms(k) = RMS |p[i+k] - p[i]| / scale. Periodic (period-k) motion returns to
+    within solver noise and slow drift (<< 1 %); aperiodic motion does not
+    (several % to tens of %). Independent of the number of points, unlike
+    :func:`distinct_fraction`.
+    """
+    best_k, best = 0, float("inf")
+    for k in range(1, max_period + 1):
+        if len(points) <= k + 1:
+            break
+        e = float(np.sqrt(np.mean(np.sum((points[k:] - points[:-k]) ** 2, axis=1)))) / max(scale, 1e-15)
+        if e < best * 0.999:
+            best_k, best = k, e
+    return best_k, best
 
 
 def summarize(series: Series, params, derived, status: str, wall_time_s: float,
@@ -124,5 +142,10 @@ def summarize(series: Series, params, derived, status: str, wall_time_s: float,
     out["spectrum_peaks"] = spectrum_peaks(orders, amp)
     sub = Series(w, series.probes[sel], series.probe_angles_rad, series.probe_radius_m)
     pts = poincare_points(sub)
-    out["poincare"] = {"points": pts.tolist(), "distinct_fraction": distinct_fraction(pts)}
+    orbit_size = float(max(np.ptp(series.gamma_xi[sel]), np.ptp(series.gamma_eta[sel])))
+    out["poincare"] = {"points": pts.tolist(), "distinct_fraction": distinct_fraction(pts, scale=orbit_size),
+                       "tolerance_rad": 1e-3 * orbit_size}
+    k, err = return_error(pts, orbit_size)
+    out["poincare"]["best_period_revs"] = k
+    out["poincare"]["return_error_rel"] = err
     return out

@@ -96,9 +96,13 @@ class ContactTable:
     sigma: float
     x0: float
     dx: float
-    coeffs: np.ndarray  # shape (4, n_intervals)
+    coeffs: np.ndarray  # shape (4, n_intervals): spline of log P_c
     x_cut: float
     max_relative_error: float
+    #: spline of P_c itself on the same grid (what the compiled kernel evaluates: no exp per
+    #: node; for a function this close to exponential the cubic's relative error stays ~1e-7)
+    p_coeffs: np.ndarray = None  # type: ignore[assignment]
+    p_max_relative_error: float = 0.0
 
     @property
     def h_cut(self) -> float:
@@ -118,9 +122,19 @@ class ContactTable:
         return val
 
     def pressure(self, h: np.ndarray | float) -> np.ndarray:
-        """Contact pressure P_c(h) in Pa (Eq. 26, interpolated)."""
+        """Contact pressure P_c(h) in Pa (Eq. 26, interpolated as the compiled kernel does).
+
+        Direct spline of P_c inside the table, exp of the linear log-extrapolation below it.
+        """
         x = np.asarray(h, dtype=float) / self.sigma
-        return np.where(x < self.x_cut, np.exp(self.log_pressure(h)), 0.0)
+        n = self.p_coeffs.shape[1]
+        i = np.clip(np.floor((x - self.x0) / self.dx).astype(int), 0, n - 1)
+        t = x - (self.x0 + i * self.dx)
+        c = self.p_coeffs
+        inside = ((c[0, i] * t + c[1, i]) * t + c[2, i]) * t + c[3, i]
+        below = np.exp(self.coeffs[3, 0] + self.coeffs[2, 0] * (np.minimum(x, self.x0) - self.x0))
+        val = np.where(x < self.x0, below, inside)
+        return np.where(x < self.x_cut, val, 0.0)
 
 
 @lru_cache(maxsize=32)
@@ -146,6 +160,8 @@ def _table_for(key: tuple) -> ContactTable:
     mids = mids[mids < x_cut]
     exact = np.array([_log_contact_pressure_quad(x * sigma, p, d) for x in mids])
     err = float(np.max(np.abs(np.expm1(spline(mids) - exact))))
+    p_spline = CubicSpline(xs, np.exp(logp), bc_type="not-a-knot")
+    p_err = float(np.max(np.abs(p_spline(mids) / np.exp(exact) - 1.0)))
     return ContactTable(
         sigma=sigma,
         x0=float(xs[0]),
@@ -153,6 +169,8 @@ def _table_for(key: tuple) -> ContactTable:
         coeffs=np.ascontiguousarray(spline.c),
         x_cut=x_cut,
         max_relative_error=err,
+        p_coeffs=np.ascontiguousarray(p_spline.c),
+        p_max_relative_error=p_err,
     )
 
 

@@ -79,18 +79,24 @@ N_SAMPLE_COLS = len(SAMPLE_COLUMNS)
 
 @njit(cache=True, inline="always")
 def _table_eval(coeffs, x0, dx, x):
-    """log P_c and d log P_c / dx at x = h/sigma (cubic spline, linear below the table)."""
-    n = coeffs.shape[1]
+    """P_c and d P_c / dx at x = h/sigma.
+
+    ``coeffs[i]`` holds, for interval i, the cubic of P_c (0-3) then of log P_c (4-7;
+    used only below the table, where log P_c is extrapolated linearly). One row per
+    interval keeps an evaluation inside one cache line.
+    """
+    n = coeffs.shape[0]
     if x < x0:
-        return coeffs[3, 0] + coeffs[2, 0] * (x - x0), coeffs[2, 0]
+        p = math.exp(coeffs[0, 7] + coeffs[0, 6] * (x - x0))
+        return p, p * coeffs[0, 6]
     i = int((x - x0) / dx)
     if i > n - 1:
         i = n - 1
     t = x - (x0 + i * dx)
-    c0 = coeffs[0, i]
-    c1 = coeffs[1, i]
-    c2 = coeffs[2, i]
-    c3 = coeffs[3, i]
+    c0 = coeffs[i, 0]
+    c1 = coeffs[i, 1]
+    c2 = coeffs[i, 2]
+    c3 = coeffs[i, 3]
     return ((c0 * t + c1) * t + c2) * t + c3, (3.0 * c0 * t + 2.0 * c1) * t + c2
 
 
@@ -113,6 +119,7 @@ def loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, out_total, out_contac
     mu = c[C_MU]
     gr = c[C_GR]
     sigma = c[C_SIGMA]
+    inv_sigma = 1.0 / sigma
     h_cut = c[C_HCUT]
     tx0 = c[C_TX0]
     tdx = c[C_TDX]
@@ -128,7 +135,11 @@ def loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, out_total, out_contac
     bd = y[4] - gr * n * cp
     uzd = y[5]
     theta0 = math.atan2(b, a) - 0.5 * math.pi
+    s0 = math.sin(theta0)
+    c0t = math.cos(theta0)
     w_theta = 2.0 * math.pi / n_theta
+    d_theta_c = math.cos(w_theta)
+    d_theta_s = math.sin(w_theta)
     nr = fx.shape[0]
     nc = cx.shape[0]
     for k in range(3):
@@ -138,10 +149,15 @@ def loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, out_total, out_contac
             for q in range(7):
                 dload[k, q] = 0.0
     base = c0 + uz
+    # sin/cos of theta_j = theta0 + j w_theta by exact angle addition from the last node
+    # (a rotation; drift after 1024 nodes is ~1e-13, far below the quadrature error)
+    st = s0
+    ct = c0t
     for j in range(n_theta):
-        th = theta0 + w_theta * j
-        st = math.sin(th)
-        ct = math.cos(th)
+        if j > 0:
+            st_new = st * d_theta_c + ct * d_theta_s
+            ct = ct * d_theta_c - st * d_theta_s
+            st = st_new
         g = a * st - b * ct
         g_th = a * ct + b * st
         g_t = ad * st - bd * ct
@@ -235,14 +251,13 @@ def loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, out_total, out_contac
                 wq = cw[q] * span * dr * w_theta
                 r = ri + dr * s
                 h = hi + dh * s
-                x = h / sigma
-                lp, dlp = _table_eval(coeffs, tx0, tdx, x)
-                pc = math.exp(lp)
+                x = h * inv_sigma
+                pc, dpc = _table_eval(coeffs, tx0, tdx, x)
                 r2 = r * r
                 c2_p += wq * pc * r2
                 c1_p += wq * pc * r
                 if want_jac:
-                    d_h = pc * dlp / sigma
+                    d_h = dpc / sigma
                     s2_h += wq * r2 * d_h
                     s1_h += wq * r * d_h
                     s2_hr += wq * r2 * d_h * r
@@ -419,12 +434,14 @@ def _error_norm(err, y0, y1, scale, rtol, atol):
 @njit(cache=True)
 def advance(
     c, coeffs, fx, fw, cx, cw, n_theta, rtol, atol, scale,
-    ws, y0, f0, y1, f1, jac1, sample_times, t_stop, out,
+    ws, y0, f0, y1, f1, fn, jac1, sample_times, t_stop, out,
 ):
     """Integrate until every sample time <= t_stop is written and t1 >= t_stop.
 
     Persistent state between calls: ``ws`` (t0, t1, step, counters, status,
-    h_max), the last accepted step (y0, f0) -> (y1, f1) and the Jacobian at y1.
+    h_max), the last accepted step (y0, f0) -> (y1, f1), and ``fn``, ``jac1``: f and
+    J at y1 under the *current* controls (equal to f1 unless a control changed at t1;
+    the pending step keeps interpolating with the f1 it was integrated with).
     Samples at ``sample_times`` (ascending, all > ws[W_T0]) are interpolated on the
     accepted step that contains them. Steps are never shortened to hit t_stop or a
     sample; only a t_stop with ``ws[W_HMAX] < 0`` (a hard stop: control change or
@@ -502,7 +519,7 @@ def advance(
                 continue
             # stage 1
             for i in range(n):
-                k1[i] = h * f1[i]
+                k1[i] = h * fn[i]
             _lu_solve(wmat, piv, k1)
             # stage 2
             for i in range(n):
@@ -567,14 +584,16 @@ def advance(
         # accept: shift (y1, f1) -> (y0, f0), new point -> (y1, f1, jac1)
         for i in range(n):
             y0[i] = y1[i]
-            f0[i] = f1[i]
+            f0[i] = fn[i]
             y1[i] = yt[i]
-        rhs_jac(c, coeffs, y1, fx, fw, cx, cw, n_theta, True, f1, jac1, tot, con, dload)
+        rhs_jac(c, coeffs, y1, fx, fw, cx, cw, n_theta, True, fn, jac1, tot, con, dload)
+        for i in range(n):
+            f1[i] = fn[i]
         ws[W_NFEV] += 1
         ws[W_NJEV] += 1
         finite = True
         for i in range(n):
-            if not math.isfinite(f1[i]):
+            if not math.isfinite(fn[i]):
                 finite = False
         ws[W_T0] = t_now
         ws[W_T1] = t_stop if landing else t_now + h

@@ -84,6 +84,7 @@ class ModelSetup:
     derived: Derived
     table: ContactTable
     const: np.ndarray  # float64[N_CONST]
+    table_coeffs: np.ndarray  # (n, 8): per interval, cubic of P_c then of log P_c (kernel layout)
     fluid_nodes: np.ndarray  # Gauss-Legendre abscissae on [0, 1]
     fluid_weights: np.ndarray
     contact_nodes: np.ndarray
@@ -114,7 +115,8 @@ def setup_model(p: SealParameters, derived: Derived | None = None) -> ModelSetup
     c[C_HFLOOR] = FLUID_GAP_FLOOR_FRACTION * p.clearance
     fx, fw = _gauss_01(num["n_radial"])
     cx, cw = _gauss_01(num["n_radial_contact"])
-    return ModelSetup(p, d, tab, c, fx, fw, cx, cw, int(num["n_theta"]), float(num["rtol"]), float(num["atol"]))
+    coeffs = np.ascontiguousarray(np.vstack([tab.p_coeffs, tab.coeffs]).T)
+    return ModelSetup(p, d, tab, c, coeffs, fx, fw, cx, cw, int(num["n_theta"]), float(num["rtol"]), float(num["atol"]))
 
 
 def initial_state(p: SealParameters) -> np.ndarray:

@@ -142,8 +142,8 @@ PARAMETER_SPECS: dict[str, ParamSpec] = {
 
 #: Grid and tolerances of the named fidelity levels (see docs/validation.md for how chosen).
 FIDELITY_SETTINGS: dict[str, dict[str, float]] = {
-    "live": {"n_theta": 32, "n_radial": 4, "n_radial_contact": 8, "rtol": 1.0e-4, "atol": 1.0e-4},
-    "reference": {"n_theta": 64, "n_radial": 6, "n_radial_contact": 12, "rtol": 1.0e-6, "atol": 1.0e-6},
+    "live": {"n_theta": 32, "n_radial": 5, "n_radial_contact": 6, "rtol": 1.0e-4, "atol": 1.0e-4},
+    "reference": {"n_theta": 32, "n_radial": 6, "n_radial_contact": 6, "rtol": 3.0e-5, "atol": 3.0e-5},
 }
 
 _CONTROL_FIELDS = ("shaft_speed", "rotor_runout", "static_misalignment", "inner_pressure", "outer_pressure", "coning")
@@ -182,8 +182,8 @@ class SealParameters:
     tau_end: float = 2000.0
     fidelity: str = "live"
     n_theta: int = 32
-    n_radial: int = 4
-    n_radial_contact: int = 8
+    n_radial: int = 5
+    n_radial_contact: int = 6
     rtol: float = 1.0e-4
     atol: float = 1.0e-4
 

@@ -121,12 +121,14 @@ class Simulation:
         self.y1 = self.y0.copy()
         self.f0 = np.zeros(8)
         self.f1 = np.zeros(8)
+        self.fn = np.zeros(8)
         self.jac1 = np.zeros((8, 8))
         self.ws = np.zeros(kernels.N_WS)
         rev = 2.0 * math.pi / self.params.shaft_speed
         self.ws[kernels.W_H] = 1.0e-3 * rev
         self._eval_at_y1()
-        self.f0[:] = self.f1
+        self.f1[:] = self.fn
+        self.f0[:] = self.fn
         self.next_sample = 0
         self.wall_time_s = 0.0
         self._target_speed = self.params.shaft_speed
@@ -135,9 +137,9 @@ class Simulation:
     def _eval_at_y1(self) -> None:
         s = self.setup
         f, j, _, _ = kernels.eval_rhs(
-            self.const, s.table.coeffs, self.y1, s.fluid_nodes, s.fluid_weights, s.contact_nodes, s.contact_weights, s.n_theta, True
+            self.const, s.table_coeffs, self.y1, s.fluid_nodes, s.fluid_weights, s.contact_nodes, s.contact_weights, s.n_theta, True
         )
-        self.f1[:] = f
+        self.fn[:] = f
         self.jac1[:] = j
 
     @property
@@ -245,9 +247,9 @@ class Simulation:
         self.ws[kernels.W_HMAX] = -h_max if hard else h_max
         s = self.setup
         written = kernels.advance(
-            self.const, s.table.coeffs, s.fluid_nodes, s.fluid_weights, s.contact_nodes, s.contact_weights,
+            self.const, s.table_coeffs, s.fluid_nodes, s.fluid_weights, s.contact_nodes, s.contact_weights,
             s.n_theta, self.rtol, self.atol, self.scale,
-            self.ws, self.y0, self.f0, self.y1, self.f1, self.jac1, times, float(t_stop), out,
+            self.ws, self.y0, self.f0, self.y1, self.f1, self.fn, self.jac1, times, float(t_stop), out,
         )
         self.next_sample += written
         data = out[:written]

@@ -1,0 +1,85 @@
+"""Benchmark of the seal dynamics core: real-time factor at both fidelity levels.
+
+    .venv/bin/python bench/bench_core.py [--revs 1000] [--baseline-revs 2]
+
+For set 1 and set 2, runs the compiled core (ROS34PW2 + numba right-hand side)
+for ``--revs`` revolutions at `live` and `reference` fidelity, and, in the same
+process, the baseline: the same model (seal_sim_pkg.model, plain vectorised
+numpy right-hand side) integrated with scipy.integrate.solve_ivp (LSODA, rtol
+1e-6, atol 1e-10) for ``--baseline-revs`` revolutions. Prints simulated seconds
+per wall second (real-time factor) and the ratio to the baseline. Numba
+compilation is excluded (a warm-up run first).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import sys
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+import numpy as np  # noqa: E402
+from scipy.integrate import solve_ivp  # noqa: E402
+
+from seal_sim_pkg import model  # noqa: E402
+from seal_sim_pkg.params import SealParameters, preset_path  # noqa: E402
+from seal_sim_pkg.simulation import Simulation  # noqa: E402
+
+CASES = {"set1": "set1_light_contact", "set2": "set2_heavy_contact"}
+TARGETS = {("set1", "live"): 10.0, ("set2", "live"): 1.5, ("set1", "reference"): 2.0, ("set2", "reference"): 0.5}
+
+
+def core_rtf(p: SealParameters, revs: float) -> tuple[float, dict]:
+    sim = Simulation(p)
+    sim.advance(1e-4)  # warm-up / compile
+    sim.reset()
+    t_end = revs * 2 * math.pi / p.shaft_speed
+    t0 = time.perf_counter()
+    sim.run(tau_end=t_end * p.shaft_speed, chunk_s=0.01)
+    wall = time.perf_counter() - t0
+    info = dict(sim.counters, status=sim.status, steps_per_rev=sim.counters["steps"] / revs)
+    return t_end / wall, info
+
+
+def baseline_rtf(p: SealParameters, revs: float) -> float:
+    setup = model.setup_model(p)
+    t_end = revs * 2 * math.pi / p.shaft_speed
+    y0 = model.initial_state(p)
+    t0 = time.perf_counter()
+    res = solve_ivp(lambda t, y: model.rhs(setup, y), (0.0, t_end), y0, method="LSODA", rtol=1e-6, atol=1e-10)
+    wall = time.perf_counter() - t0
+    if not res.success:
+        raise RuntimeError(res.message)
+    return t_end / wall
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--revs", type=float, default=1000.0)
+    ap.add_argument("--baseline-revs", type=float, default=2.0)
+    args = ap.parse_args()
+    print(f"# {platform.processor() or platform.machine()}, python {platform.python_version()}, "
+          f"numpy {np.__version__}; one core (numba single-threaded)")
+    print(f"{'case':6s} {'fidelity':10s} {'revs':>6s} {'RTF':>8s} {'target':>7s} {'x baseline':>11s} {'steps/rev':>10s}  status")
+    for key, name in CASES.items():
+        p_live = SealParameters.from_file(preset_path(name), {"fidelity": "live"})
+        base = baseline_rtf(p_live.replace(fidelity="live"), args.baseline_revs)
+        print(f"{key:6s} {'baseline':10s} {args.baseline_revs:6.0f} {base:8.3f} {'':>7s} {1.0:11.1f} {'':>10s}  "
+              "solve_ivp LSODA rtol 1e-6 atol 1e-10, numpy rhs (live grid)")
+        for fid in ("live", "reference"):
+            p = p_live.replace(fidelity=fid)
+            rtf, info = core_rtf(p, args.revs)
+            tgt = TARGETS[(key, fid)]
+            flag = "ok" if rtf >= tgt else "BELOW TARGET"
+            print(f"{key:6s} {fid:10s} {args.revs:6.0f} {rtf:8.2f} {tgt:7.1f} {rtf / base:11.1f} "
+                  f"{info['steps_per_rev']:10.1f}  {info['status']}, {flag}")
+        sys.stdout.flush()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,73 @@
+"""The paper's regimes at reference fidelity, each on the summary of a settled run (Figs. 5-8)."""
+
+import pytest
+
+from seal_sim_pkg.analysis import summarize
+from seal_sim_pkg.simulation import Simulation
+from conftest import preset
+
+
+def _summary(name, tau_end, **over):
+    p = preset(name, fidelity="reference", tau_end=tau_end, **over)
+    sim = Simulation(p)
+    s = sim.run()
+    return summarize(s, p, sim.derived, sim.status, sim.wall_time_s)
+
+
+@pytest.fixture(scope="module")
+def light():
+    return _summary("set1_light_contact", 1500.0)
+
+
+@pytest.fixture(scope="module")
+def no_contact():
+    return _summary("set1_no_contact", 1500.0)
+
+
+def test_set1_reaches_light_contact(light):
+    assert light["status"] == "ok"
+    assert light["contact_force_max_N"] > 1.0
+    assert light["h_min_over_sigma_min"] < 4.0
+    # light: the film carries the seal; contact is a small part of the ~700 N closing force
+    assert light["contact_force_max_N"] < 0.1 * 720.0
+    # period-2 motion (half-frequency whirl): the Poincare points return every 2 revolutions
+    assert light["poincare"]["best_period_revs"] == 2
+    assert light["poincare"]["return_error_rel"] < 0.02
+
+
+def test_set1_with_smooth_surface_has_no_contact(no_contact):
+    assert no_contact["status"] == "ok"
+    assert no_contact["contact_force_max_N"] < 1e-3
+    assert no_contact["contact_time_fraction"] == 0.0
+    assert no_contact["h_min_over_sigma_min"] > 10.0
+
+
+def test_light_and_no_contact_spectra_are_alike(light, no_contact):
+    """Fig. 5(b): practically indistinguishable spectra, synchronous line and half-frequency whirl."""
+    for s in (light, no_contact):
+        orders = [round(pk["order"], 1) for pk in s["spectrum_peaks"][:3]]
+        assert 1.0 in orders and 0.5 in orders
+    a = light["spectrum_peaks"][0]
+    b = no_contact["spectrum_peaks"][0]
+    assert a["order"] == pytest.approx(b["order"], abs=0.02)
+    assert a["amplitude_rad"] == pytest.approx(b["amplitude_rad"], rel=0.2)
+
+
+def test_set2_gives_heavy_aperiodic_contact():
+    s = _summary("set2_heavy_contact", 3000.0)
+    assert s["status"] == "ok"
+    assert s["contact_time_fraction"] > 0.2
+    assert s["contact_force_max_N"] > 50.0
+    big = [pk for pk in s["spectrum_peaks"] if pk["amplitude_rad"] > 0.01 * s["spectrum_peaks"][0]["amplitude_rad"]]
+    assert len(big) >= 6  # many harmonics
+    # scattered Poincare points: no period up to 8 revolutions returns within 5 % of the orbit
+    assert s["poincare"]["return_error_rel"] > 0.05
+    assert s["poincare"]["distinct_fraction"] > 0.2
+
+
+def test_flat_face_loses_stability_into_violent_contact():
+    s = _summary("set1_flat_face", 1500.0)
+    assert s["status"] == "ok"
+    assert s["h_min_over_sigma_min"] < 1.5
+    assert s["contact_force_max_N"] > 50.0
+    assert s["contact_time_fraction"] > 0.9

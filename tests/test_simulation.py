@@ -1,0 +1,117 @@
+"""The integrator and the chunked simulation: correctness, chunk independence, failures."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from seal_sim_pkg import kernels, model
+from seal_sim_pkg.model import C_MU
+from seal_sim_pkg.simulation import Simulation
+from conftest import preset
+
+
+def _custom(name, rtol, **over):
+    return preset(name, fidelity="custom", n_theta=32, n_radial=5, n_radial_contact=6, rtol=rtol, atol=rtol, **over)
+
+
+def test_chunked_advance_gives_exactly_the_samples_of_one_run():
+    p = preset("set2_heavy_contact", tau_end=400.0)
+    whole = Simulation(p).run(chunk_s=1.0)
+    sim = Simulation(p)
+    rng = np.random.default_rng(5)
+    parts, t = [], 0.0
+    t_end = p.tau_end / p.shaft_speed
+    while t < t_end:
+        t = min(t_end, t + rng.uniform(1e-5, 0.02))
+        parts.append(sim.advance(t).data)
+    chunked = np.concatenate(parts)
+    assert chunked.shape == whole.data.shape
+    np.testing.assert_array_equal(chunked, whole.data)
+    # uniform sample clock, no gap
+    np.testing.assert_allclose(np.diff(chunked[:, 0]), 1.0 / p.sample_rate, rtol=1e-9)
+
+
+def test_integrator_agrees_with_scipy_lsoda_on_the_same_model():
+    """Independent check of ROS34PW2: LSODA (tight) over the numpy model for 3 revolutions."""
+    p = _custom("set1_light_contact", 1e-8)
+    t_end = 3 * 2 * math.pi / p.shaft_speed
+    sim = Simulation(p)
+    ours = sim.advance(t_end)
+    setup = model.setup_model(p)
+    ref = solve_ivp(lambda t, y: model.rhs(setup, y), (0.0, t_end), model.initial_state(p),
+                    method="LSODA", rtol=1e-10, atol=1e-14, t_eval=ours.t[::64], dense_output=False)
+    assert ref.success
+    c0, tilt = p.clearance, p.clearance / p.outer_radius
+    got = ours.data[::64, 1:4]
+    np.testing.assert_allclose(got[:, :2], ref.y[:2].T, atol=1e-4 * tilt)
+    np.testing.assert_allclose(got[:, 2], ref.y[2], atol=1e-4 * c0)
+
+
+def test_error_falls_with_tolerance():
+    """Tolerance convergence: h_min error against a tight run shrinks as rtol is tightened."""
+    tau = 60.0
+    tight = Simulation(_custom("set1_light_contact", 1e-9, tau_end=tau)).run()
+    errs = []
+    for rtol in (1e-3, 1e-4, 1e-5):
+        s = Simulation(_custom("set1_light_contact", rtol, tau_end=tau)).run()
+        errs.append(np.max(np.abs(s.h_min - tight.h_min)))
+    assert errs[0] > errs[1] > errs[2]
+    assert errs[2] < 1e-3 * 5e-6
+
+
+def test_solver_failure_ends_the_run_with_a_status_and_no_nan_samples():
+    p = preset("set1_light_contact", tau_end=300.0)
+    sim = Simulation(p)
+    first = sim.advance(0.05)
+    sim.const[C_MU] = float("nan")  # a broken model input discovered mid-run
+    rest = sim.run()
+    assert sim.failed and sim.status.startswith("failed: ")
+    assert "t = " in sim.status
+    data = np.concatenate([first.data, rest.data])
+    assert np.all(np.isfinite(data))
+    assert data[-1, 0] <= 0.05 + 1e-3
+    # a failed simulation stays failed and emits nothing more
+    assert len(sim.advance(0.2)) == 0
+
+
+def test_reset_restores_the_initial_state_and_reproduces_the_run():
+    p = preset("set1_light_contact", tau_end=100.0)
+    sim = Simulation(p)
+    a = sim.run().data
+    sim.reset()
+    b = sim.run().data
+    np.testing.assert_array_equal(a, b)
+
+
+def test_probes_see_the_gap_of_eq_12():
+    p = preset("set1_light_contact", tau_end=50.0)
+    sim = Simulation(p, probe_angles_deg=(0.0, 90.0), probe_radius_m=0.035)
+    s = sim.run()
+    a = s.gamma_xi - p.rotor_runout * np.cos(s.shaft_angle)
+    b = s.gamma_eta - p.rotor_runout * np.sin(s.shaft_angle)
+    base = p.clearance + s.u_z + p.coning * (0.035 - p.inner_radius)
+    np.testing.assert_allclose(s.probes[:, 0], base - 0.035 * b, rtol=1e-12)
+    np.testing.assert_allclose(s.probes[:, 1], base + 0.035 * a, rtol=1e-12)
+    assert np.all(s.probes.min(axis=1) >= s.h_min - 1e-15)
+
+
+def test_probe_radius_outside_the_dam_is_refused(set1):
+    with pytest.raises(ValueError, match="probe_radius"):
+        Simulation(set1, probe_radius_m=0.05)
+
+
+def test_speed_ramp_reaches_the_target_exactly():
+    p = preset("set1_light_contact", tau_end=10.0)
+    sim = Simulation(p)
+    sim.advance(0.01)
+    t_start = sim.ws[kernels.W_T1]  # a change applies from the end of the current step
+    sim.set_controls(shaft_speed=1200.0, speed_ramp_rate=20000.0)  # 10 ms ramp
+    s = sim.advance(0.05)
+    assert not sim.failed
+    n = s.shaft_speed
+    assert n[0] == 1000.0 and n[-1] == 1200.0
+    k = np.searchsorted(s.t, t_start + 0.005)
+    assert n[k] == pytest.approx(1000.0 + 20000.0 * (s.t[k] - t_start), rel=1e-9)
+    np.testing.assert_allclose(n[s.t >= t_start + 0.01 + 1e-9], 1200.0, rtol=1e-12)
