@@ -431,6 +431,19 @@ def _error_norm(err, y0, y1, scale, rtol, atol):
     return math.sqrt(acc / 6.0)
 
 
+@njit(cache=True, inline="always")
+def _stage(c, coeffs, fx, fw, cx, cw, n_theta, yt, tmp, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload, k_out):
+    """One Rosenbrock-W stage: (I - h gamma J) k = h (f(yt) + J tmp)."""
+    n = yt.shape[0]
+    rhs_jac(c, coeffs, yt, fx, fw, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
+    for i in range(n):
+        s = 0.0
+        for k in range(n):
+            s += jac1[i, k] * tmp[k]
+        k_out[i] = h * (ft[i] + s)
+    _lu_solve(wmat, piv, k_out)
+
+
 @njit(cache=True)
 def advance(
     c, coeffs, fx, fw, cx, cw, n_theta, rtol, atol, scale,
@@ -521,42 +534,19 @@ def advance(
             for i in range(n):
                 k1[i] = h * fn[i]
             _lu_solve(wmat, piv, k1)
-            # stage 2
+            # stages 2-4
             for i in range(n):
                 yt[i] = y1[i] + A21 * k1[i]
-            rhs_jac(c, coeffs, yt, fx, fw, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
-            for i in range(n):
                 tmp[i] = G21 * k1[i]
-            for i in range(n):
-                s = 0.0
-                for k in range(n):
-                    s += jac1[i, k] * tmp[k]
-                k2[i] = h * (ft[i] + s)
-            _lu_solve(wmat, piv, k2)
-            # stage 3
+            _stage(c, coeffs, fx, fw, cx, cw, n_theta, yt, tmp, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload, k2)
             for i in range(n):
                 yt[i] = y1[i] + A31 * k1[i] + A32 * k2[i]
-            rhs_jac(c, coeffs, yt, fx, fw, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
-            for i in range(n):
                 tmp[i] = G31 * k1[i] + G32 * k2[i]
-            for i in range(n):
-                s = 0.0
-                for k in range(n):
-                    s += jac1[i, k] * tmp[k]
-                k3[i] = h * (ft[i] + s)
-            _lu_solve(wmat, piv, k3)
-            # stage 4
+            _stage(c, coeffs, fx, fw, cx, cw, n_theta, yt, tmp, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload, k3)
             for i in range(n):
                 yt[i] = y1[i] + A41 * k1[i] + A42 * k2[i] + A43 * k3[i]
-            rhs_jac(c, coeffs, yt, fx, fw, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
-            for i in range(n):
                 tmp[i] = G41 * k1[i] + G42 * k2[i] + G43 * k3[i]
-            for i in range(n):
-                s = 0.0
-                for k in range(n):
-                    s += jac1[i, k] * tmp[k]
-                k4[i] = h * (ft[i] + s)
-            _lu_solve(wmat, piv, k4)
+            _stage(c, coeffs, fx, fw, cx, cw, n_theta, yt, tmp, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload, k4)
             ws[W_NFEV] += 3
             finite = True
             for i in range(n):
