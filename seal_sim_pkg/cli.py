@@ -27,8 +27,7 @@ def _parse_set(items: list[str]) -> dict[str, object]:
         name = name.strip()
         if name not in PARAMETER_SPECS:
             raise ParameterError(f"unknown parameter '{name}' in --set; see docs/parameters.md")
-        spec = PARAMETER_SPECS[name]
-        out[name] = value.strip() if spec.choices is not None else value.strip()
+        out[name] = value.strip()  # SealParameters coerces and validates
     return out
 
 

@@ -24,7 +24,9 @@ import numpy as np
 
 from . import kernels
 from .kernels import SAMPLE_COLUMNS
-from .model import C_ACCEL, C_BETA, C_GR, C_GST, C_PI, C_PO, ModelSetup, initial_state, setup_model
+from .model import (
+    C_ACCEL, C_BETA, C_C0, C_FCLS, C_GR, C_GST, C_PI, C_PO, C_RI, ModelSetup, initial_state, setup_model,
+)
 from .params import ParameterError, SealParameters
 
 __all__ = ["Simulation", "Series", "SolverFailure", "DEFAULT_PROBE_ANGLES_DEG"]
@@ -193,8 +195,6 @@ class Simulation:
         if "coning" in changes:
             c[C_BETA] = candidate.coning
         if "inner_pressure" in changes or "outer_pressure" in changes:
-            from .model import C_FCLS
-
             rb2 = self.derived.balance_radius ** 2
             c[C_PI], c[C_PO] = candidate.inner_pressure, candidate.outer_pressure
             c[C_FCLS] = candidate.spring_force + math.pi * (
@@ -264,8 +264,6 @@ class Simulation:
         b = data[:, i("gamma_eta")] - gr * np.sin(data[:, i("shaft_angle")])
         r = self.probe_radius_m
         th = self.probe_angles_rad[None, :]
-        from .model import C_C0, C_RI
-
         return (
             c[C_C0] + data[:, i("u_z")][:, None] + r * (a[:, None] * np.sin(th) - b[:, None] * np.cos(th))
             + c[C_BETA] * (r - c[C_RI])
