@@ -28,6 +28,7 @@ setup(
     entry_points={
         "console_scripts": [
             "seal-rig = seal_sim_pkg.cli:main",
+            "simulator = seal_sim_pkg.simulator_node:main",
         ],
     },
 )

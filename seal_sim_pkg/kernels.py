@@ -61,7 +61,7 @@ ST_NONFINITE = 2
 ST_TOO_MANY_REJECTS = 3
 STATUS_TEXT = {
     ST_RUNNING: "ok",
-    ST_STEP_COLLAPSE: "step size collapsed below 1e-12 of a revolution",
+    ST_STEP_COLLAPSE: "step size collapsed below 1e-12 of a revolution (or of 32 ms at standstill)",
     ST_NONFINITE: "non-finite state or load",
     ST_TOO_MANY_REJECTS: "more than 60 consecutive rejected steps",
 }
@@ -516,9 +516,11 @@ def advance(
             h = t_stop - t1
             landing = True
         t_now = t1
-        rev = 2.0 * math.pi / max(abs(y1[7]), 1e-9)
+        # Collapse threshold: 1e-12 of a revolution; at (near) standstill, of the 32 h_max
+        # time scale instead (h_max = min(rev / 32, 1 ms)). A short landing on a hard stop is fine.
+        rev = min(2.0 * math.pi / max(abs(y1[7]), 1e-9), 32.0 * h_max)
         while True:
-            if h < 1e-12 * rev:
+            if h < 1e-12 * rev and not landing:
                 ws[W_STATUS] = ST_STEP_COLLAPSE
                 return isample
             # W = I - h gamma J

@@ -35,6 +35,8 @@ __all__ = [
     "load_parameter_file",
     "config_dir",
     "preset_path",
+    "CONTROL_PARAMETERS",
+    "SIMULATOR_NODE_SPECS",
 ]
 
 
@@ -275,6 +277,35 @@ class SealParameters:
 
 
 CONTROL_PARAMETERS = _CONTROL_FIELDS
+
+#: Parameters of the simulator node beyond the model's (docs/parameters.md, "Simulator node").
+#: ``runtime`` marks the ones that may change while the node runs.
+SIMULATOR_NODE_SPECS: dict[str, tuple[ParamSpec, Any, bool]] = {
+    "block_duration": (ParamSpec("s", "simulated time covered by one published block", 1.0e-3, 1.0), 0.01, False),
+    "real_time_factor": (
+        ParamSpec("-", "pace: simulated s per wall s; 1 = wall time, 0 = as fast as possible (then /clock)", 0.0, 1.0e3),
+        1.0, True,
+    ),
+    "speed_ramp_rate": (
+        ParamSpec("rad/s^2", "shaft acceleration used for run-time shaft_speed changes", 0.0, 1.0e6, low_inclusive=False),
+        500.0, True,
+    ),
+    "probe_angles_deg": (
+        ParamSpec("deg", "stator-fixed angles of the proximity probes from the xi axis (list, 1-8 probes)", -360.0, 360.0),
+        [0.0, 120.0, 240.0], False,
+    ),
+    "probe_radius": (
+        ParamSpec("m", "radius of the proximity probes; 0 = the outer radius", 0.0, 2.0), 0.0, False,
+    ),
+    "probe_noise_std": (
+        ParamSpec("m", "Gaussian noise (standard deviation) added to h_min, the probe gaps and u_z", 0.0, 1.0e-5), 0.0, True,
+    ),
+    "tilt_noise_std": (ParamSpec("rad", "Gaussian noise added to gamma_xi and gamma_eta", 0.0, 1.0e-3), 0.0, True),
+    "probe_resolution": (
+        ParamSpec("m", "quantisation step of h_min, the probe gaps and u_z; 0 = none", 0.0, 1.0e-5), 0.0, True,
+    ),
+    "noise_seed": (ParamSpec("-", "seed of the instrument noise generator", 0, 2 ** 31 - 1, integer=True), 0, False),
+}
 
 
 def _coerce(values: dict[str, Any]) -> dict[str, Any]:

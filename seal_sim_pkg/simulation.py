@@ -27,7 +27,7 @@ from .kernels import SAMPLE_COLUMNS
 from .model import (
     C_ACCEL, C_BETA, C_C0, C_FCLS, C_GR, C_GST, C_PI, C_PO, C_RI, ModelSetup, initial_state, setup_model,
 )
-from .params import ParameterError, SealParameters
+from .params import CONTROL_PARAMETERS, PARAMETER_SPECS, ParameterError, ParamSpec, SealParameters
 
 __all__ = ["Simulation", "Series", "SolverFailure", "DEFAULT_PROBE_ANGLES_DEG"]
 
@@ -35,6 +35,12 @@ DEFAULT_PROBE_ANGLES_DEG = (0.0, 120.0, 240.0)
 #: Largest step as a fraction of a revolution: no contact event can hide inside one step.
 MAX_STEP_FRACTION_OF_REV = 1.0 / 32.0
 MAX_STEP_S = 1.0e-3
+
+
+#: Run-time range of the shaft speed: 0 (stopped) is allowed while running.
+RUNTIME_SHAFT_SPEED_SPEC = ParamSpec("rad/s", "target shaft speed at run time", 0.0, PARAMETER_SPECS["shaft_speed"].high)
+#: Acceleration of speed changes (rad/s^2).
+SPEED_RAMP_RATE_SPEC = ParamSpec("rad/s^2", "shaft acceleration of speed changes", 0.0, 1.0e6, low_inclusive=False)
 
 
 class SolverFailure(RuntimeError):
@@ -113,13 +119,16 @@ class Simulation:
         tilt = params.clearance / params.outer_radius
         self.scale = np.array([tilt, tilt, params.clearance, tilt * n_ref, tilt * n_ref, params.clearance * n_ref, 1.0, n_ref])
         self.sample_rate = float(params.sample_rate)
+        self._target_speed = float(params.shaft_speed)
         self.reset()
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
-        """Back to the initial state of the paper (t = 0)."""
+        """Back to the initial state of the paper (t = 0), keeping the current operating conditions."""
         self.const[:] = self.setup.const
+        self._apply_operating_point(self.params)
         self.y0 = initial_state(self.params)
+        self.y0[7] = self._target_speed
         self.y1 = self.y0.copy()
         self.f0 = np.zeros(8)
         self.f1 = np.zeros(8)
@@ -133,7 +142,7 @@ class Simulation:
         self.f0[:] = self.fn
         self.next_sample = 0
         self.wall_time_s = 0.0
-        self._target_speed = self.params.shaft_speed
+        self._target_speed = float(self.y0[7])
         self._ramp_end_t: float | None = None
 
     def _eval_at_y1(self) -> None:
@@ -186,23 +195,27 @@ class Simulation:
         The closing force follows Eq. 17 at the design balance radius.
         """
         ramp = changes.pop("speed_ramp_rate", None)
-        candidate = self.params.replace(**changes)  # validates
-        c = self.const
-        if "rotor_runout" in changes:
-            c[C_GR] = candidate.rotor_runout
-        if "static_misalignment" in changes:
-            c[C_GST] = candidate.static_misalignment
-        if "coning" in changes:
-            c[C_BETA] = candidate.coning
-        if "inner_pressure" in changes or "outer_pressure" in changes:
-            rb2 = self.derived.balance_radius ** 2
-            c[C_PI], c[C_PO] = candidate.inner_pressure, candidate.outer_pressure
-            c[C_FCLS] = candidate.spring_force + math.pi * (
-                candidate.outer_pressure * (candidate.outer_radius ** 2 - rb2)
-                + candidate.inner_pressure * (rb2 - candidate.inner_radius ** 2)
+        if ramp is not None:
+            SPEED_RAMP_RATE_SPEC.check("speed_ramp_rate", ramp)
+        unknown = set(changes) - set(CONTROL_PARAMETERS)
+        if unknown:
+            raise ParameterError(
+                f"parameter(s) {', '.join(sorted(unknown))} cannot change while running; "
+                f"runtime controls are: {', '.join(CONTROL_PARAMETERS)}"
             )
-        if "shaft_speed" in changes:
-            target = candidate.shaft_speed
+        speed = changes.pop("shaft_speed", None)
+        if speed is not None:
+            # A stopped shaft is a valid operating state at run time (start-up / shut-down);
+            # the parameter set itself needs n > 0 (tau = n t), so 0 is kept out of it.
+            RUNTIME_SHAFT_SPEED_SPEC.check("shaft_speed", speed)
+            speed = float(speed)
+            if speed > 0.0:
+                changes["shaft_speed"] = speed
+        candidate = self.params.replace(**changes)  # validates (combined checks included)
+        self._apply_operating_point(candidate)
+        c = self.const
+        if speed is not None:
+            target = speed
             if ramp is None or ramp <= 0:
                 self.y1[7] = target
                 c[C_ACCEL] = 0.0
@@ -214,6 +227,23 @@ class Simulation:
             self._target_speed = target
         self.params = candidate
         self._eval_at_y1()
+
+    @property
+    def target_shaft_speed(self) -> float:
+        """Shaft speed (rad/s) the current ramp ends at (or the steady speed)."""
+        return self._target_speed
+
+    def _apply_operating_point(self, p: SealParameters) -> None:
+        """Write run-out, misalignment, coning, pressures and F_cls (Eq. 17 at the design r_b) into the constants."""
+        c = self.const
+        c[C_GR] = p.rotor_runout
+        c[C_GST] = p.static_misalignment
+        c[C_BETA] = p.coning
+        rb2 = self.derived.balance_radius ** 2
+        c[C_PI], c[C_PO] = p.inner_pressure, p.outer_pressure
+        c[C_FCLS] = p.spring_force + math.pi * (
+            p.outer_pressure * (p.outer_radius ** 2 - rb2) + p.inner_pressure * (rb2 - p.inner_radius ** 2)
+        )
 
     # ------------------------------------------------------------------ stepping
     def advance(self, t_stop: float) -> Series:
