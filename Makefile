@@ -4,9 +4,9 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.seal_rig-installed
 RUN_DIR ?= runs/set2_heavy_contact
-RUN_TAU ?= 3000
+RUN_SECONDS ?= 20
 
-.PHONY: setup run test bench validate clean
+.PHONY: setup run simulate test bench clean
 
 setup: $(STAMP)
 
@@ -21,17 +21,19 @@ $(STAMP): setup.py setup.cfg package.xml requirements-ros.txt requirements-dev.t
 	touch $(STAMP)
 
 run: setup
-	$(VENV)/bin/seal-rig simulate config/set2_heavy_contact.yaml --tau-end $(RUN_TAU) --out $(RUN_DIR)
-	@echo "plots are in $(RUN_DIR)/ (h_min.png spectrum.png orbit.png contact_force.png), summary in $(RUN_DIR)/summary.json"
+	$(VENV)/bin/seal-rig run config/set2_heavy_contact.yaml --duration $(RUN_SECONDS) --out $(RUN_DIR)
+	@echo "run summary in $(RUN_DIR)/summary.json, node logs in $(RUN_DIR)/logs/"
+
+simulate: setup
+	$(VENV)/bin/seal-rig simulate config/set2_heavy_contact.yaml --tau-end 3000 --out runs/offline_set2_heavy_contact
+	@echo "plots are in runs/offline_set2_heavy_contact/ (h_min.png spectrum.png orbit.png contact_force.png)"
 
 test: setup
 	$(PY) -m pytest -ra tests
 
 bench: setup
 	$(PY) bench/bench_core.py
-
-validate: setup
-	$(PY) bench/validate.py
+	$(PY) bench/bench_simulator_node.py
 
 clean:
 	rm -rf $(VENV) runs build install log *.egg-info

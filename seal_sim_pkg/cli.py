@@ -1,6 +1,7 @@
 """``seal-rig`` command line: offline simulation without ROS.
 
     seal-rig simulate CONFIG [--set NAME=VALUE]... [--tau-end TAU] --out DIR
+    seal-rig run CONFIG [--duration SECONDS] [--out DIR] [--set NAME=VALUE]...
 """
 
 from __future__ import annotations
@@ -113,8 +114,28 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0 if summary["status"] == "ok" else 3
 
 
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .rig import run_rig
+
+    overrides = {}
+    for item in args.set or []:
+        if "=" not in item:
+            raise ParameterError(f"--set expects NAME=VALUE, got {item!r}")
+        name, value = item.split("=", 1)
+        overrides[name.strip()] = value.strip()
+    stem = preset_path(args.config).stem
+    out = Path(args.out) if args.out else Path("runs") / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}"
+    summary = run_rig(args.config, args.duration, out, overrides)
+    print(f"run: {summary['stop_reason']} at rig time {summary['rig_time_s']:.3f} s")
+    if summary["h_min_over_C0_min"] is not None:
+        print(f"h_min >= {summary['h_min_over_C0_min']:.3f} C0 ({summary['h_min_over_sigma_min']:.2f} sigma), "
+              f"contact force max {summary['contact_force_max_N']:.3g} N")
+    print(f"summary: {out / 'summary.json'}; node logs: {out / 'logs'}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="seal-rig", description="seal_rig offline tools (no ROS needed)")
+    parser = argparse.ArgumentParser(prog="seal-rig", description="seal_rig: offline simulation (no ROS needed) and the rig on ROS 2")
     sub = parser.add_subparsers(dest="command", required=True)
     sp = sub.add_parser("simulate", help="run one case offline and write summary, series and plots")
     sp.add_argument("config", help="parameter file (ROS 2 params YAML) or preset name, e.g. set2_heavy_contact")
@@ -123,6 +144,12 @@ def main(argv: list[str] | None = None) -> int:
     sp.add_argument("--out", required=True, help="output folder")
     sp.add_argument("--quiet", action="store_true", help="no progress display")
     sp.set_defaults(func=_cmd_simulate)
+    rp = sub.add_parser("run", help="run the rig (simulator node and its consumers as processes) on a private ROS domain")
+    rp.add_argument("config", help="parameter file (ROS 2 params YAML) or preset name")
+    rp.add_argument("--duration", type=float, default=20.0, help="rig time to run (s, default 20)")
+    rp.add_argument("--out", default=None, help="output folder (default runs/<config>-<timestamp>/)")
+    rp.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a node parameter (repeatable)")
+    rp.set_defaults(func=_cmd_run)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -1,11 +1,6 @@
 """Shared fixtures: preset parameter sets."""
 
-import sys
-from pathlib import Path
-
 import pytest
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from seal_sim_pkg.params import SealParameters, preset_path
 
@@ -27,7 +22,7 @@ def set2():
 @pytest.fixture
 def ros_env(tmp_path, monkeypatch):
     """ROS settings for one test (fresh domain, localhost, UDP, temp logs), also applied to this process."""
-    from rosharness import ros_env as make_env
+    from seal_sim_pkg.harness import ros_env as make_env
 
     env = make_env(tmp_path)
     for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTDDS_BUILTIN_TRANSPORTS", "ROS_LOG_DIR", "HOME"):

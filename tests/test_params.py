@@ -112,3 +112,7 @@ def test_every_parameter_is_documented():
     doc = (Path(__file__).resolve().parents[1] / "docs" / "parameters.md").read_text()
     for name, spec in PARAMETER_SPECS.items():
         assert f"`{name}`" in doc, name
+    from seal_sim_pkg.params import SIMULATOR_NODE_SPECS
+
+    for name, (spec, default, runtime) in SIMULATOR_NODE_SPECS.items():
+        assert f"| `{name}` | {spec.unit} |" in doc, name

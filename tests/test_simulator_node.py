@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import shutil
@@ -15,7 +16,9 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-from rosharness import BIN, CONFIG, REPO, Listener, NodeProcess, block_rows, stacked
+from seal_sim_pkg.harness import BIN, REPO, Listener, NodeProcess, block_rows, stacked
+
+CONFIG = REPO / "config"
 from seal_sim_pkg.blocks import block_qos
 
 SET1 = CONFIG / "set1_light_contact.yaml"
@@ -201,6 +204,27 @@ def test_pause_reset_and_solver_failure(ros_env, tmp_path):
     assert "failed" in error[1] and error[2]["solver_status"].startswith("failed: ") and " at t = " in error[1]
 
 
+def test_a_pace_the_core_cannot_keep_is_reported_and_no_sample_is_skipped(ros_env, tmp_path):
+    # set 2 at reference fidelity cannot run 50 x real time here: the node must say so
+    with Listener() as L:
+        boxes = _subscribe_streams(L)
+        diags = L.subscribe(DiagnosticArray, "/diagnostics", 50, _diag_values)
+        args = ["--params-file", str(CONFIG / "set2_heavy_contact.yaml"), "-p", "fidelity:=reference",
+                "-p", "real_time_factor:=50.0"]
+        with NodeProcess("simulator", args, ros_env, tmp_path / "sim.log") as sim:
+            L.wait_for(lambda: any(v[0] == 1 for _, v in diags), timeout=60, what="WARN diagnostics")
+            count = len(boxes["tilt"])
+            L.wait_for(lambda: len(boxes["tilt"]) > count + 50, timeout=30, what="more blocks")
+        with L.lock:
+            tilt = stacked(boxes["tilt"])
+            warn = [v for _, v in diags if v[0] == 1][-1]
+        assert "cannot keep up" in sim.log()
+    assert "cannot keep up" in warn[1]
+    achieved = float(warn[2]["achieved_real_time_factor"])
+    assert 0.2 < achieved < 50.0 and warn[2]["requested_real_time_factor"] == "50"
+    _assert_gapless(tilt[:, 0])
+
+
 @pytest.mark.parametrize(
     "override, words",
     [
@@ -260,3 +284,18 @@ def test_colcon_build_installs_a_runnable_simulator(ros_env, tmp_path):
                 proc.kill()
                 out, _ = proc.communicate()
     assert proc.returncode == 0, out.decode(errors="replace")
+
+
+def test_seal_rig_run_streams_for_the_requested_rig_time(tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.run([str(BIN / "seal-rig"), "run", "set1_light_contact", "--duration", "2", "--out", str(out)],
+                          capture_output=True, text=True, timeout=180)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["rig_time_s"] >= 2.0 and summary["exit_codes"] == {"simulator": 0}
+    assert 0.3 < summary["h_min_over_C0_min"] < 0.7 and summary["contact_force_max_N"] > 0.1
+    assert (out / "logs" / "simulator.log").is_file()
+    # bad input is refused before any process starts
+    bad = subprocess.run([str(BIN / "seal-rig"), "run", "set1_light_contact", "--set", "clearance=-1", "--out", str(tmp_path / "bad")],
+                         capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "clearance" in bad.stderr and not (tmp_path / "bad" / "logs").exists()

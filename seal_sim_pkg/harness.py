@@ -1,4 +1,12 @@
-"""Harness for tests that start real ROS 2 nodes in their own processes.
+"""Harness for integration tests (ours and users') that start real ROS 2 nodes as processes.
+
+Used by seal_rig's own tests, benchmarks and ``seal-rig run``; users testing their
+alarm consumers against the simulator can use it too::
+
+    from seal_sim_pkg.harness import Listener, NodeProcess, ros_env
+    env = ros_env(tmp_dir)                       # private domain, localhost only
+    with Listener() as L, NodeProcess("simulator", ["--params-file", cfg], env, tmp_dir / "sim.log"):
+        ...
 
 * every test gets its own ROS_DOMAIN_ID (no crosstalk with other tests or runs),
   localhost-only discovery, UDP transport (no shared-memory leftovers), logs in a
@@ -25,16 +33,15 @@ from typing import Callable
 import numpy as np
 
 BIN = Path(sys.executable).parent
-REPO = Path(__file__).resolve().parents[1]
-CONFIG = REPO / "config"
+REPO = Path(__file__).resolve().parents[1]  # the source tree (tests only)
 
 _domains = itertools.count(random.Random(os.getpid()).randrange(230))
 
 
-def ros_env(tmp_path: Path) -> dict[str, str]:
-    """Environment for one test: a fresh domain, localhost discovery, UDP, temp logs."""
+def ros_env(tmp_path: Path, domain_id: int | None = None) -> dict[str, str]:
+    """Environment for one test or run: a fresh domain, localhost discovery, UDP, temp logs."""
     env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(1 + next(_domains) % 230)
+    env["ROS_DOMAIN_ID"] = str(domain_id if domain_id is not None else 1 + next(_domains) % 230)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["FASTDDS_BUILTIN_TRANSPORTS"] = "UDPv4"
     env["ROS_LOG_DIR"] = str(tmp_path / "ros_log")
@@ -49,11 +56,36 @@ def apply_env(env: dict[str, str]) -> None:
         os.environ[k] = env[k]
 
 
+#: console script -> module, for installs where the scripts are not next to the interpreter
+NODE_MODULES = {
+    "simulator": "seal_sim_pkg.simulator_node",
+    "monitor": "seal_monitor_pkg.monitor_node",
+    "recorder": "seal_sim_pkg.recorder_node",
+}
+
+
+def node_command(exe: str) -> list[str]:
+    """How to start one of this package's executables, whatever the install mode.
+
+    The console script next to the interpreter (venv / pip), else under an
+    ``AMENT_PREFIX_PATH`` prefix's ``lib/seal_rig`` (colcon), else ``python -m`` its module.
+    """
+    candidates = [BIN / exe, Path(sys.argv[0]).resolve().parent / exe]
+    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        if prefix:
+            candidates.append(Path(prefix) / "lib" / "seal_rig" / exe)
+    for c in candidates:
+        if c.is_file() and os.access(c, os.X_OK):
+            return [str(c)]
+    return [sys.executable, "-m", NODE_MODULES[exe]]
+
+
 class NodeProcess:
-    """A node started as its own process (``exe`` in the venv's bin), stopped on exit."""
+    """A node of this package started as its own process, stopped (SIGINT, then SIGKILL) on exit."""
 
     def __init__(self, exe: str, ros_args: list[str], env: dict[str, str], log_path: Path, extra_args=()):
-        self.cmd = [str(BIN / exe), *extra_args, "--ros-args", *ros_args]
+        self.name = exe
+        self.cmd = [*node_command(exe), *extra_args, "--ros-args", *ros_args]
         self.env = env
         self.log_path = log_path
         self.proc: subprocess.Popen | None = None

@@ -1,0 +1,173 @@
+"""``seal-rig run``: the whole rig from one command (the job a launch file does).
+
+Starts the rig's nodes as separate processes on a private ROS domain (localhost-only
+discovery), shows a live status line (rig time, achieved real-time factor, h_min,
+contact force, alarm level when a monitor runs), and stops everything cleanly after
+the requested rig time or on Ctrl-C. Node logs go to ``DIR/logs/``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import random
+import signal
+import sys
+import time
+from pathlib import Path
+
+from .params import PARAMETER_SPECS, SIMULATOR_NODE_SPECS, ParameterError, SealParameters, load_parameter_file, preset_path
+
+__all__ = ["run_rig"]
+
+
+def _ros_overrides(overrides: dict[str, str]) -> list[str]:
+    out: list[str] = []
+    for name, value in overrides.items():
+        if name not in PARAMETER_SPECS and name not in SIMULATOR_NODE_SPECS:
+            raise ParameterError(f"unknown parameter '{name}' in --set; see docs/parameters.md")
+        out += ["-p", f"{name}:={value}"]
+    return out
+
+
+def _validate_before_start(cfg: Path, overrides: dict[str, str]) -> SealParameters:
+    """Refuse bad model parameters here, before any process starts."""
+    values = load_parameter_file(cfg)
+    values.update({k: v for k, v in overrides.items() if k in PARAMETER_SPECS})
+    return SealParameters.from_mapping(values)
+
+
+class _Status:
+    def __init__(self, stream=sys.stderr) -> None:
+        self.stream = stream
+        self.tty = stream.isatty()
+        self.last = 0.0
+
+    def show(self, line: str, force: bool = False) -> None:
+        now = time.monotonic()
+        if not force and now - self.last < (0.25 if self.tty else 5.0):
+            return
+        self.last = now
+        if self.tty:
+            self.stream.write("\r" + line[:150].ljust(150))
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+
+    def done(self) -> None:
+        if self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def run_rig(
+    config: str,
+    duration_s: float,
+    out_dir: Path,
+    overrides: dict[str, str] | None = None,
+    domain_id: int | None = None,
+) -> dict:
+    """Run the rig for ``duration_s`` seconds of rig time; returns the run's summary dict."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from std_msgs.msg import Float64MultiArray
+
+    from .blocks import block_qos
+    from .harness import Listener, NodeProcess, block_rows, ros_env
+
+    overrides = dict(overrides or {})
+    cfg = preset_path(config)
+    params = _validate_before_start(cfg, overrides)
+    if not (duration_s > 0 and math.isfinite(duration_s)):
+        raise ParameterError(f"--duration = {duration_s!r} is out of range: must be > 0 s (rig time)")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "logs").mkdir(exist_ok=True)
+    env = ros_env(out_dir, domain_id if domain_id is not None else random.randrange(1, 231))
+    for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTDDS_BUILTIN_TRANSPORTS", "ROS_LOG_DIR"):
+        os.environ[k] = env[k]
+
+    sim_args = ["--params-file", str(cfg), *_ros_overrides(overrides)]
+    status = _Status()
+    interrupted = False
+    stop_reason = "duration reached"
+    print(f"seal-rig run: {cfg.stem} for {duration_s:g} s of rig time on ROS domain {env['ROS_DOMAIN_ID']}; "
+          f"logs in {out_dir / 'logs'}", file=sys.stderr)
+
+    def _sigint(signum, frame):  # Ctrl-C: stop cleanly, keep what was recorded
+        nonlocal interrupted
+        interrupted = True
+
+    old = signal.signal(signal.SIGINT, _sigint)
+    procs: list[NodeProcess] = []
+    latest: dict[str, object] = {"h_min": math.nan, "f_z": math.nan}
+    try:
+        with Listener("seal_rig_run") as L:
+            film = L.subscribe(Float64MultiArray, "seal/film_thickness", block_qos(), block_rows)
+            contact = L.subscribe(Float64MultiArray, "seal/contact_force", block_qos(), block_rows)
+            diags = L.subscribe(DiagnosticArray, "/diagnostics", 100)
+            procs.append(NodeProcess("simulator", sim_args, env, out_dir / "logs" / "simulator.log").__enter__())
+            t_start = time.monotonic()
+            first = None
+            sim_t = 0.0
+            h_min_seen, f_max_seen = math.inf, 0.0
+            consumed = {"film": 0, "contact": 0}
+            while True:
+                time.sleep(0.05)
+                for p in procs:
+                    if not p.alive():
+                        raise RuntimeError(f"{p.name} exited with code {p.proc.returncode}; see {p.log_path}:\n{p.log()[-2000:]}")
+                with L.lock:
+                    new_film = film[consumed["film"]:]
+                    new_contact = contact[consumed["contact"]:]
+                    consumed["film"] += len(new_film)
+                    consumed["contact"] += len(new_contact)
+                    diag_list = diags[-5:]
+                for _, a in new_film:
+                    h_min_seen = min(h_min_seen, float(a[:, 1].min()))
+                    latest["h_min"] = float(a[-1, 1])
+                    sim_t = float(a[-1, 0])
+                for _, a in new_contact:
+                    f_max_seen = max(f_max_seen, float(a[:, 1].max()))
+                    latest["f_z"] = float(a[:, 1].max())
+                if first is None and film:
+                    first = time.monotonic()
+                    print(f"streaming after {first - t_start:.1f} s start-up", file=sys.stderr)
+                rtf, sim_msg = math.nan, ""
+                for _, d in diag_list:
+                    for st in d.status:
+                        if st.hardware_id == "seal_rig_simulator":
+                            vals = {kv.key: kv.value for kv in st.values}
+                            rtf = float(vals.get("achieved_real_time_factor", "nan"))
+                            lvl = st.level if isinstance(st.level, int) else st.level[0]
+                            sim_msg = "" if lvl == 0 else f"  simulator: {st.message}"
+                status.show(
+                    f"rig time {sim_t:8.3f} / {duration_s:g} s  x{rtf:5.2f} real time  "
+                    f"h_min {latest['h_min'] / params.clearance:6.3f} C0 ({latest['h_min'] / params.surface_sigma:5.2f} sigma)  "
+                    f"contact force {latest['f_z']:8.3f} N{sim_msg}"
+                )
+                if sim_t >= duration_s:
+                    break
+                if interrupted:
+                    stop_reason = "interrupted (Ctrl-C)"
+                    break
+                if first is None and time.monotonic() - t_start > 120:
+                    raise RuntimeError("the simulator published nothing within 120 s; see " + str(procs[0].log_path))
+            status.show(f"rig time {sim_t:8.3f} s: {stop_reason}", force=True)
+            status.done()
+    finally:
+        for p in reversed(procs):
+            p.__exit__(None, None, None)
+        signal.signal(signal.SIGINT, old)
+    summary = {
+        "config": cfg.stem,
+        "duration_s": duration_s,
+        "rig_time_s": sim_t,
+        "stop_reason": stop_reason,
+        "ros_domain_id": int(env["ROS_DOMAIN_ID"]),
+        "h_min_over_C0_min": h_min_seen / params.clearance if math.isfinite(h_min_seen) else None,
+        "h_min_over_sigma_min": h_min_seen / params.surface_sigma if math.isfinite(h_min_seen) else None,
+        "contact_force_max_N": f_max_seen,
+        "exit_codes": {p.name: p.proc.returncode for p in procs},
+    }
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
