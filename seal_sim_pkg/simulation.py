@@ -239,11 +239,15 @@ class Simulation:
         c[C_GR] = p.rotor_runout
         c[C_GST] = p.static_misalignment
         c[C_BETA] = p.coning
-        rb2 = self.derived.balance_radius ** 2
         c[C_PI], c[C_PO] = p.inner_pressure, p.outer_pressure
-        c[C_FCLS] = p.spring_force + math.pi * (
-            p.outer_pressure * (p.outer_radius ** 2 - rb2) + p.inner_pressure * (rb2 - p.inner_radius ** 2)
-        )
+        design = self.setup.params
+        if (p.inner_pressure, p.outer_pressure) == (design.inner_pressure, design.outer_pressure):
+            c[C_FCLS] = self.setup.const[C_FCLS]  # the design value, bit for bit
+        else:
+            rb2 = self.derived.balance_radius ** 2
+            c[C_FCLS] = p.spring_force + math.pi * (
+                p.outer_pressure * (p.outer_radius ** 2 - rb2) + p.inner_pressure * (rb2 - p.inner_radius ** 2)
+            )
 
     # ------------------------------------------------------------------ stepping
     def advance(self, t_stop: float) -> Series:
