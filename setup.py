@@ -29,6 +29,7 @@ setup(
         "console_scripts": [
             "seal-rig = seal_sim_pkg.cli:main",
             "simulator = seal_sim_pkg.simulator_node:main",
+            "monitor = seal_monitor_pkg.monitor_node:main",
         ],
     },
 )

@@ -1,0 +1,50 @@
+# seal_rig monitor: contact indicators, alarm setpoints and analysis settings.
+# Why these defaults: docs/alarms.md. All values SI; times are data time (s) except stale_timeout_s (wall).
+# surface_sigma and clearance must be those of the monitored seal (seal-rig run passes the simulator's).
+monitor:
+  ros__parameters:
+    surface_sigma: 7.0e-7          # m, composite roughness sigma (film margin unit)
+    clearance: 5.0e-6              # m, set-point clearance C0
+    # analysis
+    samples_per_revolution: 64     # order tracking
+    spectrum_revolutions: 8        # revolutions per spectrum segment (order resolution 1/8)
+    spectrum_averages: 4           # segments averaged, 50 % overlap
+    max_order: 10                  # published spectrum range
+    poincare_points: 32            # once-per-revolution points for the scatter measure
+    harmonic_threshold: 0.02       # harmonic counted above 2 % of the order-1 amplitude
+    # alarm semantics
+    on_delay_s: 0.0                # a setpoint must be violated this long (frames are 10 ms)
+    off_delay_s: 1.0               # back inside setpoint - deadband this long to clear
+    latching: false                # true: hold alarms until seal/alarm_reset
+    stale_timeout_s: 1.0           # no data this long (wall) -> STALE
+    keyphasor_timeout_s: 0.5       # no revolution this long -> STALE (keyphasor lost)
+    stuck_time_s: 0.5              # a channel exactly constant this long -> STALE (stuck)
+    use_contact_channel: true      # analyse seal/contact_force (load / AE channel)
+    hardware_id: seal_rig
+    spectrum_rate_hz: 2.0
+    # indicators: alert (WARN) and danger (ERROR) setpoints, deadband for clearing
+    film_margin:                   # h_min / sigma, low is bad
+      alert: 4.0
+      danger: 3.0
+      deadband: 0.25
+      enabled: true
+    contact_force:                 # N, high is bad
+      alert: 1.0
+      danger: 50.0
+      deadband: 0.5
+      enabled: true
+    nonsync_fraction:              # energy away from integer orders / all energy, high is bad
+      alert: 0.05
+      danger: 0.15
+      deadband: 0.01
+      enabled: true
+    harmonic_count:                # integer orders 2..20 above harmonic_threshold, high is bad
+      alert: 2.0
+      danger: 4.0
+      deadband: 0.5
+      enabled: true
+    poincare_scatter:              # relative return error of the Poincare points, high is bad
+      alert: 0.02
+      danger: 0.08
+      deadband: 0.005
+      enabled: true

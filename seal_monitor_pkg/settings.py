@@ -1,0 +1,226 @@
+"""Validated settings of the monitor (docs/alarms.md); ROS-free.
+
+The same names are the monitor node's parameters (``config/monitor.yaml``); indicator
+setpoints are nested: ``film_margin.alert``, ``film_margin.danger``, ...
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+from .alarms import Setpoints
+
+__all__ = ["INDICATORS", "IndicatorSpec", "MonitorSettings", "SETTING_SPECS", "SettingsError"]
+
+
+class SettingsError(ValueError):
+    """A monitor setting outside its allowed range (names setting, value, range)."""
+
+
+@dataclass(frozen=True)
+class IndicatorSpec:
+    name: str
+    unit: str
+    high_is_bad: bool
+    alert: float
+    danger: float
+    deadband: float
+    description: str
+    why: str
+
+
+#: The contact indicators, their default setpoints and the reason for them (docs/alarms.md).
+INDICATORS: dict[str, IndicatorSpec] = {
+    s.name: s
+    for s in (
+        IndicatorSpec(
+            "film_margin", "sigma", False, 4.0, 3.0, 0.25,
+            "minimum film thickness over the window divided by the composite roughness sigma",
+            "the paper's 3 sigma / 4 sigma lines: above 4 sigma hardly an asperity reaches across "
+            "the film; at 3 sigma the asperity contact pressure (Jackson-Green) carries measurable load",
+        ),
+        IndicatorSpec(
+            "contact_force", "N", True, 1.0, 50.0, 0.5,
+            "largest asperity contact axial force over the window (load / AE channel)",
+            "1 N is far above the channel's numerical floor (no-contact runs: < 1e-6 N) and marks "
+            "sustained asperity contact; 50 N is several percent of the closing force, the "
+            "heavy-contact regime of set 2 (hundreds of N per impact)",
+        ),
+        IndicatorSpec(
+            "nonsync_fraction", "-", True, 0.05, 0.15, 0.01,
+            "fraction of the tilt vibration energy (orders > 0.25) away from integer shaft orders",
+            "a noncontacting seal tracks its rotor run-out: nearly all energy at order 1 and its "
+            "harmonics; impacts add aperiodic, broadband energy",
+        ),
+        IndicatorSpec(
+            "harmonic_count", "-", True, 2.0, 4.0, 0.5,
+            "number of integer orders 2..20 whose amplitude exceeds harmonic_threshold of order 1",
+            "contact forces are impulsive once per revolution or more: they excite harmonics that a "
+            "film-borne stator (nearly linear) does not have",
+        ),
+        IndicatorSpec(
+            "poincare_scatter", "-", True, 0.02, 0.08, 0.005,
+            "best return error of the once-per-revolution tilt points over periods 1..8, relative to the orbit size",
+            "periodic motion (contact-free or light, period-k) returns to within solver noise (< 1 %); "
+            "heavy contact makes the motion aperiodic (several % to tens of %)",
+        ),
+    )
+}
+
+
+@dataclass(frozen=True)
+class Spec:
+    unit: str
+    description: str
+    low: float
+    high: float
+    integer: bool = False
+    low_inclusive: bool = True
+
+    def range_text(self) -> str:
+        lb = "[" if self.low_inclusive else "("
+        return ("integer in " if self.integer else "") + f"{lb}{self.low:g}, {self.high:g}]" + (
+            f" {self.unit}" if self.unit not in ("", "-") else "")
+
+    def check(self, name: str, value: Any) -> None:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise SettingsError(f"parameter '{name}' = {value!r} is not a number: must be {self.range_text()}")
+        v = float(value)
+        bad = not math.isfinite(v) or v > self.high or (v < self.low if self.low_inclusive else v <= self.low)
+        if self.integer and math.isfinite(v) and v != int(v):
+            bad = True
+        if bad:
+            raise SettingsError(f"parameter '{name}' = {value!r} is out of range: must be {self.range_text()}")
+
+
+SETTING_SPECS: dict[str, Spec] = {
+    "surface_sigma": Spec("m", "composite roughness sigma of the monitored seal (film margin unit)", 0.0, 1e-5, low_inclusive=False),
+    "clearance": Spec("m", "set-point clearance C0 of the monitored seal (h_min / C0 in the status)", 0.0, 1e-3, low_inclusive=False),
+    "samples_per_revolution": Spec("-", "order-tracking resolution (samples per shaft revolution)", 16, 1024, integer=True),
+    "spectrum_revolutions": Spec("rev", "revolutions per spectrum segment (order resolution 1/this)", 2, 256, integer=True),
+    "spectrum_averages": Spec("-", "segments averaged per spectrum (50 % overlap)", 1, 64, integer=True),
+    "max_order": Spec("-", "highest shaft order in the published spectrum", 1, 100, integer=True),
+    "poincare_points": Spec("-", "once-per-revolution points kept for the scatter measure", 10, 4096, integer=True),
+    "harmonic_threshold": Spec("-", "harmonic counted when above this fraction of the order-1 amplitude", 0.0, 1.0, low_inclusive=False),
+    "on_delay_s": Spec("s", "alarm on-delay: a setpoint must be violated this long (data time)", 0.0, 60.0),
+    "off_delay_s": Spec("s", "alarm off-delay: back inside setpoint - deadband this long to clear", 0.0, 600.0),
+    "stale_timeout_s": Spec("s", "no data for this long (node clock) -> STALE", 0.05, 600.0),
+    "keyphasor_timeout_s": Spec("s", "no shaft revolution for this long (data time) -> keyphasor lost", 0.01, 600.0),
+    "stuck_time_s": Spec("s", "a tilt or film channel exactly constant this long -> stuck channel", 0.01, 600.0),
+}
+
+
+@dataclass(frozen=True)
+class MonitorSettings:
+    surface_sigma: float = 7.0e-7
+    clearance: float = 5.0e-6
+    samples_per_revolution: int = 64
+    spectrum_revolutions: int = 8
+    spectrum_averages: int = 4
+    max_order: int = 10
+    poincare_points: int = 32
+    harmonic_threshold: float = 0.02
+    on_delay_s: float = 0.0
+    off_delay_s: float = 1.0
+    stale_timeout_s: float = 1.0
+    keyphasor_timeout_s: float = 0.5
+    stuck_time_s: float = 0.5
+    latching: bool = False
+    #: per indicator: {"alert", "danger", "deadband", "enabled"}
+    indicators: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name, spec in SETTING_SPECS.items():
+            spec.check(name, getattr(self, name))
+        if not isinstance(self.latching, bool):
+            raise SettingsError(f"parameter 'latching' = {self.latching!r} must be true or false")
+        for ind, vals in self.indicators.items():
+            if ind not in INDICATORS:
+                raise SettingsError(f"unknown indicator '{ind}'; known: {', '.join(INDICATORS)}")
+            unknown = set(vals) - {"alert", "danger", "deadband", "enabled"}
+            if unknown:
+                raise SettingsError(f"unknown setting(s) {', '.join(sorted(unknown))} of indicator '{ind}'")
+        for ind in INDICATORS:
+            try:
+                self.setpoints(ind)
+            except ValueError as exc:
+                raise SettingsError(f"indicator '{ind}': {exc}") from None
+
+    def indicator_value(self, ind: str, key: str) -> Any:
+        spec = INDICATORS[ind]
+        default = {"alert": spec.alert, "danger": spec.danger, "deadband": spec.deadband, "enabled": True}[key]
+        return self.indicators.get(ind, {}).get(key, default)
+
+    def enabled(self, ind: str) -> bool:
+        return bool(self.indicator_value(ind, "enabled"))
+
+    def setpoints(self, ind: str) -> Setpoints:
+        spec = INDICATORS[ind]
+        return Setpoints(
+            alert=float(self.indicator_value(ind, "alert")),
+            danger=float(self.indicator_value(ind, "danger")),
+            high_is_bad=spec.high_is_bad,
+            deadband=float(self.indicator_value(ind, "deadband")),
+            on_delay_s=self.on_delay_s,
+            off_delay_s=self.off_delay_s,
+            latching=self.latching,
+        )
+
+    def replace(self, **changes: Any) -> "MonitorSettings":
+        """A copy with flat (``film_margin.alert``) or plain names changed, validated."""
+        plain = {k: v for k, v in changes.items() if "." not in k}
+        inds = {k: dict(v) for k, v in self.indicators.items()}
+        for k, v in changes.items():
+            if "." in k:
+                ind, key = k.split(".", 1)
+                if ind not in INDICATORS:
+                    raise SettingsError(f"unknown indicator '{ind}' in parameter '{k}'")
+                inds.setdefault(ind, {})[key] = v
+        unknown = set(plain) - set(SETTING_SPECS) - {"latching"}
+        if unknown:
+            raise SettingsError(f"unknown monitor parameter(s): {', '.join(sorted(unknown))}")
+        return dataclasses.replace(self, indicators=inds, **plain)
+
+    @classmethod
+    def from_flat(cls, values: Mapping[str, Any]) -> "MonitorSettings":
+        return cls().replace(**dict(values))
+
+    def flat(self) -> dict[str, Any]:
+        """All settings with flat names (as the node declares them)."""
+        out: dict[str, Any] = {name: getattr(self, name) for name in SETTING_SPECS}
+        out["latching"] = self.latching
+        for ind in INDICATORS:
+            for key in ("alert", "danger", "deadband", "enabled"):
+                v = self.indicator_value(ind, key)
+                out[f"{ind}.{key}"] = bool(v) if key == "enabled" else float(v)
+        return out
+
+
+def load_monitor_file(path, node_name: str = "monitor") -> dict[str, Any]:
+    """Flat parameter names from the ``monitor: ros__parameters:`` (or ``/**``) section of a ROS 2 params file."""
+    import yaml
+
+    with open(path) as fh:
+        doc = yaml.safe_load(fh) or {}
+    out: dict[str, Any] = {}
+
+    def flatten(prefix: str, d: Mapping[str, Any]) -> None:
+        for k, v in d.items():
+            key = f"{prefix}{k}"
+            if isinstance(v, Mapping):
+                flatten(key + ".", v)
+            else:
+                out[key] = v
+
+    found = False
+    for key in ("/**", node_name, "/" + node_name):
+        sect = doc.get(key)
+        if isinstance(sect, Mapping) and isinstance(sect.get("ros__parameters"), Mapping):
+            flatten("", sect["ros__parameters"])
+            found = True
+    if not found:
+        raise SettingsError(f"parameter file '{path}' has no '{node_name}: ros__parameters:' section")
+    return out

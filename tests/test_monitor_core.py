@@ -1,0 +1,243 @@
+"""The monitor core on synthetic signals with known answers (no ROS)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from seal_monitor_pkg.alarms import ALERT, DANGER, OK, STALE, AlarmChannel, Setpoints
+from seal_monitor_pkg.analyser import SealAnalyser, order_spectra, poincare_scatter
+from seal_monitor_pkg.settings import INDICATORS, MonitorSettings, SettingsError, load_monitor_file
+
+FS = 20480.0
+TILT = ("t", "shaft_angle", "gamma_xi", "gamma_eta", "u_z")
+FILM = ("t", "h_min", "probe_0")
+CONTACT = ("t", "f_z", "m_xi", "m_eta")
+SIGMA, C0 = 7e-7, 5e-6
+
+
+def feed_signal(an: SealAnalyser, t: np.ndarray, angle: np.ndarray, gxi, geta, h_min=None, f_z=None, block=205):
+    """Feed synthetic channels in blocks, the way the simulator streams them."""
+    h_min = 10 * SIGMA * (1 + 0.01 * np.sin(angle)) if h_min is None else h_min  # live, never stuck
+    f_z = np.zeros_like(t) if f_z is None else f_z
+    events = []
+    for i in range(0, t.size, block):
+        sl = slice(i, i + block)
+        n = t[sl].size
+        events += an.feed("contact", CONTACT, np.column_stack((t[sl], f_z[sl], np.zeros(n), np.zeros(n))))
+        events += an.feed("tilt", TILT, np.column_stack((t[sl], np.mod(angle[sl], 2 * math.pi), gxi[sl], geta[sl], np.zeros(n))))
+        events += an.feed("film", FILM, np.column_stack((t[sl], h_min[sl], h_min[sl])))
+    return events
+
+
+def settings(**kw):
+    return MonitorSettings(surface_sigma=SIGMA, clearance=C0, **kw)
+
+
+def line_at(sp, order):
+    i = int(np.argmin(np.abs(sp.orders - order)))
+    return sp.orders[i], max(sp.gamma_xi[i], 0.0)
+
+
+def test_pure_synchronous_tilt_gives_one_order_1_line_of_the_right_amplitude():
+    n = 1000.0
+    t = np.arange(int(2.0 * FS)) / FS
+    ang = n * t + 0.3
+    an = SealAnalyser(settings(), use_contact_channel=True)
+    feed_signal(an, t, ang, 2e-3 * np.cos(ang) + 5e-3, 2e-3 * np.sin(ang))
+    sp = an.spectrum
+    order, amp = line_at(sp, 1.0)
+    assert order == pytest.approx(1.0) and amp == pytest.approx(2e-3, rel=1e-3)
+    others = sp.gamma_xi[np.abs(sp.orders - 1.0) > 0.3]
+    assert others.max() < 1e-4 * 2e-3  # nothing else: -80 dB (linear resampling leaks ~6e-5)
+    # full spectrum: a forward circular whirl sits at +1 only
+    i_fwd = int(np.argmin(np.abs(sp.full_orders - 1.0)))
+    i_rev = int(np.argmin(np.abs(sp.full_orders + 1.0)))
+    assert sp.full[i_fwd] == pytest.approx(2e-3, rel=1e-3) and sp.full[i_rev] < 1e-4 * 2e-3
+    assert an.values["nonsync_fraction"] < 1e-6 and an.values["harmonic_count"] == 0
+    assert an.values["poincare_scatter"] < 1e-4  # interpolation error only
+    assert an.overall_level == OK and an.events == []
+
+
+def test_half_order_whirl_is_found_at_order_0_5_and_is_reverse_when_it_turns_backwards():
+    n = 1500.0
+    t = np.arange(int(2.0 * FS)) / FS
+    ang = n * t
+    an = SealAnalyser(settings())
+    a = 1e-3
+    feed_signal(an, t, ang, a * np.cos(0.5 * ang), -a * np.sin(0.5 * ang))  # backward half-order whirl
+    sp = an.spectrum
+    amp = np.hypot(sp.gamma_xi, sp.gamma_eta) / math.sqrt(2)
+    peak = sp.orders[int(np.argmax(amp))]
+    assert peak == pytest.approx(0.5)
+    i_rev = int(np.argmin(np.abs(sp.full_orders + 0.5)))
+    assert sp.full[i_rev] == pytest.approx(a, rel=1e-3)
+    assert sp.full[int(np.argmin(np.abs(sp.full_orders - 0.5)))] < 1e-4 * a
+    assert an.values["nonsync_fraction"] > 0.99  # all energy away from integer orders
+    # period-2 motion returns every second revolution: no Poincare scatter
+    assert an.values["poincare_scatter"] < 1e-4
+
+
+def test_order_tracking_holds_the_line_through_a_speed_ramp():
+    t = np.arange(int(3.0 * FS)) / FS
+    n0, ramp = 600.0, 400.0  # 600 -> 1800 rad/s
+    ang = n0 * t + 0.5 * ramp * t ** 2
+    an = SealAnalyser(settings())
+    feed_signal(an, t, ang, 1e-3 * np.cos(3 * ang), 1e-3 * np.sin(3 * ang))
+    order, amp = line_at(an.spectrum, 3.0)
+    assert order == pytest.approx(3.0) and amp == pytest.approx(1e-3, rel=2e-3)
+    assert an.shaft_speed == pytest.approx(n0 + ramp * t[-1], rel=1e-3)
+    # the right number of once-per-revolution points
+    assert an.revolutions == math.floor(ang[-1] / (2 * math.pi)) + 1  # angle 0 included
+
+
+def test_quasi_periodic_signal_scatters_the_poincare_points():
+    t = np.arange(int(2.0 * FS)) / FS
+    ang = 1000.0 * t
+    w = math.sqrt(2) - 1  # irrational order 0.414...
+    an = SealAnalyser(settings())
+    feed_signal(an, t, ang, 1e-3 * np.cos(ang) + 5e-4 * np.cos(w * ang), 1e-3 * np.sin(ang) + 5e-4 * np.sin(w * ang))
+    # points on a circle of radius 5e-4 stepping by 2 pi w; the orbit spans 2 (1e-3 + 5e-4) rad
+    expected = min(2 * 5e-4 * abs(math.sin(math.pi * w * k)) for k in range(1, 9)) / 3e-3
+    assert an.values["poincare_scatter"] == pytest.approx(expected, rel=0.03)
+    assert an.channels["poincare_scatter"].level >= ALERT
+    # a closed form: points on a circle of radius r stepping by angle 2 pi w: |p_k+1 - p_k| = 2 r sin(pi w)
+    r = 1.0
+    pts = np.column_stack([np.cos(2 * math.pi * w * np.arange(40)), np.sin(2 * math.pi * w * np.arange(40))]) * r
+    best = min(2 * r * abs(math.sin(math.pi * w * k)) for k in range(1, 9))
+    assert poincare_scatter(pts, orbit_size=1.0) == pytest.approx(best, rel=1e-9)
+
+
+def test_order_spectra_amplitude_scaling_closed_form():
+    s = 64
+    x = np.arange(s * 32)
+    sig = 0.7 * np.cos(2 * math.pi * 2 * x / s) + 0.2 * np.sin(2 * math.pi * 5 * x / s)
+    sp = order_spectra(sig, np.zeros_like(sig), s, 8)
+    assert line_at(sp, 2)[1] == pytest.approx(0.7, rel=1e-9)
+    assert line_at(sp, 5)[1] == pytest.approx(0.2, rel=1e-9)
+
+
+# ---------------------------------------------------------------------- the alarm state machine
+def run_channel(sp: Setpoints, samples):
+    ch = AlarmChannel("x", sp)
+    out = []
+    for t, v in samples:
+        ev = ch.update(t, v)
+        if ev is not None:
+            out.append((t, ev.level, ev.onset_t))
+    return ch, out
+
+
+def test_on_delay_is_honoured_exactly():
+    sp = Setpoints(alert=1.0, danger=2.0, on_delay_s=0.05)
+    samples = [(k * 0.01, 1.5 if k >= 10 else 0.0) for k in range(30)]  # alert from t = 0.10
+    _, ev = run_channel(sp, samples)
+    assert ev == [(pytest.approx(0.15), ALERT, pytest.approx(0.10))]
+    # a violation shorter than the on-delay raises nothing
+    _, ev = run_channel(sp, [(k * 0.01, 1.5 if 10 <= k < 14 else 0.0) for k in range(30)])
+    assert ev == []
+
+
+def test_off_delay_and_deadband_are_honoured_exactly():
+    sp = Setpoints(alert=1.0, danger=2.0, deadband=0.2, off_delay_s=0.05)
+    vals = [2.5] * 5 + [1.9] * 5 + [0.9] * 10 + [0.7] * 10
+    _, ev = run_channel(sp, [(k * 0.01, v) for k, v in enumerate(vals)])
+    # danger at once; 1.9 is inside danger - deadband? no: 1.9 > 1.8, so danger holds;
+    # 0.9 is clear of danger (<1.8) but not of alert (>0.8): danger -> alert 0.05 s after 0.10;
+    # 0.7 clears alert from t = 0.20: OK at 0.25
+    assert [(round(t, 6), lvl) for t, lvl, _ in ev] == [(0.0, DANGER), (0.15, ALERT), (0.25, OK)]
+
+
+def test_low_side_setpoints_and_latching_with_reset():
+    sp = Setpoints(alert=4.0, danger=3.0, high_is_bad=False, deadband=0.25, latching=True)
+    ch, ev = run_channel(sp, [(0.0, 5.0), (0.01, 3.9), (0.02, 2.9), (0.03, 5.0), (0.04, 5.0)])
+    assert [lvl for _, lvl, _ in ev] == [ALERT, DANGER]
+    assert ch.level == DANGER and ch.live_level == OK  # latched after the condition went
+    assert ch.reset(0.05).level == OK
+    # an active condition is not reset away
+    ch.update(0.06, 2.0)
+    assert ch.reset(0.07) is None and ch.level == DANGER
+
+
+def test_setpoints_must_be_ordered():
+    with pytest.raises(ValueError, match="danger setpoint"):
+        Setpoints(alert=2.0, danger=1.0)
+    with pytest.raises(ValueError, match="danger setpoint"):
+        Setpoints(alert=3.0, danger=4.0, high_is_bad=False)
+
+
+# ---------------------------------------------------------------------- data quality
+def _steady(an, seconds=1.0, t0=0.0, **over):
+    t = t0 + np.arange(int(seconds * FS)) / FS
+    ang = 1000.0 * t
+    kw = dict(gxi=1e-3 * np.cos(ang), geta=1e-3 * np.sin(ang))
+    kw.update(over)
+    return feed_signal(an, t, ang, kw["gxi"], kw["geta"], h_min=kw.get("h_min"), f_z=kw.get("f_z"))
+
+
+def test_bad_data_is_stale_and_never_a_contact_alarm():
+    # non-finite film thickness
+    an = SealAnalyser(settings())
+    t = np.arange(int(0.5 * FS)) / FS
+    h = np.full_like(t, 0.1 * SIGMA)  # would be a danger film margin ...
+    h[::7] = np.nan  # ... but the channel is broken
+    _steady(an, 0.5, h_min=h)
+    assert an.overall_level == STALE and "non-finite" in an.overall_message
+    assert all(ch.level == OK for ch in an.channels.values()) and an.events == []
+    # stuck channel
+    an = SealAnalyser(settings())
+    _steady(an, 1.0, gxi=np.full(int(FS), 1e-3))
+    assert an.overall_level == STALE and "stuck channel gamma_xi" in an.overall_message
+    # keyphasor lost: the shaft angle stops advancing
+    an = SealAnalyser(settings())
+    t = np.arange(int(1.0 * FS)) / FS
+    ang = np.minimum(1000.0 * t, 50.0)
+    feed_signal(an, t, ang, 1e-3 * np.cos(1000 * t), 1e-3 * np.sin(1000 * t), h_min=10 * SIGMA * (1 + 0.01 * np.sin(1000 * t)))
+    assert an.overall_level == STALE and "keyphasor lost" in an.overall_message
+    assert all(ch.level == OK for ch in an.channels.values())
+    # no data (node clock)
+    an = SealAnalyser(settings())
+    _steady(an, 0.3)
+    assert an.overall_level == OK
+    assert an.check_stale(10.0, 9.5) is None
+    st = an.check_stale(10.0, 8.0)
+    assert st.level == STALE and "no data for 2.00 s" in st.message
+    # data back: the status recovers
+    _steady(an, 0.3, t0=0.3 + 1 / FS)
+    assert an.overall_level == OK
+
+
+def test_film_margin_and_contact_force_raise_their_levels():
+    an = SealAnalyser(settings())
+    t = np.arange(int(0.5 * FS)) / FS
+    h = np.where(t < 0.2, 6 * SIGMA, 3.5 * SIGMA)
+    f = np.where(t < 0.3, 0.0, 80.0)
+    ev = _steady(an, 0.5, h_min=h, f_z=f)
+    got = [(e.indicator, e.level) for e in ev]
+    assert ("film_margin", ALERT) in got and ("contact_force", DANGER) in got
+    fm = [e for e in ev if e.indicator == "film_margin"][0]
+    assert 0.2 <= fm.onset_t <= 0.2 + 0.011  # the frame that first saw it
+    assert an.overall_level == DANGER and "contact_force" in an.overall_message
+
+
+def test_settings_validation_names_the_parameter():
+    with pytest.raises(SettingsError, match="'surface_sigma' = -1"):
+        MonitorSettings(surface_sigma=-1.0)
+    with pytest.raises(SettingsError, match="film_margin"):
+        MonitorSettings().replace(**{"film_margin.alert": 2.0})  # alert below danger on a low-is-bad indicator
+    with pytest.raises(SettingsError, match="unknown indicator"):
+        MonitorSettings().replace(**{"vibration.alert": 2.0})
+
+
+def test_monitor_yaml_holds_every_setting_and_matches_the_defaults():
+    from seal_sim_pkg.params import config_dir
+
+    flat = load_monitor_file(config_dir() / "monitor.yaml")
+    defaults = MonitorSettings().flat()
+    for name, value in defaults.items():
+        assert name in flat, name
+        assert flat[name] == value, (name, flat[name], value)
+    for ind in INDICATORS:
+        assert f"{ind}.alert" in flat
