@@ -155,6 +155,9 @@ class AlarmChannel:
         if self.level > self.live_level:
             which = "danger" if self.level == DANGER else "alert"
             return f"{self.name} reached {which} (latched; now {v}, awaiting reset)"
+        if self.level > sp.level_of(self.value) and math.isfinite(self.value):
+            which = "danger" if self.level == DANGER else "alert"
+            return f"{self.name} {v} back inside {which} {getattr(sp, which):g}, clearing after the off-delay"
         if self.level == DANGER:
             return f"{self.name} {v} {rel} danger {sp.danger:g}"
         if self.level == ALERT:

@@ -70,11 +70,15 @@ def pack_block(channels: tuple[str, ...], rows: np.ndarray):
     return msg
 
 
-def unpack_block(msg) -> tuple[tuple[str, ...], np.ndarray]:
-    """Channel names and the (N, C) array of a block message (a view when possible)."""
+def unpack_block(msg, row_label: str = "sample") -> tuple[tuple[str, ...], np.ndarray]:
+    """Channel names and the (N, C) array of a block message (a view when possible).
+
+    ``row_label``: the expected ``layout.dim[0].label`` ("sample" for the streams,
+    "order" for ``seal/spectrum``).
+    """
     dims = msg.layout.dim
-    if len(dims) != 2 or dims[0].label != "sample":
-        raise BlockFormatError("layout.dim must be [sample, channels]")
+    if len(dims) != 2 or dims[0].label != row_label:
+        raise BlockFormatError(f"layout.dim must be [{row_label}, channels]")
     n, c = int(dims[0].size), int(dims[1].size)
     channels = tuple(dims[1].label.split(","))
     if len(channels) != c:

@@ -305,6 +305,10 @@ SIMULATOR_NODE_SPECS: dict[str, tuple[ParamSpec, Any, bool]] = {
         ParamSpec("m", "quantisation step of h_min, the probe gaps and u_z; 0 = none", 0.0, 1.0e-5), 0.0, True,
     ),
     "noise_seed": (ParamSpec("-", "seed of the instrument noise generator", 0, 2 ** 31 - 1, integer=True), 0, False),
+    "wait_for_subscribers": (
+        ParamSpec("-", "start streaming only once this many subscribers are matched on each block topic", 0, 64, integer=True),
+        0, False,
+    ),
 }
 
 

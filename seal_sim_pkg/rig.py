@@ -21,6 +21,8 @@ from .params import PARAMETER_SPECS, SIMULATOR_NODE_SPECS, ParameterError, SealP
 
 __all__ = ["run_rig"]
 
+LEVEL_NAMES = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
+
 
 def _ros_overrides(overrides: dict[str, str]) -> list[str]:
     out: list[str] = []
@@ -67,9 +69,11 @@ def run_rig(
     out_dir: Path,
     overrides: dict[str, str] | None = None,
     domain_id: int | None = None,
+    monitor_config: Path | None = None,
 ) -> dict:
     """Run the rig for ``duration_s`` seconds of rig time; returns the run's summary dict."""
-    from diagnostic_msgs.msg import DiagnosticArray
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Float64MultiArray
 
     from .blocks import block_qos
@@ -86,7 +90,12 @@ def run_rig(
     for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTDDS_BUILTIN_TRANSPORTS", "ROS_LOG_DIR"):
         os.environ[k] = env[k]
 
-    sim_args = ["--params-file", str(cfg), *_ros_overrides(overrides)]
+    # the stream starts once the monitor is matched on every block topic: it sees the run from t = 0
+    sim_args = ["--params-file", str(cfg), "-p", "wait_for_subscribers:=1", *_ros_overrides(overrides)]
+    from .params import config_dir
+
+    mon_args = ["--params-file", str(monitor_config or (config_dir() / "monitor.yaml")),
+                "-p", f"surface_sigma:={params.surface_sigma!r}", "-p", f"clearance:={params.clearance!r}"]
     status = _Status()
     interrupted = False
     stop_reason = "duration reached"
@@ -99,18 +108,23 @@ def run_rig(
 
     old = signal.signal(signal.SIGINT, _sigint)
     procs: list[NodeProcess] = []
+    alarm_events: list[dict] = []
+    ALARM_SUB_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     latest: dict[str, object] = {"h_min": math.nan, "f_z": math.nan}
     try:
         with Listener("seal_rig_run") as L:
             film = L.subscribe(Float64MultiArray, "seal/film_thickness", block_qos(), block_rows)
             contact = L.subscribe(Float64MultiArray, "seal/contact_force", block_qos(), block_rows)
             diags = L.subscribe(DiagnosticArray, "/diagnostics", 100)
+            alarms = L.subscribe(DiagnosticStatus, "seal/contact_alarm", ALARM_SUB_QOS)
+            procs.append(NodeProcess("monitor", mon_args, env, out_dir / "logs" / "monitor.log").__enter__())
             procs.append(NodeProcess("simulator", sim_args, env, out_dir / "logs" / "simulator.log").__enter__())
             t_start = time.monotonic()
             first = None
             sim_t = 0.0
             h_min_seen, f_max_seen = math.inf, 0.0
             consumed = {"film": 0, "contact": 0}
+            alarm_level, alarm_msg = None, ""
             while True:
                 time.sleep(0.05)
                 for p in procs:
@@ -122,6 +136,17 @@ def run_rig(
                     consumed["film"] += len(new_film)
                     consumed["contact"] += len(new_contact)
                     diag_list = diags[-5:]
+                    new_alarms = alarms[consumed.setdefault("alarms", 0):]
+                    consumed["alarms"] += len(new_alarms)
+                for _, m in new_alarms:
+                    lvl = m.level if isinstance(m.level, int) else m.level[0]
+                    vals = {kv.key: kv.value for kv in m.values}
+                    if lvl != alarm_level:
+                        alarm_events.append({
+                            "level": LEVEL_NAMES[lvl], "data_time_s": float(vals.get("data_time_s", "nan")),
+                            "onset_time_s": float(vals.get("onset_time_s", "nan")), "message": m.message,
+                        })
+                    alarm_level, alarm_msg = lvl, m.message
                 for _, a in new_film:
                     h_min_seen = min(h_min_seen, float(a[:, 1].min()))
                     latest["h_min"] = float(a[-1, 1])
@@ -143,7 +168,7 @@ def run_rig(
                 status.show(
                     f"rig time {sim_t:8.3f} / {duration_s:g} s  x{rtf:5.2f} real time  "
                     f"h_min {latest['h_min'] / params.clearance:6.3f} C0 ({latest['h_min'] / params.surface_sigma:5.2f} sigma)  "
-                    f"contact force {latest['f_z']:8.3f} N{sim_msg}"
+                    f"contact force {latest['f_z']:8.3f} N  alarm {LEVEL_NAMES.get(alarm_level, '-')}{sim_msg}"
                 )
                 if sim_t >= duration_s:
                     break
@@ -168,6 +193,7 @@ def run_rig(
         "h_min_over_sigma_min": h_min_seen / params.surface_sigma if math.isfinite(h_min_seen) else None,
         "contact_force_max_N": f_max_seen,
         "exit_codes": {p.name: p.proc.returncode for p in procs},
+        "alarm_events": alarm_events,
     }
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary

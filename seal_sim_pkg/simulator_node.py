@@ -99,6 +99,7 @@ class SimulatorNode(Node):
         self.real_time_factor = float(node_values["real_time_factor"])
         self.speed_ramp_rate = float(node_values["speed_ramp_rate"])
         self._noise = {k: node_values[k] for k in ("probe_noise_std", "tilt_noise_std", "probe_resolution")}
+        self.wait_for_subscribers = int(node_values["wait_for_subscribers"])
         self._rng = np.random.default_rng(int(node_values["noise_seed"]))
         probe_r = float(node_values["probe_radius"]) or None
         self.sim = Simulation(self.seal_params, tuple(node_values["probe_angles_deg"]), probe_r)
@@ -173,6 +174,13 @@ class SimulatorNode(Node):
     def _on_stream_timer(self) -> None:
         if self._paused or self.sim.failed:
             return
+        if self.wait_for_subscribers:
+            counts = [pub.get_subscription_count() for pub in (self.pub_tilt, self.pub_film, self.pub_contact)]
+            if min(counts) < self.wait_for_subscribers:
+                return
+            self.get_logger().info(f"{min(counts)} subscriber(s) matched on every stream: starting")
+            self.wait_for_subscribers = 0
+            self._rebase_pace()
         for _ in range(MAX_BLOCKS_PER_CALLBACK):
             if self.real_time_factor > 0.0:
                 due = self._pace_sim0 + self.real_time_factor * (time.monotonic() - self._pace_wall0)
@@ -255,6 +263,8 @@ class SimulatorNode(Node):
             level, message = DiagnosticStatus.ERROR, f"solver {self.sim.status}; stream stopped (seal/reset restarts)"
         elif self._paused:
             level, message = DiagnosticStatus.OK, "paused"
+        elif self.wait_for_subscribers:
+            level, message = DiagnosticStatus.OK, f"waiting for {self.wait_for_subscribers} subscriber(s) on every stream"
         elif self._behind:
             level = DiagnosticStatus.WARN
             message = (f"cannot keep up: x{self.achieved_real_time_factor:.2f} achieved, "

@@ -59,7 +59,8 @@ def test_stream_is_complete_paced_to_wall_time_and_equal_to_offline(ros_env, tmp
     n_blocks = 1050  # 10.5 s of 10 ms blocks
     with Listener() as L:
         boxes = _subscribe_streams(L)
-        with NodeProcess("simulator", ["--params-file", str(SET1)], ros_env, tmp_path / "sim.log") as sim:
+        args = ["--params-file", str(SET1), "-p", "wait_for_subscribers:=1"]
+        with NodeProcess("simulator", args, ros_env, tmp_path / "sim.log") as sim:
             L.wait_for(lambda: all(len(b) >= n_blocks for b in boxes.values()), timeout=90, what="10.5 s of blocks")
             assert sim.alive()
         with L.lock:
@@ -292,7 +293,8 @@ def test_seal_rig_run_streams_for_the_requested_rig_time(tmp_path):
                           capture_output=True, text=True, timeout=180)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["rig_time_s"] >= 2.0 and summary["exit_codes"] == {"simulator": 0}
+    assert summary["rig_time_s"] >= 2.0 and summary["exit_codes"] == {"monitor": 0, "simulator": 0}
+    assert "WARN" in [e["level"] for e in summary["alarm_events"]]  # light contact: alert from the monitor
     assert 0.3 < summary["h_min_over_C0_min"] < 0.7 and summary["contact_force_max_N"] > 0.1
     assert (out / "logs" / "simulator.log").is_file()
     # bad input is refused before any process starts

@@ -1,0 +1,66 @@
+"""Monitor indicator values on the presets (the table in docs/alarms.md).
+
+    .venv/bin/python bench/indicator_baselines.py [--seconds 2.0]
+
+Runs each preset offline (seal_sim_pkg.Simulation, 10 ms chunks = the node's blocks),
+feeds the blocks to the monitor core (SealAnalyser at its defaults with the case's sigma
+and C0) and prints, over the second half of the run, the median and the 5-95 % range of
+every indicator, plus the analyser's cost per frame (this process, one core).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+import numpy as np  # noqa: E402
+
+from seal_monitor_pkg.analyser import SealAnalyser  # noqa: E402
+from seal_monitor_pkg.settings import INDICATORS, MonitorSettings  # noqa: E402
+from seal_sim_pkg.params import SealParameters, preset_path  # noqa: E402
+from seal_sim_pkg.simulation import Simulation  # noqa: E402
+
+PRESETS = ("set1_no_contact", "set1_light_contact", "set2_heavy_contact", "set1_flat_face")
+TILT = ("t", "shaft_angle", "gamma_xi", "gamma_eta", "u_z")
+FILM = ("t", "h_min", "probe_0", "probe_1", "probe_2")
+CONTACT = ("t", "f_z", "m_xi", "m_eta")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seconds", type=float, default=2.0)
+    args = ap.parse_args()
+    print("| preset | " + " | ".join(f"{k} median [p5, p95]" for k in INDICATORS) + " | analyser ms / frame |")
+    print("|---|" + "---|" * (len(INDICATORS) + 1))
+    for case in PRESETS:
+        p = SealParameters.from_file(preset_path(case))
+        sim = Simulation(p)
+        an = SealAnalyser(MonitorSettings(surface_sigma=p.surface_sigma, clearance=p.clearance))
+        vals, t, busy = [], 0.0, 0.0
+        while t < args.seconds - 1e-9:
+            t += 0.01
+            s = sim.advance(t)
+            tilt = np.column_stack((s.t, np.mod(s.shaft_angle, 2 * math.pi), s.gamma_xi, s.gamma_eta, s.u_z))
+            film = np.column_stack((s.t, s.h_min, s.probes))
+            con = np.column_stack((s.t, s.contact_f_z, s.contact_m_xi, s.contact_m_eta))
+            w0 = time.perf_counter()
+            an.feed("tilt", TILT, tilt)
+            an.feed("film", FILM, film)
+            an.feed("contact", CONTACT, con)
+            busy += time.perf_counter() - w0
+            vals.append(dict(an.values))
+        cells = []
+        for k in INDICATORS:
+            a = np.array([v.get(k, np.nan) for v in vals[len(vals) // 2:]])
+            cells.append(f"{np.nanmedian(a):.3g} [{np.nanpercentile(a, 5):.3g}, {np.nanpercentile(a, 95):.3g}]")
+        print(f"| {case} | " + " | ".join(cells) + f" | {1e3 * busy / len(vals):.2f} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
