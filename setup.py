@@ -15,10 +15,11 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
     # The ROS 2 client libraries come from the ROS install (or, on machines without one,
     # from requirements-ros.txt); they are deliberately not listed here.
-    install_requires=["numpy>=1.24", "scipy>=1.10", "numba>=0.58", "matplotlib>=3.6", "PyYAML>=6"],
+    install_requires=["numpy>=1.24", "scipy>=1.10", "numba>=0.58", "matplotlib>=3.6", "PyYAML>=6", "rosbags>=0.10"],
     zip_safe=True,
     maintainer="seal_rig developers",
     maintainer_email="dev@seal-rig.local",
@@ -30,6 +31,7 @@ setup(
             "seal-rig = seal_sim_pkg.cli:main",
             "simulator = seal_sim_pkg.simulator_node:main",
             "monitor = seal_monitor_pkg.monitor_node:main",
+            "recorder = seal_sim_pkg.recorder_node:main",
         ],
     },
 )

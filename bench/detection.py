@@ -91,6 +91,7 @@ def run_one(label, preset, seconds, steps, ramp_rate, noise: bool, rtf: float) -
         with Listener("detection_bench") as L:
             contact = L.subscribe(Float64MultiArray, "seal/contact_force", block_qos(), contact_summary)
             tilt = L.subscribe(Float64MultiArray, "seal/tilt", block_qos(), angle_summary)
+            L.subscribe(Float64MultiArray, "seal/film_thickness", block_qos(), lambda m: None)  # counted by wait_for_subscribers
             alarms = L.subscribe(DiagnosticStatus, "seal/contact_alarm", qos, alarm_view)
             with NodeProcess("monitor", mon_args, env, Path(tmp) / "mon.log"), \
                     NodeProcess("simulator", sim_args, env, Path(tmp) / "sim.log") as sim:

@@ -390,6 +390,8 @@ class SealAnalyser:
             "shaft_speed_rad_s": f"{self.shaft_speed:.6g}",
             "revolutions": str(self.revolutions),
             "h_min_over_C0": f"{self.values.get('h_min_over_C0', math.nan):.6g}",
+            "surface_sigma_m": repr(self.settings.surface_sigma),
+            "clearance_m": repr(self.settings.clearance),
         }
         for name, ch in self.channels.items():
             vals[name] = f"{self.values.get(name, math.nan):.6g}"

@@ -2,6 +2,8 @@
 
     seal-rig simulate CONFIG [--set NAME=VALUE]... [--tau-end TAU] --out DIR
     seal-rig run CONFIG [--duration SECONDS] [--out DIR] [--set NAME=VALUE]...
+    seal-rig analyze BAG [--out DIR]
+    seal-rig play BAG [--rate R]
 """
 
 from __future__ import annotations
@@ -130,7 +132,64 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if summary["h_min_over_C0_min"] is not None:
         print(f"h_min >= {summary['h_min_over_C0_min']:.3f} C0 ({summary['h_min_over_sigma_min']:.2f} sigma), "
               f"contact force max {summary['contact_force_max_N']:.3g} N")
+    for ev in summary.get("alarm_events", []):
+        print(f"  alarm {ev['level']:5s} at t = {ev['data_time_s']:.4f} s: {ev['message']}")
+    if summary.get("report"):
+        print(f"report:  {out / 'report.html'} (PNGs alongside); bag: {summary.get('bag_path')}")
     print(f"summary: {out / 'summary.json'}; node logs: {out / 'logs'}")
+    return 0
+
+
+def _parse_overrides(items: list[str] | None) -> dict[str, str]:
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ParameterError(f"--set expects NAME=VALUE, got {item!r}")
+        name, value = item.split("=", 1)
+        out[name.strip()] = value.strip()
+    return out
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    import yaml
+
+    from seal_monitor_pkg.offline import analyze_to_dir
+    from seal_monitor_pkg.settings import SettingsError
+
+    bag = Path(args.bag)
+    if not (bag / "metadata.yaml").is_file():
+        raise ParameterError(f"'{bag}' is not a rosbag2 bag folder (no metadata.yaml)")
+    out = Path(args.out) if args.out else bag.parent / "analysis"
+    overrides = {k: yaml.safe_load(v) for k, v in _parse_overrides(args.set).items()}
+    try:
+        summary = analyze_to_dir(bag, out, Path(args.monitor_config) if args.monitor_config else None, overrides,
+                                 title=bag.parent.name)
+    except SettingsError as exc:
+        raise ParameterError(str(exc)) from None
+    for ev in summary.get("alarm_events", []):
+        print(f"  {ev['data_time_s']:10.4f} s  {ev['level']:5s}  {ev['message']}")
+    print(f"report: {out / 'report.html'}; summary: {out / 'summary.json'}")
+    return 0
+
+
+def _cmd_play(args: argparse.Namespace) -> int:
+    from .player import play_bag
+
+    bag = Path(args.bag)
+    if not (bag / "metadata.yaml").is_file():
+        raise ParameterError(f"'{bag}' is not a rosbag2 bag folder (no metadata.yaml)")
+    if not (args.rate >= 0):
+        raise ParameterError(f"--rate = {args.rate!r} is out of range: must be >= 0 (0 = as fast as possible)")
+
+    def progress(done, total):
+        sys.stderr.write(f"\rplayed {done} / {total} messages")
+        sys.stderr.flush()
+
+    counts = play_bag(bag, rate=args.rate, topics=args.topics.split(",") if args.topics else None,
+                      wait_for_subscribers=args.wait_for_subscribers, progress=progress)
+    sys.stderr.write("\n")
+    for topic, n in counts.items():
+        print(f"  {topic}: {n} messages")
     return 0
 
 
@@ -150,6 +209,18 @@ def main(argv: list[str] | None = None) -> int:
     rp.add_argument("--out", default=None, help="output folder (default runs/<config>-<timestamp>/)")
     rp.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a node parameter (repeatable)")
     rp.set_defaults(func=_cmd_run)
+    ap_ = sub.add_parser("analyze", help="run the monitor core offline on a bag; write the report and alarm events")
+    ap_.add_argument("bag", help="rosbag2 bag folder (e.g. runs/<run>/bag)")
+    ap_.add_argument("--out", default=None, help="output folder (default: next to the bag, analysis/)")
+    ap_.add_argument("--monitor-config", default=None, help="monitor params file (default config/monitor.yaml)")
+    ap_.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a monitor setting, e.g. film_margin.alert=3.5")
+    ap_.set_defaults(func=_cmd_analyze)
+    pp = sub.add_parser("play", help="republish a recorded bag (with /clock) on the current ROS domain")
+    pp.add_argument("bag", help="rosbag2 bag folder")
+    pp.add_argument("--rate", type=float, default=1.0, help="playback speed factor (0 = as fast as possible)")
+    pp.add_argument("--topics", default=None, help="comma-separated topics (default: all but the monitor outputs and /clock)")
+    pp.add_argument("--wait-for-subscribers", type=int, default=1, help="start once this many subscribers are on each block topic")
+    pp.set_defaults(func=_cmd_play)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

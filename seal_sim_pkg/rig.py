@@ -90,8 +90,11 @@ def run_rig(
     for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTDDS_BUILTIN_TRANSPORTS", "ROS_LOG_DIR"):
         os.environ[k] = env[k]
 
-    # the stream starts once the monitor is matched on every block topic: it sees the run from t = 0
-    sim_args = ["--params-file", str(cfg), "-p", "wait_for_subscribers:=1", *_ros_overrides(overrides)]
+    # the stream starts once the monitor and the recorder are matched on every block topic:
+    # both see the run from t = 0
+    sim_args = ["--params-file", str(cfg), "-p", "wait_for_subscribers:=2", *_ros_overrides(overrides)]
+    bag_dir = out_dir / "bag"
+    rec_args = ["-p", f"bag_path:={bag_dir}"]
     from .params import config_dir
 
     mon_args = ["--params-file", str(monitor_config or (config_dir() / "monitor.yaml")),
@@ -117,7 +120,20 @@ def run_rig(
             contact = L.subscribe(Float64MultiArray, "seal/contact_force", block_qos(), block_rows)
             diags = L.subscribe(DiagnosticArray, "/diagnostics", 100)
             alarms = L.subscribe(DiagnosticStatus, "seal/contact_alarm", ALARM_SUB_QOS)
+            procs.append(NodeProcess("recorder", rec_args, env, out_dir / "logs" / "recorder.log").__enter__())
             procs.append(NodeProcess("monitor", mon_args, env, out_dir / "logs" / "monitor.log").__enter__())
+            # the recorder must hold the monitor's alarm stream before data flows (transient-local
+            # depth 1 would give a late match only the latest state)
+            def matched() -> bool:
+                for p in procs:
+                    if not p.alive():
+                        raise RuntimeError(f"{p.name} exited with code {p.proc.returncode}; see {p.log_path}:\n{p.log()[-2000:]}")
+                subs = {i.node_name for i in L.node.get_subscriptions_info_by_topic("/seal/contact_alarm")}
+                pubs = {i.node_name for i in L.node.get_publishers_info_by_topic("/seal/contact_alarm")}
+                return "recorder" in subs and "monitor" in pubs
+
+            L.wait_for(matched, timeout=120, what="recorder and monitor on /seal/contact_alarm")
+            time.sleep(0.5)
             procs.append(NodeProcess("simulator", sim_args, env, out_dir / "logs" / "simulator.log").__enter__())
             t_start = time.monotonic()
             first = None
@@ -180,8 +196,11 @@ def run_rig(
             status.show(f"rig time {sim_t:8.3f} s: {stop_reason}", force=True)
             status.done()
     finally:
+        # simulator first; then let the monitor and the recorder take what is in flight
         for p in reversed(procs):
             p.__exit__(None, None, None)
+            if p.name == "simulator":
+                time.sleep(1.0)
         signal.signal(signal.SIGINT, old)
     summary = {
         "config": cfg.stem,
@@ -193,7 +212,15 @@ def run_rig(
         "h_min_over_sigma_min": h_min_seen / params.surface_sigma if math.isfinite(h_min_seen) else None,
         "contact_force_max_N": f_max_seen,
         "exit_codes": {p.name: p.proc.returncode for p in procs},
-        "alarm_events": alarm_events,
+        "live_alarm_events": alarm_events,  # as seen by this process; replaced by the bag's when recorded
     }
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    if (bag_dir / "metadata.yaml").is_file():
+        from seal_monitor_pkg.offline import analyze_to_dir
+
+        print("writing the report ...", file=sys.stderr)
+        offline = analyze_to_dir(bag_dir, out_dir, monitor_config, {"surface_sigma": params.surface_sigma,
+                                                                    "clearance": params.clearance}, title=cfg.stem)
+        summary.update(offline)  # offline figures, offline alarm_events and the bag's live_alarm_events
+        summary["bag_path"] = str(bag_dir)
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary

@@ -1,0 +1,216 @@
+"""Recorder, seal-rig run / analyze / play and the launch file (issue 5)."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool
+
+from seal_monitor_pkg.offline import live_alarm_events, read_bag
+from seal_sim_pkg.blocks import block_qos, unpack_block
+from seal_sim_pkg.harness import BIN, REPO, Listener, NodeProcess, ros_env
+
+CONFIG = REPO / "config"
+FS = 20480.0
+ALARM_SUB_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def _gapless(t: np.ndarray) -> None:
+    k = np.rint(t * FS)
+    assert k[0] == 0
+    np.testing.assert_array_equal(np.diff(k), 1.0)
+
+
+def _sim_diag(msg: DiagnosticArray):
+    for st in msg.status:
+        if st.hardware_id == "seal_rig_simulator":
+            return {kv.key: kv.value for kv in st.values} | {"message": st.message}
+    return None
+
+
+def test_recorded_bag_holds_every_block_with_types_qos_and_mcap(ros_env, tmp_path):
+    bag = tmp_path / "bag"
+    with Listener() as L:
+        diags = L.subscribe(DiagnosticArray, "/diagnostics", 100, _sim_diag)
+        rec = NodeProcess("recorder", ["-p", f"bag_path:={bag}"], ros_env, tmp_path / "rec.log")
+        sim = NodeProcess("simulator", ["--params-file", str(CONFIG / "set1_light_contact.yaml"), "-p", "real_time_factor:=0.0",
+                                        "-p", "wait_for_subscribers:=1"], ros_env, tmp_path / "sim.log")
+        with rec, sim:
+            L.wait_for(lambda: any(d and float(d["sim_time_s"]) > 3.0 for _, d in diags), timeout=120, what="3 s of rig time")
+            assert L.call(SetBool, "seal/pause", SetBool.Request(data=True)).success
+            L.wait_for(lambda: any(d and d["paused"] == "true" for _, d in diags), timeout=10, what="paused diagnostics")
+            time.sleep(1.5)  # the recorder takes what is in flight and closes a split
+            with L.lock:
+                published = int([d for _, d in diags if d and d["paused"] == "true"][-1]["blocks_published"])
+            assert rec.stop() == 0  # SIGINT: clean exit, last split written
+    run = read_bag(bag)
+    assert run.storage == "mcap" and run.version == 9
+    for topic, kind in (("/seal/tilt", "tilt"), ("/seal/film_thickness", "film"), ("/seal/contact_force", "contact")):
+        info = run.topics[topic]
+        assert info["msgtype"] == "std_msgs/msg/Float64MultiArray"
+        assert "MultiArrayLayout layout" in info["msgdef"] and "float64[] data" in info["msgdef"]
+        assert info["rihs01"].startswith("RIHS01_")
+        q = info["qos"][0]
+        # the publishers' QoS as discovery reports it (history and depth are not carried: ros2 bag records the same)
+        assert q.reliability.name == "RELIABLE" and q.durability.name == "VOLATILE"
+        assert info["count"] == published, (topic, info["count"], published)
+        _gapless(run.series(kind)[1][:, 0])
+    assert run.topics["/diagnostics"]["msgtype"] == "diagnostic_msgs/msg/DiagnosticArray"
+    assert run.topics["/clock"]["msgtype"] == "rosgraph_msgs/msg/Clock" and run.topics["/clock"]["count"] > 100
+    meta = (bag / "metadata.yaml").read_text()
+    assert "storage_identifier: mcap" in meta and "version: 9" in meta
+
+
+def test_a_sigkilled_recorder_leaves_a_bag_that_opens_with_data_up_to_a_second_before_the_kill(ros_env, tmp_path):
+    bag = tmp_path / "bag"
+    with Listener() as L:
+        tilt = L.subscribe(Float64MultiArray, "seal/tilt", block_qos(), lambda m: unpack_block(m)[1][-1, 0])
+        with NodeProcess("recorder", ["-p", f"bag_path:={bag}"], ros_env, tmp_path / "rec.log") as rec, \
+                NodeProcess("simulator", ["--params-file", str(CONFIG / "set1_light_contact.yaml"), "-p", "wait_for_subscribers:=1"],
+                            ros_env, tmp_path / "sim.log"):
+            L.wait_for(lambda: len(tilt) > 0 and tilt[-1][1] > 4.0, timeout=90, what="4 s of rig time")
+            rec.proc.send_signal(signal.SIGKILL)
+            with L.lock:
+                t_kill = tilt[-1][1]
+            rec.proc.wait(10)
+    assert rec.proc.returncode == -signal.SIGKILL
+    run = read_bag(bag)  # opens as is: complete split files and their metadata.yaml
+    t = run.series("tilt")[1][:, 0]
+    _gapless(t)
+    assert t[-1] >= t_kill - 1.0 - 0.05, (t[-1], t_kill)
+    assert not list(bag.glob("*.mcap.partial"))
+
+
+@pytest.fixture(scope="module")
+def recorded_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rig") / "run"
+    proc = subprocess.run([str(BIN / "seal-rig"), "run", "set2_heavy_contact", "--duration", "3", "--out", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return out, proc.stdout
+
+
+def test_seal_rig_run_writes_bag_report_and_summary(recorded_run):
+    out, stdout = recorded_run
+    for name in ("h_min.png", "spectrum.png", "waterfall.png", "orbit.png", "contact_force.png", "alarms.png", "report.html"):
+        assert (out / name).is_file() and (out / name).stat().st_size > 1000, name
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["exit_codes"] == {"recorder": 0, "monitor": 0, "simulator": 0}
+    assert summary["h_min_over_sigma_min"] < 3.0 and summary["contact_force_max_N"] > 50.0
+    levels = [e["level"] for e in summary["alarm_events"]]
+    assert "ERROR" in levels and [e["level"] for e in summary["live_alarm_events"]] == levels
+    assert "report:" in stdout and "ERROR" in (out / "report.html").read_text()
+
+
+def _same_events(a: list[dict], b: list[dict], tol_s: float = 0.0101) -> None:
+    assert [e["level"] for e in a] == [e["level"] for e in b], (a, b)
+    for x, y in zip(a, b):
+        assert abs(x["data_time_s"] - y["data_time_s"]) <= tol_s, (x, y)
+
+
+def test_analyze_of_the_bag_reports_the_live_monitors_events(recorded_run, tmp_path):
+    out, _ = recorded_run
+    proc = subprocess.run([str(BIN / "seal-rig"), "analyze", str(out / "bag"), "--out", str(tmp_path / "an")],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    offline = json.loads((tmp_path / "an" / "summary.json").read_text())["alarm_events"]
+    live = live_alarm_events(read_bag(out / "bag"))
+    assert len(live) >= 2
+    _same_events(offline, live)
+    assert (tmp_path / "an" / "report.html").is_file()
+
+
+def test_play_into_a_live_monitor_reproduces_the_events(recorded_run, ros_env, tmp_path):
+    out, _ = recorded_run
+    live = live_alarm_events(read_bag(out / "bag"))
+    with Listener() as L:
+        alarms = L.subscribe(DiagnosticStatus, "seal/contact_alarm", ALARM_SUB_QOS)
+        mon_args = ["--params-file", str(CONFIG / "monitor.yaml"), "-p", "surface_sigma:=9e-07"]
+        with NodeProcess("monitor", mon_args, ros_env, tmp_path / "mon.log"):
+            # the monitor's alarm publisher is matched with us before any data flows
+            L.wait_for(lambda: len(alarms) > 0, timeout=60, what="the monitor's first status")
+            proc = subprocess.run([str(BIN / "seal-rig"), "play", str(out / "bag"), "--rate", "2"],
+                                  env=ros_env, capture_output=True, text=True, timeout=300)
+            assert proc.returncode == 0, proc.stdout + proc.stderr
+            time.sleep(1.5)
+        with L.lock:
+            msgs = [m for _, m in alarms]
+
+    class _Run:
+        alarms = [{"level": int(m.level if isinstance(m.level, int) else m.level[0]), "message": m.message,
+                   "values": {kv.key: kv.value for kv in m.values}} for m in msgs]
+
+    replayed = live_alarm_events(_Run)
+    _same_events(replayed, live)
+
+
+def test_launch_file_names_installed_executables_and_config_files():
+    """launch / launch_ros are not on these machines: load the file against stand-ins that record the calls."""
+    recorded = []
+
+    def module(name, **attrs):
+        m = types.ModuleType(name)
+        m.__dict__.update(attrs)
+        return m
+
+    class Action:
+        def __init__(self, *args, **kwargs):
+            self.args, self.kwargs = args, kwargs
+            recorded.append(self)
+
+    class LaunchConfiguration:
+        values = {"config": "set1_light_contact", "surface_sigma": "7e-7", "clearance": "5e-6", "record": "true", "bag": "b"}
+
+        def __init__(self, name):
+            self.name = name
+
+        def perform(self, context):
+            return self.values[self.name]
+
+    fakes = {
+        "launch": module("launch", LaunchDescription=lambda actions: actions),
+        "launch.actions": module("launch.actions", DeclareLaunchArgument=Action, OpaqueFunction=Action),
+        "launch.substitutions": module("launch.substitutions", LaunchConfiguration=LaunchConfiguration),
+        "launch_ros": module("launch_ros"),
+        "launch_ros.actions": module("launch_ros.actions", Node=Action),
+        "ament_index_python": module("ament_index_python"),
+        "ament_index_python.packages": module("ament_index_python.packages",
+                                              get_package_share_directory=lambda pkg: str(REPO)),
+    }
+    saved = {k: sys.modules.get(k) for k in fakes}
+    sys.modules.update(fakes)
+    try:
+        ns: dict = {}
+        src = (REPO / "launch" / "seal_rig.launch.py").read_text()
+        exec(compile(src, "seal_rig.launch.py", "exec"), ns)
+        actions = ns["generate_launch_description"]()
+        opaque = [a for a in actions if "function" in a.kwargs][0]
+        nodes = opaque.kwargs["function"](None)
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                sys.modules.pop(k, None)
+            else:
+                sys.modules[k] = v
+    import re
+
+    setup = (REPO / "setup.py").read_text()
+    scripts = set(re.findall(r'"(\w+) = [\w.]+:main"', setup))
+    assert {n.kwargs["executable"] for n in nodes} == {"simulator", "monitor", "recorder"} <= scripts
+    for n in nodes:
+        assert n.kwargs["package"] == "seal_rig"
+        for p in n.kwargs.get("parameters", []):
+            if isinstance(p, str):
+                assert Path(p).is_file(), p
+    assert "launch/*.launch.py" in setup
