@@ -21,8 +21,9 @@ $(STAMP): setup.py setup.cfg package.xml requirements-ros.txt requirements-dev.t
 	touch $(STAMP)
 
 run: setup
+	rm -rf $(RUN_DIR)
 	$(VENV)/bin/seal-rig run config/set2_heavy_contact.yaml --duration $(RUN_SECONDS) --out $(RUN_DIR)
-	@echo "run summary in $(RUN_DIR)/summary.json, node logs in $(RUN_DIR)/logs/"
+	@echo "report: $(RUN_DIR)/report.html (PNGs alongside), summary: $(RUN_DIR)/summary.json, bag: $(RUN_DIR)/bag"
 
 simulate: setup
 	$(VENV)/bin/seal-rig simulate config/set2_heavy_contact.yaml --tau-end 3000 --out runs/offline_set2_heavy_contact

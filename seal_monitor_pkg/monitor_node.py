@@ -107,6 +107,7 @@ class MonitorNode(Node):
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_data_wall = time.monotonic()
+        self._t_start = time.monotonic()
         self._published_level: int | None = None
         self.blocks_received = 0
         self.busy_s = 0.0
@@ -150,10 +151,11 @@ class MonitorNode(Node):
             self.analyser.check_stale(time.monotonic(), self._last_data_wall)
         self._publish_status(force=True)
 
-    def _status_msg(self, st: Status, name: str) -> DiagnosticStatus:
+    def _status_msg(self, st: Status, name: str, extra: dict | None = None) -> DiagnosticStatus:
+        values = dict(st.values, **(extra or {}))
         return DiagnosticStatus(
             level=_LEVEL_BYTES[st.level], name=name, message=st.message, hardware_id=self.hardware_id,
-            values=[KeyValue(key=k, value=v) for k, v in st.values.items()],
+            values=[KeyValue(key=k, value=v) for k, v in values.items()],
         )
 
     def _publish_status(self, force: bool = False) -> None:
@@ -161,7 +163,11 @@ class MonitorNode(Node):
         if not force and st.level == self._published_level:
             return
         self._published_level = st.level
-        overall = self._status_msg(st, "seal_rig monitor: contact")
+        wall = max(time.monotonic() - self._t_start, 1e-9)
+        overall = self._status_msg(st, "seal_rig monitor: contact", {
+            "blocks_received": str(self.blocks_received),
+            "processing_busy_fraction": f"{self.busy_s / wall:.4f}",
+        })
         self.pub_alarm.publish(overall)
         arr = DiagnosticArray(status=[overall] + [
             self._status_msg(self.analyser.indicator_status(name), f"seal_rig monitor: {name}") for name in INDICATORS

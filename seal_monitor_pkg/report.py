@@ -76,18 +76,38 @@ def write_report(run: BagRun, settings: MonitorSettings, result: dict[str, Any],
         plt.close(fig)
         files.append(p)
 
-    # minimum film thickness
-    fig, ax = plt.subplots(figsize=(10, 4))
-    x, y = _decimate(film[:, 0], film[:, fc.index("h_min")] / c0)
-    ax.plot(x, y, lw=0.6, color="C0", label=r"$h_{min} / C_0$")
-    for k, ls in ((3, "--"), (4, ":")):
-        ax.axhline(k * sig / c0, color="C3", ls=ls, lw=1.0, label=rf"${k}\sigma$")
-    _shade_alarms(ax, events, t_end)
-    ax.set_xlabel("rig time t (s)")
-    ax.set_ylabel(r"$h_{min} / C_0$")
-    ax.set_title("Minimum film thickness (shaded: alarm WARN / ERROR)" + suffix)
-    ax.legend(loc="upper right", fontsize=8)
-    save(fig, "h_min.png")
+    speed = abs(an.shaft_speed) if math.isfinite(an.shaft_speed) and an.shaft_speed > 0 else 1000.0
+    rev_s = 2.0 * math.pi / speed
+
+    def envelope_and_zoom(t, y, ylabel, name, title_text, lines=()):
+        """Top: min/max envelope per revolution over the whole run; bottom: the last 10 revolutions."""
+        fig, (top, bot) = plt.subplots(2, 1, figsize=(10, 6.2), gridspec_kw={"height_ratios": [1.3, 1]})
+        dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
+        k = max(1, int(round(rev_s / dt)))
+        n = (t.size // k) * k
+        if n >= 2 * k:
+            tw = t[:n].reshape(-1, k).mean(axis=1)
+            yw = y[:n].reshape(-1, k)
+            top.fill_between(tw, yw.min(axis=1), yw.max(axis=1), color="C0", alpha=0.35, lw=0, label="range per revolution")
+            top.plot(tw, yw.min(axis=1), color="C0", lw=0.7, label="minimum per revolution")
+        else:
+            top.plot(t, y, lw=0.6, color="C0")
+        zoom = t >= t[-1] - 10 * rev_s
+        bot.plot(t[zoom], y[zoom], lw=0.8, color="C0")
+        for value, ls, label in lines:
+            for a in (top, bot):
+                a.axhline(value, color="C3", ls=ls, lw=1.0, label=label if a is top else None)
+        _shade_alarms(top, events, t_end)
+        top.set_ylabel(ylabel)
+        top.set_title(title_text + " (shaded: alarm WARN / ERROR)" + suffix)
+        top.legend(loc="upper right", fontsize=8)
+        bot.set_xlabel("rig time t (s)")
+        bot.set_ylabel(ylabel)
+        bot.set_title("last 10 revolutions", fontsize=9)
+        save(fig, name)
+
+    envelope_and_zoom(film[:, 0], film[:, fc.index("h_min")] / c0, r"$h_{min} / C_0$", "h_min.png",
+                      "Minimum film thickness", [(3 * sig / c0, "--", r"$3\sigma$"), (4 * sig / c0, ":", r"$4\sigma$")])
 
     # order spectrum (last analyser spectrum)
     sp = an.spectrum
@@ -122,7 +142,6 @@ def write_report(run: BagRun, settings: MonitorSettings, result: dict[str, Any],
     # orbit with Poincare points (last ~50 revolutions of the orbit)
     fig, ax = plt.subplots(figsize=(5.5, 5.5))
     gx, ge = tilt[:, tc.index("gamma_xi")], tilt[:, tc.index("gamma_eta")]
-    speed = abs(an.shaft_speed) if math.isfinite(an.shaft_speed) and an.shaft_speed > 0 else 1000.0
     dt = float(np.median(np.diff(tilt[:, 0]))) if tilt.shape[0] > 1 else 1.0
     keep = int(min(tilt.shape[0], 50 * 2 * math.pi / speed / dt))
     ax.plot(gx[-keep:] * 1e3, ge[-keep:] * 1e3, lw=0.4, color="0.5", label="orbit (last 50 rev)")
@@ -138,14 +157,8 @@ def write_report(run: BagRun, settings: MonitorSettings, result: dict[str, Any],
 
     # contact force
     if contact.size:
-        fig, ax = plt.subplots(figsize=(10, 3.5))
-        x, y = _decimate(contact[:, 0], contact[:, cc.index("f_z")])
-        ax.plot(x, y, lw=0.6, color="C1")
-        _shade_alarms(ax, events, t_end)
-        ax.set_xlabel("rig time t (s)")
-        ax.set_ylabel("axial contact force (N)")
-        ax.set_title("Asperity contact force" + suffix)
-        save(fig, "contact_force.png")
+        envelope_and_zoom(contact[:, 0], contact[:, cc.index("f_z")], "axial contact force (N)", "contact_force.png",
+                          "Asperity contact force")
 
     # alarm timeline
     fig, ax = plt.subplots(figsize=(10, 3.2))

@@ -293,7 +293,7 @@ def test_seal_rig_run_streams_for_the_requested_rig_time(tmp_path):
                           capture_output=True, text=True, timeout=180)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["rig_time_s"] >= 2.0 and summary["exit_codes"] == {"monitor": 0, "simulator": 0}
+    assert summary["rig_time_s"] >= 2.0 and summary["exit_codes"] == {"recorder": 0, "monitor": 0, "simulator": 0}
     assert "WARN" in [e["level"] for e in summary["alarm_events"]]  # light contact: alert from the monitor
     assert 0.3 < summary["h_min_over_C0_min"] < 0.7 and summary["contact_force_max_N"] > 0.1
     assert (out / "logs" / "simulator.log").is_file()

@@ -1,0 +1,127 @@
+"""Benchmark of the monitor (and recorder) keeping up with the simulator (docs/performance.md).
+
+    .venv/bin/python bench/bench_monitor.py [--config set2_heavy_contact] [--rtf 1.0] [--seconds 20] [--repeats 3]
+
+Simulator, monitor and recorder in their own processes, this process listening to
+seal/tilt and seal/contact_alarm. Reports, over the measuring window: CPU of each
+process (/proc), the monitor's own busy fraction, how far the monitor's data time lags
+the stream at the end (headroom), and the latency from block to alarm: arrival of the
+first ERROR on seal/contact_alarm minus arrival of the tilt block that completed the
+frame it was raised on (both seen by this process). Baseline in the same run: the
+simulator alone (its CPU with no consumer but this listener).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+import numpy as np  # noqa: E402
+
+from seal_sim_pkg.params import SealParameters, config_dir, preset_path  # noqa: E402
+
+
+def proc_cpu_s(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def one_run(cfg: Path, p: SealParameters, rtf: float, seconds: float, with_consumers: bool) -> dict:
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Float64MultiArray
+
+    from seal_sim_pkg.blocks import block_qos, unpack_block
+    from seal_sim_pkg.harness import Listener, NodeProcess, ros_env
+
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        env = ros_env(tmp)
+        for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTDDS_BUILTIN_TRANSPORTS", "ROS_LOG_DIR"):
+            os.environ[k] = env[k]
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        with Listener("bench_monitor") as L:
+            tilt = L.subscribe(Float64MultiArray, "seal/tilt", block_qos(), lambda m: unpack_block(m)[1][-1, 0])
+            alarms = L.subscribe(DiagnosticStatus, "seal/contact_alarm", qos,
+                                 lambda m: (m.level[0] if isinstance(m.level, bytes) else m.level,
+                                            {kv.key: kv.value for kv in m.values}))
+            procs = []
+            n_wait = 2 if with_consumers else 0
+            if with_consumers:
+                procs.append(NodeProcess("recorder", ["-p", f"bag_path:={tmp / 'bag'}"], env, tmp / "rec.log"))
+                procs.append(NodeProcess("monitor", ["--params-file", str(config_dir() / "monitor.yaml"),
+                                                     "-p", f"surface_sigma:={p.surface_sigma!r}"], env, tmp / "mon.log"))
+            procs.append(NodeProcess("simulator", ["--params-file", str(cfg), "-p", f"real_time_factor:={rtf}",
+                                                   "-p", f"wait_for_subscribers:={n_wait}"], env, tmp / "sim.log"))
+            for pr in procs:
+                pr.__enter__()
+            try:
+                if with_consumers:
+                    L.wait_for(lambda: len(alarms) > 0, timeout=60, what="monitor status")
+                L.wait_for(lambda: len(tilt) > 0, timeout=120, what="first block")
+                time.sleep(1.0)
+                w0 = time.monotonic()
+                c0 = {pr.name: proc_cpu_s(pr.proc.pid) for pr in procs}
+                time.sleep(seconds)
+                w1 = time.monotonic()
+                c1 = {pr.name: proc_cpu_s(pr.proc.pid) for pr in procs}
+                with L.lock:
+                    t_stream = tilt[-1][1]
+                    last_alarm = alarms[-1][1][1] if alarms else {}
+                    arrivals = [(w, t) for w, t in tilt]
+                    al = [(w, a) for w, a in alarms]
+            finally:
+                for pr in reversed(procs):
+                    pr.__exit__(None, None, None)
+    out = {"cpu": {k: 100 * (c1[k] - c0[k]) / (w1 - w0) for k in c0}, "stream_t": t_stream}
+    if with_consumers:
+        # lag: at the arrival of each status, the stream's latest t seen here minus the monitor's data time
+        lags = []
+        for w_a, a in al[-10:]:
+            seen = [t for w, t in arrivals if w <= w_a]
+            if seen:
+                lags.append(seen[-1] - float(a[1].get("data_time_s", "nan")))
+        out["monitor_lag_s"] = max(lags) if lags else float("nan")
+        out["busy"] = float(last_alarm.get("processing_busy_fraction", "nan"))
+        err = next(((w, a) for w, a in al if a[0] == 2), None)
+        if err is not None:
+            t_frame = float(err[1][1]["data_time_s"])
+            w_block = next(w for w, t in arrivals if t >= t_frame - 1e-9)
+            out["latency_ms"] = 1e3 * (err[0] - w_block)
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--config", default="set2_heavy_contact")
+    ap.add_argument("--rtf", type=float, default=1.0)
+    ap.add_argument("--seconds", type=float, default=20.0)
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args()
+    cfg = preset_path(args.config)
+    p = SealParameters.from_file(cfg)
+    base = one_run(cfg, p, args.rtf, min(args.seconds, 10.0), with_consumers=False)
+    print(f"{cfg.stem}, requested x{args.rtf:g}")
+    print(f"baseline (simulator + this listener only): simulator {base['cpu']['simulator']:.1f} % of a core")
+    lat = []
+    for i in range(args.repeats):
+        r = one_run(cfg, p, args.rtf, args.seconds, with_consumers=True)
+        cpu = ", ".join(f"{k} {v:.1f} %" for k, v in r["cpu"].items())
+        print(f"run {i + 1}: CPU {cpu}; monitor busy {100 * r['busy']:.1f} %; monitor data time lags the stream by "
+              f"{r['monitor_lag_s']:.3f} s at most (last 10 statuses); block -> ERROR latency {r.get('latency_ms', float('nan')):.1f} ms")
+        if "latency_ms" in r:
+            lat.append(r["latency_ms"])
+        print(f"  simulator CPU with consumers / baseline: {r['cpu']['simulator'] / base['cpu']['simulator']:.2f}")
+    if lat:
+        print(f"latency block -> ERROR over {len(lat)} runs: median {np.median(lat):.1f} ms, max {max(lat):.1f} ms")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
