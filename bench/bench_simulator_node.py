@@ -15,7 +15,6 @@ stream), and the node's own reports. The ratio node / core shows what ROS costs.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 import tempfile
@@ -85,7 +84,6 @@ def main() -> int:
                 L.wait_for(lambda: len(boxes["seal/tilt"]) > 0, timeout=120, what="first block")
                 time.sleep(1.0)  # settle
                 with L.lock:
-                    n0 = len(boxes["seal/tilt"])
                     t_sim0 = boxes["seal/tilt"][-1][1][-1, 0]
                 w0, c_node0, c_self0 = time.monotonic(), proc_cpu_s(node.proc.pid), time.process_time()
                 time.sleep(args.seconds)

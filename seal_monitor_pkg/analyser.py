@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import interpolate, signal
 
-from .alarms import ALERT, DANGER, LEVEL_NAMES, OK, STALE, AlarmChannel, AlarmEvent
+from .alarms import DANGER, LEVEL_NAMES, OK, STALE, AlarmChannel, AlarmEvent
 from .settings import INDICATORS, MonitorSettings
 
 __all__ = ["SealAnalyser", "Spectrum", "Status", "order_spectra", "poincare_scatter", "nonsync_fraction", "harmonic_count"]

@@ -20,25 +20,22 @@ Run: ``ros2 run seal_rig monitor --ros-args --params-file config/monitor.yaml``.
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 
 import numpy as np
-import rclpy
-import rclpy.exceptions
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from seal_sim_pkg.blocks import TOPIC_CONTACT, TOPIC_FILM, TOPIC_TILT, BlockFormatError, block_qos, pack_block, unpack_block
+from seal_sim_pkg.nodeutil import descriptor, run_node
 
-from .alarms import LEVEL_NAMES, STALE
+from .alarms import LEVEL_NAMES
 from .analyser import SealAnalyser, Status
 from .settings import INDICATORS, SETTING_SPECS, MonitorSettings, SettingsError
 
@@ -54,15 +51,12 @@ _LEVEL_BYTES = {0: DiagnosticStatus.OK, 1: DiagnosticStatus.WARN, 2: DiagnosticS
 _TOPIC_KIND = {TOPIC_TILT: "tilt", TOPIC_FILM: "film", TOPIC_CONTACT: "contact"}
 
 
-def _descriptor(name: str, description: str, spec=None) -> ParameterDescriptor:
-    d = ParameterDescriptor(name=name, description=description)
+def _descriptor(name: str, description: str, spec=None):
     if spec is not None:
-        d.additional_constraints = f"allowed: {spec.range_text()}"
-        if spec.integer:
-            d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=1)]
-        else:
-            d.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
-    return d
+        return descriptor(name, spec, description=description)
+    from rcl_interfaces.msg import ParameterDescriptor
+
+    return ParameterDescriptor(name=name, description=description)
 
 
 class MonitorNode(Node):
@@ -222,23 +216,7 @@ class MonitorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args if args is not None else sys.argv)
-    node = None
-    code = 0
-    try:
-        node = MonitorNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (SettingsError, rclpy.exceptions.InvalidParameterValueException,
-            rclpy.exceptions.InvalidParameterTypeException) as exc:
-        print(f"monitor: error: {exc}", file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node(MonitorNode, "monitor", (SettingsError,), args)
 
 
 if __name__ == "__main__":

@@ -7,16 +7,17 @@ setpoints are nested: ``film_margin.alert``, ``film_margin.danger``, ...
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
+
+from seal_sim_pkg.params import ParameterError, ParamSpec
 
 from .alarms import Setpoints
 
 __all__ = ["INDICATORS", "IndicatorSpec", "MonitorSettings", "SETTING_SPECS", "SettingsError"]
 
 
-class SettingsError(ValueError):
+class SettingsError(ParameterError):
     """A monitor setting outside its allowed range (names setting, value, range)."""
 
 
@@ -71,45 +72,21 @@ INDICATORS: dict[str, IndicatorSpec] = {
 }
 
 
-@dataclass(frozen=True)
-class Spec:
-    unit: str
-    description: str
-    low: float
-    high: float
-    integer: bool = False
-    low_inclusive: bool = True
-
-    def range_text(self) -> str:
-        lb = "[" if self.low_inclusive else "("
-        return ("integer in " if self.integer else "") + f"{lb}{self.low:g}, {self.high:g}]" + (
-            f" {self.unit}" if self.unit not in ("", "-") else "")
-
-    def check(self, name: str, value: Any) -> None:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise SettingsError(f"parameter '{name}' = {value!r} is not a number: must be {self.range_text()}")
-        v = float(value)
-        bad = not math.isfinite(v) or v > self.high or (v < self.low if self.low_inclusive else v <= self.low)
-        if self.integer and math.isfinite(v) and v != int(v):
-            bad = True
-        if bad:
-            raise SettingsError(f"parameter '{name}' = {value!r} is out of range: must be {self.range_text()}")
-
-
-SETTING_SPECS: dict[str, Spec] = {
-    "surface_sigma": Spec("m", "composite roughness sigma of the monitored seal (film margin unit)", 0.0, 1e-5, low_inclusive=False),
-    "clearance": Spec("m", "set-point clearance C0 of the monitored seal (h_min / C0 in the status)", 0.0, 1e-3, low_inclusive=False),
-    "samples_per_revolution": Spec("-", "order-tracking resolution (samples per shaft revolution)", 16, 1024, integer=True),
-    "spectrum_revolutions": Spec("rev", "revolutions per spectrum segment (order resolution 1/this)", 2, 256, integer=True),
-    "spectrum_averages": Spec("-", "segments averaged per spectrum (50 % overlap)", 1, 64, integer=True),
-    "max_order": Spec("-", "highest shaft order in the published spectrum", 1, 100, integer=True),
-    "poincare_points": Spec("-", "once-per-revolution points kept for the scatter measure", 10, 4096, integer=True),
-    "harmonic_threshold": Spec("-", "harmonic counted when above this fraction of the order-1 amplitude", 0.0, 1.0, low_inclusive=False),
-    "on_delay_s": Spec("s", "alarm on-delay: a setpoint must be violated this long (data time)", 0.0, 60.0),
-    "off_delay_s": Spec("s", "alarm off-delay: back inside setpoint - deadband this long to clear", 0.0, 600.0),
-    "stale_timeout_s": Spec("s", "no data for this long (node clock) -> STALE", 0.05, 600.0),
-    "keyphasor_timeout_s": Spec("s", "no shaft revolution for this long (data time) -> keyphasor lost", 0.01, 600.0),
-    "stuck_time_s": Spec("s", "a tilt or film channel exactly constant this long -> stuck channel", 0.01, 600.0),
+#: Ranges of the monitor's settings (the simulator's ParamSpec: same messages, same range text).
+SETTING_SPECS: dict[str, ParamSpec] = {
+    "surface_sigma": ParamSpec("m", "composite roughness sigma of the monitored seal (film margin unit)", 0.0, 1e-5, low_inclusive=False),
+    "clearance": ParamSpec("m", "set-point clearance C0 of the monitored seal (h_min / C0 in the status)", 0.0, 1e-3, low_inclusive=False),
+    "samples_per_revolution": ParamSpec("-", "order-tracking resolution (samples per shaft revolution)", 16, 1024, integer=True),
+    "spectrum_revolutions": ParamSpec("rev", "revolutions per spectrum segment (order resolution 1/this)", 2, 256, integer=True),
+    "spectrum_averages": ParamSpec("-", "segments averaged per spectrum (50 % overlap)", 1, 64, integer=True),
+    "max_order": ParamSpec("-", "highest shaft order in the published spectrum", 1, 100, integer=True),
+    "poincare_points": ParamSpec("-", "once-per-revolution points kept for the scatter measure", 10, 4096, integer=True),
+    "harmonic_threshold": ParamSpec("-", "harmonic counted when above this fraction of the order-1 amplitude", 0.0, 1.0, low_inclusive=False),
+    "on_delay_s": ParamSpec("s", "alarm on-delay: a setpoint must be violated this long (data time)", 0.0, 60.0),
+    "off_delay_s": ParamSpec("s", "alarm off-delay: back inside setpoint - deadband this long to clear", 0.0, 600.0),
+    "stale_timeout_s": ParamSpec("s", "no data for this long (node clock) -> STALE", 0.05, 600.0),
+    "keyphasor_timeout_s": ParamSpec("s", "no shaft revolution for this long (data time) -> keyphasor lost", 0.01, 600.0),
+    "stuck_time_s": ParamSpec("s", "a tilt or film channel exactly constant this long -> stuck channel", 0.01, 600.0),
 }
 
 
@@ -134,7 +111,10 @@ class MonitorSettings:
 
     def __post_init__(self) -> None:
         for name, spec in SETTING_SPECS.items():
-            spec.check(name, getattr(self, name))
+            try:
+                spec.check(name, getattr(self, name))
+            except ParameterError as exc:
+                raise SettingsError(str(exc)) from None
         if not isinstance(self.latching, bool):
             raise SettingsError(f"parameter 'latching' = {self.latching!r} must be true or false")
         for ind, vals in self.indicators.items():

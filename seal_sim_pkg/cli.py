@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -89,6 +90,19 @@ def simulate_to_dir(params: SealParameters, out_dir: Path, title: str = "", prog
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     write_series(out_dir / "series.npz", series, params)
     summary["plots"] = [str(p) for p in plot_run(series, params, summary, out_dir, title)]
+    if not sim.failed:
+        # Fig. 6: the pressure fields at the instant of largest contact force in one more revolution
+        from .plots import plot_pressure_maps
+
+        rev = 2.0 * math.pi / params.shaft_speed
+        best_f, best_y, best_t = -1.0, sim.state, sim.time
+        t_next = sim.time
+        for _ in range(64):
+            t_next += rev / 64
+            s = sim.advance(t_next)
+            if len(s) and s.contact_f_z[-1] > best_f:
+                best_f, best_y, best_t = float(s.contact_f_z[-1]), sim.state, float(s.t[-1])
+        summary["plots"].append(str(plot_pressure_maps(sim.setup, best_y, out_dir, best_t, title)))
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
 

@@ -87,3 +87,31 @@ def plot_run(series: Series, params, summary: dict, out_dir: str | Path, title: 
     fig.savefig(files[-1], dpi=110)
     plt.close(fig)
     return files
+
+
+def plot_pressure_maps(setup, y: np.ndarray, out_dir: str | Path, t_s: float, title: str = "") -> Path:
+    """Fig. 6: contact pressure P_c(r, theta) and fluid-film pressure P_f(r, theta) at one state.
+
+    Fields from :func:`seal_sim_pkg.model.pressures` on a fine (360 x 41) grid, drawn over the
+    sealing dam (stator-fixed theta, radius r); writes ``pressure.png``.
+    """
+    from .model import pressures
+
+    out = Path(out_dir)
+    theta = np.linspace(0.0, 2.0 * np.pi, 361)
+    s = np.linspace(0.0, 1.0, 41)
+    th, r, p_f, p_c = pressures(setup, y, theta, s)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.8), subplot_kw={"projection": "polar"})
+    for ax, field, label in ((axes[0], p_c, "contact pressure $P_c$ (Pa)"), (axes[1], p_f / 1e6, "fluid pressure $P_f$ (MPa)")):
+        mesh = ax.pcolormesh(th, r * 1e3, field.T, shading="auto", cmap="inferno" if field is p_c else "viridis")
+        ax.set_ylim(0, r[-1] * 1e3)
+        ax.set_rorigin(-r[0] * 1e3 * 0.0)
+        ax.set_yticks([r[0] * 1e3, r[-1] * 1e3])
+        ax.set_title(label, fontsize=10)
+        fig.colorbar(mesh, ax=ax, pad=0.1, shrink=0.8)
+    fig.suptitle(f"Pressure over the sealing dam (r in mm) at t = {t_s:.5f} s" + (f" - {title}" if title else ""), fontsize=11)
+    fig.tight_layout()
+    path = out / "pressure.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

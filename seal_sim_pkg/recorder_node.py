@@ -28,13 +28,12 @@ import sys
 import time
 from pathlib import Path
 
-import rclpy
-import rclpy.exceptions
 import yaml
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from .nodeutil import run_node
 
 __all__ = ["RecorderNode", "main", "DEFAULT_TOPICS"]
 
@@ -246,32 +245,21 @@ class RecorderNode(Node):
         self._rotate()
 
 
-def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args if args is not None else sys.argv)
-    node = None
-    code = 0
+def _finish(node: "RecorderNode") -> None:
+    """Drain what already arrived (if the context still runs), then write the last split."""
+    import rclpy
+
+    t_end = time.monotonic() + 0.3
     try:
-        node = RecorderNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        while time.monotonic() < t_end and rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=0.05)
+    except Exception:  # the context was shut down by the signal
         pass
-    except (RecorderError, rclpy.exceptions.InvalidParameterValueException,
-            rclpy.exceptions.InvalidParameterTypeException) as exc:
-        print(f"recorder: error: {exc}", file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            try:
-                # drain what already arrived, then write the last split
-                t_end = time.monotonic() + 0.3
-                while time.monotonic() < t_end and rclpy.ok():
-                    rclpy.spin_once(node, timeout_sec=0.05)
-            except Exception:
-                pass
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    node.close()
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(RecorderNode, "recorder", (RecorderError,), args, before_destroy=_finish)
 
 
 if __name__ == "__main__":

@@ -140,7 +140,7 @@ def run_rig(
             sim_t = 0.0
             h_min_seen, f_max_seen = math.inf, 0.0
             consumed = {"film": 0, "contact": 0}
-            alarm_level, alarm_msg = None, ""
+            alarm_level = None
             while True:
                 time.sleep(0.05)
                 for p in procs:
@@ -162,7 +162,7 @@ def run_rig(
                             "level": LEVEL_NAMES[lvl], "data_time_s": float(vals.get("data_time_s", "nan")),
                             "onset_time_s": float(vals.get("onset_time_s", "nan")), "message": m.message,
                         })
-                    alarm_level, alarm_msg = lvl, m.message
+                    alarm_level = lvl
                 for _, a in new_film:
                     h_min_seen = min(h_min_seen, float(a[:, 1].min()))
                     latest["h_min"] = float(a[-1, 1])

@@ -28,12 +28,9 @@ import sys
 import time
 
 import numpy as np
-import rclpy
-import rclpy.exceptions
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
-from rclpy.executors import ExternalShutdownException
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -46,6 +43,7 @@ from .params import (
     CONTROL_PARAMETERS, PARAMETER_SPECS, SIMULATOR_NODE_SPECS, ParameterError, ParamSpec, SealParameters,
 )
 from .model import C_MU
+from .nodeutil import descriptor, run_node
 from .simulation import RUNTIME_SHAFT_SPEED_SPEC, Simulation
 
 __all__ = ["SimulatorNode", "main"]
@@ -59,21 +57,6 @@ MAX_BLOCKS_PER_CALLBACK = 8
 LAG_TOLERANCE_S = 0.1
 
 
-def _descriptor(name: str, spec: ParamSpec, read_only: bool, array: bool = False) -> ParameterDescriptor:
-    d = ParameterDescriptor(
-        name=name,
-        description=f"{spec.description} [{spec.unit}]",
-        additional_constraints=f"allowed: {spec.range_text()}" + ("; read-only at run time" if read_only else ""),
-        read_only=read_only,
-    )
-    if spec.choices is None and not array and spec.low is not None and spec.high is not None:
-        if spec.integer:
-            d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=1)]
-        else:
-            d.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
-    return d
-
-
 class SimulatorNode(Node):
     """The seal test bench: streams the core's samples as the rig's instruments would."""
 
@@ -84,10 +67,10 @@ class SimulatorNode(Node):
             runtime = name in CONTROL_PARAMETERS
             if name == "shaft_speed":  # 0 (stopped) is allowed at run time; the start needs > 0 (checked below)
                 spec = ParamSpec(spec.unit, spec.description, RUNTIME_SHAFT_SPEED_SPEC.low, RUNTIME_SHAFT_SPEED_SPEC.high)
-            self.declare_parameter(name, getattr(defaults, name), _descriptor(name, spec, read_only=not runtime))
+            self.declare_parameter(name, getattr(defaults, name), descriptor(name, spec, read_only=not runtime))
         for name, (spec, default, runtime) in SIMULATOR_NODE_SPECS.items():
             self.declare_parameter(
-                name, default, _descriptor(name, spec, read_only=not runtime, array=isinstance(default, list))
+                name, default, descriptor(name, spec, read_only=not runtime, array=isinstance(default, list))
             )
 
         # ---- validate everything before anything runs
@@ -392,23 +375,7 @@ def _time_msg(t_s: float) -> TimeMsg:
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args if args is not None else sys.argv)
-    node = None
-    code = 0
-    try:
-        node = SimulatorNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ParameterError, rclpy.exceptions.InvalidParameterValueException,
-            rclpy.exceptions.InvalidParameterTypeException) as exc:
-        print(f"simulator: error: {exc}", file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node(SimulatorNode, "simulator", (ParameterError,), args)
 
 
 if __name__ == "__main__":

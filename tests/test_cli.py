@@ -31,7 +31,7 @@ def test_simulate_writes_summary_series_and_plots(tmp_path):
     z = np.load(out / "series.npz")
     assert z["t"].size == s["samples"] and z["probes"].shape == (z["t"].size, 3)
     assert np.all(np.diff(z["t"]) > 0)
-    for png in ("h_min.png", "spectrum.png", "orbit.png", "contact_force.png"):
+    for png in ("h_min.png", "spectrum.png", "orbit.png", "contact_force.png", "pressure.png"):
         assert (out / png).stat().st_size > 10_000
     assert "%" in r.stderr  # progress display
 

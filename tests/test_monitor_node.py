@@ -98,3 +98,22 @@ def test_latched_alarm_clears_only_through_alarm_reset(ros_env, tmp_path):
             res = L.call(Trigger, "seal/alarm_reset", Trigger.Request())
             assert res.success and "cleared" in res.message
             L.wait_for(lambda: alarms[-1][1][0] == OK, timeout=10, what="OK after alarm_reset")
+
+
+def test_bad_monitor_and_recorder_parameters_stop_with_a_clear_message(ros_env, tmp_path):
+    import subprocess
+
+    from seal_sim_pkg.harness import BIN
+
+    cases = [
+        ("monitor", ["--params-file", str(MONITOR_YAML), "-p", "surface_sigma:=-1.0"], ("surface_sigma", "-1.0")),
+        ("monitor", ["--params-file", str(MONITOR_YAML), "-p", "film_margin.alert:=2.0"], ("film_margin", "danger")),
+        ("monitor", ["--params-file", str(MONITOR_YAML), "-p", "off_delay_s:=-3.0"], ("off_delay_s", "-3.0")),
+        ("recorder", ["-p", "split_duration_s:=1.0"], ("bag_path",)),  # no bag_path given
+        ("recorder", ["-p", f"bag_path:={tmp_path / 'b'}", "-p", "split_duration_s:=0.0"], ("split_duration_s", "0.0")),
+    ]
+    for exe, args, words in cases:
+        proc = subprocess.run([str(BIN / exe), "--ros-args", *args], env=ros_env, capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 2, (exe, args, proc.stdout + proc.stderr)
+        for w in words:
+            assert w in proc.stderr, (exe, w, proc.stderr)

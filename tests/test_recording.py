@@ -19,7 +19,7 @@ from std_srvs.srv import SetBool
 
 from seal_monitor_pkg.offline import live_alarm_events, read_bag
 from seal_sim_pkg.blocks import block_qos, unpack_block
-from seal_sim_pkg.harness import BIN, REPO, Listener, NodeProcess, ros_env
+from seal_sim_pkg.harness import BIN, REPO, Listener, NodeProcess
 
 CONFIG = REPO / "config"
 FS = 20480.0

@@ -1,0 +1,58 @@
+"""What the seal_rig nodes' ``main()`` entry points share."""
+
+from __future__ import annotations
+
+import sys
+from typing import Callable
+
+__all__ = ["run_node", "descriptor"]
+
+
+def run_node(factory: Callable, name: str, config_errors: tuple[type[BaseException], ...],
+             args: list[str] | None = None, before_destroy: Callable | None = None) -> int:
+    """Init rclpy, build the node, spin until Ctrl-C / SIGTERM, shut down; 2 on a configuration error.
+
+    A configuration error (bad parameter) is reported on stderr as ``<name>: error: <message>``
+    before anything runs; SIGINT and SIGTERM end the node cleanly (exit code 0).
+    """
+    import rclpy
+    import rclpy.exceptions
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=args if args is not None else sys.argv)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (*config_errors, rclpy.exceptions.InvalidParameterValueException,
+            rclpy.exceptions.InvalidParameterTypeException) as exc:
+        print(f"{name}: error: {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            if before_destroy is not None:
+                before_destroy(node)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def descriptor(name: str, spec, read_only: bool = False, array: bool = False, description: str | None = None):
+    """ParameterDescriptor from a ParamSpec: description with unit, range text, numeric range, read-only."""
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+    d = ParameterDescriptor(
+        name=name,
+        description=description or f"{spec.description} [{spec.unit}]",
+        additional_constraints=f"allowed: {spec.range_text()}" + ("; read-only at run time" if read_only else ""),
+        read_only=read_only,
+    )
+    if spec.choices is None and not array and spec.low is not None and spec.high is not None:
+        if spec.integer:
+            d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=1)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+    return d
