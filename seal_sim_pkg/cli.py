@@ -141,7 +141,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         overrides[name.strip()] = value.strip()
     stem = preset_path(args.config).stem
     out = Path(args.out) if args.out else Path("runs") / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}"
-    summary = run_rig(args.config, args.duration, out, overrides)
+    try:
+        summary = run_rig(args.config, args.duration, out, overrides)
+    except KeyboardInterrupt:
+        print("seal-rig run: interrupted before the stream started; nodes stopped", file=sys.stderr)
+        return 130
     print(f"run: {summary['stop_reason']} at rig time {summary['rig_time_s']:.3f} s")
     if summary["h_min_over_C0_min"] is not None:
         print(f"h_min >= {summary['h_min_over_C0_min']:.3f} C0 ({summary['h_min_over_sigma_min']:.2f} sigma), "

@@ -92,7 +92,9 @@ class NodeProcess:
 
     def __enter__(self) -> "NodeProcess":
         self._log = open(self.log_path, "wb")
-        self.proc = subprocess.Popen(self.cmd, env=self.env, stdout=self._log, stderr=subprocess.STDOUT)
+        # own session: a Ctrl-C at the terminal reaches only the parent, which stops the nodes in order
+        self.proc = subprocess.Popen(self.cmd, env=self.env, stdout=self._log, stderr=subprocess.STDOUT,
+                                     start_new_session=True)
         return self
 
     def stop(self, sig=signal.SIGINT, timeout: float = 15.0) -> int:

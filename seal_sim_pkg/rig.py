@@ -125,6 +125,8 @@ def run_rig(
             # the recorder must hold the monitor's alarm stream before data flows (transient-local
             # depth 1 would give a late match only the latest state)
             def matched() -> bool:
+                if interrupted:
+                    raise KeyboardInterrupt
                 for p in procs:
                     if not p.alive():
                         raise RuntimeError(f"{p.name} exited with code {p.proc.returncode}; see {p.log_path}:\n{p.log()[-2000:]}")

@@ -113,6 +113,39 @@ def test_seal_rig_run_writes_bag_report_and_summary(recorded_run):
     assert "report:" in stdout and "ERROR" in (out / "report.html").read_text()
 
 
+def test_ctrl_c_stops_seal_rig_run_cleanly_and_keeps_the_record(tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.Popen([str(BIN / "seal-rig"), "run", "set1_light_contact", "--duration", "600", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        end = time.monotonic() + 120
+        def streamed() -> bool:  # the bag already holds blocks (metadata.yaml is rewritten atomically)
+            meta = out / "bag" / "metadata.yaml"
+            if not meta.is_file():
+                return False
+            import yaml
+
+            info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+            return any(t["topic_metadata"]["name"] == "/seal/tilt" and t["message_count"] > 0
+                       for t in info["topics_with_message_count"])
+
+        while not streamed() and time.monotonic() < end:
+            time.sleep(0.2)
+        time.sleep(2.0)
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, stdout + stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["stop_reason"] == "interrupted (Ctrl-C)" and 1.0 < summary["rig_time_s"] < 600
+    assert summary["exit_codes"] == {"recorder": 0, "monitor": 0, "simulator": 0}
+    assert (out / "report.html").is_file()
+    run = read_bag(out / "bag")
+    assert run.series("tilt")[1][-1, 0] >= summary["rig_time_s"] - 0.05  # nothing lost at the stop
+
+
 def _same_events(a: list[dict], b: list[dict], tol_s: float = 0.0101) -> None:
     assert [e["level"] for e in a] == [e["level"] for e in b], (a, b)
     for x, y in zip(a, b):
