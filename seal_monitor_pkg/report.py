@@ -79,7 +79,7 @@ def write_report(run: BagRun, settings: MonitorSettings, result: dict[str, Any],
     speed = abs(an.shaft_speed) if math.isfinite(an.shaft_speed) and an.shaft_speed > 0 else 1000.0
     rev_s = 2.0 * math.pi / speed
 
-    def envelope_and_zoom(t, y, ylabel, name, title_text, lines=()):
+    def envelope_and_zoom(t, y, ylabel, name, title_text, lines=(), worst="min"):
         """Top: min/max envelope per revolution over the whole run; bottom: the last 10 revolutions."""
         fig, (top, bot) = plt.subplots(2, 1, figsize=(10, 6.2), gridspec_kw={"height_ratios": [1.3, 1]})
         dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
@@ -89,7 +89,8 @@ def write_report(run: BagRun, settings: MonitorSettings, result: dict[str, Any],
             tw = t[:n].reshape(-1, k).mean(axis=1)
             yw = y[:n].reshape(-1, k)
             top.fill_between(tw, yw.min(axis=1), yw.max(axis=1), color="C0", alpha=0.35, lw=0, label="range per revolution")
-            top.plot(tw, yw.min(axis=1), color="C0", lw=0.7, label="minimum per revolution")
+            ext = yw.min(axis=1) if worst == "min" else yw.max(axis=1)
+            top.plot(tw, ext, color="C0", lw=0.7, label=f"{'minimum' if worst == 'min' else 'maximum'} per revolution")
         else:
             top.plot(t, y, lw=0.6, color="C0")
         zoom = t >= t[-1] - 10 * rev_s
@@ -158,7 +159,7 @@ def write_report(run: BagRun, settings: MonitorSettings, result: dict[str, Any],
     # contact force
     if contact.size:
         envelope_and_zoom(contact[:, 0], contact[:, cc.index("f_z")], "axial contact force (N)", "contact_force.png",
-                          "Asperity contact force")
+                          "Asperity contact force", worst="max")
 
     # alarm timeline
     fig, ax = plt.subplots(figsize=(10, 3.2))
