@@ -6,6 +6,7 @@ import json
 import math
 import os
 import shutil
+import signal
 import subprocess
 import time
 
@@ -301,3 +302,27 @@ def test_seal_rig_run_streams_for_the_requested_rig_time(tmp_path):
     bad = subprocess.run([str(BIN / "seal-rig"), "run", "set1_light_contact", "--set", "clearance=-1", "--out", str(tmp_path / "bad")],
                          capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "clearance" in bad.stderr and not (tmp_path / "bad" / "logs").exists()
+
+
+def test_the_subscriber_example_in_interfaces_md_runs(ros_env, tmp_path):
+    import re
+
+    doc = (REPO / "docs" / "interfaces.md").read_text()
+    code = re.search(r"### Subscriber example\s+```python\n(.*?)```", doc, re.S).group(1)
+    script = tmp_path / "film_watcher.py"
+    script.write_text(code)
+    with NodeProcess("simulator", ["--params-file", str(SET1)], ros_env, tmp_path / "sim.log"):
+        proc = subprocess.Popen([str(BIN / "python"), str(script)], env=ros_env, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        try:
+            out, _ = proc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGINT)
+            try:
+                out, _ = proc.communicate(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                out, _ = proc.communicate()
+    lines = [line for line in out.splitlines() if "h_min =" in line]
+    assert len(lines) > 20, out[-2000:]
+    assert re.search(r"t = \d+\.\d{3} s, h_min = \d+\.\d{3} um", lines[-1])
