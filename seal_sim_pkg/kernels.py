@@ -54,6 +54,16 @@ BH3 = 0.5
 BH4 = 0.2179332607542295
 E1, E2, E3, E4 = B1 - BH1, B2 - BH2, B3 - BH3, B4 - BH4
 
+# ---------------------------------------------------------------- Shampine (1982) 4th-order Rosenbrock
+# Kaps-Rentrop form: (1/(gamma h) - J) g_i = f(y + sum a_ij g_j) + sum (c_ij / h) g_j; stage 4
+# reuses stage 3's f. Coefficients as published by Shampine (ACM TOMS 8, 1982).
+S_GAM = 0.5
+S_A21, S_A31, S_A32 = 2.0, 48.0 / 25.0, 6.0 / 25.0
+S_C21, S_C31, S_C32 = -8.0, 372.0 / 25.0, 12.0 / 5.0
+S_C41, S_C42, S_C43 = -112.0 / 125.0, -54.0 / 125.0, -2.0 / 5.0
+S_B1, S_B2, S_B3, S_B4 = 19.0 / 9.0, 0.5, 25.0 / 108.0, 125.0 / 108.0
+S_E1, S_E2, S_E3, S_E4 = 17.0 / 54.0, 7.0 / 36.0, 0.0, 125.0 / 108.0
+
 # integrator status codes
 ST_RUNNING = 0
 ST_STEP_COLLAPSE = 1
@@ -67,8 +77,11 @@ STATUS_TEXT = {
 }
 
 # layout of the integrator's persistent float state (``ws``)
-W_T0, W_T1, W_H, W_NSTEP, W_NREJ, W_NFEV, W_NJEV, W_STATUS, W_HMAX = range(9)
-N_WS = 9
+W_T0, W_T1, W_H, W_NSTEP, W_NREJ, W_NFEV, W_NJEV, W_STATUS, W_HMAX, W_METHOD, W_GROW = range(11)
+N_WS = 11
+#: integrators (ws[W_METHOD])
+METHOD_ROS34PW2 = 0  # Rang & Angermann: order 3 (2), W-method, L-stable, 3 new f per step
+METHOD_SHAMPINE4 = 1  # Shampine (1982) Rosenbrock: order 4 (3), A-stable, 2 new f per step, exact J
 #: columns of the sample rows written by :func:`advance`
 SAMPLE_COLUMNS = (
     "t", "gamma_xi", "gamma_eta", "u_z", "gamma_xi_dot", "gamma_eta_dot", "u_z_dot",
@@ -445,6 +458,42 @@ def _stage(c, coeffs, fx, fw, cx, cw, n_theta, yt, tmp, jac1, h, wmat, piv, ft, 
 
 
 @njit(cache=True)
+def _shampine_step(c, coeffs, fx, fw, cx, cw, n_theta, y, fy, h, wmat, piv, ft, dummy_jac, tot, con, dload,
+                   g1, g2, g3, g4, ynew, err):
+    """One trial step of Shampine's order-4 Rosenbrock method; W = I - h gamma J is factored.
+
+    (1/(gamma h) - J) g = v  is  g = gamma h W^-1 v. Returns False on a non-finite result.
+    """
+    n = y.shape[0]
+    gh = S_GAM * h
+    for i in range(n):
+        g1[i] = gh * fy[i]
+    _lu_solve(wmat, piv, g1)
+    for i in range(n):
+        ynew[i] = y[i] + S_A21 * g1[i]
+    rhs_jac(c, coeffs, ynew, fx, fw, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
+    for i in range(n):
+        g2[i] = gh * (ft[i] + S_C21 * g1[i] / h)
+    _lu_solve(wmat, piv, g2)
+    for i in range(n):
+        ynew[i] = y[i] + S_A31 * g1[i] + S_A32 * g2[i]
+    rhs_jac(c, coeffs, ynew, fx, fw, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
+    for i in range(n):
+        g3[i] = gh * (ft[i] + (S_C31 * g1[i] + S_C32 * g2[i]) / h)
+    _lu_solve(wmat, piv, g3)
+    for i in range(n):
+        g4[i] = gh * (ft[i] + (S_C41 * g1[i] + S_C42 * g2[i] + S_C43 * g3[i]) / h)
+    _lu_solve(wmat, piv, g4)
+    finite = True
+    for i in range(n):
+        ynew[i] = y[i] + S_B1 * g1[i] + S_B2 * g2[i] + S_B3 * g3[i] + S_B4 * g4[i]
+        err[i] = S_E1 * g1[i] + S_E2 * g2[i] + S_E3 * g3[i] + S_E4 * g4[i]
+        if not math.isfinite(ynew[i]):
+            finite = False
+    return finite
+
+
+@njit(cache=True)
 def advance(
     c, coeffs, fx, fw, cx, cw, n_theta, rtol, atol, scale,
     ws, y0, f0, y1, f1, fn, jac1, sample_times, t_stop, out,
@@ -463,6 +512,7 @@ def advance(
     Returns the number of sample rows written to ``out``.
     """
     n = 8
+    method = int(ws[W_METHOD])
     hard = ws[W_HMAX] < 0.0
     h_max = abs(ws[W_HMAX])
     k1 = np.empty(n)
@@ -523,13 +573,35 @@ def advance(
             if h < 1e-12 * rev and not landing:
                 ws[W_STATUS] = ST_STEP_COLLAPSE
                 return isample
+            gam = S_GAM if method == METHOD_SHAMPINE4 else GAMMA
             # W = I - h gamma J
             for i in range(n):
                 for k in range(n):
-                    wmat[i, k] = -h * GAMMA * jac1[i, k]
+                    wmat[i, k] = -h * gam * jac1[i, k]
                 wmat[i, i] += 1.0
             if not _lu_factor(wmat, piv):
                 h *= 0.25
+                landing = False
+                continue
+            if method == METHOD_SHAMPINE4:
+                finite = _shampine_step(c, coeffs, fx, fw, cx, cw, n_theta, y1, fn, h, wmat, piv, ft,
+                                        dummy_jac, tot, con, dload, k1, k2, k3, k4, yt, err)
+                ws[W_NFEV] += 2
+                if finite:
+                    en = _error_norm(err, y1, yt, scale, rtol, atol)
+                else:
+                    en = 1e10
+                if en <= 1.0:
+                    break
+                ws[W_NREJ] += 1
+                consecutive_rejects += 1
+                if consecutive_rejects > 60:
+                    ws[W_STATUS] = ST_TOO_MANY_REJECTS if finite else ST_NONFINITE
+                    return isample
+                fac = 0.9 * en ** (-1.0 / 3.0) if finite else 0.1
+                if fac < 0.1:
+                    fac = 0.1
+                h *= fac
                 landing = False
                 continue
             # stage 1
@@ -572,6 +644,7 @@ def advance(
                 fac = 0.1
             h *= fac
             landing = False
+        rejected_now = consecutive_rejects > 0 and method == METHOD_SHAMPINE4
         consecutive_rejects = 0
         # accept: shift (y1, f1) -> (y0, f0), new point -> (y1, f1, jac1)
         for i in range(n):
@@ -593,9 +666,12 @@ def advance(
         if not finite:
             ws[W_STATUS] = ST_NONFINITE
             return isample
-        fac = 0.9 * (en if en > 1e-10 else 1e-10) ** (-1.0 / 3.0)
-        if fac > 4.0:
-            fac = 4.0
+        fac = 0.9 * (en if en > 1e-10 else 1e-10) ** (-1.0 / (4.0 if method == METHOD_SHAMPINE4 else 3.0))
+        fmax = ws[W_GROW] if method == METHOD_SHAMPINE4 else 4.0
+        if rejected_now and fac > 1.0:
+            fac = 1.0  # no growth right after a rejection
+        if fac > fmax:
+            fac = fmax
         if fac < 0.2:
             fac = 0.2
         ws[W_H] = h * fac if not landing else max(ws[W_H], h)
