@@ -77,8 +77,8 @@ STATUS_TEXT = {
 }
 
 # layout of the integrator's persistent float state (``ws``)
-W_T0, W_T1, W_H, W_NSTEP, W_NREJ, W_NFEV, W_NJEV, W_STATUS, W_HMAX, W_METHOD, W_GROW = range(11)
-N_WS = 11
+W_T0, W_T1, W_H, W_NSTEP, W_NREJ, W_NFEV, W_NJEV, W_STATUS, W_HMAX, W_METHOD, W_GROW, W_ENPREV, W_PI = range(13)
+N_WS = 13
 #: integrators (ws[W_METHOD])
 METHOD_ROS34PW2 = 0  # Rang & Angermann: order 3 (2), W-method, L-stable, 3 new f per step
 METHOD_SHAMPINE4 = 1  # Shampine (1982) Rosenbrock: order 4 (3), A-stable, 2 new f per step, exact J
@@ -666,7 +666,13 @@ def advance(
         if not finite:
             ws[W_STATUS] = ST_NONFINITE
             return isample
-        fac = 0.9 * (en if en > 1e-10 else 1e-10) ** (-1.0 / (4.0 if method == METHOD_SHAMPINE4 else 3.0))
+        enc = en if en > 1e-10 else 1e-10
+        if method == METHOD_SHAMPINE4 and ws[W_PI] > 0.0 and ws[W_ENPREV] > 0.0:
+            # PI step-size control (Gustafsson): damp the response to the error history
+            fac = 0.9 * enc ** (-0.7 / 4.0) * ws[W_ENPREV] ** (0.4 / 4.0)
+        else:
+            fac = 0.9 * enc ** (-1.0 / (4.0 if method == METHOD_SHAMPINE4 else 3.0))
+        ws[W_ENPREV] = enc
         fmax = ws[W_GROW] if method == METHOD_SHAMPINE4 else 4.0
         if rejected_now and fac > 1.0:
             fac = 1.0  # no growth right after a rejection

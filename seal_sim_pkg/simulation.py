@@ -117,6 +117,7 @@ class Simulation:
         self.atol = float(num["atol"])
         self.method = kernels.METHOD_ROS34PW2
         self.max_growth = 1.5
+        self.pi_control = 0.0
         n_ref = params.shaft_speed
         tilt = params.clearance / params.outer_radius
         self.scale = np.array([tilt, tilt, params.clearance, tilt * n_ref, tilt * n_ref, params.clearance * n_ref, 1.0, n_ref])
@@ -139,6 +140,7 @@ class Simulation:
         self.ws = np.zeros(kernels.N_WS)
         self.ws[kernels.W_METHOD] = self.method
         self.ws[kernels.W_GROW] = self.max_growth
+        self.ws[kernels.W_PI] = self.pi_control
         rev = 2.0 * math.pi / self.params.shaft_speed
         self.ws[kernels.W_H] = 1.0e-3 * rev
         self._eval_at_y1()
