@@ -140,12 +140,16 @@ PARAMETER_SPECS: dict[str, ParamSpec] = {
     ),
     "rtol": ParamSpec("-", "relative tolerance of the integrator (fidelity 'custom')", 1.0e-12, 1.0e-2),
     "atol": ParamSpec("-", "absolute tolerance on the scaled state (fidelity 'custom')", 1.0e-14, 1.0e-2),
+    "integrator": ParamSpec(
+        "-", "Rosenbrock method (fidelity 'custom'): ros34pw2 (order 3, L-stable W-method) or shampine4 (order 4, PI control)",
+        choices=("ros34pw2", "shampine4"),
+    ),
 }
 
 #: Grid and tolerances of the named fidelity levels (see docs/validation.md for how chosen).
 FIDELITY_SETTINGS: dict[str, dict[str, float]] = {
-    "live": {"n_theta": 32, "n_radial": 5, "n_radial_contact": 6, "rtol": 1.0e-4, "atol": 1.0e-4},
-    "reference": {"n_theta": 32, "n_radial": 6, "n_radial_contact": 6, "rtol": 3.0e-5, "atol": 3.0e-5},
+    "live": {"n_theta": 32, "n_radial": 5, "n_radial_contact": 6, "rtol": 2.5e-3, "atol": 2.5e-3, "integrator": "shampine4"},
+    "reference": {"n_theta": 32, "n_radial": 6, "n_radial_contact": 6, "rtol": 3.0e-5, "atol": 3.0e-5, "integrator": "ros34pw2"},
 }
 
 _CONTROL_FIELDS = ("shaft_speed", "rotor_runout", "static_misalignment", "inner_pressure", "outer_pressure", "coning")
@@ -188,6 +192,7 @@ class SealParameters:
     n_radial_contact: int = 6
     rtol: float = 1.0e-4
     atol: float = 1.0e-4
+    integrator: str = "ros34pw2"
 
     def __post_init__(self) -> None:
         self.validate()
@@ -249,7 +254,7 @@ class SealParameters:
     def numerics(self) -> dict[str, float]:
         """Grid and tolerances in force for the chosen fidelity."""
         if self.fidelity == "custom":
-            return {k: getattr(self, k) for k in ("n_theta", "n_radial", "n_radial_contact", "rtol", "atol")}
+            return {k: getattr(self, k) for k in ("n_theta", "n_radial", "n_radial_contact", "rtol", "atol", "integrator")}
         return dict(FIDELITY_SETTINGS[self.fidelity])
 
     @property

@@ -115,9 +115,10 @@ class Simulation:
         num = params.numerics()
         self.rtol = float(num["rtol"])
         self.atol = float(num["atol"])
-        self.method = kernels.METHOD_ROS34PW2
-        self.max_growth = 1.5
-        self.pi_control = 0.0
+        self.method = kernels.METHOD_SHAMPINE4 if num["integrator"] == "shampine4" else kernels.METHOD_ROS34PW2
+        #: step-size control of the Shampine method: growth limit per step and PI control (on)
+        self.max_growth = 4.0
+        self.pi_control = 1.0
         n_ref = params.shaft_speed
         tilt = params.clearance / params.outer_radius
         self.scale = np.array([tilt, tilt, params.clearance, tilt * n_ref, tilt * n_ref, params.clearance * n_ref, 1.0, n_ref])

@@ -111,7 +111,7 @@ def test_speed_ramp_reaches_the_target_exactly():
     s = sim.advance(0.05)
     assert not sim.failed
     n = s.shaft_speed
-    assert n[0] == 1000.0 and n[-1] == pytest.approx(1200.0, rel=1e-12)  # Hermite output: exact to rounding
+    assert n[0] == pytest.approx(1000.0, rel=1e-12) and n[-1] == pytest.approx(1200.0, rel=1e-12)  # Hermite output: exact to rounding
     k = np.searchsorted(s.t, t_start + 0.005)
     assert n[k] == pytest.approx(1000.0 + 20000.0 * (s.t[k] - t_start), rel=1e-9)
     np.testing.assert_allclose(n[s.t >= t_start + 0.01 + 1e-9], 1200.0, rtol=1e-12)
