@@ -323,6 +323,7 @@ def test_the_subscriber_example_in_interfaces_md_runs(ros_env, tmp_path):
             except subprocess.TimeoutExpired:
                 proc.kill()
                 out, _ = proc.communicate()
-    lines = [line for line in out.splitlines() if "h_min =" in line]
+    lines = [line for line in out.splitlines() if line.startswith("[INFO]") and "h_min =" in line]
     assert len(lines) > 20, out[-2000:]
+    assert "Traceback" not in out, out[-2000:]
     assert re.search(r"t = \d+\.\d{3} s, h_min = \d+\.\d{3} um", lines[-1])
