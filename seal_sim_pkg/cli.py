@@ -203,8 +203,13 @@ def _cmd_play(args: argparse.Namespace) -> int:
         sys.stderr.write(f"\rplayed {done} / {total} messages")
         sys.stderr.flush()
 
-    counts = play_bag(bag, rate=args.rate, topics=args.topics.split(",") if args.topics else None,
-                      wait_for_subscribers=args.wait_for_subscribers, progress=progress)
+    try:
+        counts = play_bag(bag, rate=args.rate, topics=args.topics.split(",") if args.topics else None,
+                          wait_for_subscribers=args.wait_for_subscribers, progress=progress)
+    except TimeoutError as exc:
+        print(f"seal-rig play: {exc} (is the consumer running on this ROS_DOMAIN_ID? "
+              "--wait-for-subscribers 0 starts at once)", file=sys.stderr)
+        return 3
     sys.stderr.write("\n")
     for topic, n in counts.items():
         print(f"  {topic}: {n} messages")
