@@ -458,6 +458,37 @@ def _stage(c, coeffs, fx, fw, cx, cw, n_theta, yt, tmp, jac1, h, wmat, piv, ft, 
 
 
 @njit(cache=True)
+def _ros34pw2_step(c, coeffs, fx, fw, cx, cw, n_theta, y, fy, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload,
+                   k1, k2, k3, k4, ynew, tmp, err):
+    """One trial step of ROS34PW2; W = I - h gamma J is factored. Returns False on a non-finite result."""
+    n = y.shape[0]
+    # stage 1
+    for i in range(n):
+        k1[i] = h * fy[i]
+    _lu_solve(wmat, piv, k1)
+    # stages 2-4
+    for i in range(n):
+        ynew[i] = y[i] + A21 * k1[i]
+        tmp[i] = G21 * k1[i]
+    _stage(c, coeffs, fx, fw, cx, cw, n_theta, ynew, tmp, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload, k2)
+    for i in range(n):
+        ynew[i] = y[i] + A31 * k1[i] + A32 * k2[i]
+        tmp[i] = G31 * k1[i] + G32 * k2[i]
+    _stage(c, coeffs, fx, fw, cx, cw, n_theta, ynew, tmp, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload, k3)
+    for i in range(n):
+        ynew[i] = y[i] + A41 * k1[i] + A42 * k2[i] + A43 * k3[i]
+        tmp[i] = G41 * k1[i] + G42 * k2[i] + G43 * k3[i]
+    _stage(c, coeffs, fx, fw, cx, cw, n_theta, ynew, tmp, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload, k4)
+    finite = True
+    for i in range(n):
+        ynew[i] = y[i] + B1 * k1[i] + B2 * k2[i] + B3 * k3[i] + B4 * k4[i]
+        err[i] = E1 * k1[i] + E2 * k2[i] + E3 * k3[i] + E4 * k4[i]
+        if not math.isfinite(ynew[i]):
+            finite = False
+    return finite
+
+
+@njit(cache=True)
 def _shampine_step(c, coeffs, fx, fw, cx, cw, n_theta, y, fy, h, wmat, piv, ft, dummy_jac, tot, con, dload,
                    g1, g2, g3, g4, ynew, err):
     """One trial step of Shampine's order-4 Rosenbrock method; W = I - h gamma J is factored.
@@ -587,47 +618,10 @@ def advance(
                 finite = _shampine_step(c, coeffs, fx, fw, cx, cw, n_theta, y1, fn, h, wmat, piv, ft,
                                         dummy_jac, tot, con, dload, k1, k2, k3, k4, yt, err)
                 ws[W_NFEV] += 2
-                if finite:
-                    en = _error_norm(err, y1, yt, scale, rtol, atol)
-                else:
-                    en = 1e10
-                if en <= 1.0:
-                    break
-                ws[W_NREJ] += 1
-                consecutive_rejects += 1
-                if consecutive_rejects > 60:
-                    ws[W_STATUS] = ST_TOO_MANY_REJECTS if finite else ST_NONFINITE
-                    return isample
-                fac = 0.9 * en ** (-1.0 / 3.0) if finite else 0.1
-                if fac < 0.1:
-                    fac = 0.1
-                h *= fac
-                landing = False
-                continue
-            # stage 1
-            for i in range(n):
-                k1[i] = h * fn[i]
-            _lu_solve(wmat, piv, k1)
-            # stages 2-4
-            for i in range(n):
-                yt[i] = y1[i] + A21 * k1[i]
-                tmp[i] = G21 * k1[i]
-            _stage(c, coeffs, fx, fw, cx, cw, n_theta, yt, tmp, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload, k2)
-            for i in range(n):
-                yt[i] = y1[i] + A31 * k1[i] + A32 * k2[i]
-                tmp[i] = G31 * k1[i] + G32 * k2[i]
-            _stage(c, coeffs, fx, fw, cx, cw, n_theta, yt, tmp, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload, k3)
-            for i in range(n):
-                yt[i] = y1[i] + A41 * k1[i] + A42 * k2[i] + A43 * k3[i]
-                tmp[i] = G41 * k1[i] + G42 * k2[i] + G43 * k3[i]
-            _stage(c, coeffs, fx, fw, cx, cw, n_theta, yt, tmp, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload, k4)
-            ws[W_NFEV] += 3
-            finite = True
-            for i in range(n):
-                yt[i] = y1[i] + B1 * k1[i] + B2 * k2[i] + B3 * k3[i] + B4 * k4[i]
-                err[i] = E1 * k1[i] + E2 * k2[i] + E3 * k3[i] + E4 * k4[i]
-                if not math.isfinite(yt[i]):
-                    finite = False
+            else:
+                finite = _ros34pw2_step(c, coeffs, fx, fw, cx, cw, n_theta, y1, fn, jac1, h, wmat, piv, ft,
+                                        dummy_jac, tot, con, dload, k1, k2, k3, k4, yt, tmp, err)
+                ws[W_NFEV] += 3
             if finite:
                 en = _error_norm(err, y1, yt, scale, rtol, atol)
             else:
