@@ -243,9 +243,7 @@ class SealAnalyser:
             v["nonsync_fraction"] = nonsync_fraction(sp.orders, amp, s.spectrum_revolutions)
             v["harmonic_count"] = float(harmonic_count(sp.orders, amp, s.harmonic_threshold))
         if len(self._poincare) >= min(s.poincare_points, 16) and len(self._od) >= s.samples_per_revolution:
-            pts = np.asarray(self._poincare)[:, 1:]
-            od = self._od
-            v["poincare_scatter"] = poincare_scatter(pts, float(np.max(np.ptp(od, axis=0))))
+            v["poincare_scatter"] = poincare_scatter(self.poincare_points(), self.orbit_size())
         for name, ch in self.channels.items():
             val = v.get(name, math.nan)
             if not s.enabled(name) or not math.isfinite(val):
@@ -375,6 +373,14 @@ class SealAnalyser:
         if self.overall_level != STALE:
             self._update_overall(self.t)
         return out
+
+    def poincare_points(self) -> np.ndarray:
+        """The kept once-per-revolution tilt points (gamma_xi, gamma_eta), shape (K, 2)."""
+        return np.array([(x, y) for (_, x, y) in self._poincare]) if self._poincare else np.empty((0, 2))
+
+    def orbit_size(self) -> float | None:
+        """Peak-to-peak extent of the order-domain tilt orbit in the buffer (rad), None if empty."""
+        return float(np.max(np.ptp(self._od, axis=0))) if len(self._od) else None
 
     def onset_t(self) -> float:
         """Data time the condition behind the current overall level began (nan if OK)."""

@@ -190,10 +190,9 @@ def run_summary(run: BagRun, settings: MonitorSettings, result: dict[str, Any]) 
     sp = an.spectrum
     if sp is not None:
         out["spectrum_peaks"] = spectrum_peaks(sp.orders, sp.gamma_xi)
-    pts = np.array([(x, y) for (_, x, y) in an._poincare]) if an._poincare else np.empty((0, 2))
+    pts = an.poincare_points()
     if len(pts):
-        size = float(np.max(np.ptp(an._od, axis=0))) if len(an._od) else None
-        out["poincare"] = {"points": pts.tolist(), "distinct_fraction": distinct_fraction(pts, scale=size)}
+        out["poincare"] = {"points": pts.tolist(), "distinct_fraction": distinct_fraction(pts, scale=an.orbit_size())}
     out["indicators_final"] = {k: an.values.get(k) for k in INDICATORS}
     out["alarm_events"] = offline_alarm_events(an)
     out["indicator_events"] = [

@@ -146,7 +146,7 @@ def write_report(run: BagRun, settings: MonitorSettings, result: dict[str, Any],
     dt = float(np.median(np.diff(tilt[:, 0]))) if tilt.shape[0] > 1 else 1.0
     keep = int(min(tilt.shape[0], 50 * 2 * math.pi / speed / dt))
     ax.plot(gx[-keep:] * 1e3, ge[-keep:] * 1e3, lw=0.4, color="0.5", label="orbit (last 50 rev)")
-    pts = np.array([(x, y) for (_, x, y) in an._poincare]) if an._poincare else np.empty((0, 2))
+    pts = an.poincare_points()
     if len(pts):
         ax.plot(pts[:, 0] * 1e3, pts[:, 1] * 1e3, "o", ms=4, color="C3", label="once per revolution")
     ax.set_xlabel(r"$\gamma_\xi$ (mrad)")
