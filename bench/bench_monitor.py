@@ -40,13 +40,12 @@ def one_run(cfg: Path, p: SealParameters, rtf: float, seconds: float, with_consu
     from std_msgs.msg import Float64MultiArray
 
     from seal_sim_pkg.blocks import block_qos, unpack_block
-    from seal_sim_pkg.harness import Listener, NodeProcess, ros_env
+    from seal_sim_pkg.harness import Listener, NodeProcess, apply_env, ros_env
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         env = ros_env(tmp)
-        for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTDDS_BUILTIN_TRANSPORTS", "ROS_LOG_DIR"):
-            os.environ[k] = env[k]
+        apply_env(env)
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         with Listener("bench_monitor") as L:
             tilt = L.subscribe(Float64MultiArray, "seal/tilt", block_qos(), lambda m: unpack_block(m)[1][-1, 0])

@@ -67,12 +67,11 @@ def main() -> int:
     from std_msgs.msg import Float64MultiArray
 
     from seal_sim_pkg.blocks import block_qos
-    from seal_sim_pkg.harness import Listener, NodeProcess, block_rows, ros_env
+    from seal_sim_pkg.harness import Listener, NodeProcess, apply_env, block_rows, ros_env
 
     with tempfile.TemporaryDirectory() as tmp:
         env = ros_env(Path(tmp))
-        for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTDDS_BUILTIN_TRANSPORTS", "ROS_LOG_DIR"):
-            os.environ[k] = env[k]
+        apply_env(env)
         with Listener("bench_subscriber") as L:
             boxes = {
                 topic: L.subscribe(Float64MultiArray, topic, block_qos(), block_rows)

@@ -52,14 +52,13 @@ def run_one(label, preset, seconds, steps, ramp_rate, noise: bool, rtf: float) -
     from std_msgs.msg import Float64MultiArray
 
     from seal_sim_pkg.blocks import block_qos, unpack_block
-    from seal_sim_pkg.harness import Listener, NodeProcess, ros_env
+    from seal_sim_pkg.harness import Listener, NodeProcess, apply_env, ros_env
 
     cfg = preset_path(preset)
     p = SealParameters.from_file(cfg)
     with tempfile.TemporaryDirectory() as tmp:
         env = ros_env(Path(tmp))
-        for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTDDS_BUILTIN_TRANSPORTS", "ROS_LOG_DIR"):
-            os.environ[k] = env[k]
+        apply_env(env)
         # the stream starts once the monitor and this listener are matched: nobody misses t = 0
         sim_args = ["--params-file", str(cfg), "-p", f"real_time_factor:={rtf}", "-p", "wait_for_subscribers:=2"]
         if ramp_rate:

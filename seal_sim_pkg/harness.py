@@ -50,9 +50,13 @@ def ros_env(tmp_path: Path, domain_id: int | None = None) -> dict[str, str]:
     return env
 
 
+#: the variables :func:`ros_env` sets
+ROS_ENV_KEYS = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTDDS_BUILTIN_TRANSPORTS", "ROS_LOG_DIR", "HOME")
+
+
 def apply_env(env: dict[str, str]) -> None:
-    """Make this (test) process use ``env``'s ROS settings (before creating a context)."""
-    for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTDDS_BUILTIN_TRANSPORTS", "ROS_LOG_DIR", "HOME"):
+    """Make this process use ``env``'s ROS settings (before creating a context)."""
+    for k in ROS_ENV_KEYS:
         os.environ[k] = env[k]
 
 

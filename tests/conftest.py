@@ -22,9 +22,10 @@ def set2():
 @pytest.fixture
 def ros_env(tmp_path, monkeypatch):
     """ROS settings for one test (fresh domain, localhost, UDP, temp logs), also applied to this process."""
+    from seal_sim_pkg.harness import ROS_ENV_KEYS
     from seal_sim_pkg.harness import ros_env as make_env
 
     env = make_env(tmp_path)
-    for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTDDS_BUILTIN_TRANSPORTS", "ROS_LOG_DIR", "HOME"):
+    for k in ROS_ENV_KEYS:
         monkeypatch.setenv(k, env[k])
     return env
