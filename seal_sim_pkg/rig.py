@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import random
 import signal
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from .params import PARAMETER_SPECS, SIMULATOR_NODE_SPECS, ParameterError, SealParameters, load_parameter_file, preset_path
 
@@ -31,6 +32,20 @@ def _ros_overrides(overrides: dict[str, str]) -> list[str]:
             raise ParameterError(f"unknown parameter '{name}' in --set; see docs/parameters.md")
         out += ["-p", f"{name}:={value}"]
     return out
+
+
+def _check_alive(procs) -> None:
+    for p in procs:
+        if not p.alive():
+            raise RuntimeError(f"{p.name} exited with code {p.proc.returncode}; see {p.log_path}:\n{p.log()[-2000:]}")
+
+
+def _block_summary(msg, extreme) -> tuple[float, float, float]:
+    """(last t, last value, extreme over the block) of a block's second channel."""
+    from .blocks import unpack_block
+
+    rows = unpack_block(msg)[1]
+    return float(rows[-1, 0]), float(rows[-1, 1]), float(extreme(rows[:, 1]))
 
 
 def _validate_before_start(cfg: Path, overrides: dict[str, str]) -> SealParameters:
@@ -77,7 +92,7 @@ def run_rig(
     from std_msgs.msg import Float64MultiArray
 
     from .blocks import block_qos
-    from .harness import Listener, NodeProcess, block_rows, ros_env
+    from .harness import Listener, NodeProcess, apply_env, ros_env
 
     overrides = dict(overrides or {})
     cfg = preset_path(config)
@@ -87,8 +102,7 @@ def run_rig(
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "logs").mkdir(exist_ok=True)
     env = ros_env(out_dir, domain_id if domain_id is not None else random.randrange(1, 231))
-    for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTDDS_BUILTIN_TRANSPORTS", "ROS_LOG_DIR"):
-        os.environ[k] = env[k]
+    apply_env(env)
 
     # the stream starts once the monitor and the recorder are matched on every block topic:
     # both see the run from t = 0
@@ -116,8 +130,11 @@ def run_rig(
     latest: dict[str, object] = {"h_min": math.nan, "f_z": math.nan}
     try:
         with Listener("seal_rig_run") as L:
-            film = L.subscribe(Float64MultiArray, "seal/film_thickness", block_qos(), block_rows)
-            contact = L.subscribe(Float64MultiArray, "seal/contact_force", block_qos(), block_rows)
+            # only a few numbers per block are kept (t, last value, extreme): hours of rig time stay small
+            film = L.subscribe(Float64MultiArray, "seal/film_thickness", block_qos(),
+                               lambda m: _block_summary(m, np.min))
+            contact = L.subscribe(Float64MultiArray, "seal/contact_force", block_qos(),
+                                  lambda m: _block_summary(m, np.max))
             diags = L.subscribe(DiagnosticArray, "/diagnostics", 100)
             alarms = L.subscribe(DiagnosticStatus, "seal/contact_alarm", ALARM_SUB_QOS)
             procs.append(NodeProcess("recorder", rec_args, env, out_dir / "logs" / "recorder.log").__enter__())
@@ -127,35 +144,29 @@ def run_rig(
             def matched() -> bool:
                 if interrupted:
                     raise KeyboardInterrupt
-                for p in procs:
-                    if not p.alive():
-                        raise RuntimeError(f"{p.name} exited with code {p.proc.returncode}; see {p.log_path}:\n{p.log()[-2000:]}")
+                _check_alive(procs)
                 subs = {i.node_name for i in L.node.get_subscriptions_info_by_topic("/seal/contact_alarm")}
                 pubs = {i.node_name for i in L.node.get_publishers_info_by_topic("/seal/contact_alarm")}
                 return "recorder" in subs and "monitor" in pubs
 
             L.wait_for(matched, timeout=120, what="recorder and monitor on /seal/contact_alarm")
             time.sleep(0.5)
-            procs.append(NodeProcess("simulator", sim_args, env, out_dir / "logs" / "simulator.log").__enter__())
+            sim_proc = NodeProcess("simulator", sim_args, env, out_dir / "logs" / "simulator.log").__enter__()
+            procs.append(sim_proc)
             t_start = time.monotonic()
             first = None
             sim_t = 0.0
             h_min_seen, f_max_seen = math.inf, 0.0
-            consumed = {"film": 0, "contact": 0}
             alarm_level = None
+            diag_list: list = []
             while True:
                 time.sleep(0.05)
-                for p in procs:
-                    if not p.alive():
-                        raise RuntimeError(f"{p.name} exited with code {p.proc.returncode}; see {p.log_path}:\n{p.log()[-2000:]}")
-                with L.lock:
-                    new_film = film[consumed["film"]:]
-                    new_contact = contact[consumed["contact"]:]
-                    consumed["film"] += len(new_film)
-                    consumed["contact"] += len(new_contact)
-                    diag_list = diags[-5:]
-                    new_alarms = alarms[consumed.setdefault("alarms", 0):]
-                    consumed["alarms"] += len(new_alarms)
+                _check_alive(procs)
+                with L.lock:  # take what arrived and drop it from the listener's boxes
+                    new_film, new_contact, new_alarms = film[:], contact[:], alarms[:]
+                    diag_list = (diag_list + diags[:])[-5:]
+                    for box in (film, contact, alarms, diags):
+                        box.clear()
                 for _, m in new_alarms:
                     lvl = m.level if isinstance(m.level, int) else m.level[0]
                     vals = {kv.key: kv.value for kv in m.values}
@@ -165,14 +176,14 @@ def run_rig(
                             "onset_time_s": float(vals.get("onset_time_s", "nan")), "message": m.message,
                         })
                     alarm_level = lvl
-                for _, a in new_film:
-                    h_min_seen = min(h_min_seen, float(a[:, 1].min()))
-                    latest["h_min"] = float(a[-1, 1])
-                    sim_t = float(a[-1, 0])
-                for _, a in new_contact:
-                    f_max_seen = max(f_max_seen, float(a[:, 1].max()))
-                    latest["f_z"] = float(a[:, 1].max())
-                if first is None and film:
+                for _, (t_last, h_last, h_block_min) in new_film:
+                    h_min_seen = min(h_min_seen, h_block_min)
+                    latest["h_min"] = h_last
+                    sim_t = t_last
+                for _, (_, _, f_block_max) in new_contact:
+                    f_max_seen = max(f_max_seen, f_block_max)
+                    latest["f_z"] = f_block_max
+                if first is None and new_film:
                     first = time.monotonic()
                     print(f"streaming after {first - t_start:.1f} s start-up", file=sys.stderr)
                 rtf, sim_msg = math.nan, ""
@@ -194,7 +205,7 @@ def run_rig(
                     stop_reason = "interrupted (Ctrl-C)"
                     break
                 if first is None and time.monotonic() - t_start > 120:
-                    raise RuntimeError("the simulator published nothing within 120 s; see " + str(procs[0].log_path))
+                    raise RuntimeError("the simulator published nothing within 120 s; see " + str(sim_proc.log_path))
             status.show(f"rig time {sim_t:8.3f} s: {stop_reason}", force=True)
             status.done()
     finally:
