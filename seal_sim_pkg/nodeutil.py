@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from typing import Callable
 
-__all__ = ["run_node", "descriptor"]
+__all__ = ["run_node", "descriptor", "time_msg", "message_class"]
 
 
 def run_node(factory: Callable, name: str, config_errors: tuple[type[BaseException], ...],
@@ -56,3 +56,19 @@ def descriptor(name: str, spec, read_only: bool = False, array: bool = False, de
         else:
             d.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
     return d
+
+
+def time_msg(t_s: float):
+    """builtin_interfaces/Time of ``t_s`` seconds (for /clock)."""
+    from builtin_interfaces.msg import Time
+
+    ns = int(round(t_s * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def message_class(type_name: str):
+    """The Python class of a ROS type name such as ``std_msgs/msg/Float64MultiArray``."""
+    import importlib
+
+    pkg, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)

@@ -11,7 +11,6 @@ as the simulator does. By default the monitor's outputs recorded in the bag
 
 from __future__ import annotations
 
-import importlib
 import math
 import time
 from pathlib import Path
@@ -46,7 +45,7 @@ def play_bag(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None
     from rosgraph_msgs.msg import Clock
 
     from .blocks import unpack_block
-    from .simulator_node import _time_msg
+    from .nodeutil import message_class, time_msg
 
     if not (rate >= 0 and math.isfinite(rate)):
         raise ValueError(f"--rate = {rate!r} is out of range: must be >= 0 (0 = as fast as possible)")
@@ -60,9 +59,7 @@ def play_bag(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None
                      if (c.topic in topics if topics else c.topic not in DEFAULT_EXCLUDE)]
             pubs = {}
             for c in conns:
-                pkg, kind, name = c.msgtype.split("/")
-                cls = getattr(importlib.import_module(f"{pkg}.{kind}"), name)
-                pubs[c.topic] = node.create_publisher(cls, c.topic, _qos(c.ext.offered_qos_profiles, c.topic))
+                pubs[c.topic] = node.create_publisher(message_class(c.msgtype), c.topic, _qos(c.ext.offered_qos_profiles, c.topic))
                 counts[c.topic] = 0
             clock_pub = node.create_publisher(Clock, "/clock", 10)
             block_pubs = [pubs[t] for t in BLOCK_TOPICS if t in pubs]
@@ -91,7 +88,7 @@ def play_bag(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None
                     _, rows = unpack_block(store.deserialize_cdr(raw, conn.msgtype))
                     if rows.shape[0]:
                         dt = float(rows[1, 0] - rows[0, 0]) if rows.shape[0] > 1 else 0.0
-                        clock_pub.publish(Clock(clock=_time_msg(float(rows[-1, 0]) + dt)))
+                        clock_pub.publish(Clock(clock=time_msg(float(rows[-1, 0]) + dt)))
                 if progress is not None and done % 50 == 0:
                     progress(done, total)
             # let reliable deliveries complete before the publishers go away

@@ -21,7 +21,6 @@ Run: ``ros2 run seal_rig recorder --ros-args -p bag_path:=runs/x/bag``.
 
 from __future__ import annotations
 
-import importlib
 import os
 import shutil
 import sys
@@ -33,7 +32,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .nodeutil import run_node
+from .nodeutil import message_class, run_node
 
 __all__ = ["RecorderNode", "main", "DEFAULT_TOPICS"]
 
@@ -58,11 +57,6 @@ KNOWN_TOPICS = {
 
 class RecorderError(ValueError):
     pass
-
-
-def _msg_class(type_name: str):
-    pkg, kind, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
 
 
 def _qos_to_rosbags(q):
@@ -198,10 +192,12 @@ class RecorderNode(Node):
         self.writer.add_topic(topic, type_name, [])
         self.counts[topic] = 0
         self.subscribed[topic] = self.create_subscription(
-            _msg_class(type_name), topic, self._make_callback(topic), qos, raw=True)
+            message_class(type_name), topic, self._make_callback(topic), qos, raw=True)
         self.get_logger().info(f"recording {topic} [{type_name}]")
 
     def _discover(self) -> None:
+        if len(self.subscribed) == len(self.wanted) and all(q for _, q in self.writer.connections.values()):
+            return  # every topic subscribed, every publisher QoS known: nothing left to look up
         graph = dict(self.get_topic_names_and_types())
         for topic in self.subscribed:
             # the publishers' QoS for the bag's offered_qos_profiles, once they are known

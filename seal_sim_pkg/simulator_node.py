@@ -28,7 +28,6 @@ import sys
 import time
 
 import numpy as np
-from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -43,7 +42,7 @@ from .params import (
     CONTROL_PARAMETERS, PARAMETER_SPECS, SIMULATOR_NODE_SPECS, ParameterError, ParamSpec, SealParameters,
 )
 from .model import C_MU
-from .nodeutil import descriptor, run_node
+from .nodeutil import descriptor, run_node, time_msg
 from .simulation import RUNTIME_SHAFT_SPEED_SPEC, Simulation
 
 __all__ = ["SimulatorNode", "main"]
@@ -143,6 +142,10 @@ class SimulatorNode(Node):
         """First sample index of block k + 1 of the current run (blocks cover [k B, (k+1) B))."""
         return int(math.floor((k + 1) * self.block_duration * self.sample_rate - 1e-9)) + 1
 
+    def _due_time(self) -> float:
+        """Node time the paced stream should have reached by now (paced modes only)."""
+        return self._pace_sim0 + self.real_time_factor * (time.monotonic() - self._pace_wall0)
+
     def _rebase_pace(self) -> None:
         self._pace_wall0 = time.monotonic()
         self._pace_sim0 = self.node_time
@@ -165,16 +168,14 @@ class SimulatorNode(Node):
             self.wait_for_subscribers = 0
             self._rebase_pace()
         for _ in range(MAX_BLOCKS_PER_CALLBACK):
-            if self.real_time_factor > 0.0:
-                due = self._pace_sim0 + self.real_time_factor * (time.monotonic() - self._pace_wall0)
-                if self.node_time + self.block_duration > due + 1e-9:
-                    break
+            if self.real_time_factor > 0.0 and self.node_time + self.block_duration > self._due_time() + 1e-9:
+                break
             self._publish_block()
             if self.sim.failed:
                 self._report_failure()
                 return
         if self.real_time_factor > 0.0:
-            lag_wall = (self._pace_sim0 + self.real_time_factor * (time.monotonic() - self._pace_wall0) - self.node_time) / self.real_time_factor
+            lag_wall = (self._due_time() - self.node_time) / self.real_time_factor
             self._behind = lag_wall > LAG_TOLERANCE_S
             now = time.monotonic()
             if self._behind and now - self._last_lag_log > 5.0:
@@ -193,9 +194,8 @@ class SimulatorNode(Node):
         series = sim.advance((i_end - 1) / self.sample_rate)
         if len(series):
             t = series.t + self._time_offset
-            gxi, geta = series.gamma_xi.copy(), series.gamma_eta.copy()
-            uz, hmin, probes = series.u_z.copy(), series.h_min.copy(), series.probes.copy()
-            gxi, geta, uz, hmin, probes = self._instrument(gxi, geta, uz, hmin, probes)
+            gxi, geta, uz, hmin, probes = self._instrument(
+                series.gamma_xi, series.gamma_eta, series.u_z, series.h_min, series.probes)
             n = len(series)
             tilt = np.column_stack((t, np.mod(series.shaft_angle, 2.0 * math.pi), gxi, geta, uz))
             film = np.column_stack((t, hmin, probes))
@@ -209,18 +209,18 @@ class SimulatorNode(Node):
             return
         self._run_block += 1
         if self.publishes_clock:
-            self.pub_clock.publish(Clock(clock=_time_msg(self.node_time)))
+            self.pub_clock.publish(Clock(clock=time_msg(self.node_time)))
 
     def _instrument(self, gxi, geta, uz, hmin, probes):
-        """Optional instrument noise and quantisation (off by default)."""
+        """Optional instrument noise and quantisation (off by default); returns new arrays, never edits the core's."""
         s_gap, s_tilt, q = self._noise["probe_noise_std"], self._noise["tilt_noise_std"], self._noise["probe_resolution"]
         if s_gap > 0.0:
-            hmin += self._rng.normal(0.0, s_gap, hmin.shape)
-            uz += self._rng.normal(0.0, s_gap, uz.shape)
-            probes += self._rng.normal(0.0, s_gap, probes.shape)
+            hmin = hmin + self._rng.normal(0.0, s_gap, hmin.shape)
+            uz = uz + self._rng.normal(0.0, s_gap, uz.shape)
+            probes = probes + self._rng.normal(0.0, s_gap, probes.shape)
         if s_tilt > 0.0:
-            gxi += self._rng.normal(0.0, s_tilt, gxi.shape)
-            geta += self._rng.normal(0.0, s_tilt, geta.shape)
+            gxi = gxi + self._rng.normal(0.0, s_tilt, gxi.shape)
+            geta = geta + self._rng.normal(0.0, s_tilt, geta.shape)
         if q > 0.0:
             hmin, uz, probes = (np.round(a / q) * q for a in (hmin, uz, probes))
         return gxi, geta, uz, hmin, probes
@@ -367,11 +367,6 @@ def _check_node_values(values: dict) -> None:
                 spec.check(name, v)
         else:
             spec.check(name, value)
-
-
-def _time_msg(t_s: float) -> TimeMsg:
-    ns = int(round(t_s * 1e9))
-    return TimeMsg(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def main(args: list[str] | None = None) -> int:
