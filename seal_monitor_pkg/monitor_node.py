@@ -37,7 +37,7 @@ from seal_sim_pkg.nodeutil import descriptor, run_node
 
 from .alarms import LEVEL_NAMES
 from .analyser import SealAnalyser, Status
-from .settings import INDICATORS, SETTING_SPECS, MonitorSettings, SettingsError
+from .settings import INDICATORS, NODE_ONLY_PARAMETERS, SETTING_SPECS, MonitorSettings, SettingsError
 
 __all__ = ["MonitorNode", "main", "ALARM_QOS", "TOPIC_ALARM", "TOPIC_SPECTRUM"]
 
@@ -200,7 +200,7 @@ class MonitorNode(Node):
     def _on_set_parameters(self, params) -> SetParametersResult:
         changes = {p.name: p.value for p in params if p.name in self.settings.flat()}
         for p in params:
-            if p.name in ("use_contact_channel", "hardware_id", "spectrum_rate_hz"):
+            if p.name in NODE_ONLY_PARAMETERS:
                 return SetParametersResult(successful=False, reason=f"parameter '{p.name}' is read-only at run time")
         if not changes:
             return SetParametersResult(successful=True)

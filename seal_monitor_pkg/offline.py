@@ -20,7 +20,7 @@ from seal_sim_pkg.blocks import unpack_block
 
 from .alarms import LEVEL_NAMES, STALE
 from .analyser import SealAnalyser
-from .settings import INDICATORS, MonitorSettings, load_monitor_file
+from .settings import INDICATORS, NODE_ONLY_PARAMETERS, MonitorSettings, load_monitor_file
 
 __all__ = ["BagRun", "read_bag", "analyze_bag", "run_summary", "live_alarm_events", "offline_alarm_events"]
 
@@ -88,7 +88,7 @@ def settings_for(run: BagRun, monitor_config: Path | None = None, overrides: dic
     from seal_sim_pkg.params import config_dir
 
     flat = load_monitor_file(monitor_config or (config_dir() / "monitor.yaml"))
-    flat = {k: v for k, v in flat.items() if k not in ("use_contact_channel", "hardware_id", "spectrum_rate_hz")}
+    flat = {k: v for k, v in flat.items() if k not in NODE_ONLY_PARAMETERS}
     for a in run.alarms:
         v = a["values"]
         if "surface_sigma_m" in v:

@@ -14,7 +14,11 @@ from seal_sim_pkg.params import ParameterError, ParamSpec
 
 from .alarms import Setpoints
 
-__all__ = ["INDICATORS", "IndicatorSpec", "MonitorSettings", "SETTING_SPECS", "SettingsError"]
+__all__ = ["NODE_ONLY_PARAMETERS", "INDICATORS", "IndicatorSpec", "MonitorSettings", "SETTING_SPECS", "SettingsError"]
+
+
+#: parameters of the monitor node that are not analysis settings (read-only at run time)
+NODE_ONLY_PARAMETERS = ("use_contact_channel", "hardware_id", "spectrum_rate_hz")
 
 
 class SettingsError(ParameterError):
