@@ -133,12 +133,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _cmd_run(args: argparse.Namespace) -> int:
     from .rig import run_rig
 
-    overrides = {}
-    for item in args.set or []:
-        if "=" not in item:
-            raise ParameterError(f"--set expects NAME=VALUE, got {item!r}")
-        name, value = item.split("=", 1)
-        overrides[name.strip()] = value.strip()
+    overrides = _parse_overrides(args.set)
     stem = preset_path(args.config).stem
     out = Path(args.out) if args.out else Path("runs") / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}"
     try:

@@ -149,7 +149,6 @@ class Simulation:
         self.f0[:] = self.fn
         self.next_sample = 0
         self.wall_time_s = 0.0
-        self._target_speed = float(self.y0[7])
         self._ramp_end_t: float | None = None
 
     def _eval_at_y1(self) -> None:
@@ -223,7 +222,7 @@ class Simulation:
         c = self.const
         if speed is not None:
             target = speed
-            if ramp is None or ramp <= 0:
+            if ramp is None:  # a step (ramp, when given, is > 0: checked above)
                 self.y1[7] = target
                 c[C_ACCEL] = 0.0
                 self._ramp_end_t = None
