@@ -11,7 +11,6 @@ contact force up to several tau.
 import sys, math
 import os
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
-import numpy as np
 from seal_sim_pkg.params import SealParameters, preset_path, derive
 from seal_sim_pkg.simulation import Simulation
 from seal_sim_pkg.model import C_FCLS

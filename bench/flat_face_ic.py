@@ -8,10 +8,9 @@ gentler starts where the stator already follows the rotor's tilt (gamma_eta' = g
 or half of it). Prints the minimum film thickness (/C0) and the peak contact force up to
 several tau.
 """
-import sys, math
+import sys
 import os
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
-import numpy as np
 from seal_sim_pkg.params import SealParameters, preset_path
 from seal_sim_pkg.simulation import Simulation
 p = SealParameters.from_file(preset_path("set1_flat_face"), {"fidelity": "reference"})

@@ -1,10 +1,20 @@
-"""Experiment: Shampine (1982) order-4 Rosenbrock against ROS34PW2 (branch exp/shampine4; see docs/performance.md)."""
-import sys, time, math
-sys.path.insert(0, "/work/main")
+"""Integrator study: Shampine (1982) order-4 Rosenbrock against ROS34PW2 (docs/performance.md, validation.md).
+
+    .venv/bin/python bench/method_study.py CASE[,CASE...]
+
+Runs each variant in V for tau_end 1500 and prints the steady-window statistics, RTF, steps per
+revolution, rejections and work (trial steps x right-hand sides + 2 per Jacobian).
+"""
+import math
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from seal_sim_pkg.analysis import summarize
 from seal_sim_pkg.params import SealParameters, preset_path
 from seal_sim_pkg.simulation import Simulation
-from seal_sim_pkg import kernels
+
 def cu(nt, nr, nc, tol):
     return dict(fidelity="custom", n_theta=nt, n_radial=nr, n_radial_contact=nc, rtol=tol, atol=tol)
 V = [("shampine 2e-3 PI", 1, cu(32, 5, 6, 2e-3), 4.0, 1.0), ("shampine 2.5e-3 PI", 1, cu(32, 5, 6, 2.5e-3), 4.0, 1.0),
