@@ -113,7 +113,7 @@ def _table_eval(coeffs, x0, dx, x):
     return ((c0 * t + c1) * t + c2) * t + c3, (3.0 * c0 * t + 2.0 * c1) * t + c2
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={'contract', 'arcp', 'reassoc', 'nsz'})
 def loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, out_total, out_contact, dload):
     """Film + contact loads (M_xi, M_eta, F_z) at state y, and d loads / d v.
 
@@ -191,6 +191,7 @@ def loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, out_total, out_contac
         s2_h = s1_h = s2_hr = s1_hr = s2_thr = s1_thr = 0.0
         s2_t = s1_t = s2_tr = s1_tr = s2_n = s1_n = 0.0
         inv_hohi = 1.0 / (ho_f + hi_f)
+        inv_hm = 1.0 / hm_f
         for q in range(nr):
             s = fx[q]
             wq = fw[q] * dr * w_theta
@@ -205,7 +206,7 @@ def loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, out_total, out_contac
             inv_h = 1.0 / h
             qq = (1.0 - s) * hi_f * hi_f * (ho_f + h) * inv_h * inv_h * inv_hohi  # Eq. 15 (regular form)
             p_s = p_o - dp * qq
-            gg = (ro - r) * (r - ri) / hm_f * inv_h * inv_h
+            gg = (ro - r) * (r - ri) * inv_hm * inv_h * inv_h
             p_d = -3.0 * mu * (n * h_th + 2.0 * h_t) * gg  # Eq. 18
             p_f = p_s + p_d  # Eq. 19
             if p_f <= 0.0:  # cavitation
@@ -217,7 +218,7 @@ def loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, out_total, out_contac
                 inv_hoh = 1.0 / (ho_f + h)
                 d_hi = -dp * qq * (2.0 / hi_f - inv_hohi) * dhi_on
                 d_ho = -dp * qq * (inv_hoh - inv_hohi) * dho_on
-                d_hm = -p_d / hm_f * dhm_on
+                d_hm = -p_d * inv_hm * dhm_on
                 d_h = (-dp * qq * (inv_hoh - 2.0 * inv_h) - 2.0 * p_d * inv_h) * h_on
                 d_th = -3.0 * mu * n * gg
                 d_t = -6.0 * mu * gg
