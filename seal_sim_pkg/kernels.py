@@ -9,13 +9,17 @@ integration loop therefore lives here:
   their analytic Jacobian with respect to the kinematic variables, in one
   pass over the grid (same quadrature as model.py; tests check they agree);
 * :func:`rhs_jac` -- the first-order equations of motion and their 8x8 Jacobian;
-* :func:`advance` -- ROS34PW2 (Rang & Angermann 2005), a 4-stage, order-3(2),
-  L-stable, stiffly accurate Rosenbrock-W method. W-methods keep their order
+* :func:`advance` -- the integration loop with two Rosenbrock methods: ROS34PW2
+  (Rang & Angermann 2005; 4 stages, order 3(2), L-stable, stiffly accurate
+  W-method; `reference`) and Shampine's (1982) order-4(3) method with PI step-size
+  control (`live`; 2 new right-hand sides per step). W-methods keep their order
   with an inexact Jacobian, which matters here: the theta grid follows the line
   of thinnest film, and the Jacobian omits the (tiny) derivative of the
   quadrature with respect to that grid shift. Dense output is cubic Hermite
-  between accepted steps. Steps never depend on where output is requested, so
-  a run advanced in chunks gives exactly the samples of one long run.
+  between accepted steps, for the state and for the contact loads (their time
+  rates come with the Jacobian, :func:`contact_end`). Steps never depend on where
+  output is requested, so a run advanced in chunks gives exactly the samples of
+  one long run.
 """
 
 from __future__ import annotations
@@ -118,7 +122,13 @@ def loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, out_total, out_contac
     """Film + contact loads (M_xi, M_eta, F_z) at state y, and d loads / d v.
 
     v = (u_z, a, b, u_z', a', b', n) are the kinematic variables of film_geometry;
-    ``dload`` (3 x 7) is filled only when ``want_jac``.
+    ``dload`` (3 x 10) is filled only when ``want_jac``: columns 0-6 the derivatives of
+    the total loads with respect to v, columns 7-9 those of the contact loads alone with
+    respect to (u_z, a, b) (contact depends on the gap only), used for their time rate.
+
+    Compiled with fastmath *without* nnan/ninf: reassociation and FMA contraction change
+    results in the last bits only (tests hold the numpy model to 1e-11) and are worth 20 %
+    of the cost; a NaN or inf still propagates to the caller's finiteness checks.
     """
     ri = c[C_RI]
     ro = c[C_RO]
@@ -159,7 +169,7 @@ def loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, out_total, out_contac
         out_total[k] = 0.0
         out_contact[k] = 0.0
         if want_jac:
-            for q in range(7):
+            for q in range(10):
                 dload[k, q] = 0.0
     base = c0 + uz
     # sin/cos of theta_j = theta0 + j w_theta by exact angle addition from the last node
@@ -246,6 +256,7 @@ def loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, out_total, out_contac
         # contact on the part of the line below h_cut
         c2_p = 0.0
         c1_p = 0.0
+        c2_h = c1_h = c2_hr = c1_hr = 0.0
         hmin_line = hi if hi < ho else ho
         if hmin_line < h_cut:
             dh = ho - hi
@@ -271,11 +282,16 @@ def loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, out_total, out_contac
                 c2_p += wq * pc * r2
                 c1_p += wq * pc * r
                 if want_jac:
-                    d_h = dpc / sigma
-                    s2_h += wq * r2 * d_h
-                    s1_h += wq * r * d_h
-                    s2_hr += wq * r2 * d_h * r
-                    s1_hr += wq * r * d_h * r
+                    d_h = dpc * inv_sigma
+                    c2_h += wq * r2 * d_h
+                    c1_h += wq * r * d_h
+                    c2_hr += wq * r2 * d_h * r
+                    c1_hr += wq * r * d_h * r
+            if want_jac:
+                s2_h += c2_h
+                s1_h += c1_h
+                s2_hr += c2_hr
+                s1_hr += c1_hr
         # project on the basis (r^2 sin th, -r^2 cos th, r)
         out_total[0] += (s2_p + c2_p) * st
         out_total[1] += -(s2_p + c2_p) * ct
@@ -302,6 +318,11 @@ def loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, out_total, out_contac
                 dload[k, 4] += fac * st * sTr
                 dload[k, 5] += fac * (-ct * sTr)
                 dload[k, 6] += fac * sn
+                ch = c1_h if k == 2 else c2_h
+                chr_ = c1_hr if k == 2 else c2_hr
+                dload[k, 7] += fac * ch
+                dload[k, 8] += fac * st * chr_
+                dload[k, 9] += fac * (-ct) * chr_
 
 
 @njit(cache=True)
@@ -410,8 +431,33 @@ def _lu_solve(a, piv, b):
 
 
 @njit(cache=True)
-def _sample_row(c, coeffs, cx, cw, n_theta, t, y, row, tot, con, dload, fx_dummy, fw_dummy):
-    """Fill one output row at state y (contact loads evaluated at the sample state)."""
+def contact_end(c, y, con, dload, out):
+    """Contact loads at y and their time rate, for the dense output of contact (``out``: 6).
+
+    ``con`` and ``dload`` come from :func:`loads` at y with ``want_jac``. Contact depends
+    on the gap only, i.e. on (u_z, a, b) with a = gamma_xi - gamma_r cos psi,
+    b = gamma_eta - gamma_r sin psi, so d con / dt = sum over those of (d con / d v) v'.
+    """
+    gr = c[C_GR]
+    sp = math.sin(y[6])
+    cp = math.cos(y[6])
+    ad = y[3] + gr * y[7] * sp
+    bd = y[4] - gr * y[7] * cp
+    for k in range(3):
+        out[k] = con[k]
+        out[3 + k] = dload[k, 7] * y[5] + dload[k, 8] * ad + dload[k, 9] * bd
+
+
+@njit(cache=True)
+def _sample_row(c, t, y, row, cl, w00, w10, w01, w11):
+    """Fill one output row at state y.
+
+    Contact loads are the cubic Hermite interpolant, in time, of their values and rates at
+    the two ends of the step (``cl`` rows 0 and 1, weights w.. with the step length folded
+    into w10, w11): the same dense output as the state's, instead of a fresh integration
+    over the face per sample (which cost 20 % of a set-1 live run at 20480 samples/s). The
+    axial force is kept >= 0 (a cubic may dip below zero where contact starts or ends).
+    """
     row[0] = t
     for i in range(8):
         row[1 + i] = y[i]
@@ -427,11 +473,10 @@ def _sample_row(c, coeffs, cx, cw, n_theta, t, y, row, tot, con, dload, fx_dummy
     else:
         row[9] = c[C_C0] + y[2] + outer
         row[10] = 0.0
-    # contact loads only: an empty fluid rule skips the film
-    loads(c, coeffs, y, fx_dummy, fw_dummy, cx, cw, n_theta, False, tot, con, dload)
-    row[11] = con[2]
-    row[12] = con[0]
-    row[13] = con[1]
+    fz = w00 * cl[0, 2] + w10 * cl[0, 5] + w01 * cl[1, 2] + w11 * cl[1, 5]
+    row[11] = fz if fz > 0.0 else 0.0
+    row[12] = w00 * cl[0, 0] + w10 * cl[0, 3] + w01 * cl[1, 0] + w11 * cl[1, 3]
+    row[13] = w00 * cl[0, 1] + w10 * cl[0, 4] + w01 * cl[1, 1] + w11 * cl[1, 4]
 
 
 @njit(cache=True)
@@ -528,7 +573,7 @@ def _shampine_step(c, coeffs, fx, fw, cx, cw, n_theta, y, fy, h, wmat, piv, ft, 
 @njit(cache=True)
 def advance(
     c, coeffs, fx, fw, cx, cw, n_theta, rtol, atol, scale,
-    ws, y0, f0, y1, f1, fn, jac1, sample_times, t_stop, out,
+    ws, y0, f0, y1, f1, fn, jac1, cl, sample_times, t_stop, out,
 ):
     """Integrate until every sample time <= t_stop is written and t1 >= t_stop.
 
@@ -536,6 +581,9 @@ def advance(
     h_max), the last accepted step (y0, f0) -> (y1, f1), and ``fn``, ``jac1``: f and
     J at y1 under the *current* controls (equal to f1 unless a control changed at t1;
     the pending step keeps interpolating with the f1 it was integrated with).
+    ``cl`` (3 x 6): contact loads and their rates (:func:`contact_end`) at the step's
+    start (row 0), its end as integrated (row 1) and at y1 under the current controls
+    (row 2), the same three roles as f0, f1 and fn.
     Samples at ``sample_times`` (ascending, all > ws[W_T0]) are interpolated on the
     accepted step that contains them. Steps are never shortened to hit t_stop or a
     sample; only a t_stop with ``ws[W_HMAX] < 0`` (a hard stop: control change or
@@ -559,9 +607,8 @@ def advance(
     piv = np.empty(n, dtype=np.int64)
     tot = np.empty(3)
     con = np.empty(3)
-    dload = np.empty((3, 7))
+    dload = np.empty((3, 10))
     dummy_jac = np.empty((n, n))
-    empty = np.empty(0)
     ns = sample_times.shape[0]
     isample = 0
     consecutive_rejects = 0
@@ -575,15 +622,14 @@ def advance(
             if dt > 0.0:
                 th = (ts - t0) / dt
                 h00 = (1.0 + 2.0 * th) * (1.0 - th) ** 2
-                h10 = th * (1.0 - th) ** 2
+                h10 = th * (1.0 - th) ** 2 * dt
                 h01 = th * th * (3.0 - 2.0 * th)
-                h11 = th * th * (th - 1.0)
-                for i in range(n):
-                    yt[i] = h00 * y0[i] + h10 * dt * f0[i] + h01 * y1[i] + h11 * dt * f1[i]
+                h11 = th * th * (th - 1.0) * dt
             else:
-                for i in range(n):
-                    yt[i] = y1[i]
-            _sample_row(c, coeffs, cx, cw, n_theta, ts, yt, out[isample], tot, con, dload, empty, empty)
+                h00, h10, h01, h11 = 0.0, 0.0, 1.0, 0.0
+            for i in range(n):
+                yt[i] = h00 * y0[i] + h10 * f0[i] + h01 * y1[i] + h11 * f1[i]
+            _sample_row(c, ts, yt, out[isample], cl, h00, h10, h01, h11)
             isample += 1
         if t1 >= t_stop and (isample >= ns or sample_times[isample] > t_stop):
             return isample
@@ -649,6 +695,11 @@ def advance(
         rhs_jac(c, coeffs, y1, fx, fw, cx, cw, n_theta, True, fn, jac1, tot, con, dload)
         for i in range(n):
             f1[i] = fn[i]
+        for i in range(6):
+            cl[0, i] = cl[2, i]
+        contact_end(c, y1, con, dload, cl[2])
+        for i in range(6):
+            cl[1, i] = cl[2, i]
         ws[W_NFEV] += 1
         ws[W_NJEV] += 1
         finite = True
@@ -685,6 +736,41 @@ def eval_rhs(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac):
     jac = np.zeros((8, 8))
     tot = np.empty(3)
     con = np.empty(3)
-    dload = np.empty((3, 7))
+    dload = np.empty((3, 10))
     rhs_jac(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, dy, jac, tot, con, dload)
     return dy, jac, tot, con
+
+
+@njit(cache=True)
+def eval_contact_end(c, coeffs, y, cx, cw, n_theta):
+    """Contact loads (M_xi, M_eta, F_z) at y and their time rates along y' (6 values, see :func:`contact_end`)."""
+    tot = np.empty(3)
+    con = np.empty(3)
+    dload = np.empty((3, 10))
+    empty = np.empty(0)
+    loads(c, coeffs, y, empty, empty, cx, cw, n_theta, True, tot, con, dload)
+    out = np.empty(6)
+    contact_end(c, y, con, dload, out)
+    return out
+
+
+@njit(cache=True)
+def probe_gaps(c, data, sin_th, cos_th, r):
+    """Gap (m) at proximity probes at radius r and stator-fixed angles theta (Eq. 12) for sample rows.
+
+    Compiled because it runs once per streamed block: the numpy version cost ~30 us of
+    small-array overhead per 10 ms block, 4 % of a set-1 live run.
+    """
+    n = data.shape[0]
+    m = sin_th.shape[0]
+    out = np.empty((n, m))
+    gr = c[C_GR]
+    taper = c[C_BETA] * (r - c[C_RI])
+    for i in range(n):
+        psi = data[i, 7]
+        a = data[i, 1] - gr * math.cos(psi)
+        b = data[i, 2] - gr * math.sin(psi)
+        base = c[C_C0] + data[i, 3] + taper
+        for k in range(m):
+            out[i, k] = base + r * (a * sin_th[k] - b * cos_th[k])
+    return out

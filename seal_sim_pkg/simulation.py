@@ -25,7 +25,7 @@ import numpy as np
 from . import kernels
 from .kernels import SAMPLE_COLUMNS
 from .model import (
-    C_ACCEL, C_BETA, C_C0, C_FCLS, C_GR, C_GST, C_PI, C_PO, C_RI, ModelSetup, initial_state, setup_model,
+    C_ACCEL, C_BETA, C_FCLS, C_GR, C_GST, C_PI, C_PO, ModelSetup, initial_state, setup_model,
 )
 from .params import CONTROL_PARAMETERS, PARAMETER_SPECS, ParameterError, ParamSpec, SealParameters
 
@@ -74,6 +74,8 @@ class Series:
     def concatenate(parts: list["Series"]) -> "Series":
         if not parts:
             raise ValueError("no series to concatenate")
+        if len(parts) == 1:
+            return parts[0]
         return Series(
             np.concatenate([p.data for p in parts]),
             np.concatenate([p.probes for p in parts]),
@@ -112,6 +114,8 @@ class Simulation:
             )
         self.probe_angles_rad = np.radians(np.asarray(probe_angles_deg, dtype=float))
         self.probe_radius_m = r_probe
+        self._probe_sin = np.sin(self.probe_angles_rad)
+        self._probe_cos = np.cos(self.probe_angles_rad)
         num = params.numerics()
         self.rtol = float(num["rtol"])
         self.atol = float(num["atol"])
@@ -138,6 +142,7 @@ class Simulation:
         self.f1 = np.zeros(8)
         self.fn = np.zeros(8)
         self.jac1 = np.zeros((8, 8))
+        self.contact_ends = np.zeros((3, 6))  # kernels.advance's ``cl``
         self.ws = np.zeros(kernels.N_WS)
         self.ws[kernels.W_METHOD] = self.method
         self.ws[kernels.W_GROW] = self.max_growth
@@ -147,6 +152,7 @@ class Simulation:
         self._eval_at_y1()
         self.f1[:] = self.fn
         self.f0[:] = self.fn
+        self.contact_ends[0] = self.contact_ends[1] = self.contact_ends[2]
         self.next_sample = 0
         self.wall_time_s = 0.0
         self._ramp_end_t: float | None = None
@@ -158,6 +164,9 @@ class Simulation:
         )
         self.fn[:] = f
         self.jac1[:] = j
+        self.contact_ends[2] = kernels.eval_contact_end(
+            self.const, s.table_coeffs, self.y1, s.contact_nodes, s.contact_weights, s.n_theta
+        )
 
     @property
     def time(self) -> float:
@@ -289,7 +298,7 @@ class Simulation:
         written = kernels.advance(
             self.const, s.table_coeffs, s.fluid_nodes, s.fluid_weights, s.contact_nodes, s.contact_weights,
             s.n_theta, self.rtol, self.atol, self.scale,
-            self.ws, self.y0, self.f0, self.y1, self.f1, self.fn, self.jac1, times, float(t_stop), out,
+            self.ws, self.y0, self.f0, self.y1, self.f1, self.fn, self.jac1, self.contact_ends, times, float(t_stop), out,
         )
         self.next_sample += written
         data = out[:written]
@@ -297,17 +306,7 @@ class Simulation:
 
     def _probe_gaps(self, data: np.ndarray) -> np.ndarray:
         """Gap at the probes, Eq. 12 at (r_probe, theta_probe) (m)."""
-        c = self.const
-        gr = c[C_GR]
-        i = SAMPLE_COLUMNS.index
-        a = data[:, i("gamma_xi")] - gr * np.cos(data[:, i("shaft_angle")])
-        b = data[:, i("gamma_eta")] - gr * np.sin(data[:, i("shaft_angle")])
-        r = self.probe_radius_m
-        th = self.probe_angles_rad[None, :]
-        return (
-            c[C_C0] + data[:, i("u_z")][:, None] + r * (a[:, None] * np.sin(th) - b[:, None] * np.cos(th))
-            + c[C_BETA] * (r - c[C_RI])
-        )
+        return kernels.probe_gaps(self.const, data, self._probe_sin, self._probe_cos, self.probe_radius_m)
 
     def run(
         self,

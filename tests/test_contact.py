@@ -5,7 +5,6 @@ import pytest
 
 from seal_sim_pkg.contact import asperity_force, contact_pressure_quad, contact_table
 from seal_sim_pkg.params import derive
-from conftest import preset
 
 
 def test_table_matches_model_notes_values(set1):

@@ -72,6 +72,27 @@ def test_analytic_jacobian_matches_finite_differences():
         np.testing.assert_allclose(jac[[0, 1, 2, 6, 7]], fd[[0, 1, 2, 6, 7]], rtol=1e-7, atol=1e-7)
 
 
+def test_contact_rate_matches_finite_differences_along_the_motion():
+    """d(contact loads)/dt of kernels.contact_end (dense output of the sampled contact) against
+    central differences of the contact loads along y' (fine theta grid, as above)."""
+    p = preset("set2_heavy_contact", fidelity="custom", n_theta=512, n_radial=6, n_radial_contact=8)
+    s = model.setup_model(p)
+    checked = 0
+    for y in _states(p, np.random.default_rng(11), 12):
+        f = _eval(s, y, False)[0]
+        end = kernels.eval_contact_end(s.const, s.table_coeffs, y, s.contact_nodes, s.contact_weights, s.n_theta)
+        if end[2] < 1.0:
+            continue
+        dt = 1e-7 * 2 * math.pi / p.shaft_speed
+        plus = kernels.eval_contact_end(s.const, s.table_coeffs, y + dt * f, s.contact_nodes, s.contact_weights, s.n_theta)
+        minus = kernels.eval_contact_end(s.const, s.table_coeffs, y - dt * f, s.contact_nodes, s.contact_weights, s.n_theta)
+        fd = (plus[:3] - minus[:3]) / (2 * dt)
+        np.testing.assert_allclose(end[:3], model.forces(s, y)[1], rtol=1e-11, atol=1e-9)
+        np.testing.assert_allclose(end[3:], fd, atol=2e-3 * np.abs(fd).max())
+        checked += 1
+    assert checked >= 3
+
+
 def test_exact_minimum_film_thickness_equals_dense_grid_minimum(set1):
     setup = model.setup_model(set1)
     for y in _states(set1, np.random.default_rng(11)):

@@ -33,6 +33,29 @@ def test_chunked_advance_gives_exactly_the_samples_of_one_run():
     np.testing.assert_allclose(np.diff(chunked[:, 0]), 1.0 / p.sample_rate, rtol=1e-9)
 
 
+@pytest.mark.parametrize("name", ["set1_light_contact", "set2_heavy_contact"])
+def test_sampled_contact_loads_match_the_loads_at_the_sampled_state(name):
+    """Contact columns are interpolated in time between steps (kernels._sample_row); at live
+    fidelity they must equal the contact loads evaluated afresh at each sampled state."""
+    p = preset(name, fidelity="live")
+    sim = Simulation(p)
+    sim.run(tau_end=600.0)
+    s = sim.run(tau_end=700.0)
+    st = sim.setup
+    exact = np.array([
+        kernels.eval_contact_end(sim.const, st.table_coeffs, row[1:9].copy(), st.contact_nodes, st.contact_weights, st.n_theta)[:3]
+        for row in s.data
+    ])
+    assert exact[:, 2].max() > 5.0  # in contact
+    # measured: F_z within 0.08 % of its peak, the moments (which change sign through an
+    # impact) within 0.6 %
+    for col, k, bound in (("contact_f_z", 2, 2e-3), ("contact_m_xi", 0, 1e-2), ("contact_m_eta", 1, 1e-2)):
+        peak = np.abs(exact[:, k]).max()
+        np.testing.assert_allclose(getattr(s, col), exact[:, k], atol=bound * peak, err_msg=col)
+    assert s.contact_f_z.min() >= 0.0
+    assert abs(s.contact_f_z.mean() / exact[:, 2].mean() - 1.0) < 1e-3
+
+
 def test_integrator_agrees_with_scipy_lsoda_on_the_same_model():
     """Independent check of ROS34PW2: LSODA (tight) over the numpy model for 3 revolutions."""
     p = _custom("set1_light_contact", 1e-8)
