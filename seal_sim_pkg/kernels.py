@@ -32,6 +32,7 @@ from numba import njit
 from .model import (
     C_ACCEL, C_BETA, C_C0, C_DS, C_DSZ, C_FCLS, C_GR, C_GST, C_HCUT, C_HFLOOR, C_IT, C_KS,
     C_KSZ, C_M, C_MU, C_PI, C_PO, C_RI, C_RO, C_SIGMA, C_TDX, C_TX0,
+    FQ_1MS, FQ_DAM, FQ_R, FQ_R2, FQ_RMRI, FQ_W,
 )
 
 # ---------------------------------------------------------------- ROS34PW2 coefficients
@@ -118,10 +119,12 @@ def _table_eval(coeffs, x0, dx, x):
 
 
 @njit(cache=True, fastmath={'contract', 'arcp', 'reassoc', 'nsz'})
-def loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, out_total, out_contact, dload):
+def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, dload):
     """Film + contact loads (M_xi, M_eta, F_z) at state y, and d loads / d v.
 
     v = (u_z, a, b, u_z', a', b', n) are the kinematic variables of film_geometry;
+    ``fq`` is the radial rule of the film (:func:`model.fluid_quadrature`), ``cx``, ``cw``
+    the Gauss-Legendre rule on [0, 1] of the contact;
     ``dload`` (3 x 10) is filled only when ``want_jac``: columns 0-6 the derivatives of
     the total loads with respect to v, columns 7-9 those of the contact loads alone with
     respect to (u_z, a, b) (contact depends on the gap only), used for their time rate.
@@ -163,7 +166,7 @@ def loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, out_total, out_contac
     w_theta = 2.0 * math.pi / n_theta
     d_theta_c = math.cos(w_theta)
     d_theta_s = math.sin(w_theta)
-    nr = fx.shape[0]
+    nr = fq.shape[1]
     nc = cx.shape[0]
     for k in range(3):
         out_total[k] = 0.0
@@ -203,10 +206,9 @@ def loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, out_total, out_contac
         inv_hohi = 1.0 / (ho_f + hi_f)
         inv_hm = 1.0 / hm_f
         for q in range(nr):
-            s = fx[q]
-            wq = fw[q] * dr * w_theta
-            r = ri + dr * s
-            h = base + beta * (r - ri) + r * g
+            wq = fq[FQ_W, q]
+            r = fq[FQ_R, q]
+            h = base + beta * fq[FQ_RMRI, q] + r * g
             h_on = 1.0
             if h < floor:
                 h = floor
@@ -214,14 +216,14 @@ def loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, out_total, out_contac
             h_th = r * g_th
             h_t = uzd + r * g_t
             inv_h = 1.0 / h
-            qq = (1.0 - s) * hi_f * hi_f * (ho_f + h) * inv_h * inv_h * inv_hohi  # Eq. 15 (regular form)
+            qq = fq[FQ_1MS, q] * hi_f * hi_f * (ho_f + h) * inv_h * inv_h * inv_hohi  # Eq. 15 (regular form)
             p_s = p_o - dp * qq
-            gg = (ro - r) * (r - ri) * inv_hm * inv_h * inv_h
+            gg = fq[FQ_DAM, q] * inv_hm * inv_h * inv_h
             p_d = -3.0 * mu * (n * h_th + 2.0 * h_t) * gg  # Eq. 18
             p_f = p_s + p_d  # Eq. 19
             if p_f <= 0.0:  # cavitation
                 continue
-            r2 = r * r
+            r2 = fq[FQ_R2, q]
             s2_p += wq * p_f * r2
             s1_p += wq * p_f * r
             if want_jac:
@@ -326,9 +328,9 @@ def loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, out_total, out_contac
 
 
 @njit(cache=True)
-def rhs_jac(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, dy, jac, tot, con, dload):
+def rhs_jac(c, coeffs, y, fq, cx, cw, n_theta, want_jac, dy, jac, tot, con, dload):
     """Equations of motion (Eqs. 1-3) as dy = f(y), and J = df/dy when ``want_jac``."""
-    loads(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, tot, con, dload)
+    loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, tot, con, dload)
     it = c[C_IT]
     ks = c[C_KS]
     ds = c[C_DS]
@@ -491,10 +493,10 @@ def _error_norm(err, y0, y1, scale, rtol, atol):
 
 
 @njit(cache=True, inline="always")
-def _stage(c, coeffs, fx, fw, cx, cw, n_theta, yt, tmp, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload, k_out):
+def _stage(c, coeffs, fq, cx, cw, n_theta, yt, tmp, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload, k_out):
     """One Rosenbrock-W stage: (I - h gamma J) k = h (f(yt) + J tmp)."""
     n = yt.shape[0]
-    rhs_jac(c, coeffs, yt, fx, fw, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
+    rhs_jac(c, coeffs, yt, fq, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
     for i in range(n):
         s = 0.0
         for k in range(n):
@@ -504,7 +506,7 @@ def _stage(c, coeffs, fx, fw, cx, cw, n_theta, yt, tmp, jac1, h, wmat, piv, ft, 
 
 
 @njit(cache=True)
-def _ros34pw2_step(c, coeffs, fx, fw, cx, cw, n_theta, y, fy, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload,
+def _ros34pw2_step(c, coeffs, fq, cx, cw, n_theta, y, fy, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload,
                    k1, k2, k3, k4, ynew, tmp, err):
     """One trial step of ROS34PW2; W = I - h gamma J is factored. Returns False on a non-finite result."""
     n = y.shape[0]
@@ -516,15 +518,15 @@ def _ros34pw2_step(c, coeffs, fx, fw, cx, cw, n_theta, y, fy, jac1, h, wmat, piv
     for i in range(n):
         ynew[i] = y[i] + A21 * k1[i]
         tmp[i] = G21 * k1[i]
-    _stage(c, coeffs, fx, fw, cx, cw, n_theta, ynew, tmp, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload, k2)
+    _stage(c, coeffs, fq, cx, cw, n_theta, ynew, tmp, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload, k2)
     for i in range(n):
         ynew[i] = y[i] + A31 * k1[i] + A32 * k2[i]
         tmp[i] = G31 * k1[i] + G32 * k2[i]
-    _stage(c, coeffs, fx, fw, cx, cw, n_theta, ynew, tmp, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload, k3)
+    _stage(c, coeffs, fq, cx, cw, n_theta, ynew, tmp, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload, k3)
     for i in range(n):
         ynew[i] = y[i] + A41 * k1[i] + A42 * k2[i] + A43 * k3[i]
         tmp[i] = G41 * k1[i] + G42 * k2[i] + G43 * k3[i]
-    _stage(c, coeffs, fx, fw, cx, cw, n_theta, ynew, tmp, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload, k4)
+    _stage(c, coeffs, fq, cx, cw, n_theta, ynew, tmp, jac1, h, wmat, piv, ft, dummy_jac, tot, con, dload, k4)
     finite = True
     for i in range(n):
         ynew[i] = y[i] + B1 * k1[i] + B2 * k2[i] + B3 * k3[i] + B4 * k4[i]
@@ -535,7 +537,7 @@ def _ros34pw2_step(c, coeffs, fx, fw, cx, cw, n_theta, y, fy, jac1, h, wmat, piv
 
 
 @njit(cache=True)
-def _shampine_step(c, coeffs, fx, fw, cx, cw, n_theta, y, fy, h, wmat, piv, ft, dummy_jac, tot, con, dload,
+def _shampine_step(c, coeffs, fq, cx, cw, n_theta, y, fy, h, wmat, piv, ft, dummy_jac, tot, con, dload,
                    g1, g2, g3, g4, ynew, err):
     """One trial step of Shampine's order-4 Rosenbrock method; W = I - h gamma J is factored.
 
@@ -548,13 +550,13 @@ def _shampine_step(c, coeffs, fx, fw, cx, cw, n_theta, y, fy, h, wmat, piv, ft, 
     _lu_solve(wmat, piv, g1)
     for i in range(n):
         ynew[i] = y[i] + S_A21 * g1[i]
-    rhs_jac(c, coeffs, ynew, fx, fw, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
+    rhs_jac(c, coeffs, ynew, fq, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
     for i in range(n):
         g2[i] = gh * (ft[i] + S_C21 * g1[i] / h)
     _lu_solve(wmat, piv, g2)
     for i in range(n):
         ynew[i] = y[i] + S_A31 * g1[i] + S_A32 * g2[i]
-    rhs_jac(c, coeffs, ynew, fx, fw, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
+    rhs_jac(c, coeffs, ynew, fq, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
     for i in range(n):
         g3[i] = gh * (ft[i] + (S_C31 * g1[i] + S_C32 * g2[i]) / h)
     _lu_solve(wmat, piv, g3)
@@ -572,7 +574,7 @@ def _shampine_step(c, coeffs, fx, fw, cx, cw, n_theta, y, fy, h, wmat, piv, ft, 
 
 @njit(cache=True)
 def advance(
-    c, coeffs, fx, fw, cx, cw, n_theta, rtol, atol, scale,
+    c, coeffs, fq, cx, cw, n_theta, rtol, atol, scale,
     ws, y0, f0, y1, f1, fn, jac1, cl, sample_times, t_stop, out,
 ):
     """Integrate until every sample time <= t_stop is written and t1 >= t_stop.
@@ -662,11 +664,11 @@ def advance(
                 landing = False
                 continue
             if method == METHOD_SHAMPINE4:
-                finite = _shampine_step(c, coeffs, fx, fw, cx, cw, n_theta, y1, fn, h, wmat, piv, ft,
+                finite = _shampine_step(c, coeffs, fq, cx, cw, n_theta, y1, fn, h, wmat, piv, ft,
                                         dummy_jac, tot, con, dload, k1, k2, k3, k4, yt, err)
                 ws[W_NFEV] += 2
             else:
-                finite = _ros34pw2_step(c, coeffs, fx, fw, cx, cw, n_theta, y1, fn, jac1, h, wmat, piv, ft,
+                finite = _ros34pw2_step(c, coeffs, fq, cx, cw, n_theta, y1, fn, jac1, h, wmat, piv, ft,
                                         dummy_jac, tot, con, dload, k1, k2, k3, k4, yt, tmp, err)
                 ws[W_NFEV] += 3
             if finite:
@@ -692,7 +694,7 @@ def advance(
             y0[i] = y1[i]
             f0[i] = fn[i]
             y1[i] = yt[i]
-        rhs_jac(c, coeffs, y1, fx, fw, cx, cw, n_theta, True, fn, jac1, tot, con, dload)
+        rhs_jac(c, coeffs, y1, fq, cx, cw, n_theta, True, fn, jac1, tot, con, dload)
         for i in range(n):
             f1[i] = fn[i]
         for i in range(6):
@@ -730,14 +732,14 @@ def advance(
 
 
 @njit(cache=True)
-def eval_rhs(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac):
+def eval_rhs(c, coeffs, y, fq, cx, cw, n_theta, want_jac):
     """Convenience wrapper returning (f, J, total loads, contact loads) for tests and baselines."""
     dy = np.empty(8)
     jac = np.zeros((8, 8))
     tot = np.empty(3)
     con = np.empty(3)
     dload = np.empty((3, 10))
-    rhs_jac(c, coeffs, y, fx, fw, cx, cw, n_theta, want_jac, dy, jac, tot, con, dload)
+    rhs_jac(c, coeffs, y, fq, cx, cw, n_theta, want_jac, dy, jac, tot, con, dload)
     return dy, jac, tot, con
 
 
@@ -747,8 +749,8 @@ def eval_contact_end(c, coeffs, y, cx, cw, n_theta):
     tot = np.empty(3)
     con = np.empty(3)
     dload = np.empty((3, 10))
-    empty = np.empty(0)
-    loads(c, coeffs, y, empty, empty, cx, cw, n_theta, True, tot, con, dload)
+    no_film = np.empty((6, 0))
+    loads(c, coeffs, y, no_film, cx, cw, n_theta, True, tot, con, dload)
     out = np.empty(6)
     contact_end(c, y, con, dload, out)
     return out

@@ -92,11 +92,38 @@ class ModelSetup:
     n_theta: int
     rtol: float
     atol: float
+    fluid_table: np.ndarray  # (6, n_radial): the compiled kernel's radial rule, see fluid_quadrature
 
 
 def _gauss_01(n: int) -> tuple[np.ndarray, np.ndarray]:
     x, w = np.polynomial.legendre.leggauss(int(n))
     return 0.5 * (x + 1.0), 0.5 * w
+
+
+#: rows of the fluid quadrature table ``fq`` (6 x N_r), see :func:`fluid_quadrature`
+FQ_W, FQ_R, FQ_RMRI, FQ_1MS, FQ_DAM, FQ_R2 = range(6)
+
+
+def fluid_quadrature(nodes, weights, r_i, r_o, n_theta):
+    """The film's radial rule with its per-node constants, once per parameter set.
+
+    Rows: weight x (r_o - r_i) x 2 pi / N_theta, r, r - r_i, 1 - s, (r_o - r)(r - r_i), r^2
+    for Gauss-Legendre nodes s on [0, 1] (r = r_i + (r_o - r_i) s). Precomputed because the
+    kernel evaluates them at every node of every line of every right-hand side (7 % of its
+    cost). Radii are not run-time controls, so the table stays valid for a whole run.
+    """
+    s = np.asarray(nodes, dtype=float)
+    dr = r_o - r_i
+    r = r_i + dr * s
+    fq = np.empty((6, s.size))
+    fq[FQ_W] = np.asarray(weights, dtype=float) * dr * (2.0 * math.pi / n_theta)
+    fq[FQ_R] = r
+    fq[FQ_RMRI] = r - r_i
+    fq[FQ_1MS] = 1.0 - s
+    fq[FQ_DAM] = (r_o - r) * (r - r_i)
+    fq[FQ_R2] = r * r
+    return fq
+
 
 
 def setup_model(p: SealParameters, derived: Derived | None = None) -> ModelSetup:
@@ -116,7 +143,9 @@ def setup_model(p: SealParameters, derived: Derived | None = None) -> ModelSetup
     fx, fw = _gauss_01(num["n_radial"])
     cx, cw = _gauss_01(num["n_radial_contact"])
     coeffs = np.ascontiguousarray(np.vstack([tab.p_coeffs, tab.coeffs]).T)
-    return ModelSetup(p, d, tab, c, coeffs, fx, fw, cx, cw, int(num["n_theta"]), float(num["rtol"]), float(num["atol"]))
+    n_theta = int(num["n_theta"])
+    fq = fluid_quadrature(fx, fw, p.inner_radius, p.outer_radius, n_theta)
+    return ModelSetup(p, d, tab, c, coeffs, fx, fw, cx, cw, n_theta, float(num["rtol"]), float(num["atol"]), fq)
 
 
 def initial_state(p: SealParameters) -> np.ndarray:

@@ -160,7 +160,7 @@ class Simulation:
     def _eval_at_y1(self) -> None:
         s = self.setup
         f, j, _, _ = kernels.eval_rhs(
-            self.const, s.table_coeffs, self.y1, s.fluid_nodes, s.fluid_weights, s.contact_nodes, s.contact_weights, s.n_theta, True
+            self.const, s.table_coeffs, self.y1, s.fluid_table, s.contact_nodes, s.contact_weights, s.n_theta, True
         )
         self.fn[:] = f
         self.jac1[:] = j
@@ -296,7 +296,7 @@ class Simulation:
         self.ws[kernels.W_HMAX] = -h_max if hard else h_max
         s = self.setup
         written = kernels.advance(
-            self.const, s.table_coeffs, s.fluid_nodes, s.fluid_weights, s.contact_nodes, s.contact_weights,
+            self.const, s.table_coeffs, s.fluid_table, s.contact_nodes, s.contact_weights,
             s.n_theta, self.rtol, self.atol, self.scale,
             self.ws, self.y0, self.f0, self.y1, self.f1, self.fn, self.jac1, self.contact_ends, times, float(t_stop), out,
         )

@@ -28,7 +28,7 @@ def _states(p, rng, count=6):
 
 def _eval(setup, y, jac=True):
     s = setup
-    return kernels.eval_rhs(s.const, s.table_coeffs, y, s.fluid_nodes, s.fluid_weights,
+    return kernels.eval_rhs(s.const, s.table_coeffs, y, s.fluid_table,
                             s.contact_nodes, s.contact_weights, s.n_theta, jac)
 
 
