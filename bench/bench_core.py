@@ -1,6 +1,6 @@
 """Benchmark of the seal dynamics core: real-time factor at both fidelity levels.
 
-    .venv/bin/python bench/bench_core.py [--revs 1000] [--baseline-revs 2]
+    .venv/bin/python bench/bench_core.py [--revs 1000] [--baseline-revs 2] [--repeats 5]
 
 For set 1 and set 2, runs the compiled core (ROS34PW2 + numba right-hand side)
 for ``--revs`` revolutions at `live` and `reference` fidelity, and, in the same
@@ -8,7 +8,9 @@ process, the baseline: the same model (seal_sim_pkg.model, plain vectorised
 numpy right-hand side) integrated with scipy.integrate.solve_ivp (LSODA, rtol
 1e-6, atol 1e-10) for ``--baseline-revs`` revolutions. Prints simulated seconds
 per wall second (real-time factor) and the ratio to the baseline. Numba
-compilation is excluded (a warm-up run first).
+compilation is excluded (a warm-up run first). Wall-clock speed on these shared
+machines varies by 10-30 % from run to run, so each core run is repeated and the
+median is printed with the range; the step counts are deterministic.
 """
 
 from __future__ import annotations
@@ -61,10 +63,12 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--revs", type=float, default=1000.0)
     ap.add_argument("--baseline-revs", type=float, default=2.0)
+    ap.add_argument("--repeats", type=int, default=5, help="runs per core case (median and range printed)")
     args = ap.parse_args()
     print(f"# {platform.processor() or platform.machine()}, python {platform.python_version()}, "
           f"numpy {np.__version__}; one core (numba single-threaded)")
-    print(f"{'case':6s} {'fidelity':10s} {'revs':>6s} {'RTF':>8s} {'target':>7s} {'x baseline':>11s} {'steps/rev':>10s}  status")
+    print(f"{'case':6s} {'fidelity':10s} {'revs':>6s} {'RTF':>8s} {'target':>7s} {'x baseline':>11s} {'steps/rev':>10s}  "
+          f"status (RTF: median of {args.repeats} runs [min-max])")
     for key, name in CASES.items():
         p_live = SealParameters.from_file(preset_path(name), {"fidelity": "live"})
         base = baseline_rtf(p_live.replace(fidelity="live"), args.baseline_revs)
@@ -72,11 +76,14 @@ def main() -> int:
               "solve_ivp LSODA rtol 1e-6 atol 1e-10, numpy rhs (live grid)")
         for fid in ("live", "reference"):
             p = p_live.replace(fidelity=fid)
-            rtf, info = core_rtf(p, args.revs)
+            runs = [core_rtf(p, args.revs) for _ in range(max(1, args.repeats))]
+            rtfs = sorted(r for r, _ in runs)
+            rtf = float(np.median(rtfs))
+            info = runs[0][1]
             tgt = TARGETS[(key, fid)]
             flag = "ok" if rtf >= tgt else "BELOW TARGET"
             print(f"{key:6s} {fid:10s} {args.revs:6.0f} {rtf:8.2f} {tgt:7.1f} {rtf / base:11.1f} "
-                  f"{info['steps_per_rev']:10.1f}  {info['status']}, {flag}")
+                  f"{info['steps_per_rev']:10.1f}  {info['status']}, {flag} [{rtfs[0]:.2f}-{rtfs[-1]:.2f}]")
         sys.stdout.flush()
     return 0
 
