@@ -36,6 +36,11 @@ def levels(alarms):
     return [a[0] for _, a in alarms]
 
 
+def last_level(alarms):
+    """Level of the newest alarm message, None before the first has arrived."""
+    return alarms[-1][1][0] if alarms else None
+
+
 def test_heavy_contact_raises_error_with_the_onset(ros_env, tmp_path):
     with Listener() as L:
         spectra = L.subscribe(Float64MultiArray, "seal/spectrum", 10, lambda m: unpack_block(m, row_label="order"))
@@ -60,20 +65,23 @@ def test_heavy_contact_raises_error_with_the_onset(ros_env, tmp_path):
 def test_no_contact_stays_ok_and_a_stalled_stream_turns_stale(ros_env, tmp_path):
     with Listener() as L:
         tilt = L.subscribe(Float64MultiArray, "seal/tilt", 1000, lambda m: unpack_block(m)[1][-1, 0])
-        alarms, mon, sim = start(L, ros_env, tmp_path, "set1_no_contact", 1.0e-7, sim_args=["-p", "real_time_factor:=0.0"])
+        # x2, not flat out: at x0 the core (15x real time on set 1) outruns the monitor, which then
+        # works through a backlog of blocks and cannot show the stall on time
+        alarms, mon, sim = start(L, ros_env, tmp_path, "set1_no_contact", 1.0e-7, sim_args=["-p", "real_time_factor:=2.0"])
         with mon, sim:
             L.wait_for(lambda: len(tilt) > 0 and tilt[-1][1] > 8.0, timeout=120, what="8 s of rig time")
+            L.wait_for(lambda: OK in levels(alarms), timeout=20, what="OK from the monitor")
             with L.lock:
                 before = list(alarms)
             # stall the stream: STALE within the stale timeout and the next 1 Hz status
             assert L.call(SetBool, "seal/pause", SetBool.Request(data=True)).success
             t_pause = time.monotonic()
-            L.wait_for(lambda: alarms[-1][1][0] == STALE, timeout=10, what="STALE")
+            L.wait_for(lambda: last_level(alarms) == STALE, timeout=10, what="STALE")
             stale_after = time.monotonic() - t_pause
             with L.lock:
                 stale_msg = alarms[-1][1][1]
             assert L.call(SetBool, "seal/pause", SetBool.Request(data=False)).success
-            L.wait_for(lambda: alarms[-1][1][0] == OK, timeout=20, what="OK after the stream resumed")
+            L.wait_for(lambda: last_level(alarms) == OK, timeout=20, what="OK after the stream resumed")
     seen = [a[0] for _, a in before]
     assert OK in seen and WARN not in seen and ERROR not in seen, [a for _, a in before if a[0] != OK]
     assert "no data" in stale_msg and stale_after < 3.5
@@ -97,7 +105,7 @@ def test_latched_alarm_clears_only_through_alarm_reset(ros_env, tmp_path):
             assert last[0] == WARN and "latched" in last[1]
             res = L.call(Trigger, "seal/alarm_reset", Trigger.Request())
             assert res.success and "cleared" in res.message
-            L.wait_for(lambda: alarms[-1][1][0] == OK, timeout=10, what="OK after alarm_reset")
+            L.wait_for(lambda: last_level(alarms) == OK, timeout=10, what="OK after alarm_reset")
 
 
 def test_bad_monitor_and_recorder_parameters_stop_with_a_clear_message(ros_env, tmp_path):
