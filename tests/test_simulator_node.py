@@ -105,7 +105,13 @@ def test_clock_mode_runs_faster_than_wall_time_without_gaps(ros_env, tmp_path):
     with Listener(use_sim_time=True) as L:
         boxes = _subscribe_streams(L)
         clocks = L.subscribe(Clock, "/clock", 100, lambda m: m.clock.sec + 1e-9 * m.clock.nanosec)
-        args = ["--params-file", str(SET1), "-p", "real_time_factor:=0.0"]
+        # every test that checks the stream from t = 0 lets the node wait for its subscriber:
+        # flat out, the first seconds of rig time are published before discovery would match it.
+        # Reference fidelity (about 4x real time here): flat out at live (15x, 4500 messages/s on
+        # four topics) a Python listener on a loaded machine falls more than the 1000-block queue
+        # behind and loses blocks, which is the subscriber's limit, not the node's
+        args = ["--params-file", str(SET1), "-p", "real_time_factor:=0.0", "-p", "wait_for_subscribers:=1",
+                "-p", "fidelity:=reference"]
         with NodeProcess("simulator", args, ros_env, tmp_path / "sim.log"):
             L.wait_for(lambda: len(boxes["tilt"]) > 5, timeout=60, what="first blocks")
             w0, c0 = time.monotonic(), L.node.get_clock().now().nanoseconds * 1e-9
@@ -115,20 +121,28 @@ def test_clock_mode_runs_faster_than_wall_time_without_gaps(ros_env, tmp_path):
             tilt = stacked(boxes["tilt"])
             film = stacked(boxes["film"])
             clock_values = np.array([c for _, c in clocks])
+            block_last = {int(round(a[-1, 0] * FS)) for _, a in boxes["tilt"]}
     assert c0 > 0.0, "use_sim_time clock did not follow /clock"
     assert (c1 - c0) / (w1 - w0) > 1.5, (c1 - c0) / (w1 - w0)
     _assert_gapless(tilt[:, 0])
     _assert_gapless(film[:, 0])
     assert np.all(np.diff(clock_values) > 0)
-    # /clock runs at the block ends: every published sample lies before the latest clock value
-    assert tilt[-1, 0] < clock_values[-1] + 1e-9
+    # /clock is published after each block, at the block's end time T (the block holds the
+    # samples with t < T), so every clock value closes a block and no sample is ahead of the
+    # clock by more than the blocks still in flight when the node stopped (topics are not
+    # ordered with each other)
+    assert {int(math.ceil(c * FS - 1e-6)) - 1 for c in clock_values} <= block_last
+    assert tilt[-1, 0] < clock_values[-1] + 0.02 + 1e-9
 
 
 def test_runtime_control_ramps_and_rejects_bad_changes_while_streaming(ros_env, tmp_path):
     with Listener() as L:
         boxes = _subscribe_streams(L)
         diags = L.subscribe(DiagnosticArray, "/diagnostics", 50, _diag_values)
-        args = ["--params-file", str(SET1), "-p", "real_time_factor:=0.0", "-p", "speed_ramp_rate:=4000.0"]
+        # x4, not flat out: over the tens of seconds of rig time of this test a flat-out stream
+        # would outrun the test's own Python subscriber (see the /clock test)
+        args = ["--params-file", str(SET1), "-p", "real_time_factor:=4.0", "-p", "speed_ramp_rate:=4000.0",
+                "-p", "wait_for_subscribers:=1"]
 
         def speed_now() -> float:
             a = boxes["tilt"][-1][1]
@@ -171,7 +185,8 @@ def test_pause_reset_and_solver_failure(ros_env, tmp_path):
     with Listener() as L:
         boxes = _subscribe_streams(L)
         diags = L.subscribe(DiagnosticArray, "/diagnostics", 50, _diag_values)
-        with NodeProcess("simulator", ["--params-file", str(SET1)], ros_env, tmp_path / "sim.log") as sim:
+        args = ["--params-file", str(SET1), "-p", "wait_for_subscribers:=1"]
+        with NodeProcess("simulator", args, ros_env, tmp_path / "sim.log") as sim:
             L.wait_for(lambda: len(boxes["tilt"]) > 20, timeout=60, what="stream")
             # pause: nothing arrives; resume: the stream continues without a gap
             assert L.call(SetBool, "seal/pause", SetBool.Request(data=True)).success
@@ -212,7 +227,7 @@ def test_a_pace_the_core_cannot_keep_is_reported_and_no_sample_is_skipped(ros_en
         boxes = _subscribe_streams(L)
         diags = L.subscribe(DiagnosticArray, "/diagnostics", 50, _diag_values)
         args = ["--params-file", str(CONFIG / "set2_heavy_contact.yaml"), "-p", "fidelity:=reference",
-                "-p", "real_time_factor:=50.0"]
+                "-p", "real_time_factor:=50.0", "-p", "wait_for_subscribers:=1"]
         with NodeProcess("simulator", args, ros_env, tmp_path / "sim.log") as sim:
             L.wait_for(lambda: any(v[0] == 1 for _, v in diags), timeout=60, what="WARN diagnostics")
             count = len(boxes["tilt"])
