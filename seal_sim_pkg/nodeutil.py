@@ -31,6 +31,12 @@ def run_node(factory: Callable, name: str, config_errors: tuple[type[BaseExcepti
             rclpy.exceptions.InvalidParameterTypeException) as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
         code = 2
+    except Exception:
+        # SIGINT shuts the context down from the signal handler; a callback already running
+        # (a timer publishing a block) then fails with "publisher's context is invalid".
+        # That is the clean end the user asked for, not a crash; anything else is.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             if before_destroy is not None:

@@ -85,6 +85,9 @@ class SimulatorNode(Node):
         self._rng = np.random.default_rng(int(node_values["noise_seed"]))
         probe_r = float(node_values["probe_radius"]) or None
         self.sim = Simulation(self.seal_params, tuple(node_values["probe_angles_deg"]), probe_r)
+        # Compile the integrator before the pace schedule starts: the first run after an install
+        # (empty numba cache) spends seconds compiling and would start the stream that far behind.
+        Simulation(self.seal_params).advance(1.0 / self.sim.sample_rate)
         self.sample_rate = self.sim.sample_rate
         self.film_channels = film_channels(len(self.sim.probe_angles_rad))
 
