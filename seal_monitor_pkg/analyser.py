@@ -120,7 +120,8 @@ def poincare_scatter(points: np.ndarray, orbit_size: float, max_period: int = 8)
 class SealAnalyser:
     """Streaming analyser and alarm logic of the seal monitor (see module docstring)."""
 
-    #: frames waiting for a contact block beyond this many are analysed without it
+    #: frames waiting beyond this many are overdue: one waiting for its contact block is analysed
+    #: without it, one missing its tilt or film block is dropped (that block was lost)
     MAX_PENDING_FRAMES = 50
 
     def __init__(self, settings: MonitorSettings | None = None, use_contact_channel: bool = True) -> None:
@@ -149,6 +150,13 @@ class SealAnalyser:
         self.spectrum: Spectrum | None = None
         self.values: dict[str, float] = {name: math.nan for name in INDICATORS}
         self.frames = 0
+        #: frames dropped because their tilt or film block never came (a subscriber that fell a
+        #: whole queue behind loses blocks); the analysis goes on after them as after a gap
+        self.frames_incomplete = 0
+        #: breaks in the sample clock between analysed frames (whole frames missing), and the
+        #: samples they cover
+        self.data_gaps = 0
+        self.samples_missing = 0
         self.revolutions = 0
         self.shaft_speed = math.nan
         self.overall_level = STALE
@@ -181,9 +189,17 @@ class SealAnalyser:
         out: list[AlarmEvent] = []
         for k in sorted(self._pending):
             fr = self._pending[k]
-            ready = "tilt" in fr and "film" in fr and (not self.use_contact_channel or "contact" in fr)
-            if not ready and "tilt" in fr and "film" in fr and len(self._pending) > self.MAX_PENDING_FRAMES:
+            core = "tilt" in fr and "film" in fr
+            ready = core and (not self.use_contact_channel or "contact" in fr)
+            overdue = len(self._pending) > self.MAX_PENDING_FRAMES
+            if not ready and core and overdue:
                 ready = True  # the contact channel fell silent: go on without it
+            if not ready and overdue:
+                # its tilt or film block is lost: without this the frames behind it would wait forever
+                del self._pending[k]
+                self.frames_incomplete += 1
+                self._restart_tracking()
+                continue
             if not ready:
                 break
             del self._pending[k]
@@ -268,6 +284,8 @@ class SealAnalyser:
             gap = float(t[0]) - self._last_t
             if dt > 0 and gap > 1.5 * dt:
                 self._restart_tracking()  # a missing block: spectra and Poincare points restart
+                self.data_gaps += 1
+                self.samples_missing += int(round(gap / dt)) - 1
         for name, arr, chans in (("tilt", tilt, tc), ("film", film, fc), ("contact", contact, cc)):
             if arr is None:
                 continue
@@ -395,6 +413,9 @@ class SealAnalyser:
             "data_time_s": f"{self.t:.6f}",
             "shaft_speed_rad_s": f"{self.shaft_speed:.6g}",
             "revolutions": str(self.revolutions),
+            "frames_incomplete": str(self.frames_incomplete),
+            "data_gaps": str(self.data_gaps),
+            "samples_missing": str(self.samples_missing),
             "h_min_over_C0": f"{self.values.get('h_min_over_C0', math.nan):.6g}",
             "surface_sigma_m": repr(self.settings.surface_sigma),
             "clearance_m": repr(self.settings.clearance),

@@ -127,7 +127,14 @@ class MonitorNode(Node):
             except BlockFormatError as exc:
                 self.get_logger().error(f"malformed block on {topic}: {exc}", throttle_duration_sec=5.0)
                 return
+            lost_before = self.analyser.frames_incomplete
             events = self.analyser.feed(kind, channels, rows)
+            if self.analyser.frames_incomplete > lost_before:
+                self.get_logger().warn(
+                    f"{self.analyser.frames_incomplete} frame(s) dropped so far: a tilt or film block never arrived "
+                    "(this monitor fell more than its queue behind the stream; pace the simulator lower)",
+                    throttle_duration_sec=5.0,
+                )
             for ev in events:
                 self.get_logger().info(
                     f"{ev.indicator}: {LEVEL_NAMES[ev.previous]} -> {LEVEL_NAMES[ev.level]} at t = {ev.t:.4f} s "

@@ -30,8 +30,25 @@ def _ros_overrides(overrides: dict[str, str]) -> list[str]:
     for name, value in overrides.items():
         if name not in PARAMETER_SPECS and name not in SIMULATOR_NODE_SPECS:
             raise ParameterError(f"unknown parameter '{name}' in --set; see docs/parameters.md")
+        spec = PARAMETER_SPECS[name] if name in PARAMETER_SPECS else SIMULATOR_NODE_SPECS[name][0]
+        value = str(value).strip()
+        if spec.choices is None and not spec.integer:
+            # ROS types "-p x:=0" (and "[0, 90]") as integers and refuses them for a double parameter
+            if _is_integer_literal(value):
+                value += ".0"
+            elif value.startswith("[") and value.endswith("]"):
+                items = [v.strip() for v in value[1:-1].split(",") if v.strip()]
+                value = "[" + ", ".join(v + ".0" if _is_integer_literal(v) else v for v in items) + "]"
         out += ["-p", f"{name}:={value}"]
     return out
+
+
+def _is_integer_literal(text: str) -> bool:
+    try:
+        int(text)
+    except ValueError:
+        return False
+    return True
 
 
 def _check_alive(procs) -> None:

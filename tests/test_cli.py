@@ -44,3 +44,13 @@ def test_bad_override_fails_with_a_clear_message_and_runs_nothing(tmp_path):
     assert not out.exists()
     r = _run("simulate", "set1_light_contact", "--set", "clearnce=5e-6", "--out", str(out))
     assert r.returncode == 2 and "clearnce" in r.stderr
+
+
+def test_seal_rig_run_passes_whole_numbers_to_double_parameters_as_doubles():
+    """ROS types '-p real_time_factor:=0' as an integer and the node refuses it; --set 0 must work."""
+    from seal_sim_pkg.rig import _ros_overrides
+
+    args = _ros_overrides({"real_time_factor": "0", "probe_angles_deg": "[0, 90,180.5]", "noise_seed": "3",
+                           "fidelity": "reference"})
+    assert args == ["-p", "real_time_factor:=0.0", "-p", "probe_angles_deg:=[0.0, 90.0, 180.5]",
+                    "-p", "noise_seed:=3", "-p", "fidelity:=reference"]

@@ -209,6 +209,32 @@ def test_bad_data_is_stale_and_never_a_contact_alarm():
     assert an.overall_level == OK
 
 
+def test_a_lost_tilt_or_film_block_is_dropped_and_the_analysis_goes_on():
+    """A subscriber that falls a whole queue behind loses single blocks; the frame missing its tilt
+    (or film) block must not hold up every frame after it (it did: the monitor froze)."""
+    an = SealAnalyser(settings())
+    t = np.arange(int(2.0 * FS)) / FS
+    ang = 1000.0 * t
+    gxi, geta = 1e-3 * np.cos(ang), 1e-3 * np.sin(ang)
+    h = np.where(t < 1.0, 10 * SIGMA, 3.5 * SIGMA) * (1 + 0.01 * np.sin(ang))
+    block, lost = 205, {20, 33}  # tilt of block 20 and film of block 33 never arrive
+    for b, i in enumerate(range(0, t.size, block)):
+        sl = slice(i, i + block)
+        n = t[sl].size
+        an.feed("contact", CONTACT, np.column_stack((t[sl], np.zeros(n), np.zeros(n), np.zeros(n))))
+        if b != 20:
+            an.feed("tilt", TILT, np.column_stack((t[sl], np.mod(ang[sl], 2 * math.pi), gxi[sl], geta[sl], np.zeros(n))))
+        if b != 33:
+            an.feed("film", FILM, np.column_stack((t[sl], h[sl], h[sl])))
+    n_blocks = -(-t.size // block)
+    assert an.frames_incomplete == len(lost)
+    assert an.frames >= n_blocks - len(lost) - SealAnalyser.MAX_PENDING_FRAMES  # the rest was analysed
+    assert an.t > 1.4 and an.overall_level == ALERT  # it saw the film thin at t = 1 s
+    assert an.status().values["frames_incomplete"] == "2"
+    # each dropped frame leaves a break in the sample clock of the analysed data
+    assert an.data_gaps == 2 and an.samples_missing == 2 * block
+
+
 def test_film_margin_and_contact_force_raise_their_levels():
     an = SealAnalyser(settings())
     t = np.arange(int(0.5 * FS)) / FS
