@@ -6,11 +6,11 @@ STAMP  := $(VENV)/.seal_rig-installed
 RUN_DIR ?= runs/set2_heavy_contact
 RUN_SECONDS ?= 20
 
-.PHONY: setup run simulate test bench clean
+.PHONY: setup run simulate test test-unit lint format bench clean
 
 setup: $(STAMP)
 
-$(STAMP): setup.py setup.cfg package.xml requirements-ros.txt requirements-dev.txt
+$(STAMP): setup.py setup.cfg pyproject.toml package.xml requirements-ros.txt requirements-dev.txt
 	@$(PYTHON) -c "import venv, ensurepip" 2>/dev/null || { \
 	  echo "python3-venv missing: installing it with apt-get"; \
 	  apt-get update && apt-get install -y python3-venv python3-pip; }
@@ -31,6 +31,19 @@ simulate: setup
 
 test: setup
 	$(PY) -m pytest -ra tests
+
+# everything ROS-free and quick (markers in pyproject.toml): the habit between commits
+test-unit: setup
+	$(PY) -m pytest -ra -m "not ros and not slow" tests
+
+lint: setup
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy
+
+format: setup
+	$(VENV)/bin/ruff check --fix .
+	$(VENV)/bin/ruff format .
 
 bench: setup
 	$(PY) bench/bench_core.py

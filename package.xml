@@ -26,7 +26,9 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numba</exec_depend>
-  <!-- rosbags (bag writing/reading without rosbag2) has no rosdep key: pip install rosbags (see README) -->
+  <!-- rosbags has only a pip key in rosdistro; on Ubuntu 24.04 rosdep's pip installs need
+       PIP_BREAK_SYSTEM_PACKAGES=1 (PEP 668): see README, "On a real ROS 2 Jazzy install" -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

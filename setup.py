@@ -2,15 +2,17 @@
 
 from glob import glob
 
-from setuptools import setup
+from setuptools import find_packages, setup
 
 package_name = "seal_rig"
 
 setup(
     name=package_name,
     version="0.1.0",
-    packages=["seal_sim_pkg", "seal_monitor_pkg"],
-    package_data={"seal_sim_pkg": ["py.typed"]},
+    packages=find_packages(
+        include=["seal_sim_pkg", "seal_sim_pkg.*", "seal_monitor_pkg", "seal_monitor_pkg.*"]
+    ),
+    package_data={"seal_sim_pkg": ["py.typed"], "seal_monitor_pkg": ["py.typed"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -19,7 +21,14 @@ setup(
     ],
     # The ROS 2 client libraries come from the ROS install (or, on machines without one,
     # from requirements-ros.txt); they are deliberately not listed here.
-    install_requires=["numpy>=1.24", "scipy>=1.10", "numba>=0.58", "matplotlib>=3.6", "PyYAML>=6", "rosbags>=0.10"],
+    install_requires=[
+        "numpy>=1.24",
+        "scipy>=1.10",
+        "numba>=0.58",
+        "matplotlib>=3.6",
+        "PyYAML>=6",
+        "rosbags>=0.10",
+    ],
     zip_safe=True,
     maintainer="seal_rig developers",
     maintainer_email="dev@seal-rig.local",
@@ -28,10 +37,10 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
-            "seal-rig = seal_sim_pkg.cli:main",
-            "simulator = seal_sim_pkg.simulator_node:main",
-            "monitor = seal_monitor_pkg.monitor_node:main",
-            "recorder = seal_sim_pkg.recorder_node:main",
+            "seal-rig = seal_sim_pkg.app.cli:main",
+            "simulator = seal_sim_pkg.ros.simulator_node:main",
+            "monitor = seal_monitor_pkg.ros.monitor_node:main",
+            "recorder = seal_sim_pkg.ros.recorder_node:main",
         ],
     },
 )

@@ -24,15 +24,20 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-import numpy as np  # noqa: E402
-from scipy.integrate import solve_ivp  # noqa: E402
+import numpy as np
+from scipy.integrate import solve_ivp
 
-from seal_sim_pkg import model  # noqa: E402
-from seal_sim_pkg.params import SealParameters, preset_path  # noqa: E402
-from seal_sim_pkg.simulation import Simulation  # noqa: E402
+from seal_sim_pkg.core import model
+from seal_sim_pkg.core.params import SealParameters, preset_path
+from seal_sim_pkg.core.simulation import Simulation
 
 CASES = {"set1": "set1_light_contact", "set2": "set2_heavy_contact"}
-TARGETS = {("set1", "live"): 10.0, ("set2", "live"): 1.5, ("set1", "reference"): 2.0, ("set2", "reference"): 0.5}
+TARGETS = {
+    ("set1", "live"): 10.0,
+    ("set2", "live"): 1.5,
+    ("set1", "reference"): 2.0,
+    ("set2", "reference"): 0.5,
+}
 
 
 def core_rtf(p: SealParameters, revs: float) -> tuple[float, dict]:
@@ -52,7 +57,9 @@ def baseline_rtf(p: SealParameters, revs: float) -> float:
     t_end = revs * 2 * math.pi / p.shaft_speed
     y0 = model.initial_state(p)
     t0 = time.perf_counter()
-    res = solve_ivp(lambda t, y: model.rhs(setup, y), (0.0, t_end), y0, method="LSODA", rtol=1e-6, atol=1e-10)
+    res = solve_ivp(
+        lambda t, y: model.rhs(setup, y), (0.0, t_end), y0, method="LSODA", rtol=1e-6, atol=1e-10
+    )
     wall = time.perf_counter() - t0
     if not res.success:
         raise RuntimeError(res.message)
@@ -63,17 +70,25 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--revs", type=float, default=1000.0)
     ap.add_argument("--baseline-revs", type=float, default=2.0)
-    ap.add_argument("--repeats", type=int, default=5, help="runs per core case (median and range printed)")
+    ap.add_argument(
+        "--repeats", type=int, default=5, help="runs per core case (median and range printed)"
+    )
     args = ap.parse_args()
-    print(f"# {platform.processor() or platform.machine()}, python {platform.python_version()}, "
-          f"numpy {np.__version__}; one core (numba single-threaded)")
-    print(f"{'case':6s} {'fidelity':10s} {'revs':>6s} {'RTF':>8s} {'target':>7s} {'x baseline':>11s} {'steps/rev':>10s}  "
-          f"status (RTF: median of {args.repeats} runs [min-max])")
+    print(
+        f"# {platform.processor() or platform.machine()}, python {platform.python_version()}, "
+        f"numpy {np.__version__}; one core (numba single-threaded)"
+    )
+    print(
+        f"{'case':6s} {'fidelity':10s} {'revs':>6s} {'RTF':>8s} {'target':>7s} {'x baseline':>11s} {'steps/rev':>10s}  "
+        f"status (RTF: median of {args.repeats} runs [min-max])"
+    )
     for key, name in CASES.items():
         p_live = SealParameters.from_file(preset_path(name), {"fidelity": "live"})
         base = baseline_rtf(p_live.replace(fidelity="live"), args.baseline_revs)
-        print(f"{key:6s} {'baseline':10s} {args.baseline_revs:6.0f} {base:8.3f} {'':>7s} {1.0:11.1f} {'':>10s}  "
-              "solve_ivp LSODA rtol 1e-6 atol 1e-10, numpy rhs (live grid)")
+        print(
+            f"{key:6s} {'baseline':10s} {args.baseline_revs:6.0f} {base:8.3f} {'':>7s} {1.0:11.1f} {'':>10s}  "
+            "solve_ivp LSODA rtol 1e-6 atol 1e-10, numpy rhs (live grid)"
+        )
         for fid in ("live", "reference"):
             p = p_live.replace(fidelity=fid)
             runs = [core_rtf(p, args.revs) for _ in range(max(1, args.repeats))]
@@ -82,8 +97,10 @@ def main() -> int:
             info = runs[0][1]
             tgt = TARGETS[(key, fid)]
             flag = "ok" if rtf >= tgt else "BELOW TARGET"
-            print(f"{key:6s} {fid:10s} {args.revs:6.0f} {rtf:8.2f} {tgt:7.1f} {rtf / base:11.1f} "
-                  f"{info['steps_per_rev']:10.1f}  {info['status']}, {flag} [{rtfs[0]:.2f}-{rtfs[-1]:.2f}]")
+            print(
+                f"{key:6s} {fid:10s} {args.revs:6.0f} {rtf:8.2f} {tgt:7.1f} {rtf / base:11.1f} "
+                f"{info['steps_per_rev']:10.1f}  {info['status']}, {flag} [{rtfs[0]:.2f}-{rtfs[-1]:.2f}]"
+            )
         sys.stdout.flush()
     return 0
 

@@ -24,9 +24,9 @@ from pathlib import Path
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from seal_sim_pkg.params import SealParameters, config_dir, preset_path  # noqa: E402
+from seal_sim_pkg.core.params import SealParameters, config_dir, preset_path
 
 
 def proc_cpu_s(pid: int) -> float:
@@ -34,34 +34,82 @@ def proc_cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def one_run(cfg: Path, p: SealParameters, rtf: float, seconds: float, with_consumers: bool, ramp_to: float = 1500.0) -> dict:
+def one_run(
+    cfg: Path,
+    p: SealParameters,
+    rtf: float,
+    seconds: float,
+    with_consumers: bool,
+    ramp_to: float = 1500.0,
+) -> dict:
     from diagnostic_msgs.msg import DiagnosticStatus
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Float64MultiArray
 
-    from seal_sim_pkg.blocks import block_qos, unpack_block
-    from seal_sim_pkg.harness import Listener, NodeProcess, apply_env, ros_env
+    from seal_sim_pkg.interface.blocks import unpack_block
+    from seal_sim_pkg.interface.contract import TOPIC_ALARM, TOPIC_CONTACT, TOPIC_FILM, TOPIC_TILT
+    from seal_sim_pkg.ros.qos import alarm_subscriber_qos, block_qos
+    from seal_sim_pkg.testing import Listener, NodeProcess, apply_env, ros_env
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         env = ros_env(tmp)
         apply_env(env)
-        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        qos = alarm_subscriber_qos()
         with Listener("bench_monitor") as L:
-            tilt = L.subscribe(Float64MultiArray, "seal/tilt", block_qos(), lambda m: unpack_block(m)[1][-1, 0])
-            film = L.subscribe(Float64MultiArray, "seal/film_thickness", block_qos(), lambda m: unpack_block(m)[1][-1, 0])
-            cont = L.subscribe(Float64MultiArray, "seal/contact_force", block_qos(), lambda m: unpack_block(m)[1][-1, 0])
-            alarms = L.subscribe(DiagnosticStatus, "seal/contact_alarm", qos,
-                                 lambda m: (m.level[0] if isinstance(m.level, bytes) else m.level,
-                                            {kv.key: kv.value for kv in m.values}))
+            tilt = L.subscribe(
+                Float64MultiArray, TOPIC_TILT, block_qos(), lambda m: unpack_block(m)[1][-1, 0]
+            )
+            film = L.subscribe(
+                Float64MultiArray, TOPIC_FILM, block_qos(), lambda m: unpack_block(m)[1][-1, 0]
+            )
+            cont = L.subscribe(
+                Float64MultiArray, TOPIC_CONTACT, block_qos(), lambda m: unpack_block(m)[1][-1, 0]
+            )
+            alarms = L.subscribe(
+                DiagnosticStatus,
+                TOPIC_ALARM,
+                qos,
+                lambda m: (
+                    m.level[0] if isinstance(m.level, bytes) else m.level,
+                    {kv.key: kv.value for kv in m.values},
+                ),
+            )
             procs = []
             n_wait = 2 if with_consumers else 0
             if with_consumers:
-                procs.append(NodeProcess("recorder", ["-p", f"bag_path:={tmp / 'bag'}"], env, tmp / "rec.log"))
-                procs.append(NodeProcess("monitor", ["--params-file", str(config_dir() / "monitor.yaml"),
-                                                     "-p", f"surface_sigma:={p.surface_sigma!r}"], env, tmp / "mon.log"))
-            procs.append(NodeProcess("simulator", ["--params-file", str(cfg), "-p", f"real_time_factor:={rtf}",
-                                                   "-p", f"wait_for_subscribers:={n_wait}"], env, tmp / "sim.log"))
+                procs.append(
+                    NodeProcess(
+                        "recorder", ["-p", f"bag_path:={tmp / 'bag'}"], env, tmp / "rec.log"
+                    )
+                )
+                procs.append(
+                    NodeProcess(
+                        "monitor",
+                        [
+                            "--params-file",
+                            str(config_dir() / "monitor.yaml"),
+                            "-p",
+                            f"surface_sigma:={p.surface_sigma!r}",
+                        ],
+                        env,
+                        tmp / "mon.log",
+                    )
+                )
+            procs.append(
+                NodeProcess(
+                    "simulator",
+                    [
+                        "--params-file",
+                        str(cfg),
+                        "-p",
+                        f"real_time_factor:={rtf}",
+                        "-p",
+                        f"wait_for_subscribers:={n_wait}",
+                    ],
+                    env,
+                    tmp / "sim.log",
+                )
+            )
             for pr in procs:
                 pr.__enter__()
             try:
@@ -86,7 +134,9 @@ def one_run(cfg: Path, p: SealParameters, rtf: float, seconds: float, with_consu
                     block_arrivals = {}
                     for box in (tilt, film, cont):
                         for w, t in box:
-                            block_arrivals[round(t, 9)] = max(block_arrivals.get(round(t, 9), 0.0), w)
+                            block_arrivals[round(t, 9)] = max(
+                                block_arrivals.get(round(t, 9), 0.0), w
+                            )
                     al = [(w, a) for w, a in alarms]
             finally:
                 for pr in reversed(procs):
@@ -117,25 +167,35 @@ def main() -> int:
     ap.add_argument("--rtf", type=float, default=1.0)
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--no-ramp", dest="ramp", action="store_false", help="no speed ramp (no latency figure)")
+    ap.add_argument(
+        "--no-ramp", dest="ramp", action="store_false", help="no speed ramp (no latency figure)"
+    )
     args = ap.parse_args()
     cfg = preset_path(args.config)
     p = SealParameters.from_file(cfg)
     ramp_to = 1500.0 if args.ramp else 0.0
     base = one_run(cfg, p, args.rtf, args.seconds, with_consumers=False, ramp_to=ramp_to)
     print(f"{cfg.stem}, requested x{args.rtf:g}")
-    print(f"baseline (simulator + this listener only): simulator {base['cpu']['simulator']:.1f} % of a core")
+    print(
+        f"baseline (simulator + this listener only): simulator {base['cpu']['simulator']:.1f} % of a core"
+    )
     lat = []
     for i in range(args.repeats):
         r = one_run(cfg, p, args.rtf, args.seconds, with_consumers=True, ramp_to=ramp_to)
         cpu = ", ".join(f"{k} {v:.1f} %" for k, v in r["cpu"].items())
-        print(f"run {i + 1}: CPU {cpu}; monitor busy {100 * r['busy']:.1f} %; monitor data time lags the stream by "
-              f"{r['monitor_lag_s']:.3f} s at most (last 10 statuses); block -> ERROR latency {r.get('latency_ms', float('nan')):.1f} ms (ERROR at t = {r.get('error_at_s', float('nan')):.3f} s)")
+        print(
+            f"run {i + 1}: CPU {cpu}; monitor busy {100 * r['busy']:.1f} %; monitor data time lags the stream by "
+            f"{r['monitor_lag_s']:.3f} s at most (last 10 statuses); block -> ERROR latency {r.get('latency_ms', float('nan')):.1f} ms (ERROR at t = {r.get('error_at_s', float('nan')):.3f} s)"
+        )
         if "latency_ms" in r:
             lat.append(r["latency_ms"])
-        print(f"  simulator CPU with consumers / baseline: {r['cpu']['simulator'] / base['cpu']['simulator']:.2f}")
+        print(
+            f"  simulator CPU with consumers / baseline: {r['cpu']['simulator'] / base['cpu']['simulator']:.2f}"
+        )
     if lat:
-        print(f"latency block -> ERROR over {len(lat)} runs: median {np.median(lat):.1f} ms, max {max(lat):.1f} ms")
+        print(
+            f"latency block -> ERROR over {len(lat)} runs: median {np.median(lat):.1f} ms, max {max(lat):.1f} ms"
+        )
     return 0
 
 

@@ -23,10 +23,10 @@ from pathlib import Path
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from seal_sim_pkg.params import SealParameters, load_parameter_file, preset_path  # noqa: E402
-from seal_sim_pkg.simulation import Simulation  # noqa: E402
+from seal_sim_pkg.core.params import SealParameters, load_parameter_file, preset_path
+from seal_sim_pkg.core.simulation import Simulation
 
 
 def proc_cpu_s(pid: int) -> float:
@@ -50,7 +50,12 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--config", default="set2_heavy_contact")
     ap.add_argument("--fidelity", default="live")
-    ap.add_argument("--rtf", type=float, default=1.0, help="requested real_time_factor (0 = as fast as possible)")
+    ap.add_argument(
+        "--rtf",
+        type=float,
+        default=1.0,
+        help="requested real_time_factor (0 = as fast as possible)",
+    )
     ap.add_argument("--seconds", type=float, default=20.0, help="wall seconds measured")
     args = ap.parse_args()
 
@@ -60,14 +65,17 @@ def main() -> int:
     params = SealParameters.from_mapping(values)
     base_s = min(args.seconds, 10.0)
     base = core_rtf(params, base_s)
-    print(f"config {cfg.stem}, fidelity {args.fidelity}, requested x{args.rtf:g}, n = {params.shaft_speed:g} rad/s")
+    print(
+        f"config {cfg.stem}, fidelity {args.fidelity}, requested x{args.rtf:g}, n = {params.shaft_speed:g} rad/s"
+    )
     print(f"baseline (core alone, this process, {base_s:g} s simulated): x{base:.2f} real time")
 
     from diagnostic_msgs.msg import DiagnosticArray
     from std_msgs.msg import Float64MultiArray
 
-    from seal_sim_pkg.blocks import block_qos
-    from seal_sim_pkg.harness import Listener, NodeProcess, apply_env, block_rows, ros_env
+    from seal_sim_pkg.interface.contract import BLOCK_TOPICS, TOPIC_DIAGNOSTICS, TOPIC_TILT
+    from seal_sim_pkg.ros.qos import block_qos
+    from seal_sim_pkg.testing import Listener, NodeProcess, apply_env, block_rows, ros_env
 
     with tempfile.TemporaryDirectory() as tmp:
         env = ros_env(Path(tmp))
@@ -75,30 +83,49 @@ def main() -> int:
         with Listener("bench_subscriber") as L:
             boxes = {
                 topic: L.subscribe(Float64MultiArray, topic, block_qos(), block_rows)
-                for topic in ("seal/tilt", "seal/film_thickness", "seal/contact_force")
+                for topic in BLOCK_TOPICS
             }
-            diags = L.subscribe(DiagnosticArray, "/diagnostics", 50)
-            ros_args = ["--params-file", str(cfg), "-p", f"fidelity:={args.fidelity}", "-p", f"real_time_factor:={args.rtf}"]
+            diags = L.subscribe(DiagnosticArray, TOPIC_DIAGNOSTICS, 50)
+            ros_args = [
+                "--params-file",
+                str(cfg),
+                "-p",
+                f"fidelity:={args.fidelity}",
+                "-p",
+                f"real_time_factor:={args.rtf}",
+            ]
             with NodeProcess("simulator", ros_args, env, Path(tmp) / "sim.log") as node:
-                L.wait_for(lambda: len(boxes["seal/tilt"]) > 0, timeout=120, what="first block")
+                L.wait_for(lambda: len(boxes[TOPIC_TILT]) > 0, timeout=120, what="first block")
                 time.sleep(1.0)  # settle
                 with L.lock:
-                    t_sim0 = boxes["seal/tilt"][-1][1][-1, 0]
-                w0, c_node0, c_self0 = time.monotonic(), proc_cpu_s(node.proc.pid), time.process_time()
+                    t_sim0 = boxes[TOPIC_TILT][-1][1][-1, 0]
+                w0, c_node0, c_self0 = (
+                    time.monotonic(),
+                    proc_cpu_s(node.proc.pid),
+                    time.process_time(),
+                )
                 time.sleep(args.seconds)
                 with L.lock:
-                    t_sim1 = boxes["seal/tilt"][-1][1][-1, 0]
-                w1, c_node1, c_self1 = time.monotonic(), proc_cpu_s(node.proc.pid), time.process_time()
+                    t_sim1 = boxes[TOPIC_TILT][-1][1][-1, 0]
+                w1, c_node1, c_self1 = (
+                    time.monotonic(),
+                    proc_cpu_s(node.proc.pid),
+                    time.process_time(),
+                )
                 log = node.log()
             with L.lock:
                 data = {k: np.concatenate([a for _, a in v]) for k, v in boxes.items()}
                 last_diag = diags[-1][1].status[0] if diags else None
     wall = w1 - w0
     achieved = (t_sim1 - t_sim0) / wall
-    print(f"node: achieved x{achieved:.3f} real time over {wall:.1f} s wall ({t_sim1 - t_sim0:.2f} s simulated); "
-          f"ratio node/core {achieved / base:.3f}")
-    print(f"CPU: simulator process {100 * (c_node1 - c_node0) / wall:.1f} % of a core, "
-          f"subscriber (this process, 3 block topics) {100 * (c_self1 - c_self0) / wall:.1f} %")
+    print(
+        f"node: achieved x{achieved:.3f} real time over {wall:.1f} s wall ({t_sim1 - t_sim0:.2f} s simulated); "
+        f"ratio node/core {achieved / base:.3f}"
+    )
+    print(
+        f"CPU: simulator process {100 * (c_node1 - c_node0) / wall:.1f} % of a core, "
+        f"subscriber (this process, 3 block topics) {100 * (c_self1 - c_self0) / wall:.1f} %"
+    )
     fs = params.sample_rate
     for k, a in data.items():
         idx = np.rint(a[:, 0] * fs)
@@ -107,8 +134,10 @@ def main() -> int:
         print(f"  {k}: {a.shape[0]} samples received of {expected} expected, {gaps} gaps")
     if last_diag is not None:
         vals = {kv.key: kv.value for kv in last_diag.values}
-        print(f"node diagnostics: '{last_diag.message}', achieved_real_time_factor {vals.get('achieved_real_time_factor')}, "
-              f"blocks {vals.get('blocks_published')}")
+        print(
+            f"node diagnostics: '{last_diag.message}', achieved_real_time_factor {vals.get('achieved_real_time_factor')}, "
+            f"blocks {vals.get('blocks_published')}"
+        )
     if "cannot keep up" in log:
         print("node log says: cannot keep up")
     return 0

@@ -26,11 +26,11 @@ from pathlib import Path
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from seal_sim_pkg.params import SealParameters, config_dir, preset_path  # noqa: E402
+from seal_sim_pkg.core.params import SealParameters, config_dir, preset_path
+from seal_sim_pkg.interface.contract import CONTACT_FORCE_THRESHOLD_N, LEVEL_NAMES
 
-CONTACT_N = 1.0e-3
 NOISE = {"probe_noise_std": 5.0e-8, "tilt_noise_std": 1.0e-6, "probe_resolution": 1.0e-8}
 #: (label, preset, rig seconds, speed steps [(rig time s, target rad/s)], ramp rate rad/s^2)
 SCENARIOS = [
@@ -40,19 +40,24 @@ SCENARIOS = [
     ("flat face", "set1_flat_face", 10.0, [], 0.0),
     # the no-contact seal loses its film on the way up (~1360 rad/s) and regains it on the way
     # down only below ~770 rad/s (hysteresis), so the ramp goes 1000 -> 1500 -> 600 -> 1000 rad/s
-    ("speed ramp 1000 -> 1500 -> 600 -> 1000 rad/s", "set1_no_contact", 14.0,
-     [(2.0, 1500.0), (4.5, 600.0), (9.0, 1000.0)], 300.0),
+    (
+        "speed ramp 1000 -> 1500 -> 600 -> 1000 rad/s",
+        "set1_no_contact",
+        14.0,
+        [(2.0, 1500.0), (4.5, 600.0), (9.0, 1000.0)],
+        300.0,
+    ),
 ]
-LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
 
 
 def run_one(label, preset, seconds, steps, ramp_rate, noise: bool, rtf: float) -> dict:
     from diagnostic_msgs.msg import DiagnosticStatus
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Float64MultiArray
 
-    from seal_sim_pkg.blocks import block_qos, unpack_block
-    from seal_sim_pkg.harness import Listener, NodeProcess, apply_env, ros_env
+    from seal_sim_pkg.interface.blocks import unpack_block
+    from seal_sim_pkg.interface.contract import TOPIC_ALARM, TOPIC_CONTACT, TOPIC_FILM, TOPIC_TILT
+    from seal_sim_pkg.ros.qos import alarm_subscriber_qos, block_qos
+    from seal_sim_pkg.testing import Listener, NodeProcess, apply_env, ros_env
 
     cfg = preset_path(preset)
     p = SealParameters.from_file(cfg)
@@ -60,21 +65,37 @@ def run_one(label, preset, seconds, steps, ramp_rate, noise: bool, rtf: float) -
         env = ros_env(Path(tmp))
         apply_env(env)
         # the stream starts once the monitor and this listener are matched: nobody misses t = 0
-        sim_args = ["--params-file", str(cfg), "-p", f"real_time_factor:={rtf}", "-p", "wait_for_subscribers:=2"]
+        sim_args = [
+            "--params-file",
+            str(cfg),
+            "-p",
+            f"real_time_factor:={rtf}",
+            "-p",
+            "wait_for_subscribers:=2",
+        ]
         if ramp_rate:
             sim_args += ["-p", f"speed_ramp_rate:={ramp_rate}"]
         if noise:
             for k, v in NOISE.items():
                 sim_args += ["-p", f"{k}:={v}"]
-        mon_args = ["--params-file", str(config_dir() / "monitor.yaml"),
-                    "-p", f"surface_sigma:={p.surface_sigma!r}", "-p", f"clearance:={p.clearance!r}"]
+        mon_args = [
+            "--params-file",
+            str(config_dir() / "monitor.yaml"),
+            "-p",
+            f"surface_sigma:={p.surface_sigma!r}",
+            "-p",
+            f"clearance:={p.clearance!r}",
+        ]
 
         def contact_summary(msg):
             _, a = unpack_block(msg)
-            over = a[:, 1] > CONTACT_N
-            return (float(a[0, 0]), float(a[-1, 0]),
-                    float(a[np.argmax(over), 0]) if over.any() else math.nan,
-                    float(a[len(over) - 1 - np.argmax(over[::-1]), 0]) if over.any() else math.nan)
+            over = a[:, 1] > CONTACT_FORCE_THRESHOLD_N
+            return (
+                float(a[0, 0]),
+                float(a[-1, 0]),
+                float(a[np.argmax(over), 0]) if over.any() else math.nan,
+                float(a[len(over) - 1 - np.argmax(over[::-1]), 0]) if over.any() else math.nan,
+            )
 
         def angle_summary(msg):
             _, a = unpack_block(msg)
@@ -83,17 +104,26 @@ def run_one(label, preset, seconds, steps, ramp_rate, noise: bool, rtf: float) -
         def alarm_view(m):
             lvl = m.level if isinstance(m.level, int) else m.level[0]
             vals = {kv.key: kv.value for kv in m.values}
-            return (lvl, m.message, float(vals.get("data_time_s", "nan")), float(vals.get("onset_time_s", "nan")),
-                    {k[:-6]: v for k, v in vals.items() if k.endswith("_level") and k != "level"})
+            return (
+                lvl,
+                m.message,
+                float(vals.get("data_time_s", "nan")),
+                float(vals.get("onset_time_s", "nan")),
+                {k[:-6]: v for k, v in vals.items() if k.endswith("_level") and k != "level"},
+            )
 
-        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        qos = alarm_subscriber_qos()
         with Listener("detection_bench") as L:
-            contact = L.subscribe(Float64MultiArray, "seal/contact_force", block_qos(), contact_summary)
-            tilt = L.subscribe(Float64MultiArray, "seal/tilt", block_qos(), angle_summary)
-            L.subscribe(Float64MultiArray, "seal/film_thickness", block_qos(), lambda m: None)  # counted by wait_for_subscribers
-            alarms = L.subscribe(DiagnosticStatus, "seal/contact_alarm", qos, alarm_view)
-            with NodeProcess("monitor", mon_args, env, Path(tmp) / "mon.log"), \
-                    NodeProcess("simulator", sim_args, env, Path(tmp) / "sim.log") as sim:
+            contact = L.subscribe(Float64MultiArray, TOPIC_CONTACT, block_qos(), contact_summary)
+            tilt = L.subscribe(Float64MultiArray, TOPIC_TILT, block_qos(), angle_summary)
+            L.subscribe(
+                Float64MultiArray, TOPIC_FILM, block_qos(), lambda m: None
+            )  # counted by wait_for_subscribers
+            alarms = L.subscribe(DiagnosticStatus, TOPIC_ALARM, qos, alarm_view)
+            with (
+                NodeProcess("monitor", mon_args, env, Path(tmp) / "mon.log"),
+                NodeProcess("simulator", sim_args, env, Path(tmp) / "sim.log") as sim,
+            ):
                 pending = list(steps)
                 t_wall0 = time.monotonic()
                 while True:
@@ -106,7 +136,9 @@ def run_one(label, preset, seconds, steps, ramp_rate, noise: bool, rtf: float) -
                     if t_now >= seconds:
                         break
                     if time.monotonic() - t_wall0 > 60 + 5 * seconds / max(rtf, 0.5):
-                        raise RuntimeError(f"{label}: timed out at rig time {t_now:.2f} s\n{sim.log()[-2000:]}")
+                        raise RuntimeError(
+                            f"{label}: timed out at rig time {t_now:.2f} s\n{sim.log()[-2000:]}"
+                        )
                 time.sleep(1.5)  # let the monitor finish the last frames
             with L.lock:
                 cs = [c for _, c in contact]
@@ -120,7 +152,9 @@ def run_one(label, preset, seconds, steps, ramp_rate, noise: bool, rtf: float) -
     t_ang, unwrapped = ang[order, 0], np.unwrap(ang[order, 1])
 
     def revs_between(t0, t1):
-        return float((np.interp(t1, t_ang, unwrapped) - np.interp(t0, t_ang, unwrapped)) / (2 * math.pi))
+        return float(
+            (np.interp(t1, t_ang, unwrapped) - np.interp(t0, t_ang, unwrapped)) / (2 * math.pi)
+        )
 
     # transitions (level changes) in data time
     trans, prev = [], None
@@ -135,7 +169,7 @@ def run_one(label, preset, seconds, steps, ramp_rate, noise: bool, rtf: float) -
             trans.append((lvl, msg, t_data, t_on))
             prev = lvl
     started = [i for i, tr in enumerate(trans) if tr[0] != 3]
-    trans = trans[started[0]:] if started else []
+    trans = trans[started[0] :] if started else []
     reached = max((tr[0] for tr in trans if tr[0] in (0, 1, 2)), default=None)
     first_warn = next((tr[2] for tr in trans if tr[0] in (1, 2)), math.nan)
     first_err = next((tr[2] for tr in trans if tr[0] == 2), math.nan)
@@ -145,15 +179,23 @@ def run_one(label, preset, seconds, steps, ramp_rate, noise: bool, rtf: float) -
     if steps and not math.isnan(contact_end):
         cleared = next((tr[2] for tr in trans if tr[0] == 0 and tr[2] > contact_end), math.nan)
     return {
-        "scenario": label, "noise": noise, "onset_s": onset, "contact_end_s": contact_end,
-        "level": LEVELS.get(reached, "-"),
-        "latency_warn_revs": revs_between(onset, first_warn) if not (math.isnan(onset) or math.isnan(first_warn)) else math.nan,
-        "latency_error_revs": revs_between(onset, first_err) if not (math.isnan(onset) or math.isnan(first_err)) else math.nan,
-        "false_alarms": len(false_alarms), "stale_after_start": len(stale_after),
+        "scenario": label,
+        "noise": noise,
+        "onset_s": onset,
+        "contact_end_s": contact_end,
+        "level": LEVEL_NAMES.get(reached, "-"),
+        "latency_warn_revs": revs_between(onset, first_warn)
+        if not (math.isnan(onset) or math.isnan(first_warn))
+        else math.nan,
+        "latency_error_revs": revs_between(onset, first_err)
+        if not (math.isnan(onset) or math.isnan(first_err))
+        else math.nan,
+        "false_alarms": len(false_alarms),
+        "stale_after_start": len(stale_after),
         "cleared_after_contact_s": cleared - contact_end if not math.isnan(cleared) else math.nan,
         "rig_time_s": seconds,
         "raised_by": ", ".join(f"{k} {v}" for k, v in worst.items() if v in ("WARN", "ERROR")),
-        "transitions": [(LEVELS[tr[0]], round(tr[2], 4), tr[1]) for tr in trans],
+        "transitions": [(LEVEL_NAMES[tr[0]], round(tr[2], 4), tr[1]) for tr in trans],
     }
 
 
@@ -168,8 +210,10 @@ def main() -> int:
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     rows = []
-    print("| scenario | noise | rig time (s) | true contact onset (s) | level reached | latency to WARN (rev) | "
-          "latency to ERROR (rev) | indicators that alarmed | false alarms | STALE after start | cleared after contact ended (s) |")
+    print(
+        "| scenario | noise | rig time (s) | true contact onset (s) | level reached | latency to WARN (rev) | "
+        "latency to ERROR (rev) | indicators that alarmed | false alarms | STALE after start | cleared after contact ended (s) |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for sc in SCENARIOS:
         if args.only and args.only not in sc[0]:
@@ -177,9 +221,12 @@ def main() -> int:
         for noise in (False, True):
             r = run_one(*sc, noise=noise, rtf=args.rtf)
             rows.append(r)
-            print(f"| {r['scenario']} | {'on' if noise else 'off'} | {r['rig_time_s']:g} | {fmt(r['onset_s'], '{:.4f}')} | "
-                  f"{r['level']} | {fmt(r['latency_warn_revs'], '{:.1f}')} | {fmt(r['latency_error_revs'], '{:.1f}')} | "
-                  f"{r['raised_by'] or '-'} | {r['false_alarms']} | {r['stale_after_start']} | {fmt(r['cleared_after_contact_s'])} |", flush=True)
+            print(
+                f"| {r['scenario']} | {'on' if noise else 'off'} | {r['rig_time_s']:g} | {fmt(r['onset_s'], '{:.4f}')} | "
+                f"{r['level']} | {fmt(r['latency_warn_revs'], '{:.1f}')} | {fmt(r['latency_error_revs'], '{:.1f}')} | "
+                f"{r['raised_by'] or '-'} | {r['false_alarms']} | {r['stale_after_start']} | {fmt(r['cleared_after_contact_s'])} |",
+                flush=True,
+            )
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1, default=str))
     for r in rows:

@@ -9,6 +9,7 @@ prints the fit's error against Eq. 26, runs the flat face with that law in place
 the same 1e-3 Pa floor) and prints the steady-window statistics beside the table's run. A
 sensitivity study, not a change of the model (docs/validation.md, Fig. 8).
 """
+
 import argparse
 import dataclasses
 import math
@@ -20,11 +21,15 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
-from seal_sim_pkg.analysis import summarize  # noqa: E402
-from seal_sim_pkg.contact import CONTACT_PRESSURE_FLOOR_PA, TABLE_LOW_H_OVER_SIGMA, TABLE_STEP_H_OVER_SIGMA  # noqa: E402
-from seal_sim_pkg.model import C_HCUT  # noqa: E402
-from seal_sim_pkg.params import SealParameters, preset_path  # noqa: E402
-from seal_sim_pkg.simulation import Simulation  # noqa: E402
+from seal_sim_pkg.core.analysis import summarize
+from seal_sim_pkg.core.contact import (
+    CONTACT_PRESSURE_FLOOR_PA,
+    TABLE_LOW_H_OVER_SIGMA,
+    TABLE_STEP_H_OVER_SIGMA,
+)
+from seal_sim_pkg.core.model import C_HCUT
+from seal_sim_pkg.core.params import SealParameters, preset_path
+from seal_sim_pkg.core.simulation import Simulation
 
 
 def exponential_setup(sim: Simulation, lo: float, hi: float):
@@ -59,23 +64,31 @@ def main() -> int:
     ap.add_argument("--fidelity", default="reference")
     args = ap.parse_args()
     lo, hi = (float(v) for v in args.fit_range.split(","))
-    p = SealParameters.from_file(preset_path("set1_flat_face"), {"tau_end": args.tau_end, "fidelity": args.fidelity})
-    print("| contact law | h_min/C0 min | h_min/C0 max | first tau with h_min < 3 sigma | F_c max (N) | F_c mean (N) | contact time frac | status |")
+    p = SealParameters.from_file(
+        preset_path("set1_flat_face"), {"tau_end": args.tau_end, "fidelity": args.fidelity}
+    )
+    print(
+        "| contact law | h_min/C0 min | h_min/C0 max | first tau with h_min < 3 sigma | F_c max (N) | F_c mean (N) | contact time frac | status |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for label in ("table (Eq. 26)", f"exponential fit on h/sigma in [{lo:g}, {hi:g}]"):
         sim = Simulation(p)
         if label.startswith("exponential"):
             slope, icpt, x_cut, ratio = exponential_setup(sim, lo, hi)
-            fit = (f"P_c = exp({icpt:.3f} {slope:+.3f} h/sigma) Pa, cut at h/sigma = {x_cut:.2f}; "
-                   "fit / Eq. 26 at h/sigma 0..5: " + ", ".join(f"{r:.2f}" for r in ratio.values()))
+            fit = (
+                f"P_c = exp({icpt:.3f} {slope:+.3f} h/sigma) Pa, cut at h/sigma = {x_cut:.2f}; "
+                "fit / Eq. 26 at h/sigma 0..5: " + ", ".join(f"{r:.2f}" for r in ratio.values())
+            )
         t0 = time.perf_counter()
         s = sim.run()
         d = summarize(s, p, sim.derived, sim.status, time.perf_counter() - t0)
         below = np.nonzero(s.h_min < 3.0 * p.surface_sigma)[0]
         first = f"{s.t[below[0]] * p.shaft_speed:.0f}" if below.size else "never"
-        print(f"| {label} | {d['h_min_over_C0']['min']:.3f} | {d['h_min_over_C0']['max']:.3f} | {first} | "
-              f"{d['contact_force_max_N']:.4g} | {d['contact_force_mean_N']:.4g} | {d['contact_time_fraction']:.3f} | {sim.status} |",
-              flush=True)
+        print(
+            f"| {label} | {d['h_min_over_C0']['min']:.3f} | {d['h_min_over_C0']['max']:.3f} | {first} | "
+            f"{d['contact_force_max_N']:.4g} | {d['contact_force_mean_N']:.4g} | {d['contact_time_fraction']:.3f} | {sim.status} |",
+            flush=True,
+        )
     print(f"\n{fit}")
     return 0
 

@@ -18,12 +18,12 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from seal_monitor_pkg.analyser import SealAnalyser  # noqa: E402
-from seal_monitor_pkg.settings import INDICATORS, MonitorSettings  # noqa: E402
-from seal_sim_pkg.params import SealParameters, preset_path  # noqa: E402
-from seal_sim_pkg.simulation import Simulation  # noqa: E402
+from seal_monitor_pkg.core.analyser import SealAnalyser
+from seal_monitor_pkg.core.settings import INDICATORS, MonitorSettings
+from seal_sim_pkg.core.params import SealParameters, preset_path
+from seal_sim_pkg.core.simulation import Simulation
 
 PRESETS = ("set1_no_contact", "set1_light_contact", "set2_heavy_contact", "set1_flat_face")
 TILT = ("t", "shaft_angle", "gamma_xi", "gamma_eta", "u_z")
@@ -35,7 +35,11 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=2.0)
     args = ap.parse_args()
-    print("| preset | " + " | ".join(f"{k} median [p5, p95]" for k in INDICATORS) + " | analyser ms / frame |")
+    print(
+        "| preset | "
+        + " | ".join(f"{k} median [p5, p95]" for k in INDICATORS)
+        + " | analyser ms / frame |"
+    )
     print("|---|" + "---|" * (len(INDICATORS) + 1))
     for case in PRESETS:
         p = SealParameters.from_file(preset_path(case))
@@ -45,7 +49,9 @@ def main() -> int:
         while t < args.seconds - 1e-9:
             t += 0.01
             s = sim.advance(t)
-            tilt = np.column_stack((s.t, np.mod(s.shaft_angle, 2 * math.pi), s.gamma_xi, s.gamma_eta, s.u_z))
+            tilt = np.column_stack(
+                (s.t, np.mod(s.shaft_angle, 2 * math.pi), s.gamma_xi, s.gamma_eta, s.u_z)
+            )
             film = np.column_stack((s.t, s.h_min, s.probes))
             con = np.column_stack((s.t, s.contact_f_z, s.contact_m_xi, s.contact_m_eta))
             w0 = time.perf_counter()
@@ -56,8 +62,10 @@ def main() -> int:
             vals.append(dict(an.values))
         cells = []
         for k in INDICATORS:
-            a = np.array([v.get(k, np.nan) for v in vals[len(vals) // 2:]])
-            cells.append(f"{np.nanmedian(a):.3g} [{np.nanpercentile(a, 5):.3g}, {np.nanpercentile(a, 95):.3g}]")
+            a = np.array([v.get(k, np.nan) for v in vals[len(vals) // 2 :]])
+            cells.append(
+                f"{np.nanmedian(a):.3g} [{np.nanpercentile(a, 5):.3g}, {np.nanpercentile(a, 95):.3g}]"
+            )
         print(f"| {case} | " + " | ".join(cells) + f" | {1e3 * busy / len(vals):.2f} |", flush=True)
     return 0
 

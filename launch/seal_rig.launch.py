@@ -12,41 +12,82 @@ does the same job (docs/interfaces.md).
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+
+from launch import LaunchDescription
 
 
 def _nodes(context):
     share = get_package_share_directory("seal_rig")
     config = LaunchConfiguration("config").perform(context)
-    params_file = config if os.path.isfile(config) else os.path.join(share, "config", f"{config}.yaml")
+    params_file = (
+        config if os.path.isfile(config) else os.path.join(share, "config", f"{config}.yaml")
+    )
     monitor_file = os.path.join(share, "config", "monitor.yaml")
     monitor_overrides = {
         "surface_sigma": float(LaunchConfiguration("surface_sigma").perform(context)),
         "clearance": float(LaunchConfiguration("clearance").perform(context)),
     }
     nodes = [
-        Node(package="seal_rig", executable="simulator", name="simulator", output="screen",
-             parameters=[params_file, {"wait_for_subscribers": 1}]),
-        Node(package="seal_rig", executable="monitor", name="monitor", output="screen",
-             parameters=[monitor_file, monitor_overrides]),
+        Node(
+            package="seal_rig",
+            executable="simulator",
+            name="simulator",
+            output="screen",
+            parameters=[params_file, {"wait_for_subscribers": 1}],
+        ),
+        Node(
+            package="seal_rig",
+            executable="monitor",
+            name="monitor",
+            output="screen",
+            parameters=[monitor_file, monitor_overrides],
+        ),
     ]
     if LaunchConfiguration("record").perform(context).lower() in ("true", "1", "yes"):
-        nodes[0] = Node(package="seal_rig", executable="simulator", name="simulator", output="screen",
-                        parameters=[params_file, {"wait_for_subscribers": 2}])
-        nodes.append(Node(package="seal_rig", executable="recorder", name="recorder", output="screen",
-                          parameters=[{"bag_path": LaunchConfiguration("bag").perform(context)}]))
+        nodes[0] = Node(
+            package="seal_rig",
+            executable="simulator",
+            name="simulator",
+            output="screen",
+            parameters=[params_file, {"wait_for_subscribers": 2}],
+        )
+        nodes.append(
+            Node(
+                package="seal_rig",
+                executable="recorder",
+                name="recorder",
+                output="screen",
+                parameters=[{"bag_path": LaunchConfiguration("bag").perform(context)}],
+            )
+        )
     return nodes
 
 
 def generate_launch_description():
-    return LaunchDescription([
-        DeclareLaunchArgument("config", default_value="set2_heavy_contact", description="preset name or params file"),
-        DeclareLaunchArgument("surface_sigma", default_value="9.0e-7", description="sigma of the seal for the monitor (m)"),
-        DeclareLaunchArgument("clearance", default_value="5.0e-6", description="C0 of the seal for the monitor (m)"),
-        DeclareLaunchArgument("record", default_value="false", description="also record a bag"),
-        DeclareLaunchArgument("bag", default_value="seal_rig_bag", description="bag folder when record:=true"),
-        OpaqueFunction(function=_nodes),
-    ])
+    return LaunchDescription(
+        [
+            DeclareLaunchArgument(
+                "config",
+                default_value="set2_heavy_contact",
+                description="preset name or params file",
+            ),
+            DeclareLaunchArgument(
+                "surface_sigma",
+                default_value="9.0e-7",
+                description="sigma of the seal for the monitor (m)",
+            ),
+            DeclareLaunchArgument(
+                "clearance",
+                default_value="5.0e-6",
+                description="C0 of the seal for the monitor (m)",
+            ),
+            DeclareLaunchArgument("record", default_value="false", description="also record a bag"),
+            DeclareLaunchArgument(
+                "bag", default_value="seal_rig_bag", description="bag folder when record:=true"
+            ),
+            OpaqueFunction(function=_nodes),
+        ]
+    )

@@ -1,12 +1,55 @@
-"""Shared fixtures: preset parameter sets."""
+"""Shared fixtures: preset parameter sets, the source tree, a private ROS environment."""
 
+import math
+from pathlib import Path
+
+import numpy as np
 import pytest
 
-from seal_sim_pkg.params import SealParameters, preset_path
+from seal_sim_pkg import SealParameters, preset_path
+
+#: the source tree (the repository root)
+REPO = Path(__file__).resolve().parents[1]
+
+#: every test is of exactly one kind (markers in pyproject.toml); ``slow`` may come on top
+KINDS = ("unit", "validation", "ros")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Refuse a test without its kind, so that ``make test-unit`` cannot miss or take one by accident."""
+    bad = [
+        item.nodeid
+        for item in items
+        if sum(item.get_closest_marker(k) is not None for k in KINDS) != 1
+    ]
+    if bad:
+        raise pytest.UsageError(
+            "tests need exactly one of the markers " + ", ".join(KINDS) + ":\n  " + "\n  ".join(bad)
+        )
 
 
 def preset(name: str, **over) -> SealParameters:
     return SealParameters.from_file(preset_path(name), over)
+
+
+def plausible_states(
+    p: SealParameters, rng: np.random.Generator, count: int = 6
+) -> list[np.ndarray]:
+    """States near the operating point of ``p``, some of them in contact."""
+    from seal_sim_pkg.core import model
+
+    out = []
+    for _ in range(count):
+        y = model.initial_state(p)
+        y[6] = rng.uniform(0, 2 * math.pi)
+        rel = rng.uniform(0, 1.2e-4)
+        ang = rng.uniform(0, 2 * math.pi)
+        y[0] = p.rotor_runout * math.cos(y[6]) + rel * math.cos(ang)
+        y[1] = p.rotor_runout * math.sin(y[6]) + rel * math.sin(ang)
+        y[2] = rng.uniform(-2.5e-6, 1e-6)
+        y[3:6] = rng.normal(0, [0.2, 0.2, 2e-4])
+        out.append(y)
+    return out
 
 
 @pytest.fixture
@@ -22,8 +65,8 @@ def set2():
 @pytest.fixture
 def ros_env(tmp_path, monkeypatch):
     """ROS settings for one test (fresh domain, localhost, UDP, temp logs), also applied to this process."""
-    from seal_sim_pkg.harness import ROS_ENV_KEYS
-    from seal_sim_pkg.harness import ros_env as make_env
+    from seal_sim_pkg.testing import ROS_ENV_KEYS
+    from seal_sim_pkg.testing import ros_env as make_env
 
     env = make_env(tmp_path)
     for k in ROS_ENV_KEYS:

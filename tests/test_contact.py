@@ -3,12 +3,14 @@
 import numpy as np
 import pytest
 
-from seal_sim_pkg.contact import asperity_force, contact_pressure_quad, contact_table
-from seal_sim_pkg.params import derive
+from seal_sim_pkg.core.contact import asperity_force, contact_pressure_quad, contact_table
+from seal_sim_pkg.core.params import derive
+
+pytestmark = pytest.mark.unit
 
 
 def test_table_matches_model_notes_values(set1):
-    # MODEL_NOTES: "about 2.45e9, 5.17e8, 5.36e7, 2.47e6, 4.75e4, 368 Pa" at h/sigma = 0..5
+    # docs/model.md: "about 2.45e9, 5.17e8, 5.36e7, 2.47e6, 4.75e4, 368 Pa" at h/sigma = 0..5
     want = [2.45e9, 5.17e8, 5.36e7, 2.47e6, 4.75e4, 368.0]
     x = np.arange(6.0)
     tab = contact_table(set1)
@@ -38,7 +40,7 @@ def test_asperity_force_is_hertz_below_1p9_omega_c_and_continuous(set1):
     d = derive(set1)
     wc = d.critical_interference
     w = np.array([0.1, 0.5, 1.0, 1.8]) * wc
-    hertz = 4.0 / 3.0 * set1.elastic_modulus * np.sqrt(set1.asperity_radius) * w ** 1.5
+    hertz = 4.0 / 3.0 * set1.elastic_modulus * np.sqrt(set1.asperity_radius) * w**1.5
     np.testing.assert_allclose(asperity_force(w, set1, d), hertz, rtol=1e-12)
     # Jackson & Green (2005) hardness (2.84 S_y): the load jump at 1.9 omega_c is small
     lo, hi = asperity_force(np.array([1.9 * wc * (1 - 1e-9), 1.9 * wc * (1 + 1e-9)]), set1, d)

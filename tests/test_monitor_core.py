@@ -7,9 +7,16 @@ import math
 import numpy as np
 import pytest
 
-from seal_monitor_pkg.alarms import ALERT, DANGER, OK, STALE, AlarmChannel, Setpoints
-from seal_monitor_pkg.analyser import SealAnalyser, order_spectra, poincare_scatter
-from seal_monitor_pkg.settings import INDICATORS, MonitorSettings, SettingsError, load_monitor_file
+from seal_monitor_pkg.core.alarms import ALERT, DANGER, OK, STALE, AlarmChannel, Setpoints
+from seal_monitor_pkg.core.analyser import SealAnalyser, order_spectra, poincare_scatter
+from seal_monitor_pkg.core.settings import (
+    INDICATORS,
+    MonitorSettings,
+    SettingsError,
+    load_monitor_file,
+)
+
+pytestmark = pytest.mark.unit
 
 FS = 20480.0
 TILT = ("t", "shaft_angle", "gamma_xi", "gamma_eta", "u_z")
@@ -18,7 +25,9 @@ CONTACT = ("t", "f_z", "m_xi", "m_eta")
 SIGMA, C0 = 7e-7, 5e-6
 
 
-def feed_signal(an: SealAnalyser, t: np.ndarray, angle: np.ndarray, gxi, geta, h_min=None, f_z=None, block=205):
+def feed_signal(
+    an: SealAnalyser, t: np.ndarray, angle: np.ndarray, gxi, geta, h_min=None, f_z=None, block=205
+):
     """Feed synthetic channels in blocks, the way the simulator streams them."""
     h_min = 10 * SIGMA * (1 + 0.01 * np.sin(angle)) if h_min is None else h_min  # live, never stuck
     f_z = np.zeros_like(t) if f_z is None else f_z
@@ -26,8 +35,16 @@ def feed_signal(an: SealAnalyser, t: np.ndarray, angle: np.ndarray, gxi, geta, h
     for i in range(0, t.size, block):
         sl = slice(i, i + block)
         n = t[sl].size
-        events += an.feed("contact", CONTACT, np.column_stack((t[sl], f_z[sl], np.zeros(n), np.zeros(n))))
-        events += an.feed("tilt", TILT, np.column_stack((t[sl], np.mod(angle[sl], 2 * math.pi), gxi[sl], geta[sl], np.zeros(n))))
+        events += an.feed(
+            "contact", CONTACT, np.column_stack((t[sl], f_z[sl], np.zeros(n), np.zeros(n)))
+        )
+        events += an.feed(
+            "tilt",
+            TILT,
+            np.column_stack(
+                (t[sl], np.mod(angle[sl], 2 * math.pi), gxi[sl], geta[sl], np.zeros(n))
+            ),
+        )
         events += an.feed("film", FILM, np.column_stack((t[sl], h_min[sl], h_min[sl])))
     return events
 
@@ -67,7 +84,9 @@ def test_half_order_whirl_is_found_at_order_0_5_and_is_reverse_when_it_turns_bac
     ang = n * t
     an = SealAnalyser(settings())
     a = 1e-3
-    feed_signal(an, t, ang, a * np.cos(0.5 * ang), -a * np.sin(0.5 * ang))  # backward half-order whirl
+    feed_signal(
+        an, t, ang, a * np.cos(0.5 * ang), -a * np.sin(0.5 * ang)
+    )  # backward half-order whirl
     sp = an.spectrum
     amp = np.hypot(sp.gamma_xi, sp.gamma_eta) / math.sqrt(2)
     peak = sp.orders[int(np.argmax(amp))]
@@ -83,7 +102,7 @@ def test_half_order_whirl_is_found_at_order_0_5_and_is_reverse_when_it_turns_bac
 def test_order_tracking_holds_the_line_through_a_speed_ramp():
     t = np.arange(int(3.0 * FS)) / FS
     n0, ramp = 600.0, 400.0  # 600 -> 1800 rad/s
-    ang = n0 * t + 0.5 * ramp * t ** 2
+    ang = n0 * t + 0.5 * ramp * t**2
     an = SealAnalyser(settings())
     feed_signal(an, t, ang, 1e-3 * np.cos(3 * ang), 1e-3 * np.sin(3 * ang))
     order, amp = line_at(an.spectrum, 3.0)
@@ -98,14 +117,25 @@ def test_quasi_periodic_signal_scatters_the_poincare_points():
     ang = 1000.0 * t
     w = math.sqrt(2) - 1  # irrational order 0.414...
     an = SealAnalyser(settings())
-    feed_signal(an, t, ang, 1e-3 * np.cos(ang) + 5e-4 * np.cos(w * ang), 1e-3 * np.sin(ang) + 5e-4 * np.sin(w * ang))
+    feed_signal(
+        an,
+        t,
+        ang,
+        1e-3 * np.cos(ang) + 5e-4 * np.cos(w * ang),
+        1e-3 * np.sin(ang) + 5e-4 * np.sin(w * ang),
+    )
     # points on a circle of radius 5e-4 stepping by 2 pi w; the orbit spans 2 (1e-3 + 5e-4) rad
     expected = min(2 * 5e-4 * abs(math.sin(math.pi * w * k)) for k in range(1, 9)) / 3e-3
     assert an.values["poincare_scatter"] == pytest.approx(expected, rel=0.03)
     assert an.channels["poincare_scatter"].level >= ALERT
     # a closed form: points on a circle of radius r stepping by angle 2 pi w: |p_k+1 - p_k| = 2 r sin(pi w)
     r = 1.0
-    pts = np.column_stack([np.cos(2 * math.pi * w * np.arange(40)), np.sin(2 * math.pi * w * np.arange(40))]) * r
+    pts = (
+        np.column_stack(
+            [np.cos(2 * math.pi * w * np.arange(40)), np.sin(2 * math.pi * w * np.arange(40))]
+        )
+        * r
+    )
     best = min(2 * r * abs(math.sin(math.pi * w * k)) for k in range(1, 9))
     assert poincare_scatter(pts, orbit_size=1.0) == pytest.approx(best, rel=1e-9)
 
@@ -194,7 +224,14 @@ def test_bad_data_is_stale_and_never_a_contact_alarm():
     an = SealAnalyser(settings())
     t = np.arange(int(1.0 * FS)) / FS
     ang = np.minimum(1000.0 * t, 50.0)
-    feed_signal(an, t, ang, 1e-3 * np.cos(1000 * t), 1e-3 * np.sin(1000 * t), h_min=10 * SIGMA * (1 + 0.01 * np.sin(1000 * t)))
+    feed_signal(
+        an,
+        t,
+        ang,
+        1e-3 * np.cos(1000 * t),
+        1e-3 * np.sin(1000 * t),
+        h_min=10 * SIGMA * (1 + 0.01 * np.sin(1000 * t)),
+    )
     assert an.overall_level == STALE and "keyphasor lost" in an.overall_message
     assert all(ch.level == OK for ch in an.channels.values())
     # no data (node clock)
@@ -223,12 +260,20 @@ def test_a_lost_tilt_or_film_block_is_dropped_and_the_analysis_goes_on():
         n = t[sl].size
         an.feed("contact", CONTACT, np.column_stack((t[sl], np.zeros(n), np.zeros(n), np.zeros(n))))
         if b != 20:
-            an.feed("tilt", TILT, np.column_stack((t[sl], np.mod(ang[sl], 2 * math.pi), gxi[sl], geta[sl], np.zeros(n))))
+            an.feed(
+                "tilt",
+                TILT,
+                np.column_stack(
+                    (t[sl], np.mod(ang[sl], 2 * math.pi), gxi[sl], geta[sl], np.zeros(n))
+                ),
+            )
         if b != 33:
             an.feed("film", FILM, np.column_stack((t[sl], h[sl], h[sl])))
     n_blocks = -(-t.size // block)
     assert an.frames_incomplete == len(lost)
-    assert an.frames >= n_blocks - len(lost) - SealAnalyser.MAX_PENDING_FRAMES  # the rest was analysed
+    assert (
+        an.frames >= n_blocks - len(lost) - SealAnalyser.MAX_PENDING_FRAMES
+    )  # the rest was analysed
     assert an.t > 1.4 and an.overall_level == ALERT  # it saw the film thin at t = 1 s
     assert an.status().values["frames_incomplete"] == "2"
     # each dropped frame leaves a break in the sample clock of the analysed data
@@ -252,13 +297,15 @@ def test_settings_validation_names_the_parameter():
     with pytest.raises(SettingsError, match="'surface_sigma' = -1"):
         MonitorSettings(surface_sigma=-1.0)
     with pytest.raises(SettingsError, match="film_margin"):
-        MonitorSettings().replace(**{"film_margin.alert": 2.0})  # alert below danger on a low-is-bad indicator
+        MonitorSettings().replace(
+            **{"film_margin.alert": 2.0}
+        )  # alert below danger on a low-is-bad indicator
     with pytest.raises(SettingsError, match="unknown indicator"):
         MonitorSettings().replace(**{"vibration.alert": 2.0})
 
 
 def test_monitor_yaml_holds_every_setting_and_matches_the_defaults():
-    from seal_sim_pkg.params import config_dir
+    from seal_sim_pkg.core.params import config_dir
 
     flat = load_monitor_file(config_dir() / "monitor.yaml")
     defaults = MonitorSettings().flat()

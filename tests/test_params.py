@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from seal_sim_pkg.params import (
+from seal_sim_pkg.core.params import (
     PARAMETER_SPECS,
     ParameterError,
     SealParameters,
@@ -12,14 +12,37 @@ from seal_sim_pkg.params import (
     derive,
     load_parameter_file,
 )
+
 from conftest import preset
 
-# MODEL_NOTES.md, "Derived values to check your code against"
+pytestmark = pytest.mark.unit
+
+# docs/model.md, "Derived values the tests hold the code to"
 EXPECTED = {
-    "set1_light_contact": dict(r_b=0.034893, F_cls=720.52, K_s=60.88, D_s=0.1826, I_t=2.4e-3, S_y=1.2137e9,
-                               omega_c=2.798e-8, B=0.4480, sigma_s=6.9948e-7, y_s=6.4347e-8),
-    "set2_heavy_contact": dict(r_b=0.033192, F_cls=709.54, K_s=275.4, D_s=0.1653, I_t=2.4e-3, S_y=1.3764e9,
-                               omega_c=3.598e-8, B=0.5236, sigma_s=8.9959e-7, y_s=6.4347e-8),
+    "set1_light_contact": dict(
+        r_b=0.034893,
+        F_cls=720.52,
+        K_s=60.88,
+        D_s=0.1826,
+        I_t=2.4e-3,
+        S_y=1.2137e9,
+        omega_c=2.798e-8,
+        B=0.4480,
+        sigma_s=6.9948e-7,
+        y_s=6.4347e-8,
+    ),
+    "set2_heavy_contact": dict(
+        r_b=0.033192,
+        F_cls=709.54,
+        K_s=275.4,
+        D_s=0.1653,
+        I_t=2.4e-3,
+        S_y=1.3764e9,
+        omega_c=3.598e-8,
+        B=0.5236,
+        sigma_s=8.9959e-7,
+        y_s=6.4347e-8,
+    ),
 }
 
 
@@ -43,7 +66,12 @@ def test_presets_load_and_differ_as_documented():
     nc = preset("set1_no_contact")
     assert {k for k, v in nc.as_dict().items() if v != base.as_dict()[k]} == {"surface_sigma"}
     s2 = preset("set2_heavy_contact")
-    assert (s2.shaft_speed, s2.rotor_runout, s2.coning, s2.outer_pressure) == (2000.0, 1e-3, 8e-4, 4e5)
+    assert (s2.shaft_speed, s2.rotor_runout, s2.coning, s2.outer_pressure) == (
+        2000.0,
+        1e-3,
+        8e-4,
+        4e5,
+    )
     for f in config_dir().glob("set*.yaml"):
         assert load_parameter_file(f)["fidelity"] in ("live", "reference")
 
@@ -112,7 +140,7 @@ def test_every_parameter_is_documented():
     doc = (Path(__file__).resolve().parents[1] / "docs" / "parameters.md").read_text()
     for name, spec in PARAMETER_SPECS.items():
         assert f"`{name}`" in doc, name
-    from seal_sim_pkg.params import SIMULATOR_NODE_SPECS
+    from seal_sim_pkg.core.params import SIMULATOR_NODE_SPECS
 
     for name, (spec, default, runtime) in SIMULATOR_NODE_SPECS.items():
         assert f"| `{name}` | {spec.unit} |" in doc, name

@@ -1,4 +1,4 @@
-"""Recorder, seal-rig run / analyze / play and the launch file (issue 5)."""
+"""Recorder, seal-rig run / analyze / play and the launch file."""
 
 from __future__ import annotations
 
@@ -17,13 +17,20 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
-from seal_monitor_pkg.offline import live_alarm_events, read_bag
-from seal_sim_pkg.blocks import block_qos, unpack_block
-from seal_sim_pkg.harness import BIN, REPO, Listener, NodeProcess
+from seal_monitor_pkg.core.offline import live_alarm_events, read_bag
+from seal_sim_pkg.interface.blocks import unpack_block
+from seal_sim_pkg.ros.qos import block_qos
+from seal_sim_pkg.testing import BIN, Listener, NodeProcess
+
+from conftest import REPO
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 CONFIG = REPO / "config"
 FS = 20480.0
-ALARM_SUB_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+ALARM_SUB_QOS = QoSProfile(
+    depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 
 
 def _gapless(t: np.ndarray) -> None:
@@ -44,19 +51,44 @@ def test_recorded_bag_holds_every_block_with_types_qos_and_mcap(ros_env, tmp_pat
     with Listener() as L:
         diags = L.subscribe(DiagnosticArray, "/diagnostics", 100, _sim_diag)
         rec = NodeProcess("recorder", ["-p", f"bag_path:={bag}"], ros_env, tmp_path / "rec.log")
-        sim = NodeProcess("simulator", ["--params-file", str(CONFIG / "set1_light_contact.yaml"), "-p", "real_time_factor:=0.0",
-                                        "-p", "wait_for_subscribers:=1"], ros_env, tmp_path / "sim.log")
+        sim = NodeProcess(
+            "simulator",
+            [
+                "--params-file",
+                str(CONFIG / "set1_light_contact.yaml"),
+                "-p",
+                "real_time_factor:=0.0",
+                "-p",
+                "wait_for_subscribers:=1",
+            ],
+            ros_env,
+            tmp_path / "sim.log",
+        )
         with rec, sim:
-            L.wait_for(lambda: any(d and float(d["sim_time_s"]) > 3.0 for _, d in diags), timeout=120, what="3 s of rig time")
+            L.wait_for(
+                lambda: any(d and float(d["sim_time_s"]) > 3.0 for _, d in diags),
+                timeout=120,
+                what="3 s of rig time",
+            )
             assert L.call(SetBool, "seal/pause", SetBool.Request(data=True)).success
-            L.wait_for(lambda: any(d and d["paused"] == "true" for _, d in diags), timeout=10, what="paused diagnostics")
+            L.wait_for(
+                lambda: any(d and d["paused"] == "true" for _, d in diags),
+                timeout=10,
+                what="paused diagnostics",
+            )
             time.sleep(1.5)  # the recorder takes what is in flight and closes a split
             with L.lock:
-                published = int([d for _, d in diags if d and d["paused"] == "true"][-1]["blocks_published"])
+                published = int(
+                    [d for _, d in diags if d and d["paused"] == "true"][-1]["blocks_published"]
+                )
             assert rec.stop() == 0  # SIGINT: clean exit, last split written
     run = read_bag(bag)
     assert run.storage == "mcap" and run.version == 9
-    for topic, kind in (("/seal/tilt", "tilt"), ("/seal/film_thickness", "film"), ("/seal/contact_force", "contact")):
+    for topic, kind in (
+        ("/seal/tilt", "tilt"),
+        ("/seal/film_thickness", "film"),
+        ("/seal/contact_force", "contact"),
+    ):
         info = run.topics[topic]
         assert info["msgtype"] == "std_msgs/msg/Float64MultiArray"
         assert "MultiArrayLayout layout" in info["msgdef"] and "float64[] data" in info["msgdef"]
@@ -67,19 +99,41 @@ def test_recorded_bag_holds_every_block_with_types_qos_and_mcap(ros_env, tmp_pat
         assert info["count"] == published, (topic, info["count"], published)
         _gapless(run.series(kind)[1][:, 0])
     assert run.topics["/diagnostics"]["msgtype"] == "diagnostic_msgs/msg/DiagnosticArray"
-    assert run.topics["/clock"]["msgtype"] == "rosgraph_msgs/msg/Clock" and run.topics["/clock"]["count"] > 100
+    assert (
+        run.topics["/clock"]["msgtype"] == "rosgraph_msgs/msg/Clock"
+        and run.topics["/clock"]["count"] > 100
+    )
     meta = (bag / "metadata.yaml").read_text()
     assert "storage_identifier: mcap" in meta and "version: 9" in meta
 
 
-def test_a_sigkilled_recorder_leaves_a_bag_that_opens_with_data_up_to_a_second_before_the_kill(ros_env, tmp_path):
+def test_a_sigkilled_recorder_leaves_a_bag_that_opens_with_data_up_to_a_second_before_the_kill(
+    ros_env, tmp_path
+):
     bag = tmp_path / "bag"
     with Listener() as L:
-        tilt = L.subscribe(Float64MultiArray, "seal/tilt", block_qos(), lambda m: unpack_block(m)[1][-1, 0])
-        with NodeProcess("recorder", ["-p", f"bag_path:={bag}"], ros_env, tmp_path / "rec.log") as rec, \
-                NodeProcess("simulator", ["--params-file", str(CONFIG / "set1_light_contact.yaml"), "-p", "wait_for_subscribers:=1"],
-                            ros_env, tmp_path / "sim.log"):
-            L.wait_for(lambda: len(tilt) > 0 and tilt[-1][1] > 4.0, timeout=90, what="4 s of rig time")
+        tilt = L.subscribe(
+            Float64MultiArray, "seal/tilt", block_qos(), lambda m: unpack_block(m)[1][-1, 0]
+        )
+        with (
+            NodeProcess(
+                "recorder", ["-p", f"bag_path:={bag}"], ros_env, tmp_path / "rec.log"
+            ) as rec,
+            NodeProcess(
+                "simulator",
+                [
+                    "--params-file",
+                    str(CONFIG / "set1_light_contact.yaml"),
+                    "-p",
+                    "wait_for_subscribers:=1",
+                ],
+                ros_env,
+                tmp_path / "sim.log",
+            ),
+        ):
+            L.wait_for(
+                lambda: len(tilt) > 0 and tilt[-1][1] > 4.0, timeout=90, what="4 s of rig time"
+            )
             rec.proc.send_signal(signal.SIGKILL)
             with L.lock:
                 t_kill = tilt[-1][1]
@@ -97,15 +151,27 @@ def test_a_sigkilled_recorder_leaves_a_bag_that_opens_with_data_up_to_a_second_b
 @pytest.fixture(scope="module")
 def recorded_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("rig") / "run"
-    proc = subprocess.run([str(BIN / "seal-rig"), "run", "set2_heavy_contact", "--duration", "3", "--out", str(out)],
-                          capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [str(BIN / "seal-rig"), "run", "set2_heavy_contact", "--duration", "3", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     return out, proc.stdout
 
 
 def test_seal_rig_run_writes_bag_report_and_summary(recorded_run):
     out, stdout = recorded_run
-    for name in ("h_min.png", "spectrum.png", "waterfall.png", "orbit.png", "contact_force.png", "alarms.png", "report.html"):
+    for name in (
+        "h_min.png",
+        "spectrum.png",
+        "waterfall.png",
+        "orbit.png",
+        "contact_force.png",
+        "alarms.png",
+        "report.html",
+    ):
         assert (out / name).is_file() and (out / name).stat().st_size > 1000, name
     summary = json.loads((out / "summary.json").read_text())
     assert summary["exit_codes"] == {"recorder": 0, "monitor": 0, "simulator": 0}
@@ -117,19 +183,36 @@ def test_seal_rig_run_writes_bag_report_and_summary(recorded_run):
 
 def test_ctrl_c_stops_seal_rig_run_cleanly_and_keeps_the_record(tmp_path):
     out = tmp_path / "run"
-    proc = subprocess.Popen([str(BIN / "seal-rig"), "run", "set1_light_contact", "--duration", "600", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            str(BIN / "seal-rig"),
+            "run",
+            "set1_light_contact",
+            "--duration",
+            "600",
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         end = time.monotonic() + 120
-        def streamed() -> bool:  # the bag already holds blocks (metadata.yaml is rewritten atomically)
+
+        def streamed() -> (
+            bool
+        ):  # the bag already holds blocks (metadata.yaml is rewritten atomically)
             meta = out / "bag" / "metadata.yaml"
             if not meta.is_file():
                 return False
             import yaml
 
             info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
-            return any(t["topic_metadata"]["name"] == "/seal/tilt" and t["message_count"] > 0
-                       for t in info["topics_with_message_count"])
+            return any(
+                t["topic_metadata"]["name"] == "/seal/tilt" and t["message_count"] > 0
+                for t in info["topics_with_message_count"]
+            )
 
         while not streamed() and time.monotonic() < end:
             time.sleep(0.2)
@@ -156,8 +239,12 @@ def _same_events(a: list[dict], b: list[dict], tol_s: float = 0.0101) -> None:
 
 def test_analyze_of_the_bag_reports_the_live_monitors_events(recorded_run, tmp_path):
     out, _ = recorded_run
-    proc = subprocess.run([str(BIN / "seal-rig"), "analyze", str(out / "bag"), "--out", str(tmp_path / "an")],
-                          capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [str(BIN / "seal-rig"), "analyze", str(out / "bag"), "--out", str(tmp_path / "an")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     offline = json.loads((tmp_path / "an" / "summary.json").read_text())["alarm_events"]
     live = live_alarm_events(read_bag(out / "bag"))
@@ -175,16 +262,27 @@ def test_play_into_a_live_monitor_reproduces_the_events(recorded_run, ros_env, t
         with NodeProcess("monitor", mon_args, ros_env, tmp_path / "mon.log"):
             # the monitor's alarm publisher is matched with us before any data flows
             L.wait_for(lambda: len(alarms) > 0, timeout=60, what="the monitor's first status")
-            proc = subprocess.run([str(BIN / "seal-rig"), "play", str(out / "bag"), "--rate", "2"],
-                                  env=ros_env, capture_output=True, text=True, timeout=300)
+            proc = subprocess.run(
+                [str(BIN / "seal-rig"), "play", str(out / "bag"), "--rate", "2"],
+                env=ros_env,
+                capture_output=True,
+                text=True,
+                timeout=300,
+            )
             assert proc.returncode == 0, proc.stdout + proc.stderr
             time.sleep(1.5)
         with L.lock:
             msgs = [m for _, m in alarms]
 
     class _Run:
-        alarms = [{"level": int(m.level if isinstance(m.level, int) else m.level[0]), "message": m.message,
-                   "values": {kv.key: kv.value for kv in m.values}} for m in msgs]
+        alarms = [
+            {
+                "level": int(m.level if isinstance(m.level, int) else m.level[0]),
+                "message": m.message,
+                "values": {kv.key: kv.value for kv in m.values},
+            }
+            for m in msgs
+        ]
 
     replayed = live_alarm_events(_Run)
     _same_events(replayed, live)
@@ -205,7 +303,13 @@ def test_launch_file_names_installed_executables_and_config_files():
             recorded.append(self)
 
     class LaunchConfiguration:
-        values = {"config": "set1_light_contact", "surface_sigma": "7e-7", "clearance": "5e-6", "record": "true", "bag": "b"}
+        values = {
+            "config": "set1_light_contact",
+            "surface_sigma": "7e-7",
+            "clearance": "5e-6",
+            "record": "true",
+            "bag": "b",
+        }
 
         def __init__(self, name):
             self.name = name
@@ -215,13 +319,18 @@ def test_launch_file_names_installed_executables_and_config_files():
 
     fakes = {
         "launch": module("launch", LaunchDescription=lambda actions: actions),
-        "launch.actions": module("launch.actions", DeclareLaunchArgument=Action, OpaqueFunction=Action),
-        "launch.substitutions": module("launch.substitutions", LaunchConfiguration=LaunchConfiguration),
+        "launch.actions": module(
+            "launch.actions", DeclareLaunchArgument=Action, OpaqueFunction=Action
+        ),
+        "launch.substitutions": module(
+            "launch.substitutions", LaunchConfiguration=LaunchConfiguration
+        ),
         "launch_ros": module("launch_ros"),
         "launch_ros.actions": module("launch_ros.actions", Node=Action),
         "ament_index_python": module("ament_index_python"),
-        "ament_index_python.packages": module("ament_index_python.packages",
-                                              get_package_share_directory=lambda pkg: str(REPO)),
+        "ament_index_python.packages": module(
+            "ament_index_python.packages", get_package_share_directory=lambda pkg: str(REPO)
+        ),
     }
     saved = {k: sys.modules.get(k) for k in fakes}
     sys.modules.update(fakes)
@@ -242,7 +351,9 @@ def test_launch_file_names_installed_executables_and_config_files():
 
     setup = (REPO / "setup.py").read_text()
     scripts = set(re.findall(r'"(\w+) = [\w.]+:main"', setup))
-    assert {n.kwargs["executable"] for n in nodes} == {"simulator", "monitor", "recorder"} <= scripts
+    assert (
+        {n.kwargs["executable"] for n in nodes} == {"simulator", "monitor", "recorder"} <= scripts
+    )
     for n in nodes:
         assert n.kwargs["package"] == "seal_rig"
         for p in n.kwargs.get("parameters", []):

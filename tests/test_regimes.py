@@ -2,9 +2,12 @@
 
 import pytest
 
-from seal_sim_pkg.analysis import summarize
-from seal_sim_pkg.simulation import Simulation
+from seal_sim_pkg.core.analysis import summarize
+from seal_sim_pkg.core.simulation import Simulation
+
 from conftest import preset
+
+pytestmark = pytest.mark.validation
 
 
 def _summary(name, tau_end, **over):
@@ -58,7 +61,11 @@ def test_set2_gives_heavy_aperiodic_contact():
     assert s["status"] == "ok"
     assert s["contact_time_fraction"] > 0.2
     assert s["contact_force_max_N"] > 50.0
-    big = [pk for pk in s["spectrum_peaks"] if pk["amplitude_rad"] > 0.01 * s["spectrum_peaks"][0]["amplitude_rad"]]
+    big = [
+        pk
+        for pk in s["spectrum_peaks"]
+        if pk["amplitude_rad"] > 0.01 * s["spectrum_peaks"][0]["amplitude_rad"]
+    ]
     assert len(big) >= 6  # many harmonics
     # scattered Poincare points: no period up to 8 revolutions returns within 5 % of the orbit
     assert s["poincare"]["return_error_rel"] > 0.05

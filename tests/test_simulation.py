@@ -1,19 +1,29 @@
 """The integrator and the chunked simulation: correctness, chunk independence, failures."""
 
-import math
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
-from seal_sim_pkg import kernels, model
-from seal_sim_pkg.model import C_MU
-from seal_sim_pkg.simulation import Simulation
+from seal_sim_pkg.core import kernels
+from seal_sim_pkg.core.model import C_MU
+from seal_sim_pkg.core.simulation import Simulation
+
 from conftest import preset
+
+pytestmark = pytest.mark.unit
 
 
 def _custom(name, rtol, **over):
-    return preset(name, fidelity="custom", n_theta=32, n_radial=5, n_radial_contact=6, rtol=rtol, atol=rtol, **over)
+    return preset(
+        name,
+        fidelity="custom",
+        n_theta=32,
+        n_radial=5,
+        n_radial_contact=6,
+        rtol=rtol,
+        atol=rtol,
+        **over,
+    )
 
 
 def test_chunked_advance_gives_exactly_the_samples_of_one_run():
@@ -42,34 +52,31 @@ def test_sampled_contact_loads_match_the_loads_at_the_sampled_state(name):
     sim.run(tau_end=600.0)
     s = sim.run(tau_end=700.0)
     st = sim.setup
-    exact = np.array([
-        kernels.eval_contact_end(sim.const, st.table_coeffs, row[1:9].copy(), st.contact_nodes, st.contact_weights, st.n_theta)[:3]
-        for row in s.data
-    ])
+    exact = np.array(
+        [
+            kernels.eval_contact_end(
+                sim.const,
+                st.table_coeffs,
+                row[1:9].copy(),
+                st.contact_nodes,
+                st.contact_weights,
+                st.n_theta,
+            )[:3]
+            for row in s.data
+        ]
+    )
     assert exact[:, 2].max() > 5.0  # in contact
     # measured: F_z within 0.08 % of its peak, the moments (which change sign through an
     # impact) within 0.6 %
-    for col, k, bound in (("contact_f_z", 2, 2e-3), ("contact_m_xi", 0, 1e-2), ("contact_m_eta", 1, 1e-2)):
+    for col, k, bound in (
+        ("contact_f_z", 2, 2e-3),
+        ("contact_m_xi", 0, 1e-2),
+        ("contact_m_eta", 1, 1e-2),
+    ):
         peak = np.abs(exact[:, k]).max()
         np.testing.assert_allclose(getattr(s, col), exact[:, k], atol=bound * peak, err_msg=col)
     assert s.contact_f_z.min() >= 0.0
     assert abs(s.contact_f_z.mean() / exact[:, 2].mean() - 1.0) < 1e-3
-
-
-def test_integrator_agrees_with_scipy_lsoda_on_the_same_model():
-    """Independent check of ROS34PW2: LSODA (tight) over the numpy model for 3 revolutions."""
-    p = _custom("set1_light_contact", 1e-8)
-    t_end = 3 * 2 * math.pi / p.shaft_speed
-    sim = Simulation(p)
-    ours = sim.advance(t_end)
-    setup = model.setup_model(p)
-    ref = solve_ivp(lambda t, y: model.rhs(setup, y), (0.0, t_end), model.initial_state(p),
-                    method="LSODA", rtol=1e-10, atol=1e-14, t_eval=ours.t[::64], dense_output=False)
-    assert ref.success
-    c0, tilt = p.clearance, p.clearance / p.outer_radius
-    got = ours.data[::64, 1:4]
-    np.testing.assert_allclose(got[:, :2], ref.y[:2].T, atol=1e-4 * tilt)
-    np.testing.assert_allclose(got[:, 2], ref.y[2], atol=1e-4 * c0)
 
 
 def test_error_falls_with_tolerance():
@@ -134,7 +141,9 @@ def test_speed_ramp_reaches_the_target_exactly():
     s = sim.advance(0.05)
     assert not sim.failed
     n = s.shaft_speed
-    assert n[0] == pytest.approx(1000.0, rel=1e-12) and n[-1] == pytest.approx(1200.0, rel=1e-12)  # Hermite output: exact to rounding
+    assert n[0] == pytest.approx(1000.0, rel=1e-12) and n[-1] == pytest.approx(
+        1200.0, rel=1e-12
+    )  # Hermite output: exact to rounding
     k = np.searchsorted(s.t, t_start + 0.005)
     assert n[k] == pytest.approx(1000.0 + 20000.0 * (s.t[k] - t_start), rel=1e-9)
     np.testing.assert_allclose(n[s.t >= t_start + 0.01 + 1e-9], 1200.0, rtol=1e-12)

@@ -1,4 +1,4 @@
-"""The simulator node in its own process, observed by a real rclpy subscriber (issue 3)."""
+"""The simulator node in its own process, observed by a real rclpy subscriber."""
 
 from __future__ import annotations
 
@@ -17,10 +17,14 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-from seal_sim_pkg.harness import BIN, REPO, Listener, NodeProcess, block_rows, stacked
+from seal_sim_pkg.ros.qos import block_qos
+from seal_sim_pkg.testing import BIN, Listener, NodeProcess, block_rows, stacked
+
+from conftest import REPO
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 CONFIG = REPO / "config"
-from seal_sim_pkg.blocks import block_qos
 
 SET1 = CONFIG / "set1_light_contact.yaml"
 FS = 20480.0
@@ -53,8 +57,20 @@ def _diag_values(msg: DiagnosticArray) -> tuple[int, str, dict[str, str]]:
 def test_stream_is_complete_paced_to_wall_time_and_equal_to_offline(ros_env, tmp_path):
     # the offline run of the same config, through the CLI
     subprocess.run(
-        [str(BIN / "seal-rig"), "simulate", str(SET1), "--tau-end", "11000", "--out", str(tmp_path / "offline"), "--quiet"],
-        check=True, env=ros_env, timeout=600, capture_output=True,
+        [
+            str(BIN / "seal-rig"),
+            "simulate",
+            str(SET1),
+            "--tau-end",
+            "11000",
+            "--out",
+            str(tmp_path / "offline"),
+            "--quiet",
+        ],
+        check=True,
+        env=ros_env,
+        timeout=600,
+        capture_output=True,
     )
     ref = np.load(tmp_path / "offline" / "series.npz")
     n_blocks = 1050  # 10.5 s of 10 ms blocks
@@ -62,7 +78,11 @@ def test_stream_is_complete_paced_to_wall_time_and_equal_to_offline(ros_env, tmp
         boxes = _subscribe_streams(L)
         args = ["--params-file", str(SET1), "-p", "wait_for_subscribers:=1"]
         with NodeProcess("simulator", args, ros_env, tmp_path / "sim.log") as sim:
-            L.wait_for(lambda: all(len(b) >= n_blocks for b in boxes.values()), timeout=90, what="10.5 s of blocks")
+            L.wait_for(
+                lambda: all(len(b) >= n_blocks for b in boxes.values()),
+                timeout=90,
+                what="10.5 s of blocks",
+            )
             assert sim.alive()
         with L.lock:
             data = {k: stacked(b[:n_blocks]) for k, b in boxes.items()}
@@ -110,8 +130,16 @@ def test_clock_mode_runs_faster_than_wall_time_without_gaps(ros_env, tmp_path):
         # Reference fidelity (about 4x real time here): flat out at live (15x, 4500 messages/s on
         # four topics) a Python listener on a loaded machine falls more than the 1000-block queue
         # behind and loses blocks, which is the subscriber's limit, not the node's
-        args = ["--params-file", str(SET1), "-p", "real_time_factor:=0.0", "-p", "wait_for_subscribers:=1",
-                "-p", "fidelity:=reference"]
+        args = [
+            "--params-file",
+            str(SET1),
+            "-p",
+            "real_time_factor:=0.0",
+            "-p",
+            "wait_for_subscribers:=1",
+            "-p",
+            "fidelity:=reference",
+        ]
         with NodeProcess("simulator", args, ros_env, tmp_path / "sim.log"):
             L.wait_for(lambda: len(boxes["tilt"]) > 5, timeout=60, what="first blocks")
             w0, c0 = time.monotonic(), L.node.get_clock().now().nanoseconds * 1e-9
@@ -141,8 +169,16 @@ def test_runtime_control_ramps_and_rejects_bad_changes_while_streaming(ros_env, 
         diags = L.subscribe(DiagnosticArray, "/diagnostics", 50, _diag_values)
         # x4, not flat out: over the tens of seconds of rig time of this test a flat-out stream
         # would outrun the test's own Python subscriber (see the /clock test)
-        args = ["--params-file", str(SET1), "-p", "real_time_factor:=4.0", "-p", "speed_ramp_rate:=4000.0",
-                "-p", "wait_for_subscribers:=1"]
+        args = [
+            "--params-file",
+            str(SET1),
+            "-p",
+            "real_time_factor:=4.0",
+            "-p",
+            "speed_ramp_rate:=4000.0",
+            "-p",
+            "wait_for_subscribers:=1",
+        ]
 
         def speed_now() -> float:
             a = boxes["tilt"][-1][1]
@@ -154,7 +190,11 @@ def test_runtime_control_ramps_and_rejects_bad_changes_while_streaming(ros_env, 
             for target in (0.0, 1000.0, 0.0):
                 res = L.set_parameters("simulator", shaft_speed=target)
                 assert res[0].successful, res[0].reason
-                L.wait_for(lambda: abs(speed_now() - target) < 1.0, timeout=60, what=f"shaft speed {target}")
+                L.wait_for(
+                    lambda: abs(speed_now() - target) < 1.0,
+                    timeout=60,
+                    what=f"shaft speed {target}",
+                )
             # bad changes are refused with a reason naming the parameter; the stream goes on
             for name, value, word in (
                 ("rotor_runout", 0.05, "rotor_runout"),
@@ -164,10 +204,14 @@ def test_runtime_control_ramps_and_rejects_bad_changes_while_streaming(ros_env, 
             ):
                 res = L.set_parameters("simulator", **{name: value})
                 assert not res[0].successful and word in res[0].reason, (name, res[0].reason)
-            res = L.set_parameters("simulator", static_misalignment=0.019)  # combined tilt limit 0.02 rad
+            res = L.set_parameters(
+                "simulator", static_misalignment=0.019
+            )  # combined tilt limit 0.02 rad
             assert not res[0].successful and "static_misalignment" in res[0].reason
             count = len(boxes["tilt"])
-            L.wait_for(lambda: len(boxes["tilt"]) > count + 20, timeout=30, what="stream after rejections")
+            L.wait_for(
+                lambda: len(boxes["tilt"]) > count + 20, timeout=30, what="stream after rejections"
+            )
             L.wait_for(lambda: len(diags) > 0, timeout=10, what="diagnostics")
             assert sim.alive()
         with L.lock:
@@ -178,7 +222,9 @@ def test_runtime_control_ramps_and_rejects_bad_changes_while_streaming(ros_env, 
     assert levels and all(lvl == 0 for lvl in levels)  # OK throughout: no failure, no lag
     assert last["solver_status"] == "ok"
     speed = np.diff(np.unwrap(tilt[:, 1])) * FS
-    assert speed.max() > 990.0 and speed.min() < 1.0  # went through standstill and back to 1000 rad/s
+    assert (
+        speed.max() > 990.0 and speed.min() < 1.0
+    )  # went through standstill and back to 1000 rad/s
 
 
 def test_pause_reset_and_solver_failure(ros_env, tmp_path):
@@ -195,21 +241,31 @@ def test_pause_reset_and_solver_failure(ros_env, tmp_path):
             time.sleep(1.0)
             assert len(boxes["tilt"]) == n_paused
             assert L.call(SetBool, "seal/pause", SetBool.Request(data=False)).success
-            L.wait_for(lambda: len(boxes["tilt"]) > n_paused + 20, timeout=20, what="stream after resume")
+            L.wait_for(
+                lambda: len(boxes["tilt"]) > n_paused + 20, timeout=20, what="stream after resume"
+            )
             # reset: restarts from the initial state, node time keeps running
             res = L.call(Trigger, "seal/reset", Trigger.Request())
             assert res.success and "initial state" in res.message
             n_reset = len(boxes["tilt"])
-            L.wait_for(lambda: len(boxes["tilt"]) > n_reset + 20, timeout=20, what="stream after reset")
+            L.wait_for(
+                lambda: len(boxes["tilt"]) > n_reset + 20, timeout=20, what="stream after reset"
+            )
             # injected solver failure: ERROR with the reason, stream stops, node stays up
             assert L.call(Trigger, "seal/inject_fault", Trigger.Request()).success
-            L.wait_for(lambda: any(v[0] == 2 for _, v in diags), timeout=20, what="ERROR diagnostics")
+            L.wait_for(
+                lambda: any(v[0] == 2 for _, v in diags), timeout=20, what="ERROR diagnostics"
+            )
             time.sleep(0.5)
             n_failed = len(boxes["tilt"])
             time.sleep(1.0)
             assert len(boxes["tilt"]) == n_failed and sim.alive()
             assert L.call(Trigger, "seal/reset", Trigger.Request()).success
-            L.wait_for(lambda: len(boxes["tilt"]) > n_failed + 20, timeout=20, what="stream after reset from failure")
+            L.wait_for(
+                lambda: len(boxes["tilt"]) > n_failed + 20,
+                timeout=20,
+                what="stream after reset from failure",
+            )
             L.wait_for(lambda: diags[-1][1][0] == 0, timeout=10, what="OK diagnostics after reset")
         with L.lock:
             tilt = stacked(boxes["tilt"])
@@ -218,7 +274,11 @@ def test_pause_reset_and_solver_failure(ros_env, tmp_path):
     # each reset restarts at the paper's initial condition gamma_xi = gamma_r, at a block boundary
     restarts = np.flatnonzero(tilt[:, 2] == 2.0e-3)
     assert restarts.size >= 3  # start, reset, reset after failure
-    assert "failed" in error[1] and error[2]["solver_status"].startswith("failed: ") and " at t = " in error[1]
+    assert (
+        "failed" in error[1]
+        and error[2]["solver_status"].startswith("failed: ")
+        and " at t = " in error[1]
+    )
 
 
 def test_a_pace_the_core_cannot_keep_is_reported_and_no_sample_is_skipped(ros_env, tmp_path):
@@ -226,10 +286,20 @@ def test_a_pace_the_core_cannot_keep_is_reported_and_no_sample_is_skipped(ros_en
     with Listener() as L:
         boxes = _subscribe_streams(L)
         diags = L.subscribe(DiagnosticArray, "/diagnostics", 50, _diag_values)
-        args = ["--params-file", str(CONFIG / "set2_heavy_contact.yaml"), "-p", "fidelity:=reference",
-                "-p", "real_time_factor:=50.0", "-p", "wait_for_subscribers:=1"]
+        args = [
+            "--params-file",
+            str(CONFIG / "set2_heavy_contact.yaml"),
+            "-p",
+            "fidelity:=reference",
+            "-p",
+            "real_time_factor:=50.0",
+            "-p",
+            "wait_for_subscribers:=1",
+        ]
         with NodeProcess("simulator", args, ros_env, tmp_path / "sim.log") as sim:
-            L.wait_for(lambda: any(v[0] == 1 for _, v in diags), timeout=60, what="WARN diagnostics")
+            L.wait_for(
+                lambda: any(v[0] == 1 for _, v in diags), timeout=60, what="WARN diagnostics"
+            )
             count = len(boxes["tilt"])
             L.wait_for(lambda: len(boxes["tilt"]) > count + 50, timeout=30, what="more blocks")
         with L.lock:
@@ -253,10 +323,15 @@ def test_a_pace_the_core_cannot_keep_is_reported_and_no_sample_is_skipped(ros_en
         ("block_duration:=0.0", ("block_duration", "0.0")),
     ],
 )
-def test_bad_startup_parameters_stop_the_node_with_a_clear_message(ros_env, tmp_path, override, words):
+def test_bad_startup_parameters_stop_the_node_with_a_clear_message(
+    ros_env, tmp_path, override, words
+):
     proc = subprocess.run(
         [str(BIN / "simulator"), "--ros-args", "--params-file", str(SET1), "-p", override],
-        env=ros_env, capture_output=True, text=True, timeout=120,
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert proc.returncode == 2, proc.stdout + proc.stderr
     for w in words:
@@ -265,14 +340,26 @@ def test_bad_startup_parameters_stop_the_node_with_a_clear_message(ros_env, tmp_
 
 def test_colcon_build_installs_a_runnable_simulator(ros_env, tmp_path):
     src = tmp_path / "ws" / "src" / "seal_rig"
-    files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=REPO, capture_output=True, text=True, check=True)
+    files = subprocess.run(
+        ["git", "ls-files", "-co", "--exclude-standard"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     for rel in files.stdout.split():
         if (REPO / rel).is_file():
             (src / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(REPO / rel, src / rel)
     ws = tmp_path / "ws"
-    subprocess.run([str(BIN / "colcon"), "build", "--base-paths", "src"], cwd=ws, check=True, env=ros_env,
-                   capture_output=True, timeout=600)
+    subprocess.run(
+        [str(BIN / "colcon"), "build", "--base-paths", "src"],
+        cwd=ws,
+        check=True,
+        env=ros_env,
+        capture_output=True,
+        timeout=600,
+    )
     prefix = ws / "install" / "seal_rig"
     exe = prefix / "lib" / "seal_rig" / "simulator"
     assert exe.is_file() and os.access(exe, os.X_OK)
@@ -281,18 +368,41 @@ def test_colcon_build_installs_a_runnable_simulator(ros_env, tmp_path):
     assert installed_cfg.is_file()
     # what `source install/setup.bash` would set
     env = dict(ros_env)
-    site = prefix / "lib" / "python3.11" / "site-packages"
+    sites = list(
+        prefix.glob("lib/python3*/site-packages")
+    )  # whatever the interpreter (Jazzy runs 3.12)
+    assert len(sites) == 1, sites
+    site = sites[0]
     env["PYTHONPATH"] = f"{site}:{env.get('PYTHONPATH', '')}"
     env["AMENT_PREFIX_PATH"] = f"{prefix}:{env.get('AMENT_PREFIX_PATH', '')}"
-    where = subprocess.run([str(BIN / "python"), "-c", "import seal_sim_pkg, seal_sim_pkg.params as p; print(seal_sim_pkg.__file__); print(p.config_dir())"],
-                           env=env, capture_output=True, text=True, check=True, cwd=tmp_path)
+    where = subprocess.run(
+        [
+            str(BIN / "python"),
+            "-c",
+            "import seal_sim_pkg; print(seal_sim_pkg.__file__); print(seal_sim_pkg.config_dir())",
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=tmp_path,
+    )
     assert str(ws / "install") in where.stdout.splitlines()[0], where.stdout
     with Listener() as L:
         tilt = L.subscribe(Float64MultiArray, "seal/tilt", block_qos(), block_rows)
-        proc = subprocess.Popen([str(exe), "--ros-args", "--params-file", str(installed_cfg)], env=env, cwd=tmp_path,
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        proc = subprocess.Popen(
+            [str(exe), "--ros-args", "--params-file", str(installed_cfg)],
+            env=env,
+            cwd=tmp_path,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+        )
         try:
-            L.wait_for(lambda: len(tilt) >= 5, timeout=60, what="blocks from the colcon-installed simulator")
+            L.wait_for(
+                lambda: len(tilt) >= 5,
+                timeout=60,
+                what="blocks from the colcon-installed simulator",
+            )
         finally:
             proc.send_signal(2)
             try:
@@ -305,18 +415,44 @@ def test_colcon_build_installs_a_runnable_simulator(ros_env, tmp_path):
 
 def test_seal_rig_run_streams_for_the_requested_rig_time(tmp_path):
     out = tmp_path / "run"
-    proc = subprocess.run([str(BIN / "seal-rig"), "run", "set1_light_contact", "--duration", "2", "--out", str(out)],
-                          capture_output=True, text=True, timeout=180)
+    proc = subprocess.run(
+        [str(BIN / "seal-rig"), "run", "set1_light_contact", "--duration", "2", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["rig_time_s"] >= 2.0 and summary["exit_codes"] == {"recorder": 0, "monitor": 0, "simulator": 0}
-    assert "WARN" in [e["level"] for e in summary["alarm_events"]]  # light contact: alert from the monitor
+    assert summary["rig_time_s"] >= 2.0 and summary["exit_codes"] == {
+        "recorder": 0,
+        "monitor": 0,
+        "simulator": 0,
+    }
+    assert "WARN" in [
+        e["level"] for e in summary["alarm_events"]
+    ]  # light contact: alert from the monitor
     assert 0.3 < summary["h_min_over_C0_min"] < 0.7 and summary["contact_force_max_N"] > 0.1
     assert (out / "logs" / "simulator.log").is_file()
     # bad input is refused before any process starts
-    bad = subprocess.run([str(BIN / "seal-rig"), "run", "set1_light_contact", "--set", "clearance=-1", "--out", str(tmp_path / "bad")],
-                         capture_output=True, text=True, timeout=60)
-    assert bad.returncode == 2 and "clearance" in bad.stderr and not (tmp_path / "bad" / "logs").exists()
+    bad = subprocess.run(
+        [
+            str(BIN / "seal-rig"),
+            "run",
+            "set1_light_contact",
+            "--set",
+            "clearance=-1",
+            "--out",
+            str(tmp_path / "bad"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert (
+        bad.returncode == 2
+        and "clearance" in bad.stderr
+        and not (tmp_path / "bad" / "logs").exists()
+    )
 
 
 def test_the_subscriber_example_in_interfaces_md_runs(ros_env, tmp_path):
@@ -327,8 +463,14 @@ def test_the_subscriber_example_in_interfaces_md_runs(ros_env, tmp_path):
     script = tmp_path / "film_watcher.py"
     script.write_text(code)
     with NodeProcess("simulator", ["--params-file", str(SET1)], ros_env, tmp_path / "sim.log"):
-        proc = subprocess.Popen([str(BIN / "python"), str(script)], env=ros_env, stdout=subprocess.PIPE,
-                                stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        proc = subprocess.Popen(
+            [str(BIN / "python"), str(script)],
+            env=ros_env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,
+        )
         try:
             out, _ = proc.communicate(timeout=20)
         except subprocess.TimeoutExpired:

@@ -1,0 +1,3 @@
+"""The monitor core: order tracking, spectra, Poincare sampling, contact indicators, alarm
+channels, settings, offline analysis of recorded runs and run reports. No ROS.
+"""

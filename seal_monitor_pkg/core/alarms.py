@@ -1,0 +1,178 @@
+"""Alarm state machine of one indicator, in the manner of a machinery protection system.
+
+Bently Nevada 3500-style semantics (docs/alarms.md):
+
+* two setpoints, ``alert`` (level ALERT, diagnostics WARN) and ``danger`` (level DANGER,
+  diagnostics ERROR), on the high side (``high_is_bad``) or the low side;
+* on-delay: a level is entered once its setpoint has been violated continuously for
+  ``on_delay_s`` of data time (0 = at the first violating evaluation);
+* off-delay with deadband: a level is left once the value has been back inside the
+  setpoint by at least ``deadband`` continuously for ``off_delay_s``;
+* latching (optional): the level reached is held until :meth:`reset`, which clears it
+  only if the condition is gone (an active alarm cannot be reset away).
+
+Time is the data time of the evaluations (the samples' ``t``), so a recorded run
+analysed offline gives the same events as the live monitor did.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from seal_sim_pkg.interface.contract import ERROR, LEVEL_NAMES, OK, STALE, WARN
+
+__all__ = [
+    "ALERT",
+    "DANGER",
+    "LEVEL_NAMES",
+    "OK",
+    "STALE",
+    "AlarmChannel",
+    "AlarmEvent",
+    "Setpoints",
+]
+
+#: the protection system's names for the diagnostic levels its setpoints raise
+ALERT = WARN
+DANGER = ERROR
+
+
+@dataclass(frozen=True)
+class Setpoints:
+    alert: float
+    danger: float
+    high_is_bad: bool = True
+    deadband: float = 0.0
+    on_delay_s: float = 0.0
+    off_delay_s: float = 0.0
+    latching: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("alert", "danger", "deadband", "on_delay_s", "off_delay_s"):
+            v = getattr(self, name)
+            if not math.isfinite(v):
+                raise ValueError(f"setpoint '{name}' = {v!r} is not finite")
+        for name in ("deadband", "on_delay_s", "off_delay_s"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"setpoint '{name}' = {getattr(self, name)!r} must be >= 0")
+        worse = self.danger >= self.alert if self.high_is_bad else self.danger <= self.alert
+        if not worse:
+            side = ">=" if self.high_is_bad else "<="
+            raise ValueError(
+                f"danger setpoint {self.danger!r} must be {side} alert setpoint {self.alert!r} "
+                f"({'high' if self.high_is_bad else 'low'} values are bad)"
+            )
+
+    def level_of(self, value: float) -> int:
+        """Level the value violates, ignoring delays and deadband."""
+        if self.high_is_bad:
+            return DANGER if value >= self.danger else ALERT if value >= self.alert else OK
+        return DANGER if value <= self.danger else ALERT if value <= self.alert else OK
+
+    def clear_of(self, value: float, level: int) -> bool:
+        """True if ``value`` is back inside the setpoint of ``level`` by the deadband."""
+        sp = self.danger if level == DANGER else self.alert
+        return value < sp - self.deadband if self.high_is_bad else value > sp + self.deadband
+
+
+@dataclass(frozen=True)
+class AlarmEvent:
+    t: float  #: data time of the change (s)
+    indicator: str
+    level: int  #: new level (OK, ALERT, DANGER)
+    previous: int
+    onset_t: float  #: data time the condition behind the new level began (s)
+    value: float
+    reason: str
+
+
+class AlarmChannel:
+    """Alarm state of one indicator."""
+
+    def __init__(self, name: str, setpoints: Setpoints, unit: str = "") -> None:
+        self.name = name
+        self.unit = unit
+        self.setpoints = setpoints
+        self.live_level = OK  # without latching
+        self.level = OK  # reported (latched when latching)
+        self.value = math.nan
+        self.onset_t = math.nan
+        self._violating_since = {ALERT: None, DANGER: None}
+        self._clear_since = {ALERT: None, DANGER: None}
+        self._onsets = {ALERT: math.nan, DANGER: math.nan}
+
+    def configure(self, setpoints: Setpoints) -> None:
+        """New setpoints from now on (state kept; delays restart)."""
+        self.setpoints = setpoints
+        self._violating_since = {ALERT: None, DANGER: None}
+        self._clear_since = {ALERT: None, DANGER: None}
+
+    def update(self, t: float, value: float) -> AlarmEvent | None:
+        """Feed one evaluation; returns the event if the reported level changed."""
+        sp = self.setpoints
+        self.value = value
+        raw = sp.level_of(value)
+        for lvl in (ALERT, DANGER):
+            if raw >= lvl:
+                if self._violating_since[lvl] is None:
+                    self._violating_since[lvl] = t
+                self._clear_since[lvl] = None
+            else:
+                self._violating_since[lvl] = None
+                if sp.clear_of(value, lvl):
+                    if self._clear_since[lvl] is None:
+                        self._clear_since[lvl] = t
+                else:
+                    self._clear_since[lvl] = None
+        # raise
+        up = OK
+        for lvl in (ALERT, DANGER):
+            since = self._violating_since[lvl]
+            if since is not None and t - since >= sp.on_delay_s - 1e-12:
+                up = lvl
+        new = self.live_level
+        if up > new:
+            new = up
+            for lvl in range(self.live_level + 1, up + 1):
+                self._onsets[lvl] = self._violating_since[lvl]
+        # lower (each level only after its own off-delay with deadband)
+        while new > up and new > OK:
+            since = self._clear_since[new]
+            if since is not None and t - since >= sp.off_delay_s - 1e-12:
+                new -= 1
+            else:
+                break
+        self.live_level = new
+        reported = max(self.level, new) if sp.latching else new
+        return self._set(t, reported)
+
+    def reset(self, t: float) -> AlarmEvent | None:
+        """Clear a latched level down to the live one (an active condition stays)."""
+        return self._set(t, self.live_level, reason_prefix="reset: ")
+
+    def _set(self, t: float, level: int, reason_prefix: str = "") -> AlarmEvent | None:
+        if level == self.level:
+            return None
+        prev = self.level
+        self.level = level
+        self.onset_t = self._onsets.get(level, math.nan) if level > OK else math.nan
+        return AlarmEvent(
+            t, self.name, level, prev, self.onset_t, self.value, reason_prefix + self.describe()
+        )
+
+    def describe(self) -> str:
+        sp = self.setpoints
+        v = f"{self.value:.4g}{(' ' + self.unit) if self.unit else ''}"
+        rel = ">=" if sp.high_is_bad else "<="
+        if self.level > self.live_level:
+            which = "danger" if self.level == DANGER else "alert"
+            return f"{self.name} reached {which} (latched; now {v}, awaiting reset)"
+        if self.level > sp.level_of(self.value) and math.isfinite(self.value):
+            which = "danger" if self.level == DANGER else "alert"
+            return f"{self.name} {v} back inside {which} {getattr(sp, which):g}, clearing after the off-delay"
+        if self.level == DANGER:
+            return f"{self.name} {v} {rel} danger {sp.danger:g}"
+        if self.level == ALERT:
+            return f"{self.name} {v} {rel} alert {sp.alert:g}"
+        return f"{self.name} {v} normal"

@@ -1,0 +1,500 @@
+"""Streaming seal analyser: order tracking, spectra, Poincare sampling, contact indicators, alarms.
+
+Plain numpy/scipy, no ROS. Fed with the simulator's blocks (docs/interfaces.md), in
+any interleaving of the three streams: a *frame* (one block time span) is analysed
+once its tilt and film blocks (and the contact block, when that channel is in use)
+are all in, so the result depends on the data only, never on arrival order -- a bag
+analysed offline gives the live monitor's events.
+
+Per frame:
+
+* computed order tracking: the shaft angle (keyphasor, wrapped) is unwrapped and
+  the tilts are resampled to ``samples_per_revolution`` points per revolution, so
+  speed changes are handled; the points at angle 2 pi k are the once-per-revolution
+  (Poincare) samples;
+* spectra in shaft orders of gamma_xi, gamma_eta (one-sided) and of gamma_xi + i gamma_eta
+  (full spectrum: positive orders forward whirl, negative reverse) by scipy.signal.welch
+  on the order-domain signal (Hann, ``spectrum_revolutions`` per segment, ``spectrum_averages``
+  segments, 50 % overlap, amplitude-scaled: a sinusoid of amplitude A shows A);
+* indicators (seal_monitor_pkg.settings.INDICATORS) and their alarm channels;
+* data quality: non-finite values, stuck channels, missing blocks, keyphasor lost.
+  Bad data never raises a contact alarm: indicators are not updated and the status is STALE.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import interpolate, signal
+
+from .alarms import DANGER, LEVEL_NAMES, OK, STALE, AlarmChannel, AlarmEvent
+from .settings import INDICATORS, MonitorSettings
+
+__all__ = [
+    "SealAnalyser",
+    "Spectrum",
+    "Status",
+    "harmonic_count",
+    "nonsync_fraction",
+    "order_spectra",
+    "poincare_scatter",
+]
+
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass
+class Spectrum:
+    orders: np.ndarray  #: one-sided orders 0..max (for gamma_xi, gamma_eta)
+    gamma_xi: np.ndarray  #: amplitude (rad)
+    gamma_eta: np.ndarray
+    full_orders: np.ndarray  #: -max..max
+    full: np.ndarray  #: amplitude of gamma_xi + i gamma_eta (rad); > 0 forward whirl
+    t: float = math.nan  #: data time of the last sample used (s)
+
+
+@dataclass
+class Status:
+    level: int
+    message: str
+    t: float
+    values: dict[str, str] = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------------- signal processing
+def order_spectra(
+    x: np.ndarray, y: np.ndarray, samples_per_rev: int, revs_per_segment: int
+) -> Spectrum:
+    """Amplitude spectra in shaft orders of order-domain tilts (Welch, Hann, amplitude scaling)."""
+    nper = samples_per_rev * revs_per_segment
+    kw = dict(
+        fs=samples_per_rev,
+        window="hann",
+        nperseg=nper,
+        noverlap=nper // 2,
+        detrend="constant",
+        scaling="spectrum",
+    )
+    f, pxy = signal.welch(np.vstack((x, y)), return_onesided=True, axis=-1, **kw)
+    pxx, pyy = pxy[0], pxy[1]
+    ff, pzz = signal.welch(x + 1j * y, return_onesided=False, **kw)
+    # 'spectrum' scaling gives the mean square per bin: a one-sided sinusoid of amplitude A has
+    # A^2 / 2 in its bin, a complex exponential of amplitude A has A^2.
+    amp_x, amp_y = np.sqrt(2.0 * pxx), np.sqrt(2.0 * pyy)
+    amp_x[0], amp_y[0] = np.sqrt(pxx[0]), np.sqrt(pyy[0])
+    order = np.argsort(ff)
+    return Spectrum(f, amp_x, amp_y, ff[order], np.sqrt(pzz[order]))
+
+
+def nonsync_fraction(
+    orders: np.ndarray, amp: np.ndarray, revs_per_segment: int, min_order: float = 0.25
+) -> float:
+    """Energy at orders > min_order away from integer orders, over all energy at orders > min_order.
+
+    "At an integer order" = within 1.5 bins (Hann main lobe) of it.
+    """
+    sel = orders > min_order
+    e = amp[sel] ** 2
+    total = float(e.sum())
+    if total <= 0.0:
+        return 0.0
+    dist = np.abs(orders[sel] - np.rint(orders[sel]))
+    near = dist <= 1.5 / revs_per_segment + 1e-9
+    return float(e[~near].sum() / total)
+
+
+def harmonic_count(
+    orders: np.ndarray, amp: np.ndarray, threshold: float, max_harmonic: int = 20
+) -> int:
+    """Integer orders 2..max_harmonic with amplitude above ``threshold`` x the order-1 amplitude."""
+
+    def at(k: int) -> float:
+        i = int(np.argmin(np.abs(orders - k)))
+        return float(amp[max(i - 1, 0) : i + 2].max()) if abs(orders[i] - k) < 0.5 else 0.0
+
+    a1 = at(1)
+    if a1 <= 0.0:
+        return 0
+    return sum(1 for k in range(2, max_harmonic + 1) if k <= orders[-1] and at(k) > threshold * a1)
+
+
+def poincare_scatter(points: np.ndarray, orbit_size: float, max_period: int = 8) -> float:
+    """Best return error over periods 1..max_period: RMS |p[i+k] - p[i]| / orbit size.
+
+    ``orbit_size``: peak-to-peak extent of the tilt orbit over the same revolutions (rad;
+    floored at 1e-9). ~0 for periodic and period-k motion, several % and more for
+    aperiodic motion.
+    """
+    if len(points) < max_period + 2:
+        return math.nan
+    scale = max(float(orbit_size), 1e-9)
+    best = math.inf
+    for k in range(1, max_period + 1):
+        d = points[k:] - points[:-k]
+        best = min(best, float(np.sqrt(np.mean(np.sum(d * d, axis=1)))) / scale)
+    return best
+
+
+# ---------------------------------------------------------------------- the analyser
+class SealAnalyser:
+    """Streaming analyser and alarm logic of the seal monitor (see module docstring)."""
+
+    #: frames waiting beyond this many are overdue: one waiting for its contact block is analysed
+    #: without it, one missing its tilt or film block is dropped (that block was lost)
+    MAX_PENDING_FRAMES = 50
+
+    def __init__(
+        self, settings: MonitorSettings | None = None, use_contact_channel: bool = True
+    ) -> None:
+        self.settings = settings or MonitorSettings()
+        self.use_contact_channel = use_contact_channel
+        self.channels = {
+            name: AlarmChannel(name, self.settings.setpoints(name), INDICATORS[name].unit)
+            for name in INDICATORS
+        }
+        self.events: list[AlarmEvent] = []
+        self.overall_events: list[tuple[float, int, int, str]] = []  # (t, level, previous, message)
+        self.reset_state()
+
+    def reset_state(self) -> None:
+        s = self.settings
+        self._pending: dict[float, dict[str, np.ndarray]] = {}
+        self._last_row = None  # last (t, angle_unwrapped, gxi, geta) for interpolation continuity
+        self._next_order_index = None
+        # spectrum_averages segments of spectrum_revolutions with 50 % overlap
+        n_keep = s.samples_per_revolution * s.spectrum_revolutions * (s.spectrum_averages + 1) // 2
+        self._od_cap = max(n_keep, s.samples_per_revolution * s.spectrum_revolutions)
+        self._od = np.empty((0, 2))  # order-domain (gxi, geta), the last _od_cap samples
+        self._poincare: deque = deque(maxlen=s.poincare_points)  # (t, gxi, geta)
+        self._last_rev_t = None
+        self._last_t = None
+        self._const_since: dict[str, tuple[float, float]] = {}
+        self.quality = "no data"
+        self.spectrum: Spectrum | None = None
+        self.values: dict[str, float] = dict.fromkeys(INDICATORS, math.nan)
+        self.frames = 0
+        #: frames dropped because their tilt or film block never came (a subscriber that fell a
+        #: whole queue behind loses blocks); the analysis goes on after them as after a gap
+        self.frames_incomplete = 0
+        #: breaks in the sample clock between analysed frames (whole frames missing), and the
+        #: samples they cover
+        self.data_gaps = 0
+        self.samples_missing = 0
+        self.revolutions = 0
+        self.shaft_speed = math.nan
+        self.overall_level = STALE
+        self.overall_message = "no data yet"
+        self.t = math.nan
+
+    def configure(self, settings: MonitorSettings) -> None:
+        """New settings at run time (alarm states kept; buffers restart if their sizes change)."""
+        old = self.settings
+        self.settings = settings
+        for name, ch in self.channels.items():
+            ch.configure(settings.setpoints(name))
+        sizes = (
+            "samples_per_revolution",
+            "spectrum_revolutions",
+            "spectrum_averages",
+            "poincare_points",
+        )
+        if any(getattr(old, k) != getattr(settings, k) for k in sizes):
+            events, overall = self.events, self.overall_events
+            channels = self.channels
+            self.reset_state()
+            self.events, self.overall_events, self.channels = events, overall, channels
+
+    # ------------------------------------------------------------------ input
+    def feed(self, topic: str, channels: tuple[str, ...], rows: np.ndarray) -> list[AlarmEvent]:
+        """Feed one block: topic is 'tilt', 'film' or 'contact'. Returns alarm events raised."""
+        if rows.shape[0] == 0:
+            return []
+        if channels[0] != "t":
+            raise ValueError(f"block of {topic} does not start with channel 't': {channels}")
+        key = float(rows[0, 0])
+        frame = self._pending.setdefault(key, {})
+        frame[topic] = (channels, np.array(rows, dtype=float, copy=True))
+        out: list[AlarmEvent] = []
+        for k in sorted(self._pending):
+            fr = self._pending[k]
+            core = "tilt" in fr and "film" in fr
+            ready = core and (not self.use_contact_channel or "contact" in fr)
+            overdue = len(self._pending) > self.MAX_PENDING_FRAMES
+            if not ready and core and overdue:
+                ready = True  # the contact channel fell silent: go on without it
+            if not ready and overdue:
+                # its tilt or film block is lost: without this the frames behind it would wait forever
+                del self._pending[k]
+                self.frames_incomplete += 1
+                self._restart_tracking()
+                continue
+            if not ready:
+                break
+            del self._pending[k]
+            out += self._frame(fr)
+        return out
+
+    def check_stale(self, now_s: float, last_data_s: float) -> Status | None:
+        """Called with the node's clock: STALE when no data for ``stale_timeout_s``."""
+        age = now_s - last_data_s
+        if age > self.settings.stale_timeout_s:
+            msg = f"no data for {age:.2f} s (stale timeout {self.settings.stale_timeout_s:g} s)"
+            return self._set_overall(self.t, STALE, msg)
+        return None
+
+    # ------------------------------------------------------------------ frame analysis
+    def _frame(self, fr: dict) -> list[AlarmEvent]:
+        s = self.settings
+        tc, tilt = fr["tilt"]
+        fc, film = fr["film"]
+        cc, contact = fr.get("contact", (None, None))
+        t = tilt[:, 0]
+        t_end = float(t[-1])
+        self.frames += 1
+        quality = self._quality(t, tc, tilt, fc, film, cc, contact)
+        if quality is None:
+            self._order_track(
+                t,
+                tilt[:, tc.index("shaft_angle")],
+                tilt[:, tc.index("gamma_xi")],
+                tilt[:, tc.index("gamma_eta")],
+            )
+            if self._last_rev_t is not None and t_end - self._last_rev_t > s.keyphasor_timeout_s:
+                quality = f"keyphasor lost: no revolution for {t_end - self._last_rev_t:.2f} s"
+        else:
+            self._restart_tracking()  # after bad data
+        self._last_t = t_end
+        self.t = t_end
+        events: list[AlarmEvent] = []
+        if quality is not None:
+            self.quality = quality
+            self._set_overall(t_end, STALE, quality)
+            return events
+        self.quality = "ok"
+        # indicators
+        h = film[:, fc.index("h_min")]
+        if h.size >= 5:
+            h = _median5(h)
+        v = self.values
+        v["film_margin"] = float(h.min()) / s.surface_sigma
+        v["h_min_over_C0"] = float(h.min()) / s.clearance
+        if contact is not None and "f_z" in cc:
+            v["contact_force"] = float(np.max(contact[:, cc.index("f_z")]))
+        else:
+            v["contact_force"] = math.nan
+        need = s.samples_per_revolution * s.spectrum_revolutions
+        if len(self._od) >= need:
+            od = self._od
+            sp = order_spectra(od[:, 0], od[:, 1], s.samples_per_revolution, s.spectrum_revolutions)
+            sp.t = t_end
+            self.spectrum = sp
+            amp = np.hypot(sp.gamma_xi, sp.gamma_eta)
+            v["nonsync_fraction"] = nonsync_fraction(sp.orders, amp, s.spectrum_revolutions)
+            v["harmonic_count"] = float(harmonic_count(sp.orders, amp, s.harmonic_threshold))
+        if (
+            len(self._poincare) >= min(s.poincare_points, 16)
+            and len(self._od) >= s.samples_per_revolution
+        ):
+            v["poincare_scatter"] = poincare_scatter(self.poincare_points(), self.orbit_size())
+        for name, ch in self.channels.items():
+            val = v.get(name, math.nan)
+            if not s.enabled(name) or not math.isfinite(val):
+                continue
+            ev = ch.update(t_end, val)
+            if ev is not None:
+                events.append(ev)
+                self.events.append(ev)
+        self._update_overall(t_end)
+        return events
+
+    def _restart_tracking(self) -> None:
+        self._last_row = None
+        self._next_order_index = None
+        self._od = np.empty((0, 2))
+        self._poincare.clear()
+
+    def _quality(self, t, tc, tilt, fc, film, cc, contact) -> str | None:
+        s = self.settings
+        if self._last_t is not None:
+            dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+            gap = float(t[0]) - self._last_t
+            if dt > 0 and gap > 1.5 * dt:
+                self._restart_tracking()  # a missing block: spectra and Poincare points restart
+                self.data_gaps += 1
+                self.samples_missing += int(round(gap / dt)) - 1
+        for name, arr, chans in (("tilt", tilt, tc), ("film", film, fc), ("contact", contact, cc)):
+            if arr is None:
+                continue
+            if not np.all(np.isfinite(arr)):
+                bad = [chans[j] for j in range(arr.shape[1]) if not np.all(np.isfinite(arr[:, j]))]
+                return f"non-finite values in {name} channel(s) {', '.join(bad)}"
+        t_end = float(t[-1])
+        for chan, arr, chans in (
+            ("gamma_xi", tilt, tc),
+            ("gamma_eta", tilt, tc),
+            ("h_min", film, fc),
+        ):
+            col = arr[:, chans.index(chan)]
+            lo, hi = float(col.min()), float(col.max())
+            prev = self._const_since.get(chan)
+            if lo == hi and prev is not None and prev[1] == lo:
+                if t_end - prev[0] >= s.stuck_time_s:
+                    return f"stuck channel {chan}: constant {lo:.6g} for {t_end - prev[0]:.2f} s"
+            elif lo == hi:
+                self._const_since[chan] = (float(t[0]), lo)
+            else:
+                self._const_since.pop(chan, None)
+        return None
+
+    #: samples of the previous frame kept as overlap for the interpolating spline
+    OVERLAP = 4
+
+    def _order_track(self, t, ang_wrapped, gxi, geta) -> None:
+        s = self.settings
+        if self._last_row is None:
+            ang = np.unwrap(ang_wrapped)
+            tt, aa, xx, yy = t, ang, gxi, geta
+        else:
+            t_prev, a_prev, x_prev, y_prev = self._last_row  # arrays: the previous frame's tail
+            # continue the unwrapped angle: per-sample increments wrapped to (-pi, pi]
+            d = np.diff(np.concatenate(([a_prev[-1] % TWO_PI], ang_wrapped)))
+            d = (d + math.pi) % TWO_PI - math.pi
+            ang = a_prev[-1] + np.cumsum(d)
+            tt = np.concatenate((t_prev, t))
+            aa = np.concatenate((a_prev, ang))
+            xx = np.concatenate((x_prev, gxi))
+            yy = np.concatenate((y_prev, geta))
+        k = self.OVERLAP
+        self._last_row = (t[-k:].copy(), ang[-k:].copy(), gxi[-k:].copy(), geta[-k:].copy())
+        if aa.size > 1 and tt[-1] > tt[0]:
+            self.shaft_speed = float((ang[-1] - aa[0]) / (tt[-1] - tt[0]))
+        dtheta = TWO_PI / s.samples_per_revolution
+        if self._next_order_index is None:
+            self._next_order_index = math.ceil(aa[0] / dtheta - 1e-9)
+            if self._last_rev_t is None:
+                self._last_rev_t = float(tt[0])
+        j1 = math.floor(aa[-1] / dtheta + 1e-9)
+        if j1 < self._next_order_index:
+            return
+        js = np.arange(self._next_order_index, j1 + 1)
+        theta = js * dtheta
+        inc = np.diff(aa)
+        if np.all(inc > 0.0):
+            # cubic spline in angle: linear interpolation would attenuate order k by ~(2 pi k / N)^2 / 8
+            # at N samples per revolution (0.6 % at order 3 and 71 samples/rev)
+            spl = interpolate.CubicSpline(aa, np.column_stack((xx, yy, tt)))
+            oxy = spl(theta)
+            ox, oy, ot_all = oxy[:, 0], oxy[:, 1], oxy[:, 2]
+        else:  # standstill or reverse rotation within the frame: linear, monotone pieces only
+            keep = np.concatenate(([True], inc > 0.0))
+            ox = np.interp(theta, aa[keep], xx[keep])
+            oy = np.interp(theta, aa[keep], yy[keep])
+            ot_all = np.interp(theta, aa[keep], tt[keep])
+        self._od = np.concatenate((self._od, np.column_stack((ox, oy))))[-self._od_cap :]
+        revs = js % s.samples_per_revolution == 0
+        if np.any(revs):
+            for tk, xk, yk in zip(ot_all[revs], ox[revs], oy[revs]):
+                self._poincare.append((float(tk), xk, yk))
+                self.revolutions += 1
+                self._last_rev_t = float(tk)
+        self._next_order_index = j1 + 1
+
+    # ------------------------------------------------------------------ status
+    def _update_overall(self, t: float) -> None:
+        worst = max((ch.level for ch in self.channels.values()), default=OK)
+        parts = [ch.describe() for ch in self.channels.values() if ch.level == worst and worst > OK]
+        if worst == OK:
+            msg = f"no contact: film margin {self.values['film_margin']:.2f} sigma"
+        else:
+            word = "heavy contact / instability" if worst == DANGER else "contact suspected"
+            msg = f"{word}: " + "; ".join(parts)
+        self._set_overall(t, worst, msg)
+
+    def _set_overall(self, t: float, level: int, message: str) -> Status | None:
+        changed = level != self.overall_level
+        prev = self.overall_level
+        self.overall_level = level
+        self.overall_message = message
+        if changed:
+            self.overall_events.append((t, level, prev, message))
+            return self.status()
+        return None
+
+    def reset_alarms(self) -> list[AlarmEvent]:
+        """Clear latched alarms whose condition has gone (the alarm_reset service)."""
+        out = []
+        for ch in self.channels.values():
+            ev = ch.reset(self.t)
+            if ev is not None:
+                out.append(ev)
+                self.events.append(ev)
+        if self.overall_level != STALE:
+            self._update_overall(self.t)
+        return out
+
+    def poincare_points(self) -> np.ndarray:
+        """The kept once-per-revolution tilt points (gamma_xi, gamma_eta), shape (K, 2)."""
+        return (
+            np.array([(x, y) for (_, x, y) in self._poincare])
+            if self._poincare
+            else np.empty((0, 2))
+        )
+
+    def orbit_size(self) -> float | None:
+        """Peak-to-peak extent of the order-domain tilt orbit in the buffer (rad), None if empty."""
+        return float(np.max(np.ptp(self._od, axis=0))) if len(self._od) else None
+
+    def onset_t(self) -> float:
+        """Data time the condition behind the current overall level began (nan if OK)."""
+        lv = [
+            ch.onset_t
+            for ch in self.channels.values()
+            if ch.level == self.overall_level and ch.level > OK
+        ]
+        return min(lv) if lv else math.nan
+
+    def status(self) -> Status:
+        vals = {
+            "level": LEVEL_NAMES[self.overall_level],
+            "data_quality": self.quality,
+            "onset_time_s": f"{self.onset_t():.6f}",
+            "data_time_s": f"{self.t:.6f}",
+            "shaft_speed_rad_s": f"{self.shaft_speed:.6g}",
+            "revolutions": str(self.revolutions),
+            "frames_incomplete": str(self.frames_incomplete),
+            "data_gaps": str(self.data_gaps),
+            "samples_missing": str(self.samples_missing),
+            "h_min_over_C0": f"{self.values.get('h_min_over_C0', math.nan):.6g}",
+            "surface_sigma_m": repr(self.settings.surface_sigma),
+            "clearance_m": repr(self.settings.clearance),
+        }
+        for name, ch in self.channels.items():
+            vals[name] = f"{self.values.get(name, math.nan):.6g}"
+            vals[f"{name}_level"] = LEVEL_NAMES[ch.level]
+        return Status(self.overall_level, self.overall_message, self.t, vals)
+
+    def indicator_status(self, name: str) -> Status:
+        ch = self.channels[name]
+        level = STALE if self.overall_level == STALE else ch.level
+        msg = self.quality if level == STALE else ch.describe()
+        spec = INDICATORS[name]
+        sp = ch.setpoints
+        vals = {
+            "value": f"{self.values.get(name, math.nan):.6g}",
+            "unit": spec.unit,
+            "alert": f"{sp.alert:g}",
+            "danger": f"{sp.danger:g}",
+            "onset_time_s": f"{ch.onset_t:.6f}",
+            "enabled": str(self.settings.enabled(name)).lower(),
+        }
+        return Status(level, msg, self.t, vals)
+
+
+def _median5(x: np.ndarray) -> np.ndarray:
+    """Running median of 5 samples (scipy.signal.medfilt with edges kept)."""
+    y = signal.medfilt(x, 5)
+    y[:2], y[-2:] = x[:2], x[-2:]
+    return y

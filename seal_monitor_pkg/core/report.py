@@ -1,0 +1,273 @@
+"""Run report: PNGs and an HTML index (matplotlib, Agg backend).
+
+Figures: minimum film thickness with the 3 sigma / 4 sigma lines, order spectrum (one-sided and
+full / whirl), waterfall of order spectra against time, tilt orbit with the once-per-revolution
+(Poincare) points, axial contact force, and the alarm timeline.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from .bag import BagRun
+from .settings import INDICATORS, MonitorSettings
+
+__all__ = ["write_report"]
+
+_LEVEL_Y = {"OK": 0, "WARN": 1, "ERROR": 2, "STALE": -1}
+_LEVEL_COLOUR = {"OK": "tab:green", "WARN": "tab:orange", "ERROR": "tab:red", "STALE": "0.6"}
+
+
+def _decimate(x: np.ndarray, y: np.ndarray, max_points: int = 20000):
+    """Min/max decimation for plotting long records (keeps the extremes visible)."""
+    if x.size <= max_points:
+        return x, y
+    k = int(math.ceil(x.size / (max_points // 2)))
+    n = (x.size // k) * k
+    xs = x[:n].reshape(-1, k)
+    ys = y[:n].reshape(-1, k)
+    i_min, i_max = ys.argmin(axis=1), ys.argmax(axis=1)
+    rows = np.arange(ys.shape[0])
+    first = np.minimum(i_min, i_max)
+    second = np.maximum(i_min, i_max)
+    xo = np.column_stack((xs[rows, first], xs[rows, second])).ravel()
+    yo = np.column_stack((ys[rows, first], ys[rows, second])).ravel()
+    return xo, yo
+
+
+def _shade_alarms(ax, events: list[dict], t_end: float) -> None:
+    for i, ev in enumerate(events):
+        if ev["level"] in ("WARN", "ERROR"):
+            t1 = events[i + 1]["data_time_s"] if i + 1 < len(events) else t_end
+            ax.axvspan(ev["data_time_s"], t1, color=_LEVEL_COLOUR[ev["level"]], alpha=0.12, lw=0)
+
+
+def write_report(
+    run: BagRun,
+    settings: MonitorSettings,
+    result: dict[str, Any],
+    summary: dict[str, Any],
+    out_dir: Path,
+    title: str = "",
+) -> list[Path]:
+    """Write the PNGs and report.html into ``out_dir``; returns the files."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    an = result["analyser"]
+    tc, tilt = run.series("tilt")
+    fc, film = run.series("film")
+    cc, contact = run.series("contact")
+    events = summary.get("alarm_events", [])
+    suffix = f" - {title}" if title else ""
+    files: list[Path] = []
+    if tilt.shape[0] == 0:
+        return files
+    t_end = float(tilt[-1, 0])
+    c0, sig = settings.clearance, settings.surface_sigma
+
+    def save(fig, name):
+        p = out / name
+        fig.tight_layout()
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        files.append(p)
+
+    speed = abs(an.shaft_speed) if math.isfinite(an.shaft_speed) and an.shaft_speed > 0 else 1000.0
+    rev_s = 2.0 * math.pi / speed
+
+    def envelope_and_zoom(t, y, ylabel, name, title_text, lines=(), worst="min"):
+        """Top: min/max envelope per revolution over the whole run; bottom: the last 10 revolutions."""
+        fig, (top, bot) = plt.subplots(
+            2, 1, figsize=(10, 6.2), gridspec_kw={"height_ratios": [1.3, 1]}
+        )
+        dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
+        k = max(1, int(round(rev_s / dt)))
+        n = (t.size // k) * k
+        if n >= 2 * k:
+            tw = t[:n].reshape(-1, k).mean(axis=1)
+            yw = y[:n].reshape(-1, k)
+            top.fill_between(
+                tw,
+                yw.min(axis=1),
+                yw.max(axis=1),
+                color="C0",
+                alpha=0.35,
+                lw=0,
+                label="range per revolution",
+            )
+            ext = yw.min(axis=1) if worst == "min" else yw.max(axis=1)
+            top.plot(
+                tw,
+                ext,
+                color="C0",
+                lw=0.7,
+                label=f"{'minimum' if worst == 'min' else 'maximum'} per revolution",
+            )
+        else:
+            top.plot(t, y, lw=0.6, color="C0")
+        zoom = t >= t[-1] - 10 * rev_s
+        bot.plot(t[zoom], y[zoom], lw=0.8, color="C0")
+        for value, ls, label in lines:
+            for a in (top, bot):
+                a.axhline(value, color="C3", ls=ls, lw=1.0, label=label if a is top else None)
+        _shade_alarms(top, events, t_end)
+        top.set_ylabel(ylabel)
+        top.set_title(title_text + " (shaded: alarm WARN / ERROR)" + suffix)
+        top.legend(loc="upper right", fontsize=8)
+        bot.set_xlabel("rig time t (s)")
+        bot.set_ylabel(ylabel)
+        bot.set_title("last 10 revolutions", fontsize=9)
+        save(fig, name)
+
+    envelope_and_zoom(
+        film[:, 0],
+        film[:, fc.index("h_min")] / c0,
+        r"$h_{min} / C_0$",
+        "h_min.png",
+        "Minimum film thickness",
+        [(3 * sig / c0, "--", r"$3\sigma$"), (4 * sig / c0, ":", r"$4\sigma$")],
+    )
+
+    # order spectrum (last analyser spectrum)
+    sp = an.spectrum
+    if sp is not None:
+        fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+        sel = sp.orders <= settings.max_order
+        a1.semilogy(sp.orders[sel], np.maximum(sp.gamma_xi[sel], 1e-12), label=r"$\gamma_\xi$")
+        a1.semilogy(
+            sp.orders[sel], np.maximum(sp.gamma_eta[sel], 1e-12), label=r"$\gamma_\eta$", alpha=0.8
+        )
+        a1.set_xlabel("shaft order")
+        a1.set_ylabel("amplitude (rad)")
+        a1.set_title(f"Order spectrum at t = {sp.t:.2f} s" + suffix)
+        a1.legend(fontsize=8)
+        fsel = np.abs(sp.full_orders) <= settings.max_order
+        a2.semilogy(sp.full_orders[fsel], np.maximum(sp.full[fsel], 1e-12), color="C2")
+        a2.set_xlabel("shaft order (> 0 forward, < 0 reverse whirl)")
+        a2.set_ylabel("amplitude (rad)")
+        a2.set_title(r"Full spectrum of $\gamma_\xi + i\gamma_\eta$")
+        save(fig, "spectrum.png")
+
+    # waterfall
+    wf = result["waterfall"]
+    if wf.size:
+        fig, ax = plt.subplots(figsize=(10, 4.5))
+        mesh = ax.pcolormesh(
+            result["waterfall_orders"],
+            result["waterfall_t"],
+            np.log10(np.maximum(wf, 1e-12)),
+            shading="nearest",
+            cmap="viridis",
+        )
+        fig.colorbar(mesh, ax=ax, label=r"log$_{10}$ amplitude (rad)")
+        ax.set_xlabel("shaft order")
+        ax.set_ylabel("rig time t (s)")
+        ax.set_title("Waterfall of tilt order spectra" + suffix)
+        save(fig, "waterfall.png")
+
+    # orbit with Poincare points (last ~50 revolutions of the orbit)
+    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    gx, ge = tilt[:, tc.index("gamma_xi")], tilt[:, tc.index("gamma_eta")]
+    dt = float(np.median(np.diff(tilt[:, 0]))) if tilt.shape[0] > 1 else 1.0
+    keep = int(min(tilt.shape[0], 50 * 2 * math.pi / speed / dt))
+    ax.plot(gx[-keep:] * 1e3, ge[-keep:] * 1e3, lw=0.4, color="0.5", label="orbit (last 50 rev)")
+    pts = an.poincare_points()
+    if len(pts):
+        ax.plot(
+            pts[:, 0] * 1e3, pts[:, 1] * 1e3, "o", ms=4, color="C3", label="once per revolution"
+        )
+    ax.set_xlabel(r"$\gamma_\xi$ (mrad)")
+    ax.set_ylabel(r"$\gamma_\eta$ (mrad)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title("Tilt orbit and Poincare points" + suffix, fontsize=10)
+    ax.legend(fontsize=8)
+    save(fig, "orbit.png")
+
+    # contact force
+    if contact.size:
+        envelope_and_zoom(
+            contact[:, 0],
+            contact[:, cc.index("f_z")],
+            "axial contact force (N)",
+            "contact_force.png",
+            "Asperity contact force",
+            worst="max",
+        )
+
+    # alarm timeline
+    fig, ax = plt.subplots(figsize=(10, 3.2))
+    names = ["overall"] + list(INDICATORS)
+    per = {n: [] for n in names}
+    for ev in events:
+        per["overall"].append((ev["data_time_s"], ev["level"]))
+    for ev in summary.get("indicator_events", []):
+        per[ev["indicator"]].append((ev["data_time_s"], ev["level"]))
+    t0 = float(tilt[0, 0])
+    for row, n in enumerate(names):
+        seq = per[n] or [(t0, "OK")]
+        if seq[0][0] > t0:
+            seq = [(t0, "OK" if n != "overall" else "STALE")] + seq
+        for i, (ts, lvl) in enumerate(seq):
+            te = seq[i + 1][0] if i + 1 < len(seq) else t_end
+            ax.barh(
+                row, max(te - ts, 1e-9), left=ts, color=_LEVEL_COLOUR.get(lvl, "0.6"), height=0.7
+            )
+    ax.set_yticks(range(len(names)), names)
+    ax.invert_yaxis()
+    ax.set_xlabel("rig time t (s)")
+    handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in _LEVEL_COLOUR.values()]
+    ax.legend(
+        handles,
+        list(_LEVEL_COLOUR),
+        ncol=4,
+        fontsize=8,
+        loc="upper right",
+        bbox_to_anchor=(1.0, 1.25),
+    )
+    ax.set_title("Alarm timeline" + suffix, loc="left")
+    save(fig, "alarms.png")
+
+    # index
+    rows = "".join(
+        f"<tr><td>{ev['data_time_s']:.4f}</td><td class='{ev['level']}'>{ev['level']}</td><td>{html.escape(ev['message'])}</td></tr>"
+        for ev in events
+    )
+    keys = (
+        "data_time_span_s",
+        "h_min_over_C0",
+        "h_min_over_sigma_min",
+        "contact_force_max_N",
+        "contact_time_fraction",
+        "contact_onset_s",
+        "spectrum_peaks",
+        "indicators_final",
+    )
+    facts = "".join(
+        f"<tr><th>{k}</th><td><code>{html.escape(json.dumps(summary.get(k)))}</code></td></tr>"
+        for k in keys
+        if k in summary
+    )
+    imgs = "".join(
+        f"<h2>{p.stem.replace('_', ' ')}</h2><img src='{p.name}' alt='{p.stem}'>" for p in files
+    )
+    doc = f"""<!doctype html><html><head><meta charset="utf-8"><title>seal_rig run {html.escape(title)}</title>
+<style>body{{font-family:sans-serif;max-width:1150px;margin:2em auto}}img{{max-width:100%}}
+td,th{{padding:2px 8px;text-align:left;vertical-align:top}} .OK{{color:green}} .WARN{{color:#d80}} .ERROR{{color:red}} .STALE{{color:gray}}</style>
+</head><body><h1>seal_rig run {html.escape(title)}</h1>
+<p>Steady window (second half) figures; SI units. sigma = {sig:g} m, C0 = {c0:g} m.</p>
+<table>{facts}</table>
+<h2>Alarm events (overall level changes, data time)</h2><table><tr><th>t (s)</th><th>level</th><th>message</th></tr>{rows}</table>
+{imgs}</body></html>"""
+    (out / "report.html").write_text(doc)
+    files.append(out / "report.html")
+    return files

@@ -1,0 +1,270 @@
+"""Validated settings of the monitor (docs/alarms.md); ROS-free.
+
+The same names are the monitor node's parameters (``config/monitor.yaml``); indicator
+setpoints are nested: ``film_margin.alert``, ``film_margin.danger``, ...
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from seal_sim_pkg.interface.contract import NODE_MONITOR
+from seal_sim_pkg.interface.files import load_ros_parameters
+from seal_sim_pkg.interface.paramspec import ParameterError, ParamSpec
+
+from .alarms import Setpoints
+
+__all__ = [
+    "INDICATORS",
+    "NODE_ONLY_PARAMETERS",
+    "SETTING_SPECS",
+    "IndicatorSpec",
+    "MonitorSettings",
+    "SettingsError",
+]
+
+
+#: parameters of the monitor node that are not analysis settings (read-only at run time)
+NODE_ONLY_PARAMETERS = ("use_contact_channel", "hardware_id", "spectrum_rate_hz")
+
+
+class SettingsError(ParameterError):
+    """A monitor setting outside its allowed range (names setting, value, range)."""
+
+
+@dataclass(frozen=True)
+class IndicatorSpec:
+    name: str
+    unit: str
+    high_is_bad: bool
+    alert: float
+    danger: float
+    deadband: float
+    description: str
+    why: str
+
+
+#: The contact indicators, their default setpoints and the reason for them (docs/alarms.md).
+INDICATORS: dict[str, IndicatorSpec] = {
+    s.name: s
+    for s in (
+        IndicatorSpec(
+            "film_margin",
+            "sigma",
+            False,
+            4.0,
+            3.0,
+            0.25,
+            "minimum film thickness over the window divided by the composite roughness sigma",
+            "the paper's 3 sigma / 4 sigma lines: above 4 sigma hardly an asperity reaches across "
+            "the film; at 3 sigma the asperity contact pressure (Jackson-Green) carries measurable load",
+        ),
+        IndicatorSpec(
+            "contact_force",
+            "N",
+            True,
+            1.0,
+            50.0,
+            0.5,
+            "largest asperity contact axial force over the window (load / AE channel)",
+            "1 N is far above the channel's numerical floor (no-contact runs: < 1e-6 N) and marks "
+            "sustained asperity contact; 50 N is several percent of the closing force, the "
+            "heavy-contact regime of set 2 (hundreds of N per impact)",
+        ),
+        IndicatorSpec(
+            "nonsync_fraction",
+            "-",
+            True,
+            0.05,
+            0.15,
+            0.01,
+            "fraction of the tilt vibration energy (orders > 0.25) away from integer shaft orders",
+            "a noncontacting seal tracks its rotor run-out: nearly all energy at order 1 and its "
+            "harmonics; impacts add aperiodic, broadband energy",
+        ),
+        IndicatorSpec(
+            "harmonic_count",
+            "-",
+            True,
+            2.0,
+            4.0,
+            0.5,
+            "number of integer orders 2..20 whose amplitude exceeds harmonic_threshold of order 1",
+            "contact forces are impulsive once per revolution or more: they excite harmonics that a "
+            "film-borne stator (nearly linear) does not have",
+        ),
+        IndicatorSpec(
+            "poincare_scatter",
+            "-",
+            True,
+            0.02,
+            0.08,
+            0.005,
+            "best return error of the once-per-revolution tilt points over periods 1..8, relative to the orbit size",
+            "periodic motion (contact-free or light, period-k) returns to within solver noise (< 1 %); "
+            "heavy contact makes the motion aperiodic (several % to tens of %)",
+        ),
+    )
+}
+
+
+#: Ranges of the monitor's settings (the simulator's ParamSpec: same messages, same range text).
+SETTING_SPECS: dict[str, ParamSpec] = {
+    "surface_sigma": ParamSpec(
+        "m",
+        "composite roughness sigma of the monitored seal (film margin unit)",
+        0.0,
+        1e-5,
+        low_inclusive=False,
+    ),
+    "clearance": ParamSpec(
+        "m",
+        "set-point clearance C0 of the monitored seal (h_min / C0 in the status)",
+        0.0,
+        1e-3,
+        low_inclusive=False,
+    ),
+    "samples_per_revolution": ParamSpec(
+        "-", "order-tracking resolution (samples per shaft revolution)", 16, 1024, integer=True
+    ),
+    "spectrum_revolutions": ParamSpec(
+        "rev", "revolutions per spectrum segment (order resolution 1/this)", 2, 256, integer=True
+    ),
+    "spectrum_averages": ParamSpec(
+        "-", "segments averaged per spectrum (50 % overlap)", 1, 64, integer=True
+    ),
+    "max_order": ParamSpec(
+        "-", "highest shaft order in the published spectrum", 1, 100, integer=True
+    ),
+    "poincare_points": ParamSpec(
+        "-", "once-per-revolution points kept for the scatter measure", 10, 4096, integer=True
+    ),
+    "harmonic_threshold": ParamSpec(
+        "-",
+        "harmonic counted when above this fraction of the order-1 amplitude",
+        0.0,
+        1.0,
+        low_inclusive=False,
+    ),
+    "on_delay_s": ParamSpec(
+        "s", "alarm on-delay: a setpoint must be violated this long (data time)", 0.0, 60.0
+    ),
+    "off_delay_s": ParamSpec(
+        "s", "alarm off-delay: back inside setpoint - deadband this long to clear", 0.0, 600.0
+    ),
+    "stale_timeout_s": ParamSpec("s", "no data for this long (node clock) -> STALE", 0.05, 600.0),
+    "keyphasor_timeout_s": ParamSpec(
+        "s", "no shaft revolution for this long (data time) -> keyphasor lost", 0.01, 600.0
+    ),
+    "stuck_time_s": ParamSpec(
+        "s", "a tilt or film channel exactly constant this long -> stuck channel", 0.01, 600.0
+    ),
+}
+
+
+@dataclass(frozen=True)
+class MonitorSettings:
+    surface_sigma: float = 7.0e-7
+    clearance: float = 5.0e-6
+    samples_per_revolution: int = 64
+    spectrum_revolutions: int = 8
+    spectrum_averages: int = 4
+    max_order: int = 10
+    poincare_points: int = 32
+    harmonic_threshold: float = 0.02
+    on_delay_s: float = 0.0
+    off_delay_s: float = 1.0
+    stale_timeout_s: float = 1.0
+    keyphasor_timeout_s: float = 0.5
+    stuck_time_s: float = 0.5
+    latching: bool = False
+    #: per indicator: {"alert", "danger", "deadband", "enabled"}
+    indicators: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name, spec in SETTING_SPECS.items():
+            try:
+                spec.check(name, getattr(self, name))
+            except ParameterError as exc:
+                raise SettingsError(str(exc)) from None
+        if not isinstance(self.latching, bool):
+            raise SettingsError(f"parameter 'latching' = {self.latching!r} must be true or false")
+        for ind, vals in self.indicators.items():
+            if ind not in INDICATORS:
+                raise SettingsError(f"unknown indicator '{ind}'; known: {', '.join(INDICATORS)}")
+            unknown = set(vals) - {"alert", "danger", "deadband", "enabled"}
+            if unknown:
+                raise SettingsError(
+                    f"unknown setting(s) {', '.join(sorted(unknown))} of indicator '{ind}'"
+                )
+        for ind in INDICATORS:
+            try:
+                self.setpoints(ind)
+            except ValueError as exc:
+                raise SettingsError(f"indicator '{ind}': {exc}") from None
+
+    def indicator_value(self, ind: str, key: str) -> Any:
+        spec = INDICATORS[ind]
+        default = {
+            "alert": spec.alert,
+            "danger": spec.danger,
+            "deadband": spec.deadband,
+            "enabled": True,
+        }[key]
+        return self.indicators.get(ind, {}).get(key, default)
+
+    def enabled(self, ind: str) -> bool:
+        return bool(self.indicator_value(ind, "enabled"))
+
+    def setpoints(self, ind: str) -> Setpoints:
+        spec = INDICATORS[ind]
+        return Setpoints(
+            alert=float(self.indicator_value(ind, "alert")),
+            danger=float(self.indicator_value(ind, "danger")),
+            high_is_bad=spec.high_is_bad,
+            deadband=float(self.indicator_value(ind, "deadband")),
+            on_delay_s=self.on_delay_s,
+            off_delay_s=self.off_delay_s,
+            latching=self.latching,
+        )
+
+    def replace(self, **changes: Any) -> MonitorSettings:
+        """A copy with flat (``film_margin.alert``) or plain names changed, validated."""
+        plain = {k: v for k, v in changes.items() if "." not in k}
+        inds = {k: dict(v) for k, v in self.indicators.items()}
+        for k, v in changes.items():
+            if "." in k:
+                ind, key = k.split(".", 1)
+                if ind not in INDICATORS:
+                    raise SettingsError(f"unknown indicator '{ind}' in parameter '{k}'")
+                inds.setdefault(ind, {})[key] = v
+        unknown = set(plain) - set(SETTING_SPECS) - {"latching"}
+        if unknown:
+            raise SettingsError(f"unknown monitor parameter(s): {', '.join(sorted(unknown))}")
+        return dataclasses.replace(self, indicators=inds, **plain)
+
+    @classmethod
+    def from_flat(cls, values: Mapping[str, Any]) -> MonitorSettings:
+        return cls().replace(**dict(values))
+
+    def flat(self) -> dict[str, Any]:
+        """All settings with flat names (as the node declares them)."""
+        out: dict[str, Any] = {name: getattr(self, name) for name in SETTING_SPECS}
+        out["latching"] = self.latching
+        for ind in INDICATORS:
+            for key in ("alert", "danger", "deadband", "enabled"):
+                v = self.indicator_value(ind, key)
+                out[f"{ind}.{key}"] = bool(v) if key == "enabled" else float(v)
+        return out
+
+
+def load_monitor_file(path: str | Path, node_name: str = NODE_MONITOR) -> dict[str, Any]:
+    """Flat parameter names from the ``monitor: ros__parameters:`` (or ``/**``) section of a ROS 2 params file."""
+    try:
+        return load_ros_parameters(path, node_name)
+    except ParameterError as exc:
+        raise SettingsError(str(exc)) from None

@@ -1,0 +1,290 @@
+"""ROS 2 node ``monitor``: contact detection and alarms for the seal rig (docs/alarms.md).
+
+A thin adapter over :class:`seal_monitor_pkg.analyser.SealAnalyser`:
+
+* subscribes to ``seal/tilt``, ``seal/film_thickness`` and ``seal/contact_force`` (blocks,
+  docs/interfaces.md; reliable keep-last 1000 like the publisher);
+* publishes ``seal/contact_alarm`` (diagnostic_msgs/DiagnosticStatus; reliable,
+  transient-local, depth 1: a late subscriber gets the current state) on every level
+  change and at 1 Hz; the same status and one per indicator on ``/diagnostics``;
+  ``seal/spectrum`` (Float64MultiArray, layout in docs/alarms.md) at ``spectrum_rate_hz``;
+* service ``seal/alarm_reset`` (std_srvs/Trigger) clears latched alarms whose condition is gone;
+* parameters: ``config/monitor.yaml`` (setpoints, delays, analysis settings), changeable
+  at run time with validation.
+
+The 1 Hz status and the no-data (STALE) check run on a steady (wall) clock, so a stalled
+stream is reported even when ``/clock`` stops with it.
+
+Run: ``ros2 run seal_rig monitor --ros-args --params-file config/monitor.yaml``.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+
+from seal_sim_pkg.interface.blocks import BlockFormatError, unpack_block
+from seal_sim_pkg.interface.contract import (
+    BLOCK_KIND,
+    BLOCK_TOPICS,
+    MONITOR_HARDWARE_ID,
+    MONITOR_STATUS_NAME,
+    NODE_MONITOR,
+    SERVICE_ALARM_RESET,
+    SPECTRUM_CHANNELS,
+    SPECTRUM_ROW_LABEL,
+    TOPIC_ALARM,
+    TOPIC_CONTACT,
+    TOPIC_DIAGNOSTICS,
+    TOPIC_SPECTRUM,
+    monitor_indicator_status_name,
+)
+from seal_sim_pkg.interface.paramspec import ParamSpec
+from seal_sim_pkg.ros.blocks import pack_block
+from seal_sim_pkg.ros.nodeutil import descriptor, run_node
+from seal_sim_pkg.ros.qos import alarm_qos, block_qos, diagnostics_qos, spectrum_qos
+
+from ..core.alarms import LEVEL_NAMES
+from ..core.analyser import SealAnalyser, Status
+from ..core.settings import (
+    INDICATORS,
+    NODE_ONLY_PARAMETERS,
+    SETTING_SPECS,
+    MonitorSettings,
+    SettingsError,
+)
+
+__all__ = ["MonitorNode", "main"]
+
+
+def _descriptor(name: str, description: str, spec: ParamSpec | None = None) -> ParameterDescriptor:
+    if spec is not None:
+        return descriptor(name, spec, description=description)
+    return ParameterDescriptor(name=name, description=description)
+
+
+class MonitorNode(Node):
+    """Machinery-protection style monitor of the seal rig."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(NODE_MONITOR, **kwargs)
+        defaults = MonitorSettings().flat()
+        for name, value in defaults.items():
+            if name in SETTING_SPECS:
+                spec = SETTING_SPECS[name]
+                self.declare_parameter(
+                    name, value, _descriptor(name, f"{spec.description} [{spec.unit}]", spec)
+                )
+            elif name == "latching":
+                self.declare_parameter(
+                    name, value, _descriptor(name, f"latch alarms until {SERVICE_ALARM_RESET}")
+                )
+            else:
+                ind, key = name.split(".", 1)
+                spec = INDICATORS[ind]
+                desc = {
+                    "alert": "alert setpoint (WARN)",
+                    "danger": "danger setpoint (ERROR)",
+                    "deadband": "deadband for clearing",
+                    "enabled": "indicator takes part in the alarm",
+                }[key]
+                unit = "" if key == "enabled" else f" [{spec.unit}]"
+                self.declare_parameter(name, value, _descriptor(name, f"{ind}: {desc}{unit}"))
+        self.declare_parameter(
+            "use_contact_channel",
+            True,
+            _descriptor(
+                "use_contact_channel",
+                f"analyse the {TOPIC_CONTACT} channel (a load/AE channel on an instrumented rig)",
+            ),
+        )
+        self.declare_parameter(
+            "hardware_id",
+            MONITOR_HARDWARE_ID,
+            _descriptor("hardware_id", "hardware_id in the diagnostics"),
+        )
+        self.declare_parameter(
+            "spectrum_rate_hz",
+            2.0,
+            _descriptor("spectrum_rate_hz", f"{TOPIC_SPECTRUM} publish rate [Hz]"),
+        )
+
+        flat = {name: self.get_parameter(name).value for name in defaults}
+        self.settings = MonitorSettings.from_flat(flat)  # raises SettingsError before anything runs
+        self.hardware_id = str(self.get_parameter("hardware_id").value)
+        rate = float(self.get_parameter("spectrum_rate_hz").value)
+        if not 0.0 < rate <= 100.0:
+            raise SettingsError(
+                f"parameter 'spectrum_rate_hz' = {rate!r} is out of range: must be in (0, 100] Hz"
+            )
+        self.analyser = SealAnalyser(
+            self.settings, bool(self.get_parameter("use_contact_channel").value)
+        )
+
+        self.pub_alarm = self.create_publisher(DiagnosticStatus, TOPIC_ALARM, alarm_qos())
+        self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, diagnostics_qos())
+        self.pub_spectrum = self.create_publisher(Float64MultiArray, TOPIC_SPECTRUM, spectrum_qos())
+        for topic in BLOCK_TOPICS:
+            self.create_subscription(
+                Float64MultiArray, topic, self._make_callback(topic), block_qos()
+            )
+        self.create_service(Trigger, SERVICE_ALARM_RESET, self._on_reset)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._last_data_wall = time.monotonic()
+        self._t_start = time.monotonic()
+        self._published_level: int | None = None
+        self.blocks_received = 0
+        self.busy_s = 0.0
+        self.create_timer(1.0, self._heartbeat, clock=self._steady)
+        self.create_timer(1.0 / rate, self._publish_spectrum, clock=self._steady)
+        self._publish_status(force=True)
+        self.get_logger().info(
+            f"monitoring seal/* with sigma = {self.settings.surface_sigma:g} m, C0 = {self.settings.clearance:g} m; "
+            f"film margin alert/danger {self.settings.setpoints('film_margin').alert:g}/"
+            f"{self.settings.setpoints('film_margin').danger:g} sigma"
+        )
+
+    # ------------------------------------------------------------------ input
+    def _make_callback(self, topic: str):
+        kind = BLOCK_KIND[topic]
+
+        def cb(msg: Float64MultiArray) -> None:
+            t0 = time.perf_counter()
+            self._last_data_wall = time.monotonic()
+            self.blocks_received += 1
+            try:
+                channels, rows = unpack_block(msg)
+            except BlockFormatError as exc:
+                self.get_logger().error(
+                    f"malformed block on {topic}: {exc}", throttle_duration_sec=5.0
+                )
+                return
+            lost_before = self.analyser.frames_incomplete
+            events = self.analyser.feed(kind, channels, rows)
+            if self.analyser.frames_incomplete > lost_before:
+                self.get_logger().warn(
+                    f"{self.analyser.frames_incomplete} frame(s) dropped so far: a tilt or film block never arrived "
+                    "(this monitor fell more than its queue behind the stream; pace the simulator lower)",
+                    throttle_duration_sec=5.0,
+                )
+            for ev in events:
+                self.get_logger().info(
+                    f"{ev.indicator}: {LEVEL_NAMES[ev.previous]} -> {LEVEL_NAMES[ev.level]} at t = {ev.t:.4f} s "
+                    f"(onset {ev.onset_t:.4f} s): {ev.reason}"
+                )
+            if self.analyser.overall_level != self._published_level:
+                self._publish_status()
+            self.busy_s += time.perf_counter() - t0
+
+        return cb
+
+    # ------------------------------------------------------------------ output
+    def _heartbeat(self) -> None:
+        if self.analyser.frames:
+            self.analyser.check_stale(time.monotonic(), self._last_data_wall)
+        self._publish_status(force=True)
+
+    def _status_msg(self, st: Status, name: str, extra: dict | None = None) -> DiagnosticStatus:
+        values = dict(st.values, **(extra or {}))
+        return DiagnosticStatus(
+            level=st.level.to_bytes(1, "little"),
+            name=name,
+            message=st.message,
+            hardware_id=self.hardware_id,
+            values=[KeyValue(key=k, value=v) for k, v in values.items()],
+        )
+
+    def _publish_status(self, force: bool = False) -> None:
+        st = self.analyser.status()
+        if not force and st.level == self._published_level:
+            return
+        self._published_level = st.level
+        wall = max(time.monotonic() - self._t_start, 1e-9)
+        overall = self._status_msg(
+            st,
+            MONITOR_STATUS_NAME,
+            {
+                "blocks_received": str(self.blocks_received),
+                "processing_busy_fraction": f"{self.busy_s / wall:.4f}",
+            },
+        )
+        self.pub_alarm.publish(overall)
+        arr = DiagnosticArray(
+            status=[overall]
+            + [
+                self._status_msg(
+                    self.analyser.indicator_status(name), monitor_indicator_status_name(name)
+                )
+                for name in INDICATORS
+            ]
+        )
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diag.publish(arr)
+
+    def _publish_spectrum(self) -> None:
+        sp = self.analyser.spectrum
+        if sp is None:
+            return
+        max_order = self.settings.max_order
+        full_sel = np.abs(sp.full_orders) <= max_order + 1e-9
+        orders = sp.full_orders[full_sel]
+        one = np.full((orders.size, 2), np.nan)
+        pos = orders >= -1e-12
+        idx = np.searchsorted(sp.orders, orders[pos] - 1e-9)
+        one[pos, 0] = sp.gamma_xi[idx]
+        one[pos, 1] = sp.gamma_eta[idx]
+        rows = np.column_stack((orders, one, sp.full[full_sel]))
+        msg = pack_block(SPECTRUM_CHANNELS, rows, row_label=SPECTRUM_ROW_LABEL)
+        self.pub_spectrum.publish(msg)
+
+    # ------------------------------------------------------------------ services / parameters
+    def _on_reset(self, request, response):
+        events = self.analyser.reset_alarms()
+        still = [ch.name for ch in self.analyser.channels.values() if ch.level > 0]
+        response.success = True
+        response.message = (
+            f"cleared {', '.join(e.indicator for e in events) or 'nothing latched'}"
+            + (f"; still active: {', '.join(still)}" if still else "")
+        )
+        self.get_logger().info(f"alarm reset: {response.message}")
+        self._publish_status(force=True)
+        return response
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        changes = {p.name: p.value for p in params if p.name in self.settings.flat()}
+        for p in params:
+            if p.name in NODE_ONLY_PARAMETERS:
+                return SetParametersResult(
+                    successful=False, reason=f"parameter '{p.name}' is read-only at run time"
+                )
+        if not changes:
+            return SetParametersResult(successful=True)
+        try:
+            new = self.settings.replace(**changes)
+        except (SettingsError, ValueError) as exc:
+            self.get_logger().warning(f"rejected parameter change: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.settings = new
+        self.analyser.configure(new)
+        self.get_logger().info(
+            "settings changed: " + ", ".join(f"{k} = {v}" for k, v in changes.items())
+        )
+        return SetParametersResult(successful=True)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(MonitorNode, NODE_MONITOR, (SettingsError,), args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

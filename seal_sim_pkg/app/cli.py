@@ -1,0 +1,313 @@
+"""``seal-rig`` command line: offline simulation without ROS, and the rig on ROS 2.
+
+seal-rig simulate CONFIG [--set NAME=VALUE]... [--tau-end TAU] --out DIR
+seal-rig run CONFIG [--duration SECONDS] [--out DIR] [--set NAME=VALUE]...
+seal-rig analyze BAG [--out DIR]
+seal-rig play BAG [--rate R]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+import yaml
+
+from seal_monitor_pkg.core.offline import analyze_to_dir
+from seal_monitor_pkg.core.settings import SettingsError
+
+from ..core.analysis import summarize
+from ..core.kernels import SAMPLE_COLUMNS
+from ..core.params import PARAMETER_SPECS, SealParameters, load_parameter_file
+from ..core.simulation import Series, Simulation
+from ..interface.contract import TOPIC_CLOCK
+from ..interface.files import preset_path
+from ..interface.paramspec import ParameterError
+from .plots import plot_pressure_maps, plot_run
+
+__all__ = ["main", "simulate_to_dir", "write_series"]
+
+
+def _parse_set(items: list[str]) -> dict[str, object]:
+    out: dict[str, object] = {}
+    for item in items:
+        if "=" not in item:
+            raise ParameterError(f"--set expects NAME=VALUE, got {item!r}")
+        name, value = item.split("=", 1)
+        name = name.strip()
+        if name not in PARAMETER_SPECS:
+            raise ParameterError(f"unknown parameter '{name}' in --set; see docs/parameters.md")
+        out[name] = value.strip()  # SealParameters coerces and validates
+    return out
+
+
+class _Progress:
+    """One-line progress display on stderr (rig time, fraction, achieved real-time factor)."""
+
+    def __init__(self, total_s: float, stream: TextIO = sys.stderr) -> None:
+        self.total = total_s
+        self.start = time.perf_counter()
+        self.stream = stream
+        self.last = 0.0
+        self.tty = stream.isatty()
+
+    def __call__(self, fraction: float, sim_t: float) -> None:
+        now = time.perf_counter()
+        if now - self.last < (0.2 if self.tty else 5.0) and fraction < 1.0:
+            return
+        self.last = now
+        wall = now - self.start
+        rtf = sim_t / wall if wall > 0 else 0.0
+        bar = "#" * int(30 * fraction)
+        line = f"[{bar:<30}] {100 * fraction:5.1f}%  t = {sim_t:8.4f} s  x{rtf:5.2f} real time"
+        self.stream.write(("\r" if self.tty else "") + line + ("" if self.tty else "\n"))
+        if fraction >= 1.0 and self.tty:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def write_series(path: Path, series: Series, params: SealParameters) -> None:
+    """Write the time series as a compressed npz (one array per channel, SI units)."""
+    arrays = {name: series.data[:, i] for i, name in enumerate(SAMPLE_COLUMNS)}
+    arrays["tau"] = series.t * params.shaft_speed
+    arrays["shaft_angle_wrapped"] = series.shaft_angle_wrapped
+    arrays["probes"] = series.probes
+    arrays["probe_angles_rad"] = series.probe_angles_rad
+    arrays["probe_radius_m"] = np.array(series.probe_radius_m)
+    np.savez_compressed(path, **arrays)
+
+
+def simulate_to_dir(
+    params: SealParameters, out_dir: Path, title: str = "", progress: bool = True
+) -> dict[str, Any]:
+    """Run ``params`` and write summary.json, series.npz and the plots into ``out_dir``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    sim = Simulation(params)
+    t_end = params.tau_end / params.shaft_speed
+    series = sim.run(progress=_Progress(t_end) if progress else None)
+    summary = summarize(series, params, sim.derived, sim.status, sim.wall_time_s)
+    summary["config"] = title
+    summary["parameters"] = params.as_dict()
+    summary["solver"] = sim.counters
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    write_series(out_dir / "series.npz", series, params)
+    summary["plots"] = [str(p) for p in plot_run(series, params, summary, out_dir, title)]
+    if not sim.failed:
+        # Fig. 6: the pressure fields at the instant of largest contact force in one more revolution
+        rev = 2.0 * math.pi / params.shaft_speed
+        best_f, best_y, best_t = -1.0, sim.state, sim.time
+        t_next = sim.time
+        for _ in range(64):
+            t_next += rev / 64
+            s = sim.advance(t_next)
+            if len(s) and s.contact_f_z[-1] > best_f:
+                best_f, best_y, best_t = float(s.contact_f_z[-1]), sim.state, float(s.t[-1])
+        summary["plots"].append(str(plot_pressure_maps(sim.setup, best_y, out_dir, best_t, title)))
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    path = preset_path(args.config)
+    overrides = _parse_set(args.set or [])
+    if args.tau_end is not None:
+        overrides["tau_end"] = args.tau_end
+    values = load_parameter_file(path)
+    values.update(overrides)
+    params = SealParameters.from_mapping(values)
+    out = Path(args.out)
+    print(
+        f"simulating {path.name} ({params.fidelity} fidelity, tau_end = {params.tau_end:g}) -> {out}",
+        file=sys.stderr,
+    )
+    summary = simulate_to_dir(params, out, title=path.stem, progress=not args.quiet)
+    print(f"status: {summary['status']}; real-time factor {summary['real_time_factor']:.2f}")
+    if "h_min_over_C0" in summary:
+        print(
+            f"h_min/C0 in [{summary['h_min_over_C0']['min']:.3f}, {summary['h_min_over_C0']['max']:.3f}], "
+            f"h_min/sigma >= {summary['h_min_over_sigma_min']:.2f}, contact force max {summary['contact_force_max_N']:.3g} N, "
+            f"contact time fraction {summary['contact_time_fraction']:.3f}"
+        )
+    print(f"summary: {out / 'summary.json'}")
+    print("plots:   " + "  ".join(summary["plots"]))
+    return 0 if summary["status"] == "ok" else 3
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .rig import run_rig  # needs ROS: imported only by the commands that use it
+
+    overrides = _parse_overrides(args.set)
+    stem = preset_path(args.config).stem
+    out = Path(args.out) if args.out else Path("runs") / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}"
+    try:
+        summary = run_rig(args.config, args.duration, out, overrides)
+    except KeyboardInterrupt:
+        print("seal-rig run: interrupted before the stream started; nodes stopped", file=sys.stderr)
+        return 130
+    print(f"run: {summary['stop_reason']} at rig time {summary['rig_time_s']:.3f} s")
+    if summary["h_min_over_C0_min"] is not None:
+        print(
+            f"h_min >= {summary['h_min_over_C0_min']:.3f} C0 ({summary['h_min_over_sigma_min']:.2f} sigma), "
+            f"contact force max {summary['contact_force_max_N']:.3g} N"
+        )
+    for ev in summary.get("alarm_events", []):
+        print(f"  alarm {ev['level']:5s} at t = {ev['data_time_s']:.4f} s: {ev['message']}")
+    if summary.get("report"):
+        print(f"report:  {out / 'report.html'} (PNGs alongside); bag: {summary.get('bag_path')}")
+    print(f"summary: {out / 'summary.json'}; node logs: {out / 'logs'}")
+    return 0
+
+
+def _parse_overrides(items: list[str] | None) -> dict[str, str]:
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ParameterError(f"--set expects NAME=VALUE, got {item!r}")
+        name, value = item.split("=", 1)
+        out[name.strip()] = value.strip()
+    return out
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    bag = Path(args.bag)
+    if not (bag / "metadata.yaml").is_file():
+        raise ParameterError(f"'{bag}' is not a rosbag2 bag folder (no metadata.yaml)")
+    out = Path(args.out) if args.out else bag.parent / "analysis"
+    overrides = {k: yaml.safe_load(v) for k, v in _parse_overrides(args.set).items()}
+    try:
+        summary = analyze_to_dir(
+            bag,
+            out,
+            Path(args.monitor_config) if args.monitor_config else None,
+            overrides,
+            title=bag.parent.name,
+        )
+    except SettingsError as exc:
+        raise ParameterError(str(exc)) from None
+    for ev in summary.get("alarm_events", []):
+        print(f"  {ev['data_time_s']:10.4f} s  {ev['level']:5s}  {ev['message']}")
+    print(f"report: {out / 'report.html'}; summary: {out / 'summary.json'}")
+    return 0
+
+
+def _cmd_play(args: argparse.Namespace) -> int:
+    from ..ros.player import play_bag  # needs ROS: imported only by the commands that use it
+
+    bag = Path(args.bag)
+    if not (bag / "metadata.yaml").is_file():
+        raise ParameterError(f"'{bag}' is not a rosbag2 bag folder (no metadata.yaml)")
+    if not (args.rate >= 0):
+        raise ParameterError(
+            f"--rate = {args.rate!r} is out of range: must be >= 0 (0 = as fast as possible)"
+        )
+
+    def progress(done: int, total: int) -> None:
+        sys.stderr.write(f"\rplayed {done} / {total} messages")
+        sys.stderr.flush()
+
+    try:
+        counts = play_bag(
+            bag,
+            rate=args.rate,
+            topics=args.topics.split(",") if args.topics else None,
+            wait_for_subscribers=args.wait_for_subscribers,
+            progress=progress,
+        )
+    except TimeoutError as exc:
+        print(
+            f"seal-rig play: {exc} (is the consumer running on this ROS_DOMAIN_ID? "
+            "--wait-for-subscribers 0 starts at once)",
+            file=sys.stderr,
+        )
+        return 3
+    sys.stderr.write("\n")
+    for topic, n in counts.items():
+        print(f"  {topic}: {n} messages")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="seal-rig",
+        description="seal_rig: offline simulation (no ROS needed) and the rig on ROS 2",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    sp = sub.add_parser("simulate", help="run one case offline and write summary, series and plots")
+    sp.add_argument(
+        "config", help="parameter file (ROS 2 params YAML) or preset name, e.g. set2_heavy_contact"
+    )
+    sp.add_argument(
+        "--set", action="append", metavar="NAME=VALUE", help="override a parameter (repeatable)"
+    )
+    sp.add_argument("--tau-end", type=float, default=None, help="run length in tau = n t (rad)")
+    sp.add_argument("--out", required=True, help="output folder")
+    sp.add_argument("--quiet", action="store_true", help="no progress display")
+    sp.set_defaults(func=_cmd_simulate)
+    rp = sub.add_parser(
+        "run",
+        help="run the rig (simulator node and its consumers as processes) on a private ROS domain",
+    )
+    rp.add_argument("config", help="parameter file (ROS 2 params YAML) or preset name")
+    rp.add_argument("--duration", type=float, default=20.0, help="rig time to run (s, default 20)")
+    rp.add_argument(
+        "--out", default=None, help="output folder (default runs/<config>-<timestamp>/)"
+    )
+    rp.add_argument(
+        "--set",
+        action="append",
+        metavar="NAME=VALUE",
+        help="override a node parameter (repeatable)",
+    )
+    rp.set_defaults(func=_cmd_run)
+    ap_ = sub.add_parser(
+        "analyze", help="run the monitor core offline on a bag; write the report and alarm events"
+    )
+    ap_.add_argument("bag", help="rosbag2 bag folder (e.g. runs/<run>/bag)")
+    ap_.add_argument(
+        "--out", default=None, help="output folder (default: next to the bag, analysis/)"
+    )
+    ap_.add_argument(
+        "--monitor-config", default=None, help="monitor params file (default config/monitor.yaml)"
+    )
+    ap_.add_argument(
+        "--set",
+        action="append",
+        metavar="NAME=VALUE",
+        help="override a monitor setting, e.g. film_margin.alert=3.5",
+    )
+    ap_.set_defaults(func=_cmd_analyze)
+    pp = sub.add_parser(
+        "play", help=f"republish a recorded bag (with {TOPIC_CLOCK}) on the current ROS domain"
+    )
+    pp.add_argument("bag", help="rosbag2 bag folder")
+    pp.add_argument(
+        "--rate", type=float, default=1.0, help="playback speed factor (0 = as fast as possible)"
+    )
+    pp.add_argument(
+        "--topics",
+        default=None,
+        help=f"comma-separated topics (default: all but the monitor outputs and {TOPIC_CLOCK})",
+    )
+    pp.add_argument(
+        "--wait-for-subscribers",
+        type=int,
+        default=1,
+        help="start once this many subscribers are on each block topic",
+    )
+    pp.set_defaults(func=_cmd_play)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ParameterError as exc:
+        print(f"seal-rig: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,335 @@
+"""The FMS face seal model in plain numpy: readable next to the paper.
+
+State vector (SI), written in the inertial frame (docs/model.md, "Kinematics"):
+
+====  ===============  ==========================================
+index  name            meaning
+====  ===============  ==========================================
+0      gamma_xi         stator tilt about xi (rad)
+1      gamma_eta        stator tilt about eta (rad)
+2      u_z              axial stator displacement from the set point (m)
+3      gamma_xi_dot     (rad/s)
+4      gamma_eta_dot    (rad/s)
+5      u_z_dot          (m/s)
+6      shaft_angle      rotor angle psi_r = integral of n dt (rad)
+7      shaft_speed      n (rad/s); d n/dt = the commanded ramp acceleration
+====  ===============  ==========================================
+
+Carrying psi_r and n as states makes the system autonomous, so speed ramps are
+exact and the implicit integrator needs no d f/d t term.
+
+Quadrature (see docs/validation.md): periodic rectangle rule in theta on a grid
+whose node 0 sits on the line of thinnest film (theta = delta - pi/2, where the
+relative tilt vector points at delta), so the contact peak is sampled at the
+same place whatever the whirl phase and the grid adds no ripple at N_theta
+orders; Gauss-Legendre in r for the fluid film; for contact, Gauss-Legendre over
+the part of each radial line where h < h_cut (h is linear in r), lines that
+cannot touch skipped. :mod:`seal_sim_pkg.kernels` is the compiled twin of
+this module; tests check they agree.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .contact import ContactTable, contact_table
+from .params import Derived, SealParameters, derive
+
+__all__ = [
+    "FLUID_GAP_FLOOR_FRACTION",
+    "STATE_NAMES",
+    "ModelSetup",
+    "film_geometry",
+    "forces",
+    "initial_state",
+    "minimum_film_thickness",
+    "pressures",
+    "rhs",
+    "setup_model",
+]
+
+STATE_NAMES = (
+    "gamma_xi",
+    "gamma_eta",
+    "u_z",
+    "gamma_xi_dot",
+    "gamma_eta_dot",
+    "u_z_dot",
+    "shaft_angle",
+    "shaft_speed",
+)
+
+#: The fluid-film formulas divide by h^2; below this fraction of C0 the gap used
+#: for the *fluid* pressure is held at the floor (contact pressure, which is then
+#: > 1e9 Pa, still uses the true h). Never reached in the presets.
+FLUID_GAP_FLOOR_FRACTION = 1.0e-3
+
+
+# Indices into the constant vector shared with the compiled kernel.
+(
+    C_RI,
+    C_RO,
+    C_C0,
+    C_BETA,
+    C_PI,
+    C_PO,
+    C_MU,
+    C_IT,
+    C_KS,
+    C_DS,
+    C_M,
+    C_KSZ,
+    C_DSZ,
+    C_FCLS,
+    C_GST,
+    C_GR,
+    C_SIGMA,
+    C_HCUT,
+    C_TX0,
+    C_TDX,
+    C_ACCEL,
+    C_HFLOOR,
+) = range(22)
+N_CONST = 22
+
+
+@dataclass(frozen=True)
+class ModelSetup:
+    """Everything the right-hand side needs, computed once per parameter set."""
+
+    params: SealParameters
+    derived: Derived
+    table: ContactTable
+    const: np.ndarray  # float64[N_CONST]
+    table_coeffs: np.ndarray  # (n, 8): per interval, cubic of P_c then of log P_c (kernel layout)
+    fluid_nodes: np.ndarray  # Gauss-Legendre abscissae on [0, 1]
+    fluid_weights: np.ndarray
+    contact_nodes: np.ndarray
+    contact_weights: np.ndarray
+    n_theta: int
+    rtol: float
+    atol: float
+    fluid_table: (
+        np.ndarray
+    )  # (6, n_radial): the compiled kernel's radial rule, see fluid_quadrature
+
+
+def _gauss_01(n: int) -> tuple[np.ndarray, np.ndarray]:
+    x, w = np.polynomial.legendre.leggauss(int(n))
+    return 0.5 * (x + 1.0), 0.5 * w
+
+
+#: rows of the fluid quadrature table ``fq`` (6 x N_r), see :func:`fluid_quadrature`
+FQ_W, FQ_R, FQ_RMRI, FQ_1MS, FQ_DAM, FQ_R2 = range(6)
+
+
+def fluid_quadrature(nodes, weights, r_i, r_o, n_theta):
+    """The film's radial rule with its per-node constants, once per parameter set.
+
+    Rows: weight x (r_o - r_i) x 2 pi / N_theta, r, r - r_i, 1 - s, (r_o - r)(r - r_i), r^2
+    for Gauss-Legendre nodes s on [0, 1] (r = r_i + (r_o - r_i) s). Precomputed because the
+    kernel evaluates them at every node of every line of every right-hand side (7 % of its
+    cost). Radii are not run-time controls, so the table stays valid for a whole run.
+    """
+    s = np.asarray(nodes, dtype=float)
+    dr = r_o - r_i
+    r = r_i + dr * s
+    fq = np.empty((6, s.size))
+    fq[FQ_W] = np.asarray(weights, dtype=float) * dr * (2.0 * math.pi / n_theta)
+    fq[FQ_R] = r
+    fq[FQ_RMRI] = r - r_i
+    fq[FQ_1MS] = 1.0 - s
+    fq[FQ_DAM] = (r_o - r) * (r - r_i)
+    fq[FQ_R2] = r * r
+    return fq
+
+
+def setup_model(p: SealParameters, derived: Derived | None = None) -> ModelSetup:
+    """Precompute the constant vector, quadrature rules and contact table for ``p``."""
+    d = derived or derive(p)
+    tab = contact_table(p)
+    num = p.numerics()
+    c = np.zeros(N_CONST)
+    c[C_RI], c[C_RO], c[C_C0], c[C_BETA] = p.inner_radius, p.outer_radius, p.clearance, p.coning
+    c[C_PI], c[C_PO], c[C_MU] = p.inner_pressure, p.outer_pressure, p.viscosity
+    c[C_IT], c[C_KS], c[C_DS] = d.moment_of_inertia, d.angular_stiffness, d.angular_damping
+    c[C_M], c[C_KSZ], c[C_DSZ] = p.stator_mass, p.axial_stiffness, p.axial_damping
+    c[C_FCLS], c[C_GST], c[C_GR] = d.closing_force, p.static_misalignment, p.rotor_runout
+    c[C_SIGMA], c[C_HCUT], c[C_TX0], c[C_TDX] = tab.sigma, tab.h_cut, tab.x0, tab.dx
+    c[C_ACCEL] = 0.0
+    c[C_HFLOOR] = FLUID_GAP_FLOOR_FRACTION * p.clearance
+    fx, fw = _gauss_01(num["n_radial"])
+    cx, cw = _gauss_01(num["n_radial_contact"])
+    coeffs = np.ascontiguousarray(np.vstack([tab.p_coeffs, tab.coeffs]).T)
+    n_theta = int(num["n_theta"])
+    fq = fluid_quadrature(fx, fw, p.inner_radius, p.outer_radius, n_theta)
+    return ModelSetup(
+        p, d, tab, c, coeffs, fx, fw, cx, cw, n_theta, float(num["rtol"]), float(num["atol"]), fq
+    )
+
+
+def initial_state(p: SealParameters) -> np.ndarray:
+    """The paper's initial condition: gamma_xi(0) = gamma_r, all else zero (n = shaft_speed)."""
+    y = np.zeros(8)
+    y[0] = p.rotor_runout
+    y[7] = p.shaft_speed
+    return y
+
+
+def relative_tilt(y: np.ndarray, gamma_r: float) -> tuple[float, float]:
+    """Components (a, b) of the relative tilt, Eq. 10: a = gamma_xi - gamma_r cos psi_r, b = gamma_eta - gamma_r sin psi_r."""
+    return y[0] - gamma_r * math.cos(y[6]), y[1] - gamma_r * math.sin(y[6])
+
+
+def film_geometry(c: np.ndarray, y: np.ndarray, r: np.ndarray, theta: np.ndarray):
+    """Film thickness and its derivatives, Eqs. 12-14 in inertial-frame form.
+
+    h = C0 + u_z + r (a sin th - b cos th) + beta (r - r_i)
+    dh/dth = r (a cos th + b sin th)
+    dh/dt = u_z' + r (a' sin th - b' cos th),  a' = gamma_xi' + gamma_r n sin psi_r,
+    b' = gamma_eta' - gamma_r n cos psi_r.
+    """
+    gr, n, psi = c[C_GR], y[7], y[6]
+    a = y[0] - gr * math.cos(psi)
+    b = y[1] - gr * math.sin(psi)
+    ad = y[3] + gr * n * math.sin(psi)
+    bd = y[4] - gr * n * math.cos(psi)
+    st, ct = np.sin(theta), np.cos(theta)
+    h = c[C_C0] + y[2] + r * (a * st - b * ct) + c[C_BETA] * (r - c[C_RI])
+    h_theta = r * (a * ct + b * st)
+    h_t = y[5] + r * (ad * st - bd * ct)
+    return h, h_theta, h_t
+
+
+def minimum_film_thickness(c: np.ndarray, y: np.ndarray) -> tuple[float, bool]:
+    """Exact min over the face of h (m) and whether it lies at the inner radius.
+
+    h is linear in r and sinusoidal in theta: h_min = C0 + u_z + min(-r_i g, beta (r_o - r_i) - r_o g),
+    g the relative tilt magnitude (docs/model.md).
+    """
+    a, b = relative_tilt(y, c[C_GR])
+    g = math.hypot(a, b)
+    inner = -c[C_RI] * g
+    outer = c[C_BETA] * (c[C_RO] - c[C_RI]) - c[C_RO] * g
+    return c[C_C0] + y[2] + min(inner, outer), inner <= outer
+
+
+def theta_grid(c: np.ndarray, y: np.ndarray, n_theta: int) -> np.ndarray:
+    """Circumferential nodes with node 0 on the line of thinnest film."""
+    a, b = relative_tilt(y, c[C_GR])
+    theta0 = math.atan2(b, a) - 0.5 * math.pi
+    return theta0 + 2.0 * math.pi * np.arange(n_theta) / n_theta
+
+
+def fluid_pressure(c: np.ndarray, h, h_i, h_o, h_m, h_theta, h_t, s, n):
+    """Total fluid pressure with cavitation, Eqs. 15, 18, 19 (Pa).
+
+    P_s: Eq. 15 in the regular form of docs/model.md; P_d: Eq. 18 with h_m the gap
+    at the mean radius; cavitation: P_f = max(P_s + P_d, 0) (absolute pressure).
+    """
+    fl = c[C_HFLOOR]
+    h = np.maximum(h, fl)
+    h_i = np.maximum(h_i, fl)
+    h_o = np.maximum(h_o, fl)
+    h_m = np.maximum(h_m, fl)
+    ri, ro = c[C_RI], c[C_RO]
+    r = ri + (ro - ri) * s
+    p_s = c[C_PO] - (c[C_PO] - c[C_PI]) * (1.0 - s) * h_i**2 * (h_o + h) / (h**2 * (h_o + h_i))
+    p_d = -3.0 * c[C_MU] * (n * h_theta + 2.0 * h_t) * (ro - r) * (r - ri) / (h_m * h**2)
+    return np.maximum(p_s + p_d, 0.0), p_s, p_d
+
+
+def pressures(
+    setup: ModelSetup, y: np.ndarray, theta: np.ndarray | None = None, s: np.ndarray | None = None
+):
+    """Fluid and contact pressure fields on a (theta, s) grid, for plots (Fig. 6).
+
+    Returns theta, r, P_f, P_c with P_f, P_c of shape (len(theta), len(s)).
+    """
+    c = setup.const
+    theta = theta_grid(c, y, setup.n_theta) if theta is None else np.asarray(theta)
+    s = setup.fluid_nodes if s is None else np.asarray(s)
+    ri, ro = c[C_RI], c[C_RO]
+    r = ri + (ro - ri) * s
+    rr = r[None, :]
+    th = theta[:, None]
+    h, h_th, h_t = film_geometry(c, y, rr, th)
+    h_i = film_geometry(c, y, np.array([[ri]]), th)[0]
+    h_o = film_geometry(c, y, np.array([[ro]]), th)[0]
+    h_m = film_geometry(c, y, np.array([[0.5 * (ri + ro)]]), th)[0]
+    p_f, _, _ = fluid_pressure(c, h, h_i, h_o, h_m, h_th, h_t, s[None, :], y[7])
+    p_c = setup.table.pressure(h)
+    return theta, r, p_f, p_c
+
+
+def forces(setup: ModelSetup, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Film + contact loads of Eqs. 1-3 and Eq. 27, and the contact part alone.
+
+    Returns (total, contact), each [M_xi, M_eta, F_z] with
+    M_xi = int int P r^2 sin th dr dth, M_eta = -int int P r^2 cos th dr dth,
+    F_z = int int P r dr dth (N m, N m, N).
+    """
+    c = setup.const
+    ri, ro = c[C_RI], c[C_RO]
+    dr = ro - ri
+    theta = theta_grid(c, y, setup.n_theta)
+    w_theta = 2.0 * math.pi / setup.n_theta
+    st, ct = np.sin(theta)[:, None], np.cos(theta)[:, None]
+    s = setup.fluid_nodes[None, :]
+    r = ri + dr * s
+    h, h_th, h_t = film_geometry(c, y, r, theta[:, None])
+    h_i = film_geometry(c, y, np.array([[ri]]), theta[:, None])[0]
+    h_o = film_geometry(c, y, np.array([[ro]]), theta[:, None])[0]
+    h_m = film_geometry(c, y, np.array([[0.5 * (ri + ro)]]), theta[:, None])[0]
+    p_f, _, _ = fluid_pressure(c, h, h_i, h_o, h_m, h_th, h_t, s, y[7])
+    w = w_theta * dr * setup.fluid_weights[None, :]
+    fluid = np.array(
+        [np.sum(w * p_f * r**2 * st), -np.sum(w * p_f * r**2 * ct), np.sum(w * p_f * r)]
+    )
+    # contact: on each line, Gauss-Legendre over the part with h < h_cut
+    h_cut = c[C_HCUT]
+    hi, ho = h_i[:, 0], h_o[:, 0]
+    contact = np.zeros(3)
+    for j in np.nonzero(np.minimum(hi, ho) < h_cut)[0]:
+        s0, s1 = _contact_interval(hi[j], ho[j], h_cut)
+        sc = s0 + (s1 - s0) * setup.contact_nodes
+        rc = ri + dr * sc
+        hc = hi[j] + (ho[j] - hi[j]) * sc
+        pc = setup.table.pressure(hc)
+        wc = w_theta * dr * (s1 - s0) * setup.contact_weights
+        contact += np.array(
+            [
+                np.sum(wc * pc * rc**2) * st[j, 0],
+                -np.sum(wc * pc * rc**2) * ct[j, 0],
+                np.sum(wc * pc * rc),
+            ]
+        )
+    return fluid + contact, contact
+
+
+def _contact_interval(h_i: float, h_o: float, h_cut: float) -> tuple[float, float]:
+    """The part [s0, s1] of a radial line (s in [0, 1]) where the linear gap is below h_cut."""
+    dh = h_o - h_i
+    if dh == 0.0:
+        return 0.0, 1.0
+    sc = (h_cut - h_i) / dh
+    if dh > 0.0:
+        return 0.0, min(1.0, sc)
+    return max(0.0, sc), 1.0
+
+
+def rhs(setup: ModelSetup, y: np.ndarray) -> np.ndarray:
+    """Equations of motion, Eqs. 1-3, as a first-order system (see module doc)."""
+    c = setup.const
+    total, _ = forces(setup, y)
+    dy = np.empty(8)
+    dy[0:3] = y[3:6]
+    dy[3] = (c[C_KS] * c[C_GST] + total[0] - c[C_DS] * y[3] - c[C_KS] * y[0]) / c[C_IT]  # Eq. 1
+    dy[4] = (total[1] - c[C_DS] * y[4] - c[C_KS] * y[1]) / c[C_IT]  # Eq. 2
+    dy[5] = (total[2] - c[C_FCLS] - c[C_DSZ] * y[5] - c[C_KSZ] * y[2]) / c[C_M]  # Eq. 3
+    dy[6] = y[7]
+    dy[7] = c[C_ACCEL]
+    return dy

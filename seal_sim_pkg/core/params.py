@@ -1,0 +1,514 @@
+"""Validated parameter set of the FMS face seal model (SI units throughout).
+
+One frozen dataclass, :class:`SealParameters`, holds everything in Tables 1-2 of
+Varney & Green plus operating conditions, grid and solver settings. Every field
+has a specification (:data:`PARAMETER_SPECS`) with unit, meaning and allowed
+range; :meth:`SealParameters.validate` refuses bad input before anything runs,
+naming the parameter, the value and the allowed range. Derived quantities
+(r_b, F_cls, K_s, D_s, I_t, S_y, omega_c, B, sigma_s, y_s) are computed once by
+:func:`derive` (docs/model.md).
+
+Parameter files are ROS 2 parameter YAML files (``simulator: ros__parameters:``
+or ``/**: ros__parameters:``) so the offline tools and the simulator node read
+the same presets (:mod:`seal_sim_pkg.interface.files`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import integrate
+
+from ..interface.contract import NODE_SIMULATOR
+from ..interface.files import config_dir, load_ros_parameters, preset_path
+from ..interface.paramspec import ParameterError, ParamSpec
+
+__all__ = [
+    "CONTROL_PARAMETERS",
+    "FIDELITY_SETTINGS",
+    "PARAMETER_SPECS",
+    "SIMULATOR_NODE_SPECS",
+    "Derived",
+    "ParamSpec",
+    "ParameterError",
+    "SealParameters",
+    "config_dir",
+    "derive",
+    "load_parameter_file",
+    "preset_path",
+]
+
+#: Specification of every parameter, in the order of docs/parameters.md.
+PARAMETER_SPECS: dict[str, ParamSpec] = {
+    # operating conditions
+    "shaft_speed": ParamSpec("rad/s", "rotor shaft speed n", 0.0, 2.0e4, low_inclusive=False),
+    "rotor_runout": ParamSpec("rad", "rotor tilt run-out magnitude gamma_r", 0.0, 0.02),
+    "static_misalignment": ParamSpec(
+        "rad", "static stator misalignment gamma_st (about the xi axis)", -0.02, 0.02
+    ),
+    "inner_pressure": ParamSpec(
+        "Pa", "absolute fluid pressure at the inner radius P_i", 0.0, 1.0e8
+    ),
+    "outer_pressure": ParamSpec(
+        "Pa", "absolute fluid pressure at the outer radius P_o", 0.0, 1.0e8
+    ),
+    "viscosity": ParamSpec("Pa s", "dynamic viscosity of the sealed fluid mu", 1.0e-6, 10.0),
+    # seal geometry and support (Table 2)
+    "inner_radius": ParamSpec(
+        "m", "inner radius of the sealing dam r_i", 1.0e-3, 2.0, low_inclusive=False
+    ),
+    "outer_radius": ParamSpec(
+        "m", "outer radius of the sealing dam r_o", 1.0e-3, 2.0, low_inclusive=False
+    ),
+    "clearance": ParamSpec(
+        "m", "set-point centreline clearance C0", 0.0, 1.0e-3, low_inclusive=False
+    ),
+    "coning": ParamSpec("rad", "face coning beta (converging towards the inner radius)", 0.0, 0.01),
+    "stator_mass": ParamSpec("kg", "mass of the flexibly mounted stator m", 1.0e-3, 1.0e3),
+    "radius_of_gyration": ParamSpec("m", "radius of gyration r_g; I_t = m r_g^2", 1.0e-3, 2.0),
+    "axial_stiffness": ParamSpec(
+        "N/m", "secondary-seal axial stiffness K_sz", 0.0, 1.0e10, low_inclusive=False
+    ),
+    "axial_damping": ParamSpec("N s/m", "secondary-seal axial damping D_sz", 0.0, 1.0e7),
+    "spring_force": ParamSpec("N", "support spring force F_spr (constant)", 0.0, 1.0e6),
+    # surface (Table 1)
+    "surface_sigma": ParamSpec(
+        "m", "composite surface height standard deviation sigma", 1.0e-9, 1.0e-5
+    ),
+    "plasticity_index": ParamSpec(
+        "-", "plasticity index psi (fixes the yield strength S_y)", 0.0, 100.0, low_inclusive=False
+    ),
+    "elastic_modulus": ParamSpec("Pa", "composite (equivalent) elastic modulus E", 1.0e6, 1.0e13),
+    "poisson_ratio": ParamSpec("-", "Poisson ratio nu (for C(nu))", 0.0, 0.5, high_inclusive=False),
+    "asperity_density": ParamSpec("1/m^2", "areal asperity density eta", 1.0e6, 1.0e16),
+    "asperity_radius": ParamSpec("m", "asperity radius of curvature R", 1.0e-9, 1.0e-2),
+    # instruments / output
+    "sample_rate": ParamSpec(
+        "Hz", "output sample rate of the streamed / recorded series", 1.0, 1.0e6
+    ),
+    "tau_end": ParamSpec(
+        "rad", "run length in normalised time tau = n t", 0.0, 1.0e7, low_inclusive=False
+    ),
+    # numerics
+    "fidelity": ParamSpec(
+        "-", "grid and tolerance preset", choices=("live", "reference", "custom")
+    ),
+    "n_theta": ParamSpec(
+        "-", "circumferential nodes N_theta (fidelity 'custom')", 8, 1024, integer=True
+    ),
+    "n_radial": ParamSpec(
+        "-",
+        "Gauss-Legendre radial nodes for the fluid film (fidelity 'custom')",
+        2,
+        64,
+        integer=True,
+    ),
+    "n_radial_contact": ParamSpec(
+        "-",
+        "Gauss-Legendre radial nodes over the contacting part of a line (fidelity 'custom')",
+        2,
+        64,
+        integer=True,
+    ),
+    "rtol": ParamSpec(
+        "-", "relative tolerance of the integrator (fidelity 'custom')", 1.0e-12, 1.0e-2
+    ),
+    "atol": ParamSpec(
+        "-", "absolute tolerance on the scaled state (fidelity 'custom')", 1.0e-14, 1.0e-2
+    ),
+    "integrator": ParamSpec(
+        "-",
+        "Rosenbrock method (fidelity 'custom'): ros34pw2 (order 3, L-stable W-method) or shampine4 (order 4, PI control)",
+        choices=("ros34pw2", "shampine4"),
+    ),
+}
+
+#: Grid and tolerances of the named fidelity levels (see docs/validation.md for how chosen).
+FIDELITY_SETTINGS: dict[str, dict[str, float]] = {
+    "live": {
+        "n_theta": 32,
+        "n_radial": 5,
+        "n_radial_contact": 6,
+        "rtol": 2.5e-3,
+        "atol": 2.5e-3,
+        "integrator": "shampine4",
+    },
+    "reference": {
+        "n_theta": 32,
+        "n_radial": 6,
+        "n_radial_contact": 6,
+        "rtol": 3.0e-5,
+        "atol": 3.0e-5,
+        "integrator": "ros34pw2",
+    },
+}
+
+_CONTROL_FIELDS = (
+    "shaft_speed",
+    "rotor_runout",
+    "static_misalignment",
+    "inner_pressure",
+    "outer_pressure",
+    "coning",
+)
+
+
+@dataclass(frozen=True)
+class SealParameters:
+    """Complete, validated input of one seal simulation (SI units).
+
+    Defaults are parameter set 1 of the paper's Appendix (Tables 1 and 2) at the
+    operating point of Fig. 5 (gamma_r = 2 mrad, gamma_st = 5 mrad, n = 1000 rad/s).
+    """
+
+    shaft_speed: float = 1000.0
+    rotor_runout: float = 2.0e-3
+    static_misalignment: float = 5.0e-3
+    inner_pressure: float = 1.0e5
+    outer_pressure: float = 5.0e5
+    viscosity: float = 0.5e-3
+    inner_radius: float = 0.03
+    outer_radius: float = 0.04
+    clearance: float = 5.0e-6
+    coning: float = 0.1e-3
+    stator_mass: float = 1.5
+    radius_of_gyration: float = 0.04
+    axial_stiffness: float = 1.0e5
+    axial_damping: float = 300.0
+    spring_force: float = 20.0
+    surface_sigma: float = 7.0e-7
+    plasticity_index: float = 5.0
+    elastic_modulus: float = 24.0e9
+    poisson_ratio: float = 0.3
+    asperity_density: float = 4.2e11
+    asperity_radius: float = 1.7e-6
+    sample_rate: float = 20480.0
+    tau_end: float = 2000.0
+    fidelity: str = "live"
+    n_theta: int = 32
+    n_radial: int = 5
+    n_radial_contact: int = 6
+    rtol: float = 1.0e-4
+    atol: float = 1.0e-4
+    integrator: str = "ros34pw2"
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    # ------------------------------------------------------------------ validation
+    def validate(self) -> None:
+        """Refuse invalid values with an error naming parameter, value and range."""
+        for f in dataclasses.fields(self):
+            PARAMETER_SPECS[f.name].check(f.name, getattr(self, f.name))
+        if not self.inner_radius < self.outer_radius:
+            raise ParameterError(
+                f"parameter 'inner_radius' = {self.inner_radius!r} must be smaller than "
+                f"'outer_radius' = {self.outer_radius!r} (allowed: 0 < inner_radius < outer_radius)"
+            )
+        if not self.outer_pressure > self.inner_pressure:
+            raise ParameterError(
+                f"parameter 'outer_pressure' = {self.outer_pressure!r} must exceed "
+                f"'inner_pressure' = {self.inner_pressure!r} (the model seals an outside-pressurised dam; "
+                "the balance radius needs P_o > P_i)"
+            )
+        mean = 0.5 * (self.inner_radius + self.outer_radius)
+        if self.outer_radius - self.inner_radius > mean:
+            raise ParameterError(
+                f"parameter 'outer_radius' = {self.outer_radius!r} with 'inner_radius' = "
+                f"{self.inner_radius!r} is not a narrow seal: the narrow-seal Reynolds solution "
+                "(Eqs. 15, 18) needs r_o - r_i <= r_m"
+            )
+        # Small-angle kinematics (Eq. 10) and a face geometry that does not overlap at rest:
+        # with the rotor run-out fully uncompensated and the stator at its static misalignment,
+        # the tilt may not exceed the angle the support can carry without the faces crossing
+        # over the whole dam, i.e. r_o * (|gamma_st| + gamma_r) must stay below the dam width
+        # times the small-angle bound (0.02 rad); and the coned gap must stay positive.
+        tilt = abs(self.static_misalignment) + self.rotor_runout
+        limit = 0.02
+        if tilt > limit:
+            raise ParameterError(
+                f"parameters 'static_misalignment' = {self.static_misalignment!r} and 'rotor_runout' = "
+                f"{self.rotor_runout!r} give a worst-case relative tilt of {tilt:g} rad: the faces would "
+                f"overlap at rest beyond the small-angle model; |static_misalignment| + rotor_runout must be <= {limit:g} rad"
+            )
+        if self.surface_sigma**2 <= 3.717e-4 / (self.asperity_density * self.asperity_radius) ** 2:
+            raise ParameterError(
+                f"parameter 'surface_sigma' = {self.surface_sigma!r} is too small for 'asperity_density' = "
+                f"{self.asperity_density!r} and 'asperity_radius' = {self.asperity_radius!r}: McCool's "
+                "sigma_s^2 = sigma^2 - 3.717e-4/(eta R)^2 must be positive"
+            )
+
+    # ------------------------------------------------------------------ helpers
+    def replace(self, **changes: Any) -> SealParameters:
+        """A copy with ``changes`` applied (validated)."""
+        unknown = set(changes) - set(PARAMETER_SPECS)
+        if unknown:
+            raise ParameterError(f"unknown parameter(s): {', '.join(sorted(unknown))}")
+        return dataclasses.replace(self, **_coerce(changes))
+
+    def as_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    def numerics(self) -> dict[str, float]:
+        """Grid and tolerances in force for the chosen fidelity."""
+        if self.fidelity == "custom":
+            return {
+                k: getattr(self, k)
+                for k in ("n_theta", "n_radial", "n_radial_contact", "rtol", "atol", "integrator")
+            }
+        return dict(FIDELITY_SETTINGS[self.fidelity])
+
+    @property
+    def moment_of_inertia(self) -> float:
+        """Transverse mass moment of inertia I_t = m r_g^2 (kg m^2)."""
+        return self.stator_mass * self.radius_of_gyration**2
+
+    @classmethod
+    def from_mapping(
+        cls, values: Mapping[str, Any], base: SealParameters | None = None
+    ) -> SealParameters:
+        """Build from a name->value mapping, refusing unknown names."""
+        base = base or cls()
+        unknown = set(values) - set(PARAMETER_SPECS)
+        if unknown:
+            raise ParameterError(
+                f"unknown parameter(s): {', '.join(sorted(unknown))}; known: see docs/parameters.md"
+            )
+        return dataclasses.replace(base, **_coerce(dict(values)))
+
+    @classmethod
+    def from_file(
+        cls, path: str | Path, overrides: Mapping[str, Any] | None = None
+    ) -> SealParameters:
+        """Load a ROS 2 parameter file (simulator or /** section), then apply ``overrides``."""
+        values = load_parameter_file(path)
+        values.update(overrides or {})
+        return cls.from_mapping(values)
+
+
+CONTROL_PARAMETERS = _CONTROL_FIELDS
+
+
+def load_parameter_file(path: str | Path) -> dict[str, Any]:
+    """The simulator's parameters in a ROS 2 parameter file (its own section over ``/**``)."""
+    return load_ros_parameters(path, NODE_SIMULATOR)
+
+
+#: Parameters of the simulator node beyond the model's (docs/parameters.md, "Simulator node").
+#: ``runtime`` marks the ones that may change while the node runs.
+SIMULATOR_NODE_SPECS: dict[str, tuple[ParamSpec, Any, bool]] = {
+    "block_duration": (
+        ParamSpec("s", "simulated time covered by one published block", 1.0e-3, 1.0),
+        0.01,
+        False,
+    ),
+    "real_time_factor": (
+        ParamSpec(
+            "-",
+            "pace: simulated s per wall s; 1 = wall time, 0 = as fast as possible (then simulated clock)",
+            0.0,
+            1.0e3,
+        ),
+        1.0,
+        True,
+    ),
+    "speed_ramp_rate": (
+        ParamSpec(
+            "rad/s^2",
+            "shaft acceleration used for run-time shaft_speed changes",
+            0.0,
+            1.0e6,
+            low_inclusive=False,
+        ),
+        500.0,
+        True,
+    ),
+    "probe_angles_deg": (
+        ParamSpec(
+            "deg",
+            "stator-fixed angles of the proximity probes from the xi axis (list, 1-8 probes)",
+            -360.0,
+            360.0,
+        ),
+        [0.0, 120.0, 240.0],
+        False,
+    ),
+    "probe_radius": (
+        ParamSpec("m", "radius of the proximity probes; 0 = the outer radius", 0.0, 2.0),
+        0.0,
+        False,
+    ),
+    "probe_noise_std": (
+        ParamSpec(
+            "m",
+            "Gaussian noise (standard deviation) added to h_min, the probe gaps and u_z",
+            0.0,
+            1.0e-5,
+        ),
+        0.0,
+        True,
+    ),
+    "tilt_noise_std": (
+        ParamSpec("rad", "Gaussian noise added to gamma_xi and gamma_eta", 0.0, 1.0e-3),
+        0.0,
+        True,
+    ),
+    "probe_resolution": (
+        ParamSpec("m", "quantisation step of h_min, the probe gaps and u_z; 0 = none", 0.0, 1.0e-5),
+        0.0,
+        True,
+    ),
+    "noise_seed": (
+        ParamSpec("-", "seed of the instrument noise generator", 0, 2**31 - 1, integer=True),
+        0,
+        False,
+    ),
+    "wait_for_subscribers": (
+        ParamSpec(
+            "-",
+            "start streaming only once this many subscribers are matched on each block topic",
+            0,
+            64,
+            integer=True,
+        ),
+        0,
+        False,
+    ),
+}
+
+
+def _coerce(values: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for name, v in values.items():
+        spec = PARAMETER_SPECS.get(name)
+        if spec is None:
+            raise ParameterError(f"unknown parameter '{name}'")
+        if spec.choices is None:
+            if isinstance(v, str):
+                try:
+                    v = float(v)
+                except ValueError:
+                    raise ParameterError(
+                        f"parameter '{name}' = {v!r} is not a number: must be {spec.range_text()}"
+                    ) from None
+            if (
+                spec.integer
+                and isinstance(v, (float, np.floating))
+                and math.isfinite(v)
+                and v == int(v)
+            ):
+                v = int(v)
+            elif not spec.integer and isinstance(v, (int, np.integer)) and not isinstance(v, bool):
+                v = float(v)
+        out[name] = v
+    return out
+
+
+# ---------------------------------------------------------------------- derived quantities
+@dataclass(frozen=True)
+class Derived:
+    """Quantities derived once from a parameter set (SI)."""
+
+    balance_radius: float  #: r_b (m), from F_o(C0) = F_cls (Eqs. 16-17)
+    closing_force: float  #: F_cls (N), Eq. 17
+    angular_stiffness: float  #: K_s = K_sz r_s^2 / 2 (N m/rad)
+    angular_damping: float  #: D_s = D_sz r_s^2 / 2 (N m s/rad)
+    moment_of_inertia: float  #: I_t = m r_g^2 (kg m^2)
+    yield_strength: float  #: S_y (Pa), from the plasticity index
+    critical_interference: float  #: omega_c (m), Jackson-Green
+    jg_exponent_b: float  #: B = 0.14 exp(23 S_y / E)
+    asperity_sigma: float  #: sigma_s (m), McCool
+    asperity_offset: float  #: y_s (m), McCool
+    c_nu: float  #: C(nu) = 1.295 exp(0.736 nu)
+
+    def summary_dict(self) -> dict[str, float]:
+        return {
+            "r_b": self.balance_radius,
+            "F_cls": self.closing_force,
+            "K_s": self.angular_stiffness,
+            "D_s": self.angular_damping,
+            "I_t": self.moment_of_inertia,
+            "S_y": self.yield_strength,
+            "omega_c": self.critical_interference,
+            "B": self.jg_exponent_b,
+            "sigma_s": self.asperity_sigma,
+            "y_s": self.asperity_offset,
+        }
+
+
+def static_pressure(p: SealParameters, r: np.ndarray | float, h_i: float, h_o: float) -> np.ndarray:
+    """Narrow-seal hydrostatic pressure, Eq. 15, in the regular form of docs/model.md.
+
+    P_s = P_o - (P_o - P_i)(1 - s) h_i^2 (h_o + h) / (h^2 (h_o + h_i)),  s = (r - r_i)/(r_o - r_i),
+    for an axisymmetric gap varying linearly from h_i to h_o.
+    """
+    s = (np.asarray(r) - p.inner_radius) / (p.outer_radius - p.inner_radius)
+    h = h_i + (h_o - h_i) * s
+    return p.outer_pressure - (p.outer_pressure - p.inner_pressure) * (1.0 - s) * h_i**2 * (
+        h_o + h
+    ) / (h**2 * (h_o + h_i))
+
+
+def opening_force_at_rest(p: SealParameters) -> float:
+    """F_o(C0), Eq. 16, at zero tilt and u_z = 0 with the case's own coning (N)."""
+    h_i = p.clearance
+    h_o = p.clearance + p.coning * (p.outer_radius - p.inner_radius)
+    val, _ = integrate.quad(
+        lambda r: static_pressure(p, r, h_i, h_o) * r,
+        p.inner_radius,
+        p.outer_radius,
+        epsabs=0.0,
+        epsrel=1e-13,
+    )
+    return 2.0 * math.pi * val
+
+
+def derive(p: SealParameters) -> Derived:
+    """Derived quantities of docs/model.md (balance radius, support, Jackson-Green constants)."""
+    f_open = opening_force_at_rest(p)
+    rb2 = (
+        p.outer_pressure * p.outer_radius**2
+        - p.inner_pressure * p.inner_radius**2
+        - (f_open - p.spring_force) / math.pi
+    ) / (p.outer_pressure - p.inner_pressure)
+    if not (p.inner_radius**2 < rb2 < p.outer_radius**2):
+        raise ParameterError(
+            f"no balance radius inside the dam: r_b^2 = {rb2:.6g} m^2 is outside "
+            f"[{p.inner_radius**2:.6g}, {p.outer_radius**2:.6g}] m^2 for 'spring_force' = {p.spring_force!r} "
+            "and these pressures; lower spring_force or widen the pressure difference"
+        )
+    r_b = math.sqrt(rb2)
+    f_cls = p.spring_force + math.pi * (
+        p.outer_pressure * (p.outer_radius**2 - rb2) + p.inner_pressure * (rb2 - p.inner_radius**2)
+    )
+    c_nu = 1.295 * math.exp(0.736 * p.poisson_ratio)
+    eta_r = p.asperity_density * p.asperity_radius
+    sigma_s = math.sqrt(p.surface_sigma**2 - 3.717e-4 / eta_r**2)
+    y_s = 0.045944 / eta_r
+    s_y = (
+        2.0
+        * p.elastic_modulus
+        * math.sqrt(sigma_s / p.asperity_radius)
+        / (math.pi * c_nu * p.plasticity_index)
+    )
+    omega_c = (math.pi * c_nu * s_y / (2.0 * p.elastic_modulus)) ** 2 * p.asperity_radius
+    b_exp = 0.14 * math.exp(23.0 * s_y / p.elastic_modulus)
+    return Derived(
+        balance_radius=r_b,
+        closing_force=f_cls,
+        angular_stiffness=p.axial_stiffness * r_b**2 / 2.0,
+        angular_damping=p.axial_damping * r_b**2 / 2.0,
+        moment_of_inertia=p.moment_of_inertia,
+        yield_strength=s_y,
+        critical_interference=omega_c,
+        jg_exponent_b=b_exp,
+        asperity_sigma=sigma_s,
+        asperity_offset=y_s,
+        c_nu=c_nu,
+    )

@@ -1,0 +1,388 @@
+"""Chunked, streamable simulation of the FMS seal: the public Python API.
+
+Example (no ROS needed)::
+
+    from seal_sim_pkg import SealParameters, Simulation
+    p = SealParameters.from_file("config/set1_light_contact.yaml", {"tau_end": 600.0})
+    sim = Simulation(p)
+    series = sim.run()               # or: block = sim.advance(t_stop) repeatedly
+    print(sim.status, series.h_min.min())
+
+Samples are taken at t_k = k / sample_rate (k = 0, 1, ...). Integration steps never
+depend on where samples or chunk ends fall, so advancing in blocks yields exactly
+the samples of one long run (the simulator node relies on this).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..interface.paramspec import ParameterError, ParamSpec
+from . import kernels
+from .kernels import MAX_FACTOR, MAX_STEP_FRACTION_OF_REV, MAX_STEP_S, SAMPLE_COLUMNS
+from .model import (
+    C_ACCEL,
+    C_BETA,
+    C_FCLS,
+    C_GR,
+    C_GST,
+    C_PI,
+    C_PO,
+    ModelSetup,
+    initial_state,
+    setup_model,
+)
+from .params import CONTROL_PARAMETERS, PARAMETER_SPECS, SealParameters
+
+__all__ = ["DEFAULT_PROBE_ANGLES_DEG", "Series", "Simulation", "SolverFailure"]
+
+DEFAULT_PROBE_ANGLES_DEG = (0.0, 120.0, 240.0)
+
+
+#: Run-time range of the shaft speed: 0 (stopped) is allowed while running.
+RUNTIME_SHAFT_SPEED_SPEC = ParamSpec(
+    "rad/s", "target shaft speed at run time", 0.0, PARAMETER_SPECS["shaft_speed"].high
+)
+#: Acceleration of speed changes (rad/s^2).
+SPEED_RAMP_RATE_SPEC = ParamSpec(
+    "rad/s^2", "shaft acceleration of speed changes", 0.0, 1.0e6, low_inclusive=False
+)
+
+
+class SolverFailure(RuntimeError):
+    """The integrator stopped (step-size collapse, non-finite state, endless rejections)."""
+
+
+@dataclass
+class Series:
+    """Sampled time series of a run (SI). Columns as in kernels.SAMPLE_COLUMNS plus probes."""
+
+    data: np.ndarray  # (N, len(SAMPLE_COLUMNS))
+    probes: np.ndarray  # (N, n_probes) gap at the proximity probes (m)
+    probe_angles_rad: np.ndarray
+    probe_radius_m: float
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        try:
+            return self.data[:, SAMPLE_COLUMNS.index(name)]
+        except ValueError:
+            raise AttributeError(name) from None
+
+    @property
+    def shaft_angle_wrapped(self) -> np.ndarray:
+        """Keyphasor angle n t wrapped to [0, 2 pi)."""
+        return np.mod(self.shaft_angle, 2.0 * math.pi)
+
+    def __len__(self) -> int:
+        return self.data.shape[0]
+
+    @staticmethod
+    def concatenate(parts: list[Series]) -> Series:
+        if not parts:
+            raise ValueError("no series to concatenate")
+        if len(parts) == 1:
+            return parts[0]
+        return Series(
+            np.concatenate([p.data for p in parts]),
+            np.concatenate([p.probes for p in parts]),
+            parts[0].probe_angles_rad,
+            parts[0].probe_radius_m,
+        )
+
+
+class Simulation:
+    """One run of the seal model, advanced in chunks.
+
+    Parameters
+    ----------
+    params:
+        validated :class:`SealParameters`.
+    probe_angles_deg, probe_radius_m:
+        proximity probes (stator-fixed angles, degrees from xi; radius in m,
+        default the outer radius).
+    """
+
+    def __init__(
+        self,
+        params: SealParameters,
+        probe_angles_deg: tuple[float, ...] = DEFAULT_PROBE_ANGLES_DEG,
+        probe_radius_m: float | None = None,
+    ) -> None:
+        self.params = params
+        self.setup: ModelSetup = setup_model(params)
+        self.derived = self.setup.derived
+        self.const = self.setup.const.copy()
+        r_probe = params.outer_radius if probe_radius_m is None else float(probe_radius_m)
+        if not params.inner_radius <= r_probe <= params.outer_radius:
+            raise ParameterError(
+                f"parameter 'probe_radius' = {r_probe!r} is out of range: must be in "
+                f"[{params.inner_radius:g}, {params.outer_radius:g}] m (on the sealing dam)"
+            )
+        self.probe_angles_rad = np.radians(np.asarray(probe_angles_deg, dtype=float))
+        self.probe_radius_m = r_probe
+        self._probe_sin = np.sin(self.probe_angles_rad)
+        self._probe_cos = np.cos(self.probe_angles_rad)
+        num = params.numerics()
+        self.rtol = float(num["rtol"])
+        self.atol = float(num["atol"])
+        self.method = (
+            kernels.METHOD_SHAMPINE4
+            if num["integrator"] == "shampine4"
+            else kernels.METHOD_ROS34PW2
+        )
+        #: step-size control of the Shampine method: growth limit per step and PI control (on)
+        self.max_growth = MAX_FACTOR
+        self.pi_control = 1.0
+        n_ref = params.shaft_speed
+        tilt = params.clearance / params.outer_radius
+        self.scale = np.array(
+            [
+                tilt,
+                tilt,
+                params.clearance,
+                tilt * n_ref,
+                tilt * n_ref,
+                params.clearance * n_ref,
+                1.0,
+                n_ref,
+            ]
+        )
+        self.sample_rate = float(params.sample_rate)
+        self._target_speed = float(params.shaft_speed)
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        """Back to the initial state of the paper (t = 0), keeping the current operating conditions."""
+        self.const[:] = self.setup.const
+        self._apply_operating_point(self.params)
+        self.y0 = initial_state(self.params)
+        self.y0[7] = self._target_speed
+        self.y1 = self.y0.copy()
+        self.f0 = np.zeros(8)
+        self.f1 = np.zeros(8)
+        self.fn = np.zeros(8)
+        self.jac1 = np.zeros((8, 8))
+        self.contact_ends = np.zeros((3, 6))  # kernels.advance's ``cl``
+        self.ws = np.zeros(kernels.N_WS)
+        self.ws[kernels.W_METHOD] = self.method
+        self.ws[kernels.W_GROW] = self.max_growth
+        self.ws[kernels.W_PI] = self.pi_control
+        rev = 2.0 * math.pi / self.params.shaft_speed
+        self.ws[kernels.W_H] = 1.0e-3 * rev
+        self._eval_at_y1()
+        self.f1[:] = self.fn
+        self.f0[:] = self.fn
+        self.contact_ends[0] = self.contact_ends[1] = self.contact_ends[2]
+        self.next_sample = 0
+        self.wall_time_s = 0.0
+        self._ramp_end_t: float | None = None
+
+    def _eval_at_y1(self) -> None:
+        s = self.setup
+        f, j, _, _ = kernels.eval_rhs(
+            self.const,
+            s.table_coeffs,
+            self.y1,
+            s.fluid_table,
+            s.contact_nodes,
+            s.contact_weights,
+            s.n_theta,
+            True,
+        )
+        self.fn[:] = f
+        self.jac1[:] = j
+        self.contact_ends[2] = kernels.eval_contact_end(
+            self.const, s.table_coeffs, self.y1, s.contact_nodes, s.contact_weights, s.n_theta
+        )
+
+    @property
+    def time(self) -> float:
+        """Time (s) of the last emitted sample."""
+        return (self.next_sample - 1) / self.sample_rate if self.next_sample else 0.0
+
+    @property
+    def state(self) -> np.ndarray:
+        return self.y1.copy()
+
+    @property
+    def status_code(self) -> int:
+        return int(self.ws[kernels.W_STATUS])
+
+    @property
+    def failed(self) -> bool:
+        return self.status_code != kernels.ST_RUNNING
+
+    @property
+    def status(self) -> str:
+        if not self.failed:
+            return "ok"
+        return (
+            f"failed: {kernels.STATUS_TEXT[self.status_code]} at t = {self.ws[kernels.W_T1]:.9g} s"
+        )
+
+    @property
+    def counters(self) -> dict[str, int]:
+        w = self.ws
+        return {
+            "steps": int(w[kernels.W_NSTEP]),
+            "rejected": int(w[kernels.W_NREJ]),
+            "rhs_evaluations": int(w[kernels.W_NFEV]),
+            "jacobians": int(w[kernels.W_NJEV]),
+        }
+
+    # ------------------------------------------------------------------ control
+    def set_controls(self, **changes: float) -> None:
+        """Change operating conditions from the current state on (t = end of the current step).
+
+        Accepts shaft_speed (ramps at ``speed_ramp_rate`` rad/s^2 when given, else a step),
+        rotor_runout, static_misalignment, inner_pressure, outer_pressure, coning.
+        The closing force follows Eq. 17 at the design balance radius.
+        """
+        ramp = changes.pop("speed_ramp_rate", None)
+        if ramp is not None:
+            SPEED_RAMP_RATE_SPEC.check("speed_ramp_rate", ramp)
+        unknown = set(changes) - set(CONTROL_PARAMETERS)
+        if unknown:
+            raise ParameterError(
+                f"parameter(s) {', '.join(sorted(unknown))} cannot change while running; "
+                f"runtime controls are: {', '.join(CONTROL_PARAMETERS)}"
+            )
+        speed = changes.pop("shaft_speed", None)
+        if speed is not None:
+            # A stopped shaft is a valid operating state at run time (start-up / shut-down);
+            # the parameter set itself needs n > 0 (tau = n t), so 0 is kept out of it.
+            RUNTIME_SHAFT_SPEED_SPEC.check("shaft_speed", speed)
+            speed = float(speed)
+            if speed > 0.0:
+                changes["shaft_speed"] = speed
+        candidate = self.params.replace(**changes)  # validates (combined checks included)
+        self._apply_operating_point(candidate)
+        c = self.const
+        if speed is not None:
+            target = speed
+            if ramp is None:  # a step (ramp, when given, is > 0: checked above)
+                self.y1[7] = target
+                c[C_ACCEL] = 0.0
+                self._ramp_end_t = None
+            else:
+                dn = target - self.y1[7]
+                c[C_ACCEL] = math.copysign(float(ramp), dn) if dn else 0.0
+                self._ramp_end_t = self.ws[kernels.W_T1] + abs(dn) / float(ramp) if dn else None
+            self._target_speed = target
+        self.params = candidate
+        self._eval_at_y1()
+
+    @property
+    def target_shaft_speed(self) -> float:
+        """Shaft speed (rad/s) the current ramp ends at (or the steady speed)."""
+        return self._target_speed
+
+    def _apply_operating_point(self, p: SealParameters) -> None:
+        """Write run-out, misalignment, coning, pressures and F_cls (Eq. 17 at the design r_b) into the constants."""
+        c = self.const
+        c[C_GR] = p.rotor_runout
+        c[C_GST] = p.static_misalignment
+        c[C_BETA] = p.coning
+        c[C_PI], c[C_PO] = p.inner_pressure, p.outer_pressure
+        design = self.setup.params
+        if (p.inner_pressure, p.outer_pressure) == (design.inner_pressure, design.outer_pressure):
+            c[C_FCLS] = self.setup.const[C_FCLS]  # the design value, bit for bit
+        else:
+            rb2 = self.derived.balance_radius**2
+            c[C_FCLS] = p.spring_force + math.pi * (
+                p.outer_pressure * (p.outer_radius**2 - rb2)
+                + p.inner_pressure * (rb2 - p.inner_radius**2)
+            )
+
+    # ------------------------------------------------------------------ stepping
+    def advance(self, t_stop: float) -> Series:
+        """Integrate to ``t_stop`` (s) and return the samples with time in (last, t_stop]."""
+        t0 = time.perf_counter()
+        parts = []
+        while True:
+            stop = t_stop
+            hard = False
+            if self._ramp_end_t is not None and self._ramp_end_t <= t_stop:
+                stop, hard = self._ramp_end_t, True
+            parts.append(self._advance_kernel(stop, hard))
+            if hard and not self.failed and self.ws[kernels.W_T1] >= stop:
+                self.y1[7] = self._target_speed
+                self.const[C_ACCEL] = 0.0
+                self._ramp_end_t = None
+                self._eval_at_y1()
+                continue
+            break
+        self.wall_time_s += time.perf_counter() - t0
+        return Series.concatenate(parts)
+
+    def _advance_kernel(self, t_stop: float, hard: bool) -> Series:
+        fs = self.sample_rate
+        k_end = int(math.floor(t_stop * fs + 1e-9))
+        ks = np.arange(self.next_sample, k_end + 1, dtype=np.float64)
+        times = ks / fs
+        out = np.empty((times.size, kernels.N_SAMPLE_COLS))
+        n = max(abs(self.y1[7]), 1e-6)
+        h_max = min(2.0 * math.pi / n * MAX_STEP_FRACTION_OF_REV, MAX_STEP_S)
+        self.ws[kernels.W_HMAX] = -h_max if hard else h_max
+        s = self.setup
+        written = kernels.advance(
+            self.const,
+            s.table_coeffs,
+            s.fluid_table,
+            s.contact_nodes,
+            s.contact_weights,
+            s.n_theta,
+            self.rtol,
+            self.atol,
+            self.scale,
+            self.ws,
+            self.y0,
+            self.f0,
+            self.y1,
+            self.f1,
+            self.fn,
+            self.jac1,
+            self.contact_ends,
+            times,
+            float(t_stop),
+            out,
+        )
+        self.next_sample += written
+        data = out[:written]
+        return Series(data, self._probe_gaps(data), self.probe_angles_rad, self.probe_radius_m)
+
+    def _probe_gaps(self, data: np.ndarray) -> np.ndarray:
+        """Gap at the probes, Eq. 12 at (r_probe, theta_probe) (m)."""
+        return kernels.probe_gaps(
+            self.const, data, self._probe_sin, self._probe_cos, self.probe_radius_m
+        )
+
+    def run(
+        self,
+        tau_end: float | None = None,
+        chunk_s: float = 0.05,
+        progress: Callable[[float, float], None] | None = None,
+    ) -> Series:
+        """Run from the current state to tau_end (tau = n t, default params.tau_end).
+
+        ``progress(fraction, sim_time_s)`` is called after every chunk. Stops early,
+        keeping every sample so far, if the solver fails (see :attr:`status`).
+        """
+        tau_end = self.params.tau_end if tau_end is None else float(tau_end)
+        t_end = tau_end / self.params.shaft_speed
+        parts = []
+        t = self.time
+        while t < t_end - 1e-12 and not self.failed:
+            t = min(t + chunk_s, t_end)
+            parts.append(self.advance(t))
+            if progress is not None:
+                progress(min(1.0, t / t_end), t)
+        if not parts:
+            parts.append(self.advance(self.time))
+        return Series.concatenate(parts)

@@ -1,0 +1,159 @@
+"""The stream interface contract of the rig: the one place every name and number of it is defined.
+
+The simulator, the monitor, the recorder, the player, ``seal-rig run``, the offline analysis
+and the tests all import these; nothing else spells a topic name, a channel list, a queue
+depth, an alarm level or a hardware id. docs/interfaces.md and docs/alarms.md describe the
+same contract for users.
+
+Standard library only: consumers of the contract (ROS nodes, bag readers, users' tools)
+import it without pulling in the physics or ROS.
+"""
+
+from __future__ import annotations
+
+from typing import Final
+
+__all__ = [
+    "ALARM_QOS_DEPTH",
+    "BLOCK_KIND",
+    "BLOCK_QOS_DEPTH",
+    "BLOCK_ROW_LABEL",
+    "BLOCK_TOPICS",
+    "CLOCK_QOS_DEPTH",
+    "CONTACT_CHANNELS",
+    "CONTACT_FORCE_THRESHOLD_N",
+    "DIAGNOSTICS_QOS_DEPTH",
+    "ERROR",
+    "LEVEL_CODES",
+    "LEVEL_NAMES",
+    "MONITOR_HARDWARE_ID",
+    "MONITOR_OUTPUT_TOPICS",
+    "MONITOR_STATUS_NAME",
+    "NODE_MONITOR",
+    "NODE_RECORDER",
+    "NODE_SIMULATOR",
+    "OK",
+    "RECORDED_TOPICS",
+    "SERVICE_ALARM_RESET",
+    "SERVICE_INJECT_FAULT",
+    "SERVICE_PAUSE",
+    "SERVICE_RESET",
+    "SIMULATOR_HARDWARE_ID",
+    "SIMULATOR_STATUS_NAME",
+    "SPECTRUM_CHANNELS",
+    "SPECTRUM_QOS_DEPTH",
+    "SPECTRUM_ROW_LABEL",
+    "STALE",
+    "TILT_CHANNELS",
+    "TOPIC_ALARM",
+    "TOPIC_CLOCK",
+    "TOPIC_CONTACT",
+    "TOPIC_DIAGNOSTICS",
+    "TOPIC_FILM",
+    "TOPIC_SPECTRUM",
+    "TOPIC_TILT",
+    "TOPIC_TYPES",
+    "WARN",
+    "absolute",
+    "film_channels",
+    "monitor_indicator_status_name",
+]
+
+# ---------------------------------------------------------------------- node names
+NODE_SIMULATOR: Final = "simulator"
+NODE_MONITOR: Final = "monitor"
+NODE_RECORDER: Final = "recorder"
+
+# ---------------------------------------------------------------------- topics and services
+# Relative names: a node's namespace applies (absolute in bags and for graph queries).
+TOPIC_TILT: Final = "seal/tilt"
+TOPIC_FILM: Final = "seal/film_thickness"
+TOPIC_CONTACT: Final = "seal/contact_force"
+TOPIC_ALARM: Final = "seal/contact_alarm"
+TOPIC_SPECTRUM: Final = "seal/spectrum"
+TOPIC_DIAGNOSTICS: Final = "/diagnostics"
+TOPIC_CLOCK: Final = "/clock"
+
+SERVICE_RESET: Final = "seal/reset"
+SERVICE_PAUSE: Final = "seal/pause"
+SERVICE_INJECT_FAULT: Final = "seal/inject_fault"
+SERVICE_ALARM_RESET: Final = "seal/alarm_reset"
+
+
+def absolute(topic: str) -> str:
+    """The absolute name of a topic in the root namespace (as bags and graph queries use it)."""
+    return topic if topic.startswith("/") else "/" + topic
+
+
+#: the full-rate block streams, in the order the simulator publishes them
+BLOCK_TOPICS: Final = (TOPIC_TILT, TOPIC_FILM, TOPIC_CONTACT)
+#: block topic -> the monitor core's name for it
+BLOCK_KIND: Final = {TOPIC_TILT: "tilt", TOPIC_FILM: "film", TOPIC_CONTACT: "contact"}
+#: what the monitor publishes (not replayed from a bag into a monitor under test)
+MONITOR_OUTPUT_TOPICS: Final = (TOPIC_ALARM, TOPIC_SPECTRUM, TOPIC_DIAGNOSTICS)
+#: what the recorder records by default (absolute names)
+RECORDED_TOPICS: Final = tuple(
+    absolute(t)
+    for t in (*BLOCK_TOPICS, TOPIC_ALARM, TOPIC_SPECTRUM, TOPIC_DIAGNOSTICS, TOPIC_CLOCK)
+)
+#: message type of every rig topic (absolute names)
+TOPIC_TYPES: Final = {
+    absolute(TOPIC_TILT): "std_msgs/msg/Float64MultiArray",
+    absolute(TOPIC_FILM): "std_msgs/msg/Float64MultiArray",
+    absolute(TOPIC_CONTACT): "std_msgs/msg/Float64MultiArray",
+    absolute(TOPIC_ALARM): "diagnostic_msgs/msg/DiagnosticStatus",
+    absolute(TOPIC_SPECTRUM): "std_msgs/msg/Float64MultiArray",
+    TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+    TOPIC_CLOCK: "rosgraph_msgs/msg/Clock",
+}
+
+# ---------------------------------------------------------------------- block layout
+#: label of ``layout.dim[0]`` of a stream block (rows are samples) and of the spectrum (rows are orders)
+BLOCK_ROW_LABEL: Final = "sample"
+SPECTRUM_ROW_LABEL: Final = "order"
+TILT_CHANNELS: Final = ("t", "shaft_angle", "gamma_xi", "gamma_eta", "u_z")
+CONTACT_CHANNELS: Final = ("t", "f_z", "m_xi", "m_eta")
+SPECTRUM_CHANNELS: Final = ("order", "gamma_xi", "gamma_eta", "whirl")
+
+
+def film_channels(n_probes: int) -> tuple[str, ...]:
+    """Channels of the film-thickness stream: t, h_min, probe_0 ... probe_{n-1}."""
+    return ("t", "h_min", *(f"probe_{i}" for i in range(n_probes)))
+
+
+# ---------------------------------------------------------------------- QoS (depths; policies in ros/qos.py)
+#: Reliable keep-last history of the block streams: 10 s of blocks at the default 100 blocks/s,
+#: so a subscriber that stalls for seconds still loses nothing.
+BLOCK_QOS_DEPTH: Final = 1000
+#: The alarm is transient-local with depth 1: a late subscriber gets the current state.
+ALARM_QOS_DEPTH: Final = 1
+CLOCK_QOS_DEPTH: Final = 10
+DIAGNOSTICS_QOS_DEPTH: Final = 10
+SPECTRUM_QOS_DEPTH: Final = 10
+
+# ---------------------------------------------------------------------- alarm levels
+#: diagnostic_msgs/DiagnosticStatus levels; the monitor's alert level is WARN, its danger level ERROR.
+OK: Final = 0
+WARN: Final = 1
+ERROR: Final = 2
+STALE: Final = 3
+LEVEL_NAMES: Final = {OK: "OK", WARN: "WARN", ERROR: "ERROR", STALE: "STALE"}
+LEVEL_CODES: Final = {name: code for code, name in LEVEL_NAMES.items()}
+
+# ---------------------------------------------------------------------- diagnostics identity
+SIMULATOR_HARDWARE_ID: Final = "seal_rig_simulator"
+#: default of the monitor's ``hardware_id`` parameter
+MONITOR_HARDWARE_ID: Final = "seal_rig"
+SIMULATOR_STATUS_NAME: Final = "seal_rig simulator: stream"
+MONITOR_STATUS_NAME: Final = "seal_rig monitor: contact"
+
+
+def monitor_indicator_status_name(indicator: str) -> str:
+    """Name of the monitor's per-indicator status on /diagnostics."""
+    return f"seal_rig monitor: {indicator}"
+
+
+# ---------------------------------------------------------------------- ground truth
+#: Axial asperity contact force above which the faces count as in contact (N): the definition of
+#: "contact" in summaries, reports, detection statistics and ground truth.
+CONTACT_FORCE_THRESHOLD_N: Final = 1.0e-3

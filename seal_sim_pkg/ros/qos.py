@@ -1,0 +1,70 @@
+"""QoS profiles of the rig's topics, one per stream (depths from the stream contract).
+
+=====================  ===========  ================  =====  ===========================================
+stream                 reliability  durability        depth  why
+=====================  ===========  ================  =====  ===========================================
+block streams          reliable     volatile          1000   full-rate data: a subscriber that stalls
+                                                             for seconds must still lose nothing
+contact alarm          reliable     transient-local   1      a late subscriber gets the current state
+/clock                 reliable     volatile          10     sim time; only the newest matters
+/diagnostics           reliable     volatile          10     the ROS convention for diagnostics
+spectrum               reliable     volatile          10     2 Hz snapshots; only the newest matters
+=====================  ===========  ================  =====  ===========================================
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ..interface.contract import (
+    ALARM_QOS_DEPTH,
+    BLOCK_QOS_DEPTH,
+    CLOCK_QOS_DEPTH,
+    DIAGNOSTICS_QOS_DEPTH,
+    SPECTRUM_QOS_DEPTH,
+)
+
+__all__ = [
+    "alarm_qos",
+    "alarm_subscriber_qos",
+    "block_qos",
+    "clock_qos",
+    "diagnostics_qos",
+    "spectrum_qos",
+]
+
+
+def _reliable(depth: int, latched: bool = False) -> QoSProfile:
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
+
+
+def block_qos() -> QoSProfile:
+    """The block streams: reliable, keep-last ``BLOCK_QOS_DEPTH``, volatile."""
+    return _reliable(BLOCK_QOS_DEPTH)
+
+
+def alarm_qos() -> QoSProfile:
+    """The contact alarm as published: reliable, transient-local, depth 1."""
+    return _reliable(ALARM_QOS_DEPTH, latched=True)
+
+
+def alarm_subscriber_qos(depth: int = 100) -> QoSProfile:
+    """A subscriber of the alarm that keeps every level change it receives (transient-local)."""
+    return _reliable(depth, latched=True)
+
+
+def clock_qos() -> QoSProfile:
+    return _reliable(CLOCK_QOS_DEPTH)
+
+
+def diagnostics_qos() -> QoSProfile:
+    return _reliable(DIAGNOSTICS_QOS_DEPTH)
+
+
+def spectrum_qos() -> QoSProfile:
+    return _reliable(SPECTRUM_QOS_DEPTH)

@@ -1,0 +1,329 @@
+"""ROS 2 node ``recorder``: rosbag2 (MCAP) recording of the rig, without rosbag2.
+
+What ``ros2 bag record`` would write, with the ``rosbags`` library:
+
+* subscribes with ``raw=True`` (serialized bytes, no deserialisation) to the configured
+  topics (default: the seal streams, the alarm and spectrum, ``/diagnostics`` and
+  ``/clock``) as soon as they appear in the graph, with a QoS compatible with their
+  publishers (reliable if they all are, transient-local if they all are; depth 1000);
+* writes a rosbag2 bag, storage MCAP, bag format version 9, Jazzy type store, absolute
+  topic names, the publishers' QoS as ``offered_qos_profiles``, message timestamps =
+  receive time on the node's clock;
+* **kill safety**: the bag is split every ``split_duration_s`` (1 s) of wall time into
+  complete MCAP files, each closed before the next starts, and ``metadata.yaml`` is
+  rewritten atomically after each split. A recorder killed with SIGKILL leaves a bag
+  that opens as is and holds everything up to the last completed split (at most
+  ``split_duration_s`` plus one write before the kill); only the unfinished split,
+  kept in memory, is lost. SIGINT / SIGTERM write the last split and exit cleanly.
+
+Run: ``ros2 run seal_rig recorder --ros-args -p bag_path:=runs/x/bag``.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+import yaml
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from ..interface.contract import (
+    BLOCK_QOS_DEPTH,
+    NODE_RECORDER,
+    RECORDED_TOPICS,
+    TOPIC_ALARM,
+    TOPIC_CLOCK,
+    TOPIC_TYPES,
+    absolute,
+)
+from .nodeutil import message_class, run_node
+
+__all__ = ["DEFAULT_TOPICS", "RecorderNode", "main"]
+
+DEFAULT_TOPICS = list(RECORDED_TOPICS)
+#: depth of the recorder's subscriptions: that of the deepest stream it records
+RECORD_DEPTH = BLOCK_QOS_DEPTH
+#: Types and QoS of the rig's own topics: subscribed at start-up, before their publishers
+#: exist, so that nothing published after the recorder is up is missed (other topics are
+#: subscribed when discovered, with a QoS compatible with their publishers). /clock is
+#: subscribed best-effort, which matches reliable and best-effort clocks alike.
+KNOWN_TOPICS = {
+    topic: (
+        msgtype,
+        "best_effort" if topic == TOPIC_CLOCK else "reliable",
+        "transient_local" if topic == absolute(TOPIC_ALARM) else "volatile",
+    )
+    for topic, msgtype in TOPIC_TYPES.items()
+}
+
+
+class RecorderError(ValueError):
+    pass
+
+
+def _qos_to_rosbags(q):
+    """An rclpy QoSProfile as rosbags' Qos (for offered_qos_profiles)."""
+
+    def t(d):
+        ns = d.nanoseconds
+        return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+
+    return Qos(
+        QosHistory(int(q.history)),
+        int(q.depth),
+        QosReliability(int(q.reliability)),
+        QosDurability(int(q.durability)),
+        t(q.deadline),
+        t(q.lifespan),
+        QosLiveliness(int(q.liveliness)),
+        t(q.liveliness_lease_duration),
+        bool(q.avoid_ros_namespace_conventions),
+    )
+
+
+class SegmentedBagWriter:
+    """A rosbag2 MCAP bag written as complete split files plus an atomically updated metadata.yaml."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        if self.path.exists() and any(self.path.iterdir()):
+            raise RecorderError(
+                f"parameter 'bag_path' = '{self.path}' exists and is not empty; choose a new folder"
+            )
+        self.path.mkdir(parents=True, exist_ok=True)
+        self.typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.connections: dict[str, tuple[str, list]] = {}  # topic -> (msgtype, [Qos])
+        self.files: list[dict] = []
+        self.topic_counts: dict[str, int] = {}
+        self.topic_meta: dict[str, dict] = {}
+        self.meta: dict | None = None
+        self.segment = 0
+
+    def add_topic(self, topic: str, msgtype: str, qos_profiles: list) -> None:
+        self.connections[topic] = (msgtype, qos_profiles)
+
+    def write_segment(self, messages: list[tuple[str, int, bytes]]) -> None:
+        """Write one complete split file from (topic, timestamp_ns, serialized) and update metadata.yaml."""
+        if not messages:
+            return
+        tmp = self.path / f".split_{self.segment}"
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        with Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+            conns = {}
+            for topic, (msgtype, qos) in self.connections.items():
+                conns[topic] = w.add_connection(
+                    topic, msgtype, typestore=self.typestore, offered_qos_profiles=qos
+                )
+            for topic, ts, data in messages:
+                w.write(conns[topic], ts, data)
+        name = f"{self.path.name}_{self.segment}.mcap"
+        os.replace(tmp / f"{tmp.name}.mcap", self.path / name)
+        seg_meta = yaml.safe_load((tmp / "metadata.yaml").read_text())[
+            "rosbag2_bagfile_information"
+        ]
+        shutil.rmtree(tmp)
+        self.segment += 1
+        self._merge(seg_meta, name)
+
+    def _merge(self, seg: dict, name: str) -> None:
+        if self.meta is None:
+            self.meta = dict(seg)
+            self.meta["files"] = []
+            self.meta["relative_file_paths"] = []
+        for tm in seg["topics_with_message_count"]:
+            topic = tm["topic_metadata"]["name"]
+            self.topic_meta[topic] = tm["topic_metadata"]
+            self.topic_counts[topic] = self.topic_counts.get(topic, 0) + int(tm["message_count"])
+        f = dict(seg["files"][0])
+        f["path"] = name
+        self.files.append(f)
+        start = min(x["starting_time"]["nanoseconds_since_epoch"] for x in self.files)
+        end = max(
+            x["starting_time"]["nanoseconds_since_epoch"] + x["duration"]["nanoseconds"]
+            for x in self.files
+        )
+        m = self.meta
+        m["files"] = self.files
+        m["relative_file_paths"] = [x["path"] for x in self.files]
+        m["starting_time"] = {"nanoseconds_since_epoch": start}
+        m["duration"] = {"nanoseconds": end - start}
+        m["message_count"] = sum(self.topic_counts.values())
+        m["topics_with_message_count"] = [
+            {"topic_metadata": self.topic_meta[t], "message_count": c}
+            for t, c in self.topic_counts.items()
+        ]
+        tmp = self.path / ".metadata.yaml.tmp"
+        tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": m}, sort_keys=False))
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, self.path / "metadata.yaml")
+
+
+class RecorderNode(Node):
+    """Records the rig's topics into a rosbag2 MCAP bag (see module docstring)."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(NODE_RECORDER, **kwargs)
+        self.declare_parameter(
+            "bag_path",
+            "",
+            ParameterDescriptor(
+                description="folder of the bag to write (must not exist or be empty)",
+                read_only=True,
+            ),
+        )
+        self.declare_parameter(
+            "topics",
+            DEFAULT_TOPICS,
+            ParameterDescriptor(description="absolute topic names to record", read_only=True),
+        )
+        self.declare_parameter(
+            "split_duration_s",
+            1.0,
+            ParameterDescriptor(
+                description="wall time per complete split file [s]; bounds what a SIGKILL loses",
+                additional_constraints="allowed: [0.1, 3600] s",
+                read_only=True,
+            ),
+        )
+        bag_path = str(self.get_parameter("bag_path").value)
+        if not bag_path:
+            raise RecorderError(
+                "parameter 'bag_path' is empty: give the bag folder, e.g. -p bag_path:=runs/x/bag"
+            )
+        topics = list(self.get_parameter("topics").value)
+        bad = [t for t in topics if not t.startswith("/")]
+        if bad or not topics:
+            raise RecorderError(
+                f"parameter 'topics' = {topics!r} must list absolute topic names (starting with '/')"
+            )
+        split = float(self.get_parameter("split_duration_s").value)
+        if not 0.1 <= split <= 3600.0:
+            raise RecorderError(
+                f"parameter 'split_duration_s' = {split!r} is out of range: must be in [0.1, 3600] s"
+            )
+        self.writer = SegmentedBagWriter(Path(bag_path))
+        self.wanted = topics
+        self.subscribed: dict[str, object] = {}
+        self.counts: dict[str, int] = {}
+        self._buffer: list[tuple[str, int, bytes]] = []
+        for topic in topics:
+            if topic in KNOWN_TOPICS:
+                type_name, rel, dur = KNOWN_TOPICS[topic]
+                qos = QoSProfile(
+                    history=HistoryPolicy.KEEP_LAST,
+                    depth=RECORD_DEPTH,
+                    reliability=ReliabilityPolicy.RELIABLE
+                    if rel == "reliable"
+                    else ReliabilityPolicy.BEST_EFFORT,
+                    durability=DurabilityPolicy.TRANSIENT_LOCAL
+                    if dur == "transient_local"
+                    else DurabilityPolicy.VOLATILE,
+                )
+                self._subscribe(topic, type_name, qos)
+        self.create_timer(0.1, self._discover)
+        self.create_timer(split, self._rotate)
+        self._discover()
+        self.get_logger().info(
+            f"recording {', '.join(topics)} into {bag_path} (MCAP, split every {split:g} s)"
+        )
+
+    def _subscribe(self, topic: str, type_name: str, qos: QoSProfile) -> None:
+        self.writer.add_topic(topic, type_name, [])
+        self.counts[topic] = 0
+        self.subscribed[topic] = self.create_subscription(
+            message_class(type_name), topic, self._make_callback(topic), qos, raw=True
+        )
+        self.get_logger().info(f"recording {topic} [{type_name}]")
+
+    def _discover(self) -> None:
+        if len(self.subscribed) == len(self.wanted) and all(
+            q for _, q in self.writer.connections.values()
+        ):
+            return  # every topic subscribed, every publisher QoS known: nothing left to look up
+        graph = dict(self.get_topic_names_and_types())
+        for topic in self.subscribed:
+            # the publishers' QoS for the bag's offered_qos_profiles, once they are known
+            if not self.writer.connections[topic][1] and topic in graph:
+                pubs = self.get_publishers_info_by_topic(topic)
+                if pubs:
+                    self.writer.add_topic(
+                        topic,
+                        self.writer.connections[topic][0],
+                        [_qos_to_rosbags(pubs[0].qos_profile)],
+                    )
+        for topic in self.wanted:
+            if topic in self.subscribed or topic not in graph:
+                continue
+            pubs = self.get_publishers_info_by_topic(topic)
+            if not pubs:
+                continue
+            type_name = graph[topic][0]
+            qos_list = [p.qos_profile for p in pubs]
+            reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in qos_list)
+            latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in qos_list)
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST,
+                depth=RECORD_DEPTH,
+                reliability=ReliabilityPolicy.RELIABLE
+                if reliable
+                else ReliabilityPolicy.BEST_EFFORT,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL
+                if latched
+                else DurabilityPolicy.VOLATILE,
+            )
+            self._subscribe(topic, type_name, qos)
+            self.writer.add_topic(topic, type_name, [_qos_to_rosbags(q) for q in qos_list[:1]])
+
+    def _make_callback(self, topic: str):
+        clock = self.get_clock()
+
+        def cb(data: bytes) -> None:
+            self._buffer.append((topic, clock.now().nanoseconds, data))
+            self.counts[topic] += 1
+
+        return cb
+
+    def _rotate(self) -> None:
+        buf, self._buffer = self._buffer, []
+        self.writer.write_segment(buf)
+
+    def close(self) -> None:
+        """Write what is buffered as the last split."""
+        self._rotate()
+
+
+def _finish(node: RecorderNode) -> None:
+    """Drain what already arrived (if the context still runs), then write the last split."""
+    t_end = time.monotonic() + 0.3
+    try:
+        while time.monotonic() < t_end and rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=0.05)
+    except Exception:  # the context was shut down by the signal
+        pass
+    node.close()
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(RecorderNode, NODE_RECORDER, (RecorderError,), args, before_destroy=_finish)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

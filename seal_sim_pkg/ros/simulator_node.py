@@ -1,0 +1,448 @@
+"""ROS 2 node ``simulator``: the instrumented seal test bench, streamed at rig rates.
+
+A thin adapter over :class:`seal_sim_pkg.simulation.Simulation` (no physics here):
+
+* parameters: every model parameter of docs/parameters.md plus the node's own
+  (``SIMULATOR_NODE_SPECS``), declared with descriptors and validated like the core;
+  geometry, surface, grid and rates are read-only, the operating conditions
+  (``CONTROL_PARAMETERS``), pace and instrument noise change at run time;
+* streams ``seal/tilt``, ``seal/film_thickness``, ``seal/contact_force`` as blocks
+  (seal_sim_pkg.blocks, docs/interfaces.md), reliable keep-last 1000;
+* ``/clock`` whenever not paced to wall time (``real_time_factor`` != 1);
+* ``/diagnostics``: achieved real-time factor, solver state, blocks published;
+* services ``seal/reset`` (std_srvs/Trigger), ``seal/pause`` (std_srvs/SetBool) and
+  ``seal/inject_fault`` (std_srvs/Trigger: make the solver fail, for testing consumers).
+
+Run: ``ros2 run seal_rig simulator --ros-args --params-file config/set1_light_contact.yaml``
+(or ``.venv/bin/simulator --ros-args ...`` without ros2cli).
+
+Time: sample times ``t`` are simulated seconds since the node started (they keep
+increasing across ``seal/reset``); with ``/clock`` on, ``/clock`` carries the same
+time base, advanced to the end of each block once the block is published.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
+
+from ..core.model import C_MU
+from ..core.params import CONTROL_PARAMETERS, PARAMETER_SPECS, SIMULATOR_NODE_SPECS, SealParameters
+from ..core.simulation import RUNTIME_SHAFT_SPEED_SPEC, Simulation
+from ..interface.contract import (
+    CONTACT_CHANNELS,
+    NODE_SIMULATOR,
+    SERVICE_INJECT_FAULT,
+    SERVICE_PAUSE,
+    SERVICE_RESET,
+    SIMULATOR_HARDWARE_ID,
+    SIMULATOR_STATUS_NAME,
+    TILT_CHANNELS,
+    TOPIC_CLOCK,
+    TOPIC_CONTACT,
+    TOPIC_DIAGNOSTICS,
+    TOPIC_FILM,
+    TOPIC_TILT,
+    film_channels,
+)
+from ..interface.paramspec import ParameterError, ParamSpec
+from .blocks import pack_block
+from .nodeutil import descriptor, run_node, time_msg
+from .qos import block_qos, clock_qos, diagnostics_qos
+
+__all__ = ["SimulatorNode", "main"]
+
+DIAGNOSTICS_PERIOD_S = 1.0
+#: Blocks computed per timer callback at most, so services and parameter changes are
+#: served between blocks even when running flat out or catching up.
+MAX_BLOCKS_PER_CALLBACK = 8
+#: Paced mode counts as falling behind once the stream lags its schedule by this much wall time.
+LAG_TOLERANCE_S = 0.1
+
+
+class SimulatorNode(Node):
+    """The seal test bench: streams the core's samples as the rig's instruments would."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(NODE_SIMULATOR, **kwargs)
+        defaults = SealParameters()
+        for name, spec in PARAMETER_SPECS.items():
+            runtime = name in CONTROL_PARAMETERS
+            if (
+                name == "shaft_speed"
+            ):  # 0 (stopped) is allowed at run time; the start needs > 0 (checked below)
+                spec = ParamSpec(
+                    spec.unit,
+                    spec.description,
+                    RUNTIME_SHAFT_SPEED_SPEC.low,
+                    RUNTIME_SHAFT_SPEED_SPEC.high,
+                )
+            self.declare_parameter(
+                name, getattr(defaults, name), descriptor(name, spec, read_only=not runtime)
+            )
+        for name, (spec, default, runtime) in SIMULATOR_NODE_SPECS.items():
+            self.declare_parameter(
+                name,
+                default,
+                descriptor(name, spec, read_only=not runtime, array=isinstance(default, list)),
+            )
+
+        # ---- validate everything before anything runs
+        values = {name: self.get_parameter(name).value for name in PARAMETER_SPECS}
+        self.seal_params = SealParameters.from_mapping(values)
+        node_values = {name: self.get_parameter(name).value for name in SIMULATOR_NODE_SPECS}
+        _check_node_values(node_values)
+        self.block_duration = float(node_values["block_duration"])
+        self.real_time_factor = float(node_values["real_time_factor"])
+        self.speed_ramp_rate = float(node_values["speed_ramp_rate"])
+        self._noise = {
+            k: node_values[k] for k in ("probe_noise_std", "tilt_noise_std", "probe_resolution")
+        }
+        self.wait_for_subscribers = int(node_values["wait_for_subscribers"])
+        self._rng = np.random.default_rng(int(node_values["noise_seed"]))
+        probe_r = float(node_values["probe_radius"]) or None
+        self.sim = Simulation(self.seal_params, tuple(node_values["probe_angles_deg"]), probe_r)
+        # Compile the integrator before the pace schedule starts: the first run after an install
+        # (empty numba cache) spends seconds compiling and would start the stream that far behind.
+        Simulation(self.seal_params).advance(1.0 / self.sim.sample_rate)
+        self.sample_rate = self.sim.sample_rate
+        self.film_channels = film_channels(len(self.sim.probe_angles_rad))
+
+        # ---- interfaces
+        qos = block_qos()
+        self.pub_tilt = self.create_publisher(Float64MultiArray, TOPIC_TILT, qos)
+        self.pub_film = self.create_publisher(Float64MultiArray, TOPIC_FILM, qos)
+        self.pub_contact = self.create_publisher(Float64MultiArray, TOPIC_CONTACT, qos)
+        self.pub_clock = self.create_publisher(Clock, TOPIC_CLOCK, clock_qos())
+        self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, diagnostics_qos())
+        self.create_service(Trigger, SERVICE_RESET, self._on_reset)
+        self.create_service(SetBool, SERVICE_PAUSE, self._on_pause)
+        self.create_service(Trigger, SERVICE_INJECT_FAULT, self._on_inject_fault)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        # ---- stream state
+        self.blocks_published = 0
+        self.samples_published = 0
+        self._offset_samples = 0  # node sample index of the current run's t = 0 (moves on reset)
+        self._run_block = 0  # blocks of the current run
+        self._paused = False
+        self._failure_reported = False
+        self._behind = False
+        self._last_lag_log = -math.inf
+        self._rebase_pace()
+        self._diag_mark = (time.monotonic(), self.node_time)
+        self.achieved_real_time_factor = 0.0
+        self._stream_timer = None
+        self._make_stream_timer()
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
+        self.get_logger().info(
+            f"streaming {self.sample_rate:g} Hz in {self.block_duration * 1e3:g} ms blocks, fidelity "
+            f"{self.seal_params.fidelity}, n = {self.seal_params.shaft_speed:g} rad/s, "
+            + (
+                "paced to wall time"
+                if self.real_time_factor == 1.0
+                else (
+                    "as fast as possible"
+                    if self.real_time_factor == 0.0
+                    else f"x{self.real_time_factor:g} wall time"
+                )
+            )
+            + (f", publishing {TOPIC_CLOCK}" if self.publishes_clock else "")
+        )
+
+    # ------------------------------------------------------------------ time
+    @property
+    def publishes_clock(self) -> bool:
+        return self.real_time_factor != 1.0
+
+    @property
+    def _time_offset(self) -> float:
+        """Node time (s) of the current run's t = 0: on the node's sample grid."""
+        return self._offset_samples / self.sample_rate
+
+    @property
+    def node_time(self) -> float:
+        """Simulated time (s) up to which samples have been published."""
+        return self._time_offset + self._run_block * self.block_duration
+
+    def _block_end_index(self, k: int) -> int:
+        """First sample index of block k + 1 of the current run (blocks cover [k B, (k+1) B))."""
+        return int(math.floor((k + 1) * self.block_duration * self.sample_rate - 1e-9)) + 1
+
+    def _due_time(self) -> float:
+        """Node time the paced stream should have reached by now (paced modes only)."""
+        return self._pace_sim0 + self.real_time_factor * (time.monotonic() - self._pace_wall0)
+
+    def _rebase_pace(self) -> None:
+        self._pace_wall0 = time.monotonic()
+        self._pace_sim0 = self.node_time
+
+    def _make_stream_timer(self) -> None:
+        if self._stream_timer is not None:
+            self.destroy_timer(self._stream_timer)
+        period = (
+            0.0
+            if self.real_time_factor == 0.0
+            else min(self.block_duration / self.real_time_factor, 0.05)
+        )
+        self._stream_timer = self.create_timer(period, self._on_stream_timer)
+
+    # ------------------------------------------------------------------ streaming
+    def _on_stream_timer(self) -> None:
+        if self._paused or self.sim.failed:
+            return
+        if self.wait_for_subscribers:
+            counts = [
+                pub.get_subscription_count()
+                for pub in (self.pub_tilt, self.pub_film, self.pub_contact)
+            ]
+            if min(counts) < self.wait_for_subscribers:
+                return
+            self.get_logger().info(f"{min(counts)} subscriber(s) matched on every stream: starting")
+            self.wait_for_subscribers = 0
+            self._rebase_pace()
+        for _ in range(MAX_BLOCKS_PER_CALLBACK):
+            if (
+                self.real_time_factor > 0.0
+                and self.node_time + self.block_duration > self._due_time() + 1e-9
+            ):
+                break
+            self._publish_block()
+            if self.sim.failed:
+                self._report_failure()
+                return
+        if self.real_time_factor > 0.0:
+            lag_wall = (self._due_time() - self.node_time) / self.real_time_factor
+            self._behind = lag_wall > LAG_TOLERANCE_S
+            now = time.monotonic()
+            if self._behind and now - self._last_lag_log > 5.0:
+                self._last_lag_log = now
+                self.get_logger().warning(
+                    f"cannot keep up: achieved x{self.achieved_real_time_factor:.2f} of the requested "
+                    f"x{self.real_time_factor:g} real time, the stream lags its schedule by {lag_wall:.2f} s "
+                    "(no sample is skipped; lower real_time_factor or use fidelity live)"
+                )
+        else:
+            self._behind = False
+
+    def _publish_block(self) -> None:
+        sim = self.sim
+        i_end = self._block_end_index(self._run_block)
+        series = sim.advance((i_end - 1) / self.sample_rate)
+        if len(series):
+            t = series.t + self._time_offset
+            gxi, geta, uz, hmin, probes = self._instrument(
+                series.gamma_xi, series.gamma_eta, series.u_z, series.h_min, series.probes
+            )
+            n = len(series)
+            tilt = np.column_stack((t, np.mod(series.shaft_angle, 2.0 * math.pi), gxi, geta, uz))
+            film = np.column_stack((t, hmin, probes))
+            contact = np.column_stack(
+                (t, series.contact_f_z, series.contact_m_xi, series.contact_m_eta)
+            )
+            self.pub_tilt.publish(pack_block(TILT_CHANNELS, tilt))
+            self.pub_film.publish(pack_block(self.film_channels, film))
+            self.pub_contact.publish(pack_block(CONTACT_CHANNELS, contact))
+            self.blocks_published += 1
+            self.samples_published += n
+        if sim.failed:
+            return
+        self._run_block += 1
+        if self.publishes_clock:
+            self.pub_clock.publish(Clock(clock=time_msg(self.node_time)))
+
+    def _instrument(self, gxi, geta, uz, hmin, probes):
+        """Optional instrument noise and quantisation (off by default); returns new arrays, never edits the core's."""
+        s_gap, s_tilt, q = (
+            self._noise["probe_noise_std"],
+            self._noise["tilt_noise_std"],
+            self._noise["probe_resolution"],
+        )
+        if s_gap > 0.0:
+            hmin = hmin + self._rng.normal(0.0, s_gap, hmin.shape)
+            uz = uz + self._rng.normal(0.0, s_gap, uz.shape)
+            probes = probes + self._rng.normal(0.0, s_gap, probes.shape)
+        if s_tilt > 0.0:
+            gxi = gxi + self._rng.normal(0.0, s_tilt, gxi.shape)
+            geta = geta + self._rng.normal(0.0, s_tilt, geta.shape)
+        if q > 0.0:
+            hmin, uz, probes = (np.round(a / q) * q for a in (hmin, uz, probes))
+        return gxi, geta, uz, hmin, probes
+
+    def _report_failure(self) -> None:
+        if self._failure_reported:
+            return
+        self._failure_reported = True
+        self.get_logger().error(
+            f"solver {self.sim.status} of the current run (node time {self._time_offset + self.sim.time:.6f} s); "
+            f"stream stopped, call {SERVICE_RESET} to restart"
+        )
+        self._publish_diagnostics()
+
+    # ------------------------------------------------------------------ diagnostics
+    def _publish_diagnostics(self) -> None:
+        now = time.monotonic()
+        wall0, sim0 = self._diag_mark
+        if now > wall0:
+            self.achieved_real_time_factor = (self.node_time - sim0) / (now - wall0)
+        self._diag_mark = (now, self.node_time)
+        if self.sim.failed:
+            level, message = (
+                DiagnosticStatus.ERROR,
+                f"solver {self.sim.status}; stream stopped ({SERVICE_RESET} restarts)",
+            )
+        elif self._paused:
+            level, message = DiagnosticStatus.OK, "paused"
+        elif self.wait_for_subscribers:
+            level, message = (
+                DiagnosticStatus.OK,
+                f"waiting for {self.wait_for_subscribers} subscriber(s) on every stream",
+            )
+        elif self._behind:
+            level = DiagnosticStatus.WARN
+            message = (
+                f"cannot keep up: x{self.achieved_real_time_factor:.2f} achieved, "
+                f"x{self.real_time_factor:g} requested"
+            )
+        else:
+            level, message = DiagnosticStatus.OK, "streaming"
+        counters = self.sim.counters
+        values = {
+            "sim_time_s": f"{self.node_time:.6f}",
+            "achieved_real_time_factor": f"{self.achieved_real_time_factor:.4f}",
+            "requested_real_time_factor": f"{self.real_time_factor:g}",
+            "solver_status": self.sim.status,
+            "blocks_published": str(self.blocks_published),
+            "samples_published": str(self.samples_published),
+            "shaft_speed_rad_s": f"{self.sim.state[7]:.6g}",
+            "target_shaft_speed_rad_s": f"{self.sim.target_shaft_speed:.6g}",
+            "fidelity": self.seal_params.fidelity,
+            "paused": str(self._paused).lower(),
+            "solver_steps": str(counters["steps"]),
+            "solver_rejected_steps": str(counters["rejected"]),
+        }
+        st = DiagnosticStatus(
+            level=level,
+            name=SIMULATOR_STATUS_NAME,
+            message=message,
+            hardware_id=SIMULATOR_HARDWARE_ID,
+            values=[KeyValue(key=k, value=v) for k, v in values.items()],
+        )
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diag.publish(arr)
+
+    # ------------------------------------------------------------------ services
+    def _on_reset(self, request, response):
+        # the new run starts on the next sample of the node's grid: t stays gapless
+        self._offset_samples += self.sim.next_sample
+        t_node = self._time_offset
+        self.sim.reset()
+        self._run_block = 0
+        self._failure_reported = False
+        self._rebase_pace()
+        response.success = True
+        response.message = f"restarted from the initial state at node time {t_node:.6f} s"
+        self.get_logger().info(response.message)
+        self._publish_diagnostics()
+        return response
+
+    def _on_inject_fault(self, request, response):
+        """Fault injection for consumers' integration tests: a broken model input (NaN viscosity).
+
+        The solver then fails at its next step exactly as it would on a real numerical
+        failure: ERROR on /diagnostics, the stream stops, ``seal/reset`` restarts.
+        """
+        if self.sim.failed:
+            response.success, response.message = False, f"solver already stopped: {self.sim.status}"
+            return response
+        self.sim.const[C_MU] = float("nan")
+        response.success = True
+        response.message = f"model input poisoned at node time {self.node_time:.6f} s; the solver fails at its next step"
+        self.get_logger().warning(response.message)
+        return response
+
+    def _on_pause(self, request, response):
+        was = self._paused
+        self._paused = bool(request.data)
+        if was and not self._paused:
+            self._rebase_pace()
+        response.success = True
+        response.message = (
+            "paused" if self._paused else "running"
+        ) + f" at node time {self.node_time:.6f} s"
+        self._publish_diagnostics()
+        return response
+
+    # ------------------------------------------------------------------ parameters
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        controls: dict[str, float] = {}
+        node_changes: dict[str, object] = {}
+        for p in params:
+            if p.name in CONTROL_PARAMETERS:
+                controls[p.name] = p.value
+            elif p.name in SIMULATOR_NODE_SPECS and SIMULATOR_NODE_SPECS[p.name][2]:
+                node_changes[p.name] = p.value
+            elif p.name in PARAMETER_SPECS or p.name in SIMULATOR_NODE_SPECS:
+                return SetParametersResult(
+                    successful=False, reason=f"parameter '{p.name}' is read-only at run time"
+                )
+            # others (use_sim_time, ...) are the node's business
+        try:
+            _check_node_values(node_changes)
+            if controls:
+                ramp = float(node_changes.get("speed_ramp_rate", self.speed_ramp_rate))
+                if "shaft_speed" in controls:
+                    controls["speed_ramp_rate"] = ramp
+                self.sim.set_controls(**controls)  # validates all first, then applies
+        except ParameterError as exc:
+            self.get_logger().warning(f"rejected parameter change: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        for name, value in node_changes.items():
+            if name == "real_time_factor":
+                self.real_time_factor = float(value)
+                self._rebase_pace()
+                self._make_stream_timer()
+            elif name == "speed_ramp_rate":
+                self.speed_ramp_rate = float(value)
+            else:
+                self._noise[name] = float(value)
+        if controls:
+            self.seal_params = self.sim.params
+            self.get_logger().info(
+                "operating point changed: " + ", ".join(f"{k} = {v:g}" for k, v in controls.items())
+            )
+        return SetParametersResult(successful=True)
+
+
+def _check_node_values(values: dict) -> None:
+    for name, value in values.items():
+        spec = SIMULATOR_NODE_SPECS[name][0]
+        if name == "probe_angles_deg":
+            vals = list(value)
+            if not 1 <= len(vals) <= 8:
+                raise ParameterError(
+                    f"parameter 'probe_angles_deg' = {vals!r} must list 1 to 8 angles (deg)"
+                )
+            for v in vals:
+                spec.check(name, v)
+        else:
+            spec.check(name, value)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(SimulatorNode, NODE_SIMULATOR, (ParameterError,), args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

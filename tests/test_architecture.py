@@ -1,0 +1,233 @@
+"""The layout keeps its promises: layers import only downwards, the cores never import ROS, no
+import cycles, the stream contract is spelled in one module, the public API imports without ROS."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import REPO
+
+pytestmark = pytest.mark.unit
+
+PACKAGES = ("seal_sim_pkg", "seal_monitor_pkg")
+
+#: layer -> the layers of this project it may import (docs/architecture.md)
+ALLOWED = {
+    "seal_sim_pkg.interface": set(),
+    "seal_sim_pkg.core": {"seal_sim_pkg.interface"},
+    "seal_monitor_pkg.core": {"seal_sim_pkg.interface", "seal_sim_pkg.core"},
+    "seal_sim_pkg.ros": {"seal_sim_pkg.interface", "seal_sim_pkg.core"},
+    "seal_monitor_pkg.ros": {"seal_sim_pkg.interface", "seal_monitor_pkg.core", "seal_sim_pkg.ros"},
+    "seal_sim_pkg.app": {
+        "seal_sim_pkg.interface",
+        "seal_sim_pkg.core",
+        "seal_sim_pkg.ros",
+        "seal_monitor_pkg.core",
+    },
+    "seal_sim_pkg.testing": {
+        "seal_sim_pkg.interface",
+        "seal_sim_pkg.core",
+        "seal_sim_pkg.ros",
+        "seal_sim_pkg.app",
+        "seal_monitor_pkg.core",
+    },
+    # the package roots hold the public API only
+    "seal_sim_pkg": {"seal_sim_pkg.interface", "seal_sim_pkg.core"},
+    "seal_monitor_pkg": {"seal_monitor_pkg.core"},
+}
+ROS_MODULES = {
+    "rclpy",
+    "std_msgs",
+    "std_srvs",
+    "diagnostic_msgs",
+    "rcl_interfaces",
+    "builtin_interfaces",
+    "rosgraph_msgs",
+    "launch",
+    "launch_ros",
+    "ament_index_python",
+}
+#: third-party modules a layer must not import (beyond ROS for the ROS-free layers)
+FORBIDDEN = {
+    "seal_sim_pkg.interface": ROS_MODULES | {"scipy", "numba", "matplotlib", "rosbags"},
+    "seal_sim_pkg.core": ROS_MODULES | {"matplotlib", "rosbags"},
+    "seal_monitor_pkg.core": ROS_MODULES | {"numba"},
+    "seal_sim_pkg": ROS_MODULES,
+    "seal_monitor_pkg": ROS_MODULES,
+}
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for pkg in PACKAGES:
+        for path in sorted((REPO / pkg).rglob("*.py")):
+            rel = path.relative_to(REPO).with_suffix("")
+            parts = list(rel.parts)
+            if parts[-1] == "__init__":
+                parts.pop()
+            out[".".join(parts)] = path
+    return out
+
+
+MODULES = _modules()
+
+
+def _layer(module: str) -> str:
+    parts = module.split(".")
+    return ".".join(parts[:2]) if len(parts) > 1 and ".".join(parts[:2]) in ALLOWED else parts[0]
+
+
+def _imports(module: str, path: Path) -> set[str]:
+    """Every module this one imports (top-level and function-local), absolute names."""
+    tree = ast.parse(path.read_text())
+    is_pkg = path.name == "__init__.py"
+    base = module.split(".") if is_pkg else module.split(".")[:-1]
+    out: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                anchor = base[: len(base) - (node.level - 1)]
+                name = ".".join([*anchor, node.module] if node.module else anchor)
+            else:
+                name = node.module or ""
+            out.add(name)
+            # "from . import kernels" imports a module
+            for alias in node.names:
+                if f"{name}.{alias.name}" in MODULES:
+                    out.add(f"{name}.{alias.name}")
+    return out
+
+
+def _internal(name: str) -> str | None:
+    """The project module an import names (its longest known prefix), None for third-party."""
+    parts = name.split(".")
+    while parts:
+        cand = ".".join(parts)
+        if cand in MODULES:
+            return cand
+        parts.pop()
+    return None
+
+
+GRAPH = {
+    m: {t for t in (_internal(i) for i in _imports(m, p)) if t and t != m}
+    for m, p in MODULES.items()
+}
+
+
+def test_the_layers_cover_every_module():
+    for m in MODULES:
+        assert _layer(m) in ALLOWED, m
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_a_module_imports_only_the_layers_below_its_own(module):
+    layer = _layer(module)
+    for target in GRAPH[module]:
+        t_layer = _layer(target)
+        if t_layer == layer:
+            continue
+        assert t_layer in ALLOWED[layer], f"{module} ({layer}) imports {target} ({t_layer})"
+    third_party = {
+        i.split(".")[0] for i in _imports(module, MODULES[module]) if _internal(i) is None
+    }
+    bad = third_party & FORBIDDEN.get(layer, set())
+    assert not bad, f"{module} ({layer}) imports {sorted(bad)}"
+
+
+def test_there_are_no_import_cycles():
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(m: str) -> None:
+        state[m] = 1
+        stack.append(m)
+        for t in sorted(GRAPH[m]):
+            if state.get(t) == 1:
+                cycle = stack[stack.index(t) :] + [t]
+                raise AssertionError("import cycle: " + " -> ".join(cycle))
+            if t not in state:
+                visit(t)
+        stack.pop()
+        state[m] = 2
+
+    for m in sorted(MODULES):
+        if m not in state:
+            visit(m)
+
+
+def _string_constants(path: Path) -> list[tuple[int, str]]:
+    """String literals of a module, docstrings excluded (f-string pieces included)."""
+    tree = ast.parse(path.read_text())
+    docstrings = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+                docstrings.add(id(body[0].value))
+    return [
+        (n.lineno, n.value)
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Constant) and isinstance(n.value, str) and id(n) not in docstrings
+    ]
+
+
+def test_the_stream_contract_is_spelled_in_one_module_only():
+    from seal_sim_pkg.interface import contract
+
+    names = {
+        v
+        for k, v in vars(contract).items()
+        if k.startswith(("TOPIC_", "SERVICE_")) and isinstance(v, str)
+    }
+    names |= {"seal_rig_simulator"}
+    contract_path = REPO / "seal_sim_pkg" / "interface" / "contract.py"
+    files = [
+        *MODULES.values(),
+        *sorted((REPO / "bench").glob("*.py")),
+        *sorted((REPO / "launch").glob("*.py")),
+    ]
+    found = []
+    for path in files:
+        if path == contract_path:
+            continue
+        for line, text in _string_constants(path):
+            hits = [n for n in names if n in text]
+            if hits:
+                found.append(f"{path.relative_to(REPO)}:{line}: {text!r}")
+    assert not found, "stream contract names outside interface/contract.py:\n" + "\n".join(found)
+
+
+def test_the_public_api_imports_without_ros():
+    code = (
+        "import sys\n"
+        f"for m in {sorted(ROS_MODULES)!r}: sys.modules[m] = None\n"
+        "from seal_sim_pkg import SealParameters, Simulation, summarize\n"
+        "from seal_monitor_pkg import SealAnalyser, MonitorSettings\n"
+        "import seal_sim_pkg.core.kernels, seal_monitor_pkg.core.offline, seal_monitor_pkg.core.report\n"
+        "import seal_sim_pkg.interface.contract, seal_sim_pkg.interface.blocks\n"
+        "p = SealParameters(tau_end=3.0)\n"
+        "s = Simulation(p).run()\n"
+        "print(len(s) > 0, SealAnalyser(MonitorSettings()).status().level)\n"
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=REPO
+    )
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["True", "3"]
+
+
+def test_importing_the_monitor_does_not_load_the_physics_kernels():
+    code = "import sys, seal_monitor_pkg, seal_sim_pkg.interface.contract; print('numba' in sys.modules)"
+    r = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=REPO
+    )
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "False"
