@@ -1,4 +1,7 @@
-"""ament_python package seal_rig: builds with colcon on a ROS 2 Jazzy install and with pip anywhere."""
+"""ament_python package seal_rig.
+
+Builds with colcon on a ROS 2 Jazzy install and with pip anywhere.
+"""
 
 from glob import glob
 

@@ -79,14 +79,16 @@ def main() -> int:
         f"numpy {np.__version__}; one core (numba single-threaded)"
     )
     print(
-        f"{'case':6s} {'fidelity':10s} {'revs':>6s} {'RTF':>8s} {'target':>7s} {'x baseline':>11s} {'steps/rev':>10s}  "
+        f"{'case':6s} {'fidelity':10s} {'revs':>6s} {'RTF':>8s} {'target':>7s} "
+        f"{'x baseline':>11s} {'steps/rev':>10s}  "
         f"status (RTF: median of {args.repeats} runs [min-max])"
     )
     for key, name in CASES.items():
         p_live = SealParameters.from_file(preset_path(name), {"fidelity": "live"})
         base = baseline_rtf(p_live.replace(fidelity="live"), args.baseline_revs)
         print(
-            f"{key:6s} {'baseline':10s} {args.baseline_revs:6.0f} {base:8.3f} {'':>7s} {1.0:11.1f} {'':>10s}  "
+            f"{key:6s} {'baseline':10s} {args.baseline_revs:6.0f} {base:8.3f} {'':>7s} "
+            f"{1.0:11.1f} {'':>10s}  "
             "solve_ivp LSODA rtol 1e-6 atol 1e-10, numpy rhs (live grid)"
         )
         for fid in ("live", "reference"):
@@ -99,7 +101,8 @@ def main() -> int:
             flag = "ok" if rtf >= tgt else "BELOW TARGET"
             print(
                 f"{key:6s} {fid:10s} {args.revs:6.0f} {rtf:8.2f} {tgt:7.1f} {rtf / base:11.1f} "
-                f"{info['steps_per_rev']:10.1f}  {info['status']}, {flag} [{rtfs[0]:.2f}-{rtfs[-1]:.2f}]"
+                f"{info['steps_per_rev']:10.1f}  {info['status']}, {flag} "
+                f"[{rtfs[0]:.2f}-{rtfs[-1]:.2f}]"
             )
         sys.stdout.flush()
     return 0

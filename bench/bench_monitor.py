@@ -1,6 +1,7 @@
 """Benchmark of the monitor (and recorder) keeping up with the simulator (docs/performance.md).
 
-    .venv/bin/python bench/bench_monitor.py [--config set2_heavy_contact] [--rtf 1.0] [--seconds 20] [--repeats 3]
+    .venv/bin/python bench/bench_monitor.py [--config set2_heavy_contact] [--rtf 1.0] \
+        [--seconds 20] [--repeats 3]
 
 Simulator, monitor and recorder in their own processes, this process listening to the
 block streams and seal/contact_alarm. Reports, over the measuring window: CPU of each
@@ -143,7 +144,8 @@ def one_run(
                     pr.__exit__(None, None, None)
     out = {"cpu": {k: 100 * (c1[k] - c0[k]) / (w1 - w0) for k in c0}, "stream_t": t_stream}
     if with_consumers:
-        # lag: at the arrival of each status, the stream's latest t seen here minus the monitor's data time
+        # lag: at the arrival of each status, the stream's latest t seen here minus the
+        # monitor's data time
         lags = []
         for w_a, a in al[-10:]:
             seen = [t for w, t in arrivals if w <= w_a]
@@ -177,24 +179,30 @@ def main() -> int:
     base = one_run(cfg, p, args.rtf, args.seconds, with_consumers=False, ramp_to=ramp_to)
     print(f"{cfg.stem}, requested x{args.rtf:g}")
     print(
-        f"baseline (simulator + this listener only): simulator {base['cpu']['simulator']:.1f} % of a core"
+        "baseline (simulator + this listener only): "
+        f"simulator {base['cpu']['simulator']:.1f} % of a core"
     )
     lat = []
     for i in range(args.repeats):
         r = one_run(cfg, p, args.rtf, args.seconds, with_consumers=True, ramp_to=ramp_to)
         cpu = ", ".join(f"{k} {v:.1f} %" for k, v in r["cpu"].items())
         print(
-            f"run {i + 1}: CPU {cpu}; monitor busy {100 * r['busy']:.1f} %; monitor data time lags the stream by "
-            f"{r['monitor_lag_s']:.3f} s at most (last 10 statuses); block -> ERROR latency {r.get('latency_ms', float('nan')):.1f} ms (ERROR at t = {r.get('error_at_s', float('nan')):.3f} s)"
+            f"run {i + 1}: CPU {cpu}; monitor busy {100 * r['busy']:.1f} %; "
+            "monitor data time lags the stream by "
+            f"{r['monitor_lag_s']:.3f} s at most (last 10 statuses); "
+            f"block -> ERROR latency {r.get('latency_ms', float('nan')):.1f} ms "
+            f"(ERROR at t = {r.get('error_at_s', float('nan')):.3f} s)"
         )
         if "latency_ms" in r:
             lat.append(r["latency_ms"])
         print(
-            f"  simulator CPU with consumers / baseline: {r['cpu']['simulator'] / base['cpu']['simulator']:.2f}"
+            "  simulator CPU with consumers / baseline: "
+            f"{r['cpu']['simulator'] / base['cpu']['simulator']:.2f}"
         )
     if lat:
         print(
-            f"latency block -> ERROR over {len(lat)} runs: median {np.median(lat):.1f} ms, max {max(lat):.1f} ms"
+            f"latency block -> ERROR over {len(lat)} runs: "
+            f"median {np.median(lat):.1f} ms, max {max(lat):.1f} ms"
         )
     return 0
 

@@ -66,7 +66,8 @@ def main() -> int:
     base_s = min(args.seconds, 10.0)
     base = core_rtf(params, base_s)
     print(
-        f"config {cfg.stem}, fidelity {args.fidelity}, requested x{args.rtf:g}, n = {params.shaft_speed:g} rad/s"
+        f"config {cfg.stem}, fidelity {args.fidelity}, requested x{args.rtf:g}, "
+        f"n = {params.shaft_speed:g} rad/s"
     )
     print(f"baseline (core alone, this process, {base_s:g} s simulated): x{base:.2f} real time")
 
@@ -119,7 +120,8 @@ def main() -> int:
     wall = w1 - w0
     achieved = (t_sim1 - t_sim0) / wall
     print(
-        f"node: achieved x{achieved:.3f} real time over {wall:.1f} s wall ({t_sim1 - t_sim0:.2f} s simulated); "
+        f"node: achieved x{achieved:.3f} real time over {wall:.1f} s wall "
+        f"({t_sim1 - t_sim0:.2f} s simulated); "
         f"ratio node/core {achieved / base:.3f}"
     )
     print(
@@ -135,7 +137,8 @@ def main() -> int:
     if last_diag is not None:
         vals = {kv.key: kv.value for kv in last_diag.values}
         print(
-            f"node diagnostics: '{last_diag.message}', achieved_real_time_factor {vals.get('achieved_real_time_factor')}, "
+            f"node diagnostics: '{last_diag.message}', "
+            f"achieved_real_time_factor {vals.get('achieved_real_time_factor')}, "
             f"blocks {vals.get('blocks_published')}"
         )
     if "cannot keep up" in log:

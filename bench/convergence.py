@@ -22,19 +22,41 @@ from seal_sim_pkg.core.analysis import summarize
 from seal_sim_pkg.core.params import SealParameters, preset_path
 from seal_sim_pkg.core.simulation import Simulation
 
-FINE = dict(fidelity="custom", n_theta=128, n_radial=8, n_radial_contact=16, rtol=1e-7, atol=1e-7)
+FINE = {
+    "fidelity": "custom",
+    "n_theta": 128,
+    "n_radial": 8,
+    "n_radial_contact": 16,
+    "rtol": 1e-7,
+    "atol": 1e-7,
+}
 VARIANTS = {
-    "live": dict(fidelity="live"),
-    "reference": dict(fidelity="reference"),
-    "ref grid, rtol 1e-4": dict(
-        fidelity="custom", n_theta=32, n_radial=6, n_radial_contact=6, rtol=1e-4, atol=1e-4
-    ),
-    "ref tol, 64x6x12": dict(
-        fidelity="custom", n_theta=64, n_radial=6, n_radial_contact=12, rtol=3e-5, atol=3e-5
-    ),
-    "ref tol, 32x4x4": dict(
-        fidelity="custom", n_theta=32, n_radial=4, n_radial_contact=4, rtol=3e-5, atol=3e-5
-    ),
+    "live": {"fidelity": "live"},
+    "reference": {"fidelity": "reference"},
+    "ref grid, rtol 1e-4": {
+        "fidelity": "custom",
+        "n_theta": 32,
+        "n_radial": 6,
+        "n_radial_contact": 6,
+        "rtol": 1e-4,
+        "atol": 1e-4,
+    },
+    "ref tol, 64x6x12": {
+        "fidelity": "custom",
+        "n_theta": 64,
+        "n_radial": 6,
+        "n_radial_contact": 12,
+        "rtol": 3e-5,
+        "atol": 3e-5,
+    },
+    "ref tol, 32x4x4": {
+        "fidelity": "custom",
+        "n_theta": 32,
+        "n_radial": 4,
+        "n_radial_contact": 4,
+        "rtol": 3e-5,
+        "atol": 3e-5,
+    },
     "fine (128x8x16, 1e-7)": FINE,
 }
 
@@ -59,15 +81,18 @@ def main() -> int:
     for case in args.cases.split(","):
         print(f"\n### {case}, tau_end = {args.tau:g}, window = second half\n")
         print(
-            "| run | h_min/C0 min | h_min/C0 max | F_c max (N) | F_c mean (N) | contact time frac | Poincare return err | RTF |"
+            "| run | h_min/C0 min | h_min/C0 max | F_c max (N) | F_c mean (N) | contact time frac "
+            "| Poincare return err | RTF |"
         )
         print("|---|---|---|---|---|---|---|---|")
         for label in args.variants.split(";"):
             s = run(case, args.tau, VARIANTS[label])
             print(
                 f"| {label} | {s['h_min_over_C0']['min']:.5f} | {s['h_min_over_C0']['max']:.5f} | "
-                f"{s['contact_force_max_N']:.4g} | {s['contact_force_mean_N']:.4g} | {s['contact_time_fraction']:.3f} | "
-                f"{s['poincare']['return_error_rel']:.3g} (k={s['poincare']['best_period_revs']}) | "
+                f"{s['contact_force_max_N']:.4g} | {s['contact_force_mean_N']:.4g} | "
+                f"{s['contact_time_fraction']:.3f} | "
+                f"{s['poincare']['return_error_rel']:.3g} "
+                f"(k={s['poincare']['best_period_revs']}) | "
                 f"{s['real_time_factor']:.2f} |",
                 flush=True,
             )

@@ -211,8 +211,9 @@ def main() -> int:
     args = ap.parse_args()
     rows = []
     print(
-        "| scenario | noise | rig time (s) | true contact onset (s) | level reached | latency to WARN (rev) | "
-        "latency to ERROR (rev) | indicators that alarmed | false alarms | STALE after start | cleared after contact ended (s) |"
+        "| scenario | noise | rig time (s) | true contact onset (s) | level reached "
+        "| latency to WARN (rev) | latency to ERROR (rev) | indicators that alarmed | false alarms "
+        "| STALE after start | cleared after contact ended (s) |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for sc in SCENARIOS:
@@ -222,9 +223,12 @@ def main() -> int:
             r = run_one(*sc, noise=noise, rtf=args.rtf)
             rows.append(r)
             print(
-                f"| {r['scenario']} | {'on' if noise else 'off'} | {r['rig_time_s']:g} | {fmt(r['onset_s'], '{:.4f}')} | "
-                f"{r['level']} | {fmt(r['latency_warn_revs'], '{:.1f}')} | {fmt(r['latency_error_revs'], '{:.1f}')} | "
-                f"{r['raised_by'] or '-'} | {r['false_alarms']} | {r['stale_after_start']} | {fmt(r['cleared_after_contact_s'])} |",
+                f"| {r['scenario']} | {'on' if noise else 'off'} | {r['rig_time_s']:g} "
+                f"| {fmt(r['onset_s'], '{:.4f}')} | "
+                f"{r['level']} | {fmt(r['latency_warn_revs'], '{:.1f}')} "
+                f"| {fmt(r['latency_error_revs'], '{:.1f}')} | "
+                f"{r['raised_by'] or '-'} | {r['false_alarms']} | {r['stale_after_start']} "
+                f"| {fmt(r['cleared_after_contact_s'])} |",
                 flush=True,
             )
     if args.json:

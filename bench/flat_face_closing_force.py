@@ -2,11 +2,11 @@
 
     .venv/bin/python bench/flat_face_closing_force.py
 
-The model notes (docs/model.md) give the flat face its own balance radius (r_b = 0.035345 m, F_cls = 680.68 N),
-which is what seal_rig uses. For comparison this runs the flat face with the closing force
-of the coned design's balance radius (F_cls = 720.5 N; support stiffness and damping left at
-the flat face's own values). Reference fidelity; minimum film thickness range (/C0) and peak
-contact force up to several tau.
+The model notes (docs/model.md) give the flat face its own balance radius
+(r_b = 0.035345 m, F_cls = 680.68 N), which is what seal_rig uses. For comparison this runs
+the flat face with the closing force of the coned design's balance radius (F_cls = 720.5 N;
+support stiffness and damping left at the flat face's own values). Reference fidelity;
+minimum film thickness range (/C0) and peak contact force up to several tau.
 """
 
 import math
@@ -51,6 +51,7 @@ for label, F in (("own r_b", None), ("coned design r_b", fcls)):
         if len(s) == 0:
             break
         out.append(
-            f"tau<={tau}: hmin {s.h_min.min() / pf.clearance:.3f}..{s.h_min.max() / pf.clearance:.2f} F {s.contact_f_z.max():.3g}"
+            f"tau<={tau}: hmin {s.h_min.min() / pf.clearance:.3f}.."
+            f"{s.h_min.max() / pf.clearance:.2f} F {s.contact_f_z.max():.3g}"
         )
     print(label, "|", "; ".join(out), sim.status)

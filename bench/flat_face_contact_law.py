@@ -1,6 +1,7 @@
 """Sensitivity of the flat face (Fig. 8) to the contact law: our P_c table against a single exponential.
 
-    .venv/bin/python bench/flat_face_contact_law.py [--tau-end 3000] [--fit-range 0,4] [--fidelity reference]
+    .venv/bin/python bench/flat_face_contact_law.py [--tau-end 3000] [--fit-range 0,4] \
+        [--fidelity reference]
 
 The paper replaces Eq. 26 by an exponential fit whose coefficients it does not print. This fits
 log P_c of our table (Eq. 26 by quadrature) by a straight line in x = h/sigma over --fit-range,
@@ -8,7 +9,7 @@ prints the fit's error against Eq. 26, runs the flat face with that law in place
 (the compiled kernel's table rebuilt from the fit, the cut-off moved to where the fit falls below
 the same 1e-3 Pa floor) and prints the steady-window statistics beside the table's run. A
 sensitivity study, not a change of the model (docs/validation.md, Fig. 8).
-"""
+"""  # noqa: E501  the summary line is the argparse description (__doc__.splitlines()[0]): kept whole
 
 import argparse
 import dataclasses
@@ -39,7 +40,7 @@ def exponential_setup(sim: Simulation, lo: float, hi: float):
     slope, icpt = np.polyfit(xs_fit, logp, 1)
     x_cut = (math.log(CONTACT_PRESSURE_FLOOR_PA) - icpt) / slope
     step = TABLE_STEP_H_OVER_SIGMA
-    n = int(math.ceil((x_cut + 0.5 - TABLE_LOW_H_OVER_SIGMA) / step)) + 1
+    n = math.ceil((x_cut + 0.5 - TABLE_LOW_H_OVER_SIGMA) / step) + 1
     xs = TABLE_LOW_H_OVER_SIGMA + step * np.arange(n)
     lin = icpt + slope * xs
     p_spline = CubicSpline(xs, np.exp(lin), bc_type="not-a-knot")
@@ -54,7 +55,7 @@ def exponential_setup(sim: Simulation, lo: float, hi: float):
     # the fit against Eq. 26 (our table) at a few film thicknesses
     check = np.array([0.0, 1.0, 2.0, 3.0, 4.0, 5.0])
     ratio = np.exp(icpt + slope * check) / tab.pressure(check * tab.sigma)
-    return slope, icpt, x_cut, dict(zip(check, ratio))
+    return slope, icpt, x_cut, dict(zip(check, ratio, strict=True))
 
 
 def main() -> int:
@@ -68,7 +69,8 @@ def main() -> int:
         preset_path("set1_flat_face"), {"tau_end": args.tau_end, "fidelity": args.fidelity}
     )
     print(
-        "| contact law | h_min/C0 min | h_min/C0 max | first tau with h_min < 3 sigma | F_c max (N) | F_c mean (N) | contact time frac | status |"
+        "| contact law | h_min/C0 min | h_min/C0 max | first tau with h_min < 3 sigma "
+        "| F_c max (N) | F_c mean (N) | contact time frac | status |"
     )
     print("|---|---|---|---|---|---|---|---|")
     for label in ("table (Eq. 26)", f"exponential fit on h/sigma in [{lo:g}, {hi:g}]"):
@@ -85,8 +87,10 @@ def main() -> int:
         below = np.nonzero(s.h_min < 3.0 * p.surface_sigma)[0]
         first = f"{s.t[below[0]] * p.shaft_speed:.0f}" if below.size else "never"
         print(
-            f"| {label} | {d['h_min_over_C0']['min']:.3f} | {d['h_min_over_C0']['max']:.3f} | {first} | "
-            f"{d['contact_force_max_N']:.4g} | {d['contact_force_mean_N']:.4g} | {d['contact_time_fraction']:.3f} | {sim.status} |",
+            f"| {label} | {d['h_min_over_C0']['min']:.3f} | {d['h_min_over_C0']['max']:.3f} "
+            f"| {first} | "
+            f"{d['contact_force_max_N']:.4g} | {d['contact_force_mean_N']:.4g} "
+            f"| {d['contact_time_fraction']:.3f} | {sim.status} |",
             flush=True,
         )
     print(f"\n{fit}")

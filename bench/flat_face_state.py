@@ -32,7 +32,8 @@ def main() -> int:
     b = s.gamma_eta - p.rotor_runout * np.sin(s.shaft_angle)
     rel = np.hypot(a, b)
     print(
-        "| tau | u_z/C0 | gamma* mean (mrad) | gamma* max (mrad) | h_min/C0 min | F_c max (N) | stator tilt (mrad) |"
+        "| tau | u_z/C0 | gamma* mean (mrad) | gamma* max (mrad) | h_min/C0 min | F_c max (N) "
+        "| stator tilt (mrad) |"
     )
     print("|---|---|---|---|---|---|---|")
     for t0 in (0, 5, 10, 20, 30, 40, 50, 60, 80, 100, 150, 200, 300, args.tau_end - 10):
@@ -40,7 +41,8 @@ def main() -> int:
         if not m.any():
             continue
         print(
-            f"| {t0:g} | {s.u_z[m].mean() / p.clearance:+.2f} | {rel[m].mean() * 1e3:.3f} | {rel[m].max() * 1e3:.3f} | "
+            f"| {t0:g} | {s.u_z[m].mean() / p.clearance:+.2f} | {rel[m].mean() * 1e3:.3f} "
+            f"| {rel[m].max() * 1e3:.3f} | "
             f"{s.h_min[m].min() / p.clearance:.3f} | {s.contact_f_z[m].max():.3g} | "
             f"{np.hypot(s.gamma_xi[m], s.gamma_eta[m]).mean() * 1e3:.2f} |"
         )

@@ -64,7 +64,8 @@ def main() -> int:
         for k in INDICATORS:
             a = np.array([v.get(k, np.nan) for v in vals[len(vals) // 2 :]])
             cells.append(
-                f"{np.nanmedian(a):.3g} [{np.nanpercentile(a, 5):.3g}, {np.nanpercentile(a, 95):.3g}]"
+                f"{np.nanmedian(a):.3g} "
+                f"[{np.nanpercentile(a, 5):.3g}, {np.nanpercentile(a, 95):.3g}]"
             )
         print(f"| {case} | " + " | ".join(cells) + f" | {1e3 * busy / len(vals):.2f} |", flush=True)
     return 0

@@ -1,9 +1,10 @@
-"""Integrator study: Shampine (1982) order-4 Rosenbrock against ROS34PW2 (docs/performance.md, validation.md).
+"""Integrator study: Shampine (1982) order-4 Rosenbrock against ROS34PW2.
 
     .venv/bin/python bench/method_study.py CASE[,CASE...]
 
 Runs each variant in V for tau_end 1500 and prints the steady-window statistics, RTF, steps per
-revolution, rejections and work (trial steps x right-hand sides + 2 per Jacobian).
+revolution, rejections and work (trial steps x right-hand sides + 2 per Jacobian). See
+docs/performance.md and docs/validation.md.
 """
 
 import math
@@ -18,7 +19,14 @@ from seal_sim_pkg.core.simulation import Simulation
 
 
 def cu(nt, nr, nc, tol):
-    return dict(fidelity="custom", n_theta=nt, n_radial=nr, n_radial_contact=nc, rtol=tol, atol=tol)
+    return {
+        "fidelity": "custom",
+        "n_theta": nt,
+        "n_radial": nr,
+        "n_radial_contact": nc,
+        "rtol": tol,
+        "atol": tol,
+    }
 
 
 V = [
@@ -42,6 +50,11 @@ for case in sys.argv[1].split(","):
         d = summarize(s, p, sim.derived, sim.status, wall)
         c = sim.counters
         print(
-            f"{case} {label} | {sim.status} | hmin {d['h_min_over_C0']['min']:.5f} {d['h_min_over_C0']['max']:.5f} | Fmax {d['contact_force_max_N']:.4g} Fmean {d['contact_force_mean_N']:.4g} frac {d['contact_time_fraction']:.3f} | RTF {d['real_time_factor']:.2f} | steps/rev {c['steps'] / (1500 / 2 / math.pi):.1f} rej {c['rejected']} | work {(3 if m == 0 else 2) * (c['steps'] + c['rejected']) + 2 * c['jacobians']}",
+            f"{case} {label} | {sim.status} | "
+            f"hmin {d['h_min_over_C0']['min']:.5f} {d['h_min_over_C0']['max']:.5f} | "
+            f"Fmax {d['contact_force_max_N']:.4g} Fmean {d['contact_force_mean_N']:.4g} "
+            f"frac {d['contact_time_fraction']:.3f} | RTF {d['real_time_factor']:.2f} | "
+            f"steps/rev {c['steps'] / (1500 / 2 / math.pi):.1f} rej {c['rejected']} | "
+            f"work {(3 if m == 0 else 2) * (c['steps'] + c['rejected']) + 2 * c['jacobians']}",
             flush=True,
         )

@@ -1,11 +1,12 @@
-"""Spread of the statistics between independent realisations of the aperiodic regimes (docs/validation.md).
+"""Spread of the statistics between independent realisations of the aperiodic regimes.
 
     .venv/bin/python bench/realisations.py [--tau 3000] [--count 6] [--fidelity reference]
 
 Aperiodic trajectories diverge by nature, so their statistics, not their samples, are what a
 grid or tolerance study can compare; this measures how much those statistics vary between
 realisations that differ only by a relative perturbation of p * k of the rotor run-out
-(k = 0..count-1; p = --perturbation, default 1e-3: the same seal within any tolerance). Steady window: the second half of the run.
+(k = 0..count-1; p = --perturbation, default 1e-3: the same seal within any tolerance).
+Steady window: the second half of the run. See docs/validation.md.
 """
 
 from __future__ import annotations
@@ -71,7 +72,8 @@ def main() -> int:
             col = a[:, j]
             spread = (col.max() - col.min()) / abs(col.mean()) if col.mean() else float("nan")
             print(
-                f"| {name} | {col.mean():.4g} | {col.min():.4g} | {col.max():.4g} | {100 * spread:.1f} % |"
+                f"| {name} | {col.mean():.4g} | {col.min():.4g} | {col.max():.4g} "
+                f"| {100 * spread:.1f} % |"
             )
     return 0
 

@@ -1,5 +1,4 @@
-"""seal_rig's monitor: contact detection and alarms for the seal rig, in the manner of a
-machinery protection system.
+"""seal_rig's monitor: contact detection and alarms, in the manner of a machinery protection system.
 
 Layers (docs/architecture.md):
 

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from .core.analysis import summarize
     from .core.params import Derived, SealParameters, derive
-    from .core.simulation import Series, Simulation, SolverFailure
+    from .core.simulation import Series, Simulation
     from .interface.files import config_dir, preset_path
     from .interface.paramspec import ParameterError, ParamSpec
 
@@ -35,7 +35,6 @@ __all__ = [
     "SealParameters",
     "Series",
     "Simulation",
-    "SolverFailure",
     "config_dir",
     "derive",
     "preset_path",
@@ -48,7 +47,6 @@ _HOME = {
     "derive": ".core.params",
     "Simulation": ".core.simulation",
     "Series": ".core.simulation",
-    "SolverFailure": ".core.simulation",
     "summarize": ".core.analysis",
     "ParameterError": ".interface.paramspec",
     "ParamSpec": ".interface.paramspec",

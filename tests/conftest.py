@@ -1,6 +1,8 @@
 """Shared fixtures: preset parameter sets, the source tree, a private ROS environment."""
 
 import math
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +18,7 @@ KINDS = ("unit", "validation", "ros")
 
 
 def pytest_collection_modifyitems(config, items):
-    """Refuse a test without its kind, so that ``make test-unit`` cannot miss or take one by accident."""
+    """Refuse a test without its kind: ``make test-unit`` cannot miss or take one by accident."""
     bad = [
         item.nodeid
         for item in items
@@ -26,6 +28,15 @@ def pytest_collection_modifyitems(config, items):
         raise pytest.UsageError(
             "tests need exactly one of the markers " + ", ".join(KINDS) + ":\n  " + "\n  ".join(bad)
         )
+
+
+def wait_until(predicate: Callable[[], bool], timeout: float, what: str) -> None:
+    """Poll ``predicate`` until it holds; AssertionError naming ``what`` after ``timeout`` s."""
+    end = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > end:
+            raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
+        time.sleep(0.05)
 
 
 def preset(name: str, **over) -> SealParameters:
@@ -64,7 +75,10 @@ def set2():
 
 @pytest.fixture
 def ros_env(tmp_path, monkeypatch):
-    """ROS settings for one test (fresh domain, localhost, UDP, temp logs), also applied to this process."""
+    """ROS settings for one test (fresh domain, localhost, UDP, temp logs).
+
+    They are also applied to this process.
+    """
     from seal_sim_pkg.testing import ROS_ENV_KEYS
     from seal_sim_pkg.testing import ros_env as make_env
 

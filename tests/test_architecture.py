@@ -151,7 +151,7 @@ def test_there_are_no_import_cycles():
         stack.append(m)
         for t in sorted(GRAPH[m]):
             if state.get(t) == 1:
-                cycle = stack[stack.index(t) :] + [t]
+                cycle = [*stack[stack.index(t) :], t]
                 raise AssertionError("import cycle: " + " -> ".join(cycle))
             if t not in state:
                 visit(t)
@@ -211,7 +211,8 @@ def test_the_public_api_imports_without_ros():
         f"for m in {sorted(ROS_MODULES)!r}: sys.modules[m] = None\n"
         "from seal_sim_pkg import SealParameters, Simulation, summarize\n"
         "from seal_monitor_pkg import SealAnalyser, MonitorSettings\n"
-        "import seal_sim_pkg.core.kernels, seal_monitor_pkg.core.offline, seal_monitor_pkg.core.report\n"
+        "import seal_sim_pkg.core.kernels, seal_monitor_pkg.core.offline, "
+        "seal_monitor_pkg.core.report\n"
         "import seal_sim_pkg.interface.contract, seal_sim_pkg.interface.blocks\n"
         "p = SealParameters(tau_end=3.0)\n"
         "s = Simulation(p).run()\n"
@@ -225,7 +226,10 @@ def test_the_public_api_imports_without_ros():
 
 
 def test_importing_the_monitor_does_not_load_the_physics_kernels():
-    code = "import sys, seal_monitor_pkg, seal_sim_pkg.interface.contract; print('numba' in sys.modules)"
+    code = (
+        "import sys, seal_monitor_pkg, seal_sim_pkg.interface.contract; "
+        "print('numba' in sys.modules)"
+    )
     r = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=REPO
     )

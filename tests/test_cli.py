@@ -79,7 +79,7 @@ def test_bad_override_fails_with_a_clear_message_and_runs_nothing(tmp_path):
 
 
 def test_seal_rig_run_passes_whole_numbers_to_double_parameters_as_doubles():
-    """ROS types '-p real_time_factor:=0' as an integer and the node refuses it; --set 0 must work."""
+    """ROS types '-p real_time_factor:=0' as an integer and the node refuses it: --set 0 works."""
     from seal_sim_pkg.app.rig import _ros_overrides
 
     args = _ros_overrides(

@@ -39,7 +39,10 @@ def test_axisymmetric_film_carries_the_closing_force(set1):
 
 
 def test_squeeze_film_pressure_matches_closed_form():
-    """Pure squeeze (no tilt, no rotation): Eq. 18 integrates to -2 pi mu u_z' int (r_o-r)(r-r_i) r dr / h^3 ... times 6."""
+    """Pure squeeze (no tilt, no rotation).
+
+    Eq. 18 integrates to -2 pi mu u_z' int (r_o-r)(r-r_i) r dr / h^3 ... times 6.
+    """
     p = SealParameters(coning=0.0, rotor_runout=0.0, static_misalignment=0.0, fidelity="reference")
     setup = model.setup_model(p)
     y = model.initial_state(p)

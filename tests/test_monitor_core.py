@@ -128,7 +128,8 @@ def test_quasi_periodic_signal_scatters_the_poincare_points():
     expected = min(2 * 5e-4 * abs(math.sin(math.pi * w * k)) for k in range(1, 9)) / 3e-3
     assert an.values["poincare_scatter"] == pytest.approx(expected, rel=0.03)
     assert an.channels["poincare_scatter"].level >= ALERT
-    # a closed form: points on a circle of radius r stepping by angle 2 pi w: |p_k+1 - p_k| = 2 r sin(pi w)
+    # a closed form: points on a circle of radius r stepping by angle 2 pi w:
+    # |p_k+1 - p_k| = 2 r sin(pi w)
     r = 1.0
     pts = (
         np.column_stack(
@@ -202,7 +203,7 @@ def test_setpoints_must_be_ordered():
 def _steady(an, seconds=1.0, t0=0.0, **over):
     t = t0 + np.arange(int(seconds * FS)) / FS
     ang = 1000.0 * t
-    kw = dict(gxi=1e-3 * np.cos(ang), geta=1e-3 * np.sin(ang))
+    kw = {"gxi": 1e-3 * np.cos(ang), "geta": 1e-3 * np.sin(ang)}
     kw.update(over)
     return feed_signal(an, t, ang, kw["gxi"], kw["geta"], h_min=kw.get("h_min"), f_z=kw.get("f_z"))
 
@@ -288,7 +289,7 @@ def test_film_margin_and_contact_force_raise_their_levels():
     ev = _steady(an, 0.5, h_min=h, f_z=f)
     got = [(e.indicator, e.level) for e in ev]
     assert ("film_margin", ALERT) in got and ("contact_force", DANGER) in got
-    fm = [e for e in ev if e.indicator == "film_margin"][0]
+    fm = next(e for e in ev if e.indicator == "film_margin")
     assert 0.2 <= fm.onset_t <= 0.2 + 0.011  # the frame that first saw it
     assert an.overall_level == DANGER and "contact_force" in an.overall_message
 

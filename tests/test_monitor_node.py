@@ -91,10 +91,10 @@ def test_heavy_contact_raises_error_with_the_onset(ros_env, tmp_path):
                 what="spectrum and diagnostics",
             )
         with L.lock:
-            err = [a for _, a in alarms if a[0] == ERROR][0]
+            err = next(a for _, a in alarms if a[0] == ERROR)
             channels, rows = spectra[-1][1]
             names = [n for _, d in diags for n in d]
-    level, message, values = err
+    _level, message, values = err
     assert "heavy contact" in message and ("film_margin" in message or "contact_force" in message)
     onset = float(values["onset_time_s"])
     assert (
@@ -169,10 +169,11 @@ def test_latched_alarm_clears_only_through_alarm_reset(ros_env, tmp_path):
                 "monitor", **{"film_margin.alert": 3.2, "contact_force.alert": 30.0}
             )
             assert all(r.successful for r in res), [r.reason for r in res]
-            time.sleep(3.0)  # well beyond the 1 s off-delay
+            # the live level clears after the 1 s off-delay; the reported one stays, latched
+            L.wait_for(lambda: "latched" in alarms[-1][1][1], timeout=20, what="a latched alarm")
             with L.lock:
                 last = alarms[-1][1]
-            assert last[0] == WARN and "latched" in last[1]
+            assert last[0] == WARN
             res = L.call(Trigger, "seal/alarm_reset", Trigger.Request())
             assert res.success and "cleared" in res.message
             L.wait_for(lambda: last_level(alarms) == OK, timeout=10, what="OK after alarm_reset")

@@ -19,30 +19,30 @@ pytestmark = pytest.mark.unit
 
 # docs/model.md, "Derived values the tests hold the code to"
 EXPECTED = {
-    "set1_light_contact": dict(
-        r_b=0.034893,
-        F_cls=720.52,
-        K_s=60.88,
-        D_s=0.1826,
-        I_t=2.4e-3,
-        S_y=1.2137e9,
-        omega_c=2.798e-8,
-        B=0.4480,
-        sigma_s=6.9948e-7,
-        y_s=6.4347e-8,
-    ),
-    "set2_heavy_contact": dict(
-        r_b=0.033192,
-        F_cls=709.54,
-        K_s=275.4,
-        D_s=0.1653,
-        I_t=2.4e-3,
-        S_y=1.3764e9,
-        omega_c=3.598e-8,
-        B=0.5236,
-        sigma_s=8.9959e-7,
-        y_s=6.4347e-8,
-    ),
+    "set1_light_contact": {
+        "r_b": 0.034893,
+        "F_cls": 720.52,
+        "K_s": 60.88,
+        "D_s": 0.1826,
+        "I_t": 2.4e-3,
+        "S_y": 1.2137e9,
+        "omega_c": 2.798e-8,
+        "B": 0.4480,
+        "sigma_s": 6.9948e-7,
+        "y_s": 6.4347e-8,
+    },
+    "set2_heavy_contact": {
+        "r_b": 0.033192,
+        "F_cls": 709.54,
+        "K_s": 275.4,
+        "D_s": 0.1653,
+        "I_t": 2.4e-3,
+        "S_y": 1.3764e9,
+        "omega_c": 3.598e-8,
+        "B": 0.5236,
+        "sigma_s": 8.9959e-7,
+        "y_s": 6.4347e-8,
+    },
 }
 
 
@@ -79,22 +79,22 @@ def test_presets_load_and_differ_as_documented():
 @pytest.mark.parametrize(
     "changes, name",
     [
-        (dict(inner_radius=0.04, outer_radius=0.04), "inner_radius"),
-        (dict(inner_radius=0.05), "inner_radius"),
-        (dict(clearance=0.0), "clearance"),
-        (dict(clearance=-1e-6), "clearance"),
-        (dict(surface_sigma=0.0), "surface_sigma"),
-        (dict(surface_sigma=float("nan")), "surface_sigma"),
-        (dict(shaft_speed=0.0), "shaft_speed"),
-        (dict(shaft_speed=float("inf")), "shaft_speed"),
-        (dict(viscosity=float("nan")), "viscosity"),
-        (dict(static_misalignment=0.019, rotor_runout=0.005), "static_misalignment"),
-        (dict(outer_pressure=1e5), "outer_pressure"),
-        (dict(fidelity="fast"), "fidelity"),
-        (dict(n_theta=7), "n_theta"),
-        (dict(n_theta=32.5), "n_theta"),
-        (dict(poisson_ratio=0.5), "poisson_ratio"),
-        (dict(coning=-1e-4), "coning"),
+        ({"inner_radius": 0.04, "outer_radius": 0.04}, "inner_radius"),
+        ({"inner_radius": 0.05}, "inner_radius"),
+        ({"clearance": 0.0}, "clearance"),
+        ({"clearance": -1e-6}, "clearance"),
+        ({"surface_sigma": 0.0}, "surface_sigma"),
+        ({"surface_sigma": float("nan")}, "surface_sigma"),
+        ({"shaft_speed": 0.0}, "shaft_speed"),
+        ({"shaft_speed": float("inf")}, "shaft_speed"),
+        ({"viscosity": float("nan")}, "viscosity"),
+        ({"static_misalignment": 0.019, "rotor_runout": 0.005}, "static_misalignment"),
+        ({"outer_pressure": 1e5}, "outer_pressure"),
+        ({"fidelity": "fast"}, "fidelity"),
+        ({"n_theta": 7}, "n_theta"),
+        ({"n_theta": 32.5}, "n_theta"),
+        ({"poisson_ratio": 0.5}, "poisson_ratio"),
+        ({"coning": -1e-4}, "coning"),
     ],
 )
 def test_invalid_values_are_refused_naming_parameter_value_and_range(changes, name):
@@ -138,9 +138,9 @@ def test_every_parameter_is_documented():
     from pathlib import Path
 
     doc = (Path(__file__).resolve().parents[1] / "docs" / "parameters.md").read_text()
-    for name, spec in PARAMETER_SPECS.items():
+    for name in PARAMETER_SPECS:
         assert f"`{name}`" in doc, name
     from seal_sim_pkg.core.params import SIMULATOR_NODE_SPECS
 
-    for name, (spec, default, runtime) in SIMULATOR_NODE_SPECS.items():
+    for name, (spec, _default, _runtime) in SIMULATOR_NODE_SPECS.items():
         assert f"| `{name}` | {spec.unit} |" in doc, name

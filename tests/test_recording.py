@@ -6,12 +6,13 @@ import json
 import signal
 import subprocess
 import sys
-import time
 import types
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import pytest
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
@@ -22,7 +23,7 @@ from seal_sim_pkg.interface.blocks import unpack_block
 from seal_sim_pkg.ros.qos import block_qos
 from seal_sim_pkg.testing import BIN, Listener, NodeProcess
 
-from conftest import REPO
+from conftest import REPO, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -37,6 +38,23 @@ def _gapless(t: np.ndarray) -> None:
     k = np.rint(t * FS)
     assert k[0] == 0
     np.testing.assert_array_equal(np.diff(k), 1.0)
+
+
+def _bag_count(bag: Path, topic: str) -> int:
+    """Messages of ``topic`` in the bag's completed splits (metadata.yaml, rewritten atomically)."""
+    meta = bag / "metadata.yaml"
+    if not meta.is_file():
+        return 0
+    info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+    return sum(
+        t["message_count"]
+        for t in info["topics_with_message_count"]
+        if t["topic_metadata"]["name"] == topic
+    )
+
+
+def _data_time(msg: DiagnosticStatus) -> float:
+    return float({kv.key: kv.value for kv in msg.values}.get("data_time_s", "nan"))
 
 
 def _sim_diag(msg: DiagnosticArray):
@@ -76,11 +94,16 @@ def test_recorded_bag_holds_every_block_with_types_qos_and_mcap(ros_env, tmp_pat
                 timeout=10,
                 what="paused diagnostics",
             )
-            time.sleep(1.5)  # the recorder takes what is in flight and closes a split
             with L.lock:
                 published = int(
                     [d for _, d in diags if d and d["paused"] == "true"][-1]["blocks_published"]
                 )
+            # the recorder takes what is in flight and writes it in its next split
+            L.wait_for(
+                lambda: _bag_count(bag, "/seal/tilt") == published,
+                timeout=30,
+                what="every published block in the bag's splits",
+            )
             assert rec.stop() == 0  # SIGINT: clean exit, last split written
     run = read_bag(bag)
     assert run.storage == "mcap" and run.version == 9
@@ -94,7 +117,8 @@ def test_recorded_bag_holds_every_block_with_types_qos_and_mcap(ros_env, tmp_pat
         assert "MultiArrayLayout layout" in info["msgdef"] and "float64[] data" in info["msgdef"]
         assert info["rihs01"].startswith("RIHS01_")
         q = info["qos"][0]
-        # the publishers' QoS as discovery reports it (history and depth are not carried: ros2 bag records the same)
+        # the publishers' QoS as discovery reports it (history and depth are not carried: ros2 bag
+        # records the same)
         assert q.reliability.name == "RELIABLE" and q.durability.name == "VOLATILE"
         assert info["count"] == published, (topic, info["count"], published)
         _gapless(run.series(kind)[1][:, 0])
@@ -198,25 +222,8 @@ def test_ctrl_c_stops_seal_rig_run_cleanly_and_keeps_the_record(tmp_path):
         text=True,
     )
     try:
-        end = time.monotonic() + 120
-
-        def streamed() -> (
-            bool
-        ):  # the bag already holds blocks (metadata.yaml is rewritten atomically)
-            meta = out / "bag" / "metadata.yaml"
-            if not meta.is_file():
-                return False
-            import yaml
-
-            info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
-            return any(
-                t["topic_metadata"]["name"] == "/seal/tilt" and t["message_count"] > 0
-                for t in info["topics_with_message_count"]
-            )
-
-        while not streamed() and time.monotonic() < end:
-            time.sleep(0.2)
-        time.sleep(2.0)
+        # Ctrl-C once the bag holds 1.5 s of rig time (150 blocks) in completed splits
+        wait_until(lambda: _bag_count(out / "bag", "/seal/tilt") >= 150, 180, "1.5 s in the bag")
         proc.send_signal(signal.SIGINT)
         stdout, stderr = proc.communicate(timeout=120)
     finally:
@@ -233,7 +240,7 @@ def test_ctrl_c_stops_seal_rig_run_cleanly_and_keeps_the_record(tmp_path):
 
 def _same_events(a: list[dict], b: list[dict], tol_s: float = 0.0101) -> None:
     assert [e["level"] for e in a] == [e["level"] for e in b], (a, b)
-    for x, y in zip(a, b):
+    for x, y in zip(a, b, strict=True):
         assert abs(x["data_time_s"] - y["data_time_s"]) <= tol_s, (x, y)
 
 
@@ -270,12 +277,18 @@ def test_play_into_a_live_monitor_reproduces_the_events(recorded_run, ros_env, t
                 timeout=300,
             )
             assert proc.returncode == 0, proc.stdout + proc.stderr
-            time.sleep(1.5)
+            # the monitor has analysed the replay to its last frame
+            t_last = float(read_bag(out / "bag").series("tilt")[1][-1, 0])
+            L.wait_for(
+                lambda: _data_time(alarms[-1][1]) >= t_last - 0.011,
+                timeout=30,
+                what="the monitor's status at the end of the replay",
+            )
         with L.lock:
             msgs = [m for _, m in alarms]
 
     class _Run:
-        alarms = [
+        alarms: ClassVar[list[dict]] = [
             {
                 "level": int(m.level if isinstance(m.level, int) else m.level[0]),
                 "message": m.message,
@@ -289,7 +302,10 @@ def test_play_into_a_live_monitor_reproduces_the_events(recorded_run, ros_env, t
 
 
 def test_launch_file_names_installed_executables_and_config_files():
-    """launch / launch_ros are not on these machines: load the file against stand-ins that record the calls."""
+    """launch / launch_ros are not on these machines.
+
+    Load the file against stand-ins that record the calls.
+    """
     recorded = []
 
     def module(name, **attrs):
@@ -303,7 +319,7 @@ def test_launch_file_names_installed_executables_and_config_files():
             recorded.append(self)
 
     class LaunchConfiguration:
-        values = {
+        values: ClassVar[dict[str, str]] = {
             "config": "set1_light_contact",
             "surface_sigma": "7e-7",
             "clearance": "5e-6",
@@ -339,7 +355,7 @@ def test_launch_file_names_installed_executables_and_config_files():
         src = (REPO / "launch" / "seal_rig.launch.py").read_text()
         exec(compile(src, "seal_rig.launch.py", "exec"), ns)
         actions = ns["generate_launch_description"]()
-        opaque = [a for a in actions if "function" in a.kwargs][0]
+        opaque = next(a for a in actions if "function" in a.kwargs)
         nodes = opaque.kwargs["function"](None)
     finally:
         for k, v in saved.items():

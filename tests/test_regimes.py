@@ -46,7 +46,10 @@ def test_set1_with_smooth_surface_has_no_contact(no_contact):
 
 
 def test_light_and_no_contact_spectra_are_alike(light, no_contact):
-    """Fig. 5(b): practically indistinguishable spectra, synchronous line and half-frequency whirl."""
+    """Fig. 5(b): practically indistinguishable spectra.
+
+    Both have the synchronous line and the half-frequency whirl.
+    """
     for s in (light, no_contact):
         orders = [round(pk["order"], 1) for pk in s["spectrum_peaks"][:3]]
         assert 1.0 in orders and 0.5 in orders

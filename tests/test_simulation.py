@@ -1,6 +1,5 @@
 """The integrator and the chunked simulation: correctness, chunk independence, failures."""
 
-
 import numpy as np
 import pytest
 

@@ -49,9 +49,22 @@ def _assert_gapless(t: np.ndarray, fs: float = FS, start: float | None = 0.0) ->
 
 
 def _diag_values(msg: DiagnosticArray) -> tuple[int, str, dict[str, str]]:
-    st = [s for s in msg.status if s.hardware_id == "seal_rig_simulator"][0]
+    st = next(s for s in msg.status if s.hardware_id == "seal_rig_simulator")
     level = st.level if isinstance(st.level, int) else st.level[0]
     return level, st.message, {kv.key: kv.value for kv in st.values}
+
+
+def _wait_until_stopped(L: Listener, boxes, diags, state) -> int:
+    """Wait until the node reports ``state`` with the same block count in two diagnostics (1 s
+    apart) and every one of those blocks has arrived here; returns the block count."""
+
+    def stopped() -> bool:
+        reports = [int(v[2]["blocks_published"]) for _, v in diags if state(v)]
+        return len(reports) >= 2 and reports[-1] == reports[-2] == len(boxes["tilt"])
+
+    L.wait_for(stopped, timeout=20, what="a stopped stream, every block received")
+    with L.lock:
+        return len(boxes["tilt"])
 
 
 def test_stream_is_complete_paced_to_wall_time_and_equal_to_offline(ros_env, tmp_path):
@@ -142,14 +155,19 @@ def test_clock_mode_runs_faster_than_wall_time_without_gaps(ros_env, tmp_path):
         ]
         with NodeProcess("simulator", args, ros_env, tmp_path / "sim.log"):
             L.wait_for(lambda: len(boxes["tilt"]) > 5, timeout=60, what="first blocks")
-            w0, c0 = time.monotonic(), L.node.get_clock().now().nanoseconds * 1e-9
-            time.sleep(4.0)
-            w1, c1 = time.monotonic(), L.node.get_clock().now().nanoseconds * 1e-9
+
+            def sim_now() -> float:
+                return L.node.get_clock().now().nanoseconds * 1e-9
+
+            w0, c0 = time.monotonic(), sim_now()
+            # 6 s of simulated time (at x1.5 or more that is under 4 s of wall time)
+            L.wait_for(lambda: sim_now() >= c0 + 6.0, timeout=60, what="6 s of /clock")
+            w1, c1 = time.monotonic(), sim_now()
         with L.lock:
             tilt = stacked(boxes["tilt"])
             film = stacked(boxes["film"])
             clock_values = np.array([c for _, c in clocks])
-            block_last = {int(round(a[-1, 0] * FS)) for _, a in boxes["tilt"]}
+            block_last = {round(a[-1, 0] * FS) for _, a in boxes["tilt"]}
     assert c0 > 0.0, "use_sim_time clock did not follow /clock"
     assert (c1 - c0) / (w1 - w0) > 1.5, (c1 - c0) / (w1 - w0)
     _assert_gapless(tilt[:, 0])
@@ -159,7 +177,7 @@ def test_clock_mode_runs_faster_than_wall_time_without_gaps(ros_env, tmp_path):
     # samples with t < T), so every clock value closes a block and no sample is ahead of the
     # clock by more than the blocks still in flight when the node stopped (topics are not
     # ordered with each other)
-    assert {int(math.ceil(c * FS - 1e-6)) - 1 for c in clock_values} <= block_last
+    assert {math.ceil(c * FS - 1e-6) - 1 for c in clock_values} <= block_last
     assert tilt[-1, 0] < clock_values[-1] + 0.02 + 1e-9
 
 
@@ -191,7 +209,7 @@ def test_runtime_control_ramps_and_rejects_bad_changes_while_streaming(ros_env, 
                 res = L.set_parameters("simulator", shaft_speed=target)
                 assert res[0].successful, res[0].reason
                 L.wait_for(
-                    lambda: abs(speed_now() - target) < 1.0,
+                    lambda target=target: abs(speed_now() - target) < 1.0,
                     timeout=60,
                     what=f"shaft speed {target}",
                 )
@@ -236,10 +254,7 @@ def test_pause_reset_and_solver_failure(ros_env, tmp_path):
             L.wait_for(lambda: len(boxes["tilt"]) > 20, timeout=60, what="stream")
             # pause: nothing arrives; resume: the stream continues without a gap
             assert L.call(SetBool, "seal/pause", SetBool.Request(data=True)).success
-            time.sleep(0.3)
-            n_paused = len(boxes["tilt"])
-            time.sleep(1.0)
-            assert len(boxes["tilt"]) == n_paused
+            n_paused = _wait_until_stopped(L, boxes, diags, lambda v: v[2]["paused"] == "true")
             assert L.call(SetBool, "seal/pause", SetBool.Request(data=False)).success
             L.wait_for(
                 lambda: len(boxes["tilt"]) > n_paused + 20, timeout=20, what="stream after resume"
@@ -253,13 +268,8 @@ def test_pause_reset_and_solver_failure(ros_env, tmp_path):
             )
             # injected solver failure: ERROR with the reason, stream stops, node stays up
             assert L.call(Trigger, "seal/inject_fault", Trigger.Request()).success
-            L.wait_for(
-                lambda: any(v[0] == 2 for _, v in diags), timeout=20, what="ERROR diagnostics"
-            )
-            time.sleep(0.5)
-            n_failed = len(boxes["tilt"])
-            time.sleep(1.0)
-            assert len(boxes["tilt"]) == n_failed and sim.alive()
+            n_failed = _wait_until_stopped(L, boxes, diags, lambda v: v[0] == 2)
+            assert sim.alive()
             assert L.call(Trigger, "seal/reset", Trigger.Request()).success
             L.wait_for(
                 lambda: len(boxes["tilt"]) > n_failed + 20,
@@ -269,7 +279,7 @@ def test_pause_reset_and_solver_failure(ros_env, tmp_path):
             L.wait_for(lambda: diags[-1][1][0] == 0, timeout=10, what="OK diagnostics after reset")
         with L.lock:
             tilt = stacked(boxes["tilt"])
-            error = [v for _, v in diags if v[0] == 2][0]
+            error = next(v for _, v in diags if v[0] == 2)
     _assert_gapless(tilt[:, 0])  # pause, reset and failure never leave a hole in t
     # each reset restarts at the paper's initial condition gamma_xi = gamma_r, at a block boundary
     restarts = np.flatnonzero(tilt[:, 2] == 2.0e-3)

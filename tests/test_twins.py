@@ -1,5 +1,5 @@
-"""The twin contract: every compiled kernel entry point against its readable numpy twin or closed form,
-and the Rosenbrock tableaux against their order conditions.
+"""The twin contract: every compiled kernel entry point against its readable numpy twin or
+closed form, and the Rosenbrock tableaux against their order conditions.
 
 ``core/kernels.py`` is the compiled twin of ``core/model.py``. This module is the one place that
 ties them: :data:`TWINS` names, for every numba function of the kernels module, the test here
@@ -121,8 +121,11 @@ def test_rhs_and_jacobian_equal_the_numpy_model():
 
 
 def test_contact_loads_and_their_rates_equal_the_numpy_model():
-    """kernels.contact_end (values and d/dt along y', the dense output of the sampled contact) against
-    model.forces and its central differences along y' (fine theta grid, as above)."""
+    """kernels.contact_end against model.forces and its central differences along y'.
+
+    Values and d/dt along y' (the dense output of the sampled contact); fine theta grid, as
+    above.
+    """
     p = preset("set2_heavy_contact", fidelity="custom", n_theta=512, n_radial=6, n_radial_contact=8)
     s = model.setup_model(p)
     checked = 0
@@ -140,7 +143,10 @@ def test_contact_loads_and_their_rates_equal_the_numpy_model():
 
 
 def test_table_lookup_equals_the_contact_table(set1):
-    """The kernel's spline lookup (value and slope) against ContactTable.pressure and its differences."""
+    """The kernel's spline lookup (value and slope) against ContactTable.pressure.
+
+    The slope is checked against the table's central differences.
+    """
     setup = model.setup_model(set1)
     tab = setup.table
     xs = np.concatenate((np.linspace(-6.0, tab.x_cut - 1e-6, 997), [tab.x0, tab.x0 + 0.5 * tab.dx]))
@@ -148,7 +154,8 @@ def test_table_lookup_equals_the_contact_table(set1):
     np.testing.assert_allclose(got[:, 0], tab.pressure(xs * tab.sigma), rtol=1e-12)
     dx = 1e-6
     fd = (tab.pressure((xs + dx) * tab.sigma) - tab.pressure((xs - dx) * tab.sigma)) / (2 * dx)
-    # away from x0 (extrapolation -> spline) and x_cut (spline -> zero), where differences straddle a switch
+    # away from x0 (extrapolation -> spline) and x_cut (spline -> zero), where differences
+    # straddle a switch
     inside = (np.abs(xs - tab.x0) > 2 * dx) & (xs < tab.x_cut - 2 * dx)
     np.testing.assert_allclose(got[inside, 1], fd[inside], rtol=1e-5)
 
@@ -188,7 +195,7 @@ def test_probe_gaps_equal_the_film_geometry(set1):
         np.testing.assert_allclose(got[i], h, rtol=1e-13)
 
 
-# ---------------------------------------------------------------------- linear algebra and error norm
+# ---------------------------------------------------------------- linear algebra and error norm
 def test_lu_solve_equals_numpy():
     rng = np.random.default_rng(4)
     for _ in range(20):
@@ -232,7 +239,7 @@ def _ros34pw2_tableau():
 
 
 def _shampine_tableau():
-    """Shampine's method, published in Kaps-Rentrop form (a, C, m, e), converted to Hairer-Wanner form.
+    """Shampine's method, published in Kaps-Rentrop form (a, C, m, e), in Hairer-Wanner form.
 
     With g = Gamma k: a = alpha Gamma^-1, C = diag(1/gamma) - Gamma^-1, m = b Gamma^-1.
     """
@@ -257,7 +264,7 @@ def _shampine_tableau():
 
 
 def _order_conditions(alpha, gam, b, order):
-    """Residuals of the Rosenbrock order conditions up to ``order`` (Hairer & Wanner II, Table IV.7.1)."""
+    """Residuals of the Rosenbrock order conditions up to ``order`` (Hairer & Wanner II, IV.7.1)."""
     g = gam[0, 0]
     beta = alpha + np.tril(gam, -1)  # beta_ij = alpha_ij + gamma_ij, i > j
     a_i = alpha.sum(axis=1)
@@ -299,7 +306,10 @@ def test_ros34pw2_is_a_w_method_and_stiffly_accurate():
 
 
 def _numpy_rosenbrock_step(f, y, jac, h, alpha, gam, b, bhat):
-    """One step in Hairer-Wanner form: (I - h gamma J) k_i = h f(y + sum alpha_ij k_j) + h J sum gamma_ij k_j."""
+    """One step in Hairer-Wanner form.
+
+    (I - h gamma J) k_i = h f(y + sum alpha_ij k_j) + h J sum gamma_ij k_j.
+    """
     n, s = y.size, b.size
     w = np.eye(n) - h * gam[0, 0] * jac
     k = np.zeros((s, n))
@@ -359,7 +369,7 @@ def test_one_step_of_each_method_equals_the_numpy_rosenbrock_step(method):
 # ---------------------------------------------------------------------- the integration loop
 @pytest.mark.parametrize("integrator", ["ros34pw2", "shampine4"])
 def test_integrator_agrees_with_scipy_lsoda_on_the_numpy_model(integrator):
-    """kernels.advance (via Simulation) against LSODA (tight) over the numpy model for 3 revolutions."""
+    """kernels.advance (via Simulation) against LSODA (tight) on the numpy model, 3 revolutions."""
     p = preset(
         "set1_light_contact",
         fidelity="custom",

@@ -40,6 +40,8 @@ DANGER = ERROR
 
 @dataclass(frozen=True)
 class Setpoints:
+    """Setpoints and semantics of one alarm channel (validated: danger at least as bad as alert)."""
+
     alert: float
     danger: float
     high_is_bad: bool = True
@@ -78,6 +80,8 @@ class Setpoints:
 
 @dataclass(frozen=True)
 class AlarmEvent:
+    """A change of a channel's reported level."""
+
     t: float  #: data time of the change (s)
     indicator: str
     level: int  #: new level (OK, ALERT, DANGER)
@@ -98,9 +102,11 @@ class AlarmChannel:
         self.level = OK  # reported (latched when latching)
         self.value = math.nan
         self.onset_t = math.nan
-        self._violating_since = {ALERT: None, DANGER: None}
-        self._clear_since = {ALERT: None, DANGER: None}
-        self._onsets = {ALERT: math.nan, DANGER: math.nan}
+        #: per level: data time since its setpoint is violated / since the value is clear of it by
+        #: the deadband
+        self._violating_since: dict[int, float | None] = {ALERT: None, DANGER: None}
+        self._clear_since: dict[int, float | None] = {ALERT: None, DANGER: None}
+        self._onsets: dict[int, float] = {ALERT: math.nan, DANGER: math.nan}
 
     def configure(self, setpoints: Setpoints) -> None:
         """New setpoints from now on (state kept; delays restart)."""
@@ -135,7 +141,8 @@ class AlarmChannel:
         if up > new:
             new = up
             for lvl in range(self.live_level + 1, up + 1):
-                self._onsets[lvl] = self._violating_since[lvl]
+                onset = self._violating_since[lvl]  # set: every level up to ``up`` is violated
+                self._onsets[lvl] = math.nan if onset is None else onset
         # lower (each level only after its own off-delay with deadband)
         while new > up and new > OK:
             since = self._clear_since[new]
@@ -162,6 +169,7 @@ class AlarmChannel:
         )
 
     def describe(self) -> str:
+        """The state in words, as the alarm message says it."""
         sp = self.setpoints
         v = f"{self.value:.4g}{(' ' + self.unit) if self.unit else ''}"
         rel = ">=" if sp.high_is_bad else "<="
@@ -170,7 +178,10 @@ class AlarmChannel:
             return f"{self.name} reached {which} (latched; now {v}, awaiting reset)"
         if self.level > sp.level_of(self.value) and math.isfinite(self.value):
             which = "danger" if self.level == DANGER else "alert"
-            return f"{self.name} {v} back inside {which} {getattr(sp, which):g}, clearing after the off-delay"
+            return (
+                f"{self.name} {v} back inside {which} {getattr(sp, which):g}, "
+                "clearing after the off-delay"
+            )
         if self.level == DANGER:
             return f"{self.name} {v} {rel} danger {sp.danger:g}"
         if self.level == ALERT:

@@ -45,9 +45,16 @@ __all__ = [
 
 TWO_PI = 2.0 * math.pi
 
+#: one block as fed: (channel names, N x C rows)
+Block = tuple[tuple[str, ...], np.ndarray]
+#: the blocks of one frame by stream kind ("tilt", "film", "contact")
+Frame = dict[str, Block]
+
 
 @dataclass
 class Spectrum:
+    """Order spectra of the tilts (one-sided) and of gamma_xi + i gamma_eta (full, whirl)."""
+
     orders: np.ndarray  #: one-sided orders 0..max (for gamma_xi, gamma_eta)
     gamma_xi: np.ndarray  #: amplitude (rad)
     gamma_eta: np.ndarray
@@ -58,6 +65,8 @@ class Spectrum:
 
 @dataclass
 class Status:
+    """A level with its message, data time and key-value pairs (as a DiagnosticStatus has them)."""
+
     level: int
     message: str
     t: float
@@ -70,17 +79,23 @@ def order_spectra(
 ) -> Spectrum:
     """Amplitude spectra in shaft orders of order-domain tilts (Welch, Hann, amplitude scaling)."""
     nper = samples_per_rev * revs_per_segment
-    kw = dict(
-        fs=samples_per_rev,
-        window="hann",
-        nperseg=nper,
-        noverlap=nper // 2,
-        detrend="constant",
-        scaling="spectrum",
-    )
-    f, pxy = signal.welch(np.vstack((x, y)), return_onesided=True, axis=-1, **kw)
+
+    def welch(z: np.ndarray, onesided: bool) -> tuple[np.ndarray, np.ndarray]:
+        return signal.welch(
+            z,
+            fs=samples_per_rev,
+            window="hann",
+            nperseg=nper,
+            noverlap=nper // 2,
+            detrend="constant",
+            return_onesided=onesided,
+            scaling="spectrum",
+            axis=-1,
+        )
+
+    f, pxy = welch(np.vstack((x, y)), True)
     pxx, pyy = pxy[0], pxy[1]
-    ff, pzz = signal.welch(x + 1j * y, return_onesided=False, **kw)
+    ff, pzz = welch(x + 1j * y, False)
     # 'spectrum' scaling gives the mean square per bin: a one-sided sinusoid of amplitude A has
     # A^2 / 2 in its bin, a complex exponential of amplitude A has A^2.
     amp_x, amp_y = np.sqrt(2.0 * pxx), np.sqrt(2.0 * pyy)
@@ -160,17 +175,20 @@ class SealAnalyser:
         self.reset_state()
 
     def reset_state(self) -> None:
+        """Forget the data (buffers, tracking, indicators); alarm channels and events are kept."""
         s = self.settings
-        self._pending: dict[float, dict[str, np.ndarray]] = {}
-        self._last_row = None  # last (t, angle_unwrapped, gxi, geta) for interpolation continuity
-        self._next_order_index = None
+        self._pending: dict[float, Frame] = {}
+        #: the previous frame's last samples (t, angle_unwrapped, gxi, geta), for continuity
+        self._last_row: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._next_order_index: int | None = None
         # spectrum_averages segments of spectrum_revolutions with 50 % overlap
         n_keep = s.samples_per_revolution * s.spectrum_revolutions * (s.spectrum_averages + 1) // 2
         self._od_cap = max(n_keep, s.samples_per_revolution * s.spectrum_revolutions)
         self._od = np.empty((0, 2))  # order-domain (gxi, geta), the last _od_cap samples
-        self._poincare: deque = deque(maxlen=s.poincare_points)  # (t, gxi, geta)
-        self._last_rev_t = None
-        self._last_t = None
+        #: once-per-revolution points (t, gxi, geta)
+        self._poincare: deque[tuple[float, float, float]] = deque(maxlen=s.poincare_points)
+        self._last_rev_t: float | None = None
+        self._last_t: float | None = None
         self._const_since: dict[str, tuple[float, float]] = {}
         self.quality = "no data"
         self.spectrum: Spectrum | None = None
@@ -226,7 +244,8 @@ class SealAnalyser:
             if not ready and core and overdue:
                 ready = True  # the contact channel fell silent: go on without it
             if not ready and overdue:
-                # its tilt or film block is lost: without this the frames behind it would wait forever
+                # its tilt or film block is lost: without this the frames behind it would wait
+                # forever
                 del self._pending[k]
                 self.frames_incomplete += 1
                 self._restart_tracking()
@@ -246,11 +265,12 @@ class SealAnalyser:
         return None
 
     # ------------------------------------------------------------------ frame analysis
-    def _frame(self, fr: dict) -> list[AlarmEvent]:
+    def _frame(self, fr: Frame) -> list[AlarmEvent]:
         s = self.settings
         tc, tilt = fr["tilt"]
         fc, film = fr["film"]
-        cc, contact = fr.get("contact", (None, None))
+        contact_block = fr.get("contact")
+        cc, contact = contact_block if contact_block is not None else ((), None)
         t = tilt[:, 0]
         t_end = float(t[-1])
         self.frames += 1
@@ -298,7 +318,9 @@ class SealAnalyser:
             len(self._poincare) >= min(s.poincare_points, 16)
             and len(self._od) >= s.samples_per_revolution
         ):
-            v["poincare_scatter"] = poincare_scatter(self.poincare_points(), self.orbit_size())
+            v["poincare_scatter"] = poincare_scatter(
+                self.poincare_points(), self.orbit_size() or 0.0
+            )
         for name, ch in self.channels.items():
             val = v.get(name, math.nan)
             if not s.enabled(name) or not math.isfinite(val):
@@ -316,7 +338,16 @@ class SealAnalyser:
         self._od = np.empty((0, 2))
         self._poincare.clear()
 
-    def _quality(self, t, tc, tilt, fc, film, cc, contact) -> str | None:
+    def _quality(
+        self,
+        t: np.ndarray,
+        tc: tuple[str, ...],
+        tilt: np.ndarray,
+        fc: tuple[str, ...],
+        film: np.ndarray,
+        cc: tuple[str, ...],
+        contact: np.ndarray | None,
+    ) -> str | None:
         s = self.settings
         if self._last_t is not None:
             dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
@@ -324,7 +355,7 @@ class SealAnalyser:
             if dt > 0 and gap > 1.5 * dt:
                 self._restart_tracking()  # a missing block: spectra and Poincare points restart
                 self.data_gaps += 1
-                self.samples_missing += int(round(gap / dt)) - 1
+                self.samples_missing += round(gap / dt) - 1
         for name, arr, chans in (("tilt", tilt, tc), ("film", film, fc), ("contact", contact, cc)):
             if arr is None:
                 continue
@@ -352,7 +383,9 @@ class SealAnalyser:
     #: samples of the previous frame kept as overlap for the interpolating spline
     OVERLAP = 4
 
-    def _order_track(self, t, ang_wrapped, gxi, geta) -> None:
+    def _order_track(
+        self, t: np.ndarray, ang_wrapped: np.ndarray, gxi: np.ndarray, geta: np.ndarray
+    ) -> None:
         s = self.settings
         if self._last_row is None:
             ang = np.unwrap(ang_wrapped)
@@ -383,7 +416,8 @@ class SealAnalyser:
         theta = js * dtheta
         inc = np.diff(aa)
         if np.all(inc > 0.0):
-            # cubic spline in angle: linear interpolation would attenuate order k by ~(2 pi k / N)^2 / 8
+            # cubic spline in angle: linear interpolation would attenuate order k by
+            # ~(2 pi k / N)^2 / 8
             # at N samples per revolution (0.6 % at order 3 and 71 samples/rev)
             spl = interpolate.CubicSpline(aa, np.column_stack((xx, yy, tt)))
             oxy = spl(theta)
@@ -396,7 +430,7 @@ class SealAnalyser:
         self._od = np.concatenate((self._od, np.column_stack((ox, oy))))[-self._od_cap :]
         revs = js % s.samples_per_revolution == 0
         if np.any(revs):
-            for tk, xk, yk in zip(ot_all[revs], ox[revs], oy[revs]):
+            for tk, xk, yk in zip(ot_all[revs], ox[revs], oy[revs], strict=True):
                 self._poincare.append((float(tk), xk, yk))
                 self.revolutions += 1
                 self._last_rev_t = float(tk)
@@ -457,6 +491,7 @@ class SealAnalyser:
         return min(lv) if lv else math.nan
 
     def status(self) -> Status:
+        """The overall contact status (what the alarm topic carries)."""
         vals = {
             "level": LEVEL_NAMES[self.overall_level],
             "data_quality": self.quality,
@@ -477,6 +512,7 @@ class SealAnalyser:
         return Status(self.overall_level, self.overall_message, self.t, vals)
 
     def indicator_status(self, name: str) -> Status:
+        """The status of one indicator (STALE when the data are)."""
         ch = self.channels[name]
         level = STALE if self.overall_level == STALE else ch.level
         msg = self.quality if level == STALE else ch.describe()

@@ -1,4 +1,4 @@
-"""A recorded rig run as the offline tools see it: rosbag2 bags read with ``rosbags`` (no ROS needed)."""
+"""A recorded rig run as the offline tools see it: rosbag2 bags read with ``rosbags`` (no ROS)."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 import yaml
+from rosbags.interfaces import ConnectionExtRosbag2
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
@@ -33,6 +34,7 @@ class BagRun:
     version: int = 0
 
     def series(self, kind: str) -> tuple[tuple[str, ...], np.ndarray]:
+        """Channels and all rows of one stream kind ("tilt", "film", "contact"), concatenated."""
         parts = self.blocks.get(kind, [])
         if not parts:
             return (), np.empty((0, 0))
@@ -51,7 +53,9 @@ def read_bag(path: str | Path) -> BagRun:
             run.topics[c.topic] = {
                 "msgtype": c.msgtype,
                 "count": c.msgcount,
-                "qos": c.ext.offered_qos_profiles,
+                "qos": (
+                    c.ext.offered_qos_profiles if isinstance(c.ext, ConnectionExtRosbag2) else []
+                ),
                 "msgdef": c.msgdef.data,
                 "rihs01": c.digest,
             }
@@ -62,7 +66,7 @@ def read_bag(path: str | Path) -> BagRun:
             if c.topic in BAG_BLOCK_TOPICS or c.topic in (alarm_topic, TOPIC_DIAGNOSTICS)
         ]
         for conn, ts, raw in reader.messages(connections=wanted):
-            msg = store.deserialize_cdr(raw, conn.msgtype)
+            msg: Any = store.deserialize_cdr(raw, conn.msgtype)
             if conn.topic in BAG_BLOCK_TOPICS:
                 kind = BAG_BLOCK_TOPICS[conn.topic]
                 channels, rows = unpack_block(msg)

@@ -41,8 +41,10 @@ __all__ = [
 def settings_for(
     run: BagRun, monitor_config: Path | None = None, overrides: dict[str, Any] | None = None
 ) -> MonitorSettings:
-    """Monitor settings: the config file (default config/monitor.yaml), then sigma and C0 as the
-    live monitor reported them in the bag, then ``overrides``.
+    """Monitor settings for a bag: the config file, the seal's sigma and C0, then ``overrides``.
+
+    The config file defaults to config/monitor.yaml; sigma and C0 are those the live monitor
+    reported in the bag.
     """
     flat = load_monitor_file(monitor_config or (config_dir() / "monitor.yaml"))
     flat = {k: v for k, v in flat.items() if k not in NODE_ONLY_PARAMETERS}
@@ -86,7 +88,7 @@ def analyze_bag(
 def offline_alarm_events(an: SealAnalyser) -> list[dict[str, Any]]:
     """Overall level changes of the offline analysis (the first 'no data yet' STALE dropped)."""
     out = []
-    for t, level, prev, msg in an.overall_events:
+    for t, level, _previous, msg in an.overall_events:
         out.append({"level": LEVEL_NAMES[level], "data_time_s": float(t), "message": msg})
     return out
 
@@ -121,7 +123,7 @@ def live_alarm_events(run: BagRun, include_stalls: bool = False) -> list[dict[st
 def run_summary(run: BagRun, settings: MonitorSettings, result: dict[str, Any]) -> dict[str, Any]:
     """summary.json figures of a recorded run (SI; steady window = the second half)."""
     an: SealAnalyser = result["analyser"]
-    tc, tilt = run.series("tilt")
+    _, tilt = run.series("tilt")
     fc, film = run.series("film")
     cc, contact = run.series("contact")
     out: dict[str, Any] = {

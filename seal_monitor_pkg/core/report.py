@@ -1,4 +1,4 @@
-"""Run report: PNGs and an HTML index (matplotlib, Agg backend).
+"""Run report: PNGs and an HTML index (matplotlib's object API: no pyplot state, no backend).
 
 Figures: minimum film thickness with the 3 sigma / 4 sigma lines, order spectrum (one-sided and
 full / whirl), waterfall of order spectra against time, tilt orbit with the once-per-revolution
@@ -13,39 +13,25 @@ import math
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 
 from .bag import BagRun
 from .settings import INDICATORS, MonitorSettings
 
 __all__ = ["write_report"]
 
-_LEVEL_Y = {"OK": 0, "WARN": 1, "ERROR": 2, "STALE": -1}
+_CSS = (
+    "body{font-family:sans-serif;max-width:1150px;margin:2em auto}img{max-width:100%}\n"
+    "td,th{padding:2px 8px;text-align:left;vertical-align:top} .OK{color:green} "
+    ".WARN{color:#d80} .ERROR{color:red} .STALE{color:gray}"
+)
 _LEVEL_COLOUR = {"OK": "tab:green", "WARN": "tab:orange", "ERROR": "tab:red", "STALE": "0.6"}
 
 
-def _decimate(x: np.ndarray, y: np.ndarray, max_points: int = 20000):
-    """Min/max decimation for plotting long records (keeps the extremes visible)."""
-    if x.size <= max_points:
-        return x, y
-    k = int(math.ceil(x.size / (max_points // 2)))
-    n = (x.size // k) * k
-    xs = x[:n].reshape(-1, k)
-    ys = y[:n].reshape(-1, k)
-    i_min, i_max = ys.argmin(axis=1), ys.argmax(axis=1)
-    rows = np.arange(ys.shape[0])
-    first = np.minimum(i_min, i_max)
-    second = np.maximum(i_min, i_max)
-    xo = np.column_stack((xs[rows, first], xs[rows, second])).ravel()
-    yo = np.column_stack((ys[rows, first], ys[rows, second])).ravel()
-    return xo, yo
-
-
-def _shade_alarms(ax, events: list[dict], t_end: float) -> None:
+def _shade_alarms(ax: Axes, events: list[dict[str, Any]], t_end: float) -> None:
     for i, ev in enumerate(events):
         if ev["level"] in ("WARN", "ERROR"):
             t1 = events[i + 1]["data_time_s"] if i + 1 < len(events) else t_end
@@ -75,23 +61,29 @@ def write_report(
     t_end = float(tilt[-1, 0])
     c0, sig = settings.clearance, settings.surface_sigma
 
-    def save(fig, name):
+    def save(fig: Figure, name: str) -> None:
         p = out / name
         fig.tight_layout()
         fig.savefig(p, dpi=110)
-        plt.close(fig)
         files.append(p)
 
     speed = abs(an.shaft_speed) if math.isfinite(an.shaft_speed) and an.shaft_speed > 0 else 1000.0
     rev_s = 2.0 * math.pi / speed
 
-    def envelope_and_zoom(t, y, ylabel, name, title_text, lines=(), worst="min"):
-        """Top: min/max envelope per revolution over the whole run; bottom: the last 10 revolutions."""
-        fig, (top, bot) = plt.subplots(
-            2, 1, figsize=(10, 6.2), gridspec_kw={"height_ratios": [1.3, 1]}
-        )
+    def envelope_and_zoom(
+        t: np.ndarray,
+        y: np.ndarray,
+        ylabel: str,
+        name: str,
+        title_text: str,
+        lines: tuple[tuple[float, str, str], ...] = (),
+        worst: str = "min",
+    ) -> None:
+        """Top: min/max envelope per revolution over the run; bottom: the last 10 revolutions."""
+        fig = Figure(figsize=(10, 6.2))
+        top, bot = fig.subplots(2, 1, gridspec_kw={"height_ratios": [1.3, 1]})
         dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
-        k = max(1, int(round(rev_s / dt)))
+        k = max(1, round(rev_s / dt))
         n = (t.size // k) * k
         if n >= 2 * k:
             tw = t[:n].reshape(-1, k).mean(axis=1)
@@ -135,13 +127,14 @@ def write_report(
         r"$h_{min} / C_0$",
         "h_min.png",
         "Minimum film thickness",
-        [(3 * sig / c0, "--", r"$3\sigma$"), (4 * sig / c0, ":", r"$4\sigma$")],
+        ((3 * sig / c0, "--", r"$3\sigma$"), (4 * sig / c0, ":", r"$4\sigma$")),
     )
 
     # order spectrum (last analyser spectrum)
     sp = an.spectrum
     if sp is not None:
-        fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+        fig = Figure(figsize=(11, 4))
+        a1, a2 = fig.subplots(1, 2)
         sel = sp.orders <= settings.max_order
         a1.semilogy(sp.orders[sel], np.maximum(sp.gamma_xi[sel], 1e-12), label=r"$\gamma_\xi$")
         a1.semilogy(
@@ -161,7 +154,8 @@ def write_report(
     # waterfall
     wf = result["waterfall"]
     if wf.size:
-        fig, ax = plt.subplots(figsize=(10, 4.5))
+        fig = Figure(figsize=(10, 4.5))
+        ax = fig.subplots()
         mesh = ax.pcolormesh(
             result["waterfall_orders"],
             result["waterfall_t"],
@@ -176,7 +170,8 @@ def write_report(
         save(fig, "waterfall.png")
 
     # orbit with Poincare points (last ~50 revolutions of the orbit)
-    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    fig = Figure(figsize=(5.5, 5.5))
+    ax = fig.subplots()
     gx, ge = tilt[:, tc.index("gamma_xi")], tilt[:, tc.index("gamma_eta")]
     dt = float(np.median(np.diff(tilt[:, 0]))) if tilt.shape[0] > 1 else 1.0
     keep = int(min(tilt.shape[0], 50 * 2 * math.pi / speed / dt))
@@ -205,9 +200,10 @@ def write_report(
         )
 
     # alarm timeline
-    fig, ax = plt.subplots(figsize=(10, 3.2))
-    names = ["overall"] + list(INDICATORS)
-    per = {n: [] for n in names}
+    fig = Figure(figsize=(10, 3.2))
+    ax = fig.subplots()
+    names = ["overall", *INDICATORS]
+    per: dict[str, list[tuple[float, str]]] = {n: [] for n in names}
     for ev in events:
         per["overall"].append((ev["data_time_s"], ev["level"]))
     for ev in summary.get("indicator_events", []):
@@ -216,7 +212,7 @@ def write_report(
     for row, n in enumerate(names):
         seq = per[n] or [(t0, "OK")]
         if seq[0][0] > t0:
-            seq = [(t0, "OK" if n != "overall" else "STALE")] + seq
+            seq = [(t0, "OK" if n != "overall" else "STALE"), *seq]
         for i, (ts, lvl) in enumerate(seq):
             te = seq[i + 1][0] if i + 1 < len(seq) else t_end
             ax.barh(
@@ -225,7 +221,7 @@ def write_report(
     ax.set_yticks(range(len(names)), names)
     ax.invert_yaxis()
     ax.set_xlabel("rig time t (s)")
-    handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in _LEVEL_COLOUR.values()]
+    handles = [Rectangle((0, 0), 1, 1, color=c) for c in _LEVEL_COLOUR.values()]
     ax.legend(
         handles,
         list(_LEVEL_COLOUR),
@@ -239,7 +235,8 @@ def write_report(
 
     # index
     rows = "".join(
-        f"<tr><td>{ev['data_time_s']:.4f}</td><td class='{ev['level']}'>{ev['level']}</td><td>{html.escape(ev['message'])}</td></tr>"
+        f"<tr><td>{ev['data_time_s']:.4f}</td><td class='{ev['level']}'>{ev['level']}</td>"
+        f"<td>{html.escape(ev['message'])}</td></tr>"
         for ev in events
     )
     keys = (
@@ -260,14 +257,17 @@ def write_report(
     imgs = "".join(
         f"<h2>{p.stem.replace('_', ' ')}</h2><img src='{p.name}' alt='{p.stem}'>" for p in files
     )
-    doc = f"""<!doctype html><html><head><meta charset="utf-8"><title>seal_rig run {html.escape(title)}</title>
-<style>body{{font-family:sans-serif;max-width:1150px;margin:2em auto}}img{{max-width:100%}}
-td,th{{padding:2px 8px;text-align:left;vertical-align:top}} .OK{{color:green}} .WARN{{color:#d80}} .ERROR{{color:red}} .STALE{{color:gray}}</style>
-</head><body><h1>seal_rig run {html.escape(title)}</h1>
-<p>Steady window (second half) figures; SI units. sigma = {sig:g} m, C0 = {c0:g} m.</p>
-<table>{facts}</table>
-<h2>Alarm events (overall level changes, data time)</h2><table><tr><th>t (s)</th><th>level</th><th>message</th></tr>{rows}</table>
-{imgs}</body></html>"""
+    name = html.escape(title)
+    doc = (
+        f'<!doctype html><html><head><meta charset="utf-8"><title>seal_rig run {name}</title>\n'
+        f"<style>{_CSS}</style>\n"
+        f"</head><body><h1>seal_rig run {name}</h1>\n"
+        f"<p>Steady window (second half) figures; SI units. sigma = {sig:g} m, C0 = {c0:g} m.</p>\n"
+        f"<table>{facts}</table>\n"
+        "<h2>Alarm events (overall level changes, data time)</h2>"
+        f"<table><tr><th>t (s)</th><th>level</th><th>message</th></tr>{rows}</table>\n"
+        f"{imgs}</body></html>"
+    )
     (out / "report.html").write_text(doc)
     files.append(out / "report.html")
     return files

@@ -38,6 +38,8 @@ class SettingsError(ParameterError):
 
 @dataclass(frozen=True)
 class IndicatorSpec:
+    """A contact indicator: unit, direction, default setpoints and why they are what they are."""
+
     name: str
     unit: str
     high_is_bad: bool
@@ -61,7 +63,8 @@ INDICATORS: dict[str, IndicatorSpec] = {
             0.25,
             "minimum film thickness over the window divided by the composite roughness sigma",
             "the paper's 3 sigma / 4 sigma lines: above 4 sigma hardly an asperity reaches across "
-            "the film; at 3 sigma the asperity contact pressure (Jackson-Green) carries measurable load",
+            "the film; at 3 sigma the asperity contact pressure (Jackson-Green) carries "
+            "measurable load",
         ),
         IndicatorSpec(
             "contact_force",
@@ -94,7 +97,8 @@ INDICATORS: dict[str, IndicatorSpec] = {
             4.0,
             0.5,
             "number of integer orders 2..20 whose amplitude exceeds harmonic_threshold of order 1",
-            "contact forces are impulsive once per revolution or more: they excite harmonics that a "
+            "contact forces are impulsive once per revolution or more: they excite harmonics "
+            "that a "
             "film-borne stator (nearly linear) does not have",
         ),
         IndicatorSpec(
@@ -104,8 +108,10 @@ INDICATORS: dict[str, IndicatorSpec] = {
             0.02,
             0.08,
             0.005,
-            "best return error of the once-per-revolution tilt points over periods 1..8, relative to the orbit size",
-            "periodic motion (contact-free or light, period-k) returns to within solver noise (< 1 %); "
+            "best return error of the once-per-revolution tilt points over periods 1..8, "
+            "relative to the orbit size",
+            "periodic motion (contact-free or light, period-k) returns to within solver noise "
+            "(< 1 %); "
             "heavy contact makes the motion aperiodic (several % to tens of %)",
         ),
     )
@@ -168,6 +174,8 @@ SETTING_SPECS: dict[str, ParamSpec] = {
 
 @dataclass(frozen=True)
 class MonitorSettings:
+    """Validated settings of the monitor (the monitor node's parameters, config/monitor.yaml)."""
+
     surface_sigma: float = 7.0e-7
     clearance: float = 5.0e-6
     samples_per_revolution: int = 64
@@ -208,6 +216,7 @@ class MonitorSettings:
                 raise SettingsError(f"indicator '{ind}': {exc}") from None
 
     def indicator_value(self, ind: str, key: str) -> Any:
+        """One setting (alert, danger, deadband, enabled) of an indicator, default if not set."""
         spec = INDICATORS[ind]
         default = {
             "alert": spec.alert,
@@ -218,9 +227,11 @@ class MonitorSettings:
         return self.indicators.get(ind, {}).get(key, default)
 
     def enabled(self, ind: str) -> bool:
+        """Whether the indicator takes part in the alarm."""
         return bool(self.indicator_value(ind, "enabled"))
 
     def setpoints(self, ind: str) -> Setpoints:
+        """The alarm setpoints of an indicator with the shared delays and latching."""
         spec = INDICATORS[ind]
         return Setpoints(
             alert=float(self.indicator_value(ind, "alert")),
@@ -249,6 +260,7 @@ class MonitorSettings:
 
     @classmethod
     def from_flat(cls, values: Mapping[str, Any]) -> MonitorSettings:
+        """Settings from flat names (``film_margin.alert``), as the node declares them."""
         return cls().replace(**dict(values))
 
     def flat(self) -> dict[str, Any]:
@@ -263,7 +275,7 @@ class MonitorSettings:
 
 
 def load_monitor_file(path: str | Path, node_name: str = NODE_MONITOR) -> dict[str, Any]:
-    """Flat parameter names from the ``monitor: ros__parameters:`` (or ``/**``) section of a ROS 2 params file."""
+    """Flat parameter names from the ``monitor`` (or ``/**``) section of a ROS 2 params file."""
     try:
         return load_ros_parameters(path, node_name)
     except ParameterError as exc:

@@ -149,7 +149,8 @@ class MonitorNode(Node):
         self.create_timer(1.0 / rate, self._publish_spectrum, clock=self._steady)
         self._publish_status(force=True)
         self.get_logger().info(
-            f"monitoring seal/* with sigma = {self.settings.surface_sigma:g} m, C0 = {self.settings.clearance:g} m; "
+            f"monitoring seal/* with sigma = {self.settings.surface_sigma:g} m, "
+            f"C0 = {self.settings.clearance:g} m; "
             f"film margin alert/danger {self.settings.setpoints('film_margin').alert:g}/"
             f"{self.settings.setpoints('film_margin').danger:g} sigma"
         )
@@ -173,13 +174,16 @@ class MonitorNode(Node):
             events = self.analyser.feed(kind, channels, rows)
             if self.analyser.frames_incomplete > lost_before:
                 self.get_logger().warn(
-                    f"{self.analyser.frames_incomplete} frame(s) dropped so far: a tilt or film block never arrived "
-                    "(this monitor fell more than its queue behind the stream; pace the simulator lower)",
+                    f"{self.analyser.frames_incomplete} frame(s) dropped so far: "
+                    "a tilt or film block never arrived "
+                    "(this monitor fell more than its queue behind the stream; "
+                    "pace the simulator lower)",
                     throttle_duration_sec=5.0,
                 )
             for ev in events:
                 self.get_logger().info(
-                    f"{ev.indicator}: {LEVEL_NAMES[ev.previous]} -> {LEVEL_NAMES[ev.level]} at t = {ev.t:.4f} s "
+                    f"{ev.indicator}: {LEVEL_NAMES[ev.previous]} -> {LEVEL_NAMES[ev.level]} "
+                    f"at t = {ev.t:.4f} s "
                     f"(onset {ev.onset_t:.4f} s): {ev.reason}"
                 )
             if self.analyser.overall_level != self._published_level:
@@ -283,6 +287,7 @@ class MonitorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
+    """Run the monitor node until Ctrl-C / SIGTERM; returns the exit code (2 on bad settings)."""
     return run_node(MonitorNode, NODE_MONITOR, (SettingsError,), args)
 
 

@@ -123,15 +123,18 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     params = SealParameters.from_mapping(values)
     out = Path(args.out)
     print(
-        f"simulating {path.name} ({params.fidelity} fidelity, tau_end = {params.tau_end:g}) -> {out}",
+        f"simulating {path.name} ({params.fidelity} fidelity, "
+        f"tau_end = {params.tau_end:g}) -> {out}",
         file=sys.stderr,
     )
     summary = simulate_to_dir(params, out, title=path.stem, progress=not args.quiet)
     print(f"status: {summary['status']}; real-time factor {summary['real_time_factor']:.2f}")
     if "h_min_over_C0" in summary:
         print(
-            f"h_min/C0 in [{summary['h_min_over_C0']['min']:.3f}, {summary['h_min_over_C0']['max']:.3f}], "
-            f"h_min/sigma >= {summary['h_min_over_sigma_min']:.2f}, contact force max {summary['contact_force_max_N']:.3g} N, "
+            f"h_min/C0 in [{summary['h_min_over_C0']['min']:.3f}, "
+            f"{summary['h_min_over_C0']['max']:.3f}], "
+            f"h_min/sigma >= {summary['h_min_over_sigma_min']:.2f}, "
+            f"contact force max {summary['contact_force_max_N']:.3g} N, "
             f"contact time fraction {summary['contact_time_fraction']:.3f}"
         )
     print(f"summary: {out / 'summary.json'}")
@@ -153,7 +156,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"run: {summary['stop_reason']} at rig time {summary['rig_time_s']:.3f} s")
     if summary["h_min_over_C0_min"] is not None:
         print(
-            f"h_min >= {summary['h_min_over_C0_min']:.3f} C0 ({summary['h_min_over_sigma_min']:.2f} sigma), "
+            f"h_min >= {summary['h_min_over_C0_min']:.3f} C0 "
+            f"({summary['h_min_over_sigma_min']:.2f} sigma), "
             f"contact force max {summary['contact_force_max_N']:.3g} N"
         )
     for ev in summary.get("alarm_events", []):
@@ -233,6 +237,7 @@ def _cmd_play(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Parse the ``seal-rig`` command line and run the chosen subcommand; returns its exit code."""
     parser = argparse.ArgumentParser(
         prog="seal-rig",
         description="seal_rig: offline simulation (no ROS needed) and the rig on ROS 2",

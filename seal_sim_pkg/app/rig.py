@@ -56,7 +56,8 @@ def _ros_overrides(overrides: dict[str, str]) -> list[str]:
         spec = PARAMETER_SPECS[name] if name in PARAMETER_SPECS else SIMULATOR_NODE_SPECS[name][0]
         value = str(value).strip()
         if spec.choices is None and not spec.integer:
-            # ROS types "-p x:=0" (and "[0, 90]") as integers and refuses them for a double parameter
+            # ROS types "-p x:=0" (and "[0, 90]") as integers and refuses them for a double
+            # parameter
             if _is_integer_literal(value):
                 value += ".0"
             elif value.startswith("[") and value.endswith("]"):
@@ -80,7 +81,8 @@ def _check_alive(procs: Iterable[NodeProcess]) -> None:
     for p in procs:
         if not p.alive():
             raise RuntimeError(
-                f"{p.name} exited with code {p.proc.returncode}; see {p.log_path}:\n{p.log()[-2000:]}"
+                f"{p.name} exited with code {p.proc.returncode}; "
+                f"see {p.log_path}:\n{p.log()[-2000:]}"
             )
 
 
@@ -164,7 +166,8 @@ def run_rig(
     interrupted = False
     stop_reason = "duration reached"
     print(
-        f"seal-rig run: {cfg.stem} for {duration_s:g} s of rig time on ROS domain {env['ROS_DOMAIN_ID']}; "
+        f"seal-rig run: {cfg.stem} for {duration_s:g} s of rig time "
+        f"on ROS domain {env['ROS_DOMAIN_ID']}; "
         f"logs in {out_dir / 'logs'}",
         file=sys.stderr,
     )
@@ -181,7 +184,8 @@ def run_rig(
     latest: dict[str, object] = {"h_min": math.nan, "f_z": math.nan}
     try:
         with Listener("seal_rig_run") as L:
-            # only a few numbers per block are kept (t, last value, extreme): hours of rig time stay small
+            # only a few numbers per block are kept (t, last value, extreme): hours of rig time
+            # stay small
             film = L.subscribe(
                 Float64MultiArray, TOPIC_FILM, block_qos(), lambda m: _block_summary(m, np.min)
             )
@@ -271,8 +275,10 @@ def run_rig(
                             sim_msg = "" if lvl == 0 else f"  simulator: {st.message}"
                 status.show(
                     f"rig time {sim_t:8.3f} / {duration_s:g} s  x{rtf:5.2f} real time  "
-                    f"h_min {latest['h_min'] / params.clearance:6.3f} C0 ({latest['h_min'] / params.surface_sigma:5.2f} sigma)  "
-                    f"contact force {latest['f_z']:8.3f} N  alarm {LEVEL_NAMES.get(alarm_level, '-')}{sim_msg}"
+                    f"h_min {latest['h_min'] / params.clearance:6.3f} C0 "
+                    f"({latest['h_min'] / params.surface_sigma:5.2f} sigma)  "
+                    f"contact force {latest['f_z']:8.3f} N  "
+                    f"alarm {LEVEL_NAMES.get(alarm_level, '-')}{sim_msg}"
                 )
                 if sim_t >= duration_s:
                     break
@@ -305,7 +311,8 @@ def run_rig(
         else None,
         "contact_force_max_N": f_max_seen,
         "exit_codes": {p.name: p.proc.returncode for p in procs},
-        "live_alarm_events": alarm_events,  # as seen by this process; replaced by the bag's when recorded
+        # as seen by this process; replaced by the bag's when recorded
+        "live_alarm_events": alarm_events,
     }
     if (bag_dir / "metadata.yaml").is_file():
         print("writing the report ...", file=sys.stderr)

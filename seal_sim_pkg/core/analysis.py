@@ -16,6 +16,7 @@ from scipy import signal
 from ..interface.contract import CONTACT_FORCE_THRESHOLD_N
 
 if TYPE_CHECKING:
+    from .params import Derived, SealParameters
     from .simulation import Series
 
 __all__ = [
@@ -58,7 +59,7 @@ def spectrum_peaks(
 def poincare_points(
     shaft_angle: np.ndarray, gamma_xi: np.ndarray, gamma_eta: np.ndarray
 ) -> np.ndarray:
-    """Tilt pair (gamma_xi, gamma_eta) once per revolution (unwrapped shaft angle = 2 pi k), shape (K, 2)."""
+    """Tilt pair (gamma_xi, gamma_eta) once per revolution (angle = 2 pi k), shape (K, 2)."""
     ang = shaft_angle
     if ang.size < 2:
         return np.empty((0, 2))
@@ -76,7 +77,8 @@ def distinct_fraction(
     """Number of distinct Poincare points over the number of points.
 
     Points closer than ``rel_tol`` x ``scale`` (``scale`` should be the tilt orbit's
-    peak-to-peak size; 0.1 % of it is far above the solver's noise on a periodic orbit) are one point. Periodic motion gives 1/K, period-k about k/K,
+    peak-to-peak size; 0.1 % of it is far above the solver's noise on a periodic orbit) are one
+    point. Periodic motion gives 1/K, period-k about k/K,
     aperiodic (quasi-periodic, chaotic) motion close to 1.
     """
     if len(points) == 0:
@@ -115,8 +117,8 @@ def return_error(points: np.ndarray, scale: float, max_period: int = 8) -> tuple
 
 def summarize(
     series: Series,
-    params,
-    derived,
+    params: SealParameters,
+    derived: Derived,
     status: str,
     wall_time_s: float,
     steady_window_tau: tuple[float, float] | None = None,

@@ -120,6 +120,7 @@ class ContactTable:
         return self.x_cut * self.sigma
 
     def log_pressure(self, h: np.ndarray | float) -> np.ndarray:
+        """The natural log of P_c(h) (Pa) by its spline, extrapolated linearly below the table."""
         x = np.asarray(h, dtype=float) / self.sigma
         n = self.coeffs.shape[1]
         i = np.clip(np.floor((x - self.x0) / self.dx).astype(int), 0, n - 1)
@@ -148,8 +149,8 @@ class ContactTable:
 
 
 @lru_cache(maxsize=32)
-def _table_for(key: tuple) -> ContactTable:
-    p = SealParameters(**dict(key))
+def _table_for(key: tuple[tuple[str, float], ...]) -> ContactTable:
+    p = SealParameters.from_mapping(dict(key))
     d = derive(p)
     sigma = p.surface_sigma
     step = TABLE_STEP_H_OVER_SIGMA
@@ -160,7 +161,7 @@ def _table_for(key: tuple) -> ContactTable:
         and x_cut < 30
     ):
         x_cut += 0.5
-    n = int(math.ceil((x_cut + 0.5 - TABLE_LOW_H_OVER_SIGMA) / step)) + 1
+    n = math.ceil((x_cut + 0.5 - TABLE_LOW_H_OVER_SIGMA) / step) + 1
     xs = TABLE_LOW_H_OVER_SIGMA + step * np.arange(n)
     logp = np.array([_log_contact_pressure_quad(x * sigma, p, d) for x in xs])
     spline = CubicSpline(xs, logp, bc_type="not-a-knot")

@@ -84,7 +84,7 @@ BH3 = 0.5
 BH4 = 0.2179332607542295
 E1, E2, E3, E4 = B1 - BH1, B2 - BH2, B3 - BH3, B4 - BH4
 
-# ---------------------------------------------------------------- Shampine (1982) 4th-order Rosenbrock
+# ---------------------------------------------------------------- Shampine (1982), order 4
 # Kaps-Rentrop form: (1/(gamma h) - J) g_i = f(y + sum a_ij g_j) + sum (c_ij / h) g_j; stage 4
 # reuses stage 3's f. Coefficients as published by Shampine (ACM TOMS 8, 1982).
 S_GAM = 0.5
@@ -667,7 +667,7 @@ def _ros34pw2_step(
     tmp,
     err,
 ):
-    """One trial step of ROS34PW2; W = I - h gamma J is factored. Returns False on a non-finite result."""
+    """One trial step of ROS34PW2; W = I - h gamma J is factored. False on a non-finite result."""
     n = y.shape[0]
     # stage 1
     for i in range(n):
@@ -1048,7 +1048,7 @@ def eval_rhs(c, coeffs, y, fq, cx, cw, n_theta, want_jac):
 
 @njit(cache=True)
 def eval_contact_end(c, coeffs, y, cx, cw, n_theta):
-    """Contact loads (M_xi, M_eta, F_z) at y and their time rates along y' (6 values, see :func:`contact_end`)."""
+    """Contact loads (M_xi, M_eta, F_z) at y and their rates along y' (:func:`contact_end`)."""
     tot = np.empty(3)
     con = np.empty(3)
     dload = np.empty((3, 10))
@@ -1061,7 +1061,7 @@ def eval_contact_end(c, coeffs, y, cx, cw, n_theta):
 
 @njit(cache=True)
 def probe_gaps(c, data, sin_th, cos_th, r):
-    """Gap (m) at proximity probes at radius r and stator-fixed angles theta (Eq. 12) for sample rows.
+    """Gap (m) at proximity probes at radius r, stator-fixed angles theta (Eq. 12), per sample row.
 
     Compiled because it runs once per streamed block: the numpy version cost ~30 us of
     small-array overhead per 10 ms block, 4 % of a set-1 live run.

@@ -126,7 +126,9 @@ def _gauss_01(n: int) -> tuple[np.ndarray, np.ndarray]:
 FQ_W, FQ_R, FQ_RMRI, FQ_1MS, FQ_DAM, FQ_R2 = range(6)
 
 
-def fluid_quadrature(nodes, weights, r_i, r_o, n_theta):
+def fluid_quadrature(
+    nodes: np.ndarray, weights: np.ndarray, r_i: float, r_o: float, n_theta: int
+) -> np.ndarray:
     """The film's radial rule with its per-node constants, once per parameter set.
 
     Rows: weight x (r_o - r_i) x 2 pi / N_theta, r, r - r_i, 1 - s, (r_o - r)(r - r_i), r^2
@@ -180,11 +182,16 @@ def initial_state(p: SealParameters) -> np.ndarray:
 
 
 def relative_tilt(y: np.ndarray, gamma_r: float) -> tuple[float, float]:
-    """Components (a, b) of the relative tilt, Eq. 10: a = gamma_xi - gamma_r cos psi_r, b = gamma_eta - gamma_r sin psi_r."""
+    """Components (a, b) of the relative tilt, Eq. 10.
+
+    a = gamma_xi - gamma_r cos psi_r, b = gamma_eta - gamma_r sin psi_r.
+    """
     return y[0] - gamma_r * math.cos(y[6]), y[1] - gamma_r * math.sin(y[6])
 
 
-def film_geometry(c: np.ndarray, y: np.ndarray, r: np.ndarray, theta: np.ndarray):
+def film_geometry(
+    c: np.ndarray, y: np.ndarray, r: np.ndarray, theta: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Film thickness and its derivatives, Eqs. 12-14 in inertial-frame form.
 
     h = C0 + u_z + r (a sin th - b cos th) + beta (r - r_i)
@@ -207,7 +214,8 @@ def film_geometry(c: np.ndarray, y: np.ndarray, r: np.ndarray, theta: np.ndarray
 def minimum_film_thickness(c: np.ndarray, y: np.ndarray) -> tuple[float, bool]:
     """Exact min over the face of h (m) and whether it lies at the inner radius.
 
-    h is linear in r and sinusoidal in theta: h_min = C0 + u_z + min(-r_i g, beta (r_o - r_i) - r_o g),
+    h is linear in r and sinusoidal in theta:
+    h_min = C0 + u_z + min(-r_i g, beta (r_o - r_i) - r_o g),
     g the relative tilt magnitude (docs/model.md).
     """
     a, b = relative_tilt(y, c[C_GR])
@@ -224,7 +232,17 @@ def theta_grid(c: np.ndarray, y: np.ndarray, n_theta: int) -> np.ndarray:
     return theta0 + 2.0 * math.pi * np.arange(n_theta) / n_theta
 
 
-def fluid_pressure(c: np.ndarray, h, h_i, h_o, h_m, h_theta, h_t, s, n):
+def fluid_pressure(
+    c: np.ndarray,
+    h: np.ndarray,
+    h_i: np.ndarray,
+    h_o: np.ndarray,
+    h_m: np.ndarray,
+    h_theta: np.ndarray,
+    h_t: np.ndarray,
+    s: np.ndarray,
+    n: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Total fluid pressure with cavitation, Eqs. 15, 18, 19 (Pa).
 
     P_s: Eq. 15 in the regular form of docs/model.md; P_d: Eq. 18 with h_m the gap
@@ -244,7 +262,7 @@ def fluid_pressure(c: np.ndarray, h, h_i, h_o, h_m, h_theta, h_t, s, n):
 
 def pressures(
     setup: ModelSetup, y: np.ndarray, theta: np.ndarray | None = None, s: np.ndarray | None = None
-):
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Fluid and contact pressure fields on a (theta, s) grid, for plots (Fig. 6).
 
     Returns theta, r, P_f, P_c with P_f, P_c of shape (len(theta), len(s)).

@@ -20,7 +20,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 from scipy import integrate
@@ -124,13 +124,26 @@ PARAMETER_SPECS: dict[str, ParamSpec] = {
     ),
     "integrator": ParamSpec(
         "-",
-        "Rosenbrock method (fidelity 'custom'): ros34pw2 (order 3, L-stable W-method) or shampine4 (order 4, PI control)",
+        "Rosenbrock method (fidelity 'custom'): ros34pw2 (order 3, L-stable W-method) or "
+        "shampine4 (order 4, PI control)",
         choices=("ros34pw2", "shampine4"),
     ),
 }
 
+
 #: Grid and tolerances of the named fidelity levels (see docs/validation.md for how chosen).
-FIDELITY_SETTINGS: dict[str, dict[str, float]] = {
+class Numerics(TypedDict):
+    """Grid, tolerances and integrator of a run (see :data:`FIDELITY_SETTINGS`)."""
+
+    n_theta: int
+    n_radial: int
+    n_radial_contact: int
+    rtol: float
+    atol: float
+    integrator: str
+
+
+FIDELITY_SETTINGS: dict[str, Numerics] = {
     "live": {
         "n_theta": 32,
         "n_radial": 5,
@@ -214,8 +227,8 @@ class SealParameters:
         if not self.outer_pressure > self.inner_pressure:
             raise ParameterError(
                 f"parameter 'outer_pressure' = {self.outer_pressure!r} must exceed "
-                f"'inner_pressure' = {self.inner_pressure!r} (the model seals an outside-pressurised dam; "
-                "the balance radius needs P_o > P_i)"
+                f"'inner_pressure' = {self.inner_pressure!r} (the model seals an "
+                "outside-pressurised dam; the balance radius needs P_o > P_i)"
             )
         mean = 0.5 * (self.inner_radius + self.outer_radius)
         if self.outer_radius - self.inner_radius > mean:
@@ -233,14 +246,16 @@ class SealParameters:
         limit = 0.02
         if tilt > limit:
             raise ParameterError(
-                f"parameters 'static_misalignment' = {self.static_misalignment!r} and 'rotor_runout' = "
-                f"{self.rotor_runout!r} give a worst-case relative tilt of {tilt:g} rad: the faces would "
-                f"overlap at rest beyond the small-angle model; |static_misalignment| + rotor_runout must be <= {limit:g} rad"
+                f"parameters 'static_misalignment' = {self.static_misalignment!r} and "
+                f"'rotor_runout' = {self.rotor_runout!r} give a worst-case relative tilt of "
+                f"{tilt:g} rad: the faces would overlap at rest beyond the small-angle model; "
+                f"|static_misalignment| + rotor_runout must be <= {limit:g} rad"
             )
         if self.surface_sigma**2 <= 3.717e-4 / (self.asperity_density * self.asperity_radius) ** 2:
             raise ParameterError(
-                f"parameter 'surface_sigma' = {self.surface_sigma!r} is too small for 'asperity_density' = "
-                f"{self.asperity_density!r} and 'asperity_radius' = {self.asperity_radius!r}: McCool's "
+                f"parameter 'surface_sigma' = {self.surface_sigma!r} is too small for "
+                f"'asperity_density' = {self.asperity_density!r} and 'asperity_radius' = "
+                f"{self.asperity_radius!r}: McCool's "
                 "sigma_s^2 = sigma^2 - 3.717e-4/(eta R)^2 must be positive"
             )
 
@@ -253,16 +268,21 @@ class SealParameters:
         return dataclasses.replace(self, **_coerce(changes))
 
     def as_dict(self) -> dict[str, Any]:
+        """Every parameter by name (as summary.json lists them)."""
         return dataclasses.asdict(self)
 
-    def numerics(self) -> dict[str, float]:
+    def numerics(self) -> Numerics:
         """Grid and tolerances in force for the chosen fidelity."""
         if self.fidelity == "custom":
-            return {
-                k: getattr(self, k)
-                for k in ("n_theta", "n_radial", "n_radial_contact", "rtol", "atol", "integrator")
-            }
-        return dict(FIDELITY_SETTINGS[self.fidelity])
+            return Numerics(
+                n_theta=self.n_theta,
+                n_radial=self.n_radial,
+                n_radial_contact=self.n_radial_contact,
+                rtol=self.rtol,
+                atol=self.atol,
+                integrator=self.integrator,
+            )
+        return Numerics(**FIDELITY_SETTINGS[self.fidelity])
 
     @property
     def moment_of_inertia(self) -> float:
@@ -311,7 +331,8 @@ SIMULATOR_NODE_SPECS: dict[str, tuple[ParamSpec, Any, bool]] = {
     "real_time_factor": (
         ParamSpec(
             "-",
-            "pace: simulated s per wall s; 1 = wall time, 0 = as fast as possible (then simulated clock)",
+            "pace: simulated s per wall s; 1 = wall time, 0 = as fast as possible "
+            "(then simulated clock)",
             0.0,
             1.0e3,
         ),
@@ -428,6 +449,7 @@ class Derived:
     c_nu: float  #: C(nu) = 1.295 exp(0.736 nu)
 
     def summary_dict(self) -> dict[str, float]:
+        """The derived quantities under the names summary.json uses."""
         return {
             "r_b": self.balance_radius,
             "F_cls": self.closing_force,
@@ -480,7 +502,8 @@ def derive(p: SealParameters) -> Derived:
     if not (p.inner_radius**2 < rb2 < p.outer_radius**2):
         raise ParameterError(
             f"no balance radius inside the dam: r_b^2 = {rb2:.6g} m^2 is outside "
-            f"[{p.inner_radius**2:.6g}, {p.outer_radius**2:.6g}] m^2 for 'spring_force' = {p.spring_force!r} "
+            f"[{p.inner_radius**2:.6g}, {p.outer_radius**2:.6g}] m^2 for 'spring_force' = "
+            f"{p.spring_force!r} "
             "and these pressures; lower spring_force or widen the pressure difference"
         )
     r_b = math.sqrt(rb2)

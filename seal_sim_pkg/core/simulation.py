@@ -39,7 +39,7 @@ from .model import (
 )
 from .params import CONTROL_PARAMETERS, PARAMETER_SPECS, SealParameters
 
-__all__ = ["DEFAULT_PROBE_ANGLES_DEG", "Series", "Simulation", "SolverFailure"]
+__all__ = ["DEFAULT_PROBE_ANGLES_DEG", "Series", "Simulation"]
 
 DEFAULT_PROBE_ANGLES_DEG = (0.0, 120.0, 240.0)
 
@@ -52,10 +52,6 @@ RUNTIME_SHAFT_SPEED_SPEC = ParamSpec(
 SPEED_RAMP_RATE_SPEC = ParamSpec(
     "rad/s^2", "shaft acceleration of speed changes", 0.0, 1.0e6, low_inclusive=False
 )
-
-
-class SolverFailure(RuntimeError):
-    """The integrator stopped (step-size collapse, non-finite state, endless rejections)."""
 
 
 @dataclass
@@ -83,6 +79,7 @@ class Series:
 
     @staticmethod
     def concatenate(parts: list[Series]) -> Series:
+        """One series of consecutive parts (the part itself when there is one)."""
         if not parts:
             raise ValueError("no series to concatenate")
         if len(parts) == 1:
@@ -158,7 +155,7 @@ class Simulation:
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
-        """Back to the initial state of the paper (t = 0), keeping the current operating conditions."""
+        """Back to the paper's initial state (t = 0), keeping the current operating conditions."""
         self.const[:] = self.setup.const
         self._apply_operating_point(self.params)
         self.y0 = initial_state(self.params)
@@ -208,18 +205,22 @@ class Simulation:
 
     @property
     def state(self) -> np.ndarray:
+        """A copy of the state at the end of the last accepted step (see model.STATE_NAMES)."""
         return self.y1.copy()
 
     @property
     def status_code(self) -> int:
+        """The integrator status (kernels.ST_*)."""
         return int(self.ws[kernels.W_STATUS])
 
     @property
     def failed(self) -> bool:
+        """Whether the integrator has stopped (it stays stopped until :meth:`reset`)."""
         return self.status_code != kernels.ST_RUNNING
 
     @property
     def status(self) -> str:
+        """``ok`` or ``failed: <why> at t = <s> s``."""
         if not self.failed:
             return "ok"
         return (
@@ -228,6 +229,7 @@ class Simulation:
 
     @property
     def counters(self) -> dict[str, int]:
+        """Steps, rejected steps, right-hand sides and Jacobians so far."""
         w = self.ws
         return {
             "steps": int(w[kernels.W_NSTEP]),
@@ -284,7 +286,7 @@ class Simulation:
         return self._target_speed
 
     def _apply_operating_point(self, p: SealParameters) -> None:
-        """Write run-out, misalignment, coning, pressures and F_cls (Eq. 17 at the design r_b) into the constants."""
+        """Write run-out, misalignment, coning, pressures, F_cls (Eq. 17, design r_b) to c."""
         c = self.const
         c[C_GR] = p.rotor_runout
         c[C_GST] = p.static_misalignment
@@ -323,7 +325,7 @@ class Simulation:
 
     def _advance_kernel(self, t_stop: float, hard: bool) -> Series:
         fs = self.sample_rate
-        k_end = int(math.floor(t_stop * fs + 1e-9))
+        k_end = math.floor(t_stop * fs + 1e-9)
         ks = np.arange(self.next_sample, k_end + 1, dtype=np.float64)
         times = ks / fs
         out = np.empty((times.size, kernels.N_SAMPLE_COLS))

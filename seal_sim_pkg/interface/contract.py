@@ -108,7 +108,7 @@ TOPIC_TYPES: Final = {
 }
 
 # ---------------------------------------------------------------------- block layout
-#: label of ``layout.dim[0]`` of a stream block (rows are samples) and of the spectrum (rows are orders)
+#: label of ``layout.dim[0]`` of a stream block (rows are samples) and of the spectrum (orders)
 BLOCK_ROW_LABEL: Final = "sample"
 SPECTRUM_ROW_LABEL: Final = "order"
 TILT_CHANNELS: Final = ("t", "shaft_angle", "gamma_xi", "gamma_eta", "u_z")
@@ -121,7 +121,7 @@ def film_channels(n_probes: int) -> tuple[str, ...]:
     return ("t", "h_min", *(f"probe_{i}" for i in range(n_probes)))
 
 
-# ---------------------------------------------------------------------- QoS (depths; policies in ros/qos.py)
+# ---------------------------------------------------------------------- QoS depths (ros/qos.py)
 #: Reliable keep-last history of the block streams: 10 s of blocks at the default 100 blocks/s,
 #: so a subscriber that stalls for seconds still loses nothing.
 BLOCK_QOS_DEPTH: Final = 1000
@@ -132,7 +132,7 @@ DIAGNOSTICS_QOS_DEPTH: Final = 10
 SPECTRUM_QOS_DEPTH: Final = 10
 
 # ---------------------------------------------------------------------- alarm levels
-#: diagnostic_msgs/DiagnosticStatus levels; the monitor's alert level is WARN, its danger level ERROR.
+#: diagnostic_msgs/DiagnosticStatus levels; the monitor's alert level is WARN, its danger ERROR.
 OK: Final = 0
 WARN: Final = 1
 ERROR: Final = 2

@@ -88,6 +88,7 @@ def load_ros_parameters(path: str | Path, node_name: str) -> dict[str, Any]:
             found = True
     if not found:
         raise ParameterError(
-            f"parameter file '{path}' has no '{node_name}: ros__parameters:' or '/**: ros__parameters:' section"
+            f"parameter file '{path}' has no '{node_name}: ros__parameters:' or "
+            "'/**: ros__parameters:' section"
         )
     return out

@@ -45,7 +45,7 @@ class ParamSpec:
         return f"{kind}{lb}{lo}, {hi}{hb}" + (f" {self.unit}" if self.unit not in ("", "-") else "")
 
     def check(self, name: str, value: Any) -> None:
-        """Raise :class:`ParameterError` naming ``name``, ``value`` and the range if ``value`` is not allowed."""
+        """Raise :class:`ParameterError` naming ``name``, ``value`` and the range if not allowed."""
         if self.choices is not None:
             if value not in self.choices:
                 raise ParameterError(

@@ -1,4 +1,7 @@
-"""Writing blocks of the rig's full-rate streams (the layout: :mod:`seal_sim_pkg.interface.blocks`)."""
+"""Writing blocks of the rig's full-rate streams.
+
+The layout: :mod:`seal_sim_pkg.interface.blocks`.
+"""
 
 from __future__ import annotations
 

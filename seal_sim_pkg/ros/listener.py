@@ -59,7 +59,11 @@ class Listener:
         qos: QoSProfile | int,
         transform: Callable[[Any], Any] | None = None,
     ) -> list[tuple[float, Any]]:
-        """Subscribe; returns the list that receives (arrival monotonic time, message or transform(message))."""
+        """Subscribe; returns the list that receives (arrival time, message).
+
+        The arrival time is ``time.monotonic()``; the message is ``transform(message)`` when a
+        transform is given.
+        """
         box: list[tuple[float, Any]] = []
         self.messages[topic] = box
 
@@ -74,6 +78,7 @@ class Listener:
     def wait_for(
         self, predicate: Callable[[], bool], timeout: float, what: str = "condition"
     ) -> None:
+        """Poll ``predicate`` under the lock until it holds (AssertionError after ``timeout`` s)."""
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             with self.lock:
@@ -83,7 +88,7 @@ class Listener:
         raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
 
     def call(self, srv_type: Any, name: str, request: Any, timeout: float = 20.0) -> Any:
-        """Call a service and wait for its answer (AssertionError when none comes within ``timeout``)."""
+        """Call a service and wait for its answer (AssertionError if none within ``timeout`` s)."""
         client = self.node.create_client(srv_type, name)
         try:
             if not client.wait_for_service(timeout_sec=timeout):
@@ -106,6 +111,7 @@ class Listener:
         return self.call(SetParameters, f"/{node_name}/set_parameters", req).results
 
     def close(self) -> None:
+        """Stop the spin thread, destroy the node and shut down the listener's own context."""
         self._stop = True
         self._thread.join(5)
         self.executor.shutdown()

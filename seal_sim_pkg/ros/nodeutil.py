@@ -26,10 +26,10 @@ def run_node(
     args: list[str] | None = None,
     before_destroy: Callable[[Any], None] | None = None,
 ) -> int:
-    """Init rclpy, build the node, spin until Ctrl-C / SIGTERM, shut down; 2 on a configuration error.
+    """Init rclpy, build the node, spin until Ctrl-C / SIGTERM, shut down; returns the exit code.
 
     A configuration error (bad parameter) is reported on stderr as ``<name>: error: <message>``
-    before anything runs; SIGINT and SIGTERM end the node cleanly (exit code 0).
+    before anything runs (exit code 2); SIGINT and SIGTERM end the node cleanly (exit code 0).
     """
     rclpy.init(args=args if args is not None else sys.argv)
     node = None
@@ -68,7 +68,10 @@ def descriptor(
     array: bool = False,
     description: str | None = None,
 ) -> ParameterDescriptor:
-    """ParameterDescriptor from a ParamSpec: description with unit, range text, numeric range, read-only."""
+    """ParameterDescriptor from a ParamSpec.
+
+    Carries the description with its unit, the range text, the numeric range and read-only.
+    """
     d = ParameterDescriptor(
         name=name,
         description=description or f"{spec.description} [{spec.unit}]",
@@ -90,7 +93,7 @@ def descriptor(
 
 def time_msg(t_s: float) -> Time:
     """builtin_interfaces/Time of ``t_s`` seconds (for /clock)."""
-    ns = int(round(t_s * 1e9))
+    ns = round(t_s * 1e9)
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 

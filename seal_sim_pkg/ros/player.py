@@ -39,7 +39,8 @@ from .qos import clock_qos
 
 __all__ = ["DEFAULT_EXCLUDE", "play_bag"]
 
-#: not republished by default: a live monitor under test produces its own outputs and the player its own /clock
+#: not republished by default: a live monitor under test produces its own outputs and the
+#: player its own /clock
 DEFAULT_EXCLUDE = (*(absolute(t) for t in MONITOR_OUTPUT_TOPICS), TOPIC_CLOCK)
 _BLOCK_TOPICS = tuple(absolute(t) for t in BLOCK_TOPICS)
 
@@ -94,14 +95,14 @@ def play_bag(
                 while min(p.get_subscription_count() for p in block_pubs) < wait_for_subscribers:
                     if time.monotonic() > end:
                         raise TimeoutError(
-                            f"no {wait_for_subscribers} subscriber(s) on the block topics within {wait_timeout_s:g} s"
+                            f"no {wait_for_subscribers} subscriber(s) on the block topics "
+                            f"within {wait_timeout_s:g} s"
                         )
                     rclpy.spin_once(node, timeout_sec=0.05)
             t_wall0 = time.monotonic()
             ts0 = None
             total = sum(c.msgcount for c in conns)
-            done = 0
-            for conn, ts, raw in reader.messages(connections=conns):
+            for done, (conn, ts, raw) in enumerate(reader.messages(connections=conns), start=1):
                 if ts0 is None:
                     ts0 = ts
                 if rate > 0:
@@ -111,7 +112,6 @@ def play_bag(
                         time.sleep(delay)
                 pubs[conn.topic].publish(bytes(raw))
                 counts[conn.topic] += 1
-                done += 1
                 if conn.topic == absolute(TOPIC_TILT):
                     _, rows = unpack_block(store.deserialize_cdr(raw, conn.msgtype))
                     if rows.shape[0]:

@@ -102,7 +102,8 @@ class NodeProcess:
 
     def __enter__(self) -> NodeProcess:
         self._log = open(self.log_path, "wb")
-        # own session: a Ctrl-C at the terminal reaches only the parent, which stops the nodes in order
+        # own session: a Ctrl-C at the terminal reaches only the parent, which stops the nodes
+        # in order
         self.proc = subprocess.Popen(
             self.cmd,
             env=self.env,
@@ -113,6 +114,10 @@ class NodeProcess:
         return self
 
     def stop(self, sig: int = signal.SIGINT, timeout: float = 15.0) -> int:
+        """Send ``sig`` and wait for the exit (SIGKILL after ``timeout`` s); returns the exit code.
+
+        A process that was never started counts as exit code 0.
+        """
         if self.proc is None:
             return 0
         if self.proc.poll() is None:
@@ -134,7 +139,9 @@ class NodeProcess:
         self._log.close()
 
     def log(self) -> str:
+        """The node's output so far (stdout and stderr), or "" when there is no log file."""
         return self.log_path.read_text(errors="replace") if self.log_path.exists() else ""
 
     def alive(self) -> bool:
+        """Whether the process was started and has not exited yet."""
         return self.proc is not None and self.proc.poll() is None

@@ -1,15 +1,15 @@
 """QoS profiles of the rig's topics, one per stream (depths from the stream contract).
 
-=====================  ===========  ================  =====  ===========================================
-stream                 reliability  durability        depth  why
-=====================  ===========  ================  =====  ===========================================
-block streams          reliable     volatile          1000   full-rate data: a subscriber that stalls
-                                                             for seconds must still lose nothing
-contact alarm          reliable     transient-local   1      a late subscriber gets the current state
-/clock                 reliable     volatile          10     sim time; only the newest matters
-/diagnostics           reliable     volatile          10     the ROS convention for diagnostics
-spectrum               reliable     volatile          10     2 Hz snapshots; only the newest matters
-=====================  ===========  ================  =====  ===========================================
+=============  ===========  ================  =====  ===========================================
+stream         reliability  durability        depth  why
+=============  ===========  ================  =====  ===========================================
+block streams  reliable     volatile          1000   full-rate data: a subscriber that stalls
+                                                     for seconds must still lose nothing
+contact alarm  reliable     transient-local   1      a late subscriber gets the current state
+/clock         reliable     volatile          10     sim time; only the newest matters
+/diagnostics   reliable     volatile          10     the ROS convention for diagnostics
+spectrum       reliable     volatile          10     2 Hz snapshots; only the newest matters
+=============  ===========  ================  =====  ===========================================
 """
 
 from __future__ import annotations
@@ -59,12 +59,15 @@ def alarm_subscriber_qos(depth: int = 100) -> QoSProfile:
 
 
 def clock_qos() -> QoSProfile:
+    """The /clock stream: reliable, keep-last ``CLOCK_QOS_DEPTH``, volatile."""
     return _reliable(CLOCK_QOS_DEPTH)
 
 
 def diagnostics_qos() -> QoSProfile:
+    """The diagnostics stream: reliable, keep-last ``DIAGNOSTICS_QOS_DEPTH``, volatile."""
     return _reliable(DIAGNOSTICS_QOS_DEPTH)
 
 
 def spectrum_qos() -> QoSProfile:
+    """The spectrum stream: reliable, keep-last ``SPECTRUM_QOS_DEPTH``, volatile."""
     return _reliable(SPECTRUM_QOS_DEPTH)

@@ -98,7 +98,10 @@ def _qos_to_rosbags(q):
 
 
 class SegmentedBagWriter:
-    """A rosbag2 MCAP bag written as complete split files plus an atomically updated metadata.yaml."""
+    """A rosbag2 MCAP bag written as complete split files.
+
+    The bag's metadata.yaml is updated atomically after each split.
+    """
 
     def __init__(self, path: Path) -> None:
         self.path = Path(path)
@@ -119,7 +122,11 @@ class SegmentedBagWriter:
         self.connections[topic] = (msgtype, qos_profiles)
 
     def write_segment(self, messages: list[tuple[str, int, bytes]]) -> None:
-        """Write one complete split file from (topic, timestamp_ns, serialized) and update metadata.yaml."""
+        """Write one complete split file and update metadata.yaml.
+
+        Args:
+            messages: (topic, timestamp_ns, serialized) of the split's messages.
+        """
         if not messages:
             return
         tmp = self.path / f".split_{self.segment}"
@@ -212,12 +219,14 @@ class RecorderNode(Node):
         bad = [t for t in topics if not t.startswith("/")]
         if bad or not topics:
             raise RecorderError(
-                f"parameter 'topics' = {topics!r} must list absolute topic names (starting with '/')"
+                f"parameter 'topics' = {topics!r} must list absolute topic names "
+                "(starting with '/')"
             )
         split = float(self.get_parameter("split_duration_s").value)
         if not 0.1 <= split <= 3600.0:
             raise RecorderError(
-                f"parameter 'split_duration_s' = {split!r} is out of range: must be in [0.1, 3600] s"
+                f"parameter 'split_duration_s' = {split!r} is out of range: "
+                "must be in [0.1, 3600] s"
             )
         self.writer = SegmentedBagWriter(Path(bag_path))
         self.wanted = topics
@@ -322,6 +331,7 @@ def _finish(node: RecorderNode) -> None:
 
 
 def main(args: list[str] | None = None) -> int:
+    """Run the recorder node until Ctrl-C / SIGTERM, write the last split; returns the exit code."""
     return run_node(RecorderNode, NODE_RECORDER, (RecorderError,), args, before_destroy=_finish)
 
 

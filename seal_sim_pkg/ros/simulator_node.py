@@ -146,7 +146,8 @@ class SimulatorNode(Node):
         self._make_stream_timer()
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
         self.get_logger().info(
-            f"streaming {self.sample_rate:g} Hz in {self.block_duration * 1e3:g} ms blocks, fidelity "
+            f"streaming {self.sample_rate:g} Hz in {self.block_duration * 1e3:g} ms blocks, "
+            "fidelity "
             f"{self.seal_params.fidelity}, n = {self.seal_params.shaft_speed:g} rad/s, "
             + (
                 "paced to wall time"
@@ -163,6 +164,7 @@ class SimulatorNode(Node):
     # ------------------------------------------------------------------ time
     @property
     def publishes_clock(self) -> bool:
+        """Whether the node publishes /clock (any real-time factor other than 1)."""
         return self.real_time_factor != 1.0
 
     @property
@@ -177,7 +179,7 @@ class SimulatorNode(Node):
 
     def _block_end_index(self, k: int) -> int:
         """First sample index of block k + 1 of the current run (blocks cover [k B, (k+1) B))."""
-        return int(math.floor((k + 1) * self.block_duration * self.sample_rate - 1e-9)) + 1
+        return math.floor((k + 1) * self.block_duration * self.sample_rate - 1e-9) + 1
 
     def _due_time(self) -> float:
         """Node time the paced stream should have reached by now (paced modes only)."""
@@ -228,8 +230,9 @@ class SimulatorNode(Node):
             if self._behind and now - self._last_lag_log > 5.0:
                 self._last_lag_log = now
                 self.get_logger().warning(
-                    f"cannot keep up: achieved x{self.achieved_real_time_factor:.2f} of the requested "
-                    f"x{self.real_time_factor:g} real time, the stream lags its schedule by {lag_wall:.2f} s "
+                    f"cannot keep up: achieved x{self.achieved_real_time_factor:.2f} "
+                    f"of the requested x{self.real_time_factor:g} real time, "
+                    f"the stream lags its schedule by {lag_wall:.2f} s "
                     "(no sample is skipped; lower real_time_factor or use fidelity live)"
                 )
         else:
@@ -262,7 +265,10 @@ class SimulatorNode(Node):
             self.pub_clock.publish(Clock(clock=time_msg(self.node_time)))
 
     def _instrument(self, gxi, geta, uz, hmin, probes):
-        """Optional instrument noise and quantisation (off by default); returns new arrays, never edits the core's."""
+        """Optional instrument noise and quantisation (off by default).
+
+        Returns new arrays, never edits the core's.
+        """
         s_gap, s_tilt, q = (
             self._noise["probe_noise_std"],
             self._noise["tilt_noise_std"],
@@ -284,7 +290,8 @@ class SimulatorNode(Node):
             return
         self._failure_reported = True
         self.get_logger().error(
-            f"solver {self.sim.status} of the current run (node time {self._time_offset + self.sim.time:.6f} s); "
+            f"solver {self.sim.status} of the current run "
+            f"(node time {self._time_offset + self.sim.time:.6f} s); "
             f"stream stopped, call {SERVICE_RESET} to restart"
         )
         self._publish_diagnostics()
@@ -368,7 +375,10 @@ class SimulatorNode(Node):
             return response
         self.sim.const[C_MU] = float("nan")
         response.success = True
-        response.message = f"model input poisoned at node time {self.node_time:.6f} s; the solver fails at its next step"
+        response.message = (
+            f"model input poisoned at node time {self.node_time:.6f} s; "
+            "the solver fails at its next step"
+        )
         self.get_logger().warning(response.message)
         return response
 
@@ -441,6 +451,7 @@ def _check_node_values(values: dict) -> None:
 
 
 def main(args: list[str] | None = None) -> int:
+    """Run the simulator node until Ctrl-C / SIGTERM; returns the exit code (2: bad parameters)."""
     return run_node(SimulatorNode, NODE_SIMULATOR, (ParameterError,), args)
 
 

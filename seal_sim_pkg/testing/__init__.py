@@ -4,7 +4,8 @@ Users testing their alarm consumers against the simulator::
 
     from seal_sim_pkg.testing import Listener, NodeProcess, ros_env
     env = ros_env(tmp_dir)                       # private domain, localhost only
-    with Listener() as L, NodeProcess("simulator", ["--params-file", cfg], env, tmp_dir / "sim.log"):
+    sim_args = ["--params-file", cfg]
+    with Listener() as L, NodeProcess("simulator", sim_args, env, tmp_dir / "sim.log"):
         ...
 
 * :func:`ros_env`: its own ROS_DOMAIN_ID per test or run, localhost-only discovery, UDP
