@@ -19,6 +19,12 @@ monitor:
     stale_timeout_s: 1.0           # no data this long (wall) -> STALE
     keyphasor_timeout_s: 0.5       # no revolution this long -> STALE (keyphasor lost)
     stuck_time_s: 0.5              # a channel exactly constant this long -> STALE (stuck)
+    clock_fault_hold_s: 0.5        # data clock went back / repeated -> STALE until it ran this long
+    # transducer OK ranges: a channel outside its range is not OK -> STALE, never a contact alarm
+    tilt_ok_max_rad: 0.05          # |gamma_xi|, |gamma_eta|
+    gap_ok_min_C0: -1.0            # h_min, in units of C0
+    gap_ok_max_C0: 20.0
+    contact_force_ok_max_N: 1.0e5
     use_contact_channel: true      # analyse seal/contact_force (load / AE channel)
     hardware_id: seal_rig
     spectrum_rate_hz: 2.0

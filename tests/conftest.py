@@ -75,14 +75,15 @@ def set2():
 
 @pytest.fixture
 def ros_env(tmp_path, monkeypatch):
-    """ROS settings for one test (fresh domain, localhost, UDP, temp logs).
+    """ROS settings for one test (a domain of its own, localhost, UDP, temp logs).
 
-    They are also applied to this process.
+    They are also applied to this process; the domain is released after the test.
     """
-    from seal_sim_pkg.testing import ROS_ENV_KEYS
+    from seal_sim_pkg.testing import ROS_ENV_KEYS, release_domain
     from seal_sim_pkg.testing import ros_env as make_env
 
     env = make_env(tmp_path)
     for k in ROS_ENV_KEYS:
         monkeypatch.setenv(k, env[k])
-    return env
+    yield env
+    release_domain(int(env["ROS_DOMAIN_ID"]))

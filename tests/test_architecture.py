@@ -54,7 +54,7 @@ ROS_MODULES = {
 }
 #: third-party modules a layer must not import (beyond ROS for the ROS-free layers)
 FORBIDDEN = {
-    "seal_sim_pkg.interface": ROS_MODULES | {"scipy", "numba", "matplotlib", "rosbags"},
+    "seal_sim_pkg.interface": ROS_MODULES | {"scipy", "numba", "matplotlib"},
     "seal_sim_pkg.core": ROS_MODULES | {"matplotlib", "rosbags"},
     "seal_monitor_pkg.core": ROS_MODULES | {"numba"},
     "seal_sim_pkg": ROS_MODULES,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import signal
 import subprocess
 import sys
@@ -258,6 +259,26 @@ def test_analyze_of_the_bag_reports_the_live_monitors_events(recorded_run, tmp_p
     assert len(live) >= 2
     _same_events(offline, live)
     assert (tmp_path / "an" / "report.html").is_file()
+    # values as ROS users type them: 9e-7 is a number (YAML 1.1 would read a string)
+    proc = subprocess.run(
+        [
+            str(BIN / "seal-rig"),
+            "analyze",
+            str(out / "bag"),
+            "--out",
+            str(tmp_path / "an2"),
+            "--set",
+            "surface_sigma=9e-7",
+            "--set",
+            "film_margin.alert=4",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    again = json.loads((tmp_path / "an2" / "summary.json").read_text())
+    assert again["monitor_settings"]["surface_sigma"] == 9e-7
 
 
 def test_play_into_a_live_monitor_reproduces_the_events(recorded_run, ros_env, tmp_path):
@@ -376,3 +397,62 @@ def test_launch_file_names_installed_executables_and_config_files():
             if isinstance(p, str):
                 assert Path(p).is_file(), p
     assert "launch/*.launch.py" in setup
+
+
+def test_a_damaged_bag_is_salvaged_split_by_split(recorded_run, tmp_path):
+    """One split truncated, one emptied: analyze and play read the intact ones and name the
+    damaged ones with the recording time they covered."""
+    out, _ = recorded_run
+    bag = tmp_path / "bag"
+    shutil.copytree(out / "bag", bag)
+    splits = sorted(bag.glob("*.mcap"), key=lambda p: int(p.stem.rsplit("_", 1)[1]))
+    assert len(splits) >= 4, splits
+    truncated, emptied = splits[-3], splits[-2]  # splits with blocks in them
+    truncated.write_bytes(truncated.read_bytes()[: truncated.stat().st_size // 2])
+    emptied.write_bytes(b"")
+    r = subprocess.run(
+        [str(BIN / "seal-rig"), "analyze", str(bag), "--out", str(tmp_path / "an")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+    for f in (truncated, emptied):
+        assert f.name in r.stderr and "s of recording from" in r.stderr, r.stderr
+    summary = json.loads((tmp_path / "an" / "summary.json").read_text())
+    assert len(summary["bag"]["damaged"]) == 2 and summary["samples"] > 0
+    whole = read_bag(out / "bag")
+    salvaged = read_bag(bag)
+    assert 0 < len(salvaged.order) < len(whole.order)
+    # play: the bogus topic is refused by name, listing what the bag holds; nothing is published
+    r = subprocess.run(
+        [str(BIN / "seal-rig"), "play", str(bag), "--topics", "/bogus"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 2 and "/bogus" in r.stderr and "/seal/tilt" in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_seal_rig_run_refuses_a_domain_in_use(tmp_path):
+    from seal_sim_pkg.testing import claim_domain
+
+    with claim_domain() as held:
+        r = subprocess.run(
+            [
+                str(BIN / "seal-rig"),
+                "run",
+                "set1_light_contact",
+                "--duration",
+                "1",
+                "--domain",
+                str(held.domain_id),
+                "--out",
+                str(tmp_path / "run"),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+    assert r.returncode == 2 and f"ROS domain {held.domain_id} is in use" in r.stderr, r.stderr

@@ -50,6 +50,43 @@ Block = tuple[tuple[str, ...], np.ndarray]
 #: the blocks of one frame by stream kind ("tilt", "film", "contact")
 Frame = dict[str, Block]
 
+#: the channels each stream kind must carry after ``t`` for the analysis (docs/interfaces.md)
+REQUIRED_CHANNELS = {
+    "tilt": ("shaft_angle", "gamma_xi", "gamma_eta"),
+    "film": ("h_min",),
+    "contact": ("f_z",),
+}
+
+
+def block_problem(kind: str, channels: tuple[str, ...], rows: np.ndarray) -> str | None:
+    """Why a block cannot be analysed (its layout or its sample clock), or None if it can.
+
+    Values are judged later, per frame (non-finite, out of the transducer's range, stuck).
+    """
+    if kind not in REQUIRED_CHANNELS:
+        return f"unknown stream kind {kind!r}"
+    if not isinstance(rows, np.ndarray) or rows.ndim != 2:
+        return f"{kind}: rows are not a 2-D array"
+    if rows.shape[0] == 0:
+        return f"{kind}: empty block"
+    if len(channels) != rows.shape[1]:
+        return f"{kind}: {len(channels)} channel names for {rows.shape[1]} columns"
+    if not channels or channels[0] != "t":
+        return f"{kind}: the first channel is {channels[:1]!r}, not 't'"
+    if len(set(channels)) != len(channels):
+        return f"{kind}: repeated channel names {channels}"
+    missing = [c for c in REQUIRED_CHANNELS[kind] if c not in channels]
+    if missing:
+        return f"{kind}: missing channel(s) {', '.join(missing)}"
+    if rows.dtype.kind not in "fiu":
+        return f"{kind}: values of type {rows.dtype} are not numbers"
+    t = rows[:, 0]
+    if not np.all(np.isfinite(t)):
+        return f"{kind}: non-finite sample times"
+    if t.size > 1 and not np.all(np.diff(t) > 0.0):
+        return f"{kind}: sample times do not increase"
+    return None
+
 
 @dataclass
 class Spectrum:
@@ -206,6 +243,19 @@ class SealAnalyser:
         self.overall_level = STALE
         self.overall_message = "no data yet"
         self.t = math.nan
+        #: messages that could not be used (bad layout, bad sample clock), per stream kind, and why
+        self.unusable: dict[str, int] = {}
+        self.last_unusable = ""
+        self._unusable_since_frame = 0
+        #: data-clock faults (the clock went back or repeated: a restarted source, two sources)
+        self.clock_faults = 0
+        #: (message, contiguous data time still to run before it clears)
+        self._clock_fault: tuple[str, float] | None = None
+        #: the data clocks seen lately: [end time of the last frame on it, frame count then];
+        #: one normally, two while two sources stream onto the same topics
+        self._tracks: list[list[float]] = []
+        #: wall time (the caller's clock) of the last analysed frame, for the STALE timeout
+        self.last_frame_wall_s: float | None = None
 
     def configure(self, settings: MonitorSettings) -> None:
         """New settings at run time (alarm states kept; buffers restart if their sizes change)."""
@@ -226,16 +276,49 @@ class SealAnalyser:
             self.events, self.overall_events, self.channels = events, overall, channels
 
     # ------------------------------------------------------------------ input
-    def feed(self, topic: str, channels: tuple[str, ...], rows: np.ndarray) -> list[AlarmEvent]:
-        """Feed one block: topic is 'tilt', 'film' or 'contact'. Returns alarm events raised."""
-        if rows.shape[0] == 0:
+    def feed(
+        self,
+        topic: str,
+        channels: tuple[str, ...],
+        rows: np.ndarray,
+        wall_time_s: float | None = None,
+    ) -> list[AlarmEvent]:
+        """Feed one block: topic is 'tilt', 'film' or 'contact'. Returns alarm events raised.
+
+        Never raises on data: a block that cannot be used is counted (:attr:`unusable`) and
+        ignored, and the STALE timeout of :meth:`check_stale` runs on, as for silence.
+        ``wall_time_s`` (the caller's clock) stamps the frames it completes for that timeout.
+        """
+        problem = block_problem(topic, tuple(channels), rows)
+        if problem is not None:
+            self.reject(topic, problem)
             return []
-        if channels[0] != "t":
-            raise ValueError(f"block of {topic} does not start with channel 't': {channels}")
+        channels = tuple(channels)
         key = float(rows[0, 0])
-        frame = self._pending.setdefault(key, {})
-        frame[topic] = (channels, np.array(rows, dtype=float, copy=True))
         out: list[AlarmEvent] = []
+        if self._last_t is not None and key <= self._last_t:
+            two_sources = self._continues_other_track(rows)
+            if two_sources:
+                message = (
+                    f"two sources on the topics: data times near {key:.3f} s and "
+                    f"{self._last_t:.3f} s interleave on {topic} (a second simulator or player "
+                    "on this ROS domain?)"
+                )
+            else:
+                message = (
+                    f"data clock went back from {self._last_t:.6f} s to {key:.6f} s on {topic} "
+                    "(a restarted source, or two sources on the topics?)"
+                )
+            if not two_sources:
+                self._tracks.clear()  # a restarted source: its old clock is gone
+            out += self._clock_went_back(message, key)
+        frame = self._pending.setdefault(key, {})
+        if topic in frame:
+            out += self._clock_went_back(
+                f"two {topic} blocks for t = {key:.6f} s (two sources on the topics?)", key
+            )
+            frame = self._pending.setdefault(key, {})
+        frame[topic] = (channels, np.array(rows, dtype=float, copy=True))
         for k in sorted(self._pending):
             fr = self._pending[k]
             core = "tilt" in fr and "film" in fr
@@ -254,13 +337,84 @@ class SealAnalyser:
                 break
             del self._pending[k]
             out += self._frame(fr)
+            if wall_time_s is not None:
+                self.last_frame_wall_s = wall_time_s
         return out
 
-    def check_stale(self, now_s: float, last_data_s: float) -> Status | None:
-        """Called with the node's clock: STALE when no data for ``stale_timeout_s``."""
-        age = now_s - last_data_s
+    def reject(self, kind: str, reason: str) -> None:
+        """Count a message that cannot be used (the node calls it for what it cannot unpack)."""
+        self.unusable[kind] = self.unusable.get(kind, 0) + 1
+        self.last_unusable = reason
+        self._unusable_since_frame += 1
+
+    #: frames after which a data clock not continued is forgotten
+    TRACK_MEMORY_FRAMES = 200
+    #: a frame continues a data clock it follows by at most this much (lost blocks between)
+    TRACK_WINDOW_S = 2.0
+
+    def _track_of(self, t0: float) -> list[float] | None:
+        """The remembered data clock a frame starting at ``t0`` continues (nearest), if any."""
+        after = [tr for tr in self._tracks if 0.0 < t0 - tr[0] <= self.TRACK_WINDOW_S]
+        return min(after, key=lambda tr: t0 - tr[0]) if after else None
+
+    def _continues_other_track(self, rows: np.ndarray) -> bool:
+        """Whether a block continues a data clock other than the current one."""
+        current = self._tracks[-1] if self._tracks else None
+        track = self._track_of(float(rows[0, 0]))
+        return track is not None and track is not current
+
+    def _follow_track(self, t0: float, t_end: float, dt: float) -> bool:
+        """Book the frame on the data clock it continues (or on a new one).
+
+        True while another clock is remembered (continued within ``TRACK_MEMORY_FRAMES``): a
+        second source may still stream, however bursty its delivery.
+        """
+        track = self._track_of(t0)
+        if track is None:
+            track = [t_end, float(self.frames)]
+        else:
+            self._tracks.remove(track)
+            track[0], track[1] = t_end, float(self.frames)
+        self._tracks.append(track)  # the current clock last
+        self._tracks = [
+            tr for tr in self._tracks if self.frames - tr[1] <= self.TRACK_MEMORY_FRAMES
+        ][-4:]
+        return len(self._tracks) > 1
+
+    def _clock_went_back(self, message: str, key: float) -> list[AlarmEvent]:
+        """A data-clock fault: STALE until the clock has run forward for ``clock_fault_hold_s``.
+
+        Forward means contiguous frames: a jump ahead (the other of two sources) starts the
+        hold again. The frames waiting are from the other clock: dropped; tracking restarts.
+        """
+        self.clock_faults += 1
+        self._pending.clear()
+        self._restart_tracking()
+        self._last_t = None
+        self._clock_fault = (message, self.settings.clock_fault_hold_s)
+        self.quality = message
+        self._set_overall(self.t, STALE, message)
+        return []
+
+    def check_stale(self, now_s: float, last_data_s: float | None = None) -> Status | None:
+        """Called with the node's clock: STALE when no frame was analysed for ``stale_timeout_s``.
+
+        ``last_data_s``: the clock reading of the last data; default the ``wall_time_s`` of the
+        last frame :meth:`feed` analysed. Unusable messages do not count as data.
+        """
+        last = self.last_frame_wall_s if last_data_s is None else last_data_s
+        if last is None:
+            return None
+        age = now_s - last
         if age > self.settings.stale_timeout_s:
             msg = f"no data for {age:.2f} s (stale timeout {self.settings.stale_timeout_s:g} s)"
+            if self._unusable_since_frame:
+                msg = (
+                    f"no usable data for {age:.2f} s (stale timeout "
+                    f"{self.settings.stale_timeout_s:g} s): {self._unusable_since_frame} unusable "
+                    f"message(s), the last: {self.last_unusable}"
+                )
+            self.quality = msg
             return self._set_overall(self.t, STALE, msg)
         return None
 
@@ -274,7 +428,20 @@ class SealAnalyser:
         t = tilt[:, 0]
         t_end = float(t[-1])
         self.frames += 1
+        self._unusable_since_frame = 0
+        dt = float(t[1] - t[0]) if t.size > 1 else 0.0
+        other_clock_alive = self._follow_track(float(t[0]), t_end, dt)
+        if self._clock_fault is not None:
+            message, remaining = self._clock_fault
+            last = self._last_t
+            if last is not None and 0.0 < float(t[0]) - last <= 1.5 * dt:  # contiguous
+                remaining -= t_end - last
+            # cleared once the clock ran forward long enough and no other clock was seen meanwhile
+            cleared = remaining <= 0.0 and not other_clock_alive
+            self._clock_fault = None if cleared else (message, remaining)
         quality = self._quality(t, tc, tilt, fc, film, cc, contact)
+        if self._clock_fault is not None:
+            quality = self._clock_fault[0]
         if quality is None:
             self._order_track(
                 t,
@@ -356,12 +523,18 @@ class SealAnalyser:
                 self._restart_tracking()  # a missing block: spectra and Poincare points restart
                 self.data_gaps += 1
                 self.samples_missing += round(gap / dt) - 1
+        for name, arr in (("film", film), ("contact", contact)):
+            if arr is not None and (arr.shape[0] != t.size or not np.array_equal(arr[:, 0], t)):
+                return f"the {name} block of the frame at t = {t[0]:.6f} s has other sample times"
         for name, arr, chans in (("tilt", tilt, tc), ("film", film, fc), ("contact", contact, cc)):
             if arr is None:
                 continue
             if not np.all(np.isfinite(arr)):
                 bad = [chans[j] for j in range(arr.shape[1]) if not np.all(np.isfinite(arr[:, j]))]
                 return f"non-finite values in {name} channel(s) {', '.join(bad)}"
+        not_ok = self._transducer_not_ok(tc, tilt, fc, film, cc, contact)
+        if not_ok is not None:
+            return not_ok
         t_end = float(t[-1])
         for chan, arr, chans in (
             ("gamma_xi", tilt, tc),
@@ -378,6 +551,48 @@ class SealAnalyser:
                 self._const_since[chan] = (float(t[0]), lo)
             else:
                 self._const_since.pop(chan, None)
+        return None
+
+    def _transducer_not_ok(
+        self,
+        tc: tuple[str, ...],
+        tilt: np.ndarray,
+        fc: tuple[str, ...],
+        film: np.ndarray,
+        cc: tuple[str, ...],
+        contact: np.ndarray | None,
+    ) -> str | None:
+        """A channel outside its transducer's range (a not-OK transducer never raises an alarm)."""
+        s = self.settings
+        c0 = s.clearance
+        limits: list[tuple[str, np.ndarray, float, float, str]] = [
+            ("shaft_angle", tilt[:, tc.index("shaft_angle")], -1e-9, TWO_PI + 1e-9, "rad"),
+            (
+                "gamma_xi",
+                tilt[:, tc.index("gamma_xi")],
+                -s.tilt_ok_max_rad,
+                s.tilt_ok_max_rad,
+                "rad",
+            ),
+            (
+                "gamma_eta",
+                tilt[:, tc.index("gamma_eta")],
+                -s.tilt_ok_max_rad,
+                s.tilt_ok_max_rad,
+                "rad",
+            ),
+            ("h_min", film[:, fc.index("h_min")], s.gap_ok_min_C0 * c0, s.gap_ok_max_C0 * c0, "m"),
+        ]
+        if contact is not None:
+            limits.append(("f_z", contact[:, cc.index("f_z")], -1.0, s.contact_force_ok_max_N, "N"))
+        for name, col, lo, hi, unit in limits:
+            bad = (col < lo) | (col > hi)
+            if np.any(bad):
+                v = float(col[np.argmax(bad)])
+                return (
+                    f"transducer not OK: {name} = {v:.6g} {unit} "
+                    f"outside [{lo:.6g}, {hi:.6g}] {unit}"
+                )
         return None
 
     #: samples of the previous frame kept as overlap for the interpolating spline
@@ -502,6 +717,9 @@ class SealAnalyser:
             "frames_incomplete": str(self.frames_incomplete),
             "data_gaps": str(self.data_gaps),
             "samples_missing": str(self.samples_missing),
+            "unusable_messages": str(sum(self.unusable.values())),
+            "last_unusable": self.last_unusable,
+            "clock_faults": str(self.clock_faults),
             "h_min_over_C0": f"{self.values.get('h_min_over_C0', math.nan):.6g}",
             "surface_sigma_m": repr(self.settings.surface_sigma),
             "clearance_m": repr(self.settings.clearance),

@@ -7,13 +7,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
-from rosbags.interfaces import ConnectionExtRosbag2
-from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from seal_sim_pkg.interface.blocks import unpack_block
+from seal_sim_pkg.interface.bags import open_bag
+from seal_sim_pkg.interface.blocks import BlockFormatError, unpack_block
 from seal_sim_pkg.interface.contract import BLOCK_KIND, TOPIC_ALARM, TOPIC_DIAGNOSTICS, absolute
+
+from .analyser import block_problem
 
 __all__ = ["BAG_BLOCK_TOPICS", "BagRun", "read_bag"]
 
@@ -32,47 +32,61 @@ class BagRun:
     topics: dict[str, dict[str, Any]] = field(default_factory=dict)  # name -> {msgtype, count, qos}
     storage: str = ""
     version: int = 0
+    #: damaged splits that could not be read, with the recording time they covered
+    damaged: list[str] = field(default_factory=list)
+    #: messages in the readable splits that did not deserialise or unpack
+    undecodable: int = 0
 
     def series(self, kind: str) -> tuple[tuple[str, ...], np.ndarray]:
-        """Channels and all rows of one stream kind ("tilt", "film", "contact"), concatenated."""
-        parts = self.blocks.get(kind, [])
+        """Channels and all rows of one stream kind ("tilt", "film", "contact"), concatenated.
+
+        Only the blocks the analyser can use, in the layout of the first of them.
+        """
+        parts = [
+            (ch, a) for ch, a in self.blocks.get(kind, []) if block_problem(kind, ch, a) is None
+        ]
         if not parts:
             return (), np.empty((0, 0))
-        return parts[0][0], np.concatenate([a for _, a in parts])
+        channels = parts[0][0]
+        return channels, np.concatenate([a for ch, a in parts if ch == channels])
 
 
 def read_bag(path: str | Path) -> BagRun:
-    """Read a rig bag (any rosbag2 storage) with the Jazzy type store."""
+    """Read a rig bag with the Jazzy type store; a damaged bag is salvaged split by split.
+
+    Raises :class:`~seal_sim_pkg.interface.bags.BagError` when nothing can be read.
+    """
     store = get_typestore(Stores.ROS2_JAZZY)
     run = BagRun()
-    info = yaml.safe_load((Path(path) / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    run.storage = info["storage_identifier"]
-    run.version = int(info["version"])
-    with Reader(Path(path)) as reader:
-        for c in reader.connections:
-            run.topics[c.topic] = {
-                "msgtype": c.msgtype,
-                "count": c.msgcount,
-                "qos": (
-                    c.ext.offered_qos_profiles if isinstance(c.ext, ConnectionExtRosbag2) else []
-                ),
-                "msgdef": c.msgdef.data,
-                "rihs01": c.digest,
+    alarm_topic = absolute(TOPIC_ALARM)
+    with open_bag(path) as bag:
+        run.storage, run.version = bag.storage, bag.version
+        run.damaged = [d.describe() for d in bag.damaged]
+        for topic, info in bag.topics.items():
+            run.topics[topic] = {
+                "msgtype": info.msgtype,
+                "count": info.count,
+                "qos": info.qos,
+                "msgdef": info.msgdef,
+                "rihs01": info.digest,
             }
-        alarm_topic = absolute(TOPIC_ALARM)
-        wanted = [
-            c
-            for c in reader.connections
-            if c.topic in BAG_BLOCK_TOPICS or c.topic in (alarm_topic, TOPIC_DIAGNOSTICS)
-        ]
-        for conn, ts, raw in reader.messages(connections=wanted):
-            msg: Any = store.deserialize_cdr(raw, conn.msgtype)
-            if conn.topic in BAG_BLOCK_TOPICS:
-                kind = BAG_BLOCK_TOPICS[conn.topic]
-                channels, rows = unpack_block(msg)
+        wanted = [*BAG_BLOCK_TOPICS, alarm_topic, TOPIC_DIAGNOSTICS]
+        for topic, msgtype, ts, raw in bag.messages(wanted):
+            try:
+                msg: Any = store.deserialize_cdr(raw, msgtype)
+            except Exception:  # a message that does not deserialise is skipped
+                run.undecodable += 1
+                continue
+            if topic in BAG_BLOCK_TOPICS:
+                kind = BAG_BLOCK_TOPICS[topic]
+                try:
+                    channels, rows = unpack_block(msg)
+                except BlockFormatError:
+                    run.undecodable += 1
+                    continue
                 run.blocks.setdefault(kind, []).append((channels, np.array(rows)))
                 run.order.append((kind, len(run.blocks[kind]) - 1))
-            elif conn.topic == alarm_topic:
+            elif topic == alarm_topic:
                 run.alarms.append(
                     {
                         "stamp_ns": ts,

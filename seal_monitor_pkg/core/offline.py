@@ -17,14 +17,20 @@ from typing import Any
 import numpy as np
 
 from seal_sim_pkg.core.analysis import distinct_fraction, spectrum_peaks
-from seal_sim_pkg.interface.contract import CONTACT_FORCE_THRESHOLD_N
-from seal_sim_pkg.interface.files import config_dir
+from seal_sim_pkg.interface.contract import CONTACT_FORCE_THRESHOLD_N, SIMULATOR_HARDWARE_ID
+from seal_sim_pkg.interface.files import config_dir, output_dir
 
 from .alarms import LEVEL_NAMES, STALE
 from .analyser import SealAnalyser
 from .bag import BagRun, read_bag
 from .report import write_report
-from .settings import INDICATORS, NODE_ONLY_PARAMETERS, MonitorSettings, load_monitor_file
+from .settings import (
+    INDICATORS,
+    NODE_ONLY_PARAMETERS,
+    MonitorSettings,
+    SettingsError,
+    load_monitor_file,
+)
 
 __all__ = [
     "BagRun",
@@ -43,19 +49,36 @@ def settings_for(
 ) -> MonitorSettings:
     """Monitor settings for a bag: the config file, the seal's sigma and C0, then ``overrides``.
 
-    The config file defaults to config/monitor.yaml; sigma and C0 are those the live monitor
-    reported in the bag.
+    The config file defaults to config/monitor.yaml. Sigma and C0 (the film margin's unit and
+    the clearance) are those the live monitor reported in the bag (so that the analysis
+    reproduces its events), else those the simulator reported (the seal's own), else they must
+    come with ``overrides``: a :class:`SettingsError` says so rather than analysing the seal
+    with another seal's sigma.
     """
     flat = load_monitor_file(monitor_config or (config_dir() / "monitor.yaml"))
     flat = {k: v for k, v in flat.items() if k not in NODE_ONLY_PARAMETERS}
-    for a in run.alarms:
-        v = a["values"]
-        if "surface_sigma_m" in v:
-            flat["surface_sigma"] = float(v["surface_sigma_m"])
-            flat["clearance"] = float(v["clearance_m"])
-            break
+    seal = recorded_seal(run)
+    if seal is None and not {"surface_sigma", "clearance"} <= set(overrides or {}):
+        raise SettingsError(
+            "the bag records neither the monitor's nor the simulator's surface_sigma and "
+            "clearance: give them, e.g. --set surface_sigma=7e-7 --set clearance=5e-6"
+        )
+    if seal is not None:
+        flat["surface_sigma"], flat["clearance"] = seal
     flat.update(overrides or {})
     return MonitorSettings.from_flat(flat)
+
+
+def recorded_seal(run: BagRun) -> tuple[float, float] | None:
+    """(sigma, C0) in m as the live monitor, else the simulator, reported them in the bag."""
+    sources = [a["values"] for a in run.alarms]
+    sources += [d["values"] for d in run.diagnostics if d["hardware_id"] == SIMULATOR_HARDWARE_ID]
+    for values in sources:
+        try:
+            return float(values["surface_sigma_m"]), float(values["clearance_m"])
+        except (KeyError, ValueError):
+            continue
+    return None
 
 
 def analyze_bag(
@@ -130,6 +153,8 @@ def run_summary(run: BagRun, settings: MonitorSettings, result: dict[str, Any]) 
         "bag": {
             "storage": run.storage,
             "version": run.version,
+            "damaged": run.damaged,
+            "undecodable_messages": run.undecodable,
             "topics": {
                 k: {"msgtype": v["msgtype"], "count": v["count"]} for k, v in run.topics.items()
             },
@@ -194,12 +219,12 @@ def analyze_to_dir(
     title: str = "",
 ) -> dict[str, Any]:
     """``seal-rig analyze``: the monitor core over a bag -> DIR/summary.json and the report."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir(out_dir)
     run = read_bag(bag)
     settings = settings_for(run, monitor_config, overrides)
     result = analyze_bag(run, settings)
     summary = run_summary(run, settings, result)
+    summary["bag_damaged"] = run.damaged
     summary["report"] = [str(p) for p in write_report(run, settings, result, summary, out, title)]
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary

@@ -169,6 +169,32 @@ SETTING_SPECS: dict[str, ParamSpec] = {
     "stuck_time_s": ParamSpec(
         "s", "a tilt or film channel exactly constant this long -> stuck channel", 0.01, 600.0
     ),
+    "clock_fault_hold_s": ParamSpec(
+        "s",
+        "after the data clock went back or repeated: STALE until it has run forward this long",
+        0.0,
+        600.0,
+    ),
+    "tilt_ok_max_rad": ParamSpec(
+        "rad",
+        "tilt transducer OK range: |gamma_xi|, |gamma_eta| up to this",
+        0.0,
+        1.0,
+        low_inclusive=False,
+    ),
+    "gap_ok_min_C0": ParamSpec(
+        "C0", "film-thickness transducer OK range: lower end, in units of C0", -100.0, 0.0
+    ),
+    "gap_ok_max_C0": ParamSpec(
+        "C0",
+        "film-thickness transducer OK range: upper end, in units of C0",
+        0.0,
+        1.0e4,
+        low_inclusive=False,
+    ),
+    "contact_force_ok_max_N": ParamSpec(
+        "N", "contact (load) channel OK range: up to this", 0.0, 1.0e9, low_inclusive=False
+    ),
 }
 
 
@@ -189,6 +215,11 @@ class MonitorSettings:
     stale_timeout_s: float = 1.0
     keyphasor_timeout_s: float = 0.5
     stuck_time_s: float = 0.5
+    clock_fault_hold_s: float = 0.5
+    tilt_ok_max_rad: float = 0.05
+    gap_ok_min_C0: float = -1.0
+    gap_ok_max_C0: float = 20.0
+    contact_force_ok_max_N: float = 1.0e5
     latching: bool = False
     #: per indicator: {"alert", "danger", "deadband", "enabled"}
     indicators: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)

@@ -22,16 +22,18 @@ from __future__ import annotations
 
 import sys
 import time
+from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from seal_sim_pkg.interface.blocks import BlockFormatError, unpack_block
+from seal_sim_pkg.interface.blocks import unpack_block
 from seal_sim_pkg.interface.contract import (
     BLOCK_KIND,
     BLOCK_TOPICS,
@@ -49,8 +51,14 @@ from seal_sim_pkg.interface.contract import (
 )
 from seal_sim_pkg.interface.paramspec import ParamSpec
 from seal_sim_pkg.ros.blocks import pack_block
-from seal_sim_pkg.ros.nodeutil import descriptor, run_node
-from seal_sim_pkg.ros.qos import alarm_qos, block_qos, diagnostics_qos, spectrum_qos
+from seal_sim_pkg.ros.nodeutil import (
+    accept_integers_for_doubles,
+    descriptor,
+    run_node,
+    unknown_parameters,
+    warn_unknown_overrides,
+)
+from seal_sim_pkg.ros.qos import alarm_qos, block_qos, diagnostics_qos, service_qos, spectrum_qos
 
 from ..core.alarms import LEVEL_NAMES
 from ..core.analyser import SealAnalyser, Status
@@ -74,9 +82,13 @@ def _descriptor(name: str, description: str, spec: ParamSpec | None = None) -> P
 class MonitorNode(Node):
     """Machinery-protection style monitor of the seal rig."""
 
-    def __init__(self, **kwargs) -> None:
-        super().__init__(NODE_MONITOR, **kwargs)
+    def __init__(self, **kwargs: Any) -> None:
+        # undeclared names are refused by our own callback, which names them (rclpy's does not)
+        super().__init__(NODE_MONITOR, allow_undeclared_parameters=True, **kwargs)
         defaults = MonitorSettings().flat()
+        accept_integers_for_doubles(
+            self, {n for n, v in defaults.items() if isinstance(v, float)} | {"spectrum_rate_hz"}
+        )
         for name, value in defaults.items():
             if name in SETTING_SPECS:
                 spec = SETTING_SPECS[name]
@@ -116,6 +128,7 @@ class MonitorNode(Node):
             2.0,
             _descriptor("spectrum_rate_hz", f"{TOPIC_SPECTRUM} publish rate [Hz]"),
         )
+        warn_unknown_overrides(self)
 
         flat = {name: self.get_parameter(name).value for name in defaults}
         self.settings = MonitorSettings.from_flat(flat)  # raises SettingsError before anything runs
@@ -136,11 +149,10 @@ class MonitorNode(Node):
             self.create_subscription(
                 Float64MultiArray, topic, self._make_callback(topic), block_qos()
             )
-        self.create_service(Trigger, SERVICE_ALARM_RESET, self._on_reset)
+        self.create_service(Trigger, SERVICE_ALARM_RESET, self._on_reset, qos_profile=service_qos())
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._last_data_wall = time.monotonic()
         self._t_start = time.monotonic()
         self._published_level: int | None = None
         self.blocks_received = 0
@@ -161,17 +173,27 @@ class MonitorNode(Node):
 
         def cb(msg: Float64MultiArray) -> None:
             t0 = time.perf_counter()
-            self._last_data_wall = time.monotonic()
             self.blocks_received += 1
             try:
                 channels, rows = unpack_block(msg)
-            except BlockFormatError as exc:
-                self.get_logger().error(
-                    f"malformed block on {topic}: {exc}", throttle_duration_sec=5.0
-                )
+            except Exception as exc:  # any message it cannot read is bad data, never the end
+                self._unusable(kind, f"{kind}: malformed block: {exc}")
                 return
             lost_before = self.analyser.frames_incomplete
-            events = self.analyser.feed(kind, channels, rows)
+            unusable_before = sum(self.analyser.unusable.values())
+            try:
+                events = self.analyser.feed(kind, channels, rows, wall_time_s=time.monotonic())
+            except Exception as exc:  # a defect, not data: logged, counted, and the node goes on
+                self.get_logger().error(
+                    f"analysis failed on a {kind} block: {exc!r}", throttle_duration_sec=5.0
+                )
+                self._unusable(kind, f"{kind}: analysis failed: {exc}")
+                return
+            if sum(self.analyser.unusable.values()) > unusable_before:
+                self.get_logger().warning(
+                    f"unusable {kind} block: {self.analyser.last_unusable}",
+                    throttle_duration_sec=5.0,
+                )
             if self.analyser.frames_incomplete > lost_before:
                 self.get_logger().warn(
                     f"{self.analyser.frames_incomplete} frame(s) dropped so far: "
@@ -192,10 +214,13 @@ class MonitorNode(Node):
 
         return cb
 
+    def _unusable(self, kind: str, reason: str) -> None:
+        self.analyser.reject(kind, reason)
+        self.get_logger().warning(f"unusable message: {reason}", throttle_duration_sec=5.0)
+
     # ------------------------------------------------------------------ output
     def _heartbeat(self) -> None:
-        if self.analyser.frames:
-            self.analyser.check_stale(time.monotonic(), self._last_data_wall)
+        self.analyser.check_stale(time.monotonic())
         self._publish_status(force=True)
 
     def _status_msg(self, st: Status, name: str, extra: dict | None = None) -> DiagnosticStatus:
@@ -264,7 +289,15 @@ class MonitorNode(Node):
         self._publish_status(force=True)
         return response
 
-    def _on_set_parameters(self, params) -> SetParametersResult:
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        unknown = unknown_parameters(self, params)
+        if unknown:
+            reason = (
+                f"unknown parameter(s) {', '.join(repr(n) for n in unknown)} of the monitor "
+                "(see docs/alarms.md)"
+            )
+            self.get_logger().warning(f"rejected parameter change: {reason}")
+            return SetParametersResult(successful=False, reason=reason)
         changes = {p.name: p.value for p in params if p.name in self.settings.flat()}
         for p in params:
             if p.name in NODE_ONLY_PARAMETERS:

@@ -11,23 +11,23 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
 from typing import Any, TextIO
 
 import numpy as np
-import yaml
 
 from seal_monitor_pkg.core.offline import analyze_to_dir
-from seal_monitor_pkg.core.settings import SettingsError
 
 from ..core.analysis import summarize
 from ..core.kernels import SAMPLE_COLUMNS
 from ..core.params import PARAMETER_SPECS, SealParameters, load_parameter_file
 from ..core.simulation import Series, Simulation
+from ..interface.bags import BagError
 from ..interface.contract import TOPIC_CLOCK
-from ..interface.files import preset_path
+from ..interface.files import output_dir, parse_value, preset_path
 from ..interface.paramspec import ParameterError
 from .plots import plot_pressure_maps, plot_run
 
@@ -87,7 +87,7 @@ def simulate_to_dir(
     params: SealParameters, out_dir: Path, title: str = "", progress: bool = True
 ) -> dict[str, Any]:
     """Run ``params`` and write summary.json, series.npz and the plots into ``out_dir``."""
-    out_dir.mkdir(parents=True, exist_ok=True)
+    output_dir(out_dir)
     sim = Simulation(params)
     t_end = params.tau_end / params.shaft_speed
     series = sim.run(progress=_Progress(t_end) if progress else None)
@@ -113,6 +113,38 @@ def simulate_to_dir(
     return summary
 
 
+def check_series_fits(params: SealParameters, fraction: float = 0.5) -> None:
+    """Refuse a run whose series would not fit in ``fraction`` of the memory available now.
+
+    The series is held in memory for the summary and the plots (8 bytes per value, the
+    sample columns plus three probes).
+    """
+    per_s = params.sample_rate * (len(SAMPLE_COLUMNS) + 3) * 8.0
+    need = per_s * params.tau_end / params.shaft_speed
+    avail = _available_memory_bytes()
+    if avail is not None and need > fraction * avail:
+        fits_tau = fraction * avail / per_s * params.shaft_speed
+        raise ParameterError(
+            f"parameter 'tau_end' = {params.tau_end:g} needs {need / 1e9:.1f} GB for the series "
+            f"at sample_rate {params.sample_rate:g} Hz; {avail / 1e9:.1f} GB are available: at "
+            f"most tau_end = {fits_tau:.3g} fits (or lower sample_rate)"
+        )
+
+
+def _available_memory_bytes() -> float | None:
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024.0
+    except OSError:
+        pass
+    try:
+        return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     path = preset_path(args.config)
     overrides = _parse_set(args.set or [])
@@ -121,7 +153,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     values = load_parameter_file(path)
     values.update(overrides)
     params = SealParameters.from_mapping(values)
-    out = Path(args.out)
+    check_series_fits(params)
+    out = output_dir(args.out)
     print(
         f"simulating {path.name} ({params.fidelity} fidelity, "
         f"tau_end = {params.tau_end:g}) -> {out}",
@@ -149,7 +182,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     stem = preset_path(args.config).stem
     out = Path(args.out) if args.out else Path("runs") / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}"
     try:
-        summary = run_rig(args.config, args.duration, out, overrides)
+        summary = run_rig(args.config, args.duration, out, overrides, domain_id=args.domain)
     except KeyboardInterrupt:
         print("seal-rig run: interrupted before the stream started; nodes stopped", file=sys.stderr)
         return 130
@@ -182,18 +215,17 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     bag = Path(args.bag)
     if not (bag / "metadata.yaml").is_file():
         raise ParameterError(f"'{bag}' is not a rosbag2 bag folder (no metadata.yaml)")
-    out = Path(args.out) if args.out else bag.parent / "analysis"
-    overrides = {k: yaml.safe_load(v) for k, v in _parse_overrides(args.set).items()}
-    try:
-        summary = analyze_to_dir(
-            bag,
-            out,
-            Path(args.monitor_config) if args.monitor_config else None,
-            overrides,
-            title=bag.parent.name,
-        )
-    except SettingsError as exc:
-        raise ParameterError(str(exc)) from None
+    out = output_dir(args.out if args.out else bag.parent / "analysis")
+    overrides = {k: parse_value(v) for k, v in _parse_overrides(args.set).items()}
+    summary = analyze_to_dir(
+        bag,
+        out,
+        Path(args.monitor_config) if args.monitor_config else None,
+        overrides,
+        title=bag.parent.name,
+    )
+    for damaged in summary.get("bag_damaged", []):
+        print(f"seal-rig analyze: warning: damaged split skipped: {damaged}", file=sys.stderr)
     for ev in summary.get("alarm_events", []):
         print(f"  {ev['data_time_s']:10.4f} s  {ev['level']:5s}  {ev['message']}")
     print(f"report: {out / 'report.html'}; summary: {out / 'summary.json'}")
@@ -204,11 +236,13 @@ def _cmd_play(args: argparse.Namespace) -> int:
     from ..ros.player import play_bag  # needs ROS: imported only by the commands that use it
 
     bag = Path(args.bag)
-    if not (bag / "metadata.yaml").is_file():
-        raise ParameterError(f"'{bag}' is not a rosbag2 bag folder (no metadata.yaml)")
-    if not (args.rate >= 0):
+    if not (args.rate >= 0 and math.isfinite(args.rate)):
         raise ParameterError(
             f"--rate = {args.rate!r} is out of range: must be >= 0 (0 = as fast as possible)"
+        )
+    if args.wait_for_subscribers < 0:
+        raise ParameterError(
+            f"--wait-for-subscribers = {args.wait_for_subscribers} is out of range: must be >= 0"
         )
 
     def progress(done: int, total: int) -> None:
@@ -222,6 +256,7 @@ def _cmd_play(args: argparse.Namespace) -> int:
             topics=args.topics.split(",") if args.topics else None,
             wait_for_subscribers=args.wait_for_subscribers,
             progress=progress,
+            warn=lambda text: print(f"seal-rig play: warning: {text}", file=sys.stderr),
         )
     except TimeoutError as exc:
         print(
@@ -262,6 +297,12 @@ def main(argv: list[str] | None = None) -> int:
     rp.add_argument("--duration", type=float, default=20.0, help="rig time to run (s, default 20)")
     rp.add_argument(
         "--out", default=None, help="output folder (default runs/<config>-<timestamp>/)"
+    )
+    rp.add_argument(
+        "--domain",
+        type=int,
+        default=None,
+        help="ROS_DOMAIN_ID to run on (default: a free one, never your own ROS_DOMAIN_ID)",
     )
     rp.add_argument(
         "--set",
@@ -308,9 +349,12 @@ def main(argv: list[str] | None = None) -> int:
     pp.set_defaults(func=_cmd_play)
     args = parser.parse_args(argv)
     try:
-        return args.func(args)
-    except ParameterError as exc:
-        print(f"seal-rig: error: {exc}", file=sys.stderr)
+        return int(args.func(args))
+    except (ParameterError, BagError) as exc:  # bad input, named: before anything runs
+        print(f"seal-rig {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # the outputs cannot be written (disk full, folder gone, ...)
+        print(f"seal-rig {args.command}: error: {exc}", file=sys.stderr)
         return 2
 
 

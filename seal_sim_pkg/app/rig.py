@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import math
-import random
 import signal
 import sys
 import time
@@ -39,10 +38,10 @@ from ..interface.contract import (
     TOPIC_FILM,
     absolute,
 )
-from ..interface.files import config_dir, preset_path
+from ..interface.files import config_dir, output_dir, preset_path
 from ..interface.paramspec import ParameterError
 from ..ros.listener import Listener
-from ..ros.processes import NodeProcess, apply_env, ros_env
+from ..ros.processes import DomainLock, NodeProcess, apply_env, claim_domain, ros_env
 from ..ros.qos import alarm_subscriber_qos, block_qos, diagnostics_qos
 
 __all__ = ["run_rig"]
@@ -122,6 +121,39 @@ class _Status:
             self.stream.flush()
 
 
+def _foreign_nodes(tmp: Path, domain_id: int, wait_s: float = 0.5) -> list[str]:
+    """Nodes already on ``domain_id`` (localhost discovery), seen within ``wait_s``."""
+    apply_env(ros_env(tmp, domain_id))
+    with Listener("seal_rig_domain_probe") as probe:
+        time.sleep(wait_s)  # discovery: median 0.08 s on this machine (docs/ros_from_pypi.md)
+        names = probe.node.get_node_names()
+    return sorted(n for n in names if n != "seal_rig_domain_probe")
+
+
+def free_domain(requested: int | None, tmp: Path, attempts: int = 8) -> DomainLock:
+    """A ROS domain for one run: locked against other seal_rig runs and with no node on it.
+
+    ``requested`` (``--domain``) must be free or the run is refused, naming what is on it.
+    """
+    held: list[DomainLock] = []
+    try:
+        for _ in range(attempts):
+            lock = claim_domain(requested, avoid=[h.domain_id for h in held])
+            foreign = _foreign_nodes(tmp, lock.domain_id)
+            if not foreign:
+                return lock
+            held.append(lock)
+            if requested is not None:
+                raise ParameterError(
+                    f"ROS domain {requested} is in use: nodes {', '.join(foreign)} run on it; "
+                    "choose another --domain (or none: a free one is picked)"
+                )
+        raise RuntimeError(f"no free ROS domain found in {attempts} attempts")
+    finally:
+        for h in held:
+            h.release()
+
+
 def run_rig(
     config: str,
     duration_s: float,
@@ -138,9 +170,10 @@ def run_rig(
         raise ParameterError(
             f"--duration = {duration_s!r} is out of range: must be > 0 s (rig time)"
         )
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "logs").mkdir(exist_ok=True)
-    env = ros_env(out_dir, domain_id if domain_id is not None else random.randrange(1, 231))
+    output_dir(out_dir)
+    output_dir(out_dir / "logs")
+    domain = free_domain(domain_id, out_dir)
+    env = ros_env(out_dir, domain.domain_id)
     apply_env(env)
 
     # the stream starts once the monitor and the recorder are matched on every block topic:
@@ -166,9 +199,8 @@ def run_rig(
     interrupted = False
     stop_reason = "duration reached"
     print(
-        f"seal-rig run: {cfg.stem} for {duration_s:g} s of rig time "
-        f"on ROS domain {env['ROS_DOMAIN_ID']}; "
-        f"logs in {out_dir / 'logs'}",
+        f"seal-rig run: ROS domain {env['ROS_DOMAIN_ID']}: {cfg.stem} for {duration_s:g} s of "
+        f"rig time; logs in {out_dir / 'logs'}",
         file=sys.stderr,
     )
 
@@ -299,6 +331,7 @@ def run_rig(
             if p.name == NODE_SIMULATOR:
                 time.sleep(1.0)
         signal.signal(signal.SIGINT, old)
+        domain.release()
     summary = {
         "config": cfg.stem,
         "duration_s": duration_s,

@@ -37,6 +37,7 @@ __all__ = [
     "SERVICE_ALARM_RESET",
     "SERVICE_INJECT_FAULT",
     "SERVICE_PAUSE",
+    "SERVICE_QOS_DEPTH",
     "SERVICE_RESET",
     "SIMULATOR_HARDWARE_ID",
     "SIMULATOR_STATUS_NAME",
@@ -130,6 +131,8 @@ ALARM_QOS_DEPTH: Final = 1
 CLOCK_QOS_DEPTH: Final = 10
 DIAGNOSTICS_QOS_DEPTH: Final = 10
 SPECTRUM_QOS_DEPTH: Final = 10
+#: requests a service queues: a burst of this many sent without waiting is answered in full
+SERVICE_QOS_DEPTH: Final = 100
 
 # ---------------------------------------------------------------------- alarm levels
 #: diagnostic_msgs/DiagnosticStatus levels; the monitor's alert level is WARN, its danger ERROR.
@@ -152,6 +155,11 @@ def monitor_indicator_status_name(indicator: str) -> str:
     """Name of the monitor's per-indicator status on /diagnostics."""
     return f"seal_rig monitor: {indicator}"
 
+
+# ---------------------------------------------------------------------- shared parameters
+#: the seal's parameters every node of the rig reads (a preset's ``/**`` section): the monitor
+#: needs the seal's roughness and clearance as much as the simulator does
+SHARED_SEAL_PARAMETERS: Final = ("surface_sigma", "clearance")
 
 # ---------------------------------------------------------------------- ground truth
 #: Axial asperity contact force above which the faces count as in contact (N): the definition of

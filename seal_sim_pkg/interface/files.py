@@ -8,14 +8,55 @@ so both see the same values.
 from __future__ import annotations
 
 import os
+import re
 import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 from .paramspec import ParameterError
 
-__all__ = ["config_dir", "load_ros_parameters", "preset_path"]
+__all__ = [
+    "RosYamlLoader",
+    "config_dir",
+    "load_ros_parameters",
+    "output_dir",
+    "parse_value",
+    "preset_path",
+]
+
+
+class RosYamlLoader(yaml.SafeLoader):
+    """PyYAML's safe loader with YAML 1.2 numbers, as ROS's parameter parser reads them.
+
+    PyYAML follows YAML 1.1, where ``1e-7`` and ``1.0e5`` (no sign, or no dot) are strings;
+    rcl's parser and every ROS user read them as numbers.
+    """
+
+
+RosYamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def parse_value(text: str) -> Any:
+    """A command-line value (``--set NAME=VALUE``) as ROS types it: number, bool, list, string."""
+    try:
+        return yaml.load(text, Loader=RosYamlLoader)
+    except yaml.YAMLError:
+        return text
+
 
 #: a file every config folder of this package holds (to recognise one)
 _MARKER = "set1_light_contact.yaml"
@@ -63,13 +104,21 @@ def load_ros_parameters(path: str | Path, node_name: str) -> dict[str, Any]:
     section overrides the wildcard, as rclpy does). Nested mappings become dotted names
     (``film_margin: {alert: 4}`` -> ``film_margin.alert``), as ROS declares them.
     """
-    import yaml
-
     path = Path(path)
     if not path.is_file():
         raise ParameterError(f"parameter file '{path}' does not exist")
-    with path.open() as fh:
-        doc = yaml.safe_load(fh) or {}
+    try:
+        with path.open() as fh:
+            doc = yaml.load(fh, Loader=RosYamlLoader) or {}
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"parameter file '{path}' is not valid YAML: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ParameterError(f"parameter file '{path}' cannot be read: {exc}") from None
+    if not isinstance(doc, Mapping):
+        raise ParameterError(
+            f"parameter file '{path}' holds a {type(doc).__name__}, not node sections: a ROS 2 "
+            "parameter file maps node names (or '/**') to 'ros__parameters:'"
+        )
     out: dict[str, Any] = {}
 
     def flatten(prefix: str, d: Mapping[str, Any]) -> None:
@@ -92,3 +141,21 @@ def load_ros_parameters(path: str | Path, node_name: str) -> dict[str, Any]:
             "'/**: ros__parameters:' section"
         )
     return out
+
+
+def output_dir(path: str | Path, what: str = "--out") -> Path:
+    """Create the output folder ``path`` (and its parents), or say clearly why it cannot be.
+
+    Raises :class:`ParameterError` naming ``what``, the path and the reason: an existing file,
+    a parent that is not a folder, no permission, a read-only file system.
+    """
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ParameterError(f"{what} '{p}' exists and is not a folder")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ParameterError(f"{what} '{p}' cannot be created: {exc.strerror or exc}") from None
+    if not os.access(p, os.W_OK | os.X_OK):
+        raise ParameterError(f"{what} '{p}' is not writable")
+    return p

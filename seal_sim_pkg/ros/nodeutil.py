@@ -13,10 +13,83 @@ from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
+from ..interface.contract import SHARED_SEAL_PARAMETERS
 from ..interface.paramspec import ParamSpec
 
-__all__ = ["descriptor", "message_class", "run_node", "time_msg"]
+__all__ = [
+    "accept_integers_for_doubles",
+    "descriptor",
+    "message_class",
+    "run_node",
+    "time_msg",
+    "unknown_parameters",
+    "warn_unknown_overrides",
+]
+
+#: rclpy's own parameters and ROS conventions every node takes without declaring them itself
+_ROS_OWN = ("use_sim_time", "start_type_description_service")
+_ROS_OWN_PREFIXES = ("qos_overrides.",)
+
+
+def _as_double(p: Parameter) -> Parameter:
+    if p.type_ == Parameter.Type.INTEGER:
+        return Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+    if p.type_ == Parameter.Type.INTEGER_ARRAY:
+        return Parameter(p.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in p.value])
+    return p
+
+
+def accept_integers_for_doubles(node: Node, double_names: set[str]) -> None:
+    """Let users type whole numbers for double parameters (``shaft_speed: 1500``, ``:=1500``).
+
+    ROS types ``1500`` as an integer and refuses it for a double parameter; a user means 1500.0.
+    Call before declaring: converts this node's start-up overrides (rclpy has no public hook for
+    them) and registers a pre-set callback that converts run-time changes
+    (``ros2 param set /simulator shaft_speed 1500``).
+    """
+    overrides = getattr(node, "_parameter_overrides", None)
+    if isinstance(overrides, dict):
+        for name in double_names & set(overrides):
+            overrides[name] = _as_double(overrides[name])
+
+    def convert(params: list[Parameter]) -> list[Parameter]:
+        return [_as_double(p) if p.name in double_names else p for p in params]
+
+    node.add_pre_set_parameters_callback(convert)
+
+
+def unknown_parameters(node: Node, params: list[Parameter]) -> list[str]:
+    """Names in a run-time change that the node does not have.
+
+    Nodes created with ``allow_undeclared_parameters=True`` reject them in their own callback,
+    by name (rclpy's refusal of undeclared parameters names none).
+    """
+    return [p.name for p in params if not node.has_parameter(p.name)]
+
+
+def warn_unknown_overrides(node: Node) -> None:
+    """Log start-up parameters the node does not have (a typo in a params file is not silent).
+
+    The seal's shared parameters (``/**`` section of a preset) and ROS's own are expected.
+    """
+    overrides = getattr(node, "_parameter_overrides", None)
+    if not isinstance(overrides, dict):
+        return
+    unknown = sorted(
+        name
+        for name in overrides
+        if not node.has_parameter(name)
+        and name not in SHARED_SEAL_PARAMETERS
+        and name not in _ROS_OWN
+        and not name.startswith(_ROS_OWN_PREFIXES)
+    )
+    if unknown:
+        node.get_logger().warning(
+            f"ignoring parameter(s) this node does not have: {', '.join(unknown)} "
+            "(see docs/parameters.md)"
+        )
 
 
 def run_node(
@@ -29,7 +102,8 @@ def run_node(
     """Init rclpy, build the node, spin until Ctrl-C / SIGTERM, shut down; returns the exit code.
 
     A configuration error (bad parameter) is reported on stderr as ``<name>: error: <message>``
-    before anything runs (exit code 2); SIGINT and SIGTERM end the node cleanly (exit code 0).
+    before anything runs (exit code 2); SIGINT and SIGTERM end the node cleanly (exit code 0, or
+    the node's ``exit_code`` when it lost data on the way).
     """
     rclpy.init(args=args if args is not None else sys.argv)
     node = None
@@ -56,6 +130,8 @@ def run_node(
         if node is not None:
             if before_destroy is not None:
                 before_destroy(node)
+            # a node that lost data on the way says so in its exit code (``exit_code``)
+            code = code or int(getattr(node, "exit_code", 0))
             node.destroy_node()
         rclpy.try_shutdown()
     return code

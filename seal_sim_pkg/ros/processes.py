@@ -1,5 +1,7 @@
 """The rig's nodes as processes on a private ROS domain (``seal-rig run``, tests, benchmarks).
 
+* :func:`claim_domain`: a ROS_DOMAIN_ID no other seal_rig run or test on this machine uses
+  (an exclusive lock held for the run), never the caller's own;
 * :func:`ros_env`: an environment with its own ROS_DOMAIN_ID (no crosstalk with other
   tests or runs), localhost-only discovery, UDP transport (no shared-memory leftovers)
   and logs in a given folder;
@@ -12,29 +14,134 @@ in-process side; :mod:`seal_sim_pkg.testing` puts both together for users' tests
 
 from __future__ import annotations
 
-import itertools
+import fcntl
 import os
 import random
 import signal
 import subprocess
 import sys
+import tempfile
+from collections.abc import Iterable
 from pathlib import Path
 from types import TracebackType
 
 from ..interface.contract import NODE_MONITOR, NODE_RECORDER, NODE_SIMULATOR
+from ..interface.paramspec import ParameterError
 
-__all__ = ["BIN", "ROS_ENV_KEYS", "NodeProcess", "apply_env", "node_command", "ros_env"]
+__all__ = [
+    "BIN",
+    "DOMAIN_IDS",
+    "ROS_ENV_KEYS",
+    "DomainLock",
+    "NodeProcess",
+    "apply_env",
+    "claim_domain",
+    "node_command",
+    "release_domain",
+    "ros_env",
+]
 
 #: folder of the running interpreter (a venv's console scripts live here)
 BIN = Path(sys.executable).parent
 
-_domains = itertools.count(random.Random(os.getpid()).randrange(230))
+#: domain ids safe with Fast DDS's default ports on Linux (ROS 2 docs: 0-101 and 215-232);
+#: 0, every ROS install's default, is left to the user's own graph
+DOMAIN_IDS = (*range(1, 102), *range(215, 233))
+#: where the domain locks live (one file per id; the lock dies with its holder)
+DOMAIN_LOCK_DIR = (
+    Path(os.environ.get("SEAL_RIG_LOCK_DIR", tempfile.gettempdir())) / "seal_rig_domains"
+)
+
+
+class DomainLock:
+    """An exclusive lock on a ROS domain id among seal_rig's runs and tests on this machine."""
+
+    def __init__(self, domain_id: int, fd: int) -> None:
+        self.domain_id = domain_id
+        self._fd: int | None = fd
+
+    def release(self) -> None:
+        """Give the domain back (also when the process ends, by the operating system)."""
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+    def __enter__(self) -> DomainLock:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.release()
+
+
+def _try_lock(domain_id: int) -> DomainLock | None:
+    DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    fd = os.open(DOMAIN_LOCK_DIR / f"{domain_id}.lock", os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return None
+    os.ftruncate(fd, 0)
+    os.write(fd, f"{os.getpid()}\n".encode())
+    return DomainLock(domain_id, fd)
+
+
+def claim_domain(requested: int | None = None, avoid: Iterable[int] = ()) -> DomainLock:
+    """A ROS domain id no other seal_rig run or test on this machine holds, locked for the caller.
+
+    ``requested``: that id or an error naming it; else a free one from :data:`DOMAIN_IDS`, in
+    random order, never one in ``avoid`` nor the caller's own ``ROS_DOMAIN_ID``.
+    """
+    if requested is not None:
+        if not 0 <= requested <= 232:
+            raise ParameterError(f"--domain = {requested} is out of range: must be in [0, 232]")
+        lock = _try_lock(requested)
+        if lock is None:
+            raise ParameterError(
+                f"ROS domain {requested} is in use by another seal_rig run on this machine "
+                f"(lock {DOMAIN_LOCK_DIR / f'{requested}.lock'}); choose another --domain"
+            )
+        return lock
+    skip = set(avoid)
+    own = os.environ.get("ROS_DOMAIN_ID", "0")
+    if own.isdigit():
+        skip.add(int(own))
+    candidates = [d for d in DOMAIN_IDS if d not in skip]
+    random.shuffle(candidates)
+    for domain_id in candidates:
+        lock = _try_lock(domain_id)
+        if lock is not None:
+            return lock
+    raise RuntimeError(f"every ROS domain id is held by another seal_rig run ({DOMAIN_LOCK_DIR})")
+
+
+_held: dict[int, DomainLock] = {}
+
+
+def release_domain(domain_id: int) -> None:
+    """Release a domain :func:`ros_env` claimed (a no-op for one it did not)."""
+    lock = _held.pop(domain_id, None)
+    if lock is not None:
+        lock.release()
 
 
 def ros_env(tmp_path: Path, domain_id: int | None = None) -> dict[str, str]:
-    """Environment for one test or run: a fresh domain, localhost discovery, UDP, temp logs."""
+    """Environment for one test or run: its own domain, localhost discovery, UDP, temp logs.
+
+    Without ``domain_id`` a free one is claimed (:func:`claim_domain`) and held until
+    :func:`release_domain` or the end of the process.
+    """
+    if domain_id is None:
+        lock = claim_domain()
+        _held[lock.domain_id] = lock
+        domain_id = lock.domain_id
     env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(domain_id if domain_id is not None else 1 + next(_domains) % 230)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["FASTDDS_BUILTIN_TRANSPORTS"] = "UDPv4"
     env["ROS_LOG_DIR"] = str(tmp_path / "ros_log")

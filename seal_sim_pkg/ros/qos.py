@@ -21,6 +21,7 @@ from ..interface.contract import (
     BLOCK_QOS_DEPTH,
     CLOCK_QOS_DEPTH,
     DIAGNOSTICS_QOS_DEPTH,
+    SERVICE_QOS_DEPTH,
     SPECTRUM_QOS_DEPTH,
 )
 
@@ -30,6 +31,7 @@ __all__ = [
     "block_qos",
     "clock_qos",
     "diagnostics_qos",
+    "service_qos",
     "spectrum_qos",
 ]
 
@@ -71,3 +73,8 @@ def diagnostics_qos() -> QoSProfile:
 def spectrum_qos() -> QoSProfile:
     """The spectrum stream: reliable, keep-last ``SPECTRUM_QOS_DEPTH``, volatile."""
     return _reliable(SPECTRUM_QOS_DEPTH)
+
+
+def service_qos() -> QoSProfile:
+    """The rig's services: reliable, ``SERVICE_QOS_DEPTH`` requests queued (ROS's default is 10)."""
+    return _reliable(SERVICE_QOS_DEPTH)

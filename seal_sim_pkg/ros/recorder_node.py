@@ -105,18 +105,30 @@ class SegmentedBagWriter:
 
     def __init__(self, path: Path) -> None:
         self.path = Path(path)
-        if self.path.exists() and any(self.path.iterdir()):
+        if self.path.exists() and not self.path.is_dir():
+            raise RecorderError(f"parameter 'bag_path' = '{self.path}' is a file, not a folder")
+        if self.path.is_dir() and any(self.path.iterdir()):
             raise RecorderError(
                 f"parameter 'bag_path' = '{self.path}' exists and is not empty; choose a new folder"
             )
-        self.path.mkdir(parents=True, exist_ok=True)
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+            probe = self.path / ".write_test"
+            probe.write_bytes(b"")
+            probe.unlink()
+        except OSError as exc:
+            raise RecorderError(
+                f"parameter 'bag_path' = '{self.path}' cannot be written: {exc.strerror or exc}"
+            ) from None
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self.connections: dict[str, tuple[str, list]] = {}  # topic -> (msgtype, [Qos])
         self.files: list[dict] = []
-        self.topic_counts: dict[str, int] = {}
+        self.file_counts: dict[str, dict[str, int]] = {}  # split name -> topic -> messages
         self.topic_meta: dict[str, dict] = {}
         self.meta: dict | None = None
         self.segment = 0
+        #: splits lost after they were written (the folder or files deleted while recording)
+        self.lost: list[str] = []
 
     def add_topic(self, topic: str, msgtype: str, qos_profiles: list) -> None:
         self.connections[topic] = (msgtype, qos_profiles)
@@ -127,8 +139,11 @@ class SegmentedBagWriter:
         Args:
             messages: (topic, timestamp_ns, serialized) of the split's messages.
         """
+        self._check_written()
         if not messages:
             return
+        if not self.path.is_dir():
+            self.path.mkdir(parents=True, exist_ok=True)  # record on, what follows is not lost
         tmp = self.path / f".split_{self.segment}"
         if tmp.exists():
             shutil.rmtree(tmp)
@@ -149,18 +164,43 @@ class SegmentedBagWriter:
         self.segment += 1
         self._merge(seg_meta, name)
 
+    def _check_written(self) -> list[str]:
+        """Splits written before that are gone now (deleted while recording); returns them.
+
+        They leave the metadata, which lists only what the bag holds.
+        """
+        gone = [f["path"] for f in self.files if not (self.path / f["path"]).is_file()]
+        if gone:
+            self.lost += gone
+            self.files = [f for f in self.files if f["path"] not in gone]
+            for name in gone:
+                self.file_counts.pop(name, None)
+            if self.files:
+                self._write_metadata()
+        return gone
+
     def _merge(self, seg: dict, name: str) -> None:
         if self.meta is None:
             self.meta = dict(seg)
             self.meta["files"] = []
             self.meta["relative_file_paths"] = []
+        counts: dict[str, int] = {}
         for tm in seg["topics_with_message_count"]:
             topic = tm["topic_metadata"]["name"]
             self.topic_meta[topic] = tm["topic_metadata"]
-            self.topic_counts[topic] = self.topic_counts.get(topic, 0) + int(tm["message_count"])
+            counts[topic] = int(tm["message_count"])
+        self.file_counts[name] = counts
         f = dict(seg["files"][0])
         f["path"] = name
         self.files.append(f)
+        self._write_metadata()
+
+    def _write_metadata(self) -> None:
+        assert self.meta is not None
+        topic_counts: dict[str, int] = {}
+        for counts in self.file_counts.values():
+            for topic, n in counts.items():
+                topic_counts[topic] = topic_counts.get(topic, 0) + n
         start = min(x["starting_time"]["nanoseconds_since_epoch"] for x in self.files)
         end = max(
             x["starting_time"]["nanoseconds_since_epoch"] + x["duration"]["nanoseconds"]
@@ -171,10 +211,10 @@ class SegmentedBagWriter:
         m["relative_file_paths"] = [x["path"] for x in self.files]
         m["starting_time"] = {"nanoseconds_since_epoch": start}
         m["duration"] = {"nanoseconds": end - start}
-        m["message_count"] = sum(self.topic_counts.values())
+        m["message_count"] = sum(topic_counts.values())
         m["topics_with_message_count"] = [
             {"topic_metadata": self.topic_meta[t], "message_count": c}
-            for t, c in self.topic_counts.items()
+            for t, c in topic_counts.items()
         ]
         tmp = self.path / ".metadata.yaml.tmp"
         tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": m}, sort_keys=False))
@@ -229,6 +269,8 @@ class RecorderNode(Node):
                 "must be in [0.1, 3600] s"
             )
         self.writer = SegmentedBagWriter(Path(bag_path))
+        #: the process's exit code at a clean shutdown: 1 once recorded data was lost
+        self.exit_code = 0
         self.wanted = topics
         self.subscribed: dict[str, object] = {}
         self.counts: dict[str, int] = {}
@@ -312,7 +354,20 @@ class RecorderNode(Node):
 
     def _rotate(self) -> None:
         buf, self._buffer = self._buffer, []
-        self.writer.write_segment(buf)
+        lost_before = len(self.writer.lost)
+        try:
+            self.writer.write_segment(buf)
+        except OSError as exc:  # disk full, folder not writable: record on, say what was lost
+            self.exit_code = 1
+            self.get_logger().error(
+                f"could not write a split of {len(buf)} messages to {self.writer.path}: {exc}"
+            )
+        if len(self.writer.lost) > lost_before:
+            self.exit_code = 1
+            self.get_logger().error(
+                f"split(s) {', '.join(self.writer.lost[lost_before:])} of {self.writer.path} were "
+                "deleted while recording; metadata.yaml now lists only the splits that remain"
+            )
 
     def close(self) -> None:
         """Write what is buffered as the last split."""

@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -57,8 +58,15 @@ from ..interface.contract import (
 )
 from ..interface.paramspec import ParameterError, ParamSpec
 from .blocks import pack_block
-from .nodeutil import descriptor, run_node, time_msg
-from .qos import block_qos, clock_qos, diagnostics_qos
+from .nodeutil import (
+    accept_integers_for_doubles,
+    descriptor,
+    run_node,
+    time_msg,
+    unknown_parameters,
+    warn_unknown_overrides,
+)
+from .qos import block_qos, clock_qos, diagnostics_qos, service_qos
 
 __all__ = ["SimulatorNode", "main"]
 
@@ -73,14 +81,21 @@ LAG_TOLERANCE_S = 0.1
 class SimulatorNode(Node):
     """The seal test bench: streams the core's samples as the rig's instruments would."""
 
-    def __init__(self, **kwargs) -> None:
-        super().__init__(NODE_SIMULATOR, **kwargs)
+    def __init__(self, **kwargs: Any) -> None:
+        # undeclared names are refused by our own callback, which names them (rclpy's does not)
+        super().__init__(NODE_SIMULATOR, allow_undeclared_parameters=True, **kwargs)
         defaults = SealParameters()
+        doubles = {n for n, sp in PARAMETER_SPECS.items() if sp.choices is None and not sp.integer}
+        doubles |= {
+            n
+            for n, (sp, _, _) in SIMULATOR_NODE_SPECS.items()
+            if sp.choices is None and not sp.integer
+        }
+        accept_integers_for_doubles(self, doubles)
         for name, spec in PARAMETER_SPECS.items():
             runtime = name in CONTROL_PARAMETERS
-            if (
-                name == "shaft_speed"
-            ):  # 0 (stopped) is allowed at run time; the start needs > 0 (checked below)
+            if name == "shaft_speed":
+                # 0 (stopped) is allowed at run time; the start needs > 0 (checked below)
                 spec = ParamSpec(
                     spec.unit,
                     spec.description,
@@ -96,6 +111,7 @@ class SimulatorNode(Node):
                 default,
                 descriptor(name, spec, read_only=not runtime, array=isinstance(default, list)),
             )
+        warn_unknown_overrides(self)
 
         # ---- validate everything before anything runs
         values = {name: self.get_parameter(name).value for name in PARAMETER_SPECS}
@@ -125,9 +141,12 @@ class SimulatorNode(Node):
         self.pub_contact = self.create_publisher(Float64MultiArray, TOPIC_CONTACT, qos)
         self.pub_clock = self.create_publisher(Clock, TOPIC_CLOCK, clock_qos())
         self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, diagnostics_qos())
-        self.create_service(Trigger, SERVICE_RESET, self._on_reset)
-        self.create_service(SetBool, SERVICE_PAUSE, self._on_pause)
-        self.create_service(Trigger, SERVICE_INJECT_FAULT, self._on_inject_fault)
+        srv_qos = service_qos()
+        self.create_service(Trigger, SERVICE_RESET, self._on_reset, qos_profile=srv_qos)
+        self.create_service(SetBool, SERVICE_PAUSE, self._on_pause, qos_profile=srv_qos)
+        self.create_service(
+            Trigger, SERVICE_INJECT_FAULT, self._on_inject_fault, qos_profile=srv_qos
+        )
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         # ---- stream state
@@ -337,6 +356,9 @@ class SimulatorNode(Node):
             "paused": str(self._paused).lower(),
             "solver_steps": str(counters["steps"]),
             "solver_rejected_steps": str(counters["rejected"]),
+            # the seal's own roughness and clearance: what a monitor of this seal must be set to
+            "surface_sigma_m": repr(self.seal_params.surface_sigma),
+            "clearance_m": repr(self.seal_params.clearance),
         }
         st = DiagnosticStatus(
             level=level,
@@ -396,6 +418,14 @@ class SimulatorNode(Node):
 
     # ------------------------------------------------------------------ parameters
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        unknown = unknown_parameters(self, params)
+        if unknown:
+            reason = (
+                f"unknown parameter(s) {', '.join(repr(n) for n in unknown)} of the simulator "
+                "(see docs/parameters.md)"
+            )
+            self.get_logger().warning(f"rejected parameter change: {reason}")
+            return SetParametersResult(successful=False, reason=reason)
         controls: dict[str, float] = {}
         node_changes: dict[str, object] = {}
         for p in params:

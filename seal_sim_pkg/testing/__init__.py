@@ -19,16 +19,29 @@ Users testing their alarm consumers against the simulator::
 from __future__ import annotations
 
 from ..ros.listener import Listener, block_rows, stacked
-from ..ros.processes import BIN, ROS_ENV_KEYS, NodeProcess, apply_env, node_command, ros_env
+from ..ros.processes import (
+    BIN,
+    ROS_ENV_KEYS,
+    DomainLock,
+    NodeProcess,
+    apply_env,
+    claim_domain,
+    node_command,
+    release_domain,
+    ros_env,
+)
 
 __all__ = [
     "BIN",
     "ROS_ENV_KEYS",
+    "DomainLock",
     "Listener",
     "NodeProcess",
     "apply_env",
     "block_rows",
+    "claim_domain",
     "node_command",
+    "release_domain",
     "ros_env",
     "stacked",
 ]
