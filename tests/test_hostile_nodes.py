@@ -23,10 +23,10 @@ from std_srvs.srv import SetBool
 from seal_sim_pkg import Simulation
 from seal_sim_pkg.interface.contract import CONTACT_CHANNELS, TILT_CHANNELS, film_channels
 from seal_sim_pkg.ros.blocks import pack_block
-from seal_sim_pkg.ros.qos import alarm_subscriber_qos, block_qos
+from seal_sim_pkg.ros.qos import alarm_subscriber_qos, block_qos, service_qos
 from seal_sim_pkg.testing import BIN, Listener, NodeProcess
 
-from conftest import REPO, preset
+from conftest import REPO, preset, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -208,7 +208,8 @@ def test_parameters_integers_for_doubles_unknown_names_and_a_service_storm(ros_e
             res = _set(L, "monitor", "film_margin.alert", 5, ParameterType.PARAMETER_INTEGER)
             assert res.successful, res.reason
             # 90 requests sent without waiting are all answered
-            client = L.node.create_client(SetBool, "seal/pause")
+            # (a burst needs a deep queue on the client's side too: service_qos())
+            client = L.node.create_client(SetBool, "seal/pause", qos_profile=service_qos())
             assert client.wait_for_service(timeout_sec=30)
             futures = [client.call_async(SetBool.Request(data=False)) for _ in range(90)]
             L.wait_for(lambda: all(f.done() for f in futures), timeout=60, what="90 answers")
@@ -242,9 +243,8 @@ def test_the_recorder_refuses_an_unwritable_path_and_reports_a_deleted_bag(ros_e
             time.sleep(0.1)
         assert len(list(bag.glob("*.mcap"))) >= 2
         shutil.rmtree(bag)  # the bag folder deleted while recording
-        deadline = time.monotonic() + 30
-        while len(list(bag.glob("*.mcap"))) < 1 and time.monotonic() < deadline:
-            time.sleep(0.1)
+        wait_until(lambda: "deleted while recording" in rec.log(), 60, "the recorder's report")
+        wait_until(lambda: len(list(bag.glob("*.mcap"))) >= 1, 60, "a split after the deletion")
         code = rec.stop(signal.SIGINT)
     log = rec.log()
     assert code == 1, log[-2000:]
