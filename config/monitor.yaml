@@ -1,10 +1,10 @@
 # seal_rig monitor: contact indicators, alarm setpoints and analysis settings.
 # Why these defaults: docs/alarms.md. All values SI; times are data time (s) except stale_timeout_s (wall).
-# surface_sigma and clearance must be those of the monitored seal (seal-rig run passes the simulator's).
+# The seal's surface_sigma and clearance come from the seal's preset (its '/**' section): pass it too,
+# e.g. --params-file config/monitor.yaml --params-file config/set2_heavy_contact.yaml. Without it the
+# monitor assumes set 1 (7e-7 m, 5e-6 m) and says so when the simulator reports other values.
 monitor:
   ros__parameters:
-    surface_sigma: 7.0e-7          # m, composite roughness sigma (film margin unit)
-    clearance: 5.0e-6              # m, set-point clearance C0
     # analysis
     samples_per_revolution: 64     # order tracking
     spectrum_revolutions: 8        # revolutions per spectrum segment (order resolution 1/8)

@@ -1,6 +1,12 @@
 # Parameter set 1 of Varney & Green (Tables 1-2), operating point of Fig. 5:
 # coned face, gamma_r = 2 mrad, gamma_st = 5 mrad, n = 1000 rad/s -> light contact at the inner radius.
 # All values SI. Every parameter is documented in docs/parameters.md.
+# The seal's roughness and clearance: read by every node of the rig (the monitor needs them
+# as much as the simulator does), so one preset configures both for the same seal.
+/**:
+  ros__parameters:
+    clearance: 5.0e-6            # m, C0
+    surface_sigma: 7.0e-7        # m
 simulator:
   ros__parameters:
     # operating conditions
@@ -13,7 +19,6 @@ simulator:
     # seal (Table 2)
     inner_radius: 0.03           # m
     outer_radius: 0.04           # m
-    clearance: 5.0e-6            # m, C0
     coning: 1.0e-4               # rad, beta
     stator_mass: 1.5             # kg
     radius_of_gyration: 0.04     # m
@@ -21,7 +26,6 @@ simulator:
     axial_damping: 300.0         # N s/m, D_sz
     spring_force: 20.0           # N
     # surface (Table 1)
-    surface_sigma: 7.0e-7        # m
     plasticity_index: 5.0
     elastic_modulus: 24.0e9      # Pa
     poisson_ratio: 0.3

@@ -1,5 +1,11 @@
 # Set 1 with surface sigma = 1e-7 m: the "no contact" comparison case of Fig. 5.
 # All values SI. Every parameter is documented in docs/parameters.md.
+# The seal's roughness and clearance: read by every node of the rig (the monitor needs them
+# as much as the simulator does), so one preset configures both for the same seal.
+/**:
+  ros__parameters:
+    clearance: 5.0e-6            # m, C0
+    surface_sigma: 1.0e-7        # m (no contact)
 simulator:
   ros__parameters:
     # operating conditions
@@ -12,7 +18,6 @@ simulator:
     # seal (Table 2)
     inner_radius: 0.03           # m
     outer_radius: 0.04           # m
-    clearance: 5.0e-6            # m, C0
     coning: 1.0e-4               # rad, beta
     stator_mass: 1.5             # kg
     radius_of_gyration: 0.04     # m
@@ -20,7 +25,6 @@ simulator:
     axial_damping: 300.0         # N s/m, D_sz
     spring_force: 20.0           # N
     # surface (Table 1)
-    surface_sigma: 1.0e-7        # m (no contact)
     plasticity_index: 5.0
     elastic_modulus: 24.0e9      # Pa
     poisson_ratio: 0.3

@@ -3,10 +3,10 @@
     ros2 launch seal_rig seal_rig.launch.py
     ros2 launch seal_rig seal_rig.launch.py config:=set1_light_contact record:=true bag:=/tmp/run1
 
-`config` names a preset in share/seal_rig/config (or is a path to a params file). The monitor
-reads share/seal_rig/config/monitor.yaml; give it the seal's sigma and C0 with `surface_sigma:=`
-and `clearance:=` when the preset is not set 1. On machines without `launch`, `seal-rig run`
-does the same job (docs/interfaces.md).
+`config` names a preset in share/seal_rig/config (or is a path to a params file). Both the
+simulator and the monitor read it: its `/**` section holds the seal's sigma and C0, so the monitor
+is set for the same seal; the monitor also reads share/seal_rig/config/monitor.yaml. On machines
+without `launch`, `seal-rig run` does the same job (docs/interfaces.md).
 """
 
 import os
@@ -26,10 +26,6 @@ def _nodes(context):
         config if os.path.isfile(config) else os.path.join(share, "config", f"{config}.yaml")
     )
     monitor_file = os.path.join(share, "config", "monitor.yaml")
-    monitor_overrides = {
-        "surface_sigma": float(LaunchConfiguration("surface_sigma").perform(context)),
-        "clearance": float(LaunchConfiguration("clearance").perform(context)),
-    }
     nodes = [
         Node(
             package="seal_rig",
@@ -43,7 +39,7 @@ def _nodes(context):
             executable="monitor",
             name="monitor",
             output="screen",
-            parameters=[monitor_file, monitor_overrides],
+            parameters=[monitor_file, params_file],  # the preset last: the seal's sigma, C0
         ),
     ]
     if LaunchConfiguration("record").perform(context).lower() in ("true", "1", "yes"):
@@ -73,16 +69,6 @@ def generate_launch_description():
                 "config",
                 default_value="set2_heavy_contact",
                 description="preset name or params file",
-            ),
-            DeclareLaunchArgument(
-                "surface_sigma",
-                default_value="9.0e-7",
-                description="sigma of the seal for the monitor (m)",
-            ),
-            DeclareLaunchArgument(
-                "clearance",
-                default_value="5.0e-6",
-                description="C0 of the seal for the monitor (m)",
             ),
             DeclareLaunchArgument("record", default_value="false", description="also record a bag"),
             DeclareLaunchArgument(

@@ -15,6 +15,7 @@ from seal_monitor_pkg.core.settings import (
     SettingsError,
     load_monitor_file,
 )
+from seal_sim_pkg.interface.contract import SHARED_SEAL_PARAMETERS
 
 pytestmark = pytest.mark.unit
 
@@ -311,6 +312,9 @@ def test_monitor_yaml_holds_every_setting_and_matches_the_defaults():
     flat = load_monitor_file(config_dir() / "monitor.yaml")
     defaults = MonitorSettings().flat()
     for name, value in defaults.items():
+        if name in SHARED_SEAL_PARAMETERS:  # the seal's, from its preset's '/**' section
+            assert name not in flat, name
+            continue
         assert name in flat, name
         assert flat[name] == value, (name, flat[name], value)
     for ind in INDICATORS:

@@ -342,8 +342,6 @@ def test_launch_file_names_installed_executables_and_config_files():
     class LaunchConfiguration:
         values: ClassVar[dict[str, str]] = {
             "config": "set1_light_contact",
-            "surface_sigma": "7e-7",
-            "clearance": "5e-6",
             "record": "true",
             "bag": "b",
         }

@@ -256,6 +256,8 @@ class SealAnalyser:
         self._tracks: list[list[float]] = []
         #: wall time (the caller's clock) of the last analysed frame, for the STALE timeout
         self.last_frame_wall_s: float | None = None
+        #: the seal's sigma and C0 as its simulator reports them, when they differ from the settings
+        self.seal_mismatch = ""
 
     def configure(self, settings: MonitorSettings) -> None:
         """New settings at run time (alarm states kept; buffers restart if their sizes change)."""
@@ -340,6 +342,26 @@ class SealAnalyser:
             if wall_time_s is not None:
                 self.last_frame_wall_s = wall_time_s
         return out
+
+    def note_seal(self, surface_sigma_m: float, clearance_m: float) -> bool:
+        """Compare the seal's own sigma and C0 (as its simulator reports them) with the settings.
+
+        Sets :attr:`seal_mismatch` (shown in the status values; '' when they agree to 0.1 %) and
+        returns True when that changed.
+        """
+        s = self.settings
+        parts = [
+            f"{name} is {mine:g} m here but {theirs:g} m for the seal"
+            for name, mine, theirs in (
+                ("surface_sigma", s.surface_sigma, surface_sigma_m),
+                ("clearance", s.clearance, clearance_m),
+            )
+            if math.isfinite(theirs) and abs(mine - theirs) > 1e-3 * abs(theirs)
+        ]
+        text = "; ".join(parts)
+        changed = text != self.seal_mismatch
+        self.seal_mismatch = text
+        return changed
 
     def reject(self, kind: str, reason: str) -> None:
         """Count a message that cannot be used (the node calls it for what it cannot unpack)."""
@@ -723,6 +745,7 @@ class SealAnalyser:
             "h_min_over_C0": f"{self.values.get('h_min_over_C0', math.nan):.6g}",
             "surface_sigma_m": repr(self.settings.surface_sigma),
             "clearance_m": repr(self.settings.clearance),
+            "seal_mismatch": self.seal_mismatch,
         }
         for name, ch in self.channels.items():
             vals[name] = f"{self.values.get(name, math.nan):.6g}"

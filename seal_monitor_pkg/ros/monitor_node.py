@@ -41,6 +41,7 @@ from seal_sim_pkg.interface.contract import (
     MONITOR_STATUS_NAME,
     NODE_MONITOR,
     SERVICE_ALARM_RESET,
+    SIMULATOR_HARDWARE_ID,
     SPECTRUM_CHANNELS,
     SPECTRUM_ROW_LABEL,
     TOPIC_ALARM,
@@ -149,6 +150,12 @@ class MonitorNode(Node):
             self.create_subscription(
                 Float64MultiArray, topic, self._make_callback(topic), block_qos()
             )
+        # the simulator's status carries the seal's own sigma and C0: a monitor set to another
+        # seal's says so (status values, log)
+        self._reported_seal: tuple[float, float] | None = None
+        self.create_subscription(
+            DiagnosticArray, TOPIC_DIAGNOSTICS, self._on_diagnostics, diagnostics_qos()
+        )
         self.create_service(Trigger, SERVICE_ALARM_RESET, self._on_reset, qos_profile=service_qos())
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -213,6 +220,31 @@ class MonitorNode(Node):
             self.busy_s += time.perf_counter() - t0
 
         return cb
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for st in msg.status:
+            if st.hardware_id != SIMULATOR_HARDWARE_ID:
+                continue
+            values = {kv.key: kv.value for kv in st.values}
+            try:
+                seal = (float(values["surface_sigma_m"]), float(values["clearance_m"]))
+            except (KeyError, ValueError):
+                continue
+            self._reported_seal = seal
+            self._check_seal()
+
+    def _check_seal(self) -> None:
+        if self._reported_seal is None:
+            return
+        if self.analyser.note_seal(*self._reported_seal):
+            if self.analyser.seal_mismatch:
+                self.get_logger().warning(
+                    f"monitor settings differ from the seal's: {self.analyser.seal_mismatch} "
+                    "(give the monitor the seal's preset, e.g. --params-file <preset>.yaml)"
+                )
+            else:
+                self.get_logger().info("monitor settings match the seal's sigma and C0")
+            self._publish_status(force=True)
 
     def _unusable(self, kind: str, reason: str) -> None:
         self.analyser.reject(kind, reason)
@@ -313,6 +345,7 @@ class MonitorNode(Node):
             return SetParametersResult(successful=False, reason=str(exc))
         self.settings = new
         self.analyser.configure(new)
+        self._check_seal()
         self.get_logger().info(
             "settings changed: " + ", ".join(f"{k} = {v}" for k, v in changes.items())
         )

@@ -31,6 +31,7 @@ from ..interface.contract import (
     NODE_MONITOR,
     NODE_RECORDER,
     NODE_SIMULATOR,
+    SHARED_SEAL_PARAMETERS,
     SIMULATOR_HARDWARE_ID,
     TOPIC_ALARM,
     TOPIC_CONTACT,
@@ -187,13 +188,13 @@ def run_rig(
     ]
     bag_dir = out_dir / "bag"
     rec_args = ["-p", f"bag_path:={bag_dir}"]
+    # the monitor reads the preset too: its '/**' section holds the seal's sigma and C0
     mon_args = [
         "--params-file",
         str(monitor_config or (config_dir() / "monitor.yaml")),
-        "-p",
-        f"surface_sigma:={params.surface_sigma!r}",
-        "-p",
-        f"clearance:={params.clearance!r}",
+        "--params-file",
+        str(cfg),
+        *_ros_overrides({k: v for k, v in overrides.items() if k in SHARED_SEAL_PARAMETERS}),
     ]
     status = _Status()
     interrupted = False
