@@ -64,3 +64,51 @@ def test_squeeze_film_pressure_matches_closed_form():
         )
     )
     assert total[2] == pytest.approx(lin + squeeze, rel=1e-9)
+
+
+def _flat_face(hydrostatic_model):
+    p = SealParameters(
+        coning=0.0, hydrostatic_model=hydrostatic_model, fidelity="custom", n_radial=16
+    )
+    return model.setup_model(p)
+
+
+def test_both_readings_of_eq15_coincide_on_an_untilted_flat_face():
+    """h_i = h_o on every line: the regular form of Eq. 15 is the linear profile (tilt_free)."""
+    narrow, tilt_free = _flat_face("narrow_seal"), _flat_face("tilt_free")
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        y = model.initial_state(narrow.params)
+        y[6] = rng.uniform(0, 2 * math.pi)
+        # zero relative tilt (the rates need not follow: the squeeze of Eq. 18 is alike in both)
+        y[0] = narrow.params.rotor_runout * math.cos(y[6])
+        y[1] = narrow.params.rotor_runout * math.sin(y[6])
+        y[2] = rng.uniform(-2e-6, 5e-6)
+        y[5] = rng.normal(0, 1e-4)
+        np.testing.assert_allclose(
+            model.forces(tilt_free, y)[0], model.forces(narrow, y)[0], rtol=1e-12, atol=1e-12
+        )
+    assert narrow.const[model.C_HSMODEL] == model.HS_NARROW_SEAL
+    assert tilt_free.const[model.C_HSMODEL] == model.HS_TILT_FREE
+
+
+def test_hydrostatic_tilt_stiffness_of_each_reading_at_zero_tilt():
+    """k_h = -d M_xi / d a at zero tilt, no rotation (Eq. 18 vanishes): the narrow-seal reading
+    gives -pi/4 dP (r_o - r_i)^2 (r_m^2 + (r_o - r_i)^2 / 20) / h (docs/validation.md, Fig. 8),
+    the tilt-free one none."""
+    for name, expect_factor in (("narrow_seal", 1.0), ("tilt_free", 0.0)):
+        s = _flat_face(name)
+        p = s.params
+        dr, rm = p.outer_radius - p.inner_radius, 0.5 * (p.inner_radius + p.outer_radius)
+        for gap in (1.0, 2.0):
+            h = gap * p.clearance
+            closed = -math.pi / 4 * (p.outer_pressure - p.inner_pressure) * dr**2
+            closed *= (rm**2 + dr**2 / 20) / h
+            m = []
+            for da in (1e-7, -1e-7):
+                y = np.zeros(8)
+                y[0] = p.rotor_runout + da  # shaft angle 0: a = gamma_xi - gamma_r
+                y[2] = h - p.clearance
+                m.append(model.forces(s, y)[0][0])
+            k_h = -(m[0] - m[1]) / 2e-7
+            assert k_h == pytest.approx(expect_factor * closed, rel=1e-4, abs=1e-6)

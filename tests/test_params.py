@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from seal_sim_pkg.core.params import (
@@ -11,6 +12,8 @@ from seal_sim_pkg.core.params import (
     config_dir,
     derive,
     load_parameter_file,
+    opening_force_at_rest,
+    static_pressure,
 )
 
 from conftest import preset
@@ -65,6 +68,11 @@ def test_presets_load_and_differ_as_documented():
     assert preset("set1_flat_face").coning == 0.0
     nc = preset("set1_no_contact")
     assert {k for k, v in nc.as_dict().items() if v != base.as_dict()[k]} == {"surface_sigma"}
+    flat, paper = preset("set1_flat_face").as_dict(), preset("set1_flat_face_paper").as_dict()
+    assert {k for k, v in paper.items() if v != flat[k]} == {"hydrostatic_model"}
+    assert paper["hydrostatic_model"] == "tilt_free"
+    for name in ("set1_light_contact", "set1_no_contact", "set2_heavy_contact", "set1_flat_face"):
+        assert preset(name).hydrostatic_model == "narrow_seal"
     s2 = preset("set2_heavy_contact")
     assert (s2.shaft_speed, s2.rotor_runout, s2.coning, s2.outer_pressure) == (
         2000.0,
@@ -95,6 +103,9 @@ def test_presets_load_and_differ_as_documented():
         ({"n_theta": 32.5}, "n_theta"),
         ({"poisson_ratio": 0.5}, "poisson_ratio"),
         ({"coning": -1e-4}, "coning"),
+        ({"hydrostatic_model": "linear"}, "hydrostatic_model"),
+        ({"hydrostatic_model": "tilt_free"}, "hydrostatic_model"),  # set 1 is coned
+        ({"hydrostatic_model": "tilt_free", "coning": 1e-6}, "hydrostatic_model"),
     ],
 )
 def test_invalid_values_are_refused_naming_parameter_value_and_range(changes, name):
@@ -127,6 +138,27 @@ def test_wildcard_section_and_string_numbers(tmp_path):
     f.write_text("/**:\n  ros__parameters:\n    shaft_speed: '1500'\n    n_theta: 48.0\n")
     p = SealParameters.from_file(f)
     assert p.shaft_speed == 1500.0 and p.n_theta == 48 and isinstance(p.n_theta, int)
+
+
+def test_tilt_free_reading_leaves_the_derived_quantities_unchanged():
+    """At zero tilt the flat face's gap is uniform (h_i = h_o): the regular form of Eq. 15 is then
+    the linear profile, so F_o(C0), r_b, F_cls (Eqs. 16-17) and what follows do not move."""
+    narrow = preset("set1_flat_face")
+    tilt_free = narrow.replace(hydrostatic_model="tilt_free")
+    assert opening_force_at_rest(tilt_free) == pytest.approx(
+        opening_force_at_rest(narrow), rel=1e-13
+    )
+    a, b = derive(narrow).summary_dict(), derive(tilt_free).summary_dict()
+    for key in a:
+        assert b[key] == pytest.approx(a[key], rel=1e-12), key
+    # and the profile itself is the linear one in both readings
+    r = np.linspace(narrow.inner_radius, narrow.outer_radius, 11)
+    h = narrow.clearance
+    lin = narrow.inner_pressure + (narrow.outer_pressure - narrow.inner_pressure) * np.linspace(
+        0.0, 1.0, 11
+    )
+    np.testing.assert_allclose(static_pressure(narrow, r, h, h), lin, rtol=1e-14)
+    np.testing.assert_allclose(static_pressure(tilt_free, r, h, h), lin, rtol=1e-14)
 
 
 def test_no_balance_radius_is_refused():

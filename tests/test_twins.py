@@ -9,6 +9,7 @@ added without one.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -80,9 +81,18 @@ FD_SCALE = np.array([1e-4, 1e-4, 1e-6, 0.1, 0.1, 1e-4, 1.0, 1.0])
 
 
 # ---------------------------------------------------------------------- loads, rhs, Jacobian
-@pytest.mark.parametrize("name", ["set1_light_contact", "set2_heavy_contact", "set1_flat_face"])
-def test_loads_equal_the_numpy_model(name):
-    p = preset(name, fidelity="reference")
+#: the presets and readings of Eq. 15 the twins are checked on (tilt_free: flat face only)
+CASES = [
+    ("set1_light_contact", "narrow_seal"),
+    ("set2_heavy_contact", "narrow_seal"),
+    ("set1_flat_face", "narrow_seal"),
+    ("set1_flat_face", "tilt_free"),
+]
+
+
+@pytest.mark.parametrize("name, hydrostatic_model", CASES)
+def test_loads_equal_the_numpy_model(name, hydrostatic_model):
+    p = preset(name, fidelity="reference", hydrostatic_model=hydrostatic_model)
     setup = model.setup_model(p)
     for y in _states(p, np.random.default_rng(7)):
         total, contact = model.forces(setup, y)
@@ -98,13 +108,21 @@ def test_some_sampled_states_are_in_contact():
     assert max(contact) > 1.0 and min(contact) < 1e-2
 
 
-def test_rhs_and_jacobian_equal_the_numpy_model():
+@pytest.mark.parametrize("name, hydrostatic_model", CASES[1:])
+def test_rhs_and_jacobian_equal_the_numpy_model(name, hydrostatic_model):
     """f against model.rhs; J against central differences of model.rhs (the numpy twin).
 
     On a fine theta grid, where the one term the Jacobian omits -- the derivative of the quadrature
     with respect to the film-aligned grid shift, which a W-method tolerates -- is negligible.
     """
-    p = preset("set2_heavy_contact", fidelity="custom", n_theta=512, n_radial=6, n_radial_contact=8)
+    p = preset(
+        name,
+        fidelity="custom",
+        n_theta=512,
+        n_radial=6,
+        n_radial_contact=8,
+        hydrostatic_model=hydrostatic_model,
+    )
     setup = model.setup_model(p)
     for y in _states(p, np.random.default_rng(3), 4):
         dy, jac, _, _ = _eval(setup, y)
@@ -319,11 +337,13 @@ def _numpy_rosenbrock_step(f, y, jac, h, alpha, gam, b, bhat):
     return y + b @ k, (b - bhat) @ k
 
 
+@pytest.mark.parametrize("name", ["set1_light_contact", "set1_flat_face_paper"])
 @pytest.mark.parametrize("method", ["ros34pw2", "shampine4"])
-def test_one_step_of_each_method_equals_the_numpy_rosenbrock_step(method):
+def test_one_step_of_each_method_equals_the_numpy_rosenbrock_step(method, name):
     """The compiled step functions (stages included) against the Hairer-Wanner form built from the
-    tableau, on the seal's own right-hand side: same new state, same error estimate."""
-    p = preset("set1_light_contact", fidelity="reference")
+    tableau, on the seal's own right-hand side (a coned face; the flat face in the tilt-free
+    reading of Eq. 15): same new state, same error estimate."""
+    p = preset(name, fidelity="reference")
     s = model.setup_model(p)
     alpha, gam, b, bhat, _, _ = (_ros34pw2_tableau if method == "ros34pw2" else _shampine_tableau)()
     if method == "shampine4":  # Kaps-Rentrop error weights e, in Hairer-Wanner form (e Gamma) k
@@ -367,11 +387,36 @@ def test_one_step_of_each_method_equals_the_numpy_rosenbrock_step(method):
 
 
 # ---------------------------------------------------------------------- the integration loop
+@functools.cache
+def _lsoda_reference(name: str, t_eval: tuple[float, ...]) -> np.ndarray:
+    """LSODA (tight) on the numpy model of preset ``name``: the states at ``t_eval`` (8 x N).
+
+    Cached: both integrators are checked against the same reference run.
+    """
+    p = preset(name, fidelity="custom", n_theta=32, n_radial=5, n_radial_contact=6)
+    setup = model.setup_model(p)
+    ref = solve_ivp(
+        lambda t, y: model.rhs(setup, y),
+        (0.0, t_eval[-1]),
+        model.initial_state(p),
+        method="LSODA",
+        rtol=1e-10,
+        atol=1e-14,
+        t_eval=np.array(t_eval),
+    )
+    assert ref.success
+    return ref.y
+
+
+@pytest.mark.parametrize("name", ["set1_light_contact", "set1_flat_face_paper"])
 @pytest.mark.parametrize("integrator", ["ros34pw2", "shampine4"])
-def test_integrator_agrees_with_scipy_lsoda_on_the_numpy_model(integrator):
-    """kernels.advance (via Simulation) against LSODA (tight) on the numpy model, 3 revolutions."""
+def test_integrator_agrees_with_scipy_lsoda_on_the_numpy_model(integrator, name):
+    """kernels.advance (via Simulation) against LSODA (tight) on the numpy model, 3 revolutions.
+
+    Both methods, on a coned face and on the flat face in the tilt-free reading of Eq. 15.
+    """
     p = preset(
-        "set1_light_contact",
+        name,
         fidelity="custom",
         n_theta=32,
         n_radial=5,
@@ -382,18 +427,8 @@ def test_integrator_agrees_with_scipy_lsoda_on_the_numpy_model(integrator):
     )
     t_end = 3 * 2 * math.pi / p.shaft_speed
     ours = Simulation(p).advance(t_end)
-    setup = model.setup_model(p)
-    ref = solve_ivp(
-        lambda t, y: model.rhs(setup, y),
-        (0.0, t_end),
-        model.initial_state(p),
-        method="LSODA",
-        rtol=1e-10,
-        atol=1e-14,
-        t_eval=ours.t[::64],
-    )
-    assert ref.success
+    got = ours.data[::64]
+    y_ref = _lsoda_reference(name, tuple(got[:, 0]))
     c0, tilt = p.clearance, p.clearance / p.outer_radius
-    got = ours.data[::64, 1:4]
-    np.testing.assert_allclose(got[:, :2], ref.y[:2].T, atol=1e-4 * tilt)
-    np.testing.assert_allclose(got[:, 2], ref.y[2], atol=1e-4 * c0)
+    np.testing.assert_allclose(got[:, 1:3], y_ref[:2].T, atol=1e-4 * tilt)
+    np.testing.assert_allclose(got[:, 3], y_ref[2], atol=1e-4 * c0)

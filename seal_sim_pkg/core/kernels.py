@@ -5,9 +5,10 @@ microseconds of Python per step, and the seal needs hundreds of steps per
 revolution at 150-320 rev/s, so no Python may run per step. The whole
 integration loop therefore lives here:
 
-* :func:`loads` -- film + contact loads (Eqs. 1-3, 15, 18, 19, 26, 27) and
-  their analytic Jacobian with respect to the kinematic variables, in one
-  pass over the grid (same quadrature as model.py; tests check they agree);
+* :func:`loads` -- film + contact loads (Eqs. 1-3, 15, 18, 19, 26, 27; Eq. 15 in the
+  reading ``hydrostatic_model`` picks, read from the constant vector) and their analytic
+  Jacobian with respect to the kinematic variables, in one pass over the grid (same
+  quadrature as model.py; tests check they agree);
 * :func:`rhs_jac` -- the first-order equations of motion and their 8x8 Jacobian;
 * :func:`advance` -- the integration loop with two Rosenbrock methods: ROS34PW2
   (Rang & Angermann 2005; 4 stages, order 3(2), L-stable, stiffly accurate
@@ -40,6 +41,7 @@ from .model import (
     C_GST,
     C_HCUT,
     C_HFLOOR,
+    C_HSMODEL,
     C_IT,
     C_KS,
     C_KSZ,
@@ -58,6 +60,7 @@ from .model import (
     FQ_R2,
     FQ_RMRI,
     FQ_W,
+    HS_TILT_FREE,
 )
 
 # ---------------------------------------------------------------- ROS34PW2 coefficients
@@ -234,6 +237,7 @@ def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, d
     tx0 = c[C_TX0]
     tdx = c[C_TDX]
     floor = c[C_HFLOOR]
+    tilt_free = c[C_HSMODEL] == HS_TILT_FREE  # Eq. 15 read as the linear profile (flat face)
     uz = y[2]
     psi = y[6]
     n = y[7]
@@ -300,9 +304,12 @@ def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, d
             h_th = r * g_th
             h_t = uzd + r * g_t
             inv_h = 1.0 / h
-            qq = (
-                fq[FQ_1MS, q] * hi_f * hi_f * (ho_f + h) * inv_h * inv_h * inv_hohi
-            )  # Eq. 15 (regular form)
+            if tilt_free:
+                qq = fq[FQ_1MS, q]  # Eq. 15, tilt-free: P_s linear in r, independent of h
+            else:
+                qq = (
+                    fq[FQ_1MS, q] * hi_f * hi_f * (ho_f + h) * inv_h * inv_h * inv_hohi
+                )  # Eq. 15 (regular form)
             p_s = p_o - dp * qq
             gg = fq[FQ_DAM, q] * inv_hm * inv_h * inv_h
             p_d = -3.0 * mu * (n * h_th + 2.0 * h_t) * gg  # Eq. 18
@@ -313,11 +320,16 @@ def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, d
             s2_p += wq * p_f * r2
             s1_p += wq * p_f * r
             if want_jac:
-                inv_hoh = 1.0 / (ho_f + h)
-                d_hi = -dp * qq * (2.0 / hi_f - inv_hohi) * dhi_on
-                d_ho = -dp * qq * (inv_hoh - inv_hohi) * dho_on
                 d_hm = -p_d * inv_hm * dhm_on
-                d_h = (-dp * qq * (inv_hoh - 2.0 * inv_h) - 2.0 * p_d * inv_h) * h_on
+                if tilt_free:  # P_s does not depend on h_i, h_o, h
+                    d_hi = 0.0
+                    d_ho = 0.0
+                    d_h = -2.0 * p_d * inv_h * h_on
+                else:
+                    inv_hoh = 1.0 / (ho_f + h)
+                    d_hi = -dp * qq * (2.0 / hi_f - inv_hohi) * dhi_on
+                    d_ho = -dp * qq * (inv_hoh - inv_hohi) * dho_on
+                    d_h = (-dp * qq * (inv_hoh - 2.0 * inv_h) - 2.0 * p_d * inv_h) * h_on
                 d_th = -3.0 * mu * n * gg
                 d_t = -6.0 * mu * gg
                 d_n = -3.0 * mu * h_th * gg

@@ -36,10 +36,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .contact import ContactTable, contact_table
-from .params import Derived, SealParameters, derive
+from .params import HYDROSTATIC_MODELS, Derived, SealParameters, derive
 
 __all__ = [
     "FLUID_GAP_FLOOR_FRACTION",
+    "HS_NARROW_SEAL",
+    "HS_TILT_FREE",
     "STATE_NAMES",
     "ModelSetup",
     "film_geometry",
@@ -92,8 +94,13 @@ FLUID_GAP_FLOOR_FRACTION = 1.0e-3
     C_TDX,
     C_ACCEL,
     C_HFLOOR,
-) = range(22)
-N_CONST = 22
+    C_HSMODEL,
+) = range(23)
+N_CONST = 23
+
+#: values of c[C_HSMODEL]: the hydrostatic film of Eq. 15 (parameter ``hydrostatic_model``)
+HS_NARROW_SEAL = float(HYDROSTATIC_MODELS.index("narrow_seal"))
+HS_TILT_FREE = float(HYDROSTATIC_MODELS.index("tilt_free"))
 
 
 @dataclass(frozen=True)
@@ -163,6 +170,7 @@ def setup_model(p: SealParameters, derived: Derived | None = None) -> ModelSetup
     c[C_SIGMA], c[C_HCUT], c[C_TX0], c[C_TDX] = tab.sigma, tab.h_cut, tab.x0, tab.dx
     c[C_ACCEL] = 0.0
     c[C_HFLOOR] = FLUID_GAP_FLOOR_FRACTION * p.clearance
+    c[C_HSMODEL] = float(HYDROSTATIC_MODELS.index(p.hydrostatic_model))
     fx, fw = _gauss_01(num["n_radial"])
     cx, cw = _gauss_01(num["n_radial_contact"])
     coeffs = np.ascontiguousarray(np.vstack([tab.p_coeffs, tab.coeffs]).T)
@@ -245,8 +253,10 @@ def fluid_pressure(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Total fluid pressure with cavitation, Eqs. 15, 18, 19 (Pa).
 
-    P_s: Eq. 15 in the regular form of docs/model.md; P_d: Eq. 18 with h_m the gap
-    at the mean radius; cavitation: P_f = max(P_s + P_d, 0) (absolute pressure).
+    P_s: Eq. 15 in the regular form of docs/model.md on each radial line (``narrow_seal``),
+    or the linear profile P_o - (P_o - P_i)(1 - s), independent of the gap (``tilt_free``,
+    the flat face's limit of Eq. 15 at zero tilt, kept under tilt); P_d: Eq. 18 with h_m
+    the gap at the mean radius; cavitation: P_f = max(P_s + P_d, 0) (absolute pressure).
     """
     fl = c[C_HFLOOR]
     h = np.maximum(h, fl)
@@ -255,7 +265,10 @@ def fluid_pressure(
     h_m = np.maximum(h_m, fl)
     ri, ro = c[C_RI], c[C_RO]
     r = ri + (ro - ri) * s
-    p_s = c[C_PO] - (c[C_PO] - c[C_PI]) * (1.0 - s) * h_i**2 * (h_o + h) / (h**2 * (h_o + h_i))
+    if c[C_HSMODEL] == HS_TILT_FREE:
+        p_s = c[C_PO] - (c[C_PO] - c[C_PI]) * (1.0 - s) * np.ones_like(h)
+    else:
+        p_s = c[C_PO] - (c[C_PO] - c[C_PI]) * (1.0 - s) * h_i**2 * (h_o + h) / (h**2 * (h_o + h_i))
     p_d = -3.0 * c[C_MU] * (n * h_theta + 2.0 * h_t) * (ro - r) * (r - ri) / (h_m * h**2)
     return np.maximum(p_s + p_d, 0.0), p_s, p_d
 

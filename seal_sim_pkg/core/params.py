@@ -32,6 +32,7 @@ from ..interface.paramspec import ParameterError, ParamSpec
 __all__ = [
     "CONTROL_PARAMETERS",
     "FIDELITY_SETTINGS",
+    "HYDROSTATIC_MODELS",
     "PARAMETER_SPECS",
     "SIMULATOR_NODE_SPECS",
     "Derived",
@@ -43,6 +44,10 @@ __all__ = [
     "load_parameter_file",
     "preset_path",
 ]
+
+#: Readings of Eq. 15 (parameter ``hydrostatic_model``, docs/model.md "Fluid film"): index =
+#: the value the kernels read from the constant vector.
+HYDROSTATIC_MODELS = ("narrow_seal", "tilt_free")
 
 #: Specification of every parameter, in the order of docs/parameters.md.
 PARAMETER_SPECS: dict[str, ParamSpec] = {
@@ -88,6 +93,13 @@ PARAMETER_SPECS: dict[str, ParamSpec] = {
     "poisson_ratio": ParamSpec("-", "Poisson ratio nu (for C(nu))", 0.0, 0.5, high_inclusive=False),
     "asperity_density": ParamSpec("1/m^2", "areal asperity density eta", 1.0e6, 1.0e16),
     "asperity_radius": ParamSpec("m", "asperity radius of curvature R", 1.0e-9, 1.0e-2),
+    # model readings
+    "hydrostatic_model": ParamSpec(
+        "-",
+        "hydrostatic film, Eq. 15: narrow_seal (the regular form on each radial line, tilt "
+        "included) or tilt_free (the linear profile from P_i to P_o, flat face only)",
+        choices=HYDROSTATIC_MODELS,
+    ),
     # instruments / output
     "sample_rate": ParamSpec(
         "Hz", "output sample rate of the streamed / recorded series", 1.0, 1.0e6
@@ -201,6 +213,7 @@ class SealParameters:
     poisson_ratio: float = 0.3
     asperity_density: float = 4.2e11
     asperity_radius: float = 1.7e-6
+    hydrostatic_model: str = "narrow_seal"
     sample_rate: float = 20480.0
     tau_end: float = 2000.0
     fidelity: str = "live"
@@ -250,6 +263,12 @@ class SealParameters:
                 f"'rotor_runout' = {self.rotor_runout!r} give a worst-case relative tilt of "
                 f"{tilt:g} rad: the faces would overlap at rest beyond the small-angle model; "
                 f"|static_misalignment| + rotor_runout must be <= {limit:g} rad"
+            )
+        if self.hydrostatic_model == "tilt_free" and self.coning != 0.0:
+            raise ParameterError(
+                f"parameter 'hydrostatic_model' = {self.hydrostatic_model!r} is not allowed with "
+                f"'coning' = {self.coning!r}: 'tilt_free' is the flat face's reading of Eq. 15 and "
+                "must have coning = 0 (with coning > 0 it must be 'narrow_seal')"
             )
         if self.surface_sigma**2 <= 3.717e-4 / (self.asperity_density * self.asperity_radius) ** 2:
             raise ParameterError(
@@ -465,12 +484,16 @@ class Derived:
 
 
 def static_pressure(p: SealParameters, r: np.ndarray | float, h_i: float, h_o: float) -> np.ndarray:
-    """Narrow-seal hydrostatic pressure, Eq. 15, in the regular form of docs/model.md.
+    """Hydrostatic pressure, Eq. 15, for an axisymmetric gap varying linearly from h_i to h_o.
 
-    P_s = P_o - (P_o - P_i)(1 - s) h_i^2 (h_o + h) / (h^2 (h_o + h_i)),  s = (r - r_i)/(r_o - r_i),
-    for an axisymmetric gap varying linearly from h_i to h_o.
+    ``narrow_seal``: the regular form of docs/model.md,
+    P_s = P_o - (P_o - P_i)(1 - s) h_i^2 (h_o + h) / (h^2 (h_o + h_i)),  s = (r - r_i)/(r_o - r_i);
+    ``tilt_free`` (flat face only): the linear profile P_s = P_o - (P_o - P_i)(1 - s). For the
+    flat face at rest (h_i = h_o) the two are the same profile.
     """
     s = (np.asarray(r) - p.inner_radius) / (p.outer_radius - p.inner_radius)
+    if p.hydrostatic_model == "tilt_free":
+        return p.outer_pressure - (p.outer_pressure - p.inner_pressure) * (1.0 - s)
     h = h_i + (h_o - h_i) * s
     return p.outer_pressure - (p.outer_pressure - p.inner_pressure) * (1.0 - s) * h_i**2 * (
         h_o + h

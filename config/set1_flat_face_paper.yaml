@@ -1,0 +1,35 @@
+# Set 1 with a flat face (coning 0) and its own balance radius, with the tilt-free hydrostatic film:
+# Fig. 8 as the paper must have computed it (docs/validation.md, Fig. 8). All values SI.
+# Every parameter is documented in docs/parameters.md.
+simulator:
+  ros__parameters:
+    # operating conditions
+    shaft_speed: 1000.0          # rad/s
+    rotor_runout: 2.0e-3         # rad
+    static_misalignment: 5.0e-3  # rad
+    inner_pressure: 1.0e5        # Pa (absolute)
+    outer_pressure: 5.0e5        # Pa (absolute)
+    viscosity: 0.5e-3            # Pa s
+    # seal (Table 2)
+    inner_radius: 0.03           # m
+    outer_radius: 0.04           # m
+    clearance: 5.0e-6            # m, C0
+    coning: 0.0                  # rad, beta (flat face)
+    stator_mass: 1.5             # kg
+    radius_of_gyration: 0.04     # m
+    axial_stiffness: 1.0e5       # N/m, K_sz
+    axial_damping: 300.0         # N s/m, D_sz
+    spring_force: 20.0           # N
+    # surface (Table 1)
+    surface_sigma: 7.0e-7        # m
+    plasticity_index: 5.0
+    elastic_modulus: 24.0e9      # Pa
+    poisson_ratio: 0.3
+    asperity_density: 4.2e11     # 1/m^2
+    asperity_radius: 1.7e-6      # m
+    # model reading: Eq. 15 as the linear profile P_i -> P_o, independent of tilt (flat face only)
+    hydrostatic_model: tilt_free # narrow_seal | tilt_free
+    # run and numerics
+    sample_rate: 20480.0         # Hz
+    tau_end: 3000.0              # rad (tau = n t)
+    fidelity: live               # live | reference | custom
