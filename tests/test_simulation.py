@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from seal_sim_pkg.core import kernels
-from seal_sim_pkg.core.model import C_MU
+from seal_sim_pkg.core.model import C_BETA, C_MU
 from seal_sim_pkg.core.simulation import Simulation
 
 from conftest import preset
@@ -146,3 +146,16 @@ def test_speed_ramp_reaches_the_target_exactly():
     k = np.searchsorted(s.t, t_start + 0.005)
     assert n[k] == pytest.approx(1000.0 + 20000.0 * (s.t[k] - t_start), rel=1e-9)
     np.testing.assert_allclose(n[s.t >= t_start + 0.01 + 1e-9], 1200.0, rtol=1e-12)
+
+
+def test_coning_change_is_refused_for_the_tilt_free_film():
+    """tilt_free is a flat-face reading of Eq. 15: a run-time coning change is refused, the run
+    goes on unchanged."""
+    sim = Simulation(preset("set1_flat_face_paper", tau_end=10.0))
+    sim.advance(0.002)
+    with pytest.raises(ValueError, match="hydrostatic_model"):
+        sim.set_controls(coning=1e-4)
+    assert sim.params.coning == 0.0 and sim.const[C_BETA] == 0.0
+    sim.set_controls(rotor_runout=1.9e-3)  # other controls still apply
+    sim.advance(0.004)
+    assert not sim.failed
