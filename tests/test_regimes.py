@@ -1,5 +1,6 @@
 """The paper's regimes at reference fidelity, each on the summary of a settled run (Figs. 5-8)."""
 
+import numpy as np
 import pytest
 
 from seal_sim_pkg.core.analysis import summarize
@@ -81,3 +82,33 @@ def test_flat_face_loses_stability_into_violent_contact():
     assert s["h_min_over_sigma_min"] < 1.5
     assert s["contact_force_max_N"] > 50.0
     assert s["contact_time_fraction"] > 0.9
+
+
+def _flat_face_run(name):
+    p = preset(name, fidelity="reference", tau_end=1500.0)
+    sim = Simulation(p)
+    s = sim.run()
+    assert sim.status == "ok"
+    return s.t * p.shaft_speed, s.h_min / p.clearance, s.contact_f_z
+
+
+def test_tilt_free_flat_face_is_quiet_then_impacts_and_rebounds():
+    """Fig. 8 with the tilt-free film (docs/validation.md): no contact indicator for a long quiet
+    phase, then a violent impact-rebound cycle with h_min temporarily far above C0."""
+    tau, h, f = _flat_face_run("set1_flat_face_paper")
+    quiet = tau < 150.0
+    assert f[quiet].max() < 1.0
+    assert h[quiet].min() > 0.5
+    impacts = np.nonzero(f > 1e3)[0]
+    assert impacts.size, "no impact above 1 kN before tau = 1500"
+    after = tau > tau[impacts[0]]
+    assert h[after].max() > 2.0  # the rebound
+    assert np.count_nonzero(np.diff((f > 1e3).astype(int)) == 1) >= 10  # a cycle, not one event
+
+
+def test_narrow_seal_flat_face_loses_its_film_within_tens_of_revolutions():
+    """The default reading (unchanged): contact from tau ~ 25 on, no impact-rebound above C0."""
+    tau, h, f = _flat_face_run("set1_flat_face")
+    assert f[tau < 150.0].max() > 50.0
+    assert f.max() < 1e3
+    assert h[tau > 500.0].max() < 1.0
