@@ -1,6 +1,6 @@
 """Monitor indicator values on the presets (the table in docs/alarms.md).
 
-    .venv/bin/python bench/indicator_baselines.py [--seconds 2.0]
+    .venv/bin/python bench/indicator_baselines.py [--seconds 2.0] [--presets a,b]
 
 Runs each preset offline (seal_sim_pkg.Simulation, 10 ms chunks = the node's blocks),
 feeds the blocks to the monitor core (SealAnalyser at its defaults with the case's sigma
@@ -25,7 +25,13 @@ from seal_monitor_pkg.core.settings import INDICATORS, MonitorSettings
 from seal_sim_pkg.core.params import SealParameters, preset_path
 from seal_sim_pkg.core.simulation import Simulation
 
-PRESETS = ("set1_no_contact", "set1_light_contact", "set2_heavy_contact", "set1_flat_face")
+PRESETS = (
+    "set1_no_contact",
+    "set1_light_contact",
+    "set2_heavy_contact",
+    "set1_flat_face",
+    "set1_flat_face_paper",
+)
 TILT = ("t", "shaft_angle", "gamma_xi", "gamma_eta", "u_z")
 FILM = ("t", "h_min", "probe_0", "probe_1", "probe_2")
 CONTACT = ("t", "f_z", "m_xi", "m_eta")
@@ -34,6 +40,7 @@ CONTACT = ("t", "f_z", "m_xi", "m_eta")
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=2.0)
+    ap.add_argument("--presets", default=",".join(PRESETS))
     args = ap.parse_args()
     print(
         "| preset | "
@@ -41,7 +48,7 @@ def main() -> int:
         + " | analyser ms / frame |"
     )
     print("|---|" + "---|" * (len(INDICATORS) + 1))
-    for case in PRESETS:
+    for case in args.presets.split(","):
         p = SealParameters.from_file(preset_path(case))
         sim = Simulation(p)
         an = SealAnalyser(MonitorSettings(surface_sigma=p.surface_sigma, clearance=p.clearance))
