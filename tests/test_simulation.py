@@ -159,3 +159,106 @@ def test_coning_change_is_refused_for_the_tilt_free_film():
     sim.set_controls(rotor_runout=1.9e-3)  # other controls still apply
     sim.advance(0.004)
     assert not sim.failed
+
+
+#: h_min (m) at five samples of a tau = 20 run of each default preset, recorded with the tree
+#: before ``hydrostatic_model`` existed (same machine, numba cache warm).
+RECORDED_H_MIN = {
+    ("set1_light_contact", "live"): (
+        [81, 163, 245, 327, 409],
+        [
+            4.973440471636725e-06,
+            5.875894923037902e-06,
+            4.309924159203439e-06,
+            4.44822486888737e-06,
+            5.47327190751978e-06,
+        ],
+    ),
+    ("set1_light_contact", "reference"): (
+        [81, 163, 245, 327, 409],
+        [
+            4.974908713579983e-06,
+            5.8783546853625675e-06,
+            4.3056599280850044e-06,
+            4.450404724440163e-06,
+            5.4767059176119015e-06,
+        ],
+    ),
+    ("set1_no_contact", "live"): (
+        [81, 163, 245, 327, 409],
+        [
+            4.973440368251707e-06,
+            5.8758948045118715e-06,
+            4.3099239745775985e-06,
+            4.448223112349884e-06,
+            5.473268729288192e-06,
+        ],
+    ),
+    ("set1_no_contact", "reference"): (
+        [81, 163, 245, 327, 409],
+        [
+            4.974908605650408e-06,
+            5.878354639311874e-06,
+            4.305659726233011e-06,
+            4.450402946418107e-06,
+            5.47670280327859e-06,
+        ],
+    ),
+    ("set2_heavy_contact", "live"): (
+        [40, 81, 122, 163, 204],
+        [
+            4.218569774185951e-06,
+            4.5286824708599626e-06,
+            4.832845555485269e-06,
+            4.297470433367516e-06,
+            5.035867250544719e-06,
+        ],
+    ),
+    ("set2_heavy_contact", "reference"): (
+        [40, 81, 122, 163, 204],
+        [
+            4.239185726397446e-06,
+            4.513794494942589e-06,
+            4.8953591022725335e-06,
+            4.363204045607822e-06,
+            5.165200550166486e-06,
+        ],
+    ),
+    ("set1_flat_face", "live"): (
+        [81, 163, 245, 327, 409],
+        [
+            4.119747499888943e-06,
+            5.526948880698078e-06,
+            2.9741101865038994e-06,
+            3.1128618892397328e-06,
+            4.973066458668682e-06,
+        ],
+    ),
+    ("set1_flat_face", "reference"): (
+        [81, 163, 245, 327, 409],
+        [
+            4.1179784312697965e-06,
+            5.535646781324623e-06,
+            2.9671550023639067e-06,
+            3.0950624199346064e-06,
+            4.956353129438399e-06,
+        ],
+    ),
+}
+
+
+@pytest.mark.parametrize("name, fidelity", sorted(RECORDED_H_MIN))
+def test_default_presets_reproduce_the_samples_recorded_before_the_hydrostatic_option(
+    name, fidelity
+):
+    """The default reading of Eq. 15 is the code path of before: same samples to 1e-8 C0.
+
+    Not bit for bit: the compiled integrator is reproducible run to run, but a fresh compile and a
+    cached one of the same source already differ in the last bits (fastmath; 1e-13 - 6e-11 C0 of
+    h_min over these runs), and so does the tree with the option (same size).
+    """
+    p = preset(name, fidelity=fidelity, tau_end=20.0)
+    assert p.hydrostatic_model == "narrow_seal"
+    s = Simulation(p).run()
+    idx, h = RECORDED_H_MIN[(name, fidelity)]
+    np.testing.assert_allclose(s.h_min[idx], h, rtol=0.0, atol=1e-8 * p.clearance)
