@@ -25,6 +25,10 @@ monitor:
     gap_ok_min_C0: -1.0            # h_min, in units of C0
     gap_ok_max_C0: 20.0
     contact_force_ok_max_N: 1.0e5
+    # the film margin's source: h_min (the model's channel) or probes (the plane through the
+    # proximity probes, over the dam with the known coning: what a real bench has)
+    film_source: h_min
+    probe_consistency_C0: 0.1      # a probe this far (in C0) from what the other channels imply is not OK
     use_contact_channel: true      # analyse seal/contact_force (load / AE channel)
     hardware_id: seal_rig
     spectrum_rate_hz: 2.0

@@ -1,11 +1,14 @@
 # Set 1 with a flat face (coning 0) and its own balance radius: Fig. 8, instability into severe contact.
 # All values SI. Every parameter is documented in docs/parameters.md.
-# The seal's roughness and clearance: read by every node of the rig (the monitor needs them
-# as much as the simulator does), so one preset configures both for the same seal.
+# The seal's roughness, clearance and dam: read by every node of the rig (the monitor needs
+# them as much as the simulator does), so one preset configures both for the same seal.
 /**:
   ros__parameters:
     clearance: 5.0e-6            # m, C0
     surface_sigma: 7.0e-7        # m
+    inner_radius: 0.03           # m
+    outer_radius: 0.04           # m
+    coning: 0.0                  # rad, beta (flat face)
 simulator:
   ros__parameters:
     # operating conditions
@@ -16,9 +19,6 @@ simulator:
     outer_pressure: 5.0e5        # Pa (absolute)
     viscosity: 0.5e-3            # Pa s
     # seal (Table 2)
-    inner_radius: 0.03           # m
-    outer_radius: 0.04           # m
-    coning: 0.0                  # rad, beta (flat face)
     stator_mass: 1.5             # kg
     radius_of_gyration: 0.04     # m
     axial_stiffness: 1.0e5       # N/m, K_sz

@@ -1,12 +1,15 @@
 # Set 1 with a flat face (coning 0) and its own balance radius, with the tilt-free hydrostatic film:
 # Fig. 8 as the paper must have computed it (docs/validation.md, Fig. 8). All values SI.
 # Every parameter is documented in docs/parameters.md.
-# The seal's roughness and clearance: read by every node of the rig (the monitor needs them
-# as much as the simulator does), so one preset configures both for the same seal.
+# The seal's roughness, clearance and dam: read by every node of the rig (the monitor needs
+# them as much as the simulator does), so one preset configures both for the same seal.
 /**:
   ros__parameters:
     clearance: 5.0e-6            # m, C0
     surface_sigma: 7.0e-7        # m
+    inner_radius: 0.03           # m
+    outer_radius: 0.04           # m
+    coning: 0.0                  # rad, beta (flat face)
 simulator:
   ros__parameters:
     # operating conditions
@@ -17,9 +20,6 @@ simulator:
     outer_pressure: 5.0e5        # Pa (absolute)
     viscosity: 0.5e-3            # Pa s
     # seal (Table 2)
-    inner_radius: 0.03           # m
-    outer_radius: 0.04           # m
-    coning: 0.0                  # rad, beta (flat face)
     stator_mass: 1.5             # kg
     radius_of_gyration: 0.04     # m
     axial_stiffness: 1.0e5       # N/m, K_sz

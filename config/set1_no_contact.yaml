@@ -1,11 +1,14 @@
 # Set 1 with surface sigma = 1e-7 m: the "no contact" comparison case of Fig. 5.
 # All values SI. Every parameter is documented in docs/parameters.md.
-# The seal's roughness and clearance: read by every node of the rig (the monitor needs them
-# as much as the simulator does), so one preset configures both for the same seal.
+# The seal's roughness, clearance and dam: read by every node of the rig (the monitor needs
+# them as much as the simulator does), so one preset configures both for the same seal.
 /**:
   ros__parameters:
     clearance: 5.0e-6            # m, C0
     surface_sigma: 1.0e-7        # m (no contact)
+    inner_radius: 0.03           # m
+    outer_radius: 0.04           # m
+    coning: 1.0e-4               # rad, beta
 simulator:
   ros__parameters:
     # operating conditions
@@ -16,9 +19,6 @@ simulator:
     outer_pressure: 5.0e5        # Pa (absolute)
     viscosity: 0.5e-3            # Pa s
     # seal (Table 2)
-    inner_radius: 0.03           # m
-    outer_radius: 0.04           # m
-    coning: 1.0e-4               # rad, beta
     stator_mass: 1.5             # kg
     radius_of_gyration: 0.04     # m
     axial_stiffness: 1.0e5       # N/m, K_sz

@@ -1,12 +1,15 @@
 # Parameter set 2 of Varney & Green (Tables 1-2), operating point of Fig. 7:
 # gamma_r = 1 mrad, gamma_st = 5 mrad, n = 2000 rad/s -> heavy, aperiodic contact.
 # All values SI. Every parameter is documented in docs/parameters.md.
-# The seal's roughness and clearance: read by every node of the rig (the monitor needs them
-# as much as the simulator does), so one preset configures both for the same seal.
+# The seal's roughness, clearance and dam: read by every node of the rig (the monitor needs
+# them as much as the simulator does), so one preset configures both for the same seal.
 /**:
   ros__parameters:
     clearance: 5.0e-6            # m, C0
     surface_sigma: 9.0e-7        # m
+    inner_radius: 0.03           # m
+    outer_radius: 0.04           # m
+    coning: 8.0e-4               # rad, beta
 simulator:
   ros__parameters:
     # operating conditions
@@ -17,9 +20,6 @@ simulator:
     outer_pressure: 4.0e5        # Pa (absolute)
     viscosity: 0.8e-3            # Pa s
     # seal (Table 2)
-    inner_radius: 0.03           # m
-    outer_radius: 0.04           # m
-    coning: 8.0e-4               # rad, beta
     stator_mass: 1.5             # kg
     radius_of_gyration: 0.04     # m
     axial_stiffness: 5.0e5       # N/m, K_sz

@@ -28,7 +28,7 @@ from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import interpolate, signal
+from scipy import interpolate, ndimage, signal
 
 from .alarms import DANGER, LEVEL_NAMES, OK, STALE, AlarmChannel, AlarmEvent
 from .settings import INDICATORS, MonitorSettings
@@ -258,6 +258,10 @@ class SealAnalyser:
         self.last_frame_wall_s: float | None = None
         #: the seal's sigma and C0 as its simulator reports them, when they differ from the settings
         self.seal_mismatch = ""
+        #: per proximity probe: "ok" or why its transducer is not OK (in the status values)
+        self.probe_status: dict[str, str] = {}
+        self._probe_const: dict[str, tuple[float, float]] = {}
+        self._runout_estimate: float | None = None
 
     def configure(self, settings: MonitorSettings) -> None:
         """New settings at run time (alarm states kept; buffers restart if their sizes change)."""
@@ -482,9 +486,19 @@ class SealAnalyser:
             self.quality = quality
             self._set_overall(t_end, STALE, quality)
             return events
+        probe_h, probe_problem = self._probe_film(t, tc, tilt, fc, film)
+        if s.film_source == "probes" and probe_problem is not None:
+            self._restart_tracking()
+            self.quality = probe_problem
+            self._set_overall(t_end, STALE, probe_problem)
+            return events
         self.quality = "ok"
         # indicators
-        h = film[:, fc.index("h_min")]
+        h = (
+            probe_h
+            if s.film_source == "probes" and probe_h is not None
+            else film[:, fc.index("h_min")]
+        )
         if h.size >= 5:
             h = _median5(h)
         v = self.values
@@ -557,12 +571,23 @@ class SealAnalyser:
         not_ok = self._transducer_not_ok(tc, tilt, fc, film, cc, contact)
         if not_ok is not None:
             return not_ok
+        angle = tilt[:, tc.index("shaft_angle")]
+        if angle.size > 2:
+            d = np.diff(angle)
+            d = (d + math.pi) % TWO_PI - math.pi  # increments, the wrap at 2 pi undone
+            step = float(np.median(d))
+            jump = np.abs(d - step)
+            if float(jump.max()) > max(0.25, 10.0 * abs(step)):
+                k = int(np.argmax(jump))
+                return (
+                    f"keyphasor not OK: the shaft angle jumps by {float(d[k]):+.3f} rad in one "
+                    f"sample at t = {float(t[k + 1]):.6f} s (a double trigger?)"
+                )
         t_end = float(t[-1])
-        for chan, arr, chans in (
-            ("gamma_xi", tilt, tc),
-            ("gamma_eta", tilt, tc),
-            ("h_min", film, fc),
-        ):
+        stuck_checked = [("gamma_xi", tilt, tc), ("gamma_eta", tilt, tc)]
+        if s.film_source == "h_min":
+            stuck_checked.append(("h_min", film, fc))
+        for chan, arr, chans in stuck_checked:
             col = arr[:, chans.index(chan)]
             lo, hi = float(col.min()), float(col.max())
             prev = self._const_since.get(chan)
@@ -603,8 +628,17 @@ class SealAnalyser:
                 s.tilt_ok_max_rad,
                 "rad",
             ),
-            ("h_min", film[:, fc.index("h_min")], s.gap_ok_min_C0 * c0, s.gap_ok_max_C0 * c0, "m"),
         ]
+        if s.film_source == "h_min":
+            limits.append(
+                (
+                    "h_min",
+                    film[:, fc.index("h_min")],
+                    s.gap_ok_min_C0 * c0,
+                    s.gap_ok_max_C0 * c0,
+                    "m",
+                )
+            )
         if contact is not None:
             limits.append(("f_z", contact[:, cc.index("f_z")], -1.0, s.contact_force_ok_max_N, "N"))
         for name, col, lo, hi, unit in limits:
@@ -616,6 +650,111 @@ class SealAnalyser:
                     f"outside [{lo:.6g}, {hi:.6g}] {unit}"
                 )
         return None
+
+    def _probe_film(
+        self,
+        t: np.ndarray,
+        tc: tuple[str, ...],
+        tilt: np.ndarray,
+        fc: tuple[str, ...],
+        film: np.ndarray,
+    ) -> tuple[np.ndarray | None, str | None]:
+        """The minimum film thickness as a rig measures it, and the health of every probe.
+
+        The probes see the gap h = C0 + u_z + beta (r_p - r_i) + r_p (a sin th - b cos th) at
+        their stator-fixed angles th (Eq. 12 at the probe radius r_p): the plane through the
+        gaps gives (C0 + u_z, a, b), and h_min = C0 + u_z + min(-r_i g, beta (r_o - r_i) - r_o g),
+        g = |(a, b)|, over the dam with the known coning. A probe is not OK when out of its range,
+        stuck, or inconsistent with the other channels: the axial channel u_z and the tilts give
+        every probe's gap once the rotor run-out gamma_r (a = gamma_xi - gamma_r cos psi, ...)
+        is fitted over the frame; a probe farther than ``probe_consistency_C0`` from that is not
+        OK and is left out (two probes and u_z still give the plane). Returns (h_min per sample
+        or None, a reason the film cannot be measured or None).
+        """
+        s = self.settings
+        names = [c for c in fc if c.startswith("probe_")]
+        self.probe_status = {}
+        if not names:
+            return None, "no probe channels in the film stream"
+        if len(names) != len(s.probe_angles_deg):
+            return None, (
+                f"the film stream has {len(names)} probes, the monitor is set for "
+                f"{len(s.probe_angles_deg)} (probe_angles_deg)"
+            )
+        c0, beta, ri, ro = s.clearance, s.coning, s.inner_radius, s.outer_radius
+        rp = s.probe_radius or ro
+        th = np.radians(np.asarray(s.probe_angles_deg))
+        g = film[:, [fc.index(n) for n in names]]
+        status = dict.fromkeys(names, "ok")
+        lo, hi = s.gap_ok_min_C0 * c0, s.gap_ok_max_C0 * c0
+        t_end = float(t[-1])
+        for k, name in enumerate(names):
+            col = g[:, k]
+            if float(col.min()) < lo or float(col.max()) > hi:
+                v = float(col[np.argmax((col < lo) | (col > hi))])
+                status[name] = f"not OK: {v:.4g} m outside its range [{lo:.3g}, {hi:.3g}] m"
+                continue
+            c_lo, c_hi = float(col.min()), float(col.max())
+            prev = self._probe_const.get(name)
+            if c_lo == c_hi and prev is not None and prev[1] == c_lo:
+                if t_end - prev[0] >= s.stuck_time_s:
+                    status[name] = f"not OK: stuck at {c_lo:.4g} m for {t_end - prev[0]:.2f} s"
+            elif c_lo == c_hi:
+                self._probe_const[name] = (float(t[0]), c_lo)
+            else:
+                self._probe_const.pop(name, None)
+        # consistency with u_z and the tilts (gamma_r fitted over the frame)
+        uz = tilt[:, tc.index("u_z")]
+        gx, ge = tilt[:, tc.index("gamma_xi")], tilt[:, tc.index("gamma_eta")]
+        psi = tilt[:, tc.index("shaft_angle")]
+        base = c0 + uz + beta * (rp - ri)
+        y = g - base[:, None] - rp * (gx[:, None] * np.sin(th) - ge[:, None] * np.cos(th))
+        x = -rp * np.sin(th[None, :] - psi[:, None])
+        ok = np.array([status[n] == "ok" for n in names])
+        span = float(np.ptp(np.unwrap(psi))) if psi.size > 1 else 0.0
+        if span >= TWO_PI and ok.any():  # a whole revolution: the run-out is well determined
+            xx, yy = x[:, ok], y[:, ok]
+            self._runout_estimate = float(np.sum(xx * yy) / max(float(np.sum(xx * xx)), 1e-300))
+        tol = s.probe_consistency_C0 * c0
+        if self._runout_estimate is not None:
+            dev = np.max(np.abs(y - self._runout_estimate * x), axis=0)
+            bad = [k for k in range(len(names)) if ok[k] and dev[k] > tol]
+            if len(bad) == 1:
+                k = bad[0]
+                status[names[k]] = (
+                    f"not OK: {dev[k] * 1e6:.3g} um from what u_z, the tilts and the other "
+                    "probes imply"
+                )
+            elif len(bad) > 1:
+                self.probe_status = {
+                    n: (st if st != "ok" else "unverified") for n, st in status.items()
+                }
+                return None, (
+                    "probes disagree with the axial and tilt channels ("
+                    + ", ".join(names[k] for k in bad)
+                    + f" by more than {tol * 1e6:.3g} um): the film cannot be measured"
+                )
+        self.probe_status = status
+        ok = np.array([status[n] == "ok" for n in names])
+        if ok.sum() >= 3:  # the plane through the good probes (least squares if more)
+            design = np.column_stack(
+                (np.ones(int(ok.sum())), rp * np.sin(th[ok]), -rp * np.cos(th[ok]))
+            )
+            coef, *_ = np.linalg.lstsq(design, g[:, ok].T, rcond=None)
+            h0, a, b = coef[0] - beta * (rp - ri), coef[1], coef[2]
+        elif ok.sum() == 2:  # two probes and the axial channel
+            design = np.column_stack((rp * np.sin(th[ok]), -rp * np.cos(th[ok])))
+            coef = np.linalg.solve(design, (g[:, ok] - base[:, None]).T)
+            h0, a, b = c0 + uz, coef[0], coef[1]
+        else:
+            bad_names = ", ".join(n for n in names if status[n] != "ok")
+            return (
+                None,
+                f"fewer than two probes OK ({bad_names} not OK): the film cannot be measured",
+            )
+        gam = np.hypot(a, b)
+        h = h0 + np.minimum(-ri * gam, beta * (ro - ri) - ro * gam)
+        return np.asarray(h, dtype=float), None
 
     #: samples of the previous frame kept as overlap for the interpolating spline
     OVERLAP = 4
@@ -679,6 +818,9 @@ class SealAnalyser:
         parts = [ch.describe() for ch in self.channels.values() if ch.level == worst and worst > OK]
         if worst == OK:
             msg = f"no contact: film margin {self.values['film_margin']:.2f} sigma"
+            notes = [f"{n} {st}" for n, st in self.probe_status.items() if st != "ok"]
+            if notes:
+                msg += " (" + "; ".join(notes) + ")"
         else:
             word = "heavy contact / instability" if worst == DANGER else "contact suspected"
             msg = f"{word}: " + "; ".join(parts)
@@ -746,6 +888,8 @@ class SealAnalyser:
             "surface_sigma_m": repr(self.settings.surface_sigma),
             "clearance_m": repr(self.settings.clearance),
             "seal_mismatch": self.seal_mismatch,
+            "film_source": self.settings.film_source,
+            **{f"{name}_status": status for name, status in self.probe_status.items()},
         }
         for name, ch in self.channels.items():
             vals[name] = f"{self.values.get(name, math.nan):.6g}"
@@ -771,7 +915,10 @@ class SealAnalyser:
 
 
 def _median5(x: np.ndarray) -> np.ndarray:
-    """Running median of 5 samples (scipy.signal.medfilt with edges kept)."""
-    y = signal.medfilt(x, 5)
-    y[:2], y[-2:] = x[:2], x[-2:]
-    return y
+    """Running median of 5 samples, mirrored at the ends of the block.
+
+    Mirroring (x2 x1 | x0 x1 x2 ...) keeps the edge samples filtered too: a one-sample spike at
+    a block's edge (an instrument spike, not a contact: those last many samples) is removed
+    like one inside it.
+    """
+    return np.asarray(ndimage.median_filter(x, size=5, mode="mirror"))

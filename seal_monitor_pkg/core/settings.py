@@ -192,6 +192,25 @@ SETTING_SPECS: dict[str, ParamSpec] = {
         1.0e4,
         low_inclusive=False,
     ),
+    "film_source": ParamSpec(
+        "-",
+        "the film margin from the model's h_min channel, or from the proximity probes (the plane "
+        "through the three gaps, extended over the dam with the known coning), as a rig has it",
+        choices=("h_min", "probes"),
+    ),
+    "inner_radius": ParamSpec("m", "inner radius of the sealing dam r_i (probe film)", 1.0e-3, 2.0),
+    "outer_radius": ParamSpec("m", "outer radius of the sealing dam r_o (probe film)", 1.0e-3, 2.0),
+    "coning": ParamSpec("rad", "face coning beta (probe film)", 0.0, 0.01),
+    "probe_radius": ParamSpec(
+        "m", "radius of the proximity probes; 0 = the outer radius", 0.0, 2.0
+    ),
+    "probe_consistency_C0": ParamSpec(
+        "C0",
+        "a probe reading farther than this from what the other channels imply is not OK",
+        0.0,
+        10.0,
+        low_inclusive=False,
+    ),
     "contact_force_ok_max_N": ParamSpec(
         "N", "contact (load) channel OK range: up to this", 0.0, 1.0e9, low_inclusive=False
     ),
@@ -220,6 +239,14 @@ class MonitorSettings:
     gap_ok_min_C0: float = -1.0
     gap_ok_max_C0: float = 20.0
     contact_force_ok_max_N: float = 1.0e5
+    film_source: str = "h_min"
+    inner_radius: float = 0.03
+    outer_radius: float = 0.04
+    coning: float = 1.0e-4
+    probe_radius: float = 0.0
+    probe_consistency_C0: float = 0.1
+    #: stator-fixed angles of the proximity probes from the xi axis (deg), as the simulator's
+    probe_angles_deg: tuple[float, ...] = (0.0, 120.0, 240.0)
     latching: bool = False
     #: per indicator: {"alert", "danger", "deadband", "enabled"}
     indicators: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
@@ -232,6 +259,29 @@ class MonitorSettings:
                 raise SettingsError(str(exc)) from None
         if not isinstance(self.latching, bool):
             raise SettingsError(f"parameter 'latching' = {self.latching!r} must be true or false")
+        angles = tuple(self.probe_angles_deg)
+        if not 1 <= len(angles) <= 8:
+            raise SettingsError(
+                f"parameter 'probe_angles_deg' = {list(angles)!r} must list 1-8 angles"
+            )
+        for a in angles:
+            try:
+                ParamSpec("deg", "probe angle", -360.0, 360.0).check("probe_angles_deg", a)
+            except ParameterError as exc:
+                raise SettingsError(str(exc)) from None
+        object.__setattr__(self, "probe_angles_deg", tuple(float(a) for a in angles))
+        if not self.inner_radius < self.outer_radius:
+            raise SettingsError(
+                f"parameter 'inner_radius' = {self.inner_radius!r} must be below 'outer_radius' "
+                f"= {self.outer_radius!r}"
+            )
+        if self.probe_radius and not self.inner_radius <= self.probe_radius <= self.outer_radius:
+            raise SettingsError(
+                f"parameter 'probe_radius' = {self.probe_radius!r} must be on the dam "
+                f"[{self.inner_radius:g}, {self.outer_radius:g}] m (0: the outer radius)"
+            )
+        if self.film_source == "probes" and len(angles) < 3:
+            raise SettingsError("parameter 'film_source' = 'probes' needs at least 3 probes")
         for ind, vals in self.indicators.items():
             if ind not in INDICATORS:
                 raise SettingsError(f"unknown indicator '{ind}'; known: {', '.join(INDICATORS)}")
@@ -284,7 +334,7 @@ class MonitorSettings:
                 if ind not in INDICATORS:
                     raise SettingsError(f"unknown indicator '{ind}' in parameter '{k}'")
                 inds.setdefault(ind, {})[key] = v
-        unknown = set(plain) - set(SETTING_SPECS) - {"latching"}
+        unknown = set(plain) - set(SETTING_SPECS) - {"latching", "probe_angles_deg"}
         if unknown:
             raise SettingsError(f"unknown monitor parameter(s): {', '.join(sorted(unknown))}")
         return dataclasses.replace(self, indicators=inds, **plain)
@@ -298,6 +348,7 @@ class MonitorSettings:
         """All settings with flat names (as the node declares them)."""
         out: dict[str, Any] = {name: getattr(self, name) for name in SETTING_SPECS}
         out["latching"] = self.latching
+        out["probe_angles_deg"] = list(self.probe_angles_deg)
         for ind in INDICATORS:
             for key in ("alert", "danger", "deadband", "enabled"):
                 v = self.indicator_value(ind, key)

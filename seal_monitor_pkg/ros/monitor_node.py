@@ -88,13 +88,21 @@ class MonitorNode(Node):
         super().__init__(NODE_MONITOR, allow_undeclared_parameters=True, **kwargs)
         defaults = MonitorSettings().flat()
         accept_integers_for_doubles(
-            self, {n for n, v in defaults.items() if isinstance(v, float)} | {"spectrum_rate_hz"}
+            self,
+            {n for n, v in defaults.items() if isinstance(v, float)}
+            | {"spectrum_rate_hz", "probe_angles_deg"},
         )
         for name, value in defaults.items():
             if name in SETTING_SPECS:
                 spec = SETTING_SPECS[name]
                 self.declare_parameter(
                     name, value, _descriptor(name, f"{spec.description} [{spec.unit}]", spec)
+                )
+            elif name == "probe_angles_deg":
+                self.declare_parameter(
+                    name,
+                    value,
+                    _descriptor(name, "stator-fixed angles of the proximity probes from xi [deg]"),
                 )
             elif name == "latching":
                 self.declare_parameter(

@@ -53,7 +53,10 @@ __all__ = [
     "TOPIC_FILM",
     "TOPIC_SPECTRUM",
     "TOPIC_TILT",
+    "TOPIC_TRUTH",
     "TOPIC_TYPES",
+    "TRUTH_HARDWARE_ID",
+    "TRUTH_STATUS_NAME",
     "WARN",
     "absolute",
     "film_channels",
@@ -72,6 +75,8 @@ TOPIC_FILM: Final = "seal/film_thickness"
 TOPIC_CONTACT: Final = "seal/contact_force"
 TOPIC_ALARM: Final = "seal/contact_alarm"
 TOPIC_SPECTRUM: Final = "seal/spectrum"
+#: the answer key of alarm tests: what the model (not the instruments) says, per block
+TOPIC_TRUTH: Final = "seal/truth"
 TOPIC_DIAGNOSTICS: Final = "/diagnostics"
 TOPIC_CLOCK: Final = "/clock"
 
@@ -95,7 +100,14 @@ MONITOR_OUTPUT_TOPICS: Final = (TOPIC_ALARM, TOPIC_SPECTRUM, TOPIC_DIAGNOSTICS)
 #: what the recorder records by default (absolute names)
 RECORDED_TOPICS: Final = tuple(
     absolute(t)
-    for t in (*BLOCK_TOPICS, TOPIC_ALARM, TOPIC_SPECTRUM, TOPIC_DIAGNOSTICS, TOPIC_CLOCK)
+    for t in (
+        *BLOCK_TOPICS,
+        TOPIC_ALARM,
+        TOPIC_SPECTRUM,
+        TOPIC_TRUTH,
+        TOPIC_DIAGNOSTICS,
+        TOPIC_CLOCK,
+    )
 )
 #: message type of every rig topic (absolute names)
 TOPIC_TYPES: Final = {
@@ -104,6 +116,7 @@ TOPIC_TYPES: Final = {
     absolute(TOPIC_CONTACT): "std_msgs/msg/Float64MultiArray",
     absolute(TOPIC_ALARM): "diagnostic_msgs/msg/DiagnosticStatus",
     absolute(TOPIC_SPECTRUM): "std_msgs/msg/Float64MultiArray",
+    absolute(TOPIC_TRUTH): "diagnostic_msgs/msg/DiagnosticStatus",
     TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
     TOPIC_CLOCK: "rosgraph_msgs/msg/Clock",
 }
@@ -148,6 +161,8 @@ SIMULATOR_HARDWARE_ID: Final = "seal_rig_simulator"
 #: default of the monitor's ``hardware_id`` parameter
 MONITOR_HARDWARE_ID: Final = "seal_rig"
 SIMULATOR_STATUS_NAME: Final = "seal_rig simulator: stream"
+TRUTH_HARDWARE_ID: Final = "seal_rig_truth"
+TRUTH_STATUS_NAME: Final = "seal_rig truth"
 MONITOR_STATUS_NAME: Final = "seal_rig monitor: contact"
 
 
@@ -158,8 +173,16 @@ def monitor_indicator_status_name(indicator: str) -> str:
 
 # ---------------------------------------------------------------------- shared parameters
 #: the seal's parameters every node of the rig reads (a preset's ``/**`` section): the monitor
-#: needs the seal's roughness and clearance as much as the simulator does
-SHARED_SEAL_PARAMETERS: Final = ("surface_sigma", "clearance")
+#: needs the seal's roughness, clearance, dam and probe geometry as much as the simulator does
+SHARED_SEAL_PARAMETERS: Final = (
+    "surface_sigma",
+    "clearance",
+    "inner_radius",
+    "outer_radius",
+    "coning",
+    "probe_angles_deg",
+    "probe_radius",
+)
 
 # ---------------------------------------------------------------------- ground truth
 #: Axial asperity contact force above which the faces count as in contact (N): the definition of

@@ -105,7 +105,11 @@ def run_node(
     before anything runs (exit code 2); SIGINT and SIGTERM end the node cleanly (exit code 0, or
     the node's ``exit_code`` when it lost data on the way).
     """
-    rclpy.init(args=args if args is not None else sys.argv)
+    try:
+        rclpy.init(args=args if args is not None else sys.argv)
+    except Exception as exc:  # rcl refuses the command line: say so in one line
+        print(f"{name}: error: bad command line (--ros-args): {exc}", file=sys.stderr)
+        return 2
     node = None
     code = 0
     try:

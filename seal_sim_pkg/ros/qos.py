@@ -9,6 +9,9 @@ contact alarm  reliable     transient-local   1      a late subscriber gets the 
 /clock         reliable     volatile          10     sim time; only the newest matters
 /diagnostics   reliable     volatile          10     the ROS convention for diagnostics
 spectrum       reliable     volatile          10     2 Hz snapshots; only the newest matters
+ground truth   reliable     volatile          1000   one per block: a test's answer key loses
+                                                     nothing either
+services       reliable     volatile          100    a burst of requests is answered in full
 =============  ===========  ================  =====  ===========================================
 """
 
@@ -33,6 +36,7 @@ __all__ = [
     "diagnostics_qos",
     "service_qos",
     "spectrum_qos",
+    "truth_qos",
 ]
 
 
@@ -47,6 +51,11 @@ def _reliable(depth: int, latched: bool = False) -> QoSProfile:
 
 def block_qos() -> QoSProfile:
     """The block streams: reliable, keep-last ``BLOCK_QOS_DEPTH``, volatile."""
+    return _reliable(BLOCK_QOS_DEPTH)
+
+
+def truth_qos() -> QoSProfile:
+    """The ground truth: a status per block, reliable keep-last ``BLOCK_QOS_DEPTH`` (as blocks)."""
     return _reliable(BLOCK_QOS_DEPTH)
 
 

@@ -26,22 +26,27 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections import deque
 from typing import Any
 
 import numpy as np
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
+from ..core.instruments import FaultSet, parse_faults
 from ..core.model import C_MU
 from ..core.params import CONTROL_PARAMETERS, PARAMETER_SPECS, SIMULATOR_NODE_SPECS, SealParameters
+from ..core.scenario import ScheduleStep, parse_schedule
 from ..core.simulation import RUNTIME_SHAFT_SPEED_SPEC, Simulation
 from ..interface.contract import (
     CONTACT_CHANNELS,
+    CONTACT_FORCE_THRESHOLD_N,
     NODE_SIMULATOR,
     SERVICE_INJECT_FAULT,
     SERVICE_PAUSE,
@@ -54,8 +59,12 @@ from ..interface.contract import (
     TOPIC_DIAGNOSTICS,
     TOPIC_FILM,
     TOPIC_TILT,
+    TOPIC_TRUTH,
+    TRUTH_HARDWARE_ID,
+    TRUTH_STATUS_NAME,
     film_channels,
 )
+from ..interface.files import RosYamlLoader
 from ..interface.paramspec import ParameterError, ParamSpec
 from .blocks import pack_block
 from .nodeutil import (
@@ -66,7 +75,7 @@ from .nodeutil import (
     unknown_parameters,
     warn_unknown_overrides,
 )
-from .qos import block_qos, clock_qos, diagnostics_qos, service_qos
+from .qos import block_qos, clock_qos, diagnostics_qos, service_qos, truth_qos
 
 __all__ = ["SimulatorNode", "main"]
 
@@ -111,6 +120,26 @@ class SimulatorNode(Node):
                 default,
                 descriptor(name, spec, read_only=not runtime, array=isinstance(default, list)),
             )
+        for name, description in STRING_PARAMETERS.items():
+            self.declare_parameter(
+                name,
+                "",
+                ParameterDescriptor(
+                    name=name,
+                    description=description,
+                    read_only=name not in RUNTIME_STRING_PARAMETERS,
+                ),
+            )
+        self.declare_parameter(
+            "start_paused",
+            False,
+            ParameterDescriptor(
+                name="start_paused",
+                read_only=True,
+                description=f"start paused: the stream begins on {SERVICE_PAUSE} false (a test's "
+                "rig is up, its stream not yet started)",
+            ),
+        )
         warn_unknown_overrides(self)
 
         # ---- validate everything before anything runs
@@ -133,6 +162,12 @@ class SimulatorNode(Node):
         Simulation(self.seal_params).advance(1.0 / self.sim.sample_rate)
         self.sample_rate = self.sim.sample_rate
         self.film_channels = film_channels(len(self.sim.probe_angles_rad))
+        self._fault_seed = int(node_values["noise_seed"])
+        self.faults = self._parse_fault_text(str(self.get_parameter("instrument_faults").value))
+        self.schedule: list[ScheduleStep] = parse_schedule(
+            _yaml_list(str(self.get_parameter("schedule").value), "schedule")
+        )
+        self.step_name = "start"
 
         # ---- interfaces
         qos = block_qos()
@@ -140,6 +175,7 @@ class SimulatorNode(Node):
         self.pub_film = self.create_publisher(Float64MultiArray, TOPIC_FILM, qos)
         self.pub_contact = self.create_publisher(Float64MultiArray, TOPIC_CONTACT, qos)
         self.pub_clock = self.create_publisher(Clock, TOPIC_CLOCK, clock_qos())
+        self.pub_truth = self.create_publisher(DiagnosticStatus, TOPIC_TRUTH, truth_qos())
         self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, diagnostics_qos())
         srv_qos = service_qos()
         self.create_service(Trigger, SERVICE_RESET, self._on_reset, qos_profile=srv_qos)
@@ -154,7 +190,12 @@ class SimulatorNode(Node):
         self.samples_published = 0
         self._offset_samples = 0  # node sample index of the current run's t = 0 (moves on reset)
         self._run_block = 0  # blocks of the current run
-        self._paused = False
+        self._paused = bool(self.get_parameter("start_paused").value)
+        self.blocks_lost_to_faults = 0
+        #: blocks held back by a late-block fault: (wall time due, publisher, message), in order
+        self._outbox: deque[tuple[float, Any, Any]] = deque()
+        self._stall_until = -math.inf
+        self._pace_factor = 1.0
         self._failure_reported = False
         self._behind = False
         self._last_lag_log = -math.inf
@@ -200,9 +241,16 @@ class SimulatorNode(Node):
         """First sample index of block k + 1 of the current run (blocks cover [k B, (k+1) B))."""
         return math.floor((k + 1) * self.block_duration * self.sample_rate - 1e-9) + 1
 
+    @property
+    def pace(self) -> float:
+        """The stream's pace now: ``real_time_factor``, slowed by a publication-rate drop fault."""
+        if self._pace_factor == 1.0:
+            return self.real_time_factor
+        return (self.real_time_factor or 1.0) * self._pace_factor
+
     def _due_time(self) -> float:
         """Node time the paced stream should have reached by now (paced modes only)."""
-        return self._pace_sim0 + self.real_time_factor * (time.monotonic() - self._pace_wall0)
+        return self._pace_sim0 + self.pace * (time.monotonic() - self._pace_wall0)
 
     def _rebase_pace(self) -> None:
         self._pace_wall0 = time.monotonic()
@@ -211,17 +259,19 @@ class SimulatorNode(Node):
     def _make_stream_timer(self) -> None:
         if self._stream_timer is not None:
             self.destroy_timer(self._stream_timer)
-        period = (
-            0.0
-            if self.real_time_factor == 0.0
-            else min(self.block_duration / self.real_time_factor, 0.05)
-        )
+        period = 0.0 if self.pace == 0.0 else min(self.block_duration / self.pace, 0.05)
         self._stream_timer = self.create_timer(period, self._on_stream_timer)
 
     # ------------------------------------------------------------------ streaming
     def _on_stream_timer(self) -> None:
+        self._flush_outbox()
         if self._paused or self.sim.failed:
             return
+        if time.monotonic() < self._stall_until:
+            return  # a stalled stream: nothing goes out, the data time waits
+        if self._stall_until > -math.inf:
+            self._stall_until = -math.inf
+            self._rebase_pace()
         if self.wait_for_subscribers:
             counts = [
                 pub.get_subscription_count()
@@ -233,17 +283,16 @@ class SimulatorNode(Node):
             self.wait_for_subscribers = 0
             self._rebase_pace()
         for _ in range(MAX_BLOCKS_PER_CALLBACK):
-            if (
-                self.real_time_factor > 0.0
-                and self.node_time + self.block_duration > self._due_time() + 1e-9
-            ):
+            if self._apply_schedule_and_stream_faults():
+                return  # the pace changed or a stall began: the next callback goes on
+            if self.pace > 0.0 and self.node_time + self.block_duration > self._due_time() + 1e-9:
                 break
             self._publish_block()
             if self.sim.failed:
                 self._report_failure()
                 return
-        if self.real_time_factor > 0.0:
-            lag_wall = (self._due_time() - self.node_time) / self.real_time_factor
+        if self.pace > 0.0:
+            lag_wall = (self._due_time() - self.node_time) / self.pace
             self._behind = lag_wall > LAG_TOLERANCE_S
             now = time.monotonic()
             if self._behind and now - self._last_lag_log > 5.0:
@@ -256,6 +305,83 @@ class SimulatorNode(Node):
                 )
         else:
             self._behind = False
+
+    def _apply_schedule_and_stream_faults(self) -> bool:
+        """Scheduled operating changes and stream faults due at the current node time.
+
+        Returns True when publishing must wait (a stall began, or the pace changed).
+        """
+        t = self.node_time
+        while self.schedule and self.schedule[0].at <= t + 1e-12:
+            step = self.schedule.pop(0)
+            results = self.set_parameters([Parameter(k, value=v) for k, v in step.set.items()])
+            bad = [r.reason for r in results if not r.successful]
+            if bad:
+                self.get_logger().error(f"schedule step '{step.name}' refused: {'; '.join(bad)}")
+            else:
+                self.get_logger().info(f"schedule step '{step.name}' at node time {t:.4f} s")
+            self.step_name = step.name
+        if not self.faults:
+            return False
+        stall = self.faults.stall(t)
+        if stall is not None:
+            stall.served = True
+            self._stall_until = time.monotonic() + float(stall.duration or 0.0)
+            self.get_logger().info(f"stalling the stream for {stall.duration:g} s (fault)")
+            return True
+        factor = self.faults.pace_factor(t)
+        if factor != self._pace_factor:
+            self._pace_factor = factor
+            self._rebase_pace()
+            self._make_stream_timer()
+            return True
+        return False
+
+    def _send(self, stream: str, pub: Any, msg: Any, t0: float) -> None:
+        """Publish a block, or hold it back (late-block fault), or lose it (lost-block fault)."""
+        if self.faults and self.faults.dropped(stream, t0):
+            self.blocks_lost_to_faults += 1
+            return
+        delay = self.faults.delay_s(stream, t0) if self.faults else 0.0
+        if delay > 0.0 or self._outbox:
+            due = time.monotonic() + delay
+            if self._outbox:
+                due = max(due, self._outbox[-1][0])  # order kept
+            self._outbox.append((due, pub, msg))
+            return
+        pub.publish(msg)
+
+    def _flush_outbox(self) -> None:
+        now = time.monotonic()
+        while self._outbox and self._outbox[0][0] <= now:
+            _, pub, msg = self._outbox.popleft()
+            pub.publish(msg)
+
+    def _publish_truth(self, series: Any, t0: float, t1: float) -> None:
+        """The answer key of this block: what the model says, before any instrument reads it."""
+        f_z = series.contact_f_z
+        h_min = float(series.h_min.min())
+        values = {
+            "t_start_s": f"{t0:.9f}",
+            "t_end_s": f"{t1:.9f}",
+            "contact": str(bool(f_z.max() > CONTACT_FORCE_THRESHOLD_N)).lower(),
+            "contact_time_fraction": f"{float(np.mean(f_z > CONTACT_FORCE_THRESHOLD_N)):.4f}",
+            "contact_force_max_N": f"{float(f_z.max()):.6g}",
+            "h_min_over_sigma_min": f"{h_min / self.seal_params.surface_sigma:.6g}",
+            "h_min_over_C0_min": f"{h_min / self.seal_params.clearance:.6g}",
+            "shaft_speed_rad_s": f"{float(np.mean(series.shaft_speed)):.6g}",
+            "faults": ",".join(self.faults.active_names(t0, t1)) if self.faults else "",
+            "scenario_step": self.step_name,
+        }
+        self.pub_truth.publish(
+            DiagnosticStatus(
+                level=DiagnosticStatus.OK,
+                name=TRUTH_STATUS_NAME,
+                hardware_id=TRUTH_HARDWARE_ID,
+                message="contact" if values["contact"] == "true" else "no contact",
+                values=[KeyValue(key=k, value=v) for k, v in values.items()],
+            )
+        )
 
     def _publish_block(self) -> None:
         sim = self.sim
@@ -272,9 +398,15 @@ class SimulatorNode(Node):
             contact = np.column_stack(
                 (t, series.contact_f_z, series.contact_m_xi, series.contact_m_eta)
             )
-            self.pub_tilt.publish(pack_block(TILT_CHANNELS, tilt))
-            self.pub_film.publish(pack_block(self.film_channels, film))
-            self.pub_contact.publish(pack_block(CONTACT_CHANNELS, contact))
+            t0 = float(t[0])
+            if self.faults:
+                tilt = self.faults.apply("tilt", TILT_CHANNELS, tilt)
+                film = self.faults.apply("film", self.film_channels, film)
+                contact = self.faults.apply("contact", CONTACT_CHANNELS, contact)
+            self._publish_truth(series, t0, float(t[-1]))
+            self._send("tilt", self.pub_tilt, pack_block(TILT_CHANNELS, tilt), t0)
+            self._send("film", self.pub_film, pack_block(self.film_channels, film), t0)
+            self._send("contact", self.pub_contact, pack_block(CONTACT_CHANNELS, contact), t0)
             self.blocks_published += 1
             self.samples_published += n
         if sim.failed:
@@ -359,6 +491,13 @@ class SimulatorNode(Node):
             # the seal's own roughness and clearance: what a monitor of this seal must be set to
             "surface_sigma_m": repr(self.seal_params.surface_sigma),
             "clearance_m": repr(self.seal_params.clearance),
+            "instrument_faults": (
+                ",".join(self.faults.active_names(self.node_time, self.node_time))
+                if self.faults
+                else ""
+            ),
+            "blocks_lost_to_faults": str(self.blocks_lost_to_faults),
+            "scenario_step": self.step_name,
         }
         st = DiagnosticStatus(
             level=level,
@@ -428,7 +567,19 @@ class SimulatorNode(Node):
             return SetParametersResult(successful=False, reason=reason)
         controls: dict[str, float] = {}
         node_changes: dict[str, object] = {}
+        new_faults = None
         for p in params:
+            if p.name == "instrument_faults":
+                try:
+                    new_faults = self._parse_fault_text(str(p.value), default_at=self.node_time)
+                except ParameterError as exc:
+                    self.get_logger().warning(f"rejected instrument_faults: {exc}")
+                    return SetParametersResult(successful=False, reason=str(exc))
+                continue
+            if p.name in STRING_PARAMETERS or p.name == "start_paused":
+                return SetParametersResult(
+                    successful=False, reason=f"parameter '{p.name}' is read-only at run time"
+                )
             if p.name in CONTROL_PARAMETERS:
                 controls[p.name] = p.value
             elif p.name in SIMULATOR_NODE_SPECS and SIMULATOR_NODE_SPECS[p.name][2]:
@@ -462,7 +613,44 @@ class SimulatorNode(Node):
             self.get_logger().info(
                 "operating point changed: " + ", ".join(f"{k} = {v:g}" for k, v in controls.items())
             )
+        if new_faults is not None:
+            self.faults = new_faults
+            self.get_logger().info(
+                "instrument faults: " + (", ".join(f.name for f in new_faults.faults) or "none")
+            )
         return SetParametersResult(successful=True)
+
+    def _parse_fault_text(self, text: str, default_at: float = 0.0) -> FaultSet:
+        """Instrument faults from the ``instrument_faults`` parameter (a YAML list; '' = none)."""
+        specs = _yaml_list(text, "instrument_faults")
+        for spec in specs:
+            if isinstance(spec, dict):
+                spec.setdefault("at", default_at)
+        faults = parse_faults(specs, len(self.sim.probe_angles_rad))
+        return FaultSet(faults, seed=self._fault_seed + 1)
+
+
+#: string parameters of the node (YAML texts), beyond the ParamSpec'd ones
+STRING_PARAMETERS = {
+    "instrument_faults": "instrument faults, a YAML list of {type, channel or streams, at, "
+    "duration, settings} (docs/alarm_testing.md); '' = none; changeable at run time",
+    "schedule": "operating changes at data times, a YAML list of {at, name, set: {param: value}}",
+}
+RUNTIME_STRING_PARAMETERS = ("instrument_faults",)
+
+
+def _yaml_list(text: str, name: str) -> list[Any]:
+    if not text.strip():
+        return []
+    try:
+        value = yaml.load(text, Loader=RosYamlLoader)
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"parameter '{name}' is not valid YAML: {exc}") from None
+    if isinstance(value, dict):
+        value = [value]
+    if not isinstance(value, list):
+        raise ParameterError(f"parameter '{name}' = {text!r} must be a YAML list of mappings")
+    return value
 
 
 def _check_node_values(values: dict) -> None:

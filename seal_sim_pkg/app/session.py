@@ -1,0 +1,340 @@
+"""The rig's nodes brought up together on a private ROS domain, and what they say, in one object.
+
+:class:`RigSession` is what ``seal-rig run``, ``seal-rig scenario run`` and the pytest fixture
+``seal_rig_scenario`` share: a free ROS domain (locked, never the caller's), the recorder and the
+monitor started and matched before any data flows, then the simulator; a listener that keeps the
+monitor's level changes (:attr:`alarms`), the ground truth (:attr:`truth`) and the simulator's
+status; an orderly stop (simulator first, then the consumers take what is in flight) that also
+runs when anything fails.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from std_srvs.srv import SetBool, Trigger
+
+from ..core.scenario import TruthRecord
+from ..interface.contract import (
+    LEVEL_NAMES,
+    NODE_MONITOR,
+    NODE_RECORDER,
+    NODE_SIMULATOR,
+    SERVICE_ALARM_RESET,
+    SERVICE_PAUSE,
+    SIMULATOR_HARDWARE_ID,
+    TOPIC_ALARM,
+    TOPIC_DIAGNOSTICS,
+    TOPIC_TRUTH,
+    absolute,
+)
+from ..interface.files import output_dir
+from ..interface.paramspec import ParameterError
+from ..ros.listener import Listener
+from ..ros.processes import DomainLock, NodeProcess, apply_env, claim_domain, ros_env
+from ..ros.qos import alarm_subscriber_qos, diagnostics_qos, service_qos, truth_qos
+
+__all__ = ["AlarmChange", "RigSession", "free_domain"]
+
+
+@dataclass(frozen=True)
+class AlarmChange:
+    """A level change of the monitor: data time, level, message, when it arrived (wall)."""
+
+    t: float
+    level: int
+    message: str
+    arrived: float
+
+    @property
+    def level_name(self) -> str:
+        """OK, WARN, ERROR or STALE."""
+        return LEVEL_NAMES[self.level]
+
+
+def _level(msg: Any) -> int:
+    return int(msg.level if isinstance(msg.level, int) else msg.level[0])
+
+
+def _values(msg: Any) -> dict[str, str]:
+    return {kv.key: kv.value for kv in msg.values}
+
+
+def _truth(msg: Any) -> TruthRecord:
+    v = _values(msg)
+    return TruthRecord(
+        t0=float(v["t_start_s"]),
+        t1=float(v["t_end_s"]),
+        contact=v["contact"] == "true",
+        h_min_over_sigma=float(v["h_min_over_sigma_min"]),
+        f_z_max_N=float(v["contact_force_max_N"]),
+        faults=tuple(f for f in v.get("faults", "").split(",") if f),
+        step=v.get("scenario_step", ""),
+        shaft_speed=float(v.get("shaft_speed_rad_s", "nan")),
+    )
+
+
+def _foreign_nodes(tmp: Path, domain_id: int, wait_s: float = 0.5) -> list[str]:
+    """Nodes already on ``domain_id`` (localhost discovery), seen within ``wait_s``."""
+    apply_env(ros_env(tmp, domain_id))
+    with Listener("seal_rig_domain_probe") as probe:
+        time.sleep(wait_s)  # discovery: median 0.08 s on this machine (docs/ros_from_pypi.md)
+        names = probe.node.get_node_names()
+    return sorted(n for n in names if n != "seal_rig_domain_probe")
+
+
+def free_domain(requested: int | None, tmp: Path, attempts: int = 8) -> DomainLock:
+    """A ROS domain for one run: locked against other seal_rig runs and with no node on it.
+
+    ``requested`` (``--domain``) must be free or the run is refused, naming what is on it.
+    """
+    held: list[DomainLock] = []
+    try:
+        for _ in range(attempts):
+            lock = claim_domain(requested, avoid=[h.domain_id for h in held])
+            foreign = _foreign_nodes(tmp, lock.domain_id)
+            if not foreign:
+                return lock
+            held.append(lock)
+            if requested is not None:
+                raise ParameterError(
+                    f"ROS domain {requested} is in use: nodes {', '.join(foreign)} run on it; "
+                    "choose another --domain (or none: a free one is picked)"
+                )
+        raise RuntimeError(f"no free ROS domain found in {attempts} attempts")
+    finally:
+        for h in held:
+            h.release()
+
+
+class RigSession:
+    """Recorder (optional), monitor and simulator as processes on a private ROS domain.
+
+    Args:
+        out_dir: logs go to ``out_dir/logs``, the bag (when recording) to ``out_dir/bag``.
+        sim_args, mon_args: the nodes' ``--ros-args``.
+        record: start the recorder too.
+        domain_id: a ROS domain to use (refused if in use), default a free one.
+        interrupted: polled while the rig starts; True ends the start with KeyboardInterrupt.
+    """
+
+    def __init__(
+        self,
+        out_dir: Path,
+        sim_args: list[str],
+        mon_args: list[str],
+        record: bool = True,
+        domain_id: int | None = None,
+        interrupted: Callable[[], bool] = lambda: False,
+    ) -> None:
+        self.out_dir = Path(out_dir)
+        self.sim_args = list(sim_args)
+        self.mon_args = list(mon_args)
+        self.record = record
+        self.requested_domain = domain_id
+        self.interrupted = interrupted
+        self.domain: DomainLock | None = None
+        self.env: dict[str, str] = {}
+        self.listener: Listener | None = None
+        self.procs: dict[str, NodeProcess] = {}
+        #: level changes of the monitor, in arrival order
+        self.alarms: list[AlarmChange] = []
+        self._last_level: int | None = None
+        self._last_alarm_values: dict[str, str] = {}
+        #: the ground truth, one record per block, in arrival order
+        self.truth: list[TruthRecord] = []
+        #: the simulator's last status values
+        self.sim_status: dict[str, str] = {}
+        self._boxes: dict[str, list[tuple[float, Any]]] = {}
+        self.bag_dir = self.out_dir / "bag"
+
+    # ------------------------------------------------------------------ lifecycle
+    @property
+    def domain_id(self) -> int:
+        """The ROS domain the rig runs on."""
+        return int(self.env["ROS_DOMAIN_ID"])
+
+    def start(self) -> RigSession:
+        """Claim a domain, start the consumers, wait until they are matched, start the simulator."""
+        output_dir(self.out_dir)
+        output_dir(self.out_dir / "logs")
+        self.domain = free_domain(self.requested_domain, self.out_dir)
+        self.env = ros_env(self.out_dir, self.domain.domain_id)
+        apply_env(self.env)
+        L = self.listener = Listener("seal_rig_session")
+        self._boxes = {
+            "alarm": L.subscribe(
+                DiagnosticStatus,
+                TOPIC_ALARM,
+                alarm_subscriber_qos(),
+                lambda m: (_level(m), m.message, _values(m)),
+            ),
+            "truth": L.subscribe(DiagnosticStatus, TOPIC_TRUTH, truth_qos(), _truth),
+            "diag": L.subscribe(
+                DiagnosticArray,
+                TOPIC_DIAGNOSTICS,
+                diagnostics_qos(),
+                lambda m: [_values(s) for s in m.status if s.hardware_id == SIMULATOR_HARDWARE_ID],
+            ),
+        }
+        if self.record:
+            self._start(NODE_RECORDER, ["-p", f"bag_path:={self.bag_dir}"])
+        self._start(NODE_MONITOR, self.mon_args)
+
+        # the recorder must hold the monitor's alarm stream before data flows (transient-local
+        # depth 1 would give a late match only the latest state), and we must too
+        def matched() -> bool:
+            self._check(starting=True)
+            topic = absolute(TOPIC_ALARM)
+            subs = {i.node_name for i in L.node.get_subscriptions_info_by_topic(topic)}
+            pubs = {i.node_name for i in L.node.get_publishers_info_by_topic(topic)}
+            return (NODE_RECORDER in subs or not self.record) and NODE_MONITOR in pubs
+
+        L.wait_for(matched, timeout=120, what=f"recorder and monitor on {absolute(TOPIC_ALARM)}")
+        L.wait_for(
+            lambda: bool(self._boxes["alarm"]), timeout=60, what="the monitor's first status"
+        )
+        self._start(NODE_SIMULATOR, self.sim_args)
+        return self
+
+    def _start(self, name: str, args: list[str]) -> None:
+        log = self.out_dir / "logs" / f"{name}.log"
+        k = 2
+        while log.exists():  # a restarted node keeps its first log
+            log = self.out_dir / "logs" / f"{name}-{k}.log"
+            k += 1
+        self.procs[name] = NodeProcess(name, args, self.env, log).__enter__()
+
+    def _check(self, starting: bool = False) -> None:
+        if starting and self.interrupted():
+            raise KeyboardInterrupt  # Ctrl-C before the stream starts: nothing to keep
+        for p in self.procs.values():
+            if not p.alive():
+                code = p.proc.returncode if p.proc is not None else None
+                raise RuntimeError(
+                    f"{p.name} exited with code {code}; see {p.log_path}:\n{p.log()[-2000:]}"
+                )
+
+    def stop(self) -> dict[str, int | None]:
+        """Simulator first, then let the monitor and the recorder take what is in flight.
+
+        Returns the exit codes. Safe to call twice and after a failed start.
+        """
+        codes: dict[str, int | None] = {}
+        sim = self.procs.pop(NODE_SIMULATOR, None)
+        if sim is not None:
+            sim.__exit__(None, None, None)
+            codes[NODE_SIMULATOR] = sim.proc.returncode if sim.proc else None
+            time.sleep(1.0)  # the consumers' queues drain (reliable, in flight)
+        self.poll()
+        for name in (NODE_MONITOR, NODE_RECORDER):
+            p = self.procs.pop(name, None)
+            if p is not None:
+                p.__exit__(None, None, None)
+                codes[name] = p.proc.returncode if p.proc else None
+        if self.listener is not None:
+            self.listener.close()
+            self.listener = None
+        if self.domain is not None:
+            self.domain.release()
+            self.domain = None
+        return codes
+
+    def __enter__(self) -> RigSession:
+        return self.start()
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.stop()
+
+    # ------------------------------------------------------------------ what the rig says
+    def poll(self) -> None:
+        """Take what arrived: level changes, ground truth, the simulator's status."""
+        L = self.listener
+        if L is None:
+            return
+        with L.lock:
+            alarms, truth, diags = (self._boxes[k][:] for k in ("alarm", "truth", "diag"))
+            for box in self._boxes.values():
+                box.clear()
+        for arrived, (level, message, values) in alarms:
+            self._last_alarm_values = values
+            if level != self._last_level:
+                t = float(values.get("data_time_s", "nan"))
+                self.alarms.append(AlarmChange(t, level, message, arrived))
+                self._last_level = level
+        self.truth.extend(rec for _, rec in truth)
+        for _, statuses in diags:
+            if statuses:
+                self.sim_status = statuses[-1]
+
+    @property
+    def level(self) -> int | None:
+        """The monitor's current level (None before its first status)."""
+        return self._last_level
+
+    @property
+    def monitor_values(self) -> dict[str, str]:
+        """The values of the monitor's latest status."""
+        return self._last_alarm_values
+
+    def data_time(self) -> float:
+        """The latest data time of the ground truth (the end of its last block), nan before."""
+        return self.truth[-1].t1 if self.truth else math.nan
+
+    def wait(self, predicate: Callable[[], bool], timeout: float, what: str) -> None:
+        """Poll until ``predicate`` holds (AssertionError after ``timeout`` s); nodes watched."""
+        end = time.monotonic() + timeout
+        while True:
+            self.poll()
+            self._check()
+            if predicate():
+                return
+            if time.monotonic() > end:
+                raise TimeoutError(f"timed out after {timeout:g} s waiting for {what}")
+            time.sleep(0.02)
+
+    # ------------------------------------------------------------------ actions
+    def _call(self, srv: Any, name: str, request: Any, timeout: float = 20.0) -> Any:
+        assert self.listener is not None
+        client = self.listener.node.create_client(srv, name, qos_profile=service_qos())
+        try:
+            if not client.wait_for_service(timeout_sec=timeout):
+                raise TimeoutError(f"service {name} not available after {timeout:g} s")
+            fut = client.call_async(request)
+            end = time.monotonic() + timeout
+            while not fut.done() and time.monotonic() < end:
+                time.sleep(0.01)
+            if not fut.done():
+                raise TimeoutError(f"service {name} did not answer within {timeout:g} s")
+            return fut.result()
+        finally:
+            self.listener.node.destroy_client(client)
+
+    def alarm_reset(self) -> tuple[bool, str]:
+        """Call the monitor's alarm reset; (accepted: nothing latched is still active, message)."""
+        res = self._call(Trigger, SERVICE_ALARM_RESET, Trigger.Request())
+        return "still active" not in res.message, str(res.message)
+
+    def set_paused(self, paused: bool) -> None:
+        """Pause or resume the simulator's stream."""
+        self._call(SetBool, SERVICE_PAUSE, SetBool.Request(data=paused))
+
+    def restart_simulator(self, extra_args: list[str] | None = None) -> None:
+        """Stop the simulator process and start a new one (its data time starts again at 0)."""
+        sim = self.procs.pop(NODE_SIMULATOR, None)
+        if sim is not None:
+            sim.__exit__(None, None, None)
+        args = [*self.sim_args, *(extra_args or [])]
+        self._start(NODE_SIMULATOR, args)

@@ -1,0 +1,585 @@
+"""Alarm-test scenarios: a seal, a timeline, instrument faults and the expected alarm outcome.
+
+A scenario names a seal, a timeline of operating changes and instrument faults, and the alarm
+outcome expected of a monitor (docs/alarm_testing.md). No ROS: the runner in
+``seal_sim_pkg.app.scenario`` plays a scenario on the rig; this module reads, validates and
+scores one.
+
+A scenario file (``config/scenarios/NAME.yaml``)::
+
+    name: probe_stuck
+    description: a proximity probe sticks on a noncontacting seal; no contact alarm
+    preset: set1_no_contact            # a preset name or a params file
+    set: {probe_noise_std: 5.0e-8}     # simulator parameters over the preset
+    monitor: {film_source: probes}     # monitor parameters over config/monitor.yaml
+    duration: 6.0                      # rig time (s)
+    pace: 0                            # real-time factor (0: as fast as the stream allows)
+    timeline:
+      - {at: 2.0, name: ramp up, set: {shaft_speed: 1500.0}}
+      - {at: 3.0, call: alarm_reset}            # a service the runner calls
+      - {at: 4.0, call: restart_simulator}      # the runner restarts the simulator process
+    faults:
+      - {type: stuck, channel: probe_0, at: 1.0, duration: 3.0}
+    expect:
+      - {never: WARN}                                   # never WARN or worse (while no contact)
+      - {alarm: WARN, after: contact_onset, within_revs: 30}
+      - {stale: true, after: fault_start, within_s: 2.0, recover_within_s: 3.0}
+      - {max_changes_per_min: 6}
+      - {final: OK}
+      - {reset: refused, at_call: 1}  /  {reset: accepted, at_call: 2}
+
+Everything is validated before anything runs: an unknown key, a parameter the simulator does
+not change at run time, a bad fault or expectation is refused with a message naming the file,
+the entry and what is allowed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ..interface.contract import LEVEL_CODES, LEVEL_NAMES, OK, STALE, WARN
+from ..interface.files import RosYamlLoader, config_dir, preset_path
+from ..interface.paramspec import ParameterError
+from .instruments import Fault, parse_faults
+from .params import (
+    CONTROL_PARAMETERS,
+    PARAMETER_SPECS,
+    SIMULATOR_NODE_SPECS,
+    SealParameters,
+    load_parameter_file,
+)
+from .simulation import RUNTIME_SHAFT_SPEED_SPEC
+
+__all__ = [
+    "CALLS",
+    "Check",
+    "Expectation",
+    "Scenario",
+    "ScheduleStep",
+    "TruthRecord",
+    "catalogue",
+    "load_scenario",
+    "parse_schedule",
+    "scenario_path",
+    "score",
+]
+
+#: services and actions a scenario's timeline may call (done by the runner)
+CALLS = ("alarm_reset", "restart_simulator", "pause", "resume", "reset")
+#: simulator parameters a timeline may change while the stream runs
+RUNTIME_PARAMETERS = (
+    *CONTROL_PARAMETERS,
+    *(n for n, (_, _, rt) in SIMULATOR_NODE_SPECS.items() if rt),
+)
+
+
+@dataclass(frozen=True)
+class ScheduleStep:
+    """An operating change the simulator applies at data time ``at`` (s)."""
+
+    at: float
+    name: str
+    set: dict[str, Any]
+
+
+def _check_runtime_value(where: str, name: str, value: Any) -> Any:
+    if name not in RUNTIME_PARAMETERS:
+        raise ParameterError(
+            f"{where}: '{name}' cannot change while the stream runs; run-time parameters: "
+            + ", ".join(RUNTIME_PARAMETERS)
+        )
+    if isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if name == "shaft_speed":
+        RUNTIME_SHAFT_SPEED_SPEC.check(name, value)
+    elif name in PARAMETER_SPECS:
+        PARAMETER_SPECS[name].check(name, value)
+    else:
+        SIMULATOR_NODE_SPECS[name][0].check(name, value)
+    return value
+
+
+def parse_schedule(specs: Sequence[Mapping[str, Any]] | None) -> list[ScheduleStep]:
+    """Validate a schedule of operating changes ([{at, name, set: {param: value}}, ...])."""
+    out: list[ScheduleStep] = []
+    for i, raw in enumerate(specs or []):
+        where = f"schedule step {i + 1}"
+        if not isinstance(raw, Mapping) or not isinstance(raw.get("set"), Mapping):
+            raise ParameterError(f"{where}: {raw!r} must be a mapping with 'at' and 'set: {{...}}'")
+        unknown = sorted(set(raw) - {"at", "name", "set"})
+        if unknown:
+            raise ParameterError(f"{where}: unknown key(s) {', '.join(unknown)}")
+        at = raw.get("at")
+        if isinstance(at, bool) or not isinstance(at, (int, float)) or not 0.0 <= float(at) < 1e7:
+            raise ParameterError(f"{where}: 'at' = {at!r} must be a data time in [0, 1e7) s")
+        values = {str(k): _check_runtime_value(where, str(k), v) for k, v in raw["set"].items()}
+        out.append(ScheduleStep(float(at), str(raw.get("name", f"step {i + 1}")), values))
+    return sorted(out, key=lambda s: s.at)
+
+
+# ---------------------------------------------------------------------- expectations
+ANCHORS = ("start", "contact_onset", "contact_end", "fault_start", "fault_end", "call")
+
+
+@dataclass(frozen=True)
+class Expectation:
+    """One checkable expectation of a scenario (see the module docstring)."""
+
+    kind: str  #: never, alarm, stale, max_changes_per_min, final, reset, no_alarm_without_contact
+    level: int = OK
+    after: str = "start"
+    within_s: float | None = None
+    within_revs: float | None = None
+    recover_within_s: float | None = None
+    count: float = 0.0
+    call_index: int = 0
+    accepted: bool = True
+    text: str = ""
+
+    def describe(self) -> str:
+        """The expectation as its file states it."""
+        return self.text
+
+
+def _parse_expectation(where: str, raw: Any) -> Expectation:
+    if not isinstance(raw, Mapping) or not raw:
+        raise ParameterError(f"{where}: {raw!r} is not an expectation mapping")
+    text = yaml.safe_dump(dict(raw), default_flow_style=True, width=200).strip()
+
+    def level(value: Any) -> int:
+        if value not in LEVEL_CODES:
+            raise ParameterError(
+                f"{where}: level {value!r} must be one of {', '.join(LEVEL_CODES)}"
+            )
+        return LEVEL_CODES[value]
+
+    def number(key: str, low: float = 0.0) -> float | None:
+        v = raw.get(key)
+        if v is None:
+            return None
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not low <= float(v) < 1e7:
+            raise ParameterError(f"{where}: '{key}' = {v!r} must be a number >= {low:g}")
+        return float(v)
+
+    after = raw.get("after", "start")
+    if after not in ANCHORS:
+        raise ParameterError(f"{where}: 'after' = {after!r} must be one of {', '.join(ANCHORS)}")
+    keys = set(raw)
+    if "never" in raw:
+        allowed = {"never", "after", "within_s"}
+        exp = Expectation("never", level(raw["never"]), after, number("within_s"), text=text)
+    elif "no_alarm_without_contact" in raw:
+        allowed = {"no_alarm_without_contact"}
+        exp = Expectation("no_alarm_without_contact", WARN, text=text)
+    elif "alarm" in raw:
+        allowed = {"alarm", "after", "within_s", "within_revs"}
+        exp = Expectation(
+            "alarm",
+            level(raw["alarm"]),
+            after,
+            number("within_s"),
+            number("within_revs"),
+            text=text,
+        )
+        if exp.within_s is None and exp.within_revs is None:
+            raise ParameterError(f"{where}: an alarm expectation needs within_s or within_revs")
+    elif "stale" in raw:
+        allowed = {"stale", "after", "within_s", "recover_within_s"}
+        exp = Expectation(
+            "stale",
+            STALE,
+            after,
+            number("within_s"),
+            recover_within_s=number("recover_within_s"),
+            text=text,
+        )
+        if exp.within_s is None:
+            raise ParameterError(f"{where}: a stale expectation needs within_s")
+    elif "max_changes_per_min" in raw:
+        allowed = {"max_changes_per_min"}
+        exp = Expectation(
+            "max_changes_per_min", count=number("max_changes_per_min") or 0.0, text=text
+        )
+    elif "final" in raw:
+        allowed = {"final"}
+        exp = Expectation("final", level(raw["final"]), text=text)
+    elif "reset" in raw:
+        allowed = {"reset", "at_call"}
+        if raw["reset"] not in ("accepted", "refused"):
+            raise ParameterError(f"{where}: 'reset' must be accepted or refused")
+        call = raw.get("at_call", 1)
+        if isinstance(call, bool) or not isinstance(call, int) or call < 1:
+            raise ParameterError(f"{where}: 'at_call' = {call!r} must be 1, 2, ...")
+        exp = Expectation("reset", call_index=call, accepted=raw["reset"] == "accepted", text=text)
+    else:
+        raise ParameterError(
+            f"{where}: {text} is not an expectation: never, alarm, stale, max_changes_per_min, "
+            "final, reset or no_alarm_without_contact"
+        )
+    unknown = sorted(keys - allowed)
+    if unknown:
+        raise ParameterError(f"{where}: unknown key(s) {', '.join(unknown)} in {text}")
+    return exp
+
+
+# ---------------------------------------------------------------------- the scenario
+@dataclass(frozen=True)
+class Call:
+    """A service call or action of the runner at data time ``at``."""
+
+    at: float
+    call: str
+
+
+@dataclass
+class Scenario:
+    """A validated scenario."""
+
+    name: str
+    description: str
+    preset: str
+    path: Path
+    duration_s: float
+    pace: float = 0.0
+    set: dict[str, Any] = field(default_factory=dict)
+    monitor: dict[str, Any] = field(default_factory=dict)
+    schedule: list[ScheduleStep] = field(default_factory=list)
+    calls: list[Call] = field(default_factory=list)
+    faults: list[Fault] = field(default_factory=list)
+    fault_specs: list[dict[str, Any]] = field(default_factory=list)
+    expect: list[Expectation] = field(default_factory=list)
+
+
+_SCENARIO_KEYS = {
+    "name",
+    "description",
+    "preset",
+    "set",
+    "monitor",
+    "duration",
+    "pace",
+    "timeline",
+    "faults",
+    "expect",
+}
+
+
+def catalogue_dir() -> Path:
+    """Folder of the shipped scenarios."""
+    return config_dir() / "scenarios"
+
+
+def catalogue() -> list[Path]:
+    """The shipped scenario files, by name."""
+    return sorted(catalogue_dir().glob("*.yaml"))
+
+
+def scenario_path(name_or_path: str | Path) -> Path:
+    """A scenario file: an existing path, or the name of one in the catalogue."""
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    cand = catalogue_dir() / f"{p.name.removesuffix('.yaml')}.yaml"
+    if cand.is_file():
+        return cand
+    names = ", ".join(f.stem for f in catalogue())
+    raise ParameterError(
+        f"scenario '{name_or_path}' is neither a file nor in the catalogue: {names}"
+    )
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Read and validate a scenario (see the module docstring)."""
+    path = scenario_path(name_or_path)
+    where = f"scenario '{path.name}'"
+    try:
+        doc = yaml.load(path.read_text(), Loader=RosYamlLoader)
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"{where} is not valid YAML: {exc}") from None
+    if not isinstance(doc, Mapping):
+        raise ParameterError(f"{where} must be a mapping of {', '.join(sorted(_SCENARIO_KEYS))}")
+    unknown = sorted(set(doc) - _SCENARIO_KEYS)
+    if unknown:
+        raise ParameterError(f"{where}: unknown key(s) {', '.join(unknown)}")
+    for key in ("preset", "duration", "expect"):
+        if key not in doc:
+            raise ParameterError(f"{where}: '{key}' is required")
+    duration = doc["duration"]
+    if (
+        isinstance(duration, bool)
+        or not isinstance(duration, (int, float))
+        or not 0 < duration <= 3600
+    ):
+        raise ParameterError(
+            f"{where}: 'duration' = {duration!r} must be in (0, 3600] s of rig time"
+        )
+    pace = doc.get("pace", 0.0)
+    if isinstance(pace, bool) or not isinstance(pace, (int, float)) or not 0 <= pace <= 100:
+        raise ParameterError(f"{where}: 'pace' = {pace!r} must be a real-time factor in [0, 100]")
+    overrides = dict(doc.get("set") or {})
+    node_names = set(SIMULATOR_NODE_SPECS)
+    values = load_parameter_file(preset_path(str(doc["preset"])))
+    values.update({k: v for k, v in overrides.items() if k in PARAMETER_SPECS})
+    bad = sorted(k for k in overrides if k not in PARAMETER_SPECS and k not in node_names)
+    if bad:
+        raise ParameterError(f"{where}: unknown simulator parameter(s) {', '.join(bad)} in 'set'")
+    try:
+        SealParameters.from_mapping(values)
+        for k, v in overrides.items():
+            if k in node_names:
+                SIMULATOR_NODE_SPECS[k][0].check(k, float(v) if isinstance(v, int) else v)
+    except ParameterError as exc:
+        raise ParameterError(f"{where}: {exc}") from None
+    schedule_specs, calls = [], []
+    for i, entry in enumerate(doc.get("timeline") or []):
+        if isinstance(entry, Mapping) and "call" in entry:
+            if entry["call"] not in CALLS or set(entry) - {"at", "call"}:
+                raise ParameterError(
+                    f"{where}: timeline entry {i + 1} {entry!r}: call must be one of "
+                    + ", ".join(CALLS)
+                )
+            at = entry.get("at")
+            if isinstance(at, bool) or not isinstance(at, (int, float)) or not 0 <= at < 1e7:
+                raise ParameterError(
+                    f"{where}: timeline entry {i + 1}: 'at' = {at!r} is not a time"
+                )
+            calls.append(Call(float(at), str(entry["call"])))
+        else:
+            schedule_specs.append(entry)
+    try:
+        schedule = parse_schedule(schedule_specs)
+        fault_specs = [dict(f) for f in (doc.get("faults") or [])]
+        faults = parse_faults(fault_specs)
+    except (ParameterError, TypeError, ValueError) as exc:
+        raise ParameterError(f"{where}: {exc}") from None
+    expect_raw = doc["expect"]
+    if not isinstance(expect_raw, list) or not expect_raw:
+        raise ParameterError(f"{where}: 'expect' must list at least one expectation")
+    expect = [
+        _parse_expectation(f"{where}: expectation {i + 1}", e) for i, e in enumerate(expect_raw)
+    ]
+    monitor = dict(doc.get("monitor") or {})
+    return Scenario(
+        name=str(doc.get("name", path.stem)),
+        description=str(doc.get("description", "")).strip(),
+        preset=str(doc["preset"]),
+        path=path,
+        duration_s=float(duration),
+        pace=float(pace),
+        set=overrides,
+        monitor=monitor,
+        schedule=schedule,
+        calls=sorted(calls, key=lambda c: c.at),
+        faults=faults,
+        fault_specs=fault_specs,
+        expect=expect,
+    )
+
+
+# ---------------------------------------------------------------------- scoring
+@dataclass(frozen=True)
+class TruthRecord:
+    """One block of ground truth: what the model says (data time span, contact, faults)."""
+
+    t0: float
+    t1: float
+    contact: bool
+    h_min_over_sigma: float
+    f_z_max_N: float
+    faults: tuple[str, ...]
+    step: str
+    shaft_speed: float
+
+
+@dataclass
+class Check:
+    """An expectation with its measured outcome."""
+
+    expectation: str
+    passed: bool
+    measured: dict[str, Any]
+    why: str = ""
+
+
+def _contact_spans(truth: Sequence[TruthRecord]) -> list[tuple[float, float]]:
+    spans: list[tuple[float, float]] = []
+    start = None
+    for rec in truth:
+        if rec.contact and start is None:
+            start = rec.t0
+        elif not rec.contact and start is not None:
+            spans.append((start, rec.t0))
+            start = None
+    if start is not None:
+        spans.append((start, truth[-1].t1))
+    return spans
+
+
+def _fault_windows(truth: Sequence[TruthRecord]) -> list[tuple[float, float]]:
+    windows: list[tuple[float, float]] = []
+    start = None
+    for rec in truth:
+        if rec.faults and start is None:
+            start = rec.t0
+        elif not rec.faults and start is not None:
+            windows.append((start, rec.t0))
+            start = None
+    if start is not None:
+        windows.append((start, truth[-1].t1))
+    return windows
+
+
+def _revs(truth: Sequence[TruthRecord], t0: float, t1: float) -> float:
+    """Shaft revolutions between data times t0 and t1 (from the truth's speed)."""
+    total = 0.0
+    for rec in truth:
+        a, b = max(rec.t0, t0), min(rec.t1, t1)
+        if b > a:
+            total += (b - a) * rec.shaft_speed / (2.0 * math.pi)
+    return total
+
+
+def level_at(alarms: Sequence[tuple[float, int, str]], t: float) -> int:
+    """The monitor's level at data time ``t`` (STALE before its first report)."""
+    level = STALE
+    for ta, lvl, _ in alarms:
+        if ta > t:
+            break
+        level = lvl
+    return level
+
+
+def _check(
+    e: Expectation,
+    anchor: float,
+    alarms: Sequence[tuple[float, int, str]],
+    truth: Sequence[TruthRecord],
+    contacts: list[tuple[float, float]],
+    anchors: dict[str, float | None],
+    reset_answers: Sequence[bool],
+    t_end: float,
+) -> Check:
+    measured: dict[str, Any] = {}
+    passed, why = True, ""
+    if e.kind == "never":
+        t_to = t_end if e.within_s is None else anchor + e.within_s
+        bad = [
+            (t, lvl, m)
+            for t, lvl, m in alarms
+            if anchor <= t <= t_to and lvl >= e.level and lvl != STALE
+        ]
+        measured = {"violations": len(bad), "first_s": bad[0][0] if bad else None}
+        passed = not bad
+        if bad:
+            why = f"{LEVEL_NAMES[bad[0][1]]} at t = {bad[0][0]:.3f} s: {bad[0][2]}"
+    elif e.kind == "no_alarm_without_contact":
+        # an alarm is false when the truth shows no contact around it (3 s: the off-delay)
+        bad = [
+            (t, lvl, m)
+            for t, lvl, m in alarms
+            if lvl in (1, 2) and not any(a - 0.05 <= t <= b + 3.0 for a, b in contacts)
+        ]
+        measured = {"false_alarms": len(bad)}
+        passed = not bad
+        if bad:
+            why = f"{LEVEL_NAMES[bad[0][1]]} at t = {bad[0][0]:.3f} s without contact: {bad[0][2]}"
+    elif e.kind == "alarm":
+        hit = next(
+            ((t, lvl) for t, lvl, _ in alarms if t >= anchor - 1e-9 and e.level <= lvl < STALE),
+            None,
+        )
+        if hit is None:
+            passed, why = False, f"no {LEVEL_NAMES[e.level]} or worse after {e.after}"
+            measured = {"latency_s": None, "latency_revs": None}
+        else:
+            lat_s, lat_r = hit[0] - anchor, _revs(truth, anchor, hit[0])
+            measured = {"latency_s": lat_s, "latency_revs": lat_r, "level": LEVEL_NAMES[hit[1]]}
+            if e.within_s is not None and lat_s > e.within_s:
+                passed, why = False, f"{lat_s:.3f} s after {e.after} (limit {e.within_s:g} s)"
+            if e.within_revs is not None and lat_r > e.within_revs:
+                passed, why = False, f"{lat_r:.1f} rev after {e.after} (limit {e.within_revs:g})"
+    elif e.kind == "stale":
+        hit_t = next((t for t, lvl, _ in alarms if t >= anchor - 1e-9 and lvl == STALE), None)
+        measured = {"stale_after_s": None if hit_t is None else hit_t - anchor}
+        if hit_t is None or e.within_s is None or hit_t - anchor > e.within_s:
+            passed, why = False, f"no STALE within {e.within_s} s after {e.after}"
+        elif e.recover_within_s is not None:
+            end = anchors.get("fault_end") if e.after == "fault_start" else hit_t
+            ok_t = (
+                None
+                if end is None
+                else next((t for t, lvl, _ in alarms if t > end and lvl == OK), None)
+            )
+            measured["recovered_after_s"] = None if ok_t is None or end is None else ok_t - end
+            if ok_t is None or end is None or ok_t - end > e.recover_within_s:
+                passed, why = False, f"not back to OK within {e.recover_within_s:g} s"
+    elif e.kind == "max_changes_per_min":
+        changes = max(len(alarms) - 1, 0)
+        minutes = max((t_end - truth[0].t0) / 60.0, 1.0 / 60.0)
+        rate = changes / minutes
+        measured = {"changes": changes, "per_min": rate}
+        passed = rate <= e.count
+        if not passed:
+            why = f"{rate:.1f} level changes per minute (limit {e.count:g})"
+    elif e.kind == "final":
+        final = level_at(alarms, t_end)
+        measured = {"final": LEVEL_NAMES[final]}
+        passed = final == e.level
+        if not passed:
+            why = f"ended {LEVEL_NAMES[final]}"
+    elif e.kind == "reset":
+        i = e.call_index - 1
+        answer = reset_answers[i] if i < len(reset_answers) else None
+        measured = {"answer": None if answer is None else ("accepted" if answer else "refused")}
+        passed = answer is not None and answer == e.accepted
+        if not passed:
+            why = f"alarm_reset {e.call_index} was {measured['answer']}"
+    return Check(e.describe(), passed, measured, why)
+
+
+def score(
+    scenario: Scenario,
+    alarms: Sequence[tuple[float, int, str]],
+    truth: Sequence[TruthRecord],
+    reset_answers: Sequence[bool] = (),
+    call_times: Sequence[float] = (),
+) -> list[Check]:
+    """Check every expectation of ``scenario``; returns one :class:`Check` per expectation.
+
+    ``alarms``: the monitor's level changes as (data time, level code, message); ``truth``: the
+    ground truth; ``reset_answers``: whether each alarm_reset call of the timeline was accepted.
+    """
+    out: list[Check] = []
+    if not truth:
+        return [
+            Check(e.describe(), False, {}, "no ground truth was received") for e in scenario.expect
+        ]
+    t_end = truth[-1].t1
+    contacts = _contact_spans(truth)
+    faults = _fault_windows(truth)
+    anchors: dict[str, float | None] = {
+        "start": truth[0].t0,
+        "contact_onset": contacts[0][0] if contacts else None,
+        "contact_end": contacts[-1][1] if contacts and contacts[-1][1] < t_end else None,
+        "fault_start": faults[0][0] if faults else None,
+        "fault_end": faults[0][1] if faults and faults[0][1] < t_end else None,
+        "call": call_times[0] if call_times else None,
+    }
+
+    def in_contact(t: float) -> bool:
+        return any(a <= t < b for a, b in contacts)
+
+    for e in scenario.expect:
+        anchor_or_none = anchors.get(e.after)
+        if e.kind in ("never", "alarm", "stale") and anchor_or_none is None:
+            out.append(Check(e.describe(), False, {}, f"the anchor '{e.after}' never happened"))
+            continue
+        anchor = float(anchor_or_none) if anchor_or_none is not None else truth[0].t0
+        out.append(_check(e, anchor, alarms, truth, contacts, anchors, reset_answers, t_end))
+    return out
