@@ -3,10 +3,10 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.seal_rig-installed
-RUN_DIR ?= runs/set2_heavy_contact
-RUN_SECONDS ?= 20
+RUN_DIR ?= runs/showcase
+SCENARIO_DIR ?= runs/scenarios
 
-.PHONY: setup run simulate test test-unit lint format bench clean
+.PHONY: setup run scenarios simulate test test-unit lint format bench clean
 
 setup: $(STAMP)
 
@@ -20,10 +20,17 @@ $(STAMP): setup.py setup.cfg pyproject.toml package.xml requirements-ros.txt req
 	$(PY) -m pip install --quiet -e .
 	touch $(STAMP)
 
+# the showcase: a speed excursion takes a seal from OK through WARN and ERROR back to OK (26 s)
 run: setup
 	rm -rf $(RUN_DIR)
-	$(VENV)/bin/seal-rig run config/set2_heavy_contact.yaml --duration $(RUN_SECONDS) --out $(RUN_DIR)
-	@echo "report: $(RUN_DIR)/report.html (PNGs alongside), summary: $(RUN_DIR)/summary.json, bag: $(RUN_DIR)/bag"
+	$(VENV)/bin/seal-rig scenario run speed_excursion --out $(RUN_DIR)
+	@echo "report: $(RUN_DIR)/speed_excursion/report.html (alarms.png: the alarm timeline against the truth)"
+	@echo "verdict: $(RUN_DIR)/speed_excursion/result.json, bag: $(RUN_DIR)/speed_excursion/bag"
+
+# the whole scenario catalogue, with JUnit XML (docs/alarm_testing.md)
+scenarios: setup
+	rm -rf $(SCENARIO_DIR)
+	$(VENV)/bin/seal-rig scenario run --all --junit $(SCENARIO_DIR)/results.xml --out $(SCENARIO_DIR)
 
 simulate: setup
 	$(VENV)/bin/seal-rig simulate config/set2_heavy_contact.yaml --tau-end 3000 --out runs/offline_set2_heavy_contact

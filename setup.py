@@ -20,6 +20,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/config/scenarios", glob("config/scenarios/*.yaml")),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
     # The ROS 2 client libraries come from the ROS install (or, on machines without one,
@@ -45,5 +46,7 @@ setup(
             "monitor = seal_monitor_pkg.ros.monitor_node:main",
             "recorder = seal_sim_pkg.ros.recorder_node:main",
         ],
+        # the seal_rig_scenario fixture for users' own alarm-consumer tests
+        "pytest11": ["seal_rig = seal_sim_pkg.testing.plugin"],
     },
 )

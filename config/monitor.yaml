@@ -22,8 +22,8 @@ monitor:
     clock_fault_hold_s: 0.5        # data clock went back / repeated -> STALE until it ran this long
     # transducer OK ranges: a channel outside its range is not OK -> STALE, never a contact alarm
     tilt_ok_max_rad: 0.05          # |gamma_xi|, |gamma_eta|
-    gap_ok_min_C0: -1.0            # h_min, in units of C0
-    gap_ok_max_C0: 20.0
+    gap_ok_min_C0: -1.0            # h_min and the probe gaps, in units of C0
+    gap_ok_max_C0: 400.0           # 2 mm at C0 = 5 um: a proximity probe's linear range
     contact_force_ok_max_N: 1.0e5
     # the film margin's source: h_min (the model's channel) or probes (the plane through the
     # proximity probes, over the dam with the known coning: what a real bench has)

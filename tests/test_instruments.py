@@ -198,3 +198,82 @@ def test_stream_faults_decide_publication():
     assert fs.pace_factor(3.5) == 0.25 and fs.pace_factor(4.5) == 1.0
     assert fs.stall(4.9) is None and fs.stall(5.0) is not None
     assert fs.active_names(5.0, 5.01) == ["stall:tilt+film+contact"]
+
+
+def _frames_of(name: str, seconds: float):
+    p = preset(name)
+    sim = Simulation(p)
+    out, t = [], 0.0
+    while t < seconds - 1e-9:
+        t += 0.01
+        s = sim.advance(t)
+        out.append(
+            {
+                "tilt": np.column_stack(
+                    (s.t, np.mod(s.shaft_angle, 2 * math.pi), s.gamma_xi, s.gamma_eta, s.u_z)
+                ),
+                "film": np.column_stack((s.t, s.h_min, s.probes)),
+                "contact": np.column_stack((s.t, s.contact_f_z, s.contact_m_xi, s.contact_m_eta)),
+            }
+        )
+    return p, out
+
+
+def test_a_clipped_probe_is_left_out_without_pulling_the_other_two_with_it(frames):
+    """One bad probe must not spoil the run-out fit that judges all three (it made them all
+    disagree, frame after frame: STALE and OK alternating)."""
+    p, fr = frames
+    clip = {"type": "clip", "channel": "probe_2", "at": 1.0, "high": 4.0e-6}
+    an, levels = _run(p, fr, [clip], "probes")
+    after = levels[110:]
+    assert STALE not in after and set(after) == {OK}
+    assert an.probe_status["probe_2"].startswith("not OK") and an.probe_status["probe_0"] == "ok"
+
+
+def test_a_block_arriving_after_its_frame_is_late_not_a_clock_fault(frames):
+    p, fr = frames
+    """A reliable stream repairing a lost sample delivers it and the ones after it late, in
+    order: the contact stream falls 0.6 s behind the other two, then catches up."""
+    an = SealAnalyser(MonitorSettings(surface_sigma=p.surface_sigma, clearance=p.clearance))
+    held = []
+    levels = []
+    for i, f in enumerate(fr):
+        for kind in ("tilt", "film", "contact"):
+            if kind == "contact" and 100 <= i < 160:
+                held.append(f[kind])
+                continue
+            if kind == "contact" and i == 160:  # the repair: the held ones first, in order
+                for rows in held:
+                    an.feed("contact", CHANNELS["contact"], rows, wall_time_s=0.01 * i)
+            an.feed(kind, CHANNELS[kind], f[kind], wall_time_s=0.01 * i)
+        levels.append(an.overall_level)
+    assert an.clock_faults == 0 and an.late_blocks > 0
+    assert set(levels[20:]) == {OK}
+
+
+def test_the_order_tracking_restarts_after_a_lost_keyphasor(frames):
+    """Its return must not resample a revolution across the gap into false harmonics."""
+    p, fr = frames
+    loss = {"type": "keyphasor_loss", "channel": "shaft_angle", "at": 0.8, "duration": 0.8}
+    _, levels = _run(p, fr, [loss])
+    assert STALE in levels[80:160] and WARN not in levels and ERROR not in levels
+    assert levels[-1] == OK
+
+
+@pytest.fixture(scope="module")
+def heavy_frames():
+    return _frames_of("set2_heavy_contact", 1.2)
+
+
+def test_a_probe_fault_during_heavy_contact_does_not_hide_the_contact(heavy_frames):
+    """With the film from the probes and two probes gone, the film margin cannot be measured:
+    the contact force still alarms, and the message says what is missing."""
+    p, fr = heavy_frames
+    faults = [
+        {"type": "dropout", "channel": "probe_0", "at": 0.5},
+        {"type": "stuck", "channel": "probe_1", "at": 0.5},
+    ]
+    an, levels = _run(p, fr, faults, "probes")
+    assert levels[-1] == ERROR and STALE not in levels[60:]
+    assert "film margin not measured" in an.overall_message
+    assert an.probe_status["probe_0"].startswith("not OK: no reading")

@@ -30,11 +30,18 @@ def alarm_view(msg: DiagnosticStatus):
     return level, msg.message, {kv.key: kv.value for kv in msg.values}
 
 
-def start(L: Listener, env, tmp_path, preset: str, sigma: float, sim_args=(), mon_args=()):
+def start(L: Listener, env, tmp_path, preset: str, sim_args=(), mon_args=()):
+    """Monitor and simulator given the same preset (its '/**' section holds the seal's sigma)."""
     alarms = L.subscribe(DiagnosticStatus, "seal/contact_alarm", ALARM_SUB_QOS, alarm_view)
     mon = NodeProcess(
         "monitor",
-        ["--params-file", str(MONITOR_YAML), "-p", f"surface_sigma:={sigma}", *mon_args],
+        [
+            "--params-file",
+            str(MONITOR_YAML),
+            "--params-file",
+            str(CONFIG / f"{preset}.yaml"),
+            *mon_args,
+        ],
         env,
         tmp_path / "monitor.log",
     )
@@ -78,7 +85,6 @@ def test_heavy_contact_raises_error_with_the_onset(ros_env, tmp_path):
             ros_env,
             tmp_path,
             "set2_heavy_contact",
-            9.0e-7,
             sim_args=["-p", "real_time_factor:=0.0"],
         )
         with mon, sim:
@@ -120,7 +126,6 @@ def test_no_contact_stays_ok_and_a_stalled_stream_turns_stale(ros_env, tmp_path)
             ros_env,
             tmp_path,
             "set1_no_contact",
-            1.0e-7,
             sim_args=["-p", "real_time_factor:=2.0"],
         )
         with mon, sim:
@@ -145,6 +150,9 @@ def test_no_contact_stays_ok_and_a_stalled_stream_turns_stale(ros_env, tmp_path)
     assert OK in seen and WARN not in seen and ERROR not in seen, [
         a for _, a in before if a[0] != OK
     ]
+    # the preset gave the monitor the seal's own sigma: no false WARN, no mismatch reported
+    last_values = before[-1][1][2]
+    assert float(last_values["surface_sigma_m"]) == 1.0e-7 and last_values["seal_mismatch"] == ""
     assert "no data" in stale_msg and stale_after < 3.5
 
 
@@ -155,7 +163,6 @@ def test_latched_alarm_clears_only_through_alarm_reset(ros_env, tmp_path):
             ros_env,
             tmp_path,
             "set1_light_contact",
-            7.0e-7,
             sim_args=["-p", "real_time_factor:=0.0"],
             mon_args=["-p", "latching:=true"],
         )

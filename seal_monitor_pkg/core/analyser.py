@@ -25,10 +25,14 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from scipy import interpolate, ndimage, signal
+
+from seal_sim_pkg.interface.seal import parse_seal_values, seal_mismatches, seal_values
 
 from .alarms import DANGER, LEVEL_NAMES, OK, STALE, AlarmChannel, AlarmEvent
 from .settings import INDICATORS, MonitorSettings
@@ -226,6 +230,10 @@ class SealAnalyser:
         self._poincare: deque[tuple[float, float, float]] = deque(maxlen=s.poincare_points)
         self._last_rev_t: float | None = None
         self._last_t: float | None = None
+        #: per stream: the start time of its last block (its own clock)
+        self._last_key: dict[str, float] = {}
+        #: blocks that came after their frame was analysed without them (or dropped)
+        self.late_blocks = 0
         self._const_since: dict[str, tuple[float, float]] = {}
         self.quality = "no data"
         self.spectrum: Spectrum | None = None
@@ -302,22 +310,33 @@ class SealAnalyser:
         channels = tuple(channels)
         key = float(rows[0, 0])
         out: list[AlarmEvent] = []
-        if self._last_t is not None and key <= self._last_t:
+        prev = self._last_key.get(topic)
+        if prev is None or key > prev:
+            if self._last_t is not None and key <= self._last_t:
+                # a late block of a frame already analysed (or dropped): its stream came in
+                # behind the others (a repaired sample of a reliable stream under load); the
+                # frame went on without it -- not a clock fault
+                self._last_key[topic] = key
+                self.late_blocks += 1
+                return []
+        else:
+            # this stream's own clock went back or repeated
             two_sources = self._continues_other_track(rows)
             if two_sources:
                 message = (
                     f"two sources on the topics: data times near {key:.3f} s and "
-                    f"{self._last_t:.3f} s interleave on {topic} (a second simulator or player "
+                    f"{prev:.3f} s interleave on {topic} (a second simulator or player "
                     "on this ROS domain?)"
                 )
             else:
                 message = (
-                    f"data clock went back from {self._last_t:.6f} s to {key:.6f} s on {topic} "
+                    f"data clock went back from {prev:.6f} s to {key:.6f} s on {topic} "
                     "(a restarted source, or two sources on the topics?)"
                 )
             if not two_sources:
                 self._tracks.clear()  # a restarted source: its old clock is gone
             out += self._clock_went_back(message, key)
+        self._last_key[topic] = key
         frame = self._pending.setdefault(key, {})
         if topic in frame:
             out += self._clock_went_back(
@@ -347,22 +366,28 @@ class SealAnalyser:
                 self.last_frame_wall_s = wall_time_s
         return out
 
-    def note_seal(self, surface_sigma_m: float, clearance_m: float) -> bool:
-        """Compare the seal's own sigma and C0 (as its simulator reports them) with the settings.
+    def seal_parameters(self) -> dict[str, Any]:
+        """The shared seal parameters the monitor is set for (probe radius made explicit)."""
+        s = self.settings
+        return {
+            "surface_sigma": s.surface_sigma,
+            "clearance": s.clearance,
+            "inner_radius": s.inner_radius,
+            "outer_radius": s.outer_radius,
+            "coning": s.coning,
+            "probe_angles_deg": list(s.probe_angles_deg),
+            "probe_radius": s.probe_radius or s.outer_radius,
+        }
 
-        Sets :attr:`seal_mismatch` (shown in the status values; '' when they agree to 0.1 %) and
+    def note_seal(self, reported: Mapping[str, str]) -> bool:
+        """Compare the seal's own parameters (as its simulator reports them) with the settings.
+
+        ``reported``: the simulator's status values (``SEAL_REPORT_KEYS``). Sets
+        :attr:`seal_mismatch` (shown in the status values; '' when they agree to 0.1 %) and
         returns True when that changed.
         """
-        s = self.settings
-        parts = [
-            f"{name} is {mine:g} m here but {theirs:g} m for the seal"
-            for name, mine, theirs in (
-                ("surface_sigma", s.surface_sigma, surface_sigma_m),
-                ("clearance", s.clearance, clearance_m),
-            )
-            if math.isfinite(theirs) and abs(mine - theirs) > 1e-3 * abs(theirs)
-        ]
-        text = "; ".join(parts)
+        theirs = parse_seal_values(reported)
+        text = "; ".join(seal_mismatches(self.seal_parameters(), theirs))
         changed = text != self.seal_mismatch
         self.seal_mismatch = text
         return changed
@@ -414,6 +439,7 @@ class SealAnalyser:
         hold again. The frames waiting are from the other clock: dropped; tracking restarts.
         """
         self.clock_faults += 1
+        self._last_key.clear()  # every stream starts on the new clock
         self._pending.clear()
         self._restart_tracking()
         self._last_t = None
@@ -477,6 +503,9 @@ class SealAnalyser:
             )
             if self._last_rev_t is not None and t_end - self._last_rev_t > s.keyphasor_timeout_s:
                 quality = f"keyphasor lost: no revolution for {t_end - self._last_rev_t:.2f} s"
+                # the order tracking restarts when it returns: a revolution across the gap
+                # would be resampled from a wrong angle and show as harmonics
+                self._restart_tracking()
         else:
             self._restart_tracking()  # after bad data
         self._last_t = t_end
@@ -487,23 +516,20 @@ class SealAnalyser:
             self._set_overall(t_end, STALE, quality)
             return events
         probe_h, probe_problem = self._probe_film(t, tc, tilt, fc, film)
-        if s.film_source == "probes" and probe_problem is not None:
-            self._restart_tracking()
-            self.quality = probe_problem
-            self._set_overall(t_end, STALE, probe_problem)
-            return events
-        self.quality = "ok"
+        # with the film from the probes, probes that cannot give it leave the film margin out;
+        # the other indicators go on (a contact the contact channel sees is still alarmed)
+        film_problem = probe_problem if s.film_source == "probes" else None
+        self.quality = "ok" if film_problem is None else film_problem
         # indicators
-        h = (
-            probe_h
-            if s.film_source == "probes" and probe_h is not None
-            else film[:, fc.index("h_min")]
-        )
-        if h.size >= 5:
-            h = _median5(h)
         v = self.values
-        v["film_margin"] = float(h.min()) / s.surface_sigma
-        v["h_min_over_C0"] = float(h.min()) / s.clearance
+        h = probe_h if s.film_source == "probes" else film[:, fc.index("h_min")]
+        if h is not None and film_problem is None:
+            if h.size >= 5:
+                h = _median5(h)
+            v["film_margin"] = float(h.min()) / s.surface_sigma
+            v["h_min_over_C0"] = float(h.min()) / s.clearance
+        else:
+            v["film_margin"] = v["h_min_over_C0"] = math.nan
         if contact is not None and "f_z" in cc:
             v["contact_force"] = float(np.max(contact[:, cc.index("f_z")]))
         else:
@@ -532,7 +558,7 @@ class SealAnalyser:
             if ev is not None:
                 events.append(ev)
                 self.events.append(ev)
-        self._update_overall(t_end)
+        self._update_overall(t_end, film_problem)
         return events
 
     def _restart_tracking(self) -> None:
@@ -562,11 +588,23 @@ class SealAnalyser:
         for name, arr in (("film", film), ("contact", contact)):
             if arr is not None and (arr.shape[0] != t.size or not np.array_equal(arr[:, 0], t)):
                 return f"the {name} block of the frame at t = {t[0]:.6f} s has other sample times"
-        for name, arr, chans in (("tilt", tilt, tc), ("film", film, fc), ("contact", contact, cc)):
+        # the probes are checked one by one (a probe without a reading is left out of the film
+        # estimate, never the frame); h_min only when it is the film margin's source
+        film_used = tuple(
+            c
+            for c in fc
+            if not c.startswith("probe_") and (c != "h_min" or s.film_source == "h_min")
+        )
+        for name, arr, chans, used in (
+            ("tilt", tilt, tc, tc),
+            ("film", film, fc, film_used),
+            ("contact", contact, cc, cc),
+        ):
             if arr is None:
                 continue
-            if not np.all(np.isfinite(arr)):
-                bad = [chans[j] for j in range(arr.shape[1]) if not np.all(np.isfinite(arr[:, j]))]
+            cols = [chans.index(c) for c in used]
+            if not np.all(np.isfinite(arr[:, cols])):
+                bad = [chans[j] for j in cols if not np.all(np.isfinite(arr[:, j]))]
                 return f"non-finite values in {name} channel(s) {', '.join(bad)}"
         not_ok = self._transducer_not_ok(tc, tilt, fc, film, cc, contact)
         if not_ok is not None:
@@ -690,6 +728,10 @@ class SealAnalyser:
         t_end = float(t[-1])
         for k, name in enumerate(names):
             col = g[:, k]
+            if not np.all(np.isfinite(col)):
+                status[name] = "not OK: no reading (non-finite values)"
+                self._probe_const.pop(name, None)
+                continue
             if float(col.min()) < lo or float(col.max()) > hi:
                 v = float(col[np.argmax((col < lo) | (col > hi))])
                 status[name] = f"not OK: {v:.4g} m outside its range [{lo:.3g}, {hi:.3g}] m"
@@ -711,13 +753,36 @@ class SealAnalyser:
         y = g - base[:, None] - rp * (gx[:, None] * np.sin(th) - ge[:, None] * np.cos(th))
         x = -rp * np.sin(th[None, :] - psi[:, None])
         ok = np.array([status[n] == "ok" for n in names])
+        tol = s.probe_consistency_C0 * c0
+
+        def fit(use: np.ndarray) -> float:  # least-squares run-out over the frame
+            xx, yy = x[:, use], y[:, use]
+            return float(np.sum(xx * yy) / max(float(np.sum(xx * xx)), 1e-300))
+
+        def deviation(runout: float) -> np.ndarray:
+            return np.asarray(np.max(np.abs(y - runout * x), axis=0))
+
         span = float(np.ptp(np.unwrap(psi))) if psi.size > 1 else 0.0
         if span >= TWO_PI and ok.any():  # a whole revolution: the run-out is well determined
-            xx, yy = x[:, ok], y[:, ok]
-            self._runout_estimate = float(np.sum(xx * yy) / max(float(np.sum(xx * xx)), 1e-300))
-        tol = s.probe_consistency_C0 * c0
+            estimate = fit(ok)
+            dev = deviation(estimate)
+            good = [int(i) for i in np.flatnonzero(ok)]
+            if len(good) >= 3 and sum(1 for i in good if dev[i] > tol) > 1:
+                # one bad probe pulls the fit of all: fit without each probe in turn and keep the
+                # one fit the others agree with
+                found = []
+                for i in good:
+                    use = ok.copy()
+                    use[i] = False
+                    est_k = fit(use)
+                    dev_k = deviation(est_k)
+                    if dev_k[i] > tol and all(dev_k[j] <= tol for j in good if j != i):
+                        found.append(est_k)
+                if len(found) == 1:
+                    estimate = found[0]
+            self._runout_estimate = estimate
         if self._runout_estimate is not None:
-            dev = np.max(np.abs(y - self._runout_estimate * x), axis=0)
+            dev = deviation(self._runout_estimate)
             bad = [k for k in range(len(names)) if ok[k] and dev[k] > tol]
             if len(bad) == 1:
                 k = bad[0]
@@ -813,9 +878,22 @@ class SealAnalyser:
         self._next_order_index = j1 + 1
 
     # ------------------------------------------------------------------ status
-    def _update_overall(self, t: float) -> None:
-        worst = max((ch.level for ch in self.channels.values()), default=OK)
-        parts = [ch.describe() for ch in self.channels.values() if ch.level == worst and worst > OK]
+    def _update_overall(self, t: float, film_problem: str | None = None) -> None:
+        """Set the overall level: the worst indicator's.
+
+        When the film cannot be measured the film margin is left out: STALE unless another
+        indicator alarms (its message then says why the film margin is missing).
+        """
+        channels = [
+            ch for n, ch in self.channels.items() if film_problem is None or n != "film_margin"
+        ]
+        worst = max((ch.level for ch in channels), default=OK)
+        parts = [ch.describe() for ch in channels if ch.level == worst and worst > OK]
+        if film_problem is not None:
+            if worst == OK:
+                self._set_overall(t, STALE, film_problem)
+                return
+            parts.append(f"film margin not measured ({film_problem})")
         if worst == OK:
             msg = f"no contact: film margin {self.values['film_margin']:.2f} sigma"
             notes = [f"{n} {st}" for n, st in self.probe_status.items() if st != "ok"]
@@ -884,9 +962,9 @@ class SealAnalyser:
             "unusable_messages": str(sum(self.unusable.values())),
             "last_unusable": self.last_unusable,
             "clock_faults": str(self.clock_faults),
+            "late_blocks": str(self.late_blocks),
             "h_min_over_C0": f"{self.values.get('h_min_over_C0', math.nan):.6g}",
-            "surface_sigma_m": repr(self.settings.surface_sigma),
-            "clearance_m": repr(self.settings.clearance),
+            **seal_values(self.seal_parameters()),
             "seal_mismatch": self.seal_mismatch,
             "film_source": self.settings.film_source,
             **{f"{name}_status": status for name, status in self.probe_status.items()},

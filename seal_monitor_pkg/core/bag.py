@@ -11,7 +11,13 @@ from rosbags.typesys import Stores, get_typestore
 
 from seal_sim_pkg.interface.bags import open_bag
 from seal_sim_pkg.interface.blocks import BlockFormatError, unpack_block
-from seal_sim_pkg.interface.contract import BLOCK_KIND, TOPIC_ALARM, TOPIC_DIAGNOSTICS, absolute
+from seal_sim_pkg.interface.contract import (
+    BLOCK_KIND,
+    TOPIC_ALARM,
+    TOPIC_DIAGNOSTICS,
+    TOPIC_TRUTH,
+    absolute,
+)
 
 from .analyser import block_problem
 
@@ -36,6 +42,8 @@ class BagRun:
     damaged: list[str] = field(default_factory=list)
     #: messages in the readable splits that did not deserialise or unpack
     undecodable: int = 0
+    #: the recorded ground truth (seal/truth), one mapping of its values per block
+    truth: list[dict[str, str]] = field(default_factory=list)
 
     def series(self, kind: str) -> tuple[tuple[str, ...], np.ndarray]:
         """Channels and all rows of one stream kind ("tilt", "film", "contact"), concatenated.
@@ -59,6 +67,7 @@ def read_bag(path: str | Path) -> BagRun:
     store = get_typestore(Stores.ROS2_JAZZY)
     run = BagRun()
     alarm_topic = absolute(TOPIC_ALARM)
+    truth_topic = absolute(TOPIC_TRUTH)
     with open_bag(path) as bag:
         run.storage, run.version = bag.storage, bag.version
         run.damaged = [d.describe() for d in bag.damaged]
@@ -70,7 +79,7 @@ def read_bag(path: str | Path) -> BagRun:
                 "msgdef": info.msgdef,
                 "rihs01": info.digest,
             }
-        wanted = [*BAG_BLOCK_TOPICS, alarm_topic, TOPIC_DIAGNOSTICS]
+        wanted = [*BAG_BLOCK_TOPICS, alarm_topic, truth_topic, TOPIC_DIAGNOSTICS]
         for topic, msgtype, ts, raw in bag.messages(wanted):
             try:
                 msg: Any = store.deserialize_cdr(raw, msgtype)
@@ -86,6 +95,8 @@ def read_bag(path: str | Path) -> BagRun:
                     continue
                 run.blocks.setdefault(kind, []).append((channels, np.array(rows)))
                 run.order.append((kind, len(run.blocks[kind]) - 1))
+            elif topic == truth_topic:
+                run.truth.append({kv.key: kv.value for kv in msg.values})
             elif topic == alarm_topic:
                 run.alarms.append(
                     {

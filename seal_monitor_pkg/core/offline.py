@@ -19,6 +19,7 @@ import numpy as np
 from seal_sim_pkg.core.analysis import distinct_fraction, spectrum_peaks
 from seal_sim_pkg.interface.contract import CONTACT_FORCE_THRESHOLD_N, SIMULATOR_HARDWARE_ID
 from seal_sim_pkg.interface.files import config_dir, output_dir
+from seal_sim_pkg.interface.seal import parse_seal_values
 
 from .alarms import LEVEL_NAMES, STALE
 from .analyser import SealAnalyser
@@ -50,8 +51,9 @@ def settings_for(
     """Monitor settings for a bag: the config file, the seal's sigma and C0, then ``overrides``.
 
     The config file defaults to config/monitor.yaml. Sigma and C0 (the film margin's unit and
-    the clearance) are those the live monitor reported in the bag (so that the analysis
-    reproduces its events), else those the simulator reported (the seal's own), else they must
+    the clearance), with the dam and probe geometry where recorded, are those the live monitor
+    reported in the bag (so that the analysis reproduces its events), else those the simulator
+    reported (the seal's own), else sigma and C0 must
     come with ``overrides``: a :class:`SettingsError` says so rather than analysing the seal
     with another seal's sigma.
     """
@@ -64,20 +66,23 @@ def settings_for(
             "clearance: give them, e.g. --set surface_sigma=7e-7 --set clearance=5e-6"
         )
     if seal is not None:
-        flat["surface_sigma"], flat["clearance"] = seal
+        flat.update(seal)
     flat.update(overrides or {})
     return MonitorSettings.from_flat(flat)
 
 
-def recorded_seal(run: BagRun) -> tuple[float, float] | None:
-    """(sigma, C0) in m as the live monitor, else the simulator, reported them in the bag."""
+def recorded_seal(run: BagRun) -> dict[str, Any] | None:
+    """The seal's shared parameters as the live monitor, else the simulator, reported them.
+
+    A dict with at least ``surface_sigma`` and ``clearance`` (m), and the dam and probe geometry
+    when the bag has them; None when the bag reports neither.
+    """
     sources = [a["values"] for a in run.alarms]
     sources += [d["values"] for d in run.diagnostics if d["hardware_id"] == SIMULATOR_HARDWARE_ID]
     for values in sources:
-        try:
-            return float(values["surface_sigma_m"]), float(values["clearance_m"])
-        except (KeyError, ValueError):
-            continue
+        seal = parse_seal_values(values)
+        if "surface_sigma" in seal and "clearance" in seal:
+            return seal
     return None
 
 
@@ -217,14 +222,20 @@ def analyze_to_dir(
     monitor_config: Path | None = None,
     overrides: dict[str, Any] | None = None,
     title: str = "",
+    timeline: str = "offline",
 ) -> dict[str, Any]:
-    """``seal-rig analyze``: the monitor core over a bag -> DIR/summary.json and the report."""
+    """``seal-rig analyze``: the monitor core over a bag -> DIR/summary.json and the report.
+
+    ``timeline``: the events the report draws, the offline analysis's (``offline``) or those the
+    live monitor published, recorded in the bag (``live``; a scenario's verdict is about them).
+    """
     out = output_dir(out_dir)
     run = read_bag(bag)
     settings = settings_for(run, monitor_config, overrides)
     result = analyze_bag(run, settings)
     summary = run_summary(run, settings, result)
     summary["bag_damaged"] = run.damaged
+    summary["timeline"] = timeline
     summary["report"] = [str(p) for p in write_report(run, settings, result, summary, out, title)]
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary

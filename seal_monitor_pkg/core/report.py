@@ -38,6 +38,25 @@ def _shade_alarms(ax: Axes, events: list[dict[str, Any]], t_end: float) -> None:
             ax.axvspan(ev["data_time_s"], t1, color=_LEVEL_COLOUR[ev["level"]], alpha=0.12, lw=0)
 
 
+def _truth_spans(truth: list[dict[str, str]], key: str) -> list[tuple[float, float]]:
+    """Spans of consecutive truth blocks in which ``key`` is set (contact, or any fault)."""
+    spans: list[tuple[float, float]] = []
+    start: float | None = None
+    end = 0.0
+    for rec in truth:
+        on = rec.get(key, "") not in ("", "false")
+        t_a, t_b = float(rec["t_start_s"]), float(rec["t_end_s"])
+        if on and start is None:
+            start = t_a
+        elif not on and start is not None:
+            spans.append((start, end))
+            start = None
+        end = t_b
+    if start is not None:
+        spans.append((start, end))
+    return spans
+
+
 def write_report(
     run: BagRun,
     settings: MonitorSettings,
@@ -54,6 +73,8 @@ def write_report(
     fc, film = run.series("film")
     cc, contact = run.series("contact")
     events = summary.get("alarm_events", [])
+    if summary.get("timeline") == "live":
+        events = summary.get("live_alarm_events_with_stalls", events)
     suffix = f" - {title}" if title else ""
     files: list[Path] = []
     if tilt.shape[0] == 0:
@@ -199,9 +220,19 @@ def write_report(
             worst="max",
         )
 
-    # alarm timeline
-    fig = Figure(figsize=(10, 3.2))
-    ax = fig.subplots()
+    # alarm timeline (with the ground truth beside it when the bag holds it)
+    if run.truth:  # the operating point above the timeline: the truth's shaft speed
+        fig = Figure(figsize=(10, 5.2))
+        ax_n, ax = fig.subplots(2, 1, sharex=True, height_ratios=(1.0, 3.2))
+        t_truth = [float(r["t_start_s"]) for r in run.truth]
+        speed = [float(r.get("shaft_speed_rad_s", "nan")) for r in run.truth]
+        ax_n.plot(t_truth, speed, color="0.2", lw=1.0)
+        ax_n.set_ylabel("n (rad/s)")
+        ax_n.grid(alpha=0.3)
+    else:
+        fig = Figure(figsize=(10, 3.2))
+        ax = fig.subplots()
+        ax_n = ax
     names = ["overall", *INDICATORS]
     per: dict[str, list[tuple[float, str]]] = {n: [] for n in names}
     for ev in events:
@@ -218,19 +249,27 @@ def write_report(
             ax.barh(
                 row, max(te - ts, 1e-9), left=ts, color=_LEVEL_COLOUR.get(lvl, "0.6"), height=0.7
             )
-    ax.set_yticks(range(len(names)), names)
+    labels = list(names)
+    if run.truth:
+        truth_rows = {"truth: contact": "tab:purple", "truth: fault": "tab:brown"}
+        for row, (label, colour) in enumerate(truth_rows.items(), start=len(names)):
+            key = "contact" if label.endswith("contact") else "faults"
+            for t_a, t_b in _truth_spans(run.truth, key):
+                ax.barh(row, max(t_b - t_a, 1e-9), left=t_a, color=colour, height=0.7)
+            labels.append(label)
+    ax.set_yticks(range(len(labels)), labels)
     ax.invert_yaxis()
     ax.set_xlabel("rig time t (s)")
     handles = [Rectangle((0, 0), 1, 1, color=c) for c in _LEVEL_COLOUR.values()]
-    ax.legend(
+    ax_n.legend(
         handles,
         list(_LEVEL_COLOUR),
         ncol=4,
         fontsize=8,
         loc="upper right",
-        bbox_to_anchor=(1.0, 1.25),
+        bbox_to_anchor=(1.0, 1.25 if ax_n is ax else 1.45),
     )
-    ax.set_title("Alarm timeline" + suffix, loc="left")
+    ax_n.set_title("Alarm timeline" + suffix, loc="left")
     save(fig, "alarms.png")
 
     # index

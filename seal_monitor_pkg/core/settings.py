@@ -237,7 +237,7 @@ class MonitorSettings:
     clock_fault_hold_s: float = 0.5
     tilt_ok_max_rad: float = 0.05
     gap_ok_min_C0: float = -1.0
-    gap_ok_max_C0: float = 20.0
+    gap_ok_max_C0: float = 400.0
     contact_force_ok_max_N: float = 1.0e5
     film_source: str = "h_min"
     inner_radius: float = 0.03

@@ -6,13 +6,14 @@ A thin adapter over :class:`seal_monitor_pkg.analyser.SealAnalyser`:
   docs/interfaces.md; reliable keep-last 1000 like the publisher);
 * publishes ``seal/contact_alarm`` (diagnostic_msgs/DiagnosticStatus; reliable,
   transient-local, depth 1: a late subscriber gets the current state) on every level
-  change and at 1 Hz; the same status and one per indicator on ``/diagnostics``;
+  change and at 5 Hz; the same status and one per indicator on ``/diagnostics`` (on every
+  change and at 1 Hz);
   ``seal/spectrum`` (Float64MultiArray, layout in docs/alarms.md) at ``spectrum_rate_hz``;
 * service ``seal/alarm_reset`` (std_srvs/Trigger) clears latched alarms whose condition is gone;
 * parameters: ``config/monitor.yaml`` (setpoints, delays, analysis settings), changeable
   at run time with validation.
 
-The 1 Hz status and the no-data (STALE) check run on a steady (wall) clock, so a stalled
+The status refresh and the no-data (STALE) check run on a steady (wall) clock, so a stalled
 stream is reported even when ``/clock`` stops with it.
 
 Run: ``ros2 run seal_rig monitor --ros-args --params-file config/monitor.yaml``.
@@ -72,6 +73,12 @@ from ..core.settings import (
 )
 
 __all__ = ["MonitorNode", "main"]
+
+#: the alarm status is refreshed (and the no-data check run) this often, wall time (s): a
+#: consumer, or a test runner, sees the monitor's progress within 0.2 s
+HEARTBEAT_PERIOD_S = 0.2
+#: /diagnostics goes out every this many heartbeats (1 Hz), and on every level change
+DIAGNOSTICS_EVERY_BEATS = 5
 
 
 def _descriptor(name: str, description: str, spec: ParamSpec | None = None) -> ParameterDescriptor:
@@ -160,7 +167,7 @@ class MonitorNode(Node):
             )
         # the simulator's status carries the seal's own sigma and C0: a monitor set to another
         # seal's says so (status values, log)
-        self._reported_seal: tuple[float, float] | None = None
+        self._reported_seal: dict[str, str] | None = None
         self.create_subscription(
             DiagnosticArray, TOPIC_DIAGNOSTICS, self._on_diagnostics, diagnostics_qos()
         )
@@ -170,9 +177,10 @@ class MonitorNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._t_start = time.monotonic()
         self._published_level: int | None = None
+        self._beats = 0
         self.blocks_received = 0
         self.busy_s = 0.0
-        self.create_timer(1.0, self._heartbeat, clock=self._steady)
+        self.create_timer(HEARTBEAT_PERIOD_S, self._heartbeat, clock=self._steady)
         self.create_timer(1.0 / rate, self._publish_spectrum, clock=self._steady)
         self._publish_status(force=True)
         self.get_logger().info(
@@ -234,24 +242,22 @@ class MonitorNode(Node):
             if st.hardware_id != SIMULATOR_HARDWARE_ID:
                 continue
             values = {kv.key: kv.value for kv in st.values}
-            try:
-                seal = (float(values["surface_sigma_m"]), float(values["clearance_m"]))
-            except (KeyError, ValueError):
+            if "surface_sigma_m" not in values:
                 continue
-            self._reported_seal = seal
+            self._reported_seal = values
             self._check_seal()
 
     def _check_seal(self) -> None:
         if self._reported_seal is None:
             return
-        if self.analyser.note_seal(*self._reported_seal):
+        if self.analyser.note_seal(self._reported_seal):
             if self.analyser.seal_mismatch:
                 self.get_logger().warning(
                     f"monitor settings differ from the seal's: {self.analyser.seal_mismatch} "
                     "(give the monitor the seal's preset, e.g. --params-file <preset>.yaml)"
                 )
             else:
-                self.get_logger().info("monitor settings match the seal's sigma and C0")
+                self.get_logger().info("monitor settings match the seal's parameters")
             self._publish_status(force=True)
 
     def _unusable(self, kind: str, reason: str) -> None:
@@ -261,7 +267,8 @@ class MonitorNode(Node):
     # ------------------------------------------------------------------ output
     def _heartbeat(self) -> None:
         self.analyser.check_stale(time.monotonic())
-        self._publish_status(force=True)
+        self._beats += 1
+        self._publish_status(force=True, diagnostics=self._beats % DIAGNOSTICS_EVERY_BEATS == 0)
 
     def _status_msg(self, st: Status, name: str, extra: dict | None = None) -> DiagnosticStatus:
         values = dict(st.values, **(extra or {}))
@@ -273,9 +280,10 @@ class MonitorNode(Node):
             values=[KeyValue(key=k, value=v) for k, v in values.items()],
         )
 
-    def _publish_status(self, force: bool = False) -> None:
+    def _publish_status(self, force: bool = False, diagnostics: bool = True) -> None:
         st = self.analyser.status()
-        if not force and st.level == self._published_level:
+        changed = st.level != self._published_level
+        if not force and not changed:
             return
         self._published_level = st.level
         wall = max(time.monotonic() - self._t_start, 1e-9)
@@ -288,6 +296,8 @@ class MonitorNode(Node):
             },
         )
         self.pub_alarm.publish(overall)
+        if not (diagnostics or changed):
+            return
         arr = DiagnosticArray(
             status=[overall]
             + [

@@ -4,6 +4,7 @@ seal-rig simulate CONFIG [--set NAME=VALUE]... [--tau-end TAU] --out DIR
 seal-rig run CONFIG [--duration SECONDS] [--out DIR] [--set NAME=VALUE]...
 seal-rig analyze BAG [--out DIR]
 seal-rig play BAG [--rate R]
+seal-rig scenario list | check NAME|FILE... | run NAME|FILE...|--all [--junit FILE] --out DIR
 """
 
 from __future__ import annotations
@@ -12,7 +13,9 @@ import argparse
 import json
 import math
 import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any, TextIO
@@ -271,6 +274,68 @@ def _cmd_play(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_scenario(args: argparse.Namespace) -> int:
+    from ..core.scenario import catalogue, load_scenario
+
+    if args.action == "list":
+        from .scenario import catalogue_names
+
+        for name, description in catalogue_names():
+            print(f"{name}\t{description}")
+        return 0
+    names: list[str] = [str(p) for p in catalogue()] if args.all else list(args.scenarios)
+    if not names:
+        raise ParameterError("name one or more scenarios (seal-rig scenario list) or give --all")
+    scenarios = [load_scenario(n) for n in names]  # every file validated before anything runs
+    seen: set[str] = set()
+    for sc in scenarios:
+        if sc.name in seen:
+            raise ParameterError(f"scenario name '{sc.name}' is given twice ({sc.path})")
+        seen.add(sc.name)
+    if args.action == "check":
+        for sc in scenarios:
+            print(f"ok {sc.name}: {len(sc.expect)} expectations, {sc.duration_s:g} s rig time")
+        return 0
+    if args.out is None:
+        raise ParameterError("scenario run needs --out DIR (results, bags and reports go there)")
+    if args.pace is not None and not 0.0 <= args.pace <= 100.0:
+        raise ParameterError(f"--pace = {args.pace!r} is out of range: must be in [0, 100]")
+    out = output_dir(args.out)
+    for sc in scenarios:
+        if (out / sc.name).exists() and any((out / sc.name).iterdir()):
+            raise ParameterError(
+                f"'{out / sc.name}' holds a previous run of {sc.name}; choose another --out "
+                "or remove it"
+            )
+    from .scenario import run_catalogue  # needs ROS: imported only by the commands that use it
+
+    tty = sys.stderr.isatty()
+
+    def progress(name: str, t: float, duration: float) -> None:
+        if tty:
+            sys.stderr.write(f"\r  {name}: rig time {t:6.2f} / {duration:g} s")
+            sys.stderr.flush()
+
+    results = run_catalogue(
+        [sc.path for sc in scenarios],
+        out,
+        pace=args.pace,
+        junit=Path(args.junit) if args.junit else None,
+        report=not args.no_report,
+        echo=lambda line: print(("\r" if tty else "") + line, flush=True),
+        progress=progress,
+        domain_id=args.domain,
+    )
+    failed = [r.name for r in results if not r.passed]
+    print(
+        f"{len(results) - len(failed)} of {len(results)} scenarios passed"
+        + (f"; failed: {', '.join(failed)}" if failed else "")
+        + f"; results in {out}"
+        + (f", JUnit XML {args.junit}" if args.junit else "")
+    )
+    return 1 if failed else 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse the ``seal-rig`` command line and run the chosen subcommand; returns its exit code."""
     parser = argparse.ArgumentParser(
@@ -347,7 +412,37 @@ def main(argv: list[str] | None = None) -> int:
         help="start once this many subscribers are on each block topic",
     )
     pp.set_defaults(func=_cmd_play)
+    scp = sub.add_parser(
+        "scenario",
+        help="alarm integration tests: play scenarios on the rig, score the monitor's alarms",
+    )
+    scp.add_argument(
+        "action",
+        choices=("list", "check", "run"),
+        help="list the catalogue, check scenario files, or run scenarios",
+    )
+    scp.add_argument("scenarios", nargs="*", help="scenario names (catalogue) or files")
+    scp.add_argument("--all", action="store_true", help="the whole catalogue")
+    scp.add_argument("--out", default=None, help="results folder (DIR/NAME/ per scenario)")
+    scp.add_argument("--junit", default=None, help="write JUnit XML here (one testcase each)")
+    scp.add_argument(
+        "--pace",
+        type=float,
+        default=None,
+        help="real-time factor for every scenario (default: each scenario's own; 0 = fastest)",
+    )
+    scp.add_argument("--no-report", action="store_true", help="skip the reports (faster)")
+    scp.add_argument(
+        "--domain", type=int, default=None, help="ROS_DOMAIN_ID to run on (default: a free one)"
+    )
+    scp.set_defaults(func=_cmd_scenario)
     args = parser.parse_args(argv)
+
+    def terminated(signum: int, frame: Any) -> None:
+        raise SystemExit(128 + signum)  # the finally blocks stop the nodes in order
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, terminated)
     try:
         return int(args.func(args))
     except (ParameterError, BagError) as exc:  # bad input, named: before anything runs

@@ -29,6 +29,7 @@ from ..interface.contract import (
     NODE_SIMULATOR,
     SERVICE_ALARM_RESET,
     SERVICE_PAUSE,
+    SERVICE_RESET,
     SIMULATOR_HARDWARE_ID,
     TOPIC_ALARM,
     TOPIC_DIAGNOSTICS,
@@ -123,6 +124,8 @@ class RigSession:
         record: start the recorder too.
         domain_id: a ROS domain to use (refused if in use), default a free one.
         interrupted: polled while the rig starts; True ends the start with KeyboardInterrupt.
+        simulator_paused: the simulator is started paused (``start_paused``), so it is started
+            together with the consumers instead of after them (its start-up overlaps theirs).
     """
 
     def __init__(
@@ -133,8 +136,10 @@ class RigSession:
         record: bool = True,
         domain_id: int | None = None,
         interrupted: Callable[[], bool] = lambda: False,
+        simulator_paused: bool = False,
     ) -> None:
         self.out_dir = Path(out_dir)
+        self.simulator_paused = simulator_paused
         self.sim_args = list(sim_args)
         self.mon_args = list(mon_args)
         self.record = record
@@ -148,8 +153,9 @@ class RigSession:
         self.alarms: list[AlarmChange] = []
         self._last_level: int | None = None
         self._last_alarm_values: dict[str, str] = {}
-        #: the ground truth, one record per block, in arrival order
+        #: the ground truth, one record per block, in arrival order, and when each arrived
         self.truth: list[TruthRecord] = []
+        self.truth_arrived: list[float] = []
         #: the simulator's last status values
         self.sim_status: dict[str, str] = {}
         self._boxes: dict[str, list[tuple[float, Any]]] = {}
@@ -187,6 +193,8 @@ class RigSession:
         if self.record:
             self._start(NODE_RECORDER, ["-p", f"bag_path:={self.bag_dir}"])
         self._start(NODE_MONITOR, self.mon_args)
+        if self.simulator_paused:  # no data flows before it is resumed
+            self._start(NODE_SIMULATOR, self.sim_args)
 
         # the recorder must hold the monitor's alarm stream before data flows (transient-local
         # depth 1 would give a late match only the latest state), and we must too
@@ -201,7 +209,8 @@ class RigSession:
         L.wait_for(
             lambda: bool(self._boxes["alarm"]), timeout=60, what="the monitor's first status"
         )
-        self._start(NODE_SIMULATOR, self.sim_args)
+        if not self.simulator_paused:
+            self._start(NODE_SIMULATOR, self.sim_args)
         return self
 
     def _start(self, name: str, args: list[str]) -> None:
@@ -275,6 +284,7 @@ class RigSession:
                 self.alarms.append(AlarmChange(t, level, message, arrived))
                 self._last_level = level
         self.truth.extend(rec for _, rec in truth)
+        self.truth_arrived.extend(arrived for arrived, _ in truth)
         for _, statuses in diags:
             if statuses:
                 self.sim_status = statuses[-1]
@@ -327,14 +337,27 @@ class RigSession:
         res = self._call(Trigger, SERVICE_ALARM_RESET, Trigger.Request())
         return "still active" not in res.message, str(res.message)
 
+    def reset_simulator(self) -> str:
+        """The simulator's own reset (a new run from the initial state, data time going on)."""
+        return str(self._call(Trigger, SERVICE_RESET, Trigger.Request()).message)
+
     def set_paused(self, paused: bool) -> None:
         """Pause or resume the simulator's stream."""
         self._call(SetBool, SERVICE_PAUSE, SetBool.Request(data=paused))
 
+    def stop_simulator(self) -> int | None:
+        """Stop the simulator process (SIGINT); returns its exit code (None: none was running)."""
+        sim = self.procs.pop(NODE_SIMULATOR, None)
+        if sim is None:
+            return None
+        sim.__exit__(None, None, None)
+        return sim.proc.returncode if sim.proc else None
+
+    def start_simulator(self, args: list[str] | None = None) -> None:
+        """Start the simulator process (again) with ``args`` (default: the session's)."""
+        self._start(NODE_SIMULATOR, self.sim_args if args is None else list(args))
+
     def restart_simulator(self, extra_args: list[str] | None = None) -> None:
         """Stop the simulator process and start a new one (its data time starts again at 0)."""
-        sim = self.procs.pop(NODE_SIMULATOR, None)
-        if sim is not None:
-            sim.__exit__(None, None, None)
-        args = [*self.sim_args, *(extra_args or [])]
-        self._start(NODE_SIMULATOR, args)
+        self.stop_simulator()
+        self.start_simulator([*self.sim_args, *(extra_args or [])])

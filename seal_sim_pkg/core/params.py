@@ -409,6 +409,17 @@ SIMULATOR_NODE_SPECS: dict[str, tuple[ParamSpec, Any, bool]] = {
         0,
         False,
     ),
+    "end_time": (
+        ParamSpec(
+            "s",
+            "data time at which a scenario ends: the stream then goes on at the last operating "
+            "point paced to wall time, so consumers hold their state until stopped; 0 = none",
+            0.0,
+            1.0e7,
+        ),
+        0.0,
+        False,
+    ),
     "wait_for_subscribers": (
         ParamSpec(
             "-",

@@ -26,6 +26,8 @@ A scenario file (``config/scenarios/NAME.yaml``)::
       - {stale: true, after: fault_start, within_s: 2.0, recover_within_s: 3.0}
       - {max_changes_per_min: 6}
       - {final: OK}
+      - {never_ok_in_contact: true, grace_revs: 20}   # a fault must not hide a contact
+                                    # (grace_s too: whichever ends first; at standstill, grace_s)
       - {reset: refused, at_call: 1}  /  {reset: accepted, at_call: 2}
 
 Everything is validated before anything runs: an unknown key, a parameter the simulator does
@@ -64,14 +66,19 @@ __all__ = [
     "ScheduleStep",
     "TruthRecord",
     "catalogue",
+    "contact_spans",
+    "false_alarms",
     "load_scenario",
     "parse_schedule",
+    "revolutions",
     "scenario_path",
     "score",
+    "simulator_timeline",
 ]
 
-#: services and actions a scenario's timeline may call (done by the runner)
-CALLS = ("alarm_reset", "restart_simulator", "pause", "resume", "reset")
+#: services and actions a scenario's timeline may call (done by the runner, the stream held at
+#: the call's data time meanwhile)
+CALLS = ("alarm_reset", "restart_simulator", "reset")
 #: simulator parameters a timeline may change while the stream runs
 RUNTIME_PARAMETERS = (
     *CONTROL_PARAMETERS,
@@ -81,11 +88,16 @@ RUNTIME_PARAMETERS = (
 
 @dataclass(frozen=True)
 class ScheduleStep:
-    """An operating change the simulator applies at data time ``at`` (s)."""
+    """An operating change the simulator applies at data time ``at`` (s).
+
+    ``hold``: the stream then pauses until resumed (``seal/pause`` false): the scenario runner's
+    calls happen at their data times this way, whatever the pace.
+    """
 
     at: float
     name: str
     set: dict[str, Any]
+    hold: bool = False
 
 
 def _check_runtime_value(where: str, name: str, value: Any) -> Any:
@@ -110,16 +122,23 @@ def parse_schedule(specs: Sequence[Mapping[str, Any]] | None) -> list[ScheduleSt
     out: list[ScheduleStep] = []
     for i, raw in enumerate(specs or []):
         where = f"schedule step {i + 1}"
-        if not isinstance(raw, Mapping) or not isinstance(raw.get("set"), Mapping):
+        if not isinstance(raw, Mapping) or not isinstance(raw.get("set", {}), Mapping):
             raise ParameterError(f"{where}: {raw!r} must be a mapping with 'at' and 'set: {{...}}'")
-        unknown = sorted(set(raw) - {"at", "name", "set"})
+        if "set" not in raw and not raw.get("hold"):
+            raise ParameterError(f"{where}: {raw!r} needs 'set: {{...}}' (or 'hold: true')")
+        unknown = sorted(set(raw) - {"at", "name", "set", "hold"})
         if unknown:
             raise ParameterError(f"{where}: unknown key(s) {', '.join(unknown)}")
         at = raw.get("at")
         if isinstance(at, bool) or not isinstance(at, (int, float)) or not 0.0 <= float(at) < 1e7:
             raise ParameterError(f"{where}: 'at' = {at!r} must be a data time in [0, 1e7) s")
-        values = {str(k): _check_runtime_value(where, str(k), v) for k, v in raw["set"].items()}
-        out.append(ScheduleStep(float(at), str(raw.get("name", f"step {i + 1}")), values))
+        hold = raw.get("hold", False)
+        if not isinstance(hold, bool):
+            raise ParameterError(f"{where}: 'hold' = {hold!r} must be true or false")
+        values = {
+            str(k): _check_runtime_value(where, str(k), v) for k, v in raw.get("set", {}).items()
+        }
+        out.append(ScheduleStep(float(at), str(raw.get("name", f"step {i + 1}")), values, hold))
     return sorted(out, key=lambda s: s.at)
 
 
@@ -131,7 +150,9 @@ ANCHORS = ("start", "contact_onset", "contact_end", "fault_start", "fault_end", 
 class Expectation:
     """One checkable expectation of a scenario (see the module docstring)."""
 
-    kind: str  #: never, alarm, stale, max_changes_per_min, final, reset, no_alarm_without_contact
+    #: never, alarm, stale, max_changes_per_min, final, reset, no_alarm_without_contact,
+    #: never_ok_in_contact
+    kind: str
     level: int = OK
     after: str = "start"
     within_s: float | None = None
@@ -201,6 +222,15 @@ def _parse_expectation(where: str, raw: Any) -> Expectation:
         )
         if exp.within_s is None:
             raise ParameterError(f"{where}: a stale expectation needs within_s")
+    elif "never_ok_in_contact" in raw:
+        allowed = {"never_ok_in_contact", "grace_revs", "grace_s"}
+        exp = Expectation(
+            "never_ok_in_contact",
+            WARN,
+            within_s=number("grace_s") or 0.0,
+            within_revs=number("grace_revs") or 0.0,
+            text=text,
+        )
     elif "max_changes_per_min" in raw:
         allowed = {"max_changes_per_min"}
         exp = Expectation(
@@ -220,7 +250,7 @@ def _parse_expectation(where: str, raw: Any) -> Expectation:
     else:
         raise ParameterError(
             f"{where}: {text} is not an expectation: never, alarm, stale, max_changes_per_min, "
-            "final, reset or no_alarm_without_contact"
+            "final, reset, no_alarm_without_contact or never_ok_in_contact"
         )
     unknown = sorted(keys - allowed)
     if unknown:
@@ -382,6 +412,40 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     )
 
 
+def simulator_timeline(
+    scenario: Scenario, offset: float = 0.0
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """The simulator's ``schedule`` and ``instrument_faults`` for the scenario from ``offset`` on.
+
+    Steps are the timeline's operating changes plus a ``hold`` at every call (the runner acts
+    there, then resumes the stream). A restarted simulator's data time starts at 0: what is left
+    of the timeline and of the faults (from scenario time ``offset``) is shifted onto its clock.
+    """
+    steps: list[dict[str, Any]] = [
+        {"at": st.at - offset, "name": st.name, "set": st.set}
+        for st in scenario.schedule
+        if st.at >= offset - 1e-9
+    ]
+    steps += [
+        {"at": c.at - offset, "name": f"call {c.call}", "hold": True}
+        for c in scenario.calls
+        if c.at > offset + 1e-9
+    ]
+    steps.sort(key=lambda st: float(st["at"]))
+    faults = []
+    for spec in scenario.fault_specs:
+        f = dict(spec)
+        at, dur = float(f.get("at", 0.0)), f.get("duration")
+        end = math.inf if dur is None else at + float(dur)
+        if end <= offset:
+            continue
+        f["at"] = max(at - offset, 0.0)
+        if dur is not None:
+            f["duration"] = end - offset - f["at"]
+        faults.append(f)
+    return steps, faults
+
+
 # ---------------------------------------------------------------------- scoring
 @dataclass(frozen=True)
 class TruthRecord:
@@ -407,7 +471,8 @@ class Check:
     why: str = ""
 
 
-def _contact_spans(truth: Sequence[TruthRecord]) -> list[tuple[float, float]]:
+def contact_spans(truth: Sequence[TruthRecord]) -> list[tuple[float, float]]:
+    """Data-time spans (start, end) in which the truth says the faces touch."""
     spans: list[tuple[float, float]] = []
     start = None
     for rec in truth:
@@ -435,7 +500,7 @@ def _fault_windows(truth: Sequence[TruthRecord]) -> list[tuple[float, float]]:
     return windows
 
 
-def _revs(truth: Sequence[TruthRecord], t0: float, t1: float) -> float:
+def revolutions(truth: Sequence[TruthRecord], t0: float, t1: float) -> float:
     """Shaft revolutions between data times t0 and t1 (from the truth's speed)."""
     total = 0.0
     for rec in truth:
@@ -443,6 +508,40 @@ def _revs(truth: Sequence[TruthRecord], t0: float, t1: float) -> float:
         if b > a:
             total += (b - a) * rec.shaft_speed / (2.0 * math.pi)
     return total
+
+
+#: a STALE raised on silence is stamped with the last data before it: up to this much (s) before
+#: the fault that silenced the stream
+STALE_STAMP_TOLERANCE_S = 0.05
+
+#: an alarm this long (s) after a contact ended is the monitor's off-delay, not a false alarm
+FALSE_ALARM_GRACE_S = 3.0
+
+
+def false_alarms(
+    alarms: Sequence[tuple[float, int, str]], contacts: Sequence[tuple[float, float]]
+) -> list[tuple[float, int, str]]:
+    """WARN/ERROR changes with no contact in the truth around them (the off-delay excepted)."""
+    return [
+        (t, lvl, m)
+        for t, lvl, m in alarms
+        if lvl in (1, 2) and not any(a - 0.05 <= t <= b + FALSE_ALARM_GRACE_S for a, b in contacts)
+    ]
+
+
+def _after_revs(truth: Sequence[TruthRecord], t0: float, revs: float) -> float:
+    """The data time ``revs`` shaft revolutions after ``t0`` (the end of the truth at most)."""
+    done = 0.0
+    for rec in truth:
+        a = max(rec.t0, t0)
+        if rec.t1 <= a:
+            continue
+        per_s = rec.shaft_speed / (2.0 * math.pi)
+        span = (rec.t1 - a) * per_s
+        if per_s > 0 and done + span >= revs:
+            return a + (revs - done) / per_s
+        done += span
+    return truth[-1].t1 if truth else t0
 
 
 def level_at(alarms: Sequence[tuple[float, int, str]], t: float) -> int:
@@ -480,15 +579,28 @@ def _check(
             why = f"{LEVEL_NAMES[bad[0][1]]} at t = {bad[0][0]:.3f} s: {bad[0][2]}"
     elif e.kind == "no_alarm_without_contact":
         # an alarm is false when the truth shows no contact around it (3 s: the off-delay)
-        bad = [
-            (t, lvl, m)
-            for t, lvl, m in alarms
-            if lvl in (1, 2) and not any(a - 0.05 <= t <= b + 3.0 for a, b in contacts)
-        ]
+        bad = false_alarms(alarms, contacts)
         measured = {"false_alarms": len(bad)}
         passed = not bad
         if bad:
             why = f"{LEVEL_NAMES[bad[0][1]]} at t = {bad[0][0]:.3f} s without contact: {bad[0][2]}"
+    elif e.kind == "never_ok_in_contact":
+        # in contact (past the grace after its onset: revolutions, or seconds when the shaft
+        # stands still) the level must be WARN, ERROR or STALE
+        ok_times: list[float] = []
+        for a, b in contacts:
+            t_from = min(_after_revs(truth, a, e.within_revs or 0.0), a + (e.within_s or math.inf))
+            if not e.within_revs:
+                t_from = a + (e.within_s or 0.0)
+            if t_from >= b:
+                continue
+            if level_at(alarms, t_from) == OK:
+                ok_times.append(t_from)
+            ok_times += [t for t, lvl, _ in alarms if t_from < t < b and lvl == OK]
+        measured = {"ok_in_contact": len(ok_times)}
+        passed = not ok_times
+        if ok_times:
+            why = f"OK at t = {ok_times[0]:.3f} s while the faces touch"
     elif e.kind == "alarm":
         hit = next(
             ((t, lvl) for t, lvl, _ in alarms if t >= anchor - 1e-9 and e.level <= lvl < STALE),
@@ -498,14 +610,18 @@ def _check(
             passed, why = False, f"no {LEVEL_NAMES[e.level]} or worse after {e.after}"
             measured = {"latency_s": None, "latency_revs": None}
         else:
-            lat_s, lat_r = hit[0] - anchor, _revs(truth, anchor, hit[0])
+            lat_s, lat_r = hit[0] - anchor, revolutions(truth, anchor, hit[0])
             measured = {"latency_s": lat_s, "latency_revs": lat_r, "level": LEVEL_NAMES[hit[1]]}
             if e.within_s is not None and lat_s > e.within_s:
                 passed, why = False, f"{lat_s:.3f} s after {e.after} (limit {e.within_s:g} s)"
             if e.within_revs is not None and lat_r > e.within_revs:
                 passed, why = False, f"{lat_r:.1f} rev after {e.after} (limit {e.within_revs:g})"
     elif e.kind == "stale":
-        hit_t = next((t for t, lvl, _ in alarms if t >= anchor - 1e-9 and lvl == STALE), None)
+        # a STALE on silence carries the data time of the last frame before it: a frame early
+        hit_t = next(
+            (t for t, lvl, _ in alarms if t >= anchor - STALE_STAMP_TOLERANCE_S and lvl == STALE),
+            None,
+        )
         measured = {"stale_after_s": None if hit_t is None else hit_t - anchor}
         if hit_t is None or e.within_s is None or hit_t - anchor > e.within_s:
             passed, why = False, f"no STALE within {e.within_s} s after {e.after}"
@@ -514,9 +630,18 @@ def _check(
             ok_t = (
                 None
                 if end is None
-                else next((t for t, lvl, _ in alarms if t > end and lvl == OK), None)
+                else next(
+                    (
+                        t
+                        for t, lvl, _ in alarms
+                        if t >= max(end - STALE_STAMP_TOLERANCE_S, hit_t) and lvl == OK
+                    ),
+                    None,
+                )
             )
-            measured["recovered_after_s"] = None if ok_t is None or end is None else ok_t - end
+            measured["recovered_after_s"] = (
+                None if ok_t is None or end is None else max(ok_t - end, 0.0)
+            )
             if ok_t is None or end is None or ok_t - end > e.recover_within_s:
                 passed, why = False, f"not back to OK within {e.recover_within_s:g} s"
     elif e.kind == "max_changes_per_min":
@@ -561,7 +686,7 @@ def score(
             Check(e.describe(), False, {}, "no ground truth was received") for e in scenario.expect
         ]
     t_end = truth[-1].t1
-    contacts = _contact_spans(truth)
+    contacts = contact_spans(truth)
     faults = _fault_windows(truth)
     anchors: dict[str, float | None] = {
         "start": truth[0].t0,

@@ -34,11 +34,13 @@ __all__ = [
     "NODE_SIMULATOR",
     "OK",
     "RECORDED_TOPICS",
+    "SEAL_REPORT_KEYS",
     "SERVICE_ALARM_RESET",
     "SERVICE_INJECT_FAULT",
     "SERVICE_PAUSE",
     "SERVICE_QOS_DEPTH",
     "SERVICE_RESET",
+    "SHARED_SEAL_PARAMETERS",
     "SIMULATOR_HARDWARE_ID",
     "SIMULATOR_STATUS_NAME",
     "SPECTRUM_CHANNELS",
@@ -183,6 +185,18 @@ SHARED_SEAL_PARAMETERS: Final = (
     "probe_angles_deg",
     "probe_radius",
 )
+
+#: the key under which the simulator's diagnostics and the monitor's status report each of
+#: them (SI units in the key)
+SEAL_REPORT_KEYS: Final = {
+    "surface_sigma": "surface_sigma_m",
+    "clearance": "clearance_m",
+    "inner_radius": "inner_radius_m",
+    "outer_radius": "outer_radius_m",
+    "coning": "coning_rad",
+    "probe_angles_deg": "probe_angles_deg",
+    "probe_radius": "probe_radius_m",
+}
 
 # ---------------------------------------------------------------------- ground truth
 #: Axial asperity contact force above which the faces count as in contact (N): the definition of

@@ -14,6 +14,8 @@ in-process side; :mod:`seal_sim_pkg.testing` puts both together for users' tests
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import fcntl
 import os
 import random
@@ -21,7 +23,7 @@ import signal
 import subprocess
 import sys
 import tempfile
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from types import TracebackType
 
@@ -190,6 +192,29 @@ def node_command(exe: str) -> list[str]:
     return [sys.executable, "-m", NODE_MODULES[exe]]
 
 
+def _die_with_parent(parent_pid: int) -> Callable[[], None] | None:
+    """A ``preexec_fn`` that makes the child get SIGTERM when its parent dies (Linux).
+
+    A node must not outlive the run that started it, even when that run is killed outright
+    (SIGKILL, an out-of-memory kill): an orphaned simulator would stream on a domain forever.
+    Elsewhere, None (the orderly stop still applies). Linux sends the signal when the *thread*
+    that started the child ends: start nodes from a thread that lives as long as they should.
+    """
+    if not sys.platform.startswith("linux"):
+        return None
+
+    def preexec() -> None:
+        try:
+            libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+            libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        except OSError:
+            return
+        if os.getppid() != parent_pid:  # the parent died before the prctl took effect
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    return preexec
+
+
 class NodeProcess:
     """A node of this package started as its own process, stopped (SIGINT, then SIGKILL) on exit."""
 
@@ -217,6 +242,7 @@ class NodeProcess:
             stdout=self._log,
             stderr=subprocess.STDOUT,
             start_new_session=True,
+            preexec_fn=_die_with_parent(os.getpid()),
         )
         return self
 

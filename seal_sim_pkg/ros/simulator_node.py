@@ -66,6 +66,7 @@ from ..interface.contract import (
 )
 from ..interface.files import RosYamlLoader
 from ..interface.paramspec import ParameterError, ParamSpec
+from ..interface.seal import seal_values
 from .blocks import pack_block
 from .nodeutil import (
     accept_integers_for_doubles,
@@ -78,6 +79,9 @@ from .nodeutil import (
 from .qos import block_qos, clock_qos, diagnostics_qos, service_qos, truth_qos
 
 __all__ = ["SimulatorNode", "main"]
+
+#: the seal's parameters (of the model's) reported with the probes' in the diagnostics
+SEAL_GEOMETRY = ("surface_sigma", "clearance", "inner_radius", "outer_radius", "coning")
 
 DIAGNOSTICS_PERIOD_S = 1.0
 #: Blocks computed per timer callback at most, so services and parameter changes are
@@ -154,6 +158,8 @@ class SimulatorNode(Node):
             k: node_values[k] for k in ("probe_noise_std", "tilt_noise_std", "probe_resolution")
         }
         self.wait_for_subscribers = int(node_values["wait_for_subscribers"])
+        self.end_time = float(node_values["end_time"])
+        self._ended = False
         self._rng = np.random.default_rng(int(node_values["noise_seed"]))
         probe_r = float(node_values["probe_radius"]) or None
         self.sim = Simulation(self.seal_params, tuple(node_values["probe_angles_deg"]), probe_r)
@@ -161,6 +167,13 @@ class SimulatorNode(Node):
         # (empty numba cache) spends seconds compiling and would start the stream that far behind.
         Simulation(self.seal_params).advance(1.0 / self.sim.sample_rate)
         self.sample_rate = self.sim.sample_rate
+        self._seal_values = seal_values(
+            {
+                **{n: getattr(self.seal_params, n) for n in SEAL_GEOMETRY},
+                "probe_angles_deg": list(node_values["probe_angles_deg"]),
+                "probe_radius": self.sim.probe_radius_m,
+            }
+        )
         self.film_channels = film_channels(len(self.sim.probe_angles_rad))
         self._fault_seed = int(node_values["noise_seed"])
         self.faults = self._parse_fault_text(str(self.get_parameter("instrument_faults").value))
@@ -244,6 +257,8 @@ class SimulatorNode(Node):
     @property
     def pace(self) -> float:
         """The stream's pace now: ``real_time_factor``, slowed by a publication-rate drop fault."""
+        if self._ended:
+            return self._pace_factor
         if self._pace_factor == 1.0:
             return self.real_time_factor
         return (self.real_time_factor or 1.0) * self._pace_factor
@@ -287,6 +302,18 @@ class SimulatorNode(Node):
                 return  # the pace changed or a stall began: the next callback goes on
             if self.pace > 0.0 and self.node_time + self.block_duration > self._due_time() + 1e-9:
                 break
+            if self.end_time and not self._ended and self.node_time >= self.end_time - 1e-9:
+                # the scenario is over: hold the last operating point at wall-clock pace (the
+                # clock topic, if published, stays published)
+                self._ended = True
+                self._rebase_pace()
+                self._make_stream_timer()
+                self.get_logger().info(
+                    f"end_time {self.end_time:g} s reached: holding the last operating point "
+                    "at wall-clock pace"
+                )
+                self._publish_diagnostics()
+                return
             self._publish_block()
             if self.sim.failed:
                 self._report_failure()
@@ -314,13 +341,23 @@ class SimulatorNode(Node):
         t = self.node_time
         while self.schedule and self.schedule[0].at <= t + 1e-12:
             step = self.schedule.pop(0)
-            results = self.set_parameters([Parameter(k, value=v) for k, v in step.set.items()])
-            bad = [r.reason for r in results if not r.successful]
+            # atomically: set_parameters would apply them one by one, a speed before its ramp rate
+            bad = []
+            if step.set:
+                result = self.set_parameters_atomically(
+                    [Parameter(k, value=v) for k, v in step.set.items()]
+                )
+                bad = [] if result.successful else [result.reason]
             if bad:
                 self.get_logger().error(f"schedule step '{step.name}' refused: {'; '.join(bad)}")
             else:
                 self.get_logger().info(f"schedule step '{step.name}' at node time {t:.4f} s")
-            self.step_name = step.name
+            if step.set or not step.hold:  # a hold alone is no operating step
+                self.step_name = step.name
+            if step.hold:  # a scenario runner acts at this data time, then resumes the stream
+                self._paused = True
+                self._publish_diagnostics()
+                return True
         if not self.faults:
             return False
         stall = self.faults.stall(t)
@@ -472,6 +509,8 @@ class SimulatorNode(Node):
                 f"cannot keep up: x{self.achieved_real_time_factor:.2f} achieved, "
                 f"x{self.real_time_factor:g} requested"
             )
+        elif self._ended:
+            level, message = DiagnosticStatus.OK, "holding after end_time (wall-clock pace)"
         else:
             level, message = DiagnosticStatus.OK, "streaming"
         counters = self.sim.counters
@@ -486,11 +525,12 @@ class SimulatorNode(Node):
             "target_shaft_speed_rad_s": f"{self.sim.target_shaft_speed:.6g}",
             "fidelity": self.seal_params.fidelity,
             "paused": str(self._paused).lower(),
+            "ended": str(self._ended).lower(),
             "solver_steps": str(counters["steps"]),
             "solver_rejected_steps": str(counters["rejected"]),
-            # the seal's own roughness and clearance: what a monitor of this seal must be set to
-            "surface_sigma_m": repr(self.seal_params.surface_sigma),
-            "clearance_m": repr(self.seal_params.clearance),
+            # the seal's own roughness, clearance, dam and probes: what a monitor of this seal
+            # must be set to
+            **self._seal_values,
             "instrument_faults": (
                 ",".join(self.faults.active_names(self.node_time, self.node_time))
                 if self.faults
