@@ -22,14 +22,14 @@ import yaml
 from seal_monitor_pkg.core.offline import analyze_to_dir
 from seal_monitor_pkg.core.settings import SettingsError
 
-from ..core.analysis import summarize
 from ..core.kernels import SAMPLE_COLUMNS
 from ..core.params import PARAMETER_SPECS, SealParameters, load_parameter_file
-from ..core.simulation import Series, Simulation
+from ..core.simulation import Series
 from ..interface.contract import TOPIC_CLOCK
 from ..interface.files import preset_path
 from ..interface.paramspec import ParameterError
 from .plots import plot_pressure_maps, plot_run
+from .runs import summary_of_run
 
 __all__ = ["main", "simulate_to_dir", "write_series"]
 
@@ -88,13 +88,10 @@ def simulate_to_dir(
 ) -> dict[str, Any]:
     """Run ``params`` and write summary.json, series.npz and the plots into ``out_dir``."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    sim = Simulation(params)
     t_end = params.tau_end / params.shaft_speed
-    series = sim.run(progress=_Progress(t_end) if progress else None)
-    summary = summarize(series, params, sim.derived, sim.status, sim.wall_time_s)
-    summary["config"] = title
-    summary["parameters"] = params.as_dict()
-    summary["solver"] = sim.counters
+    summary, series, sim = summary_of_run(
+        params, title, progress=_Progress(t_end) if progress else None
+    )
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     write_series(out_dir / "series.npz", series, params)
     summary["plots"] = [str(p) for p in plot_run(series, params, summary, out_dir, title)]

@@ -20,13 +20,28 @@ if TYPE_CHECKING:
     from .simulation import Series
 
 __all__ = [
+    "APERIODIC_RETURN_ERROR",
     "CONTACT_FORCE_THRESHOLD_N",
+    "HEAVY_FORCE_FRACTION_OF_F_CLS",
+    "REGIMES",
+    "classify_regime",
     "distinct_fraction",
     "order_spectrum",
     "poincare_points",
+    "relative_tilt_components",
     "spectrum_peaks",
     "summarize",
 ]
+
+#: Regime labels of a run, in order of severity (:func:`classify_regime`, docs/sweeps.md).
+REGIMES = ("no_contact", "light_contact", "heavy_contact", "film_lost", "failed")
+#: Poincare return error (best period up to 8 revolutions) above which the motion is aperiodic:
+#: set 1 (periodic, Fig. 5) returns within 0.02 %, set 2 (aperiodic, Fig. 7) no better than 10 %.
+APERIODIC_RETURN_ERROR = 0.05
+#: Peak contact force, as a fraction of the closing force F_cls, above which contact is heavy:
+#: the paper's light contact carries "small contact forces ... compared to those resulting from
+#: the fluid film" (Fig. 6b; set 1: 16 N of 720 N), its heavy contact 210-220 N (Fig. 7).
+HEAVY_FORCE_FRACTION_OF_F_CLS = 0.1
 
 
 def order_spectrum(
@@ -149,6 +164,7 @@ def summarize(
     out["real_time_factor"] = out["sim_time_s"] / wall_time_s if wall_time_s > 0 else None
     if sel.sum() < 4:
         out["note"] = "steady window holds fewer than 4 samples: no statistics"
+        out["regime"] = "failed"
         return out
     hmin = series.h_min[sel]
     fz = series.contact_f_z[sel]
@@ -158,6 +174,9 @@ def summarize(
         "mean": float(hmin.mean() / c0),
     }
     out["h_min_over_sigma_min"] = float(hmin.min() / sigma)
+    uz = series.u_z[sel] / c0
+    out["u_z_over_C0"] = {"min": float(uz.min()), "max": float(uz.max()), "mean": float(uz.mean())}
+    out["relative_tilt_rad"] = _relative_tilt_figures(series, params.rotor_runout, sel)
     out["contact_force_max_N"] = float(fz.max())
     out["contact_force_mean_N"] = float(fz.mean())
     out["contact_time_fraction"] = float(np.mean(fz > CONTACT_FORCE_THRESHOLD_N))
@@ -174,4 +193,70 @@ def summarize(
     k, err = return_error(pts, orbit_size)
     out["poincare"]["best_period_revs"] = k
     out["poincare"]["return_error_rel"] = err
+    out["regime"] = classify_regime(out, params)
     return out
+
+
+def relative_tilt_components(series: Series, rotor_runout: float) -> tuple[np.ndarray, np.ndarray]:
+    """Relative tilt between the faces, Eq. 10, in the inertial frame (rad).
+
+    (a, b) = (gamma_xi - gamma_r cos psi_r, gamma_eta - gamma_r sin psi_r), psi_r the shaft angle.
+    """
+    psi = series.shaft_angle
+    a = series.gamma_xi - rotor_runout * np.cos(psi)
+    return a, series.gamma_eta - rotor_runout * np.sin(psi)
+
+
+def _relative_tilt_figures(
+    series: Series, rotor_runout: float, sel: np.ndarray
+) -> dict[str, float]:
+    """Magnitude gamma* of the relative tilt (Eqs. 10-11) over the window, static and synchronous.
+
+    With z = a + i b (a, b from :func:`relative_tilt_components`): ``static`` = |mean z| (the
+    tilt the misalignment leaves), ``synchronous`` = |mean z exp(-i psi)| (the forward whirl at
+    shaft speed the run-out drives); both over the whole revolutions of the window, so that they
+    are the order-0 and order-1 Fourier coefficients the linear theory predicts
+    (:mod:`seal_sim_pkg.core.linear`).
+    """
+    a, b = relative_tilt_components(series, rotor_runout)
+    g = np.hypot(a[sel], b[sel])
+    out = {"min": float(g.min()), "max": float(g.max()), "mean": float(g.mean())}
+    psi = series.shaft_angle[sel]
+    revs = math.floor((psi[-1] - psi[0]) / (2.0 * math.pi))
+    if revs >= 1:
+        whole = psi < psi[0] + 2.0 * math.pi * revs
+        z = (a[sel] + 1j * b[sel])[whole]
+        out["static"] = float(abs(z.mean()))
+        out["synchronous"] = float(abs(np.mean(z * np.exp(-1j * psi[whole]))))
+    return out
+
+
+def classify_regime(summary: dict[str, Any], params: SealParameters) -> str:
+    """The regime of a run from its summary figures (docs/sweeps.md, "Regimes").
+
+    * ``failed``: the solver stopped (``status`` is not ``ok``) or the window holds no statistics;
+    * ``film_lost``: the stator no longer tracks the rotor, as the flat face of Fig. 8 does: over
+      the whole steady window the relative tilt stays above C0 / (r_o - r_i) (the tilt that alone
+      changes the gap across the dam by C0) and the face is lifted by more than C0, cocked on a
+      contact patch;
+    * ``heavy_contact``: contact with aperiodic motion (Poincare return error above
+      :data:`APERIODIC_RETURN_ERROR`, Fig. 7) or a peak contact force above
+      :data:`HEAVY_FORCE_FRACTION_OF_F_CLS` of the closing force;
+    * ``light_contact``: contact (peak force above the 1 mN contact threshold), periodic and small
+      (Figs. 5-6);
+    * ``no_contact``: the contact force stays below 1 mN.
+    """
+    if summary.get("status") != "ok" or "contact_force_max_N" not in summary:
+        return "failed"
+    tilt = summary["relative_tilt_rad"]["min"]
+    lift = summary["u_z_over_C0"]["min"]
+    if tilt > params.clearance / (params.outer_radius - params.inner_radius) and lift > 1.0:
+        return "film_lost"
+    f_max = summary["contact_force_max_N"]
+    if f_max <= CONTACT_FORCE_THRESHOLD_N:
+        return "no_contact"
+    f_cls = summary["derived"]["F_cls"]
+    aperiodic = summary["poincare"]["return_error_rel"] > APERIODIC_RETURN_ERROR
+    if aperiodic or f_max > HEAVY_FORCE_FRACTION_OF_F_CLS * f_cls:
+        return "heavy_contact"
+    return "light_contact"
