@@ -4,6 +4,9 @@ seal-rig simulate CONFIG [--set NAME=VALUE]... [--tau-end TAU] --out DIR
 seal-rig run CONFIG [--duration SECONDS] [--out DIR] [--set NAME=VALUE]...
 seal-rig analyze BAG [--out DIR]
 seal-rig play BAG [--rate R]
+seal-rig sweep SPEC.yaml --out DIR [--workers N | --scheduler ADDRESS]
+seal-rig sweep plot DIR --x NAME --y NAME [--z FIGURE]... [--where NAME=VALUE]...
+seal-rig chart SPEC [--out DIR]
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -233,6 +237,103 @@ def _cmd_play(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import load_spec, run_sweep  # needs dask/distributed/pyarrow (extra "sweep")
+
+    if args.workers is not None and args.scheduler is not None:
+        raise ParameterError("give --workers (a local cluster) or --scheduler, not both")
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError(f"--workers = {args.workers} is out of range: must be >= 1")
+    spec = load_spec(args.spec)
+    cases = spec.cases()  # every case validated before anything starts
+    where = args.scheduler or f"a local cluster of {args.workers or os.cpu_count()} workers"
+    print(f"sweep {args.spec}: {len(cases)} cases on {where} -> {args.out}", file=sys.stderr)
+    try:
+        rep = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler)
+    except KeyboardInterrupt:
+        print("seal-rig sweep: interrupted; finished cases are recorded", file=sys.stderr)
+        return 130
+    print(
+        f"{rep.ran} cases run ({rep.failed} failed), {rep.skipped} recorded before, "
+        f"on {rep.workers} workers in {rep.wall_time_s:.1f} s (start-up {rep.startup_s:.1f} s)"
+    )
+    print(f"records: {Path(args.out) / 'parts'}; maps: seal-rig sweep plot {args.out} --x X --y Y")
+    return 0 if rep.failed == 0 else 3
+
+
+def _parse_where(items: list[str] | None) -> dict[str, float]:
+    out = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        try:
+            if not sep:
+                raise ValueError
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise ParameterError(f"--where expects NAME=NUMBER, got {item!r}") from None
+    return out
+
+
+def _cmd_sweep_plot(args: argparse.Namespace) -> int:
+    from .sweep_plots import plot_sweep
+
+    out = Path(args.dir)
+    if not (out / "parts").is_dir():
+        raise ParameterError(f"'{out}' holds no sweep records (no parts/ folder)")
+    for name in (args.x, args.y):
+        if name not in PARAMETER_SPECS:
+            raise ParameterError(f"unknown parameter '{name}' for --x/--y; see docs/parameters.md")
+    files = plot_sweep(out, args.x, args.y, args.z, _parse_where(args.where), not args.no_linear)
+    print("maps: " + "  ".join(str(f) for f in files))
+    return 0
+
+
+def _chart_inputs(source: str) -> tuple[SealParameters, np.ndarray, np.ndarray]:
+    """Parameters, speeds and run-outs of a chart: from a sweep spec or a parameter file."""
+    from .sweep import load_spec
+
+    path = Path(source)
+    doc = yaml.safe_load(path.read_text()) if path.is_file() else None
+    if isinstance(doc, dict) and "base" in doc:
+        spec = load_spec(path)
+        p = spec.base_parameters()
+        if spec.sample is not None:
+            rng = {k: np.linspace(lo, hi, 5) for k, (lo, hi) in spec.sample["bounds"].items()}
+        else:
+            rng = {k: np.asarray(v, dtype=float) for k, v in spec.axes.items()}
+    else:
+        p = SealParameters.from_file(preset_path(source))
+        rng = {}
+    sp = rng.get("shaft_speed")
+    speeds = (
+        np.linspace(float(sp.min()), float(sp.max()), 81)
+        if sp is not None and sp.size > 1
+        else np.linspace(0.25, 2.5, 81) * p.shaft_speed
+    )
+    runouts = rng.get("rotor_runout")
+    if runouts is None or runouts.size < 2:
+        runouts = np.array([0.5, 1.0, 2.0]) * p.rotor_runout
+    return p, speeds, runouts
+
+
+def _cmd_chart(args: argparse.Namespace) -> int:
+    from .sweep_plots import plot_chart
+
+    p, speeds, runouts = _chart_inputs(args.spec)
+    out = Path(args.out)
+    files, doc = plot_chart(p, speeds, runouts, out)
+    th = doc["stability_thresholds_rad_s"]
+    g = doc["growth_rate_per_s"]
+    print(
+        "linear stability threshold: "
+        + (", ".join(f"{n:.1f} rad/s" for n in th) if th else "none in range")
+        + f" (largest Re(eigenvalue) {min(g):.3g} to {max(g):.3g} 1/s over "
+        f"{speeds[0]:g}-{speeds[-1]:g} rad/s)"
+    )
+    print("chart: " + "  ".join(str(f) for f in files))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse the ``seal-rig`` command line and run the chosen subcommand; returns its exit code."""
     parser = argparse.ArgumentParser(
@@ -303,6 +404,47 @@ def main(argv: list[str] | None = None) -> int:
         help="start once this many subscribers are on each block topic",
     )
     pp.set_defaults(func=_cmd_play)
+    swp = sub.add_parser(
+        "sweep",
+        help="run a design sweep on Dask (local cluster or scheduler); "
+        "'seal-rig sweep plot DIR' draws its maps",
+    )
+    swp.add_argument("spec", help="sweep spec (YAML, docs/sweeps.md)")
+    swp.add_argument("--out", required=True, help="output folder (records, re-run to resume)")
+    swp.add_argument(
+        "--workers", type=int, default=None, help="local cluster size (default: the cores)"
+    )
+    swp.add_argument(
+        "--scheduler", default=None, help="address of a running Dask scheduler, tcp://HOST:PORT"
+    )
+    swp.set_defaults(func=_cmd_sweep)
+    spl = sub.add_parser("sweep-plot", help="maps of a sweep (also: seal-rig sweep plot DIR)")
+    spl.add_argument("dir", help="the sweep's output folder")
+    spl.add_argument("--x", required=True, help="parameter on the x axis, e.g. shaft_speed")
+    spl.add_argument("--y", required=True, help="parameter on the y axis, e.g. rotor_runout")
+    spl.add_argument(
+        "--z",
+        action="append",
+        default=None,
+        help="record figure to map, e.g. h_min_over_sigma_min (repeatable; default: a set)",
+    )
+    spl.add_argument(
+        "--where",
+        action="append",
+        metavar="NAME=VALUE",
+        help="slice of a sweep that varies more parameters (repeatable)",
+    )
+    spl.add_argument("--no-linear", action="store_true", help="leave the linear theory out")
+    spl.set_defaults(func=_cmd_sweep_plot)
+    chp = sub.add_parser(
+        "chart", help="linear theory: forced relative tilt and stability threshold (Fig. 4)"
+    )
+    chp.add_argument("spec", help="sweep spec, parameter file or preset name")
+    chp.add_argument("--out", default="runs/chart", help="output folder (default runs/chart)")
+    chp.set_defaults(func=_cmd_chart)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if len(argv) >= 2 and argv[0] == "sweep" and argv[1] == "plot":
+        argv = ["sweep-plot", *argv[2:]]
     args = parser.parse_args(argv)
     try:
         return args.func(args)

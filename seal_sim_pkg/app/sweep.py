@@ -1,0 +1,640 @@
+"""Design sweeps on Dask distributed: spec, cases, runs on a cluster, records in Parquet.
+
+``seal-rig sweep SPEC.yaml --out DIR [--workers N | --scheduler ADDRESS]`` (docs/sweeps.md):
+
+* the spec (YAML) names a base (preset or parameter file), fixed overrides, and either axes
+  (a grid over their product) or a quasi-random sample (Sobol or Latin hypercube,
+  ``scipy.stats.qmc``); :func:`load_spec` reads it and :meth:`SweepSpec.cases` validates every
+  case (its parameters through the ``ParamSpec`` checks and the balance radius) before anything
+  runs, naming the case, the parameter, the value and the range;
+* a case is the base with its overrides -> :class:`SealParameters` -> :func:`summary_of_run`
+  (what ``seal-rig simulate`` writes to summary.json) -> one flat record: every parameter as a
+  column of its own name, every summary figure with nested keys joined by dots
+  (``h_min_over_C0.min``, ``spectrum_peaks.0.order``), the regime, status, wall time, worker;
+* cases run on Dask distributed: an embedded ``LocalCluster`` (one single-threaded worker
+  process per core by default) or an existing scheduler; numba's kernels are compiled once in
+  this process and every worker warms its cache (one worker at a time per host, a file lock)
+  before cases start (:func:`warm_up`);
+* records are written as cases finish, in small Parquet parts renamed into place under
+  ``DIR/parts/`` (a killed sweep loses at most the cases of the last few seconds); a re-run with
+  the same command reads the parts and skips every recorded case; a failing case is recorded
+  with its status and the others go on.
+
+Dask, distributed and pyarrow are imported only where they are used, so the rest of
+``seal-rig`` runs without them (``pip install seal_rig[sweep]``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import itertools
+import json
+import math
+import os
+import socket
+import sys
+import tempfile
+import time
+import warnings
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, TYPE_CHECKING, Any, TextIO
+
+import numpy as np
+import yaml
+
+from ..core.analysis import REGIMES
+from ..core.params import PARAMETER_SPECS, SealParameters, derive, load_parameter_file
+from ..interface.files import preset_path
+from ..interface.paramspec import ParameterError
+from .runs import summary_of_run
+
+if TYPE_CHECKING:
+    import pyarrow as pa
+
+__all__ = [
+    "Case",
+    "SpecError",
+    "SweepReport",
+    "SweepSpec",
+    "flatten_summary",
+    "load_spec",
+    "parse_spec",
+    "read_records",
+    "run_case",
+    "run_sweep",
+    "warm_up",
+]
+
+SPEC_KEYS = ("base", "tau_end", "fidelity", "set", "axes", "sample")
+SAMPLE_KEYS = ("method", "n", "bounds", "seed")
+SAMPLE_METHODS = ("sobol", "lhs")
+#: engine errors (not the solver's): a re-run tries these cases again
+ERROR_PREFIX = "error:"
+#: seconds between two Parquet parts while cases finish
+FLUSH_SECONDS = 2.0
+PARTS_DIR = "parts"
+
+
+class SpecError(ParameterError):
+    """A sweep spec or one of its cases is invalid (the message names what and where)."""
+
+
+@dataclass(frozen=True)
+class Case:
+    """One case of a sweep: its position, its key (a hash of every parameter) and values."""
+
+    index: int
+    key: str
+    overrides: dict[str, Any]  #: the values the axes or the sample set
+    values: dict[str, Any]  #: every parameter of the case
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A parsed sweep spec (docs/sweeps.md)."""
+
+    base: str
+    base_values: dict[str, Any]
+    fixed: dict[str, Any]
+    axes: dict[str, list[Any]] = field(default_factory=dict)
+    sample: dict[str, Any] | None = None
+    source: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def varied(self) -> list[str]:
+        """Names of the parameters the cases vary."""
+        if self.sample is not None:
+            return list(self.sample["bounds"])
+        return list(self.axes)
+
+    def points(self) -> list[dict[str, Any]]:
+        """The overrides of every case, in order (grid: last axis fastest)."""
+        if self.sample is not None:
+            return _sample_points(self.sample)
+        names = list(self.axes)
+        return [
+            dict(zip(names, combo, strict=True)) for combo in itertools.product(*self.axes.values())
+        ]
+
+    def base_parameters(self) -> SealParameters:
+        """The base with the fixed overrides (validated)."""
+        return SealParameters.from_mapping({**self.base_values, **self.fixed})
+
+    def cases(self) -> list[Case]:
+        """Every case, validated; :class:`SpecError` naming the first bad case, nothing run."""
+        out = []
+        for i, over in enumerate(self.points()):
+            values = {**self.base_values, **self.fixed, **over}
+            try:
+                p = SealParameters.from_mapping(values)
+                derive(p)  # the balance radius must lie on the dam
+            except ParameterError as exc:
+                raise SpecError(f"case {i} ({_describe(over)}): {exc}") from None
+            full = p.as_dict()
+            key = hashlib.sha256(json.dumps(full, sort_keys=True).encode()).hexdigest()[:16]
+            out.append(Case(i, key, over, full))
+        return out
+
+
+def _describe(over: Mapping[str, Any]) -> str:
+    return ", ".join(f"{k} = {v!r}" for k, v in over.items()) or "the base"
+
+
+def _fail(msg: str) -> SpecError:
+    return SpecError(f"sweep spec: {msg}")
+
+
+def _check_name(name: object, where: str) -> str:
+    if not isinstance(name, str) or name not in PARAMETER_SPECS:
+        raise _fail(f"unknown parameter {name!r} in {where}; see docs/parameters.md")
+    return name
+
+
+def _number(value: object, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise _fail(f"{where} = {value!r} is not a finite number")
+    return float(value)
+
+
+def _axis_values(name: str, raw: object) -> list[Any]:
+    where = f"axes.{name}"
+    if isinstance(raw, list):
+        if not raw:
+            raise _fail(f"{where} is an empty list")
+        return list(raw)
+    if isinstance(raw, dict):
+        unknown = set(raw) - {"start", "stop", "num", "scale"}
+        if unknown or not {"start", "stop", "num"} <= set(raw):
+            raise _fail(f"{where} needs start, stop, num (and optionally scale: linear | log)")
+        start = _number(raw["start"], f"{where}.start")
+        stop = _number(raw["stop"], f"{where}.stop")
+        num = raw["num"]
+        if isinstance(num, bool) or not isinstance(num, int) or num < 1:
+            raise _fail(f"{where}.num = {num!r} must be a whole number >= 1")
+        scale = raw.get("scale", "linear")
+        if scale == "log":
+            if start <= 0 or stop <= 0:
+                raise _fail(f"{where}: scale log needs start, stop > 0")
+            return [float(v) for v in np.geomspace(start, stop, num)]
+        if scale != "linear":
+            raise _fail(f"{where}.scale = {scale!r} must be linear or log")
+        return [float(v) for v in np.linspace(start, stop, num)]
+    return [raw]
+
+
+def _parse_sample(raw: object) -> dict[str, Any]:
+    if not isinstance(raw, dict):
+        raise _fail("sample must be a mapping: {method: sobol, n: 256, bounds: {...}}")
+    unknown = set(raw) - set(SAMPLE_KEYS)
+    if unknown:
+        raise _fail(f"unknown key(s) {sorted(unknown)} in sample; known: {', '.join(SAMPLE_KEYS)}")
+    method = raw.get("method", "sobol")
+    if method not in SAMPLE_METHODS:
+        raise _fail(f"sample.method = {method!r} must be one of {', '.join(SAMPLE_METHODS)}")
+    n = raw.get("n")
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise _fail(f"sample.n = {n!r} must be a whole number >= 1")
+    seed = raw.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise _fail(f"sample.seed = {seed!r} must be a whole number")
+    bounds = raw.get("bounds")
+    if not isinstance(bounds, dict) or not bounds:
+        raise _fail("sample.bounds must map parameter names to [low, high]")
+    out: dict[str, tuple[float, float]] = {}
+    for name, b in bounds.items():
+        _check_name(name, "sample.bounds")
+        if PARAMETER_SPECS[name].choices is not None:
+            raise _fail(f"sample.bounds.{name}: a choice parameter cannot be sampled")
+        if not isinstance(b, list) or len(b) != 2:
+            raise _fail(f"sample.bounds.{name} = {b!r} must be [low, high]")
+        lo = _number(b[0], f"sample.bounds.{name}[0]")
+        hi = _number(b[1], f"sample.bounds.{name}[1]")
+        if not lo < hi:
+            raise _fail(f"sample.bounds.{name} = {b!r}: low must be below high")
+        out[name] = (lo, hi)
+    return {"method": method, "n": n, "seed": seed, "bounds": out}
+
+
+def _sample_points(sample: dict[str, Any]) -> list[dict[str, Any]]:
+    from scipy.stats import qmc
+
+    bounds: dict[str, tuple[float, float]] = sample["bounds"]
+    d = len(bounds)
+    engine: qmc.QMCEngine
+    if sample["method"] == "sobol":
+        engine = qmc.Sobol(d, scramble=True, seed=sample["seed"])
+    else:
+        engine = qmc.LatinHypercube(d, seed=sample["seed"])
+    with warnings.catch_warnings():  # Sobol's balance wants n = 2^k; any n is a valid sample
+        warnings.simplefilter("ignore", UserWarning)
+        unit = engine.random(sample["n"])
+    lo = [b[0] for b in bounds.values()]
+    hi = [b[1] for b in bounds.values()]
+    pts = qmc.scale(unit, lo, hi)
+    names = list(bounds)
+    out = []
+    for row in pts:
+        over: dict[str, Any] = {}
+        for name, v in zip(names, row, strict=True):
+            over[name] = round(float(v)) if PARAMETER_SPECS[name].integer else float(v)
+        out.append(over)
+    return out
+
+
+def parse_spec(raw: object, where: Path | None = None) -> SweepSpec:
+    """Check a spec mapping (docs/sweeps.md) and resolve its base; :class:`SpecError` if bad."""
+    if not isinstance(raw, dict):
+        raise _fail("the spec must be a mapping with at least 'base'")
+    unknown = set(raw) - set(SPEC_KEYS)
+    if unknown:
+        raise _fail(f"unknown key(s) {sorted(unknown)}; known: {', '.join(SPEC_KEYS)}")
+    base = raw.get("base")
+    if not isinstance(base, str) or not base:
+        raise _fail("'base' must name a preset (e.g. set1_light_contact) or a parameter file")
+    path = Path(base)
+    if where is not None and not path.is_absolute() and (where.parent / path).is_file():
+        path = where.parent / path
+    try:
+        base_values = load_parameter_file(preset_path(str(path)))
+    except (OSError, ValueError, ParameterError) as exc:
+        raise _fail(f"base {base!r}: {exc}") from None
+    fixed_raw = raw.get("set") or {}
+    if not isinstance(fixed_raw, dict):
+        raise _fail("'set' must map parameter names to values")
+    fixed = {_check_name(k, "set"): v for k, v in fixed_raw.items()}
+    for key in ("tau_end", "fidelity"):
+        if key in raw:
+            fixed[key] = raw[key]
+    axes_raw = raw.get("axes")
+    sample = raw.get("sample")
+    if axes_raw is not None and sample is not None:
+        raise _fail("give 'axes' (a grid) or 'sample' (Sobol / Latin hypercube), not both")
+    axes: dict[str, list[Any]] = {}
+    if axes_raw is not None:
+        if not isinstance(axes_raw, dict) or not axes_raw:
+            raise _fail("'axes' must map parameter names to value lists or {start, stop, num}")
+        for name, v in axes_raw.items():
+            axes[_check_name(name, "axes")] = _axis_values(name, v)
+    try:
+        SealParameters.from_mapping({**base_values, **fixed})
+    except ParameterError as exc:
+        raise _fail(f"base {base!r} with 'set': {exc}") from None
+    return SweepSpec(
+        base=base,
+        base_values=base_values,
+        fixed=fixed,
+        axes=axes,
+        sample=_parse_sample(sample) if sample is not None else None,
+        source=dict(raw),
+    )
+
+
+def load_spec(path: str | Path) -> SweepSpec:
+    """Read and check a sweep spec file (YAML)."""
+    path = Path(path)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise SpecError(f"sweep spec {str(path)!r}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise SpecError(f"sweep spec {str(path)!r} is not valid YAML: {exc}") from None
+    return parse_spec(raw, path)
+
+
+# ---------------------------------------------------------------------------- records
+def flatten_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
+    """summary.json as one flat record: nested keys joined by dots, list items by index.
+
+    ``parameters`` is left out (a record has every parameter as a column of its own name);
+    lists of lists (the Poincare points) stay one list-valued column.
+    """
+    out: dict[str, Any] = {}
+
+    def put(prefix: str, v: Any) -> None:
+        if isinstance(v, Mapping):
+            for k, sub in v.items():
+                put(f"{prefix}.{k}" if prefix else str(k), sub)
+        elif isinstance(v, list) and v and isinstance(v[0], list):
+            out[prefix] = v
+        elif isinstance(v, list):
+            for i, sub in enumerate(v):
+                put(f"{prefix}.{i}", sub)
+        else:
+            out[prefix] = v
+
+    put("", {k: v for k, v in summary.items() if k != "parameters"})
+    return out
+
+
+def _worker_name() -> str:
+    try:
+        from distributed import get_worker
+
+        return str(get_worker().address)
+    except (ImportError, ValueError):
+        return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def run_case(values: Mapping[str, Any], index: int, key: str, title: str = "") -> dict[str, Any]:
+    """Run one case and return its record (never raises: an error is the record's status)."""
+    t0 = time.perf_counter()
+    record: dict[str, Any]
+    try:
+        summary, _, _ = summary_of_run(SealParameters.from_mapping(values), title)
+        record = flatten_summary(summary)
+    except Exception as exc:  # a failing case is recorded, the others go on
+        record = {"status": f"{ERROR_PREFIX} {type(exc).__name__}: {exc}", "regime": "failed"}
+    record.update(values)
+    record["case_index"] = index
+    record["case_key"] = key
+    record["worker"] = _worker_name()
+    record["case_wall_time_s"] = time.perf_counter() - t0
+    return record
+
+
+def _error_record(case: Case, exc: BaseException) -> dict[str, Any]:
+    rec: dict[str, Any] = {"status": f"{ERROR_PREFIX} {type(exc).__name__}: {exc}"}
+    rec["regime"] = "failed"
+    rec.update(case.values)
+    rec.update(case_index=case.index, case_key=case.key, worker="", case_wall_time_s=None)
+    return rec
+
+
+class _PartWriter:
+    """Buffers records and writes them as Parquet parts, each renamed into place when complete."""
+
+    def __init__(self, out_dir: Path, flush_seconds: float = FLUSH_SECONDS) -> None:
+        self.dir = out_dir / PARTS_DIR
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.buffer: list[dict[str, Any]] = []
+        self.flush_seconds = flush_seconds
+        self.last = time.monotonic()
+        self.parts = 0
+
+    def add(self, record: dict[str, Any]) -> None:
+        self.buffer.append(record)
+        if time.monotonic() - self.last >= self.flush_seconds:
+            self.flush()
+
+    def flush(self) -> None:
+        self.last = time.monotonic()
+        if not self.buffer:
+            return
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.Table.from_pylist(self.buffer)
+        name = f"part-{time.time_ns():020d}-{os.getpid()}-{self.parts:05d}.parquet"
+        tmp = self.dir / f".{name}.tmp"
+        pq.write_table(table, tmp)
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, self.dir / name)
+        self.parts += 1
+        self.buffer = []
+
+
+def read_records(out_dir: str | Path) -> pa.Table:
+    """Every record under ``out_dir`` (one per case: the latest if a case was recorded twice)."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+    import pyarrow.parquet as pq
+
+    parts = sorted((Path(out_dir) / PARTS_DIR).glob("part-*.parquet"))
+    if not parts:
+        return pa.table({"case_key": pa.array([], pa.string())})
+    table = pa.concat_tables([pq.read_table(p) for p in parts], promote_options="permissive")
+    keys = table.column("case_key").to_pylist()
+    last = {k: i for i, k in enumerate(keys)}
+    table = table.take(sorted(last.values()))
+    return table.take(pc.sort_indices(table, sort_keys=[("case_index", "ascending")]))
+
+
+def _finished_keys(out_dir: Path) -> set[str]:
+    if not (out_dir / PARTS_DIR).is_dir():
+        return set()
+    t = read_records(out_dir)
+    if t.num_rows == 0:
+        return set()
+    status = t.column("status").to_pylist()
+    keys = t.column("case_key").to_pylist()
+    return {k for k, s in zip(keys, status, strict=True) if not str(s).startswith(ERROR_PREFIX)}
+
+
+# ---------------------------------------------------------------------------- warm-up
+def warm_up(values: Mapping[str, Any] | None = None) -> float:
+    """Compile or load numba's kernels with a tiny run of ``values``; returns the seconds taken.
+
+    Holds an exclusive lock file (in the temporary folder) meanwhile, so the worker processes of
+    one host warm up one after another: the first compiles and writes numba's cache, the others
+    read it (parallel first writes of one cache are a known numba race). The tiny run also
+    builds the contact table of the case's surface, which the process keeps for its cases.
+    """
+    import fcntl
+
+    from ..core.simulation import Simulation
+
+    t0 = time.perf_counter()
+    p = SealParameters.from_mapping(dict(values or {}))
+    p = p.replace(tau_end=min(p.tau_end, 2.0))
+    lock = Path(tempfile.gettempdir()) / "seal_rig_numba_warm_up.lock"
+    with open(lock, "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            Simulation(p).run()
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+    return time.perf_counter() - t0
+
+
+def _warm_up_plugin(values: Mapping[str, Any]) -> Any:
+    from distributed import WorkerPlugin
+
+    class WarmUp(WorkerPlugin):  # type: ignore[misc]
+        """Warms every worker, also those that join later (adaptive clusters)."""
+
+        def __init__(self, values: dict[str, Any]) -> None:
+            self.values = values
+
+        def setup(self, worker: Any) -> None:
+            warm_up(self.values)
+
+    return WarmUp(dict(values))
+
+
+# ---------------------------------------------------------------------------- progress
+class _Progress:
+    """Count, rate and ETA of a sweep on one line (stderr)."""
+
+    def __init__(self, total: int, skipped: int, stream: TextIO) -> None:
+        self.total, self.skipped = total, skipped
+        self.done = 0
+        self.failed = 0
+        self.regimes = dict.fromkeys(REGIMES, 0)
+        self.start = time.perf_counter()
+        self.stream = stream
+        self.tty = stream.isatty()
+        self.last = 0.0
+
+    def update(self, record: Mapping[str, Any]) -> None:
+        self.done += 1
+        regime = str(record.get("regime", "failed"))
+        self.regimes[regime] = self.regimes.get(regime, 0) + 1
+        if regime == "failed":
+            self.failed += 1
+        self.show()
+
+    def line(self) -> str:
+        wall = time.perf_counter() - self.start
+        rate = self.done / wall if wall > 0 else 0.0
+        left = self.total - self.skipped - self.done
+        eta = left / rate if rate > 0 else float("nan")
+        counts = " ".join(f"{k} {v}" for k, v in self.regimes.items() if v)
+        return (
+            f"{self.skipped + self.done}/{self.total} cases"
+            + (f" ({self.skipped} recorded before)" if self.skipped else "")
+            + f", {rate:.2f} cases/s, ETA {_duration(eta)}, {self.failed} failed"
+            + (f" [{counts}]" if counts else "")
+        )
+
+    def show(self, final: bool = False) -> None:
+        now = time.perf_counter()
+        if not final and now - self.last < (0.5 if self.tty else 5.0):
+            return
+        self.last = now
+        self.stream.write(("\r" if self.tty else "") + self.line() + ("" if self.tty else "\n"))
+        if final and self.tty:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def _duration(s: float) -> str:
+    if not math.isfinite(s):
+        return "?"
+    s = round(s)
+    return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
+
+
+# ---------------------------------------------------------------------------- engine
+@dataclass
+class SweepReport:
+    """What a sweep did: cases in the spec, recorded before, run now, failed; timings (s)."""
+
+    total: int
+    skipped: int
+    ran: int
+    failed: int
+    wall_time_s: float
+    startup_s: float
+    workers: int
+    out_dir: Path
+
+
+@contextlib.contextmanager
+def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        with Client(scheduler, timeout="30s") as client:
+            yield client
+        return
+    n = workers or os.cpu_count() or 1
+    with (
+        LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,  # numba kernels hold the GIL: one process per core
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        yield client
+
+
+def write_spec_copy(spec: SweepSpec, out_dir: Path) -> None:
+    """``DIR/sweep.yaml``: the spec as given, with the base resolved (for plots and charts)."""
+    doc = dict(spec.source)
+    doc["base_values"] = spec.base_values
+    (out_dir / "sweep.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out_dir: str | Path,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    stream: TextIO | IO[str] = sys.stderr,
+    flush_seconds: float = FLUSH_SECONDS,
+) -> SweepReport:
+    """Run every case of ``spec`` not yet recorded under ``out_dir`` (validated first)."""
+    from distributed import as_completed
+
+    t_start = time.perf_counter()
+    cases = spec.cases()  # SpecError before anything starts
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    write_spec_copy(spec, out)
+    done = _finished_keys(out)
+    todo = [c for c in cases if c.key not in done]
+    skipped = len(cases) - len(todo)
+    progress = _Progress(len(cases), skipped, stream)  # type: ignore[arg-type]
+    if not todo:
+        progress.show(final=True)
+        return SweepReport(len(cases), skipped, 0, 0, time.perf_counter() - t_start, 0.0, 0, out)
+    warm_up(todo[0].values)  # compile once here; workers then read numba's cache
+    writer = _PartWriter(out, flush_seconds)
+    with _client(workers, scheduler) as client:
+        client.register_plugin(_warm_up_plugin(todo[0].values), name="seal-rig-warm-up")
+        n_workers = len(client.scheduler_info()["workers"])
+        startup = time.perf_counter() - t_start
+        progress.start = time.perf_counter()
+        futures = {
+            client.submit(
+                run_case, c.values, c.index, c.key, spec.base, key=f"seal-rig-case-{c.key}"
+            ): c
+            for c in todo
+        }
+        try:
+            for fut in as_completed(futures):
+                case = futures.pop(fut)
+                try:
+                    record = fut.result()
+                except Exception as exc:  # the worker died, the task was lost, ...
+                    record = _error_record(case, exc)
+                fut.release()
+                writer.add(record)
+                progress.update(record)
+        finally:
+            writer.flush()
+            for fut in futures:
+                fut.cancel()
+    progress.show(final=True)
+    return SweepReport(
+        len(cases),
+        skipped,
+        progress.done,
+        progress.failed,
+        time.perf_counter() - t_start,
+        startup,
+        n_workers,
+        out,
+    )
+
+
+def table_columns(table: pa.Table, names: Sequence[str]) -> dict[str, np.ndarray]:
+    """Columns of a records table as numpy arrays (missing values as NaN / None)."""
+    out = {}
+    for name in names:
+        if name not in table.column_names:
+            raise SpecError(
+                f"no column {name!r} in the records; columns: "
+                + ", ".join(c for c in table.column_names if not c.startswith("poincare.points"))
+            )
+        out[name] = np.array(table.column(name).to_pylist(), dtype=object)
+    return out

@@ -1,0 +1,376 @@
+"""Maps of a sweep: heat maps of any record figure, the regime map, the linear theory over it.
+
+``seal-rig sweep plot DIR --x shaft_speed --y rotor_runout [--z FIGURE]`` and
+``seal-rig chart SPEC`` (docs/sweeps.md). matplotlib's object API (``Figure``), no pyplot.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from matplotlib.colors import BoundaryNorm, ListedColormap
+from matplotlib.figure import Figure
+from matplotlib.patches import Patch
+
+from ..core import linear
+from ..core.analysis import REGIMES
+from ..core.params import SealParameters
+from .sweep import SpecError, read_records
+
+__all__ = ["DEFAULT_FIGURES", "REGIME_COLOURS", "plot_chart", "plot_sweep"]
+
+#: heat maps drawn when no --z is given
+DEFAULT_FIGURES = (
+    "h_min_over_sigma_min",
+    "h_min_over_C0.min",
+    "contact_force_max_N",
+    "relative_tilt_rad.max",
+    "poincare.return_error_rel",
+)
+REGIME_COLOURS = {
+    "no_contact": "#4daf4a",
+    "light_contact": "#ffd92f",
+    "heavy_contact": "#ff7f00",
+    "film_lost": "#e41a1c",
+    "failed": "#999999",
+}
+_LABELS = {
+    "shaft_speed": "shaft speed n (rad/s)",
+    "rotor_runout": "rotor run-out gamma_r (rad)",
+    "static_misalignment": "static misalignment gamma_st (rad)",
+    "coning": "coning beta (rad)",
+    "surface_sigma": "surface sigma (m)",
+}
+
+
+def _label(name: str) -> str:
+    return _LABELS.get(name, name)
+
+
+def _float_column(table: Any, name: str) -> np.ndarray:
+    if name not in table.column_names:
+        cols = [c for c in table.column_names if not c.startswith("poincare.points")]
+        raise SpecError(f"no column {name!r} in the records; columns: {', '.join(cols)}")
+    vals = table.column(name).to_pylist()
+    out = np.full(len(vals), np.nan)
+    for i, v in enumerate(vals):
+        if isinstance(v, bool) or (isinstance(v, (int, float)) and v is not None):
+            out[i] = float(v)
+        elif isinstance(v, str):
+            out[i] = {"inner": 0.0, "outer": 1.0}.get(v, np.nan)
+    return out
+
+
+class _Grid:
+    """Records laid on the (x, y) grid when they form one, else scattered points."""
+
+    def __init__(self, x: np.ndarray, y: np.ndarray) -> None:
+        self.x, self.y = x, y
+        self.xs = np.unique(x)
+        self.ys = np.unique(y)
+        self.ix = np.searchsorted(self.xs, x)
+        self.iy = np.searchsorted(self.ys, y)
+        cells = set(zip(self.ix.tolist(), self.iy.tolist(), strict=True))
+        self.is_grid = len(cells) == len(x) and len(self.xs) > 1 and len(self.ys) > 1
+
+    def values(self, z: np.ndarray) -> np.ndarray:
+        out = np.full((len(self.ys), len(self.xs)), np.nan)
+        out[self.iy, self.ix] = z
+        return out
+
+    @staticmethod
+    def edges(v: np.ndarray) -> np.ndarray:
+        mid = 0.5 * (v[1:] + v[:-1])
+        return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
+
+
+def _select(table: Any, x: str, y: str, where: Mapping[str, float]) -> Any:
+    """The records with the ``where`` values (the nearest recorded value of each)."""
+    keep = np.ones(table.num_rows, dtype=bool)
+    for name, value in where.items():
+        col = _float_column(table, name)
+        nearest = col[np.nanargmin(np.abs(col - value))]
+        keep &= np.isclose(col, nearest, rtol=1e-9, atol=0.0)
+    table = table.filter(keep)
+    # any other parameter that varies makes the map ambiguous
+    from ..core.params import PARAMETER_SPECS
+
+    others = []
+    for name in PARAMETER_SPECS:
+        if name in (x, y) or name not in table.column_names:
+            continue
+        vals = {repr(v) for v in table.column(name).to_pylist()}
+        if len(vals) > 1:
+            others.append(name)
+    if others:
+        raise SpecError(
+            f"parameters besides {x} and {y} vary in these records: {', '.join(others)}; "
+            "choose a slice with --where NAME=VALUE"
+        )
+    return table
+
+
+def _regime_codes(table: Any) -> np.ndarray:
+    names = table.column("regime").to_pylist()
+    return np.array([REGIMES.index(r) if r in REGIMES else REGIMES.index("failed") for r in names])
+
+
+def _boundaries(ax: Any, grid: _Grid, codes: np.ndarray) -> None:
+    """Cell edges between different regimes (thick black where contact begins)."""
+    c = grid.values(codes.astype(float))
+    xe, ye = _Grid.edges(grid.xs), _Grid.edges(grid.ys)
+    nc = REGIMES.index("no_contact")
+    for j in range(c.shape[0]):
+        for i in range(c.shape[1]):
+            if i + 1 < c.shape[1] and c[j, i] != c[j, i + 1]:
+                contact = nc in (c[j, i], c[j, i + 1])
+                ax.plot(
+                    [xe[i + 1]] * 2,
+                    [ye[j], ye[j + 1]],
+                    color="black",
+                    lw=2.5 if contact else 1.0,
+                )
+            if j + 1 < c.shape[0] and c[j, i] != c[j + 1, i]:
+                contact = nc in (c[j, i], c[j + 1, i])
+                ax.plot(
+                    [xe[i], xe[i + 1]],
+                    [ye[j + 1]] * 2,
+                    color="black",
+                    lw=2.5 if contact else 1.0,
+                )
+
+
+def _linear_overlay(
+    ax: Any, base: SealParameters, x: str, y: str, xs: np.ndarray, ys: np.ndarray
+) -> dict[str, Any]:
+    """Linear theory over a (shaft_speed, y) map: stability threshold and contact onset."""
+    if x != "shaft_speed":
+        return {}
+    speeds = np.linspace(float(xs.min()), float(xs.max()), 81)
+    info: dict[str, Any] = {}
+    if y == "rotor_runout":
+        runouts = np.linspace(float(ys.min()), float(ys.max()), 41)
+        ch = linear.chart(base, speeds, runouts)
+        for n in ch.thresholds:
+            ax.axvline(n, color="navy", lw=2, ls="--")
+        ok = np.isfinite(ch.contact_runout) & (ch.contact_runout > 0)
+        ax.plot(
+            speeds[ok],
+            ch.contact_runout[ok],
+            color="navy",
+            lw=2,
+            ls=":",
+            label=f"linear theory: h_min = {linear.CONTACT_ONSET_H_OVER_SIGMA:g} sigma",
+        )
+        info = {
+            "thresholds_rad_s": ch.thresholds,
+            "growth_rate_per_s": [float(ch.growth_rate.min()), float(ch.growth_rate.max())],
+            "whirl_ratio": [float(ch.whirl_ratio.min()), float(ch.whirl_ratio.max())],
+            "contact_runout_rad": [
+                None if not math.isfinite(v) else float(v) for v in ch.contact_runout
+            ],
+            "speeds_rad_s": speeds.tolist(),
+        }
+        growth = ch.growth_rate
+    else:
+        ths = []
+        for v in ys:
+            p = base.replace(**{y: float(v)})
+            ths.append(linear.stability_threshold(p, speeds))
+        ty = [(t, float(v)) for v, tt in zip(ys, ths, strict=True) for t in tt]
+        if ty:
+            ax.plot([t for t, _ in ty], [v for _, v in ty], color="navy", lw=2, ls="--")
+        info = {"thresholds_rad_s": {repr(float(v)): t for v, t in zip(ys, ths, strict=True)}}
+        growth = np.array([linear.linearise(base, float(n)).growth_rate for n in speeds])
+    if not info.get("thresholds_rad_s"):
+        state = "unstable" if np.all(growth > 0) else "stable" if np.all(growth < 0) else "mixed"
+        info["linear_stability"] = state
+        ax.text(
+            0.02,
+            0.98,
+            f"linear theory: {state} over the whole map"
+            + (
+                f" (growth {growth.min():.3g}-{growth.max():.3g} 1/s)"
+                if state == "unstable"
+                else ""
+            ),
+            transform=ax.transAxes,
+            va="top",
+            fontsize=8,
+            color="navy",
+            bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"},
+        )
+    return info
+
+
+def _base_of(out_dir: Path) -> SealParameters | None:
+    spec = out_dir / "sweep.yaml"
+    if not spec.is_file():
+        return None
+    doc = yaml.safe_load(spec.read_text())
+    values = dict(doc.get("base_values", {}))
+    values.update(doc.get("set") or {})
+    for k in ("tau_end", "fidelity"):
+        if k in doc:
+            values[k] = doc[k]
+    return SealParameters.from_mapping(values)
+
+
+def plot_sweep(
+    out_dir: str | Path,
+    x: str,
+    y: str,
+    z: Sequence[str] | None = None,
+    where: Mapping[str, float] | None = None,
+    linear_theory: bool = True,
+) -> list[Path]:
+    """Heat maps of ``z`` (default :data:`DEFAULT_FIGURES`) and the regime map, PNG and HTML.
+
+    Written next to the records, in ``DIR/maps/``; returns the files.
+    """
+    out_dir = Path(out_dir)
+    table = read_records(out_dir)
+    if table.num_rows == 0:
+        raise SpecError(f"no records under {out_dir} (run seal-rig sweep first)")
+    table = _select(table, x, y, where or {})
+    xv, yv = _float_column(table, x), _float_column(table, y)
+    grid = _Grid(xv, yv)
+    maps = out_dir / "maps"
+    maps.mkdir(exist_ok=True)
+    files: list[Path] = []
+    # regime map
+    codes = _regime_codes(table)
+    fig = Figure(figsize=(8.0, 5.6), layout="constrained")
+    ax = fig.add_subplot()
+    cmap = ListedColormap([REGIME_COLOURS[r] for r in REGIMES])
+    norm = BoundaryNorm(np.arange(len(REGIMES) + 1) - 0.5, len(REGIMES))
+    if grid.is_grid:
+        ax.pcolormesh(
+            _Grid.edges(grid.xs), _Grid.edges(grid.ys), grid.values(codes), cmap=cmap, norm=norm
+        )
+        _boundaries(ax, grid, codes)
+    else:
+        ax.scatter(xv, yv, c=codes, cmap=cmap, norm=norm, s=40, edgecolors="black", lw=0.3)
+    info: dict[str, Any] = {}
+    base = _base_of(out_dir)
+    if linear_theory and base is not None:
+        info = _linear_overlay(ax, base, x, y, grid.xs, grid.ys)
+    handles = [Patch(color=REGIME_COLOURS[r], label=r) for r in REGIMES if r in REGIMES]
+    extra = ax.get_legend_handles_labels()
+    ax.legend(handles=handles + extra[0], fontsize=8, loc="lower right", framealpha=0.9)
+    ax.set_xlabel(_label(x))
+    ax.set_ylabel(_label(y))
+    ax.set_xlim(_Grid.edges(grid.xs)[[0, -1]] if grid.is_grid else None)
+    ax.set_ylim(_Grid.edges(grid.ys)[[0, -1]] if grid.is_grid else None)
+    ax.set_title(f"regimes ({table.num_rows} cases); thick line: contact boundary")
+    path = maps / "regimes.png"
+    fig.savefig(path, dpi=110)
+    files.append(path)
+    # heat maps
+    for name in z or DEFAULT_FIGURES:
+        vals = _float_column(table, name)
+        fig = Figure(figsize=(7.0, 5.0), layout="constrained")
+        ax = fig.add_subplot()
+        finite = vals[np.isfinite(vals)]
+        vmax = float(np.percentile(finite, 99)) if finite.size else None
+        if grid.is_grid:
+            m = ax.pcolormesh(
+                _Grid.edges(grid.xs), _Grid.edges(grid.ys), grid.values(vals), vmax=vmax
+            )
+            _boundaries(ax, grid, codes)
+        else:
+            m = ax.scatter(xv, yv, c=vals, s=40, vmax=vmax)
+        fig.colorbar(m, ax=ax, label=name)
+        ax.set_xlabel(_label(x))
+        ax.set_ylabel(_label(y))
+        ax.set_title(f"{name} (black lines: regime boundaries)")
+        path = maps / f"map_{name.replace('.', '_')}.png"
+        fig.savefig(path, dpi=110)
+        files.append(path)
+    counts = {r: int(np.sum(codes == i)) for i, r in enumerate(REGIMES)}
+    (maps / "maps.json").write_text(
+        json.dumps({"x": x, "y": y, "cases": table.num_rows, "regimes": counts, **info}, indent=2)
+    )
+    files.append(maps / "maps.json")
+    rows = "".join(f"<tr><td>{html.escape(r)}</td><td>{n}</td></tr>" for r, n in counts.items())
+    imgs = "".join(
+        f'<h2>{html.escape(p.stem)}</h2><img src="{html.escape(p.name)}">'
+        for p in files
+        if p.suffix == ".png"
+    )
+    page = (
+        "<!doctype html><html><head><meta charset='utf-8'><title>seal-rig sweep maps</title>"
+        "</head><body><h1>Sweep maps: " + html.escape(str(out_dir)) + "</h1>"
+        f"<p>{table.num_rows} cases over {html.escape(x)} x {html.escape(y)}</p>"
+        f"<table border='1'><tr><th>regime</th><th>cases</th></tr>{rows}</table>{imgs}"
+        "</body></html>"
+    )
+    (maps / "index.html").write_text(page)
+    files.append(maps / "index.html")
+    return files
+
+
+def plot_chart(
+    p: SealParameters, speeds: np.ndarray, runouts: np.ndarray, out_dir: str | Path
+) -> tuple[list[Path], dict[str, Any]]:
+    """The linear theory of ``p`` (Fig. 4 and the stability chart): PNG and chart.json."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    ch = linear.chart(p, speeds, runouts)
+    fig = Figure(figsize=(12.0, 4.2), layout="constrained")
+    a1, a2, a3 = fig.subplots(1, 3)
+    for k, gr in enumerate(runouts):
+        a1.plot(speeds, ch.relative_tilt_max[:, k] * 1e3, label=f"gamma_r = {gr * 1e3:g} mrad")
+    a1.set_xlabel(_label("shaft_speed"))
+    a1.set_ylabel("relative tilt gamma* max (mrad)")
+    a1.set_title("steady forced response (linear)")
+    a1.legend(fontsize=7)
+    a2.plot(speeds, ch.growth_rate, color="black")
+    a2.axhline(0.0, color="grey", lw=0.8)
+    for n in ch.thresholds:
+        a2.axvline(n, color="navy", ls="--", label=f"threshold {n:.0f} rad/s")
+    a2.set_xlabel(_label("shaft_speed"))
+    a2.set_ylabel("largest Re(eigenvalue) (1/s)")
+    a2.set_title("stability of the free seal")
+    if ch.thresholds:
+        a2.legend(fontsize=7)
+    # Fig. 4: normalised relative tilt against normalised run-out, a few speeds
+    c0_tilt = p.clearance / p.outer_radius
+    for i in np.linspace(0, len(speeds) - 1, min(5, len(speeds))).astype(int):
+        a3.plot(
+            runouts / c0_tilt,
+            ch.relative_tilt_max[i] / c0_tilt,
+            marker="o",
+            ms=3,
+            label=f"n = {speeds[i]:.0f} rad/s",
+        )
+    a3.set_xlabel("gamma_r r_o / C0")
+    a3.set_ylabel("gamma* max r_o / C0")
+    a3.set_title("normalised relative tilt (cf. Fig. 4)")
+    a3.legend(fontsize=7)
+    png = out_dir / "chart.png"
+    fig.savefig(png, dpi=110)
+    doc = {
+        "speeds_rad_s": speeds.tolist(),
+        "runouts_rad": runouts.tolist(),
+        "relative_tilt_max_rad": ch.relative_tilt_max.tolist(),
+        "synchronous_rad": ch.synchronous.tolist(),
+        "h_min_m": ch.h_min.tolist(),
+        "growth_rate_per_s": ch.growth_rate.tolist(),
+        "whirl_ratio": ch.whirl_ratio.tolist(),
+        "stability_thresholds_rad_s": ch.thresholds,
+        "contact_onset_runout_rad": [
+            None if not math.isfinite(v) else float(v) for v in ch.contact_runout
+        ],
+        "critical_speed_rad_s": ch.critical_speed,
+    }
+    js = out_dir / "chart.json"
+    js.write_text(json.dumps(doc, indent=2))
+    return [png, js], doc
