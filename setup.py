@@ -32,6 +32,8 @@ setup(
         "PyYAML>=6",
         "rosbags>=0.10",
     ],
+    # seal-rig sweep (design sweeps on Dask, records in Parquet): pip install seal_rig[sweep]
+    extras_require={"sweep": ["dask>=2024.1", "distributed>=2024.1", "pyarrow>=14"]},
     zip_safe=True,
     maintainer="seal_rig developers",
     maintainer_email="dev@seal-rig.local",

@@ -73,6 +73,7 @@ def test_set2_gives_heavy_aperiodic_contact():
     # scattered Poincare points: no period up to 8 revolutions returns within 5 % of the orbit
     assert s["poincare"]["return_error_rel"] > 0.05
     assert s["poincare"]["distinct_fraction"] > 0.2
+    assert s["regime"] == "heavy_contact"
 
 
 def test_flat_face_loses_stability_into_violent_contact():
@@ -81,3 +82,10 @@ def test_flat_face_loses_stability_into_violent_contact():
     assert s["h_min_over_sigma_min"] < 1.5
     assert s["contact_force_max_N"] > 50.0
     assert s["contact_time_fraction"] > 0.9
+    assert s["regime"] == "film_lost"
+
+
+def test_each_figure_of_the_paper_gets_its_regime_label(light, no_contact):
+    """The regime labels of docs/sweeps.md on the paper's cases (Fig. 7, Fig. 8 above)."""
+    assert light["regime"] == "light_contact"
+    assert no_contact["regime"] == "no_contact"

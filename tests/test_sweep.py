@@ -137,6 +137,35 @@ def test_the_cli_refuses_a_bad_case_before_anything_runs(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.unit
+def test_regime_labels_follow_their_documented_criteria():
+    from seal_sim_pkg.core.analysis import classify_regime
+
+    p = SealParameters()
+    base = {
+        "status": "ok",
+        "derived": {"F_cls": 720.0},
+        "contact_force_max_N": 0.0,
+        "poincare": {"return_error_rel": 1e-4},
+        "h_min_over_C0": {"max": 0.7},
+        "relative_tilt_rad": {"min": 1e-4, "max": 2e-4},
+        "u_z_over_C0": {"min": 0.0},
+    }
+
+    def label(**change):
+        s = {**base, **change}
+        return classify_regime(s, p)
+
+    assert label() == "no_contact"
+    assert label(contact_force_max_N=16.0) == "light_contact"
+    assert label(contact_force_max_N=80.0) == "heavy_contact"  # > 10 % of F_cls
+    assert label(contact_force_max_N=16.0, poincare={"return_error_rel": 0.1}) == "heavy_contact"
+    cocked = {"relative_tilt_rad": {"min": 2e-3, "max": 9e-3}, "u_z_over_C0": {"min": 15.0}}
+    assert label(contact_force_max_N=150.0, **cocked) == "film_lost"
+    assert label(contact_force_max_N=150.0, h_min_over_C0={"max": 6.0}) == "film_lost"
+    assert label(status="failed: step size collapsed at t = 0.1 s") == "failed"
+
+
 # ---------------------------------------------------------------------------- records
 @pytest.mark.unit
 def test_a_failing_case_is_a_record_with_its_status(tmp_path):

@@ -24,7 +24,20 @@ from ..core.analysis import REGIMES
 from ..core.params import SealParameters
 from .sweep import SpecError, read_records
 
-__all__ = ["DEFAULT_FIGURES", "REGIME_COLOURS", "plot_chart", "plot_sweep"]
+__all__ = [
+    "DEFAULT_FIGURES",
+    "REGIME_COLOURS",
+    "THICK_FILM_H_OVER_C0",
+    "linear_comparison",
+    "plot_chart",
+    "plot_sweep",
+]
+
+#: A case's film counts as thick (the linear theory's domain) when its h_min stays above this
+#: fraction of C0 over the steady window: r_o gamma* is then small against the gap.
+THICK_FILM_H_OVER_C0 = 0.7
+#: relative difference beyond which the linear theory and a run part ways
+AGREEMENT_TOLERANCE = 0.10
 
 #: heat maps drawn when no --z is given
 DEFAULT_FIGURES = (
@@ -223,6 +236,80 @@ def _base_of(out_dir: Path) -> SealParameters | None:
     return SealParameters.from_mapping(values)
 
 
+def linear_comparison(table: Any) -> dict[str, Any]:
+    """The linear theory beside every record: predicted relative tilt and where they part ways.
+
+    For each case: the linear forced response of its parameters (synchronous and largest
+    relative tilt), the nonlinear run's, their ratio, and why they differ when they do
+    (linearly unstable: a self-excited whirl; contact; thin film; film lost). Returns per-case
+    arrays and the agreement over the thick-film, linearly stable, contact-free cases.
+    """
+    from ..core.params import PARAMETER_SPECS
+
+    names = [n for n in PARAMETER_SPECS if n in table.column_names]
+    params = table.select(names).to_pylist()
+    lin_sync, lin_max, stable = [], [], []
+    linearisers: dict[str, Any] = {}
+    for values in params:
+        p = SealParameters.from_mapping(values)
+        key = repr({k: v for k, v in values.items() if k not in ("shaft_speed", "rotor_runout")})
+        lin = linearisers.get(key)
+        if lin is None:
+            lin = linearisers[key] = linear._Linearizer(p)
+        lm = lin.model(p.shaft_speed)
+        r = linear._response(p, lm, p.rotor_runout)
+        lin_sync.append(r.synchronous)
+        lin_max.append(r.relative_tilt_max)
+        stable.append(lm.stable)
+    nl_sync = _float_column(table, "relative_tilt_rad.synchronous")
+    nl_max = _float_column(table, "relative_tilt_rad.max")
+    h_min = _float_column(table, "h_min_over_C0.min")
+    regimes = table.column("regime").to_pylist()
+    ls, lx = np.array(lin_sync), np.array(lin_max)
+    err_sync = ls / nl_sync - 1.0
+    err_max = lx / nl_max - 1.0
+    why = []
+    for i, reg in enumerate(regimes):
+        if reg in ("failed", "film_lost", "heavy_contact"):
+            why.append(reg)
+        elif not stable[i]:
+            why.append("linearly_unstable")
+        elif reg != "no_contact":
+            why.append("contact")
+        elif not h_min[i] > THICK_FILM_H_OVER_C0:
+            why.append("thin_film")
+        else:
+            why.append("thick_film")
+    thick = np.array([w == "thick_film" for w in why])
+    agree = (
+        thick & (np.abs(err_sync) <= AGREEMENT_TOLERANCE) & (np.abs(err_max) <= AGREEMENT_TOLERANCE)
+    )
+
+    def stats(e: np.ndarray) -> dict[str, float] | None:
+        e = np.abs(e[thick & np.isfinite(e)])
+        if not e.size:
+            return None
+        return {"median_pct": 100 * float(np.median(e)), "max_pct": 100 * float(e.max())}
+
+    return {
+        "linear_synchronous_rad": ls,
+        "linear_relative_tilt_max_rad": lx,
+        "ratio_max": nl_max / lx,
+        "linearly_stable": np.array(stable),
+        "class": why,
+        "summary": {
+            "thick_film_h_over_C0": THICK_FILM_H_OVER_C0,
+            "tolerance_pct": 100 * AGREEMENT_TOLERANCE,
+            "cases": len(why),
+            "by_class": {c: why.count(c) for c in sorted(set(why))},
+            "thick_film_cases": int(thick.sum()),
+            "thick_film_within_tolerance": int(agree.sum()),
+            "synchronous_error": stats(err_sync),
+            "relative_tilt_max_error": stats(err_max),
+        },
+    }
+
+
 def plot_sweep(
     out_dir: str | Path,
     x: str,
@@ -247,7 +334,7 @@ def plot_sweep(
     files: list[Path] = []
     # regime map
     codes = _regime_codes(table)
-    fig = Figure(figsize=(8.0, 5.6), layout="constrained")
+    fig = Figure(figsize=(9.5, 5.6), layout="constrained")
     ax = fig.add_subplot()
     cmap = ListedColormap([REGIME_COLOURS[r] for r in REGIMES])
     norm = BoundaryNorm(np.arange(len(REGIMES) + 1) - 0.5, len(REGIMES))
@@ -264,7 +351,7 @@ def plot_sweep(
         info = _linear_overlay(ax, base, x, y, grid.xs, grid.ys)
     handles = [Patch(color=REGIME_COLOURS[r], label=r) for r in REGIMES if r in REGIMES]
     extra = ax.get_legend_handles_labels()
-    ax.legend(handles=handles + extra[0], fontsize=8, loc="lower right", framealpha=0.9)
+    ax.legend(handles=handles + extra[0], fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_xlabel(_label(x))
     ax.set_ylabel(_label(y))
     ax.set_xlim(_Grid.edges(grid.xs)[[0, -1]] if grid.is_grid else None)
@@ -292,6 +379,38 @@ def plot_sweep(
         ax.set_ylabel(_label(y))
         ax.set_title(f"{name} (black lines: regime boundaries)")
         path = maps / f"map_{name.replace('.', '_')}.png"
+        fig.savefig(path, dpi=110)
+        files.append(path)
+    if linear_theory and "relative_tilt_rad.max" in table.column_names:
+        cmp_ = linear_comparison(table)
+        info["linear_comparison"] = cmp_["summary"]
+        ratio = np.log10(cmp_["ratio_max"])
+        fig = Figure(figsize=(7.0, 5.0), layout="constrained")
+        ax = fig.add_subplot()
+        lim = max(
+            1.0,
+            float(np.nanmax(np.abs(ratio[np.isfinite(ratio)])))
+            if np.any(np.isfinite(ratio))
+            else 1.0,
+        )
+        kw = {"cmap": "RdBu_r", "vmin": -lim, "vmax": lim}
+        if grid.is_grid:
+            m = ax.pcolormesh(_Grid.edges(grid.xs), _Grid.edges(grid.ys), grid.values(ratio), **kw)
+            _boundaries(ax, grid, codes)
+        else:
+            m = ax.scatter(xv, yv, c=ratio, s=40, **kw)
+        fig.colorbar(m, ax=ax, label="log10(gamma* max: run / linear theory)")
+        thick = np.array([c == "thick_film" for c in cmp_["class"]])
+        ax.scatter(
+            xv[thick], yv[thick], marker="x", color="black", s=18, label="thick film, stable"
+        )
+        if base is not None:
+            _linear_overlay(ax, base, x, y, grid.xs, grid.ys)
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.12))
+        ax.set_xlabel(_label(x))
+        ax.set_ylabel(_label(y))
+        ax.set_title("nonlinear run against the linear theory (0 = agreement)")
+        path = maps / "map_linear_ratio.png"
         fig.savefig(path, dpi=110)
         files.append(path)
     counts = {r: int(np.sum(codes == i)) for i, r in enumerate(REGIMES)}
@@ -369,7 +488,6 @@ def plot_chart(
         "contact_onset_runout_rad": [
             None if not math.isfinite(v) else float(v) for v in ch.contact_runout
         ],
-        "critical_speed_rad_s": ch.critical_speed,
     }
     js = out_dir / "chart.json"
     js.write_text(json.dumps(doc, indent=2))

@@ -22,8 +22,10 @@ if TYPE_CHECKING:
 __all__ = [
     "APERIODIC_RETURN_ERROR",
     "CONTACT_FORCE_THRESHOLD_N",
+    "FILM_LOST_H_OVER_C0",
     "HEAVY_FORCE_FRACTION_OF_F_CLS",
     "REGIMES",
+    "SMALL_ANGLE_LIMIT_RAD",
     "classify_regime",
     "distinct_fraction",
     "order_spectrum",
@@ -42,6 +44,12 @@ APERIODIC_RETURN_ERROR = 0.05
 #: the paper's light contact carries "small contact forces ... compared to those resulting from
 #: the fluid film" (Fig. 6b; set 1: 16 N of 720 N), its heavy contact 210-220 N (Fig. 7).
 HEAVY_FORCE_FRACTION_OF_F_CLS = 0.1
+#: Largest h_min (in C0) of a face the film still carries: set 2's heavy contact (Fig. 7) swings
+#: up to 2.6 C0; above 5 C0 the face has been thrown clear of the rotor.
+FILM_LOST_H_OVER_C0 = 5.0
+#: The relative tilt beyond which the small-angle kinematics (Eq. 10) no longer hold: the bound
+#: SealParameters.validate puts on |gamma_st| + gamma_r.
+SMALL_ANGLE_LIMIT_RAD = 0.02
 
 
 def order_spectrum(
@@ -235,10 +243,13 @@ def classify_regime(summary: dict[str, Any], params: SealParameters) -> str:
     """The regime of a run from its summary figures (docs/sweeps.md, "Regimes").
 
     * ``failed``: the solver stopped (``status`` is not ``ok``) or the window holds no statistics;
-    * ``film_lost``: the stator no longer tracks the rotor, as the flat face of Fig. 8 does: over
-      the whole steady window the relative tilt stays above C0 / (r_o - r_i) (the tilt that alone
-      changes the gap across the dam by C0) and the face is lifted by more than C0, cocked on a
-      contact patch;
+    * ``film_lost``: the film no longer carries the face, as with the flat face of Fig. 8: either
+      the stator has stopped tracking the rotor (over the whole steady window the relative tilt
+      stays above C0 / (r_o - r_i), the tilt that alone changes the gap across the dam by C0, and
+      the face is lifted by more than C0: cocked on a contact patch), or the face is thrown clear
+      (h_min above :data:`FILM_LOST_H_OVER_C0` C0 at some instant: the impact-rebound cycle in
+      which "the minimum film thickness becomes temporarily much larger than C0", Fig. 8a), or the
+      relative tilt leaves the small-angle model (above :data:`SMALL_ANGLE_LIMIT_RAD`);
     * ``heavy_contact``: contact with aperiodic motion (Poincare return error above
       :data:`APERIODIC_RETURN_ERROR`, Fig. 7) or a peak contact force above
       :data:`HEAVY_FORCE_FRACTION_OF_F_CLS` of the closing force;
@@ -250,7 +261,9 @@ def classify_regime(summary: dict[str, Any], params: SealParameters) -> str:
         return "failed"
     tilt = summary["relative_tilt_rad"]["min"]
     lift = summary["u_z_over_C0"]["min"]
-    if tilt > params.clearance / (params.outer_radius - params.inner_radius) and lift > 1.0:
+    cocked = tilt > params.clearance / (params.outer_radius - params.inner_radius) and lift > 1.0
+    thrown = summary["h_min_over_C0"]["max"] > FILM_LOST_H_OVER_C0
+    if cocked or thrown or summary["relative_tilt_rad"]["max"] > SMALL_ANGLE_LIMIT_RAD:
         return "film_lost"
     f_max = summary["contact_force_max_N"]
     if f_max <= CONTACT_FORCE_THRESHOLD_N:

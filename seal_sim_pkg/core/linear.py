@@ -37,8 +37,9 @@ Derivation (state x = (gamma_xi, gamma_eta, u_z, gamma_xi', gamma_eta', u_z'), S
    mean, and the minimum film thickness follows from docs/model.md,
    h_min = C0 + u_z + min(-r_i gamma*, beta (r_o - r_i) - r_o gamma*).
    Green & Etsion's result is recovered: the stator tracks the run-out with a relative tilt
-   |F| / gamma_r that grows with the ratio of the shaft speed to the tilt mode's natural
-   frequency (the critical speed, :attr:`LinearChart.critical_speed`).
+   |F| / gamma_r that depends on the shaft speed against the tilt mode's natural frequency
+   omega_n = sqrt((K_s + K_f) / I_t), K_f the film's direct tilt stiffness; the free seal's
+   threshold sits at twice it, n = 2 omega_n (step 3).
 
 Validity: the film is linear in the relative tilt only while r_o gamma* is small against the
 gap, i.e. where the film is thick (h_min well above C0 / 2); contact and cavitation are
@@ -270,8 +271,7 @@ class LinearChart:
     film thickness (m); per speed: growth rate (1/s) and whirl ratio of the least damped mode.
     ``thresholds``: the stability thresholds (rad/s); ``contact_runout``: per speed, the run-out
     at which the linear h_min falls to :data:`CONTACT_ONSET_H_OVER_SIGMA` sigma (NaN if not in
-    the run-out range; 0 if already below at the smallest run-out); ``critical_speed``: the
-    speed of the largest synchronous relative tilt per unit run-out on the grid.
+    the run-out range; 0 if already below at the smallest run-out).
     """
 
     speeds: np.ndarray
@@ -283,7 +283,6 @@ class LinearChart:
     whirl_ratio: np.ndarray
     thresholds: list[float]
     contact_runout: np.ndarray
-    critical_speed: float
     sigma: float
     clearance: float
 
@@ -310,7 +309,6 @@ def chart(p: SealParameters, speeds: np.ndarray, runouts: np.ndarray) -> LinearC
             contact[i] = optimize.brentq(
                 lambda gr, lm=lm: _response(p, lm, gr).h_min - limit, runouts[k - 1], runouts[k]
             )
-    unit = np.array([_response(p, lm, 1.0e-3).synchronous for lm in models])
     return LinearChart(
         speeds,
         runouts,
@@ -321,7 +319,6 @@ def chart(p: SealParameters, speeds: np.ndarray, runouts: np.ndarray) -> LinearC
         np.array([m.whirl_ratio for m in models]),
         stability_threshold(p, speeds, models),
         contact,
-        float(speeds[int(np.argmax(unit))]),
         p.surface_sigma,
         p.clearance,
     )
