@@ -1,9 +1,11 @@
 """Sweep engine scaling and overhead (docs/performance.md, "Design sweeps").
 
 The same 16-case spec (set 1, n = 1000 rad/s, run-out 1.0-2.5 mrad, about 5 s of wall each on one
-core) run three ways: one after another in this process without Dask (the pure cost), then
-``run_sweep`` on a LocalCluster of 1 and of 2 workers. Prints the wall times, the speed-up, the
-engine's start-up and its per-case overhead; the load average before and after each part.
+core) run four ways: one after another in this process without Dask (the pure cost); two plain
+processes without Dask, 8 cases each, at once (what the machine's two cores give two independent
+jobs: the ceiling for any engine); then ``run_sweep`` on a LocalCluster of 1 and of 2 workers.
+Prints the wall times, the speed-up, the engine's start-up and its per-case overhead; the load
+average after each part.
 
     .venv/bin/python bench/bench_sweep.py [--tau-end 60000] [--cases 16] [--parts serial,1,2]
 """
@@ -13,6 +15,7 @@ from __future__ import annotations
 import argparse
 import io
 import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -33,7 +36,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--tau-end", type=float, default=60000.0)
     ap.add_argument("--cases", type=int, default=16)
-    ap.add_argument("--parts", default="serial,1,2")
+    ap.add_argument("--parts", default="serial,pair,1,2")
+    ap.add_argument("--half", default=None, help=argparse.SUPPRESS)  # a process of the pair
     args = ap.parse_args()
     spec = parse_spec(
         {
@@ -43,6 +47,10 @@ def main() -> None:
         }
     )
     cases = spec.cases()
+    if args.half is not None:  # one process of the pair: every other case
+        for c in cases[int(args.half) :: 2]:
+            summary_of_run(SealParameters.from_mapping(c.values))
+        return
     print(f"{len(cases)} cases, set 1, tau_end {args.tau_end:g} rad; load average {load()}")
     warm_up(cases[0].values)
     results = {}
@@ -58,8 +66,19 @@ def main() -> None:
             f"serial, no Dask: {wall:.1f} s ({wall / len(cases):.2f} s per case, of which "
             f"integration {sim_s / len(cases):.2f} s); load average {load()}"
         )
+    if "pair" in args.parts:
+        cmd = [sys.executable, __file__, "--tau-end", str(args.tau_end), "--cases", str(args.cases)]
+        t0 = time.perf_counter()
+        procs = [subprocess.Popen([*cmd, "--half", str(k)]) for k in (0, 1)]
+        for p in procs:
+            p.wait()
+        wall = time.perf_counter() - t0
+        results["pair"] = wall
+        print(f"two plain processes, no Dask: {wall:.1f} s; load average {load()}")
+        if "serial" in results:
+            print(f"  the machine's ceiling for 2 jobs: {results['serial'] / wall:.2f}x serial")
     for part in args.parts.split(","):
-        if part == "serial":
+        if part in ("serial", "pair"):
             continue
         n = int(part)
         with tempfile.TemporaryDirectory() as tmp:
@@ -74,7 +93,8 @@ def main() -> None:
         print(
             f"{n} worker(s): {rep.wall_time_s:.1f} s in all = start-up {rep.startup_s:.1f} s "
             f"(cluster, warm-up) + cases {run_wall:.1f} s; per case {per_case:.3f} s of a worker, "
-            f"in the worker {case_wall / len(cases):.3f} s (integration {integ / len(cases):.3f} s); "
+            f"in the worker {case_wall / len(cases):.3f} s "
+            f"(integration {integ / len(cases):.3f} s); "
             f"engine overhead per case {overhead * 1e3:.0f} ms "
             f"({100 * overhead / (case_wall / len(cases)):.1f} %); load average {load()}"
         )

@@ -430,16 +430,18 @@ def warm_up(values: Mapping[str, Any] | None = None) -> float:
 
     Holds an exclusive lock file (in the temporary folder) meanwhile, so the worker processes of
     one host warm up one after another: the first compiles and writes numba's cache, the others
-    read it (parallel first writes of one cache are a known numba race). The tiny run also
-    builds the contact table of the case's surface, which the process keeps for its cases.
+    read it (parallel first writes of one cache are a known numba race). The contact table of the
+    case's surface, which the process keeps for its cases, is built before the lock is taken.
     """
     import fcntl
 
+    from ..core.contact import contact_table
     from ..core.simulation import Simulation
 
     t0 = time.perf_counter()
     p = SealParameters.from_mapping(dict(values or {}))
     p = p.replace(tau_end=min(p.tau_end, 2.0))
+    contact_table(p)  # no numba: outside the lock
     lock = Path(tempfile.gettempdir()) / "seal_rig_numba_warm_up.lock"
     with open(lock, "a") as fh:
         fcntl.flock(fh, fcntl.LOCK_EX)
