@@ -253,6 +253,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print("seal-rig sweep: interrupted; finished cases are recorded", file=sys.stderr)
         return 130
+    except (OSError, TimeoutError) as exc:  # no scheduler at that address, ...
+        print(f"seal-rig sweep: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
     print(
         f"{rep.ran} cases run ({rep.failed} failed), {rep.skipped} recorded before, "
         f"on {rep.workers} workers in {rep.wall_time_s:.1f} s (start-up {rep.startup_s:.1f} s)"
