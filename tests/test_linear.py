@@ -23,7 +23,7 @@ def _scales(p):
 @pytest.mark.parametrize("name", ["set1_light_contact", "set2_heavy_contact"])
 def test_the_state_matrix_is_the_numpy_models_jacobian_at_the_equilibrium(name):
     p = preset(name)
-    lin = linear._Linearizer(p)
+    lin = linear.Linearizer(p)
     y = lin.equilibrium(p.shaft_speed)
     setup = dataclasses.replace(lin.setup, const=lin.const)
     assert np.max(np.abs(model.rhs(setup, y)[3:6] * _scales(p)[:3] / _scales(p)[3:6])) < 1e-8

@@ -37,7 +37,7 @@ import sys
 import tempfile
 import time
 import warnings
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any, TextIO
@@ -627,16 +627,3 @@ def run_sweep(
         n_workers,
         out,
     )
-
-
-def table_columns(table: pa.Table, names: Sequence[str]) -> dict[str, np.ndarray]:
-    """Columns of a records table as numpy arrays (missing values as NaN / None)."""
-    out = {}
-    for name in names:
-        if name not in table.column_names:
-            raise SpecError(
-                f"no column {name!r} in the records; columns: "
-                + ", ".join(c for c in table.column_names if not c.startswith("poincare.points"))
-            )
-        out[name] = np.array(table.column(name).to_pylist(), dtype=object)
-    return out

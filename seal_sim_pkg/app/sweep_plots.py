@@ -255,9 +255,9 @@ def linear_comparison(table: Any) -> dict[str, Any]:
         key = repr({k: v for k, v in values.items() if k not in ("shaft_speed", "rotor_runout")})
         lin = linearisers.get(key)
         if lin is None:
-            lin = linearisers[key] = linear._Linearizer(p)
+            lin = linearisers[key] = linear.Linearizer(p)
         lm = lin.model(p.shaft_speed)
-        r = linear._response(p, lm, p.rotor_runout)
+        r = lin.response(lm, p.rotor_runout)
         lin_sync.append(r.synchronous)
         lin_max.append(r.relative_tilt_max)
         stable.append(lm.stable)

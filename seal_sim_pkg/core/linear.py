@@ -64,6 +64,7 @@ __all__ = [
     "ForcedResponse",
     "LinearChart",
     "LinearModel",
+    "Linearizer",
     "chart",
     "forced_response",
     "linearise",
@@ -137,8 +138,13 @@ class ForcedResponse:
         return abs(self.forward)
 
 
-class _Linearizer:
-    """One model setup for a parameter set; linear models at any speed (run-out switched off)."""
+class Linearizer:
+    """The linear theory of one parameter set at any shaft speed (one model setup, reused).
+
+    ``model(n)``: the linear model at speed n (steps 1-3); ``response(n, gamma_r)``: its steady
+    forced response to run-out gamma_r (step 4). The parameters' own speed and run-out are not
+    used; everything else (misalignment, coning, pressures, support) is.
+    """
 
     def __init__(self, p: SealParameters) -> None:
         self.p = p
@@ -157,6 +163,7 @@ class _Linearizer:
         self.support = s
 
     def rhs(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The model's right-hand side and Jacobian at y, without run-out."""
         s = self.setup
         f, j, _, _ = kernels.eval_rhs(
             self.const,
@@ -191,6 +198,7 @@ class _Linearizer:
         )
 
     def model(self, n: float) -> LinearModel:
+        """The linear model about the static equilibrium at shaft speed ``n`` (rad/s)."""
         y = self.equilibrium(n)
         _, j = self.rhs(y)
         a = j[:6, :6].copy()
@@ -198,10 +206,14 @@ class _Linearizer:
         lam = lam[np.argsort(-np.real(lam))]
         return LinearModel(float(n), y[:6].copy(), a, a - self.support, lam)
 
+    def response(self, model: LinearModel, gamma_r: float) -> ForcedResponse:
+        """The steady response of ``model`` to a rotor run-out ``gamma_r`` (rad)."""
+        return _response(self.p, model, gamma_r)
+
 
 def linearise(p: SealParameters, shaft_speed: float | None = None) -> LinearModel:
     """The linear model of ``p`` at ``shaft_speed`` (default ``p.shaft_speed``), steps 1-3."""
-    return _Linearizer(p).model(p.shaft_speed if shaft_speed is None else float(shaft_speed))
+    return Linearizer(p).model(p.shaft_speed if shaft_speed is None else float(shaft_speed))
 
 
 def _response(p: SealParameters, lm: LinearModel, gamma_r: float) -> ForcedResponse:
@@ -248,7 +260,7 @@ def stability_threshold(
     between the scan points that bracket a crossing. Empty when the stability does not change
     over the range (see :attr:`LinearModel.stable` at either end).
     """
-    lin = _Linearizer(p)
+    lin = Linearizer(p)
     if speeds is None:
         speeds = np.geomspace(100.0, 2.0e4, 200)
     speeds = np.asarray(speeds, dtype=float)
@@ -289,7 +301,7 @@ class LinearChart:
 
 def chart(p: SealParameters, speeds: np.ndarray, runouts: np.ndarray) -> LinearChart:
     """The linear theory of ``p`` (its misalignment, coning, pressures), speed x run-out grid."""
-    lin = _Linearizer(p)
+    lin = Linearizer(p)
     speeds = np.asarray(speeds, dtype=float)
     runouts = np.asarray(runouts, dtype=float)
     models = [lin.model(n) for n in speeds]
