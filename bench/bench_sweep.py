@@ -96,7 +96,8 @@ def main() -> None:
             f"in the worker {case_wall / len(cases):.3f} s "
             f"(integration {integ / len(cases):.3f} s); "
             f"engine overhead per case {overhead * 1e3:.0f} ms "
-            f"({100 * overhead / (case_wall / len(cases)):.1f} %); load average {load()}"
+            f"({100 * overhead / (case_wall / len(cases)):.1f} %); workers busy "
+            f"{100 * case_wall / (run_wall * n):.1f} % of the time; load average {load()}"
         )
         results[f"{part}_cases"] = run_wall
     if "1" in results and "2" in results:
