@@ -1,14 +1,5 @@
 # Set 1 with a flat face (coning 0) and its own balance radius: Fig. 8, instability into severe contact.
 # All values SI. Every parameter is documented in docs/parameters.md.
-# The seal's roughness, clearance and dam: read by every node of the rig (the monitor needs
-# them as much as the simulator does), so one preset configures both for the same seal.
-/**:
-  ros__parameters:
-    clearance: 5.0e-6            # m, C0
-    surface_sigma: 7.0e-7        # m
-    inner_radius: 0.03           # m
-    outer_radius: 0.04           # m
-    coning: 0.0                  # rad, beta (flat face)
 simulator:
   ros__parameters:
     # operating conditions
@@ -34,3 +25,15 @@ simulator:
     sample_rate: 20480.0         # Hz
     tau_end: 3000.0              # rad (tau = n t)
     fidelity: live               # live | reference | custom
+
+# The seal's roughness, clearance and dam: read by every node of the rig (the monitor needs
+# them as much as the simulator does), so one preset configures both for the same seal. Last in
+# the file: ROS applies a file's sections in the order they first appear and puts a command-line
+# override (-p NAME:=VALUE) in '/**', so with '/**' last such an override still wins.
+/**:
+  ros__parameters:
+    clearance: 5.0e-6            # m, C0
+    surface_sigma: 7.0e-7        # m
+    inner_radius: 0.03           # m
+    outer_radius: 0.04           # m
+    coning: 0.0                  # rad, beta (flat face)

@@ -1,15 +1,6 @@
 # Parameter set 2 of Varney & Green (Tables 1-2), operating point of Fig. 7:
 # gamma_r = 1 mrad, gamma_st = 5 mrad, n = 2000 rad/s -> heavy, aperiodic contact.
 # All values SI. Every parameter is documented in docs/parameters.md.
-# The seal's roughness, clearance and dam: read by every node of the rig (the monitor needs
-# them as much as the simulator does), so one preset configures both for the same seal.
-/**:
-  ros__parameters:
-    clearance: 5.0e-6            # m, C0
-    surface_sigma: 9.0e-7        # m
-    inner_radius: 0.03           # m
-    outer_radius: 0.04           # m
-    coning: 8.0e-4               # rad, beta
 simulator:
   ros__parameters:
     # operating conditions
@@ -35,3 +26,15 @@ simulator:
     sample_rate: 20480.0         # Hz
     tau_end: 3000.0              # rad (tau = n t)
     fidelity: live               # live | reference | custom
+
+# The seal's roughness, clearance and dam: read by every node of the rig (the monitor needs
+# them as much as the simulator does), so one preset configures both for the same seal. Last in
+# the file: ROS applies a file's sections in the order they first appear and puts a command-line
+# override (-p NAME:=VALUE) in '/**', so with '/**' last such an override still wins.
+/**:
+  ros__parameters:
+    clearance: 5.0e-6            # m, C0
+    surface_sigma: 9.0e-7        # m
+    inner_radius: 0.03           # m
+    outer_radius: 0.04           # m
+    coning: 8.0e-4               # rad, beta

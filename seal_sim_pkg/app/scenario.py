@@ -70,7 +70,17 @@ def _ros_literal(value: Any) -> str:
 
 
 def _params_file(path: Path, node: str, values: dict[str, Any]) -> Path:
-    path.write_text(yaml.safe_dump({node: {"ros__parameters": values}}, sort_keys=False))
+    """A params file for ``node``; the seal's shared parameters go in its '/**' section.
+
+    They must: the preset's '/**' section comes after its node section, and ROS applies the
+    sections in the order they first appear, so a node-section value would lose to the preset's.
+    """
+    shared = {k: v for k, v in values.items() if k in SHARED_SEAL_PARAMETERS}
+    own = {k: v for k, v in values.items() if k not in SHARED_SEAL_PARAMETERS}
+    doc: dict[str, Any] = {node: {"ros__parameters": own}}
+    if shared:
+        doc["/**"] = {"ros__parameters": shared}
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
     return path
 
 
