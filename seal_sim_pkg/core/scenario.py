@@ -13,7 +13,7 @@ A scenario file (``config/scenarios/NAME.yaml``)::
     set: {probe_noise_std: 5.0e-8}     # simulator parameters over the preset
     monitor: {film_source: probes}     # monitor parameters over config/monitor.yaml
     duration: 6.0                      # rig time (s)
-    pace: 0                            # real-time factor (0: as fast as the stream allows)
+    pace: 4                            # real-time factor (default 4; 0: as fast as possible)
     timeline:
       - {at: 2.0, name: ramp up, set: {shaft_speed: 1500.0}}
       - {at: 3.0, call: alarm_reset}            # a service the runner calls
@@ -75,6 +75,12 @@ __all__ = [
     "score",
     "simulator_timeline",
 ]
+
+#: a scenario's default real-time factor. The monitor analyses about 3x real time; at 4x it
+#: falls behind by at most a few seconds over a scenario, which its 1000-block queues (10 s)
+#: hold and the runner waits for. Flat out (0) a stopped shaft is computed so fast that the
+#: queues overflow and frames lose blocks.
+DEFAULT_PACE = 4.0
 
 #: services and actions a scenario's timeline may call (done by the runner, the stream held at
 #: the call's data time meanwhile)
@@ -276,7 +282,7 @@ class Scenario:
     preset: str
     path: Path
     duration_s: float
-    pace: float = 0.0
+    pace: float = DEFAULT_PACE
     set: dict[str, Any] = field(default_factory=dict)
     monitor: dict[str, Any] = field(default_factory=dict)
     schedule: list[ScheduleStep] = field(default_factory=list)
@@ -349,7 +355,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise ParameterError(
             f"{where}: 'duration' = {duration!r} must be in (0, 3600] s of rig time"
         )
-    pace = doc.get("pace", 0.0)
+    pace = doc.get("pace", DEFAULT_PACE)
     if isinstance(pace, bool) or not isinstance(pace, (int, float)) or not 0 <= pace <= 100:
         raise ParameterError(f"{where}: 'pace' = {pace!r} must be a real-time factor in [0, 100]")
     overrides = dict(doc.get("set") or {})
