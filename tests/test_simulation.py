@@ -59,7 +59,7 @@ def test_sampled_contact_loads_match_the_loads_at_the_sampled_state(name):
                 row[1:9].copy(),
                 st.contact_nodes,
                 st.contact_weights,
-                st.n_theta,
+                st.theta_table,
             )[:3]
             for row in s.data
         ]

@@ -65,14 +65,14 @@ def _eval(setup, y, jac=True):
         s.fluid_table,
         s.contact_nodes,
         s.contact_weights,
-        s.n_theta,
+        s.theta_table,
         jac,
     )
 
 
 def _contact_end(s, y):
     return kernels.eval_contact_end(
-        s.const, s.table_coeffs, y, s.contact_nodes, s.contact_weights, s.n_theta
+        s.const, s.table_coeffs, y, s.contact_nodes, s.contact_weights, s.theta_table
     )
 
 
@@ -366,7 +366,7 @@ def test_one_step_of_each_method_equals_the_numpy_rosenbrock_step(method, name):
             s.fluid_table,
             s.contact_nodes,
             s.contact_weights,
-            s.n_theta,
+            s.theta_table,
             y,
             fy,
         )

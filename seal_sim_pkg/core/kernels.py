@@ -61,6 +61,9 @@ from .model import (
     FQ_RMRI,
     FQ_W,
     HS_TILT_FREE,
+    TQ_COS,
+    TQ_SIN,
+    TQ_W,
 )
 
 # ---------------------------------------------------------------- ROS34PW2 coefficients
@@ -206,12 +209,13 @@ def _table_eval(coeffs, x0, dx, x):
 
 
 @njit(cache=True, fastmath={"contract", "arcp", "reassoc", "nsz"})
-def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, dload):
+def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload):
     """Film + contact loads (M_xi, M_eta, F_z) at state y, and d loads / d v.
 
     v = (u_z, a, b, u_z', a', b', n) are the kinematic variables of film_geometry;
     ``fq`` is the radial rule of the film (:func:`model.fluid_quadrature`), ``cx``, ``cw``
-    the Gauss-Legendre rule on [0, 1] of the contact;
+    the Gauss-Legendre rule on [0, 1] of the contact, ``tq`` the graded circumferential rule
+    (:func:`model.theta_table`);
     ``dload`` (3 x 10) is filled only when ``want_jac``: columns 0-6 the derivatives of
     the total loads with respect to v, columns 7-9 those of the contact loads alone with
     respect to (u_z, a, b) (contact depends on the gap only), used for their time rate.
@@ -249,11 +253,8 @@ def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, d
     bd = y[4] - gr * n * cp
     uzd = y[5]
     theta0 = math.atan2(b, a) - 0.5 * math.pi
-    s0 = math.sin(theta0)
-    c0t = math.cos(theta0)
-    w_theta = 2.0 * math.pi / n_theta
-    d_theta_c = math.cos(w_theta)
-    d_theta_s = math.sin(w_theta)
+    sth0 = math.sin(theta0)
+    cth0 = math.cos(theta0)
     nr = fq.shape[1]
     nc = cx.shape[0]
     for k in range(3):
@@ -263,15 +264,14 @@ def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, d
             for q in range(10):
                 dload[k, q] = 0.0
     base = c0 + uz
-    # sin/cos of theta_j = theta0 + j w_theta by exact angle addition from the last node
-    # (a rotation; drift after 1024 nodes is ~1e-13, far below the quadrature error)
-    st = s0
-    ct = c0t
-    for j in range(n_theta):
-        if j > 0:
-            st_new = st * d_theta_c + ct * d_theta_s
-            ct = ct * d_theta_c - st * d_theta_s
-            st = st_new
+    # graded grid about the thinnest line (model.theta_quadrature): theta_j = theta0 + phi_j,
+    # sin/cos by angle addition from the tabulated cos phi_j, sin phi_j; weight w_j per line
+    for j in range(tq.shape[1]):
+        cphi = tq[TQ_COS, j]
+        sphi = tq[TQ_SIN, j]
+        wj = tq[TQ_W, j]
+        st = sth0 * cphi + cth0 * sphi
+        ct = cth0 * cphi - sth0 * sphi
         g = a * st - b * ct
         g_th = a * ct + b * st
         g_t = ad * st - bd * ct
@@ -373,7 +373,7 @@ def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, d
             span = s1 - s0
             for q in range(nc):
                 s = s0 + span * cx[q]
-                wq = cw[q] * span * dr * w_theta
+                wq = cw[q] * span * dr
                 r = ri + dr * s
                 h = hi + dh * s
                 x = h * inv_sigma
@@ -392,17 +392,19 @@ def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, d
                 s1_h += c1_h
                 s2_hr += c2_hr
                 s1_hr += c1_hr
-        # project on the basis (r^2 sin th, -r^2 cos th, r)
-        out_total[0] += (s2_p + c2_p) * st
-        out_total[1] += -(s2_p + c2_p) * ct
-        out_total[2] += s1_p + c1_p
-        out_contact[0] += c2_p * st
-        out_contact[1] += -c2_p * ct
-        out_contact[2] += c1_p
+        # project on the basis (r^2 sin th, -r^2 cos th, r), with the line's weight
+        wst = wj * st
+        wct = wj * ct
+        out_total[0] += (s2_p + c2_p) * wst
+        out_total[1] += -(s2_p + c2_p) * wct
+        out_total[2] += wj * (s1_p + c1_p)
+        out_contact[0] += c2_p * wst
+        out_contact[1] += -c2_p * wct
+        out_contact[2] += wj * c1_p
         if want_jac:
             for k in range(3):
                 if k == 0:
-                    fac = st
+                    fac = wst
                     si, so, sm, sh, shr, sthr, sT, sTr, sn = (
                         s2_i,
                         s2_o,
@@ -415,7 +417,7 @@ def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, d
                         s2_n,
                     )
                 elif k == 1:
-                    fac = -ct
+                    fac = -wct
                     si, so, sm, sh, shr, sthr, sT, sTr, sn = (
                         s2_i,
                         s2_o,
@@ -428,7 +430,7 @@ def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, d
                         s2_n,
                     )
                 else:
-                    fac = 1.0
+                    fac = wj
                     si, so, sm, sh, shr, sthr, sT, sTr, sn = (
                         s1_i,
                         s1_o,
@@ -456,9 +458,9 @@ def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, d
 
 
 @njit(cache=True)
-def rhs_jac(c, coeffs, y, fq, cx, cw, n_theta, want_jac, dy, jac, tot, con, dload):
+def rhs_jac(c, coeffs, y, fq, cx, cw, tq, want_jac, dy, jac, tot, con, dload):
     """Equations of motion (Eqs. 1-3) as dy = f(y), and J = df/dy when ``want_jac``."""
-    loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, tot, con, dload)
+    loads(c, coeffs, y, fq, cx, cw, tq, want_jac, tot, con, dload)
     it = c[C_IT]
     ks = c[C_KS]
     ds = c[C_DS]
@@ -627,7 +629,7 @@ def _stage(
     fq,
     cx,
     cw,
-    n_theta,
+    tq,
     yt,
     tmp,
     jac1,
@@ -643,7 +645,7 @@ def _stage(
 ):
     """One Rosenbrock-W stage: (I - h gamma J) k = h (f(yt) + J tmp)."""
     n = yt.shape[0]
-    rhs_jac(c, coeffs, yt, fq, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
+    rhs_jac(c, coeffs, yt, fq, cx, cw, tq, False, ft, dummy_jac, tot, con, dload)
     for i in range(n):
         s = 0.0
         for k in range(n):
@@ -659,7 +661,7 @@ def _ros34pw2_step(
     fq,
     cx,
     cw,
-    n_theta,
+    tq,
     y,
     fy,
     jac1,
@@ -695,7 +697,7 @@ def _ros34pw2_step(
         fq,
         cx,
         cw,
-        n_theta,
+        tq,
         ynew,
         tmp,
         jac1,
@@ -718,7 +720,7 @@ def _ros34pw2_step(
         fq,
         cx,
         cw,
-        n_theta,
+        tq,
         ynew,
         tmp,
         jac1,
@@ -741,7 +743,7 @@ def _ros34pw2_step(
         fq,
         cx,
         cw,
-        n_theta,
+        tq,
         ynew,
         tmp,
         jac1,
@@ -771,7 +773,7 @@ def _shampine_step(
     fq,
     cx,
     cw,
-    n_theta,
+    tq,
     y,
     fy,
     h,
@@ -800,13 +802,13 @@ def _shampine_step(
     _lu_solve(wmat, piv, g1)
     for i in range(n):
         ynew[i] = y[i] + S_A21 * g1[i]
-    rhs_jac(c, coeffs, ynew, fq, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
+    rhs_jac(c, coeffs, ynew, fq, cx, cw, tq, False, ft, dummy_jac, tot, con, dload)
     for i in range(n):
         g2[i] = gh * (ft[i] + S_C21 * g1[i] / h)
     _lu_solve(wmat, piv, g2)
     for i in range(n):
         ynew[i] = y[i] + S_A31 * g1[i] + S_A32 * g2[i]
-    rhs_jac(c, coeffs, ynew, fq, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
+    rhs_jac(c, coeffs, ynew, fq, cx, cw, tq, False, ft, dummy_jac, tot, con, dload)
     for i in range(n):
         g3[i] = gh * (ft[i] + (S_C31 * g1[i] + S_C32 * g2[i]) / h)
     _lu_solve(wmat, piv, g3)
@@ -829,7 +831,7 @@ def advance(
     fq,
     cx,
     cw,
-    n_theta,
+    tq,
     rtol,
     atol,
     scale,
@@ -939,7 +941,7 @@ def advance(
                     fq,
                     cx,
                     cw,
-                    n_theta,
+                    tq,
                     y1,
                     fn,
                     h,
@@ -965,7 +967,7 @@ def advance(
                     fq,
                     cx,
                     cw,
-                    n_theta,
+                    tq,
                     y1,
                     fn,
                     jac1,
@@ -1009,7 +1011,7 @@ def advance(
             y0[i] = y1[i]
             f0[i] = fn[i]
             y1[i] = yt[i]
-        rhs_jac(c, coeffs, y1, fq, cx, cw, n_theta, True, fn, jac1, tot, con, dload)
+        rhs_jac(c, coeffs, y1, fq, cx, cw, tq, True, fn, jac1, tot, con, dload)
         for i in range(n):
             f1[i] = fn[i]
         for i in range(6):
@@ -1047,25 +1049,25 @@ def advance(
 
 
 @njit(cache=True)
-def eval_rhs(c, coeffs, y, fq, cx, cw, n_theta, want_jac):
+def eval_rhs(c, coeffs, y, fq, cx, cw, tq, want_jac):
     """Convenience wrapper returning (f, J, total loads, contact loads) for tests and baselines."""
     dy = np.empty(8)
     jac = np.zeros((8, 8))
     tot = np.empty(3)
     con = np.empty(3)
     dload = np.empty((3, 10))
-    rhs_jac(c, coeffs, y, fq, cx, cw, n_theta, want_jac, dy, jac, tot, con, dload)
+    rhs_jac(c, coeffs, y, fq, cx, cw, tq, want_jac, dy, jac, tot, con, dload)
     return dy, jac, tot, con
 
 
 @njit(cache=True)
-def eval_contact_end(c, coeffs, y, cx, cw, n_theta):
+def eval_contact_end(c, coeffs, y, cx, cw, tq):
     """Contact loads (M_xi, M_eta, F_z) at y and their rates along y' (:func:`contact_end`)."""
     tot = np.empty(3)
     con = np.empty(3)
     dload = np.empty((3, 10))
     no_film = np.empty((6, 0))
-    loads(c, coeffs, y, no_film, cx, cw, n_theta, True, tot, con, dload)
+    loads(c, coeffs, y, no_film, cx, cw, tq, True, tot, con, dload)
     out = np.empty(6)
     contact_end(c, y, con, dload, out)
     return out

@@ -22,9 +22,12 @@ Quadrature (see docs/validation.md): periodic rectangle rule in theta on a grid
 whose node 0 sits on the line of thinnest film (theta = delta - pi/2, where the
 relative tilt vector points at delta), so the contact peak is sampled at the
 same place whatever the whirl phase and the grid adds no ripple at N_theta
-orders; Gauss-Legendre in r for the fluid film; for contact, Gauss-Legendre over
-the part of each radial line where h < h_cut (h is linear in r), lines that
-cannot touch skipped. :mod:`seal_sim_pkg.kernels` is the compiled twin of
+orders. The grid is graded (:func:`theta_quadrature`): uniform in a variable u,
+mapped by tan((theta - theta_0)/2) = epsilon tan(u/2), so the nodes crowd onto
+the thinnest line, where contact and the steepest film pressure are, with the
+quadrature weights of the mapping. Gauss-Legendre in r for the fluid film; for
+contact, Gauss-Legendre over the part of each radial line where h < h_cut (h is
+linear in r), lines that cannot touch skipped. :mod:`seal_sim_pkg.kernels` is the compiled twin of
 this module; tests check they agree.
 """
 
@@ -51,6 +54,8 @@ __all__ = [
     "pressures",
     "rhs",
     "setup_model",
+    "theta_quadrature",
+    "theta_table",
 ]
 
 STATE_NAMES = (
@@ -122,6 +127,9 @@ class ModelSetup:
     fluid_table: (
         np.ndarray
     )  # (6, n_radial): the compiled kernel's radial rule, see fluid_quadrature
+    #: (3, n_theta): cos and sin of the node offsets from the thinnest line and their weights,
+    #: see theta_quadrature
+    theta_table: np.ndarray
 
 
 def _gauss_01(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -131,23 +139,58 @@ def _gauss_01(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 #: rows of the fluid quadrature table ``fq`` (6 x N_r), see :func:`fluid_quadrature`
 FQ_W, FQ_R, FQ_RMRI, FQ_1MS, FQ_DAM, FQ_R2 = range(6)
+#: rows of the circumferential table ``tq`` (3 x N_theta), see :func:`theta_quadrature`
+TQ_COS, TQ_SIN, TQ_W = range(3)
+
+
+def theta_quadrature(n_theta: int, grading: float) -> tuple[np.ndarray, np.ndarray]:
+    """Graded circumferential rule: node offsets phi_j from the line of thinnest film, weights.
+
+    The periodic rectangle rule in u_j = 2 pi j / N_theta, mapped by
+    tan(phi / 2) = epsilon tan(u / 2) (epsilon = ``grading``; Boyd's map for periodic functions
+    with a peak): phi_j = 2 atan2(epsilon sin(u_j/2), cos(u_j/2)), with the weights of the
+    mapping, w_j = (2 pi / N_theta) d phi / d u = (2 pi / N_theta) epsilon /
+    (cos^2(u_j/2) + epsilon^2 sin^2(u_j/2)). Node spacing is epsilon times the uniform one at
+    the thinnest line and 1/epsilon times it opposite; epsilon = 1 is the uniform grid. The
+    weights are scaled to sum to 2 pi exactly (a uniform pressure integrates exactly; the
+    scaling is 1 + O(exp(-2 N_theta atanh(epsilon)))).
+    """
+    n = int(n_theta)
+    u = 2.0 * math.pi * np.arange(n) / n
+    half_c, half_s = np.cos(0.5 * u), np.sin(0.5 * u)
+    eps = float(grading)
+    phi = 2.0 * np.arctan2(eps * half_s, half_c)
+    w = eps / (half_c**2 + eps**2 * half_s**2)
+    w *= 2.0 * math.pi / w.sum()
+    return phi, w
+
+
+def theta_table(n_theta: int, grading: float) -> np.ndarray:
+    """Rows cos phi_j, sin phi_j, w_j of :func:`theta_quadrature` (the compiled kernel's ``tq``)."""
+    phi, w = theta_quadrature(n_theta, grading)
+    tq = np.empty((3, phi.size))
+    tq[TQ_COS] = np.cos(phi)
+    tq[TQ_SIN] = np.sin(phi)
+    tq[TQ_W] = w
+    return tq
 
 
 def fluid_quadrature(
-    nodes: np.ndarray, weights: np.ndarray, r_i: float, r_o: float, n_theta: int
+    nodes: np.ndarray, weights: np.ndarray, r_i: float, r_o: float
 ) -> np.ndarray:
     """The film's radial rule with its per-node constants, once per parameter set.
 
-    Rows: weight x (r_o - r_i) x 2 pi / N_theta, r, r - r_i, 1 - s, (r_o - r)(r - r_i), r^2
-    for Gauss-Legendre nodes s on [0, 1] (r = r_i + (r_o - r_i) s). Precomputed because the
-    kernel evaluates them at every node of every line of every right-hand side (7 % of its
-    cost). Radii are not run-time controls, so the table stays valid for a whole run.
+    Rows: weight x (r_o - r_i), r, r - r_i, 1 - s, (r_o - r)(r - r_i), r^2 for Gauss-Legendre
+    nodes s on [0, 1] (r = r_i + (r_o - r_i) s); the circumferential weight of each line
+    (:func:`theta_quadrature`) multiplies the line's sums. Precomputed because the kernel
+    evaluates them at every node of every line of every right-hand side (7 % of its cost).
+    Radii are not run-time controls, so the table stays valid for a whole run.
     """
     s = np.asarray(nodes, dtype=float)
     dr = r_o - r_i
     r = r_i + dr * s
     fq = np.empty((6, s.size))
-    fq[FQ_W] = np.asarray(weights, dtype=float) * dr * (2.0 * math.pi / n_theta)
+    fq[FQ_W] = np.asarray(weights, dtype=float) * dr
     fq[FQ_R] = r
     fq[FQ_RMRI] = r - r_i
     fq[FQ_1MS] = 1.0 - s
@@ -175,9 +218,23 @@ def setup_model(p: SealParameters, derived: Derived | None = None) -> ModelSetup
     cx, cw = _gauss_01(num["n_radial_contact"])
     coeffs = np.ascontiguousarray(np.vstack([tab.p_coeffs, tab.coeffs]).T)
     n_theta = int(num["n_theta"])
-    fq = fluid_quadrature(fx, fw, p.inner_radius, p.outer_radius, n_theta)
+    fq = fluid_quadrature(fx, fw, p.inner_radius, p.outer_radius)
+    tq = theta_table(n_theta, float(num["theta_grading"]))
     return ModelSetup(
-        p, d, tab, c, coeffs, fx, fw, cx, cw, n_theta, float(num["rtol"]), float(num["atol"]), fq
+        p,
+        d,
+        tab,
+        c,
+        coeffs,
+        fx,
+        fw,
+        cx,
+        cw,
+        n_theta,
+        float(num["rtol"]),
+        float(num["atol"]),
+        fq,
+        tq,
     )
 
 
@@ -233,11 +290,17 @@ def minimum_film_thickness(c: np.ndarray, y: np.ndarray) -> tuple[float, bool]:
     return c[C_C0] + y[2] + min(inner, outer), inner <= outer
 
 
-def theta_grid(c: np.ndarray, y: np.ndarray, n_theta: int) -> np.ndarray:
-    """Circumferential nodes with node 0 on the line of thinnest film."""
+def theta_grid(c: np.ndarray, y: np.ndarray, n_theta: int, grading: float = 1.0) -> np.ndarray:
+    """Circumferential nodes (:func:`theta_quadrature`) with node 0 on the line of thinnest film."""
     a, b = relative_tilt(y, c[C_GR])
     theta0 = math.atan2(b, a) - 0.5 * math.pi
-    return theta0 + 2.0 * math.pi * np.arange(n_theta) / n_theta
+    return theta0 + theta_quadrature(n_theta, grading)[0]
+
+
+def _thinnest_line(c: np.ndarray, y: np.ndarray) -> float:
+    """theta_0 = delta - pi/2 of the line of thinnest film (the relative tilt points at delta)."""
+    a, b = relative_tilt(y, c[C_GR])
+    return math.atan2(b, a) - 0.5 * math.pi
 
 
 def fluid_pressure(
@@ -281,7 +344,10 @@ def pressures(
     Returns theta, r, P_f, P_c with P_f, P_c of shape (len(theta), len(s)).
     """
     c = setup.const
-    theta = theta_grid(c, y, setup.n_theta) if theta is None else np.asarray(theta)
+    if theta is None:
+        phi = np.arctan2(setup.theta_table[TQ_SIN], setup.theta_table[TQ_COS])
+        theta = _thinnest_line(c, y) + phi
+    theta = np.asarray(theta)
     s = setup.fluid_nodes if s is None else np.asarray(s)
     ri, ro = c[C_RI], c[C_RO]
     r = ri + (ro - ri) * s
@@ -306,8 +372,10 @@ def forces(setup: ModelSetup, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     c = setup.const
     ri, ro = c[C_RI], c[C_RO]
     dr = ro - ri
-    theta = theta_grid(c, y, setup.n_theta)
-    w_theta = 2.0 * math.pi / setup.n_theta
+    # graded grid about the thinnest line (theta_quadrature): nodes theta_0 + phi_j, weights w_j
+    tq = setup.theta_table
+    theta = _thinnest_line(c, y) + np.arctan2(tq[TQ_SIN], tq[TQ_COS])
+    w_theta = tq[TQ_W]
     st, ct = np.sin(theta)[:, None], np.cos(theta)[:, None]
     s = setup.fluid_nodes[None, :]
     r = ri + dr * s
@@ -316,7 +384,7 @@ def forces(setup: ModelSetup, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     h_o = film_geometry(c, y, np.array([[ro]]), theta[:, None])[0]
     h_m = film_geometry(c, y, np.array([[0.5 * (ri + ro)]]), theta[:, None])[0]
     p_f, _, _ = fluid_pressure(c, h, h_i, h_o, h_m, h_th, h_t, s, y[7])
-    w = w_theta * dr * setup.fluid_weights[None, :]
+    w = w_theta[:, None] * dr * setup.fluid_weights[None, :]
     fluid = np.array(
         [np.sum(w * p_f * r**2 * st), -np.sum(w * p_f * r**2 * ct), np.sum(w * p_f * r)]
     )
@@ -330,7 +398,7 @@ def forces(setup: ModelSetup, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         rc = ri + dr * sc
         hc = hi[j] + (ho[j] - hi[j]) * sc
         pc = setup.table.pressure(hc)
-        wc = w_theta * dr * (s1 - s0) * setup.contact_weights
+        wc = w_theta[j] * dr * (s1 - s0) * setup.contact_weights
         contact += np.array(
             [
                 np.sum(wc * pc * rc**2) * st[j, 0],

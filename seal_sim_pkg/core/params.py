@@ -114,6 +114,14 @@ PARAMETER_SPECS: dict[str, ParamSpec] = {
     "n_theta": ParamSpec(
         "-", "circumferential nodes N_theta (fidelity 'custom')", 8, 1024, integer=True
     ),
+    "theta_grading": ParamSpec(
+        "-",
+        "grading of the circumferential grid (fidelity 'custom'): node spacing at the line of "
+        "thinnest film over the uniform spacing 2 pi / N_theta (1 = uniform; the spacing "
+        "opposite is 1/theta_grading times the uniform one)",
+        0.02,
+        1.0,
+    ),
     "n_radial": ParamSpec(
         "-",
         "Gauss-Legendre radial nodes for the fluid film (fidelity 'custom')",
@@ -148,6 +156,7 @@ class Numerics(TypedDict):
     """Grid, tolerances and integrator of a run (see :data:`FIDELITY_SETTINGS`)."""
 
     n_theta: int
+    theta_grading: float
     n_radial: int
     n_radial_contact: int
     rtol: float
@@ -158,6 +167,7 @@ class Numerics(TypedDict):
 FIDELITY_SETTINGS: dict[str, Numerics] = {
     "live": {
         "n_theta": 32,
+        "theta_grading": 1.0,
         "n_radial": 5,
         "n_radial_contact": 6,
         "rtol": 2.5e-3,
@@ -166,6 +176,7 @@ FIDELITY_SETTINGS: dict[str, Numerics] = {
     },
     "reference": {
         "n_theta": 32,
+        "theta_grading": 1.0,
         "n_radial": 6,
         "n_radial_contact": 6,
         "rtol": 3.0e-5,
@@ -218,6 +229,7 @@ class SealParameters:
     tau_end: float = 2000.0
     fidelity: str = "live"
     n_theta: int = 32
+    theta_grading: float = 1.0
     n_radial: int = 5
     n_radial_contact: int = 6
     rtol: float = 1.0e-4
@@ -295,6 +307,7 @@ class SealParameters:
         if self.fidelity == "custom":
             return Numerics(
                 n_theta=self.n_theta,
+                theta_grading=self.theta_grading,
                 n_radial=self.n_radial,
                 n_radial_contact=self.n_radial_contact,
                 rtol=self.rtol,

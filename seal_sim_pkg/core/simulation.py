@@ -189,13 +189,13 @@ class Simulation:
             s.fluid_table,
             s.contact_nodes,
             s.contact_weights,
-            s.n_theta,
+            s.theta_table,
             True,
         )
         self.fn[:] = f
         self.jac1[:] = j
         self.contact_ends[2] = kernels.eval_contact_end(
-            self.const, s.table_coeffs, self.y1, s.contact_nodes, s.contact_weights, s.n_theta
+            self.const, s.table_coeffs, self.y1, s.contact_nodes, s.contact_weights, s.theta_table
         )
 
     @property
@@ -339,7 +339,7 @@ class Simulation:
             s.fluid_table,
             s.contact_nodes,
             s.contact_weights,
-            s.n_theta,
+            s.theta_table,
             self.rtol,
             self.atol,
             self.scale,
