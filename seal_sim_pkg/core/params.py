@@ -23,7 +23,6 @@ from pathlib import Path
 from typing import Any, TypedDict
 
 import numpy as np
-from scipy import integrate
 
 from ..interface.contract import NODE_SIMULATOR
 from ..interface.files import config_dir, load_ros_parameters, preset_path
@@ -35,6 +34,7 @@ __all__ = [
     "HYDROSTATIC_MODELS",
     "PARAMETER_SPECS",
     "SIMULATOR_NODE_SPECS",
+    "UNIFORM_GRID_SETTINGS",
     "Derived",
     "ParamSpec",
     "ParameterError",
@@ -165,6 +165,27 @@ class Numerics(TypedDict):
 
 
 FIDELITY_SETTINGS: dict[str, Numerics] = {
+    "live": {
+        "n_theta": 32,
+        "theta_grading": 0.25,
+        "n_radial": 5,
+        "n_radial_contact": 6,
+        "rtol": 2.0e-3,
+        "atol": 2.0e-3,
+        "integrator": "shampine4",
+    },
+    "reference": {
+        "n_theta": 32,
+        "theta_grading": 0.25,
+        "n_radial": 8,
+        "n_radial_contact": 6,
+        "rtol": 3.0e-5,
+        "atol": 3.0e-5,
+        "integrator": "ros34pw2",
+    },
+}
+#: the fidelity levels before the graded grid (uniform 32 lines), for comparisons
+UNIFORM_GRID_SETTINGS: dict[str, Numerics] = {
     "live": {
         "n_theta": 32,
         "theta_grading": 1.0,
@@ -514,17 +535,18 @@ def static_pressure(p: SealParameters, r: np.ndarray | float, h_i: float, h_o: f
 
 
 def opening_force_at_rest(p: SealParameters) -> float:
-    """F_o(C0), Eq. 16, at zero tilt and u_z = 0 with the case's own coning (N)."""
+    """F_o(C0), Eq. 16, at zero tilt and u_z = 0 with the case's own coning (N).
+
+    Gauss-Legendre with 64 nodes across the dam: the integrand is rational in r with its pole
+    (h = 0) outside the dam, so the rule is exact to rounding for any allowed coning (it agrees
+    with adaptive quadrature to 1e-15 on the presets, tests/test_params.py).
+    """
     h_i = p.clearance
     h_o = p.clearance + p.coning * (p.outer_radius - p.inner_radius)
-    val, _ = integrate.quad(
-        lambda r: static_pressure(p, r, h_i, h_o) * r,
-        p.inner_radius,
-        p.outer_radius,
-        epsabs=0.0,
-        epsrel=1e-13,
-    )
-    return 2.0 * math.pi * val
+    x, w = np.polynomial.legendre.leggauss(64)
+    half = 0.5 * (p.outer_radius - p.inner_radius)
+    r = p.inner_radius + half * (x + 1.0)
+    return 2.0 * math.pi * half * float(np.sum(w * static_pressure(p, r, h_i, h_o) * r))
 
 
 def derive(p: SealParameters) -> Derived:
