@@ -1,8 +1,11 @@
 """Offline summary of a run: film margin, contact, order spectrum, Poincare section.
 
-Plain numpy/scipy (scipy.signal for the window and peak picking). The
-streaming, order-tracked versions for variable speed live in the monitor core;
-this module serves constant-speed offline runs and validation.
+Plain numpy (the Hann window and the peak picking are scipy.signal's, written out so that a
+``seal-rig simulate`` process does not import scipy.signal: ``hann_window`` and
+``local_maxima`` equal ``scipy.signal.windows.hann(n, sym=False)`` and
+``scipy.signal.find_peaks(x)[0]``, tests/test_analysis.py). The streaming, order-tracked
+versions for variable speed live in the monitor core; this module serves constant-speed
+offline runs and validation.
 """
 
 from __future__ import annotations
@@ -11,7 +14,6 @@ import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy import signal
 
 from ..interface.contract import CONTACT_FORCE_THRESHOLD_N
 
@@ -22,11 +24,46 @@ if TYPE_CHECKING:
 __all__ = [
     "CONTACT_FORCE_THRESHOLD_N",
     "distinct_fraction",
+    "hann_window",
+    "local_maxima",
     "order_spectrum",
     "poincare_points",
     "spectrum_peaks",
     "summarize",
 ]
+
+
+def hann_window(n: int) -> np.ndarray:
+    """The periodic Hann window of length n, as ``scipy.signal.windows.hann(n, sym=False)``."""
+    if n <= 1:
+        return np.ones(max(n, 0))
+    fac = np.linspace(-math.pi, math.pi, n + 1)[:n]
+    w = np.zeros(n)
+    w += 0.5 * np.cos(0.0 * fac)
+    w += 0.5 * np.cos(fac)
+    return w
+
+
+def local_maxima(x: np.ndarray) -> np.ndarray:
+    """Indices of the local maxima of ``x``, as ``scipy.signal.find_peaks(x)[0]``.
+
+    A sample higher than both neighbours; a flat top (equal samples) counts once, at its middle
+    (the left one of two), when it is higher than the samples on either side.
+    """
+    x = np.asarray(x, dtype=float)
+    if x.size < 3:
+        return np.empty(0, dtype=np.intp)
+    dx = np.diff(x)
+    rise = dx[:-1] > 0.0
+    peaks = list(np.nonzero(rise & (dx[1:] < 0.0))[0] + 1)
+    last = x.size - 1
+    for i in np.nonzero(rise & (dx[1:] == 0.0))[0] + 1:
+        ahead = i + 1
+        while ahead < last and x[ahead] == x[i]:
+            ahead += 1
+        if x[ahead] < x[i]:
+            peaks.append((i + ahead - 1) // 2)
+    return np.array(sorted(peaks), dtype=np.intp)
 
 
 def order_spectrum(
@@ -39,7 +76,7 @@ def order_spectrum(
     """
     x = np.asarray(x, dtype=float)
     x = x - x.mean()
-    w = signal.windows.hann(x.size, sym=False)
+    w = hann_window(x.size)
     spec = np.fft.rfft(x * w)
     amp = 2.0 * np.abs(spec) / w.sum()
     freq = np.fft.rfftfreq(x.size, 1.0 / sample_rate)
@@ -50,7 +87,7 @@ def spectrum_peaks(
     orders: np.ndarray, amp: np.ndarray, count: int = 8, min_order: float = 0.05
 ) -> list[dict[str, float]]:
     """The ``count`` largest local maxima (order >= min_order), largest first."""
-    idx, _ = signal.find_peaks(amp)
+    idx = local_maxima(amp)
     idx = idx[orders[idx] >= min_order]
     idx = idx[np.argsort(amp[idx])[::-1][:count]]
     return [{"order": float(orders[i]), "amplitude_rad": float(amp[i])} for i in idx]
