@@ -92,6 +92,8 @@ CASES = [
 
 @pytest.mark.parametrize("name, hydrostatic_model", CASES)
 def test_loads_equal_the_numpy_model(name, hydrostatic_model):
+    """Loads at plausible states, on the graded grid of `reference` (tests/test_grid.py: the
+    uniform one)."""
     p = preset(name, fidelity="reference", hydrostatic_model=hydrostatic_model)
     setup = model.setup_model(p)
     for y in _states(p, np.random.default_rng(7)):
@@ -108,17 +110,20 @@ def test_some_sampled_states_are_in_contact():
     assert max(contact) > 1.0 and min(contact) < 1e-2
 
 
+@pytest.mark.parametrize("theta_grading", [1.0, 0.25])
 @pytest.mark.parametrize("name, hydrostatic_model", CASES[1:])
-def test_rhs_and_jacobian_equal_the_numpy_model(name, hydrostatic_model):
+def test_rhs_and_jacobian_equal_the_numpy_model(name, hydrostatic_model, theta_grading):
     """f against model.rhs; J against central differences of model.rhs (the numpy twin).
 
-    On a fine theta grid, where the one term the Jacobian omits -- the derivative of the quadrature
-    with respect to the film-aligned grid shift, which a W-method tolerates -- is negligible.
+    On a fine theta grid (uniform and graded), where the one term the Jacobian omits -- the
+    derivative of the quadrature with respect to the film-aligned grid shift, which a W-method
+    tolerates -- is negligible.
     """
     p = preset(
         name,
         fidelity="custom",
         n_theta=512,
+        theta_grading=theta_grading,
         n_radial=6,
         n_radial_contact=8,
         hydrostatic_model=hydrostatic_model,
@@ -144,7 +149,14 @@ def test_contact_loads_and_their_rates_equal_the_numpy_model():
     Values and d/dt along y' (the dense output of the sampled contact); fine theta grid, as
     above.
     """
-    p = preset("set2_heavy_contact", fidelity="custom", n_theta=512, n_radial=6, n_radial_contact=8)
+    p = preset(
+        "set2_heavy_contact",
+        fidelity="custom",
+        n_theta=512,
+        theta_grading=0.25,
+        n_radial=6,
+        n_radial_contact=8,
+    )
     s = model.setup_model(p)
     checked = 0
     for y in _states(p, np.random.default_rng(11), 12):

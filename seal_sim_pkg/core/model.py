@@ -151,17 +151,28 @@ def theta_quadrature(n_theta: int, grading: float) -> tuple[np.ndarray, np.ndarr
     with a peak): phi_j = 2 atan2(epsilon sin(u_j/2), cos(u_j/2)), with the weights of the
     mapping, w_j = (2 pi / N_theta) d phi / d u = (2 pi / N_theta) epsilon /
     (cos^2(u_j/2) + epsilon^2 sin^2(u_j/2)). Node spacing is epsilon times the uniform one at
-    the thinnest line and 1/epsilon times it opposite; epsilon = 1 is the uniform grid. The
-    weights are scaled to sum to 2 pi exactly (a uniform pressure integrates exactly; the
-    scaling is 1 + O(exp(-2 N_theta atanh(epsilon)))).
+    the thinnest line and 1/epsilon times it opposite; epsilon = 1 is the uniform grid.
+
+    For epsilon < 1 the weights are then corrected, w_j (c_0 + c_1 cos phi_j + c_2 cos 2 phi_j)
+    (moment fitting, by under 1e-4 at N_theta = 32, epsilon = 0.25), so that the rule integrates
+    1, cos phi and cos 2 phi exactly, as the uniform rule does (sin k phi integrate exactly by
+    the symmetry of the nodes): a uniform pressure then gives F_z exactly, and an axisymmetric
+    film no moment, whatever the direction of the grid. On a grid too coarse for its grading
+    (a correction above 1 %) the weights are only scaled to sum to 2 pi.
     """
     n = int(n_theta)
     u = 2.0 * math.pi * np.arange(n) / n
     half_c, half_s = np.cos(0.5 * u), np.sin(0.5 * u)
     eps = float(grading)
     phi = 2.0 * np.arctan2(eps * half_s, half_c)
-    w = eps / (half_c**2 + eps**2 * half_s**2)
-    w *= 2.0 * math.pi / w.sum()
+    w = (2.0 * math.pi / n) * eps / (half_c**2 + eps**2 * half_s**2)
+    if eps < 1.0:
+        cos_k = np.cos(np.outer(np.arange(3), phi))
+        target = np.array([2.0 * math.pi, 0.0, 0.0])
+        factor = np.linalg.solve((cos_k * w) @ cos_k.T, target) @ cos_k
+        # a grid too coarse for its grading (factors far from 1): the mapping's weights, scaled
+        # to sum to 2 pi
+        w = w * factor if np.all(np.abs(factor - 1.0) < 0.01) else w * (2.0 * math.pi / w.sum())
     return phi, w
 
 
@@ -175,9 +186,7 @@ def theta_table(n_theta: int, grading: float) -> np.ndarray:
     return tq
 
 
-def fluid_quadrature(
-    nodes: np.ndarray, weights: np.ndarray, r_i: float, r_o: float
-) -> np.ndarray:
+def fluid_quadrature(nodes: np.ndarray, weights: np.ndarray, r_i: float, r_o: float) -> np.ndarray:
     """The film's radial rule with its per-node constants, once per parameter set.
 
     Rows: weight x (r_o - r_i), r, r - r_i, 1 - s, (r_o - r)(r - r_i), r^2 for Gauss-Legendre
