@@ -5,6 +5,7 @@ import pytest
 
 from seal_sim_pkg.core import kernels
 from seal_sim_pkg.core.model import C_BETA, C_MU
+from seal_sim_pkg.core.params import UNIFORM_GRID_SETTINGS
 from seal_sim_pkg.core.simulation import Simulation
 
 from conftest import preset
@@ -162,7 +163,8 @@ def test_coning_change_is_refused_for_the_tilt_free_film():
 
 
 #: h_min (m) at five samples of a tau = 20 run of each default preset, recorded with the tree
-#: before ``hydrostatic_model`` existed (same machine, numba cache warm).
+#: before ``hydrostatic_model`` existed (same machine, numba cache warm), with the fidelity levels
+#: of then: the uniform 32-line grids of ``UNIFORM_GRID_SETTINGS``.
 RECORDED_H_MIN = {
     ("set1_light_contact", "live"): (
         [81, 163, 245, 327, 409],
@@ -255,9 +257,11 @@ def test_default_presets_reproduce_the_samples_recorded_before_the_hydrostatic_o
 
     Not bit for bit: the compiled integrator is reproducible run to run, but a fresh compile and a
     cached one of the same source already differ in the last bits (fastmath; 1e-13 - 6e-11 C0 of
-    h_min over these runs), and so does the tree with the option (same size).
+    h_min over these runs), and so does the tree with the option (same size). Run with the
+    uniform grids the fidelity levels had then (the graded grid of now changes the samples:
+    docs/validation.md, "Convergence").
     """
-    p = preset(name, fidelity=fidelity, tau_end=20.0)
+    p = preset(name, fidelity="custom", tau_end=20.0, **UNIFORM_GRID_SETTINGS[fidelity])
     assert p.hydrostatic_model == "narrow_seal"
     s = Simulation(p).run()
     idx, h = RECORDED_H_MIN[(name, fidelity)]

@@ -539,7 +539,7 @@ def opening_force_at_rest(p: SealParameters) -> float:
 
     Gauss-Legendre with 64 nodes across the dam: the integrand is rational in r with its pole
     (h = 0) outside the dam, so the rule is exact to rounding for any allowed coning (it agrees
-    with adaptive quadrature to 1e-15 on the presets, tests/test_params.py).
+    with adaptive quadrature to 1e-14 on the presets, tests/test_contact_table.py).
     """
     h_i = p.clearance
     h_o = p.clearance + p.coning * (p.outer_radius - p.inner_radius)
