@@ -28,6 +28,7 @@ from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import fft as sp_fft
 from scipy import interpolate, signal
 
 from .alarms import DANGER, LEVEL_NAMES, OK, STALE, AlarmChannel, AlarmEvent
@@ -116,18 +117,25 @@ def order_spectra(
 ) -> Spectrum:
     """Amplitude spectra in shaft orders of order-domain tilts (Welch, Hann, amplitude scaling)."""
     nper = samples_per_rev * revs_per_segment
+    step = nper - nper // 2
+    # scipy.signal.welch(z, fs=samples_per_rev, window="hann", nperseg=nper, noverlap=nper // 2,
+    # detrend="constant", scaling="spectrum") written out: equal to rounding (1e-16 of the
+    # peak), a third of its cost (tests/test_welch.py)
+    win = signal.windows.hann(nper, sym=False)
+    win /= win.sum()
 
     def welch(z: np.ndarray, onesided: bool) -> tuple[np.ndarray, np.ndarray]:
-        return signal.welch(
-            z,
-            fs=samples_per_rev,
-            window="hann",
-            nperseg=nper,
-            noverlap=nper // 2,
-            detrend="constant",
-            return_onesided=onesided,
-            scaling="spectrum",
-            axis=-1,
+        nseg = (z.shape[-1] - nper) // step + 1
+        seg = z[..., np.arange(nper)[None, :] + step * np.arange(nseg)[:, None]]
+        seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
+        if onesided:
+            spec = sp_fft.rfft(seg, axis=-1)
+            p = (spec.real**2 + spec.imag**2).mean(axis=-2)
+            p[..., 1 : -1 if nper % 2 == 0 else None] *= 2.0
+            return sp_fft.rfftfreq(nper, 1.0 / samples_per_rev), p
+        spec = sp_fft.fft(seg, axis=-1)
+        return sp_fft.fftfreq(nper, 1.0 / samples_per_rev), (spec.real**2 + spec.imag**2).mean(
+            axis=-2
         )
 
     f, pxy = welch(np.vstack((x, y)), True)
