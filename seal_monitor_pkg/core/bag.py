@@ -1,7 +1,21 @@
-"""A recorded rig run as the offline tools see it: rosbag2 bags read with ``rosbags`` (no ROS)."""
+"""A recorded rig run as the offline tools see it: rosbag2 bags read with ``rosbags`` (no ROS).
+
+Two ways to read a bag:
+
+* :func:`scan_bag` streams it: the bag's header (topics, storage, damaged splits) in a
+  :class:`BagRun` without blocks, then every block in recorded order, one at a time, while the
+  recorded alarms and the seal's roughness and clearance are collected. The report and
+  ``seal-rig analyze`` read bags this way, in memory that does not grow with the recording.
+* :func:`read_bag` holds the whole run in memory (every block, every alarm and diagnostic);
+  for tests and short bags.
+
+:class:`BlockBagWriter` writes a bag of block streams without ROS (tests, benchmarks).
+"""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -11,14 +25,51 @@ from rosbags.typesys import Stores, get_typestore
 
 from seal_sim_pkg.interface.bags import open_bag
 from seal_sim_pkg.interface.blocks import BlockFormatError, unpack_block
-from seal_sim_pkg.interface.contract import BLOCK_KIND, TOPIC_ALARM, TOPIC_DIAGNOSTICS, absolute
+from seal_sim_pkg.interface.contract import (
+    BLOCK_KIND,
+    BLOCK_ROW_LABEL,
+    CONTACT_CHANNELS,
+    CONTACT_FORCE_THRESHOLD_N,
+    SIMULATOR_HARDWARE_ID,
+    TILT_CHANNELS,
+    TOPIC_ALARM,
+    TOPIC_CONTACT,
+    TOPIC_DIAGNOSTICS,
+    TOPIC_FILM,
+    TOPIC_TILT,
+    TOPIC_TYPES,
+    absolute,
+    film_channels,
+)
 
 from .analyser import block_problem
 
-__all__ = ["BAG_BLOCK_TOPICS", "BagRun", "read_bag"]
+__all__ = [
+    "BAG_BLOCK_TOPICS",
+    "ENVELOPE_BINS",
+    "TAIL_SAMPLES",
+    "BagRun",
+    "BlockBagWriter",
+    "Envelope",
+    "RunDigest",
+    "Tail",
+    "TiltSpan",
+    "has_block",
+    "read_bag",
+    "scan_bag",
+    "scan_seal_reports",
+    "serialize_block",
+    "tilt_span",
+]
 
 #: absolute block topic in a bag -> the monitor core's name for it
 BAG_BLOCK_TOPICS = {absolute(topic): kind for topic, kind in BLOCK_KIND.items()}
+#: envelopes hold at most about this many bins (whole revolutions each; merged pairwise when a
+#: run outgrows them); the report's figures are 1100 px wide
+ENVELOPE_BINS = 4000
+#: samples kept of the end of each stream (zoom windows, the orbit of the last 50 revolutions):
+#: 12.8 s at 20480 Hz, 50 revolutions down to 25 rad/s
+TAIL_SAMPLES = 2**18
 
 
 @dataclass
@@ -51,14 +102,35 @@ class BagRun:
         return channels, np.concatenate([a for ch, a in parts if ch == channels])
 
 
-def read_bag(path: str | Path) -> BagRun:
-    """Read a rig bag with the Jazzy type store; a damaged bag is salvaged split by split.
+def _status_dict(st: Any, stamp_ns: int) -> dict[str, Any]:
+    return {
+        "stamp_ns": stamp_ns,
+        "name": st.name,
+        "hardware_id": st.hardware_id,
+        "level": int(st.level),
+        "message": st.message,
+        "values": {kv.key: kv.value for kv in st.values},
+    }
 
-    Raises :class:`~seal_sim_pkg.interface.bags.BagError` when nothing can be read.
+
+def scan_bag(
+    path: str | Path, run: BagRun | None = None, *, keep_diagnostics: bool = True
+) -> Iterator[tuple[str, tuple[str, ...], np.ndarray]]:
+    """Stream a rig bag: yields (kind, channels, rows) of every block in recorded order.
+
+    ``run`` (a new :class:`BagRun` if None) receives the bag's header when the generator starts
+    (topics, storage, version, damaged splits), and as the stream goes on the recorded alarms,
+    the diagnostics and the count of undecodable messages; its ``blocks`` stay empty. With
+    ``keep_diagnostics=False`` only the first simulator status that reports the seal's
+    roughness and clearance is kept (what :func:`~seal_monitor_pkg.core.offline.recorded_seal`
+    reads): diagnostics arrive every second from every node and would grow with the recording.
+    ``rows`` may be a read-only view of the message. A damaged bag is salvaged split by split;
+    raises :class:`~seal_sim_pkg.interface.bags.BagError` when nothing can be read.
     """
     store = get_typestore(Stores.ROS2_JAZZY)
-    run = BagRun()
+    run = BagRun() if run is None else run
     alarm_topic = absolute(TOPIC_ALARM)
+    have_seal = False
     with open_bag(path) as bag:
         run.storage, run.version = bag.storage, bag.version
         run.damaged = [d.describe() for d in bag.damaged]
@@ -78,14 +150,12 @@ def read_bag(path: str | Path) -> BagRun:
                 run.undecodable += 1
                 continue
             if topic in BAG_BLOCK_TOPICS:
-                kind = BAG_BLOCK_TOPICS[topic]
                 try:
                     channels, rows = unpack_block(msg)
                 except BlockFormatError:
                     run.undecodable += 1
                     continue
-                run.blocks.setdefault(kind, []).append((channels, np.array(rows)))
-                run.order.append((kind, len(run.blocks[kind]) - 1))
+                yield BAG_BLOCK_TOPICS[topic], channels, rows
             elif topic == alarm_topic:
                 run.alarms.append(
                     {
@@ -95,16 +165,398 @@ def read_bag(path: str | Path) -> BagRun:
                         "values": {kv.key: kv.value for kv in msg.values},
                     }
                 )
-            else:
+            elif keep_diagnostics:
+                run.diagnostics.extend(_status_dict(st, ts) for st in msg.status)
+            elif not have_seal:
                 for st in msg.status:
-                    run.diagnostics.append(
-                        {
-                            "stamp_ns": ts,
-                            "name": st.name,
-                            "hardware_id": st.hardware_id,
-                            "level": int(st.level),
-                            "message": st.message,
-                            "values": {kv.key: kv.value for kv in st.values},
-                        }
-                    )
+                    d = _status_dict(st, ts)
+                    v = d["values"]
+                    if d["hardware_id"] == SIMULATOR_HARDWARE_ID and {
+                        "surface_sigma_m",
+                        "clearance_m",
+                    } <= set(v):
+                        run.diagnostics.append(d)
+                        have_seal = True
+                        break
+
+
+def scan_seal_reports(path: str | Path) -> BagRun:
+    """The recorded alarms and simulator reports that can name the seal's sigma and C0.
+
+    A :class:`BagRun` with no blocks: the alarms up to the first that carries
+    ``surface_sigma_m`` and ``clearance_m`` (the monitor reports them from its start, and
+    :func:`~seal_monitor_pkg.core.offline.recorded_seal` takes the first such alarm over any
+    simulator report), and the first simulator status that carries them. Reads the alarm and
+    diagnostics topics only, and stops at that alarm.
+    """
+    store = get_typestore(Stores.ROS2_JAZZY)
+    run = BagRun()
+    alarm_topic = absolute(TOPIC_ALARM)
+    keys = {"surface_sigma_m", "clearance_m"}
+    with open_bag(path) as bag:
+        for topic, msgtype, ts, raw in bag.messages([alarm_topic, TOPIC_DIAGNOSTICS]):
+            try:
+                msg: Any = store.deserialize_cdr(raw, msgtype)
+            except Exception:  # counted by the main pass
+                continue
+            if topic == alarm_topic:
+                values = {kv.key: kv.value for kv in msg.values}
+                run.alarms.append(
+                    {
+                        "stamp_ns": ts,
+                        "level": int(msg.level),
+                        "message": msg.message,
+                        "values": values,
+                    }
+                )
+                if keys <= set(values):
+                    break
+            elif not run.diagnostics:
+                for st in msg.status:
+                    d = _status_dict(st, ts)
+                    if d["hardware_id"] == SIMULATOR_HARDWARE_ID and keys <= set(d["values"]):
+                        run.diagnostics.append(d)
+                        break
     return run
+
+
+@dataclass
+class TiltSpan:
+    """Where the usable tilt stream of a bag starts and ends (what the steady window needs)."""
+
+    channels: tuple[str, ...]  #: the layout of the first usable tilt block
+    t_first: float  #: data time of its first sample (s)
+    t_last: float  #: data time of the last sample of the last usable block of that layout (s)
+    dt: float  #: sample spacing of the first block (s)
+    shaft_speed: float  #: mean shaft speed over the last usable block (rad/s; nan if unknown)
+
+
+def _usable_tilt(
+    store: Any, raw: bytes, msgtype: str, channels: tuple[str, ...] | None
+) -> tuple[tuple[str, ...], np.ndarray] | None:
+    try:
+        ch, rows = unpack_block(store.deserialize_cdr(raw, msgtype))
+    except Exception:  # undecodable: the main pass counts it
+        return None
+    if block_problem("tilt", ch, rows) is not None or (channels is not None and ch != channels):
+        return None
+    return ch, rows
+
+
+def tilt_span(path: str | Path) -> TiltSpan | None:
+    """The first and the last usable tilt block of a bag, read without the rest (None if none).
+
+    "Usable" as :meth:`BagRun.series` has it: no block problem, the layout of the first usable
+    block. The last one is looked for in the last 2 s of the recording, then 16 s, ... .
+    """
+    store = get_typestore(Stores.ROS2_JAZZY)
+    topic = absolute(TOPIC_TILT)
+    with open_bag(path) as bag:
+        first = None
+        for _, msgtype, _, raw in bag.messages([topic]):
+            first = _usable_tilt(store, raw, msgtype, None)
+            if first is not None:
+                break
+        if first is None:
+            return None
+        channels, rows = first
+        t = rows[:, 0]
+        dt = float(t[1] - t[0]) if t.size > 1 else 0.0
+        end = bag.end_time_ns
+        window = 2_000_000_000
+        last = None
+        while last is None:
+            start = end - window
+            for _, msgtype, _, raw in bag.messages([topic], start=max(start, 0)):
+                got = _usable_tilt(store, raw, msgtype, channels)
+                if got is not None:
+                    last = got
+            if start <= 0:
+                break
+            window *= 8
+        _, tail = last if last is not None else first
+        speed = math.nan
+        if tail.shape[0] > 1 and tail[-1, 0] > tail[0, 0]:
+            ang = np.unwrap(tail[:, channels.index("shaft_angle")])
+            speed = float((ang[-1] - ang[0]) / (tail[-1, 0] - tail[0, 0]))
+        return TiltSpan(channels, float(t[0]), float(tail[-1, 0]), dt, speed)
+
+
+def has_block(path: str | Path, kind: str) -> bool:
+    """Whether the bag holds a decodable block of stream ``kind`` (reads up to the first one)."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    topic = next(t for t, k in BAG_BLOCK_TOPICS.items() if k == kind)
+    with open_bag(path) as bag:
+        for _, msgtype, _, raw in bag.messages([topic]):
+            try:
+                unpack_block(store.deserialize_cdr(raw, msgtype))
+            except Exception:  # undecodable or not a block: look further
+                continue
+            return True
+    return False
+
+
+def read_bag(path: str | Path) -> BagRun:
+    """Read a whole rig bag into memory with the Jazzy type store (see :func:`scan_bag`).
+
+    Raises :class:`~seal_sim_pkg.interface.bags.BagError` when nothing can be read.
+    """
+    run = BagRun()
+    for kind, channels, rows in scan_bag(path, run):
+        run.blocks.setdefault(kind, []).append((channels, np.array(rows)))
+        run.order.append((kind, len(run.blocks[kind]) - 1))
+    return run
+
+
+# ---------------------------------------------------------------------- bounded digests of a run
+class Envelope:
+    """Minimum and maximum of a trace in bins of ``bin_samples`` consecutive samples.
+
+    Bins are merged pairwise (and ``bin_samples`` doubled) whenever there are more than
+    2 x ``max_bins``, so the memory is bounded whatever the length of the trace. ``t`` of a
+    bin is the mean sample time of its samples (as the report has always drawn it). The last,
+    incomplete bin is not reported (nor was it).
+    """
+
+    def __init__(self, bin_samples: int, max_bins: int = ENVELOPE_BINS) -> None:
+        self.bin_samples = max(1, int(bin_samples))
+        self.max_bins = max_bins
+        self._t: list[np.ndarray] = []
+        self._lo: list[np.ndarray] = []
+        self._hi: list[np.ndarray] = []
+        self._bins = 0
+        self._part_t: list[np.ndarray] = []
+        self._part_y: list[np.ndarray] = []
+        self._part_n = 0
+        self.samples = 0
+
+    def add(self, t: np.ndarray, y: np.ndarray) -> None:
+        """Append samples (times ``t``, values ``y``)."""
+        self.samples += t.size
+        k = self.bin_samples
+        if self._part_n:
+            need = k - self._part_n
+            self._part_t.append(t[:need])
+            self._part_y.append(y[:need])
+            self._part_n += min(need, t.size)
+            t, y = t[need:], y[need:]
+            if self._part_n < k:
+                return
+            pt, py = np.concatenate(self._part_t), np.concatenate(self._part_y)
+            self._push(pt[None, :].mean(axis=1), py.min(keepdims=True), py.max(keepdims=True))
+            self._part_t, self._part_y, self._part_n = [], [], 0
+        m = (t.size // k) * k
+        if m:
+            tt, yy = t[:m].reshape(-1, k), y[:m].reshape(-1, k)
+            self._push(tt.mean(axis=1), yy.min(axis=1), yy.max(axis=1))
+        if m < t.size:
+            self._part_t, self._part_y = [t[m:].copy()], [y[m:].copy()]
+            self._part_n = t.size - m
+
+    def _push(self, t: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+        self._t.append(t)
+        self._lo.append(lo)
+        self._hi.append(hi)
+        self._bins += t.size
+        if self._bins > 2 * self.max_bins:
+            self._merge()
+        elif len(self._t) >= 64:  # one array per block would cost more than the bins themselves
+            self._t, self._lo, self._hi = ([a] for a in self.bins())
+
+    def _merge(self) -> None:
+        t, lo, hi = self.bins()
+        n = (t.size // 2) * 2
+        # an odd last bin becomes the start of the next, wider one: its samples are gone, so it
+        # is kept as a bin of its own (one bin at the merge point is half as wide)
+        self._t = [0.5 * (t[:n:2] + t[1:n:2]), t[n:]]
+        self._lo = [np.minimum(lo[:n:2], lo[1:n:2]), lo[n:]]
+        self._hi = [np.maximum(hi[:n:2], hi[1:n:2]), hi[n:]]
+        self._bins = n // 2 + (t.size - n)
+        self.bin_samples *= 2  # the pending samples go on into a bin of the new width
+
+    def bins(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(t, min, max) of the complete bins."""
+        if not self._t:
+            return np.empty(0), np.empty(0), np.empty(0)
+        return np.concatenate(self._t), np.concatenate(self._lo), np.concatenate(self._hi)
+
+
+class Tail:
+    """The last ``capacity`` rows of a stream's chosen columns (a ring buffer)."""
+
+    def __init__(self, columns: int, capacity: int = TAIL_SAMPLES) -> None:
+        self._buf = np.empty((capacity, columns))
+        self._n = 0  # rows written in all
+        self.capacity = capacity
+
+    def add(self, rows: np.ndarray) -> None:
+        """Append rows (N x columns)."""
+        cap = self.capacity
+        rows = rows[-cap:]
+        n = rows.shape[0]
+        i = self._n % cap
+        first = min(n, cap - i)
+        self._buf[i : i + first] = rows[:first]
+        if first < n:
+            self._buf[: n - first] = rows[first:]
+        self._n += n
+
+    def rows(self) -> np.ndarray:
+        """The kept rows, oldest first."""
+        cap = self.capacity
+        if self._n <= cap:
+            return self._buf[: self._n].copy()
+        i = self._n % cap
+        return np.concatenate((self._buf[i:], self._buf[:i]))
+
+
+class RunDigest:
+    """What the summary and the report need of a run's block streams, in bounded memory.
+
+    Fed with every block in recorded order (:meth:`add`); keeps, per stream, only the blocks of
+    the layout of its first usable block (as :meth:`BagRun.series` concatenates them), and of
+    those: sample counts and the first and last sample times; over the steady window
+    (t >= ``window_start_s``, data time of the tilt stream): the h_min extremes, the contact
+    force maximum and the samples above the contact threshold; the first contact sample; the
+    envelopes of h_min and of the axial contact force in bins of ``bin_samples``; the last
+    :data:`TAIL_SAMPLES` of (t, gamma_xi, gamma_eta), (t, h_min) and (t, f_z).
+    """
+
+    def __init__(self, window_start_s: float, bin_samples: int) -> None:
+        self.window_start_s = window_start_s
+        self.channels: dict[str, tuple[str, ...]] = {}
+        self.samples = {"tilt": 0, "film": 0, "contact": 0}
+        self.t_first: dict[str, float] = {}
+        self.t_last: dict[str, float] = {}
+        self.h_min_window = (math.inf, -math.inf)
+        self.contact_window_max = -math.inf
+        self.contact_window_above = 0
+        self.contact_window_samples = 0
+        self.contact_onset_s: float | None = None
+        self.h_envelope = Envelope(bin_samples)
+        self.f_envelope = Envelope(bin_samples)
+        self.tilt_tail = Tail(3)
+        self.film_tail = Tail(2)
+        self.contact_tail = Tail(2)
+
+    def add(self, kind: str, channels: tuple[str, ...], rows: np.ndarray) -> None:
+        """One block as recorded (unusable blocks and other layouts are skipped)."""
+        if kind not in self.samples or block_problem(kind, channels, rows) is not None:
+            return
+        first = self.channels.setdefault(kind, channels)
+        if channels != first or rows.shape[0] == 0:
+            return
+        t = rows[:, 0]
+        self.samples[kind] += t.size
+        self.t_first.setdefault(kind, float(t[0]))
+        self.t_last[kind] = float(t[-1])
+        sel = t >= self.window_start_s
+        if kind == "tilt":
+            self.tilt_tail.add(
+                rows[:, [0, channels.index("gamma_xi"), channels.index("gamma_eta")]]
+            )
+        elif kind == "film":
+            h = rows[:, channels.index("h_min")]
+            if sel.any():
+                lo, hi = self.h_min_window
+                self.h_min_window = (min(lo, float(h[sel].min())), max(hi, float(h[sel].max())))
+            self.h_envelope.add(t, h)
+            self.film_tail.add(np.column_stack((t, h)))
+        else:
+            f = rows[:, channels.index("f_z")]
+            above = f > CONTACT_FORCE_THRESHOLD_N
+            if self.contact_onset_s is None and above.any():
+                self.contact_onset_s = float(t[int(np.argmax(above))])
+            if sel.any():
+                self.contact_window_max = max(self.contact_window_max, float(f[sel].max()))
+                self.contact_window_above += int(np.count_nonzero(above[sel]))
+                self.contact_window_samples += int(np.count_nonzero(sel))
+            self.f_envelope.add(t, f)
+            self.contact_tail.add(np.column_stack((t, f)))
+
+
+def serialize_block(store: Any, channels: tuple[str, ...], rows: np.ndarray) -> bytes:
+    """A block (rows N x C of ``channels``) as a serialized ``std_msgs/msg/Float64MultiArray``."""
+    t = store.types
+    rows = np.ascontiguousarray(rows, dtype=np.float64)
+    n, c = rows.shape
+    dim = t["std_msgs/msg/MultiArrayDimension"]
+    layout = t["std_msgs/msg/MultiArrayLayout"](
+        dim=[dim(BLOCK_ROW_LABEL, n, n * c), dim(",".join(channels), c, c)], data_offset=0
+    )
+    msg = t["std_msgs/msg/Float64MultiArray"](layout=layout, data=rows.ravel())
+    return bytes(store.serialize_cdr(msg, "std_msgs/msg/Float64MultiArray"))
+
+
+class BlockBagWriter:
+    """Writes a rosbag2 MCAP bag of the rig's block streams without ROS (tests, benchmarks).
+
+    The messages are those the simulator publishes (``std_msgs/msg/Float64MultiArray`` blocks
+    of the layout of :mod:`seal_sim_pkg.interface.blocks`, ``/diagnostics`` with the
+    simulator's seal report); bag timestamps are the blocks' data time. One storage file.
+    """
+
+    def __init__(self, path: str | Path, n_probes: int = 3) -> None:
+        from rosbags.rosbag2 import StoragePlugin, Writer
+
+        self.store = get_typestore(Stores.ROS2_JAZZY)
+        self.film_channels = film_channels(n_probes)
+        self._writer = Writer(Path(path), version=9, storage_plugin=StoragePlugin.MCAP)
+        self._writer.open()
+        self._conn = {
+            topic: self._writer.add_connection(topic, TOPIC_TYPES[topic], typestore=self.store)
+            for topic in (
+                absolute(TOPIC_TILT),
+                absolute(TOPIC_FILM),
+                absolute(TOPIC_CONTACT),
+                TOPIC_DIAGNOSTICS,
+            )
+        }
+
+    def _block(self, channels: tuple[str, ...], rows: np.ndarray) -> bytes:
+        return serialize_block(self.store, channels, rows)
+
+    def write_series(self, t: np.ndarray, data: dict[str, np.ndarray]) -> None:
+        """One block of each stream: sample times ``t`` (s) and the channels by name.
+
+        ``data`` holds shaft_angle (wrapped), gamma_xi, gamma_eta, u_z, h_min, probes (N x P),
+        f_z, m_xi, m_eta.
+        """
+        stamp = round(float(t[-1]) * 1e9)
+        tilt = np.column_stack([t] + [data[c] for c in TILT_CHANNELS[1:]])
+        film = np.column_stack((t, data["h_min"], data["probes"]))
+        contact = np.column_stack([t] + [data[c] for c in CONTACT_CHANNELS[1:]])
+        w, conn = self._writer, self._conn
+        w.write(conn[absolute(TOPIC_TILT)], stamp, self._block(TILT_CHANNELS, tilt))
+        w.write(conn[absolute(TOPIC_FILM)], stamp, self._block(self.film_channels, film))
+        w.write(conn[absolute(TOPIC_CONTACT)], stamp, self._block(CONTACT_CHANNELS, contact))
+
+    def write_seal_report(self, stamp_s: float, surface_sigma: float, clearance: float) -> None:
+        """A /diagnostics message with the simulator's report of the seal's sigma and C0 (m)."""
+        t = self.store.types
+        kv = t["diagnostic_msgs/msg/KeyValue"]
+        sec = int(stamp_s)
+        header = t["std_msgs/msg/Header"](
+            stamp=t["builtin_interfaces/msg/Time"](sec=sec, nanosec=int((stamp_s - sec) * 1e9)),
+            frame_id="",
+        )
+        status = t["diagnostic_msgs/msg/DiagnosticStatus"](
+            level=0,
+            name="simulator",
+            message="streaming",
+            hardware_id=SIMULATOR_HARDWARE_ID,
+            values=[kv("surface_sigma_m", repr(surface_sigma)), kv("clearance_m", repr(clearance))],
+        )
+        msg = t["diagnostic_msgs/msg/DiagnosticArray"](header=header, status=[status])
+        raw = self.store.serialize_cdr(msg, "diagnostic_msgs/msg/DiagnosticArray")
+        self._writer.write(self._conn[TOPIC_DIAGNOSTICS], round(stamp_s * 1e9), bytes(raw))
+
+    def close(self) -> None:
+        """Finish the storage file and metadata.yaml."""
+        self._writer.close()
+
+    def __enter__(self) -> BlockBagWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,28 +1,44 @@
 """Offline analysis of recorded rig runs (rosbag2 bags read with ``rosbags``; no ROS needed).
 
-:func:`analyze_bag` runs the monitor core over a bag's block streams in recorded order,
-exactly as the live monitor does (frame logic, data time), and returns the time series,
-the alarm events, the spectra over time (for the waterfall) and the live monitor's
-events recorded on ``/seal/contact_alarm``. :func:`run_summary` turns that into the
-``summary.json`` figures; seal_monitor_pkg.report draws the report.
+:func:`analyze_stream` runs the monitor core over a bag's block streams in recorded order,
+exactly as the live monitor does (frame logic, data time), reading the bag once, block by
+block, and keeping of the streams only what the summary and the report draw
+(:class:`RunDigest`): the steady-window statistics, envelopes in bins of whole revolutions, the
+last seconds of each stream, and the spectra over time for the waterfall, thinned as the run
+grows. Its memory does not grow with the recording (docs/performance.md, "Reports of long
+runs"). :func:`analyze_bag` does the same over a bag already in memory (:class:`BagRun`).
+:func:`run_summary` turns the result into the ``summary.json`` figures;
+seal_monitor_pkg.report draws the report; :func:`analyze_to_dir` is ``seal-rig analyze``.
 """
 
 from __future__ import annotations
 
 import json
 import math
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from seal_sim_pkg.core.analysis import distinct_fraction, spectrum_peaks
-from seal_sim_pkg.interface.contract import CONTACT_FORCE_THRESHOLD_N, SIMULATOR_HARDWARE_ID
+from seal_sim_pkg.interface.contract import SIMULATOR_HARDWARE_ID
 from seal_sim_pkg.interface.files import config_dir, output_dir
 
 from .alarms import LEVEL_NAMES, STALE
 from .analyser import SealAnalyser
-from .bag import BagRun, read_bag
+from .bag import (
+    ENVELOPE_BINS,
+    BagRun,
+    Envelope,
+    RunDigest,
+    Tail,
+    has_block,
+    read_bag,
+    scan_bag,
+    scan_seal_reports,
+    tilt_span,
+)
 from .report import write_report
 from .settings import (
     INDICATORS,
@@ -34,7 +50,11 @@ from .settings import (
 
 __all__ = [
     "BagRun",
+    "Envelope",
+    "RunDigest",
+    "Tail",
     "analyze_bag",
+    "analyze_stream",
     "analyze_to_dir",
     "live_alarm_events",
     "offline_alarm_events",
@@ -42,6 +62,9 @@ __all__ = [
     "run_summary",
     "settings_for",
 ]
+
+#: the waterfall keeps at most this many spectra (every other one dropped when it outgrows them)
+WATERFALL_ROWS = 2000
 
 
 def settings_for(
@@ -81,31 +104,112 @@ def recorded_seal(run: BagRun) -> tuple[float, float] | None:
     return None
 
 
+def _bin_samples(dt: float, speed: float, span_s: float) -> int:
+    """Samples per envelope bin: one revolution at ``speed`` (1000 rad/s if unknown).
+
+    Widened to whole revolutions so that a run of ``span_s`` fills at most ENVELOPE_BINS bins.
+    """
+    if not dt > 0.0:
+        return 1
+    speed = abs(speed) if math.isfinite(speed) and speed != 0.0 else 1000.0
+    k = max(1, round(2.0 * math.pi / speed / dt))
+    revs = span_s / dt / k
+    return k * max(1, math.ceil(revs / ENVELOPE_BINS))
+
+
+class _Waterfall:
+    """Spectra over time, one per ``every_s`` of data time; thinned to WATERFALL_ROWS."""
+
+    def __init__(self, every_s: float) -> None:
+        self.every_s = every_s
+        self.t: list[float] = []
+        self.rows: list[np.ndarray] = []
+        self.orders: np.ndarray | None = None
+        self._next = -math.inf
+
+    def offer(self, an: SealAnalyser, max_order: float) -> None:
+        sp = an.spectrum
+        if sp is None or sp.t < self._next:
+            return
+        self._next = sp.t + self.every_s
+        sel = sp.orders <= max_order + 1e-9
+        self.orders = sp.orders[sel]
+        self.t.append(sp.t)
+        self.rows.append(np.hypot(sp.gamma_xi[sel], sp.gamma_eta[sel]) / math.sqrt(2.0))
+        if len(self.t) > WATERFALL_ROWS:
+            self.t, self.rows = self.t[::2], self.rows[::2]
+            self.every_s *= 2.0
+
+    def result(self) -> dict[str, Any]:
+        return {
+            "waterfall_t": np.array(self.t),
+            "waterfall_orders": self.orders if self.orders is not None else np.empty(0),
+            "waterfall": np.array(self.rows) if self.rows else np.empty((0, 0)),
+        }
+
+
+def _analyze(
+    blocks: Iterable[tuple[str, tuple[str, ...], np.ndarray]],
+    settings: MonitorSettings,
+    use_contact_channel: bool,
+    digest: RunDigest,
+    waterfall_every_s: float,
+) -> dict[str, Any]:
+    an = SealAnalyser(settings, use_contact_channel=use_contact_channel)
+    wf = _Waterfall(waterfall_every_s)
+    for kind, channels, rows in blocks:
+        an.feed(kind, channels, rows)
+        digest.add(kind, channels, rows)
+        wf.offer(an, settings.max_order)
+    return {"analyser": an, "digest": digest, **wf.result()}
+
+
 def analyze_bag(
     run: BagRun, settings: MonitorSettings, waterfall_every_s: float = 0.05
 ) -> dict[str, Any]:
-    """Feed the bag's blocks to the monitor core in recorded order; collect events and spectra."""
-    an = SealAnalyser(settings, use_contact_channel="contact" in run.blocks)
-    waterfall_t: list[float] = []
-    waterfall: list[np.ndarray] = []
-    orders = None
-    next_w = -math.inf
-    for kind, i in run.order:
-        channels, rows = run.blocks[kind][i]
-        an.feed(kind, channels, rows)
-        sp = an.spectrum
-        if sp is not None and sp.t >= next_w:
-            next_w = sp.t + waterfall_every_s
-            sel = sp.orders <= settings.max_order + 1e-9
-            orders = sp.orders[sel]
-            waterfall_t.append(sp.t)
-            waterfall.append(np.hypot(sp.gamma_xi[sel], sp.gamma_eta[sel]) / math.sqrt(2.0))
-    return {
-        "analyser": an,
-        "waterfall_t": np.array(waterfall_t),
-        "waterfall_orders": orders if orders is not None else np.empty(0),
-        "waterfall": np.array(waterfall) if waterfall else np.empty((0, 0)),
-    }
+    """Feed a bag held in memory to the monitor core in recorded order (as analyze_stream)."""
+    _, tilt = run.series("tilt")
+    if tilt.shape[0]:
+        t0, t1 = float(tilt[0, 0]), float(tilt[-1, 0])
+        dt = float(tilt[1, 0] - tilt[0, 0]) if tilt.shape[0] > 1 else 0.0
+        ch = run.series("tilt")[0]
+        tail = tilt[-min(tilt.shape[0], 2048) :]
+        speed = math.nan
+        if tail.shape[0] > 1 and tail[-1, 0] > tail[0, 0]:
+            ang = np.unwrap(tail[:, ch.index("shaft_angle")])
+            speed = float((ang[-1] - ang[0]) / (tail[-1, 0] - tail[0, 0]))
+        digest = RunDigest(0.5 * (t0 + t1), _bin_samples(dt, speed, t1 - t0))
+    else:
+        digest = RunDigest(math.inf, 1)
+    blocks = ((kind, *run.blocks[kind][i]) for kind, i in run.order)
+    return _analyze(blocks, settings, "contact" in run.blocks, digest, waterfall_every_s)
+
+
+def analyze_stream(
+    bag: str | Path, settings: MonitorSettings, run: BagRun, waterfall_every_s: float = 0.05
+) -> dict[str, Any]:
+    """Feed a bag's blocks to the monitor core in recorded order, reading the bag once.
+
+    ``run`` receives the bag's header, the recorded alarms and the count of undecodable
+    messages (:func:`~seal_monitor_pkg.core.bag.scan_bag`). The steady window (the second half
+    of the tilt stream's data time) and the envelope bins are set from the first and last tilt
+    blocks, read first (:func:`~seal_monitor_pkg.core.bag.tilt_span`). Returns the analyser,
+    the :class:`RunDigest` and the waterfall (``waterfall_t``, ``waterfall_orders``,
+    ``waterfall``).
+    """
+    span = tilt_span(bag)
+    if span is None:
+        digest = RunDigest(math.inf, 1)
+    else:
+        digest = RunDigest(
+            0.5 * (span.t_first + span.t_last),
+            _bin_samples(span.dt, span.shaft_speed, span.t_last - span.t_first),
+        )
+    # the contact channel is in use when the bag holds a decodable contact block, as in
+    # analyze_bag (the analyser waits for it in every frame)
+    use_contact = has_block(bag, "contact")
+    blocks = scan_bag(bag, run, keep_diagnostics=False)
+    return _analyze(blocks, settings, use_contact, digest, waterfall_every_s)
 
 
 def offline_alarm_events(an: SealAnalyser) -> list[dict[str, Any]]:
@@ -146,9 +250,7 @@ def live_alarm_events(run: BagRun, include_stalls: bool = False) -> list[dict[st
 def run_summary(run: BagRun, settings: MonitorSettings, result: dict[str, Any]) -> dict[str, Any]:
     """summary.json figures of a recorded run (SI; steady window = the second half)."""
     an: SealAnalyser = result["analyser"]
-    _, tilt = run.series("tilt")
-    fc, film = run.series("film")
-    cc, contact = run.series("contact")
+    dg: RunDigest = result["digest"]
     out: dict[str, Any] = {
         "bag": {
             "storage": run.storage,
@@ -163,28 +265,26 @@ def run_summary(run: BagRun, settings: MonitorSettings, result: dict[str, Any]) 
             "surface_sigma": settings.surface_sigma,
             "clearance": settings.clearance,
         },
-        "samples": int(tilt.shape[0]),
+        "samples": int(dg.samples["tilt"]),
     }
-    if tilt.shape[0] < 4:
+    if dg.samples["tilt"] < 4:
         out["note"] = "no block data in the bag"
         return out
-    t = tilt[:, 0]
-    t0, t1 = float(t[0]), float(t[-1])
+    t0, t1 = dg.t_first["tilt"], dg.t_last["tilt"]
     out["data_time_span_s"] = [t0, t1]
-    lo = 0.5 * (t0 + t1)
-    out["steady_window_s"] = [lo, t1]
-    h = film[:, fc.index("h_min")]
-    sel_f = film[:, 0] >= lo
+    out["steady_window_s"] = [dg.window_start_s, t1]
     c0, sig = settings.clearance, settings.surface_sigma
-    out["h_min_over_C0"] = {"min": float(h[sel_f].min() / c0), "max": float(h[sel_f].max() / c0)}
-    out["h_min_over_sigma_min"] = float(h[sel_f].min() / sig)
-    if contact.size:
-        f = contact[:, cc.index("f_z")]
-        sel_c = contact[:, 0] >= lo
-        out["contact_force_max_N"] = float(f[sel_c].max())
-        out["contact_time_fraction"] = float(np.mean(f[sel_c] > CONTACT_FORCE_THRESHOLD_N))
-        over = np.flatnonzero(f > CONTACT_FORCE_THRESHOLD_N)
-        out["contact_onset_s"] = float(contact[over[0], 0]) if over.size else None
+    h_lo, h_hi = dg.h_min_window
+    out["h_min_over_C0"] = {"min": float(h_lo / c0), "max": float(h_hi / c0)}
+    out["h_min_over_sigma_min"] = float(h_lo / sig)
+    if dg.samples["contact"]:
+        out["contact_force_max_N"] = float(dg.contact_window_max)
+        out["contact_time_fraction"] = float(
+            dg.contact_window_above / dg.contact_window_samples
+            if dg.contact_window_samples
+            else math.nan
+        )
+        out["contact_onset_s"] = dg.contact_onset_s
     sp = an.spectrum
     if sp is not None:
         out["spectrum_peaks"] = spectrum_peaks(sp.orders, sp.gamma_xi)
@@ -218,11 +318,19 @@ def analyze_to_dir(
     overrides: dict[str, Any] | None = None,
     title: str = "",
 ) -> dict[str, Any]:
-    """``seal-rig analyze``: the monitor core over a bag -> DIR/summary.json and the report."""
+    """``seal-rig analyze``: the monitor core over a bag -> DIR/summary.json and the report.
+
+    Streams the bag (:func:`analyze_stream`): the seal's sigma and C0 from the first recorded
+    report (unless ``overrides`` give both), then one pass over the blocks.
+    """
     out = output_dir(out_dir)
-    run = read_bag(bag)
-    settings = settings_for(run, monitor_config, overrides)
-    result = analyze_bag(run, settings)
+    given = {"surface_sigma", "clearance"} <= set(overrides or {})
+    seal_source = BagRun() if given else scan_seal_reports(bag)
+    settings = settings_for(seal_source, monitor_config, overrides)
+    run = BagRun()
+    result = analyze_stream(bag, settings, run)
+    if not given:  # what settings_for read, should the stream have had no alarm or report
+        run.diagnostics = run.diagnostics or seal_source.diagnostics
     summary = run_summary(run, settings, result)
     summary["bag_damaged"] = run.damaged
     summary["report"] = [str(p) for p in write_report(run, settings, result, summary, out, title)]

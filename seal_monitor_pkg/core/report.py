@@ -2,7 +2,9 @@
 
 Figures: minimum film thickness with the 3 sigma / 4 sigma lines, order spectrum (one-sided and
 full / whirl), waterfall of order spectra against time, tilt orbit with the once-per-revolution
-(Poincare) points, axial contact force, and the alarm timeline.
+(Poincare) points, axial contact force, and the alarm timeline. Drawn from the bounded digest of
+the run (:class:`~seal_monitor_pkg.core.bag.RunDigest`: envelopes in bins of whole
+revolutions, the last seconds of each stream), so a long recording costs what a short one does.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from .bag import BagRun
+from .bag import BagRun, Envelope, RunDigest
 from .settings import INDICATORS, MonitorSettings
 
 __all__ = ["write_report"]
@@ -50,29 +52,29 @@ def write_report(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     an = result["analyser"]
-    tc, tilt = run.series("tilt")
-    fc, film = run.series("film")
-    cc, contact = run.series("contact")
+    dg: RunDigest = result["digest"]
     events = summary.get("alarm_events", [])
     suffix = f" - {title}" if title else ""
     files: list[Path] = []
-    if tilt.shape[0] == 0:
+    if dg.samples["tilt"] == 0:
         return files
-    t_end = float(tilt[-1, 0])
+    t_end = dg.t_last["tilt"]
     c0, sig = settings.clearance, settings.surface_sigma
 
-    def save(fig: Figure, name: str) -> None:
+    def save(fig: Figure, name: str, **margins: float) -> None:
         p = out / name
-        fig.tight_layout()
-        fig.savefig(p, dpi=110)
+        # fixed margins, no layout pass (it draws the figure once more); zlib level 1
+        fig.subplots_adjust(**margins)
+        fig.savefig(p, dpi=110, pil_kwargs={"compress_level": 1})
         files.append(p)
 
     speed = abs(an.shaft_speed) if math.isfinite(an.shaft_speed) and an.shaft_speed > 0 else 1000.0
     rev_s = 2.0 * math.pi / speed
 
     def envelope_and_zoom(
-        t: np.ndarray,
-        y: np.ndarray,
+        envelope: Envelope,
+        tail: np.ndarray,
+        scale: float,
         ylabel: str,
         name: str,
         title_text: str,
@@ -82,28 +84,22 @@ def write_report(
         """Top: min/max envelope per revolution over the run; bottom: the last 10 revolutions."""
         fig = Figure(figsize=(10, 6.2))
         top, bot = fig.subplots(2, 1, gridspec_kw={"height_ratios": [1.3, 1]})
-        dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
-        k = max(1, round(rev_s / dt))
-        n = (t.size // k) * k
-        if n >= 2 * k:
-            tw = t[:n].reshape(-1, k).mean(axis=1)
-            yw = y[:n].reshape(-1, k)
+        t, y = tail[:, 0], tail[:, 1] * scale
+        tw, lo, hi = envelope.bins()
+        if tw.size >= 2:
+            dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
+            revs = max(1, round(envelope.bin_samples * dt / rev_s))
+            per = "revolution" if revs == 1 else f"{revs} revolutions"
             top.fill_between(
-                tw,
-                yw.min(axis=1),
-                yw.max(axis=1),
-                color="C0",
-                alpha=0.35,
-                lw=0,
-                label="range per revolution",
+                tw, lo * scale, hi * scale, color="C0", alpha=0.35, lw=0, label=f"range per {per}"
             )
-            ext = yw.min(axis=1) if worst == "min" else yw.max(axis=1)
+            ext = lo if worst == "min" else hi
             top.plot(
                 tw,
-                ext,
+                ext * scale,
                 color="C0",
                 lw=0.7,
-                label=f"{'minimum' if worst == 'min' else 'maximum'} per revolution",
+                label=f"{'minimum' if worst == 'min' else 'maximum'} per {per}",
             )
         else:
             top.plot(t, y, lw=0.6, color="C0")
@@ -119,11 +115,12 @@ def write_report(
         bot.set_xlabel("rig time t (s)")
         bot.set_ylabel(ylabel)
         bot.set_title("last 10 revolutions", fontsize=9)
-        save(fig, name)
+        save(fig, name, left=0.08, right=0.98, bottom=0.08, top=0.94, hspace=0.3)
 
     envelope_and_zoom(
-        film[:, 0],
-        film[:, fc.index("h_min")] / c0,
+        dg.h_envelope,
+        dg.film_tail.rows(),
+        1.0 / c0,
         r"$h_{min} / C_0$",
         "h_min.png",
         "Minimum film thickness",
@@ -149,7 +146,7 @@ def write_report(
         a2.set_xlabel("shaft order (> 0 forward, < 0 reverse whirl)")
         a2.set_ylabel("amplitude (rad)")
         a2.set_title(r"Full spectrum of $\gamma_\xi + i\gamma_\eta$")
-        save(fig, "spectrum.png")
+        save(fig, "spectrum.png", left=0.07, right=0.98, bottom=0.13, top=0.9, wspace=0.25)
 
     # waterfall
     wf = result["waterfall"]
@@ -167,12 +164,13 @@ def write_report(
         ax.set_xlabel("shaft order")
         ax.set_ylabel("rig time t (s)")
         ax.set_title("Waterfall of tilt order spectra" + suffix)
-        save(fig, "waterfall.png")
+        save(fig, "waterfall.png", left=0.08, right=1.0, bottom=0.12, top=0.92)
 
     # orbit with Poincare points (last ~50 revolutions of the orbit)
     fig = Figure(figsize=(5.5, 5.5))
     ax = fig.subplots()
-    gx, ge = tilt[:, tc.index("gamma_xi")], tilt[:, tc.index("gamma_eta")]
+    tilt = dg.tilt_tail.rows()
+    gx, ge = tilt[:, 1], tilt[:, 2]
     dt = float(np.median(np.diff(tilt[:, 0]))) if tilt.shape[0] > 1 else 1.0
     keep = int(min(tilt.shape[0], 50 * 2 * math.pi / speed / dt))
     ax.plot(gx[-keep:] * 1e3, ge[-keep:] * 1e3, lw=0.4, color="0.5", label="orbit (last 50 rev)")
@@ -186,13 +184,14 @@ def write_report(
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_title("Tilt orbit and Poincare points" + suffix, fontsize=10)
     ax.legend(fontsize=8)
-    save(fig, "orbit.png")
+    save(fig, "orbit.png", left=0.15, right=0.97, bottom=0.1, top=0.93)
 
     # contact force
-    if contact.size:
+    if dg.samples["contact"]:
         envelope_and_zoom(
-            contact[:, 0],
-            contact[:, cc.index("f_z")],
+            dg.f_envelope,
+            dg.contact_tail.rows(),
+            1.0,
             "axial contact force (N)",
             "contact_force.png",
             "Asperity contact force",
@@ -208,7 +207,7 @@ def write_report(
         per["overall"].append((ev["data_time_s"], ev["level"]))
     for ev in summary.get("indicator_events", []):
         per[ev["indicator"]].append((ev["data_time_s"], ev["level"]))
-    t0 = float(tilt[0, 0])
+    t0 = dg.t_first["tilt"]
     for row, n in enumerate(names):
         seq = per[n] or [(t0, "OK")]
         if seq[0][0] > t0:
@@ -231,7 +230,7 @@ def write_report(
         bbox_to_anchor=(1.0, 1.25),
     )
     ax.set_title("Alarm timeline" + suffix, loc="left")
-    save(fig, "alarms.png")
+    save(fig, "alarms.png", left=0.12, right=0.98, bottom=0.16, top=0.8)
 
     # index
     rows = "".join(

@@ -85,9 +85,16 @@ class RigBag:
                 info.digest = info.digest or c.digest
 
     def messages(
-        self, topics: Iterable[str] | None = None
+        self,
+        topics: Iterable[str] | None = None,
+        start: int | None = None,
+        stop: int | None = None,
     ) -> Iterator[tuple[str, str, int, bytes]]:
-        """(topic, message type, timestamp ns, serialized message) of ``topics`` (default all)."""
+        """(topic, message type, timestamp ns, serialized message) of ``topics`` (default all).
+
+        ``start``, ``stop``: only messages with start <= timestamp < stop (ns); the storage
+        reads only the chunks that hold such messages.
+        """
         wanted = None if topics is None else set(topics)
         for reader in self._readers:
             conns: list[Connection] = [
@@ -95,8 +102,13 @@ class RigBag:
             ]
             if not conns:
                 continue
-            for conn, ts, raw in reader.messages(connections=conns):
+            for conn, ts, raw in reader.messages(connections=conns, start=start, stop=stop):
                 yield conn.topic, conn.msgtype, ts, bytes(raw)
+
+    @property
+    def end_time_ns(self) -> int:
+        """Timestamp (ns) just after the last message of the readable splits."""
+        return max(int(r.end_time) for r in self._readers)
 
     def damage_report(self) -> str:
         """One line per damaged split ('' for an intact bag)."""
