@@ -1,6 +1,7 @@
 """``seal-rig`` command line: offline simulation without ROS, and the rig on ROS 2.
 
-seal-rig simulate CONFIG [--set NAME=VALUE]... [--tau-end TAU] --out DIR
+seal-rig simulate CONFIG [--set NAME=VALUE]... [--tau-end TAU] [--output-rate HZ]
+                  [--series-precision float64|float32] [--no-plots] --out DIR
 seal-rig run CONFIG [--duration SECONDS] [--out DIR] [--set NAME=VALUE]...
 seal-rig analyze BAG [--out DIR]
 seal-rig play BAG [--rate R]
@@ -19,19 +20,23 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from seal_monitor_pkg.core.offline import analyze_to_dir
-
 from ..core.analysis import summarize
 from ..core.kernels import SAMPLE_COLUMNS
 from ..core.params import PARAMETER_SPECS, SealParameters, load_parameter_file
 from ..core.simulation import Series, Simulation
-from ..interface.bags import BagError
 from ..interface.contract import TOPIC_CLOCK
 from ..interface.files import output_dir, parse_value, preset_path
 from ..interface.paramspec import ParameterError
-from .plots import plot_pressure_maps, plot_run
 
-__all__ = ["main", "simulate_to_dir", "write_series"]
+# The monitor core (scipy.signal, rosbags), matplotlib and the bag reader load with the commands
+# that use them: `seal-rig simulate --no-plots` imports none of them (docs/performance.md).
+
+__all__ = ["SERIES_PRECISIONS", "main", "simulate_to_dir", "write_series"]
+
+#: ``--series-precision``: the dtype of the sampled channels in series.npz (t, tau and the
+#: unwrapped shaft angle stay float64: float32 cannot resolve one sample of them in long runs)
+SERIES_PRECISIONS = ("float64", "float32")
+_FLOAT64_CHANNELS = ("t", "tau", "shaft_angle")
 
 
 def _parse_set(items: list[str]) -> dict[str, object]:
@@ -72,21 +77,76 @@ class _Progress:
         self.stream.flush()
 
 
-def write_series(path: Path, series: Series, params: SealParameters) -> None:
-    """Write the time series as a compressed npz (one array per channel, SI units)."""
-    arrays = {name: series.data[:, i] for i, name in enumerate(SAMPLE_COLUMNS)}
-    arrays["tau"] = series.t * params.shaft_speed
-    arrays["shaft_angle_wrapped"] = series.shaft_angle_wrapped
-    arrays["probes"] = series.probes
+def write_series(
+    path: Path,
+    series: Series,
+    params: SealParameters,
+    output_rate: float | None = None,
+    precision: str = "float64",
+) -> None:
+    """Write the time series as series.npz: one array per channel (SI units), uncompressed.
+
+    ``output_rate`` (Hz) keeps every k-th sample, k = round(sample_rate / output_rate) (default:
+    every sample); ``precision`` ("float64" or "float32") is the dtype of the channels other than
+    t, tau and shaft_angle. Besides the channels the file holds ``sample_rate_hz`` (the rate of
+    the written samples) and ``stride`` (k). An uncompressed npz (zip of .npy files) writes at
+    disk speed and loads with ``np.load(path)[name]``; zlib compression saved 6 % of the size of
+    float64 samples and cost 1.5 s per 20 MB (docs/performance.md).
+    """
+    if precision not in SERIES_PRECISIONS:
+        raise ParameterError(
+            f"series precision {precision!r} is not allowed: must be one of "
+            + ", ".join(repr(x) for x in SERIES_PRECISIONS)
+        )
+    stride = _output_stride(params, output_rate)
+    data = series.data[::stride]
+    dtype = np.dtype(precision)
+
+    def channel(name: str, values: np.ndarray) -> np.ndarray:
+        return np.asarray(values, dtype=np.float64 if name in _FLOAT64_CHANNELS else dtype)
+
+    arrays = {name: channel(name, data[:, i]) for i, name in enumerate(SAMPLE_COLUMNS)}
+    arrays["tau"] = channel("tau", data[:, 0] * params.shaft_speed)
+    arrays["shaft_angle_wrapped"] = channel(
+        "shaft_angle_wrapped", np.mod(data[:, SAMPLE_COLUMNS.index("shaft_angle")], 2.0 * math.pi)
+    )
+    arrays["probes"] = np.asarray(series.probes[::stride], dtype=dtype)
     arrays["probe_angles_rad"] = series.probe_angles_rad
     arrays["probe_radius_m"] = np.array(series.probe_radius_m)
-    np.savez_compressed(path, **arrays)
+    arrays["sample_rate_hz"] = np.array(params.sample_rate / stride)
+    arrays["stride"] = np.array(stride)
+    np.savez(path, **arrays)
+
+
+def _output_stride(params: SealParameters, output_rate: float | None) -> int:
+    """The sample stride of ``--output-rate`` (refused outside (0, sample_rate])."""
+    if output_rate is None:
+        return 1
+    rate = float(output_rate)
+    if not (math.isfinite(rate) and 0.0 < rate <= params.sample_rate):
+        raise ParameterError(
+            f"--output-rate = {output_rate!r} is out of range: must be in "
+            f"(0, {params.sample_rate:g}] Hz (the sample_rate)"
+        )
+    return max(1, round(params.sample_rate / rate))
 
 
 def simulate_to_dir(
-    params: SealParameters, out_dir: Path, title: str = "", progress: bool = True
+    params: SealParameters,
+    out_dir: Path,
+    title: str = "",
+    progress: bool = True,
+    *,
+    output_rate: float | None = None,
+    precision: str = "float64",
+    plots: bool = True,
 ) -> dict[str, Any]:
-    """Run ``params`` and write summary.json, series.npz and the plots into ``out_dir``."""
+    """Run ``params`` and write summary.json, series.npz and (unless ``plots`` is False) the plots.
+
+    ``output_rate`` and ``precision`` apply to series.npz only (:func:`write_series`); the summary
+    and the plots always use every sample.
+    """
+    _output_stride(params, output_rate)  # refuse a bad rate before running
     output_dir(out_dir)
     sim = Simulation(params)
     t_end = params.tau_end / params.shaft_speed
@@ -96,9 +156,13 @@ def simulate_to_dir(
     summary["parameters"] = params.as_dict()
     summary["solver"] = sim.counters
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
-    write_series(out_dir / "series.npz", series, params)
-    summary["plots"] = [str(p) for p in plot_run(series, params, summary, out_dir, title)]
-    if not sim.failed:
+    write_series(out_dir / "series.npz", series, params, output_rate, precision)
+    summary["plots"] = []
+    if plots:
+        from .plots import plot_pressure_maps, plot_run  # matplotlib: only when plotting
+
+        summary["plots"] = [str(p) for p in plot_run(series, params, summary, out_dir, title)]
+    if plots and not sim.failed:
         # Fig. 6: the pressure fields at the instant of largest contact force in one more revolution
         rev = 2.0 * math.pi / params.shaft_speed
         best_f, best_y, best_t = -1.0, sim.state, sim.time
@@ -160,7 +224,15 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         f"tau_end = {params.tau_end:g}) -> {out}",
         file=sys.stderr,
     )
-    summary = simulate_to_dir(params, out, title=path.stem, progress=not args.quiet)
+    summary = simulate_to_dir(
+        params,
+        out,
+        title=path.stem,
+        progress=not args.quiet,
+        output_rate=args.output_rate,
+        precision=args.series_precision,
+        plots=not args.no_plots,
+    )
     print(f"status: {summary['status']}; real-time factor {summary['real_time_factor']:.2f}")
     if "h_min_over_C0" in summary:
         print(
@@ -170,8 +242,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             f"contact force max {summary['contact_force_max_N']:.3g} N, "
             f"contact time fraction {summary['contact_time_fraction']:.3f}"
         )
-    print(f"summary: {out / 'summary.json'}")
-    print("plots:   " + "  ".join(summary["plots"]))
+    print(f"summary: {out / 'summary.json'}; series: {out / 'series.npz'}")
+    if summary["plots"]:
+        print("plots:   " + "  ".join(summary["plots"]))
     return 0 if summary["status"] == "ok" else 3
 
 
@@ -212,6 +285,8 @@ def _parse_overrides(items: list[str] | None) -> dict[str, str]:
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
+    from seal_monitor_pkg.core.offline import analyze_to_dir  # the monitor core: analyze only
+
     bag = Path(args.bag)
     if not (bag / "metadata.yaml").is_file():
         raise ParameterError(f"'{bag}' is not a rosbag2 bag folder (no metadata.yaml)")
@@ -271,6 +346,15 @@ def _cmd_play(args: argparse.Namespace) -> int:
     return 0
 
 
+def _input_errors() -> tuple[type[Exception], ...]:
+    """The errors that mean bad input: ParameterError, and BagError once bags are read.
+
+    BagError can only be raised once the bag reader is loaded; ``simulate`` never loads it.
+    """
+    bags = sys.modules.get("seal_sim_pkg.interface.bags")
+    return (ParameterError,) if bags is None else (ParameterError, bags.BagError)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse the ``seal-rig`` command line and run the chosen subcommand; returns its exit code."""
     parser = argparse.ArgumentParser(
@@ -287,6 +371,24 @@ def main(argv: list[str] | None = None) -> int:
     )
     sp.add_argument("--tau-end", type=float, default=None, help="run length in tau = n t (rad)")
     sp.add_argument("--out", required=True, help="output folder")
+    sp.add_argument(
+        "--output-rate",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="write series.npz at this rate (every k-th sample; default: every sample). "
+        "The summary and the plots use every sample",
+    )
+    sp.add_argument(
+        "--series-precision",
+        choices=SERIES_PRECISIONS,
+        default="float64",
+        help="dtype of the sampled channels in series.npz (default float64; t, tau and "
+        "shaft_angle stay float64)",
+    )
+    sp.add_argument(
+        "--no-plots", action="store_true", help="write summary.json and series.npz only"
+    )
     sp.add_argument("--quiet", action="store_true", help="no progress display")
     sp.set_defaults(func=_cmd_simulate)
     rp = sub.add_parser(
@@ -350,7 +452,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
-    except (ParameterError, BagError) as exc:  # bad input, named: before anything runs
+    except _input_errors() as exc:  # bad input, named: before anything runs
         print(f"seal-rig {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:  # the outputs cannot be written (disk full, folder gone, ...)

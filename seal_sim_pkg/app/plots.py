@@ -1,22 +1,73 @@
-"""Plots of a run (matplotlib, Agg backend): the figures of the paper, for any run."""
+"""Plots of a run (matplotlib's object API, Agg canvas): the figures of the paper, for any run.
+
+Long runs are drawn from per-bin extremes: a trace of N samples becomes, for each of about
+2000 bins along the time axis (twice the pixel columns of the figure), its minimum and its
+maximum in time order, which draws the same picture as every sample (a line through all samples
+covers exactly the range of values of each pixel column) at a cost that does not grow with the
+run. Figures have fixed margins (no layout pass, which draws the figure a second time).
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
 from ..core.analysis import order_spectrum, poincare_points
 from ..core.model import ModelSetup, pressures
 from ..core.params import SealParameters
 from ..core.simulation import Series
 
-__all__ = ["plot_pressure_maps", "plot_run"]
+__all__ = ["envelope_trace", "plot_pressure_maps", "plot_run"]
+
+#: bins of :func:`envelope_trace` (the 9-inch figures are 990 px wide at 110 dpi)
+TRACE_BINS = 2000
+#: at most this many points of the tilt orbit are drawn (every k-th sample)
+ORBIT_POINTS = 40000
+DPI = 110
+
+
+def envelope_trace(t: np.ndarray, y: np.ndarray, bins: int = TRACE_BINS) -> tuple[Any, Any]:
+    """(t, y) reduced to the minimum and maximum of each of ``bins`` equal bins, in time order.
+
+    Returns the input when it has at most 2 x ``bins`` samples. Each bin contributes its two
+    extremes at their own sample times, so the drawn line spans what the full trace spans.
+    """
+    n = t.size
+    if n <= 2 * bins:
+        return t, y
+    k = n // bins
+    m = k * bins
+    yy = y[:m].reshape(bins, k)
+    lo = np.argmin(yy, axis=1)
+    hi = np.argmax(yy, axis=1)
+    first = np.minimum(lo, hi)
+    second = np.maximum(lo, hi)
+    base = np.arange(bins) * k
+    idx = np.empty(2 * bins, dtype=np.intp)
+    idx[0::2] = base + first
+    idx[1::2] = base + second
+    if m < n:  # the samples after the last whole bin: their extremes, in time order
+        tail = y[m:]
+        ends = sorted({m + int(np.argmin(tail)), m + int(np.argmax(tail))})
+        idx = np.concatenate([idx, np.array(ends, dtype=np.intp)])
+    return t[idx], y[idx]
+
+
+def _figure(width: float, height: float, **margins: float) -> Figure:
+    fig = Figure(figsize=(width, height), dpi=DPI)
+    FigureCanvasAgg(fig)
+    fig.subplots_adjust(**margins)
+    return fig
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    # zlib level 1: the PNGs are 10-30 % larger and encode 3-5x faster than at the default 6
+    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": 1})
+    return path
 
 
 def plot_run(
@@ -36,9 +87,11 @@ def plot_run(
     sel = (tau >= lo) & (tau <= hi)
     files = []
     suffix = f" - {title}" if title else ""
+    trace = {"left": 0.08, "right": 0.98, "bottom": 0.13, "top": 0.91}
 
-    fig, ax = plt.subplots(figsize=(9, 4))
-    ax.plot(tau, series.h_min / c0, lw=0.7, color="C0", label=r"$\min h / C_0$")
+    fig = _figure(9, 4, **trace)
+    ax = fig.subplots()
+    ax.plot(*envelope_trace(tau, series.h_min / c0), lw=0.7, color="C0", label=r"$\min h / C_0$")
     for k, ls in ((3, "--"), (4, ":")):
         ax.axhline(k * sig / c0, color="C3", ls=ls, lw=1.0, label=rf"${k}\sigma$")
     ax.axvspan(lo, hi, color="0.9", zorder=-1, label="steady window")
@@ -46,12 +99,10 @@ def plot_run(
     ax.set_ylabel(r"$h_{min} / C_0$")
     ax.set_title("Minimum film thickness" + suffix)
     ax.legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
-    files.append(out / "h_min.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
+    files.append(_save(fig, out / "h_min.png"))
 
-    fig, ax = plt.subplots(figsize=(9, 4))
+    fig = _figure(9, 4, left=0.09, right=0.98, bottom=0.13, top=0.91)
+    ax = fig.subplots()
     if sel.sum() > 8:
         orders, amp = order_spectrum(series.gamma_xi[sel], params.sample_rate, n)
         keep = orders <= 6.0
@@ -69,14 +120,17 @@ def plot_run(
     ax.set_ylabel(r"amplitude of $\gamma_\xi$ (rad)")
     ax.set_title(r"Spectrum of $\gamma_\xi$, steady window" + suffix)
     ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    files.append(out / "spectrum.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
+    files.append(_save(fig, out / "spectrum.png"))
 
-    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    fig = _figure(5.5, 5.5, left=0.15, right=0.97, bottom=0.1, top=0.93)
+    ax = fig.subplots()
+    step = max(1, int(sel.sum()) // ORBIT_POINTS)
     ax.plot(
-        series.gamma_xi[sel] * 1e3, series.gamma_eta[sel] * 1e3, lw=0.4, color="C0", label="orbit"
+        series.gamma_xi[sel][::step] * 1e3,
+        series.gamma_eta[sel][::step] * 1e3,
+        lw=0.4,
+        color="C0",
+        label="orbit",
     )
     pts = poincare_points(series.shaft_angle[sel], series.gamma_xi[sel], series.gamma_eta[sel])
     if len(pts):
@@ -86,21 +140,16 @@ def plot_run(
     ax.set_title("Tilt orbit and Poincare section" + suffix, fontsize=10)
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    files.append(out / "orbit.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
+    files.append(_save(fig, out / "orbit.png"))
 
-    fig, ax = plt.subplots(figsize=(9, 4))
-    ax.plot(tau, series.contact_f_z, lw=0.7, color="C2")
+    fig = _figure(9, 4, **trace)
+    ax = fig.subplots()
+    ax.plot(*envelope_trace(tau, series.contact_f_z), lw=0.7, color="C2")
     ax.set_xlabel(r"$\tau = n t$ (rad)")
     ax.set_ylabel(r"axial contact force $F_{zc}$ (N)")
     ax.set_title("Asperity contact force" + suffix)
     ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    files.append(out / "contact_force.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
+    files.append(_save(fig, out / "contact_force.png"))
     return files
 
 
@@ -109,14 +158,16 @@ def plot_pressure_maps(
 ) -> Path:
     """Fig. 6: contact pressure P_c(r, theta) and fluid-film pressure P_f(r, theta) at one state.
 
-    Fields from :func:`seal_sim_pkg.core.model.pressures` on a fine (360 x 41) grid, drawn over the
-    sealing dam (stator-fixed theta, radius r); writes ``pressure.png``.
+    Fields from :func:`seal_sim_pkg.core.model.pressures` on a 360 x 40 cell grid (1 degree,
+    1/40 of the dam), drawn over the sealing dam (stator-fixed theta, radius r); writes
+    ``pressure.png``.
     """
     out = Path(out_dir)
     theta = np.linspace(0.0, 2.0 * np.pi, 361)
     s = np.linspace(0.0, 1.0, 41)
     th, r, p_f, p_c = pressures(setup, y, theta, s)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.8), subplot_kw={"projection": "polar"})
+    fig = _figure(11, 4.8, left=0.03, right=0.97, bottom=0.05, top=0.83, wspace=0.3)
+    axes = fig.subplots(1, 2, subplot_kw={"projection": "polar"})
     for ax, field, label in (
         (axes[0], p_c, "contact pressure $P_c$ (Pa)"),
         (axes[1], p_f / 1e6, "fluid pressure $P_f$ (MPa)"),
@@ -134,8 +185,4 @@ def plot_pressure_maps(
         + (f" - {title}" if title else ""),
         fontsize=11,
     )
-    fig.tight_layout()
-    path = out / "pressure.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, out / "pressure.png")
