@@ -26,9 +26,13 @@ integration loop therefore lives here:
 from __future__ import annotations
 
 import math
+import os
+import tempfile
 
+import numba
 import numpy as np
 from numba import njit
+from numba.misc.appdirs import AppDirs
 
 from .model import (
     C_ACCEL,
@@ -65,6 +69,41 @@ from .model import (
     TQ_SIN,
     TQ_W,
 )
+
+
+def _writable(path: str) -> bool:
+    try:
+        os.makedirs(path, exist_ok=True)
+        tempfile.TemporaryFile(dir=path).close()
+    except OSError:
+        return False
+    return True
+
+
+def _numba_cache() -> bool:
+    """Whether the compiled kernels can be cached on disk; where (docs/performance.md).
+
+    numba's own order: ``NUMBA_CACHE_DIR``, else ``__pycache__`` next to this file, else the
+    user's cache directory (``~/.cache/numba``): a read-only install (colcon ``install/``,
+    ``/opt/ros``) gets the latter, and the first run of a fresh install compiles while later
+    ones load. Where none of them is writable (a read-only install run without a writable home)
+    the temp directory is used; where not even that is, the kernels compile in every process
+    instead of failing to import (numba refuses ``cache=True`` without a writable location).
+    """
+    if numba.config.CACHE_DIR:
+        return True
+    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "__pycache__")
+    if _writable(here) or _writable(AppDirs(appname="numba", appauthor=False).user_cache_dir):
+        return True
+    fallback = os.path.join(tempfile.gettempdir(), f"seal_rig-numba-cache-{os.getuid()}")
+    if _writable(fallback):
+        numba.config.CACHE_DIR = fallback
+        return True
+    return False
+
+
+#: numba caches the kernels on disk (see _numba_cache)
+CACHE = _numba_cache()
 
 # ---------------------------------------------------------------- ROS34PW2 coefficients
 GAMMA = 0.435866521508459
@@ -185,7 +224,7 @@ SAMPLE_COLUMNS = (
 N_SAMPLE_COLS = len(SAMPLE_COLUMNS)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def _table_eval(coeffs, x0, dx, x):
     """P_c and d P_c / dx at x = h/sigma.
 
@@ -208,7 +247,7 @@ def _table_eval(coeffs, x0, dx, x):
     return ((c0 * t + c1) * t + c2) * t + c3, (3.0 * c0 * t + 2.0 * c1) * t + c2
 
 
-@njit(cache=True, fastmath={"contract", "arcp", "reassoc", "nsz"})
+@njit(cache=CACHE, fastmath={"contract", "arcp", "reassoc", "nsz"})
 def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload):
     """Film + contact loads (M_xi, M_eta, F_z) at state y, and d loads / d v.
 
@@ -457,7 +496,7 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
                 dload[k, 9] += fac * (-ct) * chr_
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def rhs_jac(c, coeffs, y, fq, cx, cw, tq, want_jac, dy, jac, tot, con, dload):
     """Equations of motion (Eqs. 1-3) as dy = f(y), and J = df/dy when ``want_jac``."""
     loads(c, coeffs, y, fq, cx, cw, tq, want_jac, tot, con, dload)
@@ -512,7 +551,7 @@ def rhs_jac(c, coeffs, y, fq, cx, cw, tq, want_jac, dy, jac, tot, con, dload):
     jac[5, 5] -= dsz / m
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _lu_factor(a, piv):
     """In-place LU with partial pivoting of a small dense matrix (8x8 here); False if singular."""
     n = a.shape[0]
@@ -541,7 +580,7 @@ def _lu_factor(a, piv):
     return True
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _lu_solve(a, piv, b):
     n = a.shape[0]
     for k in range(n):
@@ -562,7 +601,7 @@ def _lu_solve(a, piv, b):
         b[i] = s / a[i, i]
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def contact_end(c, y, con, dload, out):
     """Contact loads at y and their time rate, for the dense output of contact (``out``: 6).
 
@@ -580,7 +619,7 @@ def contact_end(c, y, con, dload, out):
         out[3 + k] = dload[k, 7] * y[5] + dload[k, 8] * ad + dload[k, 9] * bd
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _sample_row(c, t, y, row, cl, w00, w10, w01, w11):
     """Fill one output row at state y.
 
@@ -611,7 +650,7 @@ def _sample_row(c, t, y, row, cl, w00, w10, w01, w11):
     row[13] = w00 * cl[0, 1] + w10 * cl[0, 4] + w01 * cl[1, 1] + w11 * cl[1, 4]
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _error_norm(err, y0, y1, scale, rtol, atol):
     acc = 0.0
     for i in range(6):
@@ -622,7 +661,7 @@ def _error_norm(err, y0, y1, scale, rtol, atol):
     return math.sqrt(acc / 6.0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def _stage(
     c,
     coeffs,
@@ -654,7 +693,7 @@ def _stage(
     _lu_solve(wmat, piv, k_out)
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _ros34pw2_step(
     c,
     coeffs,
@@ -766,7 +805,7 @@ def _ros34pw2_step(
     return finite
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _shampine_step(
     c,
     coeffs,
@@ -824,7 +863,7 @@ def _shampine_step(
     return finite
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def advance(
     c,
     coeffs,
@@ -1048,7 +1087,7 @@ def advance(
         ws[W_H] = h * fac if not landing else max(ws[W_H], h)
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def eval_rhs(c, coeffs, y, fq, cx, cw, tq, want_jac):
     """Convenience wrapper returning (f, J, total loads, contact loads) for tests and baselines."""
     dy = np.empty(8)
@@ -1060,7 +1099,7 @@ def eval_rhs(c, coeffs, y, fq, cx, cw, tq, want_jac):
     return dy, jac, tot, con
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def eval_contact_end(c, coeffs, y, cx, cw, tq):
     """Contact loads (M_xi, M_eta, F_z) at y and their rates along y' (:func:`contact_end`)."""
     tot = np.empty(3)
@@ -1073,7 +1112,7 @@ def eval_contact_end(c, coeffs, y, cx, cw, tq):
     return out
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def probe_gaps(c, data, sin_th, cos_th, r):
     """Gap (m) at proximity probes at radius r, stator-fixed angles theta (Eq. 12), per sample row.
 
