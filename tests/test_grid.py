@@ -26,11 +26,8 @@ def test_nodes_start_on_the_thinnest_line_and_weights_sum_to_two_pi(n, eps):
         assert phi[1] == pytest.approx(2 * math.atan(eps * math.tan(math.pi / n)), rel=1e-14)
         assert w.argmax() == n // 2 if n % 2 == 0 else True
         if n % 2 == 0:  # weight eps (d phi / d u) at the thinnest line, 1/eps opposite
-            assert w[n // 2] / w[0] == pytest.approx(1 / eps**2, rel=0.03)
+            assert w[n // 2] / w[0] == pytest.approx(1 / eps**2, rel=1e-12)
         assert np.all(w > 0)
-        if n >= 32 and eps >= 0.25:  # moment-fitted: 1, cos phi, cos 2 phi exactly
-            for k in (1, 2):
-                assert abs(np.sum(w * np.cos(k * phi))) < 1e-14
 
 
 def test_graded_rule_integrates_smooth_and_peaked_functions():
@@ -46,7 +43,24 @@ def test_graded_rule_integrates_smooth_and_peaked_functions():
         phi, w = model.theta_quadrature(32, eps)
         d = (phi + math.pi) % (2 * math.pi) - math.pi
         errs[eps] = abs(np.sum(w * np.exp(-0.5 * (d / width) ** 2)) / exact - 1)
-    assert errs[1.0] > 0.5 and errs[0.25] < 1e-3
+    assert errs[1.0] > 0.5 and errs[0.25] < 1e-5
+
+
+def test_grading_follows_the_relative_tilt():
+    """Uniform at zero tilt, theta_grading at large tilt, smooth and monotone in between."""
+    p = preset("set1_light_contact", fidelity="reference")
+    c = model.setup_model(p).const
+    scale = p.surface_sigma / p.outer_radius  # the tilt that moves the edge by sigma
+    g = np.concatenate(([0.0], np.geomspace(1e-3, 1e4, 400))) * scale
+    eps = np.array([model.grid_grading(c, x) for x in g])
+    assert eps[0] == 1.0
+    assert np.all(np.diff(eps) < 0)
+    assert eps[-1] == pytest.approx(0.25, rel=1e-3)
+    # lambda = 4: half-way (in 1/eps^2) at r_o g = 4 sigma; set 1 (r_o g ~ 5 sigma) about 0.67
+    assert model.grid_grading(c, 5 * scale) == pytest.approx(0.67, abs=0.01)
+    # the fixed grading of 'custom' without theta_grading_tilt
+    fixed = model.setup_model(p.replace(fidelity="custom", theta_grading=0.3)).const
+    assert model.grid_grading(fixed, 1e-2) == model.grid_grading(fixed, 0.0) == 0.3
 
 
 def test_kernel_loads_on_the_uniform_grid_equal_the_numpy_model():

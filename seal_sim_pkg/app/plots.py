@@ -1,10 +1,11 @@
 """Plots of a run (matplotlib's object API, Agg canvas): the figures of the paper, for any run.
 
-Long runs are drawn from per-bin extremes: a trace of N samples becomes, for each of about
-2000 bins along the time axis (twice the pixel columns of the figure), its minimum and its
-maximum in time order, which draws the same picture as every sample (a line through all samples
-covers exactly the range of values of each pixel column) at a cost that does not grow with the
-run. Figures have fixed margins (no layout pass, which draws the figure a second time).
+Long runs are drawn from per-bin extremes: a trace of N samples becomes, for each of 2000 bins
+along the time axis (twice the pixel columns of the figure), the band between its minimum and
+its maximum, which draws the picture a line through every sample draws (it covers exactly the
+range of values of each pixel column) at a cost that does not grow with the run; the spectrum
+the same way (:func:`envelope_trace`), the orbit over the last 100 revolutions. Figures have
+fixed margins (no layout pass, which draws the figure a second time).
 """
 
 from __future__ import annotations
@@ -25,8 +26,8 @@ __all__ = ["envelope_trace", "plot_pressure_maps", "plot_run"]
 
 #: bins of :func:`envelope_trace` (the 9-inch figures are 990 px wide at 110 dpi)
 TRACE_BINS = 2000
-#: at most this many points of the tilt orbit are drawn (every k-th sample)
-ORBIT_POINTS = 40000
+#: the orbit is drawn over the last this many revolutions of the steady window
+ORBIT_REVS = 100
 DPI = 110
 
 
@@ -55,6 +56,27 @@ def envelope_trace(t: np.ndarray, y: np.ndarray, bins: int = TRACE_BINS) -> tupl
         ends = sorted({m + int(np.argmin(tail)), m + int(np.argmax(tail))})
         idx = np.concatenate([idx, np.array(ends, dtype=np.intp)])
     return t[idx], y[idx]
+
+
+def _trace(ax: Any, t: np.ndarray, y: np.ndarray, **style: Any) -> None:
+    """A long trace as the band between its per-bin extremes, a short one as a line.
+
+    The band covers what a line through every sample covers, rasterised at a cost that does not
+    grow with the run.
+    """
+    if t.size <= 2 * TRACE_BINS:
+        ax.plot(t, y, **style)
+        return
+    k = t.size // TRACE_BINS
+    m = k * TRACE_BINS
+    tt, yy = t[:m].reshape(TRACE_BINS, k), y[:m].reshape(TRACE_BINS, k)
+    label = style.pop("label", None)
+    band = ax.fill_between(
+        tt[:, 0], yy.min(axis=1), yy.max(axis=1), lw=style.get("lw", 0.7), label=label
+    )
+    band.set_color(style.get("color", "C0"))
+    if m < t.size:
+        ax.plot(t[m - 1 :], y[m - 1 :], **style)
 
 
 def _figure(width: float, height: float, **margins: float) -> Figure:
@@ -91,7 +113,7 @@ def plot_run(
 
     fig = _figure(9, 4, **trace)
     ax = fig.subplots()
-    ax.plot(*envelope_trace(tau, series.h_min / c0), lw=0.7, color="C0", label=r"$\min h / C_0$")
+    _trace(ax, tau, series.h_min / c0, lw=0.7, color="C0", label=r"$\min h / C_0$")
     for k, ls in ((3, "--"), (4, ":")):
         ax.axhline(k * sig / c0, color="C3", ls=ls, lw=1.0, label=rf"${k}\sigma$")
     ax.axvspan(lo, hi, color="0.9", zorder=-1, label="steady window")
@@ -106,7 +128,8 @@ def plot_run(
     if sel.sum() > 8:
         orders, amp = order_spectrum(series.gamma_xi[sel], params.sample_rate, n)
         keep = orders <= 6.0
-        ax.semilogy(orders[keep], np.maximum(amp[keep], 1e-12), lw=0.8)
+        ax.set_yscale("log")
+        ax.plot(*envelope_trace(orders[keep], np.maximum(amp[keep], 1e-12)), lw=0.8)
         for pk in summary.get("spectrum_peaks", [])[:8]:
             if pk["order"] <= 6.0:
                 ax.annotate(
@@ -124,13 +147,16 @@ def plot_run(
 
     fig = _figure(5.5, 5.5, left=0.15, right=0.97, bottom=0.1, top=0.93)
     ax = fig.subplots()
-    step = max(1, int(sel.sum()) // ORBIT_POINTS)
+    # the orbit of the last ORBIT_REVS revolutions of the window (a long window's revolutions
+    # overdraw each other, at a cost that grows with the run), the Poincare points of all of it
+    last = sel & (tau >= tau[sel][-1] - ORBIT_REVS * 2.0 * np.pi) if sel.any() else sel
+    revs = min(ORBIT_REVS, (hi - lo) / (2.0 * np.pi))
     ax.plot(
-        series.gamma_xi[sel][::step] * 1e3,
-        series.gamma_eta[sel][::step] * 1e3,
+        series.gamma_xi[last] * 1e3,
+        series.gamma_eta[last] * 1e3,
         lw=0.4,
         color="C0",
-        label="orbit",
+        label=f"orbit (last {revs:.0f} rev)",
     )
     pts = poincare_points(series.shaft_angle[sel], series.gamma_xi[sel], series.gamma_eta[sel])
     if len(pts):
@@ -144,7 +170,7 @@ def plot_run(
 
     fig = _figure(9, 4, **trace)
     ax = fig.subplots()
-    ax.plot(*envelope_trace(tau, series.contact_f_z), lw=0.7, color="C2")
+    _trace(ax, tau, series.contact_f_z, lw=0.7, color="C2")
     ax.set_xlabel(r"$\tau = n t$ (rad)")
     ax.set_ylabel(r"axial contact force $F_{zc}$ (N)")
     ax.set_title("Asperity contact force" + suffix)

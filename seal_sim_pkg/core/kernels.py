@@ -57,6 +57,8 @@ from .model import (
     C_RO,
     C_SIGMA,
     C_TDX,
+    C_TGAIN,
+    C_TGRADE,
     C_TX0,
     FQ_1MS,
     FQ_DAM,
@@ -65,9 +67,9 @@ from .model import (
     FQ_RMRI,
     FQ_W,
     HS_TILT_FREE,
-    TQ_COS,
-    TQ_SIN,
-    TQ_W,
+    TQ_C2,
+    TQ_S2,
+    TQ_SC,
 )
 
 
@@ -253,8 +255,8 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
 
     v = (u_z, a, b, u_z', a', b', n) are the kinematic variables of film_geometry;
     ``fq`` is the radial rule of the film (:func:`model.fluid_quadrature`), ``cx``, ``cw``
-    the Gauss-Legendre rule on [0, 1] of the contact, ``tq`` the graded circumferential rule
-    (:func:`model.theta_table`);
+    the Gauss-Legendre rule on [0, 1] of the contact, ``tq`` the half angles of the uniform
+    circumferential nodes (:func:`model.theta_table`) that the graded rule is formed from;
     ``dload`` (3 x 10) is filled only when ``want_jac``: columns 0-6 the derivatives of
     the total loads with respect to v, columns 7-9 those of the contact loads alone with
     respect to (u_z, a, b) (contact depends on the gap only), used for their time rate.
@@ -303,12 +305,27 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
             for q in range(10):
                 dload[k, q] = 0.0
     base = c0 + uz
-    # graded grid about the thinnest line (model.theta_quadrature): theta_j = theta0 + phi_j,
-    # sin/cos by angle addition from the tabulated cos phi_j, sin phi_j; weight w_j per line
-    for j in range(tq.shape[1]):
-        cphi = tq[TQ_COS, j]
-        sphi = tq[TQ_SIN, j]
-        wj = tq[TQ_W, j]
+    # graded grid about the thinnest line (model.theta_grid): grading eps at this relative tilt
+    # (model.grid_grading), nodes theta_j = theta0 + phi_j with cos/sin phi_j formed from the
+    # tabulated half angles of the uniform nodes (tan(phi/2) = eps tan(u/2)), sin/cos theta_j by
+    # angle addition, weight w_j of the mapping per line (model.theta_quadrature)
+    eps = c[C_TGRADE]
+    gain = c[C_TGAIN]
+    if gain != 0.0:
+        e4 = eps * eps * eps * eps
+        v = 1.0 + gain * math.sqrt(a * a + b * b)
+        eps = ((e4 + 1.0 / (v * v)) / (1.0 + e4)) ** 0.25
+    nt = tq.shape[1]
+    qn = (-(1.0 - eps) / (1.0 + eps)) ** nt
+    w_scale = (2.0 * math.pi / nt) * eps * ((1.0 - qn) / (1.0 + qn))
+    e2 = eps * eps
+    for j in range(nt):
+        c2 = tq[TQ_C2, j]
+        s2 = tq[TQ_S2, j]
+        inv_d = 1.0 / (c2 + e2 * s2)
+        cphi = (c2 - e2 * s2) * inv_d
+        sphi = 2.0 * eps * tq[TQ_SC, j] * inv_d
+        wj = w_scale * inv_d
         st = sth0 * cphi + cth0 * sphi
         ct = cth0 * cphi - sth0 * sphi
         g = a * st - b * ct

@@ -25,7 +25,9 @@ same place whatever the whirl phase and the grid adds no ripple at N_theta
 orders. The grid is graded (:func:`theta_quadrature`): uniform in a variable u,
 mapped by tan((theta - theta_0)/2) = epsilon tan(u/2), so the nodes crowd onto
 the thinnest line, where contact and the steepest film pressure are, with the
-quadrature weights of the mapping. Gauss-Legendre in r for the fluid film; for
+quadrature weights of the mapping; epsilon follows the relative tilt
+(:func:`grid_grading`): graded where the tilt makes the band of thin film narrow,
+uniform as the tilt vanishes. Gauss-Legendre in r for the fluid film; for
 contact, Gauss-Legendre over the part of each radial line where h < h_cut (h is
 linear in r), lines that cannot touch skipped. :mod:`seal_sim_pkg.kernels` is the compiled twin of
 this module; tests check they agree.
@@ -49,11 +51,14 @@ __all__ = [
     "ModelSetup",
     "film_geometry",
     "forces",
+    "graded_nodes",
+    "grid_grading",
     "initial_state",
     "minimum_film_thickness",
     "pressures",
     "rhs",
     "setup_model",
+    "theta_grid",
     "theta_quadrature",
     "theta_table",
 ]
@@ -100,8 +105,10 @@ FLUID_GAP_FLOOR_FRACTION = 1.0e-3
     C_ACCEL,
     C_HFLOOR,
     C_HSMODEL,
-) = range(23)
-N_CONST = 23
+    C_TGRADE,
+    C_TGAIN,
+) = range(25)
+N_CONST = 25
 
 #: values of c[C_HSMODEL]: the hydrostatic film of Eq. 15 (parameter ``hydrostatic_model``)
 HS_NARROW_SEAL = float(HYDROSTATIC_MODELS.index("narrow_seal"))
@@ -139,8 +146,28 @@ def _gauss_01(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 #: rows of the fluid quadrature table ``fq`` (6 x N_r), see :func:`fluid_quadrature`
 FQ_W, FQ_R, FQ_RMRI, FQ_1MS, FQ_DAM, FQ_R2 = range(6)
-#: rows of the circumferential table ``tq`` (3 x N_theta), see :func:`theta_quadrature`
-TQ_COS, TQ_SIN, TQ_W = range(3)
+#: rows of the circumferential table ``tq`` (3 x N_theta): cos^2(u_j/2), sin^2(u_j/2) and
+#: sin(u_j/2) cos(u_j/2) of the uniform nodes u_j = 2 pi j / N_theta (see theta_quadrature)
+TQ_C2, TQ_S2, TQ_SC = range(3)
+
+
+def grid_grading(c: np.ndarray, g: float) -> float:
+    """The grading epsilon of the circumferential grid at relative tilt magnitude ``g`` (rad).
+
+    epsilon = [eps_min^4 + (1 + r_o g / (lambda sigma))^-2]^(1/4) / (1 + eps_min^4)^(1/4):
+    eps_min (``theta_grading``) once the tilt has made the band of thinnest film narrow, i.e. for
+    r_o g >> lambda sigma, and towards the uniform grid (epsilon = 1) as the tilt vanishes, where
+    the film is nearly axisymmetric and the contact patch wide; smooth in g. lambda =
+    ``theta_grading_tilt``; c[C_TGAIN] = r_o / (lambda sigma), 0 for a fixed grading eps_min.
+    (The patch of contact is about sqrt(sigma / (r_o g)) wide in angle, so lambda = 4 puts about
+    1.4 nodes across it at every tilt; docs/validation.md, "Convergence".)
+    """
+    e0 = c[C_TGRADE]
+    gain = c[C_TGAIN]
+    if gain == 0.0:
+        return float(e0)
+    e4 = e0**4
+    return float(((e4 + (1.0 + gain * g) ** -2) / (1.0 + e4)) ** 0.25)
 
 
 def theta_quadrature(n_theta: int, grading: float) -> tuple[np.ndarray, np.ndarray]:
@@ -148,42 +175,51 @@ def theta_quadrature(n_theta: int, grading: float) -> tuple[np.ndarray, np.ndarr
 
     The periodic rectangle rule in u_j = 2 pi j / N_theta, mapped by
     tan(phi / 2) = epsilon tan(u / 2) (epsilon = ``grading``; Boyd's map for periodic functions
-    with a peak): phi_j = 2 atan2(epsilon sin(u_j/2), cos(u_j/2)), with the weights of the
-    mapping, w_j = (2 pi / N_theta) d phi / d u = (2 pi / N_theta) epsilon /
-    (cos^2(u_j/2) + epsilon^2 sin^2(u_j/2)). Node spacing is epsilon times the uniform one at
-    the thinnest line and 1/epsilon times it opposite; epsilon = 1 is the uniform grid.
-
-    For epsilon < 1 the weights are then corrected, w_j (c_0 + c_1 cos phi_j + c_2 cos 2 phi_j)
-    (moment fitting, by under 1e-4 at N_theta = 32, epsilon = 0.25), so that the rule integrates
-    1, cos phi and cos 2 phi exactly, as the uniform rule does (sin k phi integrate exactly by
-    the symmetry of the nodes): a uniform pressure then gives F_z exactly, and an axisymmetric
-    film no moment, whatever the direction of the grid. On a grid too coarse for its grading
-    (a correction above 1 %) the weights are only scaled to sum to 2 pi.
+    with a peak, a Moebius map of the circle): phi_j = 2 atan2(epsilon sin(u_j/2), cos(u_j/2)),
+    with the weights of the mapping, w_j = (2 pi / N_theta) d phi / d u
+    = (2 pi / N_theta) epsilon / (cos^2(u_j/2) + epsilon^2 sin^2(u_j/2)), scaled by
+    (1 - r) / (1 + r), r = (-q)^N_theta, q = (1 - epsilon) / (1 + epsilon), so that they sum to
+    2 pi exactly (d phi / d u is the Poisson kernel 1 + 2 sum (-q)^k cos k u, which the rule
+    sums to (1 + r) / (1 - r)). Node spacing is epsilon times the uniform one at the thinnest
+    line and 1/epsilon times it opposite; epsilon = 1 is the uniform grid.
     """
     n = int(n_theta)
     u = 2.0 * math.pi * np.arange(n) / n
     half_c, half_s = np.cos(0.5 * u), np.sin(0.5 * u)
     eps = float(grading)
     phi = 2.0 * np.arctan2(eps * half_s, half_c)
-    w = (2.0 * math.pi / n) * eps / (half_c**2 + eps**2 * half_s**2)
-    if eps < 1.0:
-        cos_k = np.cos(np.outer(np.arange(3), phi))
-        target = np.array([2.0 * math.pi, 0.0, 0.0])
-        factor = np.linalg.solve((cos_k * w) @ cos_k.T, target) @ cos_k
-        # a grid too coarse for its grading (factors far from 1): the mapping's weights, scaled
-        # to sum to 2 pi
-        w = w * factor if np.all(np.abs(factor - 1.0) < 0.01) else w * (2.0 * math.pi / w.sum())
-    return phi, w
+    return phi, _theta_weights(half_c**2, half_s**2, eps)
 
 
-def theta_table(n_theta: int, grading: float) -> np.ndarray:
-    """Rows cos phi_j, sin phi_j, w_j of :func:`theta_quadrature` (the compiled kernel's ``tq``)."""
-    phi, w = theta_quadrature(n_theta, grading)
-    tq = np.empty((3, phi.size))
-    tq[TQ_COS] = np.cos(phi)
-    tq[TQ_SIN] = np.sin(phi)
-    tq[TQ_W] = w
+def _theta_weights(c2: np.ndarray, s2: np.ndarray, eps: float) -> np.ndarray:
+    n = c2.size
+    r = (-(1.0 - eps) / (1.0 + eps)) ** n
+    return (2.0 * math.pi / n) * eps / (c2 + eps * eps * s2) * ((1.0 - r) / (1.0 + r))
+
+
+def theta_table(n_theta: int) -> np.ndarray:
+    """The compiled kernel's ``tq``: rows TQ_C2, TQ_S2, TQ_SC of the uniform nodes u_j.
+
+    With them the kernel forms the nodes and weights of :func:`theta_quadrature` for the grading
+    of the state (:func:`grid_grading`) without trigonometric functions:
+    cos phi = (c^2 - epsilon^2 s^2) / D, sin phi = 2 epsilon s c / D, D = c^2 + epsilon^2 s^2.
+    """
+    n = int(n_theta)
+    u = 2.0 * math.pi * np.arange(n) / n
+    half_c, half_s = np.cos(0.5 * u), np.sin(0.5 * u)
+    tq = np.empty((3, n))
+    tq[TQ_C2] = half_c**2
+    tq[TQ_S2] = half_s**2
+    tq[TQ_SC] = half_s * half_c
     return tq
+
+
+def graded_nodes(tq: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Cos phi_j, sin phi_j and w_j of the rule of grading ``eps`` from the table ``tq``."""
+    d = tq[TQ_C2] + eps * eps * tq[TQ_S2]
+    cos_phi = (tq[TQ_C2] - eps * eps * tq[TQ_S2]) / d
+    sin_phi = 2.0 * eps * tq[TQ_SC] / d
+    return cos_phi, sin_phi, _theta_weights(tq[TQ_C2], tq[TQ_S2], eps)
 
 
 def fluid_quadrature(nodes: np.ndarray, weights: np.ndarray, r_i: float, r_o: float) -> np.ndarray:
@@ -228,7 +264,10 @@ def setup_model(p: SealParameters, derived: Derived | None = None) -> ModelSetup
     coeffs = np.ascontiguousarray(np.vstack([tab.p_coeffs, tab.coeffs]).T)
     n_theta = int(num["n_theta"])
     fq = fluid_quadrature(fx, fw, p.inner_radius, p.outer_radius)
-    tq = theta_table(n_theta, float(num["theta_grading"]))
+    tq = theta_table(n_theta)
+    c[C_TGRADE] = float(num["theta_grading"])
+    tilt = float(num["theta_grading_tilt"])
+    c[C_TGAIN] = p.outer_radius / (tilt * p.surface_sigma) if tilt > 0.0 else 0.0
     return ModelSetup(
         p,
         d,
@@ -299,17 +338,16 @@ def minimum_film_thickness(c: np.ndarray, y: np.ndarray) -> tuple[float, bool]:
     return c[C_C0] + y[2] + min(inner, outer), inner <= outer
 
 
-def theta_grid(c: np.ndarray, y: np.ndarray, n_theta: int, grading: float = 1.0) -> np.ndarray:
-    """Circumferential nodes (:func:`theta_quadrature`) with node 0 on the line of thinnest film."""
+def theta_grid(c: np.ndarray, y: np.ndarray, n_theta: int) -> tuple[np.ndarray, np.ndarray]:
+    """Circumferential nodes and weights at state y: node 0 on the line of thinnest film.
+
+    theta_j = theta_0 + phi_j with phi_j, w_j of :func:`theta_quadrature` at the grading of the
+    state's relative tilt (:func:`grid_grading`).
+    """
     a, b = relative_tilt(y, c[C_GR])
     theta0 = math.atan2(b, a) - 0.5 * math.pi
-    return theta0 + theta_quadrature(n_theta, grading)[0]
-
-
-def _thinnest_line(c: np.ndarray, y: np.ndarray) -> float:
-    """theta_0 = delta - pi/2 of the line of thinnest film (the relative tilt points at delta)."""
-    a, b = relative_tilt(y, c[C_GR])
-    return math.atan2(b, a) - 0.5 * math.pi
+    cos_phi, sin_phi, w = graded_nodes(theta_table(n_theta), grid_grading(c, math.hypot(a, b)))
+    return theta0 + np.arctan2(sin_phi, cos_phi), w
 
 
 def fluid_pressure(
@@ -353,10 +391,7 @@ def pressures(
     Returns theta, r, P_f, P_c with P_f, P_c of shape (len(theta), len(s)).
     """
     c = setup.const
-    if theta is None:
-        phi = np.arctan2(setup.theta_table[TQ_SIN], setup.theta_table[TQ_COS])
-        theta = _thinnest_line(c, y) + phi
-    theta = np.asarray(theta)
+    theta = theta_grid(c, y, setup.n_theta)[0] if theta is None else np.asarray(theta)
     s = setup.fluid_nodes if s is None else np.asarray(s)
     ri, ro = c[C_RI], c[C_RO]
     r = ri + (ro - ri) * s
@@ -381,10 +416,8 @@ def forces(setup: ModelSetup, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     c = setup.const
     ri, ro = c[C_RI], c[C_RO]
     dr = ro - ri
-    # graded grid about the thinnest line (theta_quadrature): nodes theta_0 + phi_j, weights w_j
-    tq = setup.theta_table
-    theta = _thinnest_line(c, y) + np.arctan2(tq[TQ_SIN], tq[TQ_COS])
-    w_theta = tq[TQ_W]
+    # graded grid about the thinnest line (theta_grid): nodes theta_0 + phi_j, weights w_j
+    theta, w_theta = theta_grid(c, y, setup.n_theta)
     st, ct = np.sin(theta)[:, None], np.cos(theta)[:, None]
     s = setup.fluid_nodes[None, :]
     r = ri + dr * s

@@ -118,9 +118,16 @@ PARAMETER_SPECS: dict[str, ParamSpec] = {
         "-",
         "grading of the circumferential grid (fidelity 'custom'): node spacing at the line of "
         "thinnest film over the uniform spacing 2 pi / N_theta (1 = uniform; the spacing "
-        "opposite is 1/theta_grading times the uniform one)",
+        "opposite is 1/theta_grading times the uniform one), at large relative tilt",
         0.02,
         1.0,
+    ),
+    "theta_grading_tilt": ParamSpec(
+        "-",
+        "relative tilt, in units of sigma / r_o, below which the grid eases from theta_grading "
+        "towards uniform (fidelity 'custom'); 0 = theta_grading at every tilt",
+        0.0,
+        1.0e4,
     ),
     "n_radial": ParamSpec(
         "-",
@@ -157,6 +164,7 @@ class Numerics(TypedDict):
 
     n_theta: int
     theta_grading: float
+    theta_grading_tilt: float
     n_radial: int
     n_radial_contact: int
     rtol: float
@@ -168,6 +176,7 @@ FIDELITY_SETTINGS: dict[str, Numerics] = {
     "live": {
         "n_theta": 32,
         "theta_grading": 0.25,
+        "theta_grading_tilt": 4.0,
         "n_radial": 5,
         "n_radial_contact": 6,
         "rtol": 2.0e-3,
@@ -177,6 +186,7 @@ FIDELITY_SETTINGS: dict[str, Numerics] = {
     "reference": {
         "n_theta": 32,
         "theta_grading": 0.25,
+        "theta_grading_tilt": 4.0,
         "n_radial": 8,
         "n_radial_contact": 6,
         "rtol": 3.0e-5,
@@ -189,6 +199,7 @@ UNIFORM_GRID_SETTINGS: dict[str, Numerics] = {
     "live": {
         "n_theta": 32,
         "theta_grading": 1.0,
+        "theta_grading_tilt": 0.0,
         "n_radial": 5,
         "n_radial_contact": 6,
         "rtol": 2.5e-3,
@@ -198,6 +209,7 @@ UNIFORM_GRID_SETTINGS: dict[str, Numerics] = {
     "reference": {
         "n_theta": 32,
         "theta_grading": 1.0,
+        "theta_grading_tilt": 0.0,
         "n_radial": 6,
         "n_radial_contact": 6,
         "rtol": 3.0e-5,
@@ -251,6 +263,7 @@ class SealParameters:
     fidelity: str = "live"
     n_theta: int = 32
     theta_grading: float = 1.0
+    theta_grading_tilt: float = 0.0
     n_radial: int = 5
     n_radial_contact: int = 6
     rtol: float = 1.0e-4
@@ -329,6 +342,7 @@ class SealParameters:
             return Numerics(
                 n_theta=self.n_theta,
                 theta_grading=self.theta_grading,
+                theta_grading_tilt=self.theta_grading_tilt,
                 n_radial=self.n_radial,
                 n_radial_contact=self.n_radial_contact,
                 rtol=self.rtol,
