@@ -1,0 +1,173 @@
+"""The report of a long recording: time and peak memory of `seal-rig analyze` on a long bag.
+
+    .venv/bin/python bench/long_report.py write --seconds 3600 --bag /tmp/long_bag
+    .venv/bin/python bench/long_report.py measure --bag /tmp/long_bag [--baseline-tree DIR]
+
+``write`` records a bag the way the rig does, without ROS nodes: set 2 (heavy contact) at live
+fidelity, 10 ms blocks of the three streams, the simulator's /diagnostics and a monitor-style
+/seal/contact_alarm heartbeat (with the seal's sigma and C0) once per second of rig time, in
+split files of 1 s written by the recorder's own writer (seal_sim_pkg.ros.recorder_node:
+SegmentedBagWriter, so the bag has the structure of a recorded one).
+
+``measure`` runs `seal-rig analyze BAG` as a process and prints its wall time, the ratio to the
+bag's rig time and its peak memory (ru_maxrss of the child). With ``--baseline-tree`` it first
+runs the same command from another source tree (e.g. the tree before streaming, from
+`git archive`) on the bag, for the ratio of the two in one session; ``--baseline-bag`` gives it a
+shorter bag when the baseline cannot hold the long one in memory.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def write(seconds: float, bag: Path, config: str) -> None:
+    from rosbags.typesys import Stores, get_typestore
+
+    from seal_monitor_pkg.core.bag import serialize_block
+    from seal_sim_pkg.core.params import SealParameters, preset_path
+    from seal_sim_pkg.core.simulation import Simulation
+    from seal_sim_pkg.interface.contract import (
+        CONTACT_CHANNELS,
+        MONITOR_HARDWARE_ID,
+        SIMULATOR_HARDWARE_ID,
+        TILT_CHANNELS,
+        TOPIC_ALARM,
+        TOPIC_CONTACT,
+        TOPIC_DIAGNOSTICS,
+        TOPIC_FILM,
+        TOPIC_TILT,
+        TOPIC_TYPES,
+        absolute,
+        film_channels,
+    )
+    from seal_sim_pkg.ros.recorder_node import SegmentedBagWriter
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    t = store.types
+    p = SealParameters.from_file(preset_path(config), {"fidelity": "live"})
+    sim = Simulation(p)
+    w = SegmentedBagWriter(bag)
+    topics = [absolute(x) for x in (TOPIC_TILT, TOPIC_FILM, TOPIC_CONTACT, TOPIC_ALARM)]
+    for topic in [*topics, TOPIC_DIAGNOSTICS]:
+        w.add_topic(topic, TOPIC_TYPES[topic], [])
+    fch = film_channels(3)
+    kv = t["diagnostic_msgs/msg/KeyValue"]
+    seal = [kv("surface_sigma_m", repr(p.surface_sigma)), kv("clearance_m", repr(p.clearance))]
+
+    def status(name: str, hw: str, values: list) -> object:
+        return t["diagnostic_msgs/msg/DiagnosticStatus"](
+            level=0, name=name, message="ok", hardware_id=hw, values=values
+        )
+
+    def stamp(s: float) -> object:
+        return t["builtin_interfaces/msg/Time"](sec=int(s), nanosec=int((s % 1.0) * 1e9))
+
+    t0 = time.perf_counter()
+    blocks = round(seconds / 0.01)
+    split: list[tuple[str, int, bytes]] = []
+    for k in range(1, blocks + 1):
+        s = sim.advance(k * 0.01)
+        ns = round(k * 0.01 * 1e9)
+        tilt = np.column_stack(
+            (s.t, np.mod(s.shaft_angle, 2 * math.pi), s.gamma_xi, s.gamma_eta, s.u_z)
+        )
+        film = np.column_stack((s.t, s.h_min, s.probes))
+        contact = np.column_stack((s.t, s.contact_f_z, s.contact_m_xi, s.contact_m_eta))
+        split += [
+            (topics[0], ns, serialize_block(store, TILT_CHANNELS, tilt)),
+            (topics[1], ns, serialize_block(store, fch, film)),
+            (topics[2], ns, serialize_block(store, CONTACT_CHANNELS, contact)),
+        ]
+        if k % 100 == 0:  # once per second: heartbeats, then the split file
+            alarm = status("seal contact", MONITOR_HARDWARE_ID, seal)
+            raw = store.serialize_cdr(alarm, "diagnostic_msgs/msg/DiagnosticStatus")
+            split.append((topics[3], ns, bytes(raw)))
+            header = t["std_msgs/msg/Header"](stamp=stamp(k * 0.01), frame_id="")
+            diag = t["diagnostic_msgs/msg/DiagnosticArray"](
+                header=header, status=[status("simulator", SIMULATOR_HARDWARE_ID, seal)]
+            )
+            raw = store.serialize_cdr(diag, "diagnostic_msgs/msg/DiagnosticArray")
+            split.append((TOPIC_DIAGNOSTICS, ns, bytes(raw)))
+            w.write_segment(split)
+            split = []
+            if k % 6000 == 0:
+                el = time.perf_counter() - t0
+                print(f"  {k * 0.01:7.0f} s of rig time written, {el:6.0f} s", flush=True)
+    w.write_segment(split)
+    size = sum(f.stat().st_size for f in bag.iterdir()) / 1e9
+    print(f"wrote {seconds:g} s of {config} (live) to {bag}: {size:.2f} GB, {len(w.files)} splits")
+
+
+def measure(bag: Path, tree: Path, out: Path) -> tuple[float, float]:
+    """Wall time (s) and peak memory (MB) of `seal-rig analyze` run from ``tree``."""
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    cmd = [sys.executable, "-m", "seal_sim_pkg.app.cli", "analyze", str(bag), "--out", str(out)]
+    t0 = time.perf_counter()
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    r = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=tree)
+    wall = time.perf_counter() - t0
+    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    if r.returncode != 0:
+        raise SystemExit(f"analyze failed: {r.stderr[-2000:]}")
+    # ru_maxrss of children is the largest of any child so far: measure baselines first
+    return wall, max(peak, before) / 1024.0
+
+
+def rig_seconds(bag: Path) -> float:
+    import yaml
+
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    return float(info["duration"]["nanoseconds"]) * 1e-9
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    w = sub.add_parser("write")
+    w.add_argument("--seconds", type=float, default=3600.0)
+    w.add_argument("--bag", type=Path, required=True)
+    w.add_argument("--config", default="set2_heavy_contact")
+    m = sub.add_parser("measure")
+    m.add_argument("--bag", type=Path, required=True)
+    m.add_argument("--baseline-tree", type=Path, default=None)
+    m.add_argument("--baseline-bag", type=Path, default=None)
+    m.add_argument("--out", type=Path, default=Path("/tmp/long_report_out"))
+    a = ap.parse_args()
+    if a.cmd == "write":
+        write(a.seconds, a.bag, a.config)
+        return 0
+    print(f"# load: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores")
+    if a.baseline_tree is not None:
+        bbag = a.baseline_bag or a.bag
+        wall, mb = measure(bbag, a.baseline_tree, a.out.with_name(a.out.name + "_baseline"))
+        rig = rig_seconds(bbag)
+        print(
+            f"baseline ({a.baseline_tree}): {rig:.0f} s bag, analyze {wall:.1f} s "
+            f"({100 * wall / rig:.1f} % of rig time), peak memory {mb:.0f} MB"
+        )
+    wall, mb = measure(a.bag, REPO, a.out)
+    rig = rig_seconds(a.bag)
+    size = sum(f.stat().st_size for f in a.bag.iterdir()) / 1e9
+    print(
+        f"this tree: {rig:.0f} s bag ({size:.2f} GB), analyze {wall:.1f} s "
+        f"({100 * wall / rig:.1f} % of rig time), peak memory {mb:.0f} MB"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
