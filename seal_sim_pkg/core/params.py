@@ -179,8 +179,8 @@ FIDELITY_SETTINGS: dict[str, Numerics] = {
         "theta_grading_tilt": 4.0,
         "n_radial": 5,
         "n_radial_contact": 6,
-        "rtol": 2.0e-3,
-        "atol": 2.0e-3,
+        "rtol": 1.5e-3,
+        "atol": 1.5e-3,
         "integrator": "shampine4",
     },
     "reference": {
@@ -189,8 +189,8 @@ FIDELITY_SETTINGS: dict[str, Numerics] = {
         "theta_grading_tilt": 4.0,
         "n_radial": 8,
         "n_radial_contact": 6,
-        "rtol": 3.0e-5,
-        "atol": 3.0e-5,
+        "rtol": 1.0e-5,
+        "atol": 1.0e-5,
         "integrator": "ros34pw2",
     },
 }
