@@ -19,7 +19,7 @@ from seal_sim_pkg.core.simulation import Simulation
 
 from conftest import preset
 
-pytestmark = pytest.mark.validation
+pytestmark = [pytest.mark.validation, pytest.mark.slow]
 
 #: fine-run figures: h_min/C0 min, max; contact force max, mean (N); contact time fraction
 FINE = {

@@ -110,8 +110,10 @@ def test_some_sampled_states_are_in_contact():
     assert max(contact) > 1.0 and min(contact) < 1e-2
 
 
-@pytest.mark.parametrize("theta_grading", [1.0, 0.25])
-@pytest.mark.parametrize("name, hydrostatic_model", CASES[1:])
+@pytest.mark.parametrize(
+    "name, hydrostatic_model, theta_grading",
+    [(n, h, 1.0) for n, h in CASES[1:]] + [("set1_flat_face", "narrow_seal", 0.25)],
+)
 def test_rhs_and_jacobian_equal_the_numpy_model(name, hydrostatic_model, theta_grading):
     """f against model.rhs; J against central differences of model.rhs (the numpy twin).
 

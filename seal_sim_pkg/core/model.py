@@ -338,15 +338,18 @@ def minimum_film_thickness(c: np.ndarray, y: np.ndarray) -> tuple[float, bool]:
     return c[C_C0] + y[2] + min(inner, outer), inner <= outer
 
 
-def theta_grid(c: np.ndarray, y: np.ndarray, n_theta: int) -> tuple[np.ndarray, np.ndarray]:
+def theta_grid(
+    c: np.ndarray, y: np.ndarray, n_theta: int, tq: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Circumferential nodes and weights at state y: node 0 on the line of thinnest film.
 
     theta_j = theta_0 + phi_j with phi_j, w_j of :func:`theta_quadrature` at the grading of the
-    state's relative tilt (:func:`grid_grading`).
+    state's relative tilt (:func:`grid_grading`); ``tq``: :func:`theta_table` of ``n_theta``.
     """
     a, b = relative_tilt(y, c[C_GR])
     theta0 = math.atan2(b, a) - 0.5 * math.pi
-    cos_phi, sin_phi, w = graded_nodes(theta_table(n_theta), grid_grading(c, math.hypot(a, b)))
+    tq = theta_table(n_theta) if tq is None else tq
+    cos_phi, sin_phi, w = graded_nodes(tq, grid_grading(c, math.hypot(a, b)))
     return theta0 + np.arctan2(sin_phi, cos_phi), w
 
 
@@ -391,7 +394,9 @@ def pressures(
     Returns theta, r, P_f, P_c with P_f, P_c of shape (len(theta), len(s)).
     """
     c = setup.const
-    theta = theta_grid(c, y, setup.n_theta)[0] if theta is None else np.asarray(theta)
+    if theta is None:
+        theta = theta_grid(c, y, setup.n_theta, setup.theta_table)[0]
+    theta = np.asarray(theta)
     s = setup.fluid_nodes if s is None else np.asarray(s)
     ri, ro = c[C_RI], c[C_RO]
     r = ri + (ro - ri) * s
@@ -417,7 +422,7 @@ def forces(setup: ModelSetup, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ri, ro = c[C_RI], c[C_RO]
     dr = ro - ri
     # graded grid about the thinnest line (theta_grid): nodes theta_0 + phi_j, weights w_j
-    theta, w_theta = theta_grid(c, y, setup.n_theta)
+    theta, w_theta = theta_grid(c, y, setup.n_theta, setup.theta_table)
     st, ct = np.sin(theta)[:, None], np.cos(theta)[:, None]
     s = setup.fluid_nodes[None, :]
     r = ri + dr * s
