@@ -6,8 +6,10 @@ For set 1 and set 2, runs the compiled core (ROS34PW2 + numba right-hand side)
 for ``--revs`` revolutions at `live` and `reference` fidelity, and, in the same
 process, the baseline: the same model (seal_sim_pkg.model, plain vectorised
 numpy right-hand side) integrated with scipy.integrate.solve_ivp (LSODA, rtol
-1e-6, atol 1e-10) for ``--baseline-revs`` revolutions. Prints simulated seconds
-per wall second (real-time factor) and the ratio to the baseline. Numba
+1e-6, atol 1e-10) for ``--baseline-revs`` revolutions, and the levels before the
+graded grid (uniform 32 lines, ``UNIFORM_GRID_SETTINGS``: "live before",
+"reference before"). Prints simulated seconds per wall second (real-time factor)
+and the ratio to the baseline. Numba
 compilation is excluded (a warm-up run first). Wall-clock speed on these shared
 machines varies by 10-30 % from run to run, so each core run is repeated and the
 median is printed with the range; the step counts are deterministic.
@@ -28,7 +30,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from seal_sim_pkg.core import model
-from seal_sim_pkg.core.params import SealParameters, preset_path
+from seal_sim_pkg.core.params import UNIFORM_GRID_SETTINGS, SealParameters, preset_path
 from seal_sim_pkg.core.simulation import Simulation
 
 CASES = {"set1": "set1_light_contact", "set2": "set2_heavy_contact"}
@@ -76,10 +78,10 @@ def main() -> int:
     args = ap.parse_args()
     print(
         f"# {platform.processor() or platform.machine()}, python {platform.python_version()}, "
-        f"numpy {np.__version__}; one core (numba single-threaded)"
+        f"numpy {np.__version__}; one core (numba single-threaded); load {os.getloadavg()[0]:.2f}"
     )
     print(
-        f"{'case':6s} {'fidelity':10s} {'revs':>6s} {'RTF':>8s} {'target':>7s} "
+        f"{'case':6s} {'fidelity':17s} {'revs':>6s} {'RTF':>8s} {'target':>7s} "
         f"{'x baseline':>11s} {'steps/rev':>10s}  "
         f"status (RTF: median of {args.repeats} runs [min-max])"
     )
@@ -87,24 +89,28 @@ def main() -> int:
         p_live = SealParameters.from_file(preset_path(name), {"fidelity": "live"})
         base = baseline_rtf(p_live.replace(fidelity="live"), args.baseline_revs)
         print(
-            f"{key:6s} {'baseline':10s} {args.baseline_revs:6.0f} {base:8.3f} {'':>7s} "
+            f"{key:6s} {'baseline':17s} {args.baseline_revs:6.0f} {base:8.3f} {'':>7s} "
             f"{1.0:11.1f} {'':>10s}  "
             "solve_ivp LSODA rtol 1e-6 atol 1e-10, numpy rhs (live grid)"
         )
-        for fid in ("live", "reference"):
-            p = p_live.replace(fidelity=fid)
+        for fid in ("live", "reference", "live before", "reference before"):
+            if fid.endswith("before"):
+                p = p_live.replace(fidelity="custom", **UNIFORM_GRID_SETTINGS[fid.split()[0]])
+            else:
+                p = p_live.replace(fidelity=fid)
             runs = [core_rtf(p, args.revs) for _ in range(max(1, args.repeats))]
             rtfs = sorted(r for r, _ in runs)
             rtf = float(np.median(rtfs))
             info = runs[0][1]
-            tgt = TARGETS[(key, fid)]
+            tgt = TARGETS.get((key, fid), 0.0)
             flag = "ok" if rtf >= tgt else "BELOW TARGET"
             print(
-                f"{key:6s} {fid:10s} {args.revs:6.0f} {rtf:8.2f} {tgt:7.1f} {rtf / base:11.1f} "
+                f"{key:6s} {fid:17s} {args.revs:6.0f} {rtf:8.2f} {tgt:7.1f} {rtf / base:11.1f} "
                 f"{info['steps_per_rev']:10.1f}  {info['status']}, {flag} "
                 f"[{rtfs[0]:.2f}-{rtfs[-1]:.2f}]"
             )
         sys.stdout.flush()
+    print(f"# load at the end {os.getloadavg()[0]:.2f}")
     return 0
 
 
