@@ -93,21 +93,35 @@ def main() -> int:
             f"{1.0:11.1f} {'':>10s}  "
             "solve_ivp LSODA rtol 1e-6 atol 1e-10, numpy rhs (live grid)"
         )
-        for fid in ("live", "reference", "live before", "reference before"):
+        fids = ("live", "reference", "live before", "reference before")
+        params = {}
+        for fid in fids:
             if fid.endswith("before"):
-                p = p_live.replace(fidelity="custom", **UNIFORM_GRID_SETTINGS[fid.split()[0]])
+                params[fid] = p_live.replace(
+                    fidelity="custom", **UNIFORM_GRID_SETTINGS[fid.split()[0]]
+                )
             else:
-                p = p_live.replace(fidelity=fid)
-            runs = [core_rtf(p, args.revs) for _ in range(max(1, args.repeats))]
-            rtfs = sorted(r for r, _ in runs)
-            rtf = float(np.median(rtfs))
-            info = runs[0][1]
+                params[fid] = p_live.replace(fidelity=fid)
+        # interleaved (each repeat runs every level once), so that the load of this shared
+        # machine weighs on all of them alike
+        runs: dict[str, list] = {fid: [] for fid in fids}
+        for _ in range(max(1, args.repeats)):
+            for fid in fids:
+                runs[fid].append(core_rtf(params[fid], args.revs))
+        medians = {fid: float(np.median([r for r, _ in runs[fid]])) for fid in fids}
+        for fid in fids:
+            rtfs = sorted(r for r, _ in runs[fid])
+            rtf = medians[fid]
+            info = runs[fid][0][1]
             tgt = TARGETS.get((key, fid), 0.0)
             flag = "ok" if rtf >= tgt else "BELOW TARGET"
+            vs = ""
+            if not fid.endswith("before"):
+                vs = f", x{rtf / medians[fid + ' before']:.2f} of {fid} before"
             print(
                 f"{key:6s} {fid:17s} {args.revs:6.0f} {rtf:8.2f} {tgt:7.1f} {rtf / base:11.1f} "
                 f"{info['steps_per_rev']:10.1f}  {info['status']}, {flag} "
-                f"[{rtfs[0]:.2f}-{rtfs[-1]:.2f}]"
+                f"[{rtfs[0]:.2f}-{rtfs[-1]:.2f}]{vs}"
             )
         sys.stdout.flush()
     print(f"# load at the end {os.getloadavg()[0]:.2f}")
