@@ -10,7 +10,9 @@ numpy right-hand side) integrated with scipy.integrate.solve_ivp (LSODA, rtol
 graded grid (uniform 32 lines, ``UNIFORM_GRID_SETTINGS``: "live before",
 "reference before"). Prints simulated seconds per wall second (real-time factor)
 and the ratio to the baseline. Numba
-compilation is excluded (a warm-up run first). Wall-clock speed on these shared
+compilation is excluded (a warm-up run first). Besides wall time, the process's CPU time: the
+core is single-threaded, so on a shared machine its CPU time is what the wall time would be on a
+free core. Wall-clock speed on these shared
 machines varies by 10-30 % from run to run, so each core run is repeated and the
 median is printed with the range; the step counts are deterministic.
 """
@@ -48,9 +50,12 @@ def core_rtf(p: SealParameters, revs: float) -> tuple[float, dict]:
     sim.reset()
     t_end = revs * 2 * math.pi / p.shaft_speed
     t0 = time.perf_counter()
+    c0 = time.process_time()
     sim.run(tau_end=t_end * p.shaft_speed, chunk_s=0.01)
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     info = dict(sim.counters, status=sim.status, steps_per_rev=sim.counters["steps"] / revs)
+    info["cpu_rtf"] = t_end / cpu
     return t_end / wall, info
 
 
@@ -115,9 +120,10 @@ def main() -> int:
             info = runs[fid][0][1]
             tgt = TARGETS.get((key, fid), 0.0)
             flag = "ok" if rtf >= tgt else "BELOW TARGET"
-            vs = ""
+            cpu = {f: float(np.median([i["cpu_rtf"] for _, i in runs[f]])) for f in fids}
+            vs = f"; CPU time: x{cpu[fid]:.2f}"
             if not fid.endswith("before"):
-                vs = f", x{rtf / medians[fid + ' before']:.2f} of {fid} before"
+                vs += f" = x{cpu[fid] / cpu[fid + ' before']:.2f} of {fid} before"
             print(
                 f"{key:6s} {fid:17s} {args.revs:6.0f} {rtf:8.2f} {tgt:7.1f} {rtf / base:11.1f} "
                 f"{info['steps_per_rev']:10.1f}  {info['status']}, {flag} "
