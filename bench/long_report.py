@@ -9,11 +9,12 @@ fidelity, 10 ms blocks of the three streams, the simulator's /diagnostics and a 
 split files of 1 s written by the recorder's own writer (seal_sim_pkg.ros.recorder_node:
 SegmentedBagWriter, so the bag has the structure of a recorded one).
 
-``measure`` runs `seal-rig analyze BAG` as a process and prints its wall time, the ratio to the
-bag's rig time and its peak memory (ru_maxrss of the child). With ``--baseline-tree`` it first
-runs the same command from another source tree (e.g. the tree before streaming, from
-`git archive`) on the bag, for the ratio of the two in one session; ``--baseline-bag`` gives it a
-shorter bag when the baseline cannot hold the long one in memory.
+``measure`` runs `seal-rig analyze BAG` as a process and prints its wall and CPU time (os.wait4),
+their ratio to the bag's rig time and its peak memory (ru_maxrss of the child). With
+``--baseline-tree`` it first runs the same command from another source tree (e.g. the tree before
+streaming, from `git archive`) on the bag, for the ratio of the two in one session;
+``--baseline-bag`` gives it a shorter bag when the baseline cannot hold the long one in memory
+(this tree is then run on that bag too).
 """
 
 from __future__ import annotations
@@ -21,7 +22,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import resource
 import subprocess
 import sys
 import time
@@ -112,19 +112,21 @@ def write(seconds: float, bag: Path, config: str) -> None:
     print(f"wrote {seconds:g} s of {config} (live) to {bag}: {size:.2f} GB, {len(w.files)} splits")
 
 
-def measure(bag: Path, tree: Path, out: Path) -> tuple[float, float]:
-    """Wall time (s) and peak memory (MB) of `seal-rig analyze` run from ``tree``."""
+def measure(bag: Path, tree: Path, out: Path) -> tuple[float, float, float]:
+    """Wall time (s), CPU time (s) and peak memory (MB) of `seal-rig analyze` run from ``tree``."""
     env = dict(os.environ, PYTHONPATH=str(tree))
     cmd = [sys.executable, "-m", "seal_sim_pkg.app.cli", "analyze", str(bag), "--out", str(out)]
     t0 = time.perf_counter()
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    r = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=tree)
+    proc = subprocess.Popen(
+        cmd, env=env, cwd=tree, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+    )
+    assert proc.stderr is not None
+    err = proc.stderr.read()
+    _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
-    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    if r.returncode != 0:
-        raise SystemExit(f"analyze failed: {r.stderr[-2000:]}")
-    # ru_maxrss of children is the largest of any child so far: measure baselines first
-    return wall, max(peak, before) / 1024.0
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise SystemExit(f"analyze failed: {err[-2000:]}")
+    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024.0
 
 
 def rig_seconds(bag: Path) -> float:
@@ -151,21 +153,25 @@ def main() -> int:
         write(a.seconds, a.bag, a.config)
         return 0
     print(f"# load: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores")
+
+    def show(label: str, bag: Path, wall: float, cpu: float, mb: float) -> None:
+        rig = rig_seconds(bag)
+        size = sum(f.stat().st_size for f in bag.iterdir()) / 1e9
+        print(
+            f"{label}: {rig:.0f} s bag ({size:.2f} GB), analyze {wall:.1f} s wall "
+            f"({100 * wall / rig:.1f} % of rig time), {cpu:.1f} s CPU ({100 * cpu / rig:.1f} %), "
+            f"peak memory {mb:.0f} MB; load {os.getloadavg()[0]:.2f}",
+            flush=True,
+        )
+
     if a.baseline_tree is not None:
         bbag = a.baseline_bag or a.bag
-        wall, mb = measure(bbag, a.baseline_tree, a.out.with_name(a.out.name + "_baseline"))
-        rig = rig_seconds(bbag)
-        print(
-            f"baseline ({a.baseline_tree}): {rig:.0f} s bag, analyze {wall:.1f} s "
-            f"({100 * wall / rig:.1f} % of rig time), peak memory {mb:.0f} MB"
-        )
-    wall, mb = measure(a.bag, REPO, a.out)
-    rig = rig_seconds(a.bag)
-    size = sum(f.stat().st_size for f in a.bag.iterdir()) / 1e9
-    print(
-        f"this tree: {rig:.0f} s bag ({size:.2f} GB), analyze {wall:.1f} s "
-        f"({100 * wall / rig:.1f} % of rig time), peak memory {mb:.0f} MB"
-    )
+        out = a.out.with_name(a.out.name + "_baseline")
+        show(f"baseline ({a.baseline_tree})", bbag, *measure(bbag, a.baseline_tree, out))
+        if a.baseline_bag is not None:
+            out = a.out.with_name(a.out.name + "_short")
+            show("this tree, same bag", bbag, *measure(bbag, REPO, out))
+    show("this tree", a.bag, *measure(a.bag, REPO, a.out))
     return 0
 
 
