@@ -92,14 +92,14 @@ def _numba_cache() -> bool:
     the temp directory is used; where not even that is, the kernels compile in every process
     instead of failing to import (numba refuses ``cache=True`` without a writable location).
     """
-    if numba.config.CACHE_DIR:
+    if numba.config.CACHE_DIR:  # type: ignore[attr-defined]
         return True
     here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "__pycache__")
     if _writable(here) or _writable(AppDirs(appname="numba", appauthor=False).user_cache_dir):
         return True
     fallback = os.path.join(tempfile.gettempdir(), f"seal_rig-numba-cache-{os.getuid()}")
     if _writable(fallback):
-        numba.config.CACHE_DIR = fallback
+        numba.config.CACHE_DIR = fallback  # type: ignore[attr-defined]
         return True
     return False
 
