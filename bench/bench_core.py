@@ -6,9 +6,13 @@ For set 1 and set 2, runs the compiled core (ROS34PW2 + numba right-hand side)
 for ``--revs`` revolutions at `live` and `reference` fidelity, and, in the same
 process, the baseline: the same model (seal_sim_pkg.model, plain vectorised
 numpy right-hand side) integrated with scipy.integrate.solve_ivp (LSODA, rtol
-1e-6, atol 1e-10) for ``--baseline-revs`` revolutions. Prints simulated seconds
-per wall second (real-time factor) and the ratio to the baseline. Numba
-compilation is excluded (a warm-up run first). Wall-clock speed on these shared
+1e-6, atol 1e-10) for ``--baseline-revs`` revolutions, and the levels before the
+graded grid (uniform 32 lines, ``UNIFORM_GRID_SETTINGS``: "live before",
+"reference before"). Prints simulated seconds per wall second (real-time factor)
+and the ratio to the baseline. Numba
+compilation is excluded (a warm-up run first). Besides wall time, the process's CPU time: the
+core is single-threaded, so on a shared machine its CPU time is what the wall time would be on a
+free core. Wall-clock speed on these shared
 machines varies by 10-30 % from run to run, so each core run is repeated and the
 median is printed with the range; the step counts are deterministic.
 """
@@ -28,7 +32,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from seal_sim_pkg.core import model
-from seal_sim_pkg.core.params import SealParameters, preset_path
+from seal_sim_pkg.core.params import UNIFORM_GRID_SETTINGS, SealParameters, preset_path
 from seal_sim_pkg.core.simulation import Simulation
 
 CASES = {"set1": "set1_light_contact", "set2": "set2_heavy_contact"}
@@ -46,9 +50,12 @@ def core_rtf(p: SealParameters, revs: float) -> tuple[float, dict]:
     sim.reset()
     t_end = revs * 2 * math.pi / p.shaft_speed
     t0 = time.perf_counter()
+    c0 = time.process_time()
     sim.run(tau_end=t_end * p.shaft_speed, chunk_s=0.01)
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     info = dict(sim.counters, status=sim.status, steps_per_rev=sim.counters["steps"] / revs)
+    info["cpu_rtf"] = t_end / cpu
     return t_end / wall, info
 
 
@@ -76,10 +83,10 @@ def main() -> int:
     args = ap.parse_args()
     print(
         f"# {platform.processor() or platform.machine()}, python {platform.python_version()}, "
-        f"numpy {np.__version__}; one core (numba single-threaded)"
+        f"numpy {np.__version__}; one core (numba single-threaded); load {os.getloadavg()[0]:.2f}"
     )
     print(
-        f"{'case':6s} {'fidelity':10s} {'revs':>6s} {'RTF':>8s} {'target':>7s} "
+        f"{'case':6s} {'fidelity':17s} {'revs':>6s} {'RTF':>8s} {'target':>7s} "
         f"{'x baseline':>11s} {'steps/rev':>10s}  "
         f"status (RTF: median of {args.repeats} runs [min-max])"
     )
@@ -87,24 +94,43 @@ def main() -> int:
         p_live = SealParameters.from_file(preset_path(name), {"fidelity": "live"})
         base = baseline_rtf(p_live.replace(fidelity="live"), args.baseline_revs)
         print(
-            f"{key:6s} {'baseline':10s} {args.baseline_revs:6.0f} {base:8.3f} {'':>7s} "
+            f"{key:6s} {'baseline':17s} {args.baseline_revs:6.0f} {base:8.3f} {'':>7s} "
             f"{1.0:11.1f} {'':>10s}  "
             "solve_ivp LSODA rtol 1e-6 atol 1e-10, numpy rhs (live grid)"
         )
-        for fid in ("live", "reference"):
-            p = p_live.replace(fidelity=fid)
-            runs = [core_rtf(p, args.revs) for _ in range(max(1, args.repeats))]
-            rtfs = sorted(r for r, _ in runs)
-            rtf = float(np.median(rtfs))
-            info = runs[0][1]
-            tgt = TARGETS[(key, fid)]
+        fids = ("live", "reference", "live before", "reference before")
+        params = {}
+        for fid in fids:
+            if fid.endswith("before"):
+                params[fid] = p_live.replace(
+                    fidelity="custom", **UNIFORM_GRID_SETTINGS[fid.split()[0]]
+                )
+            else:
+                params[fid] = p_live.replace(fidelity=fid)
+        # interleaved (each repeat runs every level once), so that the load of this shared
+        # machine weighs on all of them alike
+        runs: dict[str, list] = {fid: [] for fid in fids}
+        for _ in range(max(1, args.repeats)):
+            for fid in fids:
+                runs[fid].append(core_rtf(params[fid], args.revs))
+        medians = {fid: float(np.median([r for r, _ in runs[fid]])) for fid in fids}
+        for fid in fids:
+            rtfs = sorted(r for r, _ in runs[fid])
+            rtf = medians[fid]
+            info = runs[fid][0][1]
+            tgt = TARGETS.get((key, fid), 0.0)
             flag = "ok" if rtf >= tgt else "BELOW TARGET"
+            cpu = {f: float(np.median([i["cpu_rtf"] for _, i in runs[f]])) for f in fids}
+            vs = f"; CPU time: x{cpu[fid]:.2f}"
+            if not fid.endswith("before"):
+                vs += f" = x{cpu[fid] / cpu[fid + ' before']:.2f} of {fid} before"
             print(
-                f"{key:6s} {fid:10s} {args.revs:6.0f} {rtf:8.2f} {tgt:7.1f} {rtf / base:11.1f} "
+                f"{key:6s} {fid:17s} {args.revs:6.0f} {rtf:8.2f} {tgt:7.1f} {rtf / base:11.1f} "
                 f"{info['steps_per_rev']:10.1f}  {info['status']}, {flag} "
-                f"[{rtfs[0]:.2f}-{rtfs[-1]:.2f}]"
+                f"[{rtfs[0]:.2f}-{rtfs[-1]:.2f}]{vs}"
             )
         sys.stdout.flush()
+    print(f"# load at the end {os.getloadavg()[0]:.2f}")
     return 0
 
 

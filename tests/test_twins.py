@@ -65,14 +65,14 @@ def _eval(setup, y, jac=True):
         s.fluid_table,
         s.contact_nodes,
         s.contact_weights,
-        s.n_theta,
+        s.theta_table,
         jac,
     )
 
 
 def _contact_end(s, y):
     return kernels.eval_contact_end(
-        s.const, s.table_coeffs, y, s.contact_nodes, s.contact_weights, s.n_theta
+        s.const, s.table_coeffs, y, s.contact_nodes, s.contact_weights, s.theta_table
     )
 
 
@@ -92,6 +92,8 @@ CASES = [
 
 @pytest.mark.parametrize("name, hydrostatic_model", CASES)
 def test_loads_equal_the_numpy_model(name, hydrostatic_model):
+    """Loads at plausible states, on the graded grid of `reference` (tests/test_grid.py: the
+    uniform one)."""
     p = preset(name, fidelity="reference", hydrostatic_model=hydrostatic_model)
     setup = model.setup_model(p)
     for y in _states(p, np.random.default_rng(7)):
@@ -108,17 +110,22 @@ def test_some_sampled_states_are_in_contact():
     assert max(contact) > 1.0 and min(contact) < 1e-2
 
 
-@pytest.mark.parametrize("name, hydrostatic_model", CASES[1:])
-def test_rhs_and_jacobian_equal_the_numpy_model(name, hydrostatic_model):
+@pytest.mark.parametrize(
+    "name, hydrostatic_model, theta_grading",
+    [(n, h, 1.0) for n, h in CASES[1:]] + [("set1_flat_face", "narrow_seal", 0.25)],
+)
+def test_rhs_and_jacobian_equal_the_numpy_model(name, hydrostatic_model, theta_grading):
     """f against model.rhs; J against central differences of model.rhs (the numpy twin).
 
-    On a fine theta grid, where the one term the Jacobian omits -- the derivative of the quadrature
-    with respect to the film-aligned grid shift, which a W-method tolerates -- is negligible.
+    On a fine theta grid (uniform and graded), where the one term the Jacobian omits -- the
+    derivative of the quadrature with respect to the film-aligned grid shift, which a W-method
+    tolerates -- is negligible.
     """
     p = preset(
         name,
         fidelity="custom",
         n_theta=512,
+        theta_grading=theta_grading,
         n_radial=6,
         n_radial_contact=8,
         hydrostatic_model=hydrostatic_model,
@@ -144,7 +151,14 @@ def test_contact_loads_and_their_rates_equal_the_numpy_model():
     Values and d/dt along y' (the dense output of the sampled contact); fine theta grid, as
     above.
     """
-    p = preset("set2_heavy_contact", fidelity="custom", n_theta=512, n_radial=6, n_radial_contact=8)
+    p = preset(
+        "set2_heavy_contact",
+        fidelity="custom",
+        n_theta=512,
+        theta_grading=0.25,
+        n_radial=6,
+        n_radial_contact=8,
+    )
     s = model.setup_model(p)
     checked = 0
     for y in _states(p, np.random.default_rng(11), 12):
@@ -366,7 +380,7 @@ def test_one_step_of_each_method_equals_the_numpy_rosenbrock_step(method, name):
             s.fluid_table,
             s.contact_nodes,
             s.contact_weights,
-            s.n_theta,
+            s.theta_table,
             y,
             fy,
         )
@@ -409,7 +423,10 @@ def _lsoda_reference(name: str, t_eval: tuple[float, ...]) -> np.ndarray:
 
 
 @pytest.mark.parametrize("name", ["set1_light_contact", "set1_flat_face_paper"])
-@pytest.mark.parametrize("integrator", ["ros34pw2", "shampine4"])
+# ROS34PW2 against LSODA takes 7-10 s a case: in `make test`, not in the quick unit run
+@pytest.mark.parametrize(
+    "integrator", [pytest.param("ros34pw2", marks=pytest.mark.slow), "shampine4"]
+)
 def test_integrator_agrees_with_scipy_lsoda_on_the_numpy_model(integrator, name):
     """kernels.advance (via Simulation) against LSODA (tight) on the numpy model, 3 revolutions.
 

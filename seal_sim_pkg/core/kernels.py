@@ -26,9 +26,13 @@ integration loop therefore lives here:
 from __future__ import annotations
 
 import math
+import os
+import tempfile
 
+import numba
 import numpy as np
 from numba import njit
+from numba.misc.appdirs import AppDirs
 
 from .model import (
     C_ACCEL,
@@ -53,6 +57,8 @@ from .model import (
     C_RO,
     C_SIGMA,
     C_TDX,
+    C_TGAIN,
+    C_TGRADE,
     C_TX0,
     FQ_1MS,
     FQ_DAM,
@@ -61,7 +67,45 @@ from .model import (
     FQ_RMRI,
     FQ_W,
     HS_TILT_FREE,
+    TQ_C2,
+    TQ_S2,
+    TQ_SC,
 )
+
+
+def _writable(path: str) -> bool:
+    try:
+        os.makedirs(path, exist_ok=True)
+        tempfile.TemporaryFile(dir=path).close()
+    except OSError:
+        return False
+    return True
+
+
+def _numba_cache() -> bool:
+    """Whether the compiled kernels can be cached on disk; where (docs/performance.md).
+
+    numba's own order: ``NUMBA_CACHE_DIR``, else ``__pycache__`` next to this file, else the
+    user's cache directory (``~/.cache/numba``): a read-only install (colcon ``install/``,
+    ``/opt/ros``) gets the latter, and the first run of a fresh install compiles while later
+    ones load. Where none of them is writable (a read-only install run without a writable home)
+    the temp directory is used; where not even that is, the kernels compile in every process
+    instead of failing to import (numba refuses ``cache=True`` without a writable location).
+    """
+    if numba.config.CACHE_DIR:  # type: ignore[attr-defined]
+        return True
+    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "__pycache__")
+    if _writable(here) or _writable(AppDirs(appname="numba", appauthor=False).user_cache_dir):
+        return True
+    fallback = os.path.join(tempfile.gettempdir(), f"seal_rig-numba-cache-{os.getuid()}")
+    if _writable(fallback):
+        numba.config.CACHE_DIR = fallback  # type: ignore[attr-defined]
+        return True
+    return False
+
+
+#: numba caches the kernels on disk (see _numba_cache)
+CACHE = _numba_cache()
 
 # ---------------------------------------------------------------- ROS34PW2 coefficients
 GAMMA = 0.435866521508459
@@ -182,7 +226,7 @@ SAMPLE_COLUMNS = (
 N_SAMPLE_COLS = len(SAMPLE_COLUMNS)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def _table_eval(coeffs, x0, dx, x):
     """P_c and d P_c / dx at x = h/sigma.
 
@@ -205,13 +249,14 @@ def _table_eval(coeffs, x0, dx, x):
     return ((c0 * t + c1) * t + c2) * t + c3, (3.0 * c0 * t + 2.0 * c1) * t + c2
 
 
-@njit(cache=True, fastmath={"contract", "arcp", "reassoc", "nsz"})
-def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, dload):
+@njit(cache=CACHE, fastmath={"contract", "arcp", "reassoc", "nsz"})
+def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload):
     """Film + contact loads (M_xi, M_eta, F_z) at state y, and d loads / d v.
 
     v = (u_z, a, b, u_z', a', b', n) are the kinematic variables of film_geometry;
     ``fq`` is the radial rule of the film (:func:`model.fluid_quadrature`), ``cx``, ``cw``
-    the Gauss-Legendre rule on [0, 1] of the contact;
+    the Gauss-Legendre rule on [0, 1] of the contact, ``tq`` the half angles of the uniform
+    circumferential nodes (:func:`model.theta_table`) that the graded rule is formed from;
     ``dload`` (3 x 10) is filled only when ``want_jac``: columns 0-6 the derivatives of
     the total loads with respect to v, columns 7-9 those of the contact loads alone with
     respect to (u_z, a, b) (contact depends on the gap only), used for their time rate.
@@ -249,11 +294,8 @@ def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, d
     bd = y[4] - gr * n * cp
     uzd = y[5]
     theta0 = math.atan2(b, a) - 0.5 * math.pi
-    s0 = math.sin(theta0)
-    c0t = math.cos(theta0)
-    w_theta = 2.0 * math.pi / n_theta
-    d_theta_c = math.cos(w_theta)
-    d_theta_s = math.sin(w_theta)
+    sth0 = math.sin(theta0)
+    cth0 = math.cos(theta0)
     nr = fq.shape[1]
     nc = cx.shape[0]
     for k in range(3):
@@ -263,15 +305,29 @@ def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, d
             for q in range(10):
                 dload[k, q] = 0.0
     base = c0 + uz
-    # sin/cos of theta_j = theta0 + j w_theta by exact angle addition from the last node
-    # (a rotation; drift after 1024 nodes is ~1e-13, far below the quadrature error)
-    st = s0
-    ct = c0t
-    for j in range(n_theta):
-        if j > 0:
-            st_new = st * d_theta_c + ct * d_theta_s
-            ct = ct * d_theta_c - st * d_theta_s
-            st = st_new
+    # graded grid about the thinnest line (model.theta_grid): grading eps at this relative tilt
+    # (model.grid_grading), nodes theta_j = theta0 + phi_j with cos/sin phi_j formed from the
+    # tabulated half angles of the uniform nodes (tan(phi/2) = eps tan(u/2)), sin/cos theta_j by
+    # angle addition, weight w_j of the mapping per line (model.theta_quadrature)
+    eps = c[C_TGRADE]
+    gain = c[C_TGAIN]
+    if gain != 0.0:
+        e4 = eps * eps * eps * eps
+        v = 1.0 + gain * math.sqrt(a * a + b * b)
+        eps = ((e4 + 1.0 / (v * v)) / (1.0 + e4)) ** 0.25
+    nt = tq.shape[1]
+    qn = (-(1.0 - eps) / (1.0 + eps)) ** nt
+    w_scale = (2.0 * math.pi / nt) * eps * ((1.0 - qn) / (1.0 + qn))
+    e2 = eps * eps
+    for j in range(nt):
+        c2 = tq[TQ_C2, j]
+        s2 = tq[TQ_S2, j]
+        inv_d = 1.0 / (c2 + e2 * s2)
+        cphi = (c2 - e2 * s2) * inv_d
+        sphi = 2.0 * eps * tq[TQ_SC, j] * inv_d
+        wj = w_scale * inv_d
+        st = sth0 * cphi + cth0 * sphi
+        ct = cth0 * cphi - sth0 * sphi
         g = a * st - b * ct
         g_th = a * ct + b * st
         g_t = ad * st - bd * ct
@@ -373,7 +429,7 @@ def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, d
             span = s1 - s0
             for q in range(nc):
                 s = s0 + span * cx[q]
-                wq = cw[q] * span * dr * w_theta
+                wq = cw[q] * span * dr
                 r = ri + dr * s
                 h = hi + dh * s
                 x = h * inv_sigma
@@ -392,17 +448,19 @@ def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, d
                 s1_h += c1_h
                 s2_hr += c2_hr
                 s1_hr += c1_hr
-        # project on the basis (r^2 sin th, -r^2 cos th, r)
-        out_total[0] += (s2_p + c2_p) * st
-        out_total[1] += -(s2_p + c2_p) * ct
-        out_total[2] += s1_p + c1_p
-        out_contact[0] += c2_p * st
-        out_contact[1] += -c2_p * ct
-        out_contact[2] += c1_p
+        # project on the basis (r^2 sin th, -r^2 cos th, r), with the line's weight
+        wst = wj * st
+        wct = wj * ct
+        out_total[0] += (s2_p + c2_p) * wst
+        out_total[1] += -(s2_p + c2_p) * wct
+        out_total[2] += wj * (s1_p + c1_p)
+        out_contact[0] += c2_p * wst
+        out_contact[1] += -c2_p * wct
+        out_contact[2] += wj * c1_p
         if want_jac:
             for k in range(3):
                 if k == 0:
-                    fac = st
+                    fac = wst
                     si, so, sm, sh, shr, sthr, sT, sTr, sn = (
                         s2_i,
                         s2_o,
@@ -415,7 +473,7 @@ def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, d
                         s2_n,
                     )
                 elif k == 1:
-                    fac = -ct
+                    fac = -wct
                     si, so, sm, sh, shr, sthr, sT, sTr, sn = (
                         s2_i,
                         s2_o,
@@ -428,7 +486,7 @@ def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, d
                         s2_n,
                     )
                 else:
-                    fac = 1.0
+                    fac = wj
                     si, so, sm, sh, shr, sthr, sT, sTr, sn = (
                         s1_i,
                         s1_o,
@@ -455,10 +513,10 @@ def loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, out_total, out_contact, d
                 dload[k, 9] += fac * (-ct) * chr_
 
 
-@njit(cache=True)
-def rhs_jac(c, coeffs, y, fq, cx, cw, n_theta, want_jac, dy, jac, tot, con, dload):
+@njit(cache=CACHE)
+def rhs_jac(c, coeffs, y, fq, cx, cw, tq, want_jac, dy, jac, tot, con, dload):
     """Equations of motion (Eqs. 1-3) as dy = f(y), and J = df/dy when ``want_jac``."""
-    loads(c, coeffs, y, fq, cx, cw, n_theta, want_jac, tot, con, dload)
+    loads(c, coeffs, y, fq, cx, cw, tq, want_jac, tot, con, dload)
     it = c[C_IT]
     ks = c[C_KS]
     ds = c[C_DS]
@@ -510,7 +568,7 @@ def rhs_jac(c, coeffs, y, fq, cx, cw, n_theta, want_jac, dy, jac, tot, con, dloa
     jac[5, 5] -= dsz / m
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _lu_factor(a, piv):
     """In-place LU with partial pivoting of a small dense matrix (8x8 here); False if singular."""
     n = a.shape[0]
@@ -539,7 +597,7 @@ def _lu_factor(a, piv):
     return True
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _lu_solve(a, piv, b):
     n = a.shape[0]
     for k in range(n):
@@ -560,7 +618,7 @@ def _lu_solve(a, piv, b):
         b[i] = s / a[i, i]
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def contact_end(c, y, con, dload, out):
     """Contact loads at y and their time rate, for the dense output of contact (``out``: 6).
 
@@ -578,7 +636,7 @@ def contact_end(c, y, con, dload, out):
         out[3 + k] = dload[k, 7] * y[5] + dload[k, 8] * ad + dload[k, 9] * bd
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _sample_row(c, t, y, row, cl, w00, w10, w01, w11):
     """Fill one output row at state y.
 
@@ -609,7 +667,7 @@ def _sample_row(c, t, y, row, cl, w00, w10, w01, w11):
     row[13] = w00 * cl[0, 1] + w10 * cl[0, 4] + w01 * cl[1, 1] + w11 * cl[1, 4]
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _error_norm(err, y0, y1, scale, rtol, atol):
     acc = 0.0
     for i in range(6):
@@ -620,14 +678,14 @@ def _error_norm(err, y0, y1, scale, rtol, atol):
     return math.sqrt(acc / 6.0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def _stage(
     c,
     coeffs,
     fq,
     cx,
     cw,
-    n_theta,
+    tq,
     yt,
     tmp,
     jac1,
@@ -643,7 +701,7 @@ def _stage(
 ):
     """One Rosenbrock-W stage: (I - h gamma J) k = h (f(yt) + J tmp)."""
     n = yt.shape[0]
-    rhs_jac(c, coeffs, yt, fq, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
+    rhs_jac(c, coeffs, yt, fq, cx, cw, tq, False, ft, dummy_jac, tot, con, dload)
     for i in range(n):
         s = 0.0
         for k in range(n):
@@ -652,14 +710,14 @@ def _stage(
     _lu_solve(wmat, piv, k_out)
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _ros34pw2_step(
     c,
     coeffs,
     fq,
     cx,
     cw,
-    n_theta,
+    tq,
     y,
     fy,
     jac1,
@@ -695,7 +753,7 @@ def _ros34pw2_step(
         fq,
         cx,
         cw,
-        n_theta,
+        tq,
         ynew,
         tmp,
         jac1,
@@ -718,7 +776,7 @@ def _ros34pw2_step(
         fq,
         cx,
         cw,
-        n_theta,
+        tq,
         ynew,
         tmp,
         jac1,
@@ -741,7 +799,7 @@ def _ros34pw2_step(
         fq,
         cx,
         cw,
-        n_theta,
+        tq,
         ynew,
         tmp,
         jac1,
@@ -764,14 +822,14 @@ def _ros34pw2_step(
     return finite
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _shampine_step(
     c,
     coeffs,
     fq,
     cx,
     cw,
-    n_theta,
+    tq,
     y,
     fy,
     h,
@@ -800,13 +858,13 @@ def _shampine_step(
     _lu_solve(wmat, piv, g1)
     for i in range(n):
         ynew[i] = y[i] + S_A21 * g1[i]
-    rhs_jac(c, coeffs, ynew, fq, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
+    rhs_jac(c, coeffs, ynew, fq, cx, cw, tq, False, ft, dummy_jac, tot, con, dload)
     for i in range(n):
         g2[i] = gh * (ft[i] + S_C21 * g1[i] / h)
     _lu_solve(wmat, piv, g2)
     for i in range(n):
         ynew[i] = y[i] + S_A31 * g1[i] + S_A32 * g2[i]
-    rhs_jac(c, coeffs, ynew, fq, cx, cw, n_theta, False, ft, dummy_jac, tot, con, dload)
+    rhs_jac(c, coeffs, ynew, fq, cx, cw, tq, False, ft, dummy_jac, tot, con, dload)
     for i in range(n):
         g3[i] = gh * (ft[i] + (S_C31 * g1[i] + S_C32 * g2[i]) / h)
     _lu_solve(wmat, piv, g3)
@@ -822,14 +880,14 @@ def _shampine_step(
     return finite
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def advance(
     c,
     coeffs,
     fq,
     cx,
     cw,
-    n_theta,
+    tq,
     rtol,
     atol,
     scale,
@@ -939,7 +997,7 @@ def advance(
                     fq,
                     cx,
                     cw,
-                    n_theta,
+                    tq,
                     y1,
                     fn,
                     h,
@@ -965,7 +1023,7 @@ def advance(
                     fq,
                     cx,
                     cw,
-                    n_theta,
+                    tq,
                     y1,
                     fn,
                     jac1,
@@ -1009,7 +1067,7 @@ def advance(
             y0[i] = y1[i]
             f0[i] = fn[i]
             y1[i] = yt[i]
-        rhs_jac(c, coeffs, y1, fq, cx, cw, n_theta, True, fn, jac1, tot, con, dload)
+        rhs_jac(c, coeffs, y1, fq, cx, cw, tq, True, fn, jac1, tot, con, dload)
         for i in range(n):
             f1[i] = fn[i]
         for i in range(6):
@@ -1046,32 +1104,32 @@ def advance(
         ws[W_H] = h * fac if not landing else max(ws[W_H], h)
 
 
-@njit(cache=True)
-def eval_rhs(c, coeffs, y, fq, cx, cw, n_theta, want_jac):
+@njit(cache=CACHE)
+def eval_rhs(c, coeffs, y, fq, cx, cw, tq, want_jac):
     """Convenience wrapper returning (f, J, total loads, contact loads) for tests and baselines."""
     dy = np.empty(8)
     jac = np.zeros((8, 8))
     tot = np.empty(3)
     con = np.empty(3)
     dload = np.empty((3, 10))
-    rhs_jac(c, coeffs, y, fq, cx, cw, n_theta, want_jac, dy, jac, tot, con, dload)
+    rhs_jac(c, coeffs, y, fq, cx, cw, tq, want_jac, dy, jac, tot, con, dload)
     return dy, jac, tot, con
 
 
-@njit(cache=True)
-def eval_contact_end(c, coeffs, y, cx, cw, n_theta):
+@njit(cache=CACHE)
+def eval_contact_end(c, coeffs, y, cx, cw, tq):
     """Contact loads (M_xi, M_eta, F_z) at y and their rates along y' (:func:`contact_end`)."""
     tot = np.empty(3)
     con = np.empty(3)
     dload = np.empty((3, 10))
     no_film = np.empty((6, 0))
-    loads(c, coeffs, y, no_film, cx, cw, n_theta, True, tot, con, dload)
+    loads(c, coeffs, y, no_film, cx, cw, tq, True, tot, con, dload)
     out = np.empty(6)
     contact_end(c, y, con, dload, out)
     return out
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def probe_gaps(c, data, sin_th, cos_th, r):
     """Gap (m) at proximity probes at radius r, stator-fixed angles theta (Eq. 12), per sample row.
 

@@ -172,7 +172,7 @@ class Linearizer:
             s.fluid_table,
             s.contact_nodes,
             s.contact_weights,
-            s.n_theta,
+            s.theta_table,
             True,
         )
         return np.asarray(f), np.asarray(j)

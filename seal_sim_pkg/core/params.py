@@ -23,7 +23,6 @@ from pathlib import Path
 from typing import Any, TypedDict
 
 import numpy as np
-from scipy import integrate
 
 from ..interface.contract import NODE_SIMULATOR
 from ..interface.files import config_dir, load_ros_parameters, preset_path
@@ -35,6 +34,7 @@ __all__ = [
     "HYDROSTATIC_MODELS",
     "PARAMETER_SPECS",
     "SIMULATOR_NODE_SPECS",
+    "UNIFORM_GRID_SETTINGS",
     "Derived",
     "ParamSpec",
     "ParameterError",
@@ -114,6 +114,21 @@ PARAMETER_SPECS: dict[str, ParamSpec] = {
     "n_theta": ParamSpec(
         "-", "circumferential nodes N_theta (fidelity 'custom')", 8, 1024, integer=True
     ),
+    "theta_grading": ParamSpec(
+        "-",
+        "grading of the circumferential grid (fidelity 'custom'): node spacing at the line of "
+        "thinnest film over the uniform spacing 2 pi / N_theta (1 = uniform; the spacing "
+        "opposite is 1/theta_grading times the uniform one), at large relative tilt",
+        0.02,
+        1.0,
+    ),
+    "theta_grading_tilt": ParamSpec(
+        "-",
+        "relative tilt, in units of sigma / r_o, below which the grid eases from theta_grading "
+        "towards uniform (fidelity 'custom'); 0 = theta_grading at every tilt",
+        0.0,
+        1.0e4,
+    ),
     "n_radial": ParamSpec(
         "-",
         "Gauss-Legendre radial nodes for the fluid film (fidelity 'custom')",
@@ -148,6 +163,8 @@ class Numerics(TypedDict):
     """Grid, tolerances and integrator of a run (see :data:`FIDELITY_SETTINGS`)."""
 
     n_theta: int
+    theta_grading: float
+    theta_grading_tilt: float
     n_radial: int
     n_radial_contact: int
     rtol: float
@@ -158,6 +175,31 @@ class Numerics(TypedDict):
 FIDELITY_SETTINGS: dict[str, Numerics] = {
     "live": {
         "n_theta": 32,
+        "theta_grading": 0.25,
+        "theta_grading_tilt": 4.0,
+        "n_radial": 5,
+        "n_radial_contact": 6,
+        "rtol": 1.5e-3,
+        "atol": 1.5e-3,
+        "integrator": "shampine4",
+    },
+    "reference": {
+        "n_theta": 32,
+        "theta_grading": 0.25,
+        "theta_grading_tilt": 4.0,
+        "n_radial": 8,
+        "n_radial_contact": 6,
+        "rtol": 1.0e-5,
+        "atol": 1.0e-5,
+        "integrator": "ros34pw2",
+    },
+}
+#: the fidelity levels before the graded grid (uniform 32 lines), for comparisons
+UNIFORM_GRID_SETTINGS: dict[str, Numerics] = {
+    "live": {
+        "n_theta": 32,
+        "theta_grading": 1.0,
+        "theta_grading_tilt": 0.0,
         "n_radial": 5,
         "n_radial_contact": 6,
         "rtol": 2.5e-3,
@@ -166,6 +208,8 @@ FIDELITY_SETTINGS: dict[str, Numerics] = {
     },
     "reference": {
         "n_theta": 32,
+        "theta_grading": 1.0,
+        "theta_grading_tilt": 0.0,
         "n_radial": 6,
         "n_radial_contact": 6,
         "rtol": 3.0e-5,
@@ -218,6 +262,8 @@ class SealParameters:
     tau_end: float = 2000.0
     fidelity: str = "live"
     n_theta: int = 32
+    theta_grading: float = 1.0
+    theta_grading_tilt: float = 0.0
     n_radial: int = 5
     n_radial_contact: int = 6
     rtol: float = 1.0e-4
@@ -295,6 +341,8 @@ class SealParameters:
         if self.fidelity == "custom":
             return Numerics(
                 n_theta=self.n_theta,
+                theta_grading=self.theta_grading,
+                theta_grading_tilt=self.theta_grading_tilt,
                 n_radial=self.n_radial,
                 n_radial_contact=self.n_radial_contact,
                 rtol=self.rtol,
@@ -512,17 +560,18 @@ def static_pressure(p: SealParameters, r: np.ndarray | float, h_i: float, h_o: f
 
 
 def opening_force_at_rest(p: SealParameters) -> float:
-    """F_o(C0), Eq. 16, at zero tilt and u_z = 0 with the case's own coning (N)."""
+    """F_o(C0), Eq. 16, at zero tilt and u_z = 0 with the case's own coning (N).
+
+    Gauss-Legendre with 64 nodes across the dam: the integrand is rational in r with its pole
+    (h = 0) outside the dam, so the rule is exact to rounding for any allowed coning (it agrees
+    with adaptive quadrature to 1e-14 on the presets, tests/test_contact_table.py).
+    """
     h_i = p.clearance
     h_o = p.clearance + p.coning * (p.outer_radius - p.inner_radius)
-    val, _ = integrate.quad(
-        lambda r: static_pressure(p, r, h_i, h_o) * r,
-        p.inner_radius,
-        p.outer_radius,
-        epsabs=0.0,
-        epsrel=1e-13,
-    )
-    return 2.0 * math.pi * val
+    x, w = np.polynomial.legendre.leggauss(64)
+    half = 0.5 * (p.outer_radius - p.inner_radius)
+    r = p.inner_radius + half * (x + 1.0)
+    return 2.0 * math.pi * half * float(np.sum(w * static_pressure(p, r, h_i, h_o) * r))
 
 
 def derive(p: SealParameters) -> Derived:
