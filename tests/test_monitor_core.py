@@ -282,6 +282,70 @@ def test_a_lost_tilt_or_film_block_is_dropped_and_the_analysis_goes_on():
     assert an.data_gaps == 2 and an.samples_missing == 2 * block
 
 
+def _blocks(seconds, thin_from_s, block=205):
+    """Blocks (tilt, film, contact) of a whirling seal whose film thins at ``thin_from_s``."""
+    t = np.arange(int(seconds * FS)) / FS
+    ang = 1000.0 * t
+    h = np.where(t < thin_from_s, 10 * SIGMA, 3.5 * SIGMA) * (1 + 0.01 * np.sin(ang))
+    out = []
+    for i in range(0, t.size, block):
+        sl = slice(i, i + block)
+        n = t[sl].size
+        out.append(
+            (
+                np.column_stack(
+                    (
+                        t[sl],
+                        np.mod(ang[sl], 2 * math.pi),
+                        1e-3 * np.cos(ang[sl]),
+                        1e-3 * np.sin(ang[sl]),
+                        np.zeros(n),
+                    )
+                ),
+                np.column_stack((t[sl], h[sl], h[sl])),
+                np.column_stack((t[sl], np.zeros(n), np.zeros(n), np.zeros(n))),
+            )
+        )
+    return out
+
+
+def test_a_stream_that_runs_hundreds_of_blocks_ahead_loses_no_frame():
+    """On a loaded machine one topic's burst can arrive whole before another's (the executor
+    takes one subscription's queue first): 300 tilt blocks, then the film and contact blocks.
+    No frame may be dropped for that (it was after 50: the order tracking restarted and the
+    alarms came late), and the level change carries the data time of its frame."""
+    an = SealAnalyser(settings())
+    blocks = _blocks(3.0, thin_from_s=1.0)
+    for tilt, _, _ in blocks:
+        an.feed("tilt", TILT, tilt)
+    assert an.frames == 0
+    an.take_changes()
+    for _, film, contact in blocks:
+        an.feed("contact", CONTACT, contact)
+        an.feed("film", FILM, film)
+    assert an.frames_incomplete == 0 and an.frames == len(blocks)
+    assert an.overall_level == ALERT
+    (change,) = [c for c in an.take_changes() if c.level == ALERT]
+    assert 1.0 <= float(change.values["data_time_s"]) < 1.1  # not the end of the batch (3 s)
+    assert an.take_changes() == []
+
+
+def test_a_lost_block_is_known_lost_once_a_later_block_of_its_stream_arrives():
+    """Each stream arrives in order: frame k without its film block, with film k + 1 in, is lost
+    at once (not after 50 frames of waiting); a lost contact block: the frame goes on without."""
+    an = SealAnalyser(settings())
+    blocks = _blocks(1.0, thin_from_s=5.0)
+    for b, (tilt, film, contact) in enumerate(blocks):
+        an.feed("tilt", TILT, tilt)
+        if b != 10:
+            an.feed("contact", CONTACT, contact)
+        if b != 20:
+            an.feed("film", FILM, film)
+        if b in (11, 21):
+            assert an.frames == b + 1 - (b == 21), b  # frame 10 analysed, frame 20 dropped
+    assert an.frames_incomplete == 1 and an.frames == len(blocks) - 1
+
+
 def test_film_margin_and_contact_force_raise_their_levels():
     an = SealAnalyser(settings())
     t = np.arange(int(0.5 * FS)) / FS

@@ -207,8 +207,17 @@ class SealAnalyser:
     """Streaming analyser and alarm logic of the seal monitor (see module docstring)."""
 
     #: frames waiting beyond this many are overdue: one waiting for its contact block is analysed
-    #: without it, one missing its tilt or film block is dropped (that block was lost)
+    #: without it. A frame whose tilt, film or contact block is missing once a later block of
+    #: that stream has arrived goes on at once (each stream arrives in order: the block was
+    #: lost); without the contact block it is analysed, without tilt or film dropped
     MAX_PENDING_FRAMES = 50
+    #: a frame missing its tilt or film block, with no later block of that stream arrived yet,
+    #: waits for up to this many frames (the streams' queue depth): on a loaded machine one
+    #: stream's burst can run hundreds of blocks ahead of another's, and a frame dropped for that
+    #: would restart the order tracking and delay every alarm behind it
+    MAX_PENDING_CORE_FRAMES = 1000
+    #: level changes kept for :meth:`take_changes` between two calls
+    MAX_KEPT_CHANGES = 100
 
     def __init__(
         self, settings: MonitorSettings | None = None, use_contact_channel: bool = True
@@ -221,6 +230,7 @@ class SealAnalyser:
         }
         self.events: list[AlarmEvent] = []
         self.overall_events: list[tuple[float, int, int, str]] = []  # (t, level, previous, message)
+        self._changes: list[Status] = []  # statuses of the level changes not yet taken
         self.reset_state()
 
     def reset_state(self) -> None:
@@ -356,10 +366,13 @@ class SealAnalyser:
             fr = self._pending[k]
             core = "tilt" in fr and "film" in fr
             ready = core and (not self.use_contact_channel or "contact" in fr)
-            overdue = len(self._pending) > self.MAX_PENDING_FRAMES
-            if not ready and core and overdue:
-                ready = True  # the contact channel fell silent: go on without it
-            if not ready and overdue:
+            if not ready and core:
+                # the contact block is lost (a later one came) or the channel fell silent
+                ready = self._passed("contact", k) or len(self._pending) > self.MAX_PENDING_FRAMES
+            if not ready and (
+                any(self._passed(tp, k) for tp in ("tilt", "film") if tp not in fr)
+                or len(self._pending) > self.MAX_PENDING_CORE_FRAMES
+            ):
                 # its tilt or film block is lost: without this the frames behind it would wait
                 # forever
                 del self._pending[k]
@@ -372,6 +385,26 @@ class SealAnalyser:
             out += self._frame(fr)
             if wall_time_s is not None:
                 self.last_frame_wall_s = wall_time_s
+        return out
+
+    def _passed(self, topic: str, key: float) -> bool:
+        """A block of ``topic`` later than data time ``key`` has arrived (its block is lost)."""
+        last = self._last_key.get(topic)
+        return last is not None and last > key
+
+    @property
+    def changes_pending(self) -> bool:
+        """Level changes not yet taken (:meth:`take_changes`)."""
+        return bool(self._changes)
+
+    def take_changes(self) -> list[Status]:
+        """The statuses of the overall level changes since the last call, oldest first.
+
+        Each as it was at the frame that changed the level (its data time, message and values):
+        one block can complete many frames (a stream catching up), and a consumer must see each
+        change with the data time it happened, not only the level after the batch.
+        """
+        out, self._changes = self._changes, []
         return out
 
     def seal_parameters(self) -> dict[str, Any]:
@@ -919,7 +952,10 @@ class SealAnalyser:
         self.overall_message = message
         if changed:
             self.overall_events.append((t, level, prev, message))
-            return self.status()
+            st = self.status()
+            self._changes.append(st)
+            del self._changes[: -self.MAX_KEPT_CHANGES]  # nobody takes them (offline): bounded
+            return st
         return None
 
     def reset_alarms(self) -> list[AlarmEvent]:

@@ -231,7 +231,10 @@ class MonitorNode(Node):
                     f"at t = {ev.t:.4f} s "
                     f"(onset {ev.onset_t:.4f} s): {ev.reason}"
                 )
-            if self.analyser.overall_level != self._published_level:
+            if (
+                self.analyser.overall_level != self._published_level
+                or self.analyser.changes_pending
+            ):
                 self._publish_status()
             self.busy_s += time.perf_counter() - t0
 
@@ -282,22 +285,31 @@ class MonitorNode(Node):
 
     def _publish_status(self, force: bool = False, diagnostics: bool = True) -> None:
         st = self.analyser.status()
-        changed = st.level != self._published_level
-        if not force and not changed:
+        wall = max(time.monotonic() - self._t_start, 1e-9)
+        extra = {
+            "blocks_received": str(self.blocks_received),
+            "processing_busy_fraction": f"{self.busy_s / wall:.4f}",
+        }
+        # every level change of the frames analysed since the last status, at its own data time
+        # (one block can complete many frames when a stream catches up; the status after them
+        # alone would date a trip at the end of the batch)
+        changes = self.analyser.take_changes()
+        for ch in changes:
+            if ch.level != self._published_level:
+                self.pub_alarm.publish(self._status_msg(ch, MONITOR_STATUS_NAME, extra))
+                self._published_level = ch.level
+        changed = st.level != self._published_level or bool(changes)
+        if not force and st.level == self._published_level:
+            if changed:
+                self._publish_diagnostics(self._status_msg(st, MONITOR_STATUS_NAME, extra))
             return
         self._published_level = st.level
-        wall = max(time.monotonic() - self._t_start, 1e-9)
-        overall = self._status_msg(
-            st,
-            MONITOR_STATUS_NAME,
-            {
-                "blocks_received": str(self.blocks_received),
-                "processing_busy_fraction": f"{self.busy_s / wall:.4f}",
-            },
-        )
+        overall = self._status_msg(st, MONITOR_STATUS_NAME, extra)
         self.pub_alarm.publish(overall)
-        if not (diagnostics or changed):
-            return
+        if diagnostics or changed:
+            self._publish_diagnostics(overall)
+
+    def _publish_diagnostics(self, overall: DiagnosticStatus) -> None:
         arr = DiagnosticArray(
             status=[overall]
             + [

@@ -130,6 +130,7 @@ class ScenarioRun:
         self.scenario = scenario
         self.out_dir = output_dir(out_dir)
         self.pace = scenario.pace if pace is None else pace
+        self.record = record
         sc = scenario
         check_monitor_overrides(sc)
         self._preset = preset_path(sc.preset)
@@ -184,6 +185,10 @@ class ScenarioRun:
             **{k: _ros_value(v) for k, v in sc.set.items()},
             "real_time_factor": float(self.pace),
             "start_paused": paused,
+            # once resumed, the stream starts when the monitor (and the recorder) are matched on
+            # every block topic: resumed before discovery has finished (seconds on a loaded
+            # machine), the first blocks went to nobody and the monitor began seconds late
+            "wait_for_subscribers": 2 if self.record else 1,
             # the scenario's data end; the stream then holds at wall-clock pace until stopped
             "end_time": max(sc.duration_s - offset, 1e-3),
             "instrument_faults": yaml.safe_dump(faults, default_flow_style=True) if faults else "",
@@ -201,7 +206,11 @@ class ScenarioRun:
     def begin(self) -> None:
         """Start the stream (the simulator was started paused)."""
         if not self.started:
-            self.rig.wait(lambda: bool(self.rig.sim_status), 120, "the simulator's first status")
+            self.rig.wait(
+                lambda: bool(self.rig.sim_status) and bool(self.rig.truth_publishers()),
+                120,
+                "the simulator's first status and its ground truth publisher",
+            )
             self.rig.set_paused(False)
             self._t_wall0 = time.monotonic()
             self.started = True
@@ -294,6 +303,7 @@ class ScenarioRun:
         self.call_times.append(t)
         if call.call == "restart_simulator":
             # the new process's data time 0 follows the old one's last block
+            old = self.rig.truth_publishers()
             self.rig.stop_simulator()
             time.sleep(0.2)
             self._collect()  # what the old process sent before it stopped
@@ -303,7 +313,15 @@ class ScenarioRun:
             self._awaiting_new_clock = True
             self._restarts += 1
             name = f"simulator_params-{self._restarts + 1}.yaml"
-            self.rig.start_simulator(self._simulator_args(self._offset, False, name))
+            # started paused, resumed once this runner has discovered its truth publisher (the
+            # stream itself then waits for the monitor and the recorder: wait_for_subscribers)
+            self.rig.start_simulator(self._simulator_args(self._offset, True, name))
+            self.rig.wait(
+                lambda: bool(self.rig.truth_publishers() - old),
+                120,
+                "the restarted simulator's ground truth publisher",
+            )
+            self.rig.set_paused(False)
             return
         if call.call == "alarm_reset":
             accepted, _ = self.rig.alarm_reset()
