@@ -87,15 +87,21 @@ def test_heavy_contact_raises_error_with_the_onset(ros_env, tmp_path):
             "set2_heavy_contact",
             sim_args=["-p", "real_time_factor:=0.0"],
         )
-        with mon, sim:
-            L.wait_for(
-                lambda: ERROR in levels(alarms), timeout=90, what="ERROR on seal/contact_alarm"
-            )
-            L.wait_for(
-                lambda: len(spectra) > 0 and any(diags_ for _, diags_ in diags),
-                timeout=30,
-                what="spectrum and diagnostics",
-            )
+        with mon:
+            # matched on the alarm before data flows: a late match of the transient-local depth-1
+            # alarm would deliver only the latest status, not the change at the onset
+            L.wait_for(lambda: len(alarms) > 0, timeout=60, what="the monitor's first status")
+            with sim:
+                L.wait_for(
+                    lambda: ERROR in levels(alarms),
+                    timeout=90,
+                    what="ERROR on seal/contact_alarm",
+                )
+                L.wait_for(
+                    lambda: len(spectra) > 0 and any(diags_ for _, diags_ in diags),
+                    timeout=30,
+                    what="spectrum and diagnostics",
+                )
         with L.lock:
             err = next(a for _, a in alarms if a[0] == ERROR)
             channels, rows = spectra[-1][1]
