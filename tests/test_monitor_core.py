@@ -282,11 +282,13 @@ def test_a_lost_tilt_or_film_block_is_dropped_and_the_analysis_goes_on():
     assert an.data_gaps == 2 and an.samples_missing == 2 * block
 
 
-def _blocks(seconds, thin_from_s, block=205):
-    """Blocks (tilt, film, contact) of a whirling seal whose film thins at ``thin_from_s``."""
+def _blocks(seconds, thin_from_s, block=205, force_from_s=math.inf):
+    """Blocks (tilt, film, contact) of a whirling seal whose film thins at ``thin_from_s``
+    and whose faces press with 60 N from ``force_from_s``."""
     t = np.arange(int(seconds * FS)) / FS
     ang = 1000.0 * t
     h = np.where(t < thin_from_s, 10 * SIGMA, 3.5 * SIGMA) * (1 + 0.01 * np.sin(ang))
+    f_z = np.where(t < force_from_s, 0.0, 60.0)
     out = []
     for i in range(0, t.size, block):
         sl = slice(i, i + block)
@@ -303,7 +305,7 @@ def _blocks(seconds, thin_from_s, block=205):
                     )
                 ),
                 np.column_stack((t[sl], h[sl], h[sl])),
-                np.column_stack((t[sl], np.zeros(n), np.zeros(n), np.zeros(n))),
+                np.column_stack((t[sl], f_z[sl], np.zeros(n), np.zeros(n))),
             )
         )
     return out
@@ -328,6 +330,31 @@ def test_a_stream_that_runs_hundreds_of_blocks_ahead_loses_no_frame():
     (change,) = [c for c in an.take_changes() if c.level == ALERT]
     assert 1.0 <= float(change.values["data_time_s"]) < 1.1  # not the end of the batch (3 s)
     assert an.take_changes() == []
+
+
+def test_a_contact_stream_that_comes_last_in_a_burst_is_still_seen():
+    """Tilt, then film, then contact, each as a burst of 300 blocks: every frame waits for its
+    contact block (a frame analysed without it would miss the 60 N from 1 s: it did, after 50
+    frames of waiting, and the level stayed OK)."""
+    an = SealAnalyser(settings())
+    blocks = _blocks(3.0, thin_from_s=math.inf, force_from_s=1.0)
+    for k in range(3):
+        for b in blocks:
+            an.feed(("tilt", "film", "contact")[k], (TILT, FILM, CONTACT)[k], b[k], wall_time_s=0.0)
+    assert an.frames == len(blocks) and an.late_blocks == 0
+    assert an.overall_level == DANGER
+    (trip,) = [c for c in an.take_changes() if c.level == DANGER]
+    assert 1.0 <= float(trip.values["data_time_s"]) < 1.1
+
+
+def test_a_silent_contact_stream_holds_the_frames_only_briefly():
+    """No contact block at all (a rig without the channel): after half a second of the caller's
+    clock and 50 frames the frames go on without it, and the frames after them at once."""
+    an = SealAnalyser(settings())
+    for b, (tilt, film, _) in enumerate(_blocks(1.0, thin_from_s=math.inf)):
+        an.feed("tilt", TILT, tilt, wall_time_s=0.01 * b)
+        an.feed("film", FILM, film, wall_time_s=0.01 * b)
+    assert an.frames == len(_blocks(1.0, thin_from_s=math.inf)) and an.frames_incomplete == 0
 
 
 def test_a_lost_block_is_known_lost_once_a_later_block_of_its_stream_arrives():

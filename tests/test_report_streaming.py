@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from seal_monitor_pkg.core import offline
-from seal_monitor_pkg.core.bag import BlockBagWriter, read_bag
-from seal_sim_pkg.interface.contract import CONTACT_FORCE_THRESHOLD_N
+from seal_monitor_pkg.core.bag import BlockBagWriter, _add_truth, read_bag
+from seal_sim_pkg.interface.contract import CONTACT_FORCE_THRESHOLD_N, TOPIC_ALARM, TOPIC_TRUTH
 
 pytestmark = pytest.mark.unit
 
@@ -23,12 +23,40 @@ SIGMA, C0 = 9e-7, 5e-6
 
 
 def write_bag(path, seconds):
-    """A bag of ``seconds`` of rig time; returns nothing (the analysis reads it back)."""
+    """A bag of ``seconds`` of rig time as a scenario records it: the blocks, the truth of every
+    block (its speed ramping up 5 % over the run) and the monitor's alarm heartbeat at 5 Hz
+    with a level change every 2 s; returns nothing (the analysis reads it back)."""
     per_block = int(FS * 0.01)
+    seal = {"surface_sigma_m": repr(SIGMA), "clearance_m": repr(C0)}
     with BlockBagWriter(path) as w:
         w.write_seal_report(0.0, SIGMA, C0)
         for k in range(round(seconds / 0.01)):
             t = (k * per_block + np.arange(1, per_block + 1)) / FS
+            speed = N_RAD_S * (1.0 + 0.05 * k * 0.01 / seconds)
+            w.write_status(
+                TOPIC_TRUTH,
+                float(t[-1]),
+                0,
+                "contact",
+                {
+                    "t_start_s": f"{t[0]:.9f}",
+                    "t_end_s": f"{t[-1]:.9f}",
+                    "contact": "true" if k % 50 < 25 else "false",
+                    "shaft_speed_rad_s": f"{speed:.6g}",
+                    "faults": "",
+                    "scenario_step": "",
+                },
+            )
+            if k % 20 == 0:
+                level = 1 if (k * 0.01) % 4.0 >= 2.0 else 0
+                w.write_status(
+                    TOPIC_ALARM,
+                    float(t[-1]),
+                    level,
+                    ("contact suspected" if level else "no contact") + f" at {t[-1]:.3f} s",
+                    {**seal, "level": "WARN" if level else "OK", "data_time_s": f"{t[-1]:.6f}"}
+                    | {f"indicator_{i}": f"{i * 0.1:.4f}" for i in range(30)},
+                )
             psi = N_RAD_S * t
             whirl = 1e-4 * np.cos(0.5 * psi)
             h = C0 * (0.9 + 0.5 * np.sin(0.5 * psi + 0.3 * np.sin(0.01 * psi)))
@@ -116,3 +144,60 @@ def test_report_memory_does_not_grow_with_the_recording(bags):
         lambda: read_bag(bags / "short")
     )
     assert in_memory > 2 * 2.0
+
+
+def _truth(t0, t1, contact="false", speed="1000", fraction="0.0000", force="0"):
+    return {
+        "t_start_s": repr(t0),
+        "t_end_s": repr(t1),
+        "contact": contact,
+        "contact_time_fraction": fraction,
+        "contact_force_max_N": force,
+        "shaft_speed_rad_s": speed,
+        "faults": "",
+        "scenario_step": "",
+    }
+
+
+def test_truth_blocks_merge_into_spans_only_where_they_continue_in_one_state():
+    spans = []
+    for k in range(10):  # 10 ms blocks of one state: one span, its extremes and fraction
+        _add_truth(
+            spans, _truth(0.01 * k, 0.01 * k + 0.00995, "true", fraction=f"{k % 2}", force=f"{k}")
+        )
+    assert len(spans) == 1 and spans[0]["t_end_s"] == repr(0.09 + 0.00995)
+    assert spans[0]["contact_force_max_N"] == "9.0"
+    assert float(spans[0]["contact_time_fraction"]) == pytest.approx(0.5, abs=1e-3)
+    _add_truth(spans, _truth(0.1, 0.10995))  # contact ends: a new span
+    _add_truth(spans, _truth(0.0, 0.00995))  # a restarted simulator's clock: not merged
+    _add_truth(spans, _truth(0.5, 0.50995))  # after a gap in the truth: not merged
+    _add_truth(spans, _truth(0.51, 0.51995, speed="1000.5"))  # within 0.1 %: merged
+    _add_truth(spans, _truth(0.52, 0.52995, speed="1002"))  # a speed step: a new span
+    assert [(float(r["t_start_s"]), float(r["t_end_s"])) for r in spans] == [
+        (0.0, 0.09995),
+        (0.1, 0.10995),
+        (0.0, 0.00995),
+        (0.5, 0.51995),
+        (0.52, 0.52995),
+    ]
+
+
+def test_the_streamed_run_keeps_the_truth_as_spans_and_the_alarms_as_changes(bags):
+    """What grows with the recording: of 300 truth records (one per block) the spans of one
+    state (contact toggling every 0.25 s, the speed ramping 5 %), of 15 heartbeats the level
+    changes (OK at 0 s, WARN at 2 s); read whole, the bag holds every one."""
+    run = offline.BagRun()
+    settings = offline.settings_for(offline.scan_seal_reports(bags / "long"))
+    offline.analyze_stream(bags / "long", settings, run)
+    whole = read_bag(bags / "long")
+    assert len(whole.alarms) == 15 and [a["level"] for a in run.alarms] == [0, 1]
+    assert run.topics["/" + TOPIC_TRUTH]["count"] == 300
+    # 12 contact spans, each cut where the ramp passes another 0.1 % of speed (about 50)
+    assert 12 <= len(run.truth) <= 12 + 50
+    starts = [float(r["t_start_s"]) for r in run.truth]
+    ends = [float(r["t_end_s"]) for r in run.truth]
+    assert all(a < b for a, b in zip(ends[:-1], starts[1:], strict=True))  # in order, no overlap
+    assert (
+        ends[-1] == pytest.approx(300 * int(FS * 0.01) / FS)
+        and sum(r["contact"] == "true" for r in run.truth) >= 6
+    )

@@ -423,10 +423,9 @@ def _lsoda_reference(name: str, t_eval: tuple[float, ...]) -> np.ndarray:
 
 
 @pytest.mark.parametrize("name", ["set1_light_contact", "set1_flat_face_paper"])
-# ROS34PW2 against LSODA takes 7-10 s a case: in `make test`, not in the quick unit run
-@pytest.mark.parametrize(
-    "integrator", [pytest.param("ros34pw2", marks=pytest.mark.slow), "shampine4"]
-)
+# scipy's LSODA on the numpy model takes 7-10 s a case: in `make test`, not the quick unit run
+@pytest.mark.slow
+@pytest.mark.parametrize("integrator", ["ros34pw2", "shampine4"])
 def test_integrator_agrees_with_scipy_lsoda_on_the_numpy_model(integrator, name):
     """kernels.advance (via Simulation) against LSODA (tight) on the numpy model, 3 revolutions.
 

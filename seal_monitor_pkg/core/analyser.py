@@ -206,16 +206,19 @@ def poincare_scatter(points: np.ndarray, orbit_size: float, max_period: int = 8)
 class SealAnalyser:
     """Streaming analyser and alarm logic of the seal monitor (see module docstring)."""
 
-    #: frames waiting beyond this many are overdue: one waiting for its contact block is analysed
-    #: without it. A frame whose tilt, film or contact block is missing once a later block of
-    #: that stream has arrived goes on at once (each stream arrives in order: the block was
-    #: lost); without the contact block it is analysed, without tilt or film dropped
-    MAX_PENDING_FRAMES = 50
-    #: a frame missing its tilt or film block, with no later block of that stream arrived yet,
-    #: waits for up to this many frames (the streams' queue depth): on a loaded machine one
-    #: stream's burst can run hundreds of blocks ahead of another's, and a frame dropped for that
-    #: would restart the order tracking and delay every alarm behind it
-    MAX_PENDING_CORE_FRAMES = 1000
+    #: A frame whose tilt, film or contact block is missing once a later block of that stream
+    #: has arrived goes on at once (each stream arrives in order: the block was lost): analysed
+    #: without the contact block, dropped without tilt or film. With no later block arrived yet
+    #: it waits for up to this many frames (the streams' queue depth): on a loaded machine one
+    #: stream's burst can run hundreds of blocks ahead of another's, and a frame dropped or
+    #: analysed without its contact force for that would delay or miss the alarms behind it
+    MAX_PENDING_FRAMES = 1000
+    #: the contact stream has stopped (a rig without the channel, a dead meter) when more than
+    #: CONTACT_WAITING_FRAMES frames with tilt and film wait for it and no contact block came for
+    #: CONTACT_SILENT_S of the caller's clock: they go on without it (offline: after
+    #: MAX_PENDING_FRAMES)
+    CONTACT_WAITING_FRAMES = 50
+    CONTACT_SILENT_S = 0.5
     #: level changes kept for :meth:`take_changes` between two calls
     MAX_KEPT_CHANGES = 100
 
@@ -231,6 +234,10 @@ class SealAnalyser:
         self.events: list[AlarmEvent] = []
         self.overall_events: list[tuple[float, int, int, str]] = []  # (t, level, previous, message)
         self._changes: list[Status] = []  # statuses of the level changes not yet taken
+        #: the caller's clock at the first block and at the last contact block (None offline)
+        self._first_wall_s: float | None = None
+        self._contact_wall_s: float | None = None
+        self._contact_stopped = False  # the contact stream stopped (until its next block)
         self.reset_state()
 
     def reset_state(self) -> None:
@@ -327,6 +334,13 @@ class SealAnalyser:
             return []
         channels = tuple(channels)
         key = float(rows[0, 0])
+        if wall_time_s is not None:
+            if self._first_wall_s is None:
+                self._first_wall_s = wall_time_s
+            if topic == "contact":
+                self._contact_wall_s = wall_time_s
+        if topic == "contact":
+            self._contact_stopped = False
         out: list[AlarmEvent] = []
         prev = self._last_key.get(topic)
         if prev is None or key > prev:
@@ -366,12 +380,12 @@ class SealAnalyser:
             fr = self._pending[k]
             core = "tilt" in fr and "film" in fr
             ready = core and (not self.use_contact_channel or "contact" in fr)
+            overdue = len(self._pending) > self.MAX_PENDING_FRAMES
             if not ready and core:
                 # the contact block is lost (a later one came) or the channel fell silent
-                ready = self._passed("contact", k) or len(self._pending) > self.MAX_PENDING_FRAMES
+                ready = self._passed("contact", k) or overdue or self._contact_silent(wall_time_s)
             if not ready and (
-                any(self._passed(tp, k) for tp in ("tilt", "film") if tp not in fr)
-                or len(self._pending) > self.MAX_PENDING_CORE_FRAMES
+                overdue or any(self._passed(tp, k) for tp in ("tilt", "film") if tp not in fr)
             ):
                 # its tilt or film block is lost: without this the frames behind it would wait
                 # forever
@@ -386,6 +400,32 @@ class SealAnalyser:
             if wall_time_s is not None:
                 self.last_frame_wall_s = wall_time_s
         return out
+
+    def flush(self) -> list[AlarmEvent]:
+        """The end of a recording: analyse the frames still waiting that have tilt and film.
+
+        Offline the frames behind a contact stream that ended early wait for
+        :data:`MAX_PENDING_FRAMES`; at the end of the bag they are analysed without it. A frame
+        without tilt or film (the recording stopped inside it) is left out, not counted.
+        """
+        out: list[AlarmEvent] = []
+        for k in sorted(self._pending):
+            fr = self._pending.pop(k)
+            if "tilt" in fr and "film" in fr:
+                out += self._frame(fr)
+        return out
+
+    def _contact_silent(self, now_s: float | None) -> bool:
+        """The contact stream has stopped (see :data:`CONTACT_WAITING_FRAMES`; never offline)."""
+        if self._contact_stopped or now_s is None:
+            return self._contact_stopped
+        since = self._contact_wall_s if self._contact_wall_s is not None else self._first_wall_s
+        if since is None or now_s - since <= self.CONTACT_SILENT_S:
+            return False
+        waiting = sum(1 for f in self._pending.values() if "tilt" in f and "film" in f)
+        # stopped until its next block: the frames after go on at once
+        self._contact_stopped = waiting > self.CONTACT_WAITING_FRAMES
+        return self._contact_stopped
 
     def _passed(self, topic: str, key: float) -> bool:
         """A block of ``topic`` later than data time ``key`` has arrived (its block is lost)."""
@@ -953,8 +993,8 @@ class SealAnalyser:
         if changed:
             self.overall_events.append((t, level, prev, message))
             st = self.status()
-            self._changes.append(st)
-            del self._changes[: -self.MAX_KEPT_CHANGES]  # nobody takes them (offline): bounded
+            if len(self._changes) < self.MAX_KEPT_CHANGES:  # bounded (offline nobody takes
+                self._changes.append(st)  # them); the first changes, the trip among them, kept
             return st
         return None
 

@@ -118,21 +118,49 @@ def _status_dict(st: Any, stamp_ns: int) -> dict[str, Any]:
     }
 
 
-#: what a truth record keeps when consecutive blocks are merged (see :func:`_add_truth`)
-_TRUTH_STATE_KEYS = ("contact", "faults", "shaft_speed_rad_s", "scenario_step")
+#: what must be equal for consecutive truth records to merge (see :func:`_add_truth`)
+_TRUTH_STATE_KEYS = ("contact", "faults", "scenario_step")
+#: shaft speeds within this fraction of each other merge (a ramp: one record per 0.1 %)
+_TRUTH_SPEED_REL = 1e-3
+
+
+def _truth_float(rec: dict[str, str], key: str) -> float:
+    try:
+        return float(rec.get(key, "nan"))
+    except ValueError:
+        return math.nan
 
 
 def _add_truth(truth: list[dict[str, str]], rec: dict[str, str]) -> None:
-    """Append a truth record, merged into the last one when its state is the same.
+    """Append a truth record, merged into the last one when it continues it in the same state.
 
     The simulator publishes one record per block (100 a second); a long recording would hold
-    millions. Consecutive blocks with the same contact flag, faults, shaft speed and scenario
-    step are one span (``t_start_s`` of the first, ``t_end_s`` of the last; the extremes over
-    the span), which is all the report draws; memory grows with the changes, not the run.
+    millions. A record merges into the last when it follows it in data time (its start within
+    half a block of the last one's end: not after a restart or a gap), with the same contact
+    flag, faults and scenario step and a shaft speed within 0.1 %: the span keeps ``t_start_s``
+    of the first, ``t_end_s`` of the last, the extremes of the force and film over the span
+    and its duration-weighted ``contact_time_fraction``. Memory grows with the changes, not the
+    run; the report draws the spans.
     """
     if truth:
         last = truth[-1]
-        if all(last.get(k) == rec.get(k) for k in _TRUTH_STATE_KEYS):
+        t0, t1 = _truth_float(rec, "t_start_s"), _truth_float(rec, "t_end_s")
+        l0, l1 = _truth_float(last, "t_start_s"), _truth_float(last, "t_end_s")
+        n_last, n_rec = (
+            _truth_float(last, "shaft_speed_rad_s"),
+            _truth_float(rec, "shaft_speed_rad_s"),
+        )
+        follows = 0.0 <= t0 - l1 <= 0.5 * (t1 - t0)
+        same_speed = abs(n_rec - n_last) <= _TRUTH_SPEED_REL * max(abs(n_last), 1.0) or (
+            math.isnan(n_rec) and math.isnan(n_last)
+        )
+        if follows and same_speed and all(last.get(k) == rec.get(k) for k in _TRUTH_STATE_KEYS):
+            d_last, d_rec = l1 - l0, t1 - t0
+            f_last = _truth_float(last, "contact_time_fraction")
+            f_rec = _truth_float(rec, "contact_time_fraction")
+            if d_last + d_rec > 0.0 and math.isfinite(f_last) and math.isfinite(f_rec):
+                frac = (f_last * d_last + f_rec * d_rec) / (d_last + d_rec)
+                last["contact_time_fraction"] = f"{frac:.4f}"
             last["t_end_s"] = rec.get("t_end_s", last.get("t_end_s", ""))
             for key, worst in (
                 ("contact_force_max_N", max),
@@ -146,6 +174,11 @@ def _add_truth(truth: list[dict[str, str]], rec: dict[str, str]) -> None:
     truth.append(rec)
 
 
+def _alarm_state(alarm: dict[str, Any]) -> tuple[int, bool]:
+    """What the offline tools read of a recorded alarm: its level, and whether it is a stall."""
+    return alarm["level"], alarm["message"].startswith("no data")
+
+
 def scan_bag(
     path: str | Path, run: BagRun | None = None, *, keep_diagnostics: bool = True
 ) -> Iterator[tuple[str, tuple[str, ...], np.ndarray]]:
@@ -156,7 +189,9 @@ def scan_bag(
     the diagnostics and the count of undecodable messages; its ``blocks`` stay empty. With
     ``keep_diagnostics=False`` only the first simulator status that reports the seal's
     roughness and clearance is kept (what :func:`~seal_monitor_pkg.core.offline.recorded_seal`
-    reads): diagnostics arrive every second from every node and would grow with the recording.
+    reads), and of the monitor's alarms (5 a second) those that change the level or the stall
+    flag and the first that names the seal (what the live timeline and ``recorded_seal``
+    read): both would grow with the recording. The truth is kept as spans (:func:`_add_truth`).
     ``rows`` may be a read-only view of the message. A damaged bag is salvaged split by split;
     raises :class:`~seal_sim_pkg.interface.bags.BagError` when nothing can be read.
     """
@@ -164,7 +199,8 @@ def scan_bag(
     run = BagRun() if run is None else run
     alarm_topic = absolute(TOPIC_ALARM)
     truth_topic = absolute(TOPIC_TRUTH)
-    have_seal = False
+    seal_keys = {"surface_sigma_m", "clearance_m"}
+    have_seal = have_alarm_seal = False
     with open_bag(path) as bag:
         run.storage, run.version = bag.storage, bag.version
         run.damaged = [d.describe() for d in bag.damaged]
@@ -193,14 +229,21 @@ def scan_bag(
             elif topic == truth_topic:
                 _add_truth(run.truth, {kv.key: kv.value for kv in msg.values})
             elif topic == alarm_topic:
-                run.alarms.append(
-                    {
-                        "stamp_ns": ts,
-                        "level": int(msg.level),
-                        "message": msg.message,
-                        "values": {kv.key: kv.value for kv in msg.values},
-                    }
-                )
+                alarm = {
+                    "stamp_ns": ts,
+                    "level": int(msg.level),
+                    "message": msg.message,
+                    "values": {kv.key: kv.value for kv in msg.values},
+                }
+                names_seal = seal_keys <= set(alarm["values"])
+                if (
+                    keep_diagnostics
+                    or not run.alarms
+                    or _alarm_state(alarm) != _alarm_state(run.alarms[-1])
+                    or (names_seal and not have_alarm_seal)
+                ):
+                    run.alarms.append(alarm)
+                have_alarm_seal = have_alarm_seal or names_seal
             elif keep_diagnostics:
                 run.diagnostics.extend(_status_dict(st, ts) for st in msg.status)
             elif not have_seal:
@@ -546,6 +589,8 @@ class BlockBagWriter:
                 absolute(TOPIC_FILM),
                 absolute(TOPIC_CONTACT),
                 TOPIC_DIAGNOSTICS,
+                absolute(TOPIC_ALARM),
+                absolute(TOPIC_TRUTH),
             )
         }
 
@@ -586,6 +631,22 @@ class BlockBagWriter:
         msg = t["diagnostic_msgs/msg/DiagnosticArray"](header=header, status=[status])
         raw = self.store.serialize_cdr(msg, "diagnostic_msgs/msg/DiagnosticArray")
         self._writer.write(self._conn[TOPIC_DIAGNOSTICS], round(stamp_s * 1e9), bytes(raw))
+
+    def write_status(
+        self, topic: str, stamp_s: float, level: int, message: str, values: dict[str, str]
+    ) -> None:
+        """A ``diagnostic_msgs/msg/DiagnosticStatus`` on ``topic`` (the alarm or the truth)."""
+        t = self.store.types
+        kv = t["diagnostic_msgs/msg/KeyValue"]
+        status = t["diagnostic_msgs/msg/DiagnosticStatus"](
+            level=level,
+            name=topic,
+            message=message,
+            hardware_id=SIMULATOR_HARDWARE_ID,
+            values=[kv(k, v) for k, v in values.items()],
+        )
+        raw = self.store.serialize_cdr(status, "diagnostic_msgs/msg/DiagnosticStatus")
+        self._writer.write(self._conn[absolute(topic)], round(stamp_s * 1e9), bytes(raw))
 
     def close(self) -> None:
         """Finish the storage file and metadata.yaml."""

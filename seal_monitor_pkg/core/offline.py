@@ -166,6 +166,8 @@ def _analyze(
         an.feed(kind, channels, rows)
         digest.add(kind, channels, rows)
         wf.offer(an, settings.max_order)
+    an.flush()  # the frames still waiting at the end of the bag
+    wf.offer(an, settings.max_order)
     return {"analyser": an, "digest": digest, **wf.result()}
 
 

@@ -223,8 +223,9 @@ def write_report(
     if run.truth:  # the operating point above the timeline: the truth's shaft speed
         fig = Figure(figsize=(10, 5.2))
         ax_n, ax = fig.subplots(2, 1, sharex=True, height_ratios=(1.0, 3.2))
-        t_truth = [float(r["t_start_s"]) for r in run.truth]
-        speed = [float(r.get("shaft_speed_rad_s", "nan")) for r in run.truth]
+        # each truth span (blocks in one state: bag._add_truth) from its start to its end
+        t_truth = [float(r[k]) for r in run.truth for k in ("t_start_s", "t_end_s")]
+        speed = [float(r.get("shaft_speed_rad_s", "nan")) for r in run.truth for _ in "se"]
         ax_n.plot(t_truth, speed, color="0.2", lw=1.0)
         ax_n.set_ylabel("n (rad/s)")
         ax_n.grid(alpha=0.3)

@@ -207,9 +207,9 @@ class ScenarioRun:
         """Start the stream (the simulator was started paused)."""
         if not self.started:
             self.rig.wait(
-                lambda: bool(self.rig.sim_status) and bool(self.rig.truth_publishers()),
+                lambda: bool(self.rig.sim_status) and self.rig.truth_matched() > 0,
                 120,
-                "the simulator's first status and its ground truth publisher",
+                "the simulator's first status and its ground truth matched",
             )
             self.rig.set_paused(False)
             self._t_wall0 = time.monotonic()
@@ -303,23 +303,25 @@ class ScenarioRun:
         self.call_times.append(t)
         if call.call == "restart_simulator":
             # the new process's data time 0 follows the old one's last block
-            old = self.rig.truth_publishers()
             self.rig.stop_simulator()
             time.sleep(0.2)
             self._collect()  # what the old process sent before it stopped
+            self.rig.wait(
+                lambda: self.rig.truth_matched() == 0, 30.0, "the stopped simulator's unmatching"
+            )
             tr = self.truth
             dt = tr[-1].t0 - tr[-2].t1 if len(tr) > 1 else 0.0
             self._offset = tr[-1].t1 + dt if tr else t
             self._awaiting_new_clock = True
             self._restarts += 1
             name = f"simulator_params-{self._restarts + 1}.yaml"
-            # started paused, resumed once this runner has discovered its truth publisher (the
+            # started paused, resumed once this runner's truth subscription has matched it (the
             # stream itself then waits for the monitor and the recorder: wait_for_subscribers)
             self.rig.start_simulator(self._simulator_args(self._offset, True, name))
             self.rig.wait(
-                lambda: bool(self.rig.truth_publishers() - old),
+                lambda: self.rig.truth_matched() > 0,
                 120,
-                "the restarted simulator's ground truth publisher",
+                "the restarted simulator's ground truth matched",
             )
             self.rig.set_paused(False)
             return

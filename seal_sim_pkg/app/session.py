@@ -357,19 +357,11 @@ class RigSession:
         """Start the simulator process (again) with ``args`` (default: the session's)."""
         self._start(NODE_SIMULATOR, self.sim_args if args is None else list(args))
 
-    def truth_publishers(self) -> set[bytes]:
-        """The endpoints publishing the ground truth that this session's listener has discovered.
+    def truth_matched(self) -> int:
+        """Publishers of the ground truth matched with this session's truth subscription.
 
-        A simulator resumed before its truth publisher is discovered would stream its first
+        A simulator resumed before its truth publisher has matched would stream its first
         blocks' truth to nobody (the truth is volatile, as the blocks are).
         """
         assert self.listener is not None
-        topic = absolute(TOPIC_TRUTH)
-        return {
-            bytes(i.endpoint_gid) for i in self.listener.node.get_publishers_info_by_topic(topic)
-        }
-
-    def restart_simulator(self, extra_args: list[str] | None = None) -> None:
-        """Stop the simulator process and start a new one (its data time starts again at 0)."""
-        self.stop_simulator()
-        self.start_simulator([*self.sim_args, *(extra_args or [])])
+        return self.listener.subscriptions[TOPIC_TRUTH].get_publisher_count()

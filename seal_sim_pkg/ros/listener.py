@@ -18,6 +18,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
+from rclpy.subscription import Subscription
 
 from ..interface.blocks import unpack_block
 
@@ -39,6 +40,8 @@ class Listener:
         self.executor.add_node(self.node)
         self.lock = threading.Lock()
         self.messages: dict[str, list[tuple[float, Any]]] = {}
+        #: the subscriptions by topic (``get_publisher_count()``: publishers matched)
+        self.subscriptions: dict[str, Subscription] = {}
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._stop = False
         self._thread.start()
@@ -72,7 +75,7 @@ class Listener:
             with self.lock:
                 box.append(item)
 
-        self.node.create_subscription(msg_type, topic, cb, qos)
+        self.subscriptions[topic] = self.node.create_subscription(msg_type, topic, cb, qos)
         return box
 
     def wait_for(
