@@ -186,13 +186,14 @@ def test_runtime_control_ramps_and_rejects_bad_changes_while_streaming(ros_env, 
     with Listener() as L:
         boxes = _subscribe_streams(L)
         diags = L.subscribe(DiagnosticArray, "/diagnostics", 50, _diag_values)
-        # x4, not flat out: over the tens of seconds of rig time of this test a flat-out stream
-        # would outrun the test's own Python subscriber (see the /clock test)
+        # x2, not flat out: over the tens of seconds of rig time of this test a flat-out stream
+        # would outrun the test's own Python subscriber (see the /clock test), and at x4 a
+        # machine loaded by other jobs can leave the node behind its pace (a lag WARN)
         args = [
             "--params-file",
             str(SET1),
             "-p",
-            "real_time_factor:=4.0",
+            "real_time_factor:=2.0",
             "-p",
             "speed_ramp_rate:=4000.0",
             "-p",
