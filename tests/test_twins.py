@@ -42,6 +42,8 @@ TWINS = {
     "_ros34pw2_step": "test_one_step_of_each_method_equals_the_numpy_rosenbrock_step",
     "_shampine_step": "test_one_step_of_each_method_equals_the_numpy_rosenbrock_step",
     "advance": "test_integrator_agrees_with_scipy_lsoda_on_the_numpy_model",
+    "film_losses": "test_film_losses_equal_the_numpy_model",
+    "meters": "test_meter_rows_equal_a_numpy_loop_over_the_samples",
 }
 
 
@@ -449,3 +451,51 @@ def test_integrator_agrees_with_scipy_lsoda_on_the_numpy_model(integrator, name)
     c0, tilt = p.clearance, p.clearance / p.outer_radius
     np.testing.assert_allclose(got[:, 1:3], y_ref[:2].T, atol=1e-4 * tilt)
     np.testing.assert_allclose(got[:, 3], y_ref[2], atol=1e-4 * c0)
+
+
+# ---------------------------------------------------------------------- meters
+@pytest.mark.parametrize("name", ["set1_light_contact", "set2_heavy_contact", "set1_flat_face"])
+def test_film_losses_equal_the_numpy_model(name):
+    """Leakage, viscous torque and contact torque integral: kernel against model.film_losses."""
+    p = preset(name)
+    setup = model.setup_model(p)
+    vx, vw = model.shear_rule()
+    out = np.empty(3)
+    touching = 0
+    for y in _states(p, np.random.default_rng(3), count=8):
+        kernels.film_losses(
+            setup.const,
+            setup.table_coeffs,
+            y,
+            setup.contact_nodes,
+            setup.contact_weights,
+            setup.theta_table,
+            vx,
+            vw,
+            out,
+        )
+        ref = model.film_losses(setup, y)
+        np.testing.assert_allclose(out, ref, rtol=1e-10, atol=1e-300)
+        touching += ref[2] > 0.0
+    assert touching > 0
+
+
+def test_meter_rows_equal_a_numpy_loop_over_the_samples():
+    """kernels.meters: every stride-th sample evaluated, held in between, dT by Eq. T2."""
+    p = preset("set1_light_contact", face_heat_capacity=0.5, tau_end=30.0)
+    sim = Simulation(p)
+    s = sim.run()
+    stride = sim.meter_stride
+    th = sim._thermal_const
+    f = p.friction_coefficient
+    ref = np.empty_like(s.meters)
+    d_t = power = 0.0
+    held = (0.0, 0.0, 0.0)
+    for i, row in enumerate(s.data):
+        if i % stride == 0:
+            d_t = d_t * th[kernels.TH_DECAY] + th[kernels.TH_GAIN] * power
+            leak, t_v, i_c = model.film_losses(sim.setup, row[1:9].copy(), sim.const)
+            held = (leak, t_v, f * i_c)
+            power = row[8] * (t_v + f * i_c)
+        ref[i] = (*held, held[1] + held[2], power, p.fluid_temperature + d_t, p.coning)
+    np.testing.assert_allclose(s.meters, ref, rtol=1e-10, atol=1e-300)

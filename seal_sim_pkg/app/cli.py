@@ -27,7 +27,7 @@ from typing import Any, TextIO
 import numpy as np
 import yaml
 
-from ..core.kernels import SAMPLE_COLUMNS
+from ..core.kernels import METER_COLUMNS, SAMPLE_COLUMNS
 from ..core.params import PARAMETER_SPECS, SealParameters, load_parameter_file
 from ..core.simulation import Series
 from ..interface.contract import TOPIC_CLOCK
@@ -117,6 +117,9 @@ def write_series(
     arrays["shaft_angle_wrapped"] = channel(
         "shaft_angle_wrapped", np.mod(data[:, SAMPLE_COLUMNS.index("shaft_angle")], 2.0 * math.pi)
     )
+    meters = series.meters[::stride]
+    for i, name in enumerate(METER_COLUMNS):
+        arrays[name] = channel(name, meters[:, i])
     arrays["probes"] = np.asarray(series.probes[::stride], dtype=dtype)
     arrays["probe_angles_rad"] = series.probe_angles_rad
     arrays["probe_radius_m"] = np.array(series.probe_radius_m)
@@ -185,9 +188,9 @@ def check_series_fits(params: SealParameters, fraction: float = 0.5) -> None:
     """Refuse a run whose series would not fit in ``fraction`` of the memory available now.
 
     The series is held in memory for the summary and the plots (8 bytes per value, the
-    sample columns plus three probes).
+    sample columns, the meters and three probes).
     """
-    per_s = params.sample_rate * (len(SAMPLE_COLUMNS) + 3) * 8.0
+    per_s = params.sample_rate * (len(SAMPLE_COLUMNS) + len(METER_COLUMNS) + 3) * 8.0
     need = per_s * params.tau_end / params.shaft_speed
     avail = _available_memory_bytes()
     if avail is not None and need > fraction * avail:

@@ -35,7 +35,7 @@ def _ros_overrides(overrides: dict[str, str]) -> list[str]:
             raise ParameterError(f"unknown parameter '{name}' in --set; see docs/parameters.md")
         spec = PARAMETER_SPECS[name] if name in PARAMETER_SPECS else SIMULATOR_NODE_SPECS[name][0]
         value = str(value).strip()
-        if spec.choices is None and not spec.integer:
+        if spec.choices is None and not spec.integer and not spec.boolean:
             # ROS types "-p x:=0" (and "[0, 90]") as integers and refuses them for a double
             # parameter
             if _is_integer_literal(value):

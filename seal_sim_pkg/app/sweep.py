@@ -206,7 +206,7 @@ def _parse_sample(raw: object) -> dict[str, Any]:
     out: dict[str, tuple[float, float]] = {}
     for name, b in bounds.items():
         _check_name(name, "sample.bounds")
-        if PARAMETER_SPECS[name].choices is not None:
+        if PARAMETER_SPECS[name].choices is not None or PARAMETER_SPECS[name].boolean:
             raise _fail(f"sample.bounds.{name}: a choice parameter cannot be sampled")
         if not isinstance(b, list) or len(b) != 2:
             raise _fail(f"sample.bounds.{name} = {b!r} must be [low, high]")

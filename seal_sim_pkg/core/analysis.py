@@ -32,6 +32,7 @@ __all__ = [
     "distinct_fraction",
     "hann_window",
     "local_maxima",
+    "meter_figures",
     "order_spectrum",
     "poincare_points",
     "relative_tilt_components",
@@ -225,6 +226,7 @@ def summarize(
     out["contact_force_max_N"] = float(fz.max())
     out["contact_force_mean_N"] = float(fz.mean())
     out["contact_time_fraction"] = float(np.mean(fz > CONTACT_FORCE_THRESHOLD_N))
+    out.update(meter_figures(series, sel, params.fluid_temperature))
     out["thinnest_film_at"] = "inner" if np.mean(series.h_min_at_inner[sel]) >= 0.5 else "outer"
     orders, amp = order_spectrum(series.gamma_xi[sel], params.sample_rate, n)
     out["spectrum_peaks"] = spectrum_peaks(orders, amp)
@@ -240,6 +242,24 @@ def summarize(
     out["poincare"]["return_error_rel"] = err
     out["regime"] = classify_regime(out, params)
     return out
+
+
+def meter_figures(series: Series, sel: np.ndarray, fluid_temperature: float) -> dict[str, Any]:
+    """The meters' summary figures over the samples ``sel`` (SI; docs/model.md).
+
+    ``leakage_m3_s`` {mean, max}, ``friction_torque_Nm`` {mean, max} (viscous + asperity),
+    ``friction_power_W`` {mean}, ``face_temperature_rise_K`` {max} (above the fluid).
+    """
+    leak = series.leakage[sel]
+    torque = series.friction_torque[sel]
+    return {
+        "leakage_m3_s": {"mean": float(leak.mean()), "max": float(leak.max())},
+        "friction_torque_Nm": {"mean": float(torque.mean()), "max": float(torque.max())},
+        "friction_power_W": {"mean": float(series.friction_power[sel].mean())},
+        "face_temperature_rise_K": {
+            "max": float(series.face_temperature[sel].max() - fluid_temperature)
+        },
+    }
 
 
 def relative_tilt_components(series: Series, rotor_runout: float) -> tuple[np.ndarray, np.ndarray]:

@@ -1149,3 +1149,201 @@ def probe_gaps(c, data, sin_th, cos_th, r):
         for k in range(m):
             out[i, k] = base + r * (a * sin_th[k] - b * cos_th[k])
     return out
+
+
+#: columns of the meter rows written by :func:`meters` (the bench's instruments beyond the probes)
+METER_COLUMNS = (
+    "leakage",
+    "viscous_torque",
+    "contact_friction_torque",
+    "friction_torque",
+    "friction_power",
+    "face_temperature",
+    "coning",
+)
+N_METER_COLS = len(METER_COLUMNS)
+#: layout of the meters' persistent state (``ms``): the last evaluated leakage, viscous torque and
+#: contact torque, the face temperature rise, the friction power held since the last evaluation
+MS_LEAK, MS_TV, MS_TC, MS_DT, MS_POWER = range(5)
+N_MS = 5
+#: layout of the thermal constants (``th``): decay exp(-dt/tau) over one meter interval, the gain
+#: on the held power, friction coefficient f, fluid temperature
+TH_DECAY, TH_GAIN, TH_FRICTION, TH_FLUID_T = range(4)
+N_TH = 4
+
+
+@njit(cache=CACHE, fastmath={"contract", "arcp", "reassoc", "nsz"})
+def film_losses(c, coeffs, y, cx, cw, tq, vx, vw, out):
+    """Leakage Q, viscous torque T_v and contact torque integral I_c at state y (``out``: 3).
+
+    The compiled twin of :func:`model.film_losses` (formulas there and in docs/model.md):
+    the same graded circumferential rule as :func:`loads`; Q at the mean radius with the
+    cavitated lines carrying no flow; T_v Gauss-Legendre (``vx``, ``vw`` on [0, 1]) on each
+    side of h = sigma, the gap held at sigma below; I_c over the part of each line below h_cut.
+    No right-hand side calls it: it runs on output samples only.
+    """
+    ri = c[C_RI]
+    ro = c[C_RO]
+    dr = ro - ri
+    rm = 0.5 * (ri + ro)
+    beta = c[C_BETA]
+    p_o = c[C_PO]
+    dp = p_o - c[C_PI]
+    mu = c[C_MU]
+    gr = c[C_GR]
+    inv_sigma = 1.0 / c[C_SIGMA]
+    hv = c[C_SIGMA]
+    h_cut = c[C_HCUT]
+    floor = c[C_HFLOOR]
+    tilt_free = c[C_HSMODEL] == HS_TILT_FREE
+    psi = y[6]
+    n = y[7]
+    cp = math.cos(psi)
+    sp = math.sin(psi)
+    a = y[0] - gr * cp
+    b = y[1] - gr * sp
+    ad = y[3] + gr * n * sp
+    bd = y[4] - gr * n * cp
+    theta0 = math.atan2(b, a) - 0.5 * math.pi
+    sth0 = math.sin(theta0)
+    cth0 = math.cos(theta0)
+    eps = c[C_TGRADE]
+    gain = c[C_TGAIN]
+    if gain != 0.0:
+        e4 = eps * eps * eps * eps
+        v = 1.0 + gain * math.sqrt(a * a + b * b)
+        eps = ((e4 + 1.0 / (v * v)) / (1.0 + e4)) ** 0.25
+    nt = tq.shape[1]
+    qn = (-(1.0 - eps) / (1.0 + eps)) ** nt
+    w_scale = (2.0 * math.pi / nt) * eps * ((1.0 - qn) / (1.0 + qn))
+    e2 = eps * eps
+    base = c[C_C0] + y[2]
+    dam = 0.25 * dr * dr
+    nv = vx.shape[0]
+    nc = cx.shape[0]
+    leak = 0.0
+    t_v = 0.0
+    i_c = 0.0
+    for j in range(nt):
+        c2 = tq[TQ_C2, j]
+        s2 = tq[TQ_S2, j]
+        inv_d = 1.0 / (c2 + e2 * s2)
+        cphi = (c2 - e2 * s2) * inv_d
+        sphi = 2.0 * eps * tq[TQ_SC, j] * inv_d
+        wj = w_scale * inv_d
+        st = sth0 * cphi + cth0 * sphi
+        ct = cth0 * cphi - sth0 * sphi
+        g = a * st - b * ct
+        g_th = a * ct + b * st
+        g_t = ad * st - bd * ct
+        hi = base + ri * g
+        ho = base + beta * dr + ro * g
+        hm = base + 0.5 * beta * dr + rm * g
+        hi_f = hi if hi > floor else floor
+        ho_f = ho if ho > floor else floor
+        hm_f = hm if hm > floor else floor
+        # leakage through r_m
+        inv_hm3 = 1.0 / (hm_f * hm_f * hm_f)
+        if tilt_free:
+            p_s = p_o - 0.5 * dp
+            dps = dp / dr
+        else:
+            p_s = p_o - 0.5 * dp * hi_f * hi_f * (ho_f + hm_f) / (hm_f * hm_f * (ho_f + hi_f))
+            dps = 2.0 * dp * hi_f * hi_f * ho_f * ho_f / (dr * (hi_f + ho_f)) * inv_hm3
+        big_a = n * rm * g_th + 2.0 * (y[5] + rm * g_t)
+        big_a_r = n * g_th + 2.0 * g_t
+        slope = beta + g if hm > floor else 0.0
+        p_d = -3.0 * mu * big_a * dam * inv_hm3
+        dpd = -3.0 * mu * dam * inv_hm3 * (big_a_r - 2.0 * big_a * slope / hm_f)
+        if p_s + p_d > 0.0:
+            leak += wj * rm * hm_f * hm_f * hm_f / (12.0 * mu) * (dps + dpd)
+        # viscous torque: parts of the line above and below h = sigma
+        dh = ho - hi
+        sc = 2.0  # no split
+        if dh != 0.0:
+            sc = (hv - hi) / dh
+        if 0.0 < sc < 1.0:
+            n_parts = 2
+        else:
+            n_parts = 1
+        line = 0.0
+        for part in range(n_parts):
+            if n_parts == 1:
+                s0 = 0.0
+                s1 = 1.0
+                clip = hi <= hv and ho <= hv
+            elif part == 0:
+                s0 = 0.0
+                s1 = sc
+                clip = hi < ho
+            else:
+                s0 = sc
+                s1 = 1.0
+                clip = hi > ho
+            span = s1 - s0
+            acc = 0.0
+            for q in range(nv):
+                s = s0 + span * vx[q]
+                r = ri + dr * s
+                h = hv if clip else hi + dh * s
+                acc += vw[q] * r * r * r / h
+            line += span * acc
+        t_v += wj * dr * line
+        # contact torque integral on the part of the line below h_cut
+        hmin_line = hi if hi < ho else ho
+        if hmin_line < h_cut:
+            s0 = 0.0
+            s1 = 1.0
+            if dh > 0.0:
+                sc2 = (h_cut - hi) / dh
+                if sc2 < 1.0:
+                    s1 = sc2
+            elif dh < 0.0:
+                sc2 = (h_cut - hi) / dh
+                if sc2 > 0.0:
+                    s0 = sc2
+            span = s1 - s0
+            acc = 0.0
+            for q in range(nc):
+                s = s0 + span * cx[q]
+                r = ri + dr * s
+                pc, _ = _table_eval(coeffs, c[C_TX0], c[C_TDX], (hi + dh * s) * inv_sigma)
+                acc += cw[q] * pc * r * r
+            i_c += wj * dr * span * acc
+    out[0] = leak
+    out[1] = mu * n * t_v
+    out[2] = i_c
+
+
+@njit(cache=CACHE)
+def meters(c, coeffs, data, k0, stride, cx, cw, tq, vx, vw, th, ms, out):
+    """The meter rows (:data:`METER_COLUMNS`) of the sample rows ``data`` (sample index k0 + i).
+
+    Every ``stride``-th sample (k divisible by stride) the film losses are evaluated at the
+    sample's state (:func:`film_losses`) and the face temperature rise is advanced over the
+    meter interval by the exact solution of the lumped model with the friction power held
+    since the last evaluation: dT <- dT decay + gain P (``th``; core/thermal.py); in between,
+    every column holds its last value (``ms``, carried across calls, so chunked output equals
+    one long run). friction_power = n (T_v + f I_c); coning = the beta in force (c[C_BETA]).
+    """
+    lo = np.empty(3)
+    y = np.empty(8)
+    f = th[TH_FRICTION]
+    for i in range(data.shape[0]):
+        k = k0 + i
+        if k % stride == 0:
+            ms[MS_DT] = ms[MS_DT] * th[TH_DECAY] + th[TH_GAIN] * ms[MS_POWER]
+            for m in range(8):
+                y[m] = data[i, 1 + m]
+            film_losses(c, coeffs, y, cx, cw, tq, vx, vw, lo)
+            ms[MS_LEAK] = lo[0]
+            ms[MS_TV] = lo[1]
+            ms[MS_TC] = f * lo[2]
+            ms[MS_POWER] = abs(y[7]) * (lo[1] + f * lo[2])
+        out[i, 0] = ms[MS_LEAK]
+        out[i, 1] = ms[MS_TV]
+        out[i, 2] = ms[MS_TC]
+        out[i, 3] = ms[MS_TV] + ms[MS_TC]
+        out[i, 4] = ms[MS_POWER]
+        out[i, 5] = th[TH_FLUID_T] + ms[MS_DT]
+        out[i, 6] = c[C_BETA]

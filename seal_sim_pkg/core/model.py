@@ -47,9 +47,11 @@ __all__ = [
     "FLUID_GAP_FLOOR_FRACTION",
     "HS_NARROW_SEAL",
     "HS_TILT_FREE",
+    "SHEAR_NODES",
     "STATE_NAMES",
     "ModelSetup",
     "film_geometry",
+    "film_losses",
     "forces",
     "graded_nodes",
     "grid_grading",
@@ -58,6 +60,7 @@ __all__ = [
     "pressures",
     "rhs",
     "setup_model",
+    "shear_rule",
     "theta_grid",
     "theta_quadrature",
     "theta_table",
@@ -479,3 +482,112 @@ def rhs(setup: ModelSetup, y: np.ndarray) -> np.ndarray:
     dy[6] = y[7]
     dy[7] = c[C_ACCEL]
     return dy
+
+
+#: Gauss-Legendre nodes of the viscous-torque rule on each part of a radial line
+#: (:func:`film_losses`): 1/h over a line whose gap varies up to 20-fold (sigma to a few C0)
+#: integrates to better than 1e-3 with 8 nodes, exactly for the untilted coned film.
+SHEAR_NODES = 8
+
+
+def shear_rule() -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [0, 1] of the viscous-torque rule."""
+    return _gauss_01(SHEAR_NODES)
+
+
+def film_losses(
+    setup: ModelSetup, y: np.ndarray, c: np.ndarray | None = None
+) -> tuple[float, float, float]:
+    """Leakage, viscous torque and the contact's torque integral at state y (docs/model.md).
+
+    Returns (Q, T_v, I_c):
+
+    * Q (m^3/s), the volumetric flow from the outer (high-pressure) reservoir to the inner one
+      through the mean radius r_m: Q = int r_m h_m^3 / (12 mu) dP_f/dr dtheta, the radial
+      Poiseuille flow of the narrow-seal film (the circumferential Couette flow has no radial
+      part; the squeeze flow is in the gradient of P_d). With P_s of Eq. 15 in its regular
+      form, h^3 dP_s/dr = K = 2 dP h_i^2 h_o^2 / ((r_o - r_i)(h_i + h_o)) is the same at every
+      radius of a line (the narrow-seal solution); for ``tilt_free`` dP_s/dr = dP/(r_o - r_i).
+      dP_d/dr follows from Eq. 18 with h_m fixed on the line and dh/dr = beta + the tilt term;
+      at r_m the factor (r_o - r)(r - r_i) has zero slope. Cavitation (Eq. 19) is treated as
+      the pressure model treats it: where P_s + P_d <= 0 at r_m the pressure is held at zero,
+      so its gradient, and the flow, vanish there. For an untilted coned film this is
+      Q = pi r_m dP h_i^2 h_o^2 / (3 mu (r_o - r_i)(h_i + h_o)), dP = P_o - P_i.
+    * T_v (N m), the viscous torque of Couette shear: int int mu n r / h r r dr dtheta, with h
+      held at or above the surface sigma (where the faces touch the asperities carry the load
+      and the shear; without the floor 1/h would diverge). Full film, cavitated sectors
+      included (the film breaks into streamers there; the narrow-seal model carries no
+      film fraction). Untilted: 2 pi mu n int r^3 / h dr.
+    * I_c (N m), int int P_c r^2 dr dtheta over the contacting part of each line (Eq. 26): the
+      asperity friction torque is f I_c, f the friction coefficient.
+
+    Same circumferential rule as :func:`forces` (graded, node 0 on the thinnest line); ``c``
+    defaults to ``setup.const`` (the simulation's run-time constants may differ).
+    """
+    c = setup.const if c is None else c
+    ri, ro = c[C_RI], c[C_RO]
+    dr = ro - ri
+    rm = 0.5 * (ri + ro)
+    mu, n, beta = c[C_MU], y[7], c[C_BETA]
+    dp = c[C_PO] - c[C_PI]
+    fl = c[C_HFLOOR]
+    theta, w_theta = theta_grid(c, y, setup.n_theta, setup.theta_table)
+    gr, psi = c[C_GR], y[6]
+    a, b = y[0] - gr * math.cos(psi), y[1] - gr * math.sin(psi)
+    ad = y[3] + gr * n * math.sin(psi)
+    bd = y[4] - gr * n * math.cos(psi)
+    st, ct = np.sin(theta), np.cos(theta)
+    g = a * st - b * ct  # dh/dr from the tilt on each line
+    g_th = a * ct + b * st
+    g_t = ad * st - bd * ct
+    base = c[C_C0] + y[2]
+    h_i = base + ri * g
+    h_o = base + beta * dr + ro * g
+    h_m = base + 0.5 * beta * dr + rm * g
+    hi_f, ho_f, hm_f = np.maximum(h_i, fl), np.maximum(h_o, fl), np.maximum(h_m, fl)
+    # hydrostatic part at r_m
+    if c[C_HSMODEL] == HS_TILT_FREE:
+        p_s = c[C_PO] - 0.5 * dp * np.ones_like(hm_f)
+        dps = dp / dr * np.ones_like(hm_f)
+    else:
+        p_s = c[C_PO] - 0.5 * dp * hi_f**2 * (ho_f + hm_f) / (hm_f**2 * (ho_f + hi_f))
+        dps = 2.0 * dp * hi_f**2 * ho_f**2 / (dr * (hi_f + ho_f)) / hm_f**3
+    # hydrodynamic part at r_m (Eq. 18): p_d = -3 mu A D / (h_m h^2), A = n h_theta + 2 h_t
+    dam = 0.25 * dr * dr
+    big_a = n * rm * g_th + 2.0 * (y[5] + rm * g_t)
+    big_a_r = n * g_th + 2.0 * g_t
+    slope = np.where(h_m > fl, beta + g, 0.0)
+    p_d = -3.0 * mu * big_a * dam / hm_f**3
+    dpd = -3.0 * mu * dam / hm_f**3 * (big_a_r - 2.0 * big_a * slope / hm_f)
+    wet = (p_s + p_d) > 0.0
+    leak = float(np.sum(np.where(wet, w_theta * rm * hm_f**3 / (12.0 * mu) * (dps + dpd), 0.0)))
+    # viscous torque: Couette shear with h >= sigma, Gauss-Legendre on each side of h = sigma
+    vx, vw = shear_rule()
+    hv = c[C_SIGMA]
+    t_v = 0.0
+    for j in range(theta.size):
+        for s0, s1, clip in _shear_parts(h_i[j], h_o[j], hv):
+            s = s0 + (s1 - s0) * vx
+            r = ri + dr * s
+            h = hv if clip else h_i[j] + (h_o[j] - h_i[j]) * s
+            t_v += w_theta[j] * dr * (s1 - s0) * float(np.sum(vw * r**3 / h))
+    t_v *= mu * n
+    # the contact's torque integral on the part of each line below h_cut (as forces does)
+    i_c = 0.0
+    for jc in np.nonzero(np.minimum(h_i, h_o) < c[C_HCUT])[0]:
+        s0, s1 = _contact_interval(h_i[jc], h_o[jc], c[C_HCUT])
+        sc = s0 + (s1 - s0) * setup.contact_nodes
+        rc = ri + dr * sc
+        pc = setup.table.pressure(h_i[jc] + (h_o[jc] - h_i[jc]) * sc)
+        i_c += w_theta[jc] * dr * (s1 - s0) * float(np.sum(setup.contact_weights * pc * rc**2))
+    return leak, t_v, i_c
+
+
+def _shear_parts(h_i: float, h_o: float, h_v: float) -> list[tuple[float, float, bool]]:
+    """[s0, s1] parts of a line with h above (False) and at or below (True) the floor h_v."""
+    if h_i == h_o:
+        return [(0.0, 1.0, h_i <= h_v)]
+    sc = (h_v - h_i) / (h_o - h_i)
+    if not 0.0 < sc < 1.0:
+        return [(0.0, 1.0, min(h_i, h_o) <= h_v and max(h_i, h_o) <= h_v)]
+    return [(0.0, sc, h_i < h_o), (sc, 1.0, h_i > h_o)]

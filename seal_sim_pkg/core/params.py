@@ -100,6 +100,54 @@ PARAMETER_SPECS: dict[str, ParamSpec] = {
         "included) or tilt_free (the linear profile from P_i to P_o, flat face only)",
         choices=HYDROSTATIC_MODELS,
     ),
+    # friction and heat: the bench's torque meter, leakage meter and face thermocouple
+    "friction_coefficient": ParamSpec(
+        "-",
+        "boundary friction coefficient f of the asperity contact (shear stress f P_c; "
+        "carbon-graphite against hard faces 0.05-0.1, docs/model.md)",
+        0.0,
+        1.0,
+    ),
+    "face_heat_capacity": ParamSpec(
+        "J/K",
+        "heat capacity C_th of the stator face ring, the lumped thermal node",
+        0.0,
+        1.0e6,
+        low_inclusive=False,
+    ),
+    "face_heat_conductance": ParamSpec(
+        "W/K",
+        "thermal conductance G_th from the stator face ring to the sealed fluid",
+        0.0,
+        1.0e6,
+        low_inclusive=False,
+    ),
+    "stator_heat_fraction": ParamSpec(
+        "-", "fraction of the friction power that heats the stator face ring", 0.0, 1.0
+    ),
+    "fluid_temperature": ParamSpec(
+        "K",
+        "temperature T_f of the sealed fluid (the face ring's heat sink)",
+        0.0,
+        1.0e3,
+        low_inclusive=False,
+    ),
+    "thermal_coning": ParamSpec(
+        "-",
+        "coning follows the face temperature: beta = coning + thermal_coning_coefficient "
+        "(T - T_f); false keeps beta fixed (the paper)",
+        boolean=True,
+    ),
+    "thermal_coning_coefficient": ParamSpec(
+        "rad/K", "thermal coning k_beta per kelvin of face temperature rise", 0.0, 1.0e-3
+    ),
+    "meter_rate": ParamSpec(
+        "Hz",
+        "rate at which leakage, friction torque and face temperature are evaluated (every "
+        "k-th sample, k = round(sample_rate / meter_rate) >= 1; held in between)",
+        1.0,
+        1.0e6,
+    ),
     # instruments / output
     "sample_rate": ParamSpec(
         "Hz", "output sample rate of the streamed / recorded series", 1.0, 1.0e6
@@ -258,6 +306,14 @@ class SealParameters:
     asperity_density: float = 4.2e11
     asperity_radius: float = 1.7e-6
     hydrostatic_model: str = "narrow_seal"
+    friction_coefficient: float = 0.07
+    face_heat_capacity: float = 50.0
+    face_heat_conductance: float = 15.0
+    stator_heat_fraction: float = 0.5
+    fluid_temperature: float = 293.15
+    thermal_coning: bool = False
+    thermal_coning_coefficient: float = 1.4e-5
+    meter_rate: float = 2048.0
     sample_rate: float = 20480.0
     tau_end: float = 2000.0
     fidelity: str = "live"
@@ -315,6 +371,12 @@ class SealParameters:
                 f"parameter 'hydrostatic_model' = {self.hydrostatic_model!r} is not allowed with "
                 f"'coning' = {self.coning!r}: 'tilt_free' is the flat face's reading of Eq. 15 and "
                 "must have coning = 0 (with coning > 0 it must be 'narrow_seal')"
+            )
+        if self.thermal_coning and self.hydrostatic_model == "tilt_free":
+            raise ParameterError(
+                f"parameter 'thermal_coning' = {self.thermal_coning!r} is not allowed with "
+                f"'hydrostatic_model' = {self.hydrostatic_model!r}: thermal coning makes the face "
+                "coned, and 'tilt_free' is defined for a flat face only (use 'narrow_seal')"
             )
         if self.surface_sigma**2 <= 3.717e-4 / (self.asperity_density * self.asperity_radius) ** 2:
             raise ParameterError(
@@ -488,7 +550,12 @@ def _coerce(values: dict[str, Any]) -> dict[str, Any]:
         spec = PARAMETER_SPECS.get(name)
         if spec is None:
             raise ParameterError(f"unknown parameter '{name}'")
-        if spec.choices is None:
+        if spec.boolean:
+            if isinstance(v, str) and v.strip().lower() in ("true", "false"):
+                v = v.strip().lower() == "true"
+            elif isinstance(v, np.bool_):
+                v = bool(v)
+        elif spec.choices is None:
             if isinstance(v, str):
                 try:
                     v = float(v)

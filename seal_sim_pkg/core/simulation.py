@@ -24,7 +24,13 @@ import numpy as np
 
 from ..interface.paramspec import ParameterError, ParamSpec
 from . import kernels
-from .kernels import MAX_FACTOR, MAX_STEP_FRACTION_OF_REV, MAX_STEP_S, SAMPLE_COLUMNS
+from .kernels import (
+    MAX_FACTOR,
+    MAX_STEP_FRACTION_OF_REV,
+    MAX_STEP_S,
+    METER_COLUMNS,
+    SAMPLE_COLUMNS,
+)
 from .model import (
     C_ACCEL,
     C_BETA,
@@ -36,8 +42,10 @@ from .model import (
     ModelSetup,
     initial_state,
     setup_model,
+    shear_rule,
 )
 from .params import CONTROL_PARAMETERS, PARAMETER_SPECS, SealParameters
+from .thermal import CONING_UPDATE_S, ThermalModel
 
 __all__ = ["DEFAULT_PROBE_ANGLES_DEG", "Series", "Simulation"]
 
@@ -56,18 +64,25 @@ SPEED_RAMP_RATE_SPEC = ParamSpec(
 
 @dataclass
 class Series:
-    """Sampled time series of a run (SI). Columns as in kernels.SAMPLE_COLUMNS plus probes."""
+    """Sampled time series of a run (SI).
+
+    Columns as in kernels.SAMPLE_COLUMNS, the probes, and the meters of kernels.METER_COLUMNS:
+    ``leakage`` (m^3/s), ``viscous_torque``, ``contact_friction_torque``, ``friction_torque``
+    (N m), ``friction_power`` (W), ``face_temperature`` (K), ``coning`` (rad, the beta in force).
+    """
 
     data: np.ndarray  # (N, len(SAMPLE_COLUMNS))
     probes: np.ndarray  # (N, n_probes) gap at the proximity probes (m)
     probe_angles_rad: np.ndarray
     probe_radius_m: float
+    meters: np.ndarray  # (N, len(METER_COLUMNS))
 
     def __getattr__(self, name: str) -> np.ndarray:
-        try:
+        if name in SAMPLE_COLUMNS:
             return self.data[:, SAMPLE_COLUMNS.index(name)]
-        except ValueError:
-            raise AttributeError(name) from None
+        if name in METER_COLUMNS:
+            return self.meters[:, METER_COLUMNS.index(name)]
+        raise AttributeError(name)
 
     @property
     def shaft_angle_wrapped(self) -> np.ndarray:
@@ -89,6 +104,7 @@ class Series:
             np.concatenate([p.probes for p in parts]),
             parts[0].probe_angles_rad,
             parts[0].probe_radius_m,
+            np.concatenate([p.meters for p in parts]),
         )
 
 
@@ -151,11 +167,24 @@ class Simulation:
         )
         self.sample_rate = float(params.sample_rate)
         self._target_speed = float(params.shaft_speed)
+        #: the meters (leakage, friction torque, face temperature): every meter_stride-th sample
+        self.thermal = ThermalModel.from_params(params)
+        self.meter_stride = max(1, round(self.sample_rate / params.meter_rate))
+        self._shear_x, self._shear_w = shear_rule()
+        decay, gain = self.thermal.decay_gain(self.meter_stride / self.sample_rate)
+        self._thermal_const = np.zeros(kernels.N_TH)
+        self._thermal_const[kernels.TH_DECAY] = decay
+        self._thermal_const[kernels.TH_GAIN] = gain
+        self._thermal_const[kernels.TH_FRICTION] = params.friction_coefficient
+        self._thermal_const[kernels.TH_FLUID_T] = params.fluid_temperature
+        self.meter_state = np.zeros(kernels.N_MS)
         self.reset()
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
         """Back to the paper's initial state (t = 0), keeping the current operating conditions."""
+        self.meter_state[:] = 0.0  # the face back at the fluid temperature
+        self._coning_updates = 1  # next thermal coning update at 1 x CONING_UPDATE_S
         self.const[:] = self.setup.const
         self._apply_operating_point(self.params)
         self.y0 = initial_state(self.params)
@@ -290,7 +319,7 @@ class Simulation:
         c = self.const
         c[C_GR] = p.rotor_runout
         c[C_GST] = p.static_misalignment
-        c[C_BETA] = p.coning
+        c[C_BETA] = self._coning(p.coning)
         c[C_PI], c[C_PO] = p.inner_pressure, p.outer_pressure
         design = self.setup.params
         if (p.inner_pressure, p.outer_pressure) == (design.inner_pressure, design.outer_pressure):
@@ -302,6 +331,17 @@ class Simulation:
                 + p.inner_pressure * (rb2 - p.inner_radius**2)
             )
 
+    def _coning(self, coning0: float) -> float:
+        """The beta in force: coning0, plus the thermal coning of Eq. T3 when it is on."""
+        if not self.params.thermal_coning:
+            return coning0
+        return self.thermal.coning_rad(coning0, float(self.meter_state[kernels.MS_DT]))
+
+    @property
+    def face_temperature_rise(self) -> float:
+        """The face ring's temperature above the fluid at the last meter sample (K)."""
+        return float(self.meter_state[kernels.MS_DT])
+
     # ------------------------------------------------------------------ stepping
     def advance(self, t_stop: float) -> Series:
         """Integrate to ``t_stop`` (s) and return the samples with time in (last, t_stop]."""
@@ -312,11 +352,19 @@ class Simulation:
             hard = False
             if self._ramp_end_t is not None and self._ramp_end_t <= t_stop:
                 stop, hard = self._ramp_end_t, True
+            # thermal coning: land on its update times, then write beta(t) (core/thermal.py)
+            cone_t = self._coning_updates * CONING_UPDATE_S if self.params.thermal_coning else None
+            if cone_t is not None and cone_t <= stop:
+                stop, hard = cone_t, True
             parts.append(self._advance_kernel(stop, hard))
             if hard and not self.failed and self.ws[kernels.W_T1] >= stop:
-                self.y1[7] = self._target_speed
-                self.const[C_ACCEL] = 0.0
-                self._ramp_end_t = None
+                if self._ramp_end_t is not None and self._ramp_end_t <= stop:
+                    self.y1[7] = self._target_speed
+                    self.const[C_ACCEL] = 0.0
+                    self._ramp_end_t = None
+                if cone_t is not None and cone_t <= stop:
+                    self._coning_updates += 1
+                    self.const[C_BETA] = self._coning(self.params.coning)
                 self._eval_at_y1()
                 continue
             break
@@ -355,9 +403,27 @@ class Simulation:
             float(t_stop),
             out,
         )
-        self.next_sample += written
         data = out[:written]
-        return Series(data, self._probe_gaps(data), self.probe_angles_rad, self.probe_radius_m)
+        meters = np.empty((written, kernels.N_METER_COLS))
+        kernels.meters(
+            self.const,
+            s.table_coeffs,
+            data,
+            self.next_sample,
+            self.meter_stride,
+            s.contact_nodes,
+            s.contact_weights,
+            s.theta_table,
+            self._shear_x,
+            self._shear_w,
+            self._thermal_const,
+            self.meter_state,
+            meters,
+        )
+        self.next_sample += written
+        return Series(
+            data, self._probe_gaps(data), self.probe_angles_rad, self.probe_radius_m, meters
+        )
 
     def _probe_gaps(self, data: np.ndarray) -> np.ndarray:
         """Gap at the probes, Eq. 12 at (r_probe, theta_probe) (m)."""

@@ -32,9 +32,13 @@ class ParamSpec:
     high_inclusive: bool = True
     choices: tuple[str, ...] | None = None
     integer: bool = False
+    #: a switch (true / false); ``low``, ``high`` and ``choices`` do not apply
+    boolean: bool = False
 
     def range_text(self) -> str:
         """The allowed range as users read it, e.g. ``(0, 0.001] m`` or ``one of 'a', 'b'``."""
+        if self.boolean:
+            return "true or false"
         if self.choices is not None:
             return "one of " + ", ".join(repr(c) for c in self.choices)
         lo = "-inf" if self.low is None else f"{self.low:g}"
@@ -46,6 +50,12 @@ class ParamSpec:
 
     def check(self, name: str, value: Any) -> None:
         """Raise :class:`ParameterError` naming ``name``, ``value`` and the range if not allowed."""
+        if self.boolean:
+            if not isinstance(value, (bool, np.bool_)):
+                raise ParameterError(
+                    f"parameter '{name}' = {value!r} is not a switch: must be {self.range_text()}"
+                )
+            return
         if self.choices is not None:
             if value not in self.choices:
                 raise ParameterError(

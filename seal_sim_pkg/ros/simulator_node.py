@@ -98,7 +98,11 @@ class SimulatorNode(Node):
         # undeclared names are refused by our own callback, which names them (rclpy's does not)
         super().__init__(NODE_SIMULATOR, allow_undeclared_parameters=True, **kwargs)
         defaults = SealParameters()
-        doubles = {n for n, sp in PARAMETER_SPECS.items() if sp.choices is None and not sp.integer}
+        doubles = {
+            n
+            for n, sp in PARAMETER_SPECS.items()
+            if sp.choices is None and not sp.integer and not sp.boolean
+        }
         doubles |= {
             n
             for n, (sp, _, _) in SIMULATOR_NODE_SPECS.items()
