@@ -25,6 +25,9 @@ monitor:
     gap_ok_min_C0: -1.0            # h_min and the probe gaps, in units of C0
     gap_ok_max_C0: 400.0           # 2 mm at C0 = 5 um: a proximity probe's linear range
     contact_force_ok_max_N: 1.0e5
+    # the meter stream (seal/meters; optional): torque baseline and temperature-rate window
+    torque_baseline_s: 10.0        # time constant of the apparent-viscosity baseline (torque_rise)
+    temperature_rate_window_s: 1.0 # least-squares window of the face temperature's rate
     # the film margin's source: h_min (the model's channel) or probes (the plane through the
     # proximity probes, over the dam with the known coning: what a real bench has)
     film_source: h_min
@@ -57,4 +60,14 @@ monitor:
       alert: 0.02
       danger: 0.08
       deadband: 0.005
+      enabled: true
+    torque_rise:                   # friction torque / (n J) over its running baseline - 1, high is bad
+      alert: 0.1
+      danger: 0.5
+      deadband: 0.02
+      enabled: true
+    temperature_rate:              # face temperature rate of rise (K/s), high is bad
+      alert: 4.0
+      danger: 10.0
+      deadband: 0.5
       enabled: true

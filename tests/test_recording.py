@@ -21,6 +21,7 @@ from std_srvs.srv import SetBool
 
 from seal_monitor_pkg.core.offline import live_alarm_events, read_bag
 from seal_sim_pkg.interface.blocks import unpack_block
+from seal_sim_pkg.interface.contract import METER_CHANNELS
 from seal_sim_pkg.ros.qos import block_qos
 from seal_sim_pkg.testing import BIN, Listener, NodeProcess
 
@@ -112,6 +113,7 @@ def test_recorded_bag_holds_every_block_with_types_qos_and_mcap(ros_env, tmp_pat
         ("/seal/tilt", "tilt"),
         ("/seal/film_thickness", "film"),
         ("/seal/contact_force", "contact"),
+        ("/seal/meters", "meters"),
     ):
         info = run.topics[topic]
         assert info["msgtype"] == "std_msgs/msg/Float64MultiArray"
@@ -122,6 +124,14 @@ def test_recorded_bag_holds_every_block_with_types_qos_and_mcap(ros_env, tmp_pat
         # records the same)
         assert q.reliability.name == "RELIABLE" and q.durability.name == "VOLATILE"
         assert info["count"] == published, (topic, info["count"], published)
+        if kind == "meters":  # the meters' own samples: every meter_stride-th sample, none lost
+            channels, rows = run.series(kind)
+            assert channels == METER_CHANNELS
+            k = np.rint(rows[:, 0] * FS)
+            assert k[0] == 0 and np.all(np.diff(k) == round(FS / 2048.0))
+            assert np.all(rows[:, channels.index("friction_torque")] > 0.0)
+            assert np.all(np.diff(rows[:, channels.index("face_temperature")]) >= 0.0)
+            continue
         _gapless(run.series(kind)[1][:, 0])
     assert run.topics["/diagnostics"]["msgtype"] == "diagnostic_msgs/msg/DiagnosticArray"
     assert (
@@ -194,6 +204,7 @@ def test_seal_rig_run_writes_bag_report_and_summary(recorded_run):
         "waterfall.png",
         "orbit.png",
         "contact_force.png",
+        "meters.png",
         "alarms.png",
         "report.html",
     ):

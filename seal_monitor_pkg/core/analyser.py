@@ -19,6 +19,11 @@ Per frame:
 * indicators (seal_monitor_pkg.settings.INDICATORS) and their alarm channels;
 * data quality: non-finite values, stuck channels, missing blocks, keyphasor lost.
   Bad data never raises a contact alarm: indicators are not updated and the status is STALE.
+
+The meter stream (friction torque, face temperature; ``meters``) is optional: its blocks are
+taken as they come, on their own clock, and its indicators (``torque_rise``,
+``temperature_rate``) join the alarm at the next analysed frame. Without it (an old bag, a rig
+without the meters) those indicators stay unset and nothing else changes: no frame waits for it.
 """
 
 from __future__ import annotations
@@ -42,6 +47,7 @@ __all__ = [
     "SealAnalyser",
     "Spectrum",
     "Status",
+    "film_shear_integral",
     "harmonic_count",
     "nonsync_fraction",
     "order_spectra",
@@ -60,6 +66,8 @@ REQUIRED_CHANNELS = {
     "tilt": ("shaft_angle", "gamma_xi", "gamma_eta"),
     "film": ("h_min",),
     "contact": ("f_z",),
+    # the meter stream (optional: the analysis of the other streams never waits for it)
+    "meters": ("shaft_speed", "friction_torque", "face_temperature"),
 }
 
 
@@ -278,6 +286,17 @@ class SealAnalyser:
         self.probe_status: dict[str, str] = {}
         self._probe_const: dict[str, tuple[float, float]] = {}
         self._runout_estimate: float | None = None
+        #: the meter stream: time of its last row, the torque-per-speed baseline, the recent
+        #: (t, face temperature) rows for the rate, and the indicators' latest values
+        self._meter_t: float | None = None
+        self._torque_baseline: float | None = None
+        self._temperature_rows: deque[tuple[float, float]] = deque()
+        self._meter_values: dict[str, float] = {}
+        self._baseline_since: float | None = None
+        self._meter_coning: float | None = None
+        #: the film's shear integral of the last frame (m^2), see film_shear_integral
+        self._shear_integral: float | None = None
+        self.meter_blocks = 0
 
     def configure(self, settings: MonitorSettings) -> None:
         """New settings at run time (alarm states kept; buffers restart if their sizes change)."""
@@ -316,6 +335,9 @@ class SealAnalyser:
             self.reject(topic, problem)
             return []
         channels = tuple(channels)
+        if topic == "meters":
+            self._feed_meters(channels, np.asarray(rows, dtype=float))
+            return []
         key = float(rows[0, 0])
         out: list[AlarmEvent] = []
         prev = self._last_key.get(topic)
@@ -373,6 +395,94 @@ class SealAnalyser:
             if wall_time_s is not None:
                 self.last_frame_wall_s = wall_time_s
         return out
+
+    #: below this shaft speed (rad/s) the torque per speed is not formed (a stopped shaft)
+    METER_MIN_SPEED = 1.0
+    #: data time (s) the torque baseline settles before the rise is formed (or the baseline's
+    #: own time constant, if shorter): the first revolutions of a start
+    TORQUE_WARMUP_S = 0.5
+
+    def _feed_meters(self, channels: tuple[str, ...], rows: np.ndarray) -> None:
+        """Update the meter indicators from a meter block (rows older than the last are skipped).
+
+        ``torque_rise`` = x / B - 1, x = T / (n J) the friction torque over the speed and the
+        film's shear integral J = int int r^3 / max(h, sigma) dr dtheta of the last frame
+        (:func:`film_shear_integral`: x is the film's apparent viscosity, which contact raises
+        and speed or film changes do not), B its baseline: an exponential average with time
+        constant ``torque_baseline_s`` (data time; the running mean until the baseline is that
+        old, so a start's transient fades from it), held while the rise is at or above the
+        alert setpoint (a sustained contact stays alarmed), formed after ``TORQUE_WARMUP_S``;
+        the value is the largest rise in the block. ``temperature_rate``: the least-squares
+        slope of the face temperature over the last ``temperature_rate_window_s``.
+        """
+        s = self.settings
+        t = rows[:, 0]
+        if self._meter_t is not None and t[-1] <= self._meter_t:
+            # the meter clock went back (a restarted source): its baseline starts again
+            self._restart_meters()
+        elif self._meter_t is not None:
+            rows = rows[t > self._meter_t]
+            t = rows[:, 0]
+        if not rows.shape[0]:
+            return
+        if not np.all(np.isfinite(rows)):
+            return  # bad meter data: ignored, the other streams decide the data quality
+        self.meter_blocks += 1
+        n = rows[:, channels.index("shaft_speed")]
+        torque = rows[:, channels.index("friction_torque")]
+        temp = rows[:, channels.index("face_temperature")]
+        if "coning" in channels:
+            self._meter_coning = float(rows[-1, channels.index("coning")])
+        alert = s.setpoints("torque_rise").alert
+        rise = -math.inf
+        last = self._meter_t
+        shear = self._shear_integral
+        for ti, ni, qi in zip(t, n, torque, strict=True):
+            if abs(ni) < self.METER_MIN_SPEED or shear is None:
+                # a stopped shaft or no film estimate yet: the baseline starts again after it
+                self._torque_baseline = None
+                self._baseline_since = None
+                last = float(ti)
+                continue
+            x = float(qi / (abs(ni) * shear))
+            b = self._torque_baseline
+            if b is None or b <= 0.0:
+                self._torque_baseline = b = x
+                self._baseline_since = float(ti)
+            r = x / b - 1.0
+            if self._baseline_since is not None and ti - self._baseline_since >= min(
+                s.torque_baseline_s, self.TORQUE_WARMUP_S
+            ):
+                rise = max(rise, r)
+            if r < alert and last is not None:
+                # the running mean while younger than torque_baseline_s, then exponential
+                dt = float(ti) - last
+                since = self._baseline_since
+                age = float(ti) - since if since is not None else 0.0
+                w = dt / age if 0.0 < age < s.torque_baseline_s else 0.0
+                w = max(w, 1.0 - math.exp(-dt / s.torque_baseline_s))
+                self._torque_baseline = b + (x - b) * min(w, 1.0)
+            last = float(ti)
+        self._meter_t = float(t[-1])
+        self._meter_values["torque_rise"] = rise if math.isfinite(rise) else math.nan
+        buf = self._temperature_rows
+        buf.extend(zip(t.tolist(), temp.tolist(), strict=True))
+        while buf and buf[0][0] < t[-1] - s.temperature_rate_window_s:
+            buf.popleft()
+        if len(buf) >= 3 and buf[-1][0] - buf[0][0] >= 0.5 * s.temperature_rate_window_s:
+            a = np.asarray(buf)
+            tt = a[:, 0] - a[:, 0].mean()
+            self._meter_values["temperature_rate"] = float(
+                np.dot(tt, a[:, 1] - a[:, 1].mean()) / np.dot(tt, tt)
+            )
+
+    def _restart_meters(self) -> None:
+        """Forget the meter stream's clock, baseline and temperature window."""
+        self._meter_t = None
+        self._torque_baseline = None
+        self._baseline_since = None
+        self._temperature_rows.clear()
+        self._meter_values.clear()
 
     def seal_parameters(self) -> dict[str, Any]:
         """The shared seal parameters the monitor is set for (probe radius made explicit)."""
@@ -448,6 +558,7 @@ class SealAnalyser:
         """
         self.clock_faults += 1
         self._last_key.clear()  # every stream starts on the new clock
+        self._restart_meters()
         self._pending.clear()
         self._restart_tracking()
         self._last_t = None
@@ -532,6 +643,11 @@ class SealAnalyser:
         v = self.values
         h = probe_h if s.film_source == "probes" else film[:, fc.index("h_min")]
         if h is not None and film_problem is None:
+            uz = tilt[:, tc.index("u_z")] if "u_z" in tc else np.zeros(h.size)
+            beta = s.coning if self._meter_coning is None else self._meter_coning
+            self._shear_integral = film_shear_integral(
+                s, float(np.mean(uz)), float(np.mean(h)), beta
+            )
             if h.size >= 5:
                 h = _median5(h)
             v["film_margin"] = float(h.min()) / s.surface_sigma
@@ -542,6 +658,11 @@ class SealAnalyser:
             v["contact_force"] = float(np.max(contact[:, cc.index("f_z")]))
         else:
             v["contact_force"] = math.nan
+        for name in ("torque_rise", "temperature_rate"):
+            # the meters' latest values while their stream keeps up (within the stale timeout of
+            # data time); unset without the stream
+            fresh = self._meter_t is not None and t_end - self._meter_t <= s.stale_timeout_s
+            v[name] = self._meter_values.get(name, math.nan) if fresh else math.nan
         need = s.samples_per_revolution * s.spectrum_revolutions
         if len(self._od) >= need:
             od = self._od
@@ -998,6 +1119,28 @@ class SealAnalyser:
             "enabled": str(self.settings.enabled(name)).lower(),
         }
         return Status(level, msg, self.t, vals)
+
+
+def film_shear_integral(
+    s: MonitorSettings, u_z: float, h_min: float, coning: float, n_theta: int = 64
+) -> float:
+    """J = int int r^3 / max(h, sigma) dr dtheta (m^2) of the plane film with these u_z, h_min.
+
+    The film of Eq. 12: h = C0 + u_z + beta (r - r_i) + r g sin theta, the relative tilt g
+    found from h_min (h_min = C0 + u_z + min(-r_i g, beta (r_o - r_i) - r_o g)); the viscous
+    torque is mu n J (docs/model.md), so T / (n J) is the film's apparent viscosity.
+    """
+    ri, ro, c0, sig = s.inner_radius, s.outer_radius, s.clearance, s.surface_sigma
+    base = c0 + u_z
+    g = max((base - h_min) / ri, 0.0)
+    if g > coning:  # thinnest at the outer radius
+        g = max((base + coning * (ro - ri) - h_min) / ro, 0.0)
+    x, w = np.polynomial.legendre.leggauss(12)
+    r = ri + 0.5 * (ro - ri) * (x + 1.0)
+    th = 2.0 * math.pi * np.arange(n_theta) / n_theta
+    h = base + coning * (r[None, :] - ri) + r[None, :] * g * np.sin(th)[:, None]
+    inner = np.sum(0.5 * (ro - ri) * w * r**3 / np.maximum(h, sig), axis=1)
+    return float(2.0 * math.pi * np.mean(inner))
 
 
 def _median5(x: np.ndarray) -> np.ndarray:

@@ -31,12 +31,15 @@ from seal_sim_pkg.interface.contract import (
     BLOCK_ROW_LABEL,
     CONTACT_CHANNELS,
     CONTACT_FORCE_THRESHOLD_N,
+    METER_CHANNELS,
+    METER_KIND,
     SIMULATOR_HARDWARE_ID,
     TILT_CHANNELS,
     TOPIC_ALARM,
     TOPIC_CONTACT,
     TOPIC_DIAGNOSTICS,
     TOPIC_FILM,
+    TOPIC_METERS,
     TOPIC_TILT,
     TOPIC_TRUTH,
     TOPIC_TYPES,
@@ -52,6 +55,7 @@ __all__ = [
     "TAIL_SAMPLES",
     "BagRun",
     "BlockBagWriter",
+    "Decimated",
     "Envelope",
     "RunDigest",
     "Tail",
@@ -66,6 +70,7 @@ __all__ = [
 
 #: absolute block topic in a bag -> the monitor core's name for it
 BAG_BLOCK_TOPICS = {absolute(topic): kind for topic, kind in BLOCK_KIND.items()}
+BAG_BLOCK_TOPICS[absolute(TOPIC_METERS)] = METER_KIND  # optional: bags before it have none
 #: envelopes hold at most about this many bins (whole revolutions each; merged pairwise when a
 #: run outgrows them); the report's figures are 1100 px wide
 ENVELOPE_BINS = 4000
@@ -446,6 +451,43 @@ class Tail:
         return np.concatenate((self._buf[i:], self._buf[:i]))
 
 
+class Decimated:
+    """Rows of a slow stream in bounded memory: every row until ``capacity``, then every 2nd, ...
+
+    When full, every other kept row is dropped and the stride doubles, so the kept rows stay
+    evenly spaced over the whole run (the meters are smooth at the report's resolution).
+    """
+
+    def __init__(self, columns: int, capacity: int = 8192) -> None:
+        self.capacity = capacity
+        self.stride = 1
+        self._rows: list[np.ndarray] = []
+        self._kept = 0
+        self._seen = 0  # rows offered in all
+        self._columns = columns
+
+    def add(self, rows: np.ndarray) -> None:
+        """Append rows (N x columns), keeping every ``stride``-th row of the stream."""
+        idx = np.arange(self._seen, self._seen + rows.shape[0])
+        self._seen += rows.shape[0]
+        keep = rows[idx % self.stride == 0]
+        if keep.shape[0]:
+            self._rows.append(np.array(keep, dtype=float))
+            self._kept += keep.shape[0]
+        if self._kept > self.capacity:
+            kept = self.rows()[::2]
+            self._rows, self._kept = [kept], kept.shape[0]
+            self.stride *= 2
+
+    def rows(self) -> np.ndarray:
+        """The kept rows, oldest first."""
+        if not self._rows:
+            return np.empty((0, self._columns))
+        if len(self._rows) > 1:
+            self._rows = [np.concatenate(self._rows)]
+        return self._rows[0]
+
+
 class RunDigest:
     """What the summary and the report need of a run's block streams, in bounded memory.
 
@@ -455,13 +497,15 @@ class RunDigest:
     (t >= ``window_start_s``, data time of the tilt stream): the h_min extremes, the contact
     force maximum and the samples above the contact threshold; the first contact sample; the
     envelopes of h_min and of the axial contact force in bins of ``bin_samples``; the last
-    :data:`TAIL_SAMPLES` of (t, gamma_xi, gamma_eta), (t, h_min) and (t, f_z).
+    :data:`TAIL_SAMPLES` of (t, gamma_xi, gamma_eta), (t, h_min) and (t, f_z); the meter stream
+    (when the bag has it) decimated to a few thousand rows in :data:`METER_CHANNELS` order
+    (:class:`Decimated`; a channel a block lacks is NaN), and its steady-window means and maxima.
     """
 
     def __init__(self, window_start_s: float, bin_samples: int) -> None:
         self.window_start_s = window_start_s
         self.channels: dict[str, tuple[str, ...]] = {}
-        self.samples = {"tilt": 0, "film": 0, "contact": 0}
+        self.samples = {"tilt": 0, "film": 0, "contact": 0, METER_KIND: 0}
         self.t_first: dict[str, float] = {}
         self.t_last: dict[str, float] = {}
         self.h_min_window = (math.inf, -math.inf)
@@ -474,6 +518,11 @@ class RunDigest:
         self.tilt_tail = Tail(3)
         self.film_tail = Tail(2)
         self.contact_tail = Tail(2)
+        self.meters = Decimated(len(METER_CHANNELS))
+        #: steady window of the meters: sums, maxima and sample count per channel
+        self.meter_window_sum = np.zeros(len(METER_CHANNELS))
+        self.meter_window_max = np.full(len(METER_CHANNELS), -math.inf)
+        self.meter_window_samples = 0
 
     def add(self, kind: str, channels: tuple[str, ...], rows: np.ndarray) -> None:
         """One block as recorded (unusable blocks and other layouts are skipped)."""
@@ -491,6 +540,18 @@ class RunDigest:
             self.tilt_tail.add(
                 rows[:, [0, channels.index("gamma_xi"), channels.index("gamma_eta")]]
             )
+        elif kind == METER_KIND:
+            rows = np.column_stack(
+                [
+                    rows[:, channels.index(c)] if c in channels else np.full(t.size, math.nan)
+                    for c in METER_CHANNELS
+                ]
+            )
+            self.meters.add(rows)
+            if sel.any():
+                self.meter_window_sum += rows[sel].sum(axis=0)
+                self.meter_window_max = np.fmax(self.meter_window_max, rows[sel].max(axis=0))
+                self.meter_window_samples += int(np.count_nonzero(sel))
         elif kind == "film":
             h = rows[:, channels.index("h_min")]
             if sel.any():
@@ -566,6 +627,16 @@ class BlockBagWriter:
         w.write(conn[absolute(TOPIC_TILT)], stamp, self._block(TILT_CHANNELS, tilt))
         w.write(conn[absolute(TOPIC_FILM)], stamp, self._block(self.film_channels, film))
         w.write(conn[absolute(TOPIC_CONTACT)], stamp, self._block(CONTACT_CHANNELS, contact))
+
+    def write_meters(self, rows: np.ndarray, channels: tuple[str, ...] = METER_CHANNELS) -> None:
+        """One block of the meter stream (rows N x C of ``channels``, time first)."""
+        topic = absolute(TOPIC_METERS)
+        if topic not in self._conn:  # only bags that have meters get the topic
+            self._conn[topic] = self._writer.add_connection(
+                topic, TOPIC_TYPES[topic], typestore=self.store
+            )
+        stamp = round(float(rows[-1, 0]) * 1e9)
+        self._writer.write(self._conn[topic], stamp, self._block(channels, np.asarray(rows)))
 
     def write_seal_report(self, stamp_s: float, surface_sigma: float, clearance: float) -> None:
         """A /diagnostics message with the simulator's report of the seal's sigma and C0 (m)."""

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from seal_sim_pkg.core.analysis import distinct_fraction, spectrum_peaks
-from seal_sim_pkg.interface.contract import SIMULATOR_HARDWARE_ID
+from seal_sim_pkg.interface.contract import METER_CHANNELS, SIMULATOR_HARDWARE_ID
 from seal_sim_pkg.interface.files import config_dir, output_dir
 from seal_sim_pkg.interface.seal import parse_seal_values
 
@@ -252,6 +252,21 @@ def live_alarm_events(run: BagRun, include_stalls: bool = False) -> list[dict[st
     return out
 
 
+def _meter_summary(dg: RunDigest) -> dict[str, Any]:
+    """The meters over the steady window, under the names of ``seal-rig simulate``'s summary."""
+    mean = dict(zip(METER_CHANNELS, dg.meter_window_sum / dg.meter_window_samples, strict=True))
+    peak = dict(zip(METER_CHANNELS, dg.meter_window_max, strict=True))
+    return {
+        "leakage_m3_s": {"mean": float(mean["leakage"]), "max": float(peak["leakage"])},
+        "friction_torque_Nm": {
+            "mean": float(mean["friction_torque"]),
+            "max": float(peak["friction_torque"]),
+        },
+        "friction_power_W": {"mean": float(mean["friction_power"])},
+        "face_temperature_max_K": float(peak["face_temperature"]),
+    }
+
+
 def run_summary(run: BagRun, settings: MonitorSettings, result: dict[str, Any]) -> dict[str, Any]:
     """summary.json figures of a recorded run (SI; steady window = the second half)."""
     an: SealAnalyser = result["analyser"]
@@ -290,6 +305,8 @@ def run_summary(run: BagRun, settings: MonitorSettings, result: dict[str, Any]) 
             else math.nan
         )
         out["contact_onset_s"] = dg.contact_onset_s
+    if dg.meter_window_samples:
+        out.update(_meter_summary(dg))
     sp = an.spectrum
     if sp is not None:
         out["spectrum_peaks"] = spectrum_peaks(sp.orders, sp.gamma_xi)
@@ -299,7 +316,11 @@ def run_summary(run: BagRun, settings: MonitorSettings, result: dict[str, Any]) 
             "points": pts.tolist(),
             "distinct_fraction": distinct_fraction(pts, scale=an.orbit_size()),
         }
-    out["indicators_final"] = {k: an.values.get(k) for k in INDICATORS}
+    # an indicator never formed (the meters of a bag without them) is null, not NaN
+    out["indicators_final"] = {
+        k: (v if v is not None and math.isfinite(v) else None)
+        for k, v in ((k, an.values.get(k)) for k in INDICATORS)
+    }
     out["alarm_events"] = offline_alarm_events(an)
     out["indicator_events"] = [
         {

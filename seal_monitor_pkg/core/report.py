@@ -2,9 +2,11 @@
 
 Figures: minimum film thickness with the 3 sigma / 4 sigma lines, order spectrum (one-sided and
 full / whirl), waterfall of order spectra against time, tilt orbit with the once-per-revolution
-(Poincare) points, axial contact force, and the alarm timeline. Drawn from the bounded digest of
-the run (:class:`~seal_monitor_pkg.core.bag.RunDigest`: envelopes in bins of whole
-revolutions, the last seconds of each stream), so a long recording costs what a short one does.
+(Poincare) points, axial contact force, the meters (friction torque and power, leakage, face
+temperature and coning; when the bag has the meter stream), and the alarm timeline. Drawn
+from the bounded digest of the run (:class:`~seal_monitor_pkg.core.bag.RunDigest`: envelopes in
+bins of whole revolutions, the last seconds of each stream, the meters decimated), so a long
+recording costs what a short one does.
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
+
+from seal_sim_pkg.interface.contract import METER_CHANNELS
 
 from .bag import BagRun, Envelope, RunDigest
 from .settings import INDICATORS, MonitorSettings
@@ -57,6 +61,45 @@ def _truth_spans(truth: list[dict[str, str]], key: str) -> list[tuple[float, flo
     if start is not None:
         spans.append((start, end))
     return spans
+
+
+def _plot_meters(
+    fig: Figure,
+    rows: np.ndarray,
+    channels: tuple[str, ...],
+    events: list[dict[str, Any]] | None = None,
+    t_end: float | None = None,
+) -> None:
+    """Three panels of the meter channels against time: torque (and power), leakage, temperature.
+
+    ``rows``: N x C in ``channels`` (``t``, ``friction_torque``, ``friction_power``,
+    ``leakage``, ``face_temperature``, ``coning``; a missing one is left out).
+    """
+    col = {c: rows[:, i] for i, c in enumerate(channels)}
+    t = col["t"]
+    a1, a2, a3 = fig.subplots(3, 1, sharex=True)
+    if "friction_torque" in col:
+        a1.plot(t, col["friction_torque"], color="C0", lw=0.8, label="friction torque")
+        a1.set_ylabel("torque (N m)")
+    if "friction_power" in col:
+        p = a1.twinx()
+        p.plot(t, col["friction_power"], color="C1", lw=0.6, alpha=0.7)
+        p.set_ylabel("power (W)", color="C1")
+    if "leakage" in col:
+        a2.plot(t, col["leakage"] * 6.0e7, color="C2", lw=0.8)  # m^3/s -> ml/min
+        a2.set_ylabel("leakage (ml/min)")
+    if "face_temperature" in col:
+        a3.plot(t, col["face_temperature"], color="C3", lw=1.0)
+        a3.set_ylabel("face temperature (K)")
+    if "coning" in col:
+        c = a3.twinx()
+        c.plot(t, col["coning"] * 1e3, color="0.3", lw=0.8, ls="--")
+        c.set_ylabel("coning (mrad, dashed)")
+    a3.set_xlabel("rig time t (s)")
+    for a in (a1, a2, a3):
+        a.grid(alpha=0.3)
+        if events:
+            _shade_alarms(a, events, float(t[-1]) if t_end is None else t_end)
 
 
 def write_report(
@@ -218,6 +261,14 @@ def write_report(
             "Asperity contact force",
             worst="max",
         )
+
+    # the meters (a bag recorded before the meter stream has none: no figure)
+    meters = dg.meters.rows()
+    if meters.shape[0] >= 2:
+        fig = Figure(figsize=(10, 7.2))
+        _plot_meters(fig, meters, METER_CHANNELS, events, t_end)
+        fig.axes[0].set_title("Meters: friction, leakage, face temperature" + suffix, loc="left")
+        save(fig, "meters.png", left=0.09, right=0.9, bottom=0.07, top=0.95, hspace=0.12)
 
     # alarm timeline (with the ground truth beside it when the bag holds it)
     if run.truth:  # the operating point above the timeline: the truth's shaft speed

@@ -50,6 +50,14 @@ class IndicatorSpec:
     why: str
 
 
+#: Default setpoints of the meter indicators (measured: docs/alarms.md, "The meters")
+TORQUE_RISE_ALERT = 0.1
+TORQUE_RISE_DANGER = 0.5
+TORQUE_RISE_DEADBAND = 0.02
+TEMPERATURE_RATE_ALERT = 4.0
+TEMPERATURE_RATE_DANGER = 10.0
+TEMPERATURE_RATE_DEADBAND = 0.5
+
 #: The contact indicators, their default setpoints and the reason for them (docs/alarms.md).
 INDICATORS: dict[str, IndicatorSpec] = {
     s.name: s
@@ -113,6 +121,30 @@ INDICATORS: dict[str, IndicatorSpec] = {
             "periodic motion (contact-free or light, period-k) returns to within solver noise "
             "(< 1 %); "
             "heavy contact makes the motion aperiodic (several % to tens of %)",
+        ),
+        IndicatorSpec(
+            "torque_rise",
+            "-",
+            True,
+            TORQUE_RISE_ALERT,
+            TORQUE_RISE_DANGER,
+            TORQUE_RISE_DEADBAND,
+            "friction torque per unit shaft speed over its running baseline, minus 1 (meter "
+            "stream; the baseline follows with torque_baseline_s and holds while alarmed)",
+            "viscous torque is proportional to the speed at a given film, so T / n moves slowly "
+            "without contact; asperity friction adds torque at once (docs/alarms.md)",
+        ),
+        IndicatorSpec(
+            "temperature_rate",
+            "K/s",
+            True,
+            TEMPERATURE_RATE_ALERT,
+            TEMPERATURE_RATE_DANGER,
+            TEMPERATURE_RATE_DEADBAND,
+            "rate of rise of the face temperature, least squares over temperature_rate_window_s "
+            "(meter stream)",
+            "frictional heating of contact warms the face faster than the viscous film does "
+            "once running; set above the fastest warm-up of a start (docs/alarms.md)",
         ),
     )
 }
@@ -214,6 +246,19 @@ SETTING_SPECS: dict[str, ParamSpec] = {
     "contact_force_ok_max_N": ParamSpec(
         "N", "contact (load) channel OK range: up to this", 0.0, 1.0e9, low_inclusive=False
     ),
+    "torque_baseline_s": ParamSpec(
+        "s",
+        "time constant of the friction torque's running baseline (torque_rise; data time)",
+        0.0,
+        3600.0,
+        low_inclusive=False,
+    ),
+    "temperature_rate_window_s": ParamSpec(
+        "s",
+        "window of the face temperature's rate of rise (temperature_rate; data time)",
+        0.01,
+        600.0,
+    ),
 }
 
 
@@ -245,6 +290,8 @@ class MonitorSettings:
     coning: float = 1.0e-4
     probe_radius: float = 0.0
     probe_consistency_C0: float = 0.1
+    torque_baseline_s: float = 10.0
+    temperature_rate_window_s: float = 1.0
     #: stator-fixed angles of the proximity probes from the xi axis (deg), as the simulator's
     probe_angles_deg: tuple[float, ...] = (0.0, 120.0, 240.0)
     latching: bool = False

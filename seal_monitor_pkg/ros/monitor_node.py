@@ -38,6 +38,7 @@ from seal_sim_pkg.interface.blocks import unpack_block
 from seal_sim_pkg.interface.contract import (
     BLOCK_KIND,
     BLOCK_TOPICS,
+    METER_KIND,
     MONITOR_HARDWARE_ID,
     MONITOR_STATUS_NAME,
     NODE_MONITOR,
@@ -48,6 +49,7 @@ from seal_sim_pkg.interface.contract import (
     TOPIC_ALARM,
     TOPIC_CONTACT,
     TOPIC_DIAGNOSTICS,
+    TOPIC_METERS,
     TOPIC_SPECTRUM,
     monitor_indicator_status_name,
 )
@@ -60,7 +62,14 @@ from seal_sim_pkg.ros.nodeutil import (
     unknown_parameters,
     warn_unknown_overrides,
 )
-from seal_sim_pkg.ros.qos import alarm_qos, block_qos, diagnostics_qos, service_qos, spectrum_qos
+from seal_sim_pkg.ros.qos import (
+    alarm_qos,
+    block_qos,
+    diagnostics_qos,
+    meter_qos,
+    service_qos,
+    spectrum_qos,
+)
 
 from ..core.alarms import LEVEL_NAMES
 from ..core.analyser import SealAnalyser, Status
@@ -165,6 +174,11 @@ class MonitorNode(Node):
             self.create_subscription(
                 Float64MultiArray, topic, self._make_callback(topic), block_qos()
             )
+        # the meters (torque, temperature): optional, a rig without them leaves their
+        # indicators unset
+        self.create_subscription(
+            Float64MultiArray, TOPIC_METERS, self._make_callback(TOPIC_METERS), meter_qos()
+        )
         # the simulator's status carries the seal's own sigma and C0: a monitor set to another
         # seal's says so (status values, log)
         self._reported_seal: dict[str, str] | None = None
@@ -192,7 +206,7 @@ class MonitorNode(Node):
 
     # ------------------------------------------------------------------ input
     def _make_callback(self, topic: str):
-        kind = BLOCK_KIND[topic]
+        kind = METER_KIND if topic == TOPIC_METERS else BLOCK_KIND[topic]
 
         def cb(msg: Float64MultiArray) -> None:
             t0 = time.perf_counter()

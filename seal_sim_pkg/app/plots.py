@@ -22,7 +22,7 @@ from ..core.model import ModelSetup, pressures
 from ..core.params import SealParameters
 from ..core.simulation import Series
 
-__all__ = ["envelope_trace", "plot_pressure_maps", "plot_run"]
+__all__ = ["envelope_trace", "plot_meters", "plot_pressure_maps", "plot_run"]
 
 #: bins of :func:`envelope_trace` (the 9-inch figures are 990 px wide at 110 dpi)
 TRACE_BINS = 2000
@@ -99,7 +99,7 @@ def plot_run(
     out_dir: str | Path,
     title: str = "",
 ) -> list[Path]:
-    """Write h_min.png, spectrum.png, orbit.png, contact_force.png into ``out_dir``."""
+    """Write h_min.png, spectrum.png, orbit.png, contact_force.png, meters.png into ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     n = params.shaft_speed
@@ -176,7 +176,39 @@ def plot_run(
     ax.set_title("Asperity contact force" + suffix)
     ax.grid(True, alpha=0.3)
     files.append(_save(fig, out / "contact_force.png"))
+    files.append(plot_meters(series, params, out, title))
     return files
+
+
+def plot_meters(series: Series, params: SealParameters, out_dir: Path, title: str = "") -> Path:
+    """Write meters.png: friction torque and power, leakage, face temperature and coning.
+
+    Against tau, from the meters' columns of the series (docs/model.md).
+    """
+    n = params.shaft_speed
+    tau = series.t * n
+    fig = _figure(9, 7.5, left=0.09, right=0.89, bottom=0.07, top=0.95, hspace=0.12)
+    a1, a2, a3 = fig.subplots(3, 1, sharex=True)
+    _trace(a1, tau, series.friction_torque, lw=0.8, color="C0", label="total")
+    _trace(a1, tau, series.contact_friction_torque, lw=0.6, color="C3", label="asperity friction")
+    a1.set_ylabel("friction torque (N m)")
+    a1.legend(loc="upper left", fontsize=8)
+    a1.set_title("Meters: friction, leakage, face temperature" + (f" - {title}" if title else ""))
+    pw = a1.twinx()
+    pw.set_ylabel("power (W)")
+    lo, hi = a1.get_ylim()
+    pw.set_ylim(lo * n, hi * n)  # P = n T at the run's speed
+    _trace(a2, tau, series.leakage * 6.0e7, lw=0.8, color="C2")  # m^3/s -> ml/min
+    a2.set_ylabel("leakage (ml/min)")
+    _trace(a3, tau, series.face_temperature - params.fluid_temperature, lw=1.0, color="C1")
+    a3.set_ylabel("face temperature rise (K)")
+    cone = a3.twinx()
+    _trace(cone, tau, series.coning * 1e3, lw=0.8, ls="--", color="0.3")
+    cone.set_ylabel("coning (mrad, dashed)")
+    a3.set_xlabel(r"$\tau = n t$ (rad)")
+    for a in (a1, a2, a3):
+        a.grid(True, alpha=0.3)
+    return _save(fig, Path(out_dir) / "meters.png")
 
 
 def plot_pressure_maps(

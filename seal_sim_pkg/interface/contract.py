@@ -26,6 +26,9 @@ __all__ = [
     "ERROR",
     "LEVEL_CODES",
     "LEVEL_NAMES",
+    "METER_CHANNELS",
+    "METER_KIND",
+    "METER_QOS_DEPTH",
     "MONITOR_HARDWARE_ID",
     "MONITOR_OUTPUT_TOPICS",
     "MONITOR_STATUS_NAME",
@@ -53,6 +56,7 @@ __all__ = [
     "TOPIC_CONTACT",
     "TOPIC_DIAGNOSTICS",
     "TOPIC_FILM",
+    "TOPIC_METERS",
     "TOPIC_SPECTRUM",
     "TOPIC_TILT",
     "TOPIC_TRUTH",
@@ -77,6 +81,8 @@ TOPIC_FILM: Final = "seal/film_thickness"
 TOPIC_CONTACT: Final = "seal/contact_force"
 TOPIC_ALARM: Final = "seal/contact_alarm"
 TOPIC_SPECTRUM: Final = "seal/spectrum"
+#: the bench's meters beyond the probes: leakage, friction torque and power, face temperature
+TOPIC_METERS: Final = "seal/meters"
 #: the answer key of alarm tests: what the model (not the instruments) says, per block
 TOPIC_TRUTH: Final = "seal/truth"
 TOPIC_DIAGNOSTICS: Final = "/diagnostics"
@@ -97,6 +103,9 @@ def absolute(topic: str) -> str:
 BLOCK_TOPICS: Final = (TOPIC_TILT, TOPIC_FILM, TOPIC_CONTACT)
 #: block topic -> the monitor core's name for it
 BLOCK_KIND: Final = {TOPIC_TILT: "tilt", TOPIC_FILM: "film", TOPIC_CONTACT: "contact"}
+#: the meter stream: blocks of the meters' own samples (every k-th sample, docs/interfaces.md);
+#: optional for its consumers (a bag recorded before it has none)
+METER_KIND: Final = "meters"
 #: what the monitor publishes (not replayed from a bag into a monitor under test)
 MONITOR_OUTPUT_TOPICS: Final = (TOPIC_ALARM, TOPIC_SPECTRUM, TOPIC_DIAGNOSTICS)
 #: what the recorder records by default (absolute names)
@@ -104,6 +113,7 @@ RECORDED_TOPICS: Final = tuple(
     absolute(t)
     for t in (
         *BLOCK_TOPICS,
+        TOPIC_METERS,
         TOPIC_ALARM,
         TOPIC_SPECTRUM,
         TOPIC_TRUTH,
@@ -116,6 +126,7 @@ TOPIC_TYPES: Final = {
     absolute(TOPIC_TILT): "std_msgs/msg/Float64MultiArray",
     absolute(TOPIC_FILM): "std_msgs/msg/Float64MultiArray",
     absolute(TOPIC_CONTACT): "std_msgs/msg/Float64MultiArray",
+    absolute(TOPIC_METERS): "std_msgs/msg/Float64MultiArray",
     absolute(TOPIC_ALARM): "diagnostic_msgs/msg/DiagnosticStatus",
     absolute(TOPIC_SPECTRUM): "std_msgs/msg/Float64MultiArray",
     absolute(TOPIC_TRUTH): "diagnostic_msgs/msg/DiagnosticStatus",
@@ -130,6 +141,16 @@ SPECTRUM_ROW_LABEL: Final = "order"
 TILT_CHANNELS: Final = ("t", "shaft_angle", "gamma_xi", "gamma_eta", "u_z")
 CONTACT_CHANNELS: Final = ("t", "f_z", "m_xi", "m_eta")
 SPECTRUM_CHANNELS: Final = ("order", "gamma_xi", "gamma_eta", "whirl")
+#: the meter stream's channels (SI: s, rad/s, m^3/s, N m, W, K, rad)
+METER_CHANNELS: Final = (
+    "t",
+    "shaft_speed",
+    "leakage",
+    "friction_torque",
+    "friction_power",
+    "face_temperature",
+    "coning",
+)
 
 
 def film_channels(n_probes: int) -> tuple[str, ...]:
@@ -141,6 +162,8 @@ def film_channels(n_probes: int) -> tuple[str, ...]:
 #: Reliable keep-last history of the block streams: 10 s of blocks at the default 100 blocks/s,
 #: so a subscriber that stalls for seconds still loses nothing.
 BLOCK_QOS_DEPTH: Final = 1000
+#: The meter stream: one message per block like the block streams, the same 10 s of history.
+METER_QOS_DEPTH: Final = 1000
 #: The alarm is transient-local with depth 1: a late subscriber gets the current state.
 ALARM_QOS_DEPTH: Final = 1
 CLOCK_QOS_DEPTH: Final = 10

@@ -5,6 +5,7 @@ stream         reliability  durability        depth  why
 =============  ===========  ================  =====  ===========================================
 block streams  reliable     volatile          1000   full-rate data: a subscriber that stalls
                                                      for seconds must still lose nothing
+meters         reliable     volatile          1000   one message per block, as the block streams
 contact alarm  reliable     transient-local   1      a late subscriber gets the current state
 /clock         reliable     volatile          10     sim time; only the newest matters
 /diagnostics   reliable     volatile          10     the ROS convention for diagnostics
@@ -24,6 +25,7 @@ from ..interface.contract import (
     BLOCK_QOS_DEPTH,
     CLOCK_QOS_DEPTH,
     DIAGNOSTICS_QOS_DEPTH,
+    METER_QOS_DEPTH,
     SERVICE_QOS_DEPTH,
     SPECTRUM_QOS_DEPTH,
 )
@@ -34,6 +36,7 @@ __all__ = [
     "block_qos",
     "clock_qos",
     "diagnostics_qos",
+    "meter_qos",
     "service_qos",
     "spectrum_qos",
     "truth_qos",
@@ -52,6 +55,11 @@ def _reliable(depth: int, latched: bool = False) -> QoSProfile:
 def block_qos() -> QoSProfile:
     """The block streams: reliable, keep-last ``BLOCK_QOS_DEPTH``, volatile."""
     return _reliable(BLOCK_QOS_DEPTH)
+
+
+def meter_qos() -> QoSProfile:
+    """The meter stream: reliable, keep-last ``METER_QOS_DEPTH``, volatile (as the blocks)."""
+    return _reliable(METER_QOS_DEPTH)
 
 
 def truth_qos() -> QoSProfile:

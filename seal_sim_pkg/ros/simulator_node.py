@@ -47,6 +47,7 @@ from ..core.simulation import RUNTIME_SHAFT_SPEED_SPEC, Simulation
 from ..interface.contract import (
     CONTACT_CHANNELS,
     CONTACT_FORCE_THRESHOLD_N,
+    METER_CHANNELS,
     NODE_SIMULATOR,
     SERVICE_INJECT_FAULT,
     SERVICE_PAUSE,
@@ -58,6 +59,7 @@ from ..interface.contract import (
     TOPIC_CONTACT,
     TOPIC_DIAGNOSTICS,
     TOPIC_FILM,
+    TOPIC_METERS,
     TOPIC_TILT,
     TOPIC_TRUTH,
     TRUTH_HARDWARE_ID,
@@ -76,7 +78,7 @@ from .nodeutil import (
     unknown_parameters,
     warn_unknown_overrides,
 )
-from .qos import block_qos, clock_qos, diagnostics_qos, service_qos, truth_qos
+from .qos import block_qos, clock_qos, diagnostics_qos, meter_qos, service_qos, truth_qos
 
 __all__ = ["SimulatorNode", "main"]
 
@@ -191,6 +193,7 @@ class SimulatorNode(Node):
         self.pub_tilt = self.create_publisher(Float64MultiArray, TOPIC_TILT, qos)
         self.pub_film = self.create_publisher(Float64MultiArray, TOPIC_FILM, qos)
         self.pub_contact = self.create_publisher(Float64MultiArray, TOPIC_CONTACT, qos)
+        self.pub_meters = self.create_publisher(Float64MultiArray, TOPIC_METERS, meter_qos())
         self.pub_clock = self.create_publisher(Clock, TOPIC_CLOCK, clock_qos())
         self.pub_truth = self.create_publisher(DiagnosticStatus, TOPIC_TRUTH, truth_qos())
         self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, diagnostics_qos())
@@ -448,6 +451,9 @@ class SimulatorNode(Node):
             self._send("tilt", self.pub_tilt, pack_block(TILT_CHANNELS, tilt), t0)
             self._send("film", self.pub_film, pack_block(self.film_channels, film), t0)
             self._send("contact", self.pub_contact, pack_block(CONTACT_CHANNELS, contact), t0)
+            meters = self._meter_rows(series, t)
+            if len(meters):
+                self._send("meters", self.pub_meters, pack_block(METER_CHANNELS, meters), t0)
             self.blocks_published += 1
             self.samples_published += n
         if sim.failed:
@@ -455,6 +461,22 @@ class SimulatorNode(Node):
         self._run_block += 1
         if self.publishes_clock:
             self.pub_clock.publish(Clock(clock=time_msg(self.node_time)))
+
+    def _meter_rows(self, series: Any, t: np.ndarray) -> np.ndarray:
+        """The meters' own samples in the block (every ``meter_stride``-th sample of the run)."""
+        k = np.rint(series.t * self.sample_rate).astype(np.int64)
+        sel = k % self.sim.meter_stride == 0
+        return np.column_stack(
+            (
+                t[sel],
+                series.shaft_speed[sel],
+                series.leakage[sel],
+                series.friction_torque[sel],
+                series.friction_power[sel],
+                series.face_temperature[sel],
+                series.coning[sel],
+            )
+        )
 
     def _instrument(self, gxi, geta, uz, hmin, probes):
         """Optional instrument noise and quantisation (off by default).
