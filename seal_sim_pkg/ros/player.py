@@ -30,8 +30,10 @@ from ..interface.contract import (
     BLOCK_QOS_DEPTH,
     BLOCK_TOPICS,
     CLOCK_QOS_DEPTH,
+    METER_QOS_DEPTH,
     MONITOR_OUTPUT_TOPICS,
     TOPIC_CLOCK,
+    TOPIC_METERS,
     TOPIC_TILT,
     absolute,
 )
@@ -48,6 +50,8 @@ _BLOCK_TOPICS = tuple(absolute(t) for t in BLOCK_TOPICS)
 
 def _qos(recorded: list[Any], topic: str) -> QoSProfile:
     depth = BLOCK_QOS_DEPTH if topic in _BLOCK_TOPICS else CLOCK_QOS_DEPTH
+    if topic == absolute(TOPIC_METERS):
+        depth = METER_QOS_DEPTH
     if not recorded:
         return QoSProfile(depth=depth)
     q = recorded[0]
