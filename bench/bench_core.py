@@ -1,6 +1,7 @@
 """Benchmark of the seal dynamics core: real-time factor at both fidelity levels.
 
     .venv/bin/python bench/bench_core.py [--revs 1000] [--baseline-revs 2] [--repeats 5]
+    .venv/bin/python bench/bench_core.py --meters [--revs 1000] [--repeats 5]
 
 For set 1 and set 2, runs the compiled core (ROS34PW2 + numba right-hand side)
 for ``--revs`` revolutions at `live` and `reference` fidelity, and, in the same
@@ -9,7 +10,12 @@ numpy right-hand side) integrated with scipy.integrate.solve_ivp (LSODA, rtol
 1e-6, atol 1e-10) for ``--baseline-revs`` revolutions, and the levels before the
 graded grid (uniform 32 lines, ``UNIFORM_GRID_SETTINGS``: "live before",
 "reference before"). Prints simulated seconds per wall second (real-time factor)
-and the ratio to the baseline. Numba
+and the ratio to the baseline. With ``--meters``: the cost of the meters and of thermal
+coning instead, in the same process: each case and level run as it ships (meters on), with the
+meter kernel replaced by a no-op (the core as it was before the meters), with
+``thermal_coning: true`` and a coefficient of 0 (the 10 ms landings and re-evaluations on the
+same film) and with ``thermal_coning: true`` at its default (the film changes as it warms, and
+the steps with it), interleaved. Numba
 compilation is excluded (a warm-up run first). Besides wall time, the process's CPU time: the
 core is single-threaded, so on a shared machine its CPU time is what the wall time would be on a
 free core. Wall-clock speed on these shared
@@ -73,6 +79,49 @@ def baseline_rtf(p: SealParameters, revs: float) -> float:
     return t_end / wall
 
 
+def meters_cost(revs: float, repeats: int) -> None:
+    """CPU-time real-time factors: meters off (no-op kernel), on, and thermal coning on."""
+    from seal_sim_pkg.core import kernels
+
+    real_meters = kernels.meters
+
+    def no_meters(*args: object) -> None:
+        return None
+
+    print(f"{'case':6s} {'fidelity':10s} {'variant':16s} {'CPU RTF':>8s} {'wall RTF':>9s}  cost")
+    for key, name in CASES.items():
+        for fid in ("live", "reference"):
+            p = SealParameters.from_file(preset_path(name), {"fidelity": fid})
+            variants = {
+                "meters off": (p, no_meters),
+                "meters on": (p, real_meters),
+                # the landings and re-evaluations alone: the same film (beta stays beta_0)
+                "coning, k_beta=0": (
+                    p.replace(thermal_coning=True, thermal_coning_coefficient=0.0),
+                    real_meters,
+                ),
+                # the physics: beta grows as the face warms, and the steps follow the film
+                "thermal coning": (p.replace(thermal_coning=True), real_meters),
+            }
+            runs: dict[str, list] = {v: [] for v in variants}
+            for _ in range(max(1, repeats)):
+                for v, (pv, kern) in variants.items():
+                    kernels.meters = kern
+                    try:
+                        runs[v].append(core_rtf(pv, revs))
+                    finally:
+                        kernels.meters = real_meters
+            cpu = {v: float(np.median([i["cpu_rtf"] for _, i in runs[v]])) for v in variants}
+            wall = {v: float(np.median([r for r, _ in runs[v]])) for v in variants}
+            for v in variants:
+                cost = cpu["meters off"] / cpu[v] - 1.0
+                print(
+                    f"{key:6s} {fid:10s} {v:16s} {cpu[v]:8.2f} {wall[v]:9.2f}  "
+                    f"{100.0 * cost:+.1f} % CPU time against meters off"
+                )
+            sys.stdout.flush()
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--revs", type=float, default=1000.0)
@@ -80,7 +129,15 @@ def main() -> int:
     ap.add_argument(
         "--repeats", type=int, default=5, help="runs per core case (median and range printed)"
     )
+    ap.add_argument(
+        "--meters", action="store_true", help="the cost of the meters and of thermal coning"
+    )
     args = ap.parse_args()
+    if args.meters:
+        print(f"# load {os.getloadavg()[0]:.2f}")
+        meters_cost(args.revs, args.repeats)
+        print(f"# load at the end {os.getloadavg()[0]:.2f}")
+        return 0
     print(
         f"# {platform.processor() or platform.machine()}, python {platform.python_version()}, "
         f"numpy {np.__version__}; one core (numba single-threaded); load {os.getloadavg()[0]:.2f}"
