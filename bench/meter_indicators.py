@@ -8,7 +8,8 @@ operating changes applied at their data times (instrument faults and runner call
 do not touch the meters), every block fed to the monitor core (SealAnalyser at its defaults with
 the seal's sigma and C0, the meter stream included). Per scenario: the largest value of each
 meter indicator in frames without contact (true contact: axial asperity force > 1 mN in the
-frame or in the 20 revolutions before, the catalogue's grace), and in frames with contact;
+frame, in the 20 revolutions before it or in the 0.05 s after it: the catalogue's scoring, which
+takes an alarm that leads the contact by that much for a detection), and in frames with contact;
 the first WARN / ERROR of each meter indicator, its latency after the first contact, and its
 alarms without contact. This is the table of docs/alarms.md, "The meters".
 """
@@ -40,6 +41,7 @@ from seal_sim_pkg.interface.contract import (
 
 METER_INDICATORS = ("torque_rise", "temperature_rate")
 GRACE_REVS = 20.0
+LEAD_S = 0.05  # an alarm this long before a contact is no false alarm (the catalogue's rule)
 BLOCK_S = 0.01
 
 
@@ -55,10 +57,7 @@ def run_scenario(name: str, monitor: dict[str, float]) -> dict:
     steps = list(sc.schedule)
     film_ch = film_channels(3)
     t = 0.0
-    last_contact_t = -math.inf
-    per: dict[str, dict[str, float]] = {
-        k: {"quiet_max": -math.inf, "contact_max": -math.inf} for k in METER_INDICATORS
-    }
+    frames: list[tuple[float, bool, float, dict[str, float]]] = []  # (t_end, contact, rev, values)
     first_contact = None
     cpu0 = time.process_time()
     while t < sc.duration_s - 1e-9:
@@ -76,32 +75,33 @@ def run_scenario(name: str, monitor: dict[str, float]) -> dict:
         contact = np.column_stack((s.t, s.contact_f_z, s.contact_m_xi, s.contact_m_eta))
         k = np.rint(s.t * sim.sample_rate).astype(np.int64)
         sel = k % sim.meter_stride == 0
-        meters = np.column_stack(
-            (
-                s.t[sel],
-                s.shaft_speed[sel],
-                s.leakage[sel],
-                s.friction_torque[sel],
-                s.friction_power[sel],
-                s.face_temperature[sel],
-                s.coning[sel],
-            )
-        )
+        meters = np.column_stack([s.t[sel]] + [getattr(s, c)[sel] for c in METER_CHANNELS[1:]])
         an.feed("tilt", TILT_CHANNELS, tilt)
         an.feed("film", film_ch, film)
         an.feed("contact", CONTACT_CHANNELS, contact)
         if meters.shape[0]:
             an.feed("meters", METER_CHANNELS, meters)
         in_contact = bool(s.contact_f_z.max() > CONTACT_FORCE_THRESHOLD_N)
-        t_end = float(s.t[-1])
-        if in_contact:
-            last_contact_t = t_end
-            if first_contact is None:
-                first_contact = float(s.t[int(np.argmax(s.contact_f_z > 1e-3))])
+        if in_contact and first_contact is None:
+            first_contact = float(s.t[int(np.argmax(s.contact_f_z > CONTACT_FORCE_THRESHOLD_N))])
         rev = 2 * math.pi / max(float(np.mean(s.shaft_speed)), 1.0)
-        near = in_contact or t_end - last_contact_t <= GRACE_REVS * rev
-        for name in METER_INDICATORS:
-            v = an.values.get(name, math.nan)
+        values = {k: an.values.get(k, math.nan) for k in METER_INDICATORS}
+        frames.append((float(s.t[-1]), in_contact, rev, values))
+    # near contact, as the catalogue's scoring counts it: from 0.05 s before a contacting frame
+    # to GRACE_REVS revolutions after it
+    contact_t = [f[0] for f in frames if f[1]]
+    per: dict[str, dict[str, float]] = {
+        k: {"quiet_max": -math.inf, "contact_max": -math.inf} for k in METER_INDICATORS
+    }
+    j = 0
+    last = -math.inf
+    for t_end, in_c, rev, values in frames:
+        while j < len(contact_t) and contact_t[j] < t_end:
+            last = contact_t[j]
+            j += 1
+        ahead = j < len(contact_t) and contact_t[j] - t_end <= LEAD_S
+        near = in_c or ahead or t_end - last <= GRACE_REVS * rev
+        for name, v in values.items():
             if math.isfinite(v):
                 key = "contact_max" if near else "quiet_max"
                 per[name][key] = max(per[name][key], v)

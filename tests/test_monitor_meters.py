@@ -68,7 +68,7 @@ def _feed(an, blocks, meters=True, torque_factor=None, temperature=None):
 def test_without_the_meter_stream_the_monitor_runs_as_before():
     """An old bag or a rig without meters: the meter indicators stay unset, never STALE."""
     p = preset("set1_no_contact")
-    blocks = list(_blocks(p, 1.0))
+    blocks = list(_blocks(p, 1.5))  # the torque baseline forms over the first second
     a, b = _analyser(p), _analyser(p)
     _feed(a, blocks, meters=False)
     _feed(b, blocks, meters=True)
@@ -87,7 +87,7 @@ def test_a_torque_rise_against_the_baseline_alarms_and_holds_while_it_lasts():
     an = _analyser(p)
     _feed(an, _blocks(p, 3.0), torque_factor=lambda t: np.where(t >= 2.0, 1.3, 1.0))
     ev = [e for e in an.events if e.indicator == "torque_rise"]
-    assert ev and ev[0].level == 1 and 2.0 <= ev[0].t <= 2.03  # within 3 frames
+    assert ev and ev[0].level == 1 and 2.0 <= ev[0].t <= 2.03  # within 3 frames (one waits)
     assert an.channels["torque_rise"].level == 1  # the baseline held: still alarmed at 3 s
     assert an.values["torque_rise"] == pytest.approx(0.3, abs=0.1)  # largest of the block
     assert an.overall_level == 1 and "torque_rise" in an.overall_message

@@ -130,7 +130,10 @@ def test_recorded_bag_holds_every_block_with_types_qos_and_mcap(ros_env, tmp_pat
             k = np.rint(rows[:, 0] * FS)
             assert k[0] == 0 and np.all(np.diff(k) == round(FS / 2048.0))
             assert np.all(rows[:, channels.index("friction_torque")] > 0.0)
-            assert np.all(np.diff(rows[:, channels.index("face_temperature")]) >= 0.0)
+            # the face warms from the fluid's 293.15 K, never above the steady rise q P / G_th
+            rise = rows[:, channels.index("face_temperature")] - 293.15
+            power = rows[:, channels.index("friction_power")]
+            assert rise[0] == 0.0 and np.all(rise >= 0.0) and rise.max() <= 0.5 * power.max() / 15.0
             continue
         _gapless(run.series(kind)[1][:, 0])
     assert run.topics["/diagnostics"]["msgtype"] == "diagnostic_msgs/msg/DiagnosticArray"

@@ -292,6 +292,7 @@ class SealAnalyser:
         self._torque_baseline: float | None = None
         self._temperature_rows: deque[tuple[float, float]] = deque()
         self._meter_values: dict[str, float] = {}
+        self._meter_pending: list[tuple[tuple[str, ...], np.ndarray]] = []
         self._baseline_since: float | None = None
         self._meter_coning: float | None = None
         #: the film's shear integral of the last frame (m^2), see film_shear_integral
@@ -336,7 +337,7 @@ class SealAnalyser:
             return []
         channels = tuple(channels)
         if topic == "meters":
-            self._feed_meters(channels, np.asarray(rows, dtype=float))
+            self._buffer_meters(channels, np.asarray(rows, dtype=float))
             return []
         key = float(rows[0, 0])
         out: list[AlarmEvent] = []
@@ -400,7 +401,32 @@ class SealAnalyser:
     METER_MIN_SPEED = 1.0
     #: data time (s) the torque baseline settles before the rise is formed (or the baseline's
     #: own time constant, if shorter): the first revolutions of a start
-    TORQUE_WARMUP_S = 0.5
+    TORQUE_WARMUP_S = 1.0
+
+    #: meter rows kept waiting for their frame at most (about 10 s at the default 2048 Hz)
+    MAX_PENDING_METER_ROWS = 20480
+
+    def _buffer_meters(self, channels: tuple[str, ...], rows: np.ndarray) -> None:
+        """Keep a meter block until the frame that covers its samples is analysed.
+
+        The meters are read against the film of their own frame (torque_rise divides by the
+        frame's shear integral), whatever the order in which the streams arrive.
+        """
+        self._meter_pending.append((channels, rows))
+        total = sum(r.shape[0] for _, r in self._meter_pending)
+        while total > self.MAX_PENDING_METER_ROWS and len(self._meter_pending) > 1:
+            total -= self._meter_pending.pop(0)[1].shape[0]
+
+    def _take_meters(self, t_end: float, usable: bool) -> None:
+        """Analyse (``usable``) or drop the waiting meter rows up to the frame's end ``t_end``."""
+        keep: list[tuple[tuple[str, ...], np.ndarray]] = []
+        for channels, rows in self._meter_pending:
+            mine = rows[:, 0] <= t_end
+            if mine.any() and usable:
+                self._feed_meters(channels, rows[mine])
+            if not mine.all():
+                keep.append((channels, rows[~mine]))
+        self._meter_pending = keep
 
     def _feed_meters(self, channels: tuple[str, ...], rows: np.ndarray) -> None:
         """Update the meter indicators from a meter block (rows older than the last are skipped).
@@ -411,7 +437,8 @@ class SealAnalyser:
         and speed or film changes do not), B its baseline: an exponential average with time
         constant ``torque_baseline_s`` (data time; the running mean until the baseline is that
         old, so a start's transient fades from it), held while the rise is at or above the
-        alert setpoint (a sustained contact stays alarmed), formed after ``TORQUE_WARMUP_S``;
+        alert setpoint once formed (a sustained contact stays alarmed); the rise is formed after
+        ``TORQUE_WARMUP_S`` of baseline (the running mean of a start's first second);
         the value is the largest rise in the block. ``temperature_rate``: the least-squares
         slope of the face temperature over the last ``temperature_rate_window_s``.
         """
@@ -450,11 +477,12 @@ class SealAnalyser:
                 self._torque_baseline = b = x
                 self._baseline_since = float(ti)
             r = x / b - 1.0
-            if self._baseline_since is not None and ti - self._baseline_since >= min(
+            formed = self._baseline_since is not None and ti - self._baseline_since >= min(
                 s.torque_baseline_s, self.TORQUE_WARMUP_S
-            ):
+            )
+            if formed:
                 rise = max(rise, r)
-            if r < alert and last is not None:
+            if (r < alert or not formed) and last is not None:
                 # the running mean while younger than torque_baseline_s, then exponential
                 dt = float(ti) - last
                 since = self._baseline_since
@@ -483,6 +511,7 @@ class SealAnalyser:
         self._baseline_since = None
         self._temperature_rows.clear()
         self._meter_values.clear()
+        self._meter_pending.clear()
 
     def seal_parameters(self) -> dict[str, Any]:
         """The shared seal parameters the monitor is set for (probe radius made explicit)."""
@@ -633,6 +662,7 @@ class SealAnalyser:
         if quality is not None:
             self.quality = quality
             self._set_overall(t_end, STALE, quality)
+            self._take_meters(t_end, usable=False)  # their frame is bad: not analysed
             return events
         probe_h, probe_problem = self._probe_film(t, tc, tilt, fc, film)
         # with the film from the probes, probes that cannot give it leave the film margin out;
@@ -658,6 +688,7 @@ class SealAnalyser:
             v["contact_force"] = float(np.max(contact[:, cc.index("f_z")]))
         else:
             v["contact_force"] = math.nan
+        self._take_meters(t_end, usable=h is not None and film_problem is None)
         for name in ("torque_rise", "temperature_rate"):
             # the meters' latest values while their stream keeps up (within the stale timeout of
             # data time); unset without the stream
