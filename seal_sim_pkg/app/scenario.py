@@ -130,6 +130,8 @@ class ScenarioRun:
         self.scenario = scenario
         self.out_dir = output_dir(out_dir)
         self.pace = scenario.pace if pace is None else pace
+        #: the stream's consumers, matched on every block topic before data flows
+        self._consumers = 2 if record else 1  # the monitor (and the recorder)
         sc = scenario
         check_monitor_overrides(sc)
         self._preset = preset_path(sc.preset)
@@ -184,6 +186,10 @@ class ScenarioRun:
             **{k: _ros_value(v) for k, v in sc.set.items()},
             "real_time_factor": float(self.pace),
             "start_paused": paused,
+            # resumed once the alarm topic is matched, the stream still waits until the monitor's
+            # (and the recorder's) block subscriptions are: on a loaded machine discovery of
+            # those came seconds later, and the monitor missed the start of the data
+            "wait_for_subscribers": self._consumers,
             # the scenario's data end; the stream then holds at wall-clock pace until stopped
             "end_time": max(sc.duration_s - offset, 1e-3),
             "instrument_faults": yaml.safe_dump(faults, default_flow_style=True) if faults else "",
