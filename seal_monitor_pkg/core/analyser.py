@@ -28,6 +28,7 @@ without the meters) those indicators stay unset and nothing else changes: no fra
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import deque
 from collections.abc import Mapping
@@ -493,8 +494,10 @@ class SealAnalyser:
             last = float(ti)
         self._meter_t = float(t[-1])
         self._meter_values["torque_rise"] = rise if math.isfinite(rise) else math.nan
+        # one point per block (its mean time and temperature): the temperature is smooth over a
+        # block, and the window's least squares stays cheap (100 points a second, not 2048)
         buf = self._temperature_rows
-        buf.extend(zip(t.tolist(), temp.tolist(), strict=True))
+        buf.append((float(t.mean()), float(temp.mean())))
         while buf and buf[0][0] < t[-1] - s.temperature_rate_window_s:
             buf.popleft()
         if len(buf) >= 3 and buf[-1][0] - buf[0][0] >= 0.5 * s.temperature_rate_window_s:
@@ -1166,12 +1169,18 @@ def film_shear_integral(
     g = max((base - h_min) / ri, 0.0)
     if g > coning:  # thinnest at the outer radius
         g = max((base + coning * (ro - ri) - h_min) / ro, 0.0)
-    x, w = np.polynomial.legendre.leggauss(12)
+    x, w, sin_th = _shear_rule(n_theta)
     r = ri + 0.5 * (ro - ri) * (x + 1.0)
-    th = 2.0 * math.pi * np.arange(n_theta) / n_theta
-    h = base + coning * (r[None, :] - ri) + r[None, :] * g * np.sin(th)[:, None]
+    h = base + coning * (r[None, :] - ri) + r[None, :] * g * sin_th[:, None]
     inner = np.sum(0.5 * (ro - ri) * w * r**3 / np.maximum(h, sig), axis=1)
     return float(2.0 * math.pi * np.mean(inner))
+
+
+@functools.lru_cache(maxsize=4)
+def _shear_rule(n_theta: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights (12) on [-1, 1] and sin of the uniform theta grid."""
+    x, w = np.polynomial.legendre.leggauss(12)
+    return x, w, np.sin(2.0 * math.pi * np.arange(n_theta) / n_theta)
 
 
 def _median5(x: np.ndarray) -> np.ndarray:
