@@ -145,6 +145,7 @@ def test_bad_meter_settings_are_refused(name, value, text):
     assert f"'{name}'" in str(err.value) and text in str(err.value)
 
 
+@pytest.mark.slow  # two reports with their figures: 5 s
 def test_offline_report_of_bags_with_and_without_the_meter_stream(tmp_path):
     p = preset("set1_light_contact")
     blocks = list(_blocks(p, 0.6))
