@@ -62,7 +62,7 @@ monitor:
       deadband: 0.005
       enabled: true
     torque_rise:                   # friction torque / (n J) over its running baseline - 1, high is bad
-      alert: 0.1
+      alert: 0.15                  # live without contact up to 0.102 (docs/alarms.md)
       danger: 0.5
       deadband: 0.02
       enabled: true
