@@ -51,7 +51,7 @@ class IndicatorSpec:
 
 
 #: Default setpoints of the meter indicators (measured: docs/alarms.md, "The meters")
-TORQUE_RISE_ALERT = 0.1
+TORQUE_RISE_ALERT = 0.15  # live without contact up to 0.102 (docs/alarms.md)
 TORQUE_RISE_DANGER = 0.5
 TORQUE_RISE_DEADBAND = 0.02
 TEMPERATURE_RATE_ALERT = 4.0
@@ -129,10 +129,11 @@ INDICATORS: dict[str, IndicatorSpec] = {
             TORQUE_RISE_ALERT,
             TORQUE_RISE_DANGER,
             TORQUE_RISE_DEADBAND,
-            "friction torque per unit shaft speed over its running baseline, minus 1 (meter "
-            "stream; the baseline follows with torque_baseline_s and holds while alarmed)",
-            "viscous torque is proportional to the speed at a given film, so T / n moves slowly "
-            "without contact; asperity friction adds torque at once (docs/alarms.md)",
+            "friction torque over n J (the film's apparent viscosity, J its shear integral) over "
+            "its running baseline, minus 1 (meter stream; the baseline follows with "
+            "torque_baseline_s and holds while alarmed)",
+            "viscous torque is mu n J, so T / (n J) stays put without contact whatever the speed "
+            "and the film; asperity friction adds torque at once (docs/alarms.md)",
         ),
         IndicatorSpec(
             "temperature_rate",
