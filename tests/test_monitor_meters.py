@@ -16,7 +16,6 @@ from seal_sim_pkg.interface.contract import (
     CONTACT_CHANNELS,
     METER_CHANNELS,
     OK,
-    STALE,
     TILT_CHANNELS,
     film_channels,
 )
@@ -180,4 +179,26 @@ def test_offline_report_of_bags_with_and_without_the_meter_stream(tmp_path):
             mean = summary["friction_torque_Nm"]["mean"]
             assert 0.1 < mean < summary["friction_torque_Nm"]["max"]
         assert json.loads((out / "summary.json").read_text())["samples"] > 0
-    assert STALE != OK
+
+
+def test_meter_rows_are_read_against_their_own_frame_whatever_the_arrival_order():
+    """The simulator publishes a frame's meters after its tilt, film and contact blocks, so the
+    frame is analysed before its meter rows come: they must still be read against its film
+    (they were read against the next frame's), as when they come first."""
+    p = preset("set1_light_contact")
+    blocks = list(_blocks(p, 1.5))
+    first, last = _analyser(p), _analyser(p)
+    for k, (tilt, film, contact, met) in enumerate(blocks):
+        final = k == len(blocks) - 1  # no meters: the values of both show the same rows
+        if not final:
+            first.feed("meters", METER_CHANNELS, met)
+        for an in (first, last):
+            an.feed("tilt", TILT_CHANNELS, tilt)
+            an.feed("film", film_channels(3), film)
+            an.feed("contact", CONTACT_CHANNELS, contact)
+        if not final:
+            last.feed("meters", METER_CHANNELS, met)
+    assert first.meter_blocks == last.meter_blocks == len(blocks) - 1
+    assert math.isfinite(first.values["torque_rise"])
+    assert last.values["torque_rise"] == first.values["torque_rise"]
+    assert last.values["temperature_rate"] == first.values["temperature_rate"]

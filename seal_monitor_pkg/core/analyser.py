@@ -311,6 +311,10 @@ class SealAnalyser:
         self._temperature_rows: deque[tuple[float, float]] = deque()
         self._meter_values: dict[str, float] = {}
         self._meter_pending: list[tuple[tuple[str, ...], np.ndarray]] = []
+        #: (t_start, t_end, shear integral or None if unusable) of the last analysed frames
+        self._frame_films: deque[tuple[float, float, float | None]] = deque(
+            maxlen=self.FRAME_FILMS_KEPT
+        )
         self._baseline_since: float | None = None
         self._meter_coning: float | None = None
         #: the film's shear integral of the last frame (m^2), see film_shear_integral
@@ -479,30 +483,49 @@ class SealAnalyser:
 
     #: meter rows kept waiting for their frame at most (about 10 s at the default 2048 Hz)
     MAX_PENDING_METER_ROWS = 20480
+    #: analysed frames whose span and shear integral are kept for meter rows that come after
+    FRAME_FILMS_KEPT = 200
 
     def _buffer_meters(self, channels: tuple[str, ...], rows: np.ndarray) -> None:
-        """Keep a meter block until the frame that covers its samples is analysed.
+        """A meter block: its rows are read against the film of the frame that covers them.
 
-        The meters are read against the film of their own frame (torque_rise divides by the
-        frame's shear integral), whatever the order in which the streams arrive.
+        Rows of frames already analysed are read at once against that frame's shear integral
+        (kept for the last :data:`FRAME_FILMS_KEPT` frames); the others wait until their frame
+        is analysed (:meth:`_take_meters`). So the pairing does not depend on the order in which
+        the streams arrive (the simulator publishes the meters after the frame's blocks).
         """
+        t = rows[:, 0]
+        done = t <= self._last_t if self._last_t is not None else np.zeros(t.size, dtype=bool)
+        if done.any():
+            for t0, t1, shear in self._frame_films:
+                mine = done & (t >= t0) & (t <= t1)
+                if mine.any() and shear is not None:
+                    self._feed_meters(channels, rows[mine], shear)
+            rows = rows[~done]  # rows of frames not kept, dropped or bad: not analysed
+        if not rows.shape[0]:
+            return
         self._meter_pending.append((channels, rows))
         total = sum(r.shape[0] for _, r in self._meter_pending)
         while total > self.MAX_PENDING_METER_ROWS and len(self._meter_pending) > 1:
             total -= self._meter_pending.pop(0)[1].shape[0]
 
-    def _take_meters(self, t_end: float, usable: bool) -> None:
-        """Analyse (``usable``) or drop the waiting meter rows up to the frame's end ``t_end``."""
-        keep: list[tuple[tuple[str, ...], np.ndarray]] = []
-        for channels, rows in self._meter_pending:
-            mine = rows[:, 0] <= t_end
-            if mine.any() and usable:
-                self._feed_meters(channels, rows[mine])
-            if not mine.all():
-                keep.append((channels, rows[~mine]))
-        self._meter_pending = keep
+    def _take_meters(self, t0: float, t_end: float, usable: bool) -> None:
+        """The frame [t0, t_end] is analysed: its waiting meter rows are read against its film.
 
-    def _feed_meters(self, channels: tuple[str, ...], rows: np.ndarray) -> None:
+        With ``usable`` False they are dropped. Its shear integral is kept for meter rows that
+        are still to come.
+        """
+        shear = self._shear_integral if usable else None
+        self._frame_films.append((t0, t_end, shear))
+        pending, self._meter_pending = self._meter_pending, []
+        for channels, rows in pending:
+            mine = rows[:, 0] <= t_end
+            if mine.any() and shear is not None:
+                self._feed_meters(channels, rows[mine], shear)
+            if not mine.all():
+                self._meter_pending.append((channels, rows[~mine]))
+
+    def _feed_meters(self, channels: tuple[str, ...], rows: np.ndarray, shear: float) -> None:
         """Update the meter indicators from a meter block (rows older than the last are skipped).
 
         ``torque_rise`` = x / B - 1, x = T / (n J) the friction torque over the speed and the
@@ -537,9 +560,8 @@ class SealAnalyser:
         alert = s.setpoints("torque_rise").alert
         rise = -math.inf
         last = self._meter_t
-        shear = self._shear_integral
         for ti, ni, qi in zip(t, n, torque, strict=True):
-            if abs(ni) < self.METER_MIN_SPEED or shear is None:
+            if abs(ni) < self.METER_MIN_SPEED:
                 # a stopped shaft or no film estimate yet: the baseline starts again after it
                 self._torque_baseline = None
                 self._baseline_since = None
@@ -588,6 +610,7 @@ class SealAnalyser:
         self._temperature_rows.clear()
         self._meter_values.clear()
         self._meter_pending.clear()
+        self._frame_films.clear()
 
     def seal_parameters(self) -> dict[str, Any]:
         """The shared seal parameters the monitor is set for (probe radius made explicit)."""
@@ -738,7 +761,7 @@ class SealAnalyser:
         if quality is not None:
             self.quality = quality
             self._set_overall(t_end, STALE, quality)
-            self._take_meters(t_end, usable=False)  # their frame is bad: not analysed
+            self._take_meters(float(t[0]), t_end, usable=False)  # a bad frame: not analysed
             return events
         probe_h, probe_problem = self._probe_film(t, tc, tilt, fc, film)
         # with the film from the probes, probes that cannot give it leave the film margin out;
@@ -764,7 +787,7 @@ class SealAnalyser:
             v["contact_force"] = float(np.max(contact[:, cc.index("f_z")]))
         else:
             v["contact_force"] = math.nan
-        self._take_meters(t_end, usable=h is not None and film_problem is None)
+        self._take_meters(float(t[0]), t_end, usable=h is not None and film_problem is None)
         for name in ("torque_rise", "temperature_rate"):
             # the meters' latest values while their stream keeps up (within the stale timeout of
             # data time); unset without the stream
@@ -955,7 +978,9 @@ class SealAnalyser:
                 f"the film stream has {len(names)} probes, the monitor is set for "
                 f"{len(s.probe_angles_deg)} (probe_angles_deg)"
             )
-        c0, beta, ri, ro = s.clearance, s.coning, s.inner_radius, s.outer_radius
+        c0, ri, ro = s.clearance, s.inner_radius, s.outer_radius
+        # the face's coning as the meter stream reports it (thermal coning), else the setting
+        beta = s.coning if self._meter_coning is None else self._meter_coning
         rp = s.probe_radius or ro
         th = np.radians(np.asarray(s.probe_angles_deg))
         g = film[:, [fc.index(n) for n in names]]

@@ -255,7 +255,11 @@ def live_alarm_events(run: BagRun, include_stalls: bool = False) -> list[dict[st
 
 
 def _meter_summary(dg: RunDigest) -> dict[str, Any]:
-    """The meters over the steady window, under the names of ``seal-rig simulate``'s summary."""
+    """The meters over the steady window, under the names of ``seal-rig simulate``'s summary.
+
+    But for the face temperature: its maximum in K (``face_temperature_max_K``), not its rise
+    over the fluid's (the bag does not record the fluid temperature).
+    """
     mean = dict(zip(METER_CHANNELS, dg.meter_window_sum / dg.meter_window_samples, strict=True))
     peak = dict(zip(METER_CHANNELS, dg.meter_window_max, strict=True))
     return {

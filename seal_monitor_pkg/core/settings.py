@@ -256,8 +256,9 @@ SETTING_SPECS: dict[str, ParamSpec] = {
     ),
     "temperature_rate_window_s": ParamSpec(
         "s",
-        "window of the face temperature's rate of rise (temperature_rate; data time)",
-        0.01,
+        "window of the face temperature's rate of rise (temperature_rate; data time; it must "
+        "hold 3 meter blocks: 0.03 s at the simulator's 10 ms blocks)",
+        0.03,
         600.0,
     ),
 }

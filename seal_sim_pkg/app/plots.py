@@ -195,9 +195,8 @@ def plot_meters(series: Series, params: SealParameters, out_dir: Path, title: st
     a1.legend(loc="upper left", fontsize=8)
     a1.set_title("Meters: friction, leakage, face temperature" + (f" - {title}" if title else ""))
     pw = a1.twinx()
-    pw.set_ylabel("power (W)")
-    lo, hi = a1.get_ylim()
-    pw.set_ylim(lo * n, hi * n)  # P = n T at the run's speed
+    _trace(pw, tau, series.friction_power, lw=0.5, color="0.5")  # P = n T at each sample's speed
+    pw.set_ylabel("power (W, grey)")
     _trace(a2, tau, series.leakage * 6.0e7, lw=0.8, color="C2")  # m^3/s -> ml/min
     a2.set_ylabel("leakage (ml/min)")
     _trace(a3, tau, series.face_temperature - params.fluid_temperature, lw=1.0, color="C1")
