@@ -321,7 +321,15 @@ def write_report(
         bbox_to_anchor=(1.0, 1.25 if ax_n is ax else 1.45),
     )
     ax_n.set_title("Alarm timeline" + suffix, loc="left")
-    save(fig, "alarms.png", left=0.12, right=0.98, bottom=0.16 if ax_n is ax else 0.1, top=0.8)
+    # room on the left for the indicator names, above for the legend
+    save(
+        fig,
+        "alarms.png",
+        left=0.16,
+        right=0.98,
+        bottom=0.16 if ax_n is ax else 0.1,
+        top=0.8 if ax_n is ax else 0.86,
+    )
 
     # index
     rows = "".join(
