@@ -136,7 +136,7 @@ def test_the_film_shear_integral_is_the_viscous_torque_over_mu_n():
 
 @pytest.mark.parametrize(
     ("name", "value", "text"),
-    [("torque_baseline_s", 0.0, "(0, 3600] s"), ("temperature_rate_window_s", 1e-3, "[0.01, 600]")],
+    [("torque_baseline_s", 0.0, "(0, 3600] s"), ("temperature_rate_window_s", 0.02, "[0.03, 600]")],
 )
 def test_bad_meter_settings_are_refused(name, value, text):
     with pytest.raises(SettingsError) as err:
