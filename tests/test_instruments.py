@@ -129,6 +129,7 @@ def test_each_channel_fault_does_what_it_says(frames):
     assert np.array_equal(drift[~win], np.zeros(int((~win).sum())))
 
 
+@pytest.mark.slow  # three faulted runs: 3-4 s (make test)
 def test_stuck_drifting_and_dropped_probes_raise_no_contact_alarm(frames):
     p, fr = frames
     for fault in (

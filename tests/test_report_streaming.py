@@ -85,6 +85,7 @@ def bags(tmp_path_factory):
     return root
 
 
+@pytest.mark.slow  # a report with its figures: 2-3 s (make test)
 def test_streamed_summary_equals_the_summary_of_the_whole_series(bags, tmp_path):
     """Every figure of summary.json as computed from the concatenated streams in memory."""
     s = offline.analyze_to_dir(bags / "long", tmp_path / "out")

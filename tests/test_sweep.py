@@ -360,6 +360,7 @@ def test_a_killed_sweep_resumes_and_records_every_case_once(tmp_path):
 
 
 @pytest.mark.unit
+@pytest.mark.slow  # a CLI process drawing the chart: 4-5 s (make test)
 def test_the_chart_command_draws_the_linear_theory_of_a_spec(tmp_path):
     spec = _write(tmp_path, SPEC6)
     r = _cli("chart", str(spec), "--out", str(tmp_path / "chart"), timeout=120)
