@@ -318,19 +318,9 @@ class RigSession:
     # ------------------------------------------------------------------ actions
     def _call(self, srv: Any, name: str, request: Any, timeout: float = 20.0) -> Any:
         assert self.listener is not None
-        client = self.listener.node.create_client(srv, name, qos_profile=service_qos())
-        try:
-            if not client.wait_for_service(timeout_sec=timeout):
-                raise TimeoutError(f"service {name} not available after {timeout:g} s")
-            fut = client.call_async(request)
-            end = time.monotonic() + timeout
-            while not fut.done() and time.monotonic() < end:
-                time.sleep(0.01)
-            if not fut.done():
-                raise TimeoutError(f"service {name} did not answer within {timeout:g} s")
-            return fut.result()
-        finally:
-            self.listener.node.destroy_client(client)
+        return self.listener.call(
+            srv, name, request, timeout, qos=service_qos(), error=TimeoutError
+        )
 
     def alarm_reset(self) -> tuple[bool, str]:
         """Call the monitor's alarm reset; (accepted: nothing latched is still active, message)."""

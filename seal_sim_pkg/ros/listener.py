@@ -90,18 +90,33 @@ class Listener:
             time.sleep(0.02)
         raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
 
-    def call(self, srv_type: Any, name: str, request: Any, timeout: float = 20.0) -> Any:
-        """Call a service and wait for its answer (AssertionError if none within ``timeout`` s)."""
-        client = self.node.create_client(srv_type, name)
+    def call(
+        self,
+        srv_type: Any,
+        name: str,
+        request: Any,
+        timeout: float = 20.0,
+        qos: QoSProfile | None = None,
+        error: type[Exception] = AssertionError,
+    ) -> Any:
+        """Call a service and wait for its answer (``error`` if none within ``timeout`` s).
+
+        ``qos``: the client's QoS (rclpy's service default if None).
+        """
+        client = (
+            self.node.create_client(srv_type, name)
+            if qos is None
+            else self.node.create_client(srv_type, name, qos_profile=qos)
+        )
         try:
             if not client.wait_for_service(timeout_sec=timeout):
-                raise AssertionError(f"service {name} not available after {timeout:g} s")
+                raise error(f"service {name} not available after {timeout:g} s")
             fut = client.call_async(request)
             end = time.monotonic() + timeout
             while not fut.done() and time.monotonic() < end:
                 time.sleep(0.01)
             if not fut.done():
-                raise AssertionError(f"service {name} did not answer within {timeout:g} s")
+                raise error(f"service {name} did not answer within {timeout:g} s")
             return fut.result()
         finally:
             self.node.destroy_client(client)
