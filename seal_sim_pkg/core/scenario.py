@@ -38,7 +38,7 @@ the entry and what is allowed.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -477,14 +477,16 @@ class Check:
     why: str = ""
 
 
-def contact_spans(truth: Sequence[TruthRecord]) -> list[tuple[float, float]]:
-    """Data-time spans (start, end) in which the truth says the faces touch."""
+def _spans(
+    truth: Sequence[TruthRecord], on: Callable[[TruthRecord], bool]
+) -> list[tuple[float, float]]:
+    """Data-time spans (start, end) of consecutive truth records for which ``on`` holds."""
     spans: list[tuple[float, float]] = []
     start = None
     for rec in truth:
-        if rec.contact and start is None:
+        if on(rec) and start is None:
             start = rec.t0
-        elif not rec.contact and start is not None:
+        elif not on(rec) and start is not None:
             spans.append((start, rec.t0))
             start = None
     if start is not None:
@@ -492,18 +494,13 @@ def contact_spans(truth: Sequence[TruthRecord]) -> list[tuple[float, float]]:
     return spans
 
 
+def contact_spans(truth: Sequence[TruthRecord]) -> list[tuple[float, float]]:
+    """Data-time spans (start, end) in which the truth says the faces touch."""
+    return _spans(truth, lambda rec: bool(rec.contact))
+
+
 def _fault_windows(truth: Sequence[TruthRecord]) -> list[tuple[float, float]]:
-    windows: list[tuple[float, float]] = []
-    start = None
-    for rec in truth:
-        if rec.faults and start is None:
-            start = rec.t0
-        elif not rec.faults and start is not None:
-            windows.append((start, rec.t0))
-            start = None
-    if start is not None:
-        windows.append((start, truth[-1].t1))
-    return windows
+    return _spans(truth, lambda rec: bool(rec.faults))
 
 
 def revolutions(truth: Sequence[TruthRecord], t0: float, t1: float) -> float:
