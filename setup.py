@@ -43,7 +43,7 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
-            "seal-rig = seal_sim_pkg.app.cli:main",
+            "seal-rig = seal_sim_pkg.app.cli:console_main",
             "simulator = seal_sim_pkg.ros.simulator_node:main",
             "monitor = seal_monitor_pkg.ros.monitor_node:main",
             "recorder = seal_sim_pkg.ros.recorder_node:main",

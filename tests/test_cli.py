@@ -100,3 +100,42 @@ def test_seal_rig_run_passes_whole_numbers_to_double_parameters_as_doubles():
         "-p",
         "fidelity:=reference",
     ]
+
+
+def test_figures_drawn_by_the_workers_equal_those_drawn_in_process(tmp_path):
+    """`seal-rig simulate` draws in two forked workers: the very same PNG files, byte for byte."""
+    from seal_sim_pkg.app.cli import FigureWorkers, simulate_to_dir
+    from seal_sim_pkg.core.params import SealParameters, preset_path
+
+    if not FigureWorkers.available(2):
+        pytest.fail("this machine has fork and 2 CPUs: the workers must be available")
+    p = SealParameters.from_file(preset_path("set2_heavy_contact"), {"tau_end": 30.0})
+    here = simulate_to_dir(p, tmp_path / "here", progress=False, figure_workers=0)
+    there = simulate_to_dir(p, tmp_path / "there", progress=False, figure_workers=2)
+    names = [f.rsplit("/", 1)[-1] for f in here["plots"]]
+    assert names == [f.rsplit("/", 1)[-1] for f in there["plots"]]
+    assert names == [
+        "h_min.png",
+        "spectrum.png",
+        "orbit.png",
+        "contact_force.png",
+        "meters.png",
+        "pressure.png",
+    ]
+    for name in names:
+        assert (tmp_path / "here" / name).read_bytes() == (tmp_path / "there" / name).read_bytes()
+    here.pop("plots")
+    there.pop("plots")
+    for key in ("wall_time_s", "real_time_factor"):
+        here.pop(key)
+        there.pop(key)
+    assert here == there
+
+
+def test_an_error_in_a_figure_worker_is_raised_by_the_parent():
+    from seal_sim_pkg.app.cli import FigureWorkers
+
+    pool = FigureWorkers(1)
+    pool.submit("no_such_figure", {}, None, {}, "/nonexistent", "")
+    with pytest.raises(KeyError, match="no_such_figure"):
+        pool.files(timeout_s=60.0)

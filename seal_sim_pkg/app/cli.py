@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
+import multiprocessing
 import os
 import signal
 import sys
@@ -33,12 +35,20 @@ from ..core.simulation import Series
 from ..interface.contract import TOPIC_CLOCK
 from ..interface.files import output_dir, parse_value, preset_path
 from ..interface.paramspec import ParameterError
+from .figures import RUN_FIGURES, figure_columns
 from .runs import summary_of_run
 
 # The monitor core (scipy.signal, rosbags), matplotlib and the bag reader load with the commands
 # that use them: `seal-rig simulate --no-plots` imports none of them (docs/performance.md).
 
-__all__ = ["SERIES_PRECISIONS", "main", "simulate_to_dir", "write_series"]
+__all__ = [
+    "SERIES_PRECISIONS",
+    "FigureWorkers",
+    "console_main",
+    "main",
+    "simulate_to_dir",
+    "write_series",
+]
 
 #: ``--series-precision``: the dtype of the sampled channels in series.npz (t, tau and the
 #: unwrapped shaft angle stay float64: float32 cannot resolve one sample of them in long runs)
@@ -141,6 +151,63 @@ def _output_stride(params: SealParameters, output_rate: float | None) -> int:
     return max(1, round(params.sample_rate / rate))
 
 
+class FigureWorkers:
+    """Draws a run's figures in worker processes beside the run (a ``multiprocessing.Pool``).
+
+    Started before the run, the workers import matplotlib and draw a warm-up figure (fonts,
+    tick machinery: 0.3-0.4 s of CPU a process pays once) while this process integrates, then
+    each draws one figure at a time from the columns it is sent
+    (:func:`seal_sim_pkg.app.plots.draw_figure`): a 3-revolution run with its six figures ends
+    sooner than drawn in one process (docs/performance.md). The workers are forked, so they
+    start at once and need not import the package again; where ``fork`` is not available (or
+    there is one CPU), ``simulate_to_dir`` draws in its own process. Errors in a worker are
+    raised here by :meth:`files`.
+    """
+
+    def __init__(self, workers: int) -> None:
+        self._pool = multiprocessing.get_context("fork").Pool(workers, initializer=_figure_worker)
+        self._jobs: list[Any] = []
+
+    @staticmethod
+    def available(workers: int) -> int:
+        """How many workers to start: ``workers``, or 0 where fork or a second CPU is missing."""
+        if workers < 1 or "fork" not in multiprocessing.get_all_start_methods():
+            return 0
+        cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+        return min(workers, cpus or 1) if (cpus or 1) > 1 else 0
+
+    def submit(self, kind: str, *args: Any) -> None:
+        """Queue figure ``kind`` (a name of ``plots.RUN_FIGURES`` or "pressure") with its data."""
+        self._jobs.append(self._pool.apply_async(_draw_in_worker, (kind, *args)))
+
+    def files(self, timeout_s: float = 600.0) -> list[str]:
+        """The files of the figures submitted, in order, once all are drawn; stops the workers."""
+        try:
+            return [str(job.get(timeout_s)) for job in self._jobs]
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Stop the workers (what they have not drawn is lost)."""
+        self._pool.terminate()
+        self._pool.join()
+
+
+def _figure_worker() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    from .plots import warm_up
+
+    warm_up()
+
+
+def _draw_in_worker(kind: str, *args: Any) -> Any:
+    from . import plots
+
+    if kind == "pressure":
+        return plots.plot_pressure_maps(*args)
+    return plots.draw_figure(kind, *args)
+
+
 def simulate_to_dir(
     params: SealParameters,
     out_dir: Path,
@@ -150,36 +217,60 @@ def simulate_to_dir(
     output_rate: float | None = None,
     precision: str = "float64",
     plots: bool = True,
+    figure_workers: int = 0,
 ) -> dict[str, Any]:
     """Run ``params`` and write summary.json, series.npz and (unless ``plots`` is False) the plots.
 
     ``output_rate`` and ``precision`` apply to series.npz only (:func:`write_series`); the summary
-    and the plots always use every sample.
+    and the plots always use every sample. ``figure_workers`` > 0 draws the figures in that many
+    worker processes started before the run (:class:`FigureWorkers`; the command line uses 2).
     """
     _output_stride(params, output_rate)  # refuse a bad rate before running
     output_dir(out_dir)
-    t_end = params.tau_end / params.shaft_speed
-    summary, series, sim = summary_of_run(
-        params, title, progress=_Progress(t_end) if progress else None
-    )
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
-    write_series(out_dir / "series.npz", series, params, output_rate, precision)
-    summary["plots"] = []
-    if plots:
-        from .plots import plot_pressure_maps, plot_run  # matplotlib: only when plotting
+    workers = FigureWorkers.available(figure_workers) if plots else 0
+    pool = FigureWorkers(workers) if workers else None
+    try:
+        t_end = params.tau_end / params.shaft_speed
+        summary, series, sim = summary_of_run(
+            params, title, progress=_Progress(t_end) if progress else None
+        )
+        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+        summary["plots"] = []
+        if plots:
+            if pool is None:
+                from .plots import plot_run  # matplotlib: only when plotting
 
-        summary["plots"] = [str(p) for p in plot_run(series, params, summary, out_dir, title)]
-    if plots and not sim.failed:
-        # Fig. 6: the pressure fields at the instant of largest contact force in one more revolution
-        rev = 2.0 * math.pi / params.shaft_speed
-        best_f, best_y, best_t = -1.0, sim.state, sim.time
-        t_next = sim.time
-        for _ in range(64):
-            t_next += rev / 64
-            s = sim.advance(t_next)
-            if len(s) and s.contact_f_z[-1] > best_f:
-                best_f, best_y, best_t = float(s.contact_f_z[-1]), sim.state, float(s.t[-1])
-        summary["plots"].append(str(plot_pressure_maps(sim.setup, best_y, out_dir, best_t, title)))
+                summary["plots"] = [
+                    str(p) for p in plot_run(series, params, summary, out_dir, title)
+                ]
+            else:
+                for name in RUN_FIGURES:
+                    cols = figure_columns(series, name)
+                    pool.submit(name, cols, params, summary, out_dir, title)
+        write_series(out_dir / "series.npz", series, params, output_rate, precision)
+        if plots and not sim.failed:
+            # Fig. 6: the pressure fields at the instant of largest contact force in one more
+            # revolution
+            rev = 2.0 * math.pi / params.shaft_speed
+            best_f, best_y, best_t = -1.0, sim.state, sim.time
+            t_next = sim.time
+            for _ in range(64):
+                t_next += rev / 64
+                s = sim.advance(t_next)
+                if len(s) and s.contact_f_z[-1] > best_f:
+                    best_f, best_y, best_t = float(s.contact_f_z[-1]), sim.state, float(s.t[-1])
+            if pool is None:
+                from .plots import plot_pressure_maps
+
+                pressure = plot_pressure_maps(sim.setup, best_y, out_dir, best_t, title)
+                summary["plots"].append(str(pressure))
+            else:
+                pool.submit("pressure", sim.setup, best_y, out_dir, best_t, title)
+        if pool is not None:
+            summary["plots"] = pool.files()
+    finally:
+        if pool is not None:
+            pool.close()
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
 
@@ -239,6 +330,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         output_rate=args.output_rate,
         precision=args.series_precision,
         plots=not args.no_plots,
+        figure_workers=2,
     )
     print(f"status: {summary['status']}; real-time factor {summary['real_time_factor']:.2f}")
     if "h_min_over_C0" in summary:
@@ -700,5 +792,23 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
+#: commands whose process ends without the interpreter's teardown (``os._exit`` once every output
+#: is written and the streams are flushed): clearing the modules and objects of numba,
+#: matplotlib and the run took 0.2-0.35 s here, a fifth of a short ``seal-rig simulate``, and
+#: nothing of theirs needs it (no atexit work: the figure workers are joined, files closed)
+FAST_EXIT_COMMANDS = ("simulate",)
+
+
+def console_main() -> None:
+    """The ``seal-rig`` executable: :func:`main` on ``sys.argv``, then exit with its code."""
+    code = main()
+    if sys.argv[1:2] and sys.argv[1] in FAST_EXIT_COMMANDS:
+        logging.shutdown()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console_main()
