@@ -37,11 +37,12 @@ from typing import Any
 
 import numpy as np
 from scipy import fft as sp_fft
-from scipy import interpolate, ndimage, signal
+from scipy import ndimage, signal
 
 from seal_sim_pkg.interface.seal import parse_seal_values, seal_mismatches, seal_values
 
 from .alarms import DANGER, LEVEL_NAMES, OK, STALE, AlarmChannel, AlarmEvent
+from .numerics import not_a_knot_spline
 from .settings import INDICATORS, MonitorSettings
 
 __all__ = [
@@ -253,15 +254,19 @@ class SealAnalyser:
         """Forget the data (buffers, tracking, indicators); alarm channels and events are kept."""
         s = self.settings
         self._pending: dict[float, Frame] = {}
-        #: the previous frame's last samples (t, angle_unwrapped, gxi, geta), for continuity
-        self._last_row: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        #: the previous frame's last samples (angle unwrapped; gxi, geta, t as rows), for continuity
+        self._last_row: tuple[np.ndarray, np.ndarray] | None = None
         self._next_order_index: int | None = None
         # spectrum_averages segments of spectrum_revolutions with 50 % overlap
         n_keep = s.samples_per_revolution * s.spectrum_revolutions * (s.spectrum_averages + 1) // 2
         self._od_cap = max(n_keep, s.samples_per_revolution * s.spectrum_revolutions)
-        self._od = np.empty((0, 2))  # order-domain (gxi, geta), the last _od_cap samples
+        #: order-domain (gxi, geta) as two rows, the last _od_cap samples
+        self._od = np.empty((2, 0))
         #: once-per-revolution points (t, gxi, geta)
         self._poincare: deque[tuple[float, float, float]] = deque(maxlen=s.poincare_points)
+        #: changes with every change of the Poincare points (what is derived from them is cached)
+        self._poincare_version = 0
+        self._poincare_cache: dict[str, tuple[int, Any]] = {}
         self._last_rev_t: float | None = None
         self._last_t: float | None = None
         #: per stream: the start time of its last block (its own clock)
@@ -794,9 +799,9 @@ class SealAnalyser:
             fresh = self._meter_t is not None and t_end - self._meter_t <= s.stale_timeout_s
             v[name] = self._meter_values.get(name, math.nan) if fresh else math.nan
         need = s.samples_per_revolution * s.spectrum_revolutions
-        if len(self._od) >= need:
+        if self._od.shape[1] >= need:
             od = self._od
-            sp = order_spectra(od[:, 0], od[:, 1], s.samples_per_revolution, s.spectrum_revolutions)
+            sp = order_spectra(od[0], od[1], s.samples_per_revolution, s.spectrum_revolutions)
             sp.t = t_end
             self.spectrum = sp
             amp = np.hypot(sp.gamma_xi, sp.gamma_eta)
@@ -804,7 +809,7 @@ class SealAnalyser:
             v["harmonic_count"] = float(harmonic_count(sp.orders, amp, s.harmonic_threshold))
         if (
             len(self._poincare) >= min(s.poincare_points, 16)
-            and len(self._od) >= s.samples_per_revolution
+            and self._od.shape[1] >= s.samples_per_revolution
         ):
             v["poincare_scatter"] = poincare_scatter(
                 self.poincare_points(), self.orbit_size() or 0.0
@@ -823,8 +828,9 @@ class SealAnalyser:
     def _restart_tracking(self) -> None:
         self._last_row = None
         self._next_order_index = None
-        self._od = np.empty((0, 2))
+        self._od = np.empty((2, 0))
         self._poincare.clear()
+        self._poincare_version += 1
 
     def _quality(
         self,
@@ -1089,21 +1095,30 @@ class SealAnalyser:
         self, t: np.ndarray, ang_wrapped: np.ndarray, gxi: np.ndarray, geta: np.ndarray
     ) -> None:
         s = self.settings
+        n = t.size
         if self._last_row is None:
             ang = np.unwrap(ang_wrapped)
-            tt, aa, xx, yy = t, ang, gxi, geta
+            aa = ang
+            rows = np.empty((3, n))  # the curves of the spline: gamma_xi, gamma_eta, t
+            rows[0], rows[1], rows[2] = gxi, geta, t
         else:
-            t_prev, a_prev, x_prev, y_prev = self._last_row  # arrays: the previous frame's tail
+            a_prev, r_prev = self._last_row  # the previous frame's tail: angles, (gxi, geta, t)
             # continue the unwrapped angle: per-sample increments wrapped to (-pi, pi]
-            d = np.diff(np.concatenate(([a_prev[-1] % TWO_PI], ang_wrapped)))
+            # (np.diff of [a_prev[-1] % 2 pi, *ang_wrapped], written out)
+            d = np.empty(n)
+            d[0] = ang_wrapped[0] - a_prev[-1] % TWO_PI
+            d[1:] = ang_wrapped[1:] - ang_wrapped[:-1]
             d = (d + math.pi) % TWO_PI - math.pi
             ang = a_prev[-1] + np.cumsum(d)
-            tt = np.concatenate((t_prev, t))
-            aa = np.concatenate((a_prev, ang))
-            xx = np.concatenate((x_prev, gxi))
-            yy = np.concatenate((y_prev, geta))
+            k = a_prev.size
+            aa = np.empty(k + n)
+            aa[:k], aa[k:] = a_prev, ang
+            rows = np.empty((3, k + n))
+            rows[:, :k] = r_prev
+            rows[0, k:], rows[1, k:], rows[2, k:] = gxi, geta, t
         k = self.OVERLAP
-        self._last_row = (t[-k:].copy(), ang[-k:].copy(), gxi[-k:].copy(), geta[-k:].copy())
+        self._last_row = (ang[-k:].copy(), rows[:, -k:].copy())
+        tt = rows[2]
         if aa.size > 1 and tt[-1] > tt[0]:
             self.shaft_speed = float((ang[-1] - aa[0]) / (tt[-1] - tt[0]))
         dtheta = TWO_PI / s.samples_per_revolution
@@ -1116,26 +1131,28 @@ class SealAnalyser:
             return
         js = np.arange(self._next_order_index, j1 + 1)
         theta = js * dtheta
-        inc = np.diff(aa)
-        if np.all(inc > 0.0):
+        inc = aa[1:] - aa[:-1]
+        if inc.min() > 0.0:
             # cubic spline in angle: linear interpolation would attenuate order k by
-            # ~(2 pi k / N)^2 / 8
-            # at N samples per revolution (0.6 % at order 3 and 71 samples/rev)
-            spl = interpolate.CubicSpline(aa, np.column_stack((xx, yy, tt)))
-            oxy = spl(theta)
-            ox, oy, ot_all = oxy[:, 0], oxy[:, 1], oxy[:, 2]
+            # ~(2 pi k / N)^2 / 8 at N samples per revolution (0.6 % at order 3 and 71
+            # samples/rev); scipy's CubicSpline, written out (numerics.not_a_knot_spline)
+            ox, oy, ot_all = not_a_knot_spline(aa, rows, theta)
         else:  # standstill or reverse rotation within the frame: linear, monotone pieces only
             keep = np.concatenate(([True], inc > 0.0))
-            ox = np.interp(theta, aa[keep], xx[keep])
-            oy = np.interp(theta, aa[keep], yy[keep])
+            ox = np.interp(theta, aa[keep], rows[0, keep])
+            oy = np.interp(theta, aa[keep], rows[1, keep])
             ot_all = np.interp(theta, aa[keep], tt[keep])
-        self._od = np.concatenate((self._od, np.column_stack((ox, oy))))[-self._od_cap :]
-        revs = js % s.samples_per_revolution == 0
-        if np.any(revs):
+        od = np.empty((2, self._od.shape[1] + theta.size))
+        od[:, : self._od.shape[1]] = self._od
+        od[0, self._od.shape[1] :], od[1, self._od.shape[1] :] = ox, oy
+        self._od = od[:, -self._od_cap :]
+        revs = np.flatnonzero(js % s.samples_per_revolution == 0)
+        if revs.size:
             for tk, xk, yk in zip(ot_all[revs], ox[revs], oy[revs], strict=True):
                 self._poincare.append((float(tk), xk, yk))
                 self.revolutions += 1
                 self._last_rev_t = float(tk)
+            self._poincare_version += 1
         self._next_order_index = j1 + 1
 
     # ------------------------------------------------------------------ status
@@ -1200,7 +1217,9 @@ class SealAnalyser:
 
     def orbit_size(self) -> float | None:
         """Peak-to-peak extent of the order-domain tilt orbit in the buffer (rad), None if empty."""
-        return float(np.max(np.ptp(self._od, axis=0))) if len(self._od) else None
+        od = self._od
+        # np.max(np.ptp(od, axis=1)), written out (ptp is max - min)
+        return float(np.max(od.max(axis=1) - od.min(axis=1))) if od.shape[1] else None
 
     def onset_t(self) -> float:
         """Data time the condition behind the current overall level began (nan if OK)."""

@@ -1,0 +1,78 @@
+"""Per-frame numerics of the monitor written out for speed: the results of the scipy calls they
+replace, at a fraction of the cost (plain numpy and scipy, no ROS; docs/performance.md).
+
+A 10 ms frame holds about 200 samples per stream, so the cost of the monitor's per-frame calls is
+nearly all Python overhead (argument checks, validation, dispatch), not arithmetic. Each function
+here does the same floating-point operations as the call it replaces, in the same order, so the
+results are equal (bit for bit where stated; tests/test_monitor_numerics.py compares each with the
+scipy call, and tests/test_monitor_speed_equivalence.py the analyser frame by frame with the
+straightforward computation).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+from scipy import fft as sp_fft
+from scipy import interpolate, signal
+from scipy.linalg import lapack
+
+__all__ = [
+    "WelchPlan",
+    "min_of_median5",
+    "not_a_knot_spline",
+    "welch_plan",
+]
+
+_dgtsv = lapack.dgtsv
+
+
+def not_a_knot_spline(x: np.ndarray, y: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    """``scipy.interpolate.CubicSpline(x, y.T)(xi).T`` (not-a-knot ends, extrapolating), bit for bit.
+
+    ``x``: n strictly increasing knots (n >= 4), ``y``: m x n values (one row per curve, C order),
+    ``xi``: k points; returns m x k. The same tridiagonal system as scipy's (solved by the same
+    LAPACK dgtsv that scipy.linalg.solve_banded calls), the same Hermite coefficients and the same
+    power-form evaluation as PPoly's: equal to the last bit (tests/test_monitor_numerics.py).
+    scipy's spline costs about 170 us for one frame's 209 samples x 3 curves here, nearly all of
+    it argument checks and array-API dispatch; this about 35 us (measured on this machine).
+    """
+    n = x.shape[0]
+    if n < 4:  # the special cases of scipy's (n = 2, 3): not the monitor's frames
+        return np.asarray(interpolate.CubicSpline(x, y.T)(xi)).T
+    dx = x[1:] - x[:-1]  # np.diff, without its overhead
+    slope = (y[:, 1:] - y[:, :-1]) / dx
+    # the banded system of scipy.interpolate.CubicSpline for not-a-knot ends (scalars as Python
+    # floats: the same IEEE operations as on scipy's 1-element arrays, x * x for its x**2)
+    dx0, dx1, dxm1, dxm2 = float(dx[0]), float(dx[1]), float(dx[-1]), float(dx[-2])
+    d = np.empty(n)
+    d[1:-1] = 2 * (dx[:-1] + dx[1:])
+    d[0] = dx1
+    d[-1] = dxm2
+    du = np.empty(n - 1)
+    du[1:] = dx[:-1]
+    du[0] = d0 = float(x[2] - x[0])
+    dl = np.empty(n - 1)
+    dl[:-1] = dx[1:]
+    dl[-1] = d1 = float(x[-1] - x[-3])
+    b = np.empty(y.shape)  # b.T is the n x m right-hand side in Fortran order: no copy for LAPACK
+    b[:, 1:-1] = 3 * (dx[1:] * slope[:, :-1] + dx[:-1] * slope[:, 1:])
+    b[:, 0] = ((dx0 + 2 * d0) * dx1 * slope[:, 0] + (dx0 * dx0) * slope[:, 1]) / d0
+    b[:, -1] = ((dxm1 * dxm1) * slope[:, -2] + (2 * d1 + dxm1) * dxm2 * slope[:, -1]) / d1
+    _, _, _, sol, info = _dgtsv(dl, d, du, b.T, 1, 1, 1, 1)
+    if info != 0:  # singular: let scipy say so
+        return np.asarray(interpolate.CubicSpline(x, y.T)(xi)).T
+    s = sol.T
+    # CubicHermiteSpline's coefficients at the intervals of the points (PPoly's search,
+    # extrapolating from the end intervals: the interior knots), and PPoly's evaluation
+    # c3 + c2 u + c1 u^2 + c0 u^3
+    i = np.searchsorted(x[1:-1], xi, side="right")
+    s0, s1, sl, h = s[:, i], s[:, i + 1], slope[:, i], dx[i]
+    t = (s0 + s1 - 2 * sl) / h
+    c0 = t / h
+    c1 = (sl - s0) / h - t
+    u = xi - x[i]
+    u2 = u * u
+    return np.asarray(y[:, i] + s0 * u + c1 * u2 + c0 * (u2 * u))
