@@ -31,7 +31,7 @@ from __future__ import annotations
 import functools
 import math
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -130,37 +130,66 @@ def order_spectra(
     x: np.ndarray, y: np.ndarray, samples_per_rev: int, revs_per_segment: int
 ) -> Spectrum:
     """Amplitude spectra in shaft orders of order-domain tilts (Welch, Hann, amplitude scaling)."""
-    nper = samples_per_rev * revs_per_segment
-    step = nper - nper // 2
     # scipy.signal.welch(z, fs=samples_per_rev, window="hann", nperseg=nper, noverlap=nper // 2,
     # detrend="constant", scaling="spectrum") written out: equal to rounding (1e-16 of the
-    # peak), a third of its cost (tests/test_welch.py)
-    win = signal.windows.hann(nper, sym=False)
-    win /= win.sum()
+    # peak; tests/test_welch.py). The window, the segments' indices and the orders are the same
+    # for every frame (_welch_layout); what is left is a dozen numpy calls: 60 us a frame here
+    # where scipy.signal.welch took 600 us and the first written-out form (window and indices
+    # formed per call) 210 us
+    win, seg_index, f, one_sided, ff, order = _welch_layout(
+        samples_per_rev, revs_per_segment, x.shape[-1]
+    )
 
-    def welch(z: np.ndarray, onesided: bool) -> tuple[np.ndarray, np.ndarray]:
-        nseg = (z.shape[-1] - nper) // step + 1
-        seg = z[..., np.arange(nper)[None, :] + step * np.arange(nseg)[:, None]]
-        seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
+    def power(z: np.ndarray, onesided: bool) -> np.ndarray:
+        # np.take, not z[..., seg_index]: on the 2-row (gamma_xi, gamma_eta) array that fancy
+        # index comes back with the rows innermost in memory, and each operation after it on that
+        # layout cost 5x. On it the segment mean was a plain running sum (not numpy's pairwise
+        # one): kept, as the last of np.cumsum, so that the spectra stay equal to the last bit
+        seg = np.take(z, seg_index, axis=-1)
+        if onesided:
+            seg = (seg - np.cumsum(seg, axis=-1)[..., -1:] / seg.shape[-1]) * win
+        else:
+            seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
         if onesided:
             spec = sp_fft.rfft(seg, axis=-1)
             p = (spec.real**2 + spec.imag**2).mean(axis=-2)
-            p[..., 1 : -1 if nper % 2 == 0 else None] *= 2.0
-            return sp_fft.rfftfreq(nper, 1.0 / samples_per_rev), p
+            p[..., one_sided] *= 2.0
+            return p
         spec = sp_fft.fft(seg, axis=-1)
-        return sp_fft.fftfreq(nper, 1.0 / samples_per_rev), (spec.real**2 + spec.imag**2).mean(
-            axis=-2
-        )
+        return (spec.real**2 + spec.imag**2).mean(axis=-2)
 
-    f, pxy = welch(np.vstack((x, y)), True)
+    xy = np.empty((2, x.shape[-1]))
+    xy[0], xy[1] = x, y
+    pxy = power(xy, True)
     pxx, pyy = pxy[0], pxy[1]
-    ff, pzz = welch(x + 1j * y, False)
+    pzz = power(x + 1j * y, False)
     # 'spectrum' scaling gives the mean square per bin: a one-sided sinusoid of amplitude A has
     # A^2 / 2 in its bin, a complex exponential of amplitude A has A^2.
     amp_x, amp_y = np.sqrt(2.0 * pxx), np.sqrt(2.0 * pyy)
     amp_x[0], amp_y[0] = np.sqrt(pxx[0]), np.sqrt(pyy[0])
+    return Spectrum(f.copy(), amp_x, amp_y, ff.copy(), np.sqrt(pzz[order]))
+
+
+@functools.lru_cache(maxsize=8)
+def _welch_layout(
+    samples_per_rev: int, revs_per_segment: int, length: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, slice, np.ndarray, np.ndarray]:
+    """What order_spectra's Welch takes from its sizes alone: the normalised Hann window, the
+    segments' sample indices (50 % overlap), the one-sided orders and the bins doubled in the
+    one-sided power, the full orders sorted and their sort order."""
+    nper = samples_per_rev * revs_per_segment
+    step = nper - nper // 2
+    win = signal.windows.hann(nper, sym=False)
+    win /= win.sum()
+    nseg = (length - nper) // step + 1
+    seg_index = np.arange(nper)[None, :] + step * np.arange(nseg)[:, None]
+    f = sp_fft.rfftfreq(nper, 1.0 / samples_per_rev)
+    one_sided = slice(1, -1 if nper % 2 == 0 else None)
+    ff = sp_fft.fftfreq(nper, 1.0 / samples_per_rev)
     order = np.argsort(ff)
-    return Spectrum(f, amp_x, amp_y, ff[order], np.sqrt(pzz[order]))
+    for a in (win, seg_index, f, ff, order):
+        a.flags.writeable = False
+    return win, seg_index, f, one_sided, ff[order], order
 
 
 def nonsync_fraction(
@@ -170,29 +199,59 @@ def nonsync_fraction(
 
     "At an integer order" = within 1.5 bins (Hann main lobe) of it.
     """
-    sel = orders > min_order
+    sel, far = _nonsync_layout(orders.tobytes(), revs_per_segment, min_order)
     e = amp[sel] ** 2
     total = float(e.sum())
     if total <= 0.0:
         return 0.0
+    return float(e[far].sum() / total)
+
+
+@functools.lru_cache(maxsize=16)
+def _nonsync_layout(
+    orders_bytes: bytes, revs_per_segment: int, min_order: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The bins above ``min_order`` and, among those, the ones away from integer orders (the
+    same for every spectrum of one layout: formed once, not per frame)."""
+    orders = np.frombuffer(orders_bytes)
+    sel = orders > min_order
     dist = np.abs(orders[sel] - np.rint(orders[sel]))
     near = dist <= 1.5 / revs_per_segment + 1e-9
-    return float(e[~near].sum() / total)
+    return np.flatnonzero(sel), np.flatnonzero(~near)
 
 
 def harmonic_count(
     orders: np.ndarray, amp: np.ndarray, threshold: float, max_harmonic: int = 20
 ) -> int:
-    """Integer orders 2..max_harmonic with amplitude above ``threshold`` x the order-1 amplitude."""
+    """Integer orders 2..max_harmonic with amplitude above ``threshold`` x the order-1 amplitude.
 
-    def at(k: int) -> float:
-        i = int(np.argmin(np.abs(orders - k)))
-        return float(amp[max(i - 1, 0) : i + 2].max()) if abs(orders[i] - k) < 0.5 else 0.0
-
-    a1 = at(1)
+    The amplitude at order k: the largest of the bin nearest k and its two neighbours (0 when
+    no bin is within half an order of k).
+    """
+    window, found, counted = _harmonic_layout(orders.tobytes(), max_harmonic)
+    at = np.where(found, amp[window].max(axis=1), 0.0)  # orders 1..max_harmonic
+    a1 = float(at[0])
     if a1 <= 0.0:
         return 0
-    return sum(1 for k in range(2, max_harmonic + 1) if k <= orders[-1] and at(k) > threshold * a1)
+    return int(np.count_nonzero(counted & (at[1:] > threshold * a1)))
+
+
+@functools.lru_cache(maxsize=16)
+def _harmonic_layout(
+    orders_bytes: bytes, max_harmonic: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per order 1..max_harmonic: the bins of its window (nearest, first of equals, and its
+    neighbours, repeated at the ends), whether the nearest is within half an order, and (orders
+    2..) whether it is counted at all (k <= the highest order)."""
+    orders = np.frombuffer(orders_bytes)
+    ks = np.arange(1, max_harmonic + 1)
+    nearest = np.array([int(np.argmin(np.abs(orders - k))) for k in ks], dtype=np.intp)
+    last = orders.size - 1
+    window = np.column_stack(
+        (np.maximum(nearest - 1, 0), nearest, np.minimum(nearest + 1, last))
+    )
+    found = np.abs(orders[nearest] - ks) < 0.5
+    return window, found, ks[1:] <= orders[-1]
 
 
 def poincare_scatter(points: np.ndarray, orbit_size: float, max_period: int = 8) -> float:
@@ -202,14 +261,33 @@ def poincare_scatter(points: np.ndarray, orbit_size: float, max_period: int = 8)
     floored at 1e-9). ~0 for periodic and period-k motion, several % and more for
     aperiodic motion.
     """
-    if len(points) < max_period + 2:
+    # min_k (rms_k / scale) is (min_k rms_k) / scale exactly: division by a positive number is
+    # monotonic in floating point
+    return _best_return_rms(points, max_period) / max(float(orbit_size), 1e-9)
+
+
+def _best_return_rms(points: np.ndarray, max_period: int = 8) -> float:
+    """min over k = 1..max_period of RMS |p[i+k] - p[i]| (nan with fewer than max_period + 2
+    points): the loop over k of np.sqrt(np.mean(np.sum(d * d, axis=1))), its differences and
+    squares formed for all k at once (the same values), each k's mean over its own row."""
+    n = len(points)
+    if n < max_period + 2:
         return math.nan
-    scale = max(float(orbit_size), 1e-9)
+    hi, lo = _return_index(n, max_period)
+    d = points[hi] - points[lo]
+    d2 = np.sum(d * d, axis=2)
     best = math.inf
     for k in range(1, max_period + 1):
-        d = points[k:] - points[:-k]
-        best = min(best, float(np.sqrt(np.mean(np.sum(d * d, axis=1)))) / scale)
+        best = min(best, math.sqrt(float(d2[k - 1, : n - k].sum()) / (n - k)))
     return best
+
+
+@functools.lru_cache(maxsize=8)
+def _return_index(n: int, max_period: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row k - 1: the indices of p[i + k] and p[i], i < n - 1 (the ones past n - k unused)."""
+    i = np.arange(n - 1)
+    hi = np.minimum(i[None, :] + np.arange(1, max_period + 1)[:, None], n - 1)
+    return hi, np.broadcast_to(i, hi.shape).copy()
 
 
 # ---------------------------------------------------------------------- the analyser
@@ -811,9 +889,10 @@ class SealAnalyser:
             len(self._poincare) >= min(s.poincare_points, 16)
             and self._od.shape[1] >= s.samples_per_revolution
         ):
-            v["poincare_scatter"] = poincare_scatter(
-                self.poincare_points(), self.orbit_size() or 0.0
-            )
+            # poincare_scatter(points, orbit size), its part from the points formed once per set
+            # of points
+            rms = self._from_poincare("rms", lambda p: _best_return_rms(p))
+            v["poincare_scatter"] = rms / max(float(self.orbit_size() or 0.0), 1e-9)
         for name, ch in self.channels.items():
             val = v.get(name, math.nan)
             if not s.enabled(name) or not math.isfinite(val):
@@ -1209,11 +1288,27 @@ class SealAnalyser:
 
     def poincare_points(self) -> np.ndarray:
         """The kept once-per-revolution tilt points (gamma_xi, gamma_eta), shape (K, 2)."""
-        return (
-            np.array([(x, y) for (_, x, y) in self._poincare])
-            if self._poincare
-            else np.empty((0, 2))
-        )
+        return self._from_poincare("points", lambda p: p).copy()
+
+    def _from_poincare(self, what: str, derive: Callable[[np.ndarray], Any]) -> Any:
+        """``derive(points)``, formed once per set of Poincare points (they change about once a
+        revolution; the frames between reuse it)."""
+        hit = self._poincare_cache.get(what)
+        if hit is not None and hit[0] == self._poincare_version:
+            return hit[1]
+        points = self._poincare_cache.get("points")
+        if points is None or points[0] != self._poincare_version:
+            arr = (
+                np.array([(x, y) for (_, x, y) in self._poincare])
+                if self._poincare
+                else np.empty((0, 2))
+            )
+            arr.flags.writeable = False
+            points = (self._poincare_version, arr)
+            self._poincare_cache["points"] = points
+        value = derive(points[1])
+        self._poincare_cache[what] = (self._poincare_version, value)
+        return value
 
     def orbit_size(self) -> float | None:
         """Peak-to-peak extent of the order-domain tilt orbit in the buffer (rad), None if empty."""
