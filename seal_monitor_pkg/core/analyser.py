@@ -386,6 +386,7 @@ class SealAnalyser:
         #: per proximity probe: "ok" or why its transducer is not OK (in the status values)
         self.probe_status: dict[str, str] = {}
         self._probe_const: dict[str, tuple[float, float]] = {}
+        self._probe_layouts: dict[Any, Any] = {}
         self._runout_estimate: float | None = None
         #: the meter stream: time of its last row, the torque-per-speed baseline, the recent
         #: (t, face temperature) rows for the rate, and the indicators' latest values
@@ -1054,7 +1055,7 @@ class SealAnalyser:
         or None, a reason the film cannot be measured or None).
         """
         s = self.settings
-        names = [c for c in fc if c.startswith("probe_")]
+        names, cols, th, sin_th, cos_th = self._probe_layout(fc)
         self.probe_status = {}
         if not names:
             return None, "no probe channels in the film stream"
@@ -1067,22 +1068,27 @@ class SealAnalyser:
         # the face's coning as the meter stream reports it (thermal coning), else the setting
         beta = s.coning if self._meter_coning is None else self._meter_coning
         rp = s.probe_radius or ro
-        th = np.radians(np.asarray(s.probe_angles_deg))
-        g = film[:, [fc.index(n) for n in names]]
+        # the probes' gaps as rows (probe, sample): each probe's tests, fits and deviations run
+        # along a row, a contiguous one (on the columns of film numpy's reductions cost 3-5x)
+        gT = film.T[cols]
+        g = gT.T
         status = dict.fromkeys(names, "ok")
         lo, hi = s.gap_ok_min_C0 * c0, s.gap_ok_max_C0 * c0
         t_end = float(t[-1])
+        # each probe's range and stuck tests on its extremes, formed for all at once
+        finite = np.isfinite(gT).all(axis=1).tolist()
+        g_lo, g_hi = gT.min(axis=1).tolist(), gT.max(axis=1).tolist()
         for k, name in enumerate(names):
-            col = g[:, k]
-            if not np.all(np.isfinite(col)):
+            if not finite[k]:
                 status[name] = "not OK: no reading (non-finite values)"
                 self._probe_const.pop(name, None)
                 continue
-            if float(col.min()) < lo or float(col.max()) > hi:
+            c_lo, c_hi = g_lo[k], g_hi[k]
+            if c_lo < lo or c_hi > hi:
+                col = gT[k]
                 v = float(col[np.argmax((col < lo) | (col > hi))])
                 status[name] = f"not OK: {v:.4g} m outside its range [{lo:.3g}, {hi:.3g}] m"
                 continue
-            c_lo, c_hi = float(col.min()), float(col.max())
             prev = self._probe_const.get(name)
             if c_lo == c_hi and prev is not None and prev[1] == c_lo:
                 if t_end - prev[0] >= s.stuck_time_s:
@@ -1091,44 +1097,54 @@ class SealAnalyser:
                 self._probe_const[name] = (float(t[0]), c_lo)
             else:
                 self._probe_const.pop(name, None)
-        # consistency with u_z and the tilts (gamma_r fitted over the frame)
+        # consistency with u_z and the tilts (gamma_r fitted over the frame): per probe j and
+        # sample i, y = g - (C0 + u_z + beta (r_p - r_i)) - r_p (gamma_xi sin th - gamma_eta cos th)
+        # and x = -r_p sin(th - psi)
         uz = tilt[:, tc.index("u_z")]
         gx, ge = tilt[:, tc.index("gamma_xi")], tilt[:, tc.index("gamma_eta")]
         psi = tilt[:, tc.index("shaft_angle")]
         base = c0 + uz + beta * (rp - ri)
-        y = g - base[:, None] - rp * (gx[:, None] * np.sin(th) - ge[:, None] * np.cos(th))
-        x = -rp * np.sin(th[None, :] - psi[:, None])
+        yT = gT - base - rp * (gx * sin_th[:, None] - ge * cos_th[:, None])
+        xT = -rp * np.sin(th[:, None] - psi[None, :])
+        xy, xx = xT * yT, xT * xT
         ok = np.array([status[n] == "ok" for n in names])
         tol = s.probe_consistency_C0 * c0
 
         def fit(use: np.ndarray) -> float:  # least-squares run-out over the frame
-            xx, yy = x[:, use], y[:, use]
-            return float(np.sum(xx * yy) / max(float(np.sum(xx * xx)), 1e-300))
+            # the sums over the probes' rows in turn: the order numpy summed the (sample, probe)
+            # columns in, so the fit is equal to the last bit
+            return float(np.sum(xy[use]) / max(float(np.sum(xx[use])), 1e-300))
 
-        def deviation(runout: float) -> np.ndarray:
-            return np.asarray(np.max(np.abs(y - runout * x), axis=0))
+        def deviations(runouts: list[float]) -> list[list[float]]:
+            """Per run-out, each probe's largest deviation from the gap it implies."""
+            r = np.asarray(runouts)[:, None, None]
+            return np.max(np.abs(yT[None] - r * xT[None]), axis=2).tolist()  # type: ignore[no-any-return]
 
-        span = float(np.ptp(np.unwrap(psi))) if psi.size > 1 else 0.0
-        if span >= TWO_PI and ok.any():  # a whole revolution: the run-out is well determined
+        dev: list[float] | None = None  # of self._runout_estimate
+        if psi.size > 1 and ok.any() and _unwrapped_span(psi) >= TWO_PI:
+            # a whole revolution: the run-out is well determined
             estimate = fit(ok)
-            dev = deviation(estimate)
+            dev = deviations([estimate])[0]
             good = [int(i) for i in np.flatnonzero(ok)]
             if len(good) >= 3 and sum(1 for i in good if dev[i] > tol) > 1:
                 # one bad probe pulls the fit of all: fit without each probe in turn and keep the
                 # one fit the others agree with
-                found = []
+                ests = []
                 for i in good:
                     use = ok.copy()
                     use[i] = False
-                    est_k = fit(use)
-                    dev_k = deviation(est_k)
-                    if dev_k[i] > tol and all(dev_k[j] <= tol for j in good if j != i):
-                        found.append(est_k)
+                    ests.append(fit(use))
+                found = [
+                    (est_k, dev_k)
+                    for i, est_k, dev_k in zip(good, ests, deviations(ests), strict=True)
+                    if dev_k[i] > tol and all(dev_k[j] <= tol for j in good if j != i)
+                ]
                 if len(found) == 1:
-                    estimate = found[0]
+                    estimate, dev = found[0]
             self._runout_estimate = estimate
-        if self._runout_estimate is not None:
-            dev = deviation(self._runout_estimate)
+        elif self._runout_estimate is not None:
+            dev = deviations([self._runout_estimate])[0]
+        if dev is not None:
             bad = [k for k in range(len(names)) if ok[k] and dev[k] > tol]
             if len(bad) == 1:
                 k = bad[0]
@@ -1148,13 +1164,15 @@ class SealAnalyser:
         self.probe_status = status
         ok = np.array([status[n] == "ok" for n in names])
         if ok.sum() >= 3:  # the plane through the good probes (least squares if more)
+            if s.film_source != "probes":  # the film comes from h_min: its plane is not needed
+                return None, None
             design = np.column_stack(
-                (np.ones(int(ok.sum())), rp * np.sin(th[ok]), -rp * np.cos(th[ok]))
+                (np.ones(int(ok.sum())), rp * sin_th[ok], -rp * cos_th[ok])
             )
             coef, *_ = np.linalg.lstsq(design, g[:, ok].T, rcond=None)
             h0, a, b = coef[0] - beta * (rp - ri), coef[1], coef[2]
         elif ok.sum() == 2:  # two probes and the axial channel
-            design = np.column_stack((rp * np.sin(th[ok]), -rp * np.cos(th[ok])))
+            design = np.column_stack((rp * sin_th[ok], -rp * cos_th[ok]))
             coef = np.linalg.solve(design, (g[:, ok] - base[:, None]).T)
             h0, a, b = c0 + uz, coef[0], coef[1]
         else:
@@ -1166,6 +1184,20 @@ class SealAnalyser:
         gam = np.hypot(a, b)
         h = h0 + np.minimum(-ri * gam, beta * (ro - ri) - ro * gam)
         return np.asarray(h, dtype=float), None
+
+    def _probe_layout(
+        self, fc: tuple[str, ...]
+    ) -> tuple[list[str], list[int], np.ndarray, np.ndarray, np.ndarray]:
+        """The probe channels of a film layout, their columns, and the probes' angles with their
+        sines and cosines (the same for every frame: formed once per layout and settings)."""
+        key = (fc, self.settings.probe_angles_deg)
+        hit = self._probe_layouts.get(key)
+        if hit is None:
+            names = [c for c in fc if c.startswith("probe_")]
+            th = np.radians(np.asarray(self.settings.probe_angles_deg))
+            hit = (names, [fc.index(n) for n in names], th, np.sin(th), np.cos(th))
+            self._probe_layouts = {key: hit}
+        return hit
 
     #: samples of the previous frame kept as overlap for the interpolating spline
     OVERLAP = 4
@@ -1396,6 +1428,19 @@ def _shear_rule(n_theta: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Gauss-Legendre nodes and weights (12) on [-1, 1] and sin of the uniform theta grid."""
     x, w = np.polynomial.legendre.leggauss(12)
     return x, w, np.sin(2.0 * math.pi * np.arange(n_theta) / n_theta)
+
+
+def _unwrapped_span(psi: np.ndarray) -> float:
+    """``float(np.ptp(np.unwrap(psi)))`` of a 1-D array of 2 or more angles, written out (the
+    same operations as np.unwrap's with its default period 2 pi: 45 us there, 12 us here)."""
+    dd = psi[1:] - psi[:-1]
+    ddmod = np.mod(dd + math.pi, TWO_PI) - math.pi
+    ddmod[(ddmod == -math.pi) & (dd > 0)] = math.pi
+    ph_correct = ddmod - dd
+    ph_correct[np.abs(dd) < math.pi] = 0
+    up = psi.copy()
+    up[1:] = psi[1:] + ph_correct.cumsum()
+    return float(up.max() - up.min())
 
 
 def _median5(x: np.ndarray) -> np.ndarray:
