@@ -42,7 +42,7 @@ from scipy import ndimage, signal
 from seal_sim_pkg.interface.seal import parse_seal_values, seal_mismatches, seal_values
 
 from .alarms import DANGER, LEVEL_NAMES, OK, STALE, AlarmChannel, AlarmEvent
-from .numerics import not_a_knot_spline
+from .numerics import min_of_median5, not_a_knot_spline
 from .settings import INDICATORS, MonitorSettings
 
 __all__ = [
@@ -340,11 +340,11 @@ class SealAnalyser:
         self._od_cap = max(n_keep, s.samples_per_revolution * s.spectrum_revolutions)
         #: order-domain (gxi, geta) as two rows, the last _od_cap samples
         self._od = np.empty((2, 0))
-        #: once-per-revolution points (t, gxi, geta)
-        self._poincare: deque[tuple[float, float, float]] = deque(maxlen=s.poincare_points)
+        #: once-per-revolution points (gxi, geta), the last poincare_points
+        self._poincare = np.empty((0, 2))
         #: changes with every change of the Poincare points (what is derived from them is cached)
         self._poincare_version = 0
-        self._poincare_cache: dict[str, tuple[int, Any]] = {}
+        self._poincare_cache: tuple[int, float] | None = None
         self._last_rev_t: float | None = None
         self._last_t: float | None = None
         #: per stream: the start time of its last block (its own clock)
@@ -396,14 +396,20 @@ class SealAnalyser:
         self._meter_values: dict[str, float] = {}
         self._meter_pending: list[tuple[tuple[str, ...], np.ndarray]] = []
         #: (t_start, t_end, shear integral or None if unusable) of the last analysed frames
-        self._frame_films: deque[tuple[float, float, float | None]] = deque(
+        self._frame_films: deque[tuple[float, float, _LazyShear | None]] = deque(
             maxlen=self.FRAME_FILMS_KEPT
         )
         self._baseline_since: float | None = None
         self._meter_coning: float | None = None
-        #: the film's shear integral of the last frame (m^2), see film_shear_integral
-        self._shear_integral: float | None = None
+        #: the film's shear integral of the last frame (m^2), see film_shear_integral; formed
+        #: when the meter stream reads it (a bag without meters never does)
+        self._shear: _LazyShear | None = None
         self.meter_blocks = 0
+
+    @property
+    def _shear_integral(self) -> float | None:
+        """The film's shear integral of the last usable frame (m^2), None before one."""
+        return None if self._shear is None else self._shear.value()
 
     def configure(self, settings: MonitorSettings) -> None:
         """New settings at run time (alarm states kept; buffers restart if their sizes change)."""
@@ -487,7 +493,9 @@ class SealAnalyser:
                 f"two {topic} blocks for t = {key:.6f} s (two sources on the topics?)", key
             )
             frame = self._pending.setdefault(key, {})
-        frame[topic] = (channels, np.array(rows, dtype=float, copy=True))
+        # a copy in column order: the analysis reads the block channel by channel (a column of
+        # the row-major block is strided, and numpy's reductions across its rows cost 3x)
+        frame[topic] = (channels, np.array(rows, dtype=float, copy=True, order="F"))
         for k in sorted(self._pending):
             fr = self._pending[k]
             core = "tilt" in fr and "film" in fr
@@ -584,7 +592,7 @@ class SealAnalyser:
             for t0, t1, shear in self._frame_films:
                 mine = done & (t >= t0) & (t <= t1)
                 if mine.any() and shear is not None:
-                    self._feed_meters(channels, rows[mine], shear)
+                    self._feed_meters(channels, rows[mine], shear.value())
             rows = rows[~done]  # rows of frames not kept, dropped or bad: not analysed
         if not rows.shape[0]:
             return
@@ -599,13 +607,13 @@ class SealAnalyser:
         With ``usable`` False they are dropped. Its shear integral is kept for meter rows that
         are still to come.
         """
-        shear = self._shear_integral if usable else None
+        shear = self._shear if usable else None
         self._frame_films.append((t0, t_end, shear))
         pending, self._meter_pending = self._meter_pending, []
         for channels, rows in pending:
             mine = rows[:, 0] <= t_end
             if mine.any() and shear is not None:
-                self._feed_meters(channels, rows[mine], shear)
+                self._feed_meters(channels, rows[mine], shear.value())
             if not mine.all():
                 self._meter_pending.append((channels, rows[~mine]))
 
@@ -858,13 +866,11 @@ class SealAnalyser:
         if h is not None and film_problem is None:
             uz = tilt[:, tc.index("u_z")] if "u_z" in tc else np.zeros(h.size)
             beta = s.coning if self._meter_coning is None else self._meter_coning
-            self._shear_integral = film_shear_integral(
-                s, float(np.mean(uz)), float(np.mean(h)), beta
-            )
-            if h.size >= 5:
-                h = _median5(h)
-            v["film_margin"] = float(h.min()) / s.surface_sigma
-            v["h_min_over_C0"] = float(h.min()) / s.clearance
+            self._shear = _LazyShear(s, float(np.mean(uz)), float(np.mean(h)), beta)
+            # the minimum of the 5-sample running median (_median5), formed without the filter
+            h_low = min_of_median5(h) if h.size >= 5 else float(h.min())
+            v["film_margin"] = h_low / s.surface_sigma
+            v["h_min_over_C0"] = h_low / s.clearance
         else:
             v["film_margin"] = v["h_min_over_C0"] = math.nan
         if contact is not None and "f_z" in cc:
@@ -892,7 +898,7 @@ class SealAnalyser:
         ):
             # poincare_scatter(points, orbit size), its part from the points formed once per set
             # of points
-            rms = self._from_poincare("rms", lambda p: _best_return_rms(p))
+            rms = self._from_poincare(_best_return_rms)
             v["poincare_scatter"] = rms / max(float(self.orbit_size() or 0.0), 1e-9)
         for name, ch in self.channels.items():
             val = v.get(name, math.nan)
@@ -909,7 +915,7 @@ class SealAnalyser:
         self._last_row = None
         self._next_order_index = None
         self._od = np.empty((2, 0))
-        self._poincare.clear()
+        self._poincare = np.empty((0, 2))
         self._poincare_version += 1
 
     def _quality(
@@ -924,14 +930,18 @@ class SealAnalyser:
     ) -> str | None:
         s = self.settings
         if self._last_t is not None:
-            dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
             gap = float(t[0]) - self._last_t
-            if dt > 0 and gap > 1.5 * dt:
-                self._restart_tracking()  # a missing block: spectra and Poincare points restart
-                self.data_gaps += 1
-                self.samples_missing += round(gap / dt) - 1
+            # dt is the median sample spacing; it is at least the smallest, so a gap within 1.5
+            # of the smallest is none (the median, 15 us, formed only when that does not decide)
+            d_t = t[1:] - t[:-1]
+            if t.size > 1 and gap > 1.5 * float(d_t.min()):
+                dt = float(np.median(np.diff(t)))
+                if dt > 0 and gap > 1.5 * dt:
+                    self._restart_tracking()  # a missing block: spectra and Poincare restart
+                    self.data_gaps += 1
+                    self.samples_missing += round(gap / dt) - 1
         for name, arr in (("film", film), ("contact", contact)):
-            if arr is not None and (arr.shape[0] != t.size or not np.array_equal(arr[:, 0], t)):
+            if arr is not None and (arr.shape[0] != t.size or not (arr[:, 0] == t).all()):
                 return f"the {name} block of the frame at t = {t[0]:.6f} s has other sample times"
         # the probes are checked one by one (a probe without a reading is left out of the film
         # estimate, never the frame); h_min only when it is the film margin's source
@@ -945,34 +955,47 @@ class SealAnalyser:
             ("film", film, fc, film_used),
             ("contact", contact, cc, cc),
         ):
-            if arr is None:
+            if arr is None or np.isfinite(arr).all():
                 continue
-            cols = [chans.index(c) for c in used]
-            if not np.all(np.isfinite(arr[:, cols])):
-                bad = [chans[j] for j in cols if not np.all(np.isfinite(arr[:, j]))]
+            finite = np.isfinite(arr).all(axis=0).tolist()
+            bad = [c for c in used if not finite[chans.index(c)]]
+            if bad:
                 return f"non-finite values in {name} channel(s) {', '.join(bad)}"
-        not_ok = self._transducer_not_ok(tc, tilt, fc, film, cc, contact)
+        # the extremes of the channels with a range or a stuck test (finite by now)
+        extremes: dict[str, tuple[float, float]] = {}
+        for arr, chans, names in (
+            (tilt, tc, ("shaft_angle", "gamma_xi", "gamma_eta")),
+            (film, fc, ("h_min",) if s.film_source == "h_min" else ()),
+            (contact, cc, ("f_z",)),
+        ):
+            if arr is not None and names:
+                cols = [chans.index(c) for c in names]
+                lo_hi = zip(arr.min(axis=0)[cols].tolist(), arr.max(axis=0)[cols].tolist())
+                extremes.update(zip(names, lo_hi, strict=True))
+        not_ok = self._transducer_not_ok(tc, tilt, fc, film, cc, contact, extremes)
         if not_ok is not None:
             return not_ok
         angle = tilt[:, tc.index("shaft_angle")]
         if angle.size > 2:
-            d = np.diff(angle)
+            d = angle[1:] - angle[:-1]  # np.diff
             d = (d + math.pi) % TWO_PI - math.pi  # increments, the wrap at 2 pi undone
-            step = float(np.median(d))
-            jump = np.abs(d - step)
-            if float(jump.max()) > max(0.25, 10.0 * abs(step)):
-                k = int(np.argmax(jump))
-                return (
-                    f"keyphasor not OK: the shaft angle jumps by {float(d[k]):+.3f} rad in one "
-                    f"sample at t = {float(t[k + 1]):.6f} s (a double trigger?)"
-                )
+            # |d - median(d)| <= max(d) - min(d): within 0.25 rad there is no jump, whatever
+            # the median (formed, 15 us, only when that does not decide)
+            if float(d.max() - d.min()) > 0.25:
+                step = float(np.median(d))
+                jump = np.abs(d - step)
+                if float(jump.max()) > max(0.25, 10.0 * abs(step)):
+                    k = int(np.argmax(jump))
+                    return (
+                        f"keyphasor not OK: the shaft angle jumps by {float(d[k]):+.3f} rad in "
+                        f"one sample at t = {float(t[k + 1]):.6f} s (a double trigger?)"
+                    )
         t_end = float(t[-1])
-        stuck_checked = [("gamma_xi", tilt, tc), ("gamma_eta", tilt, tc)]
+        stuck_checked = ["gamma_xi", "gamma_eta"]
         if s.film_source == "h_min":
-            stuck_checked.append(("h_min", film, fc))
-        for chan, arr, chans in stuck_checked:
-            col = arr[:, chans.index(chan)]
-            lo, hi = float(col.min()), float(col.max())
+            stuck_checked.append("h_min")
+        for chan in stuck_checked:
+            lo, hi = extremes[chan]
             prev = self._const_since.get(chan)
             if lo == hi and prev is not None and prev[1] == lo:
                 if t_end - prev[0] >= s.stuck_time_s:
@@ -991,8 +1014,12 @@ class SealAnalyser:
         film: np.ndarray,
         cc: tuple[str, ...],
         contact: np.ndarray | None,
+        extremes: dict[str, tuple[float, float]],
     ) -> str | None:
-        """A channel outside its transducer's range (a not-OK transducer never raises an alarm)."""
+        """A channel outside its transducer's range (a not-OK transducer never raises an alarm).
+
+        ``extremes``: each checked channel's (min, max) over the frame.
+        """
         s = self.settings
         c0 = s.clearance
         limits: list[tuple[str, np.ndarray, float, float, str]] = [
@@ -1025,9 +1052,9 @@ class SealAnalyser:
         if contact is not None:
             limits.append(("f_z", contact[:, cc.index("f_z")], -1.0, s.contact_force_ok_max_N, "N"))
         for name, col, lo, hi, unit in limits:
-            bad = (col < lo) | (col > hi)
-            if np.any(bad):
-                v = float(col[np.argmax(bad)])
+            c_lo, c_hi = extremes[name]
+            if c_lo < lo or c_hi > hi:  # some sample is outside: the first of them
+                v = float(col[np.argmax((col < lo) | (col > hi))])
                 return (
                     f"transducer not OK: {name} = {v:.6g} {unit} "
                     f"outside [{lo:.6g}, {hi:.6g}] {unit}"
@@ -1259,10 +1286,13 @@ class SealAnalyser:
         self._od = od[:, -self._od_cap :]
         revs = np.flatnonzero(js % s.samples_per_revolution == 0)
         if revs.size:
-            for tk, xk, yk in zip(ot_all[revs], ox[revs], oy[revs], strict=True):
-                self._poincare.append((float(tk), xk, yk))
-                self.revolutions += 1
-                self._last_rev_t = float(tk)
+            pts = np.empty((self._poincare.shape[0] + revs.size, 2))
+            pts[: self._poincare.shape[0]] = self._poincare
+            pts[self._poincare.shape[0] :, 0] = ox[revs]
+            pts[self._poincare.shape[0] :, 1] = oy[revs]
+            self._poincare = pts[-s.poincare_points :]
+            self.revolutions += int(revs.size)
+            self._last_rev_t = float(ot_all[revs[-1]])
             self._poincare_version += 1
         self._next_order_index = j1 + 1
 
@@ -1320,27 +1350,15 @@ class SealAnalyser:
 
     def poincare_points(self) -> np.ndarray:
         """The kept once-per-revolution tilt points (gamma_xi, gamma_eta), shape (K, 2)."""
-        return self._from_poincare("points", lambda p: p).copy()
+        return self._poincare.copy()
 
-    def _from_poincare(self, what: str, derive: Callable[[np.ndarray], Any]) -> Any:
+    def _from_poincare(self, derive: Callable[[np.ndarray], float]) -> float:
         """``derive(points)``, formed once per set of Poincare points (they change about once a
         revolution; the frames between reuse it)."""
-        hit = self._poincare_cache.get(what)
-        if hit is not None and hit[0] == self._poincare_version:
-            return hit[1]
-        points = self._poincare_cache.get("points")
-        if points is None or points[0] != self._poincare_version:
-            arr = (
-                np.array([(x, y) for (_, x, y) in self._poincare])
-                if self._poincare
-                else np.empty((0, 2))
-            )
-            arr.flags.writeable = False
-            points = (self._poincare_version, arr)
-            self._poincare_cache["points"] = points
-        value = derive(points[1])
-        self._poincare_cache[what] = (self._poincare_version, value)
-        return value
+        hit = self._poincare_cache
+        if hit is None or hit[0] != self._poincare_version:
+            hit = self._poincare_cache = (self._poincare_version, derive(self._poincare))
+        return hit[1]
 
     def orbit_size(self) -> float | None:
         """Peak-to-peak extent of the order-domain tilt orbit in the buffer (rad), None if empty."""
@@ -1400,6 +1418,21 @@ class SealAnalyser:
             "enabled": str(self.settings.enabled(name)).lower(),
         }
         return Status(level, msg, self.t, vals)
+
+
+class _LazyShear:
+    """A frame's film shear integral (:func:`film_shear_integral`), formed when first read."""
+
+    __slots__ = ("_args", "_value")
+
+    def __init__(self, s: MonitorSettings, u_z: float, h_mean: float, coning: float) -> None:
+        self._args = (s, u_z, h_mean, coning)
+        self._value: float | None = None
+
+    def value(self) -> float:
+        if self._value is None:
+            self._value = film_shear_integral(*self._args)
+        return self._value
 
 
 def film_shear_integral(

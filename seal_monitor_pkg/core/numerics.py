@@ -76,3 +76,22 @@ def not_a_knot_spline(x: np.ndarray, y: np.ndarray, xi: np.ndarray) -> np.ndarra
     u = xi - x[i]
     u2 = u * u
     return np.asarray(y[:, i] + s0 * u + c1 * u2 + c0 * (u2 * u))
+
+
+def min_of_median5(x: np.ndarray) -> float:
+    """``float(scipy.ndimage.median_filter(x, size=5, mode="mirror").min())`` (len(x) >= 5).
+
+    The running median of 5 by min/max alone (the median of a, b, c, d, e is the median of e,
+    max(min(a, b), min(c, d)) and min(max(a, b), max(c, d))): it picks values, so its minimum is
+    exactly the filter's (tests/test_monitor_numerics.py). 8 us for a frame's 205 samples where
+    the filter took 35 us (measured on this machine).
+    """
+    n = x.shape[0]
+    p = np.empty(n + 4)  # mirrored ends: x2 x1 | x0 ... x[n-1] | x[n-2] x[n-3]
+    p[2:-2] = x
+    p[0], p[1], p[-2], p[-1] = x[2], x[1], x[-2], x[-3]
+    a, b, c, d, e = p[:-4], p[1:-3], p[3:-1], p[4:], p[2:-2]
+    f = np.maximum(np.minimum(a, b), np.minimum(c, d))
+    g = np.minimum(np.maximum(a, b), np.maximum(c, d))
+    med = np.maximum(np.minimum(e, f), np.minimum(np.maximum(e, f), g))
+    return float(med.min())
