@@ -84,8 +84,24 @@ def block_problem(kind: str, channels: tuple[str, ...], rows: np.ndarray) -> str
         return f"{kind}: rows are not a 2-D array"
     if rows.shape[0] == 0:
         return f"{kind}: empty block"
-    if len(channels) != rows.shape[1]:
-        return f"{kind}: {len(channels)} channel names for {rows.shape[1]} columns"
+    problem = _layout_problem(kind, tuple(channels), rows.shape[1])
+    if problem is not None:
+        return problem
+    if rows.dtype.kind not in "fiu":
+        return f"{kind}: values of type {rows.dtype} are not numbers"
+    t = rows[:, 0]
+    if not np.isfinite(t).all():
+        return f"{kind}: non-finite sample times"
+    if t.size > 1 and not (t[1:] > t[:-1]).all():  # np.diff(t) > 0 for finite t
+        return f"{kind}: sample times do not increase"
+    return None
+
+
+@functools.lru_cache(maxsize=64)
+def _layout_problem(kind: str, channels: tuple[str, ...], columns: int) -> str | None:
+    """The channel-name tests of :func:`block_problem` (the same for every block of a layout)."""
+    if len(channels) != columns:
+        return f"{kind}: {len(channels)} channel names for {columns} columns"
     if not channels or channels[0] != "t":
         return f"{kind}: the first channel is {channels[:1]!r}, not 't'"
     if len(set(channels)) != len(channels):
@@ -93,13 +109,6 @@ def block_problem(kind: str, channels: tuple[str, ...], rows: np.ndarray) -> str
     missing = [c for c in REQUIRED_CHANNELS[kind] if c not in channels]
     if missing:
         return f"{kind}: missing channel(s) {', '.join(missing)}"
-    if rows.dtype.kind not in "fiu":
-        return f"{kind}: values of type {rows.dtype} are not numbers"
-    t = rows[:, 0]
-    if not np.all(np.isfinite(t)):
-        return f"{kind}: non-finite sample times"
-    if t.size > 1 and not np.all(np.diff(t) > 0.0):
-        return f"{kind}: sample times do not increase"
     return None
 
 
@@ -135,7 +144,9 @@ def order_spectra(
     # peak; tests/test_welch.py). The window, the segments' indices and the orders are the same
     # for every frame (_welch_layout); what is left is a dozen numpy calls: 60 us a frame here
     # where scipy.signal.welch took 600 us and the first written-out form (window and indices
-    # formed per call) 210 us
+    # formed per call) 210 us. The transforms are numpy.fft's: the same pocketfft as scipy.fft's
+    # (equal to the last bit, tests/test_monitor_numerics.py) without scipy's backend dispatch,
+    # 7 us a call here
     win, seg_index, f, one_sided, ff, order = _welch_layout(
         samples_per_rev, revs_per_segment, x.shape[-1]
     )
@@ -151,11 +162,11 @@ def order_spectra(
         else:
             seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
         if onesided:
-            spec = sp_fft.rfft(seg, axis=-1)
+            spec = np.fft.rfft(seg, axis=-1)
             p = (spec.real**2 + spec.imag**2).mean(axis=-2)
             p[..., one_sided] *= 2.0
             return p
-        spec = sp_fft.fft(seg, axis=-1)
+        spec = np.fft.fft(seg, axis=-1)
         return (spec.real**2 + spec.imag**2).mean(axis=-2)
 
     xy = np.empty((2, x.shape[-1]))
