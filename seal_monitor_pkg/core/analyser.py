@@ -112,16 +112,50 @@ def _layout_problem(kind: str, channels: tuple[str, ...], columns: int) -> str |
     return None
 
 
-@dataclass
 class Spectrum:
-    """Order spectra of the tilts (one-sided) and of gamma_xi + i gamma_eta (full, whirl)."""
+    """Order spectra of the tilts (one-sided) and of gamma_xi + i gamma_eta (full, whirl).
 
-    orders: np.ndarray  #: one-sided orders 0..max (for gamma_xi, gamma_eta)
-    gamma_xi: np.ndarray  #: amplitude (rad)
-    gamma_eta: np.ndarray
-    full_orders: np.ndarray  #: -max..max
-    full: np.ndarray  #: amplitude of gamma_xi + i gamma_eta (rad); > 0 forward whirl
-    t: float = math.nan  #: data time of the last sample used (s)
+    ``full`` may be given as ``full_of``, a function that forms it: then it is formed when first
+    read (the analyser forms a spectrum every frame, and only the published ones need it).
+    """
+
+    __slots__ = ("_full", "_full_of", "full_orders", "gamma_eta", "gamma_xi", "orders", "t")
+
+    def __init__(
+        self,
+        orders: np.ndarray,
+        gamma_xi: np.ndarray,
+        gamma_eta: np.ndarray,
+        full_orders: np.ndarray,
+        full: np.ndarray | None = None,
+        t: float = math.nan,
+        *,
+        full_of: Callable[[], np.ndarray] | None = None,
+    ) -> None:
+        if (full is None) == (full_of is None):
+            raise ValueError("give full or full_of")
+        self.orders = orders  #: one-sided orders 0..max (for gamma_xi, gamma_eta)
+        self.gamma_xi = gamma_xi  #: amplitude (rad)
+        self.gamma_eta = gamma_eta
+        self.full_orders = full_orders  #: -max..max
+        self._full = full
+        self._full_of = full_of
+        self.t = t  #: data time of the last sample used (s)
+
+    @property
+    def full(self) -> np.ndarray:
+        """Amplitude of gamma_xi + i gamma_eta (rad) at ``full_orders``; > 0 forward whirl."""
+        if self._full is None:
+            assert self._full_of is not None
+            self._full, self._full_of = self._full_of(), None
+        return self._full
+
+    @full.setter
+    def full(self, value: np.ndarray) -> None:
+        self._full, self._full_of = value, None
+
+    def __repr__(self) -> str:
+        return f"Spectrum(t={self.t!r}, orders={self.orders.size}, full={self.full_orders.size})"
 
 
 @dataclass
@@ -139,6 +173,16 @@ def order_spectra(
     x: np.ndarray, y: np.ndarray, samples_per_rev: int, revs_per_segment: int
 ) -> Spectrum:
     """Amplitude spectra in shaft orders of order-domain tilts (Welch, Hann, amplitude scaling)."""
+    sp = _order_spectra(x, y, samples_per_rev, revs_per_segment)
+    sp.full  # noqa: B018 (formed now: the caller may change x and y after)
+    return sp
+
+
+def _order_spectra(
+    x: np.ndarray, y: np.ndarray, samples_per_rev: int, revs_per_segment: int
+) -> Spectrum:
+    """:func:`order_spectra` with the full spectrum formed when first read (``x`` and ``y``
+    must then stay as they are: the analyser's order-domain buffers are never changed)."""
     # scipy.signal.welch(z, fs=samples_per_rev, window="hann", nperseg=nper, noverlap=nper // 2,
     # detrend="constant", scaling="spectrum") written out: equal to rounding (1e-16 of the
     # peak; tests/test_welch.py). The window, the segments' indices and the orders are the same
@@ -173,12 +217,17 @@ def order_spectra(
     xy[0], xy[1] = x, y
     pxy = power(xy, True)
     pxx, pyy = pxy[0], pxy[1]
-    pzz = power(x + 1j * y, False)
     # 'spectrum' scaling gives the mean square per bin: a one-sided sinusoid of amplitude A has
     # A^2 / 2 in its bin, a complex exponential of amplitude A has A^2.
     amp_x, amp_y = np.sqrt(2.0 * pxx), np.sqrt(2.0 * pyy)
     amp_x[0], amp_y[0] = np.sqrt(pxx[0]), np.sqrt(pyy[0])
-    return Spectrum(f.copy(), amp_x, amp_y, ff.copy(), np.sqrt(pzz[order]))
+    return Spectrum(
+        f.copy(),
+        amp_x,
+        amp_y,
+        ff.copy(),
+        full_of=lambda: np.asarray(np.sqrt(power(x + 1j * y, False)[order])),
+    )
 
 
 @functools.lru_cache(maxsize=8)
@@ -897,7 +946,8 @@ class SealAnalyser:
         need = s.samples_per_revolution * s.spectrum_revolutions
         if self._od.shape[1] >= need:
             od = self._od
-            sp = order_spectra(od[0], od[1], s.samples_per_revolution, s.spectrum_revolutions)
+            # the full (whirl) spectrum formed when read: the node publishes a few a second
+            sp = _order_spectra(od[0], od[1], s.samples_per_revolution, s.spectrum_revolutions)
             sp.t = t_end
             self.spectrum = sp
             amp = np.hypot(sp.gamma_xi, sp.gamma_eta)
