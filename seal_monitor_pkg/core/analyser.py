@@ -181,8 +181,11 @@ def order_spectra(
 def _order_spectra(
     x: np.ndarray, y: np.ndarray, samples_per_rev: int, revs_per_segment: int
 ) -> Spectrum:
-    """:func:`order_spectra` with the full spectrum formed when first read (``x`` and ``y``
-    must then stay as they are: the analyser's order-domain buffers are never changed)."""
+    """:func:`order_spectra` with the full spectrum formed when first read.
+
+    ``x`` and ``y`` must then stay as they are (the analyser's order-domain buffers are never
+    changed).
+    """
     # scipy.signal.welch(z, fs=samples_per_rev, window="hann", nperseg=nper, noverlap=nper // 2,
     # detrend="constant", scaling="spectrum") written out: equal to rounding (1e-16 of the
     # peak; tests/test_welch.py). The window, the segments' indices and the orders are the same
@@ -234,9 +237,11 @@ def _order_spectra(
 def _welch_layout(
     samples_per_rev: int, revs_per_segment: int, length: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, slice, np.ndarray, np.ndarray]:
-    """What order_spectra's Welch takes from its sizes alone: the normalised Hann window, the
-    segments' sample indices (50 % overlap), the one-sided orders and the bins doubled in the
-    one-sided power, the full orders sorted and their sort order."""
+    """What order_spectra's Welch takes from its sizes alone, formed once per layout.
+
+    The normalised Hann window, the segments' sample indices (50 % overlap), the one-sided orders
+    and the bins doubled in the one-sided power, the full orders sorted and their sort order.
+    """
     nper = samples_per_rev * revs_per_segment
     step = nper - nper // 2
     win = signal.windows.hann(nper, sym=False)
@@ -271,8 +276,10 @@ def nonsync_fraction(
 def _nonsync_layout(
     orders_bytes: bytes, revs_per_segment: int, min_order: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The bins above ``min_order`` and, among those, the ones away from integer orders (the
-    same for every spectrum of one layout: formed once, not per frame)."""
+    """The bins above ``min_order`` and, among those, the ones away from integer orders.
+
+    The same for every spectrum of one layout: formed once, not per frame.
+    """
     orders = np.frombuffer(orders_bytes)
     sel = orders > min_order
     dist = np.abs(orders[sel] - np.rint(orders[sel]))
@@ -300,16 +307,17 @@ def harmonic_count(
 def _harmonic_layout(
     orders_bytes: bytes, max_harmonic: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per order 1..max_harmonic: the bins of its window (nearest, first of equals, and its
-    neighbours, repeated at the ends), whether the nearest is within half an order, and (orders
-    2..) whether it is counted at all (k <= the highest order)."""
+    """Per order 1..max_harmonic, formed once per layout: the bins of its window.
+
+    The window: the nearest bin (the first of equals) and its neighbours, repeated at the ends;
+    with whether the nearest is within half an order, and (orders 2..) whether it is counted at
+    all (k <= the highest order).
+    """
     orders = np.frombuffer(orders_bytes)
     ks = np.arange(1, max_harmonic + 1)
     nearest = np.array([int(np.argmin(np.abs(orders - k))) for k in ks], dtype=np.intp)
     last = orders.size - 1
-    window = np.column_stack(
-        (np.maximum(nearest - 1, 0), nearest, np.minimum(nearest + 1, last))
-    )
+    window = np.column_stack((np.maximum(nearest - 1, 0), nearest, np.minimum(nearest + 1, last)))
     found = np.abs(orders[nearest] - ks) < 0.5
     return window, found, ks[1:] <= orders[-1]
 
@@ -327,9 +335,11 @@ def poincare_scatter(points: np.ndarray, orbit_size: float, max_period: int = 8)
 
 
 def _best_return_rms(points: np.ndarray, max_period: int = 8) -> float:
-    """min over k = 1..max_period of RMS |p[i+k] - p[i]| (nan with fewer than max_period + 2
-    points): the loop over k of np.sqrt(np.mean(np.sum(d * d, axis=1))), its differences and
-    squares formed for all k at once (the same values), each k's mean over its own row."""
+    """Min over k = 1..max_period of RMS |p[i+k] - p[i]| (nan with < max_period + 2 points).
+
+    The loop over k of np.sqrt(np.mean(np.sum(d * d, axis=1))), its differences and squares
+    formed for all k at once (the same values), each k's mean over its own row.
+    """
     n = len(points)
     if n < max_period + 2:
         return math.nan
@@ -1031,7 +1041,9 @@ class SealAnalyser:
         ):
             if arr is not None and names:
                 cols = [chans.index(c) for c in names]
-                lo_hi = zip(arr.min(axis=0)[cols].tolist(), arr.max(axis=0)[cols].tolist())
+                lo_hi = zip(
+                    arr.min(axis=0)[cols].tolist(), arr.max(axis=0)[cols].tolist(), strict=True
+                )
                 extremes.update(zip(names, lo_hi, strict=True))
         not_ok = self._transducer_not_ok(tc, tilt, fc, film, cc, contact, extremes)
         if not_ok is not None:
@@ -1158,14 +1170,14 @@ class SealAnalyser:
         rp = s.probe_radius or ro
         # the probes' gaps as rows (probe, sample): each probe's tests, fits and deviations run
         # along a row, a contiguous one (on the columns of film numpy's reductions cost 3-5x)
-        gT = film.T[cols]
-        g = gT.T
+        g_rows = film.T[cols]
+        g = g_rows.T
         status = dict.fromkeys(names, "ok")
         lo, hi = s.gap_ok_min_C0 * c0, s.gap_ok_max_C0 * c0
         t_end = float(t[-1])
         # each probe's range and stuck tests on its extremes, formed for all at once
-        finite = np.isfinite(gT).all(axis=1).tolist()
-        g_lo, g_hi = gT.min(axis=1).tolist(), gT.max(axis=1).tolist()
+        finite = np.isfinite(g_rows).all(axis=1).tolist()
+        g_lo, g_hi = g_rows.min(axis=1).tolist(), g_rows.max(axis=1).tolist()
         for k, name in enumerate(names):
             if not finite[k]:
                 status[name] = "not OK: no reading (non-finite values)"
@@ -1173,7 +1185,7 @@ class SealAnalyser:
                 continue
             c_lo, c_hi = g_lo[k], g_hi[k]
             if c_lo < lo or c_hi > hi:
-                col = gT[k]
+                col = g_rows[k]
                 v = float(col[np.argmax((col < lo) | (col > hi))])
                 status[name] = f"not OK: {v:.4g} m outside its range [{lo:.3g}, {hi:.3g}] m"
                 continue
@@ -1192,9 +1204,9 @@ class SealAnalyser:
         gx, ge = tilt[:, tc.index("gamma_xi")], tilt[:, tc.index("gamma_eta")]
         psi = tilt[:, tc.index("shaft_angle")]
         base = c0 + uz + beta * (rp - ri)
-        yT = gT - base - rp * (gx * sin_th[:, None] - ge * cos_th[:, None])
-        xT = -rp * np.sin(th[:, None] - psi[None, :])
-        xy, xx = xT * yT, xT * xT
+        y_rows = g_rows - base - rp * (gx * sin_th[:, None] - ge * cos_th[:, None])
+        x_rows = -rp * np.sin(th[:, None] - psi[None, :])
+        xy, xx = x_rows * y_rows, x_rows * x_rows
         ok = np.array([status[n] == "ok" for n in names])
         tol = s.probe_consistency_C0 * c0
 
@@ -1206,7 +1218,7 @@ class SealAnalyser:
         def deviations(runouts: list[float]) -> list[list[float]]:
             """Per run-out, each probe's largest deviation from the gap it implies."""
             r = np.asarray(runouts)[:, None, None]
-            return np.max(np.abs(yT[None] - r * xT[None]), axis=2).tolist()  # type: ignore[no-any-return]
+            return np.max(np.abs(y_rows[None] - r * x_rows[None]), axis=2).tolist()
 
         dev: list[float] | None = None  # of self._runout_estimate
         if psi.size > 1 and ok.any() and _unwrapped_span(psi) >= TWO_PI:
@@ -1254,9 +1266,7 @@ class SealAnalyser:
         if ok.sum() >= 3:  # the plane through the good probes (least squares if more)
             if s.film_source != "probes":  # the film comes from h_min: its plane is not needed
                 return None, None
-            design = np.column_stack(
-                (np.ones(int(ok.sum())), rp * sin_th[ok], -rp * cos_th[ok])
-            )
+            design = np.column_stack((np.ones(int(ok.sum())), rp * sin_th[ok], -rp * cos_th[ok]))
             coef, *_ = np.linalg.lstsq(design, g[:, ok].T, rcond=None)
             h0, a, b = coef[0] - beta * (rp - ri), coef[1], coef[2]
         elif ok.sum() == 2:  # two probes and the axial channel
@@ -1276,8 +1286,10 @@ class SealAnalyser:
     def _probe_layout(
         self, fc: tuple[str, ...]
     ) -> tuple[list[str], list[int], np.ndarray, np.ndarray, np.ndarray]:
-        """The probe channels of a film layout, their columns, and the probes' angles with their
-        sines and cosines (the same for every frame: formed once per layout and settings)."""
+        """The probe channels of a film layout, their columns, the probes' angles, sin and cos.
+
+        The same for every frame: formed once per layout and settings.
+        """
         key = (fc, self.settings.probe_angles_deg)
         hit = self._probe_layouts.get(key)
         if hit is None:
@@ -1414,8 +1426,10 @@ class SealAnalyser:
         return self._poincare.copy()
 
     def _from_poincare(self, derive: Callable[[np.ndarray], float]) -> float:
-        """``derive(points)``, formed once per set of Poincare points (they change about once a
-        revolution; the frames between reuse it)."""
+        """``derive(points)``, formed once per set of Poincare points.
+
+        They change about once a revolution; the frames between reuse it.
+        """
         hit = self._poincare_cache
         if hit is None or hit[0] != self._poincare_version:
             hit = self._poincare_cache = (self._poincare_version, derive(self._poincare))
@@ -1525,8 +1539,10 @@ def _shear_rule(n_theta: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _unwrapped_span(psi: np.ndarray) -> float:
-    """``float(np.ptp(np.unwrap(psi)))`` of a 1-D array of 2 or more angles, written out (the
-    same operations as np.unwrap's with its default period 2 pi: 45 us there, 12 us here)."""
+    """``float(np.ptp(np.unwrap(psi)))`` of a 1-D array of 2 or more angles, written out.
+
+    The same operations as np.unwrap's with its default period 2 pi: 45 us there, 12 us here.
+    """
     dd = psi[1:] - psi[:-1]
     ddmod = np.mod(dd + math.pi, TWO_PI) - math.pi
     ddmod[(ddmod == -math.pi) & (dd > 0)] = math.pi

@@ -1,6 +1,6 @@
-"""Per-frame numerics of the monitor written out for speed: the results of the scipy calls they
-replace, at a fraction of the cost (plain numpy and scipy, no ROS; docs/performance.md).
+"""Per-frame numerics of the monitor, written out for speed (plain numpy and scipy, no ROS).
 
+The results of the scipy calls they replace, at a fraction of the cost (docs/performance.md).
 A 10 ms frame holds about 200 samples per stream, so the cost of the monitor's per-frame calls is
 nearly all Python overhead (argument checks, validation, dispatch), not arithmetic. Each function
 here does the same floating-point operations as the call it replaces, in the same order, so the
@@ -11,26 +11,20 @@ straightforward computation).
 
 from __future__ import annotations
 
-import functools
-import math
-
 import numpy as np
-from scipy import fft as sp_fft
-from scipy import interpolate, signal
+from scipy import interpolate
 from scipy.linalg import lapack
 
 __all__ = [
-    "WelchPlan",
     "min_of_median5",
     "not_a_knot_spline",
-    "welch_plan",
 ]
 
 _dgtsv = lapack.dgtsv
 
 
 def not_a_knot_spline(x: np.ndarray, y: np.ndarray, xi: np.ndarray) -> np.ndarray:
-    """``scipy.interpolate.CubicSpline(x, y.T)(xi).T`` (not-a-knot ends, extrapolating), bit for bit.
+    """``scipy.interpolate.CubicSpline(x, y.T)(xi).T`` (not-a-knot, extrapolating), bit for bit.
 
     ``x``: n strictly increasing knots (n >= 4), ``y``: m x n values (one row per curve, C order),
     ``xi``: k points; returns m x k. The same tridiagonal system as scipy's (solved by the same
@@ -71,7 +65,12 @@ def not_a_knot_spline(x: np.ndarray, y: np.ndarray, xi: np.ndarray) -> np.ndarra
     # (np.take, not s[:, i]: that fancy index comes back with the curves innermost in memory,
     # and every operation after it costs twice as much)
     i = np.searchsorted(x[1:-1], xi, side="right")
-    s0, s1, sl, h = np.take(s, i, axis=1), np.take(s, i + 1, axis=1), np.take(slope, i, axis=1), dx[i]
+    s0, s1, sl, h = (
+        np.take(s, i, axis=1),
+        np.take(s, i + 1, axis=1),
+        np.take(slope, i, axis=1),
+        dx[i],
+    )
     t = (s0 + s1 - 2 * sl) / h
     c0 = t / h
     c1 = (sl - s0) / h - t

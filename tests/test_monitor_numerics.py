@@ -1,0 +1,131 @@
+"""The monitor's per-frame numerics equal the scipy and numpy calls they stand for.
+
+seal_monitor_pkg.core.numerics and the written-out pieces of the analyser do the same floating-point
+operations as the calls they replace; here each is compared with that call itself, bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import fft as sp_fft
+from scipy import interpolate, ndimage
+
+from seal_monitor_pkg.core import analyser
+from seal_monitor_pkg.core.numerics import min_of_median5, not_a_knot_spline
+
+pytestmark = pytest.mark.unit
+
+
+def test_the_spline_is_scipys_cubic_spline_to_the_last_bit():
+    rng = np.random.default_rng(1)
+    for trial in range(300):
+        n = int(rng.integers(4, 400))
+        x = np.cumsum(rng.uniform(1e-3, 1.0, n)) + 1e3 * rng.normal()
+        y = rng.normal(size=(3, n)) * 10.0 ** rng.integers(-6, 3)
+        # inside, at the knots, and a little past both ends (extrapolated)
+        xi = np.concatenate(
+            (np.linspace(x[0] - 0.05, x[-1] + 0.05, int(rng.integers(1, 300))), x[[0, -1]])
+        )
+        got = not_a_knot_spline(x, y, xi)
+        want = interpolate.CubicSpline(x, y.T)(xi).T
+        np.testing.assert_array_equal(got, want, err_msg=f"trial {trial}")
+    for n in (2, 3):  # scipy's special cases: scipy itself
+        x = np.arange(float(n))
+        y = rng.normal(size=(2, n))
+        np.testing.assert_array_equal(
+            not_a_knot_spline(x, y, x + 0.3), interpolate.CubicSpline(x, y.T)(x + 0.3).T
+        )
+
+
+def test_the_minimum_of_the_running_median_is_ndimages():
+    rng = np.random.default_rng(2)
+    for trial in range(2000):
+        n = int(rng.integers(5, 300))
+        x = rng.normal(size=n) if trial % 3 else rng.integers(0, 4, n).astype(float)
+        want = float(ndimage.median_filter(x, size=5, mode="mirror").min())
+        assert min_of_median5(x) == want
+        assert float(analyser._median5(x).min()) == want
+
+
+def test_numpys_fft_is_scipys_for_the_welch_segments():
+    rng = np.random.default_rng(3)
+    for nper in (512, 48, 132, 1024):
+        for _ in range(50):
+            a = rng.normal(size=(2, int(rng.integers(1, 8)), nper)) * 10.0 ** rng.integers(-9, 2)
+            z = a[0] + 1j * a[1]
+            np.testing.assert_array_equal(np.fft.rfft(a, axis=-1), sp_fft.rfft(a, axis=-1))
+            np.testing.assert_array_equal(np.fft.fft(z, axis=-1), sp_fft.fft(z, axis=-1))
+
+
+def test_the_unwrapped_span_is_numpys():
+    rng = np.random.default_rng(4)
+    for trial in range(500):
+        n = int(rng.integers(2, 400))
+        step = rng.choice([0.05, -0.05, 0.0, math.pi, 3.0, 0.3])
+        psi = np.mod(np.cumsum(np.full(n, step) + 0.01 * rng.normal(size=n)), 2 * math.pi)
+        if trial % 5 == 0:
+            psi[n // 2 :] = psi[n // 2]  # a standstill
+        assert analyser._unwrapped_span(psi) == float(np.ptp(np.unwrap(psi)))
+
+
+def _harmonic_count_loop(orders, amp, threshold, max_harmonic=20):
+    def at(k):
+        i = int(np.argmin(np.abs(orders - k)))
+        return float(amp[max(i - 1, 0) : i + 2].max()) if abs(orders[i] - k) < 0.5 else 0.0
+
+    a1 = at(1)
+    if a1 <= 0.0:
+        return 0
+    return sum(1 for k in range(2, max_harmonic + 1) if k <= orders[-1] and at(k) > threshold * a1)
+
+
+def _nonsync_loop(orders, amp, revs_per_segment, min_order=0.25):
+    sel = orders > min_order
+    e = amp[sel] ** 2
+    total = float(e.sum())
+    if total <= 0.0:
+        return 0.0
+    dist = np.abs(orders[sel] - np.rint(orders[sel]))
+    near = dist <= 1.5 / revs_per_segment + 1e-9
+    return float(e[~near].sum() / total)
+
+
+def _scatter_loop(points, orbit_size, max_period=8):
+    if len(points) < max_period + 2:
+        return math.nan
+    scale = max(float(orbit_size), 1e-9)
+    best = math.inf
+    for k in range(1, max_period + 1):
+        d = points[k:] - points[:-k]
+        best = min(best, float(np.sqrt(np.mean(np.sum(d * d, axis=1)))) / scale)
+    return best
+
+
+def test_the_indicators_from_bin_tables_are_the_loops():
+    rng = np.random.default_rng(5)
+    for spr, revs in ((64, 8), (16, 3), (33, 4), (6, 2)):
+        orders = sp_fft.rfftfreq(spr * revs, 1.0 / spr)
+        for trial in range(60):
+            amp = rng.exponential(size=orders.size) * (rng.random(orders.size) < 0.7)
+            if trial % 7 == 0:
+                amp[:] = 0.0
+            for thr in (0.05, 0.3):
+                assert analyser.harmonic_count(orders, amp, thr) == _harmonic_count_loop(
+                    orders, amp, thr
+                )
+            assert analyser.nonsync_fraction(orders, amp, revs) == _nonsync_loop(orders, amp, revs)
+
+
+def test_the_poincare_scatter_is_the_loop():
+    rng = np.random.default_rng(6)
+    for n in (5, 9, 10, 16, 31, 32, 64):
+        for _ in range(40):
+            pts = rng.normal(size=(n, 2)) * 1e-4
+            size = float(np.ptp(pts, axis=0).max())
+            for period in (1, 4, 8):
+                got = analyser.poincare_scatter(pts, size, period)
+                want = _scatter_loop(pts, size, period)
+                assert got == want or (math.isnan(got) and math.isnan(want))
