@@ -304,6 +304,12 @@ def test_the_report_summary_of_a_bag_is_the_reference_one(tmp_path, monkeypatch,
         sp = result["analyser"].spectrum
         return out, (sp.gamma_xi, sp.gamma_eta, sp.full), result["waterfall"]
 
-    new, old = summary(fast.SealAnalyser), summary(ref.SealAnalyser)
+    class Reference(ref.SealAnalyser):
+        def feed(self, topic, channels, rows, wall_time_s=None):
+            # the verdict the offline digest reads of the analyser (its own test otherwise)
+            self.last_block_problem = ref.block_problem(topic, tuple(channels), rows)
+            return super().feed(topic, channels, rows, wall_time_s)
+
+    new, old = summary(fast.SealAnalyser), summary(Reference)
     assert new[0]["alarm_events"] and new[0]["indicator_events"]
     _same(new, old, "summary")

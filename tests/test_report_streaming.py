@@ -202,3 +202,51 @@ def test_the_streamed_run_keeps_the_truth_as_spans_and_the_alarms_as_changes(bag
         ends[-1] == pytest.approx(300 * int(FS * 0.01) / FS)
         and sum(r["contact"] == "true" for r in run.truth) >= 6
     )
+
+
+def _rosbags_block(store, raw, msgtype):
+    """rosbags' way: deserialise, then unpack_block; None where scan_bag counts it undecodable."""
+    from seal_sim_pkg.interface.blocks import unpack_block
+
+    try:
+        return unpack_block(store.deserialize_cdr(raw, msgtype))
+    except Exception:
+        return None
+
+
+def test_blocks_read_from_their_bytes_are_rosbags_blocks(bags):
+    """The blocks scan_bag reads straight from the CDR bytes are those rosbags' deserialiser and
+    unpack_block give, and a damaged message is never read where rosbags' way would refuse it."""
+    from rosbags.typesys import Stores, get_typestore
+
+    from seal_monitor_pkg.core.bag import BAG_BLOCK_TOPICS, _block_from_cdr
+    from seal_sim_pkg.interface.bags import open_bag
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    rng = np.random.default_rng(7)
+    read = damaged = 0
+    with open_bag(bags / "short") as bag:
+        for _, msgtype, _, raw in bag.messages(list(BAG_BLOCK_TOPICS)):
+            raw = bytes(raw)
+            fast, slow = _block_from_cdr(raw), _rosbags_block(store, raw, msgtype)
+            assert fast is not None and slow is not None
+            assert fast[0] == slow[0] and fast[1].dtype == slow[1].dtype
+            np.testing.assert_array_equal(fast[1], slow[1])
+            read += 1
+            for _ in range(3):  # damaged: cut, lengthened, a byte changed in the layout
+                kind = rng.integers(3)
+                if kind == 0:
+                    bad = raw[: int(rng.integers(0, len(raw)))]
+                elif kind == 1:
+                    bad = raw + bytes(int(rng.integers(1, 12)))
+                else:
+                    i = int(rng.integers(0, 200))
+                    bad = raw[:i] + bytes([rng.integers(256)]) + raw[i + 1 :]
+                fast = _block_from_cdr(bad)
+                if fast is not None:
+                    slow = _rosbags_block(store, bad, msgtype)
+                    assert slow is not None, "read a message rosbags' way refuses"
+                    assert fast[0] == slow[0]
+                    np.testing.assert_array_equal(fast[1], slow[1])
+                damaged += 1
+    assert read > 200 and damaged > 600

@@ -396,6 +396,8 @@ class SealAnalyser:
         self._first_wall_s: float | None = None
         self._contact_wall_s: float | None = None
         self._contact_stopped = False  # the contact stream stopped (until its next block)
+        #: block_problem of the last block fed (None: it was usable); the offline digest reuses it
+        self.last_block_problem: str | None = None
         self.reset_state()
 
     def reset_state(self) -> None:
@@ -513,7 +515,7 @@ class SealAnalyser:
         ignored, and the STALE timeout of :meth:`check_stale` runs on, as for silence.
         ``wall_time_s`` (the caller's clock) stamps the frames it completes for that timeout.
         """
-        problem = block_problem(topic, tuple(channels), rows)
+        problem = self.last_block_problem = block_problem(topic, tuple(channels), rows)
         if problem is not None:
             self.reject(topic, problem)
             return []

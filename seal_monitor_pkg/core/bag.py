@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import struct
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -71,6 +72,8 @@ __all__ = [
 #: absolute block topic in a bag -> the monitor core's name for it
 BAG_BLOCK_TOPICS = {absolute(topic): kind for topic, kind in BLOCK_KIND.items()}
 BAG_BLOCK_TOPICS[absolute(TOPIC_METERS)] = METER_KIND  # optional: bags before it have none
+#: the message type of the block streams
+_BLOCK_TYPE = "std_msgs/msg/Float64MultiArray"
 #: envelopes hold at most about this many bins (whole revolutions each; merged pairwise when a
 #: run outgrows them); the report's figures are 1100 px wide
 ENVELOPE_BINS = 4000
@@ -110,6 +113,69 @@ class BagRun:
             return (), np.empty((0, 0))
         channels = parts[0][0]
         return channels, np.concatenate([a for ch, a in parts if ch == channels])
+
+
+_U32 = struct.Struct("<I")
+_U32X2 = struct.Struct("<II")
+
+
+def _block_from_cdr(raw: bytes | memoryview) -> tuple[tuple[str, ...], np.ndarray] | None:
+    """A block straight from its CDR bytes: what ``unpack_block(deserialize_cdr(raw))`` gives.
+
+    For a little-endian ``std_msgs/msg/Float64MultiArray`` in the block layout, read with
+    struct and np.frombuffer (8 us a message here, where rosbags' deserialiser and unpack_block
+    take 25 us: a third of the cost of reading a bag). Anything else -- big-endian, another
+    layout, a message short or long by a byte, a label that is not UTF-8 -- is None, and the
+    caller takes rosbags' way (which reads it, or says why it cannot): only messages that way
+    reads the same are read here (tests/test_report_streaming.py compares the two on whole bags
+    and on damaged messages).
+    """
+    size = len(raw)
+    if size < 8 or bytes(raw[:4]) != b"\x00\x01\x00\x00":
+        return None
+    body = 4  # CDR alignment counts from here
+    pos = 0  # offset from body
+    (ndim,) = _U32.unpack_from(raw, body)
+    pos = 4
+    if ndim != 2:
+        return None
+    labels = []
+    dims = []
+    for _ in range(2):
+        pos = (pos + 3) & ~3
+        if body + pos + 4 > size:
+            return None
+        (n_str,) = _U32.unpack_from(raw, body + pos)
+        end = body + pos + 4 + n_str
+        if n_str < 1 or end > size or raw[end - 1] != 0:
+            return None
+        try:
+            labels.append(bytes(raw[body + pos + 4 : end - 1]).decode())
+        except UnicodeDecodeError:
+            return None
+        pos = (pos + 4 + n_str + 3) & ~3
+        if body + pos + 8 > size:
+            return None
+        dims.append(_U32X2.unpack_from(raw, body + pos))
+        pos += 8
+    if body + pos + 8 > size:
+        return None
+    (offset,) = _U32.unpack_from(raw, body + pos)
+    (count,) = _U32.unpack_from(raw, body + pos + 4)
+    if count == 0:  # an empty block: rosbags' way (whatever its alignment of no data)
+        return None
+    pos = (pos + 8 + 7) & ~7
+    end = body + pos + 8 * count
+    if end > size or end + 3 < size:
+        return None
+    if labels[0] != BLOCK_ROW_LABEL:
+        return None
+    n, c = dims[0][0], dims[1][0]
+    channels = tuple(labels[1].split(","))
+    if len(channels) != c or count < offset + n * c:
+        return None
+    flat = np.frombuffer(raw, dtype=np.float64, count=count, offset=body + pos)
+    return channels, flat[offset : offset + n * c].reshape(n, c)
 
 
 def _status_dict(st: Any, stamp_ns: int) -> dict[str, Any]:
@@ -219,6 +285,11 @@ def scan_bag(
             }
         wanted = [*BAG_BLOCK_TOPICS, alarm_topic, truth_topic, TOPIC_DIAGNOSTICS]
         for topic, msgtype, ts, raw in bag.messages(wanted):
+            if topic in BAG_BLOCK_TOPICS and msgtype == _BLOCK_TYPE:
+                block = _block_from_cdr(raw)  # the common case, without deserialising
+                if block is not None:
+                    yield BAG_BLOCK_TOPICS[topic], *block
+                    continue
             try:
                 msg: Any = store.deserialize_cdr(raw, msgtype)
             except Exception:  # a message that does not deserialise is skipped
@@ -466,32 +537,41 @@ class Envelope:
 
 
 class Tail:
-    """The last ``capacity`` rows of a stream's chosen columns (a ring buffer)."""
+    """The last ``capacity`` rows of a stream's chosen columns (a ring buffer).
+
+    Kept column by column (each column a ring of its own): a block's channels go in without
+    being stacked into rows first.
+    """
 
     def __init__(self, columns: int, capacity: int = TAIL_SAMPLES) -> None:
-        self._buf = np.empty((capacity, columns))
+        self._buf = np.empty((columns, capacity))
         self._n = 0  # rows written in all
         self.capacity = capacity
 
     def add(self, rows: np.ndarray) -> None:
         """Append rows (N x columns)."""
+        self.add_columns(*np.asarray(rows).T)
+
+    def add_columns(self, *columns: np.ndarray) -> None:
+        """Append the columns of N rows, one 1-D array each, in column order."""
         cap = self.capacity
-        rows = rows[-cap:]
-        n = rows.shape[0]
+        n = min(columns[0].shape[0], cap)
         i = self._n % cap
         first = min(n, cap - i)
-        self._buf[i : i + first] = rows[:first]
-        if first < n:
-            self._buf[: n - first] = rows[first:]
+        for buf, col in zip(self._buf, columns, strict=True):
+            col = col[-cap:]
+            buf[i : i + first] = col[:first]
+            if first < n:
+                buf[: n - first] = col[first:]
         self._n += n
 
     def rows(self) -> np.ndarray:
         """The kept rows, oldest first."""
         cap = self.capacity
         if self._n <= cap:
-            return self._buf[: self._n].copy()
+            return self._buf[:, : self._n].T.copy()
         i = self._n % cap
-        return np.concatenate((self._buf[i:], self._buf[:i]))
+        return np.concatenate((self._buf[:, i:], self._buf[:, :i]), axis=1).T.copy()
 
 
 class Decimated:
@@ -567,9 +647,21 @@ class RunDigest:
         self.meter_window_max = np.full(len(METER_CHANNELS), -math.inf)
         self.meter_window_samples = 0
 
-    def add(self, kind: str, channels: tuple[str, ...], rows: np.ndarray) -> None:
-        """One block as recorded (unusable blocks and other layouts are skipped)."""
-        if kind not in self.samples or block_problem(kind, channels, rows) is not None:
+    def add(
+        self,
+        kind: str,
+        channels: tuple[str, ...],
+        rows: np.ndarray,
+        problem: str | bool | None = True,
+    ) -> None:
+        """One block as recorded (unusable blocks and other layouts are skipped).
+
+        ``problem``: the block's :func:`~seal_monitor_pkg.core.analyser.block_problem` when the
+        caller has it (the analyser just judged the block), else True (judged here).
+        """
+        if problem is True:
+            problem = block_problem(kind, channels, rows)
+        if kind not in self.samples or problem is not None:
             return
         first = self.channels.setdefault(kind, channels)
         if channels != first or rows.shape[0] == 0:
@@ -580,8 +672,8 @@ class RunDigest:
         self.t_last[kind] = float(t[-1])
         sel = t >= self.window_start_s
         if kind == "tilt":
-            self.tilt_tail.add(
-                rows[:, [0, channels.index("gamma_xi"), channels.index("gamma_eta")]]
+            self.tilt_tail.add_columns(
+                t, rows[:, channels.index("gamma_xi")], rows[:, channels.index("gamma_eta")]
             )
         elif kind == METER_KIND:
             rows = np.column_stack(
@@ -601,7 +693,7 @@ class RunDigest:
                 lo, hi = self.h_min_window
                 self.h_min_window = (min(lo, float(h[sel].min())), max(hi, float(h[sel].max())))
             self.h_envelope.add(t, h)
-            self.film_tail.add(np.column_stack((t, h)))
+            self.film_tail.add_columns(t, h)
         else:
             f = rows[:, channels.index("f_z")]
             above = f > CONTACT_FORCE_THRESHOLD_N
@@ -612,7 +704,7 @@ class RunDigest:
                 self.contact_window_above += int(np.count_nonzero(above[sel]))
                 self.contact_window_samples += int(np.count_nonzero(sel))
             self.f_envelope.add(t, f)
-            self.contact_tail.add(np.column_stack((t, f)))
+            self.contact_tail.add_columns(t, f)
 
 
 def serialize_block(store: Any, channels: tuple[str, ...], rows: np.ndarray) -> bytes:

@@ -164,7 +164,7 @@ def _analyze(
     wf = _Waterfall(waterfall_every_s)
     for kind, channels, rows in blocks:
         an.feed(kind, channels, rows)
-        digest.add(kind, channels, rows)
+        digest.add(kind, channels, rows, an.last_block_problem)
         wf.offer(an, settings.max_order)
     an.flush()  # the frames still waiting at the end of the bag
     wf.offer(an, settings.max_order)
