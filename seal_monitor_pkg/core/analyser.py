@@ -938,7 +938,7 @@ class SealAnalyser:
         if h is not None and film_problem is None:
             uz = tilt[:, tc.index("u_z")] if "u_z" in tc else np.zeros(h.size)
             beta = s.coning if self._meter_coning is None else self._meter_coning
-            self._shear = _LazyShear(s, float(np.mean(uz)), float(np.mean(h)), beta)
+            self._shear = _LazyShear(s, uz, h, beta)
             # the minimum of the 5-sample running median (_median5), formed without the filter
             h_low = min_of_median5(h) if h.size >= 5 else float(h.min())
             v["film_margin"] = h_low / s.surface_sigma
@@ -1359,7 +1359,9 @@ class SealAnalyser:
         od[:, : self._od.shape[1]] = self._od
         od[0, self._od.shape[1] :], od[1, self._od.shape[1] :] = ox, oy
         self._od = od[:, -self._od_cap :]
-        revs = np.flatnonzero(js % s.samples_per_revolution == 0)
+        # the revolutions: the indices of js with js % samples_per_revolution == 0
+        spr = s.samples_per_revolution
+        revs = np.arange((-self._next_order_index) % spr, js.size, spr)
         if revs.size:
             pts = np.empty((self._poincare.shape[0] + revs.size, 2))
             pts[: self._poincare.shape[0]] = self._poincare
@@ -1502,13 +1504,17 @@ class _LazyShear:
 
     __slots__ = ("_args", "_value")
 
-    def __init__(self, s: MonitorSettings, u_z: float, h_mean: float, coning: float) -> None:
-        self._args = (s, u_z, h_mean, coning)
+    def __init__(self, s: MonitorSettings, u_z: np.ndarray, h: np.ndarray, coning: float) -> None:
+        # the frame's u_z and film (views of its blocks, which nothing changes): their means too
+        # are formed when first read
+        self._args = (s, u_z, h, coning)
         self._value: float | None = None
 
     def value(self) -> float:
         if self._value is None:
-            self._value = film_shear_integral(*self._args)
+            s, u_z, h, coning = self._args
+            self._value = film_shear_integral(s, float(np.mean(u_z)), float(np.mean(h)), coning)
+            self._args = None  # type: ignore[assignment]
         return self._value
 
 
