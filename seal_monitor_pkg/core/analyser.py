@@ -938,7 +938,7 @@ class SealAnalyser:
         if h is not None and film_problem is None:
             uz = tilt[:, tc.index("u_z")] if "u_z" in tc else np.zeros(h.size)
             beta = s.coning if self._meter_coning is None else self._meter_coning
-            self._shear = _LazyShear(s, uz, h, beta)
+            self._shear = _LazyShear(s, float(uz.mean()), float(h.mean()), beta)
             # the minimum of the 5-sample running median (_median5), formed without the filter
             h_low = min_of_median5(h) if h.size >= 5 else float(h.min())
             v["film_margin"] = h_low / s.surface_sigma
@@ -1504,17 +1504,14 @@ class _LazyShear:
 
     __slots__ = ("_args", "_value")
 
-    def __init__(self, s: MonitorSettings, u_z: np.ndarray, h: np.ndarray, coning: float) -> None:
-        # the frame's u_z and film (views of its blocks, which nothing changes): their means too
-        # are formed when first read
-        self._args = (s, u_z, h, coning)
+    def __init__(self, s: MonitorSettings, u_z: float, h_mean: float, coning: float) -> None:
+        # the means, not the frame's arrays: 200 frames are kept for late meter rows
+        self._args = (s, u_z, h_mean, coning)
         self._value: float | None = None
 
     def value(self) -> float:
         if self._value is None:
-            s, u_z, h, coning = self._args
-            self._value = film_shear_integral(s, float(np.mean(u_z)), float(np.mean(h)), coning)
-            self._args = None  # type: ignore[assignment]
+            self._value = film_shear_integral(*self._args)
         return self._value
 
 

@@ -670,7 +670,11 @@ class RunDigest:
         self.samples[kind] += t.size
         self.t_first.setdefault(kind, float(t[0]))
         self.t_last[kind] = float(t[-1])
-        sel = t >= self.window_start_s
+        # the block's samples in the steady window (t >= window_start_s; t increases): none,
+        # all, or from the first one on (a mask only in the block that straddles its start)
+        ws = self.window_start_s
+        some = bool(t[-1] >= ws)
+        sel: slice | np.ndarray = slice(None) if t[0] >= ws or not some else t >= ws
         if kind == "tilt":
             self.tilt_tail.add_columns(
                 t, rows[:, channels.index("gamma_xi")], rows[:, channels.index("gamma_eta")]
@@ -683,13 +687,13 @@ class RunDigest:
                 ]
             )
             self.meters.add(rows)
-            if sel.any():
+            if some:
                 self.meter_window_sum += rows[sel].sum(axis=0)
                 self.meter_window_max = np.fmax(self.meter_window_max, rows[sel].max(axis=0))
-                self.meter_window_samples += int(np.count_nonzero(sel))
+                self.meter_window_samples += rows[sel].shape[0]
         elif kind == "film":
             h = rows[:, channels.index("h_min")]
-            if sel.any():
+            if some:
                 lo, hi = self.h_min_window
                 self.h_min_window = (min(lo, float(h[sel].min())), max(hi, float(h[sel].max())))
             self.h_envelope.add(t, h)
@@ -699,10 +703,10 @@ class RunDigest:
             above = f > CONTACT_FORCE_THRESHOLD_N
             if self.contact_onset_s is None and above.any():
                 self.contact_onset_s = float(t[int(np.argmax(above))])
-            if sel.any():
+            if some:
                 self.contact_window_max = max(self.contact_window_max, float(f[sel].max()))
                 self.contact_window_above += int(np.count_nonzero(above[sel]))
-                self.contact_window_samples += int(np.count_nonzero(sel))
+                self.contact_window_samples += f[sel].shape[0]
             self.f_envelope.add(t, f)
             self.contact_tail.add_columns(t, f)
 
