@@ -1,7 +1,9 @@
 """The report of a long recording: time and peak memory of `seal-rig analyze` on a long bag.
 
     .venv/bin/python bench/long_report.py write --seconds 3600 --bag /tmp/long_bag
-    .venv/bin/python bench/long_report.py measure --bag /tmp/long_bag [--baseline-tree DIR]
+    .venv/bin/python bench/long_report.py measure --bag /tmp/long_bag [--baseline-tree DIR] \
+        [--short-bag /tmp/short_bag]
+    .venv/bin/python bench/long_report.py frames --bag /tmp/long_bag [--tree DIR]
 
 ``write`` records a bag the way the rig does, without ROS nodes: set 2 (heavy contact) at live
 fidelity, 10 ms blocks of the three streams, the simulator's /diagnostics and a monitor-style
@@ -14,7 +16,13 @@ their ratio to the bag's rig time and its peak memory (ru_maxrss of the child). 
 ``--baseline-tree`` it first runs the same command from another source tree (e.g. the tree before
 streaming, from `git archive`) on the bag, for the ratio of the two in one session;
 ``--baseline-bag`` gives it a shorter bag when the baseline cannot hold the long one in memory
-(this tree is then run on that bag too).
+(this tree is then run on that bag too). ``--short-bag`` runs each tree on a shorter bag as well
+and prints the CPU per 10 ms frame that the longer bag adds (what a long recording costs per frame,
+without the fixed cost of imports, pre-scans and figures).
+
+``frames`` runs the analysis loop of `seal-rig analyze` in this process (from ``--tree``, default
+this one) and prints its CPU time per frame split into reading the bag, the monitor core (the
+analyser's ``feed``), the run digest and the waterfall.
 """
 
 from __future__ import annotations
@@ -129,6 +137,53 @@ def measure(bag: Path, tree: Path, out: Path) -> tuple[float, float, float]:
     return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024.0
 
 
+def frames(bag: Path) -> None:
+    """CPU per frame of the parts of `seal-rig analyze`'s loop (offline._analyze), in process."""
+    from seal_monitor_pkg.core import offline
+    from seal_monitor_pkg.core.analyser import SealAnalyser
+    from seal_monitor_pkg.core.bag import BagRun, RunDigest, has_block, scan_bag, tilt_span
+
+    pc = time.process_time
+    t0 = pc()
+    settings = offline.settings_for(offline.scan_seal_reports(bag))
+    span = tilt_span(bag)
+    assert span is not None
+    bins = offline._bin_samples(span.dt, span.shaft_speed, span.t_last - span.t_first)
+    digest = RunDigest(0.5 * (span.t_first + span.t_last), bins)
+    an = SealAnalyser(settings, use_contact_channel=has_block(bag, "contact"))
+    wf = offline._Waterfall(0.05)
+    reuse = hasattr(an, "last_block_problem")  # a tree whose digest takes the analyser's verdict
+    acc = dict.fromkeys(("read", "monitor core", "digest", "waterfall"), 0.0)
+    blocks = iter(scan_bag(bag, BagRun(), keep_diagnostics=False))
+    t1 = pc()
+    while True:
+        a = pc()
+        item = next(blocks, None)
+        if item is None:
+            break
+        b = pc()
+        an.feed(*item)
+        c = pc()
+        if reuse:
+            digest.add(*item, an.last_block_problem)
+        else:
+            digest.add(*item)
+        d = pc()
+        wf.offer(an, settings.max_order)
+        acc["read"] += b - a
+        acc["monitor core"] += c - b
+        acc["digest"] += d - c
+        acc["waterfall"] += pc() - d
+    n = max(an.frames, 1)
+    parts = ", ".join(f"{k} {1e3 * v / n:.3f}" for k, v in acc.items())
+    total = sum(acc.values())
+    print(
+        f"{n} frames; CPU ms per frame: {parts}; all {1e3 * total / n:.3f} "
+        f"({100 * total / n / 0.01:.1f} % of rig time); set-up {t1 - t0:.2f} s; "
+        f"load {os.getloadavg()[0]:.2f}"
+    )
+
+
 def rig_seconds(bag: Path) -> float:
     import yaml
 
@@ -147,10 +202,19 @@ def main() -> int:
     m.add_argument("--bag", type=Path, required=True)
     m.add_argument("--baseline-tree", type=Path, default=None)
     m.add_argument("--baseline-bag", type=Path, default=None)
+    m.add_argument("--short-bag", type=Path, default=None)
     m.add_argument("--out", type=Path, default=Path("/tmp/long_report_out"))
+    f = sub.add_parser("frames")
+    f.add_argument("--bag", type=Path, required=True)
+    f.add_argument("--tree", type=Path, default=None)
     a = ap.parse_args()
     if a.cmd == "write":
         write(a.seconds, a.bag, a.config)
+        return 0
+    if a.cmd == "frames":
+        if a.tree is not None:  # its packages first (none is imported yet)
+            sys.path.insert(0, str(a.tree.resolve()))
+        frames(a.bag)
         return 0
     print(f"# load: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores")
 
@@ -164,14 +228,32 @@ def main() -> int:
             flush=True,
         )
 
+    def per_frame(label: str, tree: Path, cpu_long: float, out: Path) -> None:
+        short = a.short_bag
+        _, cpu_short, _ = measure(short, tree, out.with_name(out.name + "_shortbag"))
+        d_rig = rig_seconds(a.bag) - rig_seconds(short)
+        ms = 1e3 * (cpu_long - cpu_short) / (d_rig / 0.01)
+        print(
+            f"{label}: {ms:.3f} ms CPU per 10 ms frame ({ms / 10 * 100:.1f} % of rig time) that "
+            f"the {rig_seconds(a.bag):.0f} s bag adds to the {rig_seconds(short):.0f} s one "
+            f"({cpu_short:.1f} s CPU); load {os.getloadavg()[0]:.2f}",
+            flush=True,
+        )
+
     if a.baseline_tree is not None:
         bbag = a.baseline_bag or a.bag
         out = a.out.with_name(a.out.name + "_baseline")
-        show(f"baseline ({a.baseline_tree})", bbag, *measure(bbag, a.baseline_tree, out))
+        _, cpu, _ = result = measure(bbag, a.baseline_tree, out)
+        show(f"baseline ({a.baseline_tree})", bbag, *result)
+        if a.short_bag is not None and a.baseline_bag is None:
+            per_frame("baseline", a.baseline_tree, cpu, out)
         if a.baseline_bag is not None:
             out = a.out.with_name(a.out.name + "_short")
             show("this tree, same bag", bbag, *measure(bbag, REPO, out))
-    show("this tree", a.bag, *measure(a.bag, REPO, a.out))
+    _, cpu, _ = result = measure(a.bag, REPO, a.out)
+    show("this tree", a.bag, *result)
+    if a.short_bag is not None:
+        per_frame("this tree", REPO, cpu, a.out)
     return 0
 
 

@@ -129,3 +129,27 @@ def test_the_poincare_scatter_is_the_loop():
                 got = analyser.poincare_scatter(pts, size, period)
                 want = _scatter_loop(pts, size, period)
                 assert got == want or (math.isnan(got) and math.isnan(want))
+
+
+def test_the_block_tests_are_the_references():
+    import monitor_reference as ref
+
+    rng = np.random.default_rng(7)
+    layouts = [
+        ("tilt", ("t", "shaft_angle", "gamma_xi", "gamma_eta", "u_z")),
+        ("tilt", ("t", "shaft_angle", "gamma_xi")),
+        ("film", ("t", "h_min", "h_min")),
+        ("film", ("x", "h_min")),
+        ("contact", ("t", "f_z")),
+        ("meters", ("t", "shaft_speed", "friction_torque", "face_temperature")),
+        ("other", ("t",)),
+    ]
+    for _ in range(4000):
+        kind, channels = layouts[int(rng.integers(len(layouts)))]
+        n = int(rng.integers(0, 7))
+        t = np.sort(rng.normal(size=n)) if rng.random() < 0.6 else rng.normal(size=n)
+        for _ in range(int(rng.integers(0, 3)) if n else 0):
+            t[int(rng.integers(n))] = rng.choice([np.nan, np.inf, -np.inf, t[0]])
+        rows = np.column_stack([t] + [np.zeros(n)] * (len(channels) - 1 + int(rng.integers(2))))
+        got = analyser.block_problem(kind, channels, rows)
+        assert got == ref.block_problem(kind, channels, rows)

@@ -90,9 +90,14 @@ def block_problem(kind: str, channels: tuple[str, ...], rows: np.ndarray) -> str
     if rows.dtype.kind not in "fiu":
         return f"{kind}: values of type {rows.dtype} are not numbers"
     t = rows[:, 0]
+    # increasing with finite ends is finite throughout (a NaN or an infinity inside fails the
+    # comparisons): the full test only when that does not decide, for its message
+    increasing = t.size < 2 or bool((t[1:] > t[:-1]).all())
+    if increasing and math.isfinite(t[0]) and math.isfinite(t[-1]):
+        return None
     if not np.isfinite(t).all():
         return f"{kind}: non-finite sample times"
-    if t.size > 1 and not (t[1:] > t[:-1]).all():  # np.diff(t) > 0 for finite t
+    if not increasing:  # np.diff(t) > 0 for finite t
         return f"{kind}: sample times do not increase"
     return None
 
