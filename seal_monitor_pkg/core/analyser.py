@@ -208,9 +208,9 @@ def _order_spectra(
         # index comes back with the rows innermost in memory, and each operation after it on that
         # layout cost 5x. On it the segment mean was a plain running sum (not numpy's pairwise
         # one): kept, as the last of np.cumsum, so that the spectra stay equal to the last bit
-        seg = np.take(z, seg_index, axis=-1)
+        seg = z.take(seg_index, axis=-1)
         if onesided:
-            seg = (seg - np.cumsum(seg, axis=-1)[..., -1:] / seg.shape[-1]) * win
+            seg = (seg - seg.cumsum(axis=-1)[..., -1:] / seg.shape[-1]) * win
         else:
             seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
         if onesided:
@@ -350,7 +350,7 @@ def _best_return_rms(points: np.ndarray, max_period: int = 8) -> float:
         return math.nan
     hi, lo = _return_index(n, max_period)
     d = points[hi] - points[lo]
-    d2 = np.sum(d * d, axis=2)
+    d2 = (d * d).sum(axis=2)
     best = math.inf
     for k in range(1, max_period + 1):
         best = min(best, math.sqrt(float(d2[k - 1, : n - k].sum()) / (n - k)))
@@ -951,7 +951,7 @@ class SealAnalyser:
         else:
             v["film_margin"] = v["h_min_over_C0"] = math.nan
         if contact is not None and "f_z" in cc:
-            v["contact_force"] = float(np.max(contact[:, cc.index("f_z")]))
+            v["contact_force"] = float(contact[:, cc.index("f_z")].max())
         else:
             v["contact_force"] = math.nan
         self._take_meters(float(t[0]), t_end, usable=h is not None and film_problem is None)
@@ -1215,32 +1215,31 @@ class SealAnalyser:
         x_rows = -rp * np.sin(th[:, None] - psi[None, :])
         xy, xx = x_rows * y_rows, x_rows * x_rows
         ok = np.array([status[n] == "ok" for n in names])
+        good = [k for k, n in enumerate(names) if status[n] == "ok"]
         tol = s.probe_consistency_C0 * c0
 
-        def fit(use: np.ndarray) -> float:  # least-squares run-out over the frame
+        def fit(use: list[int]) -> float:  # least-squares run-out over the frame
             # the sums over the probes' rows in turn: the order numpy summed the (sample, probe)
-            # columns in, so the fit is equal to the last bit
-            return float(np.sum(xy[use]) / max(float(np.sum(xx[use])), 1e-300))
+            # columns in, so the fit is equal to the last bit (rows by take and the sums as
+            # methods: 1 us each, 4.6 us as np.sum(xy[mask]))
+            return float(
+                xy.take(use, axis=0).sum() / max(float(xx.take(use, axis=0).sum()), 1e-300)
+            )
 
         def deviations(runouts: list[float]) -> list[list[float]]:
             """Per run-out, each probe's largest deviation from the gap it implies."""
             r = np.asarray(runouts)[:, None, None]
-            return np.max(np.abs(y_rows[None] - r * x_rows[None]), axis=2).tolist()
+            return np.abs(y_rows[None] - r * x_rows[None]).max(axis=2).tolist()
 
         dev: list[float] | None = None  # of self._runout_estimate
-        if psi.size > 1 and ok.any() and _unwrapped_span(psi) >= TWO_PI:
+        if psi.size > 1 and good and _unwrapped_span(psi) >= TWO_PI:
             # a whole revolution: the run-out is well determined
-            estimate = fit(ok)
+            estimate = fit(good)
             dev = deviations([estimate])[0]
-            good = [int(i) for i in np.flatnonzero(ok)]
             if len(good) >= 3 and sum(1 for i in good if dev[i] > tol) > 1:
                 # one bad probe pulls the fit of all: fit without each probe in turn and keep the
                 # one fit the others agree with
-                ests = []
-                for i in good:
-                    use = ok.copy()
-                    use[i] = False
-                    ests.append(fit(use))
+                ests = [fit([j for j in good if j != i]) for i in good]
                 found = [
                     (est_k, dev_k)
                     for i, est_k, dev_k in zip(good, ests, deviations(ests), strict=True)
@@ -1327,7 +1326,7 @@ class SealAnalyser:
             d[0] = ang_wrapped[0] - a_prev[-1] % TWO_PI
             d[1:] = ang_wrapped[1:] - ang_wrapped[:-1]
             d = (d + math.pi) % TWO_PI - math.pi
-            ang = a_prev[-1] + np.cumsum(d)
+            ang = a_prev[-1] + d.cumsum()
             k = a_prev.size
             aa = np.empty(k + n)
             aa[:k], aa[k:] = a_prev, ang
@@ -1448,7 +1447,7 @@ class SealAnalyser:
         """Peak-to-peak extent of the order-domain tilt orbit in the buffer (rad), None if empty."""
         od = self._od
         # np.max(np.ptp(od, axis=1)), written out (ptp is max - min)
-        return float(np.max(od.max(axis=1) - od.min(axis=1))) if od.shape[1] else None
+        return float((od.max(axis=1) - od.min(axis=1)).max()) if od.shape[1] else None
 
     def onset_t(self) -> float:
         """Data time the condition behind the current overall level began (nan if OK)."""

@@ -64,11 +64,11 @@ def not_a_knot_spline(x: np.ndarray, y: np.ndarray, xi: np.ndarray) -> np.ndarra
     # c3 + c2 u + c1 u^2 + c0 u^3
     # (np.take, not s[:, i]: that fancy index comes back with the curves innermost in memory,
     # and every operation after it costs twice as much)
-    i = np.searchsorted(x[1:-1], xi, side="right")
+    i = x[1:-1].searchsorted(xi, side="right")
     s0, s1, sl, h = (
-        np.take(s, i, axis=1),
-        np.take(s, i + 1, axis=1),
-        np.take(slope, i, axis=1),
+        s.take(i, axis=1),
+        s.take(i + 1, axis=1),
+        slope.take(i, axis=1),
         dx[i],
     )
     t = (s0 + s1 - 2 * sl) / h
@@ -76,7 +76,7 @@ def not_a_knot_spline(x: np.ndarray, y: np.ndarray, xi: np.ndarray) -> np.ndarra
     c1 = (sl - s0) / h - t
     u = xi - x[i]
     u2 = u * u
-    return np.asarray(np.take(y, i, axis=1) + s0 * u + c1 * u2 + c0 * (u2 * u))
+    return np.asarray(y.take(i, axis=1) + s0 * u + c1 * u2 + c0 * (u2 * u))
 
 
 def min_of_median5(x: np.ndarray) -> float:
