@@ -162,6 +162,11 @@ class Spectrum:
     def __repr__(self) -> str:
         return f"Spectrum(t={self.t!r}, orders={self.orders.size}, full={self.full_orders.size})"
 
+    def __reduce__(self) -> tuple[type[Spectrum], tuple[Any, ...]]:
+        # pickled and copied with its full spectrum formed (the function that forms it is not)
+        args = (self.orders, self.gamma_xi, self.gamma_eta, self.full_orders, self.full, self.t)
+        return (Spectrum, args)
+
 
 @dataclass
 class Status:
