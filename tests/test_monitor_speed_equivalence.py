@@ -193,7 +193,7 @@ def _hostile(frames):
         if not 10 <= i < 130:
             continue
         tilt, film = fr["tilt"][1], fr["film"][1]
-        case, j = (i // 5) % 14, i % 5
+        case, j = (i // 5) % 16, i % 5
         if case == 0 and j == 0:
             tilt[50, 2] = math.nan  # a non-finite tilt
         elif case == 1 and j == 1:
@@ -223,6 +223,10 @@ def _hostile(frames):
             film[:, 4] = math.nan
         elif case == 13 and j == 0:
             del fr["film"]  # a lost film block
+        elif case == 14 and j == 1:
+            fr["contact"][1][7, 1] = math.inf  # a non-finite contact force
+        elif case == 15 and j == 2:
+            film[3, 1] = math.nan  # a non-finite h_min (its source or not)
     return out
 
 

@@ -1033,30 +1033,22 @@ class SealAnalyser:
             for c in fc
             if not c.startswith("probe_") and (c != "h_min" or s.film_source == "h_min")
         )
-        for name, arr, chans, used in (
-            ("tilt", tilt, tc, tc),
-            ("film", film, fc, film_used),
-            ("contact", contact, cc, cc),
+        # each channel's extremes, once: a column is finite when both are (min and max carry a
+        # NaN through, and an infinity is an extreme); they serve the range and stuck tests too
+        extremes: dict[str, tuple[float, float]] = {}
+        for name, arr, chans, used, tested in (
+            ("tilt", tilt, tc, tc, ("shaft_angle", "gamma_xi", "gamma_eta")),
+            ("film", film, fc, film_used, ("h_min",) if s.film_source == "h_min" else ()),
+            ("contact", contact, cc, cc, ("f_z",)),
         ):
-            if arr is None or np.isfinite(arr).all():
+            if arr is None:
                 continue
-            finite = np.isfinite(arr).all(axis=0).tolist()
-            bad = [c for c in used if not finite[chans.index(c)]]
+            lo, hi = arr.min(axis=0).tolist(), arr.max(axis=0).tolist()
+            col = {c: j for j, c in enumerate(chans)}
+            bad = [c for c in used if not (math.isfinite(lo[col[c]]) and math.isfinite(hi[col[c]]))]
             if bad:
                 return f"non-finite values in {name} channel(s) {', '.join(bad)}"
-        # the extremes of the channels with a range or a stuck test (finite by now)
-        extremes: dict[str, tuple[float, float]] = {}
-        for arr, chans, names in (
-            (tilt, tc, ("shaft_angle", "gamma_xi", "gamma_eta")),
-            (film, fc, ("h_min",) if s.film_source == "h_min" else ()),
-            (contact, cc, ("f_z",)),
-        ):
-            if arr is not None and names:
-                cols = [chans.index(c) for c in names]
-                lo_hi = zip(
-                    arr.min(axis=0)[cols].tolist(), arr.max(axis=0)[cols].tolist(), strict=True
-                )
-                extremes.update(zip(names, lo_hi, strict=True))
+            extremes.update((c, (lo[col[c]], hi[col[c]])) for c in tested)
         not_ok = self._transducer_not_ok(tc, tilt, fc, film, cc, contact, extremes)
         if not_ok is not None:
             return not_ok
