@@ -31,17 +31,18 @@ from __future__ import annotations
 import functools
 import math
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from scipy import fft as sp_fft
-from scipy import interpolate, ndimage, signal
+from scipy import ndimage, signal
 
 from seal_sim_pkg.interface.seal import parse_seal_values, seal_mismatches, seal_values
 
 from .alarms import DANGER, LEVEL_NAMES, OK, STALE, AlarmChannel, AlarmEvent
+from .numerics import min_of_median5, not_a_knot_spline
 from .settings import INDICATORS, MonitorSettings
 
 __all__ = [
@@ -83,8 +84,29 @@ def block_problem(kind: str, channels: tuple[str, ...], rows: np.ndarray) -> str
         return f"{kind}: rows are not a 2-D array"
     if rows.shape[0] == 0:
         return f"{kind}: empty block"
-    if len(channels) != rows.shape[1]:
-        return f"{kind}: {len(channels)} channel names for {rows.shape[1]} columns"
+    problem = _layout_problem(kind, tuple(channels), rows.shape[1])
+    if problem is not None:
+        return problem
+    if rows.dtype.kind not in "fiu":
+        return f"{kind}: values of type {rows.dtype} are not numbers"
+    t = rows[:, 0]
+    # increasing with finite ends is finite throughout (a NaN or an infinity inside fails the
+    # comparisons): the full test only when that does not decide, for its message
+    increasing = t.size < 2 or bool((t[1:] > t[:-1]).all())
+    if increasing and math.isfinite(t[0]) and math.isfinite(t[-1]):
+        return None
+    if not np.isfinite(t).all():
+        return f"{kind}: non-finite sample times"
+    if not increasing:  # np.diff(t) > 0 for finite t
+        return f"{kind}: sample times do not increase"
+    return None
+
+
+@functools.lru_cache(maxsize=64)
+def _layout_problem(kind: str, channels: tuple[str, ...], columns: int) -> str | None:
+    """The channel-name tests of :func:`block_problem` (the same for every block of a layout)."""
+    if len(channels) != columns:
+        return f"{kind}: {len(channels)} channel names for {columns} columns"
     if not channels or channels[0] != "t":
         return f"{kind}: the first channel is {channels[:1]!r}, not 't'"
     if len(set(channels)) != len(channels):
@@ -92,26 +114,58 @@ def block_problem(kind: str, channels: tuple[str, ...], rows: np.ndarray) -> str
     missing = [c for c in REQUIRED_CHANNELS[kind] if c not in channels]
     if missing:
         return f"{kind}: missing channel(s) {', '.join(missing)}"
-    if rows.dtype.kind not in "fiu":
-        return f"{kind}: values of type {rows.dtype} are not numbers"
-    t = rows[:, 0]
-    if not np.all(np.isfinite(t)):
-        return f"{kind}: non-finite sample times"
-    if t.size > 1 and not np.all(np.diff(t) > 0.0):
-        return f"{kind}: sample times do not increase"
     return None
 
 
-@dataclass
 class Spectrum:
-    """Order spectra of the tilts (one-sided) and of gamma_xi + i gamma_eta (full, whirl)."""
+    """Order spectra of the tilts (one-sided) and of gamma_xi + i gamma_eta (full, whirl).
 
-    orders: np.ndarray  #: one-sided orders 0..max (for gamma_xi, gamma_eta)
-    gamma_xi: np.ndarray  #: amplitude (rad)
-    gamma_eta: np.ndarray
-    full_orders: np.ndarray  #: -max..max
-    full: np.ndarray  #: amplitude of gamma_xi + i gamma_eta (rad); > 0 forward whirl
-    t: float = math.nan  #: data time of the last sample used (s)
+    ``full`` may be given as ``full_of``, a function that forms it: then it is formed when first
+    read (the analyser forms a spectrum every frame, and only the published ones need it).
+    """
+
+    __slots__ = ("_full", "_full_of", "full_orders", "gamma_eta", "gamma_xi", "orders", "t")
+
+    def __init__(
+        self,
+        orders: np.ndarray,
+        gamma_xi: np.ndarray,
+        gamma_eta: np.ndarray,
+        full_orders: np.ndarray,
+        full: np.ndarray | None = None,
+        t: float = math.nan,
+        *,
+        full_of: Callable[[], np.ndarray] | None = None,
+    ) -> None:
+        if (full is None) == (full_of is None):
+            raise ValueError("give full or full_of")
+        self.orders = orders  #: one-sided orders 0..max (for gamma_xi, gamma_eta)
+        self.gamma_xi = gamma_xi  #: amplitude (rad)
+        self.gamma_eta = gamma_eta
+        self.full_orders = full_orders  #: -max..max
+        self._full = full
+        self._full_of = full_of
+        self.t = t  #: data time of the last sample used (s)
+
+    @property
+    def full(self) -> np.ndarray:
+        """Amplitude of gamma_xi + i gamma_eta (rad) at ``full_orders``; > 0 forward whirl."""
+        if self._full is None:
+            assert self._full_of is not None
+            self._full, self._full_of = self._full_of(), None
+        return self._full
+
+    @full.setter
+    def full(self, value: np.ndarray) -> None:
+        self._full, self._full_of = value, None
+
+    def __repr__(self) -> str:
+        return f"Spectrum(t={self.t!r}, orders={self.orders.size}, full={self.full_orders.size})"
+
+    def __reduce__(self) -> tuple[type[Spectrum], tuple[Any, ...]]:
+        # pickled and copied with its full spectrum formed (the function that forms it is not)
+        args = (self.orders, self.gamma_xi, self.gamma_eta, self.full_orders, self.full, self.t)
+        return (Spectrum, args)
 
 
 @dataclass
@@ -129,37 +183,88 @@ def order_spectra(
     x: np.ndarray, y: np.ndarray, samples_per_rev: int, revs_per_segment: int
 ) -> Spectrum:
     """Amplitude spectra in shaft orders of order-domain tilts (Welch, Hann, amplitude scaling)."""
-    nper = samples_per_rev * revs_per_segment
-    step = nper - nper // 2
+    sp = _order_spectra(x, y, samples_per_rev, revs_per_segment)
+    sp.full  # noqa: B018 (formed now: the caller may change x and y after)
+    return sp
+
+
+def _order_spectra(
+    x: np.ndarray, y: np.ndarray, samples_per_rev: int, revs_per_segment: int
+) -> Spectrum:
+    """:func:`order_spectra` with the full spectrum formed when first read.
+
+    ``x`` and ``y`` must then stay as they are (the analyser's order-domain buffers are never
+    changed).
+    """
     # scipy.signal.welch(z, fs=samples_per_rev, window="hann", nperseg=nper, noverlap=nper // 2,
     # detrend="constant", scaling="spectrum") written out: equal to rounding (1e-16 of the
-    # peak), a third of its cost (tests/test_welch.py)
-    win = signal.windows.hann(nper, sym=False)
-    win /= win.sum()
+    # peak; tests/test_welch.py). The window, the segments' indices and the orders are the same
+    # for every frame (_welch_layout); what is left is a dozen numpy calls: 60 us a frame here
+    # where scipy.signal.welch took 600 us and the first written-out form (window and indices
+    # formed per call) 210 us. The transforms are numpy.fft's: the same pocketfft as scipy.fft's
+    # (equal to the last bit, tests/test_monitor_numerics.py) without scipy's backend dispatch,
+    # 7 us a call here
+    win, seg_index, f, one_sided, ff, order = _welch_layout(
+        samples_per_rev, revs_per_segment, x.shape[-1]
+    )
 
-    def welch(z: np.ndarray, onesided: bool) -> tuple[np.ndarray, np.ndarray]:
-        nseg = (z.shape[-1] - nper) // step + 1
-        seg = z[..., np.arange(nper)[None, :] + step * np.arange(nseg)[:, None]]
-        seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
+    def power(z: np.ndarray, onesided: bool) -> np.ndarray:
+        # np.take, not z[..., seg_index]: on the 2-row (gamma_xi, gamma_eta) array that fancy
+        # index comes back with the rows innermost in memory, and each operation after it on that
+        # layout cost 5x. On it the segment mean was a plain running sum (not numpy's pairwise
+        # one): kept, as the last of np.cumsum, so that the spectra stay equal to the last bit
+        seg = z.take(seg_index, axis=-1)
         if onesided:
-            spec = sp_fft.rfft(seg, axis=-1)
+            seg = (seg - seg.cumsum(axis=-1)[..., -1:] / seg.shape[-1]) * win
+        else:
+            seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
+        if onesided:
+            spec = np.fft.rfft(seg, axis=-1)
             p = (spec.real**2 + spec.imag**2).mean(axis=-2)
-            p[..., 1 : -1 if nper % 2 == 0 else None] *= 2.0
-            return sp_fft.rfftfreq(nper, 1.0 / samples_per_rev), p
-        spec = sp_fft.fft(seg, axis=-1)
-        return sp_fft.fftfreq(nper, 1.0 / samples_per_rev), (spec.real**2 + spec.imag**2).mean(
-            axis=-2
-        )
+            p[..., one_sided] *= 2.0
+            return p
+        spec = np.fft.fft(seg, axis=-1)
+        return (spec.real**2 + spec.imag**2).mean(axis=-2)
 
-    f, pxy = welch(np.vstack((x, y)), True)
+    xy = np.empty((2, x.shape[-1]))
+    xy[0], xy[1] = x, y
+    pxy = power(xy, True)
     pxx, pyy = pxy[0], pxy[1]
-    ff, pzz = welch(x + 1j * y, False)
     # 'spectrum' scaling gives the mean square per bin: a one-sided sinusoid of amplitude A has
     # A^2 / 2 in its bin, a complex exponential of amplitude A has A^2.
     amp_x, amp_y = np.sqrt(2.0 * pxx), np.sqrt(2.0 * pyy)
     amp_x[0], amp_y[0] = np.sqrt(pxx[0]), np.sqrt(pyy[0])
+    return Spectrum(
+        f.copy(),
+        amp_x,
+        amp_y,
+        ff.copy(),
+        full_of=lambda: np.asarray(np.sqrt(power(x + 1j * y, False)[order])),
+    )
+
+
+@functools.lru_cache(maxsize=8)
+def _welch_layout(
+    samples_per_rev: int, revs_per_segment: int, length: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, slice, np.ndarray, np.ndarray]:
+    """What order_spectra's Welch takes from its sizes alone, formed once per layout.
+
+    The normalised Hann window, the segments' sample indices (50 % overlap), the one-sided orders
+    and the bins doubled in the one-sided power, the full orders sorted and their sort order.
+    """
+    nper = samples_per_rev * revs_per_segment
+    step = nper - nper // 2
+    win = signal.windows.hann(nper, sym=False)
+    win /= win.sum()
+    nseg = (length - nper) // step + 1
+    seg_index = np.arange(nper)[None, :] + step * np.arange(nseg)[:, None]
+    f = sp_fft.rfftfreq(nper, 1.0 / samples_per_rev)
+    one_sided = slice(1, -1 if nper % 2 == 0 else None)
+    ff = sp_fft.fftfreq(nper, 1.0 / samples_per_rev)
     order = np.argsort(ff)
-    return Spectrum(f, amp_x, amp_y, ff[order], np.sqrt(pzz[order]))
+    for a in (win, seg_index, f, ff, order):
+        a.flags.writeable = False
+    return win, seg_index, f, one_sided, ff[order], order
 
 
 def nonsync_fraction(
@@ -169,29 +274,62 @@ def nonsync_fraction(
 
     "At an integer order" = within 1.5 bins (Hann main lobe) of it.
     """
-    sel = orders > min_order
+    sel, far = _nonsync_layout(orders.tobytes(), revs_per_segment, min_order)
     e = amp[sel] ** 2
     total = float(e.sum())
     if total <= 0.0:
         return 0.0
+    return float(e[far].sum() / total)
+
+
+@functools.lru_cache(maxsize=16)
+def _nonsync_layout(
+    orders_bytes: bytes, revs_per_segment: int, min_order: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The bins above ``min_order`` and, among those, the ones away from integer orders.
+
+    The same for every spectrum of one layout: formed once, not per frame.
+    """
+    orders = np.frombuffer(orders_bytes)
+    sel = orders > min_order
     dist = np.abs(orders[sel] - np.rint(orders[sel]))
     near = dist <= 1.5 / revs_per_segment + 1e-9
-    return float(e[~near].sum() / total)
+    return np.flatnonzero(sel), np.flatnonzero(~near)
 
 
 def harmonic_count(
     orders: np.ndarray, amp: np.ndarray, threshold: float, max_harmonic: int = 20
 ) -> int:
-    """Integer orders 2..max_harmonic with amplitude above ``threshold`` x the order-1 amplitude."""
+    """Integer orders 2..max_harmonic with amplitude above ``threshold`` x the order-1 amplitude.
 
-    def at(k: int) -> float:
-        i = int(np.argmin(np.abs(orders - k)))
-        return float(amp[max(i - 1, 0) : i + 2].max()) if abs(orders[i] - k) < 0.5 else 0.0
-
-    a1 = at(1)
+    The amplitude at order k: the largest of the bin nearest k and its two neighbours (0 when
+    no bin is within half an order of k).
+    """
+    window, found, counted = _harmonic_layout(orders.tobytes(), max_harmonic)
+    at = np.where(found, amp[window].max(axis=1), 0.0)  # orders 1..max_harmonic
+    a1 = float(at[0])
     if a1 <= 0.0:
         return 0
-    return sum(1 for k in range(2, max_harmonic + 1) if k <= orders[-1] and at(k) > threshold * a1)
+    return int(np.count_nonzero(counted & (at[1:] > threshold * a1)))
+
+
+@functools.lru_cache(maxsize=16)
+def _harmonic_layout(
+    orders_bytes: bytes, max_harmonic: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per order 1..max_harmonic, formed once per layout: the bins of its window.
+
+    The window: the nearest bin (the first of equals) and its neighbours, repeated at the ends;
+    with whether the nearest is within half an order, and (orders 2..) whether it is counted at
+    all (k <= the highest order).
+    """
+    orders = np.frombuffer(orders_bytes)
+    ks = np.arange(1, max_harmonic + 1)
+    nearest = np.array([int(np.argmin(np.abs(orders - k))) for k in ks], dtype=np.intp)
+    last = orders.size - 1
+    window = np.column_stack((np.maximum(nearest - 1, 0), nearest, np.minimum(nearest + 1, last)))
+    found = np.abs(orders[nearest] - ks) < 0.5
+    return window, found, ks[1:] <= orders[-1]
 
 
 def poincare_scatter(points: np.ndarray, orbit_size: float, max_period: int = 8) -> float:
@@ -201,14 +339,35 @@ def poincare_scatter(points: np.ndarray, orbit_size: float, max_period: int = 8)
     floored at 1e-9). ~0 for periodic and period-k motion, several % and more for
     aperiodic motion.
     """
-    if len(points) < max_period + 2:
+    # min_k (rms_k / scale) is (min_k rms_k) / scale exactly: division by a positive number is
+    # monotonic in floating point
+    return _best_return_rms(points, max_period) / max(float(orbit_size), 1e-9)
+
+
+def _best_return_rms(points: np.ndarray, max_period: int = 8) -> float:
+    """Min over k = 1..max_period of RMS |p[i+k] - p[i]| (nan with < max_period + 2 points).
+
+    The loop over k of np.sqrt(np.mean(np.sum(d * d, axis=1))), its differences and squares
+    formed for all k at once (the same values), each k's mean over its own row.
+    """
+    n = len(points)
+    if n < max_period + 2:
         return math.nan
-    scale = max(float(orbit_size), 1e-9)
+    hi, lo = _return_index(n, max_period)
+    d = points[hi] - points[lo]
+    d2 = (d * d).sum(axis=2)
     best = math.inf
     for k in range(1, max_period + 1):
-        d = points[k:] - points[:-k]
-        best = min(best, float(np.sqrt(np.mean(np.sum(d * d, axis=1)))) / scale)
+        best = min(best, math.sqrt(float(d2[k - 1, : n - k].sum()) / (n - k)))
     return best
+
+
+@functools.lru_cache(maxsize=8)
+def _return_index(n: int, max_period: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row k - 1: the indices of p[i + k] and p[i], i < n - 1 (the ones past n - k unused)."""
+    i = np.arange(n - 1)
+    hi = np.minimum(i[None, :] + np.arange(1, max_period + 1)[:, None], n - 1)
+    return hi, np.broadcast_to(i, hi.shape).copy()
 
 
 # ---------------------------------------------------------------------- the analyser
@@ -247,21 +406,27 @@ class SealAnalyser:
         self._first_wall_s: float | None = None
         self._contact_wall_s: float | None = None
         self._contact_stopped = False  # the contact stream stopped (until its next block)
+        #: block_problem of the last block fed (None: it was usable); the offline digest reuses it
+        self.last_block_problem: str | None = None
         self.reset_state()
 
     def reset_state(self) -> None:
         """Forget the data (buffers, tracking, indicators); alarm channels and events are kept."""
         s = self.settings
         self._pending: dict[float, Frame] = {}
-        #: the previous frame's last samples (t, angle_unwrapped, gxi, geta), for continuity
-        self._last_row: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        #: the previous frame's last samples (angle unwrapped; gxi, geta, t as rows), for continuity
+        self._last_row: tuple[np.ndarray, np.ndarray] | None = None
         self._next_order_index: int | None = None
         # spectrum_averages segments of spectrum_revolutions with 50 % overlap
         n_keep = s.samples_per_revolution * s.spectrum_revolutions * (s.spectrum_averages + 1) // 2
         self._od_cap = max(n_keep, s.samples_per_revolution * s.spectrum_revolutions)
-        self._od = np.empty((0, 2))  # order-domain (gxi, geta), the last _od_cap samples
-        #: once-per-revolution points (t, gxi, geta)
-        self._poincare: deque[tuple[float, float, float]] = deque(maxlen=s.poincare_points)
+        #: order-domain (gxi, geta) as two rows, the last _od_cap samples
+        self._od = np.empty((2, 0))
+        #: once-per-revolution points (gxi, geta), the last poincare_points
+        self._poincare = np.empty((0, 2))
+        #: changes with every change of the Poincare points (what is derived from them is cached)
+        self._poincare_version = 0
+        self._poincare_cache: tuple[int, float] | None = None
         self._last_rev_t: float | None = None
         self._last_t: float | None = None
         #: per stream: the start time of its last block (its own clock)
@@ -303,6 +468,7 @@ class SealAnalyser:
         #: per proximity probe: "ok" or why its transducer is not OK (in the status values)
         self.probe_status: dict[str, str] = {}
         self._probe_const: dict[str, tuple[float, float]] = {}
+        self._probe_layouts: dict[Any, Any] = {}
         self._runout_estimate: float | None = None
         #: the meter stream: time of its last row, the torque-per-speed baseline, the recent
         #: (t, face temperature) rows for the rate, and the indicators' latest values
@@ -312,14 +478,20 @@ class SealAnalyser:
         self._meter_values: dict[str, float] = {}
         self._meter_pending: list[tuple[tuple[str, ...], np.ndarray]] = []
         #: (t_start, t_end, shear integral or None if unusable) of the last analysed frames
-        self._frame_films: deque[tuple[float, float, float | None]] = deque(
+        self._frame_films: deque[tuple[float, float, _LazyShear | None]] = deque(
             maxlen=self.FRAME_FILMS_KEPT
         )
         self._baseline_since: float | None = None
         self._meter_coning: float | None = None
-        #: the film's shear integral of the last frame (m^2), see film_shear_integral
-        self._shear_integral: float | None = None
+        #: the film's shear integral of the last frame (m^2), see film_shear_integral; formed
+        #: when the meter stream reads it (a bag without meters never does)
+        self._shear: _LazyShear | None = None
         self.meter_blocks = 0
+
+    @property
+    def _shear_integral(self) -> float | None:
+        """The film's shear integral of the last usable frame (m^2), None before one."""
+        return None if self._shear is None else self._shear.value()
 
     def configure(self, settings: MonitorSettings) -> None:
         """New settings at run time (alarm states kept; buffers restart if their sizes change)."""
@@ -353,7 +525,7 @@ class SealAnalyser:
         ignored, and the STALE timeout of :meth:`check_stale` runs on, as for silence.
         ``wall_time_s`` (the caller's clock) stamps the frames it completes for that timeout.
         """
-        problem = block_problem(topic, tuple(channels), rows)
+        problem = self.last_block_problem = block_problem(topic, tuple(channels), rows)
         if problem is not None:
             self.reject(topic, problem)
             return []
@@ -403,7 +575,9 @@ class SealAnalyser:
                 f"two {topic} blocks for t = {key:.6f} s (two sources on the topics?)", key
             )
             frame = self._pending.setdefault(key, {})
-        frame[topic] = (channels, np.array(rows, dtype=float, copy=True))
+        # a copy in column order: the analysis reads the block channel by channel (a column of
+        # the row-major block is strided, and numpy's reductions across its rows cost 3x)
+        frame[topic] = (channels, np.array(rows, dtype=float, copy=True, order="F"))
         for k in sorted(self._pending):
             fr = self._pending[k]
             core = "tilt" in fr and "film" in fr
@@ -500,7 +674,7 @@ class SealAnalyser:
             for t0, t1, shear in self._frame_films:
                 mine = done & (t >= t0) & (t <= t1)
                 if mine.any() and shear is not None:
-                    self._feed_meters(channels, rows[mine], shear)
+                    self._feed_meters(channels, rows[mine], shear.value())
             rows = rows[~done]  # rows of frames not kept, dropped or bad: not analysed
         if not rows.shape[0]:
             return
@@ -515,13 +689,13 @@ class SealAnalyser:
         With ``usable`` False they are dropped. Its shear integral is kept for meter rows that
         are still to come.
         """
-        shear = self._shear_integral if usable else None
+        shear = self._shear if usable else None
         self._frame_films.append((t0, t_end, shear))
         pending, self._meter_pending = self._meter_pending, []
         for channels, rows in pending:
             mine = rows[:, 0] <= t_end
             if mine.any() and shear is not None:
-                self._feed_meters(channels, rows[mine], shear)
+                self._feed_meters(channels, rows[mine], shear.value())
             if not mine.all():
                 self._meter_pending.append((channels, rows[~mine]))
 
@@ -774,17 +948,15 @@ class SealAnalyser:
         if h is not None and film_problem is None:
             uz = tilt[:, tc.index("u_z")] if "u_z" in tc else np.zeros(h.size)
             beta = s.coning if self._meter_coning is None else self._meter_coning
-            self._shear_integral = film_shear_integral(
-                s, float(np.mean(uz)), float(np.mean(h)), beta
-            )
-            if h.size >= 5:
-                h = _median5(h)
-            v["film_margin"] = float(h.min()) / s.surface_sigma
-            v["h_min_over_C0"] = float(h.min()) / s.clearance
+            self._shear = _LazyShear(s, float(uz.mean()), float(h.mean()), beta)
+            # the minimum of the 5-sample running median (_median5), formed without the filter
+            h_low = min_of_median5(h) if h.size >= 5 else float(h.min())
+            v["film_margin"] = h_low / s.surface_sigma
+            v["h_min_over_C0"] = h_low / s.clearance
         else:
             v["film_margin"] = v["h_min_over_C0"] = math.nan
         if contact is not None and "f_z" in cc:
-            v["contact_force"] = float(np.max(contact[:, cc.index("f_z")]))
+            v["contact_force"] = float(contact[:, cc.index("f_z")].max())
         else:
             v["contact_force"] = math.nan
         self._take_meters(float(t[0]), t_end, usable=h is not None and film_problem is None)
@@ -794,9 +966,10 @@ class SealAnalyser:
             fresh = self._meter_t is not None and t_end - self._meter_t <= s.stale_timeout_s
             v[name] = self._meter_values.get(name, math.nan) if fresh else math.nan
         need = s.samples_per_revolution * s.spectrum_revolutions
-        if len(self._od) >= need:
+        if self._od.shape[1] >= need:
             od = self._od
-            sp = order_spectra(od[:, 0], od[:, 1], s.samples_per_revolution, s.spectrum_revolutions)
+            # the full (whirl) spectrum formed when read: the node publishes a few a second
+            sp = _order_spectra(od[0], od[1], s.samples_per_revolution, s.spectrum_revolutions)
             sp.t = t_end
             self.spectrum = sp
             amp = np.hypot(sp.gamma_xi, sp.gamma_eta)
@@ -804,11 +977,12 @@ class SealAnalyser:
             v["harmonic_count"] = float(harmonic_count(sp.orders, amp, s.harmonic_threshold))
         if (
             len(self._poincare) >= min(s.poincare_points, 16)
-            and len(self._od) >= s.samples_per_revolution
+            and self._od.shape[1] >= s.samples_per_revolution
         ):
-            v["poincare_scatter"] = poincare_scatter(
-                self.poincare_points(), self.orbit_size() or 0.0
-            )
+            # poincare_scatter(points, orbit size), its part from the points formed once per set
+            # of points
+            rms = self._from_poincare(_best_return_rms)
+            v["poincare_scatter"] = rms / max(float(self.orbit_size() or 0.0), 1e-9)
         for name, ch in self.channels.items():
             val = v.get(name, math.nan)
             if not s.enabled(name) or not math.isfinite(val):
@@ -823,8 +997,9 @@ class SealAnalyser:
     def _restart_tracking(self) -> None:
         self._last_row = None
         self._next_order_index = None
-        self._od = np.empty((0, 2))
-        self._poincare.clear()
+        self._od = np.empty((2, 0))
+        self._poincare = np.empty((0, 2))
+        self._poincare_version += 1
 
     def _quality(
         self,
@@ -838,14 +1013,18 @@ class SealAnalyser:
     ) -> str | None:
         s = self.settings
         if self._last_t is not None:
-            dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
             gap = float(t[0]) - self._last_t
-            if dt > 0 and gap > 1.5 * dt:
-                self._restart_tracking()  # a missing block: spectra and Poincare points restart
-                self.data_gaps += 1
-                self.samples_missing += round(gap / dt) - 1
+            # dt is the median sample spacing; it is at least the smallest, so a gap within 1.5
+            # of the smallest is none (the median, 15 us, formed only when that does not decide)
+            d_t = t[1:] - t[:-1]
+            if t.size > 1 and gap > 1.5 * float(d_t.min()):
+                dt = float(np.median(np.diff(t)))
+                if dt > 0 and gap > 1.5 * dt:
+                    self._restart_tracking()  # a missing block: spectra and Poincare restart
+                    self.data_gaps += 1
+                    self.samples_missing += round(gap / dt) - 1
         for name, arr in (("film", film), ("contact", contact)):
-            if arr is not None and (arr.shape[0] != t.size or not np.array_equal(arr[:, 0], t)):
+            if arr is not None and (arr.shape[0] != t.size or not (arr[:, 0] == t).all()):
                 return f"the {name} block of the frame at t = {t[0]:.6f} s has other sample times"
         # the probes are checked one by one (a probe without a reading is left out of the film
         # estimate, never the frame); h_min only when it is the film margin's source
@@ -854,39 +1033,46 @@ class SealAnalyser:
             for c in fc
             if not c.startswith("probe_") and (c != "h_min" or s.film_source == "h_min")
         )
-        for name, arr, chans, used in (
-            ("tilt", tilt, tc, tc),
-            ("film", film, fc, film_used),
-            ("contact", contact, cc, cc),
+        # each channel's extremes, once: a column is finite when both are (min and max carry a
+        # NaN through, and an infinity is an extreme); they serve the range and stuck tests too
+        extremes: dict[str, tuple[float, float]] = {}
+        for name, arr, chans, used, tested in (
+            ("tilt", tilt, tc, tc, ("shaft_angle", "gamma_xi", "gamma_eta")),
+            ("film", film, fc, film_used, ("h_min",) if s.film_source == "h_min" else ()),
+            ("contact", contact, cc, cc, ("f_z",)),
         ):
             if arr is None:
                 continue
-            cols = [chans.index(c) for c in used]
-            if not np.all(np.isfinite(arr[:, cols])):
-                bad = [chans[j] for j in cols if not np.all(np.isfinite(arr[:, j]))]
+            lo, hi = arr.min(axis=0).tolist(), arr.max(axis=0).tolist()
+            col = {c: j for j, c in enumerate(chans)}
+            bad = [c for c in used if not (math.isfinite(lo[col[c]]) and math.isfinite(hi[col[c]]))]
+            if bad:
                 return f"non-finite values in {name} channel(s) {', '.join(bad)}"
-        not_ok = self._transducer_not_ok(tc, tilt, fc, film, cc, contact)
+            extremes.update((c, (lo[col[c]], hi[col[c]])) for c in tested)
+        not_ok = self._transducer_not_ok(tc, tilt, fc, film, cc, contact, extremes)
         if not_ok is not None:
             return not_ok
         angle = tilt[:, tc.index("shaft_angle")]
         if angle.size > 2:
-            d = np.diff(angle)
+            d = angle[1:] - angle[:-1]  # np.diff
             d = (d + math.pi) % TWO_PI - math.pi  # increments, the wrap at 2 pi undone
-            step = float(np.median(d))
-            jump = np.abs(d - step)
-            if float(jump.max()) > max(0.25, 10.0 * abs(step)):
-                k = int(np.argmax(jump))
-                return (
-                    f"keyphasor not OK: the shaft angle jumps by {float(d[k]):+.3f} rad in one "
-                    f"sample at t = {float(t[k + 1]):.6f} s (a double trigger?)"
-                )
+            # |d - median(d)| <= max(d) - min(d): within 0.25 rad there is no jump, whatever
+            # the median (formed, 15 us, only when that does not decide)
+            if float(d.max() - d.min()) > 0.25:
+                step = float(np.median(d))
+                jump = np.abs(d - step)
+                if float(jump.max()) > max(0.25, 10.0 * abs(step)):
+                    k = int(np.argmax(jump))
+                    return (
+                        f"keyphasor not OK: the shaft angle jumps by {float(d[k]):+.3f} rad in "
+                        f"one sample at t = {float(t[k + 1]):.6f} s (a double trigger?)"
+                    )
         t_end = float(t[-1])
-        stuck_checked = [("gamma_xi", tilt, tc), ("gamma_eta", tilt, tc)]
+        stuck_checked = ["gamma_xi", "gamma_eta"]
         if s.film_source == "h_min":
-            stuck_checked.append(("h_min", film, fc))
-        for chan, arr, chans in stuck_checked:
-            col = arr[:, chans.index(chan)]
-            lo, hi = float(col.min()), float(col.max())
+            stuck_checked.append("h_min")
+        for chan in stuck_checked:
+            lo, hi = extremes[chan]
             prev = self._const_since.get(chan)
             if lo == hi and prev is not None and prev[1] == lo:
                 if t_end - prev[0] >= s.stuck_time_s:
@@ -905,8 +1091,12 @@ class SealAnalyser:
         film: np.ndarray,
         cc: tuple[str, ...],
         contact: np.ndarray | None,
+        extremes: dict[str, tuple[float, float]],
     ) -> str | None:
-        """A channel outside its transducer's range (a not-OK transducer never raises an alarm)."""
+        """A channel outside its transducer's range (a not-OK transducer never raises an alarm).
+
+        ``extremes``: each checked channel's (min, max) over the frame.
+        """
         s = self.settings
         c0 = s.clearance
         limits: list[tuple[str, np.ndarray, float, float, str]] = [
@@ -939,9 +1129,9 @@ class SealAnalyser:
         if contact is not None:
             limits.append(("f_z", contact[:, cc.index("f_z")], -1.0, s.contact_force_ok_max_N, "N"))
         for name, col, lo, hi, unit in limits:
-            bad = (col < lo) | (col > hi)
-            if np.any(bad):
-                v = float(col[np.argmax(bad)])
+            c_lo, c_hi = extremes[name]
+            if c_lo < lo or c_hi > hi:  # some sample is outside: the first of them
+                v = float(col[np.argmax((col < lo) | (col > hi))])
                 return (
                     f"transducer not OK: {name} = {v:.6g} {unit} "
                     f"outside [{lo:.6g}, {hi:.6g}] {unit}"
@@ -969,7 +1159,7 @@ class SealAnalyser:
         or None, a reason the film cannot be measured or None).
         """
         s = self.settings
-        names = [c for c in fc if c.startswith("probe_")]
+        names, cols, th, sin_th, cos_th = self._probe_layout(fc)
         self.probe_status = {}
         if not names:
             return None, "no probe channels in the film stream"
@@ -982,22 +1172,27 @@ class SealAnalyser:
         # the face's coning as the meter stream reports it (thermal coning), else the setting
         beta = s.coning if self._meter_coning is None else self._meter_coning
         rp = s.probe_radius or ro
-        th = np.radians(np.asarray(s.probe_angles_deg))
-        g = film[:, [fc.index(n) for n in names]]
+        # the probes' gaps as rows (probe, sample): each probe's tests, fits and deviations run
+        # along a row, a contiguous one (on the columns of film numpy's reductions cost 3-5x)
+        g_rows = film.T[cols]
+        g = g_rows.T
         status = dict.fromkeys(names, "ok")
         lo, hi = s.gap_ok_min_C0 * c0, s.gap_ok_max_C0 * c0
         t_end = float(t[-1])
+        # each probe's range and stuck tests on its extremes, formed for all at once
+        finite = np.isfinite(g_rows).all(axis=1).tolist()
+        g_lo, g_hi = g_rows.min(axis=1).tolist(), g_rows.max(axis=1).tolist()
         for k, name in enumerate(names):
-            col = g[:, k]
-            if not np.all(np.isfinite(col)):
+            if not finite[k]:
                 status[name] = "not OK: no reading (non-finite values)"
                 self._probe_const.pop(name, None)
                 continue
-            if float(col.min()) < lo or float(col.max()) > hi:
+            c_lo, c_hi = g_lo[k], g_hi[k]
+            if c_lo < lo or c_hi > hi:
+                col = g_rows[k]
                 v = float(col[np.argmax((col < lo) | (col > hi))])
                 status[name] = f"not OK: {v:.4g} m outside its range [{lo:.3g}, {hi:.3g}] m"
                 continue
-            c_lo, c_hi = float(col.min()), float(col.max())
             prev = self._probe_const.get(name)
             if c_lo == c_hi and prev is not None and prev[1] == c_lo:
                 if t_end - prev[0] >= s.stuck_time_s:
@@ -1006,44 +1201,53 @@ class SealAnalyser:
                 self._probe_const[name] = (float(t[0]), c_lo)
             else:
                 self._probe_const.pop(name, None)
-        # consistency with u_z and the tilts (gamma_r fitted over the frame)
+        # consistency with u_z and the tilts (gamma_r fitted over the frame): per probe j and
+        # sample i, y = g - (C0 + u_z + beta (r_p - r_i)) - r_p (gamma_xi sin th - gamma_eta cos th)
+        # and x = -r_p sin(th - psi)
         uz = tilt[:, tc.index("u_z")]
         gx, ge = tilt[:, tc.index("gamma_xi")], tilt[:, tc.index("gamma_eta")]
         psi = tilt[:, tc.index("shaft_angle")]
         base = c0 + uz + beta * (rp - ri)
-        y = g - base[:, None] - rp * (gx[:, None] * np.sin(th) - ge[:, None] * np.cos(th))
-        x = -rp * np.sin(th[None, :] - psi[:, None])
+        y_rows = g_rows - base - rp * (gx * sin_th[:, None] - ge * cos_th[:, None])
+        x_rows = -rp * np.sin(th[:, None] - psi[None, :])
+        xy, xx = x_rows * y_rows, x_rows * x_rows
         ok = np.array([status[n] == "ok" for n in names])
+        good = [k for k, n in enumerate(names) if status[n] == "ok"]
         tol = s.probe_consistency_C0 * c0
 
-        def fit(use: np.ndarray) -> float:  # least-squares run-out over the frame
-            xx, yy = x[:, use], y[:, use]
-            return float(np.sum(xx * yy) / max(float(np.sum(xx * xx)), 1e-300))
+        def fit(use: list[int]) -> float:  # least-squares run-out over the frame
+            # the sums over the probes' rows in turn: the order numpy summed the (sample, probe)
+            # columns in, so the fit is equal to the last bit (rows by take and the sums as
+            # methods: 1 us each, 4.6 us as np.sum(xy[mask]))
+            return float(
+                xy.take(use, axis=0).sum() / max(float(xx.take(use, axis=0).sum()), 1e-300)
+            )
 
-        def deviation(runout: float) -> np.ndarray:
-            return np.asarray(np.max(np.abs(y - runout * x), axis=0))
+        def deviations(runouts: list[float]) -> list[list[float]]:
+            """Per run-out, each probe's largest deviation from the gap it implies."""
+            r = np.asarray(runouts)[:, None, None]
+            return np.abs(y_rows[None] - r * x_rows[None]).max(axis=2).tolist()
 
-        span = float(np.ptp(np.unwrap(psi))) if psi.size > 1 else 0.0
-        if span >= TWO_PI and ok.any():  # a whole revolution: the run-out is well determined
-            estimate = fit(ok)
-            dev = deviation(estimate)
-            good = [int(i) for i in np.flatnonzero(ok)]
+        dev: list[float] | None = None  # of self._runout_estimate
+        if psi.size > 1 and good and _unwrapped_span(psi) >= TWO_PI:
+            # a whole revolution: the run-out is well determined
+            estimate = fit(good)
+            dev = deviations([estimate])[0]
             if len(good) >= 3 and sum(1 for i in good if dev[i] > tol) > 1:
                 # one bad probe pulls the fit of all: fit without each probe in turn and keep the
                 # one fit the others agree with
-                found = []
-                for i in good:
-                    use = ok.copy()
-                    use[i] = False
-                    est_k = fit(use)
-                    dev_k = deviation(est_k)
-                    if dev_k[i] > tol and all(dev_k[j] <= tol for j in good if j != i):
-                        found.append(est_k)
+                ests = [fit([j for j in good if j != i]) for i in good]
+                found = [
+                    (est_k, dev_k)
+                    for i, est_k, dev_k in zip(good, ests, deviations(ests), strict=True)
+                    if dev_k[i] > tol and all(dev_k[j] <= tol for j in good if j != i)
+                ]
                 if len(found) == 1:
-                    estimate = found[0]
+                    estimate, dev = found[0]
             self._runout_estimate = estimate
-        if self._runout_estimate is not None:
-            dev = deviation(self._runout_estimate)
+        elif self._runout_estimate is not None:
+            dev = deviations([self._runout_estimate])[0]
+        if dev is not None:
             bad = [k for k in range(len(names)) if ok[k] and dev[k] > tol]
             if len(bad) == 1:
                 k = bad[0]
@@ -1063,13 +1267,13 @@ class SealAnalyser:
         self.probe_status = status
         ok = np.array([status[n] == "ok" for n in names])
         if ok.sum() >= 3:  # the plane through the good probes (least squares if more)
-            design = np.column_stack(
-                (np.ones(int(ok.sum())), rp * np.sin(th[ok]), -rp * np.cos(th[ok]))
-            )
+            if s.film_source != "probes":  # the film comes from h_min: its plane is not needed
+                return None, None
+            design = np.column_stack((np.ones(int(ok.sum())), rp * sin_th[ok], -rp * cos_th[ok]))
             coef, *_ = np.linalg.lstsq(design, g[:, ok].T, rcond=None)
             h0, a, b = coef[0] - beta * (rp - ri), coef[1], coef[2]
         elif ok.sum() == 2:  # two probes and the axial channel
-            design = np.column_stack((rp * np.sin(th[ok]), -rp * np.cos(th[ok])))
+            design = np.column_stack((rp * sin_th[ok], -rp * cos_th[ok]))
             coef = np.linalg.solve(design, (g[:, ok] - base[:, None]).T)
             h0, a, b = c0 + uz, coef[0], coef[1]
         else:
@@ -1082,6 +1286,22 @@ class SealAnalyser:
         h = h0 + np.minimum(-ri * gam, beta * (ro - ri) - ro * gam)
         return np.asarray(h, dtype=float), None
 
+    def _probe_layout(
+        self, fc: tuple[str, ...]
+    ) -> tuple[list[str], list[int], np.ndarray, np.ndarray, np.ndarray]:
+        """The probe channels of a film layout, their columns, the probes' angles, sin and cos.
+
+        The same for every frame: formed once per layout and settings.
+        """
+        key = (fc, self.settings.probe_angles_deg)
+        hit = self._probe_layouts.get(key)
+        if hit is None:
+            names = [c for c in fc if c.startswith("probe_")]
+            th = np.radians(np.asarray(self.settings.probe_angles_deg))
+            hit = (names, [fc.index(n) for n in names], th, np.sin(th), np.cos(th))
+            self._probe_layouts = {key: hit}
+        return hit
+
     #: samples of the previous frame kept as overlap for the interpolating spline
     OVERLAP = 4
 
@@ -1089,21 +1309,30 @@ class SealAnalyser:
         self, t: np.ndarray, ang_wrapped: np.ndarray, gxi: np.ndarray, geta: np.ndarray
     ) -> None:
         s = self.settings
+        n = t.size
         if self._last_row is None:
             ang = np.unwrap(ang_wrapped)
-            tt, aa, xx, yy = t, ang, gxi, geta
+            aa = ang
+            rows = np.empty((3, n))  # the curves of the spline: gamma_xi, gamma_eta, t
+            rows[0], rows[1], rows[2] = gxi, geta, t
         else:
-            t_prev, a_prev, x_prev, y_prev = self._last_row  # arrays: the previous frame's tail
+            a_prev, r_prev = self._last_row  # the previous frame's tail: angles, (gxi, geta, t)
             # continue the unwrapped angle: per-sample increments wrapped to (-pi, pi]
-            d = np.diff(np.concatenate(([a_prev[-1] % TWO_PI], ang_wrapped)))
+            # (np.diff of [a_prev[-1] % 2 pi, *ang_wrapped], written out)
+            d = np.empty(n)
+            d[0] = ang_wrapped[0] - a_prev[-1] % TWO_PI
+            d[1:] = ang_wrapped[1:] - ang_wrapped[:-1]
             d = (d + math.pi) % TWO_PI - math.pi
-            ang = a_prev[-1] + np.cumsum(d)
-            tt = np.concatenate((t_prev, t))
-            aa = np.concatenate((a_prev, ang))
-            xx = np.concatenate((x_prev, gxi))
-            yy = np.concatenate((y_prev, geta))
+            ang = a_prev[-1] + d.cumsum()
+            k = a_prev.size
+            aa = np.empty(k + n)
+            aa[:k], aa[k:] = a_prev, ang
+            rows = np.empty((3, k + n))
+            rows[:, :k] = r_prev
+            rows[0, k:], rows[1, k:], rows[2, k:] = gxi, geta, t
         k = self.OVERLAP
-        self._last_row = (t[-k:].copy(), ang[-k:].copy(), gxi[-k:].copy(), geta[-k:].copy())
+        self._last_row = (ang[-k:].copy(), rows[:, -k:].copy())
+        tt = rows[2]
         if aa.size > 1 and tt[-1] > tt[0]:
             self.shaft_speed = float((ang[-1] - aa[0]) / (tt[-1] - tt[0]))
         dtheta = TWO_PI / s.samples_per_revolution
@@ -1116,26 +1345,33 @@ class SealAnalyser:
             return
         js = np.arange(self._next_order_index, j1 + 1)
         theta = js * dtheta
-        inc = np.diff(aa)
-        if np.all(inc > 0.0):
+        inc = aa[1:] - aa[:-1]
+        if inc.min() > 0.0:
             # cubic spline in angle: linear interpolation would attenuate order k by
-            # ~(2 pi k / N)^2 / 8
-            # at N samples per revolution (0.6 % at order 3 and 71 samples/rev)
-            spl = interpolate.CubicSpline(aa, np.column_stack((xx, yy, tt)))
-            oxy = spl(theta)
-            ox, oy, ot_all = oxy[:, 0], oxy[:, 1], oxy[:, 2]
+            # ~(2 pi k / N)^2 / 8 at N samples per revolution (0.6 % at order 3 and 71
+            # samples/rev); scipy's CubicSpline, written out (numerics.not_a_knot_spline)
+            ox, oy, ot_all = not_a_knot_spline(aa, rows, theta)
         else:  # standstill or reverse rotation within the frame: linear, monotone pieces only
             keep = np.concatenate(([True], inc > 0.0))
-            ox = np.interp(theta, aa[keep], xx[keep])
-            oy = np.interp(theta, aa[keep], yy[keep])
+            ox = np.interp(theta, aa[keep], rows[0, keep])
+            oy = np.interp(theta, aa[keep], rows[1, keep])
             ot_all = np.interp(theta, aa[keep], tt[keep])
-        self._od = np.concatenate((self._od, np.column_stack((ox, oy))))[-self._od_cap :]
-        revs = js % s.samples_per_revolution == 0
-        if np.any(revs):
-            for tk, xk, yk in zip(ot_all[revs], ox[revs], oy[revs], strict=True):
-                self._poincare.append((float(tk), xk, yk))
-                self.revolutions += 1
-                self._last_rev_t = float(tk)
+        od = np.empty((2, self._od.shape[1] + theta.size))
+        od[:, : self._od.shape[1]] = self._od
+        od[0, self._od.shape[1] :], od[1, self._od.shape[1] :] = ox, oy
+        self._od = od[:, -self._od_cap :]
+        # the revolutions: the indices of js with js % samples_per_revolution == 0
+        spr = s.samples_per_revolution
+        revs = np.arange((-self._next_order_index) % spr, js.size, spr)
+        if revs.size:
+            pts = np.empty((self._poincare.shape[0] + revs.size, 2))
+            pts[: self._poincare.shape[0]] = self._poincare
+            pts[self._poincare.shape[0] :, 0] = ox[revs]
+            pts[self._poincare.shape[0] :, 1] = oy[revs]
+            self._poincare = pts[-s.poincare_points :]
+            self.revolutions += int(revs.size)
+            self._last_rev_t = float(ot_all[revs[-1]])
+            self._poincare_version += 1
         self._next_order_index = j1 + 1
 
     # ------------------------------------------------------------------ status
@@ -1192,15 +1428,23 @@ class SealAnalyser:
 
     def poincare_points(self) -> np.ndarray:
         """The kept once-per-revolution tilt points (gamma_xi, gamma_eta), shape (K, 2)."""
-        return (
-            np.array([(x, y) for (_, x, y) in self._poincare])
-            if self._poincare
-            else np.empty((0, 2))
-        )
+        return self._poincare.copy()
+
+    def _from_poincare(self, derive: Callable[[np.ndarray], float]) -> float:
+        """``derive(points)``, formed once per set of Poincare points.
+
+        They change about once a revolution; the frames between reuse it.
+        """
+        hit = self._poincare_cache
+        if hit is None or hit[0] != self._poincare_version:
+            hit = self._poincare_cache = (self._poincare_version, derive(self._poincare))
+        return hit[1]
 
     def orbit_size(self) -> float | None:
         """Peak-to-peak extent of the order-domain tilt orbit in the buffer (rad), None if empty."""
-        return float(np.max(np.ptp(self._od, axis=0))) if len(self._od) else None
+        od = self._od
+        # np.max(np.ptp(od, axis=1)), written out (ptp is max - min)
+        return float((od.max(axis=1) - od.min(axis=1)).max()) if od.shape[1] else None
 
     def onset_t(self) -> float:
         """Data time the condition behind the current overall level began (nan if OK)."""
@@ -1256,6 +1500,22 @@ class SealAnalyser:
         return Status(level, msg, self.t, vals)
 
 
+class _LazyShear:
+    """A frame's film shear integral (:func:`film_shear_integral`), formed when first read."""
+
+    __slots__ = ("_args", "_value")
+
+    def __init__(self, s: MonitorSettings, u_z: float, h_mean: float, coning: float) -> None:
+        # the means, not the frame's arrays: 200 frames are kept for late meter rows
+        self._args = (s, u_z, h_mean, coning)
+        self._value: float | None = None
+
+    def value(self) -> float:
+        if self._value is None:
+            self._value = film_shear_integral(*self._args)
+        return self._value
+
+
 def film_shear_integral(
     s: MonitorSettings, u_z: float, h_min: float, coning: float, n_theta: int = 64
 ) -> float:
@@ -1282,6 +1542,21 @@ def _shear_rule(n_theta: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Gauss-Legendre nodes and weights (12) on [-1, 1] and sin of the uniform theta grid."""
     x, w = np.polynomial.legendre.leggauss(12)
     return x, w, np.sin(2.0 * math.pi * np.arange(n_theta) / n_theta)
+
+
+def _unwrapped_span(psi: np.ndarray) -> float:
+    """``float(np.ptp(np.unwrap(psi)))`` of a 1-D array of 2 or more angles, written out.
+
+    The same operations as np.unwrap's with its default period 2 pi: 45 us there, 12 us here.
+    """
+    dd = psi[1:] - psi[:-1]
+    ddmod = np.mod(dd + math.pi, TWO_PI) - math.pi
+    ddmod[(ddmod == -math.pi) & (dd > 0)] = math.pi
+    ph_correct = ddmod - dd
+    ph_correct[np.abs(dd) < math.pi] = 0
+    up = psi.copy()
+    up[1:] = psi[1:] + ph_correct.cumsum()
+    return float(up.max() - up.min())
 
 
 def _median5(x: np.ndarray) -> np.ndarray:
