@@ -249,7 +249,55 @@ def _table_eval(coeffs, x0, dx, x):
     return ((c0 * t + c1) * t + c2) * t + c3, (3.0 * c0 * t + 2.0 * c1) * t + c2
 
 
-@njit(cache=CACHE, fastmath={"contract", "arcp", "reassoc", "nsz"})
+#: lines per block of :func:`loads`' scratch rows: a compile-time row stride, so that LLVM sees
+#: that the rows do not overlap and vectorises the loops over the lines (any N_theta: blocks)
+LB = 64
+# rows of the per-line scratch of loads: the line's geometry, then its radial sums
+(
+    L_ST,
+    L_CT,
+    L_W,
+    L_G,
+    L_GTH,
+    L_A,
+    L_HI,
+    L_HO,
+    L_HIF2,
+    L_HOF,
+    L_INVHOHI,
+    L_INVHM,
+    L_FI,
+    L_FO,
+    L_FM,
+    # film sums (wq = weight, k = 0 on cavitated nodes): wq r^2 p_f, wq r p_f
+    L_P2,
+    L_P1,
+    # the Jacobian's: wq r^(2,1) qq, wq r^(2,1) qq (1/(h_o+h) - 1/(h_o+h_i)), wq r^(2,1) p_d,
+    # wq r^(1,2,3) dP/dh, wq r^(1,2,3) dam/h^2
+    L_Q2,
+    L_Q1,
+    L_O2,
+    L_O1,
+    L_D2,
+    L_D1,
+    L_H1,
+    L_H2,
+    L_H3,
+    L_G1,
+    L_G2,
+    L_G3,
+    # contact sums: w r^(2,1) P_c, w r^(2,1) dP_c/dh, w r^(3,2) dP_c/dh
+    L_C2P,
+    L_C1P,
+    L_C2H,
+    L_C1H,
+    L_C2HR,
+    L_C1HR,
+) = range(35)
+N_L = 35
+
+
+@njit(cache=CACHE, fastmath={"contract", "arcp", "reassoc", "nsz"}, error_model="numpy")
 def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload):
     """Film + contact loads (M_xi, M_eta, F_z) at state y, and d loads / d v.
 
@@ -264,6 +312,14 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
     Compiled with fastmath *without* nnan/ninf: reassociation and FMA contraction change
     results in the last bits only (tests hold the numpy model to 1e-11) and are worth 20 %
     of the cost; a NaN or inf still propagates to the caller's finiteness checks.
+
+    Laid out for the vectoriser (measured: rhs 1.86 -> 1.05 us, rhs + Jacobian 3.41 ->
+    1.9 us at 32 x 5 x 6; bench/bench_kernel.py): the per-line quantities go to scratch rows
+    first, the film is summed node by node with the lines as the inner loop (contiguous rows,
+    no branch: the floors and the cavitation clip are selects, a cavitated node's derivatives
+    masked by its weight), the contact runs line by line over the lines that can touch, and
+    one pass projects every line's sums. The Jacobian's radial sums are the distinct ones
+    only (sum wq r^2 d equals the r-weighted sum wq r d r): 12 instead of 18.
     """
     ri = c[C_RI]
     ro = c[C_RO]
@@ -283,6 +339,8 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
     tdx = c[C_TDX]
     floor = c[C_HFLOOR]
     tilt_free = c[C_HSMODEL] == HS_TILT_FREE  # Eq. 15 read as the linear profile (flat face)
+    # Eq. 15's h_i, h_o terms of the Jacobian vanish for the linear profile
+    ktf = 0.0 if tilt_free else 1.0
     uz = y[2]
     psi = y[6]
     n = y[7]
@@ -293,17 +351,17 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
     ad = y[3] + gr * n * sp
     bd = y[4] - gr * n * cp
     uzd = y[5]
-    theta0 = math.atan2(b, a) - 0.5 * math.pi
-    sth0 = math.sin(theta0)
-    cth0 = math.cos(theta0)
+    # the line of thinnest film, theta0 = atan2(b, a) - pi/2: sin theta0 = -a/|g|,
+    # cos theta0 = b/|g| (no atan2, sin, cos; theta0 = -pi/2 at zero tilt, as atan2(0, 0) = 0)
+    g_abs = math.sqrt(a * a + b * b)
+    if g_abs > 0.0:
+        sth0 = -a / g_abs
+        cth0 = b / g_abs
+    else:
+        sth0 = -1.0
+        cth0 = 0.0
     nr = fq.shape[1]
     nc = cx.shape[0]
-    for k in range(3):
-        out_total[k] = 0.0
-        out_contact[k] = 0.0
-        if want_jac:
-            for q in range(10):
-                dload[k, q] = 0.0
     base = c0 + uz
     # graded grid about the thinnest line (model.theta_grid): grading eps at this relative tilt
     # (model.grid_grading), nodes theta_j = theta0 + phi_j with cos/sin phi_j formed from the
@@ -313,108 +371,147 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
     gain = c[C_TGAIN]
     if gain != 0.0:
         e4 = eps * eps * eps * eps
-        v = 1.0 + gain * math.sqrt(a * a + b * b)
-        eps = ((e4 + 1.0 / (v * v)) / (1.0 + e4)) ** 0.25
+        v = 1.0 + gain * g_abs
+        eps = math.sqrt(math.sqrt((e4 + 1.0 / (v * v)) / (1.0 + e4)))  # ** 0.25 without pow
     nt = tq.shape[1]
     qn = (-(1.0 - eps) / (1.0 + eps)) ** nt
     w_scale = (2.0 * math.pi / nt) * eps * ((1.0 - qn) / (1.0 + qn))
     e2 = eps * eps
-    for j in range(nt):
-        c2 = tq[TQ_C2, j]
-        s2 = tq[TQ_S2, j]
-        inv_d = 1.0 / (c2 + e2 * s2)
-        cphi = (c2 - e2 * s2) * inv_d
-        sphi = 2.0 * eps * tq[TQ_SC, j] * inv_d
-        wj = w_scale * inv_d
-        st = sth0 * cphi + cth0 * sphi
-        ct = cth0 * cphi - sth0 * sphi
-        g = a * st - b * ct
-        g_th = a * ct + b * st
-        g_t = ad * st - bd * ct
-        hi = base + ri * g
-        ho = base + beta * dr + ro * g
-        hm = base + 0.5 * beta * dr + rm * g
-        hi_f = hi if hi > floor else floor
-        ho_f = ho if ho > floor else floor
-        hm_f = hm if hm > floor else floor
-        dhi_on = 1.0 if hi > floor else 0.0
-        dho_on = 1.0 if ho > floor else 0.0
-        dhm_on = 1.0 if hm > floor else 0.0
-        # radial sums for basis u in (r^2, r): P, dP/dh_i, dP/dh_o, dP/dh_m, dP/dh, dP/dh*r,
-        # dP/dh_theta*r, dP/dh_t, dP/dh_t*r, dP/dn
-        s2_p = 0.0
-        s1_p = 0.0
-        s2_i = s1_i = s2_o = s1_o = s2_m = s1_m = 0.0
-        s2_h = s1_h = s2_hr = s1_hr = s2_thr = s1_thr = 0.0
-        s2_t = s1_t = s2_tr = s1_tr = s2_n = s1_n = 0.0
-        inv_hohi = 1.0 / (ho_f + hi_f)
-        inv_hm = 1.0 / hm_f
+    hb_o = base + beta * dr
+    hb_m = base + 0.5 * beta * dr
+    t0 = t1 = t2 = 0.0
+    k0 = k1 = k2 = 0.0
+    m00 = m01 = m02 = m03 = m04 = m05 = m06 = m07 = m08 = m09 = 0.0
+    m10 = m11 = m12 = m13 = m14 = m15 = m16 = m17 = m18 = m19 = 0.0
+    f0 = f1 = f2 = f3 = f4 = f5 = f6 = f7 = f8 = f9 = 0.0
+    L = np.empty((N_L, LB))
+    for jb in range(0, nt, LB):
+        m = min(LB, nt - jb)
+        # ---- per line: geometry, floors and the line factors of the Jacobian
+        for jj in range(m):
+            j = jb + jj
+            c2 = tq[TQ_C2, j]
+            s2 = tq[TQ_S2, j]
+            inv_d = 1.0 / (c2 + e2 * s2)
+            cphi = (c2 - e2 * s2) * inv_d
+            sphi = 2.0 * eps * tq[TQ_SC, j] * inv_d
+            st = sth0 * cphi + cth0 * sphi
+            ct = cth0 * cphi - sth0 * sphi
+            g = a * st - b * ct
+            g_th = a * ct + b * st
+            g_t = ad * st - bd * ct
+            hi = base + ri * g
+            ho = hb_o + ro * g
+            hm = hb_m + rm * g
+            hi_f = hi if hi > floor else floor
+            ho_f = ho if ho > floor else floor
+            hm_f = hm if hm > floor else floor
+            inv_hohi = 1.0 / (ho_f + hi_f)
+            inv_hm = 1.0 / hm_f
+            L[L_ST, jj] = st
+            L[L_CT, jj] = ct
+            L[L_W, jj] = w_scale * inv_d
+            L[L_G, jj] = g
+            L[L_GTH, jj] = g_th
+            L[L_A, jj] = n * g_th + 2.0 * g_t  # n h_theta + 2 h_t = r A + 2 u_z'
+            L[L_HI, jj] = hi
+            L[L_HO, jj] = ho
+            L[L_HIF2, jj] = hi_f * hi_f * inv_hohi
+            L[L_HOF, jj] = ho_f
+            L[L_INVHOHI, jj] = inv_hohi
+            L[L_INVHM, jj] = inv_hm
+            # d/dh_i, d/dh_o, d/dh_m of the nodes' pressure: these factors times the sums
+            L[L_FI, jj] = (-dp * ktf) * (2.0 / hi_f - inv_hohi) if hi > floor else 0.0
+            L[L_FO, jj] = -dp * ktf if ho > floor else 0.0
+            L[L_FM, jj] = -inv_hm if hm > floor else 0.0
+            L[L_P2, jj] = 0.0
+            L[L_P1, jj] = 0.0
+            L[L_C2P, jj] = 0.0
+            L[L_C1P, jj] = 0.0
+        # ---- film, node by node; the lines are the inner (vectorised) loop
+        if want_jac:
+            for jj in range(m):
+                L[L_Q2, jj] = 0.0
+                L[L_Q1, jj] = 0.0
+                L[L_O2, jj] = 0.0
+                L[L_O1, jj] = 0.0
+                L[L_D2, jj] = 0.0
+                L[L_D1, jj] = 0.0
+                L[L_H1, jj] = 0.0
+                L[L_H2, jj] = 0.0
+                L[L_H3, jj] = 0.0
+                L[L_G1, jj] = 0.0
+                L[L_G2, jj] = 0.0
+                L[L_G3, jj] = 0.0
+                L[L_C2H, jj] = 0.0
+                L[L_C1H, jj] = 0.0
+                L[L_C2HR, jj] = 0.0
+                L[L_C1HR, jj] = 0.0
         for q in range(nr):
-            wq = fq[FQ_W, q]
             r = fq[FQ_R, q]
-            h = base + beta * fq[FQ_RMRI, q] + r * g
-            h_on = 1.0
-            if h < floor:
-                h = floor
-                h_on = 0.0
-            h_th = r * g_th
-            h_t = uzd + r * g_t
-            inv_h = 1.0 / h
-            if tilt_free:
-                qq = fq[FQ_1MS, q]  # Eq. 15, tilt-free: P_s linear in r, independent of h
+            w1 = fq[FQ_W, q] * r
+            w2 = fq[FQ_W, q] * fq[FQ_R2, q]
+            w3 = w2 * r
+            hq = base + beta * fq[FQ_RMRI, q]
+            q1 = fq[FQ_1MS, q]
+            kd = -3.0 * mu * fq[FQ_DAM, q]
+            u2 = 2.0 * uzd
+            if not want_jac:
+                for jj in range(m):
+                    h0 = hq + r * L[L_G, jj]
+                    h = floor if h0 < floor else h0
+                    inv_h = 1.0 / h
+                    qq = (
+                        q1 if tilt_free else q1 * L[L_HIF2, jj] * (L[L_HOF, jj] + h) * inv_h * inv_h
+                    )  # Eq. 15 (regular form; tilt-free: P_s linear in r, independent of h)
+                    p_s = p_o - dp * qq
+                    p_d = kd * (r * L[L_A, jj] + u2) * L[L_INVHM, jj] * inv_h * inv_h  # Eq. 18
+                    p_f = p_s + p_d  # Eq. 19
+                    p_f = 0.0 if p_f <= 0.0 else p_f  # cavitation (NaN passes)
+                    L[L_P2, jj] += w2 * p_f
+                    L[L_P1, jj] += w1 * p_f
             else:
-                qq = (
-                    fq[FQ_1MS, q] * hi_f * hi_f * (ho_f + h) * inv_h * inv_h * inv_hohi
-                )  # Eq. 15 (regular form)
-            p_s = p_o - dp * qq
-            gg = fq[FQ_DAM, q] * inv_hm * inv_h * inv_h
-            p_d = -3.0 * mu * (n * h_th + 2.0 * h_t) * gg  # Eq. 18
-            p_f = p_s + p_d  # Eq. 19
-            if p_f <= 0.0:  # cavitation
+                for jj in range(m):
+                    h0 = hq + r * L[L_G, jj]
+                    h_on = 0.0 if h0 < floor else 1.0
+                    h = floor if h0 < floor else h0
+                    inv_h = 1.0 / h
+                    inv_hoh = 1.0 / (L[L_HOF, jj] + h)
+                    qq = (
+                        q1 if tilt_free else q1 * L[L_HIF2, jj] * (L[L_HOF, jj] + h) * inv_h * inv_h
+                    )
+                    p_s = p_o - dp * qq
+                    gd = kd * inv_h * inv_h
+                    p_d = (r * L[L_A, jj] + u2) * L[L_INVHM, jj] * gd
+                    p_f = p_s + p_d
+                    keep = 0.0 if p_f <= 0.0 else 1.0
+                    p_f = 0.0 if p_f <= 0.0 else p_f
+                    d_h = (ktf * (-dp * qq * (inv_hoh - 2.0 * inv_h)) - 2.0 * p_d * inv_h) * h_on
+                    k1w = keep * w1
+                    k2w = keep * w2
+                    k3w = keep * w3
+                    qo = qq * (inv_hoh - L[L_INVHOHI, jj])
+                    L[L_P2, jj] += w2 * p_f
+                    L[L_P1, jj] += w1 * p_f
+                    L[L_Q2, jj] += k2w * qq
+                    L[L_Q1, jj] += k1w * qq
+                    L[L_O2, jj] += k2w * qo
+                    L[L_O1, jj] += k1w * qo
+                    L[L_D2, jj] += k2w * p_d
+                    L[L_D1, jj] += k1w * p_d
+                    L[L_H1, jj] += k1w * d_h
+                    L[L_H2, jj] += k2w * d_h
+                    L[L_H3, jj] += k3w * d_h
+                    L[L_G1, jj] += k1w * gd
+                    L[L_G2, jj] += k2w * gd
+                    L[L_G3, jj] += k3w * gd
+        # ---- contact on the part of a line below h_cut (only lines that can touch)
+        for jj in range(m):
+            hi = L[L_HI, jj]
+            ho = L[L_HO, jj]
+            hmin_line = hi if hi < ho else ho
+            if hmin_line >= h_cut:
                 continue
-            r2 = fq[FQ_R2, q]
-            s2_p += wq * p_f * r2
-            s1_p += wq * p_f * r
-            if want_jac:
-                d_hm = -p_d * inv_hm * dhm_on
-                if tilt_free:  # P_s does not depend on h_i, h_o, h
-                    d_hi = 0.0
-                    d_ho = 0.0
-                    d_h = -2.0 * p_d * inv_h * h_on
-                else:
-                    inv_hoh = 1.0 / (ho_f + h)
-                    d_hi = -dp * qq * (2.0 / hi_f - inv_hohi) * dhi_on
-                    d_ho = -dp * qq * (inv_hoh - inv_hohi) * dho_on
-                    d_h = (-dp * qq * (inv_hoh - 2.0 * inv_h) - 2.0 * p_d * inv_h) * h_on
-                d_th = -3.0 * mu * n * gg
-                d_t = -6.0 * mu * gg
-                d_n = -3.0 * mu * h_th * gg
-                w2 = wq * r2
-                w1 = wq * r
-                s2_i += w2 * d_hi
-                s1_i += w1 * d_hi
-                s2_o += w2 * d_ho
-                s1_o += w1 * d_ho
-                s2_m += w2 * d_hm
-                s1_m += w1 * d_hm
-                s2_h += w2 * d_h
-                s1_h += w1 * d_h
-                s2_hr += w2 * d_h * r
-                s1_hr += w1 * d_h * r
-                s2_thr += w2 * d_th * r
-                s1_thr += w1 * d_th * r
-                s2_t += w2 * d_t
-                s1_t += w1 * d_t
-                s2_tr += w2 * d_t * r
-                s1_tr += w1 * d_t * r
-                s2_n += w2 * d_n
-                s1_n += w1 * d_n
-        # contact on the part of the line below h_cut
-        c2_p = 0.0
-        c1_p = 0.0
-        c2_h = c1_h = c2_hr = c1_hr = 0.0
-        hmin_line = hi if hi < ho else ho
-        if hmin_line < h_cut:
             dh = ho - hi
             s0 = 0.0
             s1 = 1.0
@@ -427,90 +524,154 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
                 if sc > 0.0:
                     s0 = sc
             span = s1 - s0
+            c2_p = c1_p = 0.0
+            c2_h = c1_h = c2_hr = 0.0
             for q in range(nc):
                 s = s0 + span * cx[q]
                 wq = cw[q] * span * dr
                 r = ri + dr * s
-                h = hi + dh * s
-                x = h * inv_sigma
+                x = (hi + dh * s) * inv_sigma
                 pc, dpc = _table_eval(coeffs, tx0, tdx, x)
-                r2 = r * r
-                c2_p += wq * pc * r2
-                c1_p += wq * pc * r
+                w1 = wq * r
+                w2 = w1 * r
+                c2_p += w2 * pc
+                c1_p += w1 * pc
                 if want_jac:
                     d_h = dpc * inv_sigma
-                    c2_h += wq * r2 * d_h
-                    c1_h += wq * r * d_h
-                    c2_hr += wq * r2 * d_h * r
-                    c1_hr += wq * r * d_h * r
+                    c2_h += w2 * d_h
+                    c1_h += w1 * d_h
+                    c2_hr += w2 * r * d_h
+            L[L_C2P, jj] = c2_p
+            L[L_C1P, jj] = c1_p
             if want_jac:
-                s2_h += c2_h
-                s1_h += c1_h
-                s2_hr += c2_hr
-                s1_hr += c1_hr
-        # project on the basis (r^2 sin th, -r^2 cos th, r), with the line's weight
-        wst = wj * st
-        wct = wj * ct
-        out_total[0] += (s2_p + c2_p) * wst
-        out_total[1] += -(s2_p + c2_p) * wct
-        out_total[2] += wj * (s1_p + c1_p)
-        out_contact[0] += c2_p * wst
-        out_contact[1] += -c2_p * wct
-        out_contact[2] += wj * c1_p
+                L[L_C2H, jj] = c2_h
+                L[L_C1H, jj] = c1_h
+                L[L_C2HR, jj] = c2_hr
+                L[L_C1HR, jj] = c2_h  # sum w r^2 dP_c/dh
+        # ---- project on the basis (r^2 sin th, -r^2 cos th, r), with the line's weight
+        for jj in range(m):
+            wj = L[L_W, jj]
+            wst = wj * L[L_ST, jj]
+            wct = wj * L[L_CT, jj]
+            c2_p = L[L_C2P, jj]
+            c1_p = L[L_C1P, jj]
+            s2 = L[L_P2, jj] + c2_p
+            t0 += s2 * wst
+            t1 -= s2 * wct
+            t2 += wj * (L[L_P1, jj] + c1_p)
+            k0 += c2_p * wst
+            k1 -= c2_p * wct
+            k2 += wj * c1_p
         if want_jac:
-            for k in range(3):
-                if k == 0:
-                    fac = wst
-                    si, so, sm, sh, shr, sthr, sT, sTr, sn = (
-                        s2_i,
-                        s2_o,
-                        s2_m,
-                        s2_h,
-                        s2_hr,
-                        s2_thr,
-                        s2_t,
-                        s2_tr,
-                        s2_n,
-                    )
-                elif k == 1:
-                    fac = -wct
-                    si, so, sm, sh, shr, sthr, sT, sTr, sn = (
-                        s2_i,
-                        s2_o,
-                        s2_m,
-                        s2_h,
-                        s2_hr,
-                        s2_thr,
-                        s2_t,
-                        s2_tr,
-                        s2_n,
-                    )
-                else:
-                    fac = wj
-                    si, so, sm, sh, shr, sthr, sT, sTr, sn = (
-                        s1_i,
-                        s1_o,
-                        s1_m,
-                        s1_h,
-                        s1_hr,
-                        s1_thr,
-                        s1_t,
-                        s1_tr,
-                        s1_n,
-                    )
-                lin = ri * si + ro * so + rm * sm + shr
-                dload[k, 0] += fac * (si + so + sm + sh)
-                dload[k, 1] += fac * (st * lin + ct * sthr)
-                dload[k, 2] += fac * (-ct * lin + st * sthr)
-                dload[k, 3] += fac * sT
-                dload[k, 4] += fac * st * sTr
-                dload[k, 5] += fac * (-ct * sTr)
-                dload[k, 6] += fac * sn
-                ch = c1_h if k == 2 else c2_h
-                chr_ = c1_hr if k == 2 else c2_hr
-                dload[k, 7] += fac * ch
-                dload[k, 8] += fac * st * chr_
-                dload[k, 9] += fac * (-ct) * chr_
+            for jj in range(m):
+                wj = L[L_W, jj]
+                st = L[L_ST, jj]
+                ct = L[L_CT, jj]
+                wst = wj * st
+                wct = wj * ct
+                fi = L[L_FI, jj]
+                fo = L[L_FO, jj]
+                fm = L[L_FM, jj]
+                ihm = L[L_INVHM, jj]
+                # the d/dh_theta, d/dh_t and d/dn sums are multiples of sum wq r^k dam/h^2
+                kth = n * ihm
+                ktt = 2.0 * ihm
+                kn = L[L_GTH, jj] * ihm
+                c2h = L[L_C2H, jj]
+                c1h = L[L_C1H, jj]
+                c2hr = L[L_C2HR, jj]
+                c1hr = L[L_C1HR, jj]
+                g1 = L[L_G1, jj]
+                g2 = L[L_G2, jj]
+                g3 = L[L_G3, jj]
+                # moments (weights r^2): M_xi with w st, M_eta with -w ct
+                si = fi * L[L_Q2, jj]
+                so = fo * L[L_O2, jj]
+                sm = fm * L[L_D2, jj]
+                lin = ri * si + ro * so + rm * sm + L[L_H3, jj] + c2hr
+                sthr = kth * g3
+                b0 = si + so + sm + L[L_H2, jj] + c2h
+                b1 = st * lin + ct * sthr
+                b2 = -ct * lin + st * sthr
+                b3 = ktt * g2
+                b4 = st * ktt * g3
+                b5 = -ct * ktt * g3
+                b6 = kn * g3
+                b8 = st * c2hr
+                b9 = -ct * c2hr
+                m00 += wst * b0
+                m01 += wst * b1
+                m02 += wst * b2
+                m03 += wst * b3
+                m04 += wst * b4
+                m05 += wst * b5
+                m06 += wst * b6
+                m07 += wst * c2h
+                m08 += wst * b8
+                m09 += wst * b9
+                m10 -= wct * b0
+                m11 -= wct * b1
+                m12 -= wct * b2
+                m13 -= wct * b3
+                m14 -= wct * b4
+                m15 -= wct * b5
+                m16 -= wct * b6
+                m17 -= wct * c2h
+                m18 -= wct * b8
+                m19 -= wct * b9
+                # axial force (weights r)
+                si = fi * L[L_Q1, jj]
+                so = fo * L[L_O1, jj]
+                sm = fm * L[L_D1, jj]
+                lin = ri * si + ro * so + rm * sm + L[L_H2, jj] + c1hr
+                sthr = kth * g2
+                f0 += wj * (si + so + sm + L[L_H1, jj] + c1h)
+                f1 += wj * (st * lin + ct * sthr)
+                f2 += wj * (-ct * lin + st * sthr)
+                f3 += wj * ktt * g1
+                f4 += wj * st * ktt * g2
+                f5 -= wj * ct * ktt * g2
+                f6 += wj * kn * g2
+                f7 += wj * c1h
+                f8 += wj * st * c1hr
+                f9 -= wj * ct * c1hr
+    out_total[0] = t0
+    out_total[1] = t1
+    out_total[2] = t2
+    out_contact[0] = k0
+    out_contact[1] = k1
+    out_contact[2] = k2
+    if want_jac:
+        dload[0, 0] = m00
+        dload[0, 1] = m01
+        dload[0, 2] = m02
+        dload[0, 3] = m03
+        dload[0, 4] = m04
+        dload[0, 5] = m05
+        dload[0, 6] = m06
+        dload[0, 7] = m07
+        dload[0, 8] = m08
+        dload[0, 9] = m09
+        dload[1, 0] = m10
+        dload[1, 1] = m11
+        dload[1, 2] = m12
+        dload[1, 3] = m13
+        dload[1, 4] = m14
+        dload[1, 5] = m15
+        dload[1, 6] = m16
+        dload[1, 7] = m17
+        dload[1, 8] = m18
+        dload[1, 9] = m19
+        dload[2, 0] = f0
+        dload[2, 1] = f1
+        dload[2, 2] = f2
+        dload[2, 3] = f3
+        dload[2, 4] = f4
+        dload[2, 5] = f5
+        dload[2, 6] = f6
+        dload[2, 7] = f7
+        dload[2, 8] = f8
+        dload[2, 9] = f9
 
 
 @njit(cache=CACHE)
