@@ -31,7 +31,9 @@ import tempfile
 
 import numba
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 from numba.misc.appdirs import AppDirs
 
 from .model import (
@@ -251,7 +253,7 @@ def _table_eval(coeffs, x0, dx, x):
 
 #: lines per block of :func:`loads`' scratch rows: a compile-time row stride, so that LLVM sees
 #: that the rows do not overlap and vectorises the loops over the lines (any N_theta: blocks)
-LB = 64
+LB = 32
 # rows of the per-line scratch of loads: the line's geometry, then its radial sums
 (
     L_ST,
@@ -297,7 +299,28 @@ LB = 64
 N_L = 35
 
 
-@njit(cache=CACHE, fastmath={"contract", "arcp", "reassoc", "nsz"}, error_model="numpy")
+@intrinsic
+def _line_scratch(typingctx):
+    """Pointer to N_L x LB doubles on the stack of the calling kernel (uninitialised).
+
+    :func:`loads`' scratch rows: an ``np.empty`` costs a heap allocation and its release on
+    every call (measured 100 ns, 10 % of a right-hand side), a stack buffer nothing.
+    """
+    sig = types.CPointer(types.float64)()
+
+    def codegen(context, builder, signature, args):
+        ty = context.get_value_type(types.float64)
+        return cgutils.alloca_once(builder, ty, size=N_L * LB, name="line_scratch")
+
+    return sig, codegen
+
+
+@njit(
+    cache=CACHE,
+    fastmath={"contract", "arcp", "reassoc", "nsz"},
+    error_model="numpy",
+    inline="always",
+)
 def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload):
     """Film + contact loads (M_xi, M_eta, F_z) at state y, and d loads / d v.
 
@@ -384,7 +407,7 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
     m00 = m01 = m02 = m03 = m04 = m05 = m06 = m07 = m08 = m09 = 0.0
     m10 = m11 = m12 = m13 = m14 = m15 = m16 = m17 = m18 = m19 = 0.0
     f0 = f1 = f2 = f3 = f4 = f5 = f6 = f7 = f8 = f9 = 0.0
-    L = np.empty((N_L, LB))
+    L = numba.carray(_line_scratch(), (N_L, LB))
     for jb in range(0, nt, LB):
         m = min(LB, nt - jb)
         # ---- per line: geometry, floors and the line factors of the Jacobian
@@ -421,9 +444,10 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
             L[L_INVHOHI, jj] = inv_hohi
             L[L_INVHM, jj] = inv_hm
             # d/dh_i, d/dh_o, d/dh_m of the nodes' pressure: these factors times the sums
-            L[L_FI, jj] = (-dp * ktf) * (2.0 / hi_f - inv_hohi) if hi > floor else 0.0
-            L[L_FO, jj] = -dp * ktf if ho > floor else 0.0
-            L[L_FM, jj] = -inv_hm if hm > floor else 0.0
+            # (1/0 masks: a branch here would keep the loop scalar)
+            L[L_FI, jj] = (-dp * ktf) * (2.0 / hi_f - inv_hohi) * (1.0 if hi > floor else 0.0)
+            L[L_FO, jj] = (-dp * ktf) * (1.0 if ho > floor else 0.0)
+            L[L_FM, jj] = -inv_hm * (1.0 if hm > floor else 0.0)
             L[L_P2, jj] = 0.0
             L[L_P1, jj] = 0.0
             L[L_C2P, jj] = 0.0
@@ -674,7 +698,7 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
         dload[2, 9] = f9
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, fastmath={"contract", "arcp", "reassoc", "nsz"}, error_model="numpy")
 def rhs_jac(c, coeffs, y, fq, cx, cw, tq, want_jac, dy, jac, tot, con, dload):
     """Equations of motion (Eqs. 1-3) as dy = f(y), and J = df/dy when ``want_jac``."""
     loads(c, coeffs, y, fq, cx, cw, tq, want_jac, tot, con, dload)
@@ -1277,7 +1301,7 @@ def eval_rhs(c, coeffs, y, fq, cx, cw, tq, want_jac):
     return dy, jac, tot, con
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, fastmath={"contract", "arcp", "reassoc", "nsz"}, error_model="numpy")
 def eval_contact_end(c, coeffs, y, cx, cw, tq):
     """Contact loads (M_xi, M_eta, F_z) at y and their rates along y' (:func:`contact_end`)."""
     tot = np.empty(3)
