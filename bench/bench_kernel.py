@@ -47,7 +47,9 @@ def _loop_rhs(c, coeffs, ys, fq, cx, cw, tq, want_jac, calls):
     return acc
 
 
-@njit(cache=False)
+# loads is inlined into its callers (kernels.rhs_jac, eval_contact_end) and compiled with their
+# flags: this loop gets the same ones
+@njit(cache=False, fastmath={"contract", "arcp", "reassoc", "nsz"}, error_model="numpy")
 def _loop_contact(c, coeffs, ys, cx, cw, tq, calls):
     n = ys.shape[0]
     tot = np.empty(3)

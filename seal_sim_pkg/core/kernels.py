@@ -295,8 +295,20 @@ LB = 32
     L_C1H,
     L_C2HR,
     L_C1HR,
-) = range(35)
-N_L = 35
+    # the contact slots (lines that can touch): line index, h_i, h_o - h_i, s0, s1 - s0, and
+    # their sums as above
+    L_KLINE,
+    L_KHI,
+    L_KDH,
+    L_KS0,
+    L_KSPAN,
+    L_K2P,
+    L_K1P,
+    L_K2H,
+    L_K1H,
+    L_K2HR,
+) = range(45)
+N_L = 45
 
 
 @intrinsic
@@ -529,7 +541,10 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
                     L[L_G1, jj] += k1w * gd
                     L[L_G2, jj] += k2w * gd
                     L[L_G3, jj] += k3w * gd
-        # ---- contact on the part of a line below h_cut (only lines that can touch)
+        # ---- contact on the part of a line below h_cut (only lines that can touch): the lines
+        # are gathered into slots and summed node by node with the slots as the inner loop; a
+        # line reaching below the table (x < x0: P_c extrapolated by exp) line by line instead
+        nl = 0
         for jj in range(m):
             hi = L[L_HI, jj]
             ho = L[L_HO, jj]
@@ -548,6 +563,19 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
                 if sc > 0.0:
                     s0 = sc
             span = s1 - s0
+            if hmin_line * inv_sigma >= tx0:
+                L[L_KLINE, nl] = jj
+                L[L_KHI, nl] = hi
+                L[L_KDH, nl] = dh
+                L[L_KS0, nl] = s0
+                L[L_KSPAN, nl] = span
+                L[L_K2P, nl] = 0.0
+                L[L_K1P, nl] = 0.0
+                L[L_K2H, nl] = 0.0
+                L[L_K1H, nl] = 0.0
+                L[L_K2HR, nl] = 0.0
+                nl += 1
+                continue
             c2_p = c1_p = 0.0
             c2_h = c1_h = c2_hr = 0.0
             for q in range(nc):
@@ -560,11 +588,10 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
                 w2 = w1 * r
                 c2_p += w2 * pc
                 c1_p += w1 * pc
-                if want_jac:
-                    d_h = dpc * inv_sigma
-                    c2_h += w2 * d_h
-                    c1_h += w1 * d_h
-                    c2_hr += w2 * r * d_h
+                d_h = dpc * inv_sigma
+                c2_h += w2 * d_h
+                c1_h += w1 * d_h
+                c2_hr += w2 * r * d_h
             L[L_C2P, jj] = c2_p
             L[L_C1P, jj] = c1_p
             if want_jac:
@@ -572,6 +599,44 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
                 L[L_C1H, jj] = c1_h
                 L[L_C2HR, jj] = c2_hr
                 L[L_C1HR, jj] = c2_h  # sum w r^2 dP_c/dh
+        if nl > 0:
+            n_tab = coeffs.shape[0]
+            inv_tdx = 1.0 / tdx
+            for q in range(nc):
+                xq = cx[q]
+                wq0 = cw[q] * dr
+                for ll in range(nl):
+                    # _table_eval without its branch: x >= x0 on these lines
+                    span = L[L_KSPAN, ll]
+                    s = L[L_KS0, ll] + span * xq
+                    wq = wq0 * span
+                    r = ri + dr * s
+                    x = (L[L_KHI, ll] + L[L_KDH, ll] * s) * inv_sigma
+                    i = int((x - tx0) * inv_tdx)
+                    i = n_tab - 1 if i > n_tab - 1 else i
+                    t = x - (tx0 + i * tdx)
+                    a3 = coeffs[i, 0]
+                    a2 = coeffs[i, 1]
+                    a1 = coeffs[i, 2]
+                    pc = ((a3 * t + a2) * t + a1) * t + coeffs[i, 3]
+                    w1 = wq * r
+                    w2 = w1 * r
+                    L[L_K2P, ll] += w2 * pc
+                    L[L_K1P, ll] += w1 * pc
+                    if want_jac:
+                        d_h = ((3.0 * a3 * t + 2.0 * a2) * t + a1) * inv_sigma
+                        L[L_K2H, ll] += w2 * d_h
+                        L[L_K1H, ll] += w1 * d_h
+                        L[L_K2HR, ll] += w2 * r * d_h
+            for ll in range(nl):
+                jj = int(L[L_KLINE, ll])
+                L[L_C2P, jj] = L[L_K2P, ll]
+                L[L_C1P, jj] = L[L_K1P, ll]
+                if want_jac:
+                    L[L_C2H, jj] = L[L_K2H, ll]
+                    L[L_C1H, jj] = L[L_K1H, ll]
+                    L[L_C2HR, jj] = L[L_K2HR, ll]
+                    L[L_C1HR, jj] = L[L_K2H, ll]  # sum w r^2 dP_c/dh
         # ---- project on the basis (r^2 sin th, -r^2 cos th, r), with the line's weight
         for jj in range(m):
             wj = L[L_W, jj]
