@@ -48,14 +48,15 @@ def _loop_rhs(c, coeffs, ys, fq, cx, cw, tq, want_jac, calls):
 
 
 # loads is inlined into its callers (kernels.rhs_jac, eval_contact_end) and compiled with their
-# flags: this loop gets the same ones
-@njit(cache=False, fastmath={"contract", "arcp", "reassoc", "nsz"}, error_model="numpy")
-def _loop_contact(c, coeffs, ys, cx, cw, tq, calls):
+# flags: this loop gets those of rhs_jac (no NRT, so its arrays come from outside)
+@njit(
+    cache=False,
+    fastmath={"contract", "arcp", "reassoc", "nsz"},
+    error_model="numpy",
+    _nrt=False,
+)
+def _loop_contact(c, coeffs, ys, no_film, cx, cw, tq, calls, tot, con, dload):
     n = ys.shape[0]
-    tot = np.empty(3)
-    con = np.empty(3)
-    dload = np.empty((3, 10))
-    no_film = np.empty((6, 0))
     acc = 0.0
     for i in range(calls):
         kernels.loads(c, coeffs, ys[i % n], no_film, cx, cw, tq, True, tot, con, dload)
@@ -98,7 +99,7 @@ def main() -> int:
     sim.run(tau_end=args.tau_settle, chunk_s=0.05)
     rev = 2.0 * math.pi / p.shaft_speed
     ys = []
-    for k in range(16):
+    for _ in range(16):
         sim.advance(sim.time + rev / 16)
         ys.append(sim.state)
     states = np.array(ys)
@@ -109,39 +110,78 @@ def main() -> int:
     r = args.repeats
     t_rhs = _cpu_us(
         lambda k: _loop_rhs(
-            c, s.table_coeffs, states, s.fluid_table, s.contact_nodes, s.contact_weights,
-            s.theta_table, False, k,
+            c,
+            s.table_coeffs,
+            states,
+            s.fluid_table,
+            s.contact_nodes,
+            s.contact_weights,
+            s.theta_table,
+            False,
+            k,
         ),
         n,
         r,
     )
     t_jac = _cpu_us(
         lambda k: _loop_rhs(
-            c, s.table_coeffs, states, s.fluid_table, s.contact_nodes, s.contact_weights,
-            s.theta_table, True, k,
+            c,
+            s.table_coeffs,
+            states,
+            s.fluid_table,
+            s.contact_nodes,
+            s.contact_weights,
+            s.theta_table,
+            True,
+            k,
         ),
         n,
         r,
     )
     t_con = _cpu_us(
         lambda k: _loop_contact(
-            c, s.table_coeffs, states, s.contact_nodes, s.contact_weights, s.theta_table, k
+            c,
+            s.table_coeffs,
+            states,
+            np.empty((6, 0)),
+            s.contact_nodes,
+            s.contact_weights,
+            s.theta_table,
+            k,
+            np.empty(3),
+            np.empty(3),
+            np.empty((3, 10)),
         ),
         n,
         r,
     )
     t_loss = _cpu_us(
         lambda k: _loop_losses(
-            c, s.table_coeffs, states, s.contact_nodes, s.contact_weights, s.theta_table,
-            sim._shear_x, sim._shear_w, k,
+            c,
+            s.table_coeffs,
+            states,
+            s.contact_nodes,
+            s.contact_weights,
+            s.theta_table,
+            sim._shear_x,
+            sim._shear_w,
+            k,
         ),
         n // 4,
         r,
     )
     # the whole integrator per accepted step: advance over 0.5 s from the same settled state
     # (kernel only: no meters, probes or Python per chunk)
-    snap = (sim.ws.copy(), sim.y0.copy(), sim.f0.copy(), sim.y1.copy(), sim.f1.copy(),
-            sim.fn.copy(), sim.jac1.copy(), sim.contact_ends.copy())
+    snap = (
+        sim.ws.copy(),
+        sim.y0.copy(),
+        sim.f0.copy(),
+        sim.y1.copy(),
+        sim.f1.copy(),
+        sim.fn.copy(),
+        sim.jac1.copy(),
+        sim.contact_ends.copy(),
+    )
     t_start = sim.ws[kernels.W_T1]
     span = 0.5
     fs = sim.sample_rate
@@ -157,17 +197,32 @@ def main() -> int:
         n0 = ws[kernels.W_NSTEP]
         c0 = time.process_time()
         kernels.advance(
-            c, s.table_coeffs, s.fluid_table, s.contact_nodes, s.contact_weights, s.theta_table,
-            sim.rtol, sim.atol, sim.scale, ws, y0, f0, y1, f1, fn, jac1, cl, times,
-            float(t_start + span), out,
+            c,
+            s.table_coeffs,
+            s.fluid_table,
+            s.contact_nodes,
+            s.contact_weights,
+            s.theta_table,
+            sim.rtol,
+            sim.atol,
+            sim.scale,
+            ws,
+            y0,
+            f0,
+            y1,
+            f1,
+            fn,
+            jac1,
+            cl,
+            times,
+            float(t_start + span),
+            out,
         )
         dt = time.process_time() - c0
         steps = int(ws[kernels.W_NSTEP] - n0)
         per_step.append(dt / steps * 1e6)
     t_step = (float(np.median(per_step)), float(np.min(per_step)))
-    grid = (
-        f"{s.theta_table.shape[1]} x {s.fluid_table.shape[1]} x {s.contact_nodes.shape[0]}"
-    )
+    grid = f"{s.theta_table.shape[1]} x {s.fluid_table.shape[1]} x {s.contact_nodes.shape[0]}"
     print(
         f"# {args.preset} {args.fidelity}, grid {grid}, 16 states after tau = "
         f"{args.tau_settle:g}; CPU time, median of {r}; load {load0:.2f} -> "
@@ -176,10 +231,13 @@ def main() -> int:
     print("(us per call: median, min)")
     print(f"rhs             {t_rhs[0]:7.3f} {t_rhs[1]:7.3f}")
     print(f"rhs + Jacobian  {t_jac[0]:7.3f} {t_jac[1]:7.3f}")
-    print(f"contact part    {t_con[0]:7.3f} {t_con[1]:7.3f}  (loads without film, with derivatives)")
+    print(
+        f"contact part    {t_con[0]:7.3f} {t_con[1]:7.3f}  (loads without film, with derivatives)"
+    )
     print(f"film_losses     {t_loss[0]:7.3f} {t_loss[1]:7.3f}")
     print(
-        f"advance         {t_step[0]:7.3f} {t_step[1]:7.3f}  per step ({steps} steps in {span:g} s, "
+        f"advance         {t_step[0]:7.3f} {t_step[1]:7.3f}  per step ({steps} steps in "
+        f"{span:g} s, "
         f"{times.size / steps:.2f} samples per step); beyond 2 rhs + 1 rhs_jac (min): "
         f"{t_step[1] - 2 * t_rhs[1] - t_jac[1]:.3f}"
     )

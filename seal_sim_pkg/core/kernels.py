@@ -419,7 +419,7 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
     m00 = m01 = m02 = m03 = m04 = m05 = m06 = m07 = m08 = m09 = 0.0
     m10 = m11 = m12 = m13 = m14 = m15 = m16 = m17 = m18 = m19 = 0.0
     f0 = f1 = f2 = f3 = f4 = f5 = f6 = f7 = f8 = f9 = 0.0
-    L = numba.carray(_line_scratch(), (N_L, LB))
+    L = _line_scratch()  # row k, line jj: L[k * LB + jj]
     for jb in range(0, nt, LB):
         m = min(LB, nt - jb)
         # ---- per line: geometry, floors and the line factors of the Jacobian
@@ -443,46 +443,46 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
             hm_f = hm if hm > floor else floor
             inv_hohi = 1.0 / (ho_f + hi_f)
             inv_hm = 1.0 / hm_f
-            L[L_ST, jj] = st
-            L[L_CT, jj] = ct
-            L[L_W, jj] = w_scale * inv_d
-            L[L_G, jj] = g
-            L[L_GTH, jj] = g_th
-            L[L_A, jj] = n * g_th + 2.0 * g_t  # n h_theta + 2 h_t = r A + 2 u_z'
-            L[L_HI, jj] = hi
-            L[L_HO, jj] = ho
-            L[L_HIF2, jj] = hi_f * hi_f * inv_hohi
-            L[L_HOF, jj] = ho_f
-            L[L_INVHOHI, jj] = inv_hohi
-            L[L_INVHM, jj] = inv_hm
+            L[L_ST * LB + jj] = st
+            L[L_CT * LB + jj] = ct
+            L[L_W * LB + jj] = w_scale * inv_d
+            L[L_G * LB + jj] = g
+            L[L_GTH * LB + jj] = g_th
+            L[L_A * LB + jj] = n * g_th + 2.0 * g_t  # n h_theta + 2 h_t = r A + 2 u_z'
+            L[L_HI * LB + jj] = hi
+            L[L_HO * LB + jj] = ho
+            L[L_HIF2 * LB + jj] = hi_f * hi_f * inv_hohi
+            L[L_HOF * LB + jj] = ho_f
+            L[L_INVHOHI * LB + jj] = inv_hohi
+            L[L_INVHM * LB + jj] = inv_hm
             # d/dh_i, d/dh_o, d/dh_m of the nodes' pressure: these factors times the sums
             # (1/0 masks: a branch here would keep the loop scalar)
-            L[L_FI, jj] = (-dp * ktf) * (2.0 / hi_f - inv_hohi) * (1.0 if hi > floor else 0.0)
-            L[L_FO, jj] = (-dp * ktf) * (1.0 if ho > floor else 0.0)
-            L[L_FM, jj] = -inv_hm * (1.0 if hm > floor else 0.0)
-            L[L_P2, jj] = 0.0
-            L[L_P1, jj] = 0.0
-            L[L_C2P, jj] = 0.0
-            L[L_C1P, jj] = 0.0
+            L[L_FI * LB + jj] = (-dp * ktf) * (2.0 / hi_f - inv_hohi) * (1.0 if hi > floor else 0.0)
+            L[L_FO * LB + jj] = (-dp * ktf) * (1.0 if ho > floor else 0.0)
+            L[L_FM * LB + jj] = -inv_hm * (1.0 if hm > floor else 0.0)
+            L[L_P2 * LB + jj] = 0.0
+            L[L_P1 * LB + jj] = 0.0
+            L[L_C2P * LB + jj] = 0.0
+            L[L_C1P * LB + jj] = 0.0
         # ---- film, node by node; the lines are the inner (vectorised) loop
         if want_jac:
             for jj in range(m):
-                L[L_Q2, jj] = 0.0
-                L[L_Q1, jj] = 0.0
-                L[L_O2, jj] = 0.0
-                L[L_O1, jj] = 0.0
-                L[L_D2, jj] = 0.0
-                L[L_D1, jj] = 0.0
-                L[L_H1, jj] = 0.0
-                L[L_H2, jj] = 0.0
-                L[L_H3, jj] = 0.0
-                L[L_G1, jj] = 0.0
-                L[L_G2, jj] = 0.0
-                L[L_G3, jj] = 0.0
-                L[L_C2H, jj] = 0.0
-                L[L_C1H, jj] = 0.0
-                L[L_C2HR, jj] = 0.0
-                L[L_C1HR, jj] = 0.0
+                L[L_Q2 * LB + jj] = 0.0
+                L[L_Q1 * LB + jj] = 0.0
+                L[L_O2 * LB + jj] = 0.0
+                L[L_O1 * LB + jj] = 0.0
+                L[L_D2 * LB + jj] = 0.0
+                L[L_D1 * LB + jj] = 0.0
+                L[L_H1 * LB + jj] = 0.0
+                L[L_H2 * LB + jj] = 0.0
+                L[L_H3 * LB + jj] = 0.0
+                L[L_G1 * LB + jj] = 0.0
+                L[L_G2 * LB + jj] = 0.0
+                L[L_G3 * LB + jj] = 0.0
+                L[L_C2H * LB + jj] = 0.0
+                L[L_C1H * LB + jj] = 0.0
+                L[L_C2HR * LB + jj] = 0.0
+                L[L_C1HR * LB + jj] = 0.0
         for q in range(nr):
             r = fq[FQ_R, q]
             w1 = fq[FQ_W, q] * r
@@ -494,31 +494,37 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
             u2 = 2.0 * uzd
             if not want_jac:
                 for jj in range(m):
-                    h0 = hq + r * L[L_G, jj]
+                    h0 = hq + r * L[L_G * LB + jj]
                     h = floor if h0 < floor else h0
                     inv_h = 1.0 / h
                     qq = (
-                        q1 if tilt_free else q1 * L[L_HIF2, jj] * (L[L_HOF, jj] + h) * inv_h * inv_h
+                        q1
+                        if tilt_free
+                        else q1 * L[L_HIF2 * LB + jj] * (L[L_HOF * LB + jj] + h) * inv_h * inv_h
                     )  # Eq. 15 (regular form; tilt-free: P_s linear in r, independent of h)
                     p_s = p_o - dp * qq
-                    p_d = kd * (r * L[L_A, jj] + u2) * L[L_INVHM, jj] * inv_h * inv_h  # Eq. 18
+                    p_d = (
+                        kd * (r * L[L_A * LB + jj] + u2) * L[L_INVHM * LB + jj] * inv_h * inv_h
+                    )  # Eq. 18
                     p_f = p_s + p_d  # Eq. 19
                     p_f = 0.0 if p_f <= 0.0 else p_f  # cavitation (NaN passes)
-                    L[L_P2, jj] += w2 * p_f
-                    L[L_P1, jj] += w1 * p_f
+                    L[L_P2 * LB + jj] += w2 * p_f
+                    L[L_P1 * LB + jj] += w1 * p_f
             else:
                 for jj in range(m):
-                    h0 = hq + r * L[L_G, jj]
+                    h0 = hq + r * L[L_G * LB + jj]
                     h_on = 0.0 if h0 < floor else 1.0
                     h = floor if h0 < floor else h0
                     inv_h = 1.0 / h
-                    inv_hoh = 1.0 / (L[L_HOF, jj] + h)
+                    inv_hoh = 1.0 / (L[L_HOF * LB + jj] + h)
                     qq = (
-                        q1 if tilt_free else q1 * L[L_HIF2, jj] * (L[L_HOF, jj] + h) * inv_h * inv_h
+                        q1
+                        if tilt_free
+                        else q1 * L[L_HIF2 * LB + jj] * (L[L_HOF * LB + jj] + h) * inv_h * inv_h
                     )
                     p_s = p_o - dp * qq
                     gd = kd * inv_h * inv_h
-                    p_d = (r * L[L_A, jj] + u2) * L[L_INVHM, jj] * gd
+                    p_d = (r * L[L_A * LB + jj] + u2) * L[L_INVHM * LB + jj] * gd
                     p_f = p_s + p_d
                     keep = 0.0 if p_f <= 0.0 else 1.0
                     p_f = 0.0 if p_f <= 0.0 else p_f
@@ -526,28 +532,28 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
                     k1w = keep * w1
                     k2w = keep * w2
                     k3w = keep * w3
-                    qo = qq * (inv_hoh - L[L_INVHOHI, jj])
-                    L[L_P2, jj] += w2 * p_f
-                    L[L_P1, jj] += w1 * p_f
-                    L[L_Q2, jj] += k2w * qq
-                    L[L_Q1, jj] += k1w * qq
-                    L[L_O2, jj] += k2w * qo
-                    L[L_O1, jj] += k1w * qo
-                    L[L_D2, jj] += k2w * p_d
-                    L[L_D1, jj] += k1w * p_d
-                    L[L_H1, jj] += k1w * d_h
-                    L[L_H2, jj] += k2w * d_h
-                    L[L_H3, jj] += k3w * d_h
-                    L[L_G1, jj] += k1w * gd
-                    L[L_G2, jj] += k2w * gd
-                    L[L_G3, jj] += k3w * gd
+                    qo = qq * (inv_hoh - L[L_INVHOHI * LB + jj])
+                    L[L_P2 * LB + jj] += w2 * p_f
+                    L[L_P1 * LB + jj] += w1 * p_f
+                    L[L_Q2 * LB + jj] += k2w * qq
+                    L[L_Q1 * LB + jj] += k1w * qq
+                    L[L_O2 * LB + jj] += k2w * qo
+                    L[L_O1 * LB + jj] += k1w * qo
+                    L[L_D2 * LB + jj] += k2w * p_d
+                    L[L_D1 * LB + jj] += k1w * p_d
+                    L[L_H1 * LB + jj] += k1w * d_h
+                    L[L_H2 * LB + jj] += k2w * d_h
+                    L[L_H3 * LB + jj] += k3w * d_h
+                    L[L_G1 * LB + jj] += k1w * gd
+                    L[L_G2 * LB + jj] += k2w * gd
+                    L[L_G3 * LB + jj] += k3w * gd
         # ---- contact on the part of a line below h_cut (only lines that can touch): the lines
         # are gathered into slots and summed node by node with the slots as the inner loop; a
         # line reaching below the table (x < x0: P_c extrapolated by exp) line by line instead
         nl = 0
         for jj in range(m):
-            hi = L[L_HI, jj]
-            ho = L[L_HO, jj]
+            hi = L[L_HI * LB + jj]
+            ho = L[L_HO * LB + jj]
             hmin_line = hi if hi < ho else ho
             if hmin_line >= h_cut:
                 continue
@@ -564,16 +570,16 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
                     s0 = sc
             span = s1 - s0
             if hmin_line * inv_sigma >= tx0:
-                L[L_KLINE, nl] = jj
-                L[L_KHI, nl] = hi
-                L[L_KDH, nl] = dh
-                L[L_KS0, nl] = s0
-                L[L_KSPAN, nl] = span
-                L[L_K2P, nl] = 0.0
-                L[L_K1P, nl] = 0.0
-                L[L_K2H, nl] = 0.0
-                L[L_K1H, nl] = 0.0
-                L[L_K2HR, nl] = 0.0
+                L[L_KLINE * LB + nl] = jj
+                L[L_KHI * LB + nl] = hi
+                L[L_KDH * LB + nl] = dh
+                L[L_KS0 * LB + nl] = s0
+                L[L_KSPAN * LB + nl] = span
+                L[L_K2P * LB + nl] = 0.0
+                L[L_K1P * LB + nl] = 0.0
+                L[L_K2H * LB + nl] = 0.0
+                L[L_K1H * LB + nl] = 0.0
+                L[L_K2HR * LB + nl] = 0.0
                 nl += 1
                 continue
             c2_p = c1_p = 0.0
@@ -592,13 +598,13 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
                 c2_h += w2 * d_h
                 c1_h += w1 * d_h
                 c2_hr += w2 * r * d_h
-            L[L_C2P, jj] = c2_p
-            L[L_C1P, jj] = c1_p
+            L[L_C2P * LB + jj] = c2_p
+            L[L_C1P * LB + jj] = c1_p
             if want_jac:
-                L[L_C2H, jj] = c2_h
-                L[L_C1H, jj] = c1_h
-                L[L_C2HR, jj] = c2_hr
-                L[L_C1HR, jj] = c2_h  # sum w r^2 dP_c/dh
+                L[L_C2H * LB + jj] = c2_h
+                L[L_C1H * LB + jj] = c1_h
+                L[L_C2HR * LB + jj] = c2_hr
+                L[L_C1HR * LB + jj] = c2_h  # sum w r^2 dP_c/dh
         if nl > 0:
             n_tab = coeffs.shape[0]
             inv_tdx = 1.0 / tdx
@@ -607,11 +613,11 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
                 wq0 = cw[q] * dr
                 for ll in range(nl):
                     # _table_eval without its branch: x >= x0 on these lines
-                    span = L[L_KSPAN, ll]
-                    s = L[L_KS0, ll] + span * xq
+                    span = L[L_KSPAN * LB + ll]
+                    s = L[L_KS0 * LB + ll] + span * xq
                     wq = wq0 * span
                     r = ri + dr * s
-                    x = (L[L_KHI, ll] + L[L_KDH, ll] * s) * inv_sigma
+                    x = (L[L_KHI * LB + ll] + L[L_KDH * LB + ll] * s) * inv_sigma
                     i = int((x - tx0) * inv_tdx)
                     i = n_tab - 1 if i > n_tab - 1 else i
                     t = x - (tx0 + i * tdx)
@@ -621,65 +627,65 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
                     pc = ((a3 * t + a2) * t + a1) * t + coeffs[i, 3]
                     w1 = wq * r
                     w2 = w1 * r
-                    L[L_K2P, ll] += w2 * pc
-                    L[L_K1P, ll] += w1 * pc
+                    L[L_K2P * LB + ll] += w2 * pc
+                    L[L_K1P * LB + ll] += w1 * pc
                     if want_jac:
                         d_h = ((3.0 * a3 * t + 2.0 * a2) * t + a1) * inv_sigma
-                        L[L_K2H, ll] += w2 * d_h
-                        L[L_K1H, ll] += w1 * d_h
-                        L[L_K2HR, ll] += w2 * r * d_h
+                        L[L_K2H * LB + ll] += w2 * d_h
+                        L[L_K1H * LB + ll] += w1 * d_h
+                        L[L_K2HR * LB + ll] += w2 * r * d_h
             for ll in range(nl):
-                jj = int(L[L_KLINE, ll])
-                L[L_C2P, jj] = L[L_K2P, ll]
-                L[L_C1P, jj] = L[L_K1P, ll]
+                jj = int(L[L_KLINE * LB + ll])
+                L[L_C2P * LB + jj] = L[L_K2P * LB + ll]
+                L[L_C1P * LB + jj] = L[L_K1P * LB + ll]
                 if want_jac:
-                    L[L_C2H, jj] = L[L_K2H, ll]
-                    L[L_C1H, jj] = L[L_K1H, ll]
-                    L[L_C2HR, jj] = L[L_K2HR, ll]
-                    L[L_C1HR, jj] = L[L_K2H, ll]  # sum w r^2 dP_c/dh
+                    L[L_C2H * LB + jj] = L[L_K2H * LB + ll]
+                    L[L_C1H * LB + jj] = L[L_K1H * LB + ll]
+                    L[L_C2HR * LB + jj] = L[L_K2HR * LB + ll]
+                    L[L_C1HR * LB + jj] = L[L_K2H * LB + ll]  # sum w r^2 dP_c/dh
         # ---- project on the basis (r^2 sin th, -r^2 cos th, r), with the line's weight
         for jj in range(m):
-            wj = L[L_W, jj]
-            wst = wj * L[L_ST, jj]
-            wct = wj * L[L_CT, jj]
-            c2_p = L[L_C2P, jj]
-            c1_p = L[L_C1P, jj]
-            s2 = L[L_P2, jj] + c2_p
+            wj = L[L_W * LB + jj]
+            wst = wj * L[L_ST * LB + jj]
+            wct = wj * L[L_CT * LB + jj]
+            c2_p = L[L_C2P * LB + jj]
+            c1_p = L[L_C1P * LB + jj]
+            s2 = L[L_P2 * LB + jj] + c2_p
             t0 += s2 * wst
             t1 -= s2 * wct
-            t2 += wj * (L[L_P1, jj] + c1_p)
+            t2 += wj * (L[L_P1 * LB + jj] + c1_p)
             k0 += c2_p * wst
             k1 -= c2_p * wct
             k2 += wj * c1_p
         if want_jac:
             for jj in range(m):
-                wj = L[L_W, jj]
-                st = L[L_ST, jj]
-                ct = L[L_CT, jj]
+                wj = L[L_W * LB + jj]
+                st = L[L_ST * LB + jj]
+                ct = L[L_CT * LB + jj]
                 wst = wj * st
                 wct = wj * ct
-                fi = L[L_FI, jj]
-                fo = L[L_FO, jj]
-                fm = L[L_FM, jj]
-                ihm = L[L_INVHM, jj]
+                fi = L[L_FI * LB + jj]
+                fo = L[L_FO * LB + jj]
+                fm = L[L_FM * LB + jj]
+                ihm = L[L_INVHM * LB + jj]
                 # the d/dh_theta, d/dh_t and d/dn sums are multiples of sum wq r^k dam/h^2
                 kth = n * ihm
                 ktt = 2.0 * ihm
-                kn = L[L_GTH, jj] * ihm
-                c2h = L[L_C2H, jj]
-                c1h = L[L_C1H, jj]
-                c2hr = L[L_C2HR, jj]
-                c1hr = L[L_C1HR, jj]
-                g1 = L[L_G1, jj]
-                g2 = L[L_G2, jj]
-                g3 = L[L_G3, jj]
+                kn = L[L_GTH * LB + jj] * ihm
+                c2h = L[L_C2H * LB + jj]
+                c1h = L[L_C1H * LB + jj]
+                c2hr = L[L_C2HR * LB + jj]
+                c1hr = L[L_C1HR * LB + jj]
+                g1 = L[L_G1 * LB + jj]
+                g2 = L[L_G2 * LB + jj]
+                g3 = L[L_G3 * LB + jj]
                 # moments (weights r^2): M_xi with w st, M_eta with -w ct
-                si = fi * L[L_Q2, jj]
-                so = fo * L[L_O2, jj]
-                sm = fm * L[L_D2, jj]
-                lin = ri * si + ro * so + rm * sm + L[L_H3, jj] + c2hr
+                si = fi * L[L_Q2 * LB + jj]
+                so = fo * L[L_O2 * LB + jj]
+                sm = fm * L[L_D2 * LB + jj]
+                lin = ri * si + ro * so + rm * sm + L[L_H3 * LB + jj] + c2hr
                 sthr = kth * g3
-                b0 = si + so + sm + L[L_H2, jj] + c2h
+                b0 = si + so + sm + L[L_H2 * LB + jj] + c2h
                 b1 = st * lin + ct * sthr
                 b2 = -ct * lin + st * sthr
                 b3 = ktt * g2
@@ -709,12 +715,12 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
                 m18 -= wct * b8
                 m19 -= wct * b9
                 # axial force (weights r)
-                si = fi * L[L_Q1, jj]
-                so = fo * L[L_O1, jj]
-                sm = fm * L[L_D1, jj]
-                lin = ri * si + ro * so + rm * sm + L[L_H2, jj] + c1hr
+                si = fi * L[L_Q1 * LB + jj]
+                so = fo * L[L_O1 * LB + jj]
+                sm = fm * L[L_D1 * LB + jj]
+                lin = ri * si + ro * so + rm * sm + L[L_H2 * LB + jj] + c1hr
                 sthr = kth * g2
-                f0 += wj * (si + so + sm + L[L_H1, jj] + c1h)
+                f0 += wj * (si + so + sm + L[L_H1 * LB + jj] + c1h)
                 f1 += wj * (st * lin + ct * sthr)
                 f2 += wj * (-ct * lin + st * sthr)
                 f3 += wj * ktt * g1
@@ -763,7 +769,12 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
         dload[2, 9] = f9
 
 
-@njit(cache=CACHE, fastmath={"contract", "arcp", "reassoc", "nsz"}, error_model="numpy")
+@njit(
+    cache=CACHE,
+    fastmath={"contract", "arcp", "reassoc", "nsz"},
+    error_model="numpy",
+    _nrt=False,
+)
 def rhs_jac(c, coeffs, y, fq, cx, cw, tq, want_jac, dy, jac, tot, con, dload):
     """Equations of motion (Eqs. 1-3) as dy = f(y), and J = df/dy when ``want_jac``."""
     loads(c, coeffs, y, fq, cx, cw, tq, want_jac, tot, con, dload)
