@@ -33,7 +33,7 @@ import numba
 import numpy as np
 from numba import njit, types
 from numba.core import cgutils
-from numba.extending import intrinsic
+from numba.extending import intrinsic, register_jitable
 from numba.misc.appdirs import AppDirs
 
 from .model import (
@@ -264,8 +264,11 @@ LB = 32
     L_A,
     L_HI,
     L_HO,
-    L_HIF2,
+    L_HM,
+    L_HIF,
     L_HOF,
+    L_HMF,
+    L_HIF2,
     L_INVHOHI,
     L_INVHM,
     L_FI,
@@ -307,8 +310,8 @@ LB = 32
     L_K2H,
     L_K1H,
     L_K2HR,
-) = range(45)
-N_L = 45
+) = range(48)
+N_L = 48
 
 
 @intrinsic
@@ -325,6 +328,96 @@ def _line_scratch(typingctx):
         return cgutils.alloca_once(builder, ty, size=N_L * LB, name="line_scratch")
 
     return sig, codegen
+
+
+@register_jitable(inline="always")
+def _graded_lines(c, y, tq, jb, m, L):
+    """The geometry of lines jb .. jb + m - 1 of the graded circumferential grid at state y.
+
+    Into the scratch rows (``L``: row k, line jj at L[k * LB + jj]) L_ST, L_CT (sin, cos
+    theta_j), L_W (weight w_j), L_G, L_GTH (the tilt term g of the gap h = c0 + u_z +
+    beta (r - r_i) + r g and its d/dtheta), L_A = n g_theta + 2 g_t (n h_theta + 2 h_t =
+    r A + 2 u_z'), L_HI, L_HO, L_HM (h at r_i, r_o, r_m) and L_HIF, L_HOF, L_HMF (the same
+    floored at the film floor). The graded grid about the thinnest line (model.theta_grid):
+    grading eps at this relative tilt (model.grid_grading), nodes theta_j = theta0 + phi_j
+    with cos/sin phi_j formed from the tabulated half angles of the uniform nodes
+    (tan(phi/2) = eps tan(u/2)), sin/cos theta_j by angle addition, weight w_j of the
+    mapping per line (model.theta_quadrature). Shared by :func:`loads` and
+    :func:`film_losses` (inlined into both, compiled with their flags; a plain function
+    registered for jitted callers, not a kernel entry point of its own).
+    """
+    ri = c[C_RI]
+    ro = c[C_RO]
+    dr = ro - ri
+    rm = 0.5 * (ri + ro)
+    beta = c[C_BETA]
+    gr = c[C_GR]
+    floor = c[C_HFLOOR]
+    psi = y[6]
+    n = y[7]
+    cp = math.cos(psi)
+    sp = math.sin(psi)
+    a = y[0] - gr * cp
+    b = y[1] - gr * sp
+    ad = y[3] + gr * n * sp
+    bd = y[4] - gr * n * cp
+    # the line of thinnest film, theta0 = atan2(b, a) - pi/2: sin theta0 = -a/|g|,
+    # cos theta0 = b/|g| (no atan2, sin, cos; theta0 = -pi/2 at zero tilt, as atan2(0, 0) = 0)
+    g_abs = math.sqrt(a * a + b * b)
+    if g_abs > 0.0:
+        sth0 = -a / g_abs
+        cth0 = b / g_abs
+    else:
+        sth0 = -1.0
+        cth0 = 0.0
+    eps = c[C_TGRADE]
+    gain = c[C_TGAIN]
+    if gain != 0.0:
+        e4 = eps * eps * eps * eps
+        v = 1.0 + gain * g_abs
+        eps = math.sqrt(math.sqrt((e4 + 1.0 / (v * v)) / (1.0 + e4)))  # ** 0.25 without pow
+    nt = tq.shape[1]
+    # qn = (-(1 - eps) / (1 + eps)) ** nt by squaring (** calls pow)
+    qb = -(1.0 - eps) / (1.0 + eps)
+    qn = 1.0
+    e = nt
+    while e > 0:
+        if e & 1:
+            qn *= qb
+        qb *= qb
+        e >>= 1
+    w_scale = (2.0 * math.pi / nt) * eps * ((1.0 - qn) / (1.0 + qn))
+    e2 = eps * eps
+    base = c[C_C0] + y[2]
+    hb_o = base + beta * dr
+    hb_m = base + 0.5 * beta * dr
+    for jj in range(m):
+        j = jb + jj
+        c2 = tq[TQ_C2, j]
+        s2 = tq[TQ_S2, j]
+        inv_d = 1.0 / (c2 + e2 * s2)
+        cphi = (c2 - e2 * s2) * inv_d
+        sphi = 2.0 * eps * tq[TQ_SC, j] * inv_d
+        st = sth0 * cphi + cth0 * sphi
+        ct = cth0 * cphi - sth0 * sphi
+        g = a * st - b * ct
+        g_th = a * ct + b * st
+        g_t = ad * st - bd * ct
+        hi = base + ri * g
+        ho = hb_o + ro * g
+        hm = hb_m + rm * g
+        L[L_ST * LB + jj] = st
+        L[L_CT * LB + jj] = ct
+        L[L_W * LB + jj] = w_scale * inv_d
+        L[L_G * LB + jj] = g
+        L[L_GTH * LB + jj] = g_th
+        L[L_A * LB + jj] = n * g_th + 2.0 * g_t
+        L[L_HI * LB + jj] = hi
+        L[L_HO * LB + jj] = ho
+        L[L_HM * LB + jj] = hm
+        L[L_HIF * LB + jj] = hi if hi > floor else floor
+        L[L_HOF * LB + jj] = ho if ho > floor else floor
+        L[L_HMF * LB + jj] = hm if hm > floor else floor
 
 
 @njit(
@@ -366,7 +459,6 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
     p_o = c[C_PO]
     dp = p_o - p_i
     mu = c[C_MU]
-    gr = c[C_GR]
     sigma = c[C_SIGMA]
     inv_sigma = 1.0 / sigma
     h_cut = c[C_HCUT]
@@ -376,44 +468,12 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
     tilt_free = c[C_HSMODEL] == HS_TILT_FREE  # Eq. 15 read as the linear profile (flat face)
     # Eq. 15's h_i, h_o terms of the Jacobian vanish for the linear profile
     ktf = 0.0 if tilt_free else 1.0
-    uz = y[2]
-    psi = y[6]
     n = y[7]
-    cp = math.cos(psi)
-    sp = math.sin(psi)
-    a = y[0] - gr * cp
-    b = y[1] - gr * sp
-    ad = y[3] + gr * n * sp
-    bd = y[4] - gr * n * cp
     uzd = y[5]
-    # the line of thinnest film, theta0 = atan2(b, a) - pi/2: sin theta0 = -a/|g|,
-    # cos theta0 = b/|g| (no atan2, sin, cos; theta0 = -pi/2 at zero tilt, as atan2(0, 0) = 0)
-    g_abs = math.sqrt(a * a + b * b)
-    if g_abs > 0.0:
-        sth0 = -a / g_abs
-        cth0 = b / g_abs
-    else:
-        sth0 = -1.0
-        cth0 = 0.0
     nr = fq.shape[1]
     nc = cx.shape[0]
-    base = c0 + uz
-    # graded grid about the thinnest line (model.theta_grid): grading eps at this relative tilt
-    # (model.grid_grading), nodes theta_j = theta0 + phi_j with cos/sin phi_j formed from the
-    # tabulated half angles of the uniform nodes (tan(phi/2) = eps tan(u/2)), sin/cos theta_j by
-    # angle addition, weight w_j of the mapping per line (model.theta_quadrature)
-    eps = c[C_TGRADE]
-    gain = c[C_TGAIN]
-    if gain != 0.0:
-        e4 = eps * eps * eps * eps
-        v = 1.0 + gain * g_abs
-        eps = math.sqrt(math.sqrt((e4 + 1.0 / (v * v)) / (1.0 + e4)))  # ** 0.25 without pow
     nt = tq.shape[1]
-    qn = (-(1.0 - eps) / (1.0 + eps)) ** nt
-    w_scale = (2.0 * math.pi / nt) * eps * ((1.0 - qn) / (1.0 + qn))
-    e2 = eps * eps
-    hb_o = base + beta * dr
-    hb_m = base + 0.5 * beta * dr
+    base = c0 + y[2]
     t0 = t1 = t2 = 0.0
     k0 = k1 = k2 = 0.0
     m00 = m01 = m02 = m03 = m04 = m05 = m06 = m07 = m08 = m09 = 0.0
@@ -422,40 +482,21 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
     L = _line_scratch()  # row k, line jj: L[k * LB + jj]
     for jb in range(0, nt, LB):
         m = min(LB, nt - jb)
-        # ---- per line: geometry, floors and the line factors of the Jacobian
+        # ---- per line: geometry and floors (shared with film_losses), the line factors of
+        # the Jacobian
+        _graded_lines(c, y, tq, jb, m, L)
         for jj in range(m):
-            j = jb + jj
-            c2 = tq[TQ_C2, j]
-            s2 = tq[TQ_S2, j]
-            inv_d = 1.0 / (c2 + e2 * s2)
-            cphi = (c2 - e2 * s2) * inv_d
-            sphi = 2.0 * eps * tq[TQ_SC, j] * inv_d
-            st = sth0 * cphi + cth0 * sphi
-            ct = cth0 * cphi - sth0 * sphi
-            g = a * st - b * ct
-            g_th = a * ct + b * st
-            g_t = ad * st - bd * ct
-            hi = base + ri * g
-            ho = hb_o + ro * g
-            hm = hb_m + rm * g
-            hi_f = hi if hi > floor else floor
-            ho_f = ho if ho > floor else floor
-            hm_f = hm if hm > floor else floor
+            hi = L[L_HI * LB + jj]
+            ho = L[L_HO * LB + jj]
+            hm = L[L_HM * LB + jj]
+            hi_f = L[L_HIF * LB + jj]
+            ho_f = L[L_HOF * LB + jj]
+            hm_f = L[L_HMF * LB + jj]
             inv_hohi = 1.0 / (ho_f + hi_f)
             inv_hm = 1.0 / hm_f
-            L[L_ST * LB + jj] = st
-            L[L_CT * LB + jj] = ct
-            L[L_W * LB + jj] = w_scale * inv_d
-            L[L_G * LB + jj] = g
-            L[L_GTH * LB + jj] = g_th
-            L[L_A * LB + jj] = n * g_th + 2.0 * g_t  # n h_theta + 2 h_t = r A + 2 u_z'
-            L[L_HI * LB + jj] = hi
-            L[L_HO * LB + jj] = ho
             L[L_HIF2 * LB + jj] = hi_f * hi_f * inv_hohi
-            L[L_HOF * LB + jj] = ho_f
             L[L_INVHOHI * LB + jj] = inv_hohi
             L[L_INVHM * LB + jj] = inv_hm
-            # d/dh_i, d/dh_o, d/dh_m of the nodes' pressure: these factors times the sums
             # (1/0 masks: a branch here would keep the loop scalar)
             L[L_FI * LB + jj] = (-dp * ktf) * (2.0 / hi_f - inv_hohi) * (1.0 if hi > floor else 0.0)
             L[L_FO * LB + jj] = (-dp * ktf) * (1.0 if ho > floor else 0.0)
@@ -1377,14 +1418,15 @@ def eval_rhs(c, coeffs, y, fq, cx, cw, tq, want_jac):
     return dy, jac, tot, con
 
 
-@njit(cache=CACHE, fastmath={"contract", "arcp", "reassoc", "nsz"}, error_model="numpy")
+@njit(cache=CACHE)
 def eval_contact_end(c, coeffs, y, cx, cw, tq):
     """Contact loads (M_xi, M_eta, F_z) at y and their rates along y' (:func:`contact_end`)."""
     tot = np.empty(3)
     con = np.empty(3)
     dload = np.empty((3, 10))
     no_film = np.empty((6, 0))
-    loads(c, coeffs, y, no_film, cx, cw, tq, True, tot, con, dload)
+    # the loads of rhs_jac (one compiled copy of the inlined loads, the bits of advance's)
+    rhs_jac(c, coeffs, y, no_film, cx, cw, tq, True, np.empty(8), np.empty((8, 8)), tot, con, dload)
     out = np.empty(6)
     contact_end(c, y, con, dload, out)
     return out
@@ -1451,126 +1493,100 @@ def film_losses(c, coeffs, y, cx, cw, tq, vx, vw, out):
     p_o = c[C_PO]
     dp = p_o - c[C_PI]
     mu = c[C_MU]
-    gr = c[C_GR]
     inv_sigma = 1.0 / c[C_SIGMA]
     hv = c[C_SIGMA]
     h_cut = c[C_HCUT]
     floor = c[C_HFLOOR]
     tilt_free = c[C_HSMODEL] == HS_TILT_FREE
-    psi = y[6]
     n = y[7]
-    cp = math.cos(psi)
-    sp = math.sin(psi)
-    a = y[0] - gr * cp
-    b = y[1] - gr * sp
-    ad = y[3] + gr * n * sp
-    bd = y[4] - gr * n * cp
-    theta0 = math.atan2(b, a) - 0.5 * math.pi
-    sth0 = math.sin(theta0)
-    cth0 = math.cos(theta0)
-    eps = c[C_TGRADE]
-    gain = c[C_TGAIN]
-    if gain != 0.0:
-        e4 = eps * eps * eps * eps
-        v = 1.0 + gain * math.sqrt(a * a + b * b)
-        eps = ((e4 + 1.0 / (v * v)) / (1.0 + e4)) ** 0.25
     nt = tq.shape[1]
-    qn = (-(1.0 - eps) / (1.0 + eps)) ** nt
-    w_scale = (2.0 * math.pi / nt) * eps * ((1.0 - qn) / (1.0 + qn))
-    e2 = eps * eps
-    base = c[C_C0] + y[2]
     dam = 0.25 * dr * dr
     nv = vx.shape[0]
     nc = cx.shape[0]
     leak = 0.0
     t_v = 0.0
     i_c = 0.0
-    for j in range(nt):
-        c2 = tq[TQ_C2, j]
-        s2 = tq[TQ_S2, j]
-        inv_d = 1.0 / (c2 + e2 * s2)
-        cphi = (c2 - e2 * s2) * inv_d
-        sphi = 2.0 * eps * tq[TQ_SC, j] * inv_d
-        wj = w_scale * inv_d
-        st = sth0 * cphi + cth0 * sphi
-        ct = cth0 * cphi - sth0 * sphi
-        g = a * st - b * ct
-        g_th = a * ct + b * st
-        g_t = ad * st - bd * ct
-        hi = base + ri * g
-        ho = base + beta * dr + ro * g
-        hm = base + 0.5 * beta * dr + rm * g
-        hi_f = hi if hi > floor else floor
-        ho_f = ho if ho > floor else floor
-        hm_f = hm if hm > floor else floor
-        # leakage through r_m
-        inv_hm3 = 1.0 / (hm_f * hm_f * hm_f)
-        if tilt_free:
-            p_s = p_o - 0.5 * dp
-            dps = dp / dr
-        else:
-            p_s = p_o - 0.5 * dp * hi_f * hi_f * (ho_f + hm_f) / (hm_f * hm_f * (ho_f + hi_f))
-            dps = 2.0 * dp * hi_f * hi_f * ho_f * ho_f / (dr * (hi_f + ho_f)) * inv_hm3
-        big_a = n * rm * g_th + 2.0 * (y[5] + rm * g_t)
-        big_a_r = n * g_th + 2.0 * g_t
-        slope = beta + g if hm > floor else 0.0
-        p_d = -3.0 * mu * big_a * dam * inv_hm3
-        dpd = -3.0 * mu * dam * inv_hm3 * (big_a_r - 2.0 * big_a * slope / hm_f)
-        if p_s + p_d > 0.0:
-            leak += wj * rm * hm_f * hm_f * hm_f / (12.0 * mu) * (dps + dpd)
-        # viscous torque: parts of the line above and below h = sigma
-        dh = ho - hi
-        sc = 2.0  # no split
-        if dh != 0.0:
-            sc = (hv - hi) / dh
-        if 0.0 < sc < 1.0:
-            n_parts = 2
-        else:
-            n_parts = 1
-        line = 0.0
-        for part in range(n_parts):
-            if n_parts == 1:
-                s0 = 0.0
-                s1 = 1.0
-                clip = hi <= hv and ho <= hv
-            elif part == 0:
-                s0 = 0.0
-                s1 = sc
-                clip = hi < ho
+    L = _line_scratch()  # the lines' geometry, as in loads
+    for jb in range(0, nt, LB):
+        m = min(LB, nt - jb)
+        _graded_lines(c, y, tq, jb, m, L)
+        for jj in range(m):
+            wj = L[L_W * LB + jj]
+            g = L[L_G * LB + jj]
+            big_a_r = L[L_A * LB + jj]  # n g_theta + 2 g_t
+            hi = L[L_HI * LB + jj]
+            ho = L[L_HO * LB + jj]
+            hm = L[L_HM * LB + jj]
+            hi_f = L[L_HIF * LB + jj]
+            ho_f = L[L_HOF * LB + jj]
+            hm_f = L[L_HMF * LB + jj]
+            # leakage through r_m
+            inv_hm3 = 1.0 / (hm_f * hm_f * hm_f)
+            if tilt_free:
+                p_s = p_o - 0.5 * dp
+                dps = dp / dr
             else:
-                s0 = sc
+                p_s = p_o - 0.5 * dp * hi_f * hi_f * (ho_f + hm_f) / (hm_f * hm_f * (ho_f + hi_f))
+                dps = 2.0 * dp * hi_f * hi_f * ho_f * ho_f / (dr * (hi_f + ho_f)) * inv_hm3
+            big_a = rm * big_a_r + 2.0 * y[5]
+            slope = beta + g if hm > floor else 0.0
+            p_d = -3.0 * mu * big_a * dam * inv_hm3
+            dpd = -3.0 * mu * dam * inv_hm3 * (big_a_r - 2.0 * big_a * slope / hm_f)
+            if p_s + p_d > 0.0:
+                leak += wj * rm * hm_f * hm_f * hm_f / (12.0 * mu) * (dps + dpd)
+            # viscous torque: parts of the line above and below h = sigma
+            dh = ho - hi
+            sc = 2.0  # no split
+            if dh != 0.0:
+                sc = (hv - hi) / dh
+            if 0.0 < sc < 1.0:
+                n_parts = 2
+            else:
+                n_parts = 1
+            line = 0.0
+            for part in range(n_parts):
+                if n_parts == 1:
+                    s0 = 0.0
+                    s1 = 1.0
+                    clip = hi <= hv and ho <= hv
+                elif part == 0:
+                    s0 = 0.0
+                    s1 = sc
+                    clip = hi < ho
+                else:
+                    s0 = sc
+                    s1 = 1.0
+                    clip = hi > ho
+                span = s1 - s0
+                acc = 0.0
+                for q in range(nv):
+                    s = s0 + span * vx[q]
+                    r = ri + dr * s
+                    h = hv if clip else hi + dh * s
+                    acc += vw[q] * r * r * r / h
+                line += span * acc
+            t_v += wj * dr * line
+            # contact torque integral on the part of the line below h_cut
+            hmin_line = hi if hi < ho else ho
+            if hmin_line < h_cut:
+                s0 = 0.0
                 s1 = 1.0
-                clip = hi > ho
-            span = s1 - s0
-            acc = 0.0
-            for q in range(nv):
-                s = s0 + span * vx[q]
-                r = ri + dr * s
-                h = hv if clip else hi + dh * s
-                acc += vw[q] * r * r * r / h
-            line += span * acc
-        t_v += wj * dr * line
-        # contact torque integral on the part of the line below h_cut
-        hmin_line = hi if hi < ho else ho
-        if hmin_line < h_cut:
-            s0 = 0.0
-            s1 = 1.0
-            if dh > 0.0:
-                sc2 = (h_cut - hi) / dh
-                if sc2 < 1.0:
-                    s1 = sc2
-            elif dh < 0.0:
-                sc2 = (h_cut - hi) / dh
-                if sc2 > 0.0:
-                    s0 = sc2
-            span = s1 - s0
-            acc = 0.0
-            for q in range(nc):
-                s = s0 + span * cx[q]
-                r = ri + dr * s
-                pc, _ = _table_eval(coeffs, c[C_TX0], c[C_TDX], (hi + dh * s) * inv_sigma)
-                acc += cw[q] * pc * r * r
-            i_c += wj * dr * span * acc
+                if dh > 0.0:
+                    sc2 = (h_cut - hi) / dh
+                    if sc2 < 1.0:
+                        s1 = sc2
+                elif dh < 0.0:
+                    sc2 = (h_cut - hi) / dh
+                    if sc2 > 0.0:
+                        s0 = sc2
+                span = s1 - s0
+                acc = 0.0
+                for q in range(nc):
+                    s = s0 + span * cx[q]
+                    r = ri + dr * s
+                    pc, _ = _table_eval(coeffs, c[C_TX0], c[C_TDX], (hi + dh * s) * inv_sigma)
+                    acc += cw[q] * pc * r * r
+                i_c += wj * dr * span * acc
     out[0] = leak
     out[1] = mu * n * t_v
     out[2] = i_c
