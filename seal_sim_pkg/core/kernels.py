@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+from typing import Any
 
 import numba
 import numpy as np
@@ -314,12 +315,12 @@ LB = 32
 N_L = 48
 
 
-@intrinsic
-def _line_scratch(typingctx):
+def _line_scratch_typer(typingctx):
     """Pointer to N_L x LB doubles on the stack of the calling kernel (uninitialised).
 
     :func:`loads`' scratch rows: an ``np.empty`` costs a heap allocation and its release on
-    every call (measured 100 ns, 10 % of a right-hand side), a stack buffer nothing.
+    every call (measured 100 ns, 10 % of a right-hand side), a stack buffer nothing. A raw
+    pointer rather than an array: kernels compiled without NRT can hold it.
     """
     sig = types.CPointer(types.float64)()
 
@@ -328,6 +329,9 @@ def _line_scratch(typingctx):
         return cgutils.alloca_once(builder, ty, size=N_L * LB, name="line_scratch")
 
     return sig, codegen
+
+
+_line_scratch: Any = intrinsic(_line_scratch_typer)
 
 
 @register_jitable(inline="always")
@@ -810,7 +814,7 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
         dload[2, 9] = f9
 
 
-@njit(
+@njit(  # type: ignore[call-overload]  # _nrt: numba's flag, not in its stubs
     cache=CACHE,
     fastmath={"contract", "arcp", "reassoc", "nsz"},
     error_model="numpy",
