@@ -821,7 +821,14 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
     _nrt=False,
 )
 def rhs_jac(c, coeffs, y, fq, cx, cw, tq, want_jac, dy, jac, tot, con, dload):
-    """Equations of motion (Eqs. 1-3) as dy = f(y), and J = df/dy when ``want_jac``."""
+    """Equations of motion (Eqs. 1-3) as dy = f(y), and J = df/dy when ``want_jac``.
+
+    Callers pass ``want_jac`` as a run-time flag even where it is constant (``n > 0`` for True,
+    ``n < 0`` for False, marked (*)): a literal True or False has numba compile a specialisation
+    of this kernel for each, with :func:`loads` inlined and vectorised in every one, and the first
+    compilation of the kernels took 35 s of CPU instead of 14 s (measured; the branch on the flag
+    costs nothing measurable per call).
+    """
     loads(c, coeffs, y, fq, cx, cw, tq, want_jac, tot, con, dload)
     it = c[C_IT]
     ks = c[C_KS]
@@ -1007,7 +1014,7 @@ def _stage(
 ):
     """One Rosenbrock-W stage: (I - h gamma J) k = h (f(yt) + J tmp)."""
     n = yt.shape[0]
-    rhs_jac(c, coeffs, yt, fq, cx, cw, tq, False, ft, dummy_jac, tot, con, dload)
+    rhs_jac(c, coeffs, yt, fq, cx, cw, tq, n < 0, ft, dummy_jac, tot, con, dload)  # False (*)
     for i in range(n):
         s = 0.0
         for k in range(n):
@@ -1164,13 +1171,13 @@ def _shampine_step(
     _lu_solve(wmat, piv, g1)
     for i in range(n):
         ynew[i] = y[i] + S_A21 * g1[i]
-    rhs_jac(c, coeffs, ynew, fq, cx, cw, tq, False, ft, dummy_jac, tot, con, dload)
+    rhs_jac(c, coeffs, ynew, fq, cx, cw, tq, n < 0, ft, dummy_jac, tot, con, dload)  # False (*)
     for i in range(n):
         g2[i] = gh * (ft[i] + S_C21 * g1[i] / h)
     _lu_solve(wmat, piv, g2)
     for i in range(n):
         ynew[i] = y[i] + S_A31 * g1[i] + S_A32 * g2[i]
-    rhs_jac(c, coeffs, ynew, fq, cx, cw, tq, False, ft, dummy_jac, tot, con, dload)
+    rhs_jac(c, coeffs, ynew, fq, cx, cw, tq, n < 0, ft, dummy_jac, tot, con, dload)  # False (*)
     for i in range(n):
         g3[i] = gh * (ft[i] + (S_C31 * g1[i] + S_C32 * g2[i]) / h)
     _lu_solve(wmat, piv, g3)
@@ -1373,7 +1380,7 @@ def advance(
             y0[i] = y1[i]
             f0[i] = fn[i]
             y1[i] = yt[i]
-        rhs_jac(c, coeffs, y1, fq, cx, cw, tq, True, fn, jac1, tot, con, dload)
+        rhs_jac(c, coeffs, y1, fq, cx, cw, tq, n > 0, fn, jac1, tot, con, dload)  # True (*)
         for i in range(n):
             f1[i] = fn[i]
         for i in range(6):
@@ -1430,7 +1437,10 @@ def eval_contact_end(c, coeffs, y, cx, cw, tq):
     dload = np.empty((3, 10))
     no_film = np.empty((6, 0))
     # the loads of rhs_jac (one compiled copy of the inlined loads, the bits of advance's)
-    rhs_jac(c, coeffs, y, no_film, cx, cw, tq, True, np.empty(8), np.empty((8, 8)), tot, con, dload)
+    jac_on = y.shape[0] > 0  # True (*)
+    rhs_jac(
+        c, coeffs, y, no_film, cx, cw, tq, jac_on, np.empty(8), np.empty((8, 8)), tot, con, dload
+    )
     out = np.empty(6)
     contact_end(c, y, con, dload, out)
     return out
