@@ -445,13 +445,17 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
     results in the last bits only (tests hold the numpy model to 1e-11) and are worth 20 %
     of the cost; a NaN or inf still propagates to the caller's finiteness checks.
 
-    Laid out for the vectoriser (measured: rhs 1.86 -> 1.05 us, rhs + Jacobian 3.41 ->
-    1.9 us at 32 x 5 x 6; bench/bench_kernel.py): the per-line quantities go to scratch rows
-    first, the film is summed node by node with the lines as the inner loop (contiguous rows,
-    no branch: the floors and the cavitation clip are selects, a cavitated node's derivatives
-    masked by its weight), the contact runs line by line over the lines that can touch, and
-    one pass projects every line's sums. The Jacobian's radial sums are the distinct ones
-    only (sum wq r^2 d equals the r-weighted sum wq r d r): 12 instead of 18.
+    Laid out for the vectoriser (measured, bench/bench_kernel.py, 32 x 5 x 6: rhs 1.87 -> 0.64
+    us, rhs + Jacobian 3.41 -> 1.12 us, with the rest of docs/performance.md "Vectorised
+    loads"): the per-line quantities go to scratch rows on the stack first (_graded_lines), the
+    film is summed node by node with the lines as the inner loop (contiguous rows, no branch:
+    the floors and the cavitation clip are selects, a cavitated node's derivatives masked by
+    its weight), the contact node by node over slots holding the lines that can touch (the
+    table lookup as gathers), and one pass projects every line's sums. The numpy error model
+    matters: numba's default tests every float division for zero, and that branch alone kept
+    every loop scalar (1.65 -> 1.04 us). Inlined into :func:`rhs_jac` (and compiled with its
+    flags: the same fastmath, the numpy error model, no NRT). The Jacobian's radial sums are
+    the distinct ones only (sum wq r^2 d equals the r-weighted sum wq r d r): 12, not 18.
     """
     ri = c[C_RI]
     ro = c[C_RO]
@@ -593,8 +597,9 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
                     L[L_G2 * LB + jj] += k2w * gd
                     L[L_G3 * LB + jj] += k3w * gd
         # ---- contact on the part of a line below h_cut (only lines that can touch): the lines
-        # are gathered into slots and summed node by node with the slots as the inner loop; a
-        # line reaching below the table (x < x0: P_c extrapolated by exp) line by line instead
+        # are gathered into slots and summed node by node with the slots as the inner loop
+        # (measured: the contact part of a rhs 0.44 -> 0.29 us, the table lookups as gathers);
+        # a line reaching below the table (x < x0: P_c extrapolated by exp) line by line instead
         nl = 0
         for jj in range(m):
             hi = L[L_HI * LB + jj]
@@ -826,8 +831,8 @@ def rhs_jac(c, coeffs, y, fq, cx, cw, tq, want_jac, dy, jac, tot, con, dload):
     Callers pass ``want_jac`` as a run-time flag even where it is constant (``n > 0`` for True,
     ``n < 0`` for False, marked (*)): a literal True or False has numba compile a specialisation
     of this kernel for each, with :func:`loads` inlined and vectorised in every one, and the first
-    compilation of the kernels took 35 s of CPU instead of 14 s (measured; the branch on the flag
-    costs nothing measurable per call).
+    compilation of the kernels took 35 s of CPU instead of 15 s (measured; the flag costs 4 % of
+    the integration's speed, docs/performance.md "Vectorised loads").
     """
     loads(c, coeffs, y, fq, cx, cw, tq, want_jac, tot, con, dload)
     it = c[C_IT]
