@@ -28,10 +28,13 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+from typing import Any
 
 import numba
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic, register_jitable
 from numba.misc.appdirs import AppDirs
 
 from .model import (
@@ -249,7 +252,184 @@ def _table_eval(coeffs, x0, dx, x):
     return ((c0 * t + c1) * t + c2) * t + c3, (3.0 * c0 * t + 2.0 * c1) * t + c2
 
 
-@njit(cache=CACHE, fastmath={"contract", "arcp", "reassoc", "nsz"})
+#: lines per block of :func:`loads`' scratch rows: a compile-time row stride, so that LLVM sees
+#: that the rows do not overlap and vectorises the loops over the lines (any N_theta: blocks)
+LB = 32
+# rows of the per-line scratch of loads: the line's geometry, then its radial sums
+(
+    L_ST,
+    L_CT,
+    L_W,
+    L_G,
+    L_GTH,
+    L_A,
+    L_HI,
+    L_HO,
+    L_HM,
+    L_HIF,
+    L_HOF,
+    L_HMF,
+    L_HIF2,
+    L_INVHOHI,
+    L_INVHM,
+    L_FI,
+    L_FO,
+    L_FM,
+    # film sums (wq = weight, k = 0 on cavitated nodes): wq r^2 p_f, wq r p_f
+    L_P2,
+    L_P1,
+    # the Jacobian's: wq r^(2,1) qq, wq r^(2,1) qq (1/(h_o+h) - 1/(h_o+h_i)), wq r^(2,1) p_d,
+    # wq r^(1,2,3) dP/dh, wq r^(1,2,3) dam/h^2
+    L_Q2,
+    L_Q1,
+    L_O2,
+    L_O1,
+    L_D2,
+    L_D1,
+    L_H1,
+    L_H2,
+    L_H3,
+    L_G1,
+    L_G2,
+    L_G3,
+    # contact sums: w r^(2,1) P_c, w r^(2,1) dP_c/dh, w r^(3,2) dP_c/dh
+    L_C2P,
+    L_C1P,
+    L_C2H,
+    L_C1H,
+    L_C2HR,
+    L_C1HR,
+    # the contact slots (lines that can touch): line index, h_i, h_o - h_i, s0, s1 - s0, and
+    # their sums as above
+    L_KLINE,
+    L_KHI,
+    L_KDH,
+    L_KS0,
+    L_KSPAN,
+    L_K2P,
+    L_K1P,
+    L_K2H,
+    L_K1H,
+    L_K2HR,
+) = range(48)
+N_L = 48
+
+
+def _line_scratch_typer(typingctx):
+    """Pointer to N_L x LB doubles on the stack of the calling kernel (uninitialised).
+
+    :func:`loads`' scratch rows: an ``np.empty`` costs a heap allocation and its release on
+    every call (measured 100 ns, 10 % of a right-hand side), a stack buffer nothing. A raw
+    pointer rather than an array: kernels compiled without NRT can hold it.
+    """
+    sig = types.CPointer(types.float64)()
+
+    def codegen(context, builder, signature, args):
+        ty = context.get_value_type(types.float64)
+        return cgutils.alloca_once(builder, ty, size=N_L * LB, name="line_scratch")
+
+    return sig, codegen
+
+
+_line_scratch: Any = intrinsic(_line_scratch_typer)
+
+
+@register_jitable(inline="always")
+def _graded_lines(c, y, tq, jb, m, L):
+    """The geometry of lines jb .. jb + m - 1 of the graded circumferential grid at state y.
+
+    Into the scratch rows (``L``: row k, line jj at L[k * LB + jj]) L_ST, L_CT (sin, cos
+    theta_j), L_W (weight w_j), L_G, L_GTH (the tilt term g of the gap h = c0 + u_z +
+    beta (r - r_i) + r g and its d/dtheta), L_A = n g_theta + 2 g_t (n h_theta + 2 h_t =
+    r A + 2 u_z'), L_HI, L_HO, L_HM (h at r_i, r_o, r_m) and L_HIF, L_HOF, L_HMF (the same
+    floored at the film floor). The graded grid about the thinnest line (model.theta_grid):
+    grading eps at this relative tilt (model.grid_grading), nodes theta_j = theta0 + phi_j
+    with cos/sin phi_j formed from the tabulated half angles of the uniform nodes
+    (tan(phi/2) = eps tan(u/2)), sin/cos theta_j by angle addition, weight w_j of the
+    mapping per line (model.theta_quadrature). Shared by :func:`loads` and
+    :func:`film_losses` (inlined into both, compiled with their flags; a plain function
+    registered for jitted callers, not a kernel entry point of its own).
+    """
+    ri = c[C_RI]
+    ro = c[C_RO]
+    dr = ro - ri
+    rm = 0.5 * (ri + ro)
+    beta = c[C_BETA]
+    gr = c[C_GR]
+    floor = c[C_HFLOOR]
+    psi = y[6]
+    n = y[7]
+    cp = math.cos(psi)
+    sp = math.sin(psi)
+    a = y[0] - gr * cp
+    b = y[1] - gr * sp
+    ad = y[3] + gr * n * sp
+    bd = y[4] - gr * n * cp
+    # the line of thinnest film, theta0 = atan2(b, a) - pi/2: sin theta0 = -a/|g|,
+    # cos theta0 = b/|g| (no atan2, sin, cos; theta0 = -pi/2 at zero tilt, as atan2(0, 0) = 0)
+    g_abs = math.sqrt(a * a + b * b)
+    if g_abs > 0.0:
+        sth0 = -a / g_abs
+        cth0 = b / g_abs
+    else:
+        sth0 = -1.0
+        cth0 = 0.0
+    eps = c[C_TGRADE]
+    gain = c[C_TGAIN]
+    if gain != 0.0:
+        e4 = eps * eps * eps * eps
+        v = 1.0 + gain * g_abs
+        eps = math.sqrt(math.sqrt((e4 + 1.0 / (v * v)) / (1.0 + e4)))  # ** 0.25 without pow
+    nt = tq.shape[1]
+    # qn = (-(1 - eps) / (1 + eps)) ** nt by squaring (** calls pow)
+    qb = -(1.0 - eps) / (1.0 + eps)
+    qn = 1.0
+    e = nt
+    while e > 0:
+        if e & 1:
+            qn *= qb
+        qb *= qb
+        e >>= 1
+    w_scale = (2.0 * math.pi / nt) * eps * ((1.0 - qn) / (1.0 + qn))
+    e2 = eps * eps
+    base = c[C_C0] + y[2]
+    hb_o = base + beta * dr
+    hb_m = base + 0.5 * beta * dr
+    for jj in range(m):
+        j = jb + jj
+        c2 = tq[TQ_C2, j]
+        s2 = tq[TQ_S2, j]
+        inv_d = 1.0 / (c2 + e2 * s2)
+        cphi = (c2 - e2 * s2) * inv_d
+        sphi = 2.0 * eps * tq[TQ_SC, j] * inv_d
+        st = sth0 * cphi + cth0 * sphi
+        ct = cth0 * cphi - sth0 * sphi
+        g = a * st - b * ct
+        g_th = a * ct + b * st
+        g_t = ad * st - bd * ct
+        hi = base + ri * g
+        ho = hb_o + ro * g
+        hm = hb_m + rm * g
+        L[L_ST * LB + jj] = st
+        L[L_CT * LB + jj] = ct
+        L[L_W * LB + jj] = w_scale * inv_d
+        L[L_G * LB + jj] = g
+        L[L_GTH * LB + jj] = g_th
+        L[L_A * LB + jj] = n * g_th + 2.0 * g_t
+        L[L_HI * LB + jj] = hi
+        L[L_HO * LB + jj] = ho
+        L[L_HM * LB + jj] = hm
+        L[L_HIF * LB + jj] = hi if hi > floor else floor
+        L[L_HOF * LB + jj] = ho if ho > floor else floor
+        L[L_HMF * LB + jj] = hm if hm > floor else floor
+
+
+@njit(
+    cache=CACHE,
+    fastmath={"contract", "arcp", "reassoc", "nsz"},
+    error_model="numpy",
+    inline="always",
+)
 def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload):
     """Film + contact loads (M_xi, M_eta, F_z) at state y, and d loads / d v.
 
@@ -264,6 +444,18 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
     Compiled with fastmath *without* nnan/ninf: reassociation and FMA contraction change
     results in the last bits only (tests hold the numpy model to 1e-11) and are worth 20 %
     of the cost; a NaN or inf still propagates to the caller's finiteness checks.
+
+    Laid out for the vectoriser (measured, bench/bench_kernel.py, 32 x 5 x 6: rhs 1.87 -> 0.64
+    us, rhs + Jacobian 3.41 -> 1.12 us, with the rest of docs/performance.md "Vectorised
+    loads"): the per-line quantities go to scratch rows on the stack first (_graded_lines), the
+    film is summed node by node with the lines as the inner loop (contiguous rows, no branch:
+    the floors and the cavitation clip are selects, a cavitated node's derivatives masked by
+    its weight), the contact node by node over slots holding the lines that can touch (the
+    table lookup as gathers), and one pass projects every line's sums. The numpy error model
+    matters: numba's default tests every float division for zero, and that branch alone kept
+    every loop scalar (1.65 -> 1.04 us). Inlined into :func:`rhs_jac` (and compiled with its
+    flags: the same fastmath, the numpy error model, no NRT). The Jacobian's radial sums are
+    the distinct ones only (sum wq r^2 d equals the r-weighted sum wq r d r): 12, not 18.
     """
     ri = c[C_RI]
     ro = c[C_RO]
@@ -275,7 +467,6 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
     p_o = c[C_PO]
     dp = p_o - p_i
     mu = c[C_MU]
-    gr = c[C_GR]
     sigma = c[C_SIGMA]
     inv_sigma = 1.0 / sigma
     h_cut = c[C_HCUT]
@@ -283,138 +474,139 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
     tdx = c[C_TDX]
     floor = c[C_HFLOOR]
     tilt_free = c[C_HSMODEL] == HS_TILT_FREE  # Eq. 15 read as the linear profile (flat face)
-    uz = y[2]
-    psi = y[6]
+    # Eq. 15's h_i, h_o terms of the Jacobian vanish for the linear profile
+    ktf = 0.0 if tilt_free else 1.0
     n = y[7]
-    cp = math.cos(psi)
-    sp = math.sin(psi)
-    a = y[0] - gr * cp
-    b = y[1] - gr * sp
-    ad = y[3] + gr * n * sp
-    bd = y[4] - gr * n * cp
     uzd = y[5]
-    theta0 = math.atan2(b, a) - 0.5 * math.pi
-    sth0 = math.sin(theta0)
-    cth0 = math.cos(theta0)
     nr = fq.shape[1]
     nc = cx.shape[0]
-    for k in range(3):
-        out_total[k] = 0.0
-        out_contact[k] = 0.0
-        if want_jac:
-            for q in range(10):
-                dload[k, q] = 0.0
-    base = c0 + uz
-    # graded grid about the thinnest line (model.theta_grid): grading eps at this relative tilt
-    # (model.grid_grading), nodes theta_j = theta0 + phi_j with cos/sin phi_j formed from the
-    # tabulated half angles of the uniform nodes (tan(phi/2) = eps tan(u/2)), sin/cos theta_j by
-    # angle addition, weight w_j of the mapping per line (model.theta_quadrature)
-    eps = c[C_TGRADE]
-    gain = c[C_TGAIN]
-    if gain != 0.0:
-        e4 = eps * eps * eps * eps
-        v = 1.0 + gain * math.sqrt(a * a + b * b)
-        eps = ((e4 + 1.0 / (v * v)) / (1.0 + e4)) ** 0.25
     nt = tq.shape[1]
-    qn = (-(1.0 - eps) / (1.0 + eps)) ** nt
-    w_scale = (2.0 * math.pi / nt) * eps * ((1.0 - qn) / (1.0 + qn))
-    e2 = eps * eps
-    for j in range(nt):
-        c2 = tq[TQ_C2, j]
-        s2 = tq[TQ_S2, j]
-        inv_d = 1.0 / (c2 + e2 * s2)
-        cphi = (c2 - e2 * s2) * inv_d
-        sphi = 2.0 * eps * tq[TQ_SC, j] * inv_d
-        wj = w_scale * inv_d
-        st = sth0 * cphi + cth0 * sphi
-        ct = cth0 * cphi - sth0 * sphi
-        g = a * st - b * ct
-        g_th = a * ct + b * st
-        g_t = ad * st - bd * ct
-        hi = base + ri * g
-        ho = base + beta * dr + ro * g
-        hm = base + 0.5 * beta * dr + rm * g
-        hi_f = hi if hi > floor else floor
-        ho_f = ho if ho > floor else floor
-        hm_f = hm if hm > floor else floor
-        dhi_on = 1.0 if hi > floor else 0.0
-        dho_on = 1.0 if ho > floor else 0.0
-        dhm_on = 1.0 if hm > floor else 0.0
-        # radial sums for basis u in (r^2, r): P, dP/dh_i, dP/dh_o, dP/dh_m, dP/dh, dP/dh*r,
-        # dP/dh_theta*r, dP/dh_t, dP/dh_t*r, dP/dn
-        s2_p = 0.0
-        s1_p = 0.0
-        s2_i = s1_i = s2_o = s1_o = s2_m = s1_m = 0.0
-        s2_h = s1_h = s2_hr = s1_hr = s2_thr = s1_thr = 0.0
-        s2_t = s1_t = s2_tr = s1_tr = s2_n = s1_n = 0.0
-        inv_hohi = 1.0 / (ho_f + hi_f)
-        inv_hm = 1.0 / hm_f
+    base = c0 + y[2]
+    t0 = t1 = t2 = 0.0
+    k0 = k1 = k2 = 0.0
+    m00 = m01 = m02 = m03 = m04 = m05 = m06 = m07 = m08 = m09 = 0.0
+    m10 = m11 = m12 = m13 = m14 = m15 = m16 = m17 = m18 = m19 = 0.0
+    f0 = f1 = f2 = f3 = f4 = f5 = f6 = f7 = f8 = f9 = 0.0
+    L = _line_scratch()  # row k, line jj: L[k * LB + jj]
+    for jb in range(0, nt, LB):
+        m = min(LB, nt - jb)
+        # ---- per line: geometry and floors (shared with film_losses), the line factors of
+        # the Jacobian
+        _graded_lines(c, y, tq, jb, m, L)
+        for jj in range(m):
+            hi = L[L_HI * LB + jj]
+            ho = L[L_HO * LB + jj]
+            hm = L[L_HM * LB + jj]
+            hi_f = L[L_HIF * LB + jj]
+            ho_f = L[L_HOF * LB + jj]
+            hm_f = L[L_HMF * LB + jj]
+            inv_hohi = 1.0 / (ho_f + hi_f)
+            inv_hm = 1.0 / hm_f
+            L[L_HIF2 * LB + jj] = hi_f * hi_f * inv_hohi
+            L[L_INVHOHI * LB + jj] = inv_hohi
+            L[L_INVHM * LB + jj] = inv_hm
+            # (1/0 masks: a branch here would keep the loop scalar)
+            L[L_FI * LB + jj] = (-dp * ktf) * (2.0 / hi_f - inv_hohi) * (1.0 if hi > floor else 0.0)
+            L[L_FO * LB + jj] = (-dp * ktf) * (1.0 if ho > floor else 0.0)
+            L[L_FM * LB + jj] = -inv_hm * (1.0 if hm > floor else 0.0)
+            L[L_P2 * LB + jj] = 0.0
+            L[L_P1 * LB + jj] = 0.0
+            L[L_C2P * LB + jj] = 0.0
+            L[L_C1P * LB + jj] = 0.0
+        # ---- film, node by node; the lines are the inner (vectorised) loop
+        if want_jac:
+            for jj in range(m):
+                L[L_Q2 * LB + jj] = 0.0
+                L[L_Q1 * LB + jj] = 0.0
+                L[L_O2 * LB + jj] = 0.0
+                L[L_O1 * LB + jj] = 0.0
+                L[L_D2 * LB + jj] = 0.0
+                L[L_D1 * LB + jj] = 0.0
+                L[L_H1 * LB + jj] = 0.0
+                L[L_H2 * LB + jj] = 0.0
+                L[L_H3 * LB + jj] = 0.0
+                L[L_G1 * LB + jj] = 0.0
+                L[L_G2 * LB + jj] = 0.0
+                L[L_G3 * LB + jj] = 0.0
+                L[L_C2H * LB + jj] = 0.0
+                L[L_C1H * LB + jj] = 0.0
+                L[L_C2HR * LB + jj] = 0.0
+                L[L_C1HR * LB + jj] = 0.0
         for q in range(nr):
-            wq = fq[FQ_W, q]
             r = fq[FQ_R, q]
-            h = base + beta * fq[FQ_RMRI, q] + r * g
-            h_on = 1.0
-            if h < floor:
-                h = floor
-                h_on = 0.0
-            h_th = r * g_th
-            h_t = uzd + r * g_t
-            inv_h = 1.0 / h
-            if tilt_free:
-                qq = fq[FQ_1MS, q]  # Eq. 15, tilt-free: P_s linear in r, independent of h
+            w1 = fq[FQ_W, q] * r
+            w2 = fq[FQ_W, q] * fq[FQ_R2, q]
+            w3 = w2 * r
+            hq = base + beta * fq[FQ_RMRI, q]
+            q1 = fq[FQ_1MS, q]
+            kd = -3.0 * mu * fq[FQ_DAM, q]
+            u2 = 2.0 * uzd
+            if not want_jac:
+                for jj in range(m):
+                    h0 = hq + r * L[L_G * LB + jj]
+                    h = floor if h0 < floor else h0
+                    inv_h = 1.0 / h
+                    qq = (
+                        q1
+                        if tilt_free
+                        else q1 * L[L_HIF2 * LB + jj] * (L[L_HOF * LB + jj] + h) * inv_h * inv_h
+                    )  # Eq. 15 (regular form; tilt-free: P_s linear in r, independent of h)
+                    p_s = p_o - dp * qq
+                    p_d = (
+                        kd * (r * L[L_A * LB + jj] + u2) * L[L_INVHM * LB + jj] * inv_h * inv_h
+                    )  # Eq. 18
+                    p_f = p_s + p_d  # Eq. 19
+                    p_f = 0.0 if p_f <= 0.0 else p_f  # cavitation (NaN passes)
+                    L[L_P2 * LB + jj] += w2 * p_f
+                    L[L_P1 * LB + jj] += w1 * p_f
             else:
-                qq = (
-                    fq[FQ_1MS, q] * hi_f * hi_f * (ho_f + h) * inv_h * inv_h * inv_hohi
-                )  # Eq. 15 (regular form)
-            p_s = p_o - dp * qq
-            gg = fq[FQ_DAM, q] * inv_hm * inv_h * inv_h
-            p_d = -3.0 * mu * (n * h_th + 2.0 * h_t) * gg  # Eq. 18
-            p_f = p_s + p_d  # Eq. 19
-            if p_f <= 0.0:  # cavitation
+                for jj in range(m):
+                    h0 = hq + r * L[L_G * LB + jj]
+                    h_on = 0.0 if h0 < floor else 1.0
+                    h = floor if h0 < floor else h0
+                    inv_h = 1.0 / h
+                    inv_hoh = 1.0 / (L[L_HOF * LB + jj] + h)
+                    qq = (
+                        q1
+                        if tilt_free
+                        else q1 * L[L_HIF2 * LB + jj] * (L[L_HOF * LB + jj] + h) * inv_h * inv_h
+                    )
+                    p_s = p_o - dp * qq
+                    gd = kd * inv_h * inv_h
+                    p_d = (r * L[L_A * LB + jj] + u2) * L[L_INVHM * LB + jj] * gd
+                    p_f = p_s + p_d
+                    keep = 0.0 if p_f <= 0.0 else 1.0
+                    p_f = 0.0 if p_f <= 0.0 else p_f
+                    d_h = (ktf * (-dp * qq * (inv_hoh - 2.0 * inv_h)) - 2.0 * p_d * inv_h) * h_on
+                    k1w = keep * w1
+                    k2w = keep * w2
+                    k3w = keep * w3
+                    qo = qq * (inv_hoh - L[L_INVHOHI * LB + jj])
+                    L[L_P2 * LB + jj] += w2 * p_f
+                    L[L_P1 * LB + jj] += w1 * p_f
+                    L[L_Q2 * LB + jj] += k2w * qq
+                    L[L_Q1 * LB + jj] += k1w * qq
+                    L[L_O2 * LB + jj] += k2w * qo
+                    L[L_O1 * LB + jj] += k1w * qo
+                    L[L_D2 * LB + jj] += k2w * p_d
+                    L[L_D1 * LB + jj] += k1w * p_d
+                    L[L_H1 * LB + jj] += k1w * d_h
+                    L[L_H2 * LB + jj] += k2w * d_h
+                    L[L_H3 * LB + jj] += k3w * d_h
+                    L[L_G1 * LB + jj] += k1w * gd
+                    L[L_G2 * LB + jj] += k2w * gd
+                    L[L_G3 * LB + jj] += k3w * gd
+        # ---- contact on the part of a line below h_cut (only lines that can touch): the lines
+        # are gathered into slots and summed node by node with the slots as the inner loop
+        # (measured: the contact part of a rhs 0.44 -> 0.29 us, the table lookups as gathers);
+        # a line reaching below the table (x < x0: P_c extrapolated by exp) line by line instead
+        nl = 0
+        for jj in range(m):
+            hi = L[L_HI * LB + jj]
+            ho = L[L_HO * LB + jj]
+            hmin_line = hi if hi < ho else ho
+            if hmin_line >= h_cut:
                 continue
-            r2 = fq[FQ_R2, q]
-            s2_p += wq * p_f * r2
-            s1_p += wq * p_f * r
-            if want_jac:
-                d_hm = -p_d * inv_hm * dhm_on
-                if tilt_free:  # P_s does not depend on h_i, h_o, h
-                    d_hi = 0.0
-                    d_ho = 0.0
-                    d_h = -2.0 * p_d * inv_h * h_on
-                else:
-                    inv_hoh = 1.0 / (ho_f + h)
-                    d_hi = -dp * qq * (2.0 / hi_f - inv_hohi) * dhi_on
-                    d_ho = -dp * qq * (inv_hoh - inv_hohi) * dho_on
-                    d_h = (-dp * qq * (inv_hoh - 2.0 * inv_h) - 2.0 * p_d * inv_h) * h_on
-                d_th = -3.0 * mu * n * gg
-                d_t = -6.0 * mu * gg
-                d_n = -3.0 * mu * h_th * gg
-                w2 = wq * r2
-                w1 = wq * r
-                s2_i += w2 * d_hi
-                s1_i += w1 * d_hi
-                s2_o += w2 * d_ho
-                s1_o += w1 * d_ho
-                s2_m += w2 * d_hm
-                s1_m += w1 * d_hm
-                s2_h += w2 * d_h
-                s1_h += w1 * d_h
-                s2_hr += w2 * d_h * r
-                s1_hr += w1 * d_h * r
-                s2_thr += w2 * d_th * r
-                s1_thr += w1 * d_th * r
-                s2_t += w2 * d_t
-                s1_t += w1 * d_t
-                s2_tr += w2 * d_t * r
-                s1_tr += w1 * d_t * r
-                s2_n += w2 * d_n
-                s1_n += w1 * d_n
-        # contact on the part of the line below h_cut
-        c2_p = 0.0
-        c1_p = 0.0
-        c2_h = c1_h = c2_hr = c1_hr = 0.0
-        hmin_line = hi if hi < ho else ho
-        if hmin_line < h_cut:
             dh = ho - hi
             s0 = 0.0
             s1 = 1.0
@@ -427,95 +619,221 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
                 if sc > 0.0:
                     s0 = sc
             span = s1 - s0
+            if hmin_line * inv_sigma >= tx0:
+                L[L_KLINE * LB + nl] = jj
+                L[L_KHI * LB + nl] = hi
+                L[L_KDH * LB + nl] = dh
+                L[L_KS0 * LB + nl] = s0
+                L[L_KSPAN * LB + nl] = span
+                L[L_K2P * LB + nl] = 0.0
+                L[L_K1P * LB + nl] = 0.0
+                L[L_K2H * LB + nl] = 0.0
+                L[L_K1H * LB + nl] = 0.0
+                L[L_K2HR * LB + nl] = 0.0
+                nl += 1
+                continue
+            c2_p = c1_p = 0.0
+            c2_h = c1_h = c2_hr = 0.0
             for q in range(nc):
                 s = s0 + span * cx[q]
                 wq = cw[q] * span * dr
                 r = ri + dr * s
-                h = hi + dh * s
-                x = h * inv_sigma
+                x = (hi + dh * s) * inv_sigma
                 pc, dpc = _table_eval(coeffs, tx0, tdx, x)
-                r2 = r * r
-                c2_p += wq * pc * r2
-                c1_p += wq * pc * r
-                if want_jac:
-                    d_h = dpc * inv_sigma
-                    c2_h += wq * r2 * d_h
-                    c1_h += wq * r * d_h
-                    c2_hr += wq * r2 * d_h * r
-                    c1_hr += wq * r * d_h * r
+                w1 = wq * r
+                w2 = w1 * r
+                c2_p += w2 * pc
+                c1_p += w1 * pc
+                d_h = dpc * inv_sigma
+                c2_h += w2 * d_h
+                c1_h += w1 * d_h
+                c2_hr += w2 * r * d_h
+            L[L_C2P * LB + jj] = c2_p
+            L[L_C1P * LB + jj] = c1_p
             if want_jac:
-                s2_h += c2_h
-                s1_h += c1_h
-                s2_hr += c2_hr
-                s1_hr += c1_hr
-        # project on the basis (r^2 sin th, -r^2 cos th, r), with the line's weight
-        wst = wj * st
-        wct = wj * ct
-        out_total[0] += (s2_p + c2_p) * wst
-        out_total[1] += -(s2_p + c2_p) * wct
-        out_total[2] += wj * (s1_p + c1_p)
-        out_contact[0] += c2_p * wst
-        out_contact[1] += -c2_p * wct
-        out_contact[2] += wj * c1_p
+                L[L_C2H * LB + jj] = c2_h
+                L[L_C1H * LB + jj] = c1_h
+                L[L_C2HR * LB + jj] = c2_hr
+                L[L_C1HR * LB + jj] = c2_h  # sum w r^2 dP_c/dh
+        if nl > 0:
+            n_tab = coeffs.shape[0]
+            inv_tdx = 1.0 / tdx
+            for q in range(nc):
+                xq = cx[q]
+                wq0 = cw[q] * dr
+                for ll in range(nl):
+                    # _table_eval without its branch: x >= x0 on these lines
+                    span = L[L_KSPAN * LB + ll]
+                    s = L[L_KS0 * LB + ll] + span * xq
+                    wq = wq0 * span
+                    r = ri + dr * s
+                    x = (L[L_KHI * LB + ll] + L[L_KDH * LB + ll] * s) * inv_sigma
+                    i = int((x - tx0) * inv_tdx)
+                    i = n_tab - 1 if i > n_tab - 1 else i
+                    t = x - (tx0 + i * tdx)
+                    a3 = coeffs[i, 0]
+                    a2 = coeffs[i, 1]
+                    a1 = coeffs[i, 2]
+                    pc = ((a3 * t + a2) * t + a1) * t + coeffs[i, 3]
+                    w1 = wq * r
+                    w2 = w1 * r
+                    L[L_K2P * LB + ll] += w2 * pc
+                    L[L_K1P * LB + ll] += w1 * pc
+                    if want_jac:
+                        d_h = ((3.0 * a3 * t + 2.0 * a2) * t + a1) * inv_sigma
+                        L[L_K2H * LB + ll] += w2 * d_h
+                        L[L_K1H * LB + ll] += w1 * d_h
+                        L[L_K2HR * LB + ll] += w2 * r * d_h
+            for ll in range(nl):
+                jj = int(L[L_KLINE * LB + ll])
+                L[L_C2P * LB + jj] = L[L_K2P * LB + ll]
+                L[L_C1P * LB + jj] = L[L_K1P * LB + ll]
+                if want_jac:
+                    L[L_C2H * LB + jj] = L[L_K2H * LB + ll]
+                    L[L_C1H * LB + jj] = L[L_K1H * LB + ll]
+                    L[L_C2HR * LB + jj] = L[L_K2HR * LB + ll]
+                    L[L_C1HR * LB + jj] = L[L_K2H * LB + ll]  # sum w r^2 dP_c/dh
+        # ---- project on the basis (r^2 sin th, -r^2 cos th, r), with the line's weight
+        for jj in range(m):
+            wj = L[L_W * LB + jj]
+            wst = wj * L[L_ST * LB + jj]
+            wct = wj * L[L_CT * LB + jj]
+            c2_p = L[L_C2P * LB + jj]
+            c1_p = L[L_C1P * LB + jj]
+            s2 = L[L_P2 * LB + jj] + c2_p
+            t0 += s2 * wst
+            t1 -= s2 * wct
+            t2 += wj * (L[L_P1 * LB + jj] + c1_p)
+            k0 += c2_p * wst
+            k1 -= c2_p * wct
+            k2 += wj * c1_p
         if want_jac:
-            for k in range(3):
-                if k == 0:
-                    fac = wst
-                    si, so, sm, sh, shr, sthr, sT, sTr, sn = (
-                        s2_i,
-                        s2_o,
-                        s2_m,
-                        s2_h,
-                        s2_hr,
-                        s2_thr,
-                        s2_t,
-                        s2_tr,
-                        s2_n,
-                    )
-                elif k == 1:
-                    fac = -wct
-                    si, so, sm, sh, shr, sthr, sT, sTr, sn = (
-                        s2_i,
-                        s2_o,
-                        s2_m,
-                        s2_h,
-                        s2_hr,
-                        s2_thr,
-                        s2_t,
-                        s2_tr,
-                        s2_n,
-                    )
-                else:
-                    fac = wj
-                    si, so, sm, sh, shr, sthr, sT, sTr, sn = (
-                        s1_i,
-                        s1_o,
-                        s1_m,
-                        s1_h,
-                        s1_hr,
-                        s1_thr,
-                        s1_t,
-                        s1_tr,
-                        s1_n,
-                    )
-                lin = ri * si + ro * so + rm * sm + shr
-                dload[k, 0] += fac * (si + so + sm + sh)
-                dload[k, 1] += fac * (st * lin + ct * sthr)
-                dload[k, 2] += fac * (-ct * lin + st * sthr)
-                dload[k, 3] += fac * sT
-                dload[k, 4] += fac * st * sTr
-                dload[k, 5] += fac * (-ct * sTr)
-                dload[k, 6] += fac * sn
-                ch = c1_h if k == 2 else c2_h
-                chr_ = c1_hr if k == 2 else c2_hr
-                dload[k, 7] += fac * ch
-                dload[k, 8] += fac * st * chr_
-                dload[k, 9] += fac * (-ct) * chr_
+            for jj in range(m):
+                wj = L[L_W * LB + jj]
+                st = L[L_ST * LB + jj]
+                ct = L[L_CT * LB + jj]
+                wst = wj * st
+                wct = wj * ct
+                fi = L[L_FI * LB + jj]
+                fo = L[L_FO * LB + jj]
+                fm = L[L_FM * LB + jj]
+                ihm = L[L_INVHM * LB + jj]
+                # the d/dh_theta, d/dh_t and d/dn sums are multiples of sum wq r^k dam/h^2
+                kth = n * ihm
+                ktt = 2.0 * ihm
+                kn = L[L_GTH * LB + jj] * ihm
+                c2h = L[L_C2H * LB + jj]
+                c1h = L[L_C1H * LB + jj]
+                c2hr = L[L_C2HR * LB + jj]
+                c1hr = L[L_C1HR * LB + jj]
+                g1 = L[L_G1 * LB + jj]
+                g2 = L[L_G2 * LB + jj]
+                g3 = L[L_G3 * LB + jj]
+                # moments (weights r^2): M_xi with w st, M_eta with -w ct
+                si = fi * L[L_Q2 * LB + jj]
+                so = fo * L[L_O2 * LB + jj]
+                sm = fm * L[L_D2 * LB + jj]
+                lin = ri * si + ro * so + rm * sm + L[L_H3 * LB + jj] + c2hr
+                sthr = kth * g3
+                b0 = si + so + sm + L[L_H2 * LB + jj] + c2h
+                b1 = st * lin + ct * sthr
+                b2 = -ct * lin + st * sthr
+                b3 = ktt * g2
+                b4 = st * ktt * g3
+                b5 = -ct * ktt * g3
+                b6 = kn * g3
+                b8 = st * c2hr
+                b9 = -ct * c2hr
+                m00 += wst * b0
+                m01 += wst * b1
+                m02 += wst * b2
+                m03 += wst * b3
+                m04 += wst * b4
+                m05 += wst * b5
+                m06 += wst * b6
+                m07 += wst * c2h
+                m08 += wst * b8
+                m09 += wst * b9
+                m10 -= wct * b0
+                m11 -= wct * b1
+                m12 -= wct * b2
+                m13 -= wct * b3
+                m14 -= wct * b4
+                m15 -= wct * b5
+                m16 -= wct * b6
+                m17 -= wct * c2h
+                m18 -= wct * b8
+                m19 -= wct * b9
+                # axial force (weights r)
+                si = fi * L[L_Q1 * LB + jj]
+                so = fo * L[L_O1 * LB + jj]
+                sm = fm * L[L_D1 * LB + jj]
+                lin = ri * si + ro * so + rm * sm + L[L_H2 * LB + jj] + c1hr
+                sthr = kth * g2
+                f0 += wj * (si + so + sm + L[L_H1 * LB + jj] + c1h)
+                f1 += wj * (st * lin + ct * sthr)
+                f2 += wj * (-ct * lin + st * sthr)
+                f3 += wj * ktt * g1
+                f4 += wj * st * ktt * g2
+                f5 -= wj * ct * ktt * g2
+                f6 += wj * kn * g2
+                f7 += wj * c1h
+                f8 += wj * st * c1hr
+                f9 -= wj * ct * c1hr
+    out_total[0] = t0
+    out_total[1] = t1
+    out_total[2] = t2
+    out_contact[0] = k0
+    out_contact[1] = k1
+    out_contact[2] = k2
+    if want_jac:
+        dload[0, 0] = m00
+        dload[0, 1] = m01
+        dload[0, 2] = m02
+        dload[0, 3] = m03
+        dload[0, 4] = m04
+        dload[0, 5] = m05
+        dload[0, 6] = m06
+        dload[0, 7] = m07
+        dload[0, 8] = m08
+        dload[0, 9] = m09
+        dload[1, 0] = m10
+        dload[1, 1] = m11
+        dload[1, 2] = m12
+        dload[1, 3] = m13
+        dload[1, 4] = m14
+        dload[1, 5] = m15
+        dload[1, 6] = m16
+        dload[1, 7] = m17
+        dload[1, 8] = m18
+        dload[1, 9] = m19
+        dload[2, 0] = f0
+        dload[2, 1] = f1
+        dload[2, 2] = f2
+        dload[2, 3] = f3
+        dload[2, 4] = f4
+        dload[2, 5] = f5
+        dload[2, 6] = f6
+        dload[2, 7] = f7
+        dload[2, 8] = f8
+        dload[2, 9] = f9
 
 
-@njit(cache=CACHE)
+@njit(  # type: ignore[call-overload]  # _nrt: numba's flag, not in its stubs
+    cache=CACHE,
+    fastmath={"contract", "arcp", "reassoc", "nsz"},
+    error_model="numpy",
+    _nrt=False,
+)
 def rhs_jac(c, coeffs, y, fq, cx, cw, tq, want_jac, dy, jac, tot, con, dload):
-    """Equations of motion (Eqs. 1-3) as dy = f(y), and J = df/dy when ``want_jac``."""
+    """Equations of motion (Eqs. 1-3) as dy = f(y), and J = df/dy when ``want_jac``.
+
+    Callers pass ``want_jac`` as a run-time flag even where it is constant (``n > 0`` for True,
+    ``n < 0`` for False, marked (*)): a literal True or False has numba compile a specialisation
+    of this kernel for each, with :func:`loads` inlined and vectorised in every one, and the first
+    compilation of the kernels took 35 s of CPU instead of 15 s (measured; the flag costs 4 % of
+    the integration's speed, docs/performance.md "Vectorised loads").
+    """
     loads(c, coeffs, y, fq, cx, cw, tq, want_jac, tot, con, dload)
     it = c[C_IT]
     ks = c[C_KS]
@@ -701,7 +1019,7 @@ def _stage(
 ):
     """One Rosenbrock-W stage: (I - h gamma J) k = h (f(yt) + J tmp)."""
     n = yt.shape[0]
-    rhs_jac(c, coeffs, yt, fq, cx, cw, tq, False, ft, dummy_jac, tot, con, dload)
+    rhs_jac(c, coeffs, yt, fq, cx, cw, tq, n < 0, ft, dummy_jac, tot, con, dload)  # False (*)
     for i in range(n):
         s = 0.0
         for k in range(n):
@@ -858,13 +1176,13 @@ def _shampine_step(
     _lu_solve(wmat, piv, g1)
     for i in range(n):
         ynew[i] = y[i] + S_A21 * g1[i]
-    rhs_jac(c, coeffs, ynew, fq, cx, cw, tq, False, ft, dummy_jac, tot, con, dload)
+    rhs_jac(c, coeffs, ynew, fq, cx, cw, tq, n < 0, ft, dummy_jac, tot, con, dload)  # False (*)
     for i in range(n):
         g2[i] = gh * (ft[i] + S_C21 * g1[i] / h)
     _lu_solve(wmat, piv, g2)
     for i in range(n):
         ynew[i] = y[i] + S_A31 * g1[i] + S_A32 * g2[i]
-    rhs_jac(c, coeffs, ynew, fq, cx, cw, tq, False, ft, dummy_jac, tot, con, dload)
+    rhs_jac(c, coeffs, ynew, fq, cx, cw, tq, n < 0, ft, dummy_jac, tot, con, dload)  # False (*)
     for i in range(n):
         g3[i] = gh * (ft[i] + (S_C31 * g1[i] + S_C32 * g2[i]) / h)
     _lu_solve(wmat, piv, g3)
@@ -1067,7 +1385,7 @@ def advance(
             y0[i] = y1[i]
             f0[i] = fn[i]
             y1[i] = yt[i]
-        rhs_jac(c, coeffs, y1, fq, cx, cw, tq, True, fn, jac1, tot, con, dload)
+        rhs_jac(c, coeffs, y1, fq, cx, cw, tq, n > 0, fn, jac1, tot, con, dload)  # True (*)
         for i in range(n):
             f1[i] = fn[i]
         for i in range(6):
@@ -1123,7 +1441,11 @@ def eval_contact_end(c, coeffs, y, cx, cw, tq):
     con = np.empty(3)
     dload = np.empty((3, 10))
     no_film = np.empty((6, 0))
-    loads(c, coeffs, y, no_film, cx, cw, tq, True, tot, con, dload)
+    # the loads of rhs_jac (one compiled copy of the inlined loads, the bits of advance's)
+    jac_on = y.shape[0] > 0  # True (*)
+    rhs_jac(
+        c, coeffs, y, no_film, cx, cw, tq, jac_on, np.empty(8), np.empty((8, 8)), tot, con, dload
+    )
     out = np.empty(6)
     contact_end(c, y, con, dload, out)
     return out
@@ -1190,126 +1512,100 @@ def film_losses(c, coeffs, y, cx, cw, tq, vx, vw, out):
     p_o = c[C_PO]
     dp = p_o - c[C_PI]
     mu = c[C_MU]
-    gr = c[C_GR]
     inv_sigma = 1.0 / c[C_SIGMA]
     hv = c[C_SIGMA]
     h_cut = c[C_HCUT]
     floor = c[C_HFLOOR]
     tilt_free = c[C_HSMODEL] == HS_TILT_FREE
-    psi = y[6]
     n = y[7]
-    cp = math.cos(psi)
-    sp = math.sin(psi)
-    a = y[0] - gr * cp
-    b = y[1] - gr * sp
-    ad = y[3] + gr * n * sp
-    bd = y[4] - gr * n * cp
-    theta0 = math.atan2(b, a) - 0.5 * math.pi
-    sth0 = math.sin(theta0)
-    cth0 = math.cos(theta0)
-    eps = c[C_TGRADE]
-    gain = c[C_TGAIN]
-    if gain != 0.0:
-        e4 = eps * eps * eps * eps
-        v = 1.0 + gain * math.sqrt(a * a + b * b)
-        eps = ((e4 + 1.0 / (v * v)) / (1.0 + e4)) ** 0.25
     nt = tq.shape[1]
-    qn = (-(1.0 - eps) / (1.0 + eps)) ** nt
-    w_scale = (2.0 * math.pi / nt) * eps * ((1.0 - qn) / (1.0 + qn))
-    e2 = eps * eps
-    base = c[C_C0] + y[2]
     dam = 0.25 * dr * dr
     nv = vx.shape[0]
     nc = cx.shape[0]
     leak = 0.0
     t_v = 0.0
     i_c = 0.0
-    for j in range(nt):
-        c2 = tq[TQ_C2, j]
-        s2 = tq[TQ_S2, j]
-        inv_d = 1.0 / (c2 + e2 * s2)
-        cphi = (c2 - e2 * s2) * inv_d
-        sphi = 2.0 * eps * tq[TQ_SC, j] * inv_d
-        wj = w_scale * inv_d
-        st = sth0 * cphi + cth0 * sphi
-        ct = cth0 * cphi - sth0 * sphi
-        g = a * st - b * ct
-        g_th = a * ct + b * st
-        g_t = ad * st - bd * ct
-        hi = base + ri * g
-        ho = base + beta * dr + ro * g
-        hm = base + 0.5 * beta * dr + rm * g
-        hi_f = hi if hi > floor else floor
-        ho_f = ho if ho > floor else floor
-        hm_f = hm if hm > floor else floor
-        # leakage through r_m
-        inv_hm3 = 1.0 / (hm_f * hm_f * hm_f)
-        if tilt_free:
-            p_s = p_o - 0.5 * dp
-            dps = dp / dr
-        else:
-            p_s = p_o - 0.5 * dp * hi_f * hi_f * (ho_f + hm_f) / (hm_f * hm_f * (ho_f + hi_f))
-            dps = 2.0 * dp * hi_f * hi_f * ho_f * ho_f / (dr * (hi_f + ho_f)) * inv_hm3
-        big_a = n * rm * g_th + 2.0 * (y[5] + rm * g_t)
-        big_a_r = n * g_th + 2.0 * g_t
-        slope = beta + g if hm > floor else 0.0
-        p_d = -3.0 * mu * big_a * dam * inv_hm3
-        dpd = -3.0 * mu * dam * inv_hm3 * (big_a_r - 2.0 * big_a * slope / hm_f)
-        if p_s + p_d > 0.0:
-            leak += wj * rm * hm_f * hm_f * hm_f / (12.0 * mu) * (dps + dpd)
-        # viscous torque: parts of the line above and below h = sigma
-        dh = ho - hi
-        sc = 2.0  # no split
-        if dh != 0.0:
-            sc = (hv - hi) / dh
-        if 0.0 < sc < 1.0:
-            n_parts = 2
-        else:
-            n_parts = 1
-        line = 0.0
-        for part in range(n_parts):
-            if n_parts == 1:
-                s0 = 0.0
-                s1 = 1.0
-                clip = hi <= hv and ho <= hv
-            elif part == 0:
-                s0 = 0.0
-                s1 = sc
-                clip = hi < ho
+    L = _line_scratch()  # the lines' geometry, as in loads
+    for jb in range(0, nt, LB):
+        m = min(LB, nt - jb)
+        _graded_lines(c, y, tq, jb, m, L)
+        for jj in range(m):
+            wj = L[L_W * LB + jj]
+            g = L[L_G * LB + jj]
+            big_a_r = L[L_A * LB + jj]  # n g_theta + 2 g_t
+            hi = L[L_HI * LB + jj]
+            ho = L[L_HO * LB + jj]
+            hm = L[L_HM * LB + jj]
+            hi_f = L[L_HIF * LB + jj]
+            ho_f = L[L_HOF * LB + jj]
+            hm_f = L[L_HMF * LB + jj]
+            # leakage through r_m
+            inv_hm3 = 1.0 / (hm_f * hm_f * hm_f)
+            if tilt_free:
+                p_s = p_o - 0.5 * dp
+                dps = dp / dr
             else:
-                s0 = sc
+                p_s = p_o - 0.5 * dp * hi_f * hi_f * (ho_f + hm_f) / (hm_f * hm_f * (ho_f + hi_f))
+                dps = 2.0 * dp * hi_f * hi_f * ho_f * ho_f / (dr * (hi_f + ho_f)) * inv_hm3
+            big_a = rm * big_a_r + 2.0 * y[5]
+            slope = beta + g if hm > floor else 0.0
+            p_d = -3.0 * mu * big_a * dam * inv_hm3
+            dpd = -3.0 * mu * dam * inv_hm3 * (big_a_r - 2.0 * big_a * slope / hm_f)
+            if p_s + p_d > 0.0:
+                leak += wj * rm * hm_f * hm_f * hm_f / (12.0 * mu) * (dps + dpd)
+            # viscous torque: parts of the line above and below h = sigma
+            dh = ho - hi
+            sc = 2.0  # no split
+            if dh != 0.0:
+                sc = (hv - hi) / dh
+            if 0.0 < sc < 1.0:
+                n_parts = 2
+            else:
+                n_parts = 1
+            line = 0.0
+            for part in range(n_parts):
+                if n_parts == 1:
+                    s0 = 0.0
+                    s1 = 1.0
+                    clip = hi <= hv and ho <= hv
+                elif part == 0:
+                    s0 = 0.0
+                    s1 = sc
+                    clip = hi < ho
+                else:
+                    s0 = sc
+                    s1 = 1.0
+                    clip = hi > ho
+                span = s1 - s0
+                acc = 0.0
+                for q in range(nv):
+                    s = s0 + span * vx[q]
+                    r = ri + dr * s
+                    h = hv if clip else hi + dh * s
+                    acc += vw[q] * r * r * r / h
+                line += span * acc
+            t_v += wj * dr * line
+            # contact torque integral on the part of the line below h_cut
+            hmin_line = hi if hi < ho else ho
+            if hmin_line < h_cut:
+                s0 = 0.0
                 s1 = 1.0
-                clip = hi > ho
-            span = s1 - s0
-            acc = 0.0
-            for q in range(nv):
-                s = s0 + span * vx[q]
-                r = ri + dr * s
-                h = hv if clip else hi + dh * s
-                acc += vw[q] * r * r * r / h
-            line += span * acc
-        t_v += wj * dr * line
-        # contact torque integral on the part of the line below h_cut
-        hmin_line = hi if hi < ho else ho
-        if hmin_line < h_cut:
-            s0 = 0.0
-            s1 = 1.0
-            if dh > 0.0:
-                sc2 = (h_cut - hi) / dh
-                if sc2 < 1.0:
-                    s1 = sc2
-            elif dh < 0.0:
-                sc2 = (h_cut - hi) / dh
-                if sc2 > 0.0:
-                    s0 = sc2
-            span = s1 - s0
-            acc = 0.0
-            for q in range(nc):
-                s = s0 + span * cx[q]
-                r = ri + dr * s
-                pc, _ = _table_eval(coeffs, c[C_TX0], c[C_TDX], (hi + dh * s) * inv_sigma)
-                acc += cw[q] * pc * r * r
-            i_c += wj * dr * span * acc
+                if dh > 0.0:
+                    sc2 = (h_cut - hi) / dh
+                    if sc2 < 1.0:
+                        s1 = sc2
+                elif dh < 0.0:
+                    sc2 = (h_cut - hi) / dh
+                    if sc2 > 0.0:
+                        s0 = sc2
+                span = s1 - s0
+                acc = 0.0
+                for q in range(nc):
+                    s = s0 + span * cx[q]
+                    r = ri + dr * s
+                    pc, _ = _table_eval(coeffs, c[C_TX0], c[C_TDX], (hi + dh * s) * inv_sigma)
+                    acc += cw[q] * pc * r * r
+                i_c += wj * dr * span * acc
     out[0] = leak
     out[1] = mu * n * t_v
     out[2] = i_c
