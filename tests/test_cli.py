@@ -136,6 +136,6 @@ def test_an_error_in_a_figure_worker_is_raised_by_the_parent():
     from seal_sim_pkg.app.cli import FigureWorkers
 
     pool = FigureWorkers(1)
-    pool.submit("no_such_figure", {}, None, {}, "/nonexistent", "")
+    pool.submit("no_such_figure", {}, "/nonexistent", "")
     with pytest.raises(KeyError, match="no_such_figure"):
         pool.files(timeout_s=60.0)

@@ -35,7 +35,7 @@ from ..core.simulation import Series
 from ..interface.contract import TOPIC_CLOCK
 from ..interface.files import output_dir, parse_value, preset_path
 from ..interface.paramspec import ParameterError
-from .figures import RUN_FIGURES, figure_columns
+from .figures import RUN_FIGURES, figure_data
 from .runs import summary_of_run
 
 # The monitor core (scipy.signal, rosbags), matplotlib and the bag reader load with the commands
@@ -156,9 +156,10 @@ class FigureWorkers:
 
     Started before the run, the workers import matplotlib and draw a warm-up figure (fonts,
     tick machinery: 0.3-0.4 s of CPU a process pays once) while this process integrates, then
-    each draws one figure at a time from the columns it is sent
-    (:func:`seal_sim_pkg.app.plots.draw_figure`): a 3-revolution run with its six figures ends
-    sooner than drawn in one process (docs/performance.md). The workers are forked, so they
+    each draws one figure at a time from the data it is sent (:func:`figures.figure_data`: what
+    the figure shows, a few hundred kB however long the run; :func:`plots.draw_figure`): a
+    3-revolution run with its six figures ends sooner than drawn in one process
+    (docs/performance.md). The workers are forked, so they
     start at once and need not import the package again; where ``fork`` is not available (or
     there is one CPU), ``simulate_to_dir`` draws in its own process. Errors in a worker are
     raised here by :meth:`files`.
@@ -245,8 +246,7 @@ def simulate_to_dir(
                 ]
             else:
                 for name in RUN_FIGURES:
-                    cols = figure_columns(series, name)
-                    pool.submit(name, cols, params, summary, out_dir, title)
+                    pool.submit(name, figure_data(name, series, params, summary), out_dir, title)
         write_series(out_dir / "series.npz", series, params, output_rate, precision)
         if plots and not sim.failed:
             # Fig. 6: the pressure fields at the instant of largest contact force in one more
