@@ -139,3 +139,31 @@ def test_an_error_in_a_figure_worker_is_raised_by_the_parent():
     pool.submit("no_such_figure", {}, "/nonexistent", "")
     with pytest.raises(KeyError, match="no_such_figure"):
         pool.files(timeout_s=60.0)
+
+
+def test_figure_workers_stop_on_terminate_with_the_command_lines_sigterm_handler():
+    """The pool stops its workers with SIGTERM; the command line handles SIGTERM in Python. The
+    workers must die on it however they wait (a worker that inherited the handler once waited for
+    ever on the task queue's lock, and its parent with it)."""
+    import signal
+    import time
+
+    from seal_sim_pkg.app import plots  # noqa: F401  (the workers' import, done once here)
+    from seal_sim_pkg.app.cli import FigureWorkers
+
+    def terminated(signum, frame):
+        raise SystemExit(128 + signum)
+
+    previous = signal.signal(signal.SIGTERM, terminated)
+    try:
+        t0 = time.monotonic()
+        for _ in range(20):
+            pool = FigureWorkers(2)
+            pool.close()
+        assert time.monotonic() - t0 < 60.0
+        pool = FigureWorkers(2)
+        pool.submit("h_min", {}, "/nonexistent", "")  # fails in the worker: KeyError
+        with pytest.raises(KeyError):
+            pool.files(timeout_s=60.0)
+    finally:
+        signal.signal(signal.SIGTERM, previous)

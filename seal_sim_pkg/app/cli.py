@@ -196,6 +196,10 @@ class FigureWorkers:
 
 def _figure_worker() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    # the pool stops its workers with SIGTERM: inherited, the command line's handler (a Python
+    # exception, run between bytecodes) could miss it in a worker waiting on the task queue's
+    # lock and leave the parent joining it for ever (seen once in some hundred runs)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     from .plots import warm_up
 
     warm_up()
