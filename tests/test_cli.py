@@ -1,5 +1,6 @@
 """The offline CLI writes summary, series and plots; bad input fails before running."""
 
+import contextlib
 import json
 import subprocess
 import sys
@@ -167,3 +168,89 @@ def test_figure_workers_stop_on_terminate_with_the_command_lines_sigterm_handler
             pool.files(timeout_s=60.0)
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def test_a_dead_figure_worker_is_an_error_at_once_not_a_wait():
+    import os
+    import signal
+    import time
+
+    from seal_sim_pkg.app.cli import FigureWorkers
+
+    pool = FigureWorkers(2)
+    victim = pool._workers[0][0]
+    os.kill(victim.pid, signal.SIGKILL)  # the OOM killer, say
+    victim.join(10.0)
+    pool.submit("h_min", {}, "/nonexistent", "")
+    t0 = time.monotonic()
+    with pytest.raises(ChildProcessError, match="before drawing h_min"):
+        pool.files(timeout_s=60.0)
+    assert time.monotonic() - t0 < 10.0
+
+
+def test_a_worker_that_cannot_start_matplotlib_reports_why(monkeypatch):
+    from seal_sim_pkg.app import plots
+    from seal_sim_pkg.app.cli import FigureWorkers
+
+    def broken() -> None:
+        raise RuntimeError("no usable font")
+
+    monkeypatch.setattr(plots, "warm_up", broken)  # the forked workers inherit it
+    pool = FigureWorkers(2)
+    pool.submit("h_min", {}, "/nonexistent", "")
+    with pytest.raises(RuntimeError, match="no usable font"):
+        pool.files(timeout_s=60.0)
+
+
+def test_simulate_writes_the_series_even_when_the_figures_fail(tmp_path, monkeypatch):
+    from seal_sim_pkg.app import figures
+    from seal_sim_pkg.app.cli import simulate_to_dir
+    from seal_sim_pkg.core.params import SealParameters, preset_path
+
+    def broken(*args, **kwargs):
+        raise ValueError("figure data failed")
+
+    monkeypatch.setattr(figures, "figure_data", broken)
+    monkeypatch.setattr("seal_sim_pkg.app.cli.figure_data", broken)
+    monkeypatch.setattr("seal_sim_pkg.app.plots.figure_data", broken)
+    p = SealParameters.from_file(preset_path("set1_light_contact"), {"tau_end": 6.0})
+    for workers in (0, 2):
+        out = tmp_path / f"w{workers}"
+        with pytest.raises(ValueError, match="figure data failed"):
+            simulate_to_dir(p, out, progress=False, figure_workers=workers)
+        assert (out / "summary.json").is_file()
+        assert np.load(out / "series.npz")["t"].size > 0
+
+
+def test_simulate_stops_on_a_sigterm_to_its_process_group(tmp_path):
+    """`timeout`, a CI runner or systemd signal the whole group: the workers and the run."""
+    import os
+    import signal
+    import time
+
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "seal_sim_pkg.app.cli",
+            "simulate",
+            "set2_heavy_contact",
+            "--tau-end",
+            "200",
+            "--out",
+            str(tmp_path / "run"),
+            "--quiet",
+        ],
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    time.sleep(1.0)  # the workers started, the run integrating
+    os.killpg(proc.pid, signal.SIGTERM)
+    try:
+        assert proc.wait(30) == 128 + signal.SIGTERM
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    left = subprocess.run(["pgrep", "-g", str(proc.pid)], capture_output=True, text=True)
+    assert left.stdout.split() == []

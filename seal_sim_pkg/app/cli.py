@@ -14,6 +14,7 @@ seal-rig chart SPEC [--out DIR]
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import math
@@ -152,22 +153,39 @@ def _output_stride(params: SealParameters, output_rate: float | None) -> int:
 
 
 class FigureWorkers:
-    """Draws a run's figures in worker processes beside the run (a ``multiprocessing.Pool``).
+    """Draws a run's figures in worker processes beside the run.
 
     Started before the run, the workers import matplotlib and draw a warm-up figure (fonts,
     tick machinery: 0.3-0.4 s of CPU a process pays once) while this process integrates, then
-    each draws one figure at a time from the data it is sent (:func:`figures.figure_data`: what
-    the figure shows, a few hundred kB however long the run; :func:`plots.draw_figure`): a
-    3-revolution run with its six figures ends sooner than drawn in one process
-    (docs/performance.md). The workers are forked, so they
-    start at once and need not import the package again; where ``fork`` is not available (or
-    there is one CPU), ``simulate_to_dir`` draws in its own process. Errors in a worker are
-    raised here by :meth:`files`.
+    each draws the figures it is sent, one at a time, from their data
+    (:func:`figures.figure_data`: what the figure shows, a few hundred kB however long the run;
+    :func:`plots.draw_figure`): a 3-revolution run with its six figures ends sooner than drawn
+    in one process (docs/performance.md). The workers are forked, so they start at once and need
+    not import the package again; where ``fork`` is not available (or there is one CPU),
+    ``simulate_to_dir`` draws in its own process.
+
+    Each worker has its own job queue and result pipe (nothing shared between workers: a pool's
+    common task queue is guarded by a lock that a worker killed while waiting on it never
+    releases, and the pool's own shutdown then waits on it for ever). :meth:`files` raises the
+    error of a figure that failed, and ``ChildProcessError`` as soon as a worker dies.
     """
 
     def __init__(self, workers: int) -> None:
-        self._pool = multiprocessing.get_context("fork").Pool(workers, initializer=_figure_worker)
-        self._jobs: list[Any] = []
+        ctx = multiprocessing.get_context("fork")
+        self._workers: list[tuple[Any, Any, Any]] = []  # (process, job queue, result pipe)
+        try:
+            for _ in range(workers):
+                jobs = ctx.Queue()
+                results, child_end = ctx.Pipe(duplex=False)
+                proc = ctx.Process(target=_figure_worker, args=(jobs, child_end), daemon=True)
+                proc.start()
+                child_end.close()
+                self._workers.append((proc, jobs, results))
+        except BaseException:
+            self.close()
+            raise
+        self._names: list[str] = []
+        self._owner: list[int] = []
 
     @staticmethod
     def available(workers: int) -> int:
@@ -178,31 +196,94 @@ class FigureWorkers:
         return min(workers, cpus or 1) if (cpus or 1) > 1 else 0
 
     def submit(self, kind: str, *args: Any) -> None:
-        """Queue figure ``kind`` (a name of ``plots.RUN_FIGURES`` or "pressure") with its data."""
-        self._jobs.append(self._pool.apply_async(_draw_in_worker, (kind, *args)))
+        """Queue figure ``kind`` (a name of ``figures.RUN_FIGURES`` or "pressure") with its data.
+
+        The figures go to the workers in turn; the queue's feeder thread sends them, so this
+        does not wait for a busy worker.
+        """
+        k = len(self._names) % len(self._workers)
+        self._workers[k][1].put((len(self._names), kind, args))
+        self._names.append(kind)
+        self._owner.append(k)
 
     def files(self, timeout_s: float = 600.0) -> list[str]:
         """The files of the figures submitted, in order, once all are drawn; stops the workers."""
+        from multiprocessing.connection import wait
+
         try:
-            return [str(job.get(timeout_s)) for job in self._jobs]
+            out: list[str | None] = [None] * len(self._names)
+            deadline = time.monotonic() + timeout_s
+            live = set(range(len(self._workers)))
+            while any(f is None for f in out):
+                watch = [self._workers[k][2] for k in live] + [
+                    self._workers[k][0].sentinel for k in live
+                ]
+                if not watch or not wait(watch, max(deadline - time.monotonic(), 0.0)):
+                    raise TimeoutError(f"figures not drawn within {timeout_s:g} s")
+                for k in sorted(live):
+                    proc, _, pipe = self._workers[k]
+                    try:
+                        while pipe.poll():
+                            index, ok, value = pipe.recv()
+                            if not ok:
+                                raise value
+                            out[index] = value
+                    except EOFError:  # the worker is gone (its results so far are read)
+                        live.discard(k)
+                    if not proc.is_alive():
+                        live.discard(k)
+                    waiting = [
+                        self._names[i]
+                        for i, f in enumerate(out)
+                        if f is None and self._owner[i] == k
+                    ]
+                    if waiting and k not in live:
+                        raise ChildProcessError(
+                            f"figure worker {proc.pid} exited (code {proc.exitcode}) before "
+                            f"drawing {', '.join(waiting)}"
+                        )
+            return [str(f) for f in out]
         finally:
             self.close()
 
     def close(self) -> None:
         """Stop the workers (what they have not drawn is lost)."""
-        self._pool.terminate()
-        self._pool.join()
+        for proc, jobs, _ in self._workers:
+            if proc.is_alive():
+                jobs.put(None)
+        for proc, jobs, results in self._workers:
+            proc.join(2.0)
+            if proc.is_alive():
+                proc.kill()
+                proc.join()
+            jobs.close()
+            jobs.cancel_join_thread()  # a dead worker's unread jobs must not hold up the exit
+            results.close()
+        self._workers = []
 
 
-def _figure_worker() -> None:
+def _figure_worker(jobs: Any, results: Any) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-    # the pool stops its workers with SIGTERM: inherited, the command line's handler (a Python
-    # exception, run between bytecodes) could miss it in a worker waiting on the task queue's
-    # lock and leave the parent joining it for ever (seen once in some hundred runs)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    from .plots import warm_up
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the command line's handler
+    failed: BaseException | None = None
+    try:
+        from .plots import warm_up
 
-    warm_up()
+        warm_up()
+    except Exception as exc:  # reported with every figure asked for
+        failed = exc
+    while (job := jobs.get()) is not None:
+        index, kind, args = job
+        try:
+            if failed is not None:
+                raise failed
+            reply = (index, True, str(_draw_in_worker(kind, *args)))
+        except Exception as exc:
+            reply = (index, False, exc)
+        try:
+            results.send(reply)
+        except Exception:  # the error itself does not pickle: its text does
+            results.send((index, False, RuntimeError(f"{kind}: {reply[2]!r}")))
 
 
 def _draw_in_worker(kind: str, *args: Any) -> Any:
@@ -233,13 +314,20 @@ def simulate_to_dir(
     _output_stride(params, output_rate)  # refuse a bad rate before running
     output_dir(out_dir)
     workers = FigureWorkers.available(figure_workers) if plots else 0
-    pool = FigureWorkers(workers) if workers else None
+    pool = None
+    if workers:
+        try:
+            pool = FigureWorkers(workers)
+        except OSError:  # no processes to be had (EAGAIN, ENOMEM): draw here
+            pool = None
     try:
         t_end = params.tau_end / params.shaft_speed
         summary, series, sim = summary_of_run(
             params, title, progress=_Progress(t_end) if progress else None
         )
         (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+        # the series before the figures: a failure in drawing must not cost the samples
+        write_series(out_dir / "series.npz", series, params, output_rate, precision)
         summary["plots"] = []
         if plots:
             if pool is None:
@@ -251,7 +339,6 @@ def simulate_to_dir(
             else:
                 for name in RUN_FIGURES:
                     pool.submit(name, figure_data(name, series, params, summary), out_dir, title)
-        write_series(out_dir / "series.npz", series, params, output_rate, precision)
         if plots and not sim.failed:
             # Fig. 6: the pressure fields at the instant of largest contact force in one more
             # revolution
@@ -808,8 +895,9 @@ def console_main() -> None:
     code = main()
     if sys.argv[1:2] and sys.argv[1] in FAST_EXIT_COMMANDS:
         logging.shutdown()
-        sys.stdout.flush()
-        sys.stderr.flush()
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(OSError):  # a closed pipe (`| head`): nothing reaches it
+                stream.flush()
         os._exit(code)
     sys.exit(code)
 

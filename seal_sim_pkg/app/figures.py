@@ -97,6 +97,16 @@ def figure_data(
     figure: str, series: Series, params: SealParameters, summary: dict[str, Any]
 ) -> dict[str, Any]:
     """What figure ``figure`` of :data:`RUN_FIGURES` draws of this run (``plots.draw_figure``)."""
+    if figure == "meters":  # against tau, no steady window
+        tau = series.t * params.shaft_speed
+        return {
+            "friction_torque": trace_data(tau, series.friction_torque),
+            "contact_friction_torque": trace_data(tau, series.contact_friction_torque),
+            "friction_power": trace_data(tau, series.friction_power),
+            "leakage_ml_min": trace_data(tau, series.leakage * 6.0e7),  # m^3/s -> ml/min
+            "temperature_rise": trace_data(tau, series.face_temperature - params.fluid_temperature),
+            "coning_mrad": trace_data(tau, series.coning * 1e3),
+        }
     tau, lo, hi, sel = _window(series, params, summary)
     if figure == "h_min":
         c0, sig = params.clearance, params.surface_sigma
@@ -126,13 +136,4 @@ def figure_data(
         }
     if figure == "contact_force":
         return {"trace": trace_data(tau, series.contact_f_z)}
-    if figure == "meters":
-        return {
-            "friction_torque": trace_data(tau, series.friction_torque),
-            "contact_friction_torque": trace_data(tau, series.contact_friction_torque),
-            "friction_power": trace_data(tau, series.friction_power),
-            "leakage_ml_min": trace_data(tau, series.leakage * 6.0e7),  # m^3/s -> ml/min
-            "temperature_rise": trace_data(tau, series.face_temperature - params.fluid_temperature),
-            "coning_mrad": trace_data(tau, series.coning * 1e3),
-        }
     raise KeyError(f"no figure {figure!r}; figures: {', '.join(RUN_FIGURES)}")

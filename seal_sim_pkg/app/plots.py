@@ -252,7 +252,7 @@ def _plot_pressure_maps(
         ax.set_ylim(0, r[-1] * 1e3)
         ax.set_rorigin(-r[0] * 1e3 * 0.0)
         ax.set_yticks([r[0] * 1e3, r[-1] * 1e3])
-        ax.set_title(label, fontsize=10)
+        ax.set_title(label, fontsize=10, y=1.1)  # above the theta labels
         fig.colorbar(mesh, ax=ax, pad=0.1, shrink=0.8)
     fig.suptitle(
         f"Pressure over the sealing dam (r in mm) at t = {t_s:.5f} s"

@@ -335,6 +335,26 @@ _line_scratch: Any = intrinsic(_line_scratch_typer)
 
 
 @register_jitable(inline="always")
+def _below_cut(hi, dh, h_cut):
+    """(s0, span): where on a line the gap is below ``h_cut``, s in [s0, s0 + span].
+
+    The line's gap is h = hi + dh s on s in [0, 1] (the dam from r_i to r_o); the caller knows
+    that some of it is below ``h_cut``. Shared by :func:`loads` and :func:`film_losses`.
+    """
+    s0 = 0.0
+    s1 = 1.0
+    if dh > 0.0:
+        sc = (h_cut - hi) / dh
+        if sc < 1.0:
+            s1 = sc
+    elif dh < 0.0:
+        sc = (h_cut - hi) / dh
+        if sc > 0.0:
+            s0 = sc
+    return s0, s1 - s0
+
+
+@register_jitable(inline="always")
 def _graded_lines(c, y, tq, jb, m, L):
     """The geometry of lines jb .. jb + m - 1 of the graded circumferential grid at state y.
 
@@ -605,20 +625,10 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
             hi = L[L_HI * LB + jj]
             ho = L[L_HO * LB + jj]
             hmin_line = hi if hi < ho else ho
-            if hmin_line >= h_cut:
+            if not hmin_line < h_cut:  # (a NaN line too: no table lookup at x = NaN)
                 continue
             dh = ho - hi
-            s0 = 0.0
-            s1 = 1.0
-            if dh > 0.0:
-                sc = (h_cut - hi) / dh
-                if sc < 1.0:
-                    s1 = sc
-            elif dh < 0.0:
-                sc = (h_cut - hi) / dh
-                if sc > 0.0:
-                    s0 = sc
-            span = s1 - s0
+            s0, span = _below_cut(hi, dh, h_cut)
             if hmin_line * inv_sigma >= tx0:
                 L[L_KLINE * LB + nl] = jj
                 L[L_KHI * LB + nl] = hi
@@ -1588,17 +1598,7 @@ def film_losses(c, coeffs, y, cx, cw, tq, vx, vw, out):
             # contact torque integral on the part of the line below h_cut
             hmin_line = hi if hi < ho else ho
             if hmin_line < h_cut:
-                s0 = 0.0
-                s1 = 1.0
-                if dh > 0.0:
-                    sc2 = (h_cut - hi) / dh
-                    if sc2 < 1.0:
-                        s1 = sc2
-                elif dh < 0.0:
-                    sc2 = (h_cut - hi) / dh
-                    if sc2 > 0.0:
-                        s0 = sc2
-                span = s1 - s0
+                s0, span = _below_cut(hi, dh, h_cut)
                 acc = 0.0
                 for q in range(nc):
                     s = s0 + span * cx[q]
