@@ -410,3 +410,22 @@ def test_monitor_yaml_holds_every_setting_and_matches_the_defaults():
         assert flat[name] == value, (name, flat[name], value)
     for ind in INDICATORS:
         assert f"{ind}.alert" in flat
+
+
+def test_a_frame_dropped_for_a_stream_far_behind_is_counted_once_when_its_block_comes():
+    """The film stream more than MAX_PENDING_FRAMES frames ahead of the tilt: the oldest
+    frames are dropped; their tilt blocks arriving after are late blocks, not new frames to be
+    dropped (and counted) a second time."""
+    an = SealAnalyser(settings())
+    blocks = _blocks(11.0, thin_from_s=math.inf)
+    assert len(blocks) > SealAnalyser.MAX_PENDING_FRAMES + 50
+    for _, film, contact in blocks:
+        an.feed("contact", CONTACT, contact)
+        an.feed("film", FILM, film)
+    dropped = len(blocks) - SealAnalyser.MAX_PENDING_FRAMES
+    assert an.frames_incomplete == dropped and an.frames == 0
+    for tilt, _, _ in blocks:
+        an.feed("tilt", TILT, tilt)
+    assert an.frames_incomplete == dropped
+    assert an.late_blocks == dropped
+    assert an.frames == SealAnalyser.MAX_PENDING_FRAMES

@@ -441,6 +441,10 @@ class SealAnalyser:
         #: frames dropped because their tilt or film block never came (a subscriber that fell a
         #: whole queue behind loses blocks); the analysis goes on after them as after a gap
         self.frames_incomplete = 0
+        # the data times of the frames dropped last: a block of one that comes after all is late
+        # (counted once, in frames_incomplete; the block in late_blocks), not a new frame
+        self._dropped_keys: deque[float] = deque()
+        self._dropped: set[float] = set()
         #: breaks in the sample clock between analysed frames (whole frames missing), and the
         #: samples they cover
         self.data_gaps = 0
@@ -544,6 +548,12 @@ class SealAnalyser:
         out: list[AlarmEvent] = []
         prev = self._last_key.get(topic)
         if prev is None or key > prev:
+            if key in self._dropped:
+                # a late block of a frame already dropped for the lack of another stream's
+                # block: that frame is counted once (it was counted again as a new frame)
+                self._last_key[topic] = key
+                self.late_blocks += 1
+                return []
             if self._last_t is not None and key <= self._last_t:
                 # a late block of a frame already analysed (or dropped): its stream came in
                 # behind the others (a repaired sample of a reliable stream under load); the
@@ -593,6 +603,10 @@ class SealAnalyser:
                 # forever
                 del self._pending[k]
                 self.frames_incomplete += 1
+                self._dropped.add(k)
+                self._dropped_keys.append(k)
+                if len(self._dropped_keys) > 2 * self.MAX_PENDING_FRAMES:
+                    self._dropped.discard(self._dropped_keys.popleft())
                 self._restart_tracking()
                 continue
             if not ready:
