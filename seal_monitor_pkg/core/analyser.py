@@ -876,6 +876,8 @@ class SealAnalyser:
         self._last_key.clear()  # every stream starts on the new clock
         self._restart_meters()
         self._pending.clear()
+        self._dropped.clear()  # data times of the old clock: the new one may repeat them
+        self._dropped_keys.clear()
         self._restart_tracking()
         self._last_t = None
         self._clock_fault = (message, self.settings.clock_fault_hold_s)
