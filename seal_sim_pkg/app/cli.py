@@ -277,7 +277,7 @@ def _figure_worker(jobs: Any, results: Any) -> None:
         try:
             if failed is not None:
                 raise failed
-            reply = (index, True, str(_draw_in_worker(kind, *args)))
+            reply = (index, True, str(_draw_figure(kind, *args)))
         except Exception as exc:
             reply = (index, False, exc)
         try:
@@ -286,7 +286,7 @@ def _figure_worker(jobs: Any, results: Any) -> None:
             results.send((index, False, RuntimeError(f"{kind}: {reply[2]!r}")))
 
 
-def _draw_in_worker(kind: str, *args: Any) -> Any:
+def _draw_figure(kind: str, *args: Any) -> Any:
     from . import plots
 
     if kind == "pressure":
@@ -313,13 +313,7 @@ def simulate_to_dir(
     """
     _output_stride(params, output_rate)  # refuse a bad rate before running
     output_dir(out_dir)
-    workers = FigureWorkers.available(figure_workers) if plots else 0
-    pool = None
-    if workers:
-        try:
-            pool = FigureWorkers(workers)
-        except OSError:  # no processes to be had (EAGAIN, ENOMEM): draw here
-            pool = None
+    figures = _figure_drawer(figure_workers) if plots else None
     try:
         t_end = params.tau_end / params.shaft_speed
         summary, series, sim = summary_of_run(
@@ -329,41 +323,55 @@ def simulate_to_dir(
         # the series before the figures: a failure in drawing must not cost the samples
         write_series(out_dir / "series.npz", series, params, output_rate, precision)
         summary["plots"] = []
-        if plots:
-            if pool is None:
-                from .plots import plot_run  # matplotlib: only when plotting
-
-                summary["plots"] = [
-                    str(p) for p in plot_run(series, params, summary, out_dir, title)
-                ]
-            else:
-                for name in RUN_FIGURES:
-                    pool.submit(name, figure_data(name, series, params, summary), out_dir, title)
-        if plots and not sim.failed:
-            # Fig. 6: the pressure fields at the instant of largest contact force in one more
-            # revolution
-            rev = 2.0 * math.pi / params.shaft_speed
-            best_f, best_y, best_t = -1.0, sim.state, sim.time
-            t_next = sim.time
-            for _ in range(64):
-                t_next += rev / 64
-                s = sim.advance(t_next)
-                if len(s) and s.contact_f_z[-1] > best_f:
-                    best_f, best_y, best_t = float(s.contact_f_z[-1]), sim.state, float(s.t[-1])
-            if pool is None:
-                from .plots import plot_pressure_maps
-
-                pressure = plot_pressure_maps(sim.setup, best_y, out_dir, best_t, title)
-                summary["plots"].append(str(pressure))
-            else:
-                pool.submit("pressure", sim.setup, best_y, out_dir, best_t, title)
-        if pool is not None:
-            summary["plots"] = pool.files()
+        if figures is not None:
+            for name in RUN_FIGURES:
+                figures.submit(name, figure_data(name, series, params, summary), out_dir, title)
+            if not sim.failed:
+                # Fig. 6: the pressure fields at the instant of largest contact force in one
+                # more revolution
+                rev = 2.0 * math.pi / params.shaft_speed
+                best_f, best_y, best_t = -1.0, sim.state, sim.time
+                t_next = sim.time
+                for _ in range(64):
+                    t_next += rev / 64
+                    s = sim.advance(t_next)
+                    if len(s) and s.contact_f_z[-1] > best_f:
+                        best_f, best_y = float(s.contact_f_z[-1]), sim.state
+                        best_t = float(s.t[-1])
+                figures.submit("pressure", sim.setup, best_y, out_dir, best_t, title)
+            summary["plots"] = figures.files()
     finally:
-        if pool is not None:
-            pool.close()
+        if figures is not None:
+            figures.close()
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
+
+
+class _FiguresHere:
+    """:class:`FigureWorkers`' interface, drawing each figure in this process as it comes."""
+
+    def __init__(self) -> None:
+        self._files: list[str] = []
+
+    def submit(self, kind: str, *args: Any) -> None:
+        self._files.append(str(_draw_figure(kind, *args)))
+
+    def files(self) -> list[str]:
+        return self._files
+
+    def close(self) -> None:
+        pass
+
+
+def _figure_drawer(figure_workers: int) -> FigureWorkers | _FiguresHere:
+    """``figure_workers`` workers where they can be had, else this process."""
+    workers = FigureWorkers.available(figure_workers)
+    if workers:
+        try:
+            return FigureWorkers(workers)
+        except OSError:  # no processes to be had (EAGAIN, ENOMEM): draw here
+            pass
+    return _FiguresHere()
 
 
 def check_series_fits(params: SealParameters, fraction: float = 0.5) -> None:
