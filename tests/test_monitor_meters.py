@@ -153,21 +153,7 @@ def test_offline_report_of_bags_with_and_without_the_meter_stream(tmp_path):
         with BlockBagWriter(bag) as w:
             w.write_seal_report(0.0, p.surface_sigma, p.clearance)
             for tilt, film, contact, met in blocks:
-                t = tilt[:, 0]
-                w.write_series(
-                    t,
-                    {
-                        "shaft_angle": tilt[:, 1],
-                        "gamma_xi": tilt[:, 2],
-                        "gamma_eta": tilt[:, 3],
-                        "u_z": tilt[:, 4],
-                        "h_min": film[:, 1],
-                        "probes": film[:, 2:],
-                        "f_z": contact[:, 1],
-                        "m_xi": contact[:, 2],
-                        "m_eta": contact[:, 3],
-                    },
-                )
+                w.write_blocks(tilt, film, contact)
                 if with_meters:
                     w.write_meters(met)
         out = tmp_path / f"report_{with_meters}"

@@ -280,22 +280,7 @@ def test_the_report_summary_of_a_bag_is_the_reference_one(tmp_path, monkeypatch,
     with BlockBagWriter(bag) as w:
         w.write_seal_report(0.0, p.surface_sigma, p.clearance)
         for fr in frames:
-            t = fr["tilt"][1][:, 0]
-            tilt, film, contact = fr["tilt"][1], fr["film"][1], fr["contact"][1]
-            w.write_series(
-                t,
-                {
-                    "shaft_angle": tilt[:, 1],
-                    "gamma_xi": tilt[:, 2],
-                    "gamma_eta": tilt[:, 3],
-                    "u_z": tilt[:, 4],
-                    "h_min": film[:, 1],
-                    "probes": film[:, 2:],
-                    "f_z": contact[:, 1],
-                    "m_xi": contact[:, 2],
-                    "m_eta": contact[:, 3],
-                },
-            )
+            w.write_blocks(fr["tilt"][1], fr["film"][1], fr["contact"][1])
 
     def summary(analyser_cls):
         monkeypatch.setattr(offline, "SealAnalyser", analyser_cls)

@@ -760,10 +760,18 @@ class BlockBagWriter:
         ``data`` holds shaft_angle (wrapped), gamma_xi, gamma_eta, u_z, h_min, probes (N x P),
         f_z, m_xi, m_eta.
         """
-        stamp = round(float(t[-1]) * 1e9)
         tilt = np.column_stack([t] + [data[c] for c in TILT_CHANNELS[1:]])
         film = np.column_stack((t, data["h_min"], data["probes"]))
         contact = np.column_stack([t] + [data[c] for c in CONTACT_CHANNELS[1:]])
+        self.write_blocks(tilt, film, contact)
+
+    def write_blocks(self, tilt: np.ndarray, film: np.ndarray, contact: np.ndarray) -> None:
+        """One block of each stream, given as the rows the streams carry.
+
+        Time first; the columns of TILT_CHANNELS, of the film channels of the probes and of
+        CONTACT_CHANNELS. Stamped with the last sample time.
+        """
+        stamp = round(float(tilt[-1, 0]) * 1e9)
         w, conn = self._writer, self._conn
         w.write(conn[absolute(TOPIC_TILT)], stamp, self._block(TILT_CHANNELS, tilt))
         w.write(conn[absolute(TOPIC_FILM)], stamp, self._block(self.film_channels, film))
