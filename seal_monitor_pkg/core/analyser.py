@@ -441,10 +441,10 @@ class SealAnalyser:
         #: frames dropped because their tilt or film block never came (a subscriber that fell a
         #: whole queue behind loses blocks); the analysis goes on after them as after a gap
         self.frames_incomplete = 0
-        # the data times of the frames dropped last: a block of one that comes after all is late
-        # (counted once, in frames_incomplete; the block in late_blocks), not a new frame
-        self._dropped_keys: deque[float] = deque()
-        self._dropped: set[float] = set()
+        # the data time of the last frame dropped: frames are analysed or dropped in data-time
+        # order, so a block up to it that comes after all is late, not a new frame (which was
+        # dropped and counted a second time)
+        self._dropped_upto: float | None = None
         #: breaks in the sample clock between analysed frames (whole frames missing), and the
         #: samples they cover
         self.data_gaps = 0
@@ -548,13 +548,9 @@ class SealAnalyser:
         out: list[AlarmEvent] = []
         prev = self._last_key.get(topic)
         if prev is None or key > prev:
-            if key in self._dropped:
-                # a late block of a frame already dropped for the lack of another stream's
-                # block: that frame is counted once (it was counted again as a new frame)
-                self._last_key[topic] = key
-                self.late_blocks += 1
-                return []
-            if self._last_t is not None and key <= self._last_t:
+            if (self._last_t is not None and key <= self._last_t) or (
+                self._dropped_upto is not None and key <= self._dropped_upto
+            ):
                 # a late block of a frame already analysed (or dropped): its stream came in
                 # behind the others (a repaired sample of a reliable stream under load); the
                 # frame went on without it -- not a clock fault
@@ -603,10 +599,7 @@ class SealAnalyser:
                 # forever
                 del self._pending[k]
                 self.frames_incomplete += 1
-                self._dropped.add(k)
-                self._dropped_keys.append(k)
-                if len(self._dropped_keys) > 2 * self.MAX_PENDING_FRAMES:
-                    self._dropped.discard(self._dropped_keys.popleft())
+                self._dropped_upto = k
                 self._restart_tracking()
                 continue
             if not ready:
@@ -876,8 +869,7 @@ class SealAnalyser:
         self._last_key.clear()  # every stream starts on the new clock
         self._restart_meters()
         self._pending.clear()
-        self._dropped.clear()  # data times of the old clock: the new one may repeat them
-        self._dropped_keys.clear()
+        self._dropped_upto = None  # of the old clock: the new one may repeat its data times
         self._restart_tracking()
         self._last_t = None
         self._clock_fault = (message, self.settings.clock_fault_hold_s)
