@@ -148,7 +148,11 @@ def frames(bag: Path) -> None:
     settings = offline.settings_for(offline.scan_seal_reports(bag))
     span = tilt_span(bag)
     assert span is not None
-    bins = offline._bin_samples(span.dt, span.shaft_speed, span.t_last - span.t_first)
+    from seal_monitor_pkg.core import bag as bag_module
+
+    # a tree of before has it in offline
+    bin_samples = getattr(bag_module, "bin_samples", None) or offline._bin_samples
+    bins = bin_samples(span.dt, span.shaft_speed, span.t_last - span.t_first)
     digest = RunDigest(0.5 * (span.t_first + span.t_last), bins)
     an = SealAnalyser(settings, use_contact_channel=has_block(bag, "contact"))
     wf = offline._Waterfall(0.05)

@@ -13,7 +13,7 @@ import pytest
 from scipy import fft as sp_fft
 from scipy import interpolate, ndimage
 
-from seal_monitor_pkg.core import analyser
+from seal_monitor_pkg.core import analyser, checks
 from seal_monitor_pkg.core.numerics import min_of_median5, not_a_knot_spline
 
 pytestmark = pytest.mark.unit
@@ -68,7 +68,7 @@ def test_the_unwrapped_span_is_numpys():
         psi = np.mod(np.cumsum(np.full(n, step) + 0.01 * rng.normal(size=n)), 2 * math.pi)
         if trial % 5 == 0:
             psi[n // 2 :] = psi[n // 2]  # a standstill
-        assert analyser._unwrapped_span(psi) == float(np.ptp(np.unwrap(psi)))
+        assert checks._unwrapped_span(psi) == float(np.ptp(np.unwrap(psi)))
 
 
 def _harmonic_count_loop(orders, amp, threshold, max_harmonic=20):

@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from seal_monitor_pkg.core import analyser as fast
+from seal_monitor_pkg.core.checks import FramesAhead
 from seal_monitor_pkg.core.settings import MonitorSettings
 from seal_sim_pkg import Simulation
 from seal_sim_pkg.interface.contract import CONTACT_CHANNELS, TILT_CHANNELS, film_channels
@@ -121,13 +122,31 @@ def _same(a, b, where: str) -> None:
 
 
 def run_both(settings, feeds, use_contact=True):
-    """Feed both analysers the same (kind, channels, rows[, wall]) sequence; compare as they go."""
+    """Feed both analysers the same (kind, channels, rows[, wall]) sequence; compare as they go.
+
+    A third analyser is fed the same, with the frames' checks formed ahead as the offline reader
+    process forms them (checks.FramesAhead, on the blocks in the analyser's column order): its
+    frames must be the same too.
+    """
     new = _recording(fast.SealAnalyser)(settings, use_contact_channel=use_contact)
     old = _recording(ref.SealAnalyser)(settings, use_contact_channel=use_contact)
+    ahead = _recording(fast.SealAnalyser)(settings, use_contact_channel=use_contact)
+    former = FramesAhead(settings, use_contact)
     for i, item in enumerate(feeds):
         kind, channels, rows, *wall = item
         ev_new = new.feed(kind, channels, rows.copy(), *wall)
         ev_old = old.feed(kind, channels, rows.copy(), *wall)
+        rows_f = np.array(rows, dtype=float, copy=True, order="F")
+        if kind in ("tilt", "film", "contact") and fast.block_problem(kind, channels, rows) is None:
+            done = former.add(kind, tuple(channels), rows_f)
+            if done is not None:
+                ahead.offer_ahead(*done)
+        ev_ahead = ahead.feed(kind, channels, rows_f, *wall)
+        _same(
+            [(e.t, e.indicator, e.level, e.reason) for e in ev_ahead],
+            [(e.t, e.indicator, e.level, e.reason) for e in ev_new],
+            f"feed {i} events, checks formed ahead",
+        )
         _same(
             [(e.t, e.indicator, e.level, e.reason) for e in ev_new],
             [(e.t, e.indicator, e.level, e.reason) for e in ev_old],
@@ -140,6 +159,12 @@ def run_both(settings, feeds, use_contact=True):
     assert len(new.record) == len(old.record) > 0
     for i, (a, b) in enumerate(zip(new.record, old.record, strict=True)):
         _same(a, b, f"frame {i}")
+    assert len(ahead.record) == len(new.record)
+    for i, (a, b) in enumerate(zip(ahead.record, new.record, strict=True)):
+        _same(a, b, f"frame {i}, checks formed ahead")
+    # most frames took the checks formed ahead (the others: another state or other blocks)
+    assert ahead.frames_ahead >= 0.4 * ahead.frames, (ahead.frames_ahead, ahead.frames)
+    _same(ahead.overall_events, new.overall_events, "overall events, checks formed ahead")
     _same(new.overall_events, old.overall_events, "overall events")
     _same([vars(e) for e in new.events], [vars(e) for e in old.events], "events")
     _same(_statuses(new), _statuses(old), "changes")

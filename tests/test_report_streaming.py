@@ -250,3 +250,66 @@ def test_blocks_read_from_their_bytes_are_rosbags_blocks(bags):
                     np.testing.assert_array_equal(fast[1], slow[1])
                 damaged += 1
     assert read > 200 and damaged > 600
+
+
+def _analysis(bag, reader_process):
+    run = offline.BagRun()
+    settings = offline.settings_for(offline.scan_seal_reports(bag))
+    result = offline.analyze_stream(bag, settings, run, reader_process=reader_process)
+    return run, result, offline.run_summary(run, settings, result)
+
+
+def test_a_reader_process_gives_the_same_analysis(bags):
+    """The bag read, digested and its frames' checks formed in a second process (what long bags
+    get): the run, the summary, the digest's envelopes and tails, the waterfall and every
+    alarm event are those of the reading in one process; the analyser took the checks formed
+    ahead for its frames."""
+    run_a, res_a, sum_a = _analysis(bags / "long", reader_process=False)
+    run_b, res_b, sum_b = _analysis(bags / "long", reader_process=True)
+    assert run_b == run_a
+    assert json.dumps(sum_b, default=float) == json.dumps(sum_a, default=float)
+    da, db = res_a["digest"], res_b["digest"]
+    for env in ("h_envelope", "f_envelope"):
+        for x, y in zip(getattr(da, env).bins(), getattr(db, env).bins(), strict=True):
+            np.testing.assert_array_equal(x, y)
+    for tail in ("tilt_tail", "film_tail", "contact_tail"):
+        np.testing.assert_array_equal(getattr(da, tail).rows(), getattr(db, tail).rows())
+    np.testing.assert_array_equal(res_a["waterfall"], res_b["waterfall"])
+    an_a, an_b = res_a["analyser"], res_b["analyser"]
+    assert [vars(e) for e in an_b.events] == [vars(e) for e in an_a.events]
+    assert an_b.overall_events == an_a.overall_events
+    assert an_a.frames_ahead == 0 and an_b.frames_ahead >= 0.95 * an_b.frames > 0
+
+
+def test_a_reader_process_raises_the_errors_of_the_bag(tmp_path):
+    from seal_sim_pkg.interface.bags import BagError
+
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "metadata.yaml").write_text("rosbag2_bagfile_information: [1, 2]\n")
+    settings = offline.settings_for(
+        offline.BagRun(), overrides={"surface_sigma": SIGMA, "clearance": C0}
+    )
+    for reader_process in (False, True):
+        with pytest.raises(BagError, match="not a rosbag2 metadata file"):
+            offline.analyze_stream(bad, settings, offline.BagRun(), reader_process=reader_process)
+
+
+def test_a_killed_reader_process_is_an_error_at_once(bags):
+    import os
+    import signal
+    import time
+
+    from seal_monitor_pkg.core.reader import BagReaderProcess, ReaderProcessError
+
+    with BagReaderProcess(bags / "long") as reader:
+        reader.header()
+        reader.start(None)
+        blocks = reader.blocks()
+        next(blocks)
+        os.kill(reader._process.pid, signal.SIGKILL)
+        t0 = time.monotonic()
+        with pytest.raises(ReaderProcessError, match="ended"):
+            for _ in blocks:  # what was sent before, then the end of the pipe
+                pass
+        assert time.monotonic() - t0 < 10.0

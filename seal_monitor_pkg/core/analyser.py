@@ -42,6 +42,7 @@ from scipy import ndimage, signal
 from seal_sim_pkg.interface.seal import parse_seal_values, seal_mismatches, seal_values
 
 from .alarms import DANGER, LEVEL_NAMES, OK, STALE, AlarmChannel, AlarmEvent
+from .checks import FrameAhead, frame_quality, probe_film
 from .numerics import min_of_median5, not_a_knot_spline
 from .settings import INDICATORS, MonitorSettings
 
@@ -472,7 +473,9 @@ class SealAnalyser:
         #: per proximity probe: "ok" or why its transducer is not OK (in the status values)
         self.probe_status: dict[str, str] = {}
         self._probe_const: dict[str, tuple[float, float]] = {}
-        self._probe_layouts: dict[Any, Any] = {}
+        #: checks of frames formed ahead (offer_ahead), by data time; the frames that took them
+        self._ahead: dict[float, FrameAhead] = {}
+        self.frames_ahead = 0
         self._runout_estimate: float | None = None
         #: the meter stream: time of its last row, the torque-per-speed baseline, the recent
         #: (t, face temperature) rows for the rate, and the indicators' latest values
@@ -501,6 +504,7 @@ class SealAnalyser:
         """New settings at run time (alarm states kept; buffers restart if their sizes change)."""
         old = self.settings
         self.settings = settings
+        self._ahead.clear()  # formed with the old settings
         for name, ch in self.channels.items():
             ch.configure(settings.setpoints(name))
         sizes = (
@@ -516,6 +520,20 @@ class SealAnalyser:
             self.events, self.overall_events, self.channels = events, overall, channels
 
     # ------------------------------------------------------------------ input
+    def offer_ahead(self, key: float, ahead: FrameAhead) -> None:
+        """The checks of the frame at data time ``key``, formed ahead with these settings.
+
+        (:class:`~seal_monitor_pkg.core.checks.FramesAhead`, in the offline reader process.)
+        They are taken only if the frame is formed from the same blocks and the analyser is in
+        the state they were formed from; the analyser forms them itself otherwise.
+        """
+        if len(self._ahead) >= self.MAX_PENDING_FRAMES:  # frames never analysed (dropped)
+            for k in [k for k in self._ahead if self._last_t is not None and k <= self._last_t]:
+                del self._ahead[k]
+            if len(self._ahead) >= self.MAX_PENDING_FRAMES:
+                self._ahead.clear()
+        self._ahead[key] = ahead
+
     def feed(
         self,
         topic: str,
@@ -910,6 +928,12 @@ class SealAnalyser:
         t_end = float(t[-1])
         self.frames += 1
         self._unusable_since_frame = 0
+        ahead = self._ahead.pop(float(t[0]), None) if self._ahead else None
+        if ahead is not None:
+            if ahead.formed_from((tc, fc, cc), tilt, film, contact):
+                self.frames_ahead += 1
+            else:
+                ahead = None
         dt = float(t[1] - t[0]) if t.size > 1 else 0.0
         other_clock_alive = self._follow_track(float(t[0]), t_end, dt)
         if self._clock_fault is not None:
@@ -920,7 +944,7 @@ class SealAnalyser:
             # cleared once the clock ran forward long enough and no other clock was seen meanwhile
             cleared = remaining <= 0.0 and not other_clock_alive
             self._clock_fault = None if cleared else (message, remaining)
-        quality = self._quality(t, tc, tilt, fc, film, cc, contact)
+        quality = self._quality(t, tc, tilt, fc, film, cc, contact, ahead)
         if self._clock_fault is not None:
             quality = self._clock_fault[0]
         if quality is None:
@@ -945,7 +969,7 @@ class SealAnalyser:
             self._set_overall(t_end, STALE, quality)
             self._take_meters(float(t[0]), t_end, usable=False)  # a bad frame: not analysed
             return events
-        probe_h, probe_problem = self._probe_film(t, tc, tilt, fc, film)
+        probe_h, probe_problem = self._probe_film(t, tc, tilt, fc, film, ahead)
         # with the film from the probes, probes that cannot give it leave the film margin out;
         # the other indicators go on (a contact the contact channel sees is still alarmed)
         film_problem = probe_problem if s.film_source == "probes" else None
@@ -1018,6 +1042,7 @@ class SealAnalyser:
         film: np.ndarray,
         cc: tuple[str, ...],
         contact: np.ndarray | None,
+        ahead: FrameAhead | None = None,
     ) -> str | None:
         s = self.settings
         if self._last_t is not None:
@@ -1031,50 +1056,12 @@ class SealAnalyser:
                     self._restart_tracking()  # a missing block: spectra and Poincare restart
                     self.data_gaps += 1
                     self.samples_missing += round(gap / dt) - 1
-        for name, arr in (("film", film), ("contact", contact)):
-            if arr is not None and (arr.shape[0] != t.size or not (arr[:, 0] == t).all()):
-                return f"the {name} block of the frame at t = {t[0]:.6f} s has other sample times"
-        # the probes are checked one by one (a probe without a reading is left out of the film
-        # estimate, never the frame); h_min only when it is the film margin's source
-        film_used = tuple(
-            c
-            for c in fc
-            if not c.startswith("probe_") and (c != "h_min" or s.film_source == "h_min")
-        )
-        # each channel's extremes, once: a column is finite when both are (min and max carry a
-        # NaN through, and an infinity is an extreme); they serve the range and stuck tests too
-        extremes: dict[str, tuple[float, float]] = {}
-        for name, arr, chans, used, tested in (
-            ("tilt", tilt, tc, tc, ("shaft_angle", "gamma_xi", "gamma_eta")),
-            ("film", film, fc, film_used, ("h_min",) if s.film_source == "h_min" else ()),
-            ("contact", contact, cc, cc, ("f_z",)),
-        ):
-            if arr is None:
-                continue
-            lo, hi = arr.min(axis=0).tolist(), arr.max(axis=0).tolist()
-            col = {c: j for j, c in enumerate(chans)}
-            bad = [c for c in used if not (math.isfinite(lo[col[c]]) and math.isfinite(hi[col[c]]))]
-            if bad:
-                return f"non-finite values in {name} channel(s) {', '.join(bad)}"
-            extremes.update((c, (lo[col[c]], hi[col[c]])) for c in tested)
-        not_ok = self._transducer_not_ok(tc, tilt, fc, film, cc, contact, extremes)
-        if not_ok is not None:
-            return not_ok
-        angle = tilt[:, tc.index("shaft_angle")]
-        if angle.size > 2:
-            d = angle[1:] - angle[:-1]  # np.diff
-            d = (d + math.pi) % TWO_PI - math.pi  # increments, the wrap at 2 pi undone
-            # |d - median(d)| <= max(d) - min(d): within 0.25 rad there is no jump, whatever
-            # the median (formed, 15 us, only when that does not decide)
-            if float(d.max() - d.min()) > 0.25:
-                step = float(np.median(d))
-                jump = np.abs(d - step)
-                if float(jump.max()) > max(0.25, 10.0 * abs(step)):
-                    k = int(np.argmax(jump))
-                    return (
-                        f"keyphasor not OK: the shaft angle jumps by {float(d[k]):+.3f} rad in "
-                        f"one sample at t = {float(t[k + 1]):.6f} s (a double trigger?)"
-                    )
+        if ahead is not None:
+            problem, extremes = ahead.quality
+        else:
+            problem, extremes = frame_quality(s, t, tc, tilt, fc, film, cc, contact)
+        if problem is not None:
+            return problem
         t_end = float(t[-1])
         stuck_checked = ["gamma_xi", "gamma_eta"]
         if s.film_source == "h_min":
@@ -1091,61 +1078,6 @@ class SealAnalyser:
                 self._const_since.pop(chan, None)
         return None
 
-    def _transducer_not_ok(
-        self,
-        tc: tuple[str, ...],
-        tilt: np.ndarray,
-        fc: tuple[str, ...],
-        film: np.ndarray,
-        cc: tuple[str, ...],
-        contact: np.ndarray | None,
-        extremes: dict[str, tuple[float, float]],
-    ) -> str | None:
-        """A channel outside its transducer's range (a not-OK transducer never raises an alarm).
-
-        ``extremes``: each checked channel's (min, max) over the frame.
-        """
-        s = self.settings
-        c0 = s.clearance
-        limits: list[tuple[str, np.ndarray, float, float, str]] = [
-            ("shaft_angle", tilt[:, tc.index("shaft_angle")], -1e-9, TWO_PI + 1e-9, "rad"),
-            (
-                "gamma_xi",
-                tilt[:, tc.index("gamma_xi")],
-                -s.tilt_ok_max_rad,
-                s.tilt_ok_max_rad,
-                "rad",
-            ),
-            (
-                "gamma_eta",
-                tilt[:, tc.index("gamma_eta")],
-                -s.tilt_ok_max_rad,
-                s.tilt_ok_max_rad,
-                "rad",
-            ),
-        ]
-        if s.film_source == "h_min":
-            limits.append(
-                (
-                    "h_min",
-                    film[:, fc.index("h_min")],
-                    s.gap_ok_min_C0 * c0,
-                    s.gap_ok_max_C0 * c0,
-                    "m",
-                )
-            )
-        if contact is not None:
-            limits.append(("f_z", contact[:, cc.index("f_z")], -1.0, s.contact_force_ok_max_N, "N"))
-        for name, col, lo, hi, unit in limits:
-            c_lo, c_hi = extremes[name]
-            if c_lo < lo or c_hi > hi:  # some sample is outside: the first of them
-                v = float(col[np.argmax((col < lo) | (col > hi))])
-                return (
-                    f"transducer not OK: {name} = {v:.6g} {unit} "
-                    f"outside [{lo:.6g}, {hi:.6g}] {unit}"
-                )
-        return None
-
     def _probe_film(
         self,
         t: np.ndarray,
@@ -1153,162 +1085,23 @@ class SealAnalyser:
         tilt: np.ndarray,
         fc: tuple[str, ...],
         film: np.ndarray,
+        ahead: FrameAhead | None = None,
     ) -> tuple[np.ndarray | None, str | None]:
-        """The minimum film thickness as a rig measures it, and the health of every probe.
+        """The minimum film thickness from the probes, and their health (checks.probe_film).
 
-        The probes see the gap h = C0 + u_z + beta (r_p - r_i) + r_p (a sin th - b cos th) at
-        their stator-fixed angles th (Eq. 12 at the probe radius r_p): the plane through the
-        gaps gives (C0 + u_z, a, b), and h_min = C0 + u_z + min(-r_i g, beta (r_o - r_i) - r_o g),
-        g = |(a, b)|, over the dam with the known coning. A probe is not OK when out of its range,
-        stuck, or inconsistent with the other channels: the axial channel u_z and the tilts give
-        every probe's gap once the rotor run-out gamma_r (a = gamma_xi - gamma_r cos psi, ...)
-        is fitted over the frame; a probe farther than ``probe_consistency_C0`` from that is not
-        OK and is left out (two probes and u_z still give the plane). Returns (h_min per sample
-        or None, a reason the film cannot be measured or None).
+        ``ahead``'s when it was formed from the state the analyser is in.
         """
-        s = self.settings
-        names, cols, th, sin_th, cos_th = self._probe_layout(fc)
-        self.probe_status = {}
-        if not names:
-            return None, "no probe channels in the film stream"
-        if len(names) != len(s.probe_angles_deg):
-            return None, (
-                f"the film stream has {len(names)} probes, the monitor is set for "
-                f"{len(s.probe_angles_deg)} (probe_angles_deg)"
-            )
-        c0, ri, ro = s.clearance, s.inner_radius, s.outer_radius
         # the face's coning as the meter stream reports it (thermal coning), else the setting
+        s = self.settings
         beta = s.coning if self._meter_coning is None else self._meter_coning
-        rp = s.probe_radius or ro
-        # the probes' gaps as rows (probe, sample): each probe's tests, fits and deviations run
-        # along a row, a contiguous one (on the columns of film numpy's reductions cost 3-5x)
-        g_rows = film.T[cols]
-        g = g_rows.T
-        status = dict.fromkeys(names, "ok")
-        lo, hi = s.gap_ok_min_C0 * c0, s.gap_ok_max_C0 * c0
-        t_end = float(t[-1])
-        # each probe's range and stuck tests on its extremes, formed for all at once
-        finite = np.isfinite(g_rows).all(axis=1).tolist()
-        g_lo, g_hi = g_rows.min(axis=1).tolist(), g_rows.max(axis=1).tolist()
-        for k, name in enumerate(names):
-            if not finite[k]:
-                status[name] = "not OK: no reading (non-finite values)"
-                self._probe_const.pop(name, None)
-                continue
-            c_lo, c_hi = g_lo[k], g_hi[k]
-            if c_lo < lo or c_hi > hi:
-                col = g_rows[k]
-                v = float(col[np.argmax((col < lo) | (col > hi))])
-                status[name] = f"not OK: {v:.4g} m outside its range [{lo:.3g}, {hi:.3g}] m"
-                continue
-            prev = self._probe_const.get(name)
-            if c_lo == c_hi and prev is not None and prev[1] == c_lo:
-                if t_end - prev[0] >= s.stuck_time_s:
-                    status[name] = f"not OK: stuck at {c_lo:.4g} m for {t_end - prev[0]:.2f} s"
-            elif c_lo == c_hi:
-                self._probe_const[name] = (float(t[0]), c_lo)
-            else:
-                self._probe_const.pop(name, None)
-        # consistency with u_z and the tilts (gamma_r fitted over the frame): per probe j and
-        # sample i, y = g - (C0 + u_z + beta (r_p - r_i)) - r_p (gamma_xi sin th - gamma_eta cos th)
-        # and x = -r_p sin(th - psi)
-        uz = tilt[:, tc.index("u_z")]
-        gx, ge = tilt[:, tc.index("gamma_xi")], tilt[:, tc.index("gamma_eta")]
-        psi = tilt[:, tc.index("shaft_angle")]
-        base = c0 + uz + beta * (rp - ri)
-        y_rows = g_rows - base - rp * (gx * sin_th[:, None] - ge * cos_th[:, None])
-        x_rows = -rp * np.sin(th[:, None] - psi[None, :])
-        xy, xx = x_rows * y_rows, x_rows * x_rows
-        ok = np.array([status[n] == "ok" for n in names])
-        good = [k for k, n in enumerate(names) if status[n] == "ok"]
-        tol = s.probe_consistency_C0 * c0
-
-        def fit(use: list[int]) -> float:  # least-squares run-out over the frame
-            # the sums over the probes' rows in turn: the order numpy summed the (sample, probe)
-            # columns in, so the fit is equal to the last bit (rows by take and the sums as
-            # methods: 1 us each, 4.6 us as np.sum(xy[mask]))
-            return float(
-                xy.take(use, axis=0).sum() / max(float(xx.take(use, axis=0).sum()), 1e-300)
-            )
-
-        def deviations(runouts: list[float]) -> list[list[float]]:
-            """Per run-out, each probe's largest deviation from the gap it implies."""
-            r = np.asarray(runouts)[:, None, None]
-            return np.abs(y_rows[None] - r * x_rows[None]).max(axis=2).tolist()
-
-        dev: list[float] | None = None  # of self._runout_estimate
-        if psi.size > 1 and good and _unwrapped_span(psi) >= TWO_PI:
-            # a whole revolution: the run-out is well determined
-            estimate = fit(good)
-            dev = deviations([estimate])[0]
-            if len(good) >= 3 and sum(1 for i in good if dev[i] > tol) > 1:
-                # one bad probe pulls the fit of all: fit without each probe in turn and keep the
-                # one fit the others agree with
-                ests = [fit([j for j in good if j != i]) for i in good]
-                found = [
-                    (est_k, dev_k)
-                    for i, est_k, dev_k in zip(good, ests, deviations(ests), strict=True)
-                    if dev_k[i] > tol and all(dev_k[j] <= tol for j in good if j != i)
-                ]
-                if len(found) == 1:
-                    estimate, dev = found[0]
-            self._runout_estimate = estimate
-        elif self._runout_estimate is not None:
-            dev = deviations([self._runout_estimate])[0]
-        if dev is not None:
-            bad = [k for k in range(len(names)) if ok[k] and dev[k] > tol]
-            if len(bad) == 1:
-                k = bad[0]
-                status[names[k]] = (
-                    f"not OK: {dev[k] * 1e6:.3g} um from what u_z, the tilts and the other "
-                    "probes imply"
-                )
-            elif len(bad) > 1:
-                self.probe_status = {
-                    n: (st if st != "ok" else "unverified") for n, st in status.items()
-                }
-                return None, (
-                    "probes disagree with the axial and tilt channels ("
-                    + ", ".join(names[k] for k in bad)
-                    + f" by more than {tol * 1e6:.3g} um): the film cannot be measured"
-                )
-        self.probe_status = status
-        ok = np.array([status[n] == "ok" for n in names])
-        if ok.sum() >= 3:  # the plane through the good probes (least squares if more)
-            if s.film_source != "probes":  # the film comes from h_min: its plane is not needed
-                return None, None
-            design = np.column_stack((np.ones(int(ok.sum())), rp * sin_th[ok], -rp * cos_th[ok]))
-            coef, *_ = np.linalg.lstsq(design, g[:, ok].T, rcond=None)
-            h0, a, b = coef[0] - beta * (rp - ri), coef[1], coef[2]
-        elif ok.sum() == 2:  # two probes and the axial channel
-            design = np.column_stack((rp * sin_th[ok], -rp * cos_th[ok]))
-            coef = np.linalg.solve(design, (g[:, ok] - base[:, None]).T)
-            h0, a, b = c0 + uz, coef[0], coef[1]
+        got = ahead.probes if ahead is not None else None
+        if got is not None and got.starts_from(beta, self._runout_estimate, self._probe_const):
+            r = got.result
         else:
-            bad_names = ", ".join(n for n in names if status[n] != "ok")
-            return (
-                None,
-                f"fewer than two probes OK ({bad_names} not OK): the film cannot be measured",
-            )
-        gam = np.hypot(a, b)
-        h = h0 + np.minimum(-ri * gam, beta * (ro - ri) - ro * gam)
-        return np.asarray(h, dtype=float), None
-
-    def _probe_layout(
-        self, fc: tuple[str, ...]
-    ) -> tuple[list[str], list[int], np.ndarray, np.ndarray, np.ndarray]:
-        """The probe channels of a film layout, their columns, the probes' angles, sin and cos.
-
-        The same for every frame: formed once per layout and settings.
-        """
-        key = (fc, self.settings.probe_angles_deg)
-        hit = self._probe_layouts.get(key)
-        if hit is None:
-            names = [c for c in fc if c.startswith("probe_")]
-            th = np.radians(np.asarray(self.settings.probe_angles_deg))
-            hit = (names, [fc.index(n) for n in names], th, np.sin(th), np.cos(th))
-            self._probe_layouts = {key: hit}
-        return hit
+            runout, const = self._runout_estimate, self._probe_const
+            r = probe_film(s, beta, runout, const, t, tc, tilt, fc, film)
+        self.probe_status, self._probe_const, self._runout_estimate = r.status, r.const, r.runout
+        return r.h, r.problem
 
     #: samples of the previous frame kept as overlap for the interpolating spline
     OVERLAP = 4
@@ -1550,21 +1343,6 @@ def _shear_rule(n_theta: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Gauss-Legendre nodes and weights (12) on [-1, 1] and sin of the uniform theta grid."""
     x, w = np.polynomial.legendre.leggauss(12)
     return x, w, np.sin(2.0 * math.pi * np.arange(n_theta) / n_theta)
-
-
-def _unwrapped_span(psi: np.ndarray) -> float:
-    """``float(np.ptp(np.unwrap(psi)))`` of a 1-D array of 2 or more angles, written out.
-
-    The same operations as np.unwrap's with its default period 2 pi: 45 us there, 12 us here.
-    """
-    dd = psi[1:] - psi[:-1]
-    ddmod = np.mod(dd + math.pi, TWO_PI) - math.pi
-    ddmod[(ddmod == -math.pi) & (dd > 0)] = math.pi
-    ph_correct = ddmod - dd
-    ph_correct[np.abs(dd) < math.pi] = 0
-    up = psi.copy()
-    up[1:] = psi[1:] + ph_correct.cumsum()
-    return float(up.max() - up.min())
 
 
 def _median5(x: np.ndarray) -> np.ndarray:

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
-from seal_sim_pkg.interface.bags import open_bag
+from seal_sim_pkg.interface.bags import RigBag, open_bag
 from seal_sim_pkg.interface.blocks import BlockFormatError, unpack_block
 from seal_sim_pkg.interface.contract import (
     BLOCK_KIND,
@@ -55,13 +55,17 @@ __all__ = [
     "ENVELOPE_BINS",
     "TAIL_SAMPLES",
     "BagRun",
+    "BagSource",
     "BlockBagWriter",
     "Decimated",
     "Envelope",
     "RunDigest",
     "Tail",
     "TiltSpan",
+    "bin_samples",
+    "digest_for",
     "has_block",
+    "opened_bag",
     "read_bag",
     "scan_bag",
     "scan_seal_reports",
@@ -80,6 +84,24 @@ ENVELOPE_BINS = 4000
 #: samples kept of the end of each stream (zoom windows, the orbit of the last 50 revolutions):
 #: 12.8 s at 20480 Hz, 50 revolutions down to 25 rad/s
 TAIL_SAMPLES = 2**18
+
+
+#: a bag folder, or a bag already open (:func:`~seal_sim_pkg.interface.bags.open_bag`)
+BagSource = str | Path | RigBag
+
+
+@contextlib.contextmanager
+def opened_bag(source: BagSource) -> Iterator[RigBag]:
+    """The bag of ``source``: opened here and closed after, or the open one, left open.
+
+    Opening a bag reads the summary of every split (about 2 ms a split: 7 s for the 3600 splits
+    of a one-hour recording), so the readers that look at one bag in turn share one opening.
+    """
+    if isinstance(source, RigBag):
+        yield source
+        return
+    with open_bag(source) as bag:
+        yield bag
 
 
 @dataclass
@@ -251,7 +273,7 @@ def _alarm_state(alarm: dict[str, Any]) -> tuple[int, bool]:
 
 
 def scan_bag(
-    path: str | Path, run: BagRun | None = None, *, keep_diagnostics: bool = True
+    path: BagSource, run: BagRun | None = None, *, keep_diagnostics: bool = True
 ) -> Iterator[tuple[str, tuple[str, ...], np.ndarray]]:
     """Stream a rig bag: yields (kind, channels, rows) of every block in recorded order.
 
@@ -272,7 +294,7 @@ def scan_bag(
     truth_topic = absolute(TOPIC_TRUTH)
     seal_keys = {"surface_sigma_m", "clearance_m"}
     have_seal = have_alarm_seal = False
-    with open_bag(path) as bag:
+    with opened_bag(path) as bag:
         run.storage, run.version = bag.storage, bag.version
         run.damaged = [d.describe() for d in bag.damaged]
         for topic, info in bag.topics.items():
@@ -335,7 +357,7 @@ def scan_bag(
                         break
 
 
-def scan_seal_reports(path: str | Path) -> BagRun:
+def scan_seal_reports(path: BagSource) -> BagRun:
     """The recorded alarms and simulator reports that can name the seal's sigma and C0.
 
     A :class:`BagRun` with no blocks: the alarms up to the first that carries
@@ -348,7 +370,7 @@ def scan_seal_reports(path: str | Path) -> BagRun:
     run = BagRun()
     alarm_topic = absolute(TOPIC_ALARM)
     keys = {"surface_sigma_m", "clearance_m"}
-    with open_bag(path) as bag:
+    with opened_bag(path) as bag:
         for topic, msgtype, ts, raw in bag.messages([alarm_topic, TOPIC_DIAGNOSTICS]):
             try:
                 msg: Any = store.deserialize_cdr(raw, msgtype)
@@ -398,7 +420,7 @@ def _usable_tilt(
     return ch, rows
 
 
-def tilt_span(path: str | Path) -> TiltSpan | None:
+def tilt_span(path: BagSource) -> TiltSpan | None:
     """The first and the last usable tilt block of a bag, read without the rest (None if none).
 
     "Usable" as :meth:`BagRun.series` has it: no block problem, the layout of the first usable
@@ -406,7 +428,7 @@ def tilt_span(path: str | Path) -> TiltSpan | None:
     """
     store = get_typestore(Stores.ROS2_JAZZY)
     topic = absolute(TOPIC_TILT)
-    with open_bag(path) as bag:
+    with opened_bag(path) as bag:
         first = None
         for _, msgtype, _, raw in bag.messages([topic]):
             first = _usable_tilt(store, raw, msgtype, None)
@@ -437,11 +459,34 @@ def tilt_span(path: str | Path) -> TiltSpan | None:
         return TiltSpan(channels, float(t[0]), float(tail[-1, 0]), dt, speed)
 
 
-def has_block(path: str | Path, kind: str) -> bool:
+def bin_samples(dt: float, speed: float, span_s: float) -> int:
+    """Samples per envelope bin: one revolution at ``speed`` (1000 rad/s if unknown).
+
+    Widened to whole revolutions so that a run of ``span_s`` fills at most ENVELOPE_BINS bins.
+    """
+    if not dt > 0.0:
+        return 1
+    speed = abs(speed) if math.isfinite(speed) and speed != 0.0 else 1000.0
+    k = max(1, round(2.0 * math.pi / speed / dt))
+    revs = span_s / dt / k
+    return k * max(1, math.ceil(revs / ENVELOPE_BINS))
+
+
+def digest_for(span: TiltSpan | None) -> RunDigest:
+    """The digest of a bag of that tilt span: the steady window its second half of data time."""
+    if span is None:
+        return RunDigest(math.inf, 1)
+    return RunDigest(
+        0.5 * (span.t_first + span.t_last),
+        bin_samples(span.dt, span.shaft_speed, span.t_last - span.t_first),
+    )
+
+
+def has_block(path: BagSource, kind: str) -> bool:
     """Whether the bag holds a decodable block of stream ``kind`` (reads up to the first one)."""
     store = get_typestore(Stores.ROS2_JAZZY)
     topic = next(t for t, k in BAG_BLOCK_TOPICS.items() if k == kind)
-    with open_bag(path) as bag:
+    with opened_bag(path) as bag:
         for _, msgtype, _, raw in bag.messages([topic]):
             try:
                 unpack_block(store.deserialize_cdr(raw, msgtype))

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from seal_sim_pkg.core.analysis import distinct_fraction, spectrum_peaks
+from seal_sim_pkg.interface.bags import RigBag
 from seal_sim_pkg.interface.contract import METER_CHANNELS, SIMULATOR_HARDWARE_ID
 from seal_sim_pkg.interface.files import config_dir, output_dir
 from seal_sim_pkg.interface.seal import parse_seal_values
@@ -29,17 +30,21 @@ from seal_sim_pkg.interface.seal import parse_seal_values
 from .alarms import LEVEL_NAMES, STALE
 from .analyser import SealAnalyser
 from .bag import (
-    ENVELOPE_BINS,
     BagRun,
+    BagSource,
     Envelope,
     RunDigest,
     Tail,
+    bin_samples,
+    digest_for,
     has_block,
+    opened_bag,
     read_bag,
     scan_bag,
     scan_seal_reports,
     tilt_span,
 )
+from .reader import BagReaderProcess, Header, use_reader_process
 from .report import write_report
 from .settings import (
     INDICATORS,
@@ -109,19 +114,6 @@ def recorded_seal(run: BagRun) -> dict[str, Any] | None:
     return None
 
 
-def _bin_samples(dt: float, speed: float, span_s: float) -> int:
-    """Samples per envelope bin: one revolution at ``speed`` (1000 rad/s if unknown).
-
-    Widened to whole revolutions so that a run of ``span_s`` fills at most ENVELOPE_BINS bins.
-    """
-    if not dt > 0.0:
-        return 1
-    speed = abs(speed) if math.isfinite(speed) and speed != 0.0 else 1000.0
-    k = max(1, round(2.0 * math.pi / speed / dt))
-    revs = span_s / dt / k
-    return k * max(1, math.ceil(revs / ENVELOPE_BINS))
-
-
 class _Waterfall:
     """Spectra over time, one per ``every_s`` of data time; thinned to WATERFALL_ROWS."""
 
@@ -157,14 +149,18 @@ def _analyze(
     blocks: Iterable[tuple[str, tuple[str, ...], np.ndarray]],
     settings: MonitorSettings,
     use_contact_channel: bool,
-    digest: RunDigest,
+    digest: RunDigest | None,
     waterfall_every_s: float,
+    an: SealAnalyser | None = None,
 ) -> dict[str, Any]:
-    an = SealAnalyser(settings, use_contact_channel=use_contact_channel)
+    """The monitor core over ``blocks``, and ``digest`` unless None (a reader process keeps it)."""
+    if an is None:
+        an = SealAnalyser(settings, use_contact_channel=use_contact_channel)
     wf = _Waterfall(waterfall_every_s)
     for kind, channels, rows in blocks:
         an.feed(kind, channels, rows)
-        digest.add(kind, channels, rows, an.last_block_problem)
+        if digest is not None:
+            digest.add(kind, channels, rows, an.last_block_problem)
         wf.offer(an, settings.max_order)
     an.flush()  # the frames still waiting at the end of the bag
     wf.offer(an, settings.max_order)
@@ -185,7 +181,7 @@ def analyze_bag(
         if tail.shape[0] > 1 and tail[-1, 0] > tail[0, 0]:
             ang = np.unwrap(tail[:, ch.index("shaft_angle")])
             speed = float((ang[-1] - ang[0]) / (tail[-1, 0] - tail[0, 0]))
-        digest = RunDigest(0.5 * (t0 + t1), _bin_samples(dt, speed, t1 - t0))
+        digest = RunDigest(0.5 * (t0 + t1), bin_samples(dt, speed, t1 - t0))
     else:
         digest = RunDigest(math.inf, 1)
     blocks = ((kind, *run.blocks[kind][i]) for kind, i in run.order)
@@ -193,30 +189,55 @@ def analyze_bag(
 
 
 def analyze_stream(
-    bag: str | Path, settings: MonitorSettings, run: BagRun, waterfall_every_s: float = 0.05
+    bag: BagSource,
+    settings: MonitorSettings,
+    run: BagRun,
+    waterfall_every_s: float = 0.05,
+    reader_process: bool | None = None,
 ) -> dict[str, Any]:
     """Feed a bag's blocks to the monitor core in recorded order, reading the bag once.
 
     ``run`` receives the bag's header, the recorded alarms and the count of undecodable
     messages (:func:`~seal_monitor_pkg.core.bag.scan_bag`). The steady window (the second half
     of the tilt stream's data time) and the envelope bins are set from the first and last tilt
-    blocks, read first (:func:`~seal_monitor_pkg.core.bag.tilt_span`). Returns the analyser,
-    the :class:`RunDigest` and the waterfall (``waterfall_t``, ``waterfall_orders``,
-    ``waterfall``).
+    blocks, read first (:func:`~seal_monitor_pkg.core.bag.tilt_span`); ``bag`` a folder or a
+    bag already open (opened once for all of these when a folder). ``reader_process``: read the
+    bag and keep its digest in a second process beside the analysis
+    (:class:`~seal_monitor_pkg.core.reader.BagReaderProcess`; the same results); None: for
+    bag folders of :data:`~seal_monitor_pkg.core.reader.READER_PROCESS_MIN_BYTES` and more on a
+    machine of two cores or more. Returns the analyser, the :class:`RunDigest` and the
+    waterfall (``waterfall_t``, ``waterfall_orders``, ``waterfall``).
     """
-    span = tilt_span(bag)
-    if span is None:
-        digest = RunDigest(math.inf, 1)
-    else:
-        digest = RunDigest(
-            0.5 * (span.t_first + span.t_last),
-            _bin_samples(span.dt, span.shaft_speed, span.t_last - span.t_first),
-        )
-    # the contact channel is in use when the bag holds a decodable contact block, as in
-    # analyze_bag (the analyser waits for it in every frame)
-    use_contact = has_block(bag, "contact")
-    blocks = scan_bag(bag, run, keep_diagnostics=False)
-    return _analyze(blocks, settings, use_contact, digest, waterfall_every_s)
+    if reader_process is None:
+        reader_process = not isinstance(bag, RigBag) and use_reader_process(bag)
+    if reader_process:
+        if isinstance(bag, RigBag):
+            bag = bag.path
+        with BagReaderProcess(bag) as reader:
+            return _analyze_read(reader, reader.header(), settings, run, waterfall_every_s)
+    with opened_bag(bag) as rig_bag:
+        digest = digest_for(tilt_span(rig_bag))
+        # the contact channel is in use when the bag holds a decodable contact block, as in
+        # analyze_bag (the analyser waits for it in every frame)
+        use_contact = has_block(rig_bag, "contact")
+        blocks = scan_bag(rig_bag, run, keep_diagnostics=False)
+        return _analyze(blocks, settings, use_contact, digest, waterfall_every_s)
+
+
+def _analyze_read(
+    reader: BagReaderProcess,
+    header: Header,
+    settings: MonitorSettings,
+    run: BagRun,
+    waterfall_every_s: float,
+) -> dict[str, Any]:
+    """:func:`_analyze` over a reader process's blocks, digest and frames' checks formed ahead."""
+    an = SealAnalyser(settings, use_contact_channel=header.use_contact)
+    reader.start(settings)
+    blocks = reader.blocks(an)
+    result = _analyze(blocks, settings, header.use_contact, None, waterfall_every_s, an)
+    result["digest"] = reader.finish(run)
+    return result
 
 
 def offline_alarm_events(an: SealAnalyser) -> list[dict[str, Any]]:
@@ -350,6 +371,7 @@ def analyze_to_dir(
     overrides: dict[str, Any] | None = None,
     title: str = "",
     timeline: str = "offline",
+    reader_process: bool | None = None,
 ) -> dict[str, Any]:
     """``seal-rig analyze``: the monitor core over a bag -> DIR/summary.json and the report.
 
@@ -358,13 +380,25 @@ def analyze_to_dir(
 
     ``timeline``: the events the report draws, the offline analysis's (``offline``) or those the
     live monitor published, recorded in the bag (``live``; a scenario's verdict is about them).
+    ``reader_process``: as :func:`analyze_stream`'s (the seal's reports then read there too).
     """
     out = output_dir(out_dir)
     given = {"surface_sigma", "clearance"} <= set(overrides or {})
-    seal_source = BagRun() if given else scan_seal_reports(bag)
-    settings = settings_for(seal_source, monitor_config, overrides)
     run = BagRun()
-    result = analyze_stream(bag, settings, run)
+    if reader_process is None:
+        reader_process = use_reader_process(bag)
+    if reader_process:
+        # the seal's reports read by the reader process too, on its one opening of the bag
+        with BagReaderProcess(bag, seal_reports=not given) as reader:
+            header = reader.header()
+            seal_source = header.seal_reports
+            settings = settings_for(seal_source, monitor_config, overrides)
+            result = _analyze_read(reader, header, settings, run, 0.05)
+    else:
+        with opened_bag(bag) as rig_bag:  # opened once for the seal reports and the pass
+            seal_source = BagRun() if given else scan_seal_reports(rig_bag)
+            settings = settings_for(seal_source, monitor_config, overrides)
+            result = analyze_stream(rig_bag, settings, run)
     if not given:  # what settings_for read, should the stream have had no alarm or report
         run.diagnostics = run.diagnostics or seal_source.diagnostics
     summary = run_summary(run, settings, result)

@@ -1,0 +1,440 @@
+"""The monitor core's checks of one frame that depend on its data alone (and the settings).
+
+A frame's data quality (sample times, non-finite values, transducer ranges, keyphasor jumps:
+:func:`frame_quality`) and the probes' film and health (:func:`probe_film`, given the state the
+analyser carries from frame to frame) are pure functions of the frame's blocks: the analyser
+(:class:`~seal_monitor_pkg.core.analyser.SealAnalyser`) calls them for every frame, and the
+offline reader process forms them ahead for the frames it reads
+(:mod:`seal_monitor_pkg.core.reader`), the analyser taking those when they were formed from
+its own frame and state. Plain numpy, no ROS.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from .settings import MonitorSettings
+
+__all__ = ["ProbeFilm", "frame_quality", "probe_film", "probe_layout"]
+
+TWO_PI = 2.0 * math.pi
+
+
+def frame_quality(
+    s: MonitorSettings,
+    t: np.ndarray,
+    tc: tuple[str, ...],
+    tilt: np.ndarray,
+    fc: tuple[str, ...],
+    film: np.ndarray,
+    cc: tuple[str, ...],
+    contact: np.ndarray | None,
+) -> tuple[str | None, dict[str, tuple[float, float]]]:
+    """Why the frame's data cannot be analysed (None if it can), and channels' extremes.
+
+    The extremes: each tested channel's (min, max) over the frame (what the analyser's
+    stuck-channel test reads). The tests in turn: the film and contact blocks on the tilt
+    block's sample times, finite values in the channels used, every transducer within its
+    range, no jump of the shaft angle (a double keyphasor trigger). The tests that need earlier
+    frames (gaps, stuck channels) are the analyser's.
+    """
+    extremes: dict[str, tuple[float, float]] = {}
+    for name, arr in (("film", film), ("contact", contact)):
+        if arr is not None and (arr.shape[0] != t.size or not (arr[:, 0] == t).all()):
+            return (
+                f"the {name} block of the frame at t = {t[0]:.6f} s has other sample times",
+                extremes,
+            )
+    # the probes are checked one by one (a probe without a reading is left out of the film
+    # estimate, never the frame); h_min only when it is the film margin's source
+    film_used = tuple(
+        c for c in fc if not c.startswith("probe_") and (c != "h_min" or s.film_source == "h_min")
+    )
+    # each channel's extremes, once: a column is finite when both are (min and max carry a
+    # NaN through, and an infinity is an extreme); they serve the range and stuck tests too
+    for name, arr, chans, used, tested in (
+        ("tilt", tilt, tc, tc, ("shaft_angle", "gamma_xi", "gamma_eta")),
+        ("film", film, fc, film_used, ("h_min",) if s.film_source == "h_min" else ()),
+        ("contact", contact, cc, cc, ("f_z",)),
+    ):
+        if arr is None:
+            continue
+        lo, hi = arr.min(axis=0).tolist(), arr.max(axis=0).tolist()
+        col = {c: j for j, c in enumerate(chans)}
+        bad = [c for c in used if not (math.isfinite(lo[col[c]]) and math.isfinite(hi[col[c]]))]
+        if bad:
+            return f"non-finite values in {name} channel(s) {', '.join(bad)}", extremes
+        extremes.update((c, (lo[col[c]], hi[col[c]])) for c in tested)
+    not_ok = _transducer_not_ok(s, tc, tilt, fc, film, cc, contact, extremes)
+    if not_ok is not None:
+        return not_ok, extremes
+    angle = tilt[:, tc.index("shaft_angle")]
+    if angle.size > 2:
+        d = angle[1:] - angle[:-1]  # np.diff
+        d = (d + math.pi) % TWO_PI - math.pi  # increments, the wrap at 2 pi undone
+        # |d - median(d)| <= max(d) - min(d): within 0.25 rad there is no jump, whatever
+        # the median (formed, 15 us, only when that does not decide)
+        if float(d.max() - d.min()) > 0.25:
+            step = float(np.median(d))
+            jump = np.abs(d - step)
+            if float(jump.max()) > max(0.25, 10.0 * abs(step)):
+                k = int(np.argmax(jump))
+                return (
+                    f"keyphasor not OK: the shaft angle jumps by {float(d[k]):+.3f} rad in "
+                    f"one sample at t = {float(t[k + 1]):.6f} s (a double trigger?)"
+                ), extremes
+    return None, extremes
+
+
+def _transducer_not_ok(
+    s: MonitorSettings,
+    tc: tuple[str, ...],
+    tilt: np.ndarray,
+    fc: tuple[str, ...],
+    film: np.ndarray,
+    cc: tuple[str, ...],
+    contact: np.ndarray | None,
+    extremes: dict[str, tuple[float, float]],
+) -> str | None:
+    """A channel outside its transducer's range (a not-OK transducer never raises an alarm).
+
+    ``extremes``: each checked channel's (min, max) over the frame.
+    """
+    c0 = s.clearance
+    limits: list[tuple[str, np.ndarray, float, float, str]] = [
+        ("shaft_angle", tilt[:, tc.index("shaft_angle")], -1e-9, TWO_PI + 1e-9, "rad"),
+        (
+            "gamma_xi",
+            tilt[:, tc.index("gamma_xi")],
+            -s.tilt_ok_max_rad,
+            s.tilt_ok_max_rad,
+            "rad",
+        ),
+        (
+            "gamma_eta",
+            tilt[:, tc.index("gamma_eta")],
+            -s.tilt_ok_max_rad,
+            s.tilt_ok_max_rad,
+            "rad",
+        ),
+    ]
+    if s.film_source == "h_min":
+        limits.append(
+            (
+                "h_min",
+                film[:, fc.index("h_min")],
+                s.gap_ok_min_C0 * c0,
+                s.gap_ok_max_C0 * c0,
+                "m",
+            )
+        )
+    if contact is not None:
+        limits.append(("f_z", contact[:, cc.index("f_z")], -1.0, s.contact_force_ok_max_N, "N"))
+    for name, col, lo, hi, unit in limits:
+        c_lo, c_hi = extremes[name]
+        if c_lo < lo or c_hi > hi:  # some sample is outside: the first of them
+            v = float(col[np.argmax((col < lo) | (col > hi))])
+            return f"transducer not OK: {name} = {v:.6g} {unit} outside [{lo:.6g}, {hi:.6g}] {unit}"
+    return None
+
+
+@dataclass
+class ProbeFilm:
+    """What :func:`probe_film` finds in a frame."""
+
+    h: np.ndarray | None  #: minimum film thickness per sample from the probes (m), or None
+    problem: str | None  #: why the film cannot be measured from the probes, or None
+    status: dict[str, str]  #: per probe: "ok" or why it is not OK
+    const: dict[str, tuple[float, float]]  #: per probe constant so far: (since t, value)
+    runout: float | None  #: the rotor run-out estimate the next frame starts from (rad)
+
+
+@functools.lru_cache(maxsize=16)
+def probe_layout(
+    fc: tuple[str, ...], probe_angles_deg: tuple[float, ...]
+) -> tuple[list[str], list[int], np.ndarray, np.ndarray, np.ndarray]:
+    """The probe channels of a film layout, their columns, the probes' angles, sin and cos.
+
+    The same for every frame: formed once per layout and settings.
+    """
+    names = [c for c in fc if c.startswith("probe_")]
+    th = np.radians(np.asarray(probe_angles_deg))
+    return names, [fc.index(n) for n in names], th, np.sin(th), np.cos(th)
+
+
+def probe_film(
+    s: MonitorSettings,
+    beta: float,
+    runout: float | None,
+    const_in: Mapping[str, tuple[float, float]],
+    t: np.ndarray,
+    tc: tuple[str, ...],
+    tilt: np.ndarray,
+    fc: tuple[str, ...],
+    film: np.ndarray,
+) -> ProbeFilm:
+    """The minimum film thickness as a rig measures it, and the health of every probe.
+
+    The probes see the gap h = C0 + u_z + beta (r_p - r_i) + r_p (a sin th - b cos th) at
+    their stator-fixed angles th (Eq. 12 at the probe radius r_p): the plane through the
+    gaps gives (C0 + u_z, a, b), and h_min = C0 + u_z + min(-r_i g, beta (r_o - r_i) - r_o g),
+    g = |(a, b)|, over the dam with the known coning. A probe is not OK when out of its range,
+    stuck, or inconsistent with the other channels: the axial channel u_z and the tilts give
+    every probe's gap once the rotor run-out gamma_r (a = gamma_xi - gamma_r cos psi, ...)
+    is fitted over the frame; a probe farther than ``probe_consistency_C0`` from that is not
+    OK and is left out (two probes and u_z still give the plane). Returns (h_min per sample
+    or None, a reason the film cannot be measured or None) with the probes' health and the state
+    the next frame starts from: ``beta`` the face's coning, ``runout`` the run-out estimate of
+    the last frame that fitted one, ``const_in`` the probes constant since (t, value) -- the
+    analyser's state, not changed here.
+    """
+    names, cols, th, sin_th, cos_th = probe_layout(fc, s.probe_angles_deg)
+    const = dict(const_in)
+    if not names:
+        return ProbeFilm(None, "no probe channels in the film stream", {}, const, runout)
+    if len(names) != len(s.probe_angles_deg):
+        return ProbeFilm(
+            None,
+            f"the film stream has {len(names)} probes, the monitor is set for "
+            f"{len(s.probe_angles_deg)} (probe_angles_deg)",
+            {},
+            const,
+            runout,
+        )
+    c0, ri, ro = s.clearance, s.inner_radius, s.outer_radius
+    rp = s.probe_radius or ro
+    # the probes' gaps as rows (probe, sample): each probe's tests, fits and deviations run
+    # along a row, a contiguous one (on the columns of film numpy's reductions cost 3-5x)
+    g_rows = film.T[cols]
+    g = g_rows.T
+    status = dict.fromkeys(names, "ok")
+    lo, hi = s.gap_ok_min_C0 * c0, s.gap_ok_max_C0 * c0
+    t_end = float(t[-1])
+    # each probe's range and stuck tests on its extremes, formed for all at once
+    finite = np.isfinite(g_rows).all(axis=1).tolist()
+    g_lo, g_hi = g_rows.min(axis=1).tolist(), g_rows.max(axis=1).tolist()
+    for k, name in enumerate(names):
+        if not finite[k]:
+            status[name] = "not OK: no reading (non-finite values)"
+            const.pop(name, None)
+            continue
+        c_lo, c_hi = g_lo[k], g_hi[k]
+        if c_lo < lo or c_hi > hi:
+            col = g_rows[k]
+            v = float(col[np.argmax((col < lo) | (col > hi))])
+            status[name] = f"not OK: {v:.4g} m outside its range [{lo:.3g}, {hi:.3g}] m"
+            continue
+        prev = const.get(name)
+        if c_lo == c_hi and prev is not None and prev[1] == c_lo:
+            if t_end - prev[0] >= s.stuck_time_s:
+                status[name] = f"not OK: stuck at {c_lo:.4g} m for {t_end - prev[0]:.2f} s"
+        elif c_lo == c_hi:
+            const[name] = (float(t[0]), c_lo)
+        else:
+            const.pop(name, None)
+    # consistency with u_z and the tilts (gamma_r fitted over the frame): per probe j and
+    # sample i, y = g - (C0 + u_z + beta (r_p - r_i)) - r_p (gamma_xi sin th - gamma_eta cos th)
+    # and x = -r_p sin(th - psi)
+    uz = tilt[:, tc.index("u_z")]
+    gx, ge = tilt[:, tc.index("gamma_xi")], tilt[:, tc.index("gamma_eta")]
+    psi = tilt[:, tc.index("shaft_angle")]
+    base = c0 + uz + beta * (rp - ri)
+    y_rows = g_rows - base - rp * (gx * sin_th[:, None] - ge * cos_th[:, None])
+    x_rows = -rp * np.sin(th[:, None] - psi[None, :])
+    xy, xx = x_rows * y_rows, x_rows * x_rows
+    ok = np.array([status[n] == "ok" for n in names])
+    good = [k for k, n in enumerate(names) if status[n] == "ok"]
+    tol = s.probe_consistency_C0 * c0
+
+    def fit(use: list[int]) -> float:  # least-squares run-out over the frame
+        # the sums over the probes' rows in turn: the order numpy summed the (sample, probe)
+        # columns in, so the fit is equal to the last bit (rows by take and the sums as
+        # methods: 1 us each, 4.6 us as np.sum(xy[mask]))
+        return float(xy.take(use, axis=0).sum() / max(float(xx.take(use, axis=0).sum()), 1e-300))
+
+    def deviations(runouts: list[float]) -> list[list[float]]:
+        """Per run-out, each probe's largest deviation from the gap it implies."""
+        r = np.asarray(runouts)[:, None, None]
+        return np.abs(y_rows[None] - r * x_rows[None]).max(axis=2).tolist()
+
+    dev: list[float] | None = None  # of the run-out estimate
+    if psi.size > 1 and good and _unwrapped_span(psi) >= TWO_PI:
+        # a whole revolution: the run-out is well determined
+        estimate = fit(good)
+        dev = deviations([estimate])[0]
+        if len(good) >= 3 and sum(1 for i in good if dev[i] > tol) > 1:
+            # one bad probe pulls the fit of all: fit without each probe in turn and keep the
+            # one fit the others agree with
+            ests = [fit([j for j in good if j != i]) for i in good]
+            found = [
+                (est_k, dev_k)
+                for i, est_k, dev_k in zip(good, ests, deviations(ests), strict=True)
+                if dev_k[i] > tol and all(dev_k[j] <= tol for j in good if j != i)
+            ]
+            if len(found) == 1:
+                estimate, dev = found[0]
+        runout = estimate
+    elif runout is not None:
+        dev = deviations([runout])[0]
+    if dev is not None:
+        bad = [k for k in range(len(names)) if ok[k] and dev[k] > tol]
+        if len(bad) == 1:
+            k = bad[0]
+            status[names[k]] = (
+                f"not OK: {dev[k] * 1e6:.3g} um from what u_z, the tilts and the other probes imply"
+            )
+        elif len(bad) > 1:
+            return ProbeFilm(
+                None,
+                "probes disagree with the axial and tilt channels ("
+                + ", ".join(names[k] for k in bad)
+                + f" by more than {tol * 1e6:.3g} um): the film cannot be measured",
+                {n: (st if st != "ok" else "unverified") for n, st in status.items()},
+                const,
+                runout,
+            )
+    ok = np.array([status[n] == "ok" for n in names])
+    if ok.sum() >= 3:  # the plane through the good probes (least squares if more)
+        if s.film_source != "probes":  # the film comes from h_min: its plane is not needed
+            return ProbeFilm(None, None, status, const, runout)
+        design = np.column_stack((np.ones(int(ok.sum())), rp * sin_th[ok], -rp * cos_th[ok]))
+        coef, *_ = np.linalg.lstsq(design, g[:, ok].T, rcond=None)
+        h0, a, b = coef[0] - beta * (rp - ri), coef[1], coef[2]
+    elif ok.sum() == 2:  # two probes and the axial channel
+        design = np.column_stack((rp * sin_th[ok], -rp * cos_th[ok]))
+        coef = np.linalg.solve(design, (g[:, ok] - base[:, None]).T)
+        h0, a, b = c0 + uz, coef[0], coef[1]
+    else:
+        bad_names = ", ".join(n for n in names if status[n] != "ok")
+        return ProbeFilm(
+            None,
+            f"fewer than two probes OK ({bad_names} not OK): the film cannot be measured",
+            status,
+            const,
+            runout,
+        )
+    gam = np.hypot(a, b)
+    h = h0 + np.minimum(-ri * gam, beta * (ro - ri) - ro * gam)
+    return ProbeFilm(np.asarray(h, dtype=float), None, status, const, runout)
+
+
+def _unwrapped_span(psi: np.ndarray) -> float:
+    """``float(np.ptp(np.unwrap(psi)))`` of a 1-D array of 2 or more angles, written out.
+
+    The same operations as np.unwrap's with its default period 2 pi: 45 us there, 12 us here.
+    """
+    dd = psi[1:] - psi[:-1]
+    ddmod = np.mod(dd + math.pi, TWO_PI) - math.pi
+    ddmod[(ddmod == -math.pi) & (dd > 0)] = math.pi
+    ph_correct = ddmod - dd
+    ph_correct[np.abs(dd) < math.pi] = 0
+    up = psi.copy()
+    up[1:] = psi[1:] + ph_correct.cumsum()
+    return float(up.max() - up.min())
+
+
+@dataclass
+class ProbeAhead:
+    """:func:`probe_film` of a frame formed ahead, with the state it started from."""
+
+    beta: float
+    runout: float | None
+    const: dict[str, tuple[float, float]]
+    result: ProbeFilm
+
+    def starts_from(
+        self, beta: float, runout: float | None, const: Mapping[str, tuple[float, float]]
+    ) -> bool:
+        """Whether it was formed from this state (then it is what the analyser would form)."""
+        return beta == self.beta and runout == self.runout and const == self.const
+
+
+@dataclass
+class FrameAhead:
+    """A frame's checks formed ahead (:class:`FramesAhead`), with the blocks they came from."""
+
+    channels: tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]
+    tilt: np.ndarray
+    film: np.ndarray
+    contact: np.ndarray | None
+    quality: tuple[str | None, dict[str, tuple[float, float]]]  #: :func:`frame_quality`
+    probes: ProbeAhead | None  #: None when the frame's quality fails
+
+    def formed_from(
+        self,
+        channels: tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]],
+        tilt: np.ndarray,
+        film: np.ndarray,
+        contact: np.ndarray | None,
+    ) -> bool:
+        """Whether it was formed from these blocks (equal in every value; a NaN never is)."""
+        return (
+            channels == self.channels
+            and np.array_equal(tilt, self.tilt)
+            and np.array_equal(film, self.film)
+            and (
+                np.array_equal(contact, self.contact)
+                if contact is not None and self.contact is not None
+                else contact is None and self.contact is None
+            )
+        )
+
+
+class FramesAhead:
+    """The checks of the frames of a block stream, formed ahead of the analyser.
+
+    Fed the blocks as the analyser will be (:meth:`add`); a frame is formed once its tilt and
+    film blocks (and its contact block when the contact channel is in use) are in, on the blocks
+    in the analyser's layout (column order); the probes' state carried from frame to frame as
+    the analyser carries it when every frame is analysed (coning from the settings). The
+    analyser takes a frame's checks only when it formed the same frame from the same blocks and
+    is in the same state; otherwise it forms them itself: they never change a result.
+    """
+
+    #: frames waiting for a block (a lost block: they are dropped beyond this many)
+    MAX_WAITING = 1000
+
+    def __init__(self, settings: MonitorSettings, use_contact: bool) -> None:
+        self.settings = settings
+        self.use_contact = use_contact
+        self._waiting: dict[float, dict[str, tuple[tuple[str, ...], np.ndarray]]] = {}
+        self._runout: float | None = None
+        self._const: dict[str, tuple[float, float]] = {}
+
+    def add(
+        self, kind: str, channels: tuple[str, ...], rows: np.ndarray
+    ) -> tuple[float, FrameAhead] | None:
+        """One block (judged usable by the caller): (key, checks) of the frame it completes."""
+        if kind not in ("tilt", "film", "contact") or rows.shape[0] == 0:
+            return None
+        key = float(rows[0, 0])
+        frame = self._waiting.setdefault(key, {})
+        frame[kind] = (channels, rows)
+        if "tilt" not in frame or "film" not in frame:
+            return None
+        if self.use_contact and "contact" not in frame:
+            return None
+        del self._waiting[key]
+        if len(self._waiting) > self.MAX_WAITING:
+            for k in sorted(self._waiting)[: len(self._waiting) - self.MAX_WAITING]:
+                del self._waiting[k]
+        return key, self._form(frame)
+
+    def _form(self, frame: dict[str, tuple[tuple[str, ...], np.ndarray]]) -> FrameAhead:
+        s = self.settings
+        tc, tilt = frame["tilt"]
+        fc, film = frame["film"]
+        cc, contact = frame.get("contact", ((), None))
+        t = tilt[:, 0]
+        quality = frame_quality(s, t, tc, tilt, fc, film, cc, contact)
+        probes = None
+        if quality[0] is None:
+            pf = probe_film(s, s.coning, self._runout, self._const, t, tc, tilt, fc, film)
+            probes = ProbeAhead(s.coning, self._runout, self._const, pf)
+            self._runout, self._const = pf.runout, pf.const
+        return FrameAhead((tc, fc, cc), tilt, film, contact, quality, probes)

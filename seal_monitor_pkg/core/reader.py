@@ -1,0 +1,232 @@
+"""A bag read in a second process, beside the monitor core that analyses it.
+
+Reading a bag (the MCAP records, the blocks out of their messages) and keeping its digest
+(:class:`~seal_monitor_pkg.core.bag.RunDigest`) cost about a third of what the monitor core
+costs per frame, and none of it depends on the analysis: :class:`BagReaderProcess` does both in
+a child process and hands the blocks to the caller in recorded order, in batches, while the
+caller runs the monitor core (docs/performance.md, "Reports of long runs"). The child also does
+the pre-scans (the seal's reports, the first and last tilt blocks, whether there is a contact
+stream) on the one opening of the bag, which for a bag of many splits costs seconds.
+
+Nothing here changes a result: the blocks are those :func:`~seal_monitor_pkg.core.bag.scan_bag`
+yields, in its order, and the digest is fed as the in-process loop feeds it (each block judged
+by :func:`~seal_monitor_pkg.core.analyser.block_problem`, as the analyser judges it).
+
+Faults: an error in the child (a bag that cannot be read) is raised in the caller as it was
+raised there; a child that dies (killed) is a :class:`ReaderProcessError` at once; the child is
+ended when the caller stops reading (an exception, a generator closed early). The pipe between
+them holds at most a batch or two, so memory stays bounded whatever the caller's speed.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import sys
+import threading
+from collections.abc import Iterator
+from dataclasses import dataclass
+from multiprocessing.connection import Connection
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .analyser import SealAnalyser, block_problem
+from .bag import (
+    BagRun,
+    RunDigest,
+    TiltSpan,
+    digest_for,
+    has_block,
+    opened_bag,
+    scan_bag,
+    scan_seal_reports,
+    tilt_span,
+)
+from .checks import FrameAhead, FramesAhead
+from .settings import MonitorSettings
+
+__all__ = [
+    "BLOCKS_PER_BATCH",
+    "READER_PROCESS_MIN_BYTES",
+    "BagReaderProcess",
+    "Header",
+    "ReaderProcessError",
+    "use_reader_process",
+]
+
+#: blocks sent to the caller per message (about a second of rig time at 100 frames a second):
+#: a message costs the pipe a few tens of microseconds whatever its size
+BLOCKS_PER_BATCH = 256
+#: bags smaller than this are read in the caller's process (a second process costs 10-50 ms to
+#: start by fork, 0.5 s by spawn; below it the reading is a second or two)
+READER_PROCESS_MIN_BYTES = 64 * 2**20
+
+
+#: the streams that form the frames
+FRAME_KINDS = ("tilt", "film", "contact")
+
+
+class ReaderProcessError(RuntimeError):
+    """The bag reader process ended without handing over the whole bag."""
+
+
+@dataclass
+class Header:
+    """What the reader process finds before the pass over the blocks."""
+
+    seal_reports: BagRun  #: the recorded reports that name the seal (empty unless asked for)
+    span: TiltSpan | None  #: the first and last usable tilt blocks
+    use_contact: bool  #: whether the bag holds a decodable contact block
+
+
+def use_reader_process(bag: str | Path) -> bool:
+    """Whether :class:`BagReaderProcess` pays for ``bag``: a large bag on a machine of 2+ cores."""
+    if (os.cpu_count() or 1) < 2:
+        return False
+    try:
+        size = sum(f.stat().st_size for f in Path(bag).iterdir() if f.is_file())
+    except OSError:  # not a folder: the in-process reader reports what is wrong
+        return False
+    return size >= READER_PROCESS_MIN_BYTES
+
+
+def _context() -> Any:
+    """Fork when this process has no other thread, else spawn (a process running ROS nodes).
+
+    A thread of the parent could hold a lock at the fork; spawn costs 0.5 s more.
+    """
+    if "fork" in multiprocessing.get_all_start_methods() and (
+        threading.active_count() == 1 and "rclpy" not in sys.modules
+    ):
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context("spawn")
+
+
+def _read(bag: str, seal_reports: bool, conn: Connection) -> None:
+    """The child: pre-scans, blocks in batches with their frames' checks, header and digest.
+
+    The frames' checks are formed with the settings the caller sends back after the header.
+    """
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_DFL)  # a Ctrl-C ends the caller, which ends this
+    try:
+        with opened_bag(bag) as rig_bag:
+            seal = scan_seal_reports(rig_bag) if seal_reports else BagRun()
+            span = tilt_span(rig_bag)
+            use_contact = has_block(rig_bag, "contact")
+            conn.send(("header", Header(seal, span, use_contact)))
+            settings = conn.recv()
+            ahead = FramesAhead(settings, use_contact) if settings is not None else None
+            digest = digest_for(span)
+            run = BagRun()
+            batch: list[tuple[str, tuple[str, ...], np.ndarray]] = []
+            formed: list[tuple[float, FrameAhead]] = []
+            for kind, channels, rows in scan_bag(rig_bag, run, keep_diagnostics=False):
+                problem = block_problem(kind, channels, rows)  # as the analyser judges it
+                digest.add(kind, channels, rows, problem)
+                if problem is None and ahead is not None and kind in FRAME_KINDS:
+                    # in the analyser's layout (SealAnalyser.feed keeps a copy in column order)
+                    rows = np.array(rows, dtype=float, copy=True, order="F")
+                    done = ahead.add(kind, channels, rows)
+                    if done is not None:
+                        formed.append(done)
+                batch.append((kind, channels, rows))
+                if len(batch) >= BLOCKS_PER_BATCH:
+                    conn.send(("blocks", batch, formed))
+                    batch, formed = [], []
+            conn.send(("blocks", batch, formed))
+            conn.send(("end", run, digest))
+    except BrokenPipeError:  # the caller stopped reading
+        pass
+    except BaseException as exc:  # handed over to be raised in the caller
+        try:
+            conn.send(("error", exc))
+        except Exception:  # not picklable: its text then
+            conn.send(("error", ReaderProcessError(f"{type(exc).__name__}: {exc}")))
+    finally:
+        conn.close()
+
+
+class BagReaderProcess:
+    """Read bag ``bag`` in a child process: :meth:`header`, :meth:`blocks`, :meth:`finish`.
+
+    Use as a context manager (the child is ended on leaving it).
+    """
+
+    def __init__(self, bag: str | Path, seal_reports: bool = False) -> None:
+        ctx = _context()
+        self._conn, child_end = ctx.Pipe()
+        self._process = ctx.Process(
+            target=_read, args=(str(bag), seal_reports, child_end), daemon=True
+        )
+        self._process.start()
+        child_end.close()
+        self._end: tuple[BagRun, RunDigest] | None = None
+
+    def _receive(self, expected: str) -> tuple[Any, ...]:
+        try:
+            msg = self._conn.recv()
+        except (EOFError, OSError):
+            self._process.join(timeout=5.0)
+            raise ReaderProcessError(
+                f"the bag reader process ended (exit code {self._process.exitcode}) before "
+                "handing over the whole bag"
+            ) from None
+        if msg[0] == "error":
+            raise msg[1]
+        if msg[0] != expected and not (expected == "blocks" and msg[0] == "end"):
+            raise ReaderProcessError(f"the bag reader process sent {msg[0]!r}, not {expected!r}")
+        return msg
+
+    def header(self) -> Header:
+        """The pre-scans' results (waits for the bag to be opened)."""
+        return self._receive("header")[1]
+
+    def start(self, settings: MonitorSettings | None) -> None:
+        """Start the pass over the blocks; with ``settings``, the frames' checks formed ahead."""
+        self._conn.send(settings)
+
+    def blocks(
+        self, analyser: SealAnalyser | None = None
+    ) -> Iterator[tuple[str, tuple[str, ...], np.ndarray]]:
+        """The bag's blocks (kind, channels, rows) in recorded order.
+
+        The checks of the frames of each batch are offered to ``analyser`` before its blocks
+        (:meth:`~seal_monitor_pkg.core.analyser.SealAnalyser.offer_ahead`).
+        """
+        while True:
+            msg = self._receive("blocks")
+            if msg[0] == "end":
+                self._end = (msg[1], msg[2])
+                return
+            if analyser is not None:
+                for key, ahead in msg[2]:
+                    analyser.offer_ahead(key, ahead)
+            yield from msg[1]
+
+    def finish(self, run: BagRun) -> RunDigest:
+        """After :meth:`blocks`: the header, alarms, truth, counts into ``run``; the digest."""
+        if self._end is None:
+            raise ReaderProcessError("finish() before the blocks were all read")
+        got, digest = self._end
+        run.__dict__.update(got.__dict__)
+        return digest
+
+    def close(self) -> None:
+        """End the child (at once unless it has handed everything over) and wait for it."""
+        self._conn.close()
+        if self._process.is_alive() and self._end is None:
+            self._process.terminate()
+        self._process.join(timeout=10.0)
+        if self._process.is_alive():
+            self._process.kill()
+            self._process.join()
+
+    def __enter__(self) -> BagReaderProcess:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
