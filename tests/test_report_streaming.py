@@ -259,11 +259,17 @@ def _analysis(bag, reader_process):
     return run, result, offline.run_summary(run, settings, result)
 
 
-def test_a_reader_process_gives_the_same_analysis(bags):
+@pytest.mark.parametrize("start", ["fork", "interpreter"])
+def test_a_reader_process_gives_the_same_analysis(bags, monkeypatch, start):
     """The bag read, digested and its frames' checks formed in a second process (what long bags
     get): the run, the summary, the digest's envelopes and tails, the waterfall and every
     alarm event are those of the reading in one process; the analyser took the checks formed
-    ahead for its frames."""
+    ahead for its frames. Forked, or a new interpreter (as from a process with other threads:
+    ROS nodes).
+    """
+    from seal_monitor_pkg.core import reader
+
+    monkeypatch.setattr(reader, "_start_method", lambda: start)
     run_a, res_a, sum_a = _analysis(bags / "long", reader_process=False)
     run_b, res_b, sum_b = _analysis(bags / "long", reader_process=True)
     assert run_b == run_a
@@ -313,3 +319,20 @@ def test_a_killed_reader_process_is_an_error_at_once(bags):
             for _ in blocks:  # what was sent before, then the end of the pipe
                 pass
         assert time.monotonic() - t0 < 10.0
+
+
+def test_the_reader_process_is_a_new_interpreter_beside_other_threads(monkeypatch):
+    """A thread could hold a lock at a fork: beside one (or ROS), the reader is a new process."""
+    import sys
+    import threading
+
+    from seal_monitor_pkg.core import reader
+
+    monkeypatch.delitem(sys.modules, "rclpy", raising=False)
+    monkeypatch.setattr(threading, "active_count", lambda: 1)
+    assert reader._start_method() == "fork"
+    monkeypatch.setattr(threading, "active_count", lambda: 2)
+    assert reader._start_method() == "interpreter"
+    monkeypatch.setattr(threading, "active_count", lambda: 1)
+    monkeypatch.setitem(sys.modules, "rclpy", object())
+    assert reader._start_method() == "interpreter"

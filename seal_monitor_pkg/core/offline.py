@@ -205,8 +205,9 @@ def analyze_stream(
     bag and keep its digest in a second process beside the analysis
     (:class:`~seal_monitor_pkg.core.reader.BagReaderProcess`; the same results); None: for
     bag folders of :data:`~seal_monitor_pkg.core.reader.READER_PROCESS_MIN_BYTES` and more on a
-    machine of two cores or more. Returns the analyser, the :class:`RunDigest` and the
-    waterfall (``waterfall_t``, ``waterfall_orders``, ``waterfall``).
+    machine of two cores or more (:func:`~seal_monitor_pkg.core.reader.use_reader_process`).
+    Returns the analyser, the :class:`RunDigest` and the waterfall (``waterfall_t``,
+    ``waterfall_orders``, ``waterfall``).
     """
     if reader_process is None:
         reader_process = not isinstance(bag, RigBag) and use_reader_process(bag)

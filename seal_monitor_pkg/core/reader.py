@@ -20,9 +20,12 @@ them holds at most a batch or two, so memory stays bounded whatever the caller's
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import signal
+import socket
+import subprocess
 import sys
 import threading
 from collections.abc import Iterator
@@ -60,11 +63,10 @@ __all__ = [
 #: blocks sent to the caller per message (about a second of rig time at 100 frames a second):
 #: a message costs the pipe a few tens of microseconds whatever its size
 BLOCKS_PER_BATCH = 256
-#: bags smaller than this are read in the caller's process (a second process costs 10-50 ms to
-#: start by fork, 0.5 s by spawn; below it the reading is a second or two)
-READER_PROCESS_MIN_BYTES = 64 * 2**20
-
-
+#: bags smaller than this are read in the caller's process, per way of starting the reader: a
+#: fork costs 10-50 ms, a new interpreter 0.8 s; the second process saves about 40 % of the
+#: 65 ms per second of set-2 rig time (2.3 MB) that one process takes
+READER_PROCESS_MIN_BYTES = {"fork": 16 * 2**20, "interpreter": 128 * 2**20}
 #: the streams that form the frames
 FRAME_KINDS = ("tilt", "film", "contact")
 
@@ -90,19 +92,60 @@ def use_reader_process(bag: str | Path) -> bool:
         size = sum(f.stat().st_size for f in Path(bag).iterdir() if f.is_file())
     except OSError:  # not a folder: the in-process reader reports what is wrong
         return False
-    return size >= READER_PROCESS_MIN_BYTES
+    return size >= READER_PROCESS_MIN_BYTES[_start_method()]
 
 
-def _context() -> Any:
-    """Fork when this process has no other thread, else spawn (a process running ROS nodes).
+def _start_method() -> str:
+    """``fork`` when this process has no other thread, else ``interpreter``.
 
-    A thread of the parent could hold a lock at the fork; spawn costs 0.5 s more.
+    A thread of the parent (ROS nodes' executors, DDS) could hold a lock at a fork. The other way
+    is a new interpreter that imports this module (0.8 s more) -- not multiprocessing's spawn,
+    which imports the caller's main script again (a script without a ``__main__`` guard would run
+    a second time).
     """
     if "fork" in multiprocessing.get_all_start_methods() and (
         threading.active_count() == 1 and "rclpy" not in sys.modules
     ):
-        return multiprocessing.get_context("fork")
-    return multiprocessing.get_context("spawn")
+        return "fork"
+    return "interpreter"
+
+
+class _Interpreter:
+    """The child as a new interpreter (subprocess), with multiprocessing.Process's methods."""
+
+    def __init__(self, bag: str, seal_reports: bool, fd: int) -> None:
+        code = "import sys; from seal_monitor_pkg.core.reader import _serve; _serve(sys.argv[1:])"
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+        self._popen = subprocess.Popen(
+            [sys.executable, "-c", code, str(fd), bag, "1" if seal_reports else "0"],
+            pass_fds=(fd,),
+            stdin=subprocess.DEVNULL,
+            env=env,
+        )
+        self.pid = self._popen.pid
+
+    def is_alive(self) -> bool:
+        return self._popen.poll() is None
+
+    def terminate(self) -> None:
+        self._popen.terminate()
+
+    def kill(self) -> None:
+        self._popen.kill()
+
+    def join(self, timeout: float | None = None) -> None:
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            self._popen.wait(timeout)
+
+    @property
+    def exitcode(self) -> int | None:
+        return self._popen.returncode
+
+
+def _serve(argv: list[str]) -> None:
+    """The child's entry point in a new interpreter: ``FD BAG SEAL_REPORTS``."""
+    fd, bag, seal_reports = int(argv[0]), argv[1], argv[2] == "1"
+    _read(bag, seal_reports, Connection(fd))
 
 
 def _read(bag: str, seal_reports: bool, conn: Connection) -> None:
@@ -157,13 +200,23 @@ class BagReaderProcess:
     """
 
     def __init__(self, bag: str | Path, seal_reports: bool = False) -> None:
-        ctx = _context()
-        self._conn, child_end = ctx.Pipe()
-        self._process = ctx.Process(
-            target=_read, args=(str(bag), seal_reports, child_end), daemon=True
-        )
-        self._process.start()
-        child_end.close()
+        self._process: Any  # a multiprocessing.Process or an _Interpreter
+        if _start_method() == "fork":
+            ctx = multiprocessing.get_context("fork")
+            self._conn, child_end = ctx.Pipe()
+            forked = ctx.Process(
+                target=_read, args=(str(bag), seal_reports, child_end), daemon=True
+            )
+            forked.start()
+            self._process = forked
+            child_end.close()
+        else:
+            mine, theirs = socket.socketpair()
+            try:
+                self._process = _Interpreter(str(bag), seal_reports, theirs.fileno())
+            finally:
+                theirs.close()
+            self._conn = Connection(mine.detach())
         self._end: tuple[BagRun, RunDigest] | None = None
 
     def _receive(self, expected: str) -> tuple[Any, ...]:
