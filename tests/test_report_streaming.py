@@ -124,10 +124,19 @@ def _peak_mb(fn):
         tracemalloc.stop()
 
 
-def _analyse(bag):
+def _analyse(bag, reader_process=False):
+    """The analysis behind the report; with a reader process, in batches of 100 blocks (a
+    second of these bags: the last batch is a whole one, whatever the bag's length)."""
+    from seal_monitor_pkg.core.reader import BagReaderProcess
+
     run = offline.BagRun()
     settings = offline.settings_for(offline.scan_seal_reports(bag))
-    result = offline.analyze_stream(bag, settings, run)
+    if reader_process:
+        with BagReaderProcess(bag) as reader:
+            header = reader.header()
+            result = offline._analyze_read(reader, header, settings, run, 0.05, 100)
+    else:
+        result = offline.analyze_stream(bag, settings, run, reader_process=False)
     return offline.run_summary(run, settings, result)
 
 
@@ -138,9 +147,10 @@ def test_report_memory_does_not_grow_with_the_recording(bags):
     memory, as the report did, costs 2 s x ~2.3 MB/s more (checked too: the measure sees the
     difference). The figures are drawn from what the analysis keeps (bounded by construction:
     envelopes of at most 2 x 4000 bins, the last 2^18 samples, 2000 spectra)."""
-    short = _peak_mb(lambda: _analyse(bags / "short"))
-    long = _peak_mb(lambda: _analyse(bags / "long"))
-    assert long - short < 2 * 1e3 / 3600, (short, long)
+    for reader_process in (False, True):  # the analysis beside a reader process too
+        short = _peak_mb(lambda rp=reader_process: _analyse(bags / "short", rp))
+        long = _peak_mb(lambda rp=reader_process: _analyse(bags / "long", rp))
+        assert long - short < 2 * 1e3 / 3600, (reader_process, short, long)
     in_memory = _peak_mb(lambda: read_bag(bags / "long")) - _peak_mb(
         lambda: read_bag(bags / "short")
     )

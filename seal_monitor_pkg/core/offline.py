@@ -44,7 +44,7 @@ from .bag import (
     scan_seal_reports,
     tilt_span,
 )
-from .reader import BagReaderProcess, Header, use_reader_process
+from .reader import BLOCKS_PER_BATCH, BagReaderProcess, Header, use_reader_process
 from .report import write_report
 from .settings import (
     INDICATORS,
@@ -231,10 +231,11 @@ def _analyze_read(
     settings: MonitorSettings,
     run: BagRun,
     waterfall_every_s: float,
+    blocks_per_batch: int = BLOCKS_PER_BATCH,
 ) -> dict[str, Any]:
     """:func:`_analyze` over a reader process's blocks, digest and frames' checks formed ahead."""
     an = SealAnalyser(settings, use_contact_channel=header.use_contact)
-    reader.start(settings)
+    reader.start(settings, blocks_per_batch)
     blocks = reader.blocks(an)
     result = _analyze(blocks, settings, header.use_contact, None, waterfall_every_s, an)
     result["digest"] = reader.finish(run)

@@ -161,7 +161,7 @@ def _read(bag: str, seal_reports: bool, conn: Connection) -> None:
             span = tilt_span(rig_bag)
             use_contact = has_block(rig_bag, "contact")
             conn.send(("header", Header(seal, span, use_contact)))
-            settings = conn.recv()
+            settings, per_batch = conn.recv()
             ahead = FramesAhead(settings, use_contact) if settings is not None else None
             digest = digest_for(span)
             run = BagRun()
@@ -177,7 +177,7 @@ def _read(bag: str, seal_reports: bool, conn: Connection) -> None:
                     if done is not None:
                         formed.append(done)
                 batch.append((kind, channels, rows))
-                if len(batch) >= BLOCKS_PER_BATCH:
+                if len(batch) >= per_batch:
                     conn.send(("blocks", batch, formed))
                     batch, formed = [], []
             conn.send(("blocks", batch, formed))
@@ -238,9 +238,11 @@ class BagReaderProcess:
         """The pre-scans' results (waits for the bag to be opened)."""
         return self._receive("header")[1]
 
-    def start(self, settings: MonitorSettings | None) -> None:
+    def start(
+        self, settings: MonitorSettings | None, blocks_per_batch: int = BLOCKS_PER_BATCH
+    ) -> None:
         """Start the pass over the blocks; with ``settings``, the frames' checks formed ahead."""
-        self._conn.send(settings)
+        self._conn.send((settings, max(1, int(blocks_per_batch))))
 
     def blocks(
         self, analyser: SealAnalyser | None = None
@@ -255,10 +257,14 @@ class BagReaderProcess:
             if msg[0] == "end":
                 self._end = (msg[1], msg[2])
                 return
+            batch, formed = msg[1], msg[2]
+            del msg  # each batch let go before the next is received: at most one held
             if analyser is not None:
-                for key, ahead in msg[2]:
+                for key, ahead in formed:
                     analyser.offer_ahead(key, ahead)
-            yield from msg[1]
+            del formed
+            yield from batch
+            del batch
 
     def finish(self, run: BagRun) -> RunDigest:
         """After :meth:`blocks`: the header, alarms, truth, counts into ``run``; the digest."""
