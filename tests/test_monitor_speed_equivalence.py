@@ -136,12 +136,13 @@ def run_both(settings, feeds, use_contact=True):
         kind, channels, rows, *wall = item
         ev_new = new.feed(kind, channels, rows.copy(), *wall)
         ev_old = old.feed(kind, channels, rows.copy(), *wall)
-        rows_f = np.array(rows, dtype=float, copy=True, order="F")
-        if kind in ("tilt", "film", "contact") and fast.block_problem(kind, channels, rows) is None:
-            done = former.add(kind, tuple(channels), rows_f)
-            if done is not None:
-                ahead.offer_ahead(*done)
-        ev_ahead = ahead.feed(kind, channels, rows_f, *wall)
+        usable = fast.block_problem(kind, tuple(channels), rows) is None
+        if kind in ("tilt", "film", "contact") and usable:
+            rows = np.array(rows, dtype=float, copy=True, order="F")  # as the reader sends them
+        if usable:
+            for key, formed in former.add(kind, tuple(channels), rows):
+                ahead.offer_ahead(key, formed)
+        ev_ahead = ahead.feed(kind, channels, rows, *wall)
         _same(
             [(e.t, e.indicator, e.level, e.reason) for e in ev_ahead],
             [(e.t, e.indicator, e.level, e.reason) for e in ev_new],
@@ -164,6 +165,7 @@ def run_both(settings, feeds, use_contact=True):
         _same(a, b, f"frame {i}, checks formed ahead")
     # most frames took the checks formed ahead (the others: another state or other blocks)
     assert ahead.frames_ahead >= 0.4 * ahead.frames, (ahead.frames_ahead, ahead.frames)
+    assert ahead.probes_ahead >= 0.4 * ahead.frames, (ahead.probes_ahead, ahead.frames)
     _same(ahead.overall_events, new.overall_events, "overall events, checks formed ahead")
     _same(new.overall_events, old.overall_events, "overall events")
     _same([vars(e) for e in new.events], [vars(e) for e in old.events], "events")

@@ -295,6 +295,7 @@ def test_a_reader_process_gives_the_same_analysis(bags, monkeypatch, start):
     assert [vars(e) for e in an_b.events] == [vars(e) for e in an_a.events]
     assert an_b.overall_events == an_a.overall_events
     assert an_a.frames_ahead == 0 and an_b.frames_ahead >= 0.95 * an_b.frames > 0
+    assert an_b.probes_ahead >= 0.95 * an_b.frames
 
 
 def test_a_reader_process_raises_the_errors_of_the_bag(tmp_path):
@@ -346,3 +347,88 @@ def test_the_reader_process_is_a_new_interpreter_beside_other_threads(monkeypatc
     monkeypatch.setattr(threading, "active_count", lambda: 1)
     monkeypatch.setitem(sys.modules, "rclpy", object())
     assert reader._start_method() == "interpreter"
+
+
+def test_frames_waiting_for_a_stopped_stream_stay_bounded(monkeypatch):
+    """The contact stream stops: the frames formed ahead wait for it at most MAX_WAITING
+    frames, then go on without it (as the analyser analyses an overdue frame)."""
+    from seal_monitor_pkg.core.checks import FramesAhead
+    from seal_monitor_pkg.core.settings import MonitorSettings
+    from seal_sim_pkg.interface.contract import CONTACT_CHANNELS, TILT_CHANNELS, film_channels
+
+    monkeypatch.setattr(FramesAhead, "MAX_WAITING", 20)
+    former = FramesAhead(MonitorSettings(surface_sigma=SIGMA, clearance=C0), use_contact=True)
+    per_block = int(FS * 0.01)
+    formed = []
+    for k in range(200):
+        t = (k * per_block + np.arange(1, per_block + 1)) / FS
+        psi = np.mod(N_RAD_S * t, 2 * math.pi)
+        tilt = np.column_stack((t, psi, 1e-4 * np.cos(psi), 1e-4 * np.sin(psi), 0.0 * t))
+        film = np.column_stack((t, np.full((4, t.size), C0).T))
+        formed += former.add("tilt", TILT_CHANNELS, tilt)
+        formed += former.add("film", film_channels(3), film)
+        if k < 10:  # then the contact stream stops
+            formed += former.add(
+                "contact", CONTACT_CHANNELS, np.column_stack((t, 0 * t, 0 * t, 0 * t))
+            )
+        assert len(former._waiting) <= 20
+    keys = [key for key, _ in formed]
+    assert keys == sorted(keys) and len(keys) == 200 - 20  # the last 20 still waiting
+    assert all(f.contact is None for _, f in formed[10:])
+
+
+def test_a_reader_process_ends_when_its_caller_is_killed(bags):
+    """The caller killed (the OOM killer, a CI timeout): the forked reader does not linger."""
+    import os
+    import subprocess
+    import sys
+    import time
+
+    code = (
+        "import os, signal, sys\n"
+        "from seal_monitor_pkg.core import reader\n"
+        "reader._start_method = lambda: 'fork'\n"
+        "rd = reader.BagReaderProcess(sys.argv[1])\n"
+        "rd.header(); rd.start(None); next(rd.blocks())\n"
+        "print(rd._process.pid, flush=True)\n"
+        "os.kill(os.getpid(), signal.SIGKILL)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code, str(bags / "long")], capture_output=True, text=True, timeout=60
+    )
+    pid = int(out.stdout.split()[0])
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            break
+        with open(f"/proc/{pid}/stat") as f:  # a zombie (exited, not yet reaped by init) is gone
+            if f.read().split(") ")[1].startswith("Z"):
+                break
+        time.sleep(0.1)
+    else:
+        os.kill(pid, 9)
+        raise AssertionError("the reader process outlived its caller by 10 s")
+
+
+class TwoArgumentError(Exception):
+    """Pickles, but does not unpickle (its __init__ takes two arguments, its args hold one)."""
+
+    def __init__(self, a, b):
+        super().__init__(f"{a} and {b}")
+
+
+def test_an_error_the_caller_cannot_rebuild_is_raised_as_its_text(bags, monkeypatch):
+    from seal_monitor_pkg.core import reader
+
+    def opened(_bag):
+        raise TwoArgumentError("odd", "not rebuilt")
+
+    monkeypatch.setattr(reader, "_start_method", lambda: "fork")  # the child inherits the patch
+    monkeypatch.setattr(reader, "opened_bag", opened)
+    with (
+        reader.BagReaderProcess(bags / "long") as rd,
+        pytest.raises(reader.ReaderProcessError, match="TwoArgumentError: odd and not rebuilt"),
+    ):
+        rd.header()

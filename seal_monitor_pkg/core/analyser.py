@@ -473,9 +473,11 @@ class SealAnalyser:
         #: per proximity probe: "ok" or why its transducer is not OK (in the status values)
         self.probe_status: dict[str, str] = {}
         self._probe_const: dict[str, tuple[float, float]] = {}
-        #: checks of frames formed ahead (offer_ahead), by data time; the frames that took them
+        #: checks of frames formed ahead (offer_ahead), by data time; the frames that took their
+        #: data-quality checks and their probe checks from them
         self._ahead: dict[float, FrameAhead] = {}
         self.frames_ahead = 0
+        self.probes_ahead = 0
         self._runout_estimate: float | None = None
         #: the meter stream: time of its last row, the torque-per-speed baseline, the recent
         #: (t, face temperature) rows for the rate, and the indicators' latest values
@@ -1097,6 +1099,7 @@ class SealAnalyser:
         got = ahead.probes if ahead is not None else None
         if got is not None and got.starts_from(beta, self._runout_estimate, self._probe_const):
             r = got.result
+            self.probes_ahead += 1
         else:
             runout, const = self._runout_estimate, self._probe_const
             r = probe_film(s, beta, runout, const, t, tc, tilt, fc, film)

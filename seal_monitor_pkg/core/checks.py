@@ -372,17 +372,26 @@ class FrameAhead:
         film: np.ndarray,
         contact: np.ndarray | None,
     ) -> bool:
-        """Whether it was formed from these blocks (equal in every value; a NaN never is)."""
+        """Whether it was formed from these blocks (equal bit for bit)."""
         return (
             channels == self.channels
-            and np.array_equal(tilt, self.tilt)
-            and np.array_equal(film, self.film)
+            and _same_bits(tilt, self.tilt)
+            and _same_bits(film, self.film)
             and (
-                np.array_equal(contact, self.contact)
+                _same_bits(contact, self.contact)
                 if contact is not None and self.contact is not None
                 else contact is None and self.contact is None
             )
         )
+
+
+def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    """Equal bit for bit (0.0 and -0.0 differ, a NaN equals itself): float64 blocks."""
+    return (
+        a.shape == b.shape
+        and a.dtype == b.dtype == np.float64
+        and bool((a.view(np.uint64) == b.view(np.uint64)).all())
+    )
 
 
 class FramesAhead:
@@ -391,12 +400,14 @@ class FramesAhead:
     Fed the blocks as the analyser will be (:meth:`add`); a frame is formed once its tilt and
     film blocks (and its contact block when the contact channel is in use) are in, on the blocks
     in the analyser's layout (column order); the probes' state carried from frame to frame as
-    the analyser carries it when every frame is analysed (coning from the settings). The
-    analyser takes a frame's checks only when it formed the same frame from the same blocks and
-    is in the same state; otherwise it forms them itself: they never change a result.
+    the analyser carries it when every frame is analysed, the coning the meter stream's latest
+    (the settings' without it). The analyser takes a frame's checks only when it formed the same
+    frame from the same blocks and is in the same state; otherwise it forms them itself: they
+    never change a result.
     """
 
-    #: frames waiting for a block (a lost block: they are dropped beyond this many)
+    #: frames waiting for a block: beyond this many the oldest goes (formed without its contact
+    #: block if it has tilt and film, as the analyser analyses an overdue frame)
     MAX_WAITING = 1000
 
     def __init__(self, settings: MonitorSettings, use_contact: bool) -> None:
@@ -405,25 +416,49 @@ class FramesAhead:
         self._waiting: dict[float, dict[str, tuple[tuple[str, ...], np.ndarray]]] = {}
         self._runout: float | None = None
         self._const: dict[str, tuple[float, float]] = {}
+        #: the meter stream's coning: (time, value) of the last finite rows of its last blocks
+        self._coning: list[tuple[float, float]] = []
+        self._last_end: float | None = None  # data time of the end of the last frame formed
 
     def add(
         self, kind: str, channels: tuple[str, ...], rows: np.ndarray
-    ) -> tuple[float, FrameAhead] | None:
-        """One block (judged usable by the caller): (key, checks) of the frame it completes."""
+    ) -> list[tuple[float, FrameAhead]]:
+        """One block (judged usable by the caller): (key, checks) of the frames it completes."""
+        if kind == "meters":
+            self._note_coning(channels, rows)
+            return []
         if kind not in ("tilt", "film", "contact") or rows.shape[0] == 0:
-            return None
+            return []
         key = float(rows[0, 0])
         frame = self._waiting.setdefault(key, {})
         frame[kind] = (channels, rows)
-        if "tilt" not in frame or "film" not in frame:
-            return None
-        if self.use_contact and "contact" not in frame:
-            return None
-        del self._waiting[key]
-        if len(self._waiting) > self.MAX_WAITING:
-            for k in sorted(self._waiting)[: len(self._waiting) - self.MAX_WAITING]:
-                del self._waiting[k]
-        return key, self._form(frame)
+        out: list[tuple[float, FrameAhead]] = []
+        # beyond MAX_WAITING the oldest frames go, formed first (in data-time order) if whole
+        while len(self._waiting) > self.MAX_WAITING:
+            k = next(iter(self._waiting))  # the oldest (dicts keep their order)
+            if k == key:
+                break
+            old = self._waiting.pop(k)
+            if "tilt" in old and "film" in old:
+                out.append((k, self._form(old)))
+        if "tilt" in frame and "film" in frame and (not self.use_contact or "contact" in frame):
+            del self._waiting[key]
+            out.append((key, self._form(frame)))
+        return out
+
+    def _note_coning(self, channels: tuple[str, ...], rows: np.ndarray) -> None:
+        if "coning" not in channels or rows.shape[0] == 0 or not np.isfinite(rows).all():
+            return  # the analyser reads the coning of finite meter rows only
+        self._coning.append((float(rows[-1, 0]), float(rows[-1, channels.index("coning")])))
+        del self._coning[:-64]
+
+    def _beta(self) -> float:
+        """The coning the analyser will have: the meter rows' up to the previous frame's end."""
+        end = self._last_end
+        for t, value in reversed(self._coning):
+            if end is not None and t <= end:
+                return value
+        return self.settings.coning
 
     def _form(self, frame: dict[str, tuple[tuple[str, ...], np.ndarray]]) -> FrameAhead:
         s = self.settings
@@ -434,7 +469,9 @@ class FramesAhead:
         quality = frame_quality(s, t, tc, tilt, fc, film, cc, contact)
         probes = None
         if quality[0] is None:
-            pf = probe_film(s, s.coning, self._runout, self._const, t, tc, tilt, fc, film)
-            probes = ProbeAhead(s.coning, self._runout, self._const, pf)
+            beta = self._beta()
+            pf = probe_film(s, beta, self._runout, self._const, t, tc, tilt, fc, film)
+            probes = ProbeAhead(beta, self._runout, self._const, pf)
             self._runout, self._const = pf.runout, pf.const
+        self._last_end = float(t[-1])
         return FrameAhead((tc, fc, cc), tilt, film, contact, quality, probes)

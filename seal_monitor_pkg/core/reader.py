@@ -23,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import pickle
 import signal
 import socket
 import subprocess
@@ -115,9 +116,11 @@ class _Interpreter:
 
     def __init__(self, bag: str, seal_reports: bool, fd: int) -> None:
         code = "import sys; from seal_monitor_pkg.core.reader import _serve; _serve(sys.argv[1:])"
+        # this process's module path, and not the working directory first (-P): the child
+        # imports the seal_monitor_pkg its caller runs, not one that happens to be in the cwd
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
         self._popen = subprocess.Popen(
-            [sys.executable, "-c", code, str(fd), bag, "1" if seal_reports else "0"],
+            [sys.executable, "-P", "-c", code, str(fd), bag, "1" if seal_reports else "0"],
             pass_fds=(fd,),
             stdin=subprocess.DEVNULL,
             env=env,
@@ -142,6 +145,15 @@ class _Interpreter:
         return self._popen.returncode
 
 
+def _forked(bag: str, seal_reports: bool, conn: Connection, callers: Connection) -> None:
+    """The forked child's entry point; the caller's end of the connection closed here first.
+
+    So the caller's death closes the connection, and this process then ends.
+    """
+    callers.close()
+    _read(bag, seal_reports, conn)
+
+
 def _serve(argv: list[str]) -> None:
     """The child's entry point in a new interpreter: ``FD BAG SEAL_REPORTS``."""
     fd, bag, seal_reports = int(argv[0]), argv[1], argv[2] == "1"
@@ -154,7 +166,9 @@ def _read(bag: str, seal_reports: bool, conn: Connection) -> None:
     The frames' checks are formed with the settings the caller sends back after the header.
     """
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    signal.signal(signal.SIGINT, signal.SIG_DFL)  # a Ctrl-C ends the caller, which ends this
+    # a Ctrl-C is the caller's to take: it stops reading (or ignores it), and this process ends
+    # when the caller ends it or its end of the connection closes
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         with opened_bag(bag) as rig_bag:
             seal = scan_seal_reports(rig_bag) if seal_reports else BagRun()
@@ -173,22 +187,33 @@ def _read(bag: str, seal_reports: bool, conn: Connection) -> None:
                 if problem is None and ahead is not None and kind in FRAME_KINDS:
                     # in the analyser's layout (SealAnalyser.feed keeps a copy in column order)
                     rows = np.array(rows, dtype=float, copy=True, order="F")
-                    done = ahead.add(kind, channels, rows)
-                    if done is not None:
-                        formed.append(done)
+                    formed += ahead.add(kind, channels, rows)
+                elif problem is None and ahead is not None:
+                    ahead.add(kind, channels, rows)  # the meters: their coning
                 batch.append((kind, channels, rows))
                 if len(batch) >= per_batch:
                     conn.send(("blocks", batch, formed))
                     batch, formed = [], []
             conn.send(("blocks", batch, formed))
-            conn.send(("end", run, digest))
+            # the run and its digest (the tails' ring buffers: some 15 MB) with their arrays as
+            # buffers of their own, received into place (no second copy of them in the caller)
+            buffers: list[pickle.PickleBuffer] = []
+            data = pickle.dumps((run, digest), protocol=5, buffer_callback=buffers.append)
+            raws = [b.raw() for b in buffers]
+            conn.send(("end", [r.nbytes for r in raws]))
+            conn.send_bytes(data)
+            for raw in raws:
+                conn.send_bytes(raw)
     except BrokenPipeError:  # the caller stopped reading
         pass
     except BaseException as exc:  # handed over to be raised in the caller
+        text = f"{type(exc).__name__}: {exc}"
         try:
-            conn.send(("error", exc))
-        except Exception:  # not picklable: its text then
-            conn.send(("error", ReaderProcessError(f"{type(exc).__name__}: {exc}")))
+            pickled = pickle.dumps(exc)
+            pickle.loads(pickled)  # one the caller can rebuild
+        except Exception:  # not: its text then
+            pickled = None
+        conn.send(("error", pickled, text))
     finally:
         conn.close()
 
@@ -205,7 +230,7 @@ class BagReaderProcess:
             ctx = multiprocessing.get_context("fork")
             self._conn, child_end = ctx.Pipe()
             forked = ctx.Process(
-                target=_read, args=(str(bag), seal_reports, child_end), daemon=True
+                target=_forked, args=(str(bag), seal_reports, child_end, self._conn), daemon=True
             )
             forked.start()
             self._process = forked
@@ -229,9 +254,21 @@ class BagReaderProcess:
                 "handing over the whole bag"
             ) from None
         if msg[0] == "error":
-            raise msg[1]
+            _, pickled, text = msg
+            raise (pickle.loads(pickled) if pickled is not None else ReaderProcessError(text))
         if msg[0] != expected and not (expected == "blocks" and msg[0] == "end"):
             raise ReaderProcessError(f"the bag reader process sent {msg[0]!r}, not {expected!r}")
+        if msg[0] == "end":  # the run and the digest, their arrays' buffers after them
+            try:
+                data = self._conn.recv_bytes()
+                buffers = [bytearray(n) for n in msg[1]]
+                for buf in buffers:
+                    self._conn.recv_bytes_into(buf)
+            except (EOFError, OSError):
+                raise ReaderProcessError(
+                    "the bag reader process ended while handing over the run's digest"
+                ) from None
+            return ("end", *pickle.loads(data, buffers=buffers))
         return msg
 
     def header(self) -> Header:
