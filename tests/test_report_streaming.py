@@ -4,6 +4,7 @@ Synthetic bags (BlockBagWriter, no ROS): an analytic seal signal at rig rates (2
 blocks), a half-frequency whirl and contact at the thinnest film.
 """
 
+import gc
 import json
 import math
 import tracemalloc
@@ -82,6 +83,7 @@ def bags(tmp_path_factory):
     root = tmp_path_factory.mktemp("bags")
     write_bag(root / "short", 1.0)
     write_bag(root / "long", 3.0)
+    write_bag(root / "longer", 6.0)
     return root
 
 
@@ -116,6 +118,7 @@ def test_streamed_summary_equals_the_summary_of_the_whole_series(bags, tmp_path)
 
 
 def _peak_mb(fn):
+    gc.collect()  # the garbage of what ran before is not this measure's
     tracemalloc.start()
     try:
         fn()
@@ -142,19 +145,20 @@ def _analyse(bag, reader_process=False):
 
 @pytest.mark.slow
 def test_report_memory_does_not_grow_with_the_recording(bags):
-    """Peak memory of the analysis behind the report on a 1 s and a 3 s bag: the 2 s more may
-    cost at most 2 x 0.28 MB (1 GB per hour of rig time, scaled). Reading the whole bag into
-    memory, as the report did, costs 2 s x ~2.3 MB/s more (checked too: the measure sees the
-    difference). The figures are drawn from what the analysis keeps (bounded by construction:
-    envelopes of at most 2 x 4000 bins, the last 2^18 samples, 2000 spectra)."""
-    for reader_process in (False, True):  # the analysis beside a reader process too
+    """Peak memory of the analysis behind the report on a 1 s and a 6 s bag: the 5 s more may
+    cost at most 5 x 0.28 MB (1 GB per hour of rig time, scaled), in one process and beside a
+    reader process (whose allocations vary by some 0.4 MB from run to run). Reading the whole
+    bag into memory, as the report did, costs 5 s x ~2.3 MB/s more (checked too: the measure
+    sees the difference). The figures are drawn from what the analysis keeps (bounded by
+    construction: envelopes of at most 2 x 4000 bins, the last 2^18 samples, 2000 spectra)."""
+    for reader_process in (False, True):
         short = _peak_mb(lambda rp=reader_process: _analyse(bags / "short", rp))
-        long = _peak_mb(lambda rp=reader_process: _analyse(bags / "long", rp))
-        assert long - short < 2 * 1e3 / 3600, (reader_process, short, long)
-    in_memory = _peak_mb(lambda: read_bag(bags / "long")) - _peak_mb(
+        longer = _peak_mb(lambda rp=reader_process: _analyse(bags / "longer", rp))
+        assert longer - short < 5 * 1e3 / 3600, (reader_process, short, longer)
+    in_memory = _peak_mb(lambda: read_bag(bags / "longer")) - _peak_mb(
         lambda: read_bag(bags / "short")
     )
-    assert in_memory > 2 * 2.0
+    assert in_memory > 5 * 2.0
 
 
 def _truth(t0, t1, contact="false", speed="1000", fraction="0.0000", force="0"):
