@@ -17,12 +17,13 @@ their ratio to the bag's rig time and its peak memory (ru_maxrss of the child). 
 streaming, from `git archive`) on the bag, for the ratio of the two in one session;
 ``--baseline-bag`` gives it a shorter bag when the baseline cannot hold the long one in memory
 (this tree is then run on that bag too). ``--short-bag`` runs each tree on a shorter bag as well
-and prints the CPU per 10 ms frame that the longer bag adds (what a long recording costs per frame,
-without the fixed cost of imports, pre-scans and figures).
+and prints the wall and CPU time per 10 ms frame that the longer bag adds (what a long recording
+costs per frame, without the fixed cost of imports, pre-scans and figures).
 
 ``frames`` runs the analysis loop of `seal-rig analyze` in this process (from ``--tree``, default
 this one) and prints its CPU time per frame split into reading the bag, the monitor core (the
-analyser's ``feed``), the run digest and the waterfall.
+analyser's ``feed``), the run digest and the waterfall: the analysis in one process, as bags
+below the reader process's size are read (seal_monitor_pkg.core.reader).
 """
 
 from __future__ import annotations
@@ -232,32 +233,34 @@ def main() -> int:
             flush=True,
         )
 
-    def per_frame(label: str, tree: Path, cpu_long: float, out: Path) -> None:
+    def per_frame(label: str, tree: Path, wall_long: float, cpu_long: float, out: Path) -> None:
         short = a.short_bag
-        _, cpu_short, _ = measure(short, tree, out.with_name(out.name + "_shortbag"))
-        d_rig = rig_seconds(a.bag) - rig_seconds(short)
-        ms = 1e3 * (cpu_long - cpu_short) / (d_rig / 0.01)
+        wall_short, cpu_short, _ = measure(short, tree, out.with_name(out.name + "_shortbag"))
+        frames = (rig_seconds(a.bag) - rig_seconds(short)) / 0.01
+        ms = 1e3 * (cpu_long - cpu_short) / frames
+        ms_wall = 1e3 * (wall_long - wall_short) / frames
         print(
-            f"{label}: {ms:.3f} ms CPU per 10 ms frame ({ms / 10 * 100:.1f} % of rig time) that "
+            f"{label}: {ms_wall:.3f} ms wall, {ms:.3f} ms CPU per 10 ms frame "
+            f"({ms_wall / 10 * 100:.1f} %, {ms / 10 * 100:.1f} % of rig time) that "
             f"the {rig_seconds(a.bag):.0f} s bag adds to the {rig_seconds(short):.0f} s one "
-            f"({cpu_short:.1f} s CPU); load {os.getloadavg()[0]:.2f}",
+            f"({wall_short:.1f} s wall, {cpu_short:.1f} s CPU); load {os.getloadavg()[0]:.2f}",
             flush=True,
         )
 
     if a.baseline_tree is not None:
         bbag = a.baseline_bag or a.bag
         out = a.out.with_name(a.out.name + "_baseline")
-        _, cpu, _ = result = measure(bbag, a.baseline_tree, out)
+        wall, cpu, _ = result = measure(bbag, a.baseline_tree, out)
         show(f"baseline ({a.baseline_tree})", bbag, *result)
         if a.short_bag is not None and a.baseline_bag is None:
-            per_frame("baseline", a.baseline_tree, cpu, out)
+            per_frame("baseline", a.baseline_tree, wall, cpu, out)
         if a.baseline_bag is not None:
             out = a.out.with_name(a.out.name + "_short")
             show("this tree, same bag", bbag, *measure(bbag, REPO, out))
-    _, cpu, _ = result = measure(a.bag, REPO, a.out)
+    wall, cpu, _ = result = measure(a.bag, REPO, a.out)
     show("this tree", a.bag, *result)
     if a.short_bag is not None:
-        per_frame("this tree", REPO, cpu, a.out)
+        per_frame("this tree", REPO, wall, cpu, a.out)
     return 0
 
 
