@@ -4,6 +4,7 @@
     .venv/bin/python bench/long_report.py measure --bag /tmp/long_bag [--baseline-tree DIR] \
         [--short-bag /tmp/short_bag]
     .venv/bin/python bench/long_report.py frames --bag /tmp/long_bag [--tree DIR]
+    .venv/bin/python bench/long_report.py processes --bag /tmp/long_bag
 
 ``write`` records a bag the way the rig does, without ROS nodes: set 2 (heavy contact) at live
 fidelity, 10 ms blocks of the three streams, the simulator's /diagnostics and a monitor-style
@@ -19,6 +20,10 @@ streaming, from `git archive`) on the bag, for the ratio of the two in one sessi
 (this tree is then run on that bag too). ``--short-bag`` runs each tree on a shorter bag as well
 and prints the wall and CPU time per 10 ms frame that the longer bag adds (what a long recording
 costs per frame, without the fixed cost of imports, pre-scans and figures).
+
+``processes`` runs the analysis beside a reader process (seal_monitor_pkg.core.reader) in this
+process and prints the CPU per frame of each process and how many frames took the checks the
+reader formed ahead.
 
 ``frames`` runs the analysis loop of `seal-rig analyze` in this process (from ``--tree``, default
 this one) and prints its CPU time per frame split into reading the bag, the monitor core (the
@@ -189,6 +194,32 @@ def frames(bag: Path) -> None:
     )
 
 
+def processes(bag: Path) -> None:
+    """The analysis beside a reader process, in this process: the CPU of each per frame."""
+    import resource
+
+    from seal_monitor_pkg.core import offline
+    from seal_monitor_pkg.core.bag import BagRun
+
+    settings = offline.settings_for(offline.scan_seal_reports(bag))
+    run = BagRun()
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    w0, c0 = time.perf_counter(), time.process_time()
+    result = offline.analyze_stream(bag, settings, run, reader_process=True)
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    reader = (after.ru_utime + after.ru_stime) - (children.ru_utime + children.ru_stime)
+    an = result["analyser"]
+    n = max(an.frames, 1)
+    print(
+        f"{an.frames} frames: {wall:.2f} s wall ({1e3 * wall / n:.3f} ms a frame, "
+        f"{100 * wall / n / 0.01:.1f} % of rig time); CPU ms per frame: analyser's process "
+        f"{1e3 * cpu / n:.3f}, reader process {1e3 * reader / n:.3f}; checks taken from the "
+        f"reader: data quality {an.frames_ahead}, probes {an.probes_ahead}; "
+        f"load {os.getloadavg()[0]:.2f}"
+    )
+
+
 def rig_seconds(bag: Path) -> float:
     import yaml
 
@@ -212,6 +243,8 @@ def main() -> int:
     f = sub.add_parser("frames")
     f.add_argument("--bag", type=Path, required=True)
     f.add_argument("--tree", type=Path, default=None)
+    pr = sub.add_parser("processes")
+    pr.add_argument("--bag", type=Path, required=True)
     a = ap.parse_args()
     if a.cmd == "write":
         write(a.seconds, a.bag, a.config)
@@ -220,6 +253,9 @@ def main() -> int:
         if a.tree is not None:  # its packages first (none is imported yet)
             sys.path.insert(0, str(a.tree.resolve()))
         frames(a.bag)
+        return 0
+    if a.cmd == "processes":
+        processes(a.bag)
         return 0
     print(f"# load: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores")
 
