@@ -1,21 +1,25 @@
 """A bag read in a second process, beside the monitor core that analyses it.
 
-Reading a bag (the MCAP records, the blocks out of their messages) and keeping its digest
-(:class:`~seal_monitor_pkg.core.bag.RunDigest`) cost about a third of what the monitor core
-costs per frame, and none of it depends on the analysis: :class:`BagReaderProcess` does both in
-a child process and hands the blocks to the caller in recorded order, in batches, while the
-caller runs the monitor core (docs/performance.md, "Reports of long runs"). The child also does
-the pre-scans (the seal's reports, the first and last tilt blocks, whether there is a contact
-stream) on the one opening of the bag, which for a bag of many splits costs seconds.
+Reading a bag (the MCAP records, the blocks out of their messages), keeping its digest
+(:class:`~seal_monitor_pkg.core.bag.RunDigest`) and each frame's data-quality and probe checks
+(:mod:`seal_monitor_pkg.core.checks`) are about half of what one process spends per frame, and
+none of it needs the analyser's results: :class:`BagReaderProcess` does them in a child process
+and hands the blocks, with the checks of the frames they complete, to the caller in recorded
+order, in batches, while the caller runs the monitor core (docs/performance.md, "Reports of long
+runs"). The child also does the pre-scans (the seal's reports, the first and last tilt blocks,
+whether there is a contact stream) on its one opening of the bag, which for a bag of many splits
+costs seconds.
 
 Nothing here changes a result: the blocks are those :func:`~seal_monitor_pkg.core.bag.scan_bag`
-yields, in its order, and the digest is fed as the in-process loop feeds it (each block judged
-by :func:`~seal_monitor_pkg.core.analyser.block_problem`, as the analyser judges it).
+yields, in its order; the digest is fed as the in-process loop feeds it (each block judged by
+:func:`~seal_monitor_pkg.core.analyser.block_problem`, as the analyser judges it); the analyser
+takes a frame's checks only when they were formed from its own frame and state.
 
 Faults: an error in the child (a bag that cannot be read) is raised in the caller as it was
-raised there; a child that dies (killed) is a :class:`ReaderProcessError` at once; the child is
-ended when the caller stops reading (an exception, a generator closed early). The pipe between
-them holds at most a batch or two, so memory stays bounded whatever the caller's speed.
+raised there (as its text if it cannot be rebuilt); a child that dies (killed) is a
+:class:`ReaderProcessError` at once; the child ends when the caller stops reading (an exception,
+a generator closed early) or dies (its end of the connection closes). The pipe holds at most a
+batch or two, so memory stays bounded whatever the caller's speed.
 """
 
 from __future__ import annotations
