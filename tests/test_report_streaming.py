@@ -436,3 +436,39 @@ def test_an_error_the_caller_cannot_rebuild_is_raised_as_its_text(bags, monkeypa
         pytest.raises(reader.ReaderProcessError, match="TwoArgumentError: odd and not rebuilt"),
     ):
         rd.header()
+
+
+@pytest.mark.parametrize("reader_process", [False, True])
+def test_the_pass_reports_its_progress(bags, reader_process):
+    """progress(fraction, data time done): non-decreasing, ending at 1 and the tilt span."""
+    calls = []
+    run = offline.BagRun()
+    settings = offline.settings_for(offline.scan_seal_reports(bags / "longer"))
+    offline.analyze_stream(
+        bags / "longer",
+        settings,
+        run,
+        reader_process=reader_process,
+        progress=lambda f, t: calls.append((f, t)),
+    )
+    assert len(calls) >= 5  # 1800 blocks: every 256, and the end
+    fractions = [f for f, _ in calls]
+    assert fractions == sorted(fractions) and fractions[-1] == 1.0 and fractions[-2] < 1.0
+    assert calls[-1][1] == pytest.approx((600 * int(FS * 0.01) - 1) / FS)  # last - first sample
+
+
+@pytest.mark.slow  # two reports with their figures
+def test_seal_rig_analyze_shows_its_progress_unless_quiet(bags, tmp_path):
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-m", "seal_sim_pkg.app.cli", "analyze", str(bags / "short")]
+    loud = subprocess.run(
+        [*cmd, "--out", str(tmp_path / "a")], capture_output=True, text=True, timeout=300
+    )
+    quiet = subprocess.run(
+        [*cmd, "--out", str(tmp_path / "b"), "--quiet"], capture_output=True, text=True, timeout=300
+    )
+    assert loud.returncode == quiet.returncode == 0, loud.stderr + quiet.stderr
+    assert "100.0%" in loud.stderr and "real time" in loud.stderr
+    assert "100.0%" not in quiet.stderr

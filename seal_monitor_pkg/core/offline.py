@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +35,7 @@ from .bag import (
     Envelope,
     RunDigest,
     Tail,
+    TiltSpan,
     bin_samples,
     digest_for,
     has_block,
@@ -69,6 +70,8 @@ __all__ = [
     "settings_for",
 ]
 
+#: a progress display: called with the fraction done and the data time done (s)
+Progress = Callable[[float, float], None]
 #: the waterfall keeps at most this many spectra (every other one dropped when it outgrows them)
 WATERFALL_ROWS = 2000
 
@@ -152,18 +155,31 @@ def _analyze(
     digest: RunDigest | None,
     waterfall_every_s: float,
     an: SealAnalyser | None = None,
+    progress: Progress | None = None,
+    span: TiltSpan | None = None,
 ) -> dict[str, Any]:
-    """The monitor core over ``blocks``, and ``digest`` unless None (a reader process keeps it)."""
+    """The monitor core over ``blocks``, and ``digest`` unless None (a reader process keeps it).
+
+    ``progress(fraction, data time done in s)`` every 256 blocks and at the end, the fraction of
+    the tilt stream's ``span``.
+    """
     if an is None:
         an = SealAnalyser(settings, use_contact_channel=use_contact_channel)
     wf = _Waterfall(waterfall_every_s)
-    for kind, channels, rows in blocks:
+    t0 = span.t_first if span is not None else 0.0
+    length = span.t_last - t0 if span is not None else 0.0
+    for i, (kind, channels, rows) in enumerate(blocks):
         an.feed(kind, channels, rows)
         if digest is not None:
             digest.add(kind, channels, rows, an.last_block_problem)
         wf.offer(an, settings.max_order)
+        if progress is not None and i % 256 == 255 and length > 0.0 and math.isfinite(an.t):
+            done = an.t - t0
+            progress(min(max(done / length, 0.0), 0.999), done)
     an.flush()  # the frames still waiting at the end of the bag
     wf.offer(an, settings.max_order)
+    if progress is not None:
+        progress(1.0, an.t - t0 if math.isfinite(an.t) else 0.0)
     return {"analyser": an, "digest": digest, **wf.result()}
 
 
@@ -194,6 +210,7 @@ def analyze_stream(
     run: BagRun,
     waterfall_every_s: float = 0.05,
     reader_process: bool | None = None,
+    progress: Progress | None = None,
 ) -> dict[str, Any]:
     """Feed a bag's blocks to the monitor core in recorded order, reading the bag once.
 
@@ -206,6 +223,7 @@ def analyze_stream(
     (:class:`~seal_monitor_pkg.core.reader.BagReaderProcess`; the same results); None: for
     bag folders of :data:`~seal_monitor_pkg.core.reader.READER_PROCESS_MIN_BYTES` and more on a
     machine of two cores or more (:func:`~seal_monitor_pkg.core.reader.use_reader_process`).
+    ``progress(fraction, data time done in s)``: called as the pass goes on (every 256 blocks).
     Returns the analyser, the :class:`RunDigest` and the waterfall (``waterfall_t``,
     ``waterfall_orders``, ``waterfall``).
     """
@@ -215,14 +233,20 @@ def analyze_stream(
         if isinstance(bag, RigBag):
             bag = bag.path
         with BagReaderProcess(bag) as reader:
-            return _analyze_read(reader, reader.header(), settings, run, waterfall_every_s)
+            header = reader.header()
+            return _analyze_read(
+                reader, header, settings, run, waterfall_every_s, progress=progress
+            )
     with opened_bag(bag) as rig_bag:
-        digest = digest_for(tilt_span(rig_bag))
+        span = tilt_span(rig_bag)
+        digest = digest_for(span)
         # the contact channel is in use when the bag holds a decodable contact block, as in
         # analyze_bag (the analyser waits for it in every frame)
         use_contact = has_block(rig_bag, "contact")
         blocks = scan_bag(rig_bag, run, keep_diagnostics=False)
-        return _analyze(blocks, settings, use_contact, digest, waterfall_every_s)
+        return _analyze(
+            blocks, settings, use_contact, digest, waterfall_every_s, progress=progress, span=span
+        )
 
 
 def _analyze_read(
@@ -232,12 +256,22 @@ def _analyze_read(
     run: BagRun,
     waterfall_every_s: float,
     blocks_per_batch: int = BLOCKS_PER_BATCH,
+    progress: Progress | None = None,
 ) -> dict[str, Any]:
     """:func:`_analyze` over a reader process's blocks, digest and frames' checks formed ahead."""
     an = SealAnalyser(settings, use_contact_channel=header.use_contact)
     reader.start(settings, blocks_per_batch)
     blocks = reader.blocks(an)
-    result = _analyze(blocks, settings, header.use_contact, None, waterfall_every_s, an)
+    result = _analyze(
+        blocks,
+        settings,
+        header.use_contact,
+        None,
+        waterfall_every_s,
+        an,
+        progress=progress,
+        span=header.span,
+    )
     result["digest"] = reader.finish(run)
     return result
 
@@ -374,6 +408,7 @@ def analyze_to_dir(
     title: str = "",
     timeline: str = "offline",
     reader_process: bool | None = None,
+    progress: Progress | None = None,
 ) -> dict[str, Any]:
     """``seal-rig analyze``: the monitor core over a bag -> DIR/summary.json and the report.
 
@@ -382,7 +417,8 @@ def analyze_to_dir(
 
     ``timeline``: the events the report draws, the offline analysis's (``offline``) or those the
     live monitor published, recorded in the bag (``live``; a scenario's verdict is about them).
-    ``reader_process``: as :func:`analyze_stream`'s (the seal's reports then read there too).
+    ``reader_process``, ``progress``: as :func:`analyze_stream`'s (the seal's reports then read
+    in the reader process too).
     """
     out = output_dir(out_dir)
     given = {"surface_sigma", "clearance"} <= set(overrides or {})
@@ -395,12 +431,12 @@ def analyze_to_dir(
             header = reader.header()
             seal_source = header.seal_reports
             settings = settings_for(seal_source, monitor_config, overrides)
-            result = _analyze_read(reader, header, settings, run, 0.05)
+            result = _analyze_read(reader, header, settings, run, 0.05, progress=progress)
     else:
         with opened_bag(bag) as rig_bag:  # opened once for the seal reports and the pass
             seal_source = BagRun() if given else scan_seal_reports(rig_bag)
             settings = settings_for(seal_source, monitor_config, overrides)
-            result = analyze_stream(rig_bag, settings, run)
+            result = analyze_stream(rig_bag, settings, run, progress=progress)
     if not given:  # what settings_for read, should the stream have had no alarm or report
         run.diagnostics = run.diagnostics or seal_source.diagnostics
     summary = run_summary(run, settings, result)

@@ -3,7 +3,7 @@
 seal-rig simulate CONFIG [--set NAME=VALUE]... [--tau-end TAU] [--output-rate HZ]
                   [--series-precision float64|float32] [--no-plots] --out DIR
 seal-rig run CONFIG [--duration SECONDS] [--out DIR] [--set NAME=VALUE]...
-seal-rig analyze BAG [--out DIR]
+seal-rig analyze BAG [--out DIR] [--quiet]
 seal-rig play BAG [--rate R]
 seal-rig scenario list | check NAME|FILE... | run NAME|FILE...|--all [--junit FILE] --out DIR
 seal-rig sweep SPEC.yaml --out DIR [--workers N | --scheduler ADDRESS]
@@ -496,6 +496,8 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         Path(args.monitor_config) if args.monitor_config else None,
         overrides,
         title=bag.parent.name,
+        # the data time analysed and how many times faster than the rig recorded it
+        progress=None if args.quiet else _Progress(0.0),
     )
     for damaged in summary.get("bag_damaged", []):
         print(f"seal-rig analyze: warning: damaged split skipped: {damaged}", file=sys.stderr)
@@ -789,6 +791,7 @@ def main(argv: list[str] | None = None) -> int:
         metavar="NAME=VALUE",
         help="override a monitor setting, e.g. film_margin.alert=3.5",
     )
+    ap_.add_argument("--quiet", action="store_true", help="no progress display")
     ap_.set_defaults(func=_cmd_analyze)
     pp = sub.add_parser(
         "play", help=f"republish a recorded bag (with {TOPIC_CLOCK}) on the current ROS domain"

@@ -202,13 +202,22 @@ def run_rig(
     }
     if (bag_dir / "metadata.yaml").is_file():
         print("writing the report ...", file=sys.stderr)
+        status = _Status()
+
+        def progress(fraction: float, data_s: float) -> None:
+            status.show(
+                f"report: {100 * fraction:5.1f} % of the bag, t = {data_s:.1f} s", fraction >= 1
+            )
+
         offline = analyze_to_dir(
             bag_dir,
             out_dir,
             monitor_config,
             {"surface_sigma": params.surface_sigma, "clearance": params.clearance},
             title=cfg.stem,
+            progress=progress,
         )
+        status.done()
         summary.update(
             offline
         )  # offline figures, offline alarm_events and the bag's live_alarm_events
