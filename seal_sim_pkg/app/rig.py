@@ -222,5 +222,10 @@ def run_rig(
             offline
         )  # offline figures, offline alarm_events and the bag's live_alarm_events
         summary["bag_path"] = str(bag_dir)
+        # the rig time the bag holds, when this process's listener saw less of the ground truth
+        # (its subscription matched after the stream began, on a loaded machine)
+        span = offline.get("data_time_span_s")
+        if span is not None and math.isfinite(span[1]):
+            summary["rig_time_s"] = max(sim_t, float(span[1]))
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary
