@@ -193,12 +193,12 @@ def _read(bag: str, seal_reports: bool, conn: Connection) -> None:
             for kind, channels, rows in scan_bag(rig_bag, run, keep_diagnostics=False):
                 problem = block_problem(kind, channels, rows)  # as the analyser judges it
                 digest.add(kind, channels, rows, problem)
-                if problem is None and ahead is not None and kind in FRAME_KINDS:
-                    # in the analyser's layout (SealAnalyser.feed keeps a copy in column order)
-                    rows = np.array(rows, dtype=float, copy=True, order="F")
+                if problem is None and ahead is not None:
+                    if kind in FRAME_KINDS:
+                        # in the analyser's layout (SealAnalyser.feed keeps a copy in column
+                        # order); the meters are read for their coning
+                        rows = np.array(rows, dtype=float, copy=True, order="F")
                     formed += ahead.add(kind, channels, rows)
-                elif problem is None and ahead is not None:
-                    ahead.add(kind, channels, rows)  # the meters: their coning
                 batch.append((kind, channels, rows))
                 if len(batch) >= per_batch:
                     conn.send(("blocks", batch, formed))
