@@ -254,3 +254,59 @@ def test_simulate_stops_on_a_sigterm_to_its_process_group(tmp_path):
             os.killpg(proc.pid, signal.SIGKILL)
     left = subprocess.run(["pgrep", "-g", str(proc.pid)], capture_output=True, text=True)
     assert left.stdout.split() == []
+
+
+def test_figure_workers_end_when_the_run_is_killed_outright(tmp_path):
+    """SIGKILL (the OOM killer) to the run alone: its figure workers do not linger."""
+    import os
+    import signal
+    import time
+    from pathlib import Path
+
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "seal_sim_pkg.app.cli",
+            "simulate",
+            "set1_light_contact",
+            "--tau-end",
+            "60000",
+            "--out",
+            str(tmp_path / "run"),
+            "--quiet",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
+    try:
+        deadline = time.monotonic() + 60
+        workers: list[int] = []
+        while len(workers) < 2 and time.monotonic() < deadline:
+            time.sleep(0.1)
+            workers = [int(p) for p in children.read_text().split()]
+        assert len(workers) == 2, workers
+        proc.kill()
+        proc.wait(10)
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline:
+            alive = []
+            for pid in workers:
+                try:
+                    os.kill(pid, 0)
+                except ProcessLookupError:
+                    continue
+                with open(f"/proc/{pid}/stat") as f:  # a zombie (exited, not reaped) is gone
+                    if not f.read().split(") ")[1].startswith("Z"):
+                        alive.append(pid)
+            if not alive:
+                break
+            time.sleep(0.1)
+        assert not alive, f"figure workers {alive} outlived the killed run"
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            proc.kill()
+        for pid in workers:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)

@@ -35,6 +35,7 @@ from ..core.params import PARAMETER_SPECS, SealParameters, load_parameter_file
 from ..core.simulation import Series
 from ..interface.contract import TOPIC_CLOCK
 from ..interface.files import output_dir, parse_value, preset_path
+from ..interface.lifetime import die_with_parent
 from ..interface.paramspec import ParameterError
 from .figures import RUN_FIGURES, figure_data
 from .runs import summary_of_run
@@ -177,7 +178,9 @@ class FigureWorkers:
             for _ in range(workers):
                 jobs = ctx.Queue()
                 results, child_end = ctx.Pipe(duplex=False)
-                proc = ctx.Process(target=_figure_worker, args=(jobs, child_end), daemon=True)
+                proc = ctx.Process(
+                    target=_figure_worker, args=(jobs, child_end, os.getpid()), daemon=True
+                )
                 proc.start()
                 child_end.close()
                 self._workers.append((proc, jobs, results))
@@ -262,9 +265,12 @@ class FigureWorkers:
         self._workers = []
 
 
-def _figure_worker(jobs: Any, results: Any) -> None:
+def _figure_worker(jobs: Any, results: Any, parent_pid: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the command line's handler
+    # a parent killed outright leaves the job queue open (this process holds both its ends):
+    # without this the worker would wait for jobs for ever
+    die_with_parent(parent_pid)
     failed: BaseException | None = None
     try:
         from .plots import warm_up

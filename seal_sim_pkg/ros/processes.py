@@ -14,9 +14,8 @@ in-process side; :mod:`seal_sim_pkg.testing` puts both together for users' tests
 
 from __future__ import annotations
 
-import ctypes
-import ctypes.util
 import fcntl
+import functools
 import os
 import random
 import signal
@@ -28,6 +27,7 @@ from pathlib import Path
 from types import TracebackType
 
 from ..interface.contract import NODE_MONITOR, NODE_RECORDER, NODE_SIMULATOR
+from ..interface.lifetime import die_with_parent
 from ..interface.paramspec import ParameterError
 
 __all__ = [
@@ -193,26 +193,14 @@ def node_command(exe: str) -> list[str]:
 
 
 def _die_with_parent(parent_pid: int) -> Callable[[], None] | None:
-    """A ``preexec_fn`` that makes the child get SIGTERM when its parent dies (Linux).
+    """A ``preexec_fn`` that makes the node get SIGTERM when its parent dies (Linux).
 
-    A node must not outlive the run that started it, even when that run is killed outright
-    (SIGKILL, an out-of-memory kill): an orphaned simulator would stream on a domain forever.
-    Elsewhere, None (the orderly stop still applies). Linux sends the signal when the *thread*
-    that started the child ends: start nodes from a thread that lives as long as they should.
+    (:func:`~seal_sim_pkg.interface.lifetime.die_with_parent`: an orphaned simulator would
+    stream on a domain forever.) Elsewhere, None (the orderly stop still applies).
     """
     if not sys.platform.startswith("linux"):
         return None
-
-    def preexec() -> None:
-        try:
-            libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
-            libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-        except OSError:
-            return
-        if os.getppid() != parent_pid:  # the parent died before the prctl took effect
-            os.kill(os.getpid(), signal.SIGTERM)
-
-    return preexec
+    return functools.partial(die_with_parent, parent_pid)
 
 
 class NodeProcess:
