@@ -147,13 +147,21 @@ def _analyse(bag, reader_process=False):
 def test_report_memory_does_not_grow_with_the_recording(bags):
     """Peak memory of the analysis behind the report on a 1 s and a 6 s bag: the 5 s more may
     cost at most 5 x 0.28 MB (1 GB per hour of rig time, scaled), in one process and beside a
-    reader process (whose allocations vary by some 0.4 MB from run to run). Reading the whole
-    bag into memory, as the report did, costs 5 s x ~2.3 MB/s more (checked too: the measure
-    sees the difference). The figures are drawn from what the analysis keeps (bounded by
-    construction: envelopes of at most 2 x 4000 bins, the last 2^18 samples, 2000 spectra)."""
+    reader process. Beside a reader process each peak is the least of three runs: one run in a
+    few peaks up to 1.5 MB higher than the others, whatever the bag's length (at the handover
+    of the digest at the end: 22.3-23.5 MB over 1, 6 and 12 s bags; in one process they agree
+    to 0.2 MB). Reading the whole bag into
+    memory, as the report did, costs 5 s x ~2.3 MB/s more (checked too: the measure sees the
+    difference). The figures are drawn from what the analysis keeps (bounded by construction:
+    envelopes of at most 2 x 4000 bins, the last 2^18 samples, 2000 spectra)."""
     for reader_process in (False, True):
-        short = _peak_mb(lambda rp=reader_process: _analyse(bags / "short", rp))
-        longer = _peak_mb(lambda rp=reader_process: _analyse(bags / "longer", rp))
+        short, longer = (
+            min(
+                _peak_mb(lambda rp=reader_process, b=b: _analyse(b, rp))
+                for _ in range(3 if reader_process else 1)
+            )
+            for b in (bags / "short", bags / "longer")
+        )
         assert longer - short < 5 * 1e3 / 3600, (reader_process, short, longer)
     in_memory = _peak_mb(lambda: read_bag(bags / "longer")) - _peak_mb(
         lambda: read_bag(bags / "short")
