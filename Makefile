@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.seal_rig-installed
 RUN_DIR ?= runs/showcase
 SCENARIO_DIR ?= runs/scenarios
 
-.PHONY: setup run scenarios simulate test test-unit lint format bench clean
+.PHONY: setup browser run scenarios simulate test test-unit lint format bench clean
 
 setup: $(STAMP)
 
@@ -36,7 +36,14 @@ simulate: setup
 	$(VENV)/bin/seal-rig simulate config/set2_heavy_contact.yaml --tau-end 3000 --out runs/offline_set2_heavy_contact
 	@echo "plots are in runs/offline_set2_heavy_contact/ (h_min.png spectrum.png orbit.png contact_force.png)"
 
-test: setup
+# the browser tests' tools (Debian packages): Chromium, a virtual display, screenshots
+browser:
+	@command -v chromium >/dev/null && command -v Xvfb >/dev/null && command -v import >/dev/null || { \
+	  echo "installing chromium, xvfb and imagemagick with apt-get (browser tests)"; \
+	  apt-get update && apt-get install -y --no-install-recommends \
+	    chromium xvfb imagemagick fonts-dejavu-core; }
+
+test: setup browser
 	$(PY) -m pytest -ra tests
 
 # everything ROS-free and quick (markers in pyproject.toml): the habit between commits
