@@ -11,8 +11,6 @@ recording costs what a short one does.
 
 from __future__ import annotations
 
-import html
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -24,16 +22,12 @@ from matplotlib.patches import Rectangle
 
 from seal_sim_pkg.interface.contract import METER_CHANNELS
 
+from . import pages
 from .bag import BagRun, Envelope, RunDigest
 from .settings import INDICATORS, MonitorSettings
 
 __all__ = ["write_report"]
 
-_CSS = (
-    "body{font-family:sans-serif;max-width:1150px;margin:2em auto}img{max-width:100%}\n"
-    "td,th{padding:2px 8px;text-align:left;vertical-align:top} .OK{color:green} "
-    ".WARN{color:#d80} .ERROR{color:red} .STALE{color:gray}"
-)
 _LEVEL_COLOUR = {"OK": "tab:green", "WARN": "tab:orange", "ERROR": "tab:red", "STALE": "0.6"}
 
 
@@ -102,6 +96,27 @@ def _plot_meters(
             _shade_alarms(a, events, float(t[-1]) if t_end is None else t_end)
 
 
+def _write_page(
+    out: Path,
+    summary: dict[str, Any],
+    figures: list[Path],
+    title: str,
+    events: list[dict[str, Any]],
+    settings: MonitorSettings,
+) -> Path:
+    """report.html: headline figures, alarm events, figures (:func:`pages.run_report`)."""
+    setpoints = {
+        ind: (
+            float(settings.indicator_value(ind, "alert")),
+            float(settings.indicator_value(ind, "danger")),
+        )
+        for ind in INDICATORS
+        if settings.enabled(ind)
+    }
+    doc = pages.run_report(summary, figures, title, events, setpoints)
+    return pages.write_page(out / "report.html", doc)
+
+
 def write_report(
     run: BagRun,
     settings: MonitorSettings,
@@ -120,7 +135,8 @@ def write_report(
         events = summary.get("live_alarm_events_with_stalls", events)
     suffix = f" - {title}" if title else ""
     files: list[Path] = []
-    if dg.samples["tilt"] == 0:
+    if dg.samples["tilt"] == 0:  # no figures; the page says so
+        files.append(_write_page(out, summary, files, title, events, settings))
         return files
     t_end = dg.t_last["tilt"]
     c0, sig = settings.clearance, settings.surface_sigma
@@ -331,41 +347,6 @@ def write_report(
         top=0.8 if ax_n is ax else 0.86,
     )
 
-    # index
-    rows = "".join(
-        f"<tr><td>{ev['data_time_s']:.4f}</td><td class='{ev['level']}'>{ev['level']}</td>"
-        f"<td>{html.escape(ev['message'])}</td></tr>"
-        for ev in events
-    )
-    keys = (
-        "data_time_span_s",
-        "h_min_over_C0",
-        "h_min_over_sigma_min",
-        "contact_force_max_N",
-        "contact_time_fraction",
-        "contact_onset_s",
-        "spectrum_peaks",
-        "indicators_final",
-    )
-    facts = "".join(
-        f"<tr><th>{k}</th><td><code>{html.escape(json.dumps(summary.get(k)))}</code></td></tr>"
-        for k in keys
-        if k in summary
-    )
-    imgs = "".join(
-        f"<h2>{p.stem.replace('_', ' ')}</h2><img src='{p.name}' alt='{p.stem}'>" for p in files
-    )
-    name = html.escape(title)
-    doc = (
-        f'<!doctype html><html><head><meta charset="utf-8"><title>seal_rig run {name}</title>\n'
-        f"<style>{_CSS}</style>\n"
-        f"</head><body><h1>seal_rig run {name}</h1>\n"
-        f"<p>Steady window (second half) figures; SI units. sigma = {sig:g} m, C0 = {c0:g} m.</p>\n"
-        f"<table>{facts}</table>\n"
-        "<h2>Alarm events (overall level changes, data time)</h2>"
-        f"<table><tr><th>t (s)</th><th>level</th><th>message</th></tr>{rows}</table>\n"
-        f"{imgs}</body></html>"
-    )
-    (out / "report.html").write_text(doc)
-    files.append(out / "report.html")
+    # the page (seal_monitor_pkg.core.pages)
+    files.append(_write_page(out, summary, files, title, events, settings))
     return files

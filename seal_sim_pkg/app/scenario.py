@@ -5,7 +5,8 @@ rig: simulator, monitor and recorder on a private ROS domain, the timeline's ope
 and the instrument faults applied by the simulator at their data times, service calls and
 restarts done here. The monitor's level changes and the ground truth are scored against the
 scenario's expectations; the run leaves ``DIR/NAME/result.json``, the bag, a report with the
-alarm timeline drawn against the truth, and (for a batch) JUnit XML.
+verdict on top and the alarm timeline drawn against the truth (:mod:`.pages`), and for a batch
+``DIR/index.html`` and JUnit XML.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ from ..interface.contract import (
 )
 from ..interface.files import config_dir, output_dir, preset_path
 from .monitor_overrides import check_monitor_overrides, flat_parameters
+from .pages import write_catalogue_index, write_scenario_report
 from .session import AlarmChange, RigSession
 
 __all__ = ["ScenarioResult", "ScenarioRun", "run_catalogue", "run_scenario", "write_junit"]
@@ -432,13 +434,18 @@ def run_scenario(
     finally:
         run.stop()
     result = run.result(error)
+    summary = None
     if report and (run.rig.bag_dir / "metadata.yaml").is_file():
         try:
-            analyze_to_dir(run.rig.bag_dir, folder, None, None, title=sc.name, timeline="live")
+            summary = analyze_to_dir(
+                run.rig.bag_dir, folder, None, None, title=sc.name, timeline="live"
+            )
         except Exception as exc:  # a report that fails must not hide the verdict
             (folder / "report_error.txt").write_text(f"{type(exc).__name__}: {exc}\n")
     result.wall_time_s = time.monotonic() - t_start
     (folder / "result.json").write_text(json.dumps(result.as_json(), indent=2, default=str))
+    if report:  # the page a person reads first: the verdict on top, then the figures
+        write_scenario_report(folder, result, sc, run.truth, summary)
     if echo is not None:
         verdict = "PASS" if result.passed else "FAIL"
         echo(
@@ -461,14 +468,21 @@ def run_catalogue(
     progress: Callable[[str, float, float], None] | None = None,
     domain_id: int | None = None,
 ) -> list[ScenarioResult]:
-    """Play several scenarios one after the other; JUnit XML if asked (written as they end)."""
+    """Play several scenarios one after the other; JUnit XML if asked (written as they end).
+
+    More than one: ``out_dir/index.html`` too, rewritten as each scenario ends.
+    """
     results = []
     for name in names:
         results.append(run_scenario(name, out_dir, pace, report, echo, progress, domain_id))
         if junit is not None:
             write_junit(results, junit)
+        if len(names) > 1:  # the catalogue's page, rewritten as each scenario ends
+            index = write_catalogue_index(results, out_dir, junit, len(names))
     if junit is not None and not results:
         write_junit(results, junit)
+    if len(names) > 1 and echo is not None:
+        echo(f"index: {index}")
     return results
 
 

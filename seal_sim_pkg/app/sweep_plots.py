@@ -6,7 +6,6 @@
 
 from __future__ import annotations
 
-import html
 import json
 import math
 from collections.abc import Mapping, Sequence
@@ -22,6 +21,7 @@ from matplotlib.patches import Patch
 from ..core import linear
 from ..core.analysis import REGIMES
 from ..core.params import SealParameters
+from .pages import write_sweep_index
 from .sweep import SpecError, read_records
 
 __all__ = [
@@ -128,6 +128,21 @@ def _select(table: Any, x: str, y: str, where: Mapping[str, float]) -> Any:
             "choose a slice with --where NAME=VALUE"
         )
     return table
+
+
+def _varied(table: Any, first: Sequence[str]) -> list[str]:
+    """The parameters that differ between records (``first`` first): what tells cases apart."""
+    from ..core.params import PARAMETER_SPECS
+
+    out = [n for n in first if n in table.column_names]
+    for name in PARAMETER_SPECS:
+        if (
+            name not in out
+            and name in table.column_names
+            and len({repr(v) for v in table.column(name).to_pylist()}) > 1
+        ):
+            out.append(name)
+    return out
 
 
 def _regime_codes(table: Any) -> np.ndarray:
@@ -323,10 +338,10 @@ def plot_sweep(
     Written next to the records, in ``DIR/maps/``; returns the files.
     """
     out_dir = Path(out_dir)
-    table = read_records(out_dir)
-    if table.num_rows == 0:
+    records = read_records(out_dir)
+    if records.num_rows == 0:
         raise SpecError(f"no records under {out_dir} (run seal-rig sweep first)")
-    table = _select(table, x, y, where or {})
+    table = _select(records, x, y, where or {})
     xv, yv = _float_column(table, x), _float_column(table, y)
     grid = _Grid(xv, yv)
     maps = out_dir / "maps"
@@ -418,20 +433,10 @@ def plot_sweep(
         json.dumps({"x": x, "y": y, "cases": table.num_rows, "regimes": counts, **info}, indent=2)
     )
     files.append(maps / "maps.json")
-    rows = "".join(f"<tr><td>{html.escape(r)}</td><td>{n}</td></tr>" for r, n in counts.items())
-    imgs = "".join(
-        f'<h2>{html.escape(p.stem)}</h2><img src="{html.escape(p.name)}">'
-        for p in files
-        if p.suffix == ".png"
-    )
-    page = (
-        "<!doctype html><html><head><meta charset='utf-8'><title>seal-rig sweep maps</title>"
-        "</head><body><h1>Sweep maps: " + html.escape(str(out_dir)) + "</h1>"
-        f"<p>{table.num_rows} cases over {html.escape(x)} x {html.escape(y)}</p>"
-        f"<table border='1'><tr><th>regime</th><th>cases</th></tr>{rows}</table>{imgs}"
-        "</body></html>"
-    )
-    (maps / "index.html").write_text(page)
+    varied = _varied(records, (x, y, *(where or {})))
+    keep = ["case_index", "regime", "status", "case_wall_time_s", "worker", *varied]
+    rows = records.select([c for c in keep if c in records.column_names]).to_pylist()
+    write_sweep_index(out_dir, files, x, y, counts, rows, varied, info)
     files.append(maps / "index.html")
     return files
 
