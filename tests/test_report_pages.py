@@ -381,7 +381,7 @@ def test_the_scenario_report_opens_with_the_verdict_then_the_expectations_and_al
     assert "shaft speed 600 to 1450 rad/s" in text
     assert "thinnest film 2 σ = 0.12 C0 = 0.6 µm" in text
     assert "in contact (asperity force above 1 mN) 11.1 s in 3 span(s), 42.7 % of the run" in text
-    assert "2 s slow down to 600 rad/s: shaft_speed = 600, speed_ramp_rate = 150" in text
+    assert "2 s slow down to 600 rad/s: shaft_speed = 600 rad/s, speed_ramp_rate = 150 rad/s^2" in text
     for table_text in read(page).tables:
         assert not RAW.search("".join(table_text)), table_text
     assert_self_contained(page)
@@ -550,8 +550,8 @@ def test_the_sweep_index_shows_maps_regimes_slowest_and_failed_cases(tmp_path):
     assert "no contact 3 50 %" in text and "failed 1 16.7 %" in text
     assert "linear stability threshold 812.3 rad/s" in text
     assert (
-        "Failed cases (1) case parameters status 3 shaft_speed = 800, rotor_runout = 1.235 × 10⁻⁴ error: RuntimeError: boom"
-        in text
+        "Failed cases (1) case parameters status "
+        "3 shaft_speed = 800, rotor_runout = 1.235 × 10⁻⁴ error: RuntimeError: boom" in text
     )
     assert (
         "Slowest cases (6 of 6, 21 s of case time in all) case parameters regime wall time worker "
@@ -577,13 +577,12 @@ _PROBE = """<!doctype html><html><head><meta charset="utf-8"></head><body>
 <pre id="out">pending</pre>
 %s
 <script>
-const frames = [...document.querySelectorAll('iframe')];
-const out = {};
-let left = frames.length;
-for (const f of frames) {
-  f.addEventListener('load', () => {
+// the window's load event comes once every frame has loaded (its images included)
+window.addEventListener('load', () => {
+  const out = {};
+  for (const f of document.querySelectorAll('iframe')) {
     const d = f.contentDocument;
-    out[f.dataset.name] = {
+    out[f.dataset.name] = d === null ? null : {
       text: d.body.innerText,
       title: d.title,
       tables: [...d.querySelectorAll('body > table, .scroll > table')].map(
@@ -592,9 +591,9 @@ for (const f of frames) {
       client_width: d.documentElement.clientWidth,
       images: [...d.images].map(i => [i.getAttribute('src'), i.complete, i.naturalWidth]),
     };
-    if (--left === 0) document.getElementById('out').textContent = JSON.stringify(out);
-  });
-}
+  }
+  document.getElementById('out').textContent = JSON.stringify(out);
+});
 </script></body></html>
 """
 
@@ -640,7 +639,7 @@ def rendered(pages_: dict[str, Path], tmp_path: Path, width: int = 390) -> dict[
             os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
     m = re.search(r'<pre id="out">(.*?)</pre>', dom, re.S)
-    assert m and m.group(1) != "pending", f"the probe page did not report: {dom[-2000:]}"
+    assert m and m.group(1) != "pending", f"the probe page did not report: {dom[:3000]}"
     import html as html_lib
 
     return json.loads(html_lib.unescape(m.group(1)))
@@ -650,6 +649,7 @@ def check_in_browser(
     seen: dict, expectations: dict[str, list[str]], verdicts: dict[str, str]
 ) -> None:
     for name, page in seen.items():
+        assert page is not None, f"{name}: the frame's document was not readable (file access)"
         lines = [line.strip() for line in page["text"].splitlines() if line.strip()]
         if name in verdicts:  # the verdict word right under the title
             assert verdicts[name] in lines[1].split(), (name, lines[:3])

@@ -45,6 +45,7 @@ from seal_monitor_pkg.core.pages import (
     write_page,
 )
 
+from ..core.params import PARAMETER_SPECS, SIMULATOR_NODE_SPECS
 from ..core.scenario import Scenario, TruthRecord
 
 
@@ -256,7 +257,7 @@ def _expectations_table(r: Mapping[str, Any]) -> str:
 def _timeline(sc: Scenario) -> str:
     rows: list[tuple[float, str]] = []
     for st in sc.schedule:
-        change = ", ".join(f"{k} = {number(v) if _num(v) else v}" for k, v in st.set.items())
+        change = ", ".join(f"{k} = {_parameter(k, v)}" for k, v in st.set.items())
         rows.append((st.at, f"{st.name}: {change}" if change else st.name))
     for call in sc.calls:
         rows.append((call.at, f"the runner calls {call.call}"))
@@ -290,6 +291,16 @@ def _num(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+def _parameter(name: str, value: Any) -> str:
+    """A simulator parameter's value with its unit (``surface_sigma``: 0.3 µm)."""
+    if not _num(value):
+        return str(value)
+    spec = PARAMETER_SPECS.get(name)
+    if spec is None and name in SIMULATOR_NODE_SPECS:
+        spec = SIMULATOR_NODE_SPECS[name][0]
+    return quantity(value, spec.unit if spec is not None else "")
+
+
 def _scenario_facts(sc: Scenario) -> list[tuple[str, str]]:
     rows = [
         ("seal (preset)", f"<code>{esc(sc.preset)}</code>"),
@@ -300,7 +311,12 @@ def _scenario_facts(sc: Scenario) -> list[tuple[str, str]]:
         ),
     ]
     if sc.set:
-        rows.append(("set for the run", value_html(sc.set)))
+        rows.append(
+            (
+                "set for the run",
+                esc(", ".join(f"{k} = {_parameter(k, v)}" for k, v in sc.set.items())),
+            )
+        )
     if sc.monitor:
         rows.append(("monitor settings changed", value_html(sc.monitor)))
     return rows
@@ -484,7 +500,7 @@ def catalogue_index(
             if report.is_file()
             else esc(name)
         )
-        why = "; ".join(
+        why = "<br>".join(
             f"<code>{esc(c['expectation'])}</code>: {esc(c['why'])}"
             for c in r["checks"]
             if not c["passed"]
