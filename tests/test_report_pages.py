@@ -312,7 +312,8 @@ pytestmark = pytest.mark.unit
         (12.3456, "s", "12.35 s"),
         (0.061234, "s", "0.06123 s"),
         (1234.5678, "s", "1235 s"),
-        (123456.7, "s", "123457 s"),
+        (123456.7, "s", "123500 s"),
+        (23916468.2, "ml/min", "2.392 × 10⁷ ml/min"),
         (3e-07, "m", "0.3 µm"),
         (2.8671e-06, "m", "2.867 µm"),
         (0.001999999763949795, "rad", "2 mrad"),
@@ -381,7 +382,9 @@ def test_the_scenario_report_opens_with_the_verdict_then_the_expectations_and_al
     assert "shaft speed 600 to 1450 rad/s" in text
     assert "thinnest film 2 σ = 0.12 C0 = 0.6 µm" in text
     assert "in contact (asperity force above 1 mN) 11.1 s in 3 span(s), 42.7 % of the run" in text
-    assert "2 s slow down to 600 rad/s: shaft_speed = 600 rad/s, speed_ramp_rate = 150 rad/s^2" in text
+    assert (
+        "2 s slow down to 600 rad/s: shaft_speed = 600 rad/s, speed_ramp_rate = 150 rad/s^2" in text
+    )
     for table_text in read(page).tables:
         assert not RAW.search("".join(table_text)), table_text
     assert_self_contained(page)
@@ -499,6 +502,13 @@ def test_the_run_report_names_its_window_and_reads_as_tables(tmp_path):
     for table_text in read(page).tables:
         assert not RAW.search("".join(table_text)), table_text
     assert_self_contained(page)
+
+
+def test_a_run_whose_operating_point_changed_has_no_steady_window(tmp_path):
+    doc = core_pages.run_report(summary_json("offline"), [], "x", None, None, "shaft speed 600 to")
+    text = text_of(core_pages.write_page(tmp_path / "report.html", doc))
+    assert "Second half of the run (t = 13 to 26 s) The operating point changed" in text
+    assert "Steady" not in text
 
 
 def test_the_live_timeline_starts_before_the_first_frame(tmp_path):

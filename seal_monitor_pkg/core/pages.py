@@ -123,7 +123,7 @@ def _finite(value: Any) -> float | None:
 
 
 def number(value: Any, digits: int = 4, missing: str = MISSING) -> str:
-    """``value`` to ``digits`` significant digits: 0.5734, 12.35, 1235, 1.2 × 10⁻⁵.
+    """``value`` to ``digits`` significant digits: 0.5734, 12.35, 1235, 123500, 1.2 × 10⁻⁵.
 
     Whole numbers (ints) stay whole; None and NaN give ``missing``.
     """
@@ -137,9 +137,9 @@ def number(value: Any, digits: int = 4, missing: str = MISSING) -> str:
     if v == 0.0:
         return "0"
     a = abs(v)
-    if a >= 10.0**digits:
-        return f"{v:.0f}"
-    if a < 1e-3:
+    if 10.0**digits <= a < 1e6:  # whole, rounded to the digits that mean something
+        return f"{float(f'{v:.{digits}g}'):.0f}"
+    if a < 1e-3 or a >= 1e6:
         mant, exp = f"{v:.{digits - 1}e}".split("e")
         if "." in mant:
             mant = mant.rstrip("0").rstrip(".")
@@ -470,6 +470,7 @@ def run_report(
     title: str = "",
     events: Sequence[Mapping[str, Any]] | None = None,
     setpoints: Mapping[str, tuple[float, float]] | None = None,
+    operating_change: str = "",
 ) -> str:
     """The page of a recorded run (``seal-rig run``, ``seal-rig analyze``).
 
@@ -477,6 +478,8 @@ def run_report(
     summary.json holds them), the alarm events and the alarm timeline, the monitor's indicators
     and spectrum peaks at the end of the run, then the figures. ``events``: the level changes
     the report draws (default the offline analysis's, ``summary["alarm_events"]``).
+    ``operating_change``: how the operating point changed in the run ("" when it held: then the
+    second half is a steady window), e.g. a scenario's bag analysed.
     """
     live = summary.get("timeline") == "live"
     if events is None:
@@ -498,10 +501,15 @@ def run_report(
         f"<p>Final alarm level: {level_cell(final)} after {len(events)} level change(s).</p>"
     )
     window = summary.get("steady_window_s") or [math.nan, math.nan]
-    parts.append(
-        "<h2>Steady second half of the run "
-        f"(t = {esc(number(window[0]))} to {esc(number(window[1]))} s)</h2>"
-    )
+    span = f"(t = {esc(number(window[0]))} to {esc(number(window[1]))} s)"
+    if operating_change:
+        parts.append(f"<h2>Second half of the run {span}</h2>")
+        parts.append(
+            f'<p class="note">The operating point changed in the run ({esc(operating_change)}): '
+            "these are the figures of its second half, not of a steady state.</p>"
+        )
+    else:
+        parts.append(f"<h2>Steady second half of the run {span}</h2>")
     parts.append(facts_table(steady_window_facts(summary)))
     parts.append("<h2>The whole run</h2>")
     parts.append(facts_table(_whole_run_facts(summary)))

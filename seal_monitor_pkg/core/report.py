@@ -103,6 +103,7 @@ def _write_page(
     title: str,
     events: list[dict[str, Any]],
     settings: MonitorSettings,
+    truth: list[dict[str, str]],
 ) -> Path:
     """report.html: headline figures, alarm events, figures (:func:`pages.run_report`)."""
     setpoints = {
@@ -113,8 +114,21 @@ def _write_page(
         for ind in INDICATORS
         if settings.enabled(ind)
     }
-    doc = pages.run_report(summary, figures, title, events, setpoints)
+    doc = pages.run_report(summary, figures, title, events, setpoints, _operating_change(truth))
     return pages.write_page(out / "report.html", doc)
+
+
+def _operating_change(truth: list[dict[str, str]]) -> str:
+    """How the truth's operating point changed over the run ("" if it held), for the page."""
+    speeds = [float(r.get("shaft_speed_rad_s", "nan")) for r in truth]
+    speeds = [n for n in speeds if math.isfinite(n)]
+    steps = {r.get("scenario_step", "") for r in truth} - {""}
+    said = []
+    if speeds and max(speeds) - min(speeds) > 0.01 * max(abs(max(speeds)), 1.0):
+        said.append(f"shaft speed {pages.number(min(speeds))} to {pages.number(max(speeds))} rad/s")
+    if len(steps) > 1:
+        said.append(f"{len(steps)} operating steps")
+    return ", ".join(said)
 
 
 def write_report(
@@ -136,7 +150,7 @@ def write_report(
     suffix = f" - {title}" if title else ""
     files: list[Path] = []
     if dg.samples["tilt"] == 0:  # no figures; the page says so
-        files.append(_write_page(out, summary, files, title, events, settings))
+        files.append(_write_page(out, summary, files, title, events, settings, run.truth))
         return files
     t_end = dg.t_last["tilt"]
     c0, sig = settings.clearance, settings.surface_sigma
@@ -348,5 +362,5 @@ def write_report(
     )
 
     # the page (seal_monitor_pkg.core.pages)
-    files.append(_write_page(out, summary, files, title, events, settings))
+    files.append(_write_page(out, summary, files, title, events, settings, run.truth))
     return files
