@@ -697,3 +697,40 @@ def test_the_three_pages_read_right_in_chromium(tmp_path):
     )
     names = [row[1].split("\n")[0] for row in seen["index"]["tables"][0][1:]]
     assert names == ["late_warning", "speed_excursion", "another_good_one"]
+
+
+@pytest.mark.slow  # two maps drawn: seconds
+def test_sweep_plot_writes_the_index_beside_its_maps(tmp_path):
+    from seal_sim_pkg.app.sweep import _PartWriter
+    from seal_sim_pkg.app.sweep_plots import plot_sweep
+
+    w = _PartWriter(tmp_path)
+    for i, (n, r) in enumerate([(n, r) for n in (800.0, 1000.0) for r in (1e-4, 2e-4)]):
+        w.add(
+            {
+                "case_index": i,
+                "case_key": f"k{i}",
+                "shaft_speed": n,
+                "rotor_runout": r,
+                "regime": "failed" if i == 2 else "no_contact",
+                "status": "error: ValueError: x" if i == 2 else "ok",
+                "h_min_over_sigma_min": None if i == 2 else 5.0 + i,
+                "case_wall_time_s": 0.5 * (i + 1),
+                "worker": "w",
+            }
+        )
+    w.flush()
+    files = plot_sweep(tmp_path, "shaft_speed", "rotor_runout", ["h_min_over_sigma_min"], {}, False)
+    index = tmp_path / "maps" / "index.html"
+    assert index in files
+    text = text_of(index)
+    assert "4 cases on the map over shaft_speed and rotor_runout; 4 cases recorded" in text
+    assert "no contact 3 75 %" in text and "failed 1 25 %" in text
+    assert (
+        "Failed cases (1) case parameters status 2 shaft_speed = 1000, rotor_runout = 1 × 10⁻⁴"
+        in text
+    )
+    assert "Slowest cases (4 of 4, 5 s of case time in all)" in text
+    assert_self_contained(index)
+    for t in read(index).tables:
+        assert not RAW.search("".join(t))
