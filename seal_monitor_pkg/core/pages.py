@@ -28,6 +28,7 @@ from .settings import INDICATORS
 __all__ = [
     "BEFORE_FIRST_FRAME",
     "FIGURE_CAPTIONS",
+    "RUN_FILES",
     "alarm_events_table",
     "data_time",
     "esc",
@@ -54,6 +55,14 @@ __all__ = [
 BEFORE_FIRST_FRAME = "before the first frame"
 #: shown where a figure was not measured (None, NaN)
 MISSING = "–"
+
+#: a run's files, linked from its report when they are in its folder
+RUN_FILES = (
+    ("summary.json", "these figures and every event (machine-readable)"),
+    ("bag/", "the rosbag2 (MCAP) recording"),
+    ("recording.rrd", "the recording for the Rerun viewer"),
+    ("logs/", "each node's output"),
+)
 
 #: what each of the report's figures shows, in the order the pages show them
 FIGURE_CAPTIONS = {
@@ -471,6 +480,7 @@ def run_report(
     events: Sequence[Mapping[str, Any]] | None = None,
     setpoints: Mapping[str, tuple[float, float]] | None = None,
     operating_change: str = "",
+    folder: Path | None = None,
 ) -> str:
     """The page of a recorded run (``seal-rig run``, ``seal-rig analyze``).
 
@@ -479,7 +489,8 @@ def run_report(
     and spectrum peaks at the end of the run, then the figures. ``events``: the level changes
     the report draws (default the offline analysis's, ``summary["alarm_events"]``).
     ``operating_change``: how the operating point changed in the run ("" when it held: then the
-    second half is a steady window), e.g. a scenario's bag analysed.
+    second half is a steady window), e.g. a scenario's bag analysed. ``folder``: where the page
+    goes (the run's files there are linked).
     """
     live = summary.get("timeline") == "live"
     if events is None:
@@ -525,6 +536,9 @@ def run_report(
     parts.append(monitor_at_end(summary, setpoints))
     parts.append("<h2>Figures</h2>")
     parts.append(figures_html(figures, skip=("alarms",)))
+    files = files_list(folder, RUN_FILES) if folder is not None else ""
+    if files:
+        parts.append("<h2>Files</h2>" + files)
     return page(name, "\n".join(p for p in parts if p))
 
 

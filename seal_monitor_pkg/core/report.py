@@ -114,7 +114,8 @@ def _write_page(
         for ind in INDICATORS
         if settings.enabled(ind)
     }
-    doc = pages.run_report(summary, figures, title, events, setpoints, _operating_change(truth))
+    change = _operating_change(truth)
+    doc = pages.run_report(summary, figures, title, events, setpoints, change, out)
     return pages.write_page(out / "report.html", doc)
 
 

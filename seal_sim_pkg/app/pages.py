@@ -380,7 +380,10 @@ def _spans_table(r: Mapping[str, Any]) -> str:
     ]
     if not rows:
         return ""
-    return table(("span", "from", "to", "lasting"), rows, numeric=(1, 2, 3))
+    out = table(("span", "from", "to", "lasting"), rows, numeric=(1, 2, 3))
+    if len(rows) > 12:  # a chattering contact: folded, the count said
+        return f"<details><summary>Contact and fault spans ({len(rows)})</summary>{out}</details>"
+    return out
 
 
 def scenario_report(
