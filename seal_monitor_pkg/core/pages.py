@@ -108,6 +108,9 @@ code{font-family:"DejaVu Sans Mono",monospace;font-size:.88em;overflow-wrap:anyw
 .OK{color:#1a7f37;font-weight:bold}.WARN{color:#a35c00;font-weight:bold}
 .ERROR{color:#c62828;font-weight:bold}.STALE{color:#666;font-weight:bold}
 .why{color:#8a1c1c}
+table.catalogue td:nth-child(2){min-width:11em}table.catalogue td:nth-child(3){min-width:12em}
+table.catalogue .note{font-size:.85em}
+table.checks td:nth-child(2){min-width:13em}
 .note{color:#555;font-size:.9em}
 ul.files{padding-left:1.2em}
 @media (max-width:600px){body{padding:0 8px 32px}th,td{padding:3px 5px}

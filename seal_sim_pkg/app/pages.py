@@ -455,6 +455,14 @@ def write_scenario_report(
 
 
 # ---------------------------------------------------------------------- catalogue index
+def _shorten(lines: list[str], limit: int = 110) -> str:
+    """A description's first line, cut at a word under ``limit`` characters (an ellipsis)."""
+    text = lines[0].strip()
+    if len(text) <= limit:
+        return text
+    return text[:limit].rsplit(" ", 1)[0].rstrip(",;:") + " …"
+
+
 def _rel(path: Path, start: Path) -> str:
     return os.path.relpath(path, start).replace(os.sep, "/")
 
@@ -513,13 +521,13 @@ def catalogue_index(
             for f, label in (("report.html", "report"), ("bag/", "bag"), ("result.json", "result"))
             if (folder / f.rstrip("/")).exists()
         ]
-        description = str(r.get("description", "")).split(". ")[0]
+        description = _shorten(str(r.get("description", "")).splitlines()[0:1] or [""])
         rows.append(
             (
                 _badge(bool(r["passed"])),
                 f'{link}<br><span class="note">{esc(description)}</span>',
                 f'<span class="why">{why}</span>' if why else "all held",
-                esc(_latency(r)),
+                esc(_latency(r)).replace(" (", "<br>("),
                 esc(r["false_alarms"]),
                 esc(number(r["level_changes_per_min"])),
                 esc(quantity(r["rig_time_s"], "s")),
@@ -535,7 +543,7 @@ def catalogue_index(
                 "failed expectations",
                 "detection latency",
                 "false alarms",
-                "level changes per minute",
+                "level changes / min",
                 "rig time",
                 "wall time",
                 "files",
