@@ -445,7 +445,11 @@ def run_scenario(
     result.wall_time_s = time.monotonic() - t_start
     (folder / "result.json").write_text(json.dumps(result.as_json(), indent=2, default=str))
     if report:  # the page a person reads first: the verdict on top, then the figures
-        write_scenario_report(folder, result, sc, run.truth, summary)
+        try:
+            write_scenario_report(folder, result, sc, run.truth, summary)
+        except Exception as exc:  # nor must its page stop a catalogue
+            with (folder / "report_error.txt").open("a") as fh:
+                fh.write(f"report.html: {type(exc).__name__}: {exc}\n")
     if echo is not None:
         verdict = "PASS" if result.passed else "FAIL"
         echo(
