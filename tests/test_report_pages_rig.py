@@ -4,12 +4,11 @@ purpose) and seal-rig analyze of a bag; the index against the JUnit file, result
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
 
 import pytest
 from test_report_pages import check_in_browser, rendered
+from test_scenario_runner import seal_rig
 
 from seal_monitor_pkg.core.pages import number
 
@@ -31,15 +30,6 @@ RESULT_KEYS = {
     "alarm_events",
     "error",
 }
-
-
-def seal_rig(*args: str, timeout: float = 900) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "seal_sim_pkg.app.cli", *args],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-    )
 
 
 def test_a_real_catalogue_run_leaves_pages_that_agree_with_its_junit_and_results(tmp_path):
