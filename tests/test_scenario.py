@@ -154,7 +154,7 @@ def test_after_a_restart_the_rest_of_the_timeline_and_faults_move_onto_the_new_c
     sc = load_scenario(
         _write(
             tmp_path,
-            BASE
+            BASE.replace("duration: 2.0", "duration: 6.0")  # the timeline must end before the end
             + "timeline: [{at: 1.0, set: {coning: 2.0e-4}}, {at: 3.0, call: restart_simulator},"
             " {at: 4.0, set: {shaft_speed: 800.0}}, {at: 5.0, call: alarm_reset}]\n"
             "faults: [{type: stuck, channel: probe_0, at: 2.0, duration: 2.5},"
@@ -198,7 +198,14 @@ def load_scenario_text(expect: str) -> Scenario:
 
     with tempfile.TemporaryDirectory() as d:
         p = Path(d) / "x.yaml"
-        p.write_text(f"preset: set1_no_contact\nduration: 10.0\nexpect: {expect}\n")
+        # two alarm_reset calls and a fault: the expectations of them must be possible (the
+        # scoring below is of the truth and the answers given, not of these)
+        p.write_text(
+            "preset: set1_no_contact\nduration: 10.0\n"
+            "timeline: [{at: 5.0, call: alarm_reset}, {at: 6.0, call: alarm_reset}]\n"
+            "faults: [{type: stall, at: 2.0, duration: 0.01}]\n"
+            f"expect: {expect}\n"
+        )
         return load_scenario(p)
 
 

@@ -24,20 +24,21 @@ import signal
 import sys
 import threading
 import time
+import warnings
 from pathlib import Path
 from typing import Any, TextIO
 
 import numpy as np
-import yaml
 
 from ..core.kernels import METER_COLUMNS, SAMPLE_COLUMNS
 from ..core.params import PARAMETER_SPECS, SealParameters, load_parameter_file
 from ..core.simulation import Series
 from ..interface.contract import TOPIC_CLOCK
-from ..interface.files import output_dir, parse_value, preset_path
+from ..interface.files import load_yaml, output_dir, parse_value, preset_path
 from ..interface.lifetime import die_with_parent
 from ..interface.paramspec import ParameterError
 from .figures import RUN_FIGURES, figure_data
+from .paths import check_out_dir, check_output_file, check_run_folders
 from .runs import summary_of_run
 
 # The monitor core (scipy.signal, rosbags), matplotlib and the bag reader load with the commands
@@ -421,6 +422,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     values.update(overrides)
     params = SealParameters.from_mapping(values)
     check_series_fits(params)
+    check_out_dir(args.out)
     out = output_dir(args.out)
     print(
         f"simulating {path.name} ({params.fidelity} fidelity, "
@@ -458,6 +460,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     overrides = _parse_overrides(args.set)
     stem = preset_path(args.config).stem
     out = Path(args.out) if args.out else Path("runs") / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}"
+    check_out_dir(out)
     try:
         summary = run_rig(args.config, args.duration, out, overrides, domain_id=args.domain)
     except KeyboardInterrupt:
@@ -494,6 +497,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     bag = Path(args.bag)
     if not (bag / "metadata.yaml").is_file():
         raise ParameterError(f"'{bag}' is not a rosbag2 bag folder (no metadata.yaml)")
+    check_out_dir(args.out if args.out else bag.parent / "analysis")
     out = output_dir(args.out if args.out else bag.parent / "analysis")
     overrides = {k: parse_value(v) for k, v in _parse_overrides(args.set).items()}
     summary = analyze_to_dir(
@@ -578,13 +582,13 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
         raise ParameterError("scenario run needs --out DIR (results, bags and reports go there)")
     if args.pace is not None and not 0.0 <= args.pace <= 100.0:
         raise ParameterError(f"--pace = {args.pace!r} is out of range: must be in [0, 100]")
+    # every output checked before anything runs: inside --out, unused, not inside a bag; the
+    # JUnit file writable now, not found unwritable after every scenario ran
+    check_out_dir(args.out)
+    check_run_folders(args.out, [sc.name for sc in scenarios])
+    if args.junit:
+        check_output_file(args.junit, "--junit")
     out = output_dir(args.out)
-    for sc in scenarios:
-        if (out / sc.name).exists() and any((out / sc.name).iterdir()):
-            raise ParameterError(
-                f"'{out / sc.name}' holds a previous run of {sc.name}; choose another --out "
-                "or remove it"
-            )
     from .scenario import run_catalogue  # needs ROS: imported only by the commands that use it
 
     tty = sys.stderr.isatty()
@@ -615,15 +619,22 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweep import load_spec, run_sweep  # needs dask/distributed/pyarrow (extra "sweep")
+    # needs dask/distributed/pyarrow (extra "sweep")
+    from .sweep import estimate_cost, load_spec, run_sweep
 
     if args.workers is not None and args.scheduler is not None:
         raise ParameterError("give --workers (a local cluster) or --scheduler, not both")
     if args.workers is not None and args.workers < 1:
         raise ParameterError(f"--workers = {args.workers} is out of range: must be >= 1")
-    spec = load_spec(args.spec)
+    if args.max_cases < 1:
+        raise ParameterError(f"--max-cases = {args.max_cases} is out of range: must be >= 1")
+    check_out_dir(args.out)
+    spec = load_spec(args.spec, max_cases=args.max_cases)  # the case limit before any value
+    workers = None if args.scheduler else (args.workers or os.cpu_count() or 1)
+    where = args.scheduler or f"a local cluster of {workers} workers"
+    # the size and the cost first: validating 100,000 cases takes a minute or more
+    print(f"sweep {args.spec}: {estimate_cost(spec).describe(workers)}", file=sys.stderr)
     cases = spec.cases()  # every case validated before anything starts
-    where = args.scheduler or f"a local cluster of {args.workers or os.cpu_count()} workers"
     print(f"sweep {args.spec}: {len(cases)} cases on {where} -> {args.out}", file=sys.stderr)
     try:
         rep = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler)
@@ -655,6 +666,7 @@ def _parse_where(items: list[str] | None) -> dict[str, float]:
 
 
 def _cmd_sweep_plot(args: argparse.Namespace) -> int:
+    from .sweep import SweepPartWarning
     from .sweep_plots import plot_sweep
 
     out = Path(args.dir)
@@ -663,7 +675,18 @@ def _cmd_sweep_plot(args: argparse.Namespace) -> int:
     for name in (args.x, args.y):
         if name not in PARAMETER_SPECS:
             raise ParameterError(f"unknown parameter '{name}' for --x/--y; see docs/parameters.md")
-    files = plot_sweep(out, args.x, args.y, args.z, _parse_where(args.where), not args.no_linear)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", SweepPartWarning)
+        try:
+            files = plot_sweep(
+                out, args.x, args.y, args.z, _parse_where(args.where), not args.no_linear
+            )
+        finally:  # a damaged part: named, its cases left out (a re-run records them)
+            for w in caught:
+                if issubclass(w.category, SweepPartWarning):
+                    print(f"seal-rig sweep plot: warning: {w.message}", file=sys.stderr)
+                else:
+                    warnings.showwarning(w.message, w.category, w.filename, w.lineno)
     print("maps: " + "  ".join(str(f) for f in files))
     return 0
 
@@ -673,7 +696,7 @@ def _chart_inputs(source: str) -> tuple[SealParameters, np.ndarray, np.ndarray]:
     from .sweep import load_spec
 
     path = Path(source)
-    doc = yaml.safe_load(path.read_text()) if path.is_file() else None
+    doc = load_yaml(path, "chart spec") if path.is_file() else None  # keys once, one-line errors
     if isinstance(doc, dict) and "base" in doc:
         spec = load_spec(path)
         p = spec.base_parameters()
@@ -854,6 +877,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     swp.add_argument(
         "--scheduler", default=None, help="address of a running Dask scheduler, tcp://HOST:PORT"
+    )
+    swp.add_argument(
+        "--max-cases",
+        type=int,
+        default=100_000,
+        metavar="N",
+        help="refuse a spec of more cases than this (default 100,000), before anything runs",
     )
     swp.set_defaults(func=_cmd_sweep)
     spl = sub.add_parser("sweep-plot", help="maps of a sweep (also: seal-rig sweep plot DIR)")

@@ -24,6 +24,7 @@ import yaml
 from seal_monitor_pkg.core.offline import analyze_to_dir
 
 from ..core.scenario import (
+    SAME_TIME_S,
     Check,
     Scenario,
     TruthRecord,
@@ -42,6 +43,7 @@ from ..interface.contract import (
 )
 from ..interface.files import config_dir, output_dir, preset_path
 from .monitor_overrides import check_monitor_overrides, flat_parameters
+from .paths import check_output_file, run_folder
 from .session import AlarmChange, RigSession
 
 __all__ = ["ScenarioResult", "ScenarioRun", "run_catalogue", "run_scenario", "write_junit"]
@@ -211,9 +213,10 @@ class ScenarioRun:
                 120,
                 "the simulator's first status and its ground truth matched",
             )
-            self.rig.set_paused(False)
             self._t_wall0 = time.monotonic()
             self.started = True
+            # the simulator waits, paused at data time 0: calls there are done before it streams
+            self._do_calls(0.0)
 
     def scenario_time(self) -> float:
         """Rig time of the scenario so far (across simulator restarts)."""
@@ -256,9 +259,9 @@ class ScenarioRun:
             # the truth's t1 is its block's last sample: a block short of the call's time means
             # the simulator holds there (checked by _hold_at)
             if self._calls and self._calls[0].at <= t + CALL_REACH_S:
-                call = self._calls.pop(0)
-                self._hold_at(call.at)
-                self._do(call, call.at)
+                at = self._calls[0].at
+                self._hold_at(at)
+                self._do_calls(at)
                 continue
             if progress is not None:
                 progress(t)
@@ -299,7 +302,21 @@ class ScenarioRun:
         # stays well inside its stale timeout)
         self._drain(at, 10.0)
 
+    def _do_calls(self, t: float) -> None:
+        """Every call due at scenario time ``t``, in the timeline's order, then resume the stream.
+
+        The simulator holds at ``t`` meanwhile. Calls at one data time share one hold: resumed
+        after the first, the simulator would run past the next one's hold (and after a restart
+        the new process does not hold at its data time 0 at all). After a restart the calls
+        before the new clock's start (scenario time ``_offset``) are due too: the new process's
+        schedule has no hold for them.
+        """
+        while self._calls and self._calls[0].at <= max(t, self._offset) + SAME_TIME_S:
+            self._do(self._calls.pop(0), t)
+        self.rig.set_paused(False)
+
     def _do(self, call: Any, t: float) -> None:
+        """One call; the stream stays held (:meth:`_do_calls` resumes it)."""
         self.call_times.append(t)
         if call.call == "restart_simulator":
             # the new process's data time 0 follows the old one's last block
@@ -311,8 +328,11 @@ class ScenarioRun:
             )
             tr = self.truth
             dt = tr[-1].t0 - tr[-2].t1 if len(tr) > 1 else 0.0
-            self._offset = tr[-1].t1 + dt if tr else t
+            # (never before the call: the calls due by then are done now, the new process's
+            # schedule holds for the later ones only, simulator_timeline)
+            self._offset = max(tr[-1].t1 + dt, t) if tr else t
             self._awaiting_new_clock = True
+            self.rig.sim_status = {}  # the stopped process's status (paused at t) is no more
             self._restarts += 1
             name = f"simulator_params-{self._restarts + 1}.yaml"
             # started paused, resumed once this runner's truth subscription has matched it (the
@@ -323,14 +343,12 @@ class ScenarioRun:
                 120,
                 "the restarted simulator's ground truth matched",
             )
-            self.rig.set_paused(False)
             return
         if call.call == "alarm_reset":
             accepted, _ = self.rig.alarm_reset()
             self.reset_answers.append(accepted)
         elif call.call == "reset":
             self.rig.reset_simulator()
-        self.rig.set_paused(False)
 
     def stop(self) -> dict[str, int | None]:
         """Stop every node (the monitor last but the recorder); returns their exit codes."""
@@ -419,11 +437,13 @@ def run_scenario(
     """
     t_start = time.monotonic()
     sc = load_scenario(name_or_path)
-    folder = output_dir(Path(out_dir) / sc.name)
+    folder = output_dir(run_folder(out_dir, sc.name))  # inside out_dir and unused
     run = ScenarioRun(sc, folder, pace, domain_id=domain_id)
     error = ""
     try:
         run.start()
+        if echo is not None:
+            echo(f"{sc.name}: ROS domain {run.rig.domain_id}")
         run.play(
             progress=None if progress is None else lambda t: progress(sc.name, t, sc.duration_s)
         )
@@ -462,6 +482,8 @@ def run_catalogue(
     domain_id: int | None = None,
 ) -> list[ScenarioResult]:
     """Play several scenarios one after the other; JUnit XML if asked (written as they end)."""
+    if junit is not None:
+        check_output_file(junit, "--junit")  # before the first scenario, not after the last
     results = []
     for name in names:
         results.append(run_scenario(name, out_dir, pace, report, echo, progress, domain_id))

@@ -18,7 +18,13 @@
 * records are written as cases finish, in small Parquet parts renamed into place under
   ``DIR/parts/`` (a killed sweep loses at most the cases of the last few seconds); a re-run with
   the same command reads the parts and skips every recorded case; a failing case is recorded
-  with its status and the others go on.
+  with its status and the others go on; a damaged part (truncated, not Parquet, without the
+  record columns) is named and skipped by the readers, and moved to ``DIR/parts/damaged/`` by a
+  re-run, which runs its cases again;
+* a sweep has at most ``max_cases`` cases (:data:`DEFAULT_MAX_CASES`, ``--max-cases``), checked
+  from the axes' lengths or the sample's ``n`` before any value is made: a spec of 10^8 cases is
+  refused at once, not after it has filled the memory. :func:`estimate_cost` says what a sweep
+  will cost before it starts.
 
 Dask, distributed and pyarrow are imported only where they are used, so the rest of
 ``seal-rig`` runs without them (``pip install seal_rig[sweep]``).
@@ -47,7 +53,7 @@ import yaml
 
 from ..core.analysis import REGIMES
 from ..core.params import PARAMETER_SPECS, SealParameters, derive, load_parameter_file
-from ..interface.files import preset_path
+from ..interface.files import load_yaml, preset_path
 from ..interface.paramspec import ParameterError
 from .runs import summary_of_run
 
@@ -55,10 +61,14 @@ if TYPE_CHECKING:
     import pyarrow as pa
 
 __all__ = [
+    "DEFAULT_MAX_CASES",
     "Case",
+    "CostEstimate",
     "SpecError",
+    "SweepPartWarning",
     "SweepReport",
     "SweepSpec",
+    "estimate_cost",
     "flatten_summary",
     "load_spec",
     "parse_spec",
@@ -76,10 +86,21 @@ ERROR_PREFIX = "error:"
 #: seconds between two Parquet parts while cases finish
 FLUSH_SECONDS = 2.0
 PARTS_DIR = "parts"
+#: where a re-run moves the damaged parts it found (inside PARTS_DIR, not read as records)
+DAMAGED_DIR = "damaged"
+#: the columns every record part holds (a part without them is not one of a sweep's)
+RECORD_COLUMNS = ("case_key", "case_index", "status")
+#: the most cases a sweep may have unless raised (``--max-cases``): 100,000 cases of set 1 at
+#: tau_end 3000 are about 30 core-hours and 1 GB of records (docs/performance.md)
+DEFAULT_MAX_CASES = 100_000
 
 
 class SpecError(ParameterError):
     """A sweep spec or one of its cases is invalid (the message names what and where)."""
+
+
+class SweepPartWarning(UserWarning):
+    """A record part that cannot be read was skipped (its name and why)."""
 
 
 @dataclass(frozen=True)
@@ -123,9 +144,21 @@ class SweepSpec:
         """The base with the fixed overrides (validated)."""
         return SealParameters.from_mapping({**self.base_values, **self.fixed})
 
+    def count(self) -> int:
+        """The number of points (grid: the product of the axes' lengths; sample: n)."""
+        if self.sample is not None:
+            return int(self.sample["n"])
+        return math.prod(len(v) for v in self.axes.values())
+
     def cases(self) -> list[Case]:
-        """Every case, validated; :class:`SpecError` naming the first bad case, nothing run."""
+        """Every case, validated; :class:`SpecError` naming the first bad case, nothing run.
+
+        A sample point equal to an earlier one (integer parameters are rounded) is left out:
+        the same case is not run twice. A grid has no such points (repeated axis values are
+        refused by :func:`parse_spec`).
+        """
         out = []
+        seen: set[str] = set()
         for i, over in enumerate(self.points()):
             values = {**self.base_values, **self.fixed, **over}
             try:
@@ -135,6 +168,9 @@ class SweepSpec:
                 raise SpecError(f"case {i} ({_describe(over)}): {exc}") from None
             full = p.as_dict()
             key = hashlib.sha256(json.dumps(full, sort_keys=True).encode()).hexdigest()[:16]
+            if key in seen:
+                continue
+            seen.add(key)
             out.append(Case(i, key, over, full))
         return out
 
@@ -159,12 +195,35 @@ def _number(value: object, where: str) -> float:
     return float(value)
 
 
-def _axis_values(name: str, raw: object) -> list[Any]:
+def _too_many(what: str, n: int, max_cases: int) -> SpecError:
+    return _fail(
+        f"{what} = {n:,} cases is more than the limit of {max_cases:,}; allowed: at most "
+        f"{max_cases:,} (use fewer values, or raise the limit with --max-cases N)"
+    )
+
+
+def _no_repeats(where: str, values: list[Any]) -> list[Any]:
+    """``values`` if no value comes twice (the same case would run again), else SpecError."""
+    seen: dict[Any, int] = {}
+    for i, v in enumerate(values):
+        key = repr(v) if isinstance(v, (list, dict)) else v
+        if key in seen:
+            raise _fail(
+                f"{where}: value {v!r} (number {i + 1}) repeats value number {seen[key] + 1}: "
+                "the same cases would run twice; give each value once"
+            )
+        seen[key] = i
+    return values
+
+
+def _axis_values(name: str, raw: object, max_cases: int = DEFAULT_MAX_CASES) -> list[Any]:
     where = f"axes.{name}"
     if isinstance(raw, list):
         if not raw:
             raise _fail(f"{where} is an empty list")
-        return list(raw)
+        if len(raw) > max_cases:
+            raise _too_many(f"{where} of {len(raw):,} values", len(raw), max_cases)
+        return _no_repeats(where, list(raw))
     if isinstance(raw, dict):
         unknown = set(raw) - {"start", "stop", "num", "scale"}
         if unknown or not {"start", "stop", "num"} <= set(raw):
@@ -174,18 +233,25 @@ def _axis_values(name: str, raw: object) -> list[Any]:
         num = raw["num"]
         if isinstance(num, bool) or not isinstance(num, int) or num < 1:
             raise _fail(f"{where}.num = {num!r} must be a whole number >= 1")
+        if num > max_cases:  # before np.linspace makes them
+            raise _too_many(f"{where}.num", num, max_cases)
+        if num > 1 and start == stop:
+            raise _fail(
+                f"{where}: start = stop = {start:g} with num = {num} gives {num} equal values: "
+                "the same case would run again; give start != stop, or num: 1"
+            )
         scale = raw.get("scale", "linear")
         if scale == "log":
             if start <= 0 or stop <= 0:
                 raise _fail(f"{where}: scale log needs start, stop > 0")
-            return [float(v) for v in np.geomspace(start, stop, num)]
+            return _no_repeats(where, [float(v) for v in np.geomspace(start, stop, num)])
         if scale != "linear":
             raise _fail(f"{where}.scale = {scale!r} must be linear or log")
-        return [float(v) for v in np.linspace(start, stop, num)]
+        return _no_repeats(where, [float(v) for v in np.linspace(start, stop, num)])
     return [raw]
 
 
-def _parse_sample(raw: object) -> dict[str, Any]:
+def _parse_sample(raw: object, max_cases: int = DEFAULT_MAX_CASES) -> dict[str, Any]:
     if not isinstance(raw, dict):
         raise _fail("sample must be a mapping: {method: sobol, n: 256, bounds: {...}}")
     unknown = set(raw) - set(SAMPLE_KEYS)
@@ -197,6 +263,8 @@ def _parse_sample(raw: object) -> dict[str, Any]:
     n = raw.get("n")
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise _fail(f"sample.n = {n!r} must be a whole number >= 1")
+    if n > max_cases:  # before the engine draws them
+        raise _too_many("sample.n", n, max_cases)
     seed = raw.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int):
         raise _fail(f"sample.seed = {seed!r} must be a whole number")
@@ -244,8 +312,15 @@ def _sample_points(sample: dict[str, Any]) -> list[dict[str, Any]]:
     return out
 
 
-def parse_spec(raw: object, where: Path | None = None) -> SweepSpec:
-    """Check a spec mapping (docs/sweeps.md) and resolve its base; :class:`SpecError` if bad."""
+def parse_spec(
+    raw: object, where: Path | None = None, max_cases: int = DEFAULT_MAX_CASES
+) -> SweepSpec:
+    """Check a spec mapping (docs/sweeps.md) and resolve its base; :class:`SpecError` if bad.
+
+    More than ``max_cases`` cases are refused from the axes' lengths or the sample's ``n``,
+    before their values are made. A parameter given in two places (``set`` and ``axes`` or the
+    sample's bounds; ``tau_end:`` and ``set: {tau_end}``) is refused: one would win silently.
+    """
     if not isinstance(raw, dict):
         raise _fail("the spec must be a mapping with at least 'base'")
     unknown = set(raw) - set(SPEC_KEYS)
@@ -267,6 +342,11 @@ def parse_spec(raw: object, where: Path | None = None) -> SweepSpec:
     fixed = {_check_name(k, "set"): v for k, v in fixed_raw.items()}
     for key in ("tau_end", "fidelity"):
         if key in raw:
+            if key in fixed:
+                raise _fail(
+                    f"'{key}' is given twice: '{key}: {raw[key]!r}' and in 'set' "
+                    f"({fixed[key]!r}); give it once"
+                )
             fixed[key] = raw[key]
     axes_raw = raw.get("axes")
     sample = raw.get("sample")
@@ -277,7 +357,25 @@ def parse_spec(raw: object, where: Path | None = None) -> SweepSpec:
         if not isinstance(axes_raw, dict) or not axes_raw:
             raise _fail("'axes' must map parameter names to value lists or {start, stop, num}")
         for name, v in axes_raw.items():
-            axes[_check_name(name, "axes")] = _axis_values(name, v)
+            _check_name(name, "axes")
+            if name in fixed:
+                raise _fail(
+                    f"'{name}' is in both 'set' ({fixed[name]!r}) and 'axes': the axis would "
+                    "override the fixed value; give it in one of them"
+                )
+            axes[name] = _axis_values(name, v, max_cases)
+        total = math.prod(len(v) for v in axes.values())
+        if total > max_cases:  # before their product is made
+            sizes = " x ".join(f"{k} {len(v):,}" for k, v in axes.items())
+            raise _too_many(f"'axes' ({sizes})", total, max_cases)
+    parsed_sample = _parse_sample(sample, max_cases) if sample is not None else None
+    if parsed_sample is not None:
+        both = [k for k in parsed_sample["bounds"] if k in fixed]
+        if both:
+            raise _fail(
+                f"'{both[0]}' is in both 'set' ({fixed[both[0]]!r}) and 'sample.bounds': the "
+                "sample would override the fixed value; give it in one of them"
+            )
     try:
         SealParameters.from_mapping({**base_values, **fixed})
     except ParameterError as exc:
@@ -287,21 +385,98 @@ def parse_spec(raw: object, where: Path | None = None) -> SweepSpec:
         base_values=base_values,
         fixed=fixed,
         axes=axes,
-        sample=_parse_sample(sample) if sample is not None else None,
+        sample=parsed_sample,
         source=dict(raw),
     )
 
 
-def load_spec(path: str | Path) -> SweepSpec:
-    """Read and check a sweep spec file (YAML)."""
+def load_spec(path: str | Path, max_cases: int = DEFAULT_MAX_CASES) -> SweepSpec:
+    """Read and check a sweep spec file (YAML as ROS reads it, each key once).
+
+    The messages name the file: ``sweep spec 'FILE': axes.shaft_speed.num = ...``.
+    """
     path = Path(path)
     try:
-        raw = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise SpecError(f"sweep spec {str(path)!r}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise SpecError(f"sweep spec {str(path)!r} is not valid YAML: {exc}") from None
-    return parse_spec(raw, path)
+        raw = load_yaml(path, "sweep spec")
+    except ParameterError as exc:
+        raise SpecError(str(exc)) from None
+    try:
+        return parse_spec(raw, path, max_cases)
+    except SpecError as exc:
+        raise SpecError(f"sweep spec '{path}': {str(exc).removeprefix('sweep spec: ')}") from None
+
+
+# ---------------------------------------------------------------------------- cost
+#: core-seconds per shaft revolution of the integration, per fidelity: set 1 runs 20x real time
+#: at `live` and 6.3x at `reference` on one core at 1000 rad/s (0.3 and 1.0 ms per revolution,
+#: docs/performance.md); contact and set 2 cost up to twice that: the figures are in between
+#: (a `custom` fidelity is counted as `reference`)
+CORE_S_PER_REVOLUTION = {"live": 0.6e-3, "reference": 1.8e-3}
+#: core-seconds per recorded sample beyond the integration (set-up, the summary): 0.6-0.7 s for
+#: 1.2 million samples
+CORE_S_PER_SAMPLE = 0.55e-6
+#: core-seconds per case in the engine (scheduling, the record): 36-153 ms measured
+CORE_S_PER_CASE = 0.1
+
+
+@dataclass(frozen=True)
+class CostEstimate:
+    """What a sweep will cost, estimated before it runs (rough: within a factor of 2-3)."""
+
+    cases: int
+    revolutions: float  #: shaft revolutions of all cases together
+    rig_time_s: float  #: data time of all cases together
+    core_s: float  #: core-seconds of all cases together
+
+    def per_case_core_s(self) -> float:
+        """The mean core-seconds per case."""
+        return self.core_s / max(self.cases, 1)
+
+    def describe(self, workers: int | None = None) -> str:
+        """One line: cases, rig time, core time (and the wall time on ``workers``)."""
+        core = self.core_s
+        total = (
+            f"{core / 3600:.3g} core-hours"
+            if core >= 3600
+            else (f"{core / 60:.2g} core-minutes" if core >= 60 else f"{core:.2g} core-seconds")
+        )
+        line = (
+            f"{self.cases:,} cases of {self.rig_time_s / max(self.cases, 1):.3g} s rig time "
+            f"(mean); estimated cost {total} ({self.per_case_core_s():.2g} s per case; rough, "
+            "heavy contact costs more)"
+        )
+        if workers:
+            line += f", about {_duration(core / workers)} on {workers} workers"
+        return line
+
+
+def estimate_cost(spec: SweepSpec) -> CostEstimate:
+    """Estimate a sweep's cost from its points, before any case is validated or run.
+
+    The revolutions and samples of every case at the measured cost per revolution of its
+    fidelity (docs/sweeps.md).
+    """
+    base = spec.base_parameters()
+
+    def value(over: Mapping[str, Any], name: str) -> Any:
+        v = over.get(name, getattr(base, name))
+        try:
+            return v if name == "fidelity" else float(v)
+        except (TypeError, ValueError):
+            return getattr(base, name)
+
+    revs = rig = core = 0.0
+    points = spec.points()
+    for over in points:
+        tau, speed = value(over, "tau_end"), value(over, "shaft_speed")
+        rate, fidelity = value(over, "sample_rate"), value(over, "fidelity")
+        n_rev = tau / (2.0 * math.pi)
+        t = tau / speed if speed > 0 else 0.0
+        per_rev = CORE_S_PER_REVOLUTION.get(str(fidelity), CORE_S_PER_REVOLUTION["reference"])
+        revs += n_rev
+        rig += t
+        core += n_rev * per_rev + t * rate * CORE_S_PER_SAMPLE + CORE_S_PER_CASE
+    return CostEstimate(len(points), revs, rig, core)
 
 
 # ---------------------------------------------------------------------------- records
@@ -397,26 +572,92 @@ class _PartWriter:
         self.buffer = []
 
 
-def read_records(out_dir: str | Path) -> pa.Table:
-    """Every record under ``out_dir`` (one per case: the latest if a case was recorded twice)."""
+def _read_parts(out_dir: Path) -> tuple[list[pa.Table], list[tuple[Path, str]]]:
+    """The readable record parts under ``out_dir`` and the damaged ones with why (one line).
+
+    A part is damaged when pyarrow cannot read it (truncated, overwritten, not Parquet), when it
+    lacks the record columns, or when its columns do not fit the other parts' (a foreign file).
+    """
     import pyarrow as pa
-    import pyarrow.compute as pc
     import pyarrow.parquet as pq
 
-    parts = sorted((Path(out_dir) / PARTS_DIR).glob("part-*.parquet"))
-    if not parts:
+    tables: list[pa.Table] = []
+    damaged: list[tuple[Path, str]] = []
+    schema: pa.Schema | None = None
+    for part in sorted((out_dir / PARTS_DIR).glob("part-*.parquet")):
+        try:
+            table = pq.read_table(part)
+        except (pa.ArrowException, OSError) as exc:
+            why = " ".join(str(exc).split())
+            if f"'{part}': " in why:  # "Could not open Parquet input source '<part>': ..."
+                why = why.split(f"'{part}': ", 1)[1]
+            damaged.append((part, why))
+            continue
+        missing = [c for c in RECORD_COLUMNS if c not in table.column_names]
+        if missing:
+            damaged.append((part, f"not a record part: no column {', '.join(missing)}"))
+            continue
+        try:
+            merged = (
+                table.schema
+                if schema is None
+                else pa.unify_schemas([schema, table.schema], promote_options="permissive")
+            )
+        except pa.ArrowException as exc:
+            damaged.append((part, f"its columns do not fit the other parts': {exc}"))
+            continue
+        schema = merged
+        tables.append(table)
+    return tables, damaged
+
+
+def read_records(out_dir: str | Path, damaged: list[tuple[Path, str]] | None = None) -> pa.Table:
+    """Every record under ``out_dir`` (one per case: the latest if a case was recorded twice).
+
+    A damaged part is skipped: appended to ``damaged`` as (path, why) when a list is given,
+    else reported as a :class:`SweepPartWarning`. Its cases are missing from the table until a
+    re-run of the sweep records them again.
+    """
+    import pyarrow as pa
+    import pyarrow.compute as pc
+
+    tables, bad = _read_parts(Path(out_dir))
+    if damaged is not None:
+        damaged.extend(bad)
+    else:
+        for part, why in bad:
+            warnings.warn(
+                SweepPartWarning(f"damaged record part skipped: {part} ({why})"), stacklevel=2
+            )
+    if not tables:
         return pa.table({"case_key": pa.array([], pa.string())})
-    table = pa.concat_tables([pq.read_table(p) for p in parts], promote_options="permissive")
+    table = pa.concat_tables(tables, promote_options="permissive")
     keys = table.column("case_key").to_pylist()
     last = {k: i for i, k in enumerate(keys)}
     table = table.take(sorted(last.values()))
     return table.take(pc.sort_indices(table, sort_keys=[("case_index", "ascending")]))
 
 
-def _finished_keys(out_dir: Path) -> set[str]:
+def _finished_keys(out_dir: Path, stream: TextIO | IO[str] | None = None) -> set[str]:
+    """Keys of the cases recorded (not with an engine error) under ``out_dir``.
+
+    Damaged parts are moved to ``parts/damaged/`` and named on ``stream``: their cases run
+    again, like the damaged splits of a bag that are read around.
+    """
     if not (out_dir / PARTS_DIR).is_dir():
         return set()
-    t = read_records(out_dir)
+    damaged: list[tuple[Path, str]] = []
+    t = read_records(out_dir, damaged)
+    if damaged:
+        aside = out_dir / PARTS_DIR / DAMAGED_DIR
+        aside.mkdir(exist_ok=True)
+        for part, why in damaged:
+            os.replace(part, aside / part.name)
+            if stream is not None:
+                stream.write(
+                    f"sweep: damaged record part {part.name} ({why}) moved to "
+                    f"{aside}: its cases run again\n"
+                )
     if t.num_rows == 0:
         return set()
     status = t.column("status").to_pylist()
@@ -582,7 +823,7 @@ def run_sweep(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     write_spec_copy(spec, out)
-    done = _finished_keys(out)
+    done = _finished_keys(out, stream)
     todo = [c for c in cases if c.key not in done]
     skipped = len(cases) - len(todo)
     progress = _Progress(len(cases), skipped, stream)  # type: ignore[arg-type]

@@ -626,6 +626,12 @@ def static_pressure(p: SealParameters, r: np.ndarray | float, h_i: float, h_o: f
     ) / (h**2 * (h_o + h_i))
 
 
+#: the 64-node Gauss-Legendre rule of :func:`opening_force_at_rest`, computed once (an eigenvalue
+#: problem of 2-3 ms: it made the validation of a sweep's cases, each through :func:`derive`, cost
+#: minutes for 10,000 cases)
+_GAUSS_LEGENDRE_64 = np.polynomial.legendre.leggauss(64)
+
+
 def opening_force_at_rest(p: SealParameters) -> float:
     """F_o(C0), Eq. 16, at zero tilt and u_z = 0 with the case's own coning (N).
 
@@ -635,7 +641,7 @@ def opening_force_at_rest(p: SealParameters) -> float:
     """
     h_i = p.clearance
     h_o = p.clearance + p.coning * (p.outer_radius - p.inner_radius)
-    x, w = np.polynomial.legendre.leggauss(64)
+    x, w = _GAUSS_LEGENDRE_64
     half = 0.5 * (p.outer_radius - p.inner_radius)
     r = p.inner_radius + half * (x + 1.0)
     return 2.0 * math.pi * half * float(np.sum(w * static_pressure(p, r, h_i, h_o) * r))

@@ -32,12 +32,17 @@ A scenario file (``config/scenarios/NAME.yaml``)::
 
 Everything is validated before anything runs: an unknown key, a parameter the simulator does
 not change at run time, a bad fault or expectation is refused with a message naming the file,
-the entry and what is allowed.
+the entry and what is allowed. So is what could never happen: a step or a fault starting at or
+after the scenario's end, a call after it, a reset expectation of an ``alarm_reset`` call the
+timeline does not make, an anchor (``call``, ``fault_start``, ``fault_end``) the timeline and the
+faults never give; and a ``name`` that is not a safe folder name (the run's results go to
+``DIR/NAME``). A key given twice in a mapping is refused too (``interface.files.load_yaml``).
 """
 
 from __future__ import annotations
 
 import math
+import unicodedata
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,7 +51,7 @@ from typing import Any
 import yaml
 
 from ..interface.contract import LEVEL_CODES, LEVEL_NAMES, OK, STALE, WARN
-from ..interface.files import RosYamlLoader, config_dir, preset_path
+from ..interface.files import config_dir, load_yaml, preset_path
 from ..interface.paramspec import ParameterError
 from .instruments import Fault, parse_faults
 from .params import (
@@ -60,12 +65,14 @@ from .simulation import RUNTIME_SHAFT_SPEED_SPEC
 
 __all__ = [
     "CALLS",
+    "SAME_TIME_S",
     "Check",
     "Expectation",
     "Scenario",
     "ScheduleStep",
     "TruthRecord",
     "catalogue",
+    "check_scenario_name",
     "contact_spans",
     "false_alarms",
     "load_scenario",
@@ -82,6 +89,9 @@ __all__ = [
 #: queues overflow and frames lose blocks.
 DEFAULT_PACE = 4.0
 
+#: calls this close (s of data time) are at one time: one hold of the stream, done in the
+#: timeline's order
+SAME_TIME_S = 1e-9
 #: services and actions a scenario's timeline may call (done by the runner, the stream held at
 #: the call's data time meanwhile)
 CALLS = ("alarm_reset", "restart_simulator", "reset")
@@ -317,27 +327,72 @@ def catalogue() -> list[Path]:
 
 
 def scenario_path(name_or_path: str | Path) -> Path:
-    """A scenario file: an existing path, or the name of one in the catalogue."""
+    """A scenario file: an existing path, or the name of one in the catalogue.
+
+    Something that looks like a path (a folder in it, or ending in ``.yaml``) must be an
+    existing file: a missing ``/some/dir/heavy_contact.yaml`` is refused, never taken for the
+    catalogue's ``heavy_contact``.
+    """
+    text = str(name_or_path)
     p = Path(name_or_path)
     if p.is_file():
         return p
-    cand = catalogue_dir() / f"{p.name.removesuffix('.yaml')}.yaml"
+    looks_like_path = (
+        isinstance(name_or_path, Path) or "/" in text or "\\" in text or text.endswith(".yaml")
+    )
+    if looks_like_path:
+        if p.exists():
+            raise ParameterError(f"scenario file '{text}' is not a file")
+        stem = p.name.removesuffix(".yaml")
+        hint = (
+            f"; the catalogue's scenario is named without a folder or .yaml: {stem}"
+            if (catalogue_dir() / f"{stem}.yaml").is_file()
+            else ""
+        )
+        raise ParameterError(f"scenario file '{text}' does not exist{hint}")
+    cand = catalogue_dir() / f"{text}.yaml"
     if cand.is_file():
         return cand
     names = ", ".join(f.stem for f in catalogue())
-    raise ParameterError(
-        f"scenario '{name_or_path}' is neither a file nor in the catalogue: {names}"
+    raise ParameterError(f"scenario '{text}' is neither a file nor in the catalogue: {names}")
+
+
+#: the longest scenario name (bytes of UTF-8): a folder name of most file systems
+NAME_MAX_BYTES = 255
+
+
+def check_scenario_name(where: str, name: object) -> str:
+    r"""``name`` if it is safe as the folder ``DIR/NAME`` of a run, else :class:`ParameterError`.
+
+    Safe: a non-empty text of at most 255 bytes, not ``.`` or ``..``, without a path separator
+    (``/``, ``\``), control characters or spaces at either end.
+    """
+    allowed = (
+        "a scenario name is a folder name: not empty, not '.' or '..', no '/' or '\\', no "
+        f"control characters, no spaces at either end, at most {NAME_MAX_BYTES} bytes"
     )
+    if isinstance(name, bool) or not isinstance(name, (str, int)):
+        raise ParameterError(f"{where}: 'name' = {name!r} must be a text; {allowed}")
+    text = str(name)
+    bad = (
+        not text.strip()
+        or text in (".", "..")
+        or "/" in text
+        or "\\" in text
+        or text != text.strip()
+        or any(unicodedata.category(ch) == "Cc" for ch in text)
+        or len(text.encode("utf-8", "surrogateescape")) > NAME_MAX_BYTES
+    )
+    if bad:
+        raise ParameterError(f"{where}: 'name' = {text!r} is not allowed; {allowed}")
+    return text
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Read and validate a scenario (see the module docstring)."""
     path = scenario_path(name_or_path)
     where = f"scenario '{path.name}'"
-    try:
-        doc = yaml.load(path.read_text(), Loader=RosYamlLoader)
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"{where} is not valid YAML: {exc}") from None
+    doc = load_yaml(path, "scenario")
     if not isinstance(doc, Mapping):
         raise ParameterError(f"{where} must be a mapping of {', '.join(sorted(_SCENARIO_KEYS))}")
     unknown = sorted(set(doc) - _SCENARIO_KEYS)
@@ -346,6 +401,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     for key in ("preset", "duration", "expect"):
         if key not in doc:
             raise ParameterError(f"{where}: '{key}' is required")
+    name = check_scenario_name(where, doc.get("name", path.stem))
     duration = doc["duration"]
     if (
         isinstance(duration, bool)
@@ -400,9 +456,11 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     expect = [
         _parse_expectation(f"{where}: expectation {i + 1}", e) for i, e in enumerate(expect_raw)
     ]
+    _check_reachable(where, float(duration), doc.get("timeline") or [], faults)
+    _check_expectations_reachable(where, expect, calls, faults, float(duration))
     monitor = dict(doc.get("monitor") or {})
     return Scenario(
-        name=str(doc.get("name", path.stem)),
+        name=name,
         description=str(doc.get("description", "")).strip(),
         preset=str(doc["preset"]),
         path=path,
@@ -418,24 +476,92 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     )
 
 
+def _check_reachable(
+    where: str, duration: float, timeline: Sequence[Any], faults: Sequence[Fault]
+) -> None:
+    """Refuse steps and faults starting at or after the scenario's end, calls after it."""
+    end = f"the scenario's end (duration {duration:g} s)"
+    for i, entry in enumerate(timeline):
+        at = entry.get("at") if isinstance(entry, Mapping) else None
+        if not isinstance(at, (int, float)) or isinstance(at, bool):
+            continue
+        is_call = isinstance(entry, Mapping) and "call" in entry
+        if (at > duration) if is_call else (at >= duration):
+            what = f"call {entry['call']}" if is_call else "the step"
+            allowed = f"[0, {duration:g}]" if is_call else f"[0, {duration:g})"
+            raise ParameterError(
+                f"{where}: timeline entry {i + 1}: 'at' = {at!r} s is after {end}: {what} "
+                f"would never happen; allowed: {allowed} s"
+            )
+    for i, f in enumerate(faults):
+        if f.at >= duration:
+            raise ParameterError(
+                f"{where}: fault {i + 1} ({f.name}): 'at' = {f.at:g} s is at or after {end}: "
+                f"it would never be applied; allowed: [0, {duration:g}) s"
+            )
+
+
+def _check_expectations_reachable(
+    where: str,
+    expect: Sequence[Expectation],
+    calls: Sequence[Call],
+    faults: Sequence[Fault],
+    duration: float,
+) -> None:
+    """Refuse expectations of a call, a fault or a fault's end the scenario never gives."""
+    resets = sum(c.call == "alarm_reset" for c in calls)
+    ends = [f.end for f in faults]
+    for i, e in enumerate(expect):
+        here = f"{where}: expectation {i + 1} {e.text}"
+        if e.kind == "reset" and e.call_index > resets:
+            allowed = f"1 to {resets}" if resets else "none (add {at: T, call: alarm_reset})"
+            raise ParameterError(
+                f"{here}: 'at_call' = {e.call_index} but the timeline calls alarm_reset "
+                f"{resets} time(s); allowed: {allowed}"
+            )
+        if e.kind not in ("never", "alarm", "stale"):
+            continue
+        if e.after == "call" and not calls:
+            raise ParameterError(
+                f"{here}: 'after' = call but the timeline makes no call; add one or choose "
+                f"another anchor: {', '.join(a for a in ANCHORS if a != 'call')}"
+            )
+        if e.after == "fault_start" and not faults:
+            raise ParameterError(f"{here}: 'after' = fault_start but the scenario has no faults")
+        if e.after == "fault_end" and not any(t < duration for t in ends):
+            raise ParameterError(
+                f"{here}: 'after' = fault_end but no fault ends before the scenario's end "
+                f"(duration {duration:g} s)"
+            )
+
+
 def simulator_timeline(
     scenario: Scenario, offset: float = 0.0
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """The simulator's ``schedule`` and ``instrument_faults`` for the scenario from ``offset`` on.
 
-    Steps are the timeline's operating changes plus a ``hold`` at every call (the runner acts
-    there, then resumes the stream). A restarted simulator's data time starts at 0: what is left
-    of the timeline and of the faults (from scenario time ``offset``) is shifted onto its clock.
+    Steps are the timeline's operating changes plus a ``hold`` at every call time (the runner
+    does the calls of that time in the timeline's order, then resumes the stream). A restarted
+    simulator's data time starts at 0: what is left of the timeline and of the faults (from
+    scenario time ``offset``) is shifted onto its clock.
     """
     steps: list[dict[str, Any]] = [
         {"at": st.at - offset, "name": st.name, "set": st.set}
         for st in scenario.schedule
         if st.at >= offset - 1e-9
     ]
+    # one hold for the calls at one data time: the runner does them in order, then resumes once
+    # (calls within SAME_TIME_S of the first of a group are at its time, as the runner takes them)
+    holds: list[tuple[float, list[str]]] = []
+    for c in sorted(scenario.calls, key=lambda c: c.at):
+        if c.at <= offset + SAME_TIME_S:
+            continue
+        if holds and c.at <= holds[-1][0] + SAME_TIME_S:
+            holds[-1][1].append(c.call)
+        else:
+            holds.append((c.at, [c.call]))
     steps += [
-        {"at": c.at - offset, "name": f"call {c.call}", "hold": True}
-        for c in scenario.calls
-        if c.at > offset + 1e-9
+        {"at": at - offset, "name": f"call {', '.join(names)}", "hold": True} for at, names in holds
     ]
     steps.sort(key=lambda st: float(st["at"]))
     faults = []

@@ -19,20 +19,61 @@ import yaml
 from .paramspec import ParameterError
 
 __all__ = [
+    "DuplicateKeyError",
     "RosYamlLoader",
+    "StrictSafeLoader",
     "config_dir",
     "load_ros_parameters",
+    "load_yaml",
     "output_dir",
     "parse_value",
     "preset_path",
+    "yaml_error_line",
 ]
 
 
-class RosYamlLoader(yaml.SafeLoader):
+class DuplicateKeyError(yaml.constructor.ConstructorError):
+    """A mapping gives one key twice (YAML wants keys unique; PyYAML would keep the last)."""
+
+
+class StrictSafeLoader(yaml.SafeLoader):
+    """PyYAML's safe loader refusing a key given twice in one mapping.
+
+    PyYAML (and rcl's parameter parser) silently keep the last of two equal keys, so a
+    ``duration:`` written twice, or a ``stale_timeout_s`` set in two places of a section, would
+    take the value a reader did not look at. Keys merged in with ``<<`` may be overridden, as
+    YAML's merge key allows.
+    """
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        """The mapping of ``node``; :class:`DuplicateKeyError` at a key's second occurrence."""
+        if isinstance(node, yaml.MappingNode):
+            seen: dict[Any, yaml.Node] = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    first = seen.setdefault(key, key_node)
+                except TypeError:  # an unhashable key: the base class says so
+                    continue
+                if first is not key_node:
+                    raise DuplicateKeyError(
+                        None,
+                        None,
+                        f"key {key!r} is given twice (first at line {first.start_mark.line + 1});"
+                        " give each key once",
+                        key_node.start_mark,
+                    )
+        return super().construct_mapping(node, deep)
+
+
+class RosYamlLoader(StrictSafeLoader):
     """PyYAML's safe loader with YAML 1.2 numbers, as ROS's parameter parser reads them.
 
     PyYAML follows YAML 1.1, where ``1e-7`` and ``1.0e5`` (no sign, or no dot) are strings;
-    rcl's parser and every ROS user read them as numbers.
+    rcl's parser and every ROS user read them as numbers. A key given twice in one mapping is
+    refused (:class:`StrictSafeLoader`).
     """
 
 
@@ -48,6 +89,45 @@ RosYamlLoader.add_implicit_resolver(
     ),
     list("-+0123456789."),
 )
+
+
+def yaml_error_line(exc: yaml.YAMLError) -> str:
+    """A YAML error on one line: where (line, column) and what, with its context.
+
+    PyYAML's own text spans several lines (the offending line quoted, a caret under it).
+    """
+    if isinstance(exc, yaml.MarkedYAMLError):
+        mark = exc.problem_mark or exc.context_mark
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
+        what = exc.problem or exc.context or "invalid YAML"
+        context = ""
+        if exc.context and exc.problem:
+            cm = exc.context_mark
+            context = f" ({exc.context}" + (f" at line {cm.line + 1})" if cm else ")")
+        return f"{where}{what}{context}"
+    return " ".join(str(exc).split())
+
+
+def load_yaml(path: str | Path, what: str) -> Any:
+    """Read the YAML file ``path`` (ROS numbers, keys unique); :class:`ParameterError` if bad.
+
+    ``what`` names the file in the message (``scenario``, ``sweep spec``, ...): one line with
+    the file, where in it and what is wrong.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except IsADirectoryError:
+        raise ParameterError(f"{what} '{p}' is a folder, not a file") from None
+    except FileNotFoundError:
+        raise ParameterError(f"{what} '{p}' does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+        raise ParameterError(f"{what} '{p}' cannot be read: {reason}") from None
+    try:
+        return yaml.load(text, Loader=RosYamlLoader)
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"{what} '{p}' is not valid YAML: {yaml_error_line(exc)}") from None
 
 
 def parse_value(text: str) -> Any:
@@ -107,13 +187,7 @@ def load_ros_parameters(path: str | Path, node_name: str) -> dict[str, Any]:
     path = Path(path)
     if not path.is_file():
         raise ParameterError(f"parameter file '{path}' does not exist")
-    try:
-        with path.open() as fh:
-            doc = yaml.load(fh, Loader=RosYamlLoader) or {}
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"parameter file '{path}' is not valid YAML: {exc}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ParameterError(f"parameter file '{path}' cannot be read: {exc}") from None
+    doc = load_yaml(path, "parameter file") or {}
     if not isinstance(doc, Mapping):
         raise ParameterError(
             f"parameter file '{path}' holds a {type(doc).__name__}, not node sections: a ROS 2 "
