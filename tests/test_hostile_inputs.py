@@ -175,6 +175,15 @@ def test_out_inside_another_runs_bag_is_refused(tmp_path):
     assert not inner.exists()
 
 
+def test_a_rig_run_into_a_folder_holding_a_bag_is_refused_before_the_nodes_start(tmp_path):
+    """The recorder refused it only once the nodes were up ("bag path not empty")."""
+    (tmp_path / "prev" / "bag").mkdir(parents=True)
+    (tmp_path / "prev" / "bag" / "bag_0.mcap").write_bytes(b"")
+    _refused(
+        "run", "set1_no_contact", "--out", tmp_path / "prev", words=("holds a previous run's bag",)
+    )
+
+
 # ------------------------------------------- 2. same-time calls (on the rig: test_hostile_runs.py)
 def test_calls_at_one_time_share_one_hold_of_the_simulator(tmp_path):
     """The runner does same-time calls in order in one hold; the simulator holds once there."""
@@ -561,3 +570,30 @@ def test_the_refusals_are_one_line_across_processes_too(tmp_path):
     )
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert "'../../escape' is not allowed" in r.stderr
+
+
+@pytest.mark.slow
+def test_a_rerun_of_a_sweep_with_a_damaged_part_records_its_cases_again(tmp_path):
+    """The truncated part of a real sweep: the re-run names it, runs its cases, reads clean."""
+    from seal_sim_pkg.app.sweep import run_sweep
+
+    spec = load_spec(
+        _spec(
+            tmp_path,
+            {"base": "set1_light_contact", "tau_end": 20, "axes": {"shaft_speed": [900.0, 1100.0]}},
+        )
+    )
+    out = tmp_path / "sweep"
+    assert run_sweep(spec, out, workers=1, stream=io.StringIO()).ran == 2
+    parts = sorted((out / "parts").glob("part-*.parquet"))
+    for p in parts:
+        p.write_bytes(p.read_bytes()[: p.stat().st_size // 2])
+    stream = io.StringIO()
+    again = run_sweep(spec, out, workers=1, stream=stream)
+    assert (again.total, again.skipped, again.ran, again.failed) == (2, 0, 2, 0)
+    for p in parts:
+        assert p.name in stream.getvalue() and (out / "parts" / "damaged" / p.name).is_file()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SweepPartWarning)
+        t = read_records(out)
+    assert t.column("case_key").to_pylist() == [c.key for c in spec.cases()]

@@ -455,12 +455,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .rig import run_rig  # needs ROS: imported only by the commands that use it
-
     overrides = _parse_overrides(args.set)
     stem = preset_path(args.config).stem
     out = Path(args.out) if args.out else Path("runs") / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}"
     check_out_dir(out)
+    bag = out / "bag"
+    if bag.is_dir() and any(bag.iterdir()):  # the recorder would refuse it once the nodes are up
+        raise ParameterError(f"--out '{out}' holds a previous run's bag; choose another --out")
+    from .rig import run_rig  # needs ROS: imported only by the commands that use it
     try:
         summary = run_rig(args.config, args.duration, out, overrides, domain_id=args.domain)
     except KeyboardInterrupt:
