@@ -463,6 +463,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if bag.is_dir() and any(bag.iterdir()):  # the recorder would refuse it once the nodes are up
         raise ParameterError(f"--out '{out}' holds a previous run's bag; choose another --out")
     from .rig import run_rig  # needs ROS: imported only by the commands that use it
+
     try:
         summary = run_rig(args.config, args.duration, out, overrides, domain_id=args.domain)
     except KeyboardInterrupt:
