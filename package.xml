@@ -15,6 +15,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
@@ -29,6 +30,9 @@
   <!-- rosbags has only a pip key in rosdistro; on Ubuntu 24.04 rosdep's pip installs need
        PIP_BREAK_SYSTEM_PACKAGES=1 (PEP 668): see README, "On a real ROS 2 Jazzy install" -->
   <exec_depend>python3-rosbags-pip</exec_depend>
+
+  <!-- the live view (seal-rig view, ros2 run seal_rig view) and the reports' recording.rrd need
+       rerun-sdk (pip install rerun-sdk~=0.47.0); optional: the rig runs without it -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -34,7 +34,12 @@ setup(
         "rosbags>=0.10",
     ],
     # seal-rig sweep (design sweeps on Dask, records in Parquet): pip install seal_rig[sweep]
-    extras_require={"sweep": ["dask>=2024.1", "distributed>=2024.1", "pyarrow>=14"]},
+    # seal-rig view and the reports' recording.rrd (Rerun): pip install seal_rig[view]; the rig
+    # runs without it. One minor release: Rerun's API and .rrd format change between them.
+    extras_require={
+        "sweep": ["dask>=2024.1", "distributed>=2024.1", "pyarrow>=14"],
+        "view": ["rerun-sdk~=0.47.0"],
+    },
     zip_safe=True,
     maintainer="seal_rig developers",
     maintainer_email="dev@seal-rig.local",
@@ -47,6 +52,7 @@ setup(
             "simulator = seal_sim_pkg.ros.simulator_node:main",
             "monitor = seal_monitor_pkg.ros.monitor_node:main",
             "recorder = seal_sim_pkg.ros.recorder_node:main",
+            "view = seal_sim_pkg.ros.view_node:main",
         ],
         # the seal_rig_scenario fixture for users' own alarm-consumer tests
         "pytest11": ["seal_rig = seal_sim_pkg.testing.plugin"],

@@ -25,6 +25,7 @@ from seal_sim_pkg.core.analysis import distinct_fraction, spectrum_peaks
 from seal_sim_pkg.interface.bags import RigBag
 from seal_sim_pkg.interface.contract import METER_CHANNELS, SIMULATOR_HARDWARE_ID
 from seal_sim_pkg.interface.files import config_dir, output_dir
+from seal_sim_pkg.interface.recording import write_recording
 from seal_sim_pkg.interface.seal import parse_seal_values
 
 from .alarms import LEVEL_NAMES, STALE
@@ -443,5 +444,6 @@ def analyze_to_dir(
     summary["bag_damaged"] = run.damaged
     summary["timeline"] = timeline
     summary["report"] = [str(p) for p in write_report(run, settings, result, summary, out, title)]
+    summary["recording"] = write_recording(bag, out, summary)  # recording.rrd (docs/viewing.md)
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary

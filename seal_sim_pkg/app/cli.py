@@ -9,6 +9,7 @@ seal-rig scenario list | check NAME|FILE... | run NAME|FILE...|--all [--junit FI
 seal-rig sweep SPEC.yaml --out DIR [--workers N | --scheduler ADDRESS]
 seal-rig sweep plot DIR --x NAME --y NAME [--z FIGURE]... [--where NAME=VALUE]...
 seal-rig chart SPEC [--out DIR]
+seal-rig view [--domain N] [--namespace NS] [--web-port P] [--no-browser] | --bag DIR [--rate R]
 """
 
 from __future__ import annotations
@@ -880,6 +881,9 @@ def main(argv: list[str] | None = None) -> int:
     chp.add_argument("spec", help="sweep spec, parameter file or preset name")
     chp.add_argument("--out", default="runs/chart", help="output folder (default runs/chart)")
     chp.set_defaults(func=_cmd_chart)
+    from .view import add_view_command  # seal-rig view: the live view (rerun-sdk, optional)
+
+    add_view_command(sub)
     argv = list(sys.argv[1:] if argv is None else argv)
     if len(argv) >= 2 and argv[0] == "sweep" and argv[1] == "plot":
         argv = ["sweep-plot", *argv[2:]]

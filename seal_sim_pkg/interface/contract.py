@@ -35,6 +35,7 @@ __all__ = [
     "NODE_MONITOR",
     "NODE_RECORDER",
     "NODE_SIMULATOR",
+    "NODE_VIEW",
     "OK",
     "RECORDED_TOPICS",
     "SEAL_REPORT_KEYS",
@@ -59,8 +60,17 @@ __all__ = [
     "TOPIC_METERS",
     "TOPIC_SPECTRUM",
     "TOPIC_TILT",
+    "TOPIC_TREND_CONTACT",
+    "TOPIC_TREND_FILM",
+    "TOPIC_TREND_METERS",
+    "TOPIC_TREND_SPEED",
+    "TOPIC_TREND_TILT_MAX",
+    "TOPIC_TREND_TILT_MIN",
     "TOPIC_TRUTH",
     "TOPIC_TYPES",
+    "TREND_PERIOD_S",
+    "TREND_QOS_DEPTH",
+    "TREND_TOPICS",
     "TRUTH_HARDWARE_ID",
     "TRUTH_STATUS_NAME",
     "WARN",
@@ -73,6 +83,8 @@ __all__ = [
 NODE_SIMULATOR: Final = "simulator"
 NODE_MONITOR: Final = "monitor"
 NODE_RECORDER: Final = "recorder"
+#: the live view (Rerun, docs/viewing.md)
+NODE_VIEW: Final = "view"
 
 # ---------------------------------------------------------------------- topics and services
 # Relative names: a node's namespace applies (absolute in bags and for graph queries).
@@ -85,6 +97,14 @@ TOPIC_SPECTRUM: Final = "seal/spectrum"
 TOPIC_METERS: Final = "seal/meters"
 #: the answer key of alarm tests: what the model (not the instruments) says, per block
 TOPIC_TRUTH: Final = "seal/truth"
+#: the trends for ROS plotters (Foxglove, PlotJuggler, rqt_plot): standard stamped messages,
+#: one of each per TREND_PERIOD_S of data time (docs/interfaces.md, "Trends")
+TOPIC_TREND_TILT_MIN: Final = "seal/trend/tilt_min"
+TOPIC_TREND_TILT_MAX: Final = "seal/trend/tilt_max"
+TOPIC_TREND_FILM: Final = "seal/trend/film"
+TOPIC_TREND_CONTACT: Final = "seal/trend/contact"
+TOPIC_TREND_METERS: Final = "seal/trend/meters"
+TOPIC_TREND_SPEED: Final = "seal/trend/speed"
 TOPIC_DIAGNOSTICS: Final = "/diagnostics"
 TOPIC_CLOCK: Final = "/clock"
 
@@ -106,6 +126,17 @@ BLOCK_KIND: Final = {TOPIC_TILT: "tilt", TOPIC_FILM: "film", TOPIC_CONTACT: "con
 #: the meter stream: blocks of the meters' own samples (every k-th sample, docs/interfaces.md);
 #: optional for its consumers (a bag recorded before it has none)
 METER_KIND: Final = "meters"
+#: the trend topics, in the order the simulator publishes them
+TREND_TOPICS: Final = (
+    TOPIC_TREND_TILT_MIN,
+    TOPIC_TREND_TILT_MAX,
+    TOPIC_TREND_FILM,
+    TOPIC_TREND_CONTACT,
+    TOPIC_TREND_METERS,
+    TOPIC_TREND_SPEED,
+)
+#: data time each trend message sums up (s): 10 messages a second of each at x1
+TREND_PERIOD_S: Final = 0.1
 #: what the monitor publishes (not replayed from a bag into a monitor under test)
 MONITOR_OUTPUT_TOPICS: Final = (TOPIC_ALARM, TOPIC_SPECTRUM, TOPIC_DIAGNOSTICS)
 #: what the recorder records by default (absolute names)
@@ -117,6 +148,7 @@ RECORDED_TOPICS: Final = tuple(
         TOPIC_ALARM,
         TOPIC_SPECTRUM,
         TOPIC_TRUTH,
+        *TREND_TOPICS,
         TOPIC_DIAGNOSTICS,
         TOPIC_CLOCK,
     )
@@ -130,6 +162,12 @@ TOPIC_TYPES: Final = {
     absolute(TOPIC_ALARM): "diagnostic_msgs/msg/DiagnosticStatus",
     absolute(TOPIC_SPECTRUM): "std_msgs/msg/Float64MultiArray",
     absolute(TOPIC_TRUTH): "diagnostic_msgs/msg/DiagnosticStatus",
+    absolute(TOPIC_TREND_TILT_MIN): "geometry_msgs/msg/Vector3Stamped",
+    absolute(TOPIC_TREND_TILT_MAX): "geometry_msgs/msg/Vector3Stamped",
+    absolute(TOPIC_TREND_FILM): "geometry_msgs/msg/Vector3Stamped",
+    absolute(TOPIC_TREND_CONTACT): "geometry_msgs/msg/WrenchStamped",
+    absolute(TOPIC_TREND_METERS): "geometry_msgs/msg/Vector3Stamped",
+    absolute(TOPIC_TREND_SPEED): "geometry_msgs/msg/TwistStamped",
     TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
     TOPIC_CLOCK: "rosgraph_msgs/msg/Clock",
 }
@@ -169,6 +207,8 @@ ALARM_QOS_DEPTH: Final = 1
 CLOCK_QOS_DEPTH: Final = 10
 DIAGNOSTICS_QOS_DEPTH: Final = 10
 SPECTRUM_QOS_DEPTH: Final = 10
+#: The trends: 10 messages a second of each; plotters take the newest
+TREND_QOS_DEPTH: Final = 10
 #: requests a service queues: a burst of this many sent without waiting is answered in full
 SERVICE_QOS_DEPTH: Final = 100
 
