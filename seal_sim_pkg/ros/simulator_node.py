@@ -79,6 +79,7 @@ from .nodeutil import (
     warn_unknown_overrides,
 )
 from .qos import block_qos, clock_qos, diagnostics_qos, meter_qos, service_qos, truth_qos
+from .trend import TrendPublisher
 
 __all__ = ["SimulatorNode", "main"]
 
@@ -197,6 +198,7 @@ class SimulatorNode(Node):
         self.pub_clock = self.create_publisher(Clock, TOPIC_CLOCK, clock_qos())
         self.pub_truth = self.create_publisher(DiagnosticStatus, TOPIC_TRUTH, truth_qos())
         self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, diagnostics_qos())
+        self.trend = TrendPublisher(self, self.seal_params.surface_sigma)  # seal/trend/*
         srv_qos = service_qos()
         self.create_service(Trigger, SERVICE_RESET, self._on_reset, qos_profile=srv_qos)
         self.create_service(SetBool, SERVICE_PAUSE, self._on_pause, qos_profile=srv_qos)
@@ -454,6 +456,7 @@ class SimulatorNode(Node):
             meters = self._meter_rows(series, t)
             if len(meters):
                 self._send("meters", self.pub_meters, pack_block(METER_CHANNELS, meters), t0)
+            self.trend.add(tilt, film, contact, meters)
             self.blocks_published += 1
             self.samples_published += n
         if sim.failed:
