@@ -17,7 +17,6 @@ import threading
 from pathlib import Path
 from typing import Any
 
-from ..interface.contract import NODE_VIEW
 from ..interface.paramspec import ParameterError
 from ..interface.recording import (
     APPLICATION_ID,
@@ -53,8 +52,7 @@ def view_live(
         os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     from rclpy.parameter import Parameter
 
-    from ..ros.nodeutil import run_node
-    from ..ros.view_node import ViewNode
+    from ..ros.view_node import ViewNode, run_view
 
     overrides = [
         Parameter("web_port", value=int(web_port or 0)),
@@ -69,13 +67,7 @@ def view_live(
     def factory() -> Any:
         return ViewNode(parameter_overrides=overrides, **({"namespace": ns} if ns else {}))
 
-    return run_node(
-        factory,
-        NODE_VIEW,
-        (ValueError, ViewerUnavailableError),
-        ["seal-rig-view"],
-        before_destroy=lambda node: node.close(),
-    )
+    return run_view(factory, ["seal-rig-view"])
 
 
 def view_bag(

@@ -418,7 +418,7 @@ def write_recording(
     ``indicator_events`` of the offline analysis) unless the report's timeline is ``live`` or
     there is no summary: then those the live monitor published, recorded in the bag. Long bags
     are drawn with coarser envelopes: at most ``max_points_per_channel`` points a channel
-    (2048 a second of data up to 16 min). Returns the file, or None when rerun-sdk is not
+    (1024 a second of data up to 32 min). Returns the file, or None when rerun-sdk is not
     installed or the recording fails (a warning says why): the report goes on without it.
     """
     try:
@@ -444,7 +444,7 @@ def _write_recording(
 ) -> str:
     rr = rerun_module()
     t0, samples, probes = _bag_header(bag)
-    bins = 1024.0
+    bins = 512.0
     if samples and math.isfinite(t0):
         span_s = samples / 20480.0  # the rig's default rate: the bound is a bound of size
         bins = min(bins, max(1.0, max_points_per_channel / 2.0 / max(span_s, 1e-9)))
@@ -456,7 +456,7 @@ def _write_recording(
     rec.save(str(path), default_blueprint=blueprint(probes))
     sink = RerunSink(rec)
     try:
-        play_bag(bag, reducer, sink.send, rate=0.0, alarms=not offline)
+        play_bag(bag, reducer, sink.send, rate=0.0, flush_period_s=1.0, alarms=not offline)
     finally:
         rec.flush()
         rec.disconnect()

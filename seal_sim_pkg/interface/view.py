@@ -12,8 +12,9 @@ same entities.
 * **Time series** are every block's samples with their own sample times, decimated for display
   by min/max envelopes: each bin of ``k`` consecutive samples of a channel gives its least and
   its greatest sample at their own times (in time order), so no peak is ever dropped; ``k``
-  makes about ``bins_per_second`` bins a second of data (1024: 2048 points a second and
-  channel; bins of 20 samples at the default 20480 Hz). A bin may span two blocks: the
+  makes about ``bins_per_second`` bins a second of data (512: 1024 points a second and
+  channel, some ten points per pixel of a 10 s window; bins of 40 samples at the default
+  20480 Hz). A bin may span two blocks: the
   leftover samples of a block wait for the next.
 * **Orbit**: the tilt pair (gamma_xi, gamma_eta) over the last ``orbit_revolutions``
   revolutions, with the once-per-revolution (keyphasor) points marked: the tilt interpolated at
@@ -220,7 +221,7 @@ class ViewReducer:
 
     def __init__(
         self,
-        bins_per_second: float = 1024.0,
+        bins_per_second: float = 512.0,
         orbit_revolutions: int = 8,
         spectrum_revolutions: int = 8,
         max_order: float = 10.0,
@@ -249,6 +250,8 @@ class ViewReducer:
         #: blocks that were missing between two taken ones (a gap in a stream's sample clock)
         self.blocks_missed = 0
         self._channels: dict[str, _Channel] = {}
+        #: blocks waiting for the next take: (stream, channels) -> rows
+        self._pending: dict[tuple[str, tuple[str, ...]], list[np.ndarray]] = {}
         self._last_block_t: dict[str, tuple[float, float]] = {}  # stream -> (t_last, dt)
         self._film_span: tuple[float, float] | None = None
         self._states: dict[str, str] = {}
@@ -257,16 +260,33 @@ class ViewReducer:
 
     # ------------------------------------------------------------------ input
     def add_block(self, stream: str, channels: tuple[str, ...], rows: np.ndarray) -> None:
-        """A block of ``stream`` (tilt, film, contact or meters): its (N, C) rows, ``t`` first."""
+        """A block of ``stream`` (tilt, film, contact or meters): its (N, C) rows, ``t`` first.
+
+        The rows are kept as they are (not copied: the caller must not change them) until the
+        next :meth:`take` reduces them: the work is done on a take's worth of blocks at once.
+        """
         if rows.ndim != 2 or rows.shape[0] == 0 or channels[:1] != ("t",):
             return
-        t = np.ascontiguousarray(rows[:, 0], dtype=np.float64)
-        if not np.all(np.isfinite(t)):
+        t = rows[:, 0]
+        t0, t1 = float(t[0]), float(t[-1])
+        if not (math.isfinite(t0) and math.isfinite(t1)):
             return
         self.blocks[stream] = self.blocks.get(stream, 0) + 1
         self._note_gap(stream, t)
-        self.t = max(self.t, float(t[-1]))
-        dt = float(t[1] - t[0]) if t.size > 1 else 0.0
+        self.t = max(self.t, t1)
+        self._pending.setdefault((stream, channels), []).append(rows)
+        if stream == "film":
+            lo = self._film_span[0] if self._film_span else t0
+            self._film_span = (lo, t1)
+
+    def _reduce(self, stream: str, channels: tuple[str, ...], blocks: list[np.ndarray]) -> None:
+        """The envelopes (and for the tilt stream the orbit and spectrum) of waiting blocks."""
+        rows = blocks[0] if len(blocks) == 1 else np.concatenate(blocks)
+        t = np.ascontiguousarray(rows[:, 0], dtype=np.float64)
+        if t.size > 1 and not np.all(np.isfinite(t)):
+            keep = np.isfinite(t)
+            rows, t = rows[keep], t[keep]
+        dt = float(np.median(np.diff(t[:64]))) if t.size > 1 else 0.0
         for i, name in enumerate(channels):
             entity = series_entity(stream, name)
             if entity is None:
@@ -276,16 +296,16 @@ class ViewReducer:
                 k = max(1, round(1.0 / (dt * self.bins_per_second))) if dt > 0 else 1
                 ch = self._channels[entity] = _Channel(k)
             ch.add(t, np.asarray(rows[:, i], dtype=np.float64))
-        if stream == "film":
-            lo = self._film_span[0] if self._film_span else float(t[0])
-            self._film_span = (lo, float(t[-1]))
         if stream == "tilt" and set(TILT_CHANNELS) <= set(channels):
-            self._track(
-                t,
-                rows[:, channels.index("shaft_angle")],
-                rows[:, channels.index("gamma_xi")],
-                rows[:, channels.index("gamma_eta")],
-            )
+            # the shaft angle is followed within runs of samples without a gap
+            breaks = np.flatnonzero(np.diff(t) > 1.5 * dt) + 1 if dt > 0 else []
+            cols = [channels.index(c) for c in ("shaft_angle", "gamma_xi", "gamma_eta")]
+            for seg in np.split(np.arange(t.size), breaks):
+                if seg.size:
+                    r = rows[seg[0] : seg[-1] + 1]
+                    self._track(
+                        t[seg[0] : seg[-1] + 1], r[:, cols[0]], r[:, cols[1]], r[:, cols[2]]
+                    )
 
     def add_seal(self, values: Mapping[str, str]) -> None:
         """The seal's report (simulator diagnostics or monitor status): sigma for the lines."""
@@ -332,6 +352,9 @@ class ViewReducer:
     # ------------------------------------------------------------------ output
     def take(self, final: bool = False) -> ViewBatch:
         """Everything to draw since the last take; ``final``: the samples waiting for a bin too."""
+        pending, self._pending = self._pending, {}
+        for (stream, channels), blocks in pending.items():
+            self._reduce(stream, channels, blocks)
         batch, self._batch = self._batch, ViewBatch()
         for entity, ch in self._channels.items():
             got = ch.take(final)
@@ -342,8 +365,8 @@ class ViewReducer:
             for entity, n in ((THREE_SIGMA_ENTITY, 3.0), (FOUR_SIGMA_ENTITY, 4.0)):
                 batch.series[entity] = (t, np.full(2, n * self.surface_sigma))
             self._film_span = (self._film_span[1], self._film_span[1])
-        if final and math.isfinite(self._orbit_due) and self._orbit_n:
-            self._emit_orbit(self._orbit_t[self._orbit_n - 1])
+        if final and math.isfinite(self._orbit_due) and self._orbit_blocks:
+            self._emit_orbit(float(self._orbit_blocks[-1][0][-1]))
         return batch
 
     # ------------------------------------------------------------------ internals
@@ -367,9 +390,7 @@ class ViewReducer:
     def _restart_tracking(self) -> None:
         #: the last tilt sample followed: (t, wrapped angle, unwrapped angle, gamma_xi, gamma_eta)
         self._prev: tuple[float, float, float, float, float] | None = None
-        cap = _ORBIT_SAMPLES
-        self._orbit_t = np.empty(cap)
-        self._orbit_xy = np.empty((cap, 2))
+        self._orbit_blocks: list[tuple[np.ndarray, np.ndarray]] = []  # (t, (N, 2) tilts)
         self._orbit_n = 0
         self._revs: list[tuple[float, float, float]] = []  # (t, gamma_xi, gamma_eta)
         self._revs_total = 0
@@ -416,20 +437,10 @@ class ViewReducer:
             self._emit_spectrum(t_end)
 
     def _buffer_orbit(self, t: np.ndarray, xy: np.ndarray) -> None:
-        n, cap = t.size, self._orbit_t.size
-        if n >= cap:
-            self._orbit_t[:] = t[-cap:]
-            self._orbit_xy[:] = xy[-cap:]
-            self._orbit_n = cap
-            return
-        if self._orbit_n + n > cap:
-            keep = cap - n
-            self._orbit_t[:keep] = self._orbit_t[self._orbit_n - keep : self._orbit_n]
-            self._orbit_xy[:keep] = self._orbit_xy[self._orbit_n - keep : self._orbit_n]
-            self._orbit_n = keep
-        self._orbit_t[self._orbit_n : self._orbit_n + n] = t
-        self._orbit_xy[self._orbit_n : self._orbit_n + n] = xy
-        self._orbit_n += n
+        self._orbit_blocks.append((t, xy))
+        self._orbit_n += t.size
+        while self._orbit_n - self._orbit_blocks[0][0].size >= _ORBIT_SAMPLES:
+            self._orbit_n -= self._orbit_blocks.pop(0)[0].size
 
     def _revolutions(self, aa: np.ndarray, tt: np.ndarray, xx: np.ndarray, yy: np.ndarray) -> None:
         """Once-per-revolution points (the angle passing 2 pi k) and order-domain tilts."""
@@ -456,8 +467,10 @@ class ViewReducer:
 
     def _emit_orbit(self, t_end: float) -> None:
         self._orbit_due = t_end + self.period_s
-        n = self._orbit_n
-        ts, xy = self._orbit_t[:n], self._orbit_xy[:n]
+        if not self._orbit_blocks:
+            return
+        ts = np.concatenate([b[0] for b in self._orbit_blocks])
+        xy = np.concatenate([b[1] for b in self._orbit_blocks])
         revs = self._revs[-self.orbit_revolutions :]
         if len(revs) == self.orbit_revolutions:
             first = np.searchsorted(ts, revs[0][0])

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -55,11 +56,12 @@ from ..interface.recording import (
     serve,
 )
 from ..interface.view import ViewReducer
-from .nodeutil import run_node
 from .qos import alarm_subscriber_qos
 
 __all__ = ["ViewNode", "main", "view_qos"]
 
+#: the longest the spin waits before it looks at a stop request (s)
+_SPIN_S = 0.2
 #: queue depth of the view's best-effort subscriptions (1 s of blocks at 100 blocks/s)
 VIEW_QOS_DEPTH = 100
 
@@ -85,12 +87,12 @@ PARAMETERS: dict[str, tuple[Any, str, float | None, float | None]] = {
     "grpc_port": (0, "port of the Rerun relay (0: 9876 if free, else a free one)", 0, 65535),
     "open_browser": (True, "open the default browser on the viewer", None, None),
     "save": ("", "also write what is sent to this .rrd file ('' none)", None, None),
-    "bins_per_second": (1024.0, "min/max envelope bins per second of data and channel", 1, 1e5),
+    "bins_per_second": (512.0, "min/max envelope bins per second of data and channel", 1, 1e5),
     "orbit_revolutions": (8, "revolutions in the orbit", 1, 1000),
     "spectrum_revolutions": (8, "revolutions of the order spectrum (resolution 1/R)", 1, 1000),
     "max_order": (10.0, "orders shown in the spectrum, +-", 1, 32),
     "period_s": (0.1, "data time between orbits and between spectra [s]", 1e-3, 60),
-    "flush_period_s": (0.1, "wall time between sends to the viewer [s]", 0.01, 10),
+    "flush_period_s": (0.25, "wall time between sends to the viewer [s]", 0.01, 10),
 }
 
 
@@ -227,17 +229,74 @@ class ViewNode(Node):
         if not batch.empty():
             self.sink.send(batch)
         self.recording.flush()
+        s = self.status()
+        print(
+            f"seal-rig view: data time {s['data_time_s']:.2f} s, {s['blocks_received']} blocks "
+            f"received, {s['blocks_missed']} view frames missed, {s['points_sent']} points sent, "
+            f"CPU {100 * s['cpu_fraction']:.1f} % of a core",
+            flush=True,
+        )
+
+
+def run_view(factory: Callable[[], ViewNode], args: list[str] | None = None) -> int:
+    """Init rclpy, build the view node, spin it until Ctrl-C / SIGTERM; the exit code.
+
+    The node spins on rclpy's events executor: measured here (bench/bench_view.py, the rig's
+    five block and truth streams at x1) it takes a third of the CPU of the default
+    single-threaded executor to receive the same messages (124 against 385 us a message), the
+    difference between a view within its 20 % of a core and one beyond it. A bad parameter is
+    reported as ``view: error: <message>`` before anything runs (exit code 2).
+
+    SIGINT and SIGTERM are this function's own (rclpy's handlers shut the context down without
+    waking the events executor): they end the spin within ``_SPIN_S``, then the node sends
+    what it holds and closes its recording.
+    """
+    import signal
+    import threading
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    try:
+        rclpy.init(
+            args=args if args is not None else sys.argv,
+            signal_handler_options=SignalHandlerOptions.NO,
+        )
+    except Exception as exc:  # rcl refuses the command line
+        print(f"{NODE_VIEW}: error: bad command line (--ros-args): {exc}", file=sys.stderr)
+        return 2
+    stop = threading.Event()
+    old = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    node = None
+    executor = None
+    try:
+        node = factory()
+        executor = EventsExecutor()
+        executor.add_node(node)
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=_SPIN_S)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, ViewerUnavailableError) as exc:
+        print(f"{NODE_VIEW}: error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+        for s, handler in old.items():
+            signal.signal(s, handler)
+    return 0
 
 
 def main(args: list[str] | None = None) -> int:
     """Run the view node until Ctrl-C / SIGTERM; returns the exit code (2 on bad parameters)."""
-    return run_node(
-        ViewNode,
-        NODE_VIEW,
-        (ValueError, ViewerUnavailableError),
-        args,
-        before_destroy=lambda node: node.close(),
-    )
+    return run_view(ViewNode, args)
 
 
 if __name__ == "__main__":
