@@ -6,7 +6,7 @@
 1. In this process, on rig-like streams (20480 Hz, 10 ms blocks: tilt, film with three
    probes, contact, meters every 10th sample) for 10 s of data: the reduction alone
    (ViewReducer, the baseline), then the reduction and the sending to Rerun (a file sink: the
-   same encoding and batching as a relay), taken every 0.25 s of data as the node does. CPU
+   same encoding and batching as a relay), taken every 0.5 s of data as the node does. CPU
    per second of data, in % of a core, and the ratio to the baseline.
 2. Live: ``seal-rig run CONFIG --domain N`` (simulator, monitor, recorder at x1) and
    ``seal-rig view --domain N --no-browser`` as processes. Over the window after the view's
@@ -86,7 +86,7 @@ def in_process(seconds: float = 10.0) -> None:
         for k, group in enumerate(blocks):
             for stream, channels, rows in group:
                 red.add_block(stream, channels, rows)
-            if k % 25 == 24:
+            if k % 50 == 49:
                 batch = red.take()
                 if sink is not None:
                     sink.send(batch)

@@ -134,7 +134,9 @@ def test_levels_and_truth_are_sent_as_state_changes_only():
     values = {"data_time_s": "0.5", "film_margin_level": "OK", "contact_force_level": "OK"}
     r.add_alarm(0, "no contact", values)
     r.add_alarm(0, "no contact", {**values, "data_time_s": "0.7"})  # no change: nothing sent
-    r.add_alarm(1, "contact suspected", {**values, "data_time_s": "0.9", "film_margin_level": "WARN"})
+    r.add_alarm(
+        1, "contact suspected", {**values, "data_time_s": "0.9", "film_margin_level": "WARN"}
+    )
     r.add_truth({"t_start_s": "0.0", "contact": "false"})
     r.add_truth({"t_start_s": "0.01", "contact": "false"})
     r.add_truth({"t_start_s": "0.02", "contact": "true"})
@@ -194,12 +196,16 @@ def test_trends_sum_up_each_tenth_of_a_second():
     assert first.tilt_min == tuple(tilt[:, gi].min(axis=0))
     assert first.tilt_max == tuple(tilt[:, gi].max(axis=0))
     assert first.film == (film[:, 1].min(), film[:, 1].max(), film[:, 1].min() / 5e-7)
-    assert first.contact == pytest.approx((14.0, 1.4, -2.8))  # the block with the greatest force (k = 9)
+    assert first.contact == pytest.approx(
+        (14.0, 1.4, -2.8)
+    )  # the block with the greatest force (k = 9)
     speed, leakage, torque, temperature = first.meters
     mi = METER_CHANNELS.index
     assert (speed, leakage, torque, temperature) == pytest.approx((2000.0, 1e-7, 0.5, 320.0))
     assert mi("face_temperature") == 5 and CONTACT_CHANNELS[1] == "f_z"
-    assert [r.t for r in records] == pytest.approx([0.1 - 1e-2 + 204 / FS + k * 0.1 for k in range(3)] + [0.34 + 204 / FS])
+    assert [r.t for r in records] == pytest.approx(
+        [0.1 - 1e-2 + 204 / FS + k * 0.1 for k in range(3)] + [0.34 + 204 / FS]
+    )
 
 
 def test_trends_without_meter_rows_leave_the_meters_unset():

@@ -312,15 +312,15 @@ def play_bag(
     reducer: ViewReducer,
     send: Callable[[ViewBatch], None],
     rate: float = 1.0,
-    flush_period_s: float = 0.1,
+    flush_period_s: float = 0.5,
     stop: threading.Event | None = None,
     alarms: bool = True,
 ) -> dict[str, Any]:
     """Play a bag's streams through ``reducer`` into ``send``, paced by the recorded timestamps.
 
     ``rate``: 1 plays at the recorded speed, 2 twice as fast, 0 as fast as possible; a batch
-    goes to ``send`` every ``flush_period_s`` of wall time (every 0.1 s of recording at rate 0)
-    and at the end. ``stop`` ends the play early. ``alarms``: take the recorded
+    goes to ``send`` every ``flush_period_s`` of wall time (of recording at rate 0) and at the
+    end: fewer, larger batches are less work for the viewer, which takes each as a chunk. ``stop`` ends the play early. ``alarms``: take the recorded
     ``seal/contact_alarm`` (False: the caller feeds the levels itself). Returns counts.
     """
     from .bags import open_bag
