@@ -235,3 +235,52 @@ def test_importing_the_monitor_does_not_load_the_physics_kernels():
     )
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "False"
+
+
+#: the modules that import rerun (the viewer is optional): inside functions only, so that the rig,
+#: the reports and the public API import without it
+RERUN_MODULES = {"seal_sim_pkg.interface.recording"}
+
+
+def _top_level_imports(path: Path) -> set[str]:
+    out: set[str] = set()
+    for node in ast.parse(path.read_text()).body:
+        if isinstance(node, ast.Import):
+            out.update(alias.name.split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            out.add(node.module.split(".")[0])
+    return out
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_rerun_is_imported_by_the_view_only_and_only_when_used(module):
+    third_party = {
+        i.split(".")[0] for i in _imports(module, MODULES[module]) if _internal(i) is None
+    }
+    if "rerun" in third_party:
+        assert module in RERUN_MODULES, f"{module} imports rerun (only {sorted(RERUN_MODULES)})"
+    assert "rerun" not in _top_level_imports(MODULES[module]), f"{module}: rerun at import time"
+
+
+def test_the_rig_and_its_reports_import_and_run_without_the_viewer(tmp_path):
+    code = (
+        "import sys\n"
+        "sys.modules['rerun'] = None\n"
+        "import seal_sim_pkg.ros.simulator_node, seal_sim_pkg.ros.view_node\n"
+        "import seal_sim_pkg.app.cli, seal_monitor_pkg.core.offline\n"
+        "from seal_sim_pkg.interface.recording import ViewerUnavailableError, rerun_module,"
+        " write_recording\n"
+        f"print(write_recording('no-bag', {str(tmp_path)!r}))\n"
+        "try:\n"
+        "    rerun_module()\n"
+        "except ViewerUnavailableError as exc:\n"
+        "    print('unavailable:', exc)\n"
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=REPO
+    )
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0] == "None"  # no recording.rrd, and no error: the report goes on
+    assert "pip install" in lines[1] and "rerun-sdk" in lines[1]
+    assert not (tmp_path / "recording.rrd").exists()

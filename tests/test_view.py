@@ -217,3 +217,42 @@ def test_trends_without_meter_rows_leave_the_meters_unset():
     assert all(math.isnan(v) for v in records[0].meters)
     with pytest.raises(ValueError, match="surface_sigma"):
         TrendReducer(surface_sigma=0.0)
+
+
+def test_the_foxglove_layout_plots_fields_the_trend_messages_have():
+    import json
+
+    from rosbags.typesys import Stores, get_typestore
+
+    from seal_sim_pkg.interface.contract import TOPIC_ALARM, TOPIC_TYPES, TREND_TOPICS, absolute
+
+    from conftest import REPO
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    layout = json.loads((REPO / "config" / "foxglove_trends.json").read_text())
+    paths = [p["value"] for cfg in layout["configById"].values() for p in cfg["paths"]]
+    plotted = set()
+    for path in paths:
+        topic, *fields = path.split(".")
+        assert topic in TOPIC_TYPES, path
+        msgtype = TOPIC_TYPES[topic]
+        for name in fields:  # each field exists in the message type, down to a number
+            defs = dict(store.fielddefs[msgtype][1])
+            assert name in defs, f"{path}: {msgtype} has no field {name!r}"
+            _, sub = defs[name]
+            msgtype = sub if isinstance(sub, str) else sub[0]
+        assert msgtype in ("float64", "byte"), path
+        plotted.add(topic)
+    assert {absolute(t) for t in TREND_TOPICS} | {absolute(TOPIC_ALARM)} == plotted
+    # every panel the layout places is configured, and every configured one placed
+    placed = set()
+
+    def walk(node):
+        if isinstance(node, str):
+            placed.add(node)
+        else:
+            walk(node["first"])
+            walk(node["second"])
+
+    walk(layout["layout"])
+    assert placed == set(layout["configById"])

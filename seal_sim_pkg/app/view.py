@@ -78,6 +78,7 @@ def view_bag(
     open_browser: bool,
     save: str | None = None,
     hold: bool = True,
+    until_s: float | None = None,
 ) -> int:
     """Play ``bag`` into a served viewer at ``rate``; keep serving until Ctrl-C when ``hold``."""
     from ..interface.bags import open_bag
@@ -101,7 +102,7 @@ def view_bag(
         url, _ = serve(rec, grpc_port, web_port, open_browser, save)
         print(f"seal-rig view: open {url}", flush=True)
         sink = RerunSink(rec)
-        counts = play_bag(path, ViewReducer(), sink.send, rate=rate, stop=stop)
+        counts = play_bag(path, ViewReducer(), sink.send, rate=rate, stop=stop, until_s=until_s)
         rec.flush()
         print(
             f"seal-rig view: played {counts['messages']} messages of {path} "
@@ -120,8 +121,10 @@ def view_bag(
 
 
 def _cmd_view(args: Any) -> int:
-    if args.bag is None and args.rate is not None:
-        raise ParameterError("--rate applies to --bag only (a live view runs at the rig's pace)")
+    if args.bag is None and (args.rate is not None or args.until is not None):
+        raise ParameterError(
+            "--rate and --until apply to --bag only (a live view runs at the rig's pace)"
+        )
     try:
         if args.bag is not None:
             if args.domain is not None or args.namespace is not None:
@@ -132,7 +135,13 @@ def _cmd_view(args: Any) -> int:
                     f"--rate = {rate!r} is out of range: must be in [0, 1000] (0: fastest)"
                 )
             return view_bag(
-                args.bag, rate, args.web_port, args.grpc_port, not args.no_browser, args.save
+                args.bag,
+                rate,
+                args.web_port,
+                args.grpc_port,
+                not args.no_browser,
+                args.save,
+                until_s=args.until,
             )
         return view_live(
             args.domain,
@@ -167,6 +176,13 @@ def add_view_command(sub: Any) -> None:
     vp.add_argument("--bag", default=None, help="play this bag into the viewer instead (no ROS)")
     vp.add_argument(
         "--rate", type=float, default=None, help="--bag: playback speed (default 1; 0: fastest)"
+    )
+    vp.add_argument(
+        "--until",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="--bag: stop playing at this data time (the view as it was then)",
     )
     vp.add_argument(
         "--web-port", type=int, default=None, help="web viewer port (default 9090 if free)"

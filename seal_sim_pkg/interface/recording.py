@@ -315,13 +315,16 @@ def play_bag(
     flush_period_s: float = 0.5,
     stop: threading.Event | None = None,
     alarms: bool = True,
+    until_s: float | None = None,
 ) -> dict[str, Any]:
     """Play a bag's streams through ``reducer`` into ``send``, paced by the recorded timestamps.
 
     ``rate``: 1 plays at the recorded speed, 2 twice as fast, 0 as fast as possible; a batch
     goes to ``send`` every ``flush_period_s`` of wall time (of recording at rate 0) and at the
-    end: fewer, larger batches are less work for the viewer, which takes each as a chunk. ``stop`` ends the play early. ``alarms``: take the recorded
-    ``seal/contact_alarm`` (False: the caller feeds the levels itself). Returns counts.
+    end: fewer, larger batches are less work for the viewer, which takes each as a chunk.
+    ``stop`` ends the play early. ``alarms``: take the recorded ``seal/contact_alarm`` (False:
+    the caller feeds the levels itself). ``until_s``: stop once the data time passes it (the
+    view then shows the run as it was at that time). Returns counts.
     """
     from .bags import open_bag
 
@@ -337,7 +340,9 @@ def play_bag(
         last_flush_wall = wall0
         last_flush_ns = 0
         for topic, msgtype, ts, raw in rig_bag.messages(topics):
-            if stop is not None and stop.is_set():
+            if (stop is not None and stop.is_set()) or (
+                until_s is not None and reducer.t > until_s
+            ):
                 break
             if first_ns is None:
                 first_ns = last_flush_ns = ts

@@ -298,7 +298,7 @@ class ViewReducer:
             ch.add(t, np.asarray(rows[:, i], dtype=np.float64))
         if stream == "tilt" and set(TILT_CHANNELS) <= set(channels):
             # the shaft angle is followed within runs of samples without a gap
-            breaks = np.flatnonzero(np.diff(t) > 1.5 * dt) + 1 if dt > 0 else []
+            breaks = np.flatnonzero(np.diff(t) > 1.5 * dt) + 1 if dt > 0 else np.empty(0, int)
             cols = [channels.index(c) for c in ("shaft_angle", "gamma_xi", "gamma_eta")]
             for seg in np.split(np.arange(t.size), breaks):
                 if seg.size:
