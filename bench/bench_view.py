@@ -112,6 +112,7 @@ def live(config: str, seconds: float) -> None:
     tmp = Path(tempfile.mkdtemp(prefix="bench_view_"))
     exe = str(Path(sys.executable).parent / "seal-rig")
     env = dict(os.environ, ROS_LOG_DIR=str(tmp / "ros_log"), HOME=str(tmp))
+    run_log = open(tmp / "run.log", "wb")  # noqa: SIM115 (closed with the process)
     run = subprocess.Popen(
         [
             exe,
@@ -125,7 +126,7 @@ def live(config: str, seconds: float) -> None:
             str(tmp / "run"),
         ],
         stdout=subprocess.DEVNULL,
-        stderr=open(tmp / "run.log", "wb"),
+        stderr=run_log,
         env=env,
         start_new_session=True,
     )
@@ -136,7 +137,7 @@ def live(config: str, seconds: float) -> None:
             if time.monotonic() > deadline or run.poll() is not None:
                 raise RuntimeError("the rig did not stream: " + str(tmp / "run.log"))
             time.sleep(0.5)
-        view_log = open(tmp / "view.log", "wb")
+        view_log = open(tmp / "view.log", "wb")  # noqa: SIM115 (closed with the process)
         view = subprocess.Popen(
             [
                 exe,
