@@ -18,15 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from ..interface.paramspec import ParameterError
-from ..interface.recording import (
-    APPLICATION_ID,
-    RerunSink,
-    ViewerUnavailableError,
-    play_bag,
-    rerun_module,
-    serve,
-)
-from ..interface.view import ViewReducer
+
+# the view's modules load with the command (seal-rig's other commands start without them)
 
 __all__ = ["view_bag", "view_live"]
 
@@ -44,6 +37,8 @@ def view_live(
     With ``domain`` given, discovery is localhost-only, as ``seal-rig run --domain`` runs the
     rig. Returns the node's exit code.
     """
+    from ..interface.recording import rerun_module
+
     rerun_module()  # say at once when the viewer is not installed
     if domain is not None:
         if not 0 <= domain <= 232:
@@ -82,6 +77,8 @@ def view_bag(
 ) -> int:
     """Play ``bag`` into a served viewer at ``rate``; keep serving until Ctrl-C when ``hold``."""
     from ..interface.bags import open_bag
+    from ..interface.recording import APPLICATION_ID, RerunSink, play_bag, rerun_module, serve
+    from ..interface.view import ViewReducer
 
     rr = rerun_module()
     path = Path(bag)
@@ -121,6 +118,8 @@ def view_bag(
 
 
 def _cmd_view(args: Any) -> int:
+    from ..interface.recording import ViewerUnavailableError
+
     if args.bag is None and (args.rate is not None or args.until is not None):
         raise ParameterError(
             "--rate and --until apply to --bag only (a live view runs at the rig's pace)"
