@@ -6,7 +6,7 @@
 1. In this process, on rig-like streams (20480 Hz, 10 ms blocks: tilt, film with three
    probes, contact, meters every 10th sample) for 10 s of data: the reduction alone
    (ViewReducer, the baseline), then the reduction and the sending to Rerun (a file sink: the
-   same encoding and batching as a relay), taken every 0.5 s of data as the node does. CPU
+   same encoding and batching as a relay), taken every 1 s of data as the node does. CPU
    per second of data, in % of a core, and the ratio to the baseline.
 2. Live: ``seal-rig run CONFIG --domain N`` (simulator, monitor, recorder at x1) and
    ``seal-rig view --domain N --no-browser`` as processes. Over the window after the view's
@@ -86,7 +86,7 @@ def in_process(seconds: float = 10.0) -> None:
         for k, group in enumerate(blocks):
             for stream, channels, rows in group:
                 red.add_block(stream, channels, rows)
-            if k % 50 == 49:
+            if k % 100 == 99:
                 batch = red.take()
                 if sink is not None:
                     sink.send(batch)
@@ -155,17 +155,27 @@ def live(config: str, seconds: float) -> None:
             env=env,
             start_new_session=True,
         )
+        started = time.monotonic()
         time.sleep(8.0)  # start-up and discovery
         c0, w0 = proc_cpu_s(view.pid), time.monotonic()
         time.sleep(seconds)
         c1, w1 = proc_cpu_s(view.pid), time.monotonic()
         view.send_signal(signal.SIGINT)
         view.wait(30)
+        lifetime = time.monotonic() - started
         log = (tmp / "view.log").read_text()
         final = [ln for ln in log.splitlines() if ln.startswith("seal-rig view: data time")]
         print(f"live, {config} at x1, {seconds:g} s measured (load {os.getloadavg()[0]:.1f}):")
         print(f"  view process CPU: {100 * (c1 - c0) / (w1 - w0):5.1f} % of a core")
         print("  " + (final[-1] if final else "(no final status)"))
+        got = re.search(r"(\d+) blocks received", final[-1]) if final else None
+        if got:
+            pace = int(got.group(1)) / lifetime / 400.0  # four streams of 100 blocks/s at x1
+            cpu = (c1 - c0) / (w1 - w0)
+            print(
+                f"  the rig's achieved pace x{pace:.2f} (blocks received / 400 a second): "
+                f"at x1, at most {100 * cpu / pace:.1f} % of a core (the cost per block)"
+            )
     finally:
         if view is not None and view.poll() is None:
             view.kill()
