@@ -415,15 +415,17 @@ def write_recording(
     bag: str | Path,
     out_dir: str | Path,
     summary: Mapping[str, Any] | None = None,
-    max_points_per_channel: int = 2_000_000,
+    max_points_per_channel: int = 500_000,
+    max_frames: int = 3000,
 ) -> str | None:
     """Write ``out_dir/recording.rrd``: the bag as the live view shows it (``rerun FILE``).
 
     The alarm and indicator levels are the report's own (``summary``'s ``alarm_events`` and
     ``indicator_events`` of the offline analysis) unless the report's timeline is ``live`` or
     there is no summary: then those the live monitor published, recorded in the bag. Long bags
-    are drawn with coarser envelopes: at most ``max_points_per_channel`` points a channel
-    (1024 a second of data up to 32 min). Returns the file, or None when rerun-sdk is not
+    are drawn with coarser envelopes, at most ``max_points_per_channel`` points a channel
+    (1024 a second of data up to 8 min), and at most ``max_frames`` orbits and spectra (one
+    every 0.1 s of data up to 5 min). Returns the file, or None when rerun-sdk is not
     installed or the recording fails (a warning says why): the report goes on without it.
     """
     try:
@@ -432,7 +434,7 @@ def write_recording(
         return None
     try:
         return _write_recording(
-            bag, Path(out_dir) / "recording.rrd", summary, max_points_per_channel
+            bag, Path(out_dir) / "recording.rrd", summary, max_points_per_channel, max_frames
         )
     except Exception as exc:  # the report is what matters: it must not be lost to its recording
         import warnings
@@ -446,14 +448,16 @@ def _write_recording(
     path: Path,
     summary: Mapping[str, Any] | None,
     max_points_per_channel: int,
+    max_frames: int,
 ) -> str:
     rr = rerun_module()
     t0, samples, probes = _bag_header(bag)
-    bins = 512.0
+    bins, period = 512.0, 0.1
     if samples and math.isfinite(t0):
         span_s = samples / 20480.0  # the rig's default rate: the bound is a bound of size
         bins = min(bins, max(1.0, max_points_per_channel / 2.0 / max(span_s, 1e-9)))
-    reducer = ViewReducer(bins_per_second=bins)
+        period = min(60.0, max(period, span_s / max_frames))
+    reducer = ViewReducer(bins_per_second=bins, period_s=period)
     offline = summary is not None and summary.get("timeline", "offline") != "live"
     if offline and summary is not None and math.isfinite(t0):
         _report_levels(reducer, summary, t0)
