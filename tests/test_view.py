@@ -116,6 +116,19 @@ def test_the_orbit_marks_the_tilt_where_the_shaft_angle_passes_two_pi():
     assert abs(last.path.shape[0] - 8 * 2 * math.pi / SPEED * FS) < 70
 
 
+def test_orbits_and_spectra_come_every_period_of_data_whatever_the_takes():
+    r = ViewReducer(period_s=0.1)
+    for tilt, _ in _blocks(0.6):
+        r.add_block("tilt", TILT_CHANNELS, tilt)
+    b = r.take(final=True)  # one take of 0.6 s
+    times = [o.t for o in b.orbits]
+    assert len(times) == 6 and np.allclose(np.diff(times[:5]), 0.1, atol=1e-9)  # and the end
+    spectra = [s.t for s in b.spectra]
+    assert len(spectra) >= 4  # once 8 revolutions are in hand (20 ms), one every 0.1 s
+    assert np.allclose(np.diff(spectra), 0.1, atol=1e-9)
+    assert all(o.revolution_points.shape == (8, 2) for o in b.orbits[1:])
+
+
 def test_the_order_spectrum_shows_forward_and_reverse_whirl_at_their_orders():
     r = ViewReducer(spectrum_revolutions=8, max_order=10)
     batches = _feed(r, 0.5)

@@ -355,6 +355,12 @@ class ViewReducer:
         pending, self._pending = self._pending, {}
         for (stream, channels), blocks in pending.items():
             self._reduce(stream, channels, blocks)
+        if final and self._orbit_blocks:  # the orbit at the very end too
+            te = float(self._orbit_blocks[-1][0][-1])
+            if te > self._orbit_due - self.period_s:
+                ts = np.concatenate([b[0] for b in self._orbit_blocks])
+                xy = np.concatenate([b[1] for b in self._orbit_blocks])
+                self._emit_orbit(te, ts, xy, self._revs[-self.orbit_revolutions :])
         batch, self._batch = self._batch, ViewBatch()
         for entity, ch in self._channels.items():
             got = ch.take(final)
@@ -365,8 +371,6 @@ class ViewReducer:
             for entity, n in ((THREE_SIGMA_ENTITY, 3.0), (FOUR_SIGMA_ENTITY, 4.0)):
                 batch.series[entity] = (t, np.full(2, n * self.surface_sigma))
             self._film_span = (self._film_span[1], self._film_span[1])
-        if final and math.isfinite(self._orbit_due) and self._orbit_blocks:
-            self._emit_orbit(float(self._orbit_blocks[-1][0][-1]))
         return batch
 
     # ------------------------------------------------------------------ internals
@@ -393,11 +397,10 @@ class ViewReducer:
         self._orbit_blocks: list[tuple[np.ndarray, np.ndarray]] = []  # (t, (N, 2) tilts)
         self._orbit_n = 0
         self._revs: list[tuple[float, float, float]] = []  # (t, gamma_xi, gamma_eta)
-        self._revs_total = 0
-        self._revs_spectrum = 0
-        self._orbit_due = -math.inf
-        self._spectrum_due = -math.inf
+        self._spectrum_rev_t = -math.inf  # the last revolution a spectrum was formed after
+        self._orbit_due = -math.inf  # data time of the next frame (orbit, spectrum)
         self._od = np.empty((0, 2))  # order-domain tilts
+        self._od_t = np.empty(0)  # and their data times
         self._od_next = 0.0  # the next order-domain angle (rad, unwrapped)
 
     def _track(self, t: np.ndarray, angle: np.ndarray, gxi: np.ndarray, geta: np.ndarray) -> None:
@@ -427,14 +430,28 @@ class ViewReducer:
         if aa.size >= 2 and np.all(np.diff(aa) > 0.0):  # else standstill or reverse rotation
             self._revolutions(aa, tt, xx, yy)
         t_end = float(t[-1])
-        if t_end >= self._orbit_due:
-            self._emit_orbit(t_end)
-        if (
-            t_end >= self._spectrum_due
-            and self._revs_total > self._revs_spectrum
-            and self._od.shape[0] == _ORDER_SAMPLES * self.spectrum_revolutions
-        ):
-            self._emit_spectrum(t_end)
+        if not math.isfinite(self._orbit_due):
+            self._orbit_due = float(t[0]) + self.period_s
+        # the frames of this run of samples: one every period_s of data time
+        ts = np.concatenate([b[0] for b in self._orbit_blocks])
+        xy = np.concatenate([b[1] for b in self._orbit_blocks])
+        rev_t = np.array([r[0] for r in self._revs])
+        od_t = np.asarray(self._od_t)
+        cap = _ORDER_SAMPLES * self.spectrum_revolutions
+        while self._orbit_due <= t_end:
+            te = self._orbit_due
+            self._orbit_due += self.period_s
+            n_rev = int(np.searchsorted(rev_t, te, side="right"))
+            self._emit_orbit(te, ts, xy, self._revs[max(0, n_rev - self.orbit_revolutions) : n_rev])
+            j = int(np.searchsorted(od_t, te, side="right"))
+            new_rev = n_rev > 0 and rev_t[n_rev - 1] > self._spectrum_rev_t
+            if j >= cap and new_rev:
+                self._spectrum_rev_t = float(rev_t[n_rev - 1])
+                self._emit_spectrum(te, self._od[j - cap : j])
+        # what the next frames need: 4 N revolutions, the spectrum's order-domain samples
+        del self._revs[: -4 * self.orbit_revolutions]
+        self._od = self._od[-cap:]
+        self._od_t = self._od_t[-cap:]
 
     def _buffer_orbit(self, t: np.ndarray, xy: np.ndarray) -> None:
         self._orbit_blocks.append((t, xy))
@@ -453,39 +470,37 @@ class ViewReducer:
             rx = np.interp(marks, aa, xx)
             ry = np.interp(marks, aa, yy)
             self._revs.extend(zip(rt.tolist(), rx.tolist(), ry.tolist(), strict=True))
-            del self._revs[: -4 * self.orbit_revolutions]
-            self._revs_total += marks.size
         step = two_pi / _ORDER_SAMPLES
         if self._od.shape[0] == 0 and self._od_next <= aa[0]:
             self._od_next = math.ceil(aa[0] / step) * step
         theta = np.arange(self._od_next, aa[-1] + 1e-12, step)
         if theta.size:
             od = np.column_stack((np.interp(theta, aa, xx), np.interp(theta, aa, yy)))
-            cap = _ORDER_SAMPLES * self.spectrum_revolutions
-            self._od = np.concatenate((self._od, od))[-cap:]
+            self._od = np.concatenate((self._od, od))
+            self._od_t = np.concatenate((self._od_t, np.interp(theta, aa, tt)))
             self._od_next = float(theta[-1]) + step
 
-    def _emit_orbit(self, t_end: float) -> None:
-        self._orbit_due = t_end + self.period_s
-        if not self._orbit_blocks:
-            return
-        ts = np.concatenate([b[0] for b in self._orbit_blocks])
-        xy = np.concatenate([b[1] for b in self._orbit_blocks])
-        revs = self._revs[-self.orbit_revolutions :]
-        if len(revs) == self.orbit_revolutions:
-            first = np.searchsorted(ts, revs[0][0])
-            ts, xy = ts[first:], xy[first:]
-        if ts.size > _ORBIT_POINTS:
-            xy = xy[:: math.ceil(ts.size / _ORBIT_POINTS)]
+    def _emit_orbit(
+        self,
+        te: float,
+        ts: np.ndarray,
+        xy: np.ndarray,
+        revs: list[tuple[float, float, float]],
+    ) -> None:
+        """The orbit at data time ``te``: the path since the first of ``revs`` (or all kept)."""
+        hi = int(np.searchsorted(ts, te, side="right"))
+        lo = int(np.searchsorted(ts, revs[0][0])) if len(revs) == self.orbit_revolutions else 0
+        path = xy[lo:hi]
+        if path.shape[0] > _ORBIT_POINTS:
+            path = path[:: math.ceil(path.shape[0] / _ORBIT_POINTS)]
         pts = np.array([(x, y) for _, x, y in revs]).reshape(-1, 2)
-        self._batch.orbits.append(Orbit(t_end, xy.copy(), pts))
+        if path.shape[0]:
+            self._batch.orbits.append(Orbit(te, path.copy(), pts))
 
-    def _emit_spectrum(self, t_end: float) -> None:
-        self._spectrum_due = t_end + self.period_s
-        self._revs_spectrum = self._revs_total
-        z = self._od[:, 0] + 1j * self._od[:, 1]
+    def _emit_spectrum(self, te: float, od: np.ndarray) -> None:
+        z = od[:, 0] + 1j * od[:, 1]
         w = np.hanning(z.size)
         amp = np.abs(np.fft.fftshift(np.fft.fft(z * w))) / w.sum()
         orders = np.fft.fftshift(np.fft.fftfreq(z.size, d=1.0 / _ORDER_SAMPLES))
         sel = np.abs(orders) <= self.max_order + 1e-9
-        self._batch.spectra.append(Spectrum(t_end, orders[sel], amp[sel]))
+        self._batch.spectra.append(Spectrum(te, orders[sel], amp[sel]))

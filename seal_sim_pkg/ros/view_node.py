@@ -91,7 +91,7 @@ PARAMETERS: dict[str, tuple[Any, str, float | None, float | None]] = {
     "orbit_revolutions": (8, "revolutions in the orbit", 1, 1000),
     "spectrum_revolutions": (8, "revolutions of the order spectrum (resolution 1/R)", 1, 1000),
     "max_order": (10.0, "orders shown in the spectrum, +-", 1, 32),
-    "period_s": (0.1, "data time between orbits and between spectra [s]", 1e-3, 60),
+    "period_s": (0.5, "data time between orbits and between spectra [s]", 1e-3, 60),
     "flush_period_s": (1.0, "wall time between sends to the viewer [s]", 0.01, 10),
 }
 
