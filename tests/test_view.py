@@ -269,3 +269,24 @@ def test_the_foxglove_layout_plots_fields_the_trend_messages_have():
 
     walk(layout["layout"])
     assert placed == set(layout["configById"])
+
+
+def test_seal_rig_view_refuses_bad_input_by_name(tmp_path):
+    import subprocess
+    import sys
+
+    def run(*args):
+        r = subprocess.run(
+            [sys.executable, "-m", "seal_sim_pkg.app.cli", "view", *args],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        return r.returncode, r.stderr.strip().splitlines()[-1]
+
+    code, err = run("--rate", "2")
+    assert code == 2 and "--rate and --until apply to --bag only" in err
+    code, err = run("--bag", str(tmp_path))
+    assert code == 2 and "is not a bag folder" in err
+    code, err = run("--bag", str(tmp_path), "--rate", "-1")
+    assert code == 2 and "--rate = -1.0 is out of range" in err
