@@ -139,7 +139,8 @@ TREND_TOPICS: Final = (
 TREND_PERIOD_S: Final = 0.1
 #: what the monitor publishes (not replayed from a bag into a monitor under test)
 MONITOR_OUTPUT_TOPICS: Final = (TOPIC_ALARM, TOPIC_SPECTRUM, TOPIC_DIAGNOSTICS)
-#: what the recorder records by default (absolute names)
+#: what the recorder records by default (absolute names): not the trends, which are formed from
+#: the block streams (a recorder asked for them knows their types: TOPIC_TYPES)
 RECORDED_TOPICS: Final = tuple(
     absolute(t)
     for t in (
@@ -148,7 +149,6 @@ RECORDED_TOPICS: Final = tuple(
         TOPIC_ALARM,
         TOPIC_SPECTRUM,
         TOPIC_TRUTH,
-        *TREND_TOPICS,
         TOPIC_DIAGNOSTICS,
         TOPIC_CLOCK,
     )
