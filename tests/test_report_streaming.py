@@ -424,18 +424,34 @@ def test_a_reader_process_ends_when_its_caller_is_killed(bags):
         raise AssertionError("the reader process outlived its caller by 10 s")
 
 
-class TwoArgumentError(Exception):
-    """Pickles, but does not unpickle (its __init__ takes two arguments, its args hold one)."""
+def _refuse_to_rebuild(text):
+    raise TypeError(f"{text} cannot be rebuilt")
 
-    def __init__(self, a, b):
-        super().__init__(f"{a} and {b}")
+
+def _an_error_that_does_not_unpickle():
+    """An exception that pickles but does not unpickle.
+
+    Made at call time: Dask's ``distributed.utils`` registers tblib's pickler for every exception
+    class that exists when it is imported, which would make a module-level class rebuildable.
+    """
+
+    class TwoArgumentError(Exception):
+        def __init__(self, a, b):
+            super().__init__(f"{a} and {b}")
+
+        def __reduce__(self):
+            return (_refuse_to_rebuild, (str(self),))
+
+    return TwoArgumentError("odd", "not rebuilt")
 
 
 def test_an_error_the_caller_cannot_rebuild_is_raised_as_its_text(bags, monkeypatch):
     from seal_monitor_pkg.core import reader
 
+    error = _an_error_that_does_not_unpickle()
+
     def opened(_bag):
-        raise TwoArgumentError("odd", "not rebuilt")
+        raise error
 
     monkeypatch.setattr(reader, "_start_method", lambda: "fork")  # the child inherits the patch
     monkeypatch.setattr(reader, "opened_bag", opened)
