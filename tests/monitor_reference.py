@@ -1,91 +1,34 @@
-"""The monitor core's analyser as it was before it was made cheaper per frame: the reference.
+"""The monitor core's numeric stages computed the straightforward way: the reference.
 
-A verbatim copy of seal_monitor_pkg/core/analyser.py from before the per-frame work (scipy's
-CubicSpline per frame, the Welch spectra written out with the window and segment indices formed per
-call, np.unwrap, ndimage's median filter, the per-probe and per-period loops), but for its two
-relative imports. tests/test_monitor_speed_equivalence.py feeds it and the analyser the same
-streams and requires the same results frame by frame. Not for use outside the tests.
-
-Its own docstring follows.
-
-Streaming seal analyser: order tracking, spectra, Poincare sampling, contact indicators, alarms.
-
-Plain numpy/scipy, no ROS. Fed with the simulator's blocks (docs/interfaces.md), in
-any interleaving of the three streams: a *frame* (one block time span) is analysed
-once its tilt and film blocks (and the contact block, when that channel is in use)
-are all in, so the result depends on the data only, never on arrival order -- a bag
-analysed offline gives the live monitor's events.
-
-Per frame:
-
-* computed order tracking: the shaft angle (keyphasor, wrapped) is unwrapped and
-  the tilts are resampled to ``samples_per_revolution`` points per revolution, so
-  speed changes are handled; the points at angle 2 pi k are the once-per-revolution
-  (Poincare) samples;
-* spectra in shaft orders of gamma_xi, gamma_eta (one-sided) and of gamma_xi + i gamma_eta
-  (full spectrum: positive orders forward whirl, negative reverse) by scipy.signal.welch
-  on the order-domain signal (Hann, ``spectrum_revolutions`` per segment, ``spectrum_averages``
-  segments, 50 % overlap, amplitude-scaled: a sinusoid of amplitude A shows A);
-* indicators (seal_monitor_pkg.settings.INDICATORS) and their alarm channels;
-* data quality: non-finite values, stuck channels, missing blocks, keyphasor lost.
-  Bad data never raises a contact alarm: indicators are not updated and the status is STALE.
-
-The meter stream (friction torque, face temperature; ``meters``) is optional: its blocks are
-taken as they come, on their own clock, and its indicators (``torque_rise``,
-``temperature_rate``) join the alarm at the next analysed frame. Without it (an old bag, a rig
-without the meters) those indicators stay unset and nothing else changes: no frame waits for it.
+What the monitor computes per frame, as it was computed before it was made cheaper per frame
+(scipy's CubicSpline per frame and np.unwrap for the order tracking, the Welch spectra with
+their window and segments formed per call, the indicators by loops, ndimage's median filter for
+the film margin, the probes' checks probe by probe, the block test with np.diff), copied from the
+analyser of then and cut down to the numbers: no frame joining, no data-quality rules, no alarms
+(those are compared with the monitor's recorded results instead, tests/test_monitor_frames.py).
+tests/test_monitor_speed_equivalence.py runs the monitor's stages over streams and these on the
+same frames (the monitor's frames, restarts and states) and requires the same numbers. Not for
+use outside the tests.
 """
 
 from __future__ import annotations
 
-import functools
 import math
 from collections import deque
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from scipy import fft as sp_fft
 from scipy import interpolate, ndimage, signal
 
-from seal_monitor_pkg.core.alarms import DANGER, LEVEL_NAMES, OK, STALE, AlarmChannel, AlarmEvent
-from seal_monitor_pkg.core.settings import INDICATORS, MonitorSettings
-from seal_sim_pkg.interface.seal import parse_seal_values, seal_mismatches, seal_values
-
-__all__ = [
-    "SealAnalyser",
-    "Spectrum",
-    "Status",
-    "film_shear_integral",
-    "harmonic_count",
-    "nonsync_fraction",
-    "order_spectra",
-    "poincare_scatter",
-]
+from seal_monitor_pkg.core.frame import REQUIRED_CHANNELS
+from seal_monitor_pkg.core.settings import MonitorSettings
 
 TWO_PI = 2.0 * math.pi
 
-#: one block as fed: (channel names, N x C rows)
-Block = tuple[tuple[str, ...], np.ndarray]
-#: the blocks of one frame by stream kind ("tilt", "film", "contact")
-Frame = dict[str, Block]
 
-#: the channels each stream kind must carry after ``t`` for the analysis (docs/interfaces.md)
-REQUIRED_CHANNELS = {
-    "tilt": ("shaft_angle", "gamma_xi", "gamma_eta"),
-    "film": ("h_min",),
-    "contact": ("f_z",),
-    # the meter stream (optional: the analysis of the other streams never waits for it)
-    "meters": ("shaft_speed", "friction_torque", "face_temperature"),
-}
-
-
-def block_problem(kind: str, channels: tuple[str, ...], rows: np.ndarray) -> str | None:
-    """Why a block cannot be analysed (its layout or its sample clock), or None if it can.
-
-    Values are judged later, per frame (non-finite, out of the transducer's range, stuck).
-    """
+def block_problem(kind: str, channels: tuple[str, ...], rows) -> str | None:
+    """Why a block cannot be analysed (its layout or its sample clock), or None if it can."""
     if kind not in REQUIRED_CHANNELS:
         return f"unknown stream kind {kind!r}"
     if not isinstance(rows, np.ndarray) or rows.ndim != 2:
@@ -111,42 +54,22 @@ def block_problem(kind: str, channels: tuple[str, ...], rows: np.ndarray) -> str
     return None
 
 
-@dataclass
 class Spectrum:
     """Order spectra of the tilts (one-sided) and of gamma_xi + i gamma_eta (full, whirl)."""
 
-    orders: np.ndarray  #: one-sided orders 0..max (for gamma_xi, gamma_eta)
-    gamma_xi: np.ndarray  #: amplitude (rad)
-    gamma_eta: np.ndarray
-    full_orders: np.ndarray  #: -max..max
-    full: np.ndarray  #: amplitude of gamma_xi + i gamma_eta (rad); > 0 forward whirl
-    t: float = math.nan  #: data time of the last sample used (s)
+    def __init__(self, orders, gamma_xi, gamma_eta, full_orders, full):
+        self.orders, self.gamma_xi, self.gamma_eta = orders, gamma_xi, gamma_eta
+        self.full_orders, self.full = full_orders, full
 
 
-@dataclass
-class Status:
-    """A level with its message, data time and key-value pairs (as a DiagnosticStatus has them)."""
-
-    level: int
-    message: str
-    t: float
-    values: dict[str, str] = field(default_factory=dict)
-
-
-# ---------------------------------------------------------------------- signal processing
-def order_spectra(
-    x: np.ndarray, y: np.ndarray, samples_per_rev: int, revs_per_segment: int
-) -> Spectrum:
+def order_spectra(x, y, samples_per_rev: int, revs_per_segment: int) -> Spectrum:
     """Amplitude spectra in shaft orders of order-domain tilts (Welch, Hann, amplitude scaling)."""
     nper = samples_per_rev * revs_per_segment
     step = nper - nper // 2
-    # scipy.signal.welch(z, fs=samples_per_rev, window="hann", nperseg=nper, noverlap=nper // 2,
-    # detrend="constant", scaling="spectrum") written out: equal to rounding (1e-16 of the
-    # peak), a third of its cost (tests/test_welch.py)
     win = signal.windows.hann(nper, sym=False)
     win /= win.sum()
 
-    def welch(z: np.ndarray, onesided: bool) -> tuple[np.ndarray, np.ndarray]:
+    def welch(z, onesided: bool):
         nseg = (z.shape[-1] - nper) // step + 1
         seg = z[..., np.arange(nper)[None, :] + step * np.arange(nseg)[:, None]]
         seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
@@ -163,21 +86,14 @@ def order_spectra(
     f, pxy = welch(np.vstack((x, y)), True)
     pxx, pyy = pxy[0], pxy[1]
     ff, pzz = welch(x + 1j * y, False)
-    # 'spectrum' scaling gives the mean square per bin: a one-sided sinusoid of amplitude A has
-    # A^2 / 2 in its bin, a complex exponential of amplitude A has A^2.
     amp_x, amp_y = np.sqrt(2.0 * pxx), np.sqrt(2.0 * pyy)
     amp_x[0], amp_y[0] = np.sqrt(pxx[0]), np.sqrt(pyy[0])
     order = np.argsort(ff)
     return Spectrum(f, amp_x, amp_y, ff[order], np.sqrt(pzz[order]))
 
 
-def nonsync_fraction(
-    orders: np.ndarray, amp: np.ndarray, revs_per_segment: int, min_order: float = 0.25
-) -> float:
-    """Energy at orders > min_order away from integer orders, over all energy at orders > min_order.
-
-    "At an integer order" = within 1.5 bins (Hann main lobe) of it.
-    """
+def nonsync_fraction(orders, amp, revs_per_segment: int, min_order: float = 0.25) -> float:
+    """Energy at orders > min_order away from integer orders, over all at orders > min_order."""
     sel = orders > min_order
     e = amp[sel] ** 2
     total = float(e.sum())
@@ -188,9 +104,7 @@ def nonsync_fraction(
     return float(e[~near].sum() / total)
 
 
-def harmonic_count(
-    orders: np.ndarray, amp: np.ndarray, threshold: float, max_harmonic: int = 20
-) -> int:
+def harmonic_count(orders, amp, threshold: float, max_harmonic: int = 20) -> int:
     """Integer orders 2..max_harmonic with amplitude above ``threshold`` x the order-1 amplitude."""
 
     def at(k: int) -> float:
@@ -203,13 +117,8 @@ def harmonic_count(
     return sum(1 for k in range(2, max_harmonic + 1) if k <= orders[-1] and at(k) > threshold * a1)
 
 
-def poincare_scatter(points: np.ndarray, orbit_size: float, max_period: int = 8) -> float:
-    """Best return error over periods 1..max_period: RMS |p[i+k] - p[i]| / orbit size.
-
-    ``orbit_size``: peak-to-peak extent of the tilt orbit over the same revolutions (rad;
-    floored at 1e-9). ~0 for periodic and period-k motion, several % and more for
-    aperiodic motion.
-    """
+def poincare_scatter(points, orbit_size: float, max_period: int = 8) -> float:
+    """Best return error over periods 1..max_period: RMS |p[i+k] - p[i]| / orbit size."""
     if len(points) < max_period + 2:
         return math.nan
     scale = max(float(orbit_size), 1e-9)
@@ -220,890 +129,44 @@ def poincare_scatter(points: np.ndarray, orbit_size: float, max_period: int = 8)
     return best
 
 
-# ---------------------------------------------------------------------- the analyser
-class SealAnalyser:
-    """Streaming analyser and alarm logic of the seal monitor (see module docstring)."""
+def film_margin(s: MonitorSettings, h) -> tuple[float, float]:
+    """(film margin in sigma, h_min / C0) of a frame's film: the minimum of its running median."""
+    if h.size >= 5:
+        h = np.asarray(ndimage.median_filter(h, size=5, mode="mirror"))
+    return float(h.min()) / s.surface_sigma, float(h.min()) / s.clearance
 
-    #: A frame whose tilt, film or contact block is missing once a later block of that stream
-    #: has arrived goes on at once (each stream arrives in order: the block was lost): analysed
-    #: without the contact block, dropped without tilt or film. With no later block arrived yet
-    #: it waits for up to this many frames (the streams' queue depth): on a loaded machine one
-    #: stream's burst can run hundreds of blocks ahead of another's, and a frame dropped or
-    #: analysed without its contact force for that would delay or miss the alarms behind it
-    MAX_PENDING_FRAMES = 1000
-    #: the contact stream has stopped (a rig without the channel, a dead meter) when more than
-    #: CONTACT_WAITING_FRAMES frames with tilt and film wait for it and no contact block came for
-    #: CONTACT_SILENT_S of the caller's clock: they go on without it (offline: after
-    #: MAX_PENDING_FRAMES)
-    CONTACT_WAITING_FRAMES = 50
-    CONTACT_SILENT_S = 0.5
-    #: level changes kept for :meth:`take_changes` between two calls
-    MAX_KEPT_CHANGES = 100
 
-    def __init__(
-        self, settings: MonitorSettings | None = None, use_contact_channel: bool = True
-    ) -> None:
-        self.settings = settings or MonitorSettings()
-        self.use_contact_channel = use_contact_channel
-        self.channels = {
-            name: AlarmChannel(name, self.settings.setpoints(name), INDICATORS[name].unit)
-            for name in INDICATORS
-        }
-        self.events: list[AlarmEvent] = []
-        self.overall_events: list[tuple[float, int, int, str]] = []  # (t, level, previous, message)
-        self._changes: list[Status] = []  # statuses of the level changes not yet taken
-        #: the caller's clock at the first block and at the last contact block (None offline)
-        self._first_wall_s: float | None = None
-        self._contact_wall_s: float | None = None
-        self._contact_stopped = False  # the contact stream stopped (until its next block)
-        self.reset_state()
+class OrderTracking:
+    """Computed order tracking with the buffers and indicators of one analyser, the old way."""
 
-    def reset_state(self) -> None:
-        """Forget the data (buffers, tracking, indicators); alarm channels and events are kept."""
-        s = self.settings
-        self._pending: dict[float, Frame] = {}
-        #: the previous frame's last samples (t, angle_unwrapped, gxi, geta), for continuity
-        self._last_row: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
-        self._next_order_index: int | None = None
-        # spectrum_averages segments of spectrum_revolutions with 50 % overlap
-        n_keep = s.samples_per_revolution * s.spectrum_revolutions * (s.spectrum_averages + 1) // 2
-        self._od_cap = max(n_keep, s.samples_per_revolution * s.spectrum_revolutions)
-        self._od = np.empty((0, 2))  # order-domain (gxi, geta), the last _od_cap samples
-        #: once-per-revolution points (t, gxi, geta)
-        self._poincare: deque[tuple[float, float, float]] = deque(maxlen=s.poincare_points)
-        self._last_rev_t: float | None = None
-        self._last_t: float | None = None
-        #: per stream: the start time of its last block (its own clock)
-        self._last_key: dict[str, float] = {}
-        #: blocks that came after their frame was analysed without them (or dropped)
-        self.late_blocks = 0
-        self._const_since: dict[str, tuple[float, float]] = {}
-        self.quality = "no data"
-        self.spectrum: Spectrum | None = None
-        self.values: dict[str, float] = dict.fromkeys(INDICATORS, math.nan)
-        self.frames = 0
-        #: frames dropped because their tilt or film block never came (a subscriber that fell a
-        #: whole queue behind loses blocks); the analysis goes on after them as after a gap
-        self.frames_incomplete = 0
-        #: breaks in the sample clock between analysed frames (whole frames missing), and the
-        #: samples they cover
-        self.data_gaps = 0
-        self.samples_missing = 0
-        self.revolutions = 0
-        self.shaft_speed = math.nan
-        self.overall_level = STALE
-        self.overall_message = "no data yet"
-        self.t = math.nan
-        #: messages that could not be used (bad layout, bad sample clock), per stream kind, and why
-        self.unusable: dict[str, int] = {}
-        self.last_unusable = ""
-        self._unusable_since_frame = 0
-        #: data-clock faults (the clock went back or repeated: a restarted source, two sources)
-        self.clock_faults = 0
-        #: (message, contiguous data time still to run before it clears)
-        self._clock_fault: tuple[str, float] | None = None
-        #: the data clocks seen lately: [end time of the last frame on it, frame count then];
-        #: one normally, two while two sources stream onto the same topics
-        self._tracks: list[list[float]] = []
-        #: wall time (the caller's clock) of the last analysed frame, for the STALE timeout
-        self.last_frame_wall_s: float | None = None
-        #: the seal's sigma and C0 as its simulator reports them, when they differ from the settings
-        self.seal_mismatch = ""
-        #: per proximity probe: "ok" or why its transducer is not OK (in the status values)
-        self.probe_status: dict[str, str] = {}
-        self._probe_const: dict[str, tuple[float, float]] = {}
-        self._runout_estimate: float | None = None
-        #: the meter stream: time of its last row, the torque-per-speed baseline, the recent
-        #: (t, face temperature) rows for the rate, and the indicators' latest values
-        self._meter_t: float | None = None
-        self._torque_baseline: float | None = None
-        self._temperature_rows: deque[tuple[float, float]] = deque()
-        self._meter_values: dict[str, float] = {}
-        self._meter_pending: list[tuple[tuple[str, ...], np.ndarray]] = []
-        #: (t_start, t_end, shear integral or None if unusable) of the last analysed frames
-        self._frame_films: deque[tuple[float, float, float | None]] = deque(
-            maxlen=self.FRAME_FILMS_KEPT
-        )
-        self._baseline_since: float | None = None
-        self._meter_coning: float | None = None
-        #: the film's shear integral of the last frame (m^2), see film_shear_integral
-        self._shear_integral: float | None = None
-        self.meter_blocks = 0
-
-    def configure(self, settings: MonitorSettings) -> None:
-        """New settings at run time (alarm states kept; buffers restart if their sizes change)."""
-        old = self.settings
-        self.settings = settings
-        for name, ch in self.channels.items():
-            ch.configure(settings.setpoints(name))
-        sizes = (
-            "samples_per_revolution",
-            "spectrum_revolutions",
-            "spectrum_averages",
-            "poincare_points",
-        )
-        if any(getattr(old, k) != getattr(settings, k) for k in sizes):
-            events, overall = self.events, self.overall_events
-            channels = self.channels
-            self.reset_state()
-            self.events, self.overall_events, self.channels = events, overall, channels
-
-    # ------------------------------------------------------------------ input
-    def feed(
-        self,
-        topic: str,
-        channels: tuple[str, ...],
-        rows: np.ndarray,
-        wall_time_s: float | None = None,
-    ) -> list[AlarmEvent]:
-        """Feed one block: topic is 'tilt', 'film' or 'contact'. Returns alarm events raised.
-
-        Never raises on data: a block that cannot be used is counted (:attr:`unusable`) and
-        ignored, and the STALE timeout of :meth:`check_stale` runs on, as for silence.
-        ``wall_time_s`` (the caller's clock) stamps the frames it completes for that timeout.
-        """
-        problem = block_problem(topic, tuple(channels), rows)
-        if problem is not None:
-            self.reject(topic, problem)
-            return []
-        channels = tuple(channels)
-        if topic == "meters":
-            self._buffer_meters(channels, np.asarray(rows, dtype=float))
-            return []
-        key = float(rows[0, 0])
-        if wall_time_s is not None:
-            if self._first_wall_s is None:
-                self._first_wall_s = wall_time_s
-            if topic == "contact":
-                self._contact_wall_s = wall_time_s
-        if topic == "contact":
-            self._contact_stopped = False
-        out: list[AlarmEvent] = []
-        prev = self._last_key.get(topic)
-        if prev is None or key > prev:
-            if self._last_t is not None and key <= self._last_t:
-                # a late block of a frame already analysed (or dropped): its stream came in
-                # behind the others (a repaired sample of a reliable stream under load); the
-                # frame went on without it -- not a clock fault
-                self._last_key[topic] = key
-                self.late_blocks += 1
-                return []
-        else:
-            # this stream's own clock went back or repeated
-            two_sources = self._continues_other_track(rows)
-            if two_sources:
-                message = (
-                    f"two sources on the topics: data times near {key:.3f} s and "
-                    f"{prev:.3f} s interleave on {topic} (a second simulator or player "
-                    "on this ROS domain?)"
-                )
-            else:
-                message = (
-                    f"data clock went back from {prev:.6f} s to {key:.6f} s on {topic} "
-                    "(a restarted source, or two sources on the topics?)"
-                )
-            if not two_sources:
-                self._tracks.clear()  # a restarted source: its old clock is gone
-            out += self._clock_went_back(message, key)
-        self._last_key[topic] = key
-        frame = self._pending.setdefault(key, {})
-        if topic in frame:
-            out += self._clock_went_back(
-                f"two {topic} blocks for t = {key:.6f} s (two sources on the topics?)", key
-            )
-            frame = self._pending.setdefault(key, {})
-        frame[topic] = (channels, np.array(rows, dtype=float, copy=True))
-        for k in sorted(self._pending):
-            fr = self._pending[k]
-            core = "tilt" in fr and "film" in fr
-            ready = core and (not self.use_contact_channel or "contact" in fr)
-            overdue = len(self._pending) > self.MAX_PENDING_FRAMES
-            if not ready and core:
-                # the contact block is lost (a later one came) or the channel fell silent
-                ready = self._passed("contact", k) or overdue or self._contact_silent(wall_time_s)
-            if not ready and (
-                overdue or any(self._passed(tp, k) for tp in ("tilt", "film") if tp not in fr)
-            ):
-                # its tilt or film block is lost: without this the frames behind it would wait
-                # forever
-                del self._pending[k]
-                self.frames_incomplete += 1
-                self._restart_tracking()
-                continue
-            if not ready:
-                break
-            del self._pending[k]
-            out += self._frame(fr)
-            if wall_time_s is not None:
-                self.last_frame_wall_s = wall_time_s
-        return out
-
-    def flush(self) -> list[AlarmEvent]:
-        """The end of a recording: analyse the frames still waiting that have tilt and film.
-
-        Offline the frames behind a contact stream that ended early wait for
-        :data:`MAX_PENDING_FRAMES`; at the end of the bag they are analysed without it. A frame
-        without tilt or film (the recording stopped inside it) is left out, not counted.
-        """
-        out: list[AlarmEvent] = []
-        for k in sorted(self._pending):
-            fr = self._pending.pop(k)
-            if "tilt" in fr and "film" in fr:
-                out += self._frame(fr)
-        return out
-
-    def _contact_silent(self, now_s: float | None) -> bool:
-        """The contact stream has stopped (see :data:`CONTACT_WAITING_FRAMES`; never offline)."""
-        if self._contact_stopped or now_s is None:
-            return self._contact_stopped
-        since = self._contact_wall_s if self._contact_wall_s is not None else self._first_wall_s
-        if since is None or now_s - since <= self.CONTACT_SILENT_S:
-            return False
-        waiting = sum(1 for f in self._pending.values() if "tilt" in f and "film" in f)
-        # stopped until its next block: the frames after go on at once
-        self._contact_stopped = waiting > self.CONTACT_WAITING_FRAMES
-        return self._contact_stopped
-
-    def _passed(self, topic: str, key: float) -> bool:
-        """A block of ``topic`` later than data time ``key`` has arrived (its block is lost)."""
-        last = self._last_key.get(topic)
-        return last is not None and last > key
-
-    @property
-    def changes_pending(self) -> bool:
-        """Level changes not yet taken (:meth:`take_changes`)."""
-        return bool(self._changes)
-
-    def take_changes(self) -> list[Status]:
-        """The statuses of the overall level changes since the last call, oldest first.
-
-        Each as it was at the frame that changed the level (its data time, message and values):
-        one block can complete many frames (a stream catching up), and a consumer must see each
-        change with the data time it happened, not only the level after the batch.
-        """
-        out, self._changes = self._changes, []
-        return out
-
-    #: below this shaft speed (rad/s) the torque per speed is not formed (a stopped shaft)
-    METER_MIN_SPEED = 1.0
-    #: data time (s) the torque baseline settles before the rise is formed (or the baseline's
-    #: own time constant, if shorter): the first revolutions of a start
-    TORQUE_WARMUP_S = 1.0
-
-    #: meter rows kept waiting for their frame at most (about 10 s at the default 2048 Hz)
-    MAX_PENDING_METER_ROWS = 20480
-    #: analysed frames whose span and shear integral are kept for meter rows that come after
-    FRAME_FILMS_KEPT = 200
-
-    def _buffer_meters(self, channels: tuple[str, ...], rows: np.ndarray) -> None:
-        """A meter block: its rows are read against the film of the frame that covers them.
-
-        Rows of frames already analysed are read at once against that frame's shear integral
-        (kept for the last :data:`FRAME_FILMS_KEPT` frames); the others wait until their frame
-        is analysed (:meth:`_take_meters`). So the pairing does not depend on the order in which
-        the streams arrive (the simulator publishes the meters after the frame's blocks).
-        """
-        t = rows[:, 0]
-        done = t <= self._last_t if self._last_t is not None else np.zeros(t.size, dtype=bool)
-        if done.any():
-            for t0, t1, shear in self._frame_films:
-                mine = done & (t >= t0) & (t <= t1)
-                if mine.any() and shear is not None:
-                    self._feed_meters(channels, rows[mine], shear)
-            rows = rows[~done]  # rows of frames not kept, dropped or bad: not analysed
-        if not rows.shape[0]:
-            return
-        self._meter_pending.append((channels, rows))
-        total = sum(r.shape[0] for _, r in self._meter_pending)
-        while total > self.MAX_PENDING_METER_ROWS and len(self._meter_pending) > 1:
-            total -= self._meter_pending.pop(0)[1].shape[0]
-
-    def _take_meters(self, t0: float, t_end: float, usable: bool) -> None:
-        """The frame [t0, t_end] is analysed: its waiting meter rows are read against its film.
-
-        With ``usable`` False they are dropped. Its shear integral is kept for meter rows that
-        are still to come.
-        """
-        shear = self._shear_integral if usable else None
-        self._frame_films.append((t0, t_end, shear))
-        pending, self._meter_pending = self._meter_pending, []
-        for channels, rows in pending:
-            mine = rows[:, 0] <= t_end
-            if mine.any() and shear is not None:
-                self._feed_meters(channels, rows[mine], shear)
-            if not mine.all():
-                self._meter_pending.append((channels, rows[~mine]))
-
-    def _feed_meters(self, channels: tuple[str, ...], rows: np.ndarray, shear: float) -> None:
-        """Update the meter indicators from a meter block (rows older than the last are skipped).
-
-        ``torque_rise`` = x / B - 1, x = T / (n J) the friction torque over the speed and the
-        film's shear integral J = int int r^3 / max(h, sigma) dr dtheta of the last frame
-        (:func:`film_shear_integral`: x is the film's apparent viscosity, which contact raises
-        and speed or film changes do not), B its baseline: an exponential average with time
-        constant ``torque_baseline_s`` (data time; the running mean until the baseline is that
-        old, so a start's transient fades from it), held while the rise is at or above the
-        alert setpoint once formed (a sustained contact stays alarmed); the rise is formed after
-        ``TORQUE_WARMUP_S`` of baseline (the running mean of a start's first second);
-        the value is the largest rise in the block. ``temperature_rate``: the least-squares
-        slope of the face temperature over the last ``temperature_rate_window_s``.
-        """
-        s = self.settings
-        t = rows[:, 0]
-        if self._meter_t is not None and t[-1] <= self._meter_t:
-            # the meter clock went back (a restarted source): its baseline starts again
-            self._restart_meters()
-        elif self._meter_t is not None:
-            rows = rows[t > self._meter_t]
-            t = rows[:, 0]
-        if not rows.shape[0]:
-            return
-        if not np.all(np.isfinite(rows)):
-            return  # bad meter data: ignored, the other streams decide the data quality
-        self.meter_blocks += 1
-        n = rows[:, channels.index("shaft_speed")]
-        torque = rows[:, channels.index("friction_torque")]
-        temp = rows[:, channels.index("face_temperature")]
-        if "coning" in channels:
-            self._meter_coning = float(rows[-1, channels.index("coning")])
-        alert = s.setpoints("torque_rise").alert
-        rise = -math.inf
-        last = self._meter_t
-        for ti, ni, qi in zip(t, n, torque, strict=True):
-            if abs(ni) < self.METER_MIN_SPEED:
-                # a stopped shaft or no film estimate yet: the baseline starts again after it
-                self._torque_baseline = None
-                self._baseline_since = None
-                last = float(ti)
-                continue
-            x = float(qi / (abs(ni) * shear))
-            b = self._torque_baseline
-            if b is None or b <= 0.0:
-                self._torque_baseline = b = x
-                self._baseline_since = float(ti)
-            r = x / b - 1.0
-            formed = self._baseline_since is not None and ti - self._baseline_since >= min(
-                s.torque_baseline_s, self.TORQUE_WARMUP_S
-            )
-            if formed:
-                rise = max(rise, r)
-            if (r < alert or not formed) and last is not None:
-                # the running mean while younger than torque_baseline_s, then exponential
-                dt = float(ti) - last
-                since = self._baseline_since
-                age = float(ti) - since if since is not None else 0.0
-                w = dt / age if 0.0 < age < s.torque_baseline_s else 0.0
-                w = max(w, 1.0 - math.exp(-dt / s.torque_baseline_s))
-                self._torque_baseline = b + (x - b) * min(w, 1.0)
-            last = float(ti)
-        self._meter_t = float(t[-1])
-        self._meter_values["torque_rise"] = rise if math.isfinite(rise) else math.nan
-        # one point per block (its mean time and temperature): the temperature is smooth over a
-        # block, and the window's least squares stays cheap (100 points a second, not 2048)
-        buf = self._temperature_rows
-        buf.append((float(t.mean()), float(temp.mean())))
-        while buf and buf[0][0] < t[-1] - s.temperature_rate_window_s:
-            buf.popleft()
-        if len(buf) >= 3 and buf[-1][0] - buf[0][0] >= 0.5 * s.temperature_rate_window_s:
-            a = np.asarray(buf)
-            tt = a[:, 0] - a[:, 0].mean()
-            self._meter_values["temperature_rate"] = float(
-                np.dot(tt, a[:, 1] - a[:, 1].mean()) / np.dot(tt, tt)
-            )
-
-    def _restart_meters(self) -> None:
-        """Forget the meter stream's clock, baseline and temperature window."""
-        self._meter_t = None
-        self._torque_baseline = None
-        self._baseline_since = None
-        self._temperature_rows.clear()
-        self._meter_values.clear()
-        self._meter_pending.clear()
-        self._frame_films.clear()
-
-    def seal_parameters(self) -> dict[str, Any]:
-        """The shared seal parameters the monitor is set for (probe radius made explicit)."""
-        s = self.settings
-        return {
-            "surface_sigma": s.surface_sigma,
-            "clearance": s.clearance,
-            "inner_radius": s.inner_radius,
-            "outer_radius": s.outer_radius,
-            "coning": s.coning,
-            "probe_angles_deg": list(s.probe_angles_deg),
-            "probe_radius": s.probe_radius or s.outer_radius,
-        }
-
-    def note_seal(self, reported: Mapping[str, str]) -> bool:
-        """Compare the seal's own parameters (as its simulator reports them) with the settings.
-
-        ``reported``: the simulator's status values (``SEAL_REPORT_KEYS``). Sets
-        :attr:`seal_mismatch` (shown in the status values; '' when they agree to 0.1 %) and
-        returns True when that changed.
-        """
-        theirs = parse_seal_values(reported)
-        text = "; ".join(seal_mismatches(self.seal_parameters(), theirs))
-        changed = text != self.seal_mismatch
-        self.seal_mismatch = text
-        return changed
-
-    def reject(self, kind: str, reason: str) -> None:
-        """Count a message that cannot be used (the node calls it for what it cannot unpack)."""
-        self.unusable[kind] = self.unusable.get(kind, 0) + 1
-        self.last_unusable = reason
-        self._unusable_since_frame += 1
-
-    #: frames after which a data clock not continued is forgotten
-    TRACK_MEMORY_FRAMES = 200
-    #: a frame continues a data clock it follows by at most this much (lost blocks between)
-    TRACK_WINDOW_S = 2.0
-
-    def _track_of(self, t0: float) -> list[float] | None:
-        """The remembered data clock a frame starting at ``t0`` continues (nearest), if any."""
-        after = [tr for tr in self._tracks if 0.0 < t0 - tr[0] <= self.TRACK_WINDOW_S]
-        return min(after, key=lambda tr: t0 - tr[0]) if after else None
-
-    def _continues_other_track(self, rows: np.ndarray) -> bool:
-        """Whether a block continues a data clock other than the current one."""
-        current = self._tracks[-1] if self._tracks else None
-        track = self._track_of(float(rows[0, 0]))
-        return track is not None and track is not current
-
-    def _follow_track(self, t0: float, t_end: float, dt: float) -> bool:
-        """Book the frame on the data clock it continues (or on a new one).
-
-        True while another clock is remembered (continued within ``TRACK_MEMORY_FRAMES``): a
-        second source may still stream, however bursty its delivery.
-        """
-        track = self._track_of(t0)
-        if track is None:
-            track = [t_end, float(self.frames)]
-        else:
-            self._tracks.remove(track)
-            track[0], track[1] = t_end, float(self.frames)
-        self._tracks.append(track)  # the current clock last
-        self._tracks = [
-            tr for tr in self._tracks if self.frames - tr[1] <= self.TRACK_MEMORY_FRAMES
-        ][-4:]
-        return len(self._tracks) > 1
-
-    def _clock_went_back(self, message: str, key: float) -> list[AlarmEvent]:
-        """A data-clock fault: STALE until the clock has run forward for ``clock_fault_hold_s``.
-
-        Forward means contiguous frames: a jump ahead (the other of two sources) starts the
-        hold again. The frames waiting are from the other clock: dropped; tracking restarts.
-        """
-        self.clock_faults += 1
-        self._last_key.clear()  # every stream starts on the new clock
-        self._restart_meters()
-        self._pending.clear()
-        self._restart_tracking()
-        self._last_t = None
-        self._clock_fault = (message, self.settings.clock_fault_hold_s)
-        self.quality = message
-        self._set_overall(self.t, STALE, message)
-        return []
-
-    def check_stale(self, now_s: float, last_data_s: float | None = None) -> Status | None:
-        """Called with the node's clock: STALE when no frame was analysed for ``stale_timeout_s``.
-
-        ``last_data_s``: the clock reading of the last data; default the ``wall_time_s`` of the
-        last frame :meth:`feed` analysed. Unusable messages do not count as data.
-        """
-        last = self.last_frame_wall_s if last_data_s is None else last_data_s
-        if last is None:
-            return None
-        age = now_s - last
-        if age > self.settings.stale_timeout_s:
-            msg = f"no data for {age:.2f} s (stale timeout {self.settings.stale_timeout_s:g} s)"
-            if self._unusable_since_frame:
-                msg = (
-                    f"no usable data for {age:.2f} s (stale timeout "
-                    f"{self.settings.stale_timeout_s:g} s): {self._unusable_since_frame} unusable "
-                    f"message(s), the last: {self.last_unusable}"
-                )
-            self.quality = msg
-            return self._set_overall(self.t, STALE, msg)
-        return None
-
-    # ------------------------------------------------------------------ frame analysis
-    def _frame(self, fr: Frame) -> list[AlarmEvent]:
-        s = self.settings
-        tc, tilt = fr["tilt"]
-        fc, film = fr["film"]
-        contact_block = fr.get("contact")
-        cc, contact = contact_block if contact_block is not None else ((), None)
-        t = tilt[:, 0]
-        t_end = float(t[-1])
-        self.frames += 1
-        self._unusable_since_frame = 0
-        dt = float(t[1] - t[0]) if t.size > 1 else 0.0
-        other_clock_alive = self._follow_track(float(t[0]), t_end, dt)
-        if self._clock_fault is not None:
-            message, remaining = self._clock_fault
-            last = self._last_t
-            if last is not None and 0.0 < float(t[0]) - last <= 1.5 * dt:  # contiguous
-                remaining -= t_end - last
-            # cleared once the clock ran forward long enough and no other clock was seen meanwhile
-            cleared = remaining <= 0.0 and not other_clock_alive
-            self._clock_fault = None if cleared else (message, remaining)
-        quality = self._quality(t, tc, tilt, fc, film, cc, contact)
-        if self._clock_fault is not None:
-            quality = self._clock_fault[0]
-        if quality is None:
-            self._order_track(
-                t,
-                tilt[:, tc.index("shaft_angle")],
-                tilt[:, tc.index("gamma_xi")],
-                tilt[:, tc.index("gamma_eta")],
-            )
-            if self._last_rev_t is not None and t_end - self._last_rev_t > s.keyphasor_timeout_s:
-                quality = f"keyphasor lost: no revolution for {t_end - self._last_rev_t:.2f} s"
-                # the order tracking restarts when it returns: a revolution across the gap
-                # would be resampled from a wrong angle and show as harmonics
-                self._restart_tracking()
-        else:
-            self._restart_tracking()  # after bad data
-        self._last_t = t_end
-        self.t = t_end
-        events: list[AlarmEvent] = []
-        if quality is not None:
-            self.quality = quality
-            self._set_overall(t_end, STALE, quality)
-            self._take_meters(float(t[0]), t_end, usable=False)  # a bad frame: not analysed
-            return events
-        probe_h, probe_problem = self._probe_film(t, tc, tilt, fc, film)
-        # with the film from the probes, probes that cannot give it leave the film margin out;
-        # the other indicators go on (a contact the contact channel sees is still alarmed)
-        film_problem = probe_problem if s.film_source == "probes" else None
-        self.quality = "ok" if film_problem is None else film_problem
-        # indicators
-        v = self.values
-        h = probe_h if s.film_source == "probes" else film[:, fc.index("h_min")]
-        if h is not None and film_problem is None:
-            uz = tilt[:, tc.index("u_z")] if "u_z" in tc else np.zeros(h.size)
-            beta = s.coning if self._meter_coning is None else self._meter_coning
-            self._shear_integral = film_shear_integral(
-                s, float(np.mean(uz)), float(np.mean(h)), beta
-            )
-            if h.size >= 5:
-                h = _median5(h)
-            v["film_margin"] = float(h.min()) / s.surface_sigma
-            v["h_min_over_C0"] = float(h.min()) / s.clearance
-        else:
-            v["film_margin"] = v["h_min_over_C0"] = math.nan
-        if contact is not None and "f_z" in cc:
-            v["contact_force"] = float(np.max(contact[:, cc.index("f_z")]))
-        else:
-            v["contact_force"] = math.nan
-        self._take_meters(float(t[0]), t_end, usable=h is not None and film_problem is None)
-        for name in ("torque_rise", "temperature_rate"):
-            # the meters' latest values while their stream keeps up (within the stale timeout of
-            # data time); unset without the stream
-            fresh = self._meter_t is not None and t_end - self._meter_t <= s.stale_timeout_s
-            v[name] = self._meter_values.get(name, math.nan) if fresh else math.nan
-        need = s.samples_per_revolution * s.spectrum_revolutions
-        if len(self._od) >= need:
-            od = self._od
-            sp = order_spectra(od[:, 0], od[:, 1], s.samples_per_revolution, s.spectrum_revolutions)
-            sp.t = t_end
-            self.spectrum = sp
-            amp = np.hypot(sp.gamma_xi, sp.gamma_eta)
-            v["nonsync_fraction"] = nonsync_fraction(sp.orders, amp, s.spectrum_revolutions)
-            v["harmonic_count"] = float(harmonic_count(sp.orders, amp, s.harmonic_threshold))
-        if (
-            len(self._poincare) >= min(s.poincare_points, 16)
-            and len(self._od) >= s.samples_per_revolution
-        ):
-            v["poincare_scatter"] = poincare_scatter(
-                self.poincare_points(), self.orbit_size() or 0.0
-            )
-        for name, ch in self.channels.items():
-            val = v.get(name, math.nan)
-            if not s.enabled(name) or not math.isfinite(val):
-                continue
-            ev = ch.update(t_end, val)
-            if ev is not None:
-                events.append(ev)
-                self.events.append(ev)
-        self._update_overall(t_end, film_problem)
-        return events
-
-    def _restart_tracking(self) -> None:
-        self._last_row = None
-        self._next_order_index = None
-        self._od = np.empty((0, 2))
-        self._poincare.clear()
-
-    def _quality(
-        self,
-        t: np.ndarray,
-        tc: tuple[str, ...],
-        tilt: np.ndarray,
-        fc: tuple[str, ...],
-        film: np.ndarray,
-        cc: tuple[str, ...],
-        contact: np.ndarray | None,
-    ) -> str | None:
-        s = self.settings
-        if self._last_t is not None:
-            dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
-            gap = float(t[0]) - self._last_t
-            if dt > 0 and gap > 1.5 * dt:
-                self._restart_tracking()  # a missing block: spectra and Poincare points restart
-                self.data_gaps += 1
-                self.samples_missing += round(gap / dt) - 1
-        for name, arr in (("film", film), ("contact", contact)):
-            if arr is not None and (arr.shape[0] != t.size or not np.array_equal(arr[:, 0], t)):
-                return f"the {name} block of the frame at t = {t[0]:.6f} s has other sample times"
-        # the probes are checked one by one (a probe without a reading is left out of the film
-        # estimate, never the frame); h_min only when it is the film margin's source
-        film_used = tuple(
-            c
-            for c in fc
-            if not c.startswith("probe_") and (c != "h_min" or s.film_source == "h_min")
-        )
-        for name, arr, chans, used in (
-            ("tilt", tilt, tc, tc),
-            ("film", film, fc, film_used),
-            ("contact", contact, cc, cc),
-        ):
-            if arr is None:
-                continue
-            cols = [chans.index(c) for c in used]
-            if not np.all(np.isfinite(arr[:, cols])):
-                bad = [chans[j] for j in cols if not np.all(np.isfinite(arr[:, j]))]
-                return f"non-finite values in {name} channel(s) {', '.join(bad)}"
-        not_ok = self._transducer_not_ok(tc, tilt, fc, film, cc, contact)
-        if not_ok is not None:
-            return not_ok
-        angle = tilt[:, tc.index("shaft_angle")]
-        if angle.size > 2:
-            d = np.diff(angle)
-            d = (d + math.pi) % TWO_PI - math.pi  # increments, the wrap at 2 pi undone
-            step = float(np.median(d))
-            jump = np.abs(d - step)
-            if float(jump.max()) > max(0.25, 10.0 * abs(step)):
-                k = int(np.argmax(jump))
-                return (
-                    f"keyphasor not OK: the shaft angle jumps by {float(d[k]):+.3f} rad in one "
-                    f"sample at t = {float(t[k + 1]):.6f} s (a double trigger?)"
-                )
-        t_end = float(t[-1])
-        stuck_checked = [("gamma_xi", tilt, tc), ("gamma_eta", tilt, tc)]
-        if s.film_source == "h_min":
-            stuck_checked.append(("h_min", film, fc))
-        for chan, arr, chans in stuck_checked:
-            col = arr[:, chans.index(chan)]
-            lo, hi = float(col.min()), float(col.max())
-            prev = self._const_since.get(chan)
-            if lo == hi and prev is not None and prev[1] == lo:
-                if t_end - prev[0] >= s.stuck_time_s:
-                    return f"stuck channel {chan}: constant {lo:.6g} for {t_end - prev[0]:.2f} s"
-            elif lo == hi:
-                self._const_since[chan] = (float(t[0]), lo)
-            else:
-                self._const_since.pop(chan, None)
-        return None
-
-    def _transducer_not_ok(
-        self,
-        tc: tuple[str, ...],
-        tilt: np.ndarray,
-        fc: tuple[str, ...],
-        film: np.ndarray,
-        cc: tuple[str, ...],
-        contact: np.ndarray | None,
-    ) -> str | None:
-        """A channel outside its transducer's range (a not-OK transducer never raises an alarm)."""
-        s = self.settings
-        c0 = s.clearance
-        limits: list[tuple[str, np.ndarray, float, float, str]] = [
-            ("shaft_angle", tilt[:, tc.index("shaft_angle")], -1e-9, TWO_PI + 1e-9, "rad"),
-            (
-                "gamma_xi",
-                tilt[:, tc.index("gamma_xi")],
-                -s.tilt_ok_max_rad,
-                s.tilt_ok_max_rad,
-                "rad",
-            ),
-            (
-                "gamma_eta",
-                tilt[:, tc.index("gamma_eta")],
-                -s.tilt_ok_max_rad,
-                s.tilt_ok_max_rad,
-                "rad",
-            ),
-        ]
-        if s.film_source == "h_min":
-            limits.append(
-                (
-                    "h_min",
-                    film[:, fc.index("h_min")],
-                    s.gap_ok_min_C0 * c0,
-                    s.gap_ok_max_C0 * c0,
-                    "m",
-                )
-            )
-        if contact is not None:
-            limits.append(("f_z", contact[:, cc.index("f_z")], -1.0, s.contact_force_ok_max_N, "N"))
-        for name, col, lo, hi, unit in limits:
-            bad = (col < lo) | (col > hi)
-            if np.any(bad):
-                v = float(col[np.argmax(bad)])
-                return (
-                    f"transducer not OK: {name} = {v:.6g} {unit} "
-                    f"outside [{lo:.6g}, {hi:.6g}] {unit}"
-                )
-        return None
-
-    def _probe_film(
-        self,
-        t: np.ndarray,
-        tc: tuple[str, ...],
-        tilt: np.ndarray,
-        fc: tuple[str, ...],
-        film: np.ndarray,
-    ) -> tuple[np.ndarray | None, str | None]:
-        """The minimum film thickness as a rig measures it, and the health of every probe.
-
-        The probes see the gap h = C0 + u_z + beta (r_p - r_i) + r_p (a sin th - b cos th) at
-        their stator-fixed angles th (Eq. 12 at the probe radius r_p): the plane through the
-        gaps gives (C0 + u_z, a, b), and h_min = C0 + u_z + min(-r_i g, beta (r_o - r_i) - r_o g),
-        g = |(a, b)|, over the dam with the known coning. A probe is not OK when out of its range,
-        stuck, or inconsistent with the other channels: the axial channel u_z and the tilts give
-        every probe's gap once the rotor run-out gamma_r (a = gamma_xi - gamma_r cos psi, ...)
-        is fitted over the frame; a probe farther than ``probe_consistency_C0`` from that is not
-        OK and is left out (two probes and u_z still give the plane). Returns (h_min per sample
-        or None, a reason the film cannot be measured or None).
-        """
-        s = self.settings
-        names = [c for c in fc if c.startswith("probe_")]
-        self.probe_status = {}
-        if not names:
-            return None, "no probe channels in the film stream"
-        if len(names) != len(s.probe_angles_deg):
-            return None, (
-                f"the film stream has {len(names)} probes, the monitor is set for "
-                f"{len(s.probe_angles_deg)} (probe_angles_deg)"
-            )
-        c0, ri, ro = s.clearance, s.inner_radius, s.outer_radius
-        # the face's coning as the meter stream reports it (thermal coning), else the setting
-        beta = s.coning if self._meter_coning is None else self._meter_coning
-        rp = s.probe_radius or ro
-        th = np.radians(np.asarray(s.probe_angles_deg))
-        g = film[:, [fc.index(n) for n in names]]
-        status = dict.fromkeys(names, "ok")
-        lo, hi = s.gap_ok_min_C0 * c0, s.gap_ok_max_C0 * c0
-        t_end = float(t[-1])
-        for k, name in enumerate(names):
-            col = g[:, k]
-            if not np.all(np.isfinite(col)):
-                status[name] = "not OK: no reading (non-finite values)"
-                self._probe_const.pop(name, None)
-                continue
-            if float(col.min()) < lo or float(col.max()) > hi:
-                v = float(col[np.argmax((col < lo) | (col > hi))])
-                status[name] = f"not OK: {v:.4g} m outside its range [{lo:.3g}, {hi:.3g}] m"
-                continue
-            c_lo, c_hi = float(col.min()), float(col.max())
-            prev = self._probe_const.get(name)
-            if c_lo == c_hi and prev is not None and prev[1] == c_lo:
-                if t_end - prev[0] >= s.stuck_time_s:
-                    status[name] = f"not OK: stuck at {c_lo:.4g} m for {t_end - prev[0]:.2f} s"
-            elif c_lo == c_hi:
-                self._probe_const[name] = (float(t[0]), c_lo)
-            else:
-                self._probe_const.pop(name, None)
-        # consistency with u_z and the tilts (gamma_r fitted over the frame)
-        uz = tilt[:, tc.index("u_z")]
-        gx, ge = tilt[:, tc.index("gamma_xi")], tilt[:, tc.index("gamma_eta")]
-        psi = tilt[:, tc.index("shaft_angle")]
-        base = c0 + uz + beta * (rp - ri)
-        y = g - base[:, None] - rp * (gx[:, None] * np.sin(th) - ge[:, None] * np.cos(th))
-        x = -rp * np.sin(th[None, :] - psi[:, None])
-        ok = np.array([status[n] == "ok" for n in names])
-        tol = s.probe_consistency_C0 * c0
-
-        def fit(use: np.ndarray) -> float:  # least-squares run-out over the frame
-            xx, yy = x[:, use], y[:, use]
-            return float(np.sum(xx * yy) / max(float(np.sum(xx * xx)), 1e-300))
-
-        def deviation(runout: float) -> np.ndarray:
-            return np.asarray(np.max(np.abs(y - runout * x), axis=0))
-
-        span = float(np.ptp(np.unwrap(psi))) if psi.size > 1 else 0.0
-        if span >= TWO_PI and ok.any():  # a whole revolution: the run-out is well determined
-            estimate = fit(ok)
-            dev = deviation(estimate)
-            good = [int(i) for i in np.flatnonzero(ok)]
-            if len(good) >= 3 and sum(1 for i in good if dev[i] > tol) > 1:
-                # one bad probe pulls the fit of all: fit without each probe in turn and keep the
-                # one fit the others agree with
-                found = []
-                for i in good:
-                    use = ok.copy()
-                    use[i] = False
-                    est_k = fit(use)
-                    dev_k = deviation(est_k)
-                    if dev_k[i] > tol and all(dev_k[j] <= tol for j in good if j != i):
-                        found.append(est_k)
-                if len(found) == 1:
-                    estimate = found[0]
-            self._runout_estimate = estimate
-        if self._runout_estimate is not None:
-            dev = deviation(self._runout_estimate)
-            bad = [k for k in range(len(names)) if ok[k] and dev[k] > tol]
-            if len(bad) == 1:
-                k = bad[0]
-                status[names[k]] = (
-                    f"not OK: {dev[k] * 1e6:.3g} um from what u_z, the tilts and the other "
-                    "probes imply"
-                )
-            elif len(bad) > 1:
-                self.probe_status = {
-                    n: (st if st != "ok" else "unverified") for n, st in status.items()
-                }
-                return None, (
-                    "probes disagree with the axial and tilt channels ("
-                    + ", ".join(names[k] for k in bad)
-                    + f" by more than {tol * 1e6:.3g} um): the film cannot be measured"
-                )
-        self.probe_status = status
-        ok = np.array([status[n] == "ok" for n in names])
-        if ok.sum() >= 3:  # the plane through the good probes (least squares if more)
-            design = np.column_stack(
-                (np.ones(int(ok.sum())), rp * np.sin(th[ok]), -rp * np.cos(th[ok]))
-            )
-            coef, *_ = np.linalg.lstsq(design, g[:, ok].T, rcond=None)
-            h0, a, b = coef[0] - beta * (rp - ri), coef[1], coef[2]
-        elif ok.sum() == 2:  # two probes and the axial channel
-            design = np.column_stack((rp * np.sin(th[ok]), -rp * np.cos(th[ok])))
-            coef = np.linalg.solve(design, (g[:, ok] - base[:, None]).T)
-            h0, a, b = c0 + uz, coef[0], coef[1]
-        else:
-            bad_names = ", ".join(n for n in names if status[n] != "ok")
-            return (
-                None,
-                f"fewer than two probes OK ({bad_names} not OK): the film cannot be measured",
-            )
-        gam = np.hypot(a, b)
-        h = h0 + np.minimum(-ri * gam, beta * (ro - ri) - ro * gam)
-        return np.asarray(h, dtype=float), None
-
-    #: samples of the previous frame kept as overlap for the interpolating spline
     OVERLAP = 4
 
-    def _order_track(
-        self, t: np.ndarray, ang_wrapped: np.ndarray, gxi: np.ndarray, geta: np.ndarray
-    ) -> None:
-        s = self.settings
+    def __init__(self, s: MonitorSettings) -> None:
+        self.s = s
+        n_keep = s.samples_per_revolution * s.spectrum_revolutions * (s.spectrum_averages + 1) // 2
+        self._od_cap = max(n_keep, s.samples_per_revolution * s.spectrum_revolutions)
+        self.last_rev_t: float | None = None
+        self.revolutions = 0
+        self.shaft_speed = math.nan
+        self.spectrum: Spectrum | None = None
+        self.restart()
+
+    def restart(self) -> None:
+        self._last_row = None
+        self._next_order_index = None
+        self.od = np.empty((0, 2))
+        self.poincare: deque[tuple[float, float, float]] = deque(maxlen=self.s.poincare_points)
+
+    def keyphasor_lost(self, t_end: float) -> bool:
+        return self.last_rev_t is not None and t_end - self.last_rev_t > self.s.keyphasor_timeout_s
+
+    def track(self, t, ang_wrapped, gxi, geta) -> None:
+        s = self.s
         if self._last_row is None:
             ang = np.unwrap(ang_wrapped)
             tt, aa, xx, yy = t, ang, gxi, geta
         else:
-            t_prev, a_prev, x_prev, y_prev = self._last_row  # arrays: the previous frame's tail
-            # continue the unwrapped angle: per-sample increments wrapped to (-pi, pi]
+            t_prev, a_prev, x_prev, y_prev = self._last_row
             d = np.diff(np.concatenate(([a_prev[-1] % TWO_PI], ang_wrapped)))
             d = (d + math.pi) % TWO_PI - math.pi
             ang = a_prev[-1] + np.cumsum(d)
@@ -1118,8 +181,8 @@ class SealAnalyser:
         dtheta = TWO_PI / s.samples_per_revolution
         if self._next_order_index is None:
             self._next_order_index = math.ceil(aa[0] / dtheta - 1e-9)
-            if self._last_rev_t is None:
-                self._last_rev_t = float(tt[0])
+            if self.last_rev_t is None:
+                self.last_rev_t = float(tt[0])
         j1 = math.floor(aa[-1] / dtheta + 1e-9)
         if j1 < self._next_order_index:
             return
@@ -1127,9 +190,6 @@ class SealAnalyser:
         theta = js * dtheta
         inc = np.diff(aa)
         if np.all(inc > 0.0):
-            # cubic spline in angle: linear interpolation would attenuate order k by
-            # ~(2 pi k / N)^2 / 8
-            # at N samples per revolution (0.6 % at order 3 and 71 samples/rev)
             spl = interpolate.CubicSpline(aa, np.column_stack((xx, yy, tt)))
             oxy = spl(theta)
             ox, oy, ot_all = oxy[:, 0], oxy[:, 1], oxy[:, 2]
@@ -1138,166 +198,158 @@ class SealAnalyser:
             ox = np.interp(theta, aa[keep], xx[keep])
             oy = np.interp(theta, aa[keep], yy[keep])
             ot_all = np.interp(theta, aa[keep], tt[keep])
-        self._od = np.concatenate((self._od, np.column_stack((ox, oy))))[-self._od_cap :]
+        self.od = np.concatenate((self.od, np.column_stack((ox, oy))))[-self._od_cap :]
         revs = js % s.samples_per_revolution == 0
         if np.any(revs):
             for tk, xk, yk in zip(ot_all[revs], ox[revs], oy[revs], strict=True):
-                self._poincare.append((float(tk), xk, yk))
+                self.poincare.append((float(tk), xk, yk))
                 self.revolutions += 1
-                self._last_rev_t = float(tk)
+                self.last_rev_t = float(tk)
         self._next_order_index = j1 + 1
 
-    # ------------------------------------------------------------------ status
-    def _update_overall(self, t: float, film_problem: str | None = None) -> None:
-        """Set the overall level: the worst indicator's.
-
-        When the film cannot be measured the film margin is left out: STALE unless another
-        indicator alarms (its message then says why the film margin is missing).
-        """
-        channels = [
-            ch for n, ch in self.channels.items() if film_problem is None or n != "film_margin"
-        ]
-        worst = max((ch.level for ch in channels), default=OK)
-        parts = [ch.describe() for ch in channels if ch.level == worst and worst > OK]
-        if film_problem is not None:
-            if worst == OK:
-                self._set_overall(t, STALE, film_problem)
-                return
-            parts.append(f"film margin not measured ({film_problem})")
-        if worst == OK:
-            msg = f"no contact: film margin {self.values['film_margin']:.2f} sigma"
-            notes = [f"{n} {st}" for n, st in self.probe_status.items() if st != "ok"]
-            if notes:
-                msg += " (" + "; ".join(notes) + ")"
-        else:
-            word = "heavy contact / instability" if worst == DANGER else "contact suspected"
-            msg = f"{word}: " + "; ".join(parts)
-        self._set_overall(t, worst, msg)
-
-    def _set_overall(self, t: float, level: int, message: str) -> Status | None:
-        changed = level != self.overall_level
-        prev = self.overall_level
-        self.overall_level = level
-        self.overall_message = message
-        if changed:
-            self.overall_events.append((t, level, prev, message))
-            st = self.status()
-            if len(self._changes) < self.MAX_KEPT_CHANGES:  # bounded (offline nobody takes
-                self._changes.append(st)  # them); the first changes, the trip among them, kept
-            return st
-        return None
-
-    def reset_alarms(self) -> list[AlarmEvent]:
-        """Clear latched alarms whose condition has gone (the alarm_reset service)."""
-        out = []
-        for ch in self.channels.values():
-            ev = ch.reset(self.t)
-            if ev is not None:
-                out.append(ev)
-                self.events.append(ev)
-        if self.overall_level != STALE:
-            self._update_overall(self.t)
-        return out
-
-    def poincare_points(self) -> np.ndarray:
-        """The kept once-per-revolution tilt points (gamma_xi, gamma_eta), shape (K, 2)."""
-        return (
-            np.array([(x, y) for (_, x, y) in self._poincare])
-            if self._poincare
-            else np.empty((0, 2))
-        )
+    def poincare_points(self):
+        return np.array([(x, y) for _, x, y in self.poincare]).reshape(-1, 2)
 
     def orbit_size(self) -> float | None:
-        """Peak-to-peak extent of the order-domain tilt orbit in the buffer (rad), None if empty."""
-        return float(np.max(np.ptp(self._od, axis=0))) if len(self._od) else None
+        return float(np.max(np.ptp(self.od, axis=0))) if len(self.od) else None
 
-    def onset_t(self) -> float:
-        """Data time the condition behind the current overall level began (nan if OK)."""
-        lv = [
-            ch.onset_t
-            for ch in self.channels.values()
-            if ch.level == self.overall_level and ch.level > OK
-        ]
-        return min(lv) if lv else math.nan
-
-    def status(self) -> Status:
-        """The overall contact status (what the alarm topic carries)."""
-        vals = {
-            "level": LEVEL_NAMES[self.overall_level],
-            "data_quality": self.quality,
-            "onset_time_s": f"{self.onset_t():.6f}",
-            "data_time_s": f"{self.t:.6f}",
-            "shaft_speed_rad_s": f"{self.shaft_speed:.6g}",
-            "revolutions": str(self.revolutions),
-            "frames_incomplete": str(self.frames_incomplete),
-            "data_gaps": str(self.data_gaps),
-            "samples_missing": str(self.samples_missing),
-            "unusable_messages": str(sum(self.unusable.values())),
-            "last_unusable": self.last_unusable,
-            "clock_faults": str(self.clock_faults),
-            "late_blocks": str(self.late_blocks),
-            "h_min_over_C0": f"{self.values.get('h_min_over_C0', math.nan):.6g}",
-            **seal_values(self.seal_parameters()),
-            "seal_mismatch": self.seal_mismatch,
-            "film_source": self.settings.film_source,
-            **{f"{name}_status": status for name, status in self.probe_status.items()},
-        }
-        for name, ch in self.channels.items():
-            vals[name] = f"{self.values.get(name, math.nan):.6g}"
-            vals[f"{name}_level"] = LEVEL_NAMES[ch.level]
-        return Status(self.overall_level, self.overall_message, self.t, vals)
-
-    def indicator_status(self, name: str) -> Status:
-        """The status of one indicator (STALE when the data are)."""
-        ch = self.channels[name]
-        level = STALE if self.overall_level == STALE else ch.level
-        msg = self.quality if level == STALE else ch.describe()
-        spec = INDICATORS[name]
-        sp = ch.setpoints
-        vals = {
-            "value": f"{self.values.get(name, math.nan):.6g}",
-            "unit": spec.unit,
-            "alert": f"{sp.alert:g}",
-            "danger": f"{sp.danger:g}",
-            "onset_time_s": f"{ch.onset_t:.6f}",
-            "enabled": str(self.settings.enabled(name)).lower(),
-        }
-        return Status(level, msg, self.t, vals)
+    def indicators(self) -> dict[str, float]:
+        """The indicators formed from the buffers (those that can be), the spectrum kept."""
+        s = self.s
+        out: dict[str, float] = {}
+        if len(self.od) >= s.samples_per_revolution * s.spectrum_revolutions:
+            sp = order_spectra(
+                self.od[:, 0], self.od[:, 1], s.samples_per_revolution, s.spectrum_revolutions
+            )
+            self.spectrum = sp
+            amp = np.hypot(sp.gamma_xi, sp.gamma_eta)
+            out["nonsync_fraction"] = nonsync_fraction(sp.orders, amp, s.spectrum_revolutions)
+            out["harmonic_count"] = float(harmonic_count(sp.orders, amp, s.harmonic_threshold))
+        if (
+            len(self.poincare) >= min(s.poincare_points, 16)
+            and len(self.od) >= s.samples_per_revolution
+        ):
+            out["poincare_scatter"] = poincare_scatter(
+                self.poincare_points(), self.orbit_size() or 0.0
+            )
+        return out
 
 
-def film_shear_integral(
-    s: MonitorSettings, u_z: float, h_min: float, coning: float, n_theta: int = 64
-) -> float:
-    """J = int int r^3 / max(h, sigma) dr dtheta (m^2) of the plane film with these u_z, h_min.
+def probe_film(
+    s: MonitorSettings,
+    beta: float,
+    runout: float | None,
+    const: Mapping[str, tuple[float, float]],
+    t,
+    tc: tuple[str, ...],
+    tilt,
+    fc: tuple[str, ...],
+    film,
+):
+    """The probes' film and health, probe by probe: (h or None, problem, status, runout, const)."""
+    const = dict(const)
+    names = [c for c in fc if c.startswith("probe_")]
+    if not names:
+        return None, "no probe channels in the film stream", {}, runout, const
+    if len(names) != len(s.probe_angles_deg):
+        return (
+            None,
+            f"the film stream has {len(names)} probes, the monitor is set for "
+            f"{len(s.probe_angles_deg)} (probe_angles_deg)",
+            {},
+            runout,
+            const,
+        )
+    c0, ri, ro = s.clearance, s.inner_radius, s.outer_radius
+    rp = s.probe_radius or ro
+    th = np.radians(np.asarray(s.probe_angles_deg))
+    g = film[:, [fc.index(n) for n in names]]
+    status = dict.fromkeys(names, "ok")
+    lo, hi = s.gap_ok_min_C0 * c0, s.gap_ok_max_C0 * c0
+    t_end = float(t[-1])
+    for k, name in enumerate(names):
+        col = g[:, k]
+        if not np.all(np.isfinite(col)):
+            status[name] = "not OK: no reading (non-finite values)"
+            const.pop(name, None)
+            continue
+        if float(col.min()) < lo or float(col.max()) > hi:
+            v = float(col[np.argmax((col < lo) | (col > hi))])
+            status[name] = f"not OK: {v:.4g} m outside its range [{lo:.3g}, {hi:.3g}] m"
+            continue
+        c_lo, c_hi = float(col.min()), float(col.max())
+        prev = const.get(name)
+        if c_lo == c_hi and prev is not None and prev[1] == c_lo:
+            if t_end - prev[0] >= s.stuck_time_s:
+                status[name] = f"not OK: stuck at {c_lo:.4g} m for {t_end - prev[0]:.2f} s"
+        elif c_lo == c_hi:
+            const[name] = (float(t[0]), c_lo)
+        else:
+            const.pop(name, None)
+    uz = tilt[:, tc.index("u_z")]
+    gx, ge = tilt[:, tc.index("gamma_xi")], tilt[:, tc.index("gamma_eta")]
+    psi = tilt[:, tc.index("shaft_angle")]
+    base = c0 + uz + beta * (rp - ri)
+    y = g - base[:, None] - rp * (gx[:, None] * np.sin(th) - ge[:, None] * np.cos(th))
+    x = -rp * np.sin(th[None, :] - psi[:, None])
+    ok = np.array([status[n] == "ok" for n in names])
+    tol = s.probe_consistency_C0 * c0
 
-    The film of Eq. 12: h = C0 + u_z + beta (r - r_i) + r g sin theta, the relative tilt g
-    found from h_min (h_min = C0 + u_z + min(-r_i g, beta (r_o - r_i) - r_o g)); the viscous
-    torque is mu n J (docs/model.md), so T / (n J) is the film's apparent viscosity.
-    """
-    ri, ro, c0, sig = s.inner_radius, s.outer_radius, s.clearance, s.surface_sigma
-    base = c0 + u_z
-    g = max((base - h_min) / ri, 0.0)
-    if g > coning:  # thinnest at the outer radius
-        g = max((base + coning * (ro - ri) - h_min) / ro, 0.0)
-    x, w, sin_th = _shear_rule(n_theta)
-    r = ri + 0.5 * (ro - ri) * (x + 1.0)
-    h = base + coning * (r[None, :] - ri) + r[None, :] * g * sin_th[:, None]
-    inner = np.sum(0.5 * (ro - ri) * w * r**3 / np.maximum(h, sig), axis=1)
-    return float(2.0 * math.pi * np.mean(inner))
+    def fit(use) -> float:
+        xx, yy = x[:, use], y[:, use]
+        return float(np.sum(xx * yy) / max(float(np.sum(xx * xx)), 1e-300))
 
+    def deviation(r: float):
+        return np.asarray(np.max(np.abs(y - r * x), axis=0))
 
-@functools.lru_cache(maxsize=4)
-def _shear_rule(n_theta: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Gauss-Legendre nodes and weights (12) on [-1, 1] and sin of the uniform theta grid."""
-    x, w = np.polynomial.legendre.leggauss(12)
-    return x, w, np.sin(2.0 * math.pi * np.arange(n_theta) / n_theta)
-
-
-def _median5(x: np.ndarray) -> np.ndarray:
-    """Running median of 5 samples, mirrored at the ends of the block.
-
-    Mirroring (x2 x1 | x0 x1 x2 ...) keeps the edge samples filtered too: a one-sample spike at
-    a block's edge (an instrument spike, not a contact: those last many samples) is removed
-    like one inside it.
-    """
-    return np.asarray(ndimage.median_filter(x, size=5, mode="mirror"))
+    span = float(np.ptp(np.unwrap(psi))) if psi.size > 1 else 0.0
+    if span >= TWO_PI and ok.any():
+        estimate = fit(ok)
+        dev = deviation(estimate)
+        good = [int(i) for i in np.flatnonzero(ok)]
+        if len(good) >= 3 and sum(1 for i in good if dev[i] > tol) > 1:
+            found = []
+            for i in good:
+                use = ok.copy()
+                use[i] = False
+                est_k = fit(use)
+                dev_k = deviation(est_k)
+                if dev_k[i] > tol and all(dev_k[j] <= tol for j in good if j != i):
+                    found.append(est_k)
+            if len(found) == 1:
+                estimate = found[0]
+        runout = estimate
+    if runout is not None:
+        dev = deviation(runout)
+        bad = [k for k in range(len(names)) if ok[k] and dev[k] > tol]
+        if len(bad) == 1:
+            k = bad[0]
+            status[names[k]] = (
+                f"not OK: {dev[k] * 1e6:.3g} um from what u_z, the tilts and the other probes imply"
+            )
+        elif len(bad) > 1:
+            unverified = {n: (st if st != "ok" else "unverified") for n, st in status.items()}
+            problem = (
+                "probes disagree with the axial and tilt channels ("
+                + ", ".join(names[k] for k in bad)
+                + f" by more than {tol * 1e6:.3g} um): the film cannot be measured"
+            )
+            return None, problem, unverified, runout, const
+    ok = np.array([status[n] == "ok" for n in names])
+    if ok.sum() >= 3:
+        design = np.column_stack(
+            (np.ones(int(ok.sum())), rp * np.sin(th[ok]), -rp * np.cos(th[ok]))
+        )
+        coef, *_ = np.linalg.lstsq(design, g[:, ok].T, rcond=None)
+        h0, a, b = coef[0] - beta * (rp - ri), coef[1], coef[2]
+    elif ok.sum() == 2:
+        design = np.column_stack((rp * np.sin(th[ok]), -rp * np.cos(th[ok])))
+        coef = np.linalg.solve(design, (g[:, ok] - base[:, None]).T)
+        h0, a, b = c0 + uz, coef[0], coef[1]
+    else:
+        bad_names = ", ".join(n for n in names if status[n] != "ok")
+        problem = f"fewer than two probes OK ({bad_names} not OK): the film cannot be measured"
+        return None, problem, status, runout, const
+    gam = np.hypot(a, b)
+    h = h0 + np.minimum(-ri * gam, beta * (ro - ri) - ro * gam)
+    return np.asarray(h, dtype=float), None, status, runout, const

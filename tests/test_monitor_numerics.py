@@ -47,7 +47,6 @@ def test_the_minimum_of_the_running_median_is_ndimages():
         x = rng.normal(size=n) if trial % 3 else rng.integers(0, 4, n).astype(float)
         want = float(ndimage.median_filter(x, size=5, mode="mirror").min())
         assert min_of_median5(x) == want
-        assert float(analyser._median5(x).min()) == want
 
 
 def test_numpys_fft_is_scipys_for_the_welch_segments():

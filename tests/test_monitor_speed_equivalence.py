@@ -1,26 +1,31 @@
-"""The monitor core, made cheaper per frame, gives the results of the straightforward computation.
+"""The monitor's numeric stages, made cheaper per frame, give the straightforward numbers.
 
-tests/monitor_reference.py is the analyser as it was (scipy's CubicSpline per frame, np.unwrap,
-ndimage's median filter, the loops over probes and periods, every spectrum formed in full): both
-are fed the same streams -- the simulator's (no contact, heavy contact), with the probes as the
-film's source, with meters, and with the hostile cases of docs/reliability.md (non-finite values,
-lost blocks, stuck channels, a double keyphasor trigger, a probe out of range or off the others,
-standstill and reverse rotation, a clock that goes back) -- and every frame's indicators, levels,
-messages, status values, spectra and Poincare points must be the same (to 1e-12, and in fact they
-are equal to the last bit), as must the events and the level changes. The offline report's summary
-is compared the same way on a bag (test_the_report_summary_of_a_bag_is_the_reference_one).
+tests/monitor_reference.py computes the order tracking (np.unwrap, scipy's CubicSpline per
+frame), the spectra (Welch with its window and segments formed per call), the indicators (loops),
+the film margin (ndimage's median filter) and the probes' film and health (probe by probe) the
+way the monitor did before it was made cheaper. Here the monitor's stages run over the
+simulator's streams -- no contact, heavy contact, the probes as the film's source, meters with
+their coning, the hostile cases of docs/reliability.md (non-finite values, lost blocks, stuck
+channels, a double keyphasor trigger, a probe out of range or off the others, standstill and
+reverse rotation, a clock that goes back), live timing and other buffer sizes -- and the
+reference runs on the same frames, from the same states (the monitor's frames, restarts, probe
+state and coning): every frame's order-domain buffer, Poincare points, revolutions and speed,
+spectra, indicators, film margin, probe health and run-out must agree to 1e-12 (they are equal
+to the last bit). The frames, levels, messages and events of the analyser as a whole are held to
+the recorded ones in tests/test_monitor_frames.py.
 """
 
 from __future__ import annotations
 
 import math
+import pickle
 
 import monitor_reference as ref
 import numpy as np
 import pytest
 
-from seal_monitor_pkg.core import analyser as fast
-from seal_monitor_pkg.core.checks import FramesAhead
+from seal_monitor_pkg.core.analyser import SealAnalyser
+from seal_monitor_pkg.core.pipeline import CheckedFrame, CheckedFrames
 from seal_monitor_pkg.core.settings import MonitorSettings
 from seal_sim_pkg import Simulation
 from seal_sim_pkg.interface.contract import CONTACT_CHANNELS, TILT_CHANNELS, film_channels
@@ -67,42 +72,6 @@ def heavy_contact():
     return _frames("set2_heavy_contact", 1.2, fidelity="live")
 
 
-def _recording(cls):
-    class Recording(cls):
-        def __init__(self, *a, **k):
-            self.record: list[dict] = []
-            super().__init__(*a, **k)
-
-        def _frame(self, fr):
-            events = super()._frame(fr)
-            sp = self.spectrum
-            self.record.append(
-                {
-                    "t": self.t,
-                    "values": dict(self.values),
-                    "levels": {
-                        n: (c.level, c.live_level, c.onset_t) for n, c in self.channels.items()
-                    },
-                    "overall": (self.overall_level, self.overall_message, self.quality),
-                    "status": self.status().values,
-                    "probe_status": dict(self.probe_status),
-                    "events": [
-                        (e.t, e.indicator, e.level, e.onset_t, e.value, e.reason) for e in events
-                    ],
-                    "spectrum": None
-                    if sp is None
-                    else (sp.t, sp.orders, sp.gamma_xi, sp.gamma_eta, sp.full_orders, sp.full),
-                    "poincare": self.poincare_points(),
-                    "orbit": self.orbit_size(),
-                    "speed": self.shaft_speed,
-                    "counts": (self.revolutions, self.data_gaps, self.samples_missing),
-                }
-            )
-            return events
-
-    return Recording
-
-
 def _same(a, b, where: str) -> None:
     """Equal to 1e-12 (floats, arrays; NaN equals NaN), else exactly."""
     if isinstance(a, float | np.floating) or isinstance(b, float | np.floating):
@@ -121,60 +90,101 @@ def _same(a, b, where: str) -> None:
         assert a == b, where
 
 
+class Reference:
+    """The reference's numeric stages, run on the monitor's frames from the monitor's states."""
+
+    def __init__(self, an: SealAnalyser) -> None:
+        self.an = an
+        self.s = an.settings
+        self.tracking = ref.OrderTracking(self.s)
+        self.frames = self.spectra = 0
+
+    def before(self) -> tuple:
+        """What the next frame's checks start from in the monitor."""
+        c = self.an.checks
+        beta = self.s.coning if c.meters.coning is None else c.meters.coning
+        return c.probes.state, beta, c.data_gaps
+
+    def check(self, checked, before, where: str) -> None:
+        an, tr, s = self.an, self.tracking, self.s
+        if not isinstance(checked, CheckedFrame):  # a frame dropped, a clock fault
+            tr.restart()
+            return
+        fr = checked.frame
+        problem = checked.problem
+        tracked = problem is None or problem.startswith("keyphasor lost")
+        probes_state, beta, gaps = before
+        if an.checks.data_gaps > gaps:  # a gap before the frame: the tracking restarted
+            tr.restart()
+        if tracked:
+            tr.track(fr.t, fr.shaft_angle, fr.gamma_xi, fr.gamma_eta)
+            assert tr.keyphasor_lost(checked.t_end) == (problem is not None), where
+            _same((an.revolutions, an.shaft_speed), (tr.revolutions, tr.shaft_speed), where)
+        if problem is not None:
+            tr.restart()
+            return
+        self.frames += 1
+        # the probes' film and health from the state the monitor's check started from
+        got = an.checks.probes.state
+        h, film_problem, status, runout, const = ref.probe_film(
+            s,
+            beta,
+            probes_state.runout,
+            probes_state.stuck_since,
+            fr.t,
+            fr.tilt.channels,
+            fr.tilt.rows,
+            fr.film.channels,
+            fr.film.rows,
+        )
+        _same(
+            (status, runout, const),
+            (an.probe_status, got.runout, dict(got.stuck_since)),
+            f"{where} probes",
+        )
+        if s.film_source == "h_min":
+            h, film_problem = fr.h_min, None
+        _same(film_problem, checked.film_problem, f"{where} film problem")
+        if h is not None and film_problem is None:
+            _same(
+                ref.film_margin(s, h),
+                (an.values["film_margin"], an.values["h_min_over_C0"]),
+                f"{where} film margin",
+            )
+        # the order domain, its spectra and indicators
+        _same(tr.od.T, an.tracker._od, f"{where} order domain")
+        _same(tr.poincare_points(), an.poincare_points(), f"{where} Poincare points")
+        for name, value in tr.indicators().items():
+            _same(value, an.values[name], f"{where} {name}")
+        sp, mine = tr.spectrum, an.spectrum
+        if sp is not None and mine is not None and mine.t == checked.t_end:
+            self.spectra += 1
+            _same(
+                (sp.orders, sp.gamma_xi, sp.gamma_eta, sp.full_orders, sp.full),
+                (mine.orders, mine.gamma_xi, mine.gamma_eta, mine.full_orders, mine.full),
+                f"{where} spectrum",
+            )
+
+
 def run_both(settings, feeds, use_contact=True):
-    """Feed both analysers the same (kind, channels, rows[, wall]) sequence; compare as they go.
-
-    A third analyser is fed the same, with the frames' checks formed ahead as the offline reader
-    process forms them (checks.FramesAhead, on the blocks in the analyser's column order): its
-    frames must be the same too.
-    """
-    new = _recording(fast.SealAnalyser)(settings, use_contact_channel=use_contact)
-    old = _recording(ref.SealAnalyser)(settings, use_contact_channel=use_contact)
-    ahead = _recording(fast.SealAnalyser)(settings, use_contact_channel=use_contact)
-    former = FramesAhead(settings, use_contact)
-    for i, item in enumerate(feeds):
-        kind, channels, rows, *wall = item
-        ev_new = new.feed(kind, channels, rows.copy(), *wall)
-        ev_old = old.feed(kind, channels, rows.copy(), *wall)
-        usable = fast.block_problem(kind, tuple(channels), rows) is None
-        if kind in ("tilt", "film", "contact") and usable:
-            rows = np.array(rows, dtype=float, copy=True, order="F")  # as the reader sends them
-        if usable:
-            for key, formed in former.add(kind, tuple(channels), rows):
-                ahead.offer_ahead(key, formed)
-        ev_ahead = ahead.feed(kind, channels, rows, *wall)
-        _same(
-            [(e.t, e.indicator, e.level, e.reason) for e in ev_ahead],
-            [(e.t, e.indicator, e.level, e.reason) for e in ev_new],
-            f"feed {i} events, checks formed ahead",
-        )
-        _same(
-            [(e.t, e.indicator, e.level, e.reason) for e in ev_new],
-            [(e.t, e.indicator, e.level, e.reason) for e in ev_old],
-            f"feed {i} events",
-        )
-        if i % 50 == 0:
-            _same(_statuses(new), _statuses(old), f"feed {i} changes")
-    new.flush()
-    old.flush()
-    assert len(new.record) == len(old.record) > 0
-    for i, (a, b) in enumerate(zip(new.record, old.record, strict=True)):
-        _same(a, b, f"frame {i}")
-    assert len(ahead.record) == len(new.record)
-    for i, (a, b) in enumerate(zip(ahead.record, new.record, strict=True)):
-        _same(a, b, f"frame {i}, checks formed ahead")
-    # most frames took the checks formed ahead (the others: another state or other blocks)
-    assert ahead.frames_ahead >= 0.4 * ahead.frames, (ahead.frames_ahead, ahead.frames)
-    assert ahead.probes_ahead >= 0.4 * ahead.frames, (ahead.probes_ahead, ahead.frames)
-    _same(ahead.overall_events, new.overall_events, "overall events, checks formed ahead")
-    _same(new.overall_events, old.overall_events, "overall events")
-    _same([vars(e) for e in new.events], [vars(e) for e in old.events], "events")
-    _same(_statuses(new), _statuses(old), "changes")
-    return new
-
-
-def _statuses(an):
-    return [(st.level, st.message, st.t, st.values) for st in an.take_changes()]
+    """Feed the analyser (kind, channels, rows[, wall]) calls; the reference follows each frame."""
+    an = SealAnalyser(settings, use_contact_channel=use_contact)
+    reference = Reference(an)
+    for i, (kind, channels, rows, *wall) in enumerate(feeds):
+        stages = an.checks.feed(kind, channels, rows, *wall)
+        while True:
+            before = reference.before()
+            checked = next(stages, None)
+            if checked is None:
+                break
+            an.analyse(checked)
+            reference.check(checked, before, f"feed {i}")
+    for checked in an.checks.flush():
+        before = reference.before()
+        an.analyse(checked)
+        reference.check(checked, before, "flush")
+    assert reference.frames > 0.3 * an.frames and reference.spectra > 0.3 * reference.frames
+    return an
 
 
 def _feeds(frames, order=("tilt", "film", "contact")):
@@ -209,8 +219,10 @@ def test_the_meter_stream_with_its_coning(no_contact):
             (t, np.full(n, 1000.0), torque, 300.0 + 5.0 * t, np.full(n, p.coning * 1.01))
         )
         feeds.append(("meters", METERS, rows))
-    an = run_both(_settings(p), feeds)
-    assert math.isfinite(an.values["torque_rise"]) and math.isfinite(an.values["temperature_rate"])
+    for source in ("h_min", "probes"):
+        an = run_both(_settings(p, film_source=source), feeds)
+        assert math.isfinite(an.values["torque_rise"])
+        assert math.isfinite(an.values["temperature_rate"])
 
 
 def _hostile(frames):
@@ -272,7 +284,8 @@ def test_hostile_streams(no_contact, heavy_contact):
                 keyphasor_timeout_s=0.03,
                 clock_fault_hold_s=0.05,
             )
-            run_both(s, feeds)
+            an = run_both(s, feeds)
+            assert an.frames_incomplete > 0 and an.clock_faults == 1
 
 
 def test_live_timing_a_silent_contact_stream_and_bursts(no_contact):
@@ -298,34 +311,44 @@ def test_other_settings_sizes(no_contact):
     run_both(s, _feeds(frames))
 
 
-def test_the_report_summary_of_a_bag_is_the_reference_one(tmp_path, monkeypatch, heavy_contact):
-    from seal_monitor_pkg.core import offline
-    from seal_monitor_pkg.core.bag import BagRun, BlockBagWriter
+def _records(an: SealAnalyser) -> list:
+    """After every frame: what the analyser says (the frame-by-frame record of monitor_cases)."""
+    out: list = []
+    an.on_frame = lambda a: out.append(
+        (
+            a.t,
+            dict(a.values),
+            {n: (c.level, c.onset_t) for n, c in a.channels.items()},
+            (a.overall_level, a.overall_message, a.quality),
+            a.status().values,
+            a.poincare_points(),
+            a.orbit_size(),
+        )
+    )
+    return out
 
+
+def test_the_checked_frames_of_another_process_give_the_same_frames(heavy_contact):
+    """The reader process's way (the check stages with their counts, pickled across, then
+    SealAnalyser.analyse) gives the frames of one process's feed, on a hostile stream."""
     p, frames = heavy_contact
-    bag = tmp_path / "bag"
-    with BlockBagWriter(bag) as w:
-        w.write_seal_report(0.0, p.surface_sigma, p.clearance)
-        for fr in frames:
-            w.write_blocks(fr["tilt"][1], fr["film"][1], fr["contact"][1])
-
-    def summary(analyser_cls):
-        monkeypatch.setattr(offline, "SealAnalyser", analyser_cls)
-        seal = offline.scan_seal_reports(bag)
-        settings = offline.settings_for(seal)
-        run = BagRun()
-        result = offline.analyze_stream(bag, settings, run)
-        run.diagnostics = run.diagnostics or seal.diagnostics
-        out = offline.run_summary(run, settings, result)
-        sp = result["analyser"].spectrum
-        return out, (sp.gamma_xi, sp.gamma_eta, sp.full), result["waterfall"]
-
-    class Reference(ref.SealAnalyser):
-        def feed(self, topic, channels, rows, wall_time_s=None):
-            # the verdict the offline digest reads of the analyser (its own test otherwise)
-            self.last_block_problem = ref.block_problem(topic, tuple(channels), rows)
-            return super().feed(topic, channels, rows, wall_time_s)
-
-    new, old = summary(fast.SealAnalyser), summary(Reference)
-    assert new[0]["alarm_events"] and new[0]["indicator_events"]
-    _same(new, old, "summary")
+    s = _settings(p, stuck_time_s=0.03, keyphasor_timeout_s=0.03, clock_fault_hold_s=0.05)
+    feeds = _feeds(_hostile(frames))
+    feeds = feeds[:200] + _feeds(frames[5:8]) + feeds[200:]  # and a clock going back
+    here = SealAnalyser(s)
+    got_here = _records(here)
+    for kind, channels, rows in feeds:
+        here.feed(kind, channels, rows)
+    here.flush()
+    checks = CheckedFrames(s, snapshots=True)
+    batch = [c for kind, channels, rows in feeds for c in checks.feed(kind, channels, rows)]
+    batch += checks.flush()
+    there = SealAnalyser(s)
+    got_there = _records(there)
+    for checked in pickle.loads(pickle.dumps(batch)):
+        there.analyse(checked)
+    there.take_counts(checks.counts())
+    assert there.checks.frames == 0 and there.frames == here.frames > 100
+    _same(got_there, got_here, "frames")
+    _same(there.status().values, here.status().values, "status")
+    assert there.overall_events == here.overall_events and there.events == here.events

@@ -283,11 +283,11 @@ def _analysis(bag, reader_process):
 
 @pytest.mark.parametrize("start", ["fork", "interpreter"])
 def test_a_reader_process_gives_the_same_analysis(bags, monkeypatch, start):
-    """The bag read, digested and its frames' checks formed in a second process (what long bags
-    get): the run, the summary, the digest's envelopes and tails, the waterfall and every
-    alarm event are those of the reading in one process; the analyser took the checks formed
-    ahead for its frames. Forked, or a new interpreter (as from a process with other threads:
-    ROS nodes).
+    """The bag read, digested and its frames checked in a second process (what long bags get):
+    the run, the summary, the digest's envelopes and tails, the waterfall and every alarm event
+    are those of the reading in one process; the analyser ran none of the check stages itself
+    (the reader's counts are its). Forked, or a new interpreter (as from a process with other
+    threads: ROS nodes).
     """
     from seal_monitor_pkg.core import reader
 
@@ -306,8 +306,9 @@ def test_a_reader_process_gives_the_same_analysis(bags, monkeypatch, start):
     an_a, an_b = res_a["analyser"], res_b["analyser"]
     assert [vars(e) for e in an_b.events] == [vars(e) for e in an_a.events]
     assert an_b.overall_events == an_a.overall_events
-    assert an_a.frames_ahead == 0 and an_b.frames_ahead >= 0.95 * an_b.frames > 0
-    assert an_b.probes_ahead >= 0.95 * an_b.frames
+    assert an_a.checks.frames == an_a.frames > 0  # its own check stages
+    assert an_b.checks.frames == 0 and an_b.frames == an_a.frames  # the reader's
+    assert an_b.status().values == an_a.status().values
 
 
 def test_a_reader_process_raises_the_errors_of_the_bag(tmp_path):
@@ -362,14 +363,16 @@ def test_the_reader_process_is_a_new_interpreter_beside_other_threads(monkeypatc
 
 
 def test_frames_waiting_for_a_stopped_stream_stay_bounded(monkeypatch):
-    """The contact stream stops: the frames formed ahead wait for it at most MAX_WAITING
-    frames, then go on without it (as the analyser analyses an overdue frame)."""
-    from seal_monitor_pkg.core.checks import FramesAhead
+    """The contact stream stops: the frames wait for it at most MAX_PENDING_FRAMES, then go on
+    without it. The check stages the reader process runs are the analyser's (CheckedFrames),
+    with the assembler's one limit."""
+    from seal_monitor_pkg.core.assembler import FrameAssembler
+    from seal_monitor_pkg.core.pipeline import CheckedFrame, CheckedFrames
     from seal_monitor_pkg.core.settings import MonitorSettings
     from seal_sim_pkg.interface.contract import CONTACT_CHANNELS, TILT_CHANNELS, film_channels
 
-    monkeypatch.setattr(FramesAhead, "MAX_WAITING", 20)
-    former = FramesAhead(MonitorSettings(surface_sigma=SIGMA, clearance=C0), use_contact=True)
+    monkeypatch.setattr(FrameAssembler, "MAX_PENDING_FRAMES", 20)
+    checks = CheckedFrames(MonitorSettings(surface_sigma=SIGMA, clearance=C0), snapshots=True)
     per_block = int(FS * 0.01)
     formed = []
     for k in range(200):
@@ -377,16 +380,16 @@ def test_frames_waiting_for_a_stopped_stream_stay_bounded(monkeypatch):
         psi = np.mod(N_RAD_S * t, 2 * math.pi)
         tilt = np.column_stack((t, psi, 1e-4 * np.cos(psi), 1e-4 * np.sin(psi), 0.0 * t))
         film = np.column_stack((t, np.full((4, t.size), C0).T))
-        formed += former.add("tilt", TILT_CHANNELS, tilt)
-        formed += former.add("film", film_channels(3), film)
+        blocks = [("tilt", TILT_CHANNELS, tilt), ("film", film_channels(3), film)]
         if k < 10:  # then the contact stream stops
-            formed += former.add(
-                "contact", CONTACT_CHANNELS, np.column_stack((t, 0 * t, 0 * t, 0 * t))
-            )
-        assert len(former._waiting) <= 20
-    keys = [key for key, _ in formed]
-    assert keys == sorted(keys) and len(keys) == 200 - 20  # the last 20 still waiting
-    assert all(f.contact is None for _, f in formed[10:])
+            blocks.append(("contact", CONTACT_CHANNELS, np.column_stack((t, 0 * t, 0 * t, 0 * t))))
+        for kind, channels, rows in blocks:
+            formed += [c for c in checks.feed(kind, channels, rows) if isinstance(c, CheckedFrame)]
+        assert len(checks.assembler._pending) <= 21
+    ends = [c.t_end for c in formed]
+    assert ends == sorted(ends) and len(ends) == 200 - 20  # the last 20 still waiting
+    assert checks.frames == 180 and checks.frames_incomplete == 0
+    assert len([c for c in checks.flush() if isinstance(c, CheckedFrame)]) == 20
 
 
 def test_a_reader_process_ends_when_its_caller_is_killed(bags):

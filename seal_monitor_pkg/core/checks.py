@@ -1,12 +1,13 @@
-"""The monitor core's checks of one frame that depend on its data alone (and the settings).
+"""The check stages of the monitor: a frame's data quality and the probes' film and health.
 
-A frame's data quality (sample times, non-finite values, transducer ranges, keyphasor jumps:
-:func:`frame_quality`) and the probes' film and health (:func:`probe_film`, given the state the
-analyser carries from frame to frame) are pure functions of the frame's blocks: the analyser
-(:class:`~seal_monitor_pkg.core.analyser.SealAnalyser`) calls them for every frame, and the
-offline reader process forms them ahead for the frames it reads
-(:mod:`seal_monitor_pkg.core.reader`), the analyser taking those when they were formed from
-its own frame and state. Plain numpy, no ROS.
+Each check is a pure function of a frame, the settings and an explicit state carried from frame
+to frame: :func:`check_quality` over a :class:`QualityState` (the data clock's gaps, channels
+stuck), on :func:`frame_quality` (sample times, non-finite values, transducer ranges, keyphasor
+jumps: the frame's data alone), and :func:`probe_film` over a :class:`ProbeState` (the rotor
+run-out estimate, probes stuck). :class:`QualityCheck` and :class:`ProbeCheck` are the stages
+that hold those states. They run wherever the frames are joined: in the analyser's process live
+(:class:`~seal_monitor_pkg.core.analyser.SealAnalyser`) and in the reader process offline
+(:mod:`seal_monitor_pkg.core.reader`), the same code on the same frames. Plain numpy, no ROS.
 """
 
 from __future__ import annotations
@@ -14,35 +15,136 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from .frame import Frame
 from .settings import MonitorSettings
 
-__all__ = ["ProbeFilm", "frame_quality", "probe_film", "probe_layout"]
+__all__ = [
+    "ProbeCheck",
+    "ProbeFilm",
+    "ProbeState",
+    "QualityCheck",
+    "QualityState",
+    "QualityVerdict",
+    "check_quality",
+    "frame_quality",
+    "probe_film",
+    "probe_layout",
+]
 
 TWO_PI = 2.0 * math.pi
 
 
-def frame_quality(
+@dataclass(frozen=True)
+class QualityState:
+    """What the data-quality check carries from frame to frame."""
+
+    #: per channel tested for sticking: (data time it has been constant since, its value)
+    stuck_since: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    #: breaks in the sample clock between analysed frames (whole frames missing)
+    data_gaps: int = 0
+    #: the samples those breaks cover
+    samples_missing: int = 0
+
+
+@dataclass(frozen=True)
+class QualityVerdict:
+    """What :func:`check_quality` finds in a frame."""
+
+    problem: str | None  #: why the frame's data cannot be analysed, or None
+    gap: bool  #: the frame does not continue the one before it (the tracking restarts)
+    state: QualityState  #: the state the next frame starts from
+
+
+def check_quality(
+    s: MonitorSettings, frame: Frame, previous_end: float | None, state: QualityState
+) -> QualityVerdict:
+    """The frame's data quality: :func:`frame_quality`, a gap before it, channels stuck.
+
+    ``previous_end``: the data time the frame before it on this clock ended (None: no frame
+    before). A gap (more than 1.5 sample spacings) counts the samples it covers; a tilt (or the
+    film's h_min, when it is the film margin's source) constant for ``stuck_time_s`` is stuck.
+    """
+    t = frame.t
+    gap = False
+    gaps, missing = state.data_gaps, state.samples_missing
+    if previous_end is not None:
+        jump = float(t[0]) - previous_end
+        # dt is the median sample spacing; it is at least the smallest, so a gap within 1.5
+        # of the smallest is none (the median, 15 us, formed only when that does not decide)
+        d_t = t[1:] - t[:-1]
+        if t.size > 1 and jump > 1.5 * float(d_t.min()):
+            dt = float(np.median(np.diff(t)))
+            if dt > 0 and jump > 1.5 * dt:
+                gap = True  # a missing block: spectra and Poincare restart
+                gaps += 1
+                missing += round(jump / dt) - 1
+    problem, extremes = frame_quality(s, frame)
+    stuck_since = state.stuck_since
+    if problem is None:
+        problem, stuck_since = _stuck(s, t, extremes, stuck_since)
+    return QualityVerdict(problem, gap, QualityState(stuck_since, gaps, missing))
+
+
+def _stuck(
     s: MonitorSettings,
     t: np.ndarray,
-    tc: tuple[str, ...],
-    tilt: np.ndarray,
-    fc: tuple[str, ...],
-    film: np.ndarray,
-    cc: tuple[str, ...],
-    contact: np.ndarray | None,
+    extremes: Mapping[str, tuple[float, float]],
+    stuck_since: Mapping[str, tuple[float, float]],
+) -> tuple[str | None, Mapping[str, tuple[float, float]]]:
+    """A channel constant for ``stuck_time_s`` (its message), and the constant channels since."""
+    t_end = float(t[-1])
+    since = dict(stuck_since)
+    checked = ["gamma_xi", "gamma_eta"]
+    if s.film_source == "h_min":
+        checked.append("h_min")
+    for chan in checked:
+        lo, hi = extremes[chan]
+        prev = since.get(chan)
+        if lo == hi and prev is not None and prev[1] == lo:
+            if t_end - prev[0] >= s.stuck_time_s:
+                return f"stuck channel {chan}: constant {lo:.6g} for {t_end - prev[0]:.2f} s", since
+        elif lo == hi:
+            since[chan] = (float(t[0]), lo)
+        else:
+            since.pop(chan, None)
+    return None, since
+
+
+class QualityCheck:
+    """The data-quality stage: :func:`check_quality` with its :class:`QualityState`."""
+
+    def __init__(self, settings: MonitorSettings) -> None:
+        self.settings = settings
+        self.state = QualityState()
+
+    def check(self, frame: Frame, previous_end: float | None) -> QualityVerdict:
+        """The frame's verdict; the state moves on to the frame's."""
+        verdict = check_quality(self.settings, frame, previous_end, self.state)
+        self.state = verdict.state
+        return verdict
+
+
+def frame_quality(
+    s: MonitorSettings, frame: Frame
 ) -> tuple[str | None, dict[str, tuple[float, float]]]:
     """Why the frame's data cannot be analysed (None if it can), and channels' extremes.
 
-    The extremes: each tested channel's (min, max) over the frame (what the analyser's
-    stuck-channel test reads). The tests in turn: the film and contact blocks on the tilt
-    block's sample times, finite values in the channels used, every transducer within its
-    range, no jump of the shaft angle (a double keyphasor trigger). The tests that need earlier
-    frames (gaps, stuck channels) are the analyser's.
+    The extremes: each tested channel's (min, max) over the frame (what the stuck-channel test
+    reads). The tests in turn: the film and contact blocks on the tilt block's sample times,
+    finite values in the channels used, every transducer within its range, no jump of the shaft
+    angle (a double keyphasor trigger). The tests that need earlier frames (gaps, stuck
+    channels) are :func:`check_quality`'s.
     """
+    t = frame.t
+    tc, tilt = frame.tilt.channels, frame.tilt.rows
+    fc, film = frame.film.channels, frame.film.rows
+    cc, contact = (
+        (frame.contact.channels, frame.contact.rows) if frame.contact is not None else ((), None)
+    )
     extremes: dict[str, tuple[float, float]] = {}
     for name, arr in (("film", film), ("contact", contact)):
         if arr is not None and (arr.shape[0] != t.size or not (arr[:, 0] == t).all()):
@@ -143,15 +245,24 @@ def _transducer_not_ok(
     return None
 
 
-@dataclass
+@dataclass(frozen=True)
+class ProbeState:
+    """What the probe check carries from frame to frame."""
+
+    #: the rotor run-out estimate of the last frame that fitted one (rad)
+    runout: float | None = None
+    #: per probe constant so far: (data time since, value)
+    stuck_since: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
 class ProbeFilm:
     """What :func:`probe_film` finds in a frame."""
 
     h: np.ndarray | None  #: minimum film thickness per sample from the probes (m), or None
     problem: str | None  #: why the film cannot be measured from the probes, or None
     status: dict[str, str]  #: per probe: "ok" or why it is not OK
-    const: dict[str, tuple[float, float]]  #: per probe constant so far: (since t, value)
-    runout: float | None  #: the rotor run-out estimate the next frame starts from (rad)
+    state: ProbeState  #: the state the next frame starts from
 
 
 @functools.lru_cache(maxsize=16)
@@ -167,17 +278,7 @@ def probe_layout(
     return names, [fc.index(n) for n in names], th, np.sin(th), np.cos(th)
 
 
-def probe_film(
-    s: MonitorSettings,
-    beta: float,
-    runout: float | None,
-    const_in: Mapping[str, tuple[float, float]],
-    t: np.ndarray,
-    tc: tuple[str, ...],
-    tilt: np.ndarray,
-    fc: tuple[str, ...],
-    film: np.ndarray,
-) -> ProbeFilm:
+def probe_film(s: MonitorSettings, beta: float, state: ProbeState, frame: Frame) -> ProbeFilm:
     """The minimum film thickness as a rig measures it, and the health of every probe.
 
     The probes see the gap h = C0 + u_z + beta (r_p - r_i) + r_p (a sin th - b cos th) at
@@ -189,22 +290,25 @@ def probe_film(
     is fitted over the frame; a probe farther than ``probe_consistency_C0`` from that is not
     OK and is left out (two probes and u_z still give the plane). Returns (h_min per sample
     or None, a reason the film cannot be measured or None) with the probes' health and the state
-    the next frame starts from: ``beta`` the face's coning, ``runout`` the run-out estimate of
-    the last frame that fitted one, ``const_in`` the probes constant since (t, value) -- the
-    analyser's state, not changed here.
+    the next frame starts from; ``beta`` is the face's coning (rad), ``state`` is not changed.
     """
+    t = frame.t
+    tc, tilt = frame.tilt.channels, frame.tilt.rows
+    fc, film = frame.film.channels, frame.film.rows
+    runout = state.runout
     names, cols, th, sin_th, cos_th = probe_layout(fc, s.probe_angles_deg)
-    const = dict(const_in)
+    const = dict(state.stuck_since)
     if not names:
-        return ProbeFilm(None, "no probe channels in the film stream", {}, const, runout)
+        return ProbeFilm(
+            None, "no probe channels in the film stream", {}, ProbeState(runout, const)
+        )
     if len(names) != len(s.probe_angles_deg):
         return ProbeFilm(
             None,
             f"the film stream has {len(names)} probes, the monitor is set for "
             f"{len(s.probe_angles_deg)} (probe_angles_deg)",
             {},
-            const,
-            runout,
+            ProbeState(runout, const),
         )
     c0, ri, ro = s.clearance, s.inner_radius, s.outer_radius
     rp = s.probe_radius or ro
@@ -212,31 +316,7 @@ def probe_film(
     # along a row, a contiguous one (on the columns of film numpy's reductions cost 3-5x)
     g_rows = film.T[cols]
     g = g_rows.T
-    status = dict.fromkeys(names, "ok")
-    lo, hi = s.gap_ok_min_C0 * c0, s.gap_ok_max_C0 * c0
-    t_end = float(t[-1])
-    # each probe's range and stuck tests on its extremes, formed for all at once
-    finite = np.isfinite(g_rows).all(axis=1).tolist()
-    g_lo, g_hi = g_rows.min(axis=1).tolist(), g_rows.max(axis=1).tolist()
-    for k, name in enumerate(names):
-        if not finite[k]:
-            status[name] = "not OK: no reading (non-finite values)"
-            const.pop(name, None)
-            continue
-        c_lo, c_hi = g_lo[k], g_hi[k]
-        if c_lo < lo or c_hi > hi:
-            col = g_rows[k]
-            v = float(col[np.argmax((col < lo) | (col > hi))])
-            status[name] = f"not OK: {v:.4g} m outside its range [{lo:.3g}, {hi:.3g}] m"
-            continue
-        prev = const.get(name)
-        if c_lo == c_hi and prev is not None and prev[1] == c_lo:
-            if t_end - prev[0] >= s.stuck_time_s:
-                status[name] = f"not OK: stuck at {c_lo:.4g} m for {t_end - prev[0]:.2f} s"
-        elif c_lo == c_hi:
-            const[name] = (float(t[0]), c_lo)
-        else:
-            const.pop(name, None)
+    status = _probe_readings(s, names, g_rows, t, const)
     # consistency with u_z and the tilts (gamma_r fitted over the frame): per probe j and
     # sample i, y = g - (C0 + u_z + beta (r_p - r_i)) - r_p (gamma_xi sin th - gamma_eta cos th)
     # and x = -r_p sin(th - psi)
@@ -295,13 +375,72 @@ def probe_film(
                 + ", ".join(names[k] for k in bad)
                 + f" by more than {tol * 1e6:.3g} um): the film cannot be measured",
                 {n: (st if st != "ok" else "unverified") for n, st in status.items()},
-                const,
-                runout,
+                ProbeState(runout, const),
             )
+    return _film_plane(s, beta, status, ProbeState(runout, const), g, base, uz, sin_th, cos_th)
+
+
+def _probe_readings(
+    s: MonitorSettings,
+    names: list[str],
+    g_rows: np.ndarray,
+    t: np.ndarray,
+    const: dict[str, tuple[float, float]],
+) -> dict[str, str]:
+    """Each probe's range and stuck tests (``const``, the probes constant since, updated).
+
+    On each probe's extremes, formed for all at once. Returns per probe "ok" or why not.
+    """
+    c0 = s.clearance
+    status = dict.fromkeys(names, "ok")
+    lo, hi = s.gap_ok_min_C0 * c0, s.gap_ok_max_C0 * c0
+    t_end = float(t[-1])
+    finite = np.isfinite(g_rows).all(axis=1).tolist()
+    g_lo, g_hi = g_rows.min(axis=1).tolist(), g_rows.max(axis=1).tolist()
+    for k, name in enumerate(names):
+        if not finite[k]:
+            status[name] = "not OK: no reading (non-finite values)"
+            const.pop(name, None)
+            continue
+        c_lo, c_hi = g_lo[k], g_hi[k]
+        if c_lo < lo or c_hi > hi:
+            col = g_rows[k]
+            v = float(col[np.argmax((col < lo) | (col > hi))])
+            status[name] = f"not OK: {v:.4g} m outside its range [{lo:.3g}, {hi:.3g}] m"
+            continue
+        prev = const.get(name)
+        if c_lo == c_hi and prev is not None and prev[1] == c_lo:
+            if t_end - prev[0] >= s.stuck_time_s:
+                status[name] = f"not OK: stuck at {c_lo:.4g} m for {t_end - prev[0]:.2f} s"
+        elif c_lo == c_hi:
+            const[name] = (float(t[0]), c_lo)
+        else:
+            const.pop(name, None)
+    return status
+
+
+def _film_plane(
+    s: MonitorSettings,
+    beta: float,
+    status: dict[str, str],
+    state: ProbeState,
+    g: np.ndarray,
+    base: np.ndarray,
+    uz: np.ndarray,
+    sin_th: np.ndarray,
+    cos_th: np.ndarray,
+) -> ProbeFilm:
+    """The film from the probes that are OK: the plane through three or more, or two and u_z.
+
+    ``g``: the probes' gaps (sample, probe); ``base``: C0 + u_z + beta (r_p - r_i) per sample.
+    """
+    c0, ri, ro = s.clearance, s.inner_radius, s.outer_radius
+    rp = s.probe_radius or ro
+    names = list(status)
     ok = np.array([status[n] == "ok" for n in names])
     if ok.sum() >= 3:  # the plane through the good probes (least squares if more)
         if s.film_source != "probes":  # the film comes from h_min: its plane is not needed
-            return ProbeFilm(None, None, status, const, runout)
+            return ProbeFilm(None, None, status, state)
         design = np.column_stack((np.ones(int(ok.sum())), rp * sin_th[ok], -rp * cos_th[ok]))
         coef, *_ = np.linalg.lstsq(design, g[:, ok].T, rcond=None)
         h0, a, b = coef[0] - beta * (rp - ri), coef[1], coef[2]
@@ -315,12 +454,11 @@ def probe_film(
             None,
             f"fewer than two probes OK ({bad_names} not OK): the film cannot be measured",
             status,
-            const,
-            runout,
+            state,
         )
     gam = np.hypot(a, b)
     h = h0 + np.minimum(-ri * gam, beta * (ro - ri) - ro * gam)
-    return ProbeFilm(np.asarray(h, dtype=float), None, status, const, runout)
+    return ProbeFilm(np.asarray(h, dtype=float), None, status, state)
 
 
 def _unwrapped_span(psi: np.ndarray) -> float:
@@ -338,140 +476,20 @@ def _unwrapped_span(psi: np.ndarray) -> float:
     return float(up.max() - up.min())
 
 
-@dataclass
-class ProbeAhead:
-    """:func:`probe_film` of a frame formed ahead, with the state it started from."""
+class ProbeCheck:
+    """The probe stage: :func:`probe_film` with its :class:`ProbeState`."""
 
-    beta: float
-    runout: float | None
-    const: dict[str, tuple[float, float]]
-    result: ProbeFilm
-
-    def starts_from(
-        self, beta: float, runout: float | None, const: Mapping[str, tuple[float, float]]
-    ) -> bool:
-        """Whether it was formed from this state (then it is what the analyser would form)."""
-        return beta == self.beta and runout == self.runout and const == self.const
-
-
-@dataclass
-class FrameAhead:
-    """A frame's checks formed ahead (:class:`FramesAhead`), with the blocks they came from."""
-
-    channels: tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]
-    tilt: np.ndarray
-    film: np.ndarray
-    contact: np.ndarray | None
-    quality: tuple[str | None, dict[str, tuple[float, float]]]  #: :func:`frame_quality`
-    probes: ProbeAhead | None  #: None when the frame's quality fails
-
-    def formed_from(
-        self,
-        channels: tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]],
-        tilt: np.ndarray,
-        film: np.ndarray,
-        contact: np.ndarray | None,
-    ) -> bool:
-        """Whether it was formed from these blocks (equal bit for bit)."""
-        return (
-            channels == self.channels
-            and _same_bits(tilt, self.tilt)
-            and _same_bits(film, self.film)
-            and (
-                _same_bits(contact, self.contact)
-                if contact is not None and self.contact is not None
-                else contact is None and self.contact is None
-            )
-        )
-
-
-def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
-    """Equal bit for bit (0.0 and -0.0 differ, a NaN equals itself): float64 blocks."""
-    return (
-        a.shape == b.shape
-        and a.dtype == b.dtype == np.float64
-        and bool((a.view(np.uint64) == b.view(np.uint64)).all())
-    )
-
-
-class FramesAhead:
-    """The checks of the frames of a block stream, formed ahead of the analyser.
-
-    Fed the blocks as the analyser will be (:meth:`add`); a frame is formed once its tilt and
-    film blocks (and its contact block when the contact channel is in use) are in, on the blocks
-    in the analyser's layout (column order); the probes' state carried from frame to frame as
-    the analyser carries it when every frame is analysed, the coning the meter stream's latest
-    (the settings' without it). The analyser takes a frame's checks only when it formed the same
-    frame from the same blocks and is in the same state; otherwise it forms them itself: they
-    never change a result.
-    """
-
-    #: frames waiting for a block: beyond this many the oldest goes (formed without its contact
-    #: block if it has tilt and film, as the analyser analyses an overdue frame)
-    MAX_WAITING = 1000
-
-    def __init__(self, settings: MonitorSettings, use_contact: bool) -> None:
+    def __init__(self, settings: MonitorSettings) -> None:
         self.settings = settings
-        self.use_contact = use_contact
-        self._waiting: dict[float, dict[str, tuple[tuple[str, ...], np.ndarray]]] = {}
-        self._runout: float | None = None
-        self._const: dict[str, tuple[float, float]] = {}
-        #: the meter stream's coning: (time, value) of the last finite rows of its last blocks
-        self._coning: list[tuple[float, float]] = []
-        self._last_end: float | None = None  # data time of the end of the last frame formed
+        self.state = ProbeState()
+        #: per probe: "ok" or why its transducer is not OK, as of the last frame checked (the
+        #: same dict while it does not change)
+        self.status: dict[str, str] = {}
 
-    def add(
-        self, kind: str, channels: tuple[str, ...], rows: np.ndarray
-    ) -> list[tuple[float, FrameAhead]]:
-        """One block (judged usable by the caller): (key, checks) of the frames it completes."""
-        if kind == "meters":
-            self._note_coning(channels, rows)
-            return []
-        if kind not in ("tilt", "film", "contact") or rows.shape[0] == 0:
-            return []
-        key = float(rows[0, 0])
-        frame = self._waiting.setdefault(key, {})
-        frame[kind] = (channels, rows)
-        out: list[tuple[float, FrameAhead]] = []
-        # beyond MAX_WAITING the oldest frames go, formed first (in data-time order) if whole
-        while len(self._waiting) > self.MAX_WAITING:
-            k = next(iter(self._waiting))  # the oldest (dicts keep their order)
-            if k == key:
-                break
-            old = self._waiting.pop(k)
-            if "tilt" in old and "film" in old:
-                out.append((k, self._form(old)))
-        if "tilt" in frame and "film" in frame and (not self.use_contact or "contact" in frame):
-            del self._waiting[key]
-            out.append((key, self._form(frame)))
-        return out
-
-    def _note_coning(self, channels: tuple[str, ...], rows: np.ndarray) -> None:
-        if "coning" not in channels or rows.shape[0] == 0 or not np.isfinite(rows).all():
-            return  # the analyser reads the coning of finite meter rows only
-        self._coning.append((float(rows[-1, 0]), float(rows[-1, channels.index("coning")])))
-        del self._coning[:-64]
-
-    def _beta(self) -> float:
-        """The coning the analyser will have: the meter rows' up to the previous frame's end."""
-        end = self._last_end
-        for t, value in reversed(self._coning):
-            if end is not None and t <= end:
-                return value
-        return self.settings.coning
-
-    def _form(self, frame: dict[str, tuple[tuple[str, ...], np.ndarray]]) -> FrameAhead:
-        s = self.settings
-        tc, tilt = frame["tilt"]
-        fc, film = frame["film"]
-        cc, contact = frame.get("contact", ((), None))
-        t = tilt[:, 0]
-        quality = frame_quality(s, t, tc, tilt, fc, film, cc, contact)
-        probes = None
-        if quality[0] is None:
-            beta = self._beta()
-            pf = probe_film(s, beta, self._runout, self._const, t, tc, tilt, fc, film)
-            probes = ProbeAhead(beta, self._runout, self._const, pf)
-            self._runout, self._const = pf.runout, pf.const
-        self._last_end = float(t[-1])
-        return FrameAhead((tc, fc, cc), tilt, film, contact, quality, probes)
+    def check(self, frame: Frame, coning: float) -> ProbeFilm:
+        """The frame's film from the probes and their health, with the face's ``coning`` (rad)."""
+        found = probe_film(self.settings, coning, self.state, frame)
+        self.state = found.state
+        if found.status != self.status:
+            self.status = found.status
+        return found

@@ -258,22 +258,33 @@ def _analyze_read(
     blocks_per_batch: int = BLOCKS_PER_BATCH,
     progress: Progress | None = None,
 ) -> dict[str, Any]:
-    """:func:`_analyze` over a reader process's blocks, digest and frames' checks formed ahead."""
+    """:func:`_analyze` beside a reader process.
+
+    The reader reads the bag, keeps the digest and runs the check stages; this process the rest
+    of the monitor core on the frames it hands over.
+    """
     an = SealAnalyser(settings, use_contact_channel=header.use_contact)
     reader.start(settings, blocks_per_batch)
-    blocks = reader.blocks(an)
-    result = _analyze(
-        blocks,
-        settings,
-        header.use_contact,
-        None,
-        waterfall_every_s,
-        an,
-        progress=progress,
-        span=header.span,
-    )
-    result["digest"] = reader.finish(run)
-    return result
+    wf = _Waterfall(waterfall_every_s)
+    span = header.span
+    t0 = span.t_first if span is not None else 0.0
+    length = span.t_last - t0 if span is not None else 0.0
+    i = 0
+    for checked in reader.checked():
+        if checked is not None:
+            an.analyse(checked)
+            continue
+        # the end of a block's frames: where the in-process loop offers the waterfall
+        wf.offer(an, settings.max_order)
+        if progress is not None and i % 256 == 255 and length > 0.0 and math.isfinite(an.t):
+            done = an.t - t0
+            progress(min(max(done / length, 0.0), 0.999), done)
+        i += 1
+    if reader.counts is not None:
+        an.take_counts(reader.counts)
+    if progress is not None:
+        progress(1.0, an.t - t0 if math.isfinite(an.t) else 0.0)
+    return {"analyser": an, "digest": reader.finish(run), **wf.result()}
 
 
 def offline_alarm_events(an: SealAnalyser) -> list[dict[str, Any]]:

@@ -1,19 +1,22 @@
 """A bag read in a second process, beside the monitor core that analyses it.
 
 Reading a bag (the MCAP records, the blocks out of their messages), keeping its digest
-(:class:`~seal_monitor_pkg.core.bag.RunDigest`) and each frame's data-quality and probe checks
-(:mod:`seal_monitor_pkg.core.checks`) are about half of what one process spends per frame, and
-none of it needs the analyser's results: :class:`BagReaderProcess` does them in a child process
-and hands the blocks, with the checks of the frames they complete, to the caller in recorded
-order, in batches, while the caller runs the monitor core (docs/performance.md, "Reports of long
-runs"). The child also does the pre-scans (the seal's reports, the first and last tilt blocks,
-whether there is a contact stream) on its one opening of the bag, which for a bag of many splits
-costs seconds.
+(:class:`~seal_monitor_pkg.core.bag.RunDigest`) and the monitor's check stages (the frames
+joined, their data quality, the shaft angle, the probes' film, the meters paired:
+:class:`~seal_monitor_pkg.core.pipeline.CheckedFrames`) are about half of what one process spends
+per frame, and none of it needs the analyser's results: :class:`BagReaderProcess` does them in a
+child process and hands the checked frames to the caller in recorded order, in batches, while the
+caller runs the rest of the monitor core on them (order tracking, spectra, alarms:
+:meth:`~seal_monitor_pkg.core.analyser.SealAnalyser.analyse`; docs/performance.md, "Reports of
+long runs"). The child also does the pre-scans (the seal's reports, the first and last tilt
+blocks, whether there is a contact stream) on its one opening of the bag, which for a bag of many
+splits costs seconds.
 
 Nothing here changes a result: the blocks are those :func:`~seal_monitor_pkg.core.bag.scan_bag`
 yields, in its order; the digest is fed as the in-process loop feeds it (each block judged by
-:func:`~seal_monitor_pkg.core.analyser.block_problem`, as the analyser judges it); the analyser
-takes a frame's checks only when they were formed from its own frame and state.
+:func:`~seal_monitor_pkg.core.frame.block_problem`, as the analyser judges it); the check stages
+are the ones the analyser runs in one process, on the same blocks: the frames the caller gets
+are those its own stages would form.
 
 Faults: an error in the child (a bag that cannot be read) is raised in the caller as it was
 raised there (as its text if it cannot be rebuilt); a child that dies (killed) is a
@@ -41,7 +44,6 @@ from typing import Any
 
 import numpy as np
 
-from .analyser import SealAnalyser, block_problem
 from .bag import (
     BagRun,
     RunDigest,
@@ -53,7 +55,8 @@ from .bag import (
     scan_seal_reports,
     tilt_span,
 )
-from .checks import FrameAhead, FramesAhead
+from .frame import block_problem
+from .pipeline import Checked, CheckedFrames, FrontCounts
 from .settings import MonitorSettings
 
 __all__ = [
@@ -72,8 +75,10 @@ BLOCKS_PER_BATCH = 256
 #: fork costs 10-50 ms, a new interpreter 0.8 s; the second process saves about 40 % of the
 #: 65 ms per second of set-2 rig time (2.3 MB) that one process takes
 READER_PROCESS_MIN_BYTES = {"fork": 16 * 2**20, "interpreter": 128 * 2**20}
-#: the streams that form the frames
-FRAME_KINDS = ("tilt", "film", "contact")
+
+
+#: a block as the bag holds it: (stream kind, channel names, rows)
+RawBlock = tuple[str, tuple[str, ...], np.ndarray]
 
 
 class ReaderProcessError(RuntimeError):
@@ -170,9 +175,11 @@ def _serve(argv: list[str]) -> None:
 
 
 def _read(bag: str, seal_reports: bool, conn: Connection) -> None:
-    """The child: pre-scans, blocks in batches with their frames' checks, header and digest.
+    """The child: pre-scans, then the blocks (or their checked frames) in batches, the digest.
 
-    The frames' checks are formed with the settings the caller sends back after the header.
+    With the settings the caller sends back after the header, the blocks go through the check
+    stages here and the caller gets their checked frames (each block's followed by None, where
+    the in-process loop offers its waterfall); without, the blocks.
     """
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     # a Ctrl-C is the caller's to take: it stops reading (or ignores it), and this process ends
@@ -185,25 +192,14 @@ def _read(bag: str, seal_reports: bool, conn: Connection) -> None:
             use_contact = has_block(rig_bag, "contact")
             conn.send(("header", Header(seal, span, use_contact)))
             settings, per_batch = conn.recv()
-            ahead = FramesAhead(settings, use_contact) if settings is not None else None
-            digest = digest_for(span)
             run = BagRun()
-            batch: list[tuple[str, tuple[str, ...], np.ndarray]] = []
-            formed: list[tuple[float, FrameAhead]] = []
-            for kind, channels, rows in scan_bag(rig_bag, run, keep_diagnostics=False):
-                problem = block_problem(kind, channels, rows)  # as the analyser judges it
-                digest.add(kind, channels, rows, problem)
-                if problem is None and ahead is not None:
-                    if kind in FRAME_KINDS:
-                        # in the analyser's layout (SealAnalyser.feed keeps a copy in column
-                        # order); the meters are read for their coning
-                        rows = np.array(rows, dtype=float, copy=True, order="F")
-                    formed += ahead.add(kind, channels, rows)
-                batch.append((kind, channels, rows))
-                if len(batch) >= per_batch:
-                    conn.send(("blocks", batch, formed))
-                    batch, formed = [], []
-            conn.send(("blocks", batch, formed))
+            blocks = scan_bag(rig_bag, run, keep_diagnostics=False)
+            digest = digest_for(span)
+            if settings is None:
+                _send_blocks(conn, blocks, digest, per_batch)
+            else:
+                checks = CheckedFrames(settings, use_contact, snapshots=True)
+                _send_checked(conn, blocks, digest, per_batch, checks)
             # the run and its digest (the tails' ring buffers: some 15 MB) with their arrays as
             # buffers of their own, received into place (no second copy of them in the caller)
             buffers: list[pickle.PickleBuffer] = []
@@ -225,6 +221,47 @@ def _read(bag: str, seal_reports: bool, conn: Connection) -> None:
         conn.send(("error", pickled, text))
     finally:
         conn.close()
+
+
+def _send_blocks(
+    conn: Connection, blocks: Iterator[RawBlock], digest: RunDigest, per_batch: int
+) -> None:
+    """The blocks in batches, each judged for the digest as the analyser judges it."""
+    batch: list[RawBlock] = []
+    for kind, channels, rows in blocks:
+        digest.add(kind, channels, rows, block_problem(kind, channels, rows))
+        batch.append((kind, channels, rows))
+        if len(batch) >= per_batch:
+            conn.send(("blocks", batch))
+            batch = []
+    conn.send(("blocks", batch))
+
+
+def _send_checked(
+    conn: Connection,
+    blocks: Iterator[RawBlock],
+    digest: RunDigest,
+    per_batch: int,
+    checks: CheckedFrames,
+) -> None:
+    """The blocks through the check stages: their checked frames in batches.
+
+    Batches of ``per_batch`` blocks (each block's frames followed by None), with the stages'
+    counts after each batch.
+    """
+    batch: list[Checked | None] = []
+    n = 0
+    for kind, channels, rows in blocks:
+        batch.extend(checks.feed(kind, channels, rows))
+        batch.append(None)
+        digest.add(kind, channels, rows, checks.assembler.last_block_problem)
+        n += 1
+        if n >= per_batch:
+            conn.send(("checked", batch, checks.counts()))
+            batch, n = [], 0
+    batch.extend(checks.flush())  # the frames still waiting at the end of the bag
+    batch.append(None)
+    conn.send(("checked", batch, checks.counts()))
 
 
 class BagReaderProcess:
@@ -252,8 +289,11 @@ class BagReaderProcess:
                 theirs.close()
             self._conn = Connection(mine.detach())
         self._end: tuple[BagRun, RunDigest] | None = None
+        #: the check stages' counts after the last batch of checked frames received
+        self.counts: FrontCounts | None = None
 
     def _receive(self, expected: str) -> tuple[Any, ...]:
+        """The next message, which must be ``expected`` (or the end after the batches)."""
         try:
             msg = self._conn.recv()
         except (EOFError, OSError):
@@ -265,7 +305,7 @@ class BagReaderProcess:
         if msg[0] == "error":
             _, pickled, text = msg
             raise (pickle.loads(pickled) if pickled is not None else ReaderProcessError(text))
-        if msg[0] != expected and not (expected == "blocks" and msg[0] == "end"):
+        if msg[0] != expected and not (expected in ("blocks", "checked") and msg[0] == "end"):
             raise ReaderProcessError(f"the bag reader process sent {msg[0]!r}, not {expected!r}")
         if msg[0] == "end":  # the run and the digest, their arrays' buffers after them
             try:
@@ -287,28 +327,38 @@ class BagReaderProcess:
     def start(
         self, settings: MonitorSettings | None, blocks_per_batch: int = BLOCKS_PER_BATCH
     ) -> None:
-        """Start the pass over the blocks; with ``settings``, the frames' checks formed ahead."""
+        """Start the pass over the blocks; with ``settings``, through the check stages there.
+
+        Then read :meth:`checked` (with settings) or :meth:`blocks` (without).
+        """
         self._conn.send((settings, max(1, int(blocks_per_batch))))
 
-    def blocks(
-        self, analyser: SealAnalyser | None = None
-    ) -> Iterator[tuple[str, tuple[str, ...], np.ndarray]]:
-        """The bag's blocks (kind, channels, rows) in recorded order.
-
-        The checks of the frames of each batch are offered to ``analyser`` before its blocks
-        (:meth:`~seal_monitor_pkg.core.analyser.SealAnalyser.offer_ahead`).
-        """
+    def blocks(self) -> Iterator[RawBlock]:
+        """The bag's blocks (kind, channels, rows) in recorded order (started without settings)."""
         while True:
             msg = self._receive("blocks")
             if msg[0] == "end":
                 self._end = (msg[1], msg[2])
                 return
-            batch, formed = msg[1], msg[2]
+            batch = msg[1]
             del msg  # each batch let go before the next is received: at most one held
-            if analyser is not None:
-                for key, ahead in formed:
-                    analyser.offer_ahead(key, ahead)
-            del formed
+            yield from batch
+            del batch
+
+    def checked(self) -> Iterator[Checked | None]:
+        """What the check stages yield for the bag's blocks, in recorded order (with settings).
+
+        Each block's checked frames, clock faults and dropped frames, then None.
+        :attr:`counts` holds the stages' counts after the last batch received.
+        """
+        while True:
+            msg = self._receive("checked")
+            if msg[0] == "end":
+                self._end = (msg[1], msg[2])
+                return
+            batch = msg[1]
+            self.counts = msg[2]
+            del msg
             yield from batch
             del batch
 

@@ -1,0 +1,256 @@
+"""The meter stream paired with the frames: friction torque and face temperature indicators.
+
+The meter stream (friction torque, face temperature, the face's coning; ``meters``) is optional:
+its blocks are taken as they come, on their own clock, and each row is read against the film of
+the frame that covers it (:class:`MeterPairing`), whatever the order the streams arrive in (the
+simulator publishes a frame's meters after its blocks). Its indicators (``torque_rise``,
+``temperature_rate``) join the alarm at the next analysed frame. Without it (an old bag, a rig
+without the meters) those indicators stay unset and nothing else changes: no frame waits for it.
+Plain numpy, no ROS.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections import deque
+
+import numpy as np
+
+from .settings import MonitorSettings
+
+__all__ = ["MeterPairing", "ShearIntegral", "film_shear_integral"]
+
+
+class ShearIntegral:
+    """A frame's film shear integral (:func:`film_shear_integral`), formed when first read.
+
+    A bag without meters never reads it.
+    """
+
+    __slots__ = ("_args", "_value")
+
+    def __init__(self, s: MonitorSettings, u_z: float, h_mean: float, coning: float) -> None:
+        # the means, not the frame's arrays: 200 frames are kept for late meter rows
+        self._args = (s, u_z, h_mean, coning)
+        self._value: float | None = None
+
+    def value(self) -> float:
+        """J (m^2)."""
+        if self._value is None:
+            self._value = film_shear_integral(*self._args)
+        return self._value
+
+
+def film_shear_integral(
+    s: MonitorSettings, u_z: float, h_min: float, coning: float, n_theta: int = 64
+) -> float:
+    """J = int int r^3 / max(h, sigma) dr dtheta (m^2) of the plane film with these u_z, h_min.
+
+    The film of Eq. 12: h = C0 + u_z + beta (r - r_i) + r g sin theta, the relative tilt g
+    found from h_min (h_min = C0 + u_z + min(-r_i g, beta (r_o - r_i) - r_o g)); the viscous
+    torque is mu n J (docs/model.md), so T / (n J) is the film's apparent viscosity.
+    """
+    ri, ro, c0, sig = s.inner_radius, s.outer_radius, s.clearance, s.surface_sigma
+    base = c0 + u_z
+    g = max((base - h_min) / ri, 0.0)
+    if g > coning:  # thinnest at the outer radius
+        g = max((base + coning * (ro - ri) - h_min) / ro, 0.0)
+    x, w, sin_th = _shear_rule(n_theta)
+    r = ri + 0.5 * (ro - ri) * (x + 1.0)
+    h = base + coning * (r[None, :] - ri) + r[None, :] * g * sin_th[:, None]
+    inner = np.sum(0.5 * (ro - ri) * w * r**3 / np.maximum(h, sig), axis=1)
+    return float(2.0 * math.pi * np.mean(inner))
+
+
+@functools.lru_cache(maxsize=4)
+def _shear_rule(n_theta: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights (12) on [-1, 1] and sin of the uniform theta grid."""
+    x, w = np.polynomial.legendre.leggauss(12)
+    return x, w, np.sin(2.0 * math.pi * np.arange(n_theta) / n_theta)
+
+
+class MeterPairing:
+    """The meter stream's rows read against their frames' films; its indicators' state.
+
+    Owns the rows waiting for their frame, the spans and shear integrals of the last analysed
+    frames (for rows that come after their frame), the meter clock, the torque baseline, the
+    temperature window, the indicators' latest values and the face's coning as the stream last
+    reported it (which the probe check reads).
+    """
+
+    #: below this shaft speed (rad/s) the torque per speed is not formed (a stopped shaft)
+    METER_MIN_SPEED = 1.0
+    #: data time (s) the torque baseline settles before the rise is formed (or the baseline's
+    #: own time constant, if shorter): the first revolutions of a start
+    TORQUE_WARMUP_S = 1.0
+    #: meter rows kept waiting for their frame at most (about 10 s at the default 2048 Hz)
+    MAX_PENDING_METER_ROWS = 20480
+    #: analysed frames whose span and shear integral are kept for meter rows that come after
+    FRAME_FILMS_KEPT = 200
+
+    def __init__(self, settings: MonitorSettings) -> None:
+        self.settings = settings
+        #: the face's coning as the stream last reported it (rad; None: never), kept over restarts
+        self.coning: float | None = None
+        #: meter blocks read into the indicators
+        self.blocks = 0
+        self._temperature_rows: deque[tuple[float, float]] = deque()
+        self._values: dict[str, float] = {}
+        self._pending: list[tuple[tuple[str, ...], np.ndarray]] = []
+        #: (t_start, t_end, shear integral or None if unusable) of the last analysed frames
+        self._frame_films: deque[tuple[float, float, ShearIntegral | None]] = deque(
+            maxlen=self.FRAME_FILMS_KEPT
+        )
+        self.restart()
+
+    def restart(self) -> None:
+        """Forget the meter stream's clock, baseline and temperature window (a clock fault)."""
+        #: data time of the last meter row read
+        self.t: float | None = None
+        self._torque_baseline: float | None = None
+        self._baseline_since: float | None = None
+        self._temperature_rows.clear()
+        self._values.clear()
+        self._pending.clear()
+        self._frame_films.clear()
+
+    def values_at(self, t_end: float) -> tuple[float, float]:
+        """(torque_rise, temperature_rate) at the frame ending at ``t_end`` (NaN: unset).
+
+        The latest values while the stream keeps up (within the stale timeout of data time).
+        """
+        fresh = self.t is not None and t_end - self.t <= self.settings.stale_timeout_s
+        if not fresh:
+            return math.nan, math.nan
+        return (
+            self._values.get("torque_rise", math.nan),
+            self._values.get("temperature_rate", math.nan),
+        )
+
+    def add_block(
+        self, channels: tuple[str, ...], rows: np.ndarray, last_end: float | None
+    ) -> None:
+        """A meter block: its rows are read against the film of the frame that covers them.
+
+        Rows of frames already analysed (up to ``last_end``, the data time the last analysed
+        frame ended) are read at once against that frame's shear integral (kept for the last
+        :data:`FRAME_FILMS_KEPT` frames); the others wait until their frame is analysed
+        (:meth:`take_frame`).
+        """
+        t = rows[:, 0]
+        done = t <= last_end if last_end is not None else np.zeros(t.size, dtype=bool)
+        if done.any():
+            # a copy: a meter clock that went back restarts the pairing (and empties the deque)
+            for t0, t1, shear in list(self._frame_films):
+                mine = done & (t >= t0) & (t <= t1)
+                if mine.any() and shear is not None:
+                    self._read(channels, rows[mine], shear.value())
+            rows = rows[~done]  # rows of frames not kept, dropped or bad: not analysed
+        if not rows.shape[0]:
+            return
+        self._pending.append((channels, rows))
+        total = sum(r.shape[0] for _, r in self._pending)
+        while total > self.MAX_PENDING_METER_ROWS and len(self._pending) > 1:
+            total -= self._pending.pop(0)[1].shape[0]
+
+    def take_frame(self, t0: float, t_end: float, shear: ShearIntegral | None) -> None:
+        """The frame [t0, t_end] is analysed: its waiting meter rows are read against its film.
+
+        ``shear``: its film's shear integral, None when the frame was unusable (its rows are
+        then dropped). It is kept for meter rows that are still to come.
+        """
+        self._frame_films.append((t0, t_end, shear))
+        pending, self._pending = self._pending, []
+        for channels, rows in pending:
+            mine = rows[:, 0] <= t_end
+            if mine.any() and shear is not None:
+                self._read(channels, rows[mine], shear.value())
+            if not mine.all():
+                self._pending.append((channels, rows[~mine]))
+
+    def _read(self, channels: tuple[str, ...], rows: np.ndarray, shear: float) -> None:
+        """Update the meter indicators from a meter block (rows older than the last are skipped).
+
+        ``torque_rise`` = x / B - 1, x = T / (n J) the friction torque over the speed and the
+        film's shear integral J = int int r^3 / max(h, sigma) dr dtheta of the frame
+        (:func:`film_shear_integral`: x is the film's apparent viscosity, which contact raises
+        and speed or film changes do not), B its baseline (:meth:`_torque_rise`); the value is
+        the largest rise in the block. ``temperature_rate``: the least-squares slope of the face
+        temperature over the last ``temperature_rate_window_s``.
+        """
+        s = self.settings
+        t = rows[:, 0]
+        if self.t is not None and t[-1] <= self.t:
+            # the meter clock went back (a restarted source): its baseline starts again
+            self.restart()
+        elif self.t is not None:
+            rows = rows[t > self.t]
+            t = rows[:, 0]
+        if not rows.shape[0]:
+            return
+        if not np.all(np.isfinite(rows)):
+            return  # bad meter data: ignored, the other streams decide the data quality
+        self.blocks += 1
+        n = rows[:, channels.index("shaft_speed")]
+        torque = rows[:, channels.index("friction_torque")]
+        temp = rows[:, channels.index("face_temperature")]
+        if "coning" in channels:
+            self.coning = float(rows[-1, channels.index("coning")])
+        rise = self._torque_rise(t, n, torque, shear)
+        self.t = float(t[-1])
+        self._values["torque_rise"] = rise if math.isfinite(rise) else math.nan
+        # one point per block (its mean time and temperature): the temperature is smooth over a
+        # block, and the window's least squares stays cheap (100 points a second, not 2048)
+        buf = self._temperature_rows
+        buf.append((float(t.mean()), float(temp.mean())))
+        while buf and buf[0][0] < t[-1] - s.temperature_rate_window_s:
+            buf.popleft()
+        if len(buf) >= 3 and buf[-1][0] - buf[0][0] >= 0.5 * s.temperature_rate_window_s:
+            a = np.asarray(buf)
+            tt = a[:, 0] - a[:, 0].mean()
+            self._values["temperature_rate"] = float(
+                np.dot(tt, a[:, 1] - a[:, 1].mean()) / np.dot(tt, tt)
+            )
+
+    def _torque_rise(self, t: np.ndarray, n: np.ndarray, torque: np.ndarray, shear: float) -> float:
+        """The largest torque rise over the rows, the baseline moved on past them (-inf: none).
+
+        The baseline B: an exponential average of x with time constant ``torque_baseline_s``
+        (data time; the running mean until the baseline is that old, so a start's transient
+        fades from it), held while the rise is at or above the alert setpoint once formed (a
+        sustained contact stays alarmed); the rise is formed after ``TORQUE_WARMUP_S`` of
+        baseline (the running mean of a start's first second).
+        """
+        s = self.settings
+        alert = s.setpoints("torque_rise").alert
+        rise = -math.inf
+        last = self.t
+        for ti, ni, qi in zip(t, n, torque, strict=True):
+            if abs(ni) < self.METER_MIN_SPEED:
+                # a stopped shaft or no film estimate yet: the baseline starts again after it
+                self._torque_baseline = None
+                self._baseline_since = None
+                last = float(ti)
+                continue
+            x = float(qi / (abs(ni) * shear))
+            b = self._torque_baseline
+            if b is None or b <= 0.0:
+                self._torque_baseline = b = x
+                self._baseline_since = float(ti)
+            r = x / b - 1.0
+            formed = self._baseline_since is not None and ti - self._baseline_since >= min(
+                s.torque_baseline_s, self.TORQUE_WARMUP_S
+            )
+            if formed:
+                rise = max(rise, r)
+            if (r < alert or not formed) and last is not None:
+                # the running mean while younger than torque_baseline_s, then exponential
+                dt = float(ti) - last
+                since = self._baseline_since
+                age = float(ti) - since if since is not None else 0.0
+                w = dt / age if 0.0 < age < s.torque_baseline_s else 0.0
+                w = max(w, 1.0 - math.exp(-dt / s.torque_baseline_s))
+                self._torque_baseline = b + (x - b) * min(w, 1.0)
+            last = float(ti)
+        return rise

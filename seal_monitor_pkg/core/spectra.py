@@ -1,0 +1,273 @@
+"""Order spectra, their indicators and the Poincare return error (plain numpy/scipy, no ROS).
+
+* :func:`order_spectra`: spectra in shaft orders of gamma_xi, gamma_eta (one-sided) and of
+  gamma_xi + i gamma_eta (full spectrum: positive orders forward whirl, negative reverse), Welch's
+  method on the order-domain signal (Hann, ``spectrum_revolutions`` per segment, 50 % overlap,
+  amplitude-scaled: a sinusoid of amplitude A shows A);
+* :func:`nonsync_fraction`, :func:`harmonic_count`: the indicators read off a spectrum;
+* :func:`poincare_scatter`: how far the once-per-revolution points are from a period-k orbit.
+
+Each is written out for the monitor's per-frame cost (docs/performance.md) and equal to the
+straightforward computation (tests/test_monitor_numerics.py, tests/test_welch.py).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from scipy import fft as sp_fft
+from scipy import signal
+
+__all__ = [
+    "Spectrum",
+    "harmonic_count",
+    "nonsync_fraction",
+    "order_spectra",
+    "poincare_scatter",
+]
+
+
+class Spectrum:
+    """Order spectra of the tilts (one-sided) and of gamma_xi + i gamma_eta (full, whirl).
+
+    ``full`` may be given as ``full_of``, a function that forms it: then it is formed when first
+    read (the analyser forms a spectrum every frame, and only the published ones need it).
+    """
+
+    __slots__ = ("_full", "_full_of", "full_orders", "gamma_eta", "gamma_xi", "orders", "t")
+
+    def __init__(
+        self,
+        orders: np.ndarray,
+        gamma_xi: np.ndarray,
+        gamma_eta: np.ndarray,
+        full_orders: np.ndarray,
+        full: np.ndarray | None = None,
+        t: float = math.nan,
+        *,
+        full_of: Callable[[], np.ndarray] | None = None,
+    ) -> None:
+        if (full is None) == (full_of is None):
+            raise ValueError("give full or full_of")
+        self.orders = orders  #: one-sided orders 0..max (for gamma_xi, gamma_eta)
+        self.gamma_xi = gamma_xi  #: amplitude (rad)
+        self.gamma_eta = gamma_eta
+        self.full_orders = full_orders  #: -max..max
+        self._full = full
+        self._full_of = full_of
+        self.t = t  #: data time of the last sample used (s)
+
+    @property
+    def full(self) -> np.ndarray:
+        """Amplitude of gamma_xi + i gamma_eta (rad) at ``full_orders``; > 0 forward whirl."""
+        if self._full is None:
+            assert self._full_of is not None
+            self._full, self._full_of = self._full_of(), None
+        return self._full
+
+    @full.setter
+    def full(self, value: np.ndarray) -> None:
+        self._full, self._full_of = value, None
+
+    def __repr__(self) -> str:
+        return f"Spectrum(t={self.t!r}, orders={self.orders.size}, full={self.full_orders.size})"
+
+    def __reduce__(self) -> tuple[type[Spectrum], tuple[Any, ...]]:
+        # pickled and copied with its full spectrum formed (the function that forms it is not)
+        args = (self.orders, self.gamma_xi, self.gamma_eta, self.full_orders, self.full, self.t)
+        return (Spectrum, args)
+
+
+def order_spectra(
+    x: np.ndarray, y: np.ndarray, samples_per_rev: int, revs_per_segment: int
+) -> Spectrum:
+    """Amplitude spectra in shaft orders of order-domain tilts (Welch, Hann, amplitude scaling)."""
+    sp = _order_spectra(x, y, samples_per_rev, revs_per_segment)
+    sp.full  # noqa: B018 (formed now: the caller may change x and y after)
+    return sp
+
+
+def _order_spectra(
+    x: np.ndarray, y: np.ndarray, samples_per_rev: int, revs_per_segment: int
+) -> Spectrum:
+    """:func:`order_spectra` with the full spectrum formed when first read.
+
+    ``x`` and ``y`` must then stay as they are (the analyser's order-domain buffers are never
+    changed).
+    """
+    # scipy.signal.welch(z, fs=samples_per_rev, window="hann", nperseg=nper, noverlap=nper // 2,
+    # detrend="constant", scaling="spectrum") written out: equal to rounding (1e-16 of the
+    # peak; tests/test_welch.py). The window, the segments' indices and the orders are the same
+    # for every frame (_welch_layout); what is left is a dozen numpy calls: 60 us a frame here
+    # where scipy.signal.welch took 600 us and the first written-out form (window and indices
+    # formed per call) 210 us. The transforms are numpy.fft's: the same pocketfft as scipy.fft's
+    # (equal to the last bit, tests/test_monitor_numerics.py) without scipy's backend dispatch,
+    # 7 us a call here
+    win, seg_index, f, one_sided, ff, order = _welch_layout(
+        samples_per_rev, revs_per_segment, x.shape[-1]
+    )
+
+    def power(z: np.ndarray, onesided: bool) -> np.ndarray:
+        # np.take, not z[..., seg_index]: on the 2-row (gamma_xi, gamma_eta) array that fancy
+        # index comes back with the rows innermost in memory, and each operation after it on that
+        # layout cost 5x. On it the segment mean was a plain running sum (not numpy's pairwise
+        # one): kept, as the last of np.cumsum, so that the spectra stay equal to the last bit
+        seg = z.take(seg_index, axis=-1)
+        if onesided:
+            seg = (seg - seg.cumsum(axis=-1)[..., -1:] / seg.shape[-1]) * win
+        else:
+            seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
+        if onesided:
+            spec = np.fft.rfft(seg, axis=-1)
+            p = (spec.real**2 + spec.imag**2).mean(axis=-2)
+            p[..., one_sided] *= 2.0
+            return p
+        spec = np.fft.fft(seg, axis=-1)
+        return (spec.real**2 + spec.imag**2).mean(axis=-2)
+
+    xy = np.empty((2, x.shape[-1]))
+    xy[0], xy[1] = x, y
+    pxy = power(xy, True)
+    pxx, pyy = pxy[0], pxy[1]
+    # 'spectrum' scaling gives the mean square per bin: a one-sided sinusoid of amplitude A has
+    # A^2 / 2 in its bin, a complex exponential of amplitude A has A^2.
+    amp_x, amp_y = np.sqrt(2.0 * pxx), np.sqrt(2.0 * pyy)
+    amp_x[0], amp_y[0] = np.sqrt(pxx[0]), np.sqrt(pyy[0])
+    return Spectrum(
+        f.copy(),
+        amp_x,
+        amp_y,
+        ff.copy(),
+        full_of=lambda: np.asarray(np.sqrt(power(x + 1j * y, False)[order])),
+    )
+
+
+@functools.lru_cache(maxsize=8)
+def _welch_layout(
+    samples_per_rev: int, revs_per_segment: int, length: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, slice, np.ndarray, np.ndarray]:
+    """What order_spectra's Welch takes from its sizes alone, formed once per layout.
+
+    The normalised Hann window, the segments' sample indices (50 % overlap), the one-sided orders
+    and the bins doubled in the one-sided power, the full orders sorted and their sort order.
+    """
+    nper = samples_per_rev * revs_per_segment
+    step = nper - nper // 2
+    win = signal.windows.hann(nper, sym=False)
+    win /= win.sum()
+    nseg = (length - nper) // step + 1
+    seg_index = np.arange(nper)[None, :] + step * np.arange(nseg)[:, None]
+    f = sp_fft.rfftfreq(nper, 1.0 / samples_per_rev)
+    one_sided = slice(1, -1 if nper % 2 == 0 else None)
+    ff = sp_fft.fftfreq(nper, 1.0 / samples_per_rev)
+    order = np.argsort(ff)
+    for a in (win, seg_index, f, ff, order):
+        a.flags.writeable = False
+    return win, seg_index, f, one_sided, ff[order], order
+
+
+def nonsync_fraction(
+    orders: np.ndarray, amp: np.ndarray, revs_per_segment: int, min_order: float = 0.25
+) -> float:
+    """Energy at orders > min_order away from integer orders, over all energy at orders > min_order.
+
+    "At an integer order" = within 1.5 bins (Hann main lobe) of it.
+    """
+    sel, far = _nonsync_layout(orders.tobytes(), revs_per_segment, min_order)
+    e = amp[sel] ** 2
+    total = float(e.sum())
+    if total <= 0.0:
+        return 0.0
+    return float(e[far].sum() / total)
+
+
+@functools.lru_cache(maxsize=16)
+def _nonsync_layout(
+    orders_bytes: bytes, revs_per_segment: int, min_order: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The bins above ``min_order`` and, among those, the ones away from integer orders.
+
+    The same for every spectrum of one layout: formed once, not per frame.
+    """
+    orders = np.frombuffer(orders_bytes)
+    sel = orders > min_order
+    dist = np.abs(orders[sel] - np.rint(orders[sel]))
+    near = dist <= 1.5 / revs_per_segment + 1e-9
+    return np.flatnonzero(sel), np.flatnonzero(~near)
+
+
+def harmonic_count(
+    orders: np.ndarray, amp: np.ndarray, threshold: float, max_harmonic: int = 20
+) -> int:
+    """Integer orders 2..max_harmonic with amplitude above ``threshold`` x the order-1 amplitude.
+
+    The amplitude at order k: the largest of the bin nearest k and its two neighbours (0 when
+    no bin is within half an order of k).
+    """
+    window, found, counted = _harmonic_layout(orders.tobytes(), max_harmonic)
+    at = np.where(found, amp[window].max(axis=1), 0.0)  # orders 1..max_harmonic
+    a1 = float(at[0])
+    if a1 <= 0.0:
+        return 0
+    return int(np.count_nonzero(counted & (at[1:] > threshold * a1)))
+
+
+@functools.lru_cache(maxsize=16)
+def _harmonic_layout(
+    orders_bytes: bytes, max_harmonic: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per order 1..max_harmonic, formed once per layout: the bins of its window.
+
+    The window: the nearest bin (the first of equals) and its neighbours, repeated at the ends;
+    with whether the nearest is within half an order, and (orders 2..) whether it is counted at
+    all (k <= the highest order).
+    """
+    orders = np.frombuffer(orders_bytes)
+    ks = np.arange(1, max_harmonic + 1)
+    nearest = np.array([int(np.argmin(np.abs(orders - k))) for k in ks], dtype=np.intp)
+    last = orders.size - 1
+    window = np.column_stack((np.maximum(nearest - 1, 0), nearest, np.minimum(nearest + 1, last)))
+    found = np.abs(orders[nearest] - ks) < 0.5
+    return window, found, ks[1:] <= orders[-1]
+
+
+def poincare_scatter(points: np.ndarray, orbit_size: float, max_period: int = 8) -> float:
+    """Best return error over periods 1..max_period: RMS |p[i+k] - p[i]| / orbit size.
+
+    ``orbit_size``: peak-to-peak extent of the tilt orbit over the same revolutions (rad;
+    floored at 1e-9). ~0 for periodic and period-k motion, several % and more for
+    aperiodic motion.
+    """
+    # min_k (rms_k / scale) is (min_k rms_k) / scale exactly: division by a positive number is
+    # monotonic in floating point
+    return _best_return_rms(points, max_period) / max(float(orbit_size), 1e-9)
+
+
+def _best_return_rms(points: np.ndarray, max_period: int = 8) -> float:
+    """Min over k = 1..max_period of RMS |p[i+k] - p[i]| (nan with < max_period + 2 points).
+
+    The loop over k of np.sqrt(np.mean(np.sum(d * d, axis=1))), its differences and squares
+    formed for all k at once (the same values), each k's mean over its own row.
+    """
+    n = len(points)
+    if n < max_period + 2:
+        return math.nan
+    hi, lo = _return_index(n, max_period)
+    d = points[hi] - points[lo]
+    d2 = (d * d).sum(axis=2)
+    best = math.inf
+    for k in range(1, max_period + 1):
+        best = min(best, math.sqrt(float(d2[k - 1, : n - k].sum()) / (n - k)))
+    return best
+
+
+@functools.lru_cache(maxsize=8)
+def _return_index(n: int, max_period: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row k - 1: the indices of p[i + k] and p[i], i < n - 1 (the ones past n - k unused)."""
+    i = np.arange(n - 1)
+    hi = np.minimum(i[None, :] + np.arange(1, max_period + 1)[:, None], n - 1)
+    return hi, np.broadcast_to(i, hi.shape).copy()

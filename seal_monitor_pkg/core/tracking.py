@@ -1,0 +1,258 @@
+"""Computed order tracking: the shaft angle, the order domain, its spectra and Poincare points.
+
+Two stages:
+
+* :class:`ShaftAngle` (a check stage: it decides whether the keyphasor is lost, and so whether a
+  frame is analysed): the keyphasor's wrapped angle unwrapped across frames, the order-domain
+  angles 2 pi j / ``samples_per_revolution`` each frame reaches, the revolutions (the angles
+  2 pi k) and the time of the last one, the shaft speed. What it yields for a frame is an
+  :class:`AngleTrack`.
+* :class:`OrderTracker`: the tilts resampled at those angles (so speed changes are handled), the
+  order-domain buffer of the last ``spectrum_averages`` half-overlapping segments, the
+  once-per-revolution (Poincare) points, and what is formed from them per frame: the order
+  spectra (:func:`~seal_monitor_pkg.core.spectra.order_spectra`), ``nonsync_fraction``,
+  ``harmonic_count`` and ``poincare_scatter``.
+
+The resampling is a cubic spline in angle: linear interpolation would attenuate order k by
+~(2 pi k / N)^2 / 8 at N samples per revolution (0.6 % at order 3 and 71 samples/rev); scipy's
+CubicSpline, written out (:func:`~seal_monitor_pkg.core.numerics.not_a_knot_spline`). Plain
+numpy/scipy, no ROS.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .numerics import not_a_knot_spline
+from .settings import MonitorSettings
+from .spectra import (
+    Spectrum,
+    _best_return_rms,
+    _order_spectra,
+    harmonic_count,
+    nonsync_fraction,
+)
+
+__all__ = ["AngleTrack", "OrderTracker", "ShaftAngle"]
+
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass(slots=True)
+class AngleTrack:
+    """One frame's shaft angle as the order tracking resamples it.
+
+    The knots carry the previous frame's last :data:`ShaftAngle.OVERLAP` samples first (none when
+    the tracking restarted at this frame), so the spline runs on across frames.
+    """
+
+    knots: np.ndarray  #: unwrapped shaft angle of the samples (rad), increasing but for standstill
+    rows: np.ndarray  #: gamma_xi and gamma_eta at the knots (2 x knots, rad)
+    first: int  #: order-domain index of the first angle to resample at (2 pi first / N)
+    last: int  #: of the last (first - 1: the frame reaches none)
+    monotone: bool  #: the angle increases throughout (else linear, on the increasing pieces)
+    fresh: bool  #: the tracking (re)started at this frame: nothing before it continues
+
+
+class ShaftAngle:
+    """The shaft angle across frames: unwrapping, order-domain angles, revolutions, speed."""
+
+    #: samples of the previous frame kept as overlap for the interpolating spline
+    OVERLAP = 4
+
+    def __init__(self, samples_per_revolution: int) -> None:
+        self.samples_per_revolution = samples_per_revolution
+        #: the previous frame's last samples: unwrapped angles and (gamma_xi, gamma_eta, t) rows
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
+        self._next: int | None = None  # the order-domain index of the next angle to reach
+        #: data time of the last revolution (the start of the tracking before the first one)
+        self.last_revolution_t: float | None = None
+        self.revolutions = 0
+        self.shaft_speed = math.nan  #: rad/s over the last frame
+
+    def restart(self) -> None:
+        """Restart the tracking (after a gap, bad data, a lost keyphasor): no continuity."""
+        self._last = None
+        self._next = None
+
+    def keyphasor_lost(self, t_end: float, timeout_s: float) -> str | None:
+        """Why the keyphasor is lost at data time ``t_end`` (no revolution for ``timeout_s``)."""
+        if self.last_revolution_t is not None and t_end - self.last_revolution_t > timeout_s:
+            return f"keyphasor lost: no revolution for {t_end - self.last_revolution_t:.2f} s"
+        return None
+
+    def track(
+        self, t: np.ndarray, ang_wrapped: np.ndarray, gxi: np.ndarray, geta: np.ndarray
+    ) -> AngleTrack:
+        """One frame's samples: its :class:`AngleTrack`; revolutions and speed counted."""
+        n = t.size
+        fresh = self._last is None
+        if self._last is None:
+            ang = np.unwrap(ang_wrapped)
+            aa = ang
+            rows = np.empty((3, n))  # the curves of the spline: gamma_xi, gamma_eta, t
+            rows[0], rows[1], rows[2] = gxi, geta, t
+        else:
+            a_prev, r_prev = self._last  # the previous frame's tail
+            # continue the unwrapped angle: per-sample increments wrapped to (-pi, pi]
+            # (np.diff of [a_prev[-1] % 2 pi, *ang_wrapped], written out)
+            d = np.empty(n)
+            d[0] = ang_wrapped[0] - a_prev[-1] % TWO_PI
+            d[1:] = ang_wrapped[1:] - ang_wrapped[:-1]
+            d = (d + math.pi) % TWO_PI - math.pi
+            ang = a_prev[-1] + d.cumsum()
+            k = a_prev.size
+            aa = np.empty(k + n)
+            aa[:k], aa[k:] = a_prev, ang
+            rows = np.empty((3, k + n))
+            rows[:, :k] = r_prev
+            rows[0, k:], rows[1, k:], rows[2, k:] = gxi, geta, t
+        k = self.OVERLAP
+        self._last = (ang[-k:].copy(), rows[:, -k:].copy())
+        tt = rows[2]
+        if aa.size > 1 and tt[-1] > tt[0]:
+            self.shaft_speed = float((ang[-1] - aa[0]) / (tt[-1] - tt[0]))
+        spr = self.samples_per_revolution
+        dtheta = TWO_PI / spr
+        if self._next is None:
+            self._next = math.ceil(aa[0] / dtheta - 1e-9)
+            if self.last_revolution_t is None:
+                self.last_revolution_t = float(tt[0])
+        first = self._next
+        j1 = math.floor(aa[-1] / dtheta + 1e-9)
+        inc = aa[1:] - aa[:-1]
+        monotone = bool(inc.min() > 0.0) if inc.size else False
+        track = AngleTrack(aa, rows[:2], first, j1, monotone, fresh)
+        if j1 < first:
+            return track
+        # the revolutions: the order-domain indices j (first <= j <= j1) with j % spr == 0
+        revs = np.arange((-first) % spr, j1 - first + 1, spr)
+        if revs.size:
+            self.revolutions += int(revs.size)
+            # the time of the last one, from the spline (or the pieces) the tilts are resampled
+            # on: the same values as resampling t with them (each curve is solved on its own)
+            theta = np.array([(first + int(revs[-1])) * dtheta])
+            self.last_revolution_t = float(resample(track, tt[None, :], theta)[0, 0])
+        self._next = j1 + 1
+        return track
+
+
+def resample(track: AngleTrack, curves: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """``curves`` (m x knots) at the angles ``theta``: the spline, or linear at standstill.
+
+    At standstill or reverse rotation within the frame: linear, on the increasing pieces only.
+    """
+    aa = track.knots
+    if track.monotone:
+        return not_a_knot_spline(aa, curves, theta)
+    inc = aa[1:] - aa[:-1]
+    keep = np.concatenate(([True], inc > 0.0))
+    return np.array([np.interp(theta, aa[keep], row[keep]) for row in curves])
+
+
+class OrderTracker:
+    """The tilts in the order domain: the buffer, the Poincare points, spectra and indicators.
+
+    Fed each analysed frame's :class:`AngleTrack` (:meth:`add`), restarted with the tracking
+    (:meth:`restart`). What is formed per frame (:meth:`indicators`) reads the buffer as a
+    whole; it changes only by whole samples appended and the oldest dropped, so a spectrum that
+    updates its segments as they complete instead (a faster monitor) is a change inside this
+    class: :meth:`add` and :meth:`indicators`.
+    """
+
+    def __init__(self, settings: MonitorSettings) -> None:
+        s = self.settings = settings
+        # spectrum_averages segments of spectrum_revolutions with 50 % overlap
+        n_keep = s.samples_per_revolution * s.spectrum_revolutions * (s.spectrum_averages + 1) // 2
+        self._od_cap = max(n_keep, s.samples_per_revolution * s.spectrum_revolutions)
+        #: order-domain (gxi, geta) as two rows, the last _od_cap samples
+        self._od = np.empty((2, 0))
+        #: once-per-revolution points (gxi, geta), the last poincare_points
+        self._poincare = np.empty((0, 2))
+        #: changes with every change of the Poincare points (what is derived from them is cached)
+        self._poincare_version = 0
+        self._poincare_cache: tuple[int, float] | None = None
+        #: the last spectrum formed (None before the buffer holds a segment)
+        self.spectrum: Spectrum | None = None
+
+    def restart(self) -> None:
+        """Forget the order-domain buffer and the Poincare points (the spectrum is kept)."""
+        self._od = np.empty((2, 0))
+        self._poincare = np.empty((0, 2))
+        self._poincare_version += 1
+
+    def add(self, track: AngleTrack) -> None:
+        """Resample a frame's tilts at the order-domain angles it reaches; keep the revolutions'."""
+        s = self.settings
+        if track.fresh:
+            self.restart()
+        first, last = track.first, track.last
+        if last < first:
+            return
+        spr = s.samples_per_revolution
+        theta = np.arange(first, last + 1) * (TWO_PI / spr)
+        ox, oy = resample(track, track.rows, theta)
+        od = np.empty((2, self._od.shape[1] + theta.size))
+        od[:, : self._od.shape[1]] = self._od
+        od[0, self._od.shape[1] :], od[1, self._od.shape[1] :] = ox, oy
+        self._od = od[:, -self._od_cap :]
+        revs = np.arange((-first) % spr, theta.size, spr)
+        if revs.size:
+            pts = np.empty((self._poincare.shape[0] + revs.size, 2))
+            pts[: self._poincare.shape[0]] = self._poincare
+            pts[self._poincare.shape[0] :, 0] = ox[revs]
+            pts[self._poincare.shape[0] :, 1] = oy[revs]
+            self._poincare = pts[-s.poincare_points :]
+            self._poincare_version += 1
+
+    def indicators(self, t_end: float) -> dict[str, float]:
+        """The indicators the buffer gives at the frame ending at ``t_end``; the spectrum formed.
+
+        ``nonsync_fraction`` and ``harmonic_count`` once the buffer holds a segment,
+        ``poincare_scatter`` once there are enough points (16, or ``poincare_points``) and a
+        revolution of buffer; the indicators not formed are left out (they keep their values).
+        """
+        s = self.settings
+        out: dict[str, float] = {}
+        od = self._od
+        if od.shape[1] >= s.samples_per_revolution * s.spectrum_revolutions:
+            # the full (whirl) spectrum formed when read: the node publishes a few a second
+            sp = _order_spectra(od[0], od[1], s.samples_per_revolution, s.spectrum_revolutions)
+            sp.t = t_end
+            self.spectrum = sp
+            amp = np.hypot(sp.gamma_xi, sp.gamma_eta)
+            out["nonsync_fraction"] = nonsync_fraction(sp.orders, amp, s.spectrum_revolutions)
+            out["harmonic_count"] = float(harmonic_count(sp.orders, amp, s.harmonic_threshold))
+        if (
+            len(self._poincare) >= min(s.poincare_points, 16)
+            and od.shape[1] >= s.samples_per_revolution
+        ):
+            # poincare_scatter(points, orbit size), its part from the points formed once per set
+            # of points
+            rms = self._from_poincare(_best_return_rms)
+            out["poincare_scatter"] = rms / max(float(self.orbit_size() or 0.0), 1e-9)
+        return out
+
+    def poincare_points(self) -> np.ndarray:
+        """The kept once-per-revolution tilt points (gamma_xi, gamma_eta), shape (K, 2)."""
+        return self._poincare.copy()
+
+    def _from_poincare(self, derive: Callable[[np.ndarray], float]) -> float:
+        """``derive(points)``, formed once per set of Poincare points.
+
+        They change about once a revolution; the frames between reuse it.
+        """
+        hit = self._poincare_cache
+        if hit is None or hit[0] != self._poincare_version:
+            hit = self._poincare_cache = (self._poincare_version, derive(self._poincare))
+        return hit[1]
+
+    def orbit_size(self) -> float | None:
+        """Peak-to-peak extent of the order-domain tilt orbit in the buffer (rad), None if empty."""
+        od = self._od
+        # np.max(np.ptp(od, axis=1)), written out (ptp is max - min)
+        return float((od.max(axis=1) - od.min(axis=1)).max()) if od.shape[1] else None
