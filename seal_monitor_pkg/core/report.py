@@ -111,31 +111,79 @@ def write_report(
     title: str = "",
 ) -> list[Path]:
     """Write the PNGs and report.html into ``out_dir``; returns the files."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    an = result["analyser"]
     dg: RunDigest = result["digest"]
-    events = summary.get("alarm_events", [])
-    if summary.get("timeline") == "live":
-        events = summary.get("live_alarm_events_with_stalls", events)
-    suffix = f" - {title}" if title else ""
-    files: list[Path] = []
     if dg.samples["tilt"] == 0:
-        return files
-    t_end = dg.t_last["tilt"]
-    c0, sig = settings.clearance, settings.surface_sigma
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+        return []
+    figures = _Figures(run, settings, result, summary, Path(out_dir), title)
+    sig, c0 = settings.surface_sigma, settings.clearance
+    figures.envelope_and_zoom(
+        dg.h_envelope,
+        dg.film_tail.rows(),
+        1.0 / c0,
+        r"$h_{min} / C_0$",
+        "h_min.png",
+        "Minimum film thickness",
+        ((3 * sig / c0, "--", r"$3\sigma$"), (4 * sig / c0, ":", r"$4\sigma$")),
+    )
+    figures.spectrum()
+    figures.waterfall()
+    figures.orbit()
+    if dg.samples["contact"]:
+        figures.envelope_and_zoom(
+            dg.f_envelope,
+            dg.contact_tail.rows(),
+            1.0,
+            "axial contact force (N)",
+            "contact_force.png",
+            "Asperity contact force",
+            worst="max",
+        )
+    figures.meters()
+    figures.alarms()
+    figures.index()
+    return figures.files
 
-    def save(fig: Figure, name: str, **margins: float) -> None:
-        p = out / name
+
+class _Figures:
+    """The report's figures of one run, drawn one by one into ``out``; ``files`` as written."""
+
+    def __init__(
+        self,
+        run: BagRun,
+        settings: MonitorSettings,
+        result: dict[str, Any],
+        summary: dict[str, Any],
+        out: Path,
+        title: str,
+    ) -> None:
+        out.mkdir(parents=True, exist_ok=True)
+        self.run, self.settings, self.result, self.summary = run, settings, result, summary
+        self.out, self.title = out, title
+        self.an = result["analyser"]
+        self.dg: RunDigest = result["digest"]
+        events = summary.get("alarm_events", [])
+        if summary.get("timeline") == "live":
+            events = summary.get("live_alarm_events_with_stalls", events)
+        self.events = events
+        self.suffix = f" - {title}" if title else ""
+        self.files: list[Path] = []
+        self.t_end = self.dg.t_last["tilt"]
+        an = self.an
+        self.speed = (
+            abs(an.shaft_speed) if math.isfinite(an.shaft_speed) and an.shaft_speed > 0 else 1000.0
+        )
+        self.rev_s = 2.0 * math.pi / self.speed
+
+    def save(self, fig: Figure, name: str, **margins: float) -> None:
+        p = self.out / name
         # fixed margins, no layout pass (it draws the figure once more); zlib level 1
         fig.subplots_adjust(**margins)
         fig.savefig(p, dpi=110, pil_kwargs={"compress_level": 1})
-        files.append(p)
-
-    speed = abs(an.shaft_speed) if math.isfinite(an.shaft_speed) and an.shaft_speed > 0 else 1000.0
-    rev_s = 2.0 * math.pi / speed
+        self.files.append(p)
 
     def envelope_and_zoom(
+        self,
         envelope: Envelope,
         tail: np.ndarray,
         scale: float,
@@ -152,7 +200,7 @@ def write_report(
         tw, lo, hi = envelope.bins()
         if tw.size >= 2:
             dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
-            revs = max(1, round(envelope.bin_samples * dt / rev_s))
+            revs = max(1, round(envelope.bin_samples * dt / self.rev_s))
             per = "revolution" if revs == 1 else f"{revs} revolutions"
             top.fill_between(
                 tw, lo * scale, hi * scale, color="C0", alpha=0.35, lw=0, label=f"range per {per}"
@@ -167,33 +215,25 @@ def write_report(
             )
         else:
             top.plot(t, y, lw=0.6, color="C0")
-        zoom = t >= t[-1] - 10 * rev_s
+        zoom = t >= t[-1] - 10 * self.rev_s
         bot.plot(t[zoom], y[zoom], lw=0.8, color="C0")
         for value, ls, label in lines:
             for a in (top, bot):
                 a.axhline(value, color="C3", ls=ls, lw=1.0, label=label if a is top else None)
-        _shade_alarms(top, events, t_end)
+        _shade_alarms(top, self.events, self.t_end)
         top.set_ylabel(ylabel)
-        top.set_title(title_text + " (shaded: alarm WARN / ERROR)" + suffix)
+        top.set_title(title_text + " (shaded: alarm WARN / ERROR)" + self.suffix)
         top.legend(loc="upper right", fontsize=8)
         bot.set_xlabel("rig time t (s)")
         bot.set_ylabel(ylabel)
         bot.set_title("last 10 revolutions", fontsize=9)
-        save(fig, name, left=0.08, right=0.98, bottom=0.08, top=0.94, hspace=0.3)
+        self.save(fig, name, left=0.08, right=0.98, bottom=0.08, top=0.94, hspace=0.3)
 
-    envelope_and_zoom(
-        dg.h_envelope,
-        dg.film_tail.rows(),
-        1.0 / c0,
-        r"$h_{min} / C_0$",
-        "h_min.png",
-        "Minimum film thickness",
-        ((3 * sig / c0, "--", r"$3\sigma$"), (4 * sig / c0, ":", r"$4\sigma$")),
-    )
-
-    # order spectrum (last analyser spectrum)
-    sp = an.spectrum
-    if sp is not None:
+    def spectrum(self) -> None:
+        """The order spectrum (the analyser's last)."""
+        sp, settings = self.an.spectrum, self.settings
+        if sp is None:
+            return
         fig = Figure(figsize=(11, 4))
         a1, a2 = fig.subplots(1, 2)
         sel = sp.orders <= settings.max_order
@@ -203,18 +243,21 @@ def write_report(
         )
         a1.set_xlabel("shaft order")
         a1.set_ylabel("amplitude (rad)")
-        a1.set_title(f"Order spectrum at t = {sp.t:.2f} s" + suffix)
+        a1.set_title(f"Order spectrum at t = {sp.t:.2f} s" + self.suffix)
         a1.legend(fontsize=8)
         fsel = np.abs(sp.full_orders) <= settings.max_order
         a2.semilogy(sp.full_orders[fsel], np.maximum(sp.full[fsel], 1e-12), color="C2")
         a2.set_xlabel("shaft order (> 0 forward, < 0 reverse whirl)")
         a2.set_ylabel("amplitude (rad)")
         a2.set_title(r"Full spectrum of $\gamma_\xi + i\gamma_\eta$")
-        save(fig, "spectrum.png", left=0.07, right=0.98, bottom=0.13, top=0.9, wspace=0.25)
+        self.save(fig, "spectrum.png", left=0.07, right=0.98, bottom=0.13, top=0.9, wspace=0.25)
 
-    # waterfall
-    wf = result["waterfall"]
-    if wf.size:
+    def waterfall(self) -> None:
+        """The spectra over time."""
+        result = self.result
+        wf = result["waterfall"]
+        if not wf.size:
+            return
         fig = Figure(figsize=(10, 4.5))
         ax = fig.subplots()
         mesh = ax.pcolormesh(
@@ -227,145 +270,149 @@ def write_report(
         fig.colorbar(mesh, ax=ax, label=r"log$_{10}$ amplitude (rad)")
         ax.set_xlabel("shaft order")
         ax.set_ylabel("rig time t (s)")
-        ax.set_title("Waterfall of tilt order spectra" + suffix)
-        save(fig, "waterfall.png", left=0.08, right=1.0, bottom=0.12, top=0.92)
+        ax.set_title("Waterfall of tilt order spectra" + self.suffix)
+        self.save(fig, "waterfall.png", left=0.08, right=1.0, bottom=0.12, top=0.92)
 
-    # orbit with Poincare points (last ~50 revolutions of the orbit)
-    fig = Figure(figsize=(5.5, 5.5))
-    ax = fig.subplots()
-    tilt = dg.tilt_tail.rows()
-    gx, ge = tilt[:, 1], tilt[:, 2]
-    dt = float(np.median(np.diff(tilt[:, 0]))) if tilt.shape[0] > 1 else 1.0
-    keep = int(min(tilt.shape[0], 50 * 2 * math.pi / speed / dt))
-    ax.plot(gx[-keep:] * 1e3, ge[-keep:] * 1e3, lw=0.4, color="0.5", label="orbit (last 50 rev)")
-    pts = an.poincare_points()
-    if len(pts):
-        ax.plot(
-            pts[:, 0] * 1e3, pts[:, 1] * 1e3, "o", ms=4, color="C3", label="once per revolution"
-        )
-    ax.set_xlabel(r"$\gamma_\xi$ (mrad)")
-    ax.set_ylabel(r"$\gamma_\eta$ (mrad)")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_title("Tilt orbit and Poincare points" + suffix, fontsize=10)
-    ax.legend(fontsize=8)
-    save(fig, "orbit.png", left=0.15, right=0.97, bottom=0.1, top=0.93)
-
-    # contact force
-    if dg.samples["contact"]:
-        envelope_and_zoom(
-            dg.f_envelope,
-            dg.contact_tail.rows(),
-            1.0,
-            "axial contact force (N)",
-            "contact_force.png",
-            "Asperity contact force",
-            worst="max",
-        )
-
-    # the meters (a bag recorded before the meter stream has none: no figure)
-    meters = dg.meters.rows()
-    if meters.shape[0] >= 2:
-        fig = Figure(figsize=(10, 7.2))
-        _plot_meters(fig, meters, METER_CHANNELS, events, t_end)
-        fig.axes[0].set_title("Meters: friction, leakage, face temperature" + suffix, loc="left")
-        save(fig, "meters.png", left=0.09, right=0.9, bottom=0.07, top=0.95, hspace=0.12)
-
-    # alarm timeline (with the ground truth beside it when the bag holds it)
-    if run.truth:  # the operating point above the timeline: the truth's shaft speed
-        fig = Figure(figsize=(10, 5.2))
-        ax_n, ax = fig.subplots(2, 1, sharex=True, height_ratios=(1.0, 3.2))
-        # each truth span (blocks in one state: bag._add_truth) from its start to its end
-        t_truth = [float(r[k]) for r in run.truth for k in ("t_start_s", "t_end_s")]
-        speed = [float(r.get("shaft_speed_rad_s", "nan")) for r in run.truth for _ in "se"]
-        ax_n.plot(t_truth, speed, color="0.2", lw=1.0)
-        ax_n.set_ylabel("n (rad/s)")
-        ax_n.grid(alpha=0.3)
-    else:
-        fig = Figure(figsize=(10, 3.2))
+    def orbit(self) -> None:
+        """The orbit with the Poincare points (last ~50 revolutions of the orbit)."""
+        fig = Figure(figsize=(5.5, 5.5))
         ax = fig.subplots()
-        ax_n = ax
-    names = ["overall", *INDICATORS]
-    per: dict[str, list[tuple[float, str]]] = {n: [] for n in names}
-    for ev in events:
-        per["overall"].append((ev["data_time_s"], ev["level"]))
-    for ev in summary.get("indicator_events", []):
-        per[ev["indicator"]].append((ev["data_time_s"], ev["level"]))
-    t0 = dg.t_first["tilt"]
-    for row, n in enumerate(names):
-        seq = per[n] or [(t0, "OK")]
-        if seq[0][0] > t0:
-            seq = [(t0, "OK" if n != "overall" else "STALE"), *seq]
-        for i, (ts, lvl) in enumerate(seq):
-            te = seq[i + 1][0] if i + 1 < len(seq) else t_end
-            ax.barh(
-                row, max(te - ts, 1e-9), left=ts, color=_LEVEL_COLOUR.get(lvl, "0.6"), height=0.7
+        tilt = self.dg.tilt_tail.rows()
+        gx, ge = tilt[:, 1], tilt[:, 2]
+        dt = float(np.median(np.diff(tilt[:, 0]))) if tilt.shape[0] > 1 else 1.0
+        keep = int(min(tilt.shape[0], 50 * 2 * math.pi / self.speed / dt))
+        ax.plot(
+            gx[-keep:] * 1e3, ge[-keep:] * 1e3, lw=0.4, color="0.5", label="orbit (last 50 rev)"
+        )
+        pts = self.an.poincare_points()
+        if len(pts):
+            ax.plot(
+                pts[:, 0] * 1e3, pts[:, 1] * 1e3, "o", ms=4, color="C3", label="once per revolution"
             )
-    labels = list(names)
-    if run.truth:
-        truth_rows = {"truth: contact": "tab:purple", "truth: fault": "tab:brown"}
-        for row, (label, colour) in enumerate(truth_rows.items(), start=len(names)):
-            key = "contact" if label.endswith("contact") else "faults"
-            for t_a, t_b in _truth_spans(run.truth, key):
-                ax.barh(row, max(t_b - t_a, 1e-9), left=t_a, color=colour, height=0.7)
-            labels.append(label)
-    ax.set_yticks(range(len(labels)), labels)
-    ax.invert_yaxis()
-    ax.set_xlabel("rig time t (s)")
-    handles = [Rectangle((0, 0), 1, 1, color=c) for c in _LEVEL_COLOUR.values()]
-    ax_n.legend(
-        handles,
-        list(_LEVEL_COLOUR),
-        ncol=4,
-        fontsize=8,
-        loc="upper right",
-        bbox_to_anchor=(1.0, 1.25 if ax_n is ax else 1.45),
-    )
-    ax_n.set_title("Alarm timeline" + suffix, loc="left")
-    # room on the left for the indicator names, above for the legend
-    save(
-        fig,
-        "alarms.png",
-        left=0.16,
-        right=0.98,
-        bottom=0.16 if ax_n is ax else 0.1,
-        top=0.8 if ax_n is ax else 0.86,
-    )
+        ax.set_xlabel(r"$\gamma_\xi$ (mrad)")
+        ax.set_ylabel(r"$\gamma_\eta$ (mrad)")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title("Tilt orbit and Poincare points" + self.suffix, fontsize=10)
+        ax.legend(fontsize=8)
+        self.save(fig, "orbit.png", left=0.15, right=0.97, bottom=0.1, top=0.93)
 
-    # index
-    rows = "".join(
-        f"<tr><td>{ev['data_time_s']:.4f}</td><td class='{ev['level']}'>{ev['level']}</td>"
-        f"<td>{html.escape(ev['message'])}</td></tr>"
-        for ev in events
-    )
-    keys = (
-        "data_time_span_s",
-        "h_min_over_C0",
-        "h_min_over_sigma_min",
-        "contact_force_max_N",
-        "contact_time_fraction",
-        "contact_onset_s",
-        "spectrum_peaks",
-        "indicators_final",
-    )
-    facts = "".join(
-        f"<tr><th>{k}</th><td><code>{html.escape(json.dumps(summary.get(k)))}</code></td></tr>"
-        for k in keys
-        if k in summary
-    )
-    imgs = "".join(
-        f"<h2>{p.stem.replace('_', ' ')}</h2><img src='{p.name}' alt='{p.stem}'>" for p in files
-    )
-    name = html.escape(title)
-    doc = (
-        f'<!doctype html><html><head><meta charset="utf-8"><title>seal_rig run {name}</title>\n'
-        f"<style>{_CSS}</style>\n"
-        f"</head><body><h1>seal_rig run {name}</h1>\n"
-        f"<p>Steady window (second half) figures; SI units. sigma = {sig:g} m, C0 = {c0:g} m.</p>\n"
-        f"<table>{facts}</table>\n"
-        "<h2>Alarm events (overall level changes, data time)</h2>"
-        f"<table><tr><th>t (s)</th><th>level</th><th>message</th></tr>{rows}</table>\n"
-        f"{imgs}</body></html>"
-    )
-    (out / "report.html").write_text(doc)
-    files.append(out / "report.html")
-    return files
+    def meters(self) -> None:
+        """The meters (a bag recorded before the meter stream has none: no figure)."""
+        meters = self.dg.meters.rows()
+        if meters.shape[0] < 2:
+            return
+        fig = Figure(figsize=(10, 7.2))
+        _plot_meters(fig, meters, METER_CHANNELS, self.events, self.t_end)
+        fig.axes[0].set_title(
+            "Meters: friction, leakage, face temperature" + self.suffix, loc="left"
+        )
+        self.save(fig, "meters.png", left=0.09, right=0.9, bottom=0.07, top=0.95, hspace=0.12)
+
+    def alarms(self) -> None:
+        """The alarm timeline (with the ground truth beside it when the bag holds it)."""
+        run, dg, t_end = self.run, self.dg, self.t_end
+        if run.truth:  # the operating point above the timeline: the truth's shaft speed
+            fig = Figure(figsize=(10, 5.2))
+            ax_n, ax = fig.subplots(2, 1, sharex=True, height_ratios=(1.0, 3.2))
+            # each truth span (blocks in one state: bag._add_truth) from its start to its end
+            t_truth = [float(r[k]) for r in run.truth for k in ("t_start_s", "t_end_s")]
+            speed = [float(r.get("shaft_speed_rad_s", "nan")) for r in run.truth for _ in "se"]
+            ax_n.plot(t_truth, speed, color="0.2", lw=1.0)
+            ax_n.set_ylabel("n (rad/s)")
+            ax_n.grid(alpha=0.3)
+        else:
+            fig = Figure(figsize=(10, 3.2))
+            ax = fig.subplots()
+            ax_n = ax
+        names = ["overall", *INDICATORS]
+        per: dict[str, list[tuple[float, str]]] = {n: [] for n in names}
+        for ev in self.events:
+            per["overall"].append((ev["data_time_s"], ev["level"]))
+        for ev in self.summary.get("indicator_events", []):
+            per[ev["indicator"]].append((ev["data_time_s"], ev["level"]))
+        t0 = dg.t_first["tilt"]
+        for row, n in enumerate(names):
+            seq = per[n] or [(t0, "OK")]
+            if seq[0][0] > t0:
+                seq = [(t0, "OK" if n != "overall" else "STALE"), *seq]
+            for i, (ts, lvl) in enumerate(seq):
+                te = seq[i + 1][0] if i + 1 < len(seq) else t_end
+                ax.barh(
+                    row,
+                    max(te - ts, 1e-9),
+                    left=ts,
+                    color=_LEVEL_COLOUR.get(lvl, "0.6"),
+                    height=0.7,
+                )
+        labels = list(names)
+        if run.truth:
+            truth_rows = {"truth: contact": "tab:purple", "truth: fault": "tab:brown"}
+            for row, (label, colour) in enumerate(truth_rows.items(), start=len(names)):
+                key = "contact" if label.endswith("contact") else "faults"
+                for t_a, t_b in _truth_spans(run.truth, key):
+                    ax.barh(row, max(t_b - t_a, 1e-9), left=t_a, color=colour, height=0.7)
+                labels.append(label)
+        ax.set_yticks(range(len(labels)), labels)
+        ax.invert_yaxis()
+        ax.set_xlabel("rig time t (s)")
+        handles = [Rectangle((0, 0), 1, 1, color=c) for c in _LEVEL_COLOUR.values()]
+        ax_n.legend(
+            handles,
+            list(_LEVEL_COLOUR),
+            ncol=4,
+            fontsize=8,
+            loc="upper right",
+            bbox_to_anchor=(1.0, 1.25 if ax_n is ax else 1.45),
+        )
+        ax_n.set_title("Alarm timeline" + self.suffix, loc="left")
+        # room on the left for the indicator names, above for the legend
+        self.save(
+            fig,
+            "alarms.png",
+            left=0.16,
+            right=0.98,
+            bottom=0.16 if ax_n is ax else 0.1,
+            top=0.8 if ax_n is ax else 0.86,
+        )
+
+    def index(self) -> None:
+        """report.html: the run's facts, its alarm events and the figures."""
+        summary, files, title = self.summary, self.files, self.title
+        sig, c0 = self.settings.surface_sigma, self.settings.clearance
+        rows = "".join(
+            f"<tr><td>{ev['data_time_s']:.4f}</td><td class='{ev['level']}'>{ev['level']}</td>"
+            f"<td>{html.escape(ev['message'])}</td></tr>"
+            for ev in self.events
+        )
+        keys = (
+            "data_time_span_s",
+            "h_min_over_C0",
+            "h_min_over_sigma_min",
+            "contact_force_max_N",
+            "contact_time_fraction",
+            "contact_onset_s",
+            "spectrum_peaks",
+            "indicators_final",
+        )
+        facts = "".join(
+            f"<tr><th>{k}</th><td><code>{html.escape(json.dumps(summary.get(k)))}</code></td></tr>"
+            for k in keys
+            if k in summary
+        )
+        imgs = "".join(
+            f"<h2>{p.stem.replace('_', ' ')}</h2><img src='{p.name}' alt='{p.stem}'>" for p in files
+        )
+        name = html.escape(title)
+        doc = (
+            f'<!doctype html><html><head><meta charset="utf-8"><title>seal_rig run {name}</title>\n'
+            f"<style>{_CSS}</style>\n"
+            f"</head><body><h1>seal_rig run {name}</h1>\n"
+            f"<p>Steady window (second half) figures; SI units. sigma = {sig:g} m, "
+            f"C0 = {c0:g} m.</p>\n"
+            f"<table>{facts}</table>\n"
+            "<h2>Alarm events (overall level changes, data time)</h2>"
+            f"<table><tr><th>t (s)</th><th>level</th><th>message</th></tr>{rows}</table>\n"
+            f"{imgs}</body></html>"
+        )
+        (self.out / "report.html").write_text(doc)
+        files.append(self.out / "report.html")
