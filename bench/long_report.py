@@ -22,8 +22,9 @@ and prints the wall and CPU time per 10 ms frame that the longer bag adds (what 
 costs per frame, without the fixed cost of imports, pre-scans and figures).
 
 ``processes`` runs the analysis beside a reader process (seal_monitor_pkg.core.reader) in this
-process and prints the CPU per frame of each process and how many frames took the checks the
-reader formed ahead.
+process and prints the CPU per frame of each process and where the frames were checked (the
+check stages run in the reader; a tree before them formed checks ahead, and says how many
+frames took them).
 
 ``frames`` runs the analysis loop of `seal-rig analyze` in this process (from ``--tree``, default
 this one) and prints its CPU time per frame split into reading the bag, the monitor core (the
@@ -211,11 +212,15 @@ def processes(bag: Path) -> None:
     reader = (after.ru_utime + after.ru_stime) - (children.ru_utime + children.ru_stime)
     an = result["analyser"]
     n = max(an.frames, 1)
+    if hasattr(an, "frames_ahead"):  # a tree before the pipeline: checks formed ahead, taken
+        where = f"checks taken from the reader: data quality {an.frames_ahead}, probes "
+        where += f"{an.probes_ahead}"
+    else:  # the check stages ran in the reader: the analyser's process ran none of them
+        where = f"frames checked in the reader {an.frames}, in the analyser's {an.checks.frames}"
     print(
         f"{an.frames} frames: {wall:.2f} s wall ({1e3 * wall / n:.3f} ms a frame, "
         f"{100 * wall / n / 0.01:.1f} % of rig time); CPU ms per frame: analyser's process "
-        f"{1e3 * cpu / n:.3f}, reader process {1e3 * reader / n:.3f}; checks taken from the "
-        f"reader: data quality {an.frames_ahead}, probes {an.probes_ahead}; "
+        f"{1e3 * cpu / n:.3f}, reader process {1e3 * reader / n:.3f}; {where}; "
         f"load {os.getloadavg()[0]:.2f}"
     )
 

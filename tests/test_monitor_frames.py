@@ -53,9 +53,9 @@ def test_every_frame_is_as_recorded(stored, name):
 def test_a_changed_analyser_is_seen(stored, monkeypatch):
     """The comparison can fail: an analyser whose film margin is off by one part in 1e9, or
     whose overall message differs, is caught."""
-    from seal_monitor_pkg.core import pipeline
+    from seal_monitor_pkg.core import analyser
 
-    real = pipeline.min_of_median5
-    monkeypatch.setattr(pipeline, "min_of_median5", lambda h: real(h) * (1.0 + 1e-9))
+    real = analyser.min_of_median5
+    monkeypatch.setattr(analyser, "min_of_median5", lambda h: real(h) * (1.0 + 1e-9))
     got = json.loads(json.dumps(monitor_cases.run_case("hostile", SealAnalyser)))
     assert any(monitor_cases.differences(got, stored["hostile"], "hostile", rel=1e-12))

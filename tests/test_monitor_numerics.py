@@ -40,6 +40,21 @@ def test_the_spline_is_scipys_cubic_spline_to_the_last_bit():
         )
 
 
+def test_one_curve_at_one_point_is_the_spline_to_the_last_bit():
+    """What the shaft angle stage forms for the time of a revolution: one curve, one point."""
+    from seal_monitor_pkg.core.numerics import not_a_knot_value
+
+    rng = np.random.default_rng(11)
+    for trial in range(2000):
+        n = int(rng.integers(4, 300))
+        x = np.cumsum(rng.uniform(1e-3, 0.2, n)) + rng.uniform(-50.0, 50.0)
+        y = np.cumsum(rng.uniform(1e-6, 1e-4, n)) + rng.uniform(0.0, 100.0)
+        xi = float(rng.uniform(x[0] - 0.01, x[-1] + 0.01))
+        want = not_a_knot_spline(x, y[None, :], np.array([xi]))[0, 0]
+        assert not_a_knot_value(x, y, xi) == want, trial
+        assert want == interpolate.CubicSpline(x, y)(xi)
+
+
 def test_the_minimum_of_the_running_median_is_ndimages():
     rng = np.random.default_rng(2)
     for trial in range(2000):

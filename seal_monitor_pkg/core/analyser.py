@@ -38,6 +38,7 @@ from .alarms import LEVEL_NAMES, STALE, AlarmChannel, AlarmEvent
 from .assembler import FrameAssembler
 from .frame import REQUIRED_CHANNELS, block_problem
 from .meters import film_shear_integral
+from .numerics import min_of_median5
 from .pipeline import FRAME_VALUES, Checked, CheckedFrame, CheckedFrames, ClockStale
 from .settings import INDICATORS, MonitorSettings
 from .spectra import Spectrum, harmonic_count, nonsync_fraction, order_spectra, poincare_scatter
@@ -171,6 +172,18 @@ class SealAnalyser:
             self.alarms.set_overall(self.t, STALE, checked.message)
         return []
 
+    def _film_margin(self, h: np.ndarray | None) -> tuple[float, float]:
+        """(film margin in sigma, h_min / C0) of a frame's film (NaN: not measured, None).
+
+        The minimum of the 5-sample running median (mirrored at the ends: a one-sample spike,
+        an instrument's, is no contact), formed without the filter (numerics.min_of_median5).
+        """
+        s = self.settings
+        if h is None:
+            return math.nan, math.nan
+        h_low = min_of_median5(h) if h.size >= 5 else float(h.min())
+        return h_low / s.surface_sigma, h_low / s.clearance
+
     def take_counts(self, counts: Counts) -> None:
         """The check stages' counts, from another process (after its last frame)."""
         self._counts = counts
@@ -187,6 +200,8 @@ class SealAnalyser:
             self.probe_status = cf.probe_status or {}
             self.quality = "ok" if cf.film_problem is None else cf.film_problem
             v = self.values
+            film = cf.track.film if cf.film_problem is None else None
+            v["film_margin"], v["h_min_over_C0"] = self._film_margin(film)
             v.update(zip(FRAME_VALUES, cf.values, strict=True))
             v.update(self.tracker.indicators(t))
             events = self.alarms.update(t, v)

@@ -18,6 +18,7 @@ from scipy.linalg import lapack
 __all__ = [
     "min_of_median5",
     "not_a_knot_spline",
+    "not_a_knot_value",
 ]
 
 _dgtsv = lapack.dgtsv
@@ -36,6 +37,77 @@ def not_a_knot_spline(x: np.ndarray, y: np.ndarray, xi: np.ndarray) -> np.ndarra
     n = x.shape[0]
     if n < 4:  # the special cases of scipy's (n = 2, 3): not the monitor's frames
         return np.asarray(interpolate.CubicSpline(x, y.T)(xi)).T
+    solved = _slopes(x, y)
+    if solved is None:  # singular: let scipy say so
+        return np.asarray(interpolate.CubicSpline(x, y.T)(xi)).T
+    s, slope, dx = solved
+    # CubicHermiteSpline's coefficients at the intervals of the points (PPoly's search,
+    # extrapolating from the end intervals: the interior knots), and PPoly's evaluation
+    # c3 + c2 u + c1 u^2 + c0 u^3
+    # (np.take, not s[:, i]: that fancy index comes back with the curves innermost in memory,
+    # and every operation after it costs twice as much)
+    i = x[1:-1].searchsorted(xi, side="right")
+    s0, s1, sl, h = (
+        s.take(i, axis=1),
+        s.take(i + 1, axis=1),
+        slope.take(i, axis=1),
+        dx[i],
+    )
+    t = (s0 + s1 - 2 * sl) / h
+    c0 = t / h
+    c1 = (sl - s0) / h - t
+    u = xi - x[i]
+    u2 = u * u
+    return np.asarray(y.take(i, axis=1) + s0 * u + c1 * u2 + c0 * (u2 * u))
+
+
+def not_a_knot_value(x: np.ndarray, y: np.ndarray, xi: float) -> float:
+    """``not_a_knot_spline(x, y[None, :], np.array([xi]))[0, 0]``: one curve at one point.
+
+    The same system and the same operations on one curve, its two end rows and the evaluation
+    on Python floats (IEEE doubles, as numpy's): equal to the last bit
+    (tests/test_monitor_numerics.py), without a dozen numpy calls on one-element arrays.
+    """
+    n = x.shape[0]
+    if n < 4:
+        return float(not_a_knot_spline(x, y[None, :], np.array([xi]))[0, 0])
+    dx = x[1:] - x[:-1]
+    slope = (y[1:] - y[:-1]) / dx
+    dx0, dx1, dxm1, dxm2 = float(dx[0]), float(dx[1]), float(dx[-1]), float(dx[-2])
+    m0, m1, mm2, mm1 = float(slope[0]), float(slope[1]), float(slope[-2]), float(slope[-1])
+    d = np.empty(n)
+    d[1:-1] = 2 * (dx[:-1] + dx[1:])
+    d[0] = dx1
+    d[-1] = dxm2
+    du = np.empty(n - 1)
+    du[1:] = dx[:-1]
+    du[0] = d0 = float(x[2] - x[0])
+    dl = np.empty(n - 1)
+    dl[:-1] = dx[1:]
+    dl[-1] = d1 = float(x[-1] - x[-3])
+    b = np.empty(n)
+    b[1:-1] = 3 * (dx[1:] * slope[:-1] + dx[:-1] * slope[1:])
+    b[0] = ((dx0 + 2 * d0) * dx1 * m0 + (dx0 * dx0) * m1) / d0
+    b[-1] = ((dxm1 * dxm1) * mm2 + (2 * d1 + dxm1) * dxm2 * mm1) / d1
+    _, _, _, sol, info = _dgtsv(dl, d, du, b, 1, 1, 1, 1)
+    if info != 0:
+        return float(not_a_knot_spline(x, y[None, :], np.array([xi]))[0, 0])
+    i = int(x[1:-1].searchsorted(xi, side="right"))
+    s0, s1, sl, h = float(sol[i]), float(sol[i + 1]), float(slope[i]), float(dx[i])
+    t = (s0 + s1 - 2 * sl) / h
+    c0 = t / h
+    c1 = (sl - s0) / h - t
+    u = xi - float(x[i])
+    u2 = u * u
+    return float(y[i]) + s0 * u + c1 * u2 + c0 * (u2 * u)
+
+
+def _slopes(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The not-a-knot spline's slopes at the knots (m x n), the data's slopes and ``np.diff(x)``.
+
+    scipy.interpolate.CubicSpline's banded system (n >= 4), None when it is singular.
+    """
+    n = x.shape[0]
     dx = x[1:] - x[:-1]  # np.diff, without its overhead
     slope = (y[:, 1:] - y[:, :-1]) / dx
     # the banded system of scipy.interpolate.CubicSpline for not-a-knot ends (scalars as Python
@@ -56,27 +128,9 @@ def not_a_knot_spline(x: np.ndarray, y: np.ndarray, xi: np.ndarray) -> np.ndarra
     b[:, 0] = ((dx0 + 2 * d0) * dx1 * slope[:, 0] + (dx0 * dx0) * slope[:, 1]) / d0
     b[:, -1] = ((dxm1 * dxm1) * slope[:, -2] + (2 * d1 + dxm1) * dxm2 * slope[:, -1]) / d1
     _, _, _, sol, info = _dgtsv(dl, d, du, b.T, 1, 1, 1, 1)
-    if info != 0:  # singular: let scipy say so
-        return np.asarray(interpolate.CubicSpline(x, y.T)(xi)).T
-    s = sol.T
-    # CubicHermiteSpline's coefficients at the intervals of the points (PPoly's search,
-    # extrapolating from the end intervals: the interior knots), and PPoly's evaluation
-    # c3 + c2 u + c1 u^2 + c0 u^3
-    # (np.take, not s[:, i]: that fancy index comes back with the curves innermost in memory,
-    # and every operation after it costs twice as much)
-    i = x[1:-1].searchsorted(xi, side="right")
-    s0, s1, sl, h = (
-        s.take(i, axis=1),
-        s.take(i + 1, axis=1),
-        slope.take(i, axis=1),
-        dx[i],
-    )
-    t = (s0 + s1 - 2 * sl) / h
-    c0 = t / h
-    c1 = (sl - s0) / h - t
-    u = xi - x[i]
-    u2 = u * u
-    return np.asarray(y.take(i, axis=1) + s0 * u + c1 * u2 + c0 * (u2 * u))
+    if info != 0:
+        return None
+    return sol.T, slope, dx
 
 
 def min_of_median5(x: np.ndarray) -> float:

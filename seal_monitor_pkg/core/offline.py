@@ -260,31 +260,31 @@ def _analyze_read(
 ) -> dict[str, Any]:
     """:func:`_analyze` beside a reader process.
 
-    The reader reads the bag, keeps the digest and runs the check stages; this process the rest
-    of the monitor core on the frames it hands over.
+    The reader reads the bag and runs the check stages; this process keeps the digest and runs
+    the rest of the monitor core on what it hands over.
     """
     an = SealAnalyser(settings, use_contact_channel=header.use_contact)
     reader.start(settings, blocks_per_batch)
-    wf = _Waterfall(waterfall_every_s)
     span = header.span
+    digest = digest_for(span)
+    wf = _Waterfall(waterfall_every_s)
     t0 = span.t_first if span is not None else 0.0
     length = span.t_last - t0 if span is not None else 0.0
-    i = 0
-    for checked in reader.checked():
-        if checked is not None:
-            an.analyse(checked)
-            continue
-        # the end of a block's frames: where the in-process loop offers the waterfall
+    for i, (kind, channels, rows, problem, checked) in enumerate(reader.checked()):
+        for c in checked:
+            an.analyse(c)
+        if kind:  # a block (not the end of the bag): digested as the in-process loop does
+            digest.add(kind, channels, rows, problem)
         wf.offer(an, settings.max_order)
         if progress is not None and i % 256 == 255 and length > 0.0 and math.isfinite(an.t):
             done = an.t - t0
             progress(min(max(done / length, 0.0), 0.999), done)
-        i += 1
     if reader.counts is not None:
         an.take_counts(reader.counts)
+    reader.finish(run)
     if progress is not None:
         progress(1.0, an.t - t0 if math.isfinite(an.t) else 0.0)
-    return {"analyser": an, "digest": reader.finish(run), **wf.result()}
+    return {"analyser": an, "digest": digest, **wf.result()}
 
 
 def offline_alarm_events(an: SealAnalyser) -> list[dict[str, Any]]:

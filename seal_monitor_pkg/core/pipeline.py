@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -35,7 +35,6 @@ from .assembler import ClockFault, Dropped, FrameAssembler, MeterBlock, Ready
 from .checks import ProbeCheck, QualityCheck
 from .frame import Frame
 from .meters import MeterPairing, ShearIntegral
-from .numerics import min_of_median5
 from .settings import MonitorSettings
 from .tracking import AngleTrack, ShaftAngle
 
@@ -73,12 +72,34 @@ class CheckedFrame:
     problem: str | None  #: why it is not analysed (the monitor is STALE for it), or None
     film_problem: str | None = None  #: why the film margin cannot be measured, or None
     probe_status: dict[str, str] | None = None  #: per probe: "ok" or why not
-    #: film_margin, h_min_over_C0, contact_force, torque_rise, temperature_rate (NaN: unset)
-    values: tuple[float, float, float, float, float] | None = None
-    track: AngleTrack | None = None  #: the shaft angle to resample the tilts at
+    #: contact_force, torque_rise, temperature_rate (NaN: unset)
+    values: tuple[float, float, float] | None = None
+    #: the shaft angle to resample the tilts at, with the film the film margin is read from
+    track: AngleTrack | None = None
     counts: FrontCounts | None = None  #: the counts as of this frame (when snapshots are kept)
     #: the frame itself (in the process that joined it; not handed to another process)
     frame: Frame | None = None
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        # to another process: its fields as a tuple (a dataclass's pickling costs 3x)
+        counts = None if self.counts is None else tuple(self.counts)
+        fields = (self.t_end, self.problem, self.film_problem, self.probe_status, self.values)
+        return (_checked_frame, (*fields, self.track, counts, self.frame))
+
+
+def _checked_frame(
+    t_end: float,
+    problem: str | None,
+    film_problem: str | None,
+    probe_status: dict[str, str] | None,
+    values: tuple[float, float, float] | None,
+    track: AngleTrack | None,
+    counts: tuple[Any, ...] | None,
+    frame: Frame | None,
+) -> CheckedFrame:
+    """A :class:`CheckedFrame` from its pickled fields (the counts as a tuple)."""
+    got = None if counts is None else FrontCounts(*counts)
+    return CheckedFrame(t_end, problem, film_problem, probe_status, values, track, got, frame)
 
 
 @dataclass(slots=True)
@@ -100,7 +121,7 @@ class FrameDropped:
 Checked = CheckedFrame | ClockStale | FrameDropped
 
 #: the data-only indicators a checked frame carries, in its ``values``' order
-FRAME_VALUES = ("film_margin", "h_min_over_C0", "contact_force", "torque_rise", "temperature_rate")
+FRAME_VALUES = ("contact_force", "torque_rise", "temperature_rate")
 
 
 class CheckedFrames:
@@ -278,16 +299,14 @@ class CheckedFrames:
         film_problem = probes.problem if from_probes else None
         h = probes.h if from_probes else fr.h_min
         shear = None
-        film_margin = h_over_c0 = math.nan
         if h is not None and film_problem is None:
             uz = fr.u_z
             if uz is None:
                 uz = np.zeros(h.size)
-            shear = ShearIntegral(s, float(uz.mean()), float(h.mean()), beta)
-            # the minimum of the 5-sample running median (numerics.median5), formed without
-            # the filter
-            h_low = min_of_median5(h) if h.size >= 5 else float(h.min())
-            film_margin, h_over_c0 = h_low / s.surface_sigma, h_low / s.clearance
+            # the means as sums over the count: np.mean's own operations, without its overhead
+            shear = ShearIntegral(s, float(uz.sum()) / uz.size, float(h.sum()) / h.size, beta)
+            assert track is not None  # a frame that passed its checks was tracked
+            track.samples[3, track.overlap :] = h  # the film margin is the analysis's
         f_z = fr.f_z
         contact_force = float(f_z.max()) if f_z is not None else math.nan
         self.meters.take_frame(t0, t_end, shear)
@@ -297,7 +316,7 @@ class CheckedFrames:
             None,
             film_problem,
             self.probes.status,
-            (film_margin, h_over_c0, contact_force, torque_rise, temperature_rate),
+            (contact_force, torque_rise, temperature_rate),
             track,
             self.counts() if self.snapshots else None,
             None if self.snapshots else fr,

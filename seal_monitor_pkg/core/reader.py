@@ -1,16 +1,18 @@
 """A bag read in a second process, beside the monitor core that analyses it.
 
 Reading a bag (the MCAP records, the blocks out of their messages), keeping its digest
-(:class:`~seal_monitor_pkg.core.bag.RunDigest`) and the monitor's check stages (the frames
-joined, their data quality, the shaft angle, the probes' film, the meters paired:
+(:class:`~seal_monitor_pkg.core.bag.RunDigest`) and running the monitor's check stages (the
+frames joined, their data quality, the shaft angle, the probes' film, the meters paired:
 :class:`~seal_monitor_pkg.core.pipeline.CheckedFrames`) are about half of what one process spends
-per frame, and none of it needs the analyser's results: :class:`BagReaderProcess` does them in a
-child process and hands the checked frames to the caller in recorded order, in batches, while the
-caller runs the rest of the monitor core on them (order tracking, spectra, alarms:
+per frame, and none of it needs the analyser's results: :class:`BagReaderProcess` reads the bag
+and runs the check stages in a child process and hands the blocks, with what the stages made of
+them, to the caller in recorded order, in batches, while the caller keeps the digest and runs the
+rest of the monitor core (order tracking, spectra, alarms:
 :meth:`~seal_monitor_pkg.core.analyser.SealAnalyser.analyse`; docs/performance.md, "Reports of
-long runs"). The child also does the pre-scans (the seal's reports, the first and last tilt
-blocks, whether there is a contact stream) on its one opening of the bag, which for a bag of many
-splits costs seconds.
+long runs"). Started without settings it reads and digests the bag and hands over the blocks.
+The child also does the pre-scans (the seal's reports, the first and last tilt blocks, whether
+there is a contact stream) on its one opening of the bag, which for a bag of many splits costs
+seconds.
 
 Nothing here changes a result: the blocks are those :func:`~seal_monitor_pkg.core.bag.scan_bag`
 yields, in its order; the digest is fed as the in-process loop feeds it (each block judged by
@@ -79,6 +81,10 @@ READER_PROCESS_MIN_BYTES = {"fork": 16 * 2**20, "interpreter": 128 * 2**20}
 
 #: a block as the bag holds it: (stream kind, channel names, rows)
 RawBlock = tuple[str, tuple[str, ...], np.ndarray]
+#: a block, its verdict (None: usable) and what the check stages made of it; the last of a bag
+#: has kind "" (no block: the frames still waiting at its end)
+CheckedBlock = tuple[str, tuple[str, ...], np.ndarray, str | None, list[Checked]]
+_NO_ROWS = np.empty((0, 0))
 
 
 class ReaderProcessError(RuntimeError):
@@ -194,12 +200,13 @@ def _read(bag: str, seal_reports: bool, conn: Connection) -> None:
             settings, per_batch = conn.recv()
             run = BagRun()
             blocks = scan_bag(rig_bag, run, keep_diagnostics=False)
-            digest = digest_for(span)
+            digest: RunDigest | None = None
             if settings is None:
+                digest = digest_for(span)
                 _send_blocks(conn, blocks, digest, per_batch)
-            else:
+            else:  # the caller keeps the digest (the two processes' shares balanced)
                 checks = CheckedFrames(settings, use_contact, snapshots=True)
-                _send_checked(conn, blocks, digest, per_batch, checks)
+                _send_checked(conn, blocks, per_batch, checks)
             # the run and its digest (the tails' ring buffers: some 15 MB) with their arrays as
             # buffers of their own, received into place (no second copy of them in the caller)
             buffers: list[pickle.PickleBuffer] = []
@@ -238,29 +245,22 @@ def _send_blocks(
 
 
 def _send_checked(
-    conn: Connection,
-    blocks: Iterator[RawBlock],
-    digest: RunDigest,
-    per_batch: int,
-    checks: CheckedFrames,
+    conn: Connection, blocks: Iterator[RawBlock], per_batch: int, checks: CheckedFrames
 ) -> None:
-    """The blocks through the check stages: their checked frames in batches.
+    """The blocks through the check stages, in batches of ``per_batch`` blocks.
 
-    Batches of ``per_batch`` blocks (each block's frames followed by None), with the stages'
-    counts after each batch.
+    Each block with its verdict (:func:`~seal_monitor_pkg.core.frame.block_problem`) and what
+    the stages made of it (:data:`CheckedBlock`); the stages' counts after each batch; at the
+    end the frames still waiting (with no block).
     """
-    batch: list[Checked | None] = []
-    n = 0
+    batch: list[CheckedBlock] = []
     for kind, channels, rows in blocks:
-        batch.extend(checks.feed(kind, channels, rows))
-        batch.append(None)
-        digest.add(kind, channels, rows, checks.assembler.last_block_problem)
-        n += 1
-        if n >= per_batch:
+        checked = list(checks.feed(kind, channels, rows))
+        batch.append((kind, channels, rows, checks.assembler.last_block_problem, checked))
+        if len(batch) >= per_batch:
             conn.send(("checked", batch, checks.counts()))
-            batch, n = [], 0
-    batch.extend(checks.flush())  # the frames still waiting at the end of the bag
-    batch.append(None)
+            batch = []
+    batch.append(("", (), _NO_ROWS, None, list(checks.flush())))  # the end of the bag
     conn.send(("checked", batch, checks.counts()))
 
 
@@ -288,7 +288,7 @@ class BagReaderProcess:
             finally:
                 theirs.close()
             self._conn = Connection(mine.detach())
-        self._end: tuple[BagRun, RunDigest] | None = None
+        self._end: tuple[BagRun, RunDigest | None] | None = None
         #: the check stages' counts after the last batch of checked frames received
         self.counts: FrontCounts | None = None
 
@@ -345,11 +345,11 @@ class BagReaderProcess:
             yield from batch
             del batch
 
-    def checked(self) -> Iterator[Checked | None]:
-        """What the check stages yield for the bag's blocks, in recorded order (with settings).
+    def checked(self) -> Iterator[CheckedBlock]:
+        """The bag's blocks with what the check stages made of them, in recorded order.
 
-        Each block's checked frames, clock faults and dropped frames, then None.
-        :attr:`counts` holds the stages' counts after the last batch received.
+        (Started with settings.) :attr:`counts` holds the stages' counts after the last batch
+        received.
         """
         while True:
             msg = self._receive("checked")
@@ -362,8 +362,11 @@ class BagReaderProcess:
             yield from batch
             del batch
 
-    def finish(self, run: BagRun) -> RunDigest:
-        """After :meth:`blocks`: the header, alarms, truth, counts into ``run``; the digest."""
+    def finish(self, run: BagRun) -> RunDigest | None:
+        """After the blocks: the header, alarms, truth, counts into ``run``; the digest.
+
+        The digest is None after :meth:`checked` (the caller kept it).
+        """
         if self._end is None:
             raise ReaderProcessError("finish() before the blocks were all read")
         got, digest = self._end

@@ -24,10 +24,11 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from .numerics import not_a_knot_spline
+from .numerics import not_a_knot_spline, not_a_knot_value
 from .settings import MonitorSettings
 from .spectra import (
     Spectrum,
@@ -44,18 +45,42 @@ TWO_PI = 2.0 * math.pi
 
 @dataclass(slots=True)
 class AngleTrack:
-    """One frame's shaft angle as the order tracking resamples it.
+    """One frame's shaft angle as the order tracking resamples it, with the frame's film.
 
-    The knots carry the previous frame's last :data:`ShaftAngle.OVERLAP` samples first (none when
-    the tracking restarted at this frame), so the spline runs on across frames.
+    The samples carry the previous frame's last :data:`ShaftAngle.OVERLAP` samples first
+    (``overlap`` of them; none when the tracking restarted at this frame), so the spline runs on
+    across frames.
     """
 
-    knots: np.ndarray  #: unwrapped shaft angle of the samples (rad), increasing but for standstill
-    rows: np.ndarray  #: gamma_xi and gamma_eta at the knots (2 x knots, rad)
+    #: 4 x K: the unwrapped shaft angle (rad; the spline's knots, increasing but for standstill),
+    #: gamma_xi and gamma_eta (rad) of the samples, and the film thickness the film margin is read
+    #: from (m; NaN where not measured: set by the check stages). One array: one to hand to
+    #: another process
+    samples: np.ndarray
+    overlap: int  #: samples of the previous frame first
     first: int  #: order-domain index of the first angle to resample at (2 pi first / N)
     last: int  #: of the last (first - 1: the frame reaches none)
     monotone: bool  #: the angle increases throughout (else linear, on the increasing pieces)
     fresh: bool  #: the tracking (re)started at this frame: nothing before it continues
+
+    @property
+    def knots(self) -> np.ndarray:
+        """The unwrapped shaft angle of the samples (rad)."""
+        return self.samples[0]
+
+    @property
+    def rows(self) -> np.ndarray:
+        """gamma_xi and gamma_eta at the knots (2 x K, rad)."""
+        return self.samples[1:3]
+
+    @property
+    def film(self) -> np.ndarray:
+        """The frame's film thickness (m, per sample of the frame; NaN: not measured)."""
+        return self.samples[3, self.overlap :]
+
+    def __reduce__(self) -> tuple[type[AngleTrack], tuple[Any, ...]]:
+        fields = (self.samples, self.overlap, self.first, self.last, self.monotone, self.fresh)
+        return (AngleTrack, fields)
 
 
 class ShaftAngle:
@@ -66,8 +91,8 @@ class ShaftAngle:
 
     def __init__(self, samples_per_revolution: int) -> None:
         self.samples_per_revolution = samples_per_revolution
-        #: the previous frame's last samples: unwrapped angles and (gamma_xi, gamma_eta, t) rows
-        self._last: tuple[np.ndarray, np.ndarray] | None = None
+        #: the previous frame's last samples: rows unwrapped angle, gamma_xi, gamma_eta, film, t
+        self._last: np.ndarray | None = None
         self._next: int | None = None  # the order-domain index of the next angle to reach
         #: data time of the last revolution (the start of the tracking before the first one)
         self.last_revolution_t: float | None = None
@@ -93,27 +118,24 @@ class ShaftAngle:
         fresh = self._last is None
         if self._last is None:
             ang = np.unwrap(ang_wrapped)
-            aa = ang
-            rows = np.empty((3, n))  # the curves of the spline: gamma_xi, gamma_eta, t
-            rows[0], rows[1], rows[2] = gxi, geta, t
+            k = 0
+            samples = np.empty((5, n))  # the unwrapped angle, the spline's curves, film, t
         else:
-            a_prev, r_prev = self._last  # the previous frame's tail
+            prev = self._last  # the previous frame's tail
             # continue the unwrapped angle: per-sample increments wrapped to (-pi, pi]
             # (np.diff of [a_prev[-1] % 2 pi, *ang_wrapped], written out)
             d = np.empty(n)
-            d[0] = ang_wrapped[0] - a_prev[-1] % TWO_PI
+            d[0] = ang_wrapped[0] - prev[0, -1] % TWO_PI
             d[1:] = ang_wrapped[1:] - ang_wrapped[:-1]
             d = (d + math.pi) % TWO_PI - math.pi
-            ang = a_prev[-1] + d.cumsum()
-            k = a_prev.size
-            aa = np.empty(k + n)
-            aa[:k], aa[k:] = a_prev, ang
-            rows = np.empty((3, k + n))
-            rows[:, :k] = r_prev
-            rows[0, k:], rows[1, k:], rows[2, k:] = gxi, geta, t
-        k = self.OVERLAP
-        self._last = (ang[-k:].copy(), rows[:, -k:].copy())
-        tt = rows[2]
+            ang = prev[0, -1] + d.cumsum()
+            k = prev.shape[1]
+            samples = np.empty((5, k + n))
+            samples[:, :k] = prev
+        samples[0, k:], samples[1, k:], samples[2, k:], samples[4, k:] = ang, gxi, geta, t
+        samples[3, k:] = math.nan
+        self._last = samples[:, -self.OVERLAP :].copy()
+        aa, tt = samples[0], samples[4]
         if aa.size > 1 and tt[-1] > tt[0]:
             self.shaft_speed = float((ang[-1] - aa[0]) / (tt[-1] - tt[0]))
         spr = self.samples_per_revolution
@@ -126,7 +148,7 @@ class ShaftAngle:
         j1 = math.floor(aa[-1] / dtheta + 1e-9)
         inc = aa[1:] - aa[:-1]
         monotone = bool(inc.min() > 0.0) if inc.size else False
-        track = AngleTrack(aa, rows[:2], first, j1, monotone, fresh)
+        track = AngleTrack(samples[:4], k, first, j1, monotone, fresh)
         if j1 < first:
             return track
         # the revolutions: the order-domain indices j (first <= j <= j1) with j % spr == 0
@@ -135,8 +157,13 @@ class ShaftAngle:
             self.revolutions += int(revs.size)
             # the time of the last one, from the spline (or the pieces) the tilts are resampled
             # on: the same values as resampling t with them (each curve is solved on its own)
-            theta = np.array([(first + int(revs[-1])) * dtheta])
-            self.last_revolution_t = float(resample(track, tt[None, :], theta)[0, 0])
+            theta = (first + int(revs[-1])) * dtheta
+            if monotone:
+                self.last_revolution_t = not_a_knot_value(aa, tt, theta)
+            else:
+                self.last_revolution_t = float(
+                    resample(track, tt[None, :], np.array([theta]))[0, 0]
+                )
         self._next = j1 + 1
         return track
 
