@@ -25,16 +25,15 @@ frames (:meth:`SealAnalyser.analyse`; :mod:`seal_monitor_pkg.core.reader`).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Mapping
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
-from seal_sim_pkg.interface.seal import parse_seal_values, seal_mismatches, seal_values
-
 from .alarm_logic import AlarmLogic, Status
-from .alarms import LEVEL_NAMES, STALE, AlarmChannel, AlarmEvent
+from .alarms import STALE, AlarmEvent
 from .assembler import FrameAssembler
 from .frame import REQUIRED_CHANNELS, block_problem
 from .meters import film_shear_integral
@@ -42,6 +41,7 @@ from .numerics import min_of_median5
 from .pipeline import FRAME_VALUES, Checked, CheckedFrame, CheckedFrames, ClockStale
 from .settings import INDICATORS, MonitorSettings
 from .spectra import Spectrum, harmonic_count, nonsync_fraction, order_spectra, poincare_scatter
+from .status import Counts, indicator_status, overall_status, seal_mismatch, seal_parameters
 from .tracking import OrderTracker
 
 __all__ = [
@@ -60,36 +60,28 @@ __all__ = [
 _SIZES = ("samples_per_revolution", "spectrum_revolutions", "spectrum_averages", "poincare_points")
 
 
-class Counts(Protocol):
-    """The check stages' counts, live or as of a frame."""
-
-    @property
-    def frames(self) -> int: ...
-    @property
-    def frames_incomplete(self) -> int: ...
-    @property
-    def late_blocks(self) -> int: ...
-    @property
-    def clock_faults(self) -> int: ...
-    @property
-    def unusable(self) -> dict[str, int]: ...
-    @property
-    def last_unusable(self) -> str: ...
-    @property
-    def data_gaps(self) -> int: ...
-    @property
-    def samples_missing(self) -> int: ...
-    @property
-    def revolutions(self) -> int: ...
-    @property
-    def shaft_speed(self) -> float: ...
-    @property
-    def meter_blocks(self) -> int: ...
-
-
 def _counted(name: str) -> property:
     """An analyser attribute that reads the check stages' count ``name``."""
     return property(lambda self: getattr(self._counts, name), doc=f"The check stages' {name}.")
+
+
+def _via(*path: str) -> property:
+    """An analyser attribute that reads a stage's (``path``: the stage, ..., the attribute)."""
+    return property(
+        lambda self: functools.reduce(getattr, path, self), doc=f"{'.'.join(path)} (read only)."
+    )
+
+
+def film_margin(s: MonitorSettings, h: np.ndarray | None) -> tuple[float, float]:
+    """(film margin in sigma, h_min / C0) of a frame's film thickness ``h`` (NaN: None).
+
+    The minimum of the 5-sample running median (mirrored at the ends: a one-sample spike, an
+    instrument's, is no contact), formed without the filter (numerics.min_of_median5).
+    """
+    if h is None:
+        return math.nan, math.nan
+    h_low = min_of_median5(h) if h.size >= 5 else float(h.min())
+    return h_low / s.surface_sigma, h_low / s.clearance
 
 
 class SealAnalyser:
@@ -172,18 +164,6 @@ class SealAnalyser:
             self.alarms.set_overall(self.t, STALE, checked.message)
         return []
 
-    def _film_margin(self, h: np.ndarray | None) -> tuple[float, float]:
-        """(film margin in sigma, h_min / C0) of a frame's film (NaN: not measured, None).
-
-        The minimum of the 5-sample running median (mirrored at the ends: a one-sample spike,
-        an instrument's, is no contact), formed without the filter (numerics.min_of_median5).
-        """
-        s = self.settings
-        if h is None:
-            return math.nan, math.nan
-        h_low = min_of_median5(h) if h.size >= 5 else float(h.min())
-        return h_low / s.surface_sigma, h_low / s.clearance
-
     def take_counts(self, counts: Counts) -> None:
         """The check stages' counts, from another process (after its last frame)."""
         self._counts = counts
@@ -201,7 +181,7 @@ class SealAnalyser:
             self.quality = "ok" if cf.film_problem is None else cf.film_problem
             v = self.values
             film = cf.track.film if cf.film_problem is None else None
-            v["film_margin"], v["h_min_over_C0"] = self._film_margin(film)
+            v["film_margin"], v["h_min_over_C0"] = film_margin(self.settings, film)
             v.update(zip(FRAME_VALUES, cf.values, strict=True))
             v.update(self.tracker.indicators(t))
             events = self.alarms.update(t, v)
@@ -223,50 +203,19 @@ class SealAnalyser:
     shaft_speed = _counted("shaft_speed")
     meter_blocks = _counted("meter_blocks")
 
-    @property
-    def last_block_problem(self) -> str | None:
-        """block_problem of the last block fed (None: usable); the offline digest reads it."""
-        return self.checks.assembler.last_block_problem
-
-    @property
-    def last_frame_wall_s(self) -> float | None:
-        """Wall time (the caller's clock) of the last analysed frame, for the STALE timeout."""
-        return self.checks.assembler.last_frame_wall_s
-
-    @property
-    def channels(self) -> dict[str, AlarmChannel]:
-        """The alarm channel of each indicator."""
-        return self.alarms.channels
-
-    @property
-    def events(self) -> list[AlarmEvent]:
-        """The channels' level changes so far."""
-        return self.alarms.events
-
-    @property
-    def overall_events(self) -> list[tuple[float, int, int, str]]:
-        """The overall level's changes so far: (data time, level, previous level, message)."""
-        return self.alarms.overall_events
-
-    @property
-    def overall_level(self) -> int:
-        """The overall contact level (OK, WARN, ERROR, STALE)."""
-        return self.alarms.overall_level
-
-    @property
-    def overall_message(self) -> str:
-        """What the overall level says."""
-        return self.alarms.overall_message
-
-    @property
-    def spectrum(self) -> Spectrum | None:
-        """The last order spectrum formed (None before the buffer holds a segment)."""
-        return self.tracker.spectrum
-
-    @property
-    def changes_pending(self) -> bool:
-        """Level changes not yet taken (:meth:`take_changes`)."""
-        return self.alarms.changes_pending
+    #: block_problem of the last block fed (None: usable); the offline digest reads it
+    last_block_problem = _via("checks", "assembler", "last_block_problem")
+    #: wall time (the caller's clock) of the last analysed frame, for the STALE timeout
+    last_frame_wall_s = _via("checks", "assembler", "last_frame_wall_s")
+    channels = _via("alarms", "channels")  #: the alarm channel of each indicator
+    events = _via("alarms", "events")  #: the channels' level changes so far
+    #: the overall level's changes so far: (data time, level, previous level, message)
+    overall_events = _via("alarms", "overall_events")
+    overall_level = _via("alarms", "overall_level")  #: OK, WARN, ERROR or STALE
+    overall_message = _via("alarms", "overall_message")  #: what the overall level says
+    #: the last order spectrum formed (None before the buffer holds a segment)
+    spectrum = _via("tracker", "spectrum")
+    changes_pending = _via("alarms", "changes_pending")  #: level changes not yet taken
 
     def take_changes(self) -> list[Status]:
         """The statuses of the overall level changes since the last call, oldest first.
@@ -325,16 +274,7 @@ class SealAnalyser:
 
     def seal_parameters(self) -> dict[str, Any]:
         """The shared seal parameters the monitor is set for (probe radius made explicit)."""
-        s = self.settings
-        return {
-            "surface_sigma": s.surface_sigma,
-            "clearance": s.clearance,
-            "inner_radius": s.inner_radius,
-            "outer_radius": s.outer_radius,
-            "coning": s.coning,
-            "probe_angles_deg": list(s.probe_angles_deg),
-            "probe_radius": s.probe_radius or s.outer_radius,
-        }
+        return seal_parameters(self.settings)
 
     def note_seal(self, reported: Mapping[str, str]) -> bool:
         """Compare the seal's own parameters (as its simulator reports them) with the settings.
@@ -343,54 +283,15 @@ class SealAnalyser:
         :attr:`seal_mismatch` (shown in the status values; '' when they agree to 0.1 %) and
         returns True when that changed.
         """
-        theirs = parse_seal_values(reported)
-        text = "; ".join(seal_mismatches(self.seal_parameters(), theirs))
-        changed = text != self.seal_mismatch
-        self.seal_mismatch = text
+        text = seal_mismatch(self.settings, reported)
+        changed, self.seal_mismatch = text != self.seal_mismatch, text
         return changed
 
     # ------------------------------------------------------------------ statuses
     def status(self) -> Status:
         """The overall contact status (what the alarm topic carries)."""
-        c = self._counts
-        vals = {
-            "level": LEVEL_NAMES[self.overall_level],
-            "data_quality": self.quality,
-            "onset_time_s": f"{self.onset_t():.6f}",
-            "data_time_s": f"{self.t:.6f}",
-            "shaft_speed_rad_s": f"{c.shaft_speed:.6g}",
-            "revolutions": str(c.revolutions),
-            "frames_incomplete": str(c.frames_incomplete),
-            "data_gaps": str(c.data_gaps),
-            "samples_missing": str(c.samples_missing),
-            "unusable_messages": str(sum(c.unusable.values())),
-            "last_unusable": c.last_unusable,
-            "clock_faults": str(c.clock_faults),
-            "late_blocks": str(c.late_blocks),
-            "h_min_over_C0": f"{self.values.get('h_min_over_C0', math.nan):.6g}",
-            **seal_values(self.seal_parameters()),
-            "seal_mismatch": self.seal_mismatch,
-            "film_source": self.settings.film_source,
-            **{f"{name}_status": status for name, status in self.probe_status.items()},
-        }
-        for name, ch in self.channels.items():
-            vals[name] = f"{self.values.get(name, math.nan):.6g}"
-            vals[f"{name}_level"] = LEVEL_NAMES[ch.level]
-        return Status(self.overall_level, self.overall_message, self.t, vals)
+        return overall_status(self, self._counts)
 
     def indicator_status(self, name: str) -> Status:
         """The status of one indicator (STALE when the data are)."""
-        ch = self.channels[name]
-        level = STALE if self.overall_level == STALE else ch.level
-        msg = self.quality if level == STALE else ch.describe()
-        spec = INDICATORS[name]
-        sp = ch.setpoints
-        vals = {
-            "value": f"{self.values.get(name, math.nan):.6g}",
-            "unit": spec.unit,
-            "alert": f"{sp.alert:g}",
-            "danger": f"{sp.danger:g}",
-            "onset_time_s": f"{ch.onset_t:.6f}",
-            "enabled": str(self.settings.enabled(name)).lower(),
-        }
-        return Status(level, msg, self.t, vals)
+        return indicator_status(self, name)
