@@ -257,12 +257,22 @@ def _records(path: Path) -> Any:
 
 
 def compare(
-    old_tree: Path, new_tree: Path, streams: Path | None, bags: list[Path], work: Path
+    old_tree: Path,
+    new_tree: Path,
+    streams: Path | None,
+    bags: list[Path],
+    work: Path,
+    old_records: Path | None = None,
 ) -> int:
+    """Replay through both trees (the old one's records reused from ``old_records``); print."""
     work.mkdir(parents=True, exist_ok=True)
     outs = {}
     for label, tree in (("old", old_tree), ("new", new_tree)):
         out = work / f"records_{label}.pkl"
+        if label == "old" and old_records is not None:
+            print(f"the old tree's records: {old_records}", flush=True)
+            outs[label] = old_records
+            continue
         cmd = [sys.executable, str(HERE / "monitor_equivalence.py"), "replay", "--tree", str(tree)]
         cmd += ["--out", str(out)]
         if streams is not None:
@@ -319,6 +329,12 @@ def main() -> int:
     m.add_argument("--bags", type=Path, nargs="*", default=[])
     m.add_argument("--bag-root", type=Path, default=None, help="every bag under DIR (*/bag)")
     m.add_argument("--work", type=Path, default=Path("/tmp/monitor_equivalence"))
+    m.add_argument(
+        "--old-records",
+        type=Path,
+        default=None,
+        help="the old tree's records of an earlier compare of the same streams and bags",
+    )
     a = ap.parse_args()
     if a.cmd == "capture":
         return capture(a.tree.resolve(), a.out.resolve(), a.tests)
@@ -337,7 +353,9 @@ def main() -> int:
     bags = list(a.bags)
     if a.bag_root is not None:
         bags += sorted(p for p in a.bag_root.glob("*/bag") if p.is_dir())
-    return compare(a.old_tree.resolve(), a.new_tree.resolve(), a.streams, bags, a.work)
+    return compare(
+        a.old_tree.resolve(), a.new_tree.resolve(), a.streams, bags, a.work, a.old_records
+    )
 
 
 if __name__ == "__main__":

@@ -148,9 +148,8 @@ def test_report_memory_does_not_grow_with_the_recording(bags):
     """Peak memory of the analysis behind the report on a 1 s and a 6 s bag: the 5 s more may
     cost at most 5 x 0.28 MB (1 GB per hour of rig time, scaled), in one process and beside a
     reader process. Beside a reader process each peak is the least of three runs: one run in a
-    few peaks up to 1.5 MB higher than the others, whatever the bag's length (at the handover
-    of the digest at the end: 22.3-23.5 MB over 1, 6 and 12 s bags; in one process they agree
-    to 0.2 MB). Reading the whole bag into
+    few peaks up to 1.5 MB higher than the others, whatever the bag's length (in one process
+    they agree to 0.2 MB). Reading the whole bag into
     memory, as the report did, costs 5 s x ~2.3 MB/s more (checked too: the measure sees the
     difference). The figures are drawn from what the analysis keeps (bounded by construction:
     envelopes of at most 2 x 4000 bins, the last 2^18 samples, 2000 spectra)."""
