@@ -33,7 +33,7 @@ from seal_sim_pkg.core.simulation import Simulation
 
 
 @njit(cache=False)
-def _loop_rhs(c, coeffs, ys, fq, cx, cw, tq, want_jac, calls):
+def _loop_rhs(ka, ys, want_jac, calls):
     n = ys.shape[0]
     dy = np.empty(8)
     jac = np.zeros((8, 8))
@@ -42,7 +42,7 @@ def _loop_rhs(c, coeffs, ys, fq, cx, cw, tq, want_jac, calls):
     dload = np.empty((3, 10))
     acc = 0.0
     for i in range(calls):
-        kernels.rhs_jac(c, coeffs, ys[i % n], fq, cx, cw, tq, want_jac, dy, jac, tot, con, dload)
+        kernels.rhs_jac(ka, ys[i % n], want_jac, dy, jac, tot, con, dload)
         acc += dy[5]
     return acc
 
@@ -55,22 +55,22 @@ def _loop_rhs(c, coeffs, ys, fq, cx, cw, tq, want_jac, calls):
     error_model="numpy",
     _nrt=False,
 )
-def _loop_contact(c, coeffs, ys, no_film, cx, cw, tq, calls, tot, con, dload):
+def _loop_contact(ka_contact, ys, calls, tot, con, dload):
     n = ys.shape[0]
     acc = 0.0
     for i in range(calls):
-        kernels.loads(c, coeffs, ys[i % n], no_film, cx, cw, tq, True, tot, con, dload)
+        kernels.loads(ka_contact, ys[i % n], True, tot, con, dload)
         acc += con[2]
     return acc
 
 
 @njit(cache=False)
-def _loop_losses(c, coeffs, ys, cx, cw, tq, vx, vw, calls):
+def _loop_losses(ka, ys, vx, vw, calls):
     n = ys.shape[0]
     out = np.empty(3)
     acc = 0.0
     for i in range(calls):
-        kernels.film_losses(c, coeffs, ys[i % n], cx, cw, tq, vx, vw, out)
+        kernels.film_losses(ka, ys[i % n], vx, vw, out)
         acc += out[1]
     return acc
 
@@ -104,72 +104,21 @@ def main() -> int:
         ys.append(sim.state)
     states = np.array(ys)
     s = sim.setup
-    c = sim.const
+    ka = sim.arrays
     load0 = os.getloadavg()[0]
     n = args.calls
     r = args.repeats
-    t_rhs = _cpu_us(
-        lambda k: _loop_rhs(
-            c,
-            s.table_coeffs,
-            states,
-            s.fluid_table,
-            s.contact_nodes,
-            s.contact_weights,
-            s.theta_table,
-            False,
-            k,
-        ),
-        n,
-        r,
-    )
-    t_jac = _cpu_us(
-        lambda k: _loop_rhs(
-            c,
-            s.table_coeffs,
-            states,
-            s.fluid_table,
-            s.contact_nodes,
-            s.contact_weights,
-            s.theta_table,
-            True,
-            k,
-        ),
-        n,
-        r,
-    )
+    t_rhs = _cpu_us(lambda k: _loop_rhs(ka, states, False, k), n, r)
+    t_jac = _cpu_us(lambda k: _loop_rhs(ka, states, True, k), n, r)
+    contact_only = ka._replace(fq=np.empty((6, 0)))
     t_con = _cpu_us(
         lambda k: _loop_contact(
-            c,
-            s.table_coeffs,
-            states,
-            np.empty((6, 0)),
-            s.contact_nodes,
-            s.contact_weights,
-            s.theta_table,
-            k,
-            np.empty(3),
-            np.empty(3),
-            np.empty((3, 10)),
+            contact_only, states, k, np.empty(3), np.empty(3), np.empty((3, 10))
         ),
         n,
         r,
     )
-    t_loss = _cpu_us(
-        lambda k: _loop_losses(
-            c,
-            s.table_coeffs,
-            states,
-            s.contact_nodes,
-            s.contact_weights,
-            s.theta_table,
-            sim._shear_x,
-            sim._shear_w,
-            k,
-        ),
-        n // 4,
-        r,
-    )
+    t_loss = _cpu_us(lambda k: _loop_losses(ka, states, sim._shear_x, sim._shear_w, k), n // 4, r)
     # the whole integrator per accepted step: advance over 0.5 s from the same settled state
     # (kernel only: no meters, probes or Python per chunk)
     snap = (
@@ -195,29 +144,9 @@ def main() -> int:
         ws, y0, f0, y1, f1, fn, jac1, cl = (a.copy() for a in snap)
         ws[kernels.W_HMAX] = n_h
         n0 = ws[kernels.W_NSTEP]
+        st = kernels.IntegratorState(ws, sim.scale, y0, f0, y1, f1, fn, jac1, cl)
         c0 = time.process_time()
-        kernels.advance(
-            c,
-            s.table_coeffs,
-            s.fluid_table,
-            s.contact_nodes,
-            s.contact_weights,
-            s.theta_table,
-            sim.rtol,
-            sim.atol,
-            sim.scale,
-            ws,
-            y0,
-            f0,
-            y1,
-            f1,
-            fn,
-            jac1,
-            cl,
-            times,
-            float(t_start + span),
-            out,
-        )
+        kernels.advance(ka, st, sim.rtol, sim.atol, times, float(t_start + span), out)
         dt = time.process_time() - c0
         steps = int(ws[kernels.W_NSTEP] - n0)
         per_step.append(dt / steps * 1e6)

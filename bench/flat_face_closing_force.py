@@ -14,7 +14,7 @@ import os
 import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
-from seal_sim_pkg.core.model import C_FCLS
+from seal_sim_pkg.core.model import ModelConstants
 from seal_sim_pkg.core.params import SealParameters, derive, preset_path
 from seal_sim_pkg.core.simulation import Simulation
 
@@ -39,8 +39,8 @@ print("F_cls for flat with the coned design r_b:", fcls)
 for label, F in (("own r_b", None), ("coned design r_b", fcls)):
     sim = Simulation(pf)
     if F is not None:
-        sim.const[C_FCLS] = F
-        sim.setup.const[C_FCLS] = F
+        sim.constants.closing_force = F
+        ModelConstants(sim.setup.const).closing_force = F
         sim._eval_at_y1()
         sim.f1[:] = sim.fn
         sim.f0[:] = sim.fn

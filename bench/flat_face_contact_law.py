@@ -28,7 +28,7 @@ from seal_sim_pkg.core.contact import (
     TABLE_LOW_H_OVER_SIGMA,
     TABLE_STEP_H_OVER_SIGMA,
 )
-from seal_sim_pkg.core.model import C_HCUT
+from seal_sim_pkg.core.model import ModelConstants
 from seal_sim_pkg.core.params import SealParameters, preset_path
 from seal_sim_pkg.core.simulation import Simulation
 
@@ -49,7 +49,7 @@ def exponential_setup(sim: Simulation, lo: float, hi: float):
     log_c[3] = lin[:-1]
     coeffs = np.ascontiguousarray(np.vstack([p_spline.c, log_c]).T)
     const = sim.setup.const.copy()
-    const[C_HCUT] = x_cut * tab.sigma
+    ModelConstants(const).contact_cutoff_gap = x_cut * tab.sigma
     sim.setup = dataclasses.replace(sim.setup, table_coeffs=coeffs, const=const)
     sim.reset()
     # the fit against Eq. 26 (our table) at a few film thicknesses

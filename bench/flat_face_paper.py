@@ -29,7 +29,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 import numpy as np
 
 from seal_sim_pkg.core.analysis import order_spectrum, poincare_points, return_error, spectrum_peaks
-from seal_sim_pkg.core.model import C_FCLS
+from seal_sim_pkg.core.model import ModelConstants
 from seal_sim_pkg.core.params import SealParameters, preset_path
 from seal_sim_pkg.core.simulation import Series, Simulation
 
@@ -58,8 +58,8 @@ def run(p: SealParameters, d_fcls: float = 0.0, rate_eta: float | None = None) -
     sim = Simulation(p)
     if d_fcls or rate_eta is not None:
         if d_fcls:
-            sim.const[C_FCLS] += d_fcls
-            sim.setup.const[C_FCLS] += d_fcls
+            sim.constants.closing_force += d_fcls
+            ModelConstants(sim.setup.const).closing_force += d_fcls
         if rate_eta is not None:
             sim.y1[4] = rate_eta
             sim.y0[:] = sim.y1

@@ -68,16 +68,7 @@ def test_kernel_loads_on_the_uniform_grid_equal_the_numpy_model():
     s = model.setup_model(p)
     for y in plausible_states(p, np.random.default_rng(12)):
         total, contact = model.forces(s, y)
-        _, _, tot, con = kernels.eval_rhs(
-            s.const,
-            s.table_coeffs,
-            y,
-            s.fluid_table,
-            s.contact_nodes,
-            s.contact_weights,
-            s.theta_table,
-            False,
-        )
+        _, _, tot, con = kernels.eval_rhs(s.kernel_arrays(), y, False)
         np.testing.assert_allclose(tot, total, rtol=1e-11, atol=1e-12 * np.abs(total).max())
         np.testing.assert_allclose(con, contact, rtol=1e-11, atol=1e-9)
 

@@ -51,20 +51,7 @@ def test_sampled_contact_loads_match_the_loads_at_the_sampled_state(name):
     sim = Simulation(p)
     sim.run(tau_end=600.0)
     s = sim.run(tau_end=700.0)
-    st = sim.setup
-    exact = np.array(
-        [
-            kernels.eval_contact_end(
-                sim.const,
-                st.table_coeffs,
-                row[1:9].copy(),
-                st.contact_nodes,
-                st.contact_weights,
-                st.theta_table,
-            )[:3]
-            for row in s.data
-        ]
-    )
+    exact = np.array([kernels.eval_contact_end(sim.arrays, row[1:9].copy())[:3] for row in s.data])
     assert exact[:, 2].max() > 5.0  # in contact
     # measured: F_z within 0.08 % of its peak, the moments (which change sign through an
     # impact) within 0.6 %

@@ -59,23 +59,11 @@ def test_every_compiled_entry_point_has_a_twin_test():
 
 # ---------------------------------------------------------------------- states and helpers
 def _eval(setup, y, jac=True):
-    s = setup
-    return kernels.eval_rhs(
-        s.const,
-        s.table_coeffs,
-        y,
-        s.fluid_table,
-        s.contact_nodes,
-        s.contact_weights,
-        s.theta_table,
-        jac,
-    )
+    return kernels.eval_rhs(setup.kernel_arrays(), y, jac)
 
 
 def _contact_end(s, y):
-    return kernels.eval_contact_end(
-        s.const, s.table_coeffs, y, s.contact_nodes, s.contact_weights, s.theta_table
-    )
+    return kernels.eval_contact_end(s.kernel_arrays(), y)
 
 
 #: state scales for finite differences (tilts, u_z, their rates, shaft angle, speed)
@@ -374,26 +362,13 @@ def test_one_step_of_each_method_equals_the_numpy_rosenbrock_step(method, name):
         wmat = np.eye(8) - h * gam[0, 0] * jac
         piv = np.empty(8, dtype=np.int64)
         assert kernels._lu_factor(wmat, piv)
-        scratch = [np.empty(8) for _ in range(7)]
-        ft, ynew, tmp, err = np.empty(8), np.empty(8), np.empty(8), np.empty(8)
-        common = (
-            s.const,
-            s.table_coeffs,
-            s.fluid_table,
-            s.contact_nodes,
-            s.contact_weights,
-            s.theta_table,
-            y,
-            fy,
-        )
-        work = (np.empty((8, 8)), np.empty(3), np.empty(3), np.empty((3, 10)))
+        w = kernels.step_work(8)._replace(wmat=wmat, piv=piv)
         if method == "ros34pw2":
-            ok = kernels._ros34pw2_step(
-                *common, jac, h, wmat, piv, ft, *work, *scratch[:4], ynew, tmp, err
-            )
+            ok = kernels._ros34pw2_step(s.kernel_arrays(), y, fy, jac, h, w)
         else:
-            ok = kernels._shampine_step(*common, h, wmat, piv, ft, *work, *scratch[:4], ynew, err)
+            ok = kernels._shampine_step(s.kernel_arrays(), y, fy, h, w)
         assert ok
+        ynew, err = w.yt, w.err
         y_ref, err_ref = _numpy_rosenbrock_step(f, y, jac, h, alpha, gam, b, bhat)
         step = np.abs(y_ref - y) + 1e-30
         np.testing.assert_allclose(ynew - y, y_ref - y, rtol=1e-8, atol=1e-10 * step.max())
@@ -462,17 +437,7 @@ def test_film_losses_equal_the_numpy_model(name):
     out = np.empty(3)
     touching = 0
     for y in _states(p, np.random.default_rng(3), count=8):
-        kernels.film_losses(
-            setup.const,
-            setup.table_coeffs,
-            y,
-            setup.contact_nodes,
-            setup.contact_weights,
-            setup.theta_table,
-            vx,
-            vw,
-            out,
-        )
+        kernels.film_losses(setup.kernel_arrays(), y, vx, vw, out)
         ref = model.film_losses(setup, y)
         np.testing.assert_allclose(out, ref, rtol=1e-10, atol=1e-300)
         touching += ref[2] > 0.0

@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -73,6 +73,7 @@ from .model import (
     TQ_C2,
     TQ_S2,
     TQ_SC,
+    KernelArrays,
 )
 
 
@@ -450,11 +451,12 @@ def _graded_lines(c, y, tq, jb, m, L):
     error_model="numpy",
     inline="always",
 )
-def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload):
+def loads(ka, y, want_jac, out_total, out_contact, dload):
     """Film + contact loads (M_xi, M_eta, F_z) at state y, and d loads / d v.
 
     v = (u_z, a, b, u_z', a', b', n) are the kinematic variables of film_geometry;
-    ``fq`` is the radial rule of the film (:func:`model.fluid_quadrature`), ``cx``, ``cw``
+    ``ka`` the run's :class:`model.KernelArrays`: ``fq`` the radial rule of the film
+    (:func:`model.fluid_quadrature`; no columns: the contact alone), ``cx``, ``cw``
     the Gauss-Legendre rule on [0, 1] of the contact, ``tq`` the half angles of the uniform
     circumferential nodes (:func:`model.theta_table`) that the graded rule is formed from;
     ``dload`` (3 x 10) is filled only when ``want_jac``: columns 0-6 the derivatives of
@@ -477,6 +479,12 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
     flags: the same fastmath, the numpy error model, no NRT). The Jacobian's radial sums are
     the distinct ones only (sum wq r^2 d equals the r-weighted sum wq r d r): 12, not 18.
     """
+    c = ka.c
+    coeffs = ka.coeffs
+    fq = ka.fq
+    cx = ka.cx
+    cw = ka.cw
+    tq = ka.tq
     ri = c[C_RI]
     ro = c[C_RO]
     dr = ro - ri
@@ -835,7 +843,7 @@ def loads(c, coeffs, y, fq, cx, cw, tq, want_jac, out_total, out_contact, dload)
     error_model="numpy",
     _nrt=False,
 )
-def rhs_jac(c, coeffs, y, fq, cx, cw, tq, want_jac, dy, jac, tot, con, dload):
+def rhs_jac(ka, y, want_jac, dy, jac, tot, con, dload):
     """Equations of motion (Eqs. 1-3) as dy = f(y), and J = df/dy when ``want_jac``.
 
     Callers pass ``want_jac`` as a run-time flag even where it is constant (``n > 0`` for True,
@@ -844,7 +852,8 @@ def rhs_jac(c, coeffs, y, fq, cx, cw, tq, want_jac, dy, jac, tot, con, dload):
     compilation of the kernels took 35 s of CPU instead of 15 s (measured; the flag costs 4 % of
     the integration's speed, docs/performance.md "Vectorised loads").
     """
-    loads(c, coeffs, y, fq, cx, cw, tq, want_jac, tot, con, dload)
+    loads(ka, y, want_jac, tot, con, dload)
+    c = ka.c
     it = c[C_IT]
     ks = c[C_KS]
     ds = c[C_DS]
@@ -1006,141 +1015,127 @@ def _error_norm(err, y0, y1, scale, rtol, atol):
     return math.sqrt(acc / 6.0)
 
 
+class StepWork(NamedTuple):
+    """Scratch arrays of the trial steps, allocated once per call of :func:`advance`.
+
+    ``k1`` .. ``k4`` the stages, ``yt`` the trial state (and the dense output's state between
+    steps), ``ft`` f at a stage, ``tmp`` the stages' J sum (ROS34PW2), ``err`` the error
+    estimate, ``wmat`` W = I - h gamma J (factored in place, pivots ``piv``), ``tot``, ``con``,
+    ``dload`` the loads of a right-hand side and ``dummy_jac`` the Jacobian a stage does not form.
+    """
+
+    k1: np.ndarray
+    k2: np.ndarray
+    k3: np.ndarray
+    k4: np.ndarray
+    yt: np.ndarray
+    ft: np.ndarray
+    tmp: np.ndarray
+    err: np.ndarray
+    wmat: np.ndarray
+    piv: np.ndarray
+    tot: np.ndarray
+    con: np.ndarray
+    dload: np.ndarray
+    dummy_jac: np.ndarray
+
+
+@register_jitable
+def step_work(n):
+    """A :class:`StepWork` for states of ``n`` entries.
+
+    Plain numpy when called from Python, compiled into :func:`advance`.
+    """
+    return StepWork(
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty((n, n)),
+        np.empty(n, dtype=np.int64),
+        np.empty(3),
+        np.empty(3),
+        np.empty((3, 10)),
+        np.empty((n, n)),
+    )
+
+
+class IntegratorState(NamedTuple):
+    """The integrator's persistent arrays between calls of :func:`advance` (one run's).
+
+    ``ws`` (:data:`N_WS` floats, ``W_*``: t0, t1, step, counters, status, h_max, method, ...);
+    ``scale`` (8) the state's scales in the error norm; the last accepted step
+    (``y0``, ``f0``) -> (``y1``, ``f1``); ``fn``, ``jac1``: f and J at y1 under the *current*
+    controls (equal to f1 unless a control changed at t1; the pending step keeps interpolating
+    with the f1 it was integrated with); ``cl`` (3 x 6): contact loads and their rates
+    (:func:`contact_end`) at the step's start (row 0), its end as integrated (row 1) and at y1
+    under the current controls (row 2), the same three roles as f0, f1 and fn.
+    """
+
+    ws: np.ndarray
+    scale: np.ndarray
+    y0: np.ndarray
+    f0: np.ndarray
+    y1: np.ndarray
+    f1: np.ndarray
+    fn: np.ndarray
+    jac1: np.ndarray
+    cl: np.ndarray
+
+
 @njit(cache=CACHE, inline="always")
-def _stage(
-    c,
-    coeffs,
-    fq,
-    cx,
-    cw,
-    tq,
-    yt,
-    tmp,
-    jac1,
-    h,
-    wmat,
-    piv,
-    ft,
-    dummy_jac,
-    tot,
-    con,
-    dload,
-    k_out,
-):
-    """One Rosenbrock-W stage: (I - h gamma J) k = h (f(yt) + J tmp)."""
+def _stage(ka, jac1, h, w, k_out):
+    """One Rosenbrock-W stage at ``w.yt``: (I - h gamma J) k = h (f(yt) + J w.tmp)."""
+    yt = w.yt
+    tmp = w.tmp
+    ft = w.ft
     n = yt.shape[0]
-    rhs_jac(c, coeffs, yt, fq, cx, cw, tq, n < 0, ft, dummy_jac, tot, con, dload)  # False (*)
+    # False (*)
+    rhs_jac(ka, yt, n < 0, ft, w.dummy_jac, w.tot, w.con, w.dload)
     for i in range(n):
         s = 0.0
         for k in range(n):
             s += jac1[i, k] * tmp[k]
         k_out[i] = h * (ft[i] + s)
-    _lu_solve(wmat, piv, k_out)
+    _lu_solve(w.wmat, w.piv, k_out)
 
 
 @njit(cache=CACHE)
-def _ros34pw2_step(
-    c,
-    coeffs,
-    fq,
-    cx,
-    cw,
-    tq,
-    y,
-    fy,
-    jac1,
-    h,
-    wmat,
-    piv,
-    ft,
-    dummy_jac,
-    tot,
-    con,
-    dload,
-    k1,
-    k2,
-    k3,
-    k4,
-    ynew,
-    tmp,
-    err,
-):
-    """One trial step of ROS34PW2; W = I - h gamma J is factored. False on a non-finite result."""
+def _ros34pw2_step(ka, y, fy, jac1, h, w):
+    """One trial step of ROS34PW2 from (y, fy); ``w.wmat`` = I - h gamma J is factored.
+
+    The new state goes to ``w.yt``, the error estimate to ``w.err``. False on a non-finite
+    result.
+    """
     n = y.shape[0]
+    k1 = w.k1
+    k2 = w.k2
+    k3 = w.k3
+    k4 = w.k4
+    ynew = w.yt
+    tmp = w.tmp
+    err = w.err
     # stage 1
     for i in range(n):
         k1[i] = h * fy[i]
-    _lu_solve(wmat, piv, k1)
+    _lu_solve(w.wmat, w.piv, k1)
     # stages 2-4
     for i in range(n):
         ynew[i] = y[i] + A21 * k1[i]
         tmp[i] = G21 * k1[i]
-    _stage(
-        c,
-        coeffs,
-        fq,
-        cx,
-        cw,
-        tq,
-        ynew,
-        tmp,
-        jac1,
-        h,
-        wmat,
-        piv,
-        ft,
-        dummy_jac,
-        tot,
-        con,
-        dload,
-        k2,
-    )
+    _stage(ka, jac1, h, w, k2)
     for i in range(n):
         ynew[i] = y[i] + A31 * k1[i] + A32 * k2[i]
         tmp[i] = G31 * k1[i] + G32 * k2[i]
-    _stage(
-        c,
-        coeffs,
-        fq,
-        cx,
-        cw,
-        tq,
-        ynew,
-        tmp,
-        jac1,
-        h,
-        wmat,
-        piv,
-        ft,
-        dummy_jac,
-        tot,
-        con,
-        dload,
-        k3,
-    )
+    _stage(ka, jac1, h, w, k3)
     for i in range(n):
         ynew[i] = y[i] + A41 * k1[i] + A42 * k2[i] + A43 * k3[i]
         tmp[i] = G41 * k1[i] + G42 * k2[i] + G43 * k3[i]
-    _stage(
-        c,
-        coeffs,
-        fq,
-        cx,
-        cw,
-        tq,
-        ynew,
-        tmp,
-        jac1,
-        h,
-        wmat,
-        piv,
-        ft,
-        dummy_jac,
-        tot,
-        con,
-        dload,
-        k4,
-    )
+    _stage(ka, jac1, h, w, k4)
     finite = True
     for i in range(n):
         ynew[i] = y[i] + B1 * k1[i] + B2 * k2[i] + B3 * k3[i] + B4 * k4[i]
@@ -1151,48 +1146,36 @@ def _ros34pw2_step(
 
 
 @njit(cache=CACHE)
-def _shampine_step(
-    c,
-    coeffs,
-    fq,
-    cx,
-    cw,
-    tq,
-    y,
-    fy,
-    h,
-    wmat,
-    piv,
-    ft,
-    dummy_jac,
-    tot,
-    con,
-    dload,
-    g1,
-    g2,
-    g3,
-    g4,
-    ynew,
-    err,
-):
-    """One trial step of Shampine's order-4 Rosenbrock method; W = I - h gamma J is factored.
+def _shampine_step(ka, y, fy, h, w):
+    """One trial step of Shampine's order-4 Rosenbrock method from (y, fy).
 
-    (1/(gamma h) - J) g = v  is  g = gamma h W^-1 v. Returns False on a non-finite result.
+    ``w.wmat`` = I - h gamma J is factored; (1/(gamma h) - J) g = v  is  g = gamma h W^-1 v.
+    The new state goes to ``w.yt``, the error estimate to ``w.err``. Returns False on a
+    non-finite result.
     """
     n = y.shape[0]
+    g1 = w.k1
+    g2 = w.k2
+    g3 = w.k3
+    g4 = w.k4
+    ynew = w.yt
+    err = w.err
+    ft = w.ft
+    wmat = w.wmat
+    piv = w.piv
     gh = S_GAM * h
     for i in range(n):
         g1[i] = gh * fy[i]
     _lu_solve(wmat, piv, g1)
     for i in range(n):
         ynew[i] = y[i] + S_A21 * g1[i]
-    rhs_jac(c, coeffs, ynew, fq, cx, cw, tq, n < 0, ft, dummy_jac, tot, con, dload)  # False (*)
+    rhs_jac(ka, ynew, n < 0, ft, w.dummy_jac, w.tot, w.con, w.dload)  # False (*)
     for i in range(n):
         g2[i] = gh * (ft[i] + S_C21 * g1[i] / h)
     _lu_solve(wmat, piv, g2)
     for i in range(n):
         ynew[i] = y[i] + S_A31 * g1[i] + S_A32 * g2[i]
-    rhs_jac(c, coeffs, ynew, fq, cx, cw, tq, n < 0, ft, dummy_jac, tot, con, dload)  # False (*)
+    rhs_jac(ka, ynew, n < 0, ft, w.dummy_jac, w.tot, w.con, w.dload)  # False (*)
     for i in range(n):
         g3[i] = gh * (ft[i] + (S_C31 * g1[i] + S_C32 * g2[i]) / h)
     _lu_solve(wmat, piv, g3)
@@ -1209,62 +1192,38 @@ def _shampine_step(
 
 
 @njit(cache=CACHE)
-def advance(
-    c,
-    coeffs,
-    fq,
-    cx,
-    cw,
-    tq,
-    rtol,
-    atol,
-    scale,
-    ws,
-    y0,
-    f0,
-    y1,
-    f1,
-    fn,
-    jac1,
-    cl,
-    sample_times,
-    t_stop,
-    out,
-):
+def advance(ka, st, rtol, atol, sample_times, t_stop, out):
     """Integrate until every sample time <= t_stop is written and t1 >= t_stop.
 
-    Persistent state between calls: ``ws`` (t0, t1, step, counters, status,
-    h_max), the last accepted step (y0, f0) -> (y1, f1), and ``fn``, ``jac1``: f and
-    J at y1 under the *current* controls (equal to f1 unless a control changed at t1;
-    the pending step keeps interpolating with the f1 it was integrated with).
-    ``cl`` (3 x 6): contact loads and their rates (:func:`contact_end`) at the step's
-    start (row 0), its end as integrated (row 1) and at y1 under the current controls
-    (row 2), the same three roles as f0, f1 and fn.
+    ``ka``: the run's :class:`model.KernelArrays`; ``st``: its :class:`IntegratorState`,
+    carried from call to call; ``rtol``, ``atol``: the error control's tolerances.
     Samples at ``sample_times`` (ascending, all > ws[W_T0]) are interpolated on the
     accepted step that contains them. Steps are never shortened to hit t_stop or a
     sample; only a t_stop with ``ws[W_HMAX] < 0`` (a hard stop: control change or
     ramp end) lands a step exactly on t_stop.
 
-    Returns the number of sample rows written to ``out``.
+    Returns the number of sample rows written to ``out``. One loop over the steps, their
+    samples and the step-size control, longer than 120 lines: the integrator's hot loop, where
+    no call may cost what a split into functions would.
     """
+    c = ka.c
+    ws = st.ws
+    scale = st.scale
+    y0 = st.y0
+    f0 = st.f0
+    y1 = st.y1
+    f1 = st.f1
+    fn = st.fn
+    jac1 = st.jac1
+    cl = st.cl
     n = 8
     method = int(ws[W_METHOD])
     hard = ws[W_HMAX] < 0.0
     h_max = abs(ws[W_HMAX])
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
-    yt = np.empty(n)
-    ft = np.empty(n)
-    tmp = np.empty(n)
-    err = np.empty(n)
-    wmat = np.empty((n, n))
-    piv = np.empty(n, dtype=np.int64)
-    tot = np.empty(3)
-    con = np.empty(3)
-    dload = np.empty((3, 10))
-    dummy_jac = np.empty((n, n))
+    w = step_work(n)
+    yt = w.yt
+    wmat = w.wmat
+    err = w.err
     ns = sample_times.shape[0]
     isample = 0
     consecutive_rejects = 0
@@ -1314,63 +1273,15 @@ def advance(
                 for k in range(n):
                     wmat[i, k] = -h * gam * jac1[i, k]
                 wmat[i, i] += 1.0
-            if not _lu_factor(wmat, piv):
+            if not _lu_factor(wmat, w.piv):
                 h *= SINGULAR_FACTOR
                 landing = False
                 continue
             if method == METHOD_SHAMPINE4:
-                finite = _shampine_step(
-                    c,
-                    coeffs,
-                    fq,
-                    cx,
-                    cw,
-                    tq,
-                    y1,
-                    fn,
-                    h,
-                    wmat,
-                    piv,
-                    ft,
-                    dummy_jac,
-                    tot,
-                    con,
-                    dload,
-                    k1,
-                    k2,
-                    k3,
-                    k4,
-                    yt,
-                    err,
-                )
+                finite = _shampine_step(ka, y1, fn, h, w)
                 ws[W_NFEV] += 2
             else:
-                finite = _ros34pw2_step(
-                    c,
-                    coeffs,
-                    fq,
-                    cx,
-                    cw,
-                    tq,
-                    y1,
-                    fn,
-                    jac1,
-                    h,
-                    wmat,
-                    piv,
-                    ft,
-                    dummy_jac,
-                    tot,
-                    con,
-                    dload,
-                    k1,
-                    k2,
-                    k3,
-                    k4,
-                    yt,
-                    tmp,
-                    err,
-                )
+                finite = _ros34pw2_step(ka, y1, fn, jac1, h, w)
                 ws[W_NFEV] += 3
             if finite:
                 en = _error_norm(err, y1, yt, scale, rtol, atol)
@@ -1395,12 +1306,12 @@ def advance(
             y0[i] = y1[i]
             f0[i] = fn[i]
             y1[i] = yt[i]
-        rhs_jac(c, coeffs, y1, fq, cx, cw, tq, n > 0, fn, jac1, tot, con, dload)  # True (*)
+        rhs_jac(ka, y1, n > 0, fn, jac1, w.tot, w.con, w.dload)  # True (*)
         for i in range(n):
             f1[i] = fn[i]
         for i in range(6):
             cl[0, i] = cl[2, i]
-        contact_end(c, y1, con, dload, cl[2])
+        contact_end(c, y1, w.con, w.dload, cl[2])
         for i in range(6):
             cl[1, i] = cl[2, i]
         ws[W_NFEV] += 1
@@ -1433,31 +1344,30 @@ def advance(
 
 
 @njit(cache=CACHE)
-def eval_rhs(c, coeffs, y, fq, cx, cw, tq, want_jac):
+def eval_rhs(ka, y, want_jac):
     """Convenience wrapper returning (f, J, total loads, contact loads) for tests and baselines."""
     dy = np.empty(8)
     jac = np.zeros((8, 8))
     tot = np.empty(3)
     con = np.empty(3)
     dload = np.empty((3, 10))
-    rhs_jac(c, coeffs, y, fq, cx, cw, tq, want_jac, dy, jac, tot, con, dload)
+    rhs_jac(ka, y, want_jac, dy, jac, tot, con, dload)
     return dy, jac, tot, con
 
 
 @njit(cache=CACHE)
-def eval_contact_end(c, coeffs, y, cx, cw, tq):
+def eval_contact_end(ka, y):
     """Contact loads (M_xi, M_eta, F_z) at y and their rates along y' (:func:`contact_end`)."""
     tot = np.empty(3)
     con = np.empty(3)
     dload = np.empty((3, 10))
-    no_film = np.empty((6, 0))
+    # the contact alone: the same arrays with a film rule of no nodes
+    contact_only = KernelArrays(ka.c, ka.coeffs, np.empty((6, 0)), ka.cx, ka.cw, ka.tq)
     # the loads of rhs_jac (one compiled copy of the inlined loads, the bits of advance's)
     jac_on = y.shape[0] > 0  # True (*)
-    rhs_jac(
-        c, coeffs, y, no_film, cx, cw, tq, jac_on, np.empty(8), np.empty((8, 8)), tot, con, dload
-    )
+    rhs_jac(contact_only, y, jac_on, np.empty(8), np.empty((8, 8)), tot, con, dload)
     out = np.empty(6)
-    contact_end(c, y, con, dload, out)
+    contact_end(ka.c, y, con, dload, out)
     return out
 
 
@@ -1504,8 +1414,43 @@ TH_DECAY, TH_GAIN, TH_FRICTION, TH_FLUID_T = range(4)
 N_TH = 4
 
 
+class MeterArrays(NamedTuple):
+    """The meters' per-run arrays (:func:`meters`).
+
+    ``shear_x``, ``shear_w`` the Gauss-Legendre rule of the viscous torque
+    (:func:`model.shear_rule`), ``thermal`` the thermal constants (``TH_*``), ``state`` their
+    persistent state (``MS_*``, carried from call to call).
+    """
+
+    shear_x: np.ndarray
+    shear_w: np.ndarray
+    thermal: np.ndarray
+    state: np.ndarray
+
+
+def meter_arrays(
+    shear_x: np.ndarray,
+    shear_w: np.ndarray,
+    decay: float,
+    gain: float,
+    friction_coefficient: float,
+    fluid_temperature_k: float,
+) -> MeterArrays:
+    """The meters' arrays of a run, its thermal constants written by name, its state zero.
+
+    ``decay`` = exp(-dt / tau_th) and ``gain`` over one meter interval dt
+    (:meth:`thermal.ThermalModel.decay_gain`).
+    """
+    th = np.zeros(N_TH)
+    th[TH_DECAY] = decay
+    th[TH_GAIN] = gain
+    th[TH_FRICTION] = friction_coefficient
+    th[TH_FLUID_T] = fluid_temperature_k
+    return MeterArrays(shear_x, shear_w, th, np.zeros(N_MS))
+
+
 @njit(cache=CACHE, fastmath={"contract", "arcp", "reassoc", "nsz"})
-def film_losses(c, coeffs, y, cx, cw, tq, vx, vw, out):
+def film_losses(ka, y, vx, vw, out):
     """Leakage Q, viscous torque T_v and contact torque integral I_c at state y (``out``: 3).
 
     The compiled twin of :func:`model.film_losses` (formulas there and in docs/model.md):
@@ -1514,6 +1459,11 @@ def film_losses(c, coeffs, y, cx, cw, tq, vx, vw, out):
     side of h = sigma, the gap held at sigma below; I_c over the part of each line below h_cut.
     No right-hand side calls it: it runs on output samples only.
     """
+    c = ka.c
+    coeffs = ka.coeffs
+    cx = ka.cx
+    cw = ka.cw
+    tq = ka.tq
     ri = c[C_RI]
     ro = c[C_RO]
     dr = ro - ri
@@ -1612,7 +1562,7 @@ def film_losses(c, coeffs, y, cx, cw, tq, vx, vw, out):
 
 
 @njit(cache=CACHE)
-def meters(c, coeffs, data, k0, stride, cx, cw, tq, vx, vw, th, ms, out):
+def meters(ka, mt, data, k0, stride, out):
     """The meter rows (:data:`METER_COLUMNS`) of the sample rows ``data`` (sample index k0 + i).
 
     Every ``stride``-th sample (k divisible by stride) the film losses are evaluated at the
@@ -1621,7 +1571,13 @@ def meters(c, coeffs, data, k0, stride, cx, cw, tq, vx, vw, th, ms, out):
     since the last evaluation: dT <- dT decay + gain P (``th``; core/thermal.py); in between,
     every column holds its last value (``ms``, carried across calls, so chunked output equals
     one long run). friction_power = n (T_v + f I_c); coning = the beta in force (c[C_BETA]).
+    ``mt``: the run's :class:`MeterArrays`.
     """
+    c = ka.c
+    vx = mt.shear_x
+    vw = mt.shear_w
+    th = mt.thermal
+    ms = mt.state
     lo = np.empty(3)
     y = np.empty(8)
     f = th[TH_FRICTION]
@@ -1631,7 +1587,7 @@ def meters(c, coeffs, data, k0, stride, cx, cw, tq, vx, vw, th, ms, out):
             ms[MS_DT] = ms[MS_DT] * th[TH_DECAY] + th[TH_GAIN] * ms[MS_POWER]
             for m in range(8):
                 y[m] = data[i, 1 + m]
-            film_losses(c, coeffs, y, cx, cw, tq, vx, vw, lo)
+            film_losses(ka, y, vx, vw, lo)
             ms[MS_LEAK] = lo[0]
             ms[MS_TV] = lo[1]
             ms[MS_TC] = f * lo[2]

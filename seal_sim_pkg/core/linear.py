@@ -56,7 +56,7 @@ import numpy as np
 from scipy import linalg, optimize
 
 from . import kernels
-from .model import C_GR, C_GST, ModelSetup, setup_model
+from .model import ModelConstants, ModelSetup, setup_model
 from .params import SealParameters
 
 __all__ = [
@@ -150,8 +150,10 @@ class Linearizer:
         self.p = p
         self.setup: ModelSetup = setup_model(p)
         self.const = self.setup.const.copy()
-        self.const[C_GR] = 0.0
-        self.const[C_GST] = p.static_misalignment
+        constants = ModelConstants(self.const)
+        constants.rotor_runout = 0.0
+        constants.static_misalignment = p.static_misalignment
+        self._arrays = self.setup.kernel_arrays(self.const)
         d = self.setup.derived
         it, m = d.moment_of_inertia, p.stator_mass
         s = np.zeros((6, 6))
@@ -164,17 +166,7 @@ class Linearizer:
 
     def rhs(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The model's right-hand side and Jacobian at y, without run-out."""
-        s = self.setup
-        f, j, _, _ = kernels.eval_rhs(
-            self.const,
-            s.table_coeffs,
-            y,
-            s.fluid_table,
-            s.contact_nodes,
-            s.contact_weights,
-            s.theta_table,
-            True,
-        )
+        f, j, _, _ = kernels.eval_rhs(self._arrays, y, True)
         return np.asarray(f), np.asarray(j)
 
     def equilibrium(self, n: float) -> np.ndarray:

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple, overload
 
 import numpy as np
 
@@ -49,6 +50,8 @@ __all__ = [
     "HS_TILT_FREE",
     "SHEAR_NODES",
     "STATE_NAMES",
+    "KernelArrays",
+    "ModelConstants",
     "ModelSetup",
     "film_geometry",
     "film_losses",
@@ -118,6 +121,96 @@ HS_NARROW_SEAL = float(HYDROSTATIC_MODELS.index("narrow_seal"))
 HS_TILT_FREE = float(HYDROSTATIC_MODELS.index("tilt_free"))
 
 
+class _Constant:
+    """One named slot of the packed constant vector: a descriptor of :class:`ModelConstants`."""
+
+    def __init__(self, index: int, unit: str) -> None:
+        self.index = index
+        self.unit = unit
+        self.name = ""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    @overload
+    def __get__(self, obj: None, objtype: type | None = None) -> _Constant: ...
+    @overload
+    def __get__(self, obj: ModelConstants, objtype: type | None = None) -> float: ...
+    def __get__(self, obj: ModelConstants | None, objtype: type | None = None) -> float | _Constant:
+        if obj is None:
+            return self
+        return float(obj.array[self.index])
+
+    def __set__(self, obj: ModelConstants, value: float) -> None:
+        obj.array[self.index] = value
+
+
+class ModelConstants:
+    """Named access to the packed constant vector ``c`` that the compiled kernels read by index.
+
+    The one way code outside this module and the kernels reads or writes a constant: the
+    vector's layout (``C_*``) stays an implementation detail of the model and its twin.
+    Writes go into the wrapped array itself (``sim.constants.viscosity = nan`` changes what
+    the kernels read from the next step on). SI units, as named.
+    """
+
+    inner_radius = _Constant(C_RI, "m")
+    outer_radius = _Constant(C_RO, "m")
+    clearance = _Constant(C_C0, "m")
+    #: the face's coning in force (rad): the preset's, or the thermally coned one
+    coning = _Constant(C_BETA, "rad")
+    inner_pressure = _Constant(C_PI, "Pa")
+    outer_pressure = _Constant(C_PO, "Pa")
+    viscosity = _Constant(C_MU, "Pa s")
+    moment_of_inertia = _Constant(C_IT, "kg m^2")
+    angular_stiffness = _Constant(C_KS, "N m/rad")
+    angular_damping = _Constant(C_DS, "N m s/rad")
+    stator_mass = _Constant(C_M, "kg")
+    axial_stiffness = _Constant(C_KSZ, "N/m")
+    axial_damping = _Constant(C_DSZ, "N s/m")
+    #: F_cls of Eq. 17 (N)
+    closing_force = _Constant(C_FCLS, "N")
+    static_misalignment = _Constant(C_GST, "rad")
+    rotor_runout = _Constant(C_GR, "rad")
+    surface_sigma = _Constant(C_SIGMA, "m")
+    #: the gap below which the contact pressure is integrated (m)
+    contact_cutoff_gap = _Constant(C_HCUT, "m")
+    #: d n / dt of the commanded speed ramp (rad/s^2; 0 at a steady speed)
+    shaft_acceleration = _Constant(C_ACCEL, "rad/s^2")
+    #: the fluid film's gap floor (m)
+    fluid_gap_floor = _Constant(C_HFLOOR, "m")
+
+    def __init__(self, array: np.ndarray) -> None:
+        if array.shape != (N_CONST,):
+            raise ValueError(f"a constant vector has {N_CONST} entries, not {array.shape}")
+        self.array = array
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        """The named constants, in the vector's order."""
+        slots = [v for v in vars(cls).values() if isinstance(v, _Constant)]
+        return tuple(v.name for v in sorted(slots, key=lambda v: v.index))
+
+
+class KernelArrays(NamedTuple):
+    """The per-run arrays every compiled kernel reads, bundled (one argument, not six).
+
+    A namedtuple of arrays: numba passes it as the arrays themselves (no allocation, no
+    reference counting in the kernels compiled without NRT), and its fields are the kernels'
+    names: ``c`` the packed constant vector (``C_*``; written through :class:`ModelConstants`),
+    ``coeffs`` the contact table (:attr:`ModelSetup.table_coeffs`), ``fq`` the film's radial
+    rule (:func:`fluid_quadrature`), ``cx``, ``cw`` the contact's Gauss-Legendre rule on
+    [0, 1], ``tq`` the circumferential table (:func:`theta_table`).
+    """
+
+    c: np.ndarray
+    coeffs: np.ndarray
+    fq: np.ndarray
+    cx: np.ndarray
+    cw: np.ndarray
+    tq: np.ndarray
+
+
 @dataclass(frozen=True)
 class ModelSetup:
     """Everything the right-hand side needs, computed once per parameter set."""
@@ -140,6 +233,17 @@ class ModelSetup:
     #: (3, n_theta): cos and sin of the node offsets from the thinnest line and their weights,
     #: see theta_quadrature
     theta_table: np.ndarray
+
+    def kernel_arrays(self, const: np.ndarray | None = None) -> KernelArrays:
+        """The kernels' bundle of this setup, with ``const`` (default: the setup's own)."""
+        return KernelArrays(
+            self.const if const is None else const,
+            self.table_coeffs,
+            self.fluid_table,
+            self.contact_nodes,
+            self.contact_weights,
+            self.theta_table,
+        )
 
 
 def _gauss_01(n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -32,13 +32,8 @@ from .kernels import (
     SAMPLE_COLUMNS,
 )
 from .model import (
-    C_ACCEL,
-    C_BETA,
-    C_FCLS,
-    C_GR,
-    C_GST,
-    C_PI,
-    C_PO,
+    KernelArrays,
+    ModelConstants,
     ModelSetup,
     initial_state,
     setup_model,
@@ -129,7 +124,10 @@ class Simulation:
         self.params = params
         self.setup: ModelSetup = setup_model(params)
         self.derived = self.setup.derived
+        #: the run's packed constant vector (the kernels'), read and written by name through
+        #: :attr:`constants`
         self.const = self.setup.const.copy()
+        self.constants = ModelConstants(self.const)
         r_probe = params.outer_radius if probe_radius_m is None else float(probe_radius_m)
         if not params.inner_radius <= r_probe <= params.outer_radius:
             raise ParameterError(
@@ -172,12 +170,16 @@ class Simulation:
         self.meter_stride = max(1, round(self.sample_rate / params.meter_rate))
         self._shear_x, self._shear_w = shear_rule()
         decay, gain = self.thermal.decay_gain(self.meter_stride / self.sample_rate)
-        self._thermal_const = np.zeros(kernels.N_TH)
-        self._thermal_const[kernels.TH_DECAY] = decay
-        self._thermal_const[kernels.TH_GAIN] = gain
-        self._thermal_const[kernels.TH_FRICTION] = params.friction_coefficient
-        self._thermal_const[kernels.TH_FLUID_T] = params.fluid_temperature
-        self.meter_state = np.zeros(kernels.N_MS)
+        self._meter_arrays = kernels.meter_arrays(
+            self._shear_x,
+            self._shear_w,
+            decay,
+            gain,
+            params.friction_coefficient,
+            params.fluid_temperature,
+        )
+        self._thermal_const = self._meter_arrays.thermal
+        self.meter_state = self._meter_arrays.state
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -186,6 +188,8 @@ class Simulation:
         self.meter_state[:] = 0.0  # the face back at the fluid temperature
         self._coning_updates = 1  # next thermal coning update at 1 x CONING_UPDATE_S
         self.const[:] = self.setup.const
+        #: the arrays every kernel of this run reads (of the setup in force)
+        self.arrays: KernelArrays = self.setup.kernel_arrays(self.const)
         self._apply_operating_point(self.params)
         self.y0 = initial_state(self.params)
         self.y0[7] = self._target_speed
@@ -196,6 +200,17 @@ class Simulation:
         self.jac1 = np.zeros((8, 8))
         self.contact_ends = np.zeros((3, 6))  # kernels.advance's ``cl``
         self.ws = np.zeros(kernels.N_WS)
+        self._integrator = kernels.IntegratorState(
+            self.ws,
+            self.scale,
+            self.y0,
+            self.f0,
+            self.y1,
+            self.f1,
+            self.fn,
+            self.jac1,
+            self.contact_ends,
+        )
         self.ws[kernels.W_METHOD] = self.method
         self.ws[kernels.W_GROW] = self.max_growth
         self.ws[kernels.W_PI] = self.pi_control
@@ -210,22 +225,10 @@ class Simulation:
         self._ramp_end_t: float | None = None
 
     def _eval_at_y1(self) -> None:
-        s = self.setup
-        f, j, _, _ = kernels.eval_rhs(
-            self.const,
-            s.table_coeffs,
-            self.y1,
-            s.fluid_table,
-            s.contact_nodes,
-            s.contact_weights,
-            s.theta_table,
-            True,
-        )
+        f, j, _, _ = kernels.eval_rhs(self.arrays, self.y1, True)
         self.fn[:] = f
         self.jac1[:] = j
-        self.contact_ends[2] = kernels.eval_contact_end(
-            self.const, s.table_coeffs, self.y1, s.contact_nodes, s.contact_weights, s.theta_table
-        )
+        self.contact_ends[2] = kernels.eval_contact_end(self.arrays, self.y1)
 
     @property
     def time(self) -> float:
@@ -294,16 +297,16 @@ class Simulation:
                 changes["shaft_speed"] = speed
         candidate = self.params.replace(**changes)  # validates (combined checks included)
         self._apply_operating_point(candidate)
-        c = self.const
+        k = self.constants
         if speed is not None:
             target = speed
             if ramp is None:  # a step (ramp, when given, is > 0: checked above)
                 self.y1[7] = target
-                c[C_ACCEL] = 0.0
+                k.shaft_acceleration = 0.0
                 self._ramp_end_t = None
             else:
                 dn = target - self.y1[7]
-                c[C_ACCEL] = math.copysign(float(ramp), dn) if dn else 0.0
+                k.shaft_acceleration = math.copysign(float(ramp), dn) if dn else 0.0
                 self._ramp_end_t = self.ws[kernels.W_T1] + abs(dn) / float(ramp) if dn else None
             self._target_speed = target
         self.params = candidate
@@ -316,17 +319,18 @@ class Simulation:
 
     def _apply_operating_point(self, p: SealParameters) -> None:
         """Write run-out, misalignment, coning, pressures, F_cls (Eq. 17, design r_b) to c."""
-        c = self.const
-        c[C_GR] = p.rotor_runout
-        c[C_GST] = p.static_misalignment
-        c[C_BETA] = self._coning(p.coning)
-        c[C_PI], c[C_PO] = p.inner_pressure, p.outer_pressure
+        k = self.constants
+        k.rotor_runout = p.rotor_runout
+        k.static_misalignment = p.static_misalignment
+        k.coning = self._coning(p.coning)
+        k.inner_pressure, k.outer_pressure = p.inner_pressure, p.outer_pressure
         design = self.setup.params
         if (p.inner_pressure, p.outer_pressure) == (design.inner_pressure, design.outer_pressure):
-            c[C_FCLS] = self.setup.const[C_FCLS]  # the design value, bit for bit
+            # the design value, bit for bit
+            k.closing_force = ModelConstants(self.setup.const).closing_force
         else:
             rb2 = self.derived.balance_radius**2
-            c[C_FCLS] = p.spring_force + math.pi * (
+            k.closing_force = p.spring_force + math.pi * (
                 p.outer_pressure * (p.outer_radius**2 - rb2)
                 + p.inner_pressure * (rb2 - p.inner_radius**2)
             )
@@ -360,11 +364,11 @@ class Simulation:
             if hard and not self.failed and self.ws[kernels.W_T1] >= stop:
                 if self._ramp_end_t is not None and self._ramp_end_t <= stop:
                     self.y1[7] = self._target_speed
-                    self.const[C_ACCEL] = 0.0
+                    self.constants.shaft_acceleration = 0.0
                     self._ramp_end_t = None
                 if cone_t is not None and cone_t <= stop:
                     self._coning_updates += 1
-                    self.const[C_BETA] = self._coning(self.params.coning)
+                    self.constants.coning = self._coning(self.params.coning)
                 self._eval_at_y1()
                 continue
             break
@@ -380,45 +384,13 @@ class Simulation:
         n = max(abs(self.y1[7]), 1e-6)
         h_max = min(2.0 * math.pi / n * MAX_STEP_FRACTION_OF_REV, MAX_STEP_S)
         self.ws[kernels.W_HMAX] = -h_max if hard else h_max
-        s = self.setup
         written = kernels.advance(
-            self.const,
-            s.table_coeffs,
-            s.fluid_table,
-            s.contact_nodes,
-            s.contact_weights,
-            s.theta_table,
-            self.rtol,
-            self.atol,
-            self.scale,
-            self.ws,
-            self.y0,
-            self.f0,
-            self.y1,
-            self.f1,
-            self.fn,
-            self.jac1,
-            self.contact_ends,
-            times,
-            float(t_stop),
-            out,
+            self.arrays, self._integrator, self.rtol, self.atol, times, float(t_stop), out
         )
         data = out[:written]
         meters = np.empty((written, kernels.N_METER_COLS))
         kernels.meters(
-            self.const,
-            s.table_coeffs,
-            data,
-            self.next_sample,
-            self.meter_stride,
-            s.contact_nodes,
-            s.contact_weights,
-            s.theta_table,
-            self._shear_x,
-            self._shear_w,
-            self._thermal_const,
-            self.meter_state,
-            meters,
+            self.arrays, self._meter_arrays, data, self.next_sample, self.meter_stride, meters
         )
         self.next_sample += written
         return Series(

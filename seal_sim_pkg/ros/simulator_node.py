@@ -40,7 +40,6 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from ..core.instruments import FaultSet, parse_faults
-from ..core.model import C_MU
 from ..core.params import CONTROL_PARAMETERS, PARAMETER_SPECS, SIMULATOR_NODE_SPECS, SealParameters
 from ..core.scenario import ScheduleStep, parse_schedule
 from ..core.simulation import RUNTIME_SHAFT_SPEED_SPEC, Simulation
@@ -600,7 +599,7 @@ class SimulatorNode(Node):
         if self.sim.failed:
             response.success, response.message = False, f"solver already stopped: {self.sim.status}"
             return response
-        self.sim.const[C_MU] = float("nan")
+        self.sim.constants.viscosity = math.nan
         response.success = True
         response.message = (
             f"model input poisoned at node time {self.node_time:.6f} s; "
