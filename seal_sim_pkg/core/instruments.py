@@ -25,7 +25,13 @@ from typing import Any
 
 import numpy as np
 
-from ..interface.contract import CONTACT_CHANNELS, TILT_CHANNELS, film_channels
+from ..interface.contract import (
+    CONTACT_CHANNELS,
+    METER_CHANNELS,
+    STREAM_KINDS,
+    TILT_CHANNELS,
+    film_channels,
+)
 from ..interface.paramspec import ParameterError, ParamSpec
 
 __all__ = [
@@ -53,7 +59,14 @@ CHANNEL_FAULTS = (
 #: faults that change the publication of blocks
 STREAM_FAULTS = ("lost_blocks", "late_blocks", "rate_drop", "stall")
 
+#: the streams a stream fault acts on unless it names them: the three block streams (the meter
+#: stream, ``meters``, only when named)
 _STREAMS = ("tilt", "film", "contact")
+
+#: Bound of the size settings (offset, rate, amplitude, std) in the channel's own SI unit: wide
+#: enough for every channel (a temperature in K, a power in W as much as a gap in m), a check
+#: against garbage, not a physical limit.
+FAULT_SIZE_LIMIT = 1.0e6
 
 #: every setting of every fault type, beyond type, channel, at and duration (defaults: None =
 #: required)
@@ -78,18 +91,35 @@ FAULT_SETTINGS: dict[str, dict[str, tuple[ParamSpec, Any]]] = {
         )
     },
     "bias": {
-        "offset": (ParamSpec("unit of the channel", "step added to the channel", -1.0, 1.0), None)
+        "offset": (
+            ParamSpec(
+                "unit of the channel",
+                "step added to the channel",
+                -FAULT_SIZE_LIMIT,
+                FAULT_SIZE_LIMIT,
+            ),
+            None,
+        )
     },
     "drift": {
         "rate": (
-            ParamSpec("unit of the channel per s", "ramp added from the fault's start", -1.0, 1.0),
+            ParamSpec(
+                "unit of the channel per s",
+                "ramp added from the fault's start",
+                -FAULT_SIZE_LIMIT,
+                FAULT_SIZE_LIMIT,
+            ),
             None,
         )
     },
     "spikes": {
         "amplitude": (
             ParamSpec(
-                "unit of the channel", "spike height (sign random)", 0.0, 1.0, low_inclusive=False
+                "unit of the channel",
+                "spike height (sign random)",
+                0.0,
+                FAULT_SIZE_LIMIT,
+                low_inclusive=False,
             ),
             None,
         ),
@@ -100,7 +130,13 @@ FAULT_SETTINGS: dict[str, dict[str, tuple[ParamSpec, Any]]] = {
     },
     "noise": {
         "std": (
-            ParamSpec("unit of the channel", "Gaussian noise added", 0.0, 1.0, low_inclusive=False),
+            ParamSpec(
+                "unit of the channel",
+                "Gaussian noise added",
+                0.0,
+                FAULT_SIZE_LIMIT,
+                low_inclusive=False,
+            ),
             None,
         )
     },
@@ -164,11 +200,15 @@ _TIME_SPECS = {
 
 
 def stream_channels(n_probes: int) -> dict[str, tuple[str, ...]]:
-    """The channels (``t`` excluded) of each stream kind, as the simulator publishes them."""
+    """The channels (``t`` excluded) of each stream kind, as the simulator publishes them.
+
+    Every one of them can be faulted, the meter stream's as the others.
+    """
     return {
         "tilt": TILT_CHANNELS[1:],
         "film": film_channels(n_probes)[1:],
         "contact": CONTACT_CHANNELS[1:],
+        "meters": METER_CHANNELS[1:],
     }
 
 
@@ -272,10 +312,10 @@ def parse_faults(specs: Sequence[Mapping[str, Any]] | None, n_probes: int = 3) -
             streams = raw.get("streams", list(_STREAMS))
             if isinstance(streams, str):
                 streams = [streams]
-            bad = [s for s in streams if s not in _STREAMS]
+            bad = [s for s in streams if s not in STREAM_KINDS]
             if bad or not streams:
                 raise ParameterError(
-                    f"{where}: streams {streams!r} must be some of {', '.join(_STREAMS)}"
+                    f"{where}: streams {streams!r} must be some of {', '.join(STREAM_KINDS)}"
                 )
             fault.streams = tuple(streams)
         for name, (spec, default) in FAULT_SETTINGS[kind].items():
@@ -319,6 +359,8 @@ class FaultSet:
 
     def apply(self, stream: str, channels: tuple[str, ...], rows: np.ndarray) -> np.ndarray:
         """The block's rows (column 0 is ``t``) as the faulty instruments read them (a copy)."""
+        if not rows.shape[0]:
+            return rows
         t = rows[:, 0]
         out = rows
         for f in self.faults:

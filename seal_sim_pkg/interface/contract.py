@@ -50,6 +50,7 @@ __all__ = [
     "SPECTRUM_QOS_DEPTH",
     "SPECTRUM_ROW_LABEL",
     "STALE",
+    "STREAM_KINDS",
     "TILT_CHANNELS",
     "TOPIC_ALARM",
     "TOPIC_CLOCK",
@@ -106,6 +107,8 @@ BLOCK_KIND: Final = {TOPIC_TILT: "tilt", TOPIC_FILM: "film", TOPIC_CONTACT: "con
 #: the meter stream: blocks of the meters' own samples (every k-th sample, docs/interfaces.md);
 #: optional for its consumers (a bag recorded before it has none)
 METER_KIND: Final = "meters"
+#: the simulator's streams by their kind, in the order it publishes each block of them
+STREAM_KINDS: Final = ("tilt", "film", "contact", METER_KIND)
 #: what the monitor publishes (not replayed from a bag into a monitor under test)
 MONITOR_OUTPUT_TOPICS: Final = (TOPIC_ALARM, TOPIC_SPECTRUM, TOPIC_DIAGNOSTICS)
 #: what the recorder records by default (absolute names)

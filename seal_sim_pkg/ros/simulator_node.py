@@ -1,6 +1,8 @@
 """ROS 2 node ``simulator``: the instrumented seal test bench, streamed at rig rates.
 
-A thin adapter over :class:`seal_sim_pkg.simulation.Simulation` (no physics here):
+A thin adapter over :class:`seal_sim_pkg.core.rig.Rig` (the simulation, its block framing,
+instrument noise and faults, ground truth and outbox, without ROS): it publishes what the rig
+yields (no physics, no block layout here):
 
 * parameters: every model parameter of docs/parameters.md plus the node's own
   (``SIMULATOR_NODE_SPECS``), declared with descriptors and validated like the core;
@@ -26,10 +28,8 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections import deque
 from typing import Any
 
-import numpy as np
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
@@ -41,11 +41,11 @@ from std_srvs.srv import SetBool, Trigger
 
 from ..core.instruments import FaultSet, parse_faults
 from ..core.params import CONTROL_PARAMETERS, PARAMETER_SPECS, SIMULATOR_NODE_SPECS, SealParameters
-from ..core.scenario import ScheduleStep, parse_schedule
+from ..core.rig import InstrumentNoise, Outbox, Rig, StreamPace
+from ..core.scenario import parse_schedule
 from ..core.simulation import RUNTIME_SHAFT_SPEED_SPEC, Simulation
 from ..interface.contract import (
     CONTACT_CHANNELS,
-    CONTACT_FORCE_THRESHOLD_N,
     METER_CHANNELS,
     NODE_SIMULATOR,
     SERVICE_INJECT_FAULT,
@@ -63,7 +63,6 @@ from ..interface.contract import (
     TOPIC_TRUTH,
     TRUTH_HARDWARE_ID,
     TRUTH_STATUS_NAME,
-    film_channels,
 )
 from ..interface.files import RosYamlLoader
 from ..interface.paramspec import ParameterError, ParamSpec
@@ -90,65 +89,70 @@ DIAGNOSTICS_PERIOD_S = 1.0
 MAX_BLOCKS_PER_CALLBACK = 8
 #: Paced mode counts as falling behind once the stream lags its schedule by this much wall time.
 LAG_TOLERANCE_S = 0.1
+#: the node's parameters of the instrument noise (core.rig.InstrumentNoise's fields)
+NOISE_PARAMETERS = ("probe_noise_std", "tilt_noise_std", "probe_resolution")
+
+
+def _declare_parameters(node: Node) -> None:
+    """Declare every parameter of the simulator, with its descriptor (docs/parameters.md)."""
+    defaults = SealParameters()
+    doubles = {
+        n
+        for n, sp in PARAMETER_SPECS.items()
+        if sp.choices is None and not sp.integer and not sp.boolean
+    }
+    doubles |= {
+        n for n, (sp, _, _) in SIMULATOR_NODE_SPECS.items() if sp.choices is None and not sp.integer
+    }
+    accept_integers_for_doubles(node, doubles)
+    for name, spec in PARAMETER_SPECS.items():
+        runtime = name in CONTROL_PARAMETERS
+        if name == "shaft_speed":
+            # 0 (stopped) is allowed at run time; the start needs > 0 (checked below)
+            spec = ParamSpec(
+                spec.unit,
+                spec.description,
+                RUNTIME_SHAFT_SPEED_SPEC.low,
+                RUNTIME_SHAFT_SPEED_SPEC.high,
+            )
+        node.declare_parameter(
+            name, getattr(defaults, name), descriptor(name, spec, read_only=not runtime)
+        )
+    for name, (spec, default, runtime) in SIMULATOR_NODE_SPECS.items():
+        node.declare_parameter(
+            name,
+            default,
+            descriptor(name, spec, read_only=not runtime, array=isinstance(default, list)),
+        )
+    for name, description in STRING_PARAMETERS.items():
+        node.declare_parameter(
+            name,
+            "",
+            ParameterDescriptor(
+                name=name,
+                description=description,
+                read_only=name not in RUNTIME_STRING_PARAMETERS,
+            ),
+        )
+    node.declare_parameter(
+        "start_paused",
+        False,
+        ParameterDescriptor(
+            name="start_paused",
+            read_only=True,
+            description=f"start paused: the stream begins on {SERVICE_PAUSE} false (a test's "
+            "rig is up, its stream not yet started)",
+        ),
+    )
 
 
 class SimulatorNode(Node):
-    """The seal test bench: streams the core's samples as the rig's instruments would."""
+    """The seal test bench: publishes the rig's blocks (core.rig) as its instruments send them."""
 
     def __init__(self, **kwargs: Any) -> None:
         # undeclared names are refused by our own callback, which names them (rclpy's does not)
         super().__init__(NODE_SIMULATOR, allow_undeclared_parameters=True, **kwargs)
-        defaults = SealParameters()
-        doubles = {
-            n
-            for n, sp in PARAMETER_SPECS.items()
-            if sp.choices is None and not sp.integer and not sp.boolean
-        }
-        doubles |= {
-            n
-            for n, (sp, _, _) in SIMULATOR_NODE_SPECS.items()
-            if sp.choices is None and not sp.integer
-        }
-        accept_integers_for_doubles(self, doubles)
-        for name, spec in PARAMETER_SPECS.items():
-            runtime = name in CONTROL_PARAMETERS
-            if name == "shaft_speed":
-                # 0 (stopped) is allowed at run time; the start needs > 0 (checked below)
-                spec = ParamSpec(
-                    spec.unit,
-                    spec.description,
-                    RUNTIME_SHAFT_SPEED_SPEC.low,
-                    RUNTIME_SHAFT_SPEED_SPEC.high,
-                )
-            self.declare_parameter(
-                name, getattr(defaults, name), descriptor(name, spec, read_only=not runtime)
-            )
-        for name, (spec, default, runtime) in SIMULATOR_NODE_SPECS.items():
-            self.declare_parameter(
-                name,
-                default,
-                descriptor(name, spec, read_only=not runtime, array=isinstance(default, list)),
-            )
-        for name, description in STRING_PARAMETERS.items():
-            self.declare_parameter(
-                name,
-                "",
-                ParameterDescriptor(
-                    name=name,
-                    description=description,
-                    read_only=name not in RUNTIME_STRING_PARAMETERS,
-                ),
-            )
-        self.declare_parameter(
-            "start_paused",
-            False,
-            ParameterDescriptor(
-                name="start_paused",
-                read_only=True,
-                description=f"start paused: the stream begins on {SERVICE_PAUSE} false (a test's "
-                "rig is up, its stream not yet started)",
-            ),
-        )
+        _declare_parameters(self)
         warn_unknown_overrides(self)
 
         # ---- validate everything before anything runs
@@ -157,21 +161,20 @@ class SimulatorNode(Node):
         node_values = {name: self.get_parameter(name).value for name in SIMULATOR_NODE_SPECS}
         _check_node_values(node_values)
         self.block_duration = float(node_values["block_duration"])
-        self.real_time_factor = float(node_values["real_time_factor"])
+        self._pace = StreamPace(float(node_values["real_time_factor"]))
         self.speed_ramp_rate = float(node_values["speed_ramp_rate"])
-        self._noise = {
-            k: node_values[k] for k in ("probe_noise_std", "tilt_noise_std", "probe_resolution")
-        }
         self.wait_for_subscribers = int(node_values["wait_for_subscribers"])
         self.end_time = float(node_values["end_time"])
-        self._ended = False
-        self._rng = np.random.default_rng(int(node_values["noise_seed"]))
-        probe_r = float(node_values["probe_radius"]) or None
-        self.sim = Simulation(self.seal_params, tuple(node_values["probe_angles_deg"]), probe_r)
-        # Compile the integrator before the pace schedule starts: the first run after an install
-        # (empty numba cache) spends seconds compiling and would start the stream that far behind.
-        Simulation(self.seal_params).advance(1.0 / self.sim.sample_rate)
+        self._fault_seed = int(node_values["noise_seed"])
+        self.rig = _build_rig(
+            self.seal_params,
+            node_values,
+            str(self.get_parameter("instrument_faults").value),
+            str(self.get_parameter("schedule").value),
+        )
+        self.sim = self.rig.sim
         self.sample_rate = self.sim.sample_rate
+        self.film_channels = self.rig.film_channels
         self._seal_values = seal_values(
             {
                 **{n: getattr(self.seal_params, n) for n in SEAL_GEOMETRY},
@@ -179,15 +182,33 @@ class SimulatorNode(Node):
                 "probe_radius": self.sim.probe_radius_m,
             }
         )
-        self.film_channels = film_channels(len(self.sim.probe_angles_rad))
-        self._fault_seed = int(node_values["noise_seed"])
-        self.faults = self._parse_fault_text(str(self.get_parameter("instrument_faults").value))
-        self.schedule: list[ScheduleStep] = parse_schedule(
-            _yaml_list(str(self.get_parameter("schedule").value), "schedule")
-        )
-        self.step_name = "start"
+        self._make_interfaces()
 
-        # ---- interfaces
+        # ---- stream state
+        self.blocks_published = 0
+        self.samples_published = 0
+        self._paused = bool(self.get_parameter("start_paused").value)
+        #: blocks on their way out (late and lost blocks): (publisher, message)
+        self._outbox: Outbox[tuple[Any, Any]] = Outbox()
+        self._failure_reported = False
+        self._behind = False
+        self._last_lag_log = -math.inf
+        self._rebase_pace()
+        self._diag_mark = (time.monotonic(), self.node_time)
+        self.achieved_real_time_factor = 0.0
+        self._stream_timer = None
+        self._make_stream_timer()
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
+        self.get_logger().info(
+            f"streaming {self.sample_rate:g} Hz in {self.block_duration * 1e3:g} ms blocks, "
+            "fidelity "
+            f"{self.seal_params.fidelity}, n = {self.seal_params.shaft_speed:g} rad/s, "
+            + _pace_text(self._pace.real_time_factor)
+            + (f", publishing {TOPIC_CLOCK}" if self.publishes_clock else "")
+        )
+
+    def _make_interfaces(self) -> None:
+        """Publishers (QoS per stream: ros/qos.py), services and the parameter callback."""
         qos = block_qos()
         self.pub_tilt = self.create_publisher(Float64MultiArray, TOPIC_TILT, qos)
         self.pub_film = self.create_publisher(Float64MultiArray, TOPIC_FILM, qos)
@@ -204,83 +225,28 @@ class SimulatorNode(Node):
         )
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        # ---- stream state
-        self.blocks_published = 0
-        self.samples_published = 0
-        self._offset_samples = 0  # node sample index of the current run's t = 0 (moves on reset)
-        self._run_block = 0  # blocks of the current run
-        self._paused = bool(self.get_parameter("start_paused").value)
-        self.blocks_lost_to_faults = 0
-        #: blocks held back by a late-block fault: (wall time due, publisher, message), in order
-        self._outbox: deque[tuple[float, Any, Any]] = deque()
-        self._stall_until = -math.inf
-        self._pace_factor = 1.0
-        self._failure_reported = False
-        self._behind = False
-        self._last_lag_log = -math.inf
-        self._rebase_pace()
-        self._diag_mark = (time.monotonic(), self.node_time)
-        self.achieved_real_time_factor = 0.0
-        self._stream_timer = None
-        self._make_stream_timer()
-        self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
-        self.get_logger().info(
-            f"streaming {self.sample_rate:g} Hz in {self.block_duration * 1e3:g} ms blocks, "
-            "fidelity "
-            f"{self.seal_params.fidelity}, n = {self.seal_params.shaft_speed:g} rad/s, "
-            + (
-                "paced to wall time"
-                if self.real_time_factor == 1.0
-                else (
-                    "as fast as possible"
-                    if self.real_time_factor == 0.0
-                    else f"x{self.real_time_factor:g} wall time"
-                )
-            )
-            + (f", publishing {TOPIC_CLOCK}" if self.publishes_clock else "")
-        )
-
     # ------------------------------------------------------------------ time
     @property
     def publishes_clock(self) -> bool:
         """Whether the node publishes /clock (any real-time factor other than 1)."""
-        return self.real_time_factor != 1.0
-
-    @property
-    def _time_offset(self) -> float:
-        """Node time (s) of the current run's t = 0: on the node's sample grid."""
-        return self._offset_samples / self.sample_rate
+        return self._pace.real_time_factor != 1.0
 
     @property
     def node_time(self) -> float:
         """Simulated time (s) up to which samples have been published."""
-        return self._time_offset + self._run_block * self.block_duration
-
-    def _block_end_index(self, k: int) -> int:
-        """First sample index of block k + 1 of the current run (blocks cover [k B, (k+1) B))."""
-        return math.floor((k + 1) * self.block_duration * self.sample_rate - 1e-9) + 1
-
-    @property
-    def pace(self) -> float:
-        """The stream's pace now: ``real_time_factor``, slowed by a publication-rate drop fault."""
-        if self._ended:
-            return self._pace_factor
-        if self._pace_factor == 1.0:
-            return self.real_time_factor
-        return (self.real_time_factor or 1.0) * self._pace_factor
+        return self.rig.node_time
 
     def _due_time(self) -> float:
         """Node time the paced stream should have reached by now (paced modes only)."""
-        return self._pace_sim0 + self.pace * (time.monotonic() - self._pace_wall0)
+        return self._pace.due_time(time.monotonic())
 
     def _rebase_pace(self) -> None:
-        self._pace_wall0 = time.monotonic()
-        self._pace_sim0 = self.node_time
+        self._pace.rebase(time.monotonic(), self.node_time)
 
     def _make_stream_timer(self) -> None:
         if self._stream_timer is not None:
             self.destroy_timer(self._stream_timer)
-        period = 0.0 if self.pace == 0.0 else min(self.block_duration / self.pace, 0.05)
+        period = 0.0 if self._pace.pace == 0.0 else min(self.block_duration / self._pace.pace, 0.05)
         self._stream_timer = self.create_timer(period, self._on_stream_timer)
 
     # ------------------------------------------------------------------ streaming
@@ -288,11 +254,8 @@ class SimulatorNode(Node):
         self._flush_outbox()
         if self._paused or self.sim.failed:
             return
-        if time.monotonic() < self._stall_until:
+        if self._pace.stalled(time.monotonic(), self.node_time):
             return  # a stalled stream: nothing goes out, the data time waits
-        if self._stall_until > -math.inf:
-            self._stall_until = -math.inf
-            self._rebase_pace()
         if self.wait_for_subscribers:
             counts = [
                 pub.get_subscription_count()
@@ -306,12 +269,13 @@ class SimulatorNode(Node):
         for _ in range(MAX_BLOCKS_PER_CALLBACK):
             if self._apply_schedule_and_stream_faults():
                 return  # the pace changed or a stall began: the next callback goes on
-            if self.pace > 0.0 and self.node_time + self.block_duration > self._due_time() + 1e-9:
+            paced = self._pace.pace > 0.0
+            if paced and self.node_time + self.block_duration > self._due_time() + 1e-9:
                 break
-            if self.end_time and not self._ended and self.node_time >= self.end_time - 1e-9:
+            if self.end_time and not self._pace.ended and self.node_time >= self.end_time - 1e-9:
                 # the scenario is over: hold the last operating point at wall-clock pace (the
                 # clock topic, if published, stays published)
-                self._ended = True
+                self._pace.ended = True
                 self._rebase_pace()
                 self._make_stream_timer()
                 self.get_logger().info(
@@ -324,15 +288,15 @@ class SimulatorNode(Node):
             if self.sim.failed:
                 self._report_failure()
                 return
-        if self.pace > 0.0:
-            lag_wall = (self._due_time() - self.node_time) / self.pace
+        if self._pace.pace > 0.0:
+            lag_wall = (self._due_time() - self.node_time) / self._pace.pace
             self._behind = lag_wall > LAG_TOLERANCE_S
             now = time.monotonic()
             if self._behind and now - self._last_lag_log > 5.0:
                 self._last_lag_log = now
                 self.get_logger().warning(
                     f"cannot keep up: achieved x{self.achieved_real_time_factor:.2f} "
-                    f"of the requested x{self.real_time_factor:g} real time, "
+                    f"of the requested x{self._pace.real_time_factor:g} real time, "
                     f"the stream lags its schedule by {lag_wall:.2f} s "
                     "(no sample is skipped; lower real_time_factor or use fidelity live)"
                 )
@@ -345,36 +309,30 @@ class SimulatorNode(Node):
         Returns True when publishing must wait (a stall began, or the pace changed).
         """
         t = self.node_time
-        while self.schedule and self.schedule[0].at <= t + 1e-12:
-            step = self.schedule.pop(0)
+        while (step := self.rig.schedule.take(t)) is not None:
             # atomically: set_parameters would apply them one by one, a speed before its ramp rate
-            bad = []
+            ok, why = True, ""
             if step.set:
                 result = self.set_parameters_atomically(
                     [Parameter(k, value=v) for k, v in step.set.items()]
                 )
-                bad = [] if result.successful else [result.reason]
-            if bad:
-                self.get_logger().error(f"schedule step '{step.name}' refused: {'; '.join(bad)}")
+                ok, why = result.successful, result.reason
+            if not ok:
+                self.get_logger().error(f"schedule step '{step.name}' refused: {why}")
             else:
                 self.get_logger().info(f"schedule step '{step.name}' at node time {t:.4f} s")
-            if step.set or not step.hold:  # a hold alone is no operating step
-                self.step_name = step.name
             if step.hold:  # a scenario runner acts at this data time, then resumes the stream
                 self._paused = True
                 self._publish_diagnostics()
                 return True
-        if not self.faults:
-            return False
-        stall = self.faults.stall(t)
-        if stall is not None:
-            stall.served = True
-            self._stall_until = time.monotonic() + float(stall.duration or 0.0)
-            self.get_logger().info(f"stalling the stream for {stall.duration:g} s (fault)")
+        stall_s = self.rig.take_stall(t)
+        if stall_s is not None:
+            self._pace.stall_until = time.monotonic() + stall_s
+            self.get_logger().info(f"stalling the stream for {stall_s:g} s (fault)")
             return True
-        factor = self.faults.pace_factor(t)
-        if factor != self._pace_factor:
-            self._pace_factor = factor
+        factor = self.rig.pace_factor(t)
+        if factor != self._pace.fault_factor:
+            self._pace.fault_factor = factor
             self._rebase_pace()
             self._make_stream_timer()
             return True
@@ -382,121 +340,32 @@ class SimulatorNode(Node):
 
     def _send(self, stream: str, pub: Any, msg: Any, t0: float) -> None:
         """Publish a block, or hold it back (late-block fault), or lose it (lost-block fault)."""
-        if self.faults and self.faults.dropped(stream, t0):
-            self.blocks_lost_to_faults += 1
-            return
-        delay = self.faults.delay_s(stream, t0) if self.faults else 0.0
-        if delay > 0.0 or self._outbox:
-            due = time.monotonic() + delay
-            if self._outbox:
-                due = max(due, self._outbox[-1][0])  # order kept
-            self._outbox.append((due, pub, msg))
-            return
-        pub.publish(msg)
-
-    def _flush_outbox(self) -> None:
-        now = time.monotonic()
-        while self._outbox and self._outbox[0][0] <= now:
-            _, pub, msg = self._outbox.popleft()
+        item = self._outbox.send(self.rig.faults, stream, t0, (pub, msg), time.monotonic())
+        if item is not None:
             pub.publish(msg)
 
-    def _publish_truth(self, series: Any, t0: float, t1: float) -> None:
-        """The answer key of this block: what the model says, before any instrument reads it."""
-        f_z = series.contact_f_z
-        h_min = float(series.h_min.min())
-        values = {
-            "t_start_s": f"{t0:.9f}",
-            "t_end_s": f"{t1:.9f}",
-            "contact": str(bool(f_z.max() > CONTACT_FORCE_THRESHOLD_N)).lower(),
-            "contact_time_fraction": f"{float(np.mean(f_z > CONTACT_FORCE_THRESHOLD_N)):.4f}",
-            "contact_force_max_N": f"{float(f_z.max()):.6g}",
-            "h_min_over_sigma_min": f"{h_min / self.seal_params.surface_sigma:.6g}",
-            "h_min_over_C0_min": f"{h_min / self.seal_params.clearance:.6g}",
-            "shaft_speed_rad_s": f"{float(np.mean(series.shaft_speed)):.6g}",
-            "faults": ",".join(self.faults.active_names(t0, t1)) if self.faults else "",
-            "scenario_step": self.step_name,
-        }
-        self.pub_truth.publish(
-            DiagnosticStatus(
-                level=DiagnosticStatus.OK,
-                name=TRUTH_STATUS_NAME,
-                hardware_id=TRUTH_HARDWARE_ID,
-                message="contact" if values["contact"] == "true" else "no contact",
-                values=[KeyValue(key=k, value=v) for k, v in values.items()],
-            )
-        )
+    def _flush_outbox(self) -> None:
+        for pub, msg in self._outbox.due(time.monotonic()):
+            pub.publish(msg)
 
     def _publish_block(self) -> None:
-        sim = self.sim
-        i_end = self._block_end_index(self._run_block)
-        series = sim.advance((i_end - 1) / self.sample_rate)
-        if len(series):
-            t = series.t + self._time_offset
-            gxi, geta, uz, hmin, probes = self._instrument(
-                series.gamma_xi, series.gamma_eta, series.u_z, series.h_min, series.probes
-            )
-            n = len(series)
-            tilt = np.column_stack((t, np.mod(series.shaft_angle, 2.0 * math.pi), gxi, geta, uz))
-            film = np.column_stack((t, hmin, probes))
-            contact = np.column_stack(
-                (t, series.contact_f_z, series.contact_m_xi, series.contact_m_eta)
-            )
-            t0 = float(t[0])
-            if self.faults:
-                tilt = self.faults.apply("tilt", TILT_CHANNELS, tilt)
-                film = self.faults.apply("film", self.film_channels, film)
-                contact = self.faults.apply("contact", CONTACT_CHANNELS, contact)
-            self._publish_truth(series, t0, float(t[-1]))
-            self._send("tilt", self.pub_tilt, pack_block(TILT_CHANNELS, tilt), t0)
-            self._send("film", self.pub_film, pack_block(self.film_channels, film), t0)
-            self._send("contact", self.pub_contact, pack_block(CONTACT_CHANNELS, contact), t0)
-            meters = self._meter_rows(series, t)
-            if len(meters):
-                self._send("meters", self.pub_meters, pack_block(METER_CHANNELS, meters), t0)
+        """The rig's next block, published: its truth, then the streams (through the outbox)."""
+        block = self.rig.next_block()
+        if block is not None:
+            b = block.blocks
+            t0 = b.t0
+            self.pub_truth.publish(_truth_status(block.truth))
+            self._send("tilt", self.pub_tilt, pack_block(TILT_CHANNELS, b.tilt), t0)
+            self._send("film", self.pub_film, pack_block(self.film_channels, b.film), t0)
+            self._send("contact", self.pub_contact, pack_block(CONTACT_CHANNELS, b.contact), t0)
+            if len(b.meters):
+                self._send("meters", self.pub_meters, pack_block(METER_CHANNELS, b.meters), t0)
             self.blocks_published += 1
-            self.samples_published += n
-        if sim.failed:
+            self.samples_published += len(b)
+        if self.sim.failed:
             return
-        self._run_block += 1
         if self.publishes_clock:
             self.pub_clock.publish(Clock(clock=time_msg(self.node_time)))
-
-    def _meter_rows(self, series: Any, t: np.ndarray) -> np.ndarray:
-        """The meters' own samples in the block (every ``meter_stride``-th sample of the run)."""
-        k = np.rint(series.t * self.sample_rate).astype(np.int64)
-        sel = k % self.sim.meter_stride == 0
-        return np.column_stack(
-            (
-                t[sel],
-                series.shaft_speed[sel],
-                series.leakage[sel],
-                series.friction_torque[sel],
-                series.friction_power[sel],
-                series.face_temperature[sel],
-                series.coning[sel],
-            )
-        )
-
-    def _instrument(self, gxi, geta, uz, hmin, probes):
-        """Optional instrument noise and quantisation (off by default).
-
-        Returns new arrays, never edits the core's.
-        """
-        s_gap, s_tilt, q = (
-            self._noise["probe_noise_std"],
-            self._noise["tilt_noise_std"],
-            self._noise["probe_resolution"],
-        )
-        if s_gap > 0.0:
-            hmin = hmin + self._rng.normal(0.0, s_gap, hmin.shape)
-            uz = uz + self._rng.normal(0.0, s_gap, uz.shape)
-            probes = probes + self._rng.normal(0.0, s_gap, probes.shape)
-        if s_tilt > 0.0:
-            gxi = gxi + self._rng.normal(0.0, s_tilt, gxi.shape)
-            geta = geta + self._rng.normal(0.0, s_tilt, geta.shape)
-        if q > 0.0:
-            hmin, uz, probes = (np.round(a / q) * q for a in (hmin, uz, probes))
-        return gxi, geta, uz, hmin, probes
 
     def _report_failure(self) -> None:
         if self._failure_reported:
@@ -504,7 +373,7 @@ class SimulatorNode(Node):
         self._failure_reported = True
         self.get_logger().error(
             f"solver {self.sim.status} of the current run "
-            f"(node time {self._time_offset + self.sim.time:.6f} s); "
+            f"(node time {self.rig.clock.time_offset + self.sim.time:.6f} s); "
             f"stream stopped, call {SERVICE_RESET} to restart"
         )
         self._publish_diagnostics()
@@ -516,33 +385,12 @@ class SimulatorNode(Node):
         if now > wall0:
             self.achieved_real_time_factor = (self.node_time - sim0) / (now - wall0)
         self._diag_mark = (now, self.node_time)
-        if self.sim.failed:
-            level, message = (
-                DiagnosticStatus.ERROR,
-                f"solver {self.sim.status}; stream stopped ({SERVICE_RESET} restarts)",
-            )
-        elif self._paused:
-            level, message = DiagnosticStatus.OK, "paused"
-        elif self.wait_for_subscribers:
-            level, message = (
-                DiagnosticStatus.OK,
-                f"waiting for {self.wait_for_subscribers} subscriber(s) on every stream",
-            )
-        elif self._behind:
-            level = DiagnosticStatus.WARN
-            message = (
-                f"cannot keep up: x{self.achieved_real_time_factor:.2f} achieved, "
-                f"x{self.real_time_factor:g} requested"
-            )
-        elif self._ended:
-            level, message = DiagnosticStatus.OK, "holding after end_time (wall-clock pace)"
-        else:
-            level, message = DiagnosticStatus.OK, "streaming"
+        level, message = self._condition()
         counters = self.sim.counters
         values = {
             "sim_time_s": f"{self.node_time:.6f}",
             "achieved_real_time_factor": f"{self.achieved_real_time_factor:.4f}",
-            "requested_real_time_factor": f"{self.real_time_factor:g}",
+            "requested_real_time_factor": f"{self._pace.real_time_factor:g}",
             "solver_status": self.sim.status,
             "blocks_published": str(self.blocks_published),
             "samples_published": str(self.samples_published),
@@ -550,19 +398,19 @@ class SimulatorNode(Node):
             "target_shaft_speed_rad_s": f"{self.sim.target_shaft_speed:.6g}",
             "fidelity": self.seal_params.fidelity,
             "paused": str(self._paused).lower(),
-            "ended": str(self._ended).lower(),
+            "ended": str(self._pace.ended).lower(),
             "solver_steps": str(counters["steps"]),
             "solver_rejected_steps": str(counters["rejected"]),
             # the seal's own roughness, clearance, dam and probes: what a monitor of this seal
             # must be set to
             **self._seal_values,
             "instrument_faults": (
-                ",".join(self.faults.active_names(self.node_time, self.node_time))
-                if self.faults
+                ",".join(self.rig.faults.active_names(self.node_time, self.node_time))
+                if self.rig.faults
                 else ""
             ),
-            "blocks_lost_to_faults": str(self.blocks_lost_to_faults),
-            "scenario_step": self.step_name,
+            "blocks_lost_to_faults": str(self._outbox.lost),
+            "scenario_step": self.rig.schedule.step_name,
         }
         st = DiagnosticStatus(
             level=level,
@@ -575,13 +423,31 @@ class SimulatorNode(Node):
         arr.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(arr)
 
+    def _condition(self) -> tuple[int, str]:
+        """The stream's diagnostic level and message."""
+        if self.sim.failed:
+            return (
+                DiagnosticStatus.ERROR,
+                f"solver {self.sim.status}; stream stopped ({SERVICE_RESET} restarts)",
+            )
+        if self._paused:
+            return DiagnosticStatus.OK, "paused"
+        if self.wait_for_subscribers:
+            n = self.wait_for_subscribers
+            return DiagnosticStatus.OK, f"waiting for {n} subscriber(s) on every stream"
+        if self._behind:
+            return DiagnosticStatus.WARN, (
+                f"cannot keep up: x{self.achieved_real_time_factor:.2f} achieved, "
+                f"x{self._pace.real_time_factor:g} requested"
+            )
+        if self._pace.ended:
+            return DiagnosticStatus.OK, "holding after end_time (wall-clock pace)"
+        return DiagnosticStatus.OK, "streaming"
+
     # ------------------------------------------------------------------ services
     def _on_reset(self, request, response):
         # the new run starts on the next sample of the node's grid: t stays gapless
-        self._offset_samples += self.sim.next_sample
-        t_node = self._time_offset
-        self.sim.reset()
-        self._run_block = 0
+        t_node = self.rig.restart()
         self._failure_reported = False
         self._rebase_pace()
         response.success = True
@@ -630,30 +496,19 @@ class SimulatorNode(Node):
             )
             self.get_logger().warning(f"rejected parameter change: {reason}")
             return SetParametersResult(successful=False, reason=reason)
-        controls: dict[str, float] = {}
-        node_changes: dict[str, object] = {}
+        # (in the order given: faults before a refused parameter are parsed first)
+        controls, node_changes, fault_text, refused = _split_changes(params)
         new_faults = None
-        for p in params:
-            if p.name == "instrument_faults":
-                try:
-                    new_faults = self._parse_fault_text(str(p.value), default_at=self.node_time)
-                except ParameterError as exc:
-                    self.get_logger().warning(f"rejected instrument_faults: {exc}")
-                    return SetParametersResult(successful=False, reason=str(exc))
-                continue
-            if p.name in STRING_PARAMETERS or p.name == "start_paused":
-                return SetParametersResult(
-                    successful=False, reason=f"parameter '{p.name}' is read-only at run time"
-                )
-            if p.name in CONTROL_PARAMETERS:
-                controls[p.name] = p.value
-            elif p.name in SIMULATOR_NODE_SPECS and SIMULATOR_NODE_SPECS[p.name][2]:
-                node_changes[p.name] = p.value
-            elif p.name in PARAMETER_SPECS or p.name in SIMULATOR_NODE_SPECS:
-                return SetParametersResult(
-                    successful=False, reason=f"parameter '{p.name}' is read-only at run time"
-                )
-            # others (use_sim_time, ...) are the node's business
+        if fault_text is not None:
+            try:
+                new_faults = self._parse_fault_text(fault_text, default_at=self.node_time)
+            except ParameterError as exc:
+                self.get_logger().warning(f"rejected instrument_faults: {exc}")
+                return SetParametersResult(successful=False, reason=str(exc))
+        if refused is not None:
+            return SetParametersResult(
+                successful=False, reason=f"parameter '{refused}' is read-only at run time"
+            )
         try:
             _check_node_values(node_changes)
             if controls:
@@ -666,20 +521,20 @@ class SimulatorNode(Node):
             return SetParametersResult(successful=False, reason=str(exc))
         for name, value in node_changes.items():
             if name == "real_time_factor":
-                self.real_time_factor = float(value)
+                self._pace.real_time_factor = float(value)
                 self._rebase_pace()
                 self._make_stream_timer()
             elif name == "speed_ramp_rate":
                 self.speed_ramp_rate = float(value)
             else:
-                self._noise[name] = float(value)
+                setattr(self.rig.noise, name, float(value))
         if controls:
             self.seal_params = self.sim.params
             self.get_logger().info(
                 "operating point changed: " + ", ".join(f"{k} = {v:g}" for k, v in controls.items())
             )
         if new_faults is not None:
-            self.faults = new_faults
+            self.rig.faults = new_faults
             self.get_logger().info(
                 "instrument faults: " + (", ".join(f.name for f in new_faults.faults) or "none")
             )
@@ -687,12 +542,92 @@ class SimulatorNode(Node):
 
     def _parse_fault_text(self, text: str, default_at: float = 0.0) -> FaultSet:
         """Instrument faults from the ``instrument_faults`` parameter (a YAML list; '' = none)."""
-        specs = _yaml_list(text, "instrument_faults")
-        for spec in specs:
-            if isinstance(spec, dict):
-                spec.setdefault("at", default_at)
-        faults = parse_faults(specs, len(self.sim.probe_angles_rad))
-        return FaultSet(faults, seed=self._fault_seed + 1)
+        return _faults_from_text(text, len(self.sim.probe_angles_rad), self._fault_seed, default_at)
+
+
+def _build_rig(
+    seal_params: SealParameters, node_values: dict[str, Any], fault_text: str, schedule_text: str
+) -> Rig:
+    """The rig of the node's validated parameters: the simulation, its instruments, schedule."""
+    probe_r = float(node_values["probe_radius"]) or None
+    sim = Simulation(seal_params, tuple(node_values["probe_angles_deg"]), probe_r)
+    # Compile the integrator before the pace schedule starts: the first run after an install
+    # (empty numba cache) spends seconds compiling and would start the stream that far behind.
+    Simulation(seal_params).advance(1.0 / sim.sample_rate)
+    seed = int(node_values["noise_seed"])
+    return Rig(
+        sim,
+        float(node_values["block_duration"]),
+        InstrumentNoise(**{k: float(node_values[k]) for k in NOISE_PARAMETERS}),
+        noise_seed=seed,
+        faults=_faults_from_text(fault_text, len(sim.probe_angles_rad), seed, 0.0),
+        schedule=parse_schedule(_yaml_list(schedule_text, "schedule")),
+    )
+
+
+def _faults_from_text(text: str, n_probes: int, seed: int, default_at: float) -> FaultSet:
+    """The faults of an ``instrument_faults`` text; those without ``at`` begin at ``default_at``.
+
+    Their random draws (spikes, noise, lost and late blocks) from a generator of ``seed`` + 1.
+    """
+    specs = _yaml_list(text, "instrument_faults")
+    for spec in specs:
+        if isinstance(spec, dict):
+            spec.setdefault("at", default_at)
+    return FaultSet(parse_faults(specs, n_probes), seed=seed + 1)
+
+
+def _split_changes(
+    params: list[Parameter],
+) -> tuple[dict[str, Any], dict[str, Any], str | None, str | None]:
+    """A parameter change sorted: (controls, the node's own, the fault text, a refused name).
+
+    The refused name is the first parameter that is read-only at run time (None: none is);
+    parameters that are not the simulator's (use_sim_time, ...) are the node's business.
+    """
+    controls: dict[str, Any] = {}
+    node_changes: dict[str, Any] = {}
+    fault_text = None
+    for p in params:
+        if p.name == "instrument_faults":
+            fault_text = str(p.value)
+        elif _read_only_at_run_time(p.name):
+            return controls, node_changes, fault_text, p.name
+        elif p.name in CONTROL_PARAMETERS:
+            controls[p.name] = p.value
+        elif p.name in SIMULATOR_NODE_SPECS:
+            node_changes[p.name] = p.value
+    return controls, node_changes, fault_text, None
+
+
+def _read_only_at_run_time(name: str) -> bool:
+    """Whether a parameter of the simulator is refused while it runs (a control is not)."""
+    if name in STRING_PARAMETERS:
+        return name not in RUNTIME_STRING_PARAMETERS
+    if name == "start_paused":
+        return True
+    if name in SIMULATOR_NODE_SPECS:
+        return not SIMULATOR_NODE_SPECS[name][2]
+    return name in PARAMETER_SPECS and name not in CONTROL_PARAMETERS
+
+
+def _truth_status(values: dict[str, str]) -> DiagnosticStatus:
+    """The ``seal/truth`` message of a block's ground truth (core.rig.ground_truth)."""
+    return DiagnosticStatus(
+        level=DiagnosticStatus.OK,
+        name=TRUTH_STATUS_NAME,
+        hardware_id=TRUTH_HARDWARE_ID,
+        message="contact" if values["contact"] == "true" else "no contact",
+        values=[KeyValue(key=k, value=v) for k, v in values.items()],
+    )
+
+
+def _pace_text(real_time_factor: float) -> str:
+    if real_time_factor == 1.0:
+        return "paced to wall time"
+    if real_time_factor == 0.0:
+        return "as fast as possible"
+    return f"x{real_time_factor:g} wall time"
 
 
 #: string parameters of the node (YAML texts), beyond the ParamSpec'd ones
