@@ -19,8 +19,9 @@ import numpy as np
 from seal_monitor_pkg.core.analyser import SealAnalyser
 from seal_monitor_pkg.core.settings import MonitorSettings
 from seal_sim_pkg.core.params import SealParameters, load_parameter_file
+from seal_sim_pkg.core.rig import frame_series
 from seal_sim_pkg.core.simulation import Simulation
-from seal_sim_pkg.interface.contract import CONTACT_CHANNELS, TILT_CHANNELS, film_channels
+from seal_sim_pkg.interface.contract import TILT_CHANNELS
 from seal_sim_pkg.interface.files import preset_path
 
 PRESETS = (
@@ -37,7 +38,6 @@ def compare(preset: str, seconds: float, noise_m: float = 0.0) -> dict[str, floa
     """Both film sources on one preset; ``noise_m``: Gaussian noise on the probes and u_z."""
     p = SealParameters.from_mapping(load_parameter_file(preset_path(preset)))
     sim = Simulation(p)
-    film = film_channels(len(sim.probe_angles_rad))
     monitors = {
         src: SealAnalyser(
             MonitorSettings(
@@ -57,20 +57,13 @@ def compare(preset: str, seconds: float, noise_m: float = 0.0) -> dict[str, floa
     while t < seconds - 1e-9:
         t += 0.01
         s = sim.advance(t)
-        n = s.t.size
-        uz = s.u_z + noise_m * rng.standard_normal(n)
-        probes = s.probes + noise_m * rng.standard_normal(s.probes.shape)
-        rows = {
-            "tilt": np.column_stack(
-                (s.t, np.mod(s.shaft_angle, 2 * math.pi), s.gamma_xi, s.gamma_eta, uz)
-            ),
-            "film": np.column_stack((s.t, s.h_min, probes)),
-            "contact": np.column_stack((s.t, s.contact_f_z, s.contact_m_xi, s.contact_m_eta)),
-        }
-        chans = {"tilt": TILT_CHANNELS, "film": film, "contact": CONTACT_CHANNELS}
+        b = frame_series(s, sim.sample_rate)
+        # the probes' noise (u_z, then the probe gaps), as a bench's probes would read
+        b.tilt[:, TILT_CHANNELS.index("u_z")] += noise_m * rng.standard_normal(len(b))
+        b.film[:, 2:] += noise_m * rng.standard_normal(s.probes.shape)
         for an in monitors.values():
-            for kind in ("tilt", "film", "contact"):
-                an.feed(kind, chans[kind], rows[kind])
+            for kind, chans, rows in b.feeds(("tilt", "film", "contact")):
+                an.feed(kind, chans, rows)
         a, b = monitors["h_min"], monitors["probes"]
         if a.quality == "ok" and b.quality == "ok":
             frames += 1

@@ -29,11 +29,9 @@ from seal_monitor_pkg.core.alarms import ALERT, DANGER
 from seal_monitor_pkg.core.analyser import SealAnalyser
 from seal_monitor_pkg.core.settings import MonitorSettings
 from seal_sim_pkg.core.params import SealParameters, preset_path
+from seal_sim_pkg.core.rig import frame_series
 from seal_sim_pkg.core.simulation import Series, Simulation
 
-TILT = ("t", "shaft_angle", "gamma_xi", "gamma_eta", "u_z")
-FILM = ("t", "h_min", "probe_0", "probe_1", "probe_2")
-CONTACT = ("t", "f_z", "m_xi", "m_eta")
 BLOCK_S = 0.01
 
 
@@ -51,14 +49,10 @@ def monitored_run(p: SealParameters, seconds: float) -> tuple[Series, list, list
         t = k * BLOCK_S
         s = sim.advance(t)
         parts.append(s)
-        tilt = np.column_stack(
-            (s.t, np.mod(s.shaft_angle, 2 * math.pi), s.gamma_xi, s.gamma_eta, s.u_z)
-        )
-        film = np.column_stack((s.t, s.h_min, s.probes))
-        con = np.column_stack((s.t, s.contact_f_z, s.contact_m_xi, s.contact_m_eta))
-        an.feed("tilt", TILT, tilt)
-        an.feed("film", FILM, film)
-        events += an.feed("contact", CONTACT, con)
+        for kind, channels, rows in frame_series(s, sim.sample_rate).feeds(
+            ("tilt", "film", "contact")
+        ):
+            events += an.feed(kind, channels, rows)
         values.append((t, dict(an.values)))
     return Series.concatenate(parts), events, values
 

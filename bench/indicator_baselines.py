@@ -11,7 +11,6 @@ every indicator, plus the analyser's cost per frame (this process, one core).
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 import time
@@ -23,6 +22,7 @@ import numpy as np
 from seal_monitor_pkg.core.analyser import SealAnalyser
 from seal_monitor_pkg.core.settings import INDICATORS, MonitorSettings
 from seal_sim_pkg.core.params import SealParameters, preset_path
+from seal_sim_pkg.core.rig import frame_series
 from seal_sim_pkg.core.simulation import Simulation
 
 PRESETS = (
@@ -32,9 +32,6 @@ PRESETS = (
     "set1_flat_face",
     "set1_flat_face_paper",
 )
-TILT = ("t", "shaft_angle", "gamma_xi", "gamma_eta", "u_z")
-FILM = ("t", "h_min", "probe_0", "probe_1", "probe_2")
-CONTACT = ("t", "f_z", "m_xi", "m_eta")
 
 
 def main() -> int:
@@ -55,16 +52,10 @@ def main() -> int:
         vals, t, busy = [], 0.0, 0.0
         while t < args.seconds - 1e-9:
             t += 0.01
-            s = sim.advance(t)
-            tilt = np.column_stack(
-                (s.t, np.mod(s.shaft_angle, 2 * math.pi), s.gamma_xi, s.gamma_eta, s.u_z)
-            )
-            film = np.column_stack((s.t, s.h_min, s.probes))
-            con = np.column_stack((s.t, s.contact_f_z, s.contact_m_xi, s.contact_m_eta))
+            b = frame_series(sim.advance(t), sim.sample_rate)
             w0 = time.perf_counter()
-            an.feed("tilt", TILT, tilt)
-            an.feed("film", FILM, film)
-            an.feed("contact", CONTACT, con)
+            for kind, channels, rows in b.feeds(("tilt", "film", "contact")):
+                an.feed(kind, channels, rows)
             busy += time.perf_counter() - w0
             vals.append(dict(an.values))
         cells = []

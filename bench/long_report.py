@@ -34,7 +34,6 @@ below the reader process's size are read (seal_monitor_pkg.core.reader).
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import subprocess
 import sys
@@ -43,7 +42,6 @@ from pathlib import Path
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -53,6 +51,7 @@ def write(seconds: float, bag: Path, config: str) -> None:
 
     from seal_monitor_pkg.core.bag import serialize_block
     from seal_sim_pkg.core.params import SealParameters, preset_path
+    from seal_sim_pkg.core.rig import frame_series
     from seal_sim_pkg.core.simulation import Simulation
     from seal_sim_pkg.interface.contract import (
         CONTACT_CHANNELS,
@@ -96,15 +95,11 @@ def write(seconds: float, bag: Path, config: str) -> None:
     for k in range(1, blocks + 1):
         s = sim.advance(k * 0.01)
         ns = round(k * 0.01 * 1e9)
-        tilt = np.column_stack(
-            (s.t, np.mod(s.shaft_angle, 2 * math.pi), s.gamma_xi, s.gamma_eta, s.u_z)
-        )
-        film = np.column_stack((s.t, s.h_min, s.probes))
-        contact = np.column_stack((s.t, s.contact_f_z, s.contact_m_xi, s.contact_m_eta))
+        b = frame_series(s, sim.sample_rate)
         split += [
-            (topics[0], ns, serialize_block(store, TILT_CHANNELS, tilt)),
-            (topics[1], ns, serialize_block(store, fch, film)),
-            (topics[2], ns, serialize_block(store, CONTACT_CHANNELS, contact)),
+            (topics[0], ns, serialize_block(store, TILT_CHANNELS, b.tilt)),
+            (topics[1], ns, serialize_block(store, fch, b.film)),
+            (topics[2], ns, serialize_block(store, CONTACT_CHANNELS, b.contact)),
         ]
         if k % 100 == 0:  # once per second: heartbeats, then the split file
             alarm = status("seal contact", MONITOR_HARDWARE_ID, seal)

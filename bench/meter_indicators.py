@@ -29,14 +29,11 @@ import numpy as np
 from seal_monitor_pkg.core.analyser import SealAnalyser
 from seal_monitor_pkg.core.settings import MonitorSettings
 from seal_sim_pkg.core.params import PARAMETER_SPECS, SealParameters, preset_path
+from seal_sim_pkg.core.rig import frame_series
 from seal_sim_pkg.core.scenario import catalogue, load_scenario
 from seal_sim_pkg.core.simulation import Simulation
 from seal_sim_pkg.interface.contract import (
-    CONTACT_CHANNELS,
     CONTACT_FORCE_THRESHOLD_N,
-    METER_CHANNELS,
-    TILT_CHANNELS,
-    film_channels,
 )
 
 METER_INDICATORS = ("torque_rise", "temperature_rate")
@@ -55,7 +52,6 @@ def run_scenario(name: str, monitor: dict[str, float]) -> dict:
     )
     an = SealAnalyser(settings)
     steps = list(sc.schedule)
-    film_ch = film_channels(3)
     t = 0.0
     frames: list[tuple[float, bool, float, dict[str, float]]] = []  # (t_end, contact, rev, values)
     first_contact = None
@@ -68,19 +64,8 @@ def run_scenario(name: str, monitor: dict[str, float]) -> dict:
         s = sim.advance(t)
         if not len(s):
             continue
-        tilt = np.column_stack(
-            (s.t, np.mod(s.shaft_angle, 2 * math.pi), s.gamma_xi, s.gamma_eta, s.u_z)
-        )
-        film = np.column_stack((s.t, s.h_min, s.probes))
-        contact = np.column_stack((s.t, s.contact_f_z, s.contact_m_xi, s.contact_m_eta))
-        k = np.rint(s.t * sim.sample_rate).astype(np.int64)
-        sel = k % sim.meter_stride == 0
-        meters = np.column_stack([s.t[sel]] + [getattr(s, c)[sel] for c in METER_CHANNELS[1:]])
-        an.feed("tilt", TILT_CHANNELS, tilt)
-        an.feed("film", film_ch, film)
-        an.feed("contact", CONTACT_CHANNELS, contact)
-        if meters.shape[0]:
-            an.feed("meters", METER_CHANNELS, meters)
+        for kind, channels, rows in frame_series(s, sim.sample_rate, sim.meter_stride).feeds():
+            an.feed(kind, channels, rows)
         in_contact = bool(s.contact_f_z.max() > CONTACT_FORCE_THRESHOLD_N)
         if in_contact and first_contact is None:
             first_contact = float(s.t[int(np.argmax(s.contact_f_z > CONTACT_FORCE_THRESHOLD_N))])

@@ -3,19 +3,16 @@ contact, and goes STALE whenever what it is fed cannot be used (docs/reliability
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
 from seal_monitor_pkg import MonitorSettings, SealAnalyser
 from seal_sim_pkg import Simulation
+from seal_sim_pkg.core.rig import frame_series
 from seal_sim_pkg.interface.contract import (
-    CONTACT_CHANNELS,
     ERROR,
     OK,
     STALE,
-    TILT_CHANNELS,
     WARN,
     film_channels,
 )
@@ -37,19 +34,8 @@ def clean_frames():
     t = 0.0
     while t < 3.0 - 1e-9:
         t += FRAME_S
-        s = sim.advance(t)
-        tilt = np.column_stack(
-            (s.t, np.mod(s.shaft_angle, 2 * math.pi), s.gamma_xi, s.gamma_eta, s.u_z)
-        )
-        film = np.column_stack((s.t, s.h_min, s.probes))
-        contact = np.column_stack((s.t, s.contact_f_z, s.contact_m_xi, s.contact_m_eta))
-        frames.append(
-            {
-                "tilt": (TILT_CHANNELS, tilt),
-                "film": (FILM, film),
-                "contact": (CONTACT_CHANNELS, contact),
-            }
-        )
+        b = frame_series(sim.advance(t), sim.sample_rate)
+        frames.append({kind: (ch, rows) for kind, ch, rows in b.feeds(("tilt", "film", "contact"))})
     return p, frames
 
 

@@ -4,7 +4,6 @@ doubles, a service storm is answered, the recorder reports what it lost."""
 
 from __future__ import annotations
 
-import math
 import shutil
 import signal
 import subprocess
@@ -21,7 +20,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import SetBool
 
 from seal_sim_pkg import Simulation
-from seal_sim_pkg.interface.contract import CONTACT_CHANNELS, TILT_CHANNELS, film_channels
+from seal_sim_pkg.core.rig import frame_series
 from seal_sim_pkg.ros.blocks import pack_block
 from seal_sim_pkg.ros.qos import alarm_subscriber_qos, block_qos, service_qos
 from seal_sim_pkg.testing import BIN, Listener, NodeProcess
@@ -59,21 +58,8 @@ class _Source:
         end = self.t + seconds
         while self.t < end - 1e-9:
             self.t += 0.01
-            s = self.sim.advance(self.t)
-            blocks = {
-                "tilt": (
-                    TILT_CHANNELS,
-                    np.column_stack(
-                        (s.t, np.mod(s.shaft_angle, 2 * math.pi), s.gamma_xi, s.gamma_eta, s.u_z)
-                    ),
-                ),
-                "film": (film_channels(3), np.column_stack((s.t, s.h_min, s.probes))),
-                "contact": (
-                    CONTACT_CHANNELS,
-                    np.column_stack((s.t, s.contact_f_z, s.contact_m_xi, s.contact_m_eta)),
-                ),
-            }
-            for kind, (ch, rows) in blocks.items():
+            b = frame_series(self.sim.advance(self.t), self.sim.sample_rate)
+            for kind, ch, rows in b.feeds(("tilt", "film", "contact")):
                 if mutate is not None:
                     ch, rows = mutate(kind, ch, rows.copy())
                 self.pubs[kind].publish(pack_block(ch, rows))

@@ -3,14 +3,13 @@ and what the monitor core makes of them: a faulty instrument is never a contact.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
 from seal_monitor_pkg import MonitorSettings, SealAnalyser
 from seal_sim_pkg import Simulation
 from seal_sim_pkg.core.instruments import FaultSet, parse_faults
+from seal_sim_pkg.core.rig import frame_series
 from seal_sim_pkg.interface.contract import (
     CONTACT_CHANNELS,
     ERROR,
@@ -53,23 +52,7 @@ def test_bad_faults_are_refused_by_name(spec, words):
 
 @pytest.fixture(scope="module")
 def frames():
-    p = preset("set1_no_contact")
-    sim = Simulation(p)
-    out = []
-    t = 0.0
-    while t < 2.5 - 1e-9:
-        t += 0.01
-        s = sim.advance(t)
-        out.append(
-            {
-                "tilt": np.column_stack(
-                    (s.t, np.mod(s.shaft_angle, 2 * math.pi), s.gamma_xi, s.gamma_eta, s.u_z)
-                ),
-                "film": np.column_stack((s.t, s.h_min, s.probes)),
-                "contact": np.column_stack((s.t, s.contact_f_z, s.contact_m_xi, s.contact_m_eta)),
-            }
-        )
-    return p, out
+    return _frames_of("set1_no_contact", 2.5)
 
 
 CHANNELS = {"tilt": TILT_CHANNELS, "film": FILM, "contact": CONTACT_CHANNELS}
@@ -207,16 +190,8 @@ def _frames_of(name: str, seconds: float):
     out, t = [], 0.0
     while t < seconds - 1e-9:
         t += 0.01
-        s = sim.advance(t)
-        out.append(
-            {
-                "tilt": np.column_stack(
-                    (s.t, np.mod(s.shaft_angle, 2 * math.pi), s.gamma_xi, s.gamma_eta, s.u_z)
-                ),
-                "film": np.column_stack((s.t, s.h_min, s.probes)),
-                "contact": np.column_stack((s.t, s.contact_f_z, s.contact_m_xi, s.contact_m_eta)),
-            }
-        )
+        b = frame_series(sim.advance(t), sim.sample_rate)
+        out.append({kind: rows for kind, _, rows in b.feeds(("tilt", "film", "contact"))})
     return p, out
 
 

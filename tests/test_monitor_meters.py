@@ -11,6 +11,7 @@ from seal_monitor_pkg.core.bag import BlockBagWriter
 from seal_monitor_pkg.core.offline import analyze_to_dir
 from seal_monitor_pkg.core.settings import MonitorSettings, SettingsError
 from seal_sim_pkg.core import model
+from seal_sim_pkg.core.rig import frame_series
 from seal_sim_pkg.core.simulation import Simulation
 from seal_sim_pkg.interface.contract import (
     CONTACT_CHANNELS,
@@ -31,17 +32,8 @@ def _blocks(p, seconds, block_s=0.01):
     t = 0.0
     while t < seconds - 1e-9:
         t += block_s
-        s = sim.advance(t)
-        k = np.rint(s.t * sim.sample_rate).astype(np.int64)
-        m = k % sim.meter_stride == 0
-        yield (
-            np.column_stack(
-                (s.t, np.mod(s.shaft_angle, 2 * math.pi), s.gamma_xi, s.gamma_eta, s.u_z)
-            ),
-            np.column_stack((s.t, s.h_min, s.probes)),
-            np.column_stack((s.t, s.contact_f_z, s.contact_m_xi, s.contact_m_eta)),
-            np.column_stack([s.t[m]] + [getattr(s, c)[m] for c in METER_CHANNELS[1:]]),
-        )
+        b = frame_series(sim.advance(t), sim.sample_rate, sim.meter_stride)
+        yield b.tilt, b.film, b.contact, b.meters
 
 
 def _analyser(p, **over):

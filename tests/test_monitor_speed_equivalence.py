@@ -23,7 +23,8 @@ from seal_monitor_pkg.core import analyser as fast
 from seal_monitor_pkg.core.checks import FramesAhead
 from seal_monitor_pkg.core.settings import MonitorSettings
 from seal_sim_pkg import Simulation
-from seal_sim_pkg.interface.contract import CONTACT_CHANNELS, TILT_CHANNELS, film_channels
+from seal_sim_pkg.core.rig import block_rows, frame_series
+from seal_sim_pkg.interface.contract import film_channels
 
 from conftest import preset
 
@@ -38,22 +39,8 @@ def _frames(name: str, seconds: float, **over) -> tuple[object, list[dict]]:
     sim = Simulation(p)
     out = []
     for k in range(1, round(seconds / 0.01) + 1):
-        s = sim.advance(k * 0.01)
-        out.append(
-            {
-                "tilt": (
-                    TILT_CHANNELS,
-                    np.column_stack(
-                        (s.t, np.mod(s.shaft_angle, 2 * math.pi), s.gamma_xi, s.gamma_eta, s.u_z)
-                    ),
-                ),
-                "film": (FILM, np.column_stack((s.t, s.h_min, s.probes))),
-                "contact": (
-                    CONTACT_CHANNELS,
-                    np.column_stack((s.t, s.contact_f_z, s.contact_m_xi, s.contact_m_eta)),
-                ),
-            }
-        )
+        b = frame_series(sim.advance(k * 0.01), sim.sample_rate)
+        out.append({kind: (ch, rows) for kind, ch, rows in b.feeds(("tilt", "film", "contact"))})
     return p, out
 
 
@@ -205,8 +192,13 @@ def test_the_meter_stream_with_its_coning(no_contact):
         t = fr["tilt"][1][:, 0][::10]
         n = t.size
         torque = 0.2 + 0.01 * rng.normal(size=n) + (0.3 if t[0] > 1.0 else 0.0)
-        rows = np.column_stack(
-            (t, np.full(n, 1000.0), torque, 300.0 + 5.0 * t, np.full(n, p.coning * 1.01))
+        rows = block_rows(
+            METERS,
+            t=t,
+            shaft_speed=1000.0,
+            friction_torque=torque,
+            face_temperature=300.0 + 5.0 * t,
+            coning=p.coning * 1.01,
         )
         feeds.append(("meters", METERS, rows))
     an = run_both(_settings(p), feeds)
