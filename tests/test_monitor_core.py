@@ -15,6 +15,7 @@ from seal_monitor_pkg.core.settings import (
     SettingsError,
     load_monitor_file,
 )
+from seal_sim_pkg.core.rig import block_rows
 from seal_sim_pkg.interface.contract import SHARED_SEAL_PARAMETERS
 
 pytestmark = pytest.mark.unit
@@ -35,18 +36,24 @@ def feed_signal(
     events = []
     for i in range(0, t.size, block):
         sl = slice(i, i + block)
-        n = t[sl].size
         events += an.feed(
-            "contact", CONTACT, np.column_stack((t[sl], f_z[sl], np.zeros(n), np.zeros(n)))
+            "contact", CONTACT, block_rows(CONTACT, t=t[sl], f_z=f_z[sl], m_xi=0.0, m_eta=0.0)
         )
         events += an.feed(
             "tilt",
             TILT,
-            np.column_stack(
-                (t[sl], np.mod(angle[sl], 2 * math.pi), gxi[sl], geta[sl], np.zeros(n))
+            block_rows(
+                TILT,
+                t=t[sl],
+                shaft_angle=np.mod(angle[sl], 2 * math.pi),
+                gamma_xi=gxi[sl],
+                gamma_eta=geta[sl],
+                u_z=0.0,
             ),
         )
-        events += an.feed("film", FILM, np.column_stack((t[sl], h_min[sl], h_min[sl])))
+        events += an.feed(
+            "film", FILM, block_rows(FILM, t=t[sl], h_min=h_min[sl], probe_0=h_min[sl])
+        )
     return events
 
 
@@ -259,18 +266,22 @@ def test_a_lost_tilt_or_film_block_is_dropped_and_the_analysis_goes_on():
     block, lost = 205, {20, 33}  # tilt of block 20 and film of block 33 never arrive
     for b, i in enumerate(range(0, t.size, block)):
         sl = slice(i, i + block)
-        n = t[sl].size
-        an.feed("contact", CONTACT, np.column_stack((t[sl], np.zeros(n), np.zeros(n), np.zeros(n))))
+        an.feed("contact", CONTACT, block_rows(CONTACT, t=t[sl], f_z=0.0, m_xi=0.0, m_eta=0.0))
         if b != 20:
             an.feed(
                 "tilt",
                 TILT,
-                np.column_stack(
-                    (t[sl], np.mod(ang[sl], 2 * math.pi), gxi[sl], geta[sl], np.zeros(n))
+                block_rows(
+                    TILT,
+                    t=t[sl],
+                    shaft_angle=np.mod(ang[sl], 2 * math.pi),
+                    gamma_xi=gxi[sl],
+                    gamma_eta=geta[sl],
+                    u_z=0.0,
                 ),
             )
         if b != 33:
-            an.feed("film", FILM, np.column_stack((t[sl], h[sl], h[sl])))
+            an.feed("film", FILM, block_rows(FILM, t=t[sl], h_min=h[sl], probe_0=h[sl]))
     n_blocks = -(-t.size // block)
     assert an.frames_incomplete == len(lost)
     assert (
@@ -292,20 +303,18 @@ def _blocks(seconds, thin_from_s, block=205, force_from_s=math.inf):
     out = []
     for i in range(0, t.size, block):
         sl = slice(i, i + block)
-        n = t[sl].size
         out.append(
             (
-                np.column_stack(
-                    (
-                        t[sl],
-                        np.mod(ang[sl], 2 * math.pi),
-                        1e-3 * np.cos(ang[sl]),
-                        1e-3 * np.sin(ang[sl]),
-                        np.zeros(n),
-                    )
+                block_rows(
+                    TILT,
+                    t=t[sl],
+                    shaft_angle=np.mod(ang[sl], 2 * math.pi),
+                    gamma_xi=1e-3 * np.cos(ang[sl]),
+                    gamma_eta=1e-3 * np.sin(ang[sl]),
+                    u_z=0.0,
                 ),
-                np.column_stack((t[sl], h[sl], h[sl])),
-                np.column_stack((t[sl], f_z[sl], np.zeros(n), np.zeros(n))),
+                block_rows(FILM, t=t[sl], h_min=h[sl], probe_0=h[sl]),
+                block_rows(CONTACT, t=t[sl], f_z=f_z[sl], m_xi=0.0, m_eta=0.0),
             )
         )
     return out
