@@ -1104,7 +1104,9 @@ def _stage(ka, jac1, h, w, k_out):
     _lu_solve(w.wmat, w.piv, k_out)
 
 
-@njit(cache=CACHE)
+# no NRT: the step functions allocate nothing, and the arrays they take out of the bundles would
+# otherwise be increfed and decrefed (atomically) on every step
+@njit(cache=CACHE, _nrt=False)  # type: ignore[call-overload]  # _nrt: numba's flag
 def _ros34pw2_step(ka, y, fy, jac1, h, w):
     """One trial step of ROS34PW2 from (y, fy); ``w.wmat`` = I - h gamma J is factored.
 
@@ -1145,7 +1147,7 @@ def _ros34pw2_step(ka, y, fy, jac1, h, w):
     return finite
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, _nrt=False)  # type: ignore[call-overload]  # _nrt: numba's flag
 def _shampine_step(ka, y, fy, h, w):
     """One trial step of Shampine's order-4 Rosenbrock method from (y, fy).
 
@@ -1221,9 +1223,14 @@ def advance(ka, st, rtol, atol, sample_times, t_stop, out):
     hard = ws[W_HMAX] < 0.0
     h_max = abs(ws[W_HMAX])
     w = step_work(n)
+    # the scratch taken out of its bundle once (not once per step)
     yt = w.yt
     wmat = w.wmat
     err = w.err
+    piv = w.piv
+    tot = w.tot
+    con = w.con
+    dload = w.dload
     ns = sample_times.shape[0]
     isample = 0
     consecutive_rejects = 0
@@ -1273,7 +1280,7 @@ def advance(ka, st, rtol, atol, sample_times, t_stop, out):
                 for k in range(n):
                     wmat[i, k] = -h * gam * jac1[i, k]
                 wmat[i, i] += 1.0
-            if not _lu_factor(wmat, w.piv):
+            if not _lu_factor(wmat, piv):
                 h *= SINGULAR_FACTOR
                 landing = False
                 continue
@@ -1306,12 +1313,12 @@ def advance(ka, st, rtol, atol, sample_times, t_stop, out):
             y0[i] = y1[i]
             f0[i] = fn[i]
             y1[i] = yt[i]
-        rhs_jac(ka, y1, n > 0, fn, jac1, w.tot, w.con, w.dload)  # True (*)
+        rhs_jac(ka, y1, n > 0, fn, jac1, tot, con, dload)  # True (*)
         for i in range(n):
             f1[i] = fn[i]
         for i in range(6):
             cl[0, i] = cl[2, i]
-        contact_end(c, y1, w.con, w.dload, cl[2])
+        contact_end(c, y1, con, dload, cl[2])
         for i in range(6):
             cl[1, i] = cl[2, i]
         ws[W_NFEV] += 1
