@@ -43,6 +43,7 @@ from seal_sim_pkg.interface.seal import parse_seal_values, seal_mismatches, seal
 
 from .alarms import DANGER, LEVEL_NAMES, OK, STALE, AlarmChannel, AlarmEvent
 from .checks import FrameAhead, frame_quality, probe_film
+from .meter_checks import TemperatureCheck, coning_stepped, torque_dropped_out
 from .numerics import min_of_median5, not_a_knot_spline
 from .settings import INDICATORS, MonitorSettings
 
@@ -496,6 +497,9 @@ class SealAnalyser:
         #: when the meter stream reads it (a bag without meters never does)
         self._shear: _LazyShear | None = None
         self.meter_blocks = 0
+        #: why a meter reading is not OK (meter_checks), None while they are
+        self.meter_problem: str | None = None
+        self._temperature_check = TemperatureCheck(self.settings.stuck_time_s)
 
     @property
     def _shear_integral(self) -> float | None:
@@ -507,6 +511,7 @@ class SealAnalyser:
         old = self.settings
         self.settings = settings
         self._ahead.clear()  # formed with the old settings
+        self._temperature_check.stuck_time_s = settings.stuck_time_s
         for name, ch in self.channels.items():
             ch.configure(settings.setpoints(name))
         sizes = (
@@ -757,10 +762,16 @@ class SealAnalyser:
         torque = rows[:, channels.index("friction_torque")]
         temp = rows[:, channels.index("face_temperature")]
         if "coning" in channels:
-            self._meter_coning = float(rows[-1, channels.index("coning")])
+            beta = float(rows[-1, channels.index("coning")])
+            if coning_stepped(self._meter_coning, beta):
+                # another film (meter_checks): the torque's baseline starts again
+                self._torque_baseline = None
+                self._baseline_since = None
+            self._meter_coning = beta
         alert = s.setpoints("torque_rise").alert
         rise = -math.inf
         last = self._meter_t
+        dropped = 0
         for ti, ni, qi in zip(t, n, torque, strict=True):
             if abs(ni) < self.METER_MIN_SPEED:
                 # a stopped shaft or no film estimate yet: the baseline starts again after it
@@ -770,6 +781,9 @@ class SealAnalyser:
                 continue
             x = float(qi / (abs(ni) * shear))
             b = self._torque_baseline
+            if torque_dropped_out(float(qi), float(ni), x, b):
+                dropped += 1  # not OK (meter_checks): no part in the baseline or the rise
+                continue
             if b is None or b <= 0.0:
                 self._torque_baseline = b = x
                 self._baseline_since = float(ti)
@@ -790,9 +804,16 @@ class SealAnalyser:
             last = float(ti)
         self._meter_t = float(t[-1])
         self._meter_values["torque_rise"] = rise if math.isfinite(rise) else math.nan
+        steps, stuck, why = self._temperature_check.check(t, temp)
+        problems = [f"friction_torque dropped out ({dropped} rows)"] if dropped else []
+        self.meter_problem = "; ".join([*problems, *([why] if why else [])]) or None
+        buf = self._temperature_rows
+        if steps.any():  # the rate's window starts again after the (last) step
+            buf.clear()
+            k = int(steps.size - 1 - np.argmax(steps[::-1]))
+            t, temp = t[k:], temp[k:]
         # one point per block (its mean time and temperature): the temperature is smooth over a
         # block, and the window's least squares stays cheap (100 points a second, not 2048)
-        buf = self._temperature_rows
         buf.append((float(t.mean()), float(temp.mean())))
         while buf and buf[0][0] < t[-1] - s.temperature_rate_window_s:
             buf.popleft()
@@ -802,6 +823,8 @@ class SealAnalyser:
             self._meter_values["temperature_rate"] = float(
                 np.dot(tt, a[:, 1] - a[:, 1].mean()) / np.dot(tt, tt)
             )
+        if stuck or steps.any():
+            self._meter_values.pop("temperature_rate", None)  # not OK: withheld
 
     def _restart_meters(self) -> None:
         """Forget the meter stream's clock, baseline and temperature window."""
@@ -812,6 +835,8 @@ class SealAnalyser:
         self._meter_values.clear()
         self._meter_pending.clear()
         self._frame_films.clear()
+        self._temperature_check.reset()
+        self.meter_problem = None
 
     def seal_parameters(self) -> dict[str, Any]:
         """The shared seal parameters the monitor is set for (probe radius made explicit)."""
@@ -1198,6 +1223,8 @@ class SealAnalyser:
         if worst == OK:
             msg = f"no contact: film margin {self.values['film_margin']:.2f} sigma"
             notes = [f"{n} {st}" for n, st in self.probe_status.items() if st != "ok"]
+            if self.meter_problem is not None:
+                notes.append(f"meters not OK: {self.meter_problem}")
             if notes:
                 msg += " (" + "; ".join(notes) + ")"
         else:
