@@ -32,9 +32,7 @@ from seal_sim_pkg.core.params import PARAMETER_SPECS, SealParameters, preset_pat
 from seal_sim_pkg.core.rig import frame_series
 from seal_sim_pkg.core.scenario import catalogue, load_scenario
 from seal_sim_pkg.core.simulation import Simulation
-from seal_sim_pkg.interface.contract import (
-    CONTACT_FORCE_THRESHOLD_N,
-)
+from seal_sim_pkg.interface.contract import CONTACT_FORCE_THRESHOLD_N
 
 METER_INDICATORS = ("torque_rise", "temperature_rate")
 GRACE_REVS = 20.0
