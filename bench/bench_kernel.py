@@ -144,9 +144,9 @@ def main() -> int:
         ws, y0, f0, y1, f1, fn, jac1, cl = (a.copy() for a in snap)
         ws[kernels.W_HMAX] = n_h
         n0 = ws[kernels.W_NSTEP]
-        st = kernels.IntegratorState(ws, sim.scale, y0, f0, y1, f1, fn, jac1, cl)
+        st = (ws, sim.scale, y0, f0, y1, f1, fn, jac1, cl)  # IntegratorState's fields
         c0 = time.process_time()
-        kernels.advance(ka, st, sim.rtol, sim.atol, times, float(t_start + span), out)
+        kernels.advance(tuple(ka), st, sim.rtol, sim.atol, times, float(t_start + span), out)
         dt = time.process_time() - c0
         steps = int(ws[kernels.W_NSTEP] - n0)
         per_step.append(dt / steps * 1e6)

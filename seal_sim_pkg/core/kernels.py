@@ -1193,12 +1193,19 @@ def _shampine_step(ka, y, fy, h, w):
     return finite
 
 
+# The entry points called once per chunk (advance, meters) take their bundles as plain tuples of
+# the fields as well: numba types a plain tuple of arrays in C at the call, a namedtuple in
+# Python, array by array (measured: 20-35 us more per call of advance, 5-7 % of a set-1 live run
+# in 10 ms chunks). Simulation passes plain tuples; inside, the named bundles are rebuilt (free
+# in compiled code) and used by their names.
 @njit(cache=CACHE)
-def advance(ka, st, rtol, atol, sample_times, t_stop, out):
+def advance(arrays, state, rtol, atol, sample_times, t_stop, out):
     """Integrate until every sample time <= t_stop is written and t1 >= t_stop.
 
-    ``ka``: the run's :class:`model.KernelArrays`; ``st``: its :class:`IntegratorState`,
-    carried from call to call; ``rtol``, ``atol``: the error control's tolerances.
+    ``arrays``: the run's :class:`model.KernelArrays`; ``state``: its :class:`IntegratorState`,
+    carried from call to call (either bundle may come as a plain tuple of its fields in order,
+    as Simulation passes them: see the note above); ``rtol``, ``atol``: the error control's
+    tolerances.
     Samples at ``sample_times`` (ascending, all > ws[W_T0]) are interpolated on the
     accepted step that contains them. Steps are never shortened to hit t_stop or a
     sample; only a t_stop with ``ws[W_HMAX] < 0`` (a hard stop: control change or
@@ -1208,6 +1215,8 @@ def advance(ka, st, rtol, atol, sample_times, t_stop, out):
     samples and the step-size control, longer than 120 lines: the integrator's hot loop, where
     no call may cost what a split into functions would.
     """
+    ka = KernelArrays(*arrays)
+    st = IntegratorState(*state)
     c = ka.c
     ws = st.ws
     scale = st.scale
@@ -1569,7 +1578,7 @@ def film_losses(ka, y, vx, vw, out):
 
 
 @njit(cache=CACHE)
-def meters(ka, mt, data, k0, stride, out):
+def meters(arrays, meter_arrays, data, k0, stride, out):
     """The meter rows (:data:`METER_COLUMNS`) of the sample rows ``data`` (sample index k0 + i).
 
     Every ``stride``-th sample (k divisible by stride) the film losses are evaluated at the
@@ -1578,8 +1587,11 @@ def meters(ka, mt, data, k0, stride, out):
     since the last evaluation: dT <- dT decay + gain P (``th``; core/thermal.py); in between,
     every column holds its last value (``ms``, carried across calls, so chunked output equals
     one long run). friction_power = n (T_v + f I_c); coning = the beta in force (c[C_BETA]).
-    ``mt``: the run's :class:`MeterArrays`.
+    ``arrays``, ``meter_arrays``: the run's :class:`model.KernelArrays` and :class:`MeterArrays`
+    (or plain tuples of their fields, as for :func:`advance`).
     """
+    ka = KernelArrays(*arrays)
+    mt = MeterArrays(*meter_arrays)
     c = ka.c
     vx = mt.shear_x
     vw = mt.shear_w

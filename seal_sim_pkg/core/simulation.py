@@ -180,6 +180,7 @@ class Simulation:
         )
         self._thermal_const = self._meter_arrays.thermal
         self.meter_state = self._meter_arrays.state
+        self._meter_tuple = tuple(self._meter_arrays)  # kernels.advance's plain tuples
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -190,6 +191,7 @@ class Simulation:
         self.const[:] = self.setup.const
         #: the arrays every kernel of this run reads (of the setup in force)
         self.arrays: KernelArrays = self.setup.kernel_arrays(self.const)
+        self._arrays_tuple = tuple(self.arrays)  # kernels.advance's plain tuples
         self._apply_operating_point(self.params)
         self.y0 = initial_state(self.params)
         self.y0[7] = self._target_speed
@@ -211,6 +213,7 @@ class Simulation:
             self.jac1,
             self.contact_ends,
         )
+        self._integrator_tuple = tuple(self._integrator)
         self.ws[kernels.W_METHOD] = self.method
         self.ws[kernels.W_GROW] = self.max_growth
         self.ws[kernels.W_PI] = self.pi_control
@@ -385,12 +388,18 @@ class Simulation:
         h_max = min(2.0 * math.pi / n * MAX_STEP_FRACTION_OF_REV, MAX_STEP_S)
         self.ws[kernels.W_HMAX] = -h_max if hard else h_max
         written = kernels.advance(
-            self.arrays, self._integrator, self.rtol, self.atol, times, float(t_stop), out
+            self._arrays_tuple,
+            self._integrator_tuple,
+            self.rtol,
+            self.atol,
+            times,
+            float(t_stop),
+            out,
         )
         data = out[:written]
         meters = np.empty((written, kernels.N_METER_COLS))
         kernels.meters(
-            self.arrays, self._meter_arrays, data, self.next_sample, self.meter_stride, meters
+            self._arrays_tuple, self._meter_tuple, data, self.next_sample, self.meter_stride, meters
         )
         self.next_sample += written
         return Series(
