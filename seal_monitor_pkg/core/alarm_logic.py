@@ -82,8 +82,11 @@ class AlarmLogic:
         film_margin: float,
         probe_status: Mapping[str, str],
         film_problem: str | None = None,
+        meter_problem: str | None = None,
     ) -> None:
         """Set the overall level: the worst indicator's.
+
+        ``meter_problem``: why a meter reading is not OK (a note in an OK message, no alarm).
 
         When the film cannot be measured (``film_problem``) the film margin is left out: STALE
         unless another indicator alarms (its message then says why the film margin is missing).
@@ -101,6 +104,8 @@ class AlarmLogic:
         if worst == OK:
             msg = f"no contact: film margin {film_margin:.2f} sigma"
             notes = [f"{n} {st}" for n, st in probe_status.items() if st != "ok"]
+            if meter_problem is not None:
+                notes.append(f"meters not OK: {meter_problem}")
             if notes:
                 msg += " (" + "; ".join(notes) + ")"
         else:

@@ -115,6 +115,8 @@ class SealAnalyser:
         self.seal_mismatch = ""
         #: per proximity probe: "ok" or why its transducer is not OK (in the status values)
         self.probe_status: dict[str, str] = {}
+        #: why a meter reading is not OK (:mod:`.meter_checks`), None while they are
+        self.meter_problem: str | None = None
         self.alarms.forget_level()
 
     def configure(self, settings: MonitorSettings) -> None:
@@ -178,6 +180,7 @@ class SealAnalyser:
         else:
             self.tracker.add(cf.track)
             self.probe_status = cf.probe_status or {}
+            self.meter_problem = cf.meter_problem
             self.quality = "ok" if cf.film_problem is None else cf.film_problem
             v = self.values
             film = cf.track.film if cf.film_problem is None else None
@@ -185,7 +188,9 @@ class SealAnalyser:
             v.update(zip(FRAME_VALUES, cf.values, strict=True))
             v.update(self.tracker.indicators(t))
             events = self.alarms.update(t, v)
-            self.alarms.update_overall(t, v["film_margin"], self.probe_status, cf.film_problem)
+            self.alarms.update_overall(
+                t, v["film_margin"], self.probe_status, cf.film_problem, self.meter_problem
+            )
         if self.on_frame is not None:
             self.on_frame(self)
         return events
@@ -243,7 +248,9 @@ class SealAnalyser:
         """Clear latched alarms whose condition has gone (the alarm_reset service)."""
         out = self.alarms.reset(self.t)
         if self.overall_level != STALE:
-            self.alarms.update_overall(self.t, self.values["film_margin"], self.probe_status)
+            self.alarms.update_overall(
+                self.t, self.values["film_margin"], self.probe_status, None, self.meter_problem
+            )
         return out
 
     def reject(self, kind: str, reason: str) -> None:

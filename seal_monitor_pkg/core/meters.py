@@ -17,6 +17,7 @@ from collections import deque
 
 import numpy as np
 
+from .meter_checks import TemperatureCheck, coning_stepped, torque_dropped_out
 from .settings import MonitorSettings
 
 __all__ = ["MeterPairing", "ShearIntegral", "film_shear_integral"]
@@ -96,6 +97,9 @@ class MeterPairing:
         #: meter blocks read into the indicators
         self.blocks = 0
         self._temperature_rows: deque[tuple[float, float]] = deque()
+        self._temperature_check = TemperatureCheck(settings.stuck_time_s)
+        #: why a meter reading is not OK (:mod:`.meter_checks`), None while they are
+        self.problem: str | None = None
         self._values: dict[str, float] = {}
         self._pending: list[tuple[tuple[str, ...], np.ndarray]] = []
         #: (t_start, t_end, shear integral or None if unusable) of the last analysed frames
@@ -114,6 +118,8 @@ class MeterPairing:
         self._values.clear()
         self._pending.clear()
         self._frame_films.clear()
+        self._temperature_check.reset()
+        self.problem = None
 
     def values_at(self, t_end: float) -> tuple[float, float]:
         """(torque_rise, temperature_rate) at the frame ending at ``t_end`` (NaN: unset).
@@ -196,13 +202,26 @@ class MeterPairing:
         torque = rows[:, channels.index("friction_torque")]
         temp = rows[:, channels.index("face_temperature")]
         if "coning" in channels:
-            self.coning = float(rows[-1, channels.index("coning")])
-        rise = self._torque_rise(t, n, torque, shear)
+            beta = float(rows[-1, channels.index("coning")])
+            if coning_stepped(self.coning, beta):
+                # another film (meter_checks): the torque's baseline starts again
+                self._torque_baseline = None
+                self._baseline_since = None
+            self.coning = beta
+        rise, dropped = self._torque_rise(t, n, torque, shear)
         self.t = float(t[-1])
         self._values["torque_rise"] = rise if math.isfinite(rise) else math.nan
+        self._temperature_check.stuck_time_s = s.stuck_time_s
+        steps, stuck, why = self._temperature_check.check(t, temp)
+        problems = [f"friction_torque dropped out ({dropped} rows)"] if dropped else []
+        self.problem = "; ".join([*problems, *([why] if why else [])]) or None
+        buf = self._temperature_rows
+        if steps.any():  # the rate's window starts again after the (last) step
+            buf.clear()
+            k = int(steps.size - 1 - np.argmax(steps[::-1]))
+            t, temp = t[k:], temp[k:]
         # one point per block (its mean time and temperature): the temperature is smooth over a
         # block, and the window's least squares stays cheap (100 points a second, not 2048)
-        buf = self._temperature_rows
         buf.append((float(t.mean()), float(temp.mean())))
         while buf and buf[0][0] < t[-1] - s.temperature_rate_window_s:
             buf.popleft()
@@ -212,9 +231,16 @@ class MeterPairing:
             self._values["temperature_rate"] = float(
                 np.dot(tt, a[:, 1] - a[:, 1].mean()) / np.dot(tt, tt)
             )
+        if stuck or steps.any():
+            self._values.pop("temperature_rate", None)  # not OK: withheld
 
-    def _torque_rise(self, t: np.ndarray, n: np.ndarray, torque: np.ndarray, shear: float) -> float:
+    def _torque_rise(
+        self, t: np.ndarray, n: np.ndarray, torque: np.ndarray, shear: float
+    ) -> tuple[float, int]:
         """The largest torque rise over the rows, the baseline moved on past them (-inf: none).
+
+        Also the rows whose torque has dropped out (:func:`.meter_checks.torque_dropped_out`:
+        no part in the baseline or the rise).
 
         The baseline B: an exponential average of x with time constant ``torque_baseline_s``
         (data time; the running mean until the baseline is that old, so a start's transient
@@ -226,6 +252,7 @@ class MeterPairing:
         alert = s.setpoints("torque_rise").alert
         rise = -math.inf
         last = self.t
+        dropped = 0
         for ti, ni, qi in zip(t, n, torque, strict=True):
             if abs(ni) < self.METER_MIN_SPEED:
                 # a stopped shaft or no film estimate yet: the baseline starts again after it
@@ -235,6 +262,9 @@ class MeterPairing:
                 continue
             x = float(qi / (abs(ni) * shear))
             b = self._torque_baseline
+            if torque_dropped_out(float(qi), float(ni), x, b):
+                dropped += 1  # not OK (meter_checks): no part in the baseline or the rise
+                continue
             if b is None or b <= 0.0:
                 self._torque_baseline = b = x
                 self._baseline_since = float(ti)
@@ -253,4 +283,4 @@ class MeterPairing:
                 w = max(w, 1.0 - math.exp(-dt / s.torque_baseline_s))
                 self._torque_baseline = b + (x - b) * min(w, 1.0)
             last = float(ti)
-        return rise
+        return rise, dropped

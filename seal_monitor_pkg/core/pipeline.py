@@ -79,12 +79,14 @@ class CheckedFrame:
     counts: FrontCounts | None = None  #: the counts as of this frame (when snapshots are kept)
     #: the frame itself (in the process that joined it; not handed to another process)
     frame: Frame | None = None
+    #: why a meter reading is not OK (:mod:`.meter_checks`), None while they are
+    meter_problem: str | None = None
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         # to another process: its fields as a tuple (a dataclass's pickling costs 3x)
         counts = None if self.counts is None else tuple(self.counts)
         fields = (self.t_end, self.problem, self.film_problem, self.probe_status, self.values)
-        return (_checked_frame, (*fields, self.track, counts, self.frame))
+        return (_checked_frame, (*fields, self.track, counts, self.frame, self.meter_problem))
 
 
 def _checked_frame(
@@ -96,10 +98,13 @@ def _checked_frame(
     track: AngleTrack | None,
     counts: tuple[Any, ...] | None,
     frame: Frame | None,
+    meter_problem: str | None,
 ) -> CheckedFrame:
     """A :class:`CheckedFrame` from its pickled fields (the counts as a tuple)."""
     got = None if counts is None else FrontCounts(*counts)
-    return CheckedFrame(t_end, problem, film_problem, probe_status, values, track, got, frame)
+    return CheckedFrame(
+        t_end, problem, film_problem, probe_status, values, track, got, frame, meter_problem
+    )
 
 
 @dataclass(slots=True)
@@ -320,4 +325,5 @@ class CheckedFrames:
             track,
             self.counts() if self.snapshots else None,
             None if self.snapshots else fr,
+            self.meters.problem,
         )

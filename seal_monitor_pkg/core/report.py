@@ -1,5 +1,4 @@
 """Run report: PNGs and an HTML index (matplotlib's object API: no pyplot state, no backend).
-from . import pages
 
 Figures: minimum film thickness with the 3 sigma / 4 sigma lines, order spectrum (one-sided and
 full / whirl), waterfall of order spectra against time, tilt orbit with the once-per-revolution
@@ -23,6 +22,7 @@ from matplotlib.patches import Rectangle
 
 from seal_sim_pkg.interface.contract import METER_CHANNELS
 
+from . import pages
 from .bag import BagRun, Envelope, RunDigest
 from .settings import INDICATORS, MonitorSettings
 

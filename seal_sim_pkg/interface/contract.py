@@ -51,6 +51,7 @@ __all__ = [
     "SPECTRUM_QOS_DEPTH",
     "SPECTRUM_ROW_LABEL",
     "STALE",
+    "STREAM_KINDS",
     "TILT_CHANNELS",
     "TOPIC_ALARM",
     "TOPIC_CLOCK",
@@ -137,6 +138,8 @@ TREND_TOPICS: Final = (
 )
 #: data time each trend message sums up (s): 10 messages a second of each at x1
 TREND_PERIOD_S: Final = 0.1
+#: the simulator's streams by their kind, in the order it publishes each block of them
+STREAM_KINDS: Final = ("tilt", "film", "contact", METER_KIND)
 #: what the monitor publishes (not replayed from a bag into a monitor under test)
 MONITOR_OUTPUT_TOPICS: Final = (TOPIC_ALARM, TOPIC_SPECTRUM, TOPIC_DIAGNOSTICS)
 #: what the recorder records by default (absolute names): not the trends, which are formed from
