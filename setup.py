@@ -1,13 +1,60 @@
 """ament_python package seal_rig.
 
-Builds with colcon on a ROS 2 Jazzy install and with pip anywhere.
+Builds with colcon on a ROS 2 Jazzy install and with pip anywhere. The build compiles the numba
+kernels into the built package's cache (``seal_sim_pkg/core/__pycache__``), so an install's
+first start loads them instead of compiling for tens of seconds (docs/performance.md);
+``SEAL_RIG_PRECOMPILE=0`` skips that.
 """
 
+import os
+import shutil
+import subprocess
+import sys
 from glob import glob
 
 from setuptools import find_packages, setup
+from setuptools.command.build_py import build_py
 
 package_name = "seal_rig"
+
+#: run in the built tree by a fresh interpreter; exit code 3: numba & co. are not importable
+_PRECOMPILE = """
+import sys
+sys.path.insert(0, sys.argv[1])
+try:
+    import numba, numpy, scipy, yaml  # noqa: F401
+except ImportError as exc:
+    print(f"seal_rig: kernels not precompiled ({exc})", file=sys.stderr)
+    sys.exit(3)
+from seal_sim_pkg.core.precompile import main
+sys.exit(main())
+"""
+
+
+class BuildPyPrecompiled(build_py):
+    """build_py, then the numba kernels compiled into the built package's cache."""
+
+    def run(self):
+        """Build the package as build_py does, then compile its kernels there."""
+        super().run()
+        if self.editable_mode or os.environ.get("SEAL_RIG_PRECOMPILE", "1") == "0":
+            return  # an editable install compiles into the source tree's cache on first use
+        build_lib = os.path.abspath(self.build_lib)
+        # a cache the source tree already holds (a developer's runs): numba checks each entry
+        # against the kernels' source and the CPU, so what is stale is compiled afresh
+        here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "seal_sim_pkg", "core")
+        cache = os.path.join(build_lib, "seal_sim_pkg", "core", "__pycache__")
+        for name in glob(os.path.join(here, "__pycache__", "kernels.*.nb[ic]")):
+            os.makedirs(cache, exist_ok=True)
+            shutil.copy2(name, cache)
+        env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}  # the tree's own
+        cmd = [sys.executable, "-c", _PRECOMPILE, build_lib]
+        # pip builds in an isolated environment that hides the target's site-packages (numba):
+        # then the same interpreter in isolated mode (-I) sees them again
+        for attempt in (cmd, [sys.executable, "-I", *cmd[1:]]):
+            if subprocess.run(attempt, env=env, check=False).returncode != 3:
+                break
+
 
 setup(
     name=package_name,
@@ -21,7 +68,7 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/config/scenarios", glob("config/scenarios/*.yaml")),
-        ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
+        ("share/" + package_name + "/launch", glob("launch/*.launch.*")),
     ],
     # The ROS 2 client libraries come from the ROS install (or, on machines without one,
     # from requirements-ros.txt); they are deliberately not listed here.
@@ -35,7 +82,8 @@ setup(
     ],
     # seal-rig sweep (design sweeps on Dask, records in Parquet): pip install seal_rig[sweep]
     extras_require={"sweep": ["dask>=2024.1", "distributed>=2024.1", "pyarrow>=14"]},
-    zip_safe=True,
+    cmdclass={"build_py": BuildPyPrecompiled},
+    zip_safe=False,  # numba loads its cache from real files beside the kernels
     maintainer="seal_rig developers",
     maintainer_email="dev@seal-rig.local",
     description="Simulated instrumented mechanical face seal test rig (ROS 2)",
@@ -44,9 +92,10 @@ setup(
     entry_points={
         "console_scripts": [
             "seal-rig = seal_sim_pkg.app.cli:console_main",
-            "simulator = seal_sim_pkg.ros.simulator_node:main",
-            "monitor = seal_monitor_pkg.ros.monitor_node:main",
-            "recorder = seal_sim_pkg.ros.recorder_node:main",
+            # the nodes: each takes the stop signals before importing its module (ros/entry.py)
+            "simulator = seal_sim_pkg.ros.entry:simulator",
+            "monitor = seal_sim_pkg.ros.entry:monitor",
+            "recorder = seal_sim_pkg.ros.entry:recorder",
         ],
         # the seal_rig_scenario fixture for users' own alarm-consumer tests
         "pytest11": ["seal_rig = seal_sim_pkg.testing.plugin"],

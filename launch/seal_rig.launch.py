@@ -1,79 +1,46 @@
-"""The rig on a real ROS 2 install: simulator + monitor (+ optional recorder).
+"""The rig on a ROS 2 install: simulator and monitor, and the recorder with record:=true.
 
-    ros2 launch seal_rig seal_rig.launch.py
+    ros2 launch seal_rig seal_rig.launch.py --show-args      # every argument, its default
     ros2 launch seal_rig seal_rig.launch.py config:=set1_light_contact record:=true bag:=/tmp/run1
+    ros2 launch seal_rig seal_rig.launch.py scenario:=heavy_contact namespace:=rig1
+    ros2 launch seal_rig seal_rig.launch.py pace:=0 use_sim_time:=true
 
-`config` names a preset in share/seal_rig/config (or is a path to a params file). Both the
-simulator and the monitor read it: its `/**` section holds the seal's sigma and C0, so the monitor
-is set for the same seal; the monitor also reads share/seal_rig/config/monitor.yaml. On machines
-without `launch`, `seal-rig run` does the same job (docs/interfaces.md).
+What each argument gives each node is worked out (and checked, a bad value named before any node
+starts) by seal_sim_pkg.app.launch_setup; docs/ros2.md describes them. seal_rig.launch.xml is the
+same launch for XML launch files. Without launch, `seal-rig run` does the same job.
 """
 
-import os
-
-from ament_index_python.packages import get_package_share_directory
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, LogInfo, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from launch import LaunchDescription
+from seal_sim_pkg.app.launch_setup import ARGUMENTS, rig_launch
 
 
-def _nodes(context):
-    share = get_package_share_directory("seal_rig")
-    config = LaunchConfiguration("config").perform(context)
-    params_file = (
-        config if os.path.isfile(config) else os.path.join(share, "config", f"{config}.yaml")
-    )
-    monitor_file = os.path.join(share, "config", "monitor.yaml")
-    nodes = [
+def _rig(context):
+    rig = rig_launch(**{name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS})
+    return [LogInfo(msg=note) for note in rig.notes] + [
         Node(
             package="seal_rig",
-            executable="simulator",
-            name="simulator",
+            executable=node.executable,
+            name=node.executable,
+            namespace=rig.namespace,
             output="screen",
-            parameters=[params_file, {"wait_for_subscribers": 1}],
-        ),
-        Node(
-            package="seal_rig",
-            executable="monitor",
-            name="monitor",
-            output="screen",
-            parameters=[monitor_file, params_file],  # the preset last: the seal's sigma, C0
-        ),
+            parameters=[node.parameters],
+            remappings=rig.remappings,
+        )
+        for node in rig.nodes
     ]
-    if LaunchConfiguration("record").perform(context).lower() in ("true", "1", "yes"):
-        nodes[0] = Node(
-            package="seal_rig",
-            executable="simulator",
-            name="simulator",
-            output="screen",
-            parameters=[params_file, {"wait_for_subscribers": 2}],
-        )
-        nodes.append(
-            Node(
-                package="seal_rig",
-                executable="recorder",
-                name="recorder",
-                output="screen",
-                parameters=[{"bag_path": LaunchConfiguration("bag").perform(context)}],
-            )
-        )
-    return nodes
 
 
 def generate_launch_description():
     return LaunchDescription(
         [
-            DeclareLaunchArgument(
-                "config",
-                default_value="set2_heavy_contact",
-                description="preset name or params file",
+            *(
+                DeclareLaunchArgument(name, default_value=default, description=description)
+                for name, (default, description) in ARGUMENTS.items()
             ),
-            DeclareLaunchArgument("record", default_value="false", description="also record a bag"),
-            DeclareLaunchArgument(
-                "bag", default_value="seal_rig_bag", description="bag folder when record:=true"
-            ),
-            OpaqueFunction(function=_nodes),
+            OpaqueFunction(function=_rig),
         ]
     )

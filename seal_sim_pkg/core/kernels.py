@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import tempfile
 from typing import Any
 
@@ -34,6 +35,7 @@ import numba
 import numpy as np
 from numba import njit, types
 from numba.core import cgutils
+from numba.core.caching import UserWideCacheLocator
 from numba.extending import intrinsic, register_jitable
 from numba.misc.appdirs import AppDirs
 
@@ -85,23 +87,55 @@ def _writable(path: str) -> bool:
     return True
 
 
+def _seed(shipped: str, cache: str) -> None:
+    """Copy a cache an install ships (read-only ``__pycache__``) to where numba will cache.
+
+    numba reads and writes one folder; an install built with its kernels compiled (setup.py)
+    but not writable at run time would otherwise compile them again. Files already there and
+    at least as new are kept; index entries of other sources or CPUs are numba's to ignore.
+    """
+    try:
+        names = [n for n in os.listdir(shipped) if n.endswith((".nbi", ".nbc"))]
+    except OSError:
+        return
+    for name in names:
+        src, dst = os.path.join(shipped, name), os.path.join(cache, name)
+        try:
+            if os.path.exists(dst) and os.path.getmtime(dst) >= os.path.getmtime(src):
+                continue
+            tmp = f"{dst}.seed-{os.getpid()}"
+            shutil.copyfile(src, tmp)
+            os.replace(tmp, dst)
+        except OSError:
+            return  # a cache that cannot take it compiles, as without the seed
+
+
 def _numba_cache() -> bool:
     """Whether the compiled kernels can be cached on disk; where (docs/performance.md).
 
     numba's own order: ``NUMBA_CACHE_DIR``, else ``__pycache__`` next to this file, else the
-    user's cache directory (``~/.cache/numba``): a read-only install (colcon ``install/``,
-    ``/opt/ros``) gets the latter, and the first run of a fresh install compiles while later
-    ones load. Where none of them is writable (a read-only install run without a writable home)
-    the temp directory is used; where not even that is, the kernels compile in every process
-    instead of failing to import (numba refuses ``cache=True`` without a writable location).
+    user's cache directory (``~/.cache/numba``). The build compiles the kernels into
+    ``__pycache__`` (setup.py, :mod:`.precompile`), so a writable install loads them from its
+    first start; a read-only one (``/opt/ros``, a system-wide pip install) gets the user's
+    cache directory, seeded with what the install ships (:func:`_seed`). Where none of them is
+    writable (a read-only install run without a writable home) the temp directory is used
+    (seeded too); where not even that is, the kernels compile in every process instead of
+    failing to import (numba refuses ``cache=True`` without a writable location). An explicit
+    ``NUMBA_CACHE_DIR`` is used as it is.
     """
     if numba.config.CACHE_DIR:  # type: ignore[attr-defined]
         return True
     here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "__pycache__")
-    if _writable(here) or _writable(AppDirs(appname="numba", appauthor=False).user_cache_dir):
+    if _writable(here):
+        return True
+    subpath = UserWideCacheLocator.get_suitable_cache_subpath(os.path.abspath(__file__))
+    user = AppDirs(appname="numba", appauthor=False).user_cache_dir
+    if _writable(os.path.join(user, subpath)):
+        _seed(here, os.path.join(user, subpath))
         return True
     fallback = os.path.join(tempfile.gettempdir(), f"seal_rig-numba-cache-{os.getuid()}")
-    if _writable(fallback):
+    if _writable(os.path.join(fallback, subpath)):
+        _seed(here, os.path.join(fallback, subpath))
         numba.config.CACHE_DIR = fallback  # type: ignore[attr-defined]
         return True
     return False
@@ -109,6 +143,20 @@ def _numba_cache() -> bool:
 
 #: numba caches the kernels on disk (see _numba_cache)
 CACHE = _numba_cache()
+
+
+def cache_location() -> str:
+    """The folder numba caches these kernels in (numba's own choice, see :func:`_numba_cache`).
+
+    ``__pycache__`` beside this file is where a build-time compile (``setup.py``,
+    :mod:`seal_sim_pkg.core.precompile`) leaves the cache an install ships.
+    """
+    if not CACHE:
+        return "none (nothing writable: the kernels compile in every process)"
+    from numba.core.caching import FunctionCache
+
+    return str(FunctionCache(_lu_factor.py_func).cache_path)
+
 
 # ---------------------------------------------------------------- ROS34PW2 coefficients
 GAMMA = 0.435866521508459

@@ -11,12 +11,14 @@ import rclpy
 import rclpy.exceptions
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 
 from ..interface.contract import SHARED_SEAL_PARAMETERS
 from ..interface.paramspec import ParamSpec
+from . import shutdown
 
 __all__ = [
     "accept_integers_for_doubles",
@@ -92,6 +94,10 @@ def warn_unknown_overrides(node: Node) -> None:
         )
 
 
+#: longest wait of the spin loop (s): how soon it sees a stop asked for by a signal at the latest
+SPIN_PERIOD_S = 0.1
+
+
 def run_node(
     factory: Callable[[], Node],
     name: str,
@@ -99,23 +105,37 @@ def run_node(
     args: list[str] | None = None,
     before_destroy: Callable[[Any], None] | None = None,
 ) -> int:
-    """Init rclpy, build the node, spin until Ctrl-C / SIGTERM, shut down; returns the exit code.
+    """Init rclpy, build the node, spin until SIGINT / SIGTERM, shut down; returns the exit code.
 
     A configuration error (bad parameter) is reported on stderr as ``<name>: error: <message>``
-    before anything runs (exit code 2); SIGINT and SIGTERM end the node cleanly (exit code 0, or
-    the node's ``exit_code`` when it lost data on the way).
+    before anything runs (exit code 2). The stop signals are this process's own
+    (:mod:`.shutdown`; rclpy installs no handler): the first SIGINT or SIGTERM ends the spin
+    loop, every later one is ignored, so the shutdown below -- ``before_destroy`` (the
+    recorder's last split), ``destroy_node``, the context -- always runs to its end, and the
+    exit code is 0 (or the node's ``exit_code`` when it lost data on the way).
     """
+    stop = shutdown.install(name)
     try:
-        rclpy.init(args=args if args is not None else sys.argv)
+        rclpy.init(
+            args=args if args is not None else sys.argv,
+            signal_handler_options=SignalHandlerOptions.NO,
+        )
     except Exception as exc:  # rcl refuses the command line: say so in one line
         print(f"{name}: error: bad command line (--ros-args): {exc}", file=sys.stderr)
         return 2
     node = None
+    node_name = name
+    executor = SingleThreadedExecutor()
     code = 0
     try:
         node = factory()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        node_name = node.get_fully_qualified_name()
+        executor.add_node(node)
+        wake = node.create_guard_condition(lambda: None)
+        stop.running(wake=wake.trigger)
+        while not stop.requested.is_set():
+            executor.spin_once(timeout_sec=SPIN_PERIOD_S)
+    except ExternalShutdownException:  # the context was shut down from elsewhere
         pass
     except (
         *config_errors,
@@ -124,20 +144,19 @@ def run_node(
     ) as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
         code = 2
-    except Exception:
-        # SIGINT shuts the context down from the signal handler; a callback already running
-        # (a timer publishing a block) then fails with "publisher's context is invalid".
-        # That is the clean end the user asked for, not a crash; anything else is.
-        if rclpy.ok():
-            raise
     finally:
+        stop.stopping()
         if node is not None:
             if before_destroy is not None:
                 before_destroy(node)
             # a node that lost data on the way says so in its exit code (``exit_code``)
             code = code or int(getattr(node, "exit_code", 0))
+            executor.remove_node(node)
             node.destroy_node()
+        executor.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
+    if stop.received:
+        print(f"{node_name}: stopped ({stop.signal_name()}), exit code {code}", file=sys.stderr)
     return code
 
 

@@ -180,7 +180,8 @@ def node_command(exe: str) -> list[str]:
     """How to start one of this package's executables, whatever the install mode.
 
     The console script next to the interpreter (venv / pip), else under an
-    ``AMENT_PREFIX_PATH`` prefix's ``lib/seal_rig`` (colcon), else ``python -m`` its module.
+    ``AMENT_PREFIX_PATH`` prefix's ``lib/seal_rig`` (colcon), else ``python -m`` the entry
+    module (:mod:`.entry`) with the executable's name.
     """
     candidates = [BIN / exe, Path(sys.argv[0]).resolve().parent / exe]
     for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
@@ -189,7 +190,9 @@ def node_command(exe: str) -> list[str]:
     for c in candidates:
         if c.is_file() and os.access(c, os.X_OK):
             return [str(c)]
-    return [sys.executable, "-m", NODE_MODULES[exe]]
+    if exe not in NODE_MODULES:
+        raise KeyError(f"{exe!r} is not an executable of seal_rig: {', '.join(NODE_MODULES)}")
+    return [sys.executable, "-m", "seal_sim_pkg.ros.entry", exe]
 
 
 def _die_with_parent(parent_pid: int) -> Callable[[], None] | None:

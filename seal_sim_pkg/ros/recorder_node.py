@@ -374,15 +374,25 @@ class RecorderNode(Node):
         self._rotate()
 
 
+#: how long the recorder takes what is still in flight after the stop was asked for (s)
+DRAIN_S = 0.3
+
+
 def _finish(node: RecorderNode) -> None:
-    """Drain what already arrived (if the context still runs), then write the last split."""
-    t_end = time.monotonic() + 0.3
-    try:
-        while time.monotonic() < t_end and rclpy.ok():
-            rclpy.spin_once(node, timeout_sec=0.05)
-    except Exception:  # the context was shut down by the signal
-        pass
+    """Take what is still in flight (``DRAIN_S``), then write the last split and the metadata.
+
+    Runs after the stop signal (``run_node``): no signal interrupts it, so the last split and
+    ``metadata.yaml`` (listing every split) are always written in full.
+    """
+    executor = node.executor
+    t_end = time.monotonic() + DRAIN_S
+    while executor is not None and time.monotonic() < t_end and rclpy.ok():
+        executor.spin_once(timeout_sec=0.05)
     node.close()
+    node.get_logger().info(
+        f"bag closed: {node.writer.path} ({len(node.writer.files)} split(s), "
+        f"{sum(node.counts.values())} messages)"
+    )
 
 
 def main(args: list[str] | None = None) -> int:

@@ -1,0 +1,45 @@
+"""The nodes' executables (``simulator``, ``monitor``, ``recorder``; setup.py console scripts).
+
+Each takes the stop signals first (:mod:`.shutdown`), then imports its node's module, so a
+Ctrl-C even while numpy, rclpy or the monitor's scipy load is an orderly stop, never a
+``KeyboardInterrupt`` traceback. The monitor's module is named, not imported, here: this layer
+starts it without depending on it (:data:`.processes.NODE_MODULES`).
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+from ..interface.contract import NODE_MONITOR, NODE_RECORDER, NODE_SIMULATOR
+from . import shutdown
+from .processes import NODE_MODULES
+
+__all__ = ["monitor", "recorder", "simulator"]
+
+
+def _run(name: str) -> None:
+    shutdown.install(name)
+    main = importlib.import_module(NODE_MODULES[name]).main
+    sys.exit(main())
+
+
+def simulator() -> None:
+    """``simulator``: the seal test bench (:mod:`seal_sim_pkg.ros.simulator_node`)."""
+    _run(NODE_SIMULATOR)
+
+
+def monitor() -> None:
+    """``monitor``: contact alarms (:mod:`seal_monitor_pkg.ros.monitor_node`)."""
+    _run(NODE_MONITOR)
+
+
+def recorder() -> None:
+    """``recorder``: rosbag2 MCAP recording (:mod:`seal_sim_pkg.ros.recorder_node`)."""
+    _run(NODE_RECORDER)
+
+
+if __name__ == "__main__":  # python -m seal_sim_pkg.ros.entry NODE [--ros-args ...]
+    if len(sys.argv) < 2 or sys.argv[1] not in NODE_MODULES:
+        sys.exit(f"usage: python -m seal_sim_pkg.ros.entry {{{','.join(NODE_MODULES)}}} [ARGS]")
+    _run(sys.argv.pop(1))
