@@ -11,6 +11,7 @@
   <arg name="bag" default="seal_rig_bag" description="the bag folder when record:=true (must not exist or be empty)"/>
   <arg name="pace" default="" description="the simulator's real_time_factor: 1 = wall time, 0 = as fast as possible, 4 = four times wall time (default: 1; a scenario's own pace with scenario:=)"/>
   <arg name="use_sim_time" default="false" description="the monitor and the recorder follow the simulator's /clock (true needs pace other than 1: the simulator publishes /clock only then)"/>
+  <arg name="paused" default="false" description="start the simulator paused: its stream begins on the seal/pause service (std_srvs/SetBool, data false), e.g. once a test's subscriptions are matched"/>
   <arg name="scenario" default="" description="play a catalogue scenario (name or file, see seal-rig scenario list): its seal, timeline and instrument faults; ground truth on seal/truth. Service calls of its timeline are left out (seal-rig scenario run plays them)"/>
   <include file="$(find-pkg-share seal_rig)/launch/seal_rig.launch.py">
     <arg name="config" value="$(var config)"/>
@@ -20,6 +21,7 @@
     <arg name="bag" value="$(var bag)"/>
     <arg name="pace" value="$(var pace)"/>
     <arg name="use_sim_time" value="$(var use_sim_time)"/>
+    <arg name="paused" value="$(var paused)"/>
     <arg name="scenario" value="$(var scenario)"/>
   </include>
 </launch>

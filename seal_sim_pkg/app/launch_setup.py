@@ -15,6 +15,8 @@ the namespace and the remappings:
 * ``pace``: the simulator's ``real_time_factor`` (``0``: as fast as possible); ``use_sim_time``:
   the monitor and the recorder follow the simulator's ``/clock`` (published when ``pace`` is
   not 1; the simulator is the clock, so it keeps wall time itself);
+* ``paused``: the simulator starts paused (``start_paused``): the stream begins on
+  ``seal/pause`` false, once a test has its subscriptions matched;
 * ``scenario``: a catalogue scenario (or file) played by the simulator itself: its preset,
   ``set:`` values, timeline of operating changes, instrument faults and end time, and the
   monitor's ``monitor:`` settings; the ground truth is on ``seal/truth`` as always. A
@@ -42,6 +44,7 @@ from ..interface.contract import (
     NODE_RECORDER,
     NODE_SIMULATOR,
     RECORDED_TOPICS,
+    SERVICE_PAUSE,
     SHARED_SEAL_PARAMETERS,
     TOPIC_CLOCK,
     TOPIC_DIAGNOSTICS,
@@ -79,6 +82,11 @@ ARGUMENTS: dict[str, tuple[str, str]] = {
         "false",
         "the monitor and the recorder follow the simulator's /clock (true needs pace other "
         "than 1: the simulator publishes /clock only then)",
+    ),
+    "paused": (
+        "false",
+        f"start the simulator paused: its stream begins on the {SERVICE_PAUSE} service "
+        "(std_srvs/SetBool, data false), e.g. once a test's subscriptions are matched",
     ),
     "scenario": (
         "",
@@ -148,11 +156,13 @@ def rig_launch(
     bag: str = ARGUMENTS["bag"][0],
     pace: str = "",
     use_sim_time: str = "false",
+    paused: str = "false",
     scenario: str = "",
 ) -> RigLaunch:
     """The rig for these launch-argument values (all text, as launch gives them); see above."""
     recording = _bool("record", record)
     sim_time = _bool("use_sim_time", use_sim_time)
+    start_paused = _bool("paused", paused)
     ns = namespace.strip().strip("/")
     if ns and not _NAMESPACE.match(ns):
         raise ParameterError(
@@ -222,6 +232,8 @@ def rig_launch(
                 f"seal-rig scenario run {sc.name} plays them"
             )
     sim["real_time_factor"] = rtf
+    if start_paused:
+        sim["start_paused"] = True
     # the stream starts once every consumer is matched on every block topic: the monitor and
     # the bag see the run from its first block
     sim["wait_for_subscribers"] = 2 if recording else 1

@@ -39,7 +39,14 @@ from ..interface.contract import (
 from ..interface.files import output_dir
 from ..interface.paramspec import ParameterError
 from ..ros.listener import Listener
-from ..ros.processes import DomainLock, NodeProcess, apply_env, claim_domain, ros_env
+from ..ros.processes import (
+    DomainLock,
+    NodeProcess,
+    apply_env,
+    claim_domain,
+    ros_env,
+    signals_deferred,
+)
 from ..ros.qos import alarm_subscriber_qos, diagnostics_qos, service_qos, truth_qos
 
 __all__ = ["AlarmChange", "RigSession", "free_domain"]
@@ -234,8 +241,13 @@ class RigSession:
     def stop(self) -> dict[str, int | None]:
         """Simulator first, then let the monitor and the recorder take what is in flight.
 
-        Returns the exit codes. Safe to call twice and after a failed start.
+        Returns the exit codes. Safe to call twice and after a failed start. SIGINT and SIGTERM
+        arriving meanwhile are handled once every node has stopped (:func:`signals_deferred`).
         """
+        with signals_deferred():
+            return self._stop()
+
+    def _stop(self) -> dict[str, int | None]:
         codes: dict[str, int | None] = {}
         sim = self.procs.pop(NODE_SIMULATOR, None)
         if sim is not None:
@@ -243,11 +255,14 @@ class RigSession:
             codes[NODE_SIMULATOR] = sim.proc.returncode if sim.proc else None
             time.sleep(1.0)  # the consumers' queues drain (reliable, in flight)
         self.poll()
-        for name in (NODE_MONITOR, NODE_RECORDER):
-            p = self.procs.pop(name, None)
-            if p is not None:
-                p.__exit__(None, None, None)
-                codes[name] = p.proc.returncode if p.proc else None
+        consumers = [
+            (name, p) for name in (NODE_MONITOR, NODE_RECORDER) if (p := self.procs.pop(name, None))
+        ]
+        for _, p in consumers:  # both stop at once (the recorder drains what is in flight)
+            p.begin_stop()
+        for name, p in consumers:
+            p.__exit__(None, None, None)
+            codes[name] = p.proc.returncode if p.proc else None
         if self.listener is not None:
             self.listener.close()
             self.listener = None

@@ -14,6 +14,7 @@ in-process side; :mod:`seal_sim_pkg.testing` puts both together for users' tests
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import functools
 import os
@@ -22,7 +23,8 @@ import signal
 import subprocess
 import sys
 import tempfile
-from collections.abc import Callable, Iterable
+import threading
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from types import TracebackType
 
@@ -41,6 +43,7 @@ __all__ = [
     "node_command",
     "release_domain",
     "ros_env",
+    "signals_deferred",
 ]
 
 #: folder of the running interpreter (a venv's console scripts live here)
@@ -222,6 +225,7 @@ class NodeProcess:
         self.env = env
         self.log_path = log_path
         self.proc: subprocess.Popen | None = None
+        self._signalled = False
 
     def __enter__(self) -> NodeProcess:
         self._log = open(self.log_path, "wb")
@@ -245,13 +249,20 @@ class NodeProcess:
         if self.proc is None:
             return 0
         if self.proc.poll() is None:
-            self.proc.send_signal(sig)
+            if not self._signalled:
+                self.begin_stop(sig)
             try:
                 self.proc.wait(timeout)
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait(10)
         return self.proc.returncode
+
+    def begin_stop(self, sig: int = signal.SIGINT) -> None:
+        """Send ``sig`` once, without waiting (:meth:`stop` then waits): stop several at once."""
+        if self.proc is not None and self.proc.poll() is None and not self._signalled:
+            self._signalled = True
+            self.proc.send_signal(sig)
 
     def __exit__(
         self,
@@ -269,3 +280,31 @@ class NodeProcess:
     def alive(self) -> bool:
         """Whether the process was started and has not exited yet."""
         return self.proc is not None and self.proc.poll() is None
+
+
+@contextlib.contextmanager
+def signals_deferred(signals: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM)) -> Iterator[None]:
+    """Hold ``signals`` while the nodes are stopped in order; handle them once it is done.
+
+    A second Ctrl-C or a SIGTERM (``docker stop``, systemd) arriving while ``seal-rig run``
+    stops its nodes would otherwise raise in the middle of the stop and leave nodes behind
+    unwaited. Each signal held is handled afterwards by the handler that was installed (at
+    most once per signal). Outside the main thread (where Python takes no signals) nothing
+    changes.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[int] = []
+    old = {s: signal.signal(s, lambda signum, frame: held.append(signum)) for s in signals}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+        for signum in dict.fromkeys(held):
+            handler = old[signum]
+            if callable(handler):
+                handler(signum, None)
+            elif handler == signal.SIG_DFL:
+                os.kill(os.getpid(), signum)

@@ -30,6 +30,7 @@ from pathlib import Path
 import rclpy
 import yaml
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import (
@@ -45,6 +46,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from ..interface.contract import (
     BLOCK_QOS_DEPTH,
+    BLOCK_TOPICS,
     NODE_RECORDER,
     RECORDED_TOPICS,
     TOPIC_ALARM,
@@ -289,8 +291,11 @@ class RecorderNode(Node):
                     else DurabilityPolicy.VOLATILE,
                 )
                 self._subscribe(topic, type_name, qos)
-        self.create_timer(0.1, self._discover)
-        self.create_timer(split, self._rotate)
+        # wall time, also with use_sim_time: splits bound what a kill loses in wall time, and a
+        # topic under a namespace is found before any /clock has come
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.1, self._discover, clock=steady)
+        self.create_timer(split, self._rotate, clock=steady)
         self._discover()
         self.get_logger().info(
             f"recording {', '.join(topics)} into {bag_path} (MCAP, split every {split:g} s)"
@@ -374,20 +379,35 @@ class RecorderNode(Node):
         self._rotate()
 
 
-#: how long the recorder takes what is still in flight after the stop was asked for (s)
-DRAIN_S = 0.3
+#: after the stop was asked for, the recorder takes what is still in flight until the block
+#: streams have been quiet this long (s; a simulator stopped by the same signal has stopped by
+#: then) ...
+DRAIN_QUIET_S = 0.25
+#: ... or this long at most (s): another publisher may go on (the monitor's status stream)
+DRAIN_MAX_S = 2.0
 
 
 def _finish(node: RecorderNode) -> None:
-    """Take what is still in flight (``DRAIN_S``), then write the last split and the metadata.
+    """Take what is still in flight, then write the last split and the metadata.
 
     Runs after the stop signal (``run_node``): no signal interrupts it, so the last split and
     ``metadata.yaml`` (listing every split) are always written in full.
     """
+    streams = [t for t in node.counts if t.endswith(tuple(absolute(b) for b in BLOCK_TOPICS))]
+
+    def received() -> int:
+        return sum(node.counts[t] for t in streams or node.counts)
+
     executor = node.executor
-    t_end = time.monotonic() + DRAIN_S
-    while executor is not None and time.monotonic() < t_end and rclpy.ok():
+    t0 = last_change = time.monotonic()
+    seen = received()
+    while executor is not None and rclpy.ok():
+        now = time.monotonic()
+        if now - t0 > DRAIN_MAX_S or now - last_change > DRAIN_QUIET_S:
+            break
         executor.spin_once(timeout_sec=0.05)
+        if received() != seen:
+            seen, last_change = received(), time.monotonic()
     node.close()
     node.get_logger().info(
         f"bag closed: {node.writer.path} ({len(node.writer.files)} split(s), "
