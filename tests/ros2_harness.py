@@ -230,8 +230,11 @@ class Shell:
         does not hold is retried for ``patience`` s, then returned as it is.
         """
         until = until or (lambda r: r.returncode == 0)
-        deadline = time.monotonic() + patience
+        t0 = time.monotonic()
+        deadline = t0 + patience
+        attempts = 0
         while True:
+            attempts += 1
             res = subprocess.run(
                 ["bash", "-c", _no_daemon(cmd)],
                 cwd=self.cwd,
@@ -241,6 +244,8 @@ class Shell:
                 timeout=timeout,
             )
             if until(res) or time.monotonic() > deadline:
+                with open(self.cwd / "commands.log", "a") as log:
+                    log.write(f"{time.monotonic() - t0:6.1f} s {attempts} x {cmd}\n")
                 return res
             time.sleep(0.5)
 

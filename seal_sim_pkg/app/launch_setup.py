@@ -48,6 +48,8 @@ from ..interface.contract import (
     SHARED_SEAL_PARAMETERS,
     TOPIC_CLOCK,
     TOPIC_DIAGNOSTICS,
+    TOPIC_TILT,
+    TOPIC_TRUTH,
 )
 from ..interface.files import config_dir, load_ros_parameters, preset_path
 from ..interface.paramspec import ParameterError
@@ -68,8 +70,9 @@ ARGUMENTS: dict[str, tuple[str, str]] = {
     ),
     "namespace": (
         "",
-        "namespace of the rig's nodes and topics (e.g. rig1: /rig1/seal/tilt); /diagnostics "
-        "and /clock go into it too, so two rigs on one domain stay apart",
+        f"namespace of the rig's nodes and topics (e.g. rig1: /rig1/{TOPIC_TILT}); "
+        f"{TOPIC_DIAGNOSTICS} and {TOPIC_CLOCK} go into it too, so two rigs on one domain stay "
+        "apart",
     ),
     "record": ("false", "also start the recorder (rosbag2 MCAP bag): true or false"),
     "bag": ("seal_rig_bag", "the bag folder when record:=true (must not exist or be empty)"),
@@ -80,8 +83,8 @@ ARGUMENTS: dict[str, tuple[str, str]] = {
     ),
     "use_sim_time": (
         "false",
-        "the monitor and the recorder follow the simulator's /clock (true needs pace other "
-        "than 1: the simulator publishes /clock only then)",
+        f"the monitor and the recorder follow the simulator's {TOPIC_CLOCK} (true needs pace "
+        f"other than 1: the simulator publishes {TOPIC_CLOCK} only then)",
     ),
     "paused": (
         "false",
@@ -91,7 +94,7 @@ ARGUMENTS: dict[str, tuple[str, str]] = {
     "scenario": (
         "",
         "play a catalogue scenario (name or file, see seal-rig scenario list): its seal, "
-        "timeline and instrument faults; ground truth on seal/truth. Service calls of its "
+        f"timeline and instrument faults; ground truth on {TOPIC_TRUTH}. Service calls of its "
         "timeline are left out (seal-rig scenario run plays them)",
     ),
 }
@@ -191,7 +194,7 @@ def rig_launch(
     if sim_time and rtf == 1.0:
         raise ParameterError(
             "launch argument 'use_sim_time' = true needs 'pace' other than 1: paced to wall time "
-            "the simulator publishes no /clock"
+            f"the simulator publishes no {TOPIC_CLOCK}"
         )
 
     sim = {k: _double(v) for k, v in load_ros_parameters(preset, NODE_SIMULATOR).items()}

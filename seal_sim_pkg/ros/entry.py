@@ -3,7 +3,8 @@
 Each takes the stop signals first (:mod:`.shutdown`), then imports its node's module, so a
 Ctrl-C even while numpy, rclpy or the monitor's scipy load is an orderly stop, never a
 ``KeyboardInterrupt`` traceback. The monitor's module is named, not imported, here: this layer
-starts it without depending on it (:data:`.processes.NODE_MODULES`).
+starts it without depending on it. Nothing here imports numpy (whose BLAS starts threads):
+threads started before :func:`.shutdown.install` would take the signals themselves.
 """
 
 from __future__ import annotations
@@ -13,9 +14,15 @@ import sys
 
 from ..interface.contract import NODE_MONITOR, NODE_RECORDER, NODE_SIMULATOR
 from . import shutdown
-from .processes import NODE_MODULES
 
-__all__ = ["monitor", "recorder", "simulator"]
+__all__ = ["NODE_MODULES", "monitor", "recorder", "simulator"]
+
+#: executable -> the module whose ``main()`` runs the node
+NODE_MODULES = {
+    NODE_SIMULATOR: "seal_sim_pkg.ros.simulator_node",
+    NODE_MONITOR: "seal_monitor_pkg.ros.monitor_node",
+    NODE_RECORDER: "seal_sim_pkg.ros.recorder_node",
+}
 
 
 def _run(name: str) -> None:

@@ -155,6 +155,9 @@ def run_node(
             node.destroy_node()
         executor.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
+        # the node is done, the process only exits now: a late signal must not kill it on the
+        # way (at exit Python gives the signals back their default action, which is to die)
+        shutdown.ignore_from_now_on()
     if stop.received:
         print(f"{node_name}: stopped ({stop.signal_name()}), exit code {code}", file=sys.stderr)
     return code

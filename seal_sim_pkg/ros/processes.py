@@ -28,9 +28,9 @@ from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from types import TracebackType
 
-from ..interface.contract import NODE_MONITOR, NODE_RECORDER, NODE_SIMULATOR
 from ..interface.lifetime import die_with_parent
 from ..interface.paramspec import ParameterError
+from .entry import NODE_MODULES
 
 __all__ = [
     "BIN",
@@ -169,14 +169,6 @@ def apply_env(env: dict[str, str]) -> None:
     """Make this process use ``env``'s ROS settings (before creating a context)."""
     for k in ROS_ENV_KEYS:
         os.environ[k] = env[k]
-
-
-#: console script -> module, for installs where the scripts are not next to the interpreter
-NODE_MODULES = {
-    NODE_SIMULATOR: "seal_sim_pkg.ros.simulator_node",
-    NODE_MONITOR: "seal_monitor_pkg.ros.monitor_node",
-    NODE_RECORDER: "seal_sim_pkg.ros.recorder_node",
-}
 
 
 def node_command(exe: str) -> list[str]:

@@ -383,8 +383,10 @@ class RecorderNode(Node):
 #: streams have been quiet this long (s; a simulator stopped by the same signal has stopped by
 #: then) ...
 DRAIN_QUIET_S = 0.25
-#: ... or this long at most (s): another publisher may go on (the monitor's status stream)
-DRAIN_MAX_S = 2.0
+#: ... or this long at most (s): a recorder that fell behind takes its backlog this long, and the
+#: whole stop (drain, last split, shutdown) stays within the 5 s ``ros2 launch`` allows before
+#: its SIGTERM
+DRAIN_MAX_S = 3.0
 
 
 def _finish(node: RecorderNode) -> None:

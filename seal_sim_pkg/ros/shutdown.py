@@ -34,7 +34,7 @@ from pathlib import Path
 
 from ..interface.lifetime import die_with_parent
 
-__all__ = ["STOP_SIGNALS", "StopSignals", "install", "installed"]
+__all__ = ["STOP_SIGNALS", "StopSignals", "ignore_from_now_on", "install", "installed"]
 
 #: the signals that stop a node (SIGQUIT and SIGHUP keep Python's default)
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -146,3 +146,17 @@ def install(name: str) -> StopSignals:
             die_with_parent(os.getppid())
     _installed = guard
     return guard
+
+
+def ignore_from_now_on() -> None:
+    """Ignore the stop signals for the rest of the process (the node has shut down).
+
+    Python's exit gives a signal it handled back its default action (to die), and a thread
+    that does not block the signals (one started before :func:`install`) would then take a
+    late one; ignored, it does nothing. Only from the main thread, where signals are set.
+    """
+    if _installed is not None:
+        _installed.stopping()
+    if threading.current_thread() is threading.main_thread():
+        for s in STOP_SIGNALS:
+            signal.signal(s, signal.SIG_IGN)
