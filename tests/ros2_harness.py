@@ -22,6 +22,7 @@ import contextlib
 import ctypes
 import ctypes.util
 import os
+import re
 import shlex
 import shutil
 import signal
@@ -359,5 +360,24 @@ def launch_exit_codes(log: str, pids: dict[str, int]) -> dict[str, int | None]:
                 code = 0
             elif f"process has died [pid {pid}, exit code " in line:
                 code = int(line.split(f"[pid {pid}, exit code ")[1].split(",")[0])
+        out[name] = code
+    return out
+
+
+#: the line a node logs as it stops (seal_sim_pkg.ros.nodeutil.run_node): its exit code
+STOPPED = r"stopped \(SIG[A-Z]+\) in [0-9.]+ s, exit code (-?[0-9]+)"
+
+
+def logged_exit_codes(ros_log: Path, pids: dict[str, int]) -> dict[str, int | None]:
+    """Exit codes the nodes logged on their way out (their ROS log files, ``python_<pid>_*``)."""
+    out: dict[str, int | None] = {}
+    for name, pid in pids.items():
+        code = None
+        for f in ros_log.glob(f"python_{pid}_*.log"):
+            found = re.findall(
+                r"stopped \(SIG[A-Z]+\) in [0-9.]+ s, exit code (-?[0-9]+)", f.read_text()
+            )
+            if found:
+                code = int(found[-1])
         out[name] = code
     return out

@@ -39,6 +39,7 @@ from ros2_harness import (
     Shell,
     colcon_install,
     launch_exit_codes,
+    logged_exit_codes,
     node_processes,
     reaped,
     require_tools,
@@ -362,7 +363,7 @@ def _run_and_inspect(sh: Shell, watch: TruthWatch) -> None:
         job.ctrl_c()
         assert job.wait(STOP_WITHIN_S + 10) == 0, job.log()
         assert_clean_log(job.log(), job.cmd)
-        assert "stopped (SIGINT), exit code 0" in job.log()
+        assert re.search(r"stopped \(SIGINT\) in [0-9.]+ s, exit code 0", job.log()), job.log()
     assert_bag_closed(sh.cwd / "runs" / "x" / "bag", watch.last())
 
     # the dumped parameters are accepted back by --params-file
@@ -456,18 +457,23 @@ def test_ros2_launch_stops_cleanly(sh, plan):
         watch.close()
     log = job.log()
     codes = {n: c for n, (c, _) in exits.items()}
-    if any(c is None for c in codes.values()):  # launch reaped them: it says how they ended
+    if any(c is None for c in codes.values()):  # launch reaped them: it says how they ended,
         reported = launch_exit_codes(log, nodes)
-        codes = {n: reported[n] if c is None else c for n, c in codes.items()}
+        logged = logged_exit_codes(sh.cwd / "ros_log", nodes)  # or, when it died, their logs
+        codes = {
+            n: c if c is not None else reported[n] if reported[n] is not None else logged[n]
+            for n, c in codes.items()
+        }
     assert codes == dict.fromkeys(expected, 0), (codes, log[-5000:])
     took = {n: round(t - t0, 2) for n, (_, t) in exits.items()}
     assert max(took.values()) <= STOP_WITHIN_S, (took, log[-3000:])
     assert_clean_log(log, f"{cmd} ({plan})")
-    for name in nodes:
-        assert f"/{name}: stopped (SIG" in log, (name, log[-3000:])
     if not any(sig == signal.SIGTERM and target in ("group", "launch") for _, target, sig in steps):
+        # launch outlived its nodes (on SIGTERM it leaves them, and their output with it)
         assert launch_code == 0, log[-3000:]  # launch saw every process finish cleanly
         assert log.count("process has finished cleanly") == len(expected), log[-3000:]
+        for name in nodes:
+            assert re.search(rf"\[{name}\]: stopped \(SIG[A-Z]+\) in [0-9.]+ s, exit code 0", log)
     if cmd == LAUNCH_RECORD:
         assert_bag_closed(sh.cwd / "runs" / "heavy_bag", published_until)
 

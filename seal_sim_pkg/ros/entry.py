@@ -9,7 +9,10 @@ threads started before :func:`.shutdown.install` would take the signals themselv
 
 from __future__ import annotations
 
+import contextlib
 import importlib
+import logging
+import os
 import sys
 
 from ..interface.contract import NODE_MONITOR, NODE_RECORDER, NODE_SIMULATOR
@@ -28,7 +31,16 @@ NODE_MODULES = {
 def _run(name: str) -> None:
     shutdown.install(name)
     main = importlib.import_module(NODE_MODULES[name]).main
-    sys.exit(main())
+    code = main()
+    # The node is shut down (context, DDS participant, bag closed, logs flushed by rclpy): the
+    # interpreter's teardown of numpy, numba, scipy and rclpy modules has nothing left to do
+    # for it, and took 1.2-1.4 s here on a loaded machine, most of a stop's time (within the
+    # 5 s ros2 launch allows before its SIGTERM). So the process ends now, its streams flushed.
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):
+            stream.flush()
+    os._exit(code)
 
 
 def simulator() -> None:

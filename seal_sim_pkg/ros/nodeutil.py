@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib
 import sys
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -124,12 +125,10 @@ def run_node(
         print(f"{name}: error: bad command line (--ros-args): {exc}", file=sys.stderr)
         return 2
     node = None
-    node_name = name
     executor = SingleThreadedExecutor()
     code = 0
     try:
         node = factory()
-        node_name = node.get_fully_qualified_name()
         executor.add_node(node)
         wake = node.create_guard_condition(lambda: None)
         stop.running(wake=wake.trigger)
@@ -151,6 +150,11 @@ def run_node(
                 before_destroy(node)
             # a node that lost data on the way says so in its exit code (``exit_code``)
             code = code or int(getattr(node, "exit_code", 0))
+            if stop.received:  # on the console and in the node's log file (ROS_LOG_DIR)
+                took = time.monotonic() - stop.first_at
+                node.get_logger().info(
+                    f"stopped ({stop.signal_name()}) in {took:.2f} s, exit code {code}"
+                )
             executor.remove_node(node)
             node.destroy_node()
         executor.shutdown(timeout_sec=1.0)
@@ -158,8 +162,6 @@ def run_node(
         # the node is done, the process only exits now: a late signal must not kill it on the
         # way (at exit Python gives the signals back their default action, which is to die)
         shutdown.ignore_from_now_on()
-    if stop.received:
-        print(f"{node_name}: stopped ({stop.signal_name()}), exit code {code}", file=sys.stderr)
     return code
 
 

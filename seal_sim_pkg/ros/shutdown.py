@@ -29,12 +29,13 @@ import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable
 from pathlib import Path
 
 from ..interface.lifetime import die_with_parent
 
-__all__ = ["STOP_SIGNALS", "StopSignals", "ignore_from_now_on", "install", "installed"]
+__all__ = ["STOP_SIGNALS", "StopSignals", "ignore_from_now_on", "install", "installed", "tell"]
 
 #: the signals that stop a node (SIGQUIT and SIGHUP keep Python's default)
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -51,8 +52,9 @@ class StopSignals:
         self.name = name
         #: set by the first stop signal while the node runs
         self.requested = threading.Event()
-        #: every stop signal received, in order
+        #: every stop signal received, in order, and when the first came (monotonic s)
         self.received: list[int] = []
+        self.first_at = 0.0
         self.phase = STARTING
         self._lock = threading.Lock()
         self._wake: Callable[[], None] | None = None
@@ -78,9 +80,11 @@ class StopSignals:
         with self._lock:
             self.received.append(signum)
             first = len(self.received) == 1
+            if first:
+                self.first_at = time.monotonic()
             phase, wake = self.phase, self._wake
         if phase == STARTING:
-            _stderr(f"{self.name}: {signal.Signals(signum).name} during start-up: stopped")
+            tell(f"{self.name}: {signal.Signals(signum).name} during start-up: stopped")
             os._exit(0)
         if first and phase == RUNNING:
             self.requested.set()
@@ -100,7 +104,8 @@ class StopSignals:
         self.take(signum)
 
 
-def _stderr(line: str) -> None:
+def tell(line: str) -> None:
+    """Write a line to stderr, if there still is one (a dead launcher leaves a broken pipe)."""
     try:
         sys.stderr.write(line + "\n")
         sys.stderr.flush()
