@@ -113,9 +113,18 @@ def sourced_env(setup_bash: Path, base: dict[str, str]) -> dict[str, str]:
 
 
 def tools_env() -> dict[str, str]:
-    """This environment with the interpreter's folder (the tools, the venv) first on PATH."""
+    """This environment with the interpreter's folder (the tools, the venv) first on PATH.
+
+    With ROS 2 from the PyPI wheels the ROS packages' ament index is the environment's own
+    (``<venv>/share/ament_index``): it joins ``AMENT_PREFIX_PATH``, as sourcing
+    ``/opt/ros/jazzy/setup.bash`` does on a ROS install (``ros2 launch`` of an XML file, and
+    ``ros2 interface``, look packages up there).
+    """
     env = dict(os.environ)
     env["PATH"] = os.pathsep.join([str(BIN), env.get("PATH", "")])
+    prefixes = [p for p in env.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    if (Path(sys.prefix) / "share" / "ament_index").is_dir() and sys.prefix not in prefixes:
+        env["AMENT_PREFIX_PATH"] = os.pathsep.join([*prefixes, sys.prefix])
     return env
 
 
