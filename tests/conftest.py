@@ -13,6 +13,11 @@ from seal_sim_pkg import SealParameters, preset_path
 #: the source tree (the repository root)
 REPO = Path(__file__).resolve().parents[1]
 
+#: the launch_testing files under launch/ run with `launch_test` (tests/test_ros2_cli.py runs
+#: them) or when named (`pytest tests/launch/...`, `colcon test --pytest-args tests/launch/...`):
+#: not in the suite's own pass, which need not have launch_testing installed
+collect_ignore = ["launch"]
+
 #: every test is of exactly one kind (markers in pyproject.toml); ``slow`` may come on top
 KINDS = ("unit", "validation", "ros")
 

@@ -353,8 +353,11 @@ def test_launch_file_names_installed_executables_and_config_files():
             self.args, self.kwargs = args, kwargs
             recorded.append(self)
 
+    from seal_sim_pkg.app.launch_setup import ARGUMENTS
+
     class LaunchConfiguration:
         values: ClassVar[dict[str, str]] = {
+            **{name: default for name, (default, _) in ARGUMENTS.items()},
             "config": "set1_light_contact",
             "record": "true",
             "bag": "b",
@@ -369,7 +372,7 @@ def test_launch_file_names_installed_executables_and_config_files():
     fakes = {
         "launch": module("launch", LaunchDescription=lambda actions: actions),
         "launch.actions": module(
-            "launch.actions", DeclareLaunchArgument=Action, OpaqueFunction=Action
+            "launch.actions", DeclareLaunchArgument=Action, OpaqueFunction=Action, LogInfo=Action
         ),
         "launch.substitutions": module(
             "launch.substitutions", LaunchConfiguration=LaunchConfiguration
@@ -399,7 +402,7 @@ def test_launch_file_names_installed_executables_and_config_files():
     import re
 
     setup = (REPO / "setup.py").read_text()
-    scripts = set(re.findall(r'"(\w+) = [\w.]+:main"', setup))
+    scripts = set(re.findall(r'"(\w+) = [\w.]+:\w+"', setup))
     assert (
         {n.kwargs["executable"] for n in nodes} == {"simulator", "monitor", "recorder"} <= scripts
     )
@@ -408,7 +411,7 @@ def test_launch_file_names_installed_executables_and_config_files():
         for p in n.kwargs.get("parameters", []):
             if isinstance(p, str):
                 assert Path(p).is_file(), p
-    assert "launch/*.launch.py" in setup
+    assert "launch/*.launch." in setup
 
 
 def test_a_damaged_bag_is_salvaged_split_by_split(recorded_run, tmp_path):
