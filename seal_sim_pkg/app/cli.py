@@ -594,16 +594,20 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
             sys.stderr.write(f"\r  {name}: rig time {t:6.2f} / {duration:g} s")
             sys.stderr.flush()
 
-    results = run_catalogue(
-        [sc.path for sc in scenarios],
-        out,
-        pace=args.pace,
-        junit=Path(args.junit) if args.junit else None,
-        report=not args.no_report,
-        echo=lambda line: print(("\r" if tty else "") + line, flush=True),
-        progress=progress,
-        domain_id=args.domain,
-    )
+    try:
+        results = run_catalogue(
+            [sc.path for sc in scenarios],
+            out,
+            pace=args.pace,
+            junit=Path(args.junit) if args.junit else None,
+            report=not args.no_report,
+            echo=lambda line: print(("\r" if tty else "") + line, flush=True),
+            progress=progress,
+            domain_id=args.domain,
+        )
+    except KeyboardInterrupt:  # Ctrl-C: the running scenario's nodes are stopped, its bag kept
+        print("seal-rig scenario run: interrupted; nodes stopped, bags kept", file=sys.stderr)
+        return 130
     failed = [r.name for r in results if not r.passed]
     print(
         f"{len(results) - len(failed)} of {len(results)} scenarios passed"
