@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.seal_rig-installed
 RUN_DIR ?= runs/showcase
 SCENARIO_DIR ?= runs/scenarios
 
-.PHONY: setup browser run scenarios simulate test test-unit lint format bench clean
+.PHONY: setup browser run scenarios simulate test test-unit test-ros2 lint format bench clean
 
 setup: $(STAMP)
 
@@ -49,6 +49,13 @@ test: setup browser
 # everything ROS-free and quick (markers in pyproject.toml): the habit between commits
 test-unit: setup
 	$(PY) -m pytest -ra -m "not ros and not slow" tests
+
+# the rig under the real ROS 2 command line (ros2 run / launch / topic / param / service,
+# launch_test; a colcon build of the tree) and the nodes under every stop signal (docs/ros2.md).
+# Needs ros2 and launch_test next to the interpreter or on PATH (.ci/run installs them), else
+# these skip, saying so
+test-ros2: setup
+	$(PY) -m pytest -ra tests/test_ros2_cli.py tests/test_shutdown_signals.py
 
 lint: setup
 	$(VENV)/bin/ruff check .

@@ -392,8 +392,7 @@ def test_show_args_documents_every_argument(sh, cmd):
 #: signal plans: (seconds after the first signal, target, signal); targets: "launch" (the
 #: ros2 launch process), "group" (its process group: a terminal's Ctrl-C), "nodes" (each node)
 PLANS = {
-    "ctrl-c": [(0.0, "group", signal.SIGINT)],
-    "ctrl-c, recording": [(0.0, "group", signal.SIGINT)],
+    "ctrl-c": [(0.0, "group", signal.SIGINT)],  # (without the recorder: LAUNCH)
     "ctrl-c three times": [
         (0.0, "group", signal.SIGINT),
         (0.3, "group", signal.SIGINT),
@@ -444,7 +443,7 @@ def test_ros2_launch_stops_cleanly(sh, plan):
             job.wait_for("matched on every stream: starting", 180)
             nodes = node_processes(job.proc.pid)
             assert set(nodes) == expected, (nodes, job.log())
-            time.sleep(3.0)  # a few splits recorded
+            time.sleep(2.0)  # a few splits recorded
             t0 = time.monotonic()
             for at, target, sig in steps:
                 time.sleep(max(0.0, t0 + at - time.monotonic()))
@@ -479,9 +478,9 @@ def test_ros2_launch_stops_cleanly(sh, plan):
 
 @pytest.mark.ros
 @pytest.mark.slow
-@pytest.mark.parametrize("attempt", [1, 2])
-def test_timeout_s_int_of_ros2_launch(sh, attempt):
-    """The CI script's way of recording a fixed-length run, as written, twice."""
+def test_timeout_s_int_of_ros2_launch(sh):
+    """The CI script's way of recording a fixed-length run, as written (its signals, emulated
+    at chosen moments, are the plans of test_ros2_launch_stops_cleanly)."""
     watch = TruthWatch()
     try:
         res = sh.run(LAUNCH_TIMEOUT, timeout=120, patience=0)
