@@ -174,6 +174,18 @@ def test_every_documented_ros2_command_is_run_here():
 
 
 @pytest.mark.unit
+def test_the_launch_testing_example_is_the_documented_one():
+    doc = (REPO / "docs" / "alarm_testing.md").read_text()
+    block = re.search(
+        r"<!-- launch_test: (\S+) -->\s*```python\n(.*?)```", doc, re.S
+    )  # the launch_testing example, as docs/alarm_testing.md shows it
+    assert block and block.group(1) == "tests/launch/test_trip_bridge_launch.py"
+    assert block.group(2) == (REPO / block.group(1)).read_text()
+    examples = dict(re.findall(r"<!-- example: (\S+) -->\s*```python\n(.*?)```", doc, re.S))
+    assert examples["trip_bridge.py"] == (REPO / "tests/launch/trip_bridge.py").read_text()
+
+
+@pytest.mark.unit
 def test_the_xml_launch_declares_the_python_launch_arguments():
     root = ET.parse(REPO / "launch" / "seal_rig.launch.xml").getroot()
     declared = {

@@ -6,7 +6,7 @@ truth is matched, waits for the bridge's trip and checks it came within MAX_REVO
 truth's first contact. After the shutdown every process must have exited with code 0.
 
     launch_test tests/launch/test_trip_bridge_launch.py                    # heavy_contact
-    launch_test tests/launch/test_trip_bridge_launch.py scenario:=light_contact
+    launch_test tests/launch/test_trip_bridge_launch.py scenario:=flat_face_failure
     colcon test --packages-select seal_rig --pytest-args tests/launch/test_trip_bridge_launch.py
 """
 
