@@ -37,9 +37,14 @@ class BuildPyPrecompiled(build_py):
     def run(self):
         """Build the package as build_py does, then compile its kernels there."""
         super().run()
-        if self.editable_mode or os.environ.get("SEAL_RIG_PRECOMPILE", "1") == "0":
+        if self.editable_mode:
             return  # an editable install compiles into the source tree's cache on first use
         build_lib = os.path.abspath(self.build_lib)
+        if os.environ.get("SEAL_RIG_PRECOMPILE", "1") == "0":  # none shipped, not a stale one
+            pattern = os.path.join(build_lib, "seal_sim_pkg", "core", "__pycache__", "*.nb[ic]")
+            for name in glob(pattern):
+                os.remove(name)
+            return
         # a cache the source tree already holds (a developer's runs): numba checks each entry
         # against the kernels' source and the CPU, so what is stale is compiled afresh
         here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "seal_sim_pkg", "core")

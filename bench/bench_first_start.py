@@ -76,10 +76,16 @@ def build_colcon(root: Path, precompile: bool) -> tuple[float, dict[str, str], l
 def build_pip(root: Path, precompile: bool) -> tuple[float, dict[str, str], list[str]]:
     env = dict(_env(), SEAL_RIG_PRECOMPILE="1" if precompile else "0")
     target = root / "site"
+    # a copy of the tree without its build/ (pip builds in the tree: an earlier build's files
+    # would ship); its __pycache__ stays, as a developer's tree has it
+    src = root / "src"
+    shutil.copytree(
+        REPO, src, ignore=shutil.ignore_patterns(".venv", "build", "runs", "*.egg-info", ".git")
+    )
     t0 = time.monotonic()
     subprocess.run(
         [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--target", target, "."],
-        cwd=REPO,
+        cwd=src,
         env=env,
         check=True,
         stdout=subprocess.DEVNULL,

@@ -23,6 +23,7 @@ import contextlib
 import math
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -638,9 +639,13 @@ def test_a_colcon_install_ships_its_compiled_kernels(install, tmp_path):
 @pytest.mark.slow
 def test_a_pip_install_ships_its_compiled_kernels(tmp_path):
     target = tmp_path / "site"
+    src = tmp_path / "src"  # the tree without a build/ of an earlier pip install in it
+    shutil.copytree(
+        REPO, src, ignore=shutil.ignore_patterns(".venv", "build", "runs", "*.egg-info", ".git")
+    )
     res = subprocess.run(
         [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--target", target, "."],
-        cwd=REPO,
+        cwd=src,
         env=tools_env(),
         capture_output=True,
         text=True,
