@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from seal_monitor_pkg import MonitorSettings, SealAnalyser
-from seal_monitor_pkg.core import meters as meters_module
 from seal_monitor_pkg.core import meter_checks
+from seal_monitor_pkg.core import meters as meters_module
 from seal_sim_pkg import Simulation
 from seal_sim_pkg.core.instruments import FaultSet, parse_faults
 from seal_sim_pkg.core.rig import Rig

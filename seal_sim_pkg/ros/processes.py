@@ -14,6 +14,7 @@ in-process side; :mod:`seal_sim_pkg.testing` puts both together for users' tests
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import functools
 import os
@@ -22,13 +23,14 @@ import signal
 import subprocess
 import sys
 import tempfile
-from collections.abc import Callable, Iterable
+import threading
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from types import TracebackType
 
-from ..interface.contract import NODE_MONITOR, NODE_RECORDER, NODE_SIMULATOR
 from ..interface.lifetime import die_with_parent
 from ..interface.paramspec import ParameterError
+from .entry import NODE_MODULES
 
 __all__ = [
     "BIN",
@@ -41,6 +43,7 @@ __all__ = [
     "node_command",
     "release_domain",
     "ros_env",
+    "signals_deferred",
 ]
 
 #: folder of the running interpreter (a venv's console scripts live here)
@@ -168,19 +171,12 @@ def apply_env(env: dict[str, str]) -> None:
         os.environ[k] = env[k]
 
 
-#: console script -> module, for installs where the scripts are not next to the interpreter
-NODE_MODULES = {
-    NODE_SIMULATOR: "seal_sim_pkg.ros.simulator_node",
-    NODE_MONITOR: "seal_monitor_pkg.ros.monitor_node",
-    NODE_RECORDER: "seal_sim_pkg.ros.recorder_node",
-}
-
-
 def node_command(exe: str) -> list[str]:
     """How to start one of this package's executables, whatever the install mode.
 
     The console script next to the interpreter (venv / pip), else under an
-    ``AMENT_PREFIX_PATH`` prefix's ``lib/seal_rig`` (colcon), else ``python -m`` its module.
+    ``AMENT_PREFIX_PATH`` prefix's ``lib/seal_rig`` (colcon), else ``python -m`` the entry
+    module (:mod:`.entry`) with the executable's name.
     """
     candidates = [BIN / exe, Path(sys.argv[0]).resolve().parent / exe]
     for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
@@ -189,7 +185,9 @@ def node_command(exe: str) -> list[str]:
     for c in candidates:
         if c.is_file() and os.access(c, os.X_OK):
             return [str(c)]
-    return [sys.executable, "-m", NODE_MODULES[exe]]
+    if exe not in NODE_MODULES:
+        raise KeyError(f"{exe!r} is not an executable of seal_rig: {', '.join(NODE_MODULES)}")
+    return [sys.executable, "-m", "seal_sim_pkg.ros.entry", exe]
 
 
 def _die_with_parent(parent_pid: int) -> Callable[[], None] | None:
@@ -219,6 +217,7 @@ class NodeProcess:
         self.env = env
         self.log_path = log_path
         self.proc: subprocess.Popen | None = None
+        self._signalled = False
 
     def __enter__(self) -> NodeProcess:
         self._log = open(self.log_path, "wb")
@@ -242,13 +241,20 @@ class NodeProcess:
         if self.proc is None:
             return 0
         if self.proc.poll() is None:
-            self.proc.send_signal(sig)
+            if not self._signalled:
+                self.begin_stop(sig)
             try:
                 self.proc.wait(timeout)
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait(10)
         return self.proc.returncode
+
+    def begin_stop(self, sig: int = signal.SIGINT) -> None:
+        """Send ``sig`` once, without waiting (:meth:`stop` then waits): stop several at once."""
+        if self.proc is not None and self.proc.poll() is None and not self._signalled:
+            self._signalled = True
+            self.proc.send_signal(sig)
 
     def __exit__(
         self,
@@ -266,3 +272,31 @@ class NodeProcess:
     def alive(self) -> bool:
         """Whether the process was started and has not exited yet."""
         return self.proc is not None and self.proc.poll() is None
+
+
+@contextlib.contextmanager
+def signals_deferred(signals: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM)) -> Iterator[None]:
+    """Hold ``signals`` while the nodes are stopped in order; handle them once it is done.
+
+    A second Ctrl-C or a SIGTERM (``docker stop``, systemd) arriving while ``seal-rig run``
+    stops its nodes would otherwise raise in the middle of the stop and leave nodes behind
+    unwaited. Each signal held is handled afterwards by the handler that was installed (at
+    most once per signal). Outside the main thread (where Python takes no signals) nothing
+    changes.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[int] = []
+    old = {s: signal.signal(s, lambda signum, frame: held.append(signum)) for s in signals}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+        for signum in dict.fromkeys(held):
+            handler = old[signum]
+            if callable(handler):
+                handler(signum, None)
+            elif handler == signal.SIG_DFL:
+                os.kill(os.getpid(), signum)
