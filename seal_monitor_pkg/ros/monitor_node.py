@@ -8,6 +8,11 @@ A thin adapter over :class:`seal_monitor_pkg.analyser.SealAnalyser`:
   transient-local, depth 1: a late subscriber gets the current state) on every level
   change and at 5 Hz; the same status and one per indicator on ``/diagnostics`` (on every
   change and at 1 Hz);
+* the alarm history: ``seal/alarm_changes`` (every overall level change) and
+  ``seal/indicator_changes`` (every indicator's), each numbered (``sequence``, from 1 = the
+  state at start; ``stream_id`` names this monitor's life), reliable, transient-local,
+  keep-last 1000: a consumer as deep misses none, however slow its callback for a moment;
+  ``seal/indicator_alarms`` (DiagnosticArray, latched) the indicators' current state;
   ``seal/spectrum`` (Float64MultiArray, layout in docs/alarms.md) at ``spectrum_rate_hz``;
 * service ``seal/alarm_reset`` (std_srvs/Trigger) clears latched alarms whose condition is gone;
 * parameters: ``config/monitor.yaml`` (setpoints, delays, analysis settings), changeable
@@ -21,6 +26,7 @@ Run: ``ros2 run seal_rig monitor --ros-args --params-file config/monitor.yaml``.
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from typing import Any
@@ -47,8 +53,11 @@ from seal_sim_pkg.interface.contract import (
     SPECTRUM_CHANNELS,
     SPECTRUM_ROW_LABEL,
     TOPIC_ALARM,
+    TOPIC_ALARM_CHANGES,
     TOPIC_CONTACT,
     TOPIC_DIAGNOSTICS,
+    TOPIC_INDICATOR_ALARMS,
+    TOPIC_INDICATOR_CHANGES,
     TOPIC_METERS,
     TOPIC_SPECTRUM,
     monitor_indicator_status_name,
@@ -63,15 +72,17 @@ from seal_sim_pkg.ros.nodeutil import (
     warn_unknown_overrides,
 )
 from seal_sim_pkg.ros.qos import (
+    alarm_changes_qos,
     alarm_qos,
     block_qos,
     diagnostics_qos,
+    indicator_alarms_qos,
     meter_qos,
     service_qos,
     spectrum_qos,
 )
 
-from ..core.alarms import LEVEL_NAMES
+from ..core.alarms import LEVEL_NAMES, AlarmEvent
 from ..core.analyser import SealAnalyser, Status
 from ..core.settings import (
     INDICATORS,
@@ -170,6 +181,23 @@ class MonitorNode(Node):
         self.pub_alarm = self.create_publisher(DiagnosticStatus, TOPIC_ALARM, alarm_qos())
         self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, diagnostics_qos())
         self.pub_spectrum = self.create_publisher(Float64MultiArray, TOPIC_SPECTRUM, spectrum_qos())
+        # the alarm history: every level change, numbered, deep enough for a slow consumer
+        self.pub_changes = self.create_publisher(
+            DiagnosticStatus, TOPIC_ALARM_CHANGES, alarm_changes_qos()
+        )
+        self.pub_indicator_changes = self.create_publisher(
+            DiagnosticStatus, TOPIC_INDICATOR_CHANGES, alarm_changes_qos()
+        )
+        self.pub_indicators = self.create_publisher(
+            DiagnosticArray, TOPIC_INDICATOR_ALARMS, indicator_alarms_qos()
+        )
+        #: names this monitor's life: a consumer tells a restarted monitor (its sequence begins
+        #: again at 1) from changes it missed
+        self.stream_id = f"{time.time_ns()}-{os.getpid()}"
+        self._change_seq = 0
+        self._indicator_seq = 0
+        self._overall_seen = 0  # analyser.overall_events already published as changes
+        self._events_seen = 0  # analyser.events (per indicator) already published
         for topic in BLOCK_TOPICS:
             self.create_subscription(
                 Float64MultiArray, topic, self._make_callback(topic), block_qos()
@@ -196,6 +224,7 @@ class MonitorNode(Node):
         self.busy_s = 0.0
         self.create_timer(HEARTBEAT_PERIOD_S, self._heartbeat, clock=self._steady)
         self.create_timer(1.0 / rate, self._publish_spectrum, clock=self._steady)
+        self._publish_initial_states()
         self._publish_status(force=True)
         self.get_logger().info(
             f"monitoring seal/* with sigma = {self.settings.surface_sigma:g} m, "
@@ -245,6 +274,8 @@ class MonitorNode(Node):
                     f"at t = {ev.t:.4f} s "
                     f"(onset {ev.onset_t:.4f} s): {ev.reason}"
                 )
+            if events:
+                self._publish_indicator_changes()
             if (
                 self.analyser.overall_level != self._published_level
                 or self.analyser.changes_pending
@@ -306,8 +337,9 @@ class MonitorNode(Node):
         }
         # every level change of the frames analysed since the last status, at its own data time
         # (one block can complete many frames when a stream catches up; the status after them
-        # alone would date a trip at the end of the batch)
-        changes = self.analyser.take_changes()
+        # alone would date a trip at the end of the batch); each also goes out on the history
+        self._publish_indicator_changes()
+        changes = self._take_changes(extra)
         for ch in changes:
             if ch.level != self._published_level:
                 self.pub_alarm.publish(self._status_msg(ch, MONITOR_STATUS_NAME, extra))
@@ -324,17 +356,134 @@ class MonitorNode(Node):
             self._publish_diagnostics(overall)
 
     def _publish_diagnostics(self, overall: DiagnosticStatus) -> None:
-        arr = DiagnosticArray(
-            status=[overall]
-            + [
-                self._status_msg(
-                    self.analyser.indicator_status(name), monitor_indicator_status_name(name)
-                )
-                for name in INDICATORS
-            ]
-        )
+        indicators = self._indicator_statuses()
+        arr = DiagnosticArray(status=[overall, *indicators])
         arr.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(arr)
+        self._publish_indicator_state(indicators)
+
+    # ------------------------------------------------------------------ the alarm history
+    def _indicator_statuses(self) -> list[DiagnosticStatus]:
+        return [
+            self._status_msg(
+                self.analyser.indicator_status(name), monitor_indicator_status_name(name)
+            )
+            for name in INDICATORS
+        ]
+
+    def _publish_indicator_state(self, indicators: list[DiagnosticStatus] | None = None) -> None:
+        """The indicators' current state on the latched ``seal/indicator_alarms``."""
+        arr = DiagnosticArray(status=indicators or self._indicator_statuses())
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self.pub_indicators.publish(arr)
+
+    def _history_values(self, seq: int, previous: int | None) -> dict[str, str]:
+        return {
+            "sequence": str(seq),
+            "stream_id": self.stream_id,
+            "previous_level": "" if previous is None else LEVEL_NAMES[previous],
+        }
+
+    def _publish_change(self, st: Status, previous: int | None, extra: dict[str, str]) -> None:
+        self._change_seq += 1
+        values = dict(extra, **self._history_values(self._change_seq, previous))
+        self.pub_changes.publish(self._status_msg(st, MONITOR_STATUS_NAME, values))
+
+    def _take_changes(self, extra: dict[str, str]) -> list[Status]:
+        """The overall level changes since the last call, each published on the history.
+
+        The analyser keeps the full status of at most ``MAX_KEPT_CHANGES`` changes between two
+        calls; its ``overall_events`` holds every change (data time, level, previous, message),
+        so a change beyond those is published too, with the values it has.
+        """
+        kept = self.analyser.take_changes()
+        events = self.analyser.overall_events
+        if len(events) < self._overall_seen:  # the analyser's list was replaced: start over
+            self._overall_seen = max(len(events) - len(kept), 0)
+        new = events[self._overall_seen :]
+        self._overall_seen = len(events)
+        out: list[Status] = []
+        for i, (t, level, previous, message) in enumerate(new):
+            st = kept[i] if i < len(kept) and kept[i].level == level else None
+            if st is None:
+                st = Status(
+                    level,
+                    message,
+                    t,
+                    {"level": LEVEL_NAMES[level], "data_time_s": f"{t:.6f}"},
+                )
+            self._publish_change(st, previous, extra)
+            out.append(st)
+        return out
+
+    def _indicator_change_msg(
+        self,
+        name: str,
+        level: int,
+        previous: int | None,
+        reason: str,
+        t: float,
+        onset: float,
+        value: float,
+    ) -> DiagnosticStatus:
+        self._indicator_seq += 1
+        spec = INDICATORS[name]
+        sp = self.analyser.channels[name].setpoints
+        values = {
+            **self._history_values(self._indicator_seq, previous),
+            "indicator": name,
+            "level": LEVEL_NAMES[level],
+            "data_time_s": f"{t:.6f}",
+            "onset_time_s": f"{onset:.6f}",
+            "value": f"{value:.6g}",
+            "unit": spec.unit,
+            "alert": f"{sp.alert:g}",
+            "danger": f"{sp.danger:g}",
+        }
+        return DiagnosticStatus(
+            level=level.to_bytes(1, "little"),
+            name=monitor_indicator_status_name(name),
+            message=reason,
+            hardware_id=self.hardware_id,
+            values=[KeyValue(key=k, value=v) for k, v in values.items()],
+        )
+
+    def _publish_indicator_changes(self) -> None:
+        """Every indicator level change not yet published, in order, on the history."""
+        events: list[AlarmEvent] = self.analyser.events
+        if len(events) < self._events_seen:  # the analyser's list was replaced: start over
+            self._events_seen = 0
+        new = events[self._events_seen :]
+        if not new:
+            return
+        self._events_seen = len(events)
+        for ev in new:
+            self.pub_indicator_changes.publish(
+                self._indicator_change_msg(
+                    ev.indicator, ev.level, ev.previous, ev.reason, ev.t, ev.onset_t, ev.value
+                )
+            )
+        self._publish_indicator_state()
+
+    def _publish_initial_states(self) -> None:
+        """Sequence 1 of each history: the monitor's state at start (before any data)."""
+        st = self.analyser.status()
+        self._overall_seen = len(self.analyser.overall_events)
+        self._events_seen = len(self.analyser.events)
+        self._publish_change(st, None, {})
+        for name, ch in self.analyser.channels.items():
+            self.pub_indicator_changes.publish(
+                self._indicator_change_msg(
+                    name,
+                    ch.level,
+                    None,
+                    ch.describe(),
+                    self.analyser.t,
+                    ch.onset_t,
+                    self.analyser.values.get(name, float("nan")),
+                )
+            )
+        self._publish_indicator_state()
 
     def _publish_spectrum(self) -> None:
         sp = self.analyser.spectrum

@@ -475,7 +475,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if summary.get("report"):
         print(f"report:  {out / 'report.html'} (PNGs alongside); bag: {summary.get('bag_path')}")
     print(f"summary: {out / 'summary.json'}; node logs: {out / 'logs'}")
-    return 0
+    if summary.get("record_incomplete"):
+        print(f"record:  INCOMPLETE: {summary['record_incomplete']}")
+    # a record that lost data, or a report that could not be written, is not a finished run
+    return 1 if summary.get("record_incomplete") or summary.get("report_error") else 0
 
 
 def _parse_overrides(items: list[str] | None) -> dict[str, str]:

@@ -199,7 +199,15 @@ def run_rig(
         "live_alarm_events": [
             {"level": a.level_name, "data_time_s": a.t, "message": a.message} for a in rig.alarms
         ],
+        "alarm_changes_missed": rig.alarms_missed(),
+        # the recorder could not write everything (a full disk): the bag holds less than the run
+        "record_incomplete": rig.record_incomplete(),
     }
+    if summary["record_incomplete"]:
+        print(
+            f"seal-rig run: the record is incomplete: {summary['record_incomplete']}",
+            file=sys.stderr,
+        )
     if (bag_dir / "metadata.yaml").is_file():
         print("writing the report ...", file=sys.stderr)
         status = _Status()
@@ -209,14 +217,19 @@ def run_rig(
                 f"report: {100 * fraction:5.1f} % of the bag, t = {data_s:.1f} s", fraction >= 1
             )
 
-        offline = analyze_to_dir(
-            bag_dir,
-            out_dir,
-            monitor_config,
-            {"surface_sigma": params.surface_sigma, "clearance": params.clearance},
-            title=cfg.stem,
-            progress=progress,
-        )
+        try:
+            offline = analyze_to_dir(
+                bag_dir,
+                out_dir,
+                monitor_config,
+                {"surface_sigma": params.surface_sigma, "clearance": params.clearance},
+                title=cfg.stem,
+                progress=progress,
+            )
+        except OSError as exc:  # the disk that filled up under the bag takes no report either
+            summary["report_error"] = str(exc)
+            print(f"seal-rig run: the report could not be written: {exc}", file=sys.stderr)
+            offline = {}
         status.done()
         summary.update(
             offline
@@ -227,5 +240,9 @@ def run_rig(
         span = offline.get("data_time_span_s")
         if span is not None and math.isfinite(span[1]):
             summary["rig_time_s"] = max(sim_t, float(span[1]))
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    try:
+        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    except OSError as exc:
+        summary["report_error"] = summary.get("report_error") or str(exc)
+        print(f"seal-rig run: summary.json could not be written: {exc}", file=sys.stderr)
     return summary

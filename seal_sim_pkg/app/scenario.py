@@ -367,6 +367,9 @@ class ScenarioRun:
         checks = score(sc, triples, truth, self.reset_answers, self.call_times)
         if error:
             checks.append(Check("the scenario ran to its end", False, {}, error))
+        incomplete = self.rig.record_incomplete()  # a full disk: the bag lacks part of the run
+        if incomplete:
+            checks.append(Check("the record is complete", False, {}, incomplete))
         contacts = contact_spans(truth)
         onset = contacts[0][0] if contacts else None
         first = next(

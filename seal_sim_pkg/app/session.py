@@ -3,9 +3,10 @@
 :class:`RigSession` is what ``seal-rig run``, ``seal-rig scenario run`` and the pytest fixture
 ``seal_rig_scenario`` share: a free ROS domain (locked, never the caller's), the recorder and the
 monitor started and matched before any data flows, then the simulator; a listener that keeps the
-monitor's level changes (:attr:`alarms`), the ground truth (:attr:`truth`) and the simulator's
-status; an orderly stop (simulator first, then the consumers take what is in flight) that also
-runs when anything fails.
+monitor's level changes (:attr:`alarms`, from its alarm history: every change, in order, a missed
+one counted), the ground truth (:attr:`truth`), the simulator's status and the recorder's
+(:meth:`record_incomplete`); an orderly stop (simulator first, then the consumers take what is in
+flight) that also runs when anything fails.
 """
 
 from __future__ import annotations
@@ -23,22 +24,25 @@ from std_srvs.srv import SetBool, Trigger
 
 from ..core.scenario import TruthRecord
 from ..interface.contract import (
+    ERROR,
     LEVEL_NAMES,
     NODE_MONITOR,
     NODE_RECORDER,
     NODE_SIMULATOR,
+    RECORDER_HARDWARE_ID,
     SERVICE_ALARM_RESET,
     SERVICE_PAUSE,
     SERVICE_RESET,
     SIMULATOR_HARDWARE_ID,
     TOPIC_ALARM,
     TOPIC_DIAGNOSTICS,
+    TOPIC_INDICATOR_CHANGES,
     TOPIC_TRUTH,
     absolute,
 )
 from ..interface.files import output_dir
 from ..interface.paramspec import ParameterError
-from ..ros.listener import Listener
+from ..ros.listener import AlarmHistory, Listener
 from ..ros.processes import DomainLock, NodeProcess, apply_env, claim_domain, ros_env
 from ..ros.qos import alarm_subscriber_qos, diagnostics_qos, service_qos, truth_qos
 
@@ -47,12 +51,16 @@ __all__ = ["AlarmChange", "RigSession", "free_domain"]
 
 @dataclass(frozen=True)
 class AlarmChange:
-    """A level change of the monitor: data time, level, message, when it arrived (wall)."""
+    """A level change of the monitor: data time, level, message, when it arrived (wall).
+
+    ``sequence``: its number in the monitor's alarm history (0 where not known).
+    """
 
     t: float
     level: int
     message: str
     arrived: float
+    sequence: int = 0
 
     @property
     def level_name(self) -> str:
@@ -158,6 +166,16 @@ class RigSession:
         self.truth_arrived: list[float] = []
         #: the simulator's last status values
         self.sim_status: dict[str, str] = {}
+        #: the monitor's alarm history, overall and per indicator (read under the listener's
+        #: lock): ``missed`` counts changes that never arrived
+        self.history = AlarmHistory()
+        self.indicator_history = AlarmHistory()
+        self._history_seen = 0
+        #: the recorder's last status (level, message, values), and every problem it reported
+        self.recorder_status: tuple[int, str, dict[str, str]] | None = None
+        self.recorder_problems: list[str] = []
+        #: the nodes' exit codes, once stopped
+        self.exit_codes: dict[str, int | None] = {}
         self._boxes: dict[str, list[tuple[float, Any]]] = {}
         self.bag_dir = self.out_dir / "bag"
 
@@ -187,9 +205,18 @@ class RigSession:
                 DiagnosticArray,
                 TOPIC_DIAGNOSTICS,
                 diagnostics_qos(),
-                lambda m: [_values(s) for s in m.status if s.hardware_id == SIMULATOR_HARDWARE_ID],
+                lambda m: (
+                    [_values(s) for s in m.status if s.hardware_id == SIMULATOR_HARDWARE_ID],
+                    [
+                        (_level(s), s.message, _values(s))
+                        for s in m.status
+                        if s.hardware_id == RECORDER_HARDWARE_ID
+                    ],
+                ),
             ),
         }
+        self.history = L.alarm_history()
+        self.indicator_history = L.alarm_history(TOPIC_INDICATOR_CHANGES)
         if self.record:
             self._start(NODE_RECORDER, ["-p", f"bag_path:={self.bag_dir}"])
         self._start(NODE_MONITOR, self.mon_args)
@@ -248,6 +275,7 @@ class RigSession:
             if p is not None:
                 p.__exit__(None, None, None)
                 codes[name] = p.proc.returncode if p.proc else None
+        self.exit_codes.update(codes)
         if self.listener is not None:
             self.listener.close()
             self.listener = None
@@ -277,17 +305,57 @@ class RigSession:
             alarms, truth, diags = (self._boxes[k][:] for k in ("alarm", "truth", "diag"))
             for box in self._boxes.values():
                 box.clear()
-        for arrived, (level, message, values) in alarms:
+            changes = self.history.entries[self._history_seen :]
+            self._history_seen = len(self.history.entries)
+        for _, (_, _, values) in alarms:
             self._last_alarm_values = values
-            if level != self._last_level:
-                t = float(values.get("data_time_s", "nan"))
-                self.alarms.append(AlarmChange(t, level, message, arrived))
-                self._last_level = level
+        # the level changes from the alarm history: each one, in order, whatever the pace (the
+        # latched status above is the current state only: of a burst of changes between two
+        # of its messages it shows the last)
+        for ch in changes:
+            if ch.level != self._last_level:
+                self.alarms.append(AlarmChange(ch.t, ch.level, ch.message, ch.arrived, ch.sequence))
+                self._last_level = ch.level
         self.truth.extend(rec for _, rec in truth)
         self.truth_arrived.extend(arrived for arrived, _ in truth)
-        for _, statuses in diags:
+        for _, (statuses, recorder) in diags:
             if statuses:
                 self.sim_status = statuses[-1]
+            for level, message, values in recorder:
+                self.recorder_status = (level, message, values)
+                if level != 0 and message not in self.recorder_problems[-1:]:
+                    self.recorder_problems.append(message)
+
+    def alarms_missed(self) -> int:
+        """Level changes of the monitor this session never received (its history's gaps)."""
+        if self.listener is None:
+            return self.history.missed
+        with self.listener.lock:
+            return self.history.missed
+
+    def record_incomplete(self) -> str:
+        """Why the bag does not hold the whole run ('' when it does).
+
+        Once the rig is stopped the recorder's exit code decides (1: it lost data; its last
+        split is written after its last status); before, its status on /diagnostics (it cannot
+        write: a full disk, a size limit; what it lost). The reason is the recorder's own.
+        """
+        if not self.record:
+            return ""
+        code = self.exit_codes.get(NODE_RECORDER)
+        status = self.recorder_status
+        lost = status is not None and status[2].get("messages_lost", "0") not in ("", "0")
+        failing = status is not None and status[0] >= ERROR
+        if code is None and not (failing or lost):
+            return ""
+        if code == 0:
+            return ""
+        parts = [] if code is None else [f"the recorder exited with code {code} (data lost)"]
+        if status is not None and (failing or lost):
+            parts.append(status[1])
+        elif self.recorder_problems:
+            parts.append(self.recorder_problems[-1])
+        return "; ".join(parts)
 
     @property
     def level(self) -> int | None:

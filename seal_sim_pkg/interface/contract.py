@@ -14,6 +14,7 @@ from __future__ import annotations
 from typing import Final
 
 __all__ = [
+    "ALARM_CHANGES_QOS_DEPTH",
     "ALARM_QOS_DEPTH",
     "BLOCK_KIND",
     "BLOCK_QOS_DEPTH",
@@ -37,6 +38,8 @@ __all__ = [
     "NODE_SIMULATOR",
     "OK",
     "RECORDED_TOPICS",
+    "RECORDER_HARDWARE_ID",
+    "RECORDER_STATUS_NAME",
     "SEAL_REPORT_KEYS",
     "SERVICE_ALARM_RESET",
     "SERVICE_INJECT_FAULT",
@@ -52,10 +55,13 @@ __all__ = [
     "STALE",
     "TILT_CHANNELS",
     "TOPIC_ALARM",
+    "TOPIC_ALARM_CHANGES",
     "TOPIC_CLOCK",
     "TOPIC_CONTACT",
     "TOPIC_DIAGNOSTICS",
     "TOPIC_FILM",
+    "TOPIC_INDICATOR_ALARMS",
+    "TOPIC_INDICATOR_CHANGES",
     "TOPIC_METERS",
     "TOPIC_SPECTRUM",
     "TOPIC_TILT",
@@ -80,6 +86,13 @@ TOPIC_TILT: Final = "seal/tilt"
 TOPIC_FILM: Final = "seal/film_thickness"
 TOPIC_CONTACT: Final = "seal/contact_force"
 TOPIC_ALARM: Final = "seal/contact_alarm"
+#: every level change of the overall alarm, in order, numbered (``sequence``): the alarm history
+#: a slow consumer cannot miss (docs/interfaces.md, "The alarm history")
+TOPIC_ALARM_CHANGES: Final = "seal/alarm_changes"
+#: every level change of each indicator, in order, numbered (one sequence over all indicators)
+TOPIC_INDICATOR_CHANGES: Final = "seal/indicator_changes"
+#: the current state of every indicator (a DiagnosticArray, latched): for late joiners
+TOPIC_INDICATOR_ALARMS: Final = "seal/indicator_alarms"
 TOPIC_SPECTRUM: Final = "seal/spectrum"
 #: the bench's meters beyond the probes: leakage, friction torque and power, face temperature
 TOPIC_METERS: Final = "seal/meters"
@@ -107,7 +120,14 @@ BLOCK_KIND: Final = {TOPIC_TILT: "tilt", TOPIC_FILM: "film", TOPIC_CONTACT: "con
 #: optional for its consumers (a bag recorded before it has none)
 METER_KIND: Final = "meters"
 #: what the monitor publishes (not replayed from a bag into a monitor under test)
-MONITOR_OUTPUT_TOPICS: Final = (TOPIC_ALARM, TOPIC_SPECTRUM, TOPIC_DIAGNOSTICS)
+MONITOR_OUTPUT_TOPICS: Final = (
+    TOPIC_ALARM,
+    TOPIC_ALARM_CHANGES,
+    TOPIC_INDICATOR_CHANGES,
+    TOPIC_INDICATOR_ALARMS,
+    TOPIC_SPECTRUM,
+    TOPIC_DIAGNOSTICS,
+)
 #: what the recorder records by default (absolute names)
 RECORDED_TOPICS: Final = tuple(
     absolute(t)
@@ -115,6 +135,9 @@ RECORDED_TOPICS: Final = tuple(
         *BLOCK_TOPICS,
         TOPIC_METERS,
         TOPIC_ALARM,
+        TOPIC_ALARM_CHANGES,
+        TOPIC_INDICATOR_CHANGES,
+        TOPIC_INDICATOR_ALARMS,
         TOPIC_SPECTRUM,
         TOPIC_TRUTH,
         TOPIC_DIAGNOSTICS,
@@ -128,6 +151,9 @@ TOPIC_TYPES: Final = {
     absolute(TOPIC_CONTACT): "std_msgs/msg/Float64MultiArray",
     absolute(TOPIC_METERS): "std_msgs/msg/Float64MultiArray",
     absolute(TOPIC_ALARM): "diagnostic_msgs/msg/DiagnosticStatus",
+    absolute(TOPIC_ALARM_CHANGES): "diagnostic_msgs/msg/DiagnosticStatus",
+    absolute(TOPIC_INDICATOR_CHANGES): "diagnostic_msgs/msg/DiagnosticStatus",
+    absolute(TOPIC_INDICATOR_ALARMS): "diagnostic_msgs/msg/DiagnosticArray",
     absolute(TOPIC_SPECTRUM): "std_msgs/msg/Float64MultiArray",
     absolute(TOPIC_TRUTH): "diagnostic_msgs/msg/DiagnosticStatus",
     TOPIC_DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
@@ -166,6 +192,11 @@ BLOCK_QOS_DEPTH: Final = 1000
 METER_QOS_DEPTH: Final = 1000
 #: The alarm is transient-local with depth 1: a late subscriber gets the current state.
 ALARM_QOS_DEPTH: Final = 1
+#: The alarm history (overall and per-indicator change streams): reliable, transient-local,
+#: keep-last this many changes. A consumer that subscribes as deep loses no change unless it
+#: falls this many changes behind (at the fastest, one change per 10 ms frame: 10 s); a late
+#: joiner gets the last this many changes, the monitor's current state the last of them.
+ALARM_CHANGES_QOS_DEPTH: Final = 1000
 CLOCK_QOS_DEPTH: Final = 10
 DIAGNOSTICS_QOS_DEPTH: Final = 10
 SPECTRUM_QOS_DEPTH: Final = 10
@@ -189,6 +220,9 @@ SIMULATOR_STATUS_NAME: Final = "seal_rig simulator: stream"
 TRUTH_HARDWARE_ID: Final = "seal_rig_truth"
 TRUTH_STATUS_NAME: Final = "seal_rig truth"
 MONITOR_STATUS_NAME: Final = "seal_rig monitor: contact"
+#: the recorder's status on /diagnostics (can it write the bag; what the bag holds)
+RECORDER_HARDWARE_ID: Final = "seal_rig_recorder"
+RECORDER_STATUS_NAME: Final = "seal_rig recorder: bag"
 
 
 def monitor_indicator_status_name(indicator: str) -> str:

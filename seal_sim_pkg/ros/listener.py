@@ -1,6 +1,9 @@
 """An in-process rclpy node on a private context, spun in a thread: it records what it hears.
 
 Used by ``seal-rig run`` (status line, alarm events), the benchmarks and the tests.
+:meth:`Listener.alarm_history` receives the monitor's alarm history (``seal/alarm_changes``,
+``seal/indicator_changes``): every level change in order, its sequence numbers checked, so that
+a missed change is counted, never silent (:class:`AlarmHistory`).
 """
 
 from __future__ import annotations
@@ -8,11 +11,13 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from types import TracebackType
 from typing import Any
 
 import numpy as np
 import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.srv import SetParameters
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -21,8 +26,89 @@ from rclpy.qos import QoSProfile
 from rclpy.subscription import Subscription
 
 from ..interface.blocks import unpack_block
+from ..interface.contract import LEVEL_CODES, TOPIC_ALARM_CHANGES
+from .qos import alarm_changes_qos
 
-__all__ = ["Listener", "block_rows", "stacked"]
+__all__ = ["AlarmHistory", "HistoryEntry", "Listener", "block_rows", "stacked"]
+
+
+@dataclass(frozen=True)
+class HistoryEntry:
+    """One change of the alarm history, as received."""
+
+    sequence: int
+    #: the monitor's life it belongs to (a restarted monitor starts a new one at sequence 1)
+    stream_id: str
+    #: the status's name: ``seal_rig monitor: contact`` (overall) or ``seal_rig monitor: <ind>``
+    name: str
+    level: int
+    #: the level before (None for sequence 1, the monitor's state at start)
+    previous: int | None
+    #: data time of the change (s; nan when the monitor had no data yet)
+    t: float
+    message: str
+    values: dict[str, str]
+    #: when it arrived here (``time.monotonic()``)
+    arrived: float
+
+
+class AlarmHistory:
+    """The receiving end of an alarm history topic: every change in order, gaps counted.
+
+    ``entries`` holds the changes as they arrived; a sequence number skipped is a change this
+    subscriber never received (``missed``, ``gaps``); a repeated one (a redelivery) is ignored.
+    Each monitor life (``stream_id``) is numbered from 1: a first message above 1 means the
+    changes before it were no longer in the publisher's history when this subscriber joined.
+    Not thread-safe on its own: :meth:`Listener.alarm_history` adds under the listener's lock.
+    """
+
+    def __init__(self) -> None:
+        self.entries: list[HistoryEntry] = []
+        #: changes never received (sequence numbers skipped)
+        self.missed = 0
+        #: (stream_id, first sequence missing, first sequence received after)
+        self.gaps: list[tuple[str, int, int]] = []
+        #: the monitor lives seen, in order of their first change here
+        self.streams: list[str] = []
+        self._last: dict[str, int] = {}
+
+    def add(self, msg: Any, arrived: float) -> HistoryEntry | None:
+        """Take one message of the history; returns its entry (None: a repeat, or unreadable)."""
+        values = {kv.key: kv.value for kv in msg.values}
+        try:
+            seq = int(values["sequence"])
+        except (KeyError, ValueError):
+            return None
+        stream = values.get("stream_id", "")
+        last = self._last.get(stream)
+        if last is None:
+            self.streams.append(stream)
+            last = 0
+        if seq <= last:
+            return None
+        if seq > last + 1:
+            self.missed += seq - last - 1
+            self.gaps.append((stream, last + 1, seq))
+        self._last[stream] = seq
+        level = int(msg.level if isinstance(msg.level, int) else msg.level[0])
+        prev = values.get("previous_level", "")
+        try:
+            t = float(values.get("data_time_s", "nan"))
+        except ValueError:
+            t = float("nan")
+        entry = HistoryEntry(
+            sequence=seq,
+            stream_id=stream,
+            name=str(msg.name),
+            level=level,
+            previous=LEVEL_CODES.get(prev),
+            t=t,
+            message=str(msg.message),
+            values=values,
+            arrived=arrived,
+        )
+        self.entries.append(entry)
+        return entry
 
 
 class Listener:
@@ -77,6 +163,23 @@ class Listener:
 
         self.subscriptions[topic] = self.node.create_subscription(msg_type, topic, cb, qos)
         return box
+
+    def alarm_history(self, topic: str = TOPIC_ALARM_CHANGES) -> AlarmHistory:
+        """Subscribe to an alarm history topic (default the overall one) as deep as it is kept.
+
+        Returns the :class:`AlarmHistory` that receives it (read it under :attr:`lock`).
+        """
+        history = AlarmHistory()
+
+        def cb(msg: DiagnosticStatus) -> None:
+            arrived = time.monotonic()
+            with self.lock:
+                history.add(msg, arrived)
+
+        self.subscriptions[topic] = self.node.create_subscription(
+            DiagnosticStatus, topic, cb, alarm_changes_qos()
+        )
+        return history
 
     def wait_for(
         self, predicate: Callable[[], bool], timeout: float, what: str = "condition"

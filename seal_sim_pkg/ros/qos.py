@@ -7,6 +7,9 @@ block streams  reliable     volatile          1000   full-rate data: a subscribe
                                                      for seconds must still lose nothing
 meters         reliable     volatile          1000   one message per block, as the block streams
 contact alarm  reliable     transient-local   1      a late subscriber gets the current state
+alarm history  reliable     transient-local   1000   every level change (overall, per indicator),
+                                                     numbered: a slow consumer misses none
+indicators     reliable     transient-local   1      the current state of every indicator
 /clock         reliable     volatile          10     sim time; only the newest matters
 /diagnostics   reliable     volatile          10     the ROS convention for diagnostics
 spectrum       reliable     volatile          10     2 Hz snapshots; only the newest matters
@@ -21,6 +24,7 @@ from __future__ import annotations
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..interface.contract import (
+    ALARM_CHANGES_QOS_DEPTH,
     ALARM_QOS_DEPTH,
     BLOCK_QOS_DEPTH,
     CLOCK_QOS_DEPTH,
@@ -31,11 +35,13 @@ from ..interface.contract import (
 )
 
 __all__ = [
+    "alarm_changes_qos",
     "alarm_qos",
     "alarm_subscriber_qos",
     "block_qos",
     "clock_qos",
     "diagnostics_qos",
+    "indicator_alarms_qos",
     "meter_qos",
     "service_qos",
     "spectrum_qos",
@@ -75,6 +81,21 @@ def alarm_qos() -> QoSProfile:
 def alarm_subscriber_qos(depth: int = 100) -> QoSProfile:
     """A subscriber of the alarm that keeps every level change it receives (transient-local)."""
     return _reliable(depth, latched=True)
+
+
+def alarm_changes_qos() -> QoSProfile:
+    """The alarm history (``seal/alarm_changes``, ``seal/indicator_changes``), both ends.
+
+    Reliable, transient-local, keep-last ``ALARM_CHANGES_QOS_DEPTH``: a subscriber with this
+    profile receives every change in order unless it falls that many changes behind, and on
+    joining late the last that many.
+    """
+    return _reliable(ALARM_CHANGES_QOS_DEPTH, latched=True)
+
+
+def indicator_alarms_qos() -> QoSProfile:
+    """The indicators' current state (``seal/indicator_alarms``): reliable, latched, depth 1."""
+    return _reliable(ALARM_QOS_DEPTH, latched=True)
 
 
 def clock_qos() -> QoSProfile:

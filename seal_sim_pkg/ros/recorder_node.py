@@ -15,23 +15,39 @@ What ``ros2 bag record`` would write, with the ``rosbags`` library:
   that opens as is and holds everything up to the last completed split (at most
   ``split_duration_s`` plus one write before the kill); only the unfinished split,
   kept in memory, is lost. SIGINT / SIGTERM write the last split and exit cleanly.
+* **a full disk** (ENOSPC, a quota, a file-size limit): a split that cannot be written is
+  removed again (nothing half-written stays in the bag, whose metadata.yaml still lists the
+  splits up to the last written one) and its messages are held in memory, up to
+  ``max_held_mb``, and written as soon as the disk takes them again (each rotation tries, the
+  oldest first); what does not fit is dropped and counted. The node stays up and says so on
+  ``/diagnostics`` (status ``seal_rig recorder: bag``: ERROR while it cannot write, with the
+  reason and the data time the bag holds up to; WARN once it writes again having lost
+  messages; OK otherwise), and exits with code 1 when anything was lost. SIGXFSZ is ignored,
+  so that a file-size limit (``ulimit -f``) is a write error it reports, not its end.
 
 Run: ``ros2 run seal_rig recorder --ros-args -p bag_path:=runs/x/bag``.
 """
 
 from __future__ import annotations
 
+import contextlib
+import errno
+import math
 import os
 import shutil
+import signal
 import sys
 import time
 from pathlib import Path
 
 import rclpy
 import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rosbags.interfaces import (
     Qos,
     QosDurability,
@@ -42,17 +58,30 @@ from rosbags.interfaces import (
 )
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
+from std_msgs.msg import Float64MultiArray
 
+from ..interface.blocks import unpack_block
 from ..interface.contract import (
     BLOCK_QOS_DEPTH,
+    BLOCK_TOPICS,
+    ERROR,
     NODE_RECORDER,
+    OK,
     RECORDED_TOPICS,
+    RECORDER_HARDWARE_ID,
+    RECORDER_STATUS_NAME,
     TOPIC_ALARM,
+    TOPIC_ALARM_CHANGES,
     TOPIC_CLOCK,
+    TOPIC_DIAGNOSTICS,
+    TOPIC_INDICATOR_ALARMS,
+    TOPIC_INDICATOR_CHANGES,
     TOPIC_TYPES,
+    WARN,
     absolute,
 )
 from .nodeutil import message_class, run_node
+from .qos import diagnostics_qos
 
 __all__ = ["DEFAULT_TOPICS", "RecorderNode", "main"]
 
@@ -63,18 +92,54 @@ RECORD_DEPTH = BLOCK_QOS_DEPTH
 #: exist, so that nothing published after the recorder is up is missed (other topics are
 #: subscribed when discovered, with a QoS compatible with their publishers). /clock is
 #: subscribed best-effort, which matches reliable and best-effort clocks alike.
+LATCHED_TOPICS = tuple(
+    absolute(t)
+    for t in (TOPIC_ALARM, TOPIC_ALARM_CHANGES, TOPIC_INDICATOR_CHANGES, TOPIC_INDICATOR_ALARMS)
+)
 KNOWN_TOPICS = {
     topic: (
         msgtype,
         "best_effort" if topic == TOPIC_CLOCK else "reliable",
-        "transient_local" if topic == absolute(TOPIC_ALARM) else "volatile",
+        "transient_local" if topic in LATCHED_TOPICS else "volatile",
     )
     for topic, msgtype in TOPIC_TYPES.items()
 }
+#: the streams whose sample times say how far the bag reaches in data time (the first recorded)
+DATA_TIME_TOPICS = tuple(absolute(t) for t in BLOCK_TOPICS)
+#: bytes a split file takes beyond its messages' (MCAP records, schemas, summary): for the free
+#: space check before a retry
+SPLIT_OVERHEAD_BYTES = 64 * 1024
+#: a rotation that writes held splits stops after this long (s), the rest waits for the next one
+#: (the node keeps taking messages meanwhile)
+MAX_WRITE_S = 2.0
 
 
 class RecorderError(ValueError):
     pass
+
+
+def _data_time(messages: list[tuple[str, int, bytes]], first: bool = False) -> float | None:
+    """The time of the last sample of the last block among ``messages`` (None: no block).
+
+    ``first``: the time of the first sample of the first block instead.
+    """
+    for topic, _, data in messages if first else reversed(messages):
+        if topic in DATA_TIME_TOPICS:
+            try:
+                rows = unpack_block(deserialize_message(data, Float64MultiArray))[1]
+                t = float(rows[0 if first else -1, 0])
+            except Exception:  # a block it cannot read says nothing about the data time
+                continue
+            if math.isfinite(t):
+                return t
+    return None
+
+
+def _reason(exc: BaseException) -> str:
+    """Why a write failed, in words (the OS's for an OSError: 'No space left on device')."""
+    if isinstance(exc, OSError) and exc.strerror:
+        return exc.strerror
+    return str(exc) or type(exc).__name__
 
 
 def _qos_to_rosbags(q):
@@ -129,6 +194,11 @@ class SegmentedBagWriter:
         self.segment = 0
         #: splits lost after they were written (the folder or files deleted while recording)
         self.lost: list[str] = []
+        #: metadata.yaml could not be updated after the last split (retried with the next one);
+        #: until then it lists the splits before
+        self.metadata_error: str = ""
+        #: bytes of the split files written
+        self.bytes_written = 0
 
     def add_topic(self, topic: str, msgtype: str, qos_profiles: list) -> None:
         self.connections[topic] = (msgtype, qos_profiles)
@@ -140,29 +210,45 @@ class SegmentedBagWriter:
             messages: (topic, timestamp_ns, serialized) of the split's messages.
         """
         self._check_written()
+        if self.metadata_error:
+            self.retry_metadata()
         if not messages:
             return
         if not self.path.is_dir():
             self.path.mkdir(parents=True, exist_ok=True)  # record on, what follows is not lost
         tmp = self.path / f".split_{self.segment}"
-        if tmp.exists():
-            shutil.rmtree(tmp)
-        with Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP) as w:
-            conns = {}
-            for topic, (msgtype, qos) in self.connections.items():
-                conns[topic] = w.add_connection(
-                    topic, msgtype, typestore=self.typestore, offered_qos_profiles=qos
-                )
-            for topic, ts, data in messages:
-                w.write(conns[topic], ts, data)
-        name = f"{self.path.name}_{self.segment}.mcap"
-        os.replace(tmp / f"{tmp.name}.mcap", self.path / name)
-        seg_meta = yaml.safe_load((tmp / "metadata.yaml").read_text())[
-            "rosbag2_bagfile_information"
-        ]
-        shutil.rmtree(tmp)
+        try:
+            if tmp.exists():
+                shutil.rmtree(tmp)
+            with Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+                conns = {}
+                for topic, (msgtype, qos) in self.connections.items():
+                    conns[topic] = w.add_connection(
+                        topic, msgtype, typestore=self.typestore, offered_qos_profiles=qos
+                    )
+                for topic, ts, data in messages:
+                    w.write(conns[topic], ts, data)
+            seg_meta = yaml.safe_load((tmp / "metadata.yaml").read_text())[
+                "rosbag2_bagfile_information"
+            ]
+            name = f"{self.path.name}_{self.segment}.mcap"
+            os.replace(tmp / f"{tmp.name}.mcap", self.path / name)
+        except BaseException:
+            # a split half written (disk full, a size limit) leaves nothing behind: the space it
+            # took is given back, the bag stays as it was
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        shutil.rmtree(tmp, ignore_errors=True)
         self.segment += 1
+        with contextlib.suppress(OSError):
+            self.bytes_written += (self.path / name).stat().st_size
+        # the split is complete on disk; metadata.yaml that lists it may still not fit
         self._merge(seg_meta, name)
+
+    def retry_metadata(self) -> None:
+        """Write metadata.yaml again after it failed (it lists the splits before until then)."""
+        if self.meta is not None and self.files:
+            self._write_metadata()
 
     def _check_written(self) -> list[str]:
         """Splits written before that are gone now (deleted while recording); returns them.
@@ -195,6 +281,14 @@ class SegmentedBagWriter:
         self.files.append(f)
         self._write_metadata()
 
+    def free_bytes(self) -> int | None:
+        """Space left for the bag (bytes; None when the file system does not say)."""
+        try:
+            st = os.statvfs(self.path if self.path.is_dir() else self.path.parent)
+        except OSError:
+            return None
+        return int(st.f_bavail * st.f_frsize)
+
     def _write_metadata(self) -> None:
         assert self.meta is not None
         topic_counts: dict[str, int] = {}
@@ -217,10 +311,16 @@ class SegmentedBagWriter:
             for t, c in topic_counts.items()
         ]
         tmp = self.path / ".metadata.yaml.tmp"
-        tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": m}, sort_keys=False))
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, self.path / "metadata.yaml")
+        try:
+            tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": m}, sort_keys=False))
+            with open(tmp, "rb+") as fh:
+                os.fsync(fh.fileno())
+            os.replace(tmp, self.path / "metadata.yaml")
+        except OSError as exc:  # the old metadata.yaml stays whole: it lists the splits before
+            tmp.unlink(missing_ok=True)
+            self.metadata_error = _reason(exc)
+            return
+        self.metadata_error = ""
 
 
 class RecorderNode(Node):
@@ -268,9 +368,39 @@ class RecorderNode(Node):
                 f"parameter 'split_duration_s' = {split!r} is out of range: "
                 "must be in [0.1, 3600] s"
             )
+        self.declare_parameter(
+            "max_held_mb",
+            256.0,
+            ParameterDescriptor(
+                description="messages held in memory while the bag cannot be written (disk "
+                "full), written when it can again; beyond this they are dropped [MB]",
+                additional_constraints="allowed: [0, 1e6] MB",
+                read_only=True,
+            ),
+        )
+        held_mb = self.get_parameter("max_held_mb").value
+        if isinstance(held_mb, int) and not isinstance(held_mb, bool):
+            held_mb = float(held_mb)
+        if not isinstance(held_mb, float) or not 0.0 <= held_mb <= 1.0e6:
+            raise RecorderError(
+                f"parameter 'max_held_mb' = {held_mb!r} is out of range: must be in [0, 1e6] MB"
+            )
+        self.max_held_bytes = int(held_mb * 1e6)
         self.writer = SegmentedBagWriter(Path(bag_path))
-        #: the process's exit code at a clean shutdown: 1 once recorded data was lost
-        self.exit_code = 0
+        # the write path's state (what /diagnostics reports)
+        self._held: list[list[tuple[str, int, bytes]]] = []  # splits not yet written, oldest first
+        self._held_bytes = 0
+        self.messages_written = 0
+        self.messages_lost = 0
+        #: data time span (s) of the messages dropped (first, last), of the blocks among them
+        self.lost_span: tuple[float, float] | None = None
+        self.write_failures = 0
+        self.write_error = ""  # why the last write failed ('' once a write succeeded again)
+        self._failing_since: float | None = None  # monotonic time the writes began to fail
+        self._written_t: float | None = None  # data time of the last block written
+        #: data time of the last block in the splits metadata.yaml lists (what a reader gets)
+        self.last_data_time: float | None = None
+        self._reported: tuple[int, str] | None = None
         self.wanted = topics
         self.subscribed: dict[str, object] = {}
         self.counts: dict[str, int] = {}
@@ -291,6 +421,11 @@ class RecorderNode(Node):
                 self._subscribe(topic, type_name, qos)
         self.create_timer(0.1, self._discover)
         self.create_timer(split, self._rotate)
+        self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, diagnostics_qos())
+        # a wall-clock timer: the status goes on when /clock (use_sim_time) stops
+        self.create_timer(
+            1.0, self._publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
         self._discover()
         self.get_logger().info(
             f"recording {', '.join(topics)} into {bag_path} (MCAP, split every {split:g} s)"
@@ -352,22 +487,170 @@ class RecorderNode(Node):
 
         return cb
 
+    @property
+    def exit_code(self) -> int:
+        """The process's exit code at a clean shutdown: 1 once recorded data was lost."""
+        lost = self.messages_lost or self.writer.lost or self._held or self._buffer
+        return 1 if lost else 0
+
+    def _hold(self, buf: list[tuple[str, int, bytes]]) -> None:
+        """Keep a split's messages until they can be written; beyond ``max_held_mb``, drop them."""
+        size = sum(len(d) for _, _, d in buf)
+        if self._held and self._held_bytes + size > self.max_held_bytes:
+            self._drop(buf, "the messages held in memory reached max_held_mb")
+            return
+        self._held.append(buf)
+        self._held_bytes += size
+
+    def _drop(self, buf: list[tuple[str, int, bytes]], why: str) -> None:
+        self.messages_lost += len(buf)
+        first, last = _data_time(buf, first=True), _data_time(buf)
+        if first is not None and last is not None:
+            a, b = self.lost_span or (first, last)
+            self.lost_span = (min(a, first), max(b, last))
+        self.get_logger().error(
+            f"dropped {len(buf)} messages that could not be written to {self.writer.path} "
+            f"({why}); {self.messages_lost} lost so far",
+            throttle_duration_sec=5.0,
+        )
+
     def _rotate(self) -> None:
         buf, self._buffer = self._buffer, []
         lost_before = len(self.writer.lost)
-        try:
-            self.writer.write_segment(buf)
-        except OSError as exc:  # disk full, folder not writable: record on, say what was lost
-            self.exit_code = 1
-            self.get_logger().error(
-                f"could not write a split of {len(buf)} messages to {self.writer.path}: {exc}"
-            )
+        if buf:
+            self._hold(buf)
+        t_end = time.monotonic() + MAX_WRITE_S
+        while self._held and time.monotonic() < t_end:
+            split = self._held[0]
+            if self._failing_since is not None and self._no_room_for(split):
+                break  # the disk is still full: no attempt that would fill it again
+            try:
+                self.writer.write_segment(split)
+            except Exception as exc:  # disk full, a size limit, folder gone: hold, say so
+                self._write_failed(exc, split)
+                break
+            self._held.pop(0)
+            self._held_bytes -= sum(len(d) for _, _, d in split)
+            self.messages_written += len(split)
+            self._written_t = _data_time(split) or self._written_t
+            if self._failing_since is not None:
+                self.get_logger().info(
+                    f"writing {self.writer.path} again after "
+                    f"{time.monotonic() - self._failing_since:.1f} s of write failures "
+                    f"({self.messages_lost} messages lost)"
+                )
+                self._failing_since = None
+                self.write_error = ""
+        if not self._held and self.writer.metadata_error:
+            self.writer.retry_metadata()
+        if not self.writer.metadata_error:
+            self.last_data_time = self._written_t
         if len(self.writer.lost) > lost_before:
-            self.exit_code = 1
             self.get_logger().error(
                 f"split(s) {', '.join(self.writer.lost[lost_before:])} of {self.writer.path} were "
                 "deleted while recording; metadata.yaml now lists only the splits that remain"
             )
+        state = self._state()
+        if (state[0], state[1]) != self._reported:
+            self._publish_diagnostics()
+
+    def _no_room_for(self, split: list[tuple[str, int, bytes]]) -> bool:
+        """The file system says the split cannot fit (not checked for a size limit: EFBIG)."""
+        if self.write_error != os.strerror(errno.ENOSPC):
+            return False
+        free = self.writer.free_bytes()
+        need = sum(len(d) for _, _, d in split) + SPLIT_OVERHEAD_BYTES
+        return free is not None and free < need
+
+    def _write_failed(self, exc: BaseException, split: list[tuple[str, int, bytes]]) -> None:
+        self.write_failures += 1
+        first = self._failing_since is None
+        if first:
+            self._failing_since = time.monotonic()
+        self.write_error = _reason(exc)
+        log = self.get_logger()
+        message = (
+            f"cannot write the bag {self.writer.path}: {self.write_error}; it holds the data "
+            f"up to t = {self._t_text(self.last_data_time)} s; holding "
+            f"{sum(len(b) for b in self._held)} messages ({self._held_bytes / 1e6:.1f} MB) in "
+            "memory until it can"
+        )
+        if first:
+            log.error(message)
+        else:
+            log.error(message, throttle_duration_sec=10.0)
+
+    @staticmethod
+    def _t_text(t: float | None) -> str:
+        return "-" if t is None else f"{t:.3f}"
+
+    def _state(self) -> tuple[int, str, dict[str, str]]:
+        """The recorder's status: level, message, values (docs/interfaces.md, "Recorder")."""
+        held = sum(len(b) for b in self._held)
+        kept = self._t_text(self.last_data_time)
+        deleted = len(self.writer.lost)
+        if self.write_error or self.writer.metadata_error:
+            level = ERROR
+            why = self.write_error or f"metadata.yaml: {self.writer.metadata_error}"
+            message = (
+                f"cannot write the bag: {why}; the bag holds the data up to t = {kept} s; "
+                f"{held} messages held in memory"
+                + (f", {self.messages_lost} lost" if self.messages_lost else "")
+            )
+        elif self.messages_lost or deleted:
+            level = WARN
+            parts = []
+            if self.messages_lost:
+                span = (
+                    f" (data from t = {self.lost_span[0]:.3f} to {self.lost_span[1]:.3f} s)"
+                    if self.lost_span
+                    else ""
+                )
+                parts.append(f"{self.messages_lost} messages could not be written{span}")
+            if deleted:
+                parts.append(f"{deleted} split(s) deleted while recording")
+            message = "recording, but the record is incomplete: " + "; ".join(parts)
+        else:
+            level = OK
+            message = "recording"
+        lost_a, lost_b = self.lost_span or (math.nan, math.nan)
+        free = self.writer.free_bytes()
+        values = {
+            "bag_path": str(self.writer.path),
+            "splits_written": str(self.writer.segment),
+            "messages_written": str(self.messages_written),
+            "bytes_written": str(self.writer.bytes_written),
+            "last_data_time_s": kept,
+            "messages_held": str(held),
+            "bytes_held": str(self._held_bytes),
+            "messages_lost": str(self.messages_lost),
+            "lost_data_from_s": f"{lost_a:.6f}",
+            "lost_data_to_s": f"{lost_b:.6f}",
+            "splits_deleted": str(deleted),
+            "write_failures": str(self.write_failures),
+            "write_error": self.write_error or self.writer.metadata_error,
+            "free_bytes": "" if free is None else str(free),
+        }
+        return level, message, values
+
+    def _publish_diagnostics(self) -> None:
+        level, message, values = self._state()
+        self._reported = (level, message)
+        arr = DiagnosticArray(
+            status=[
+                DiagnosticStatus(
+                    level=level.to_bytes(1, "little"),
+                    name=RECORDER_STATUS_NAME,
+                    message=message,
+                    hardware_id=RECORDER_HARDWARE_ID,
+                    values=[KeyValue(key=k, value=v) for k, v in values.items()],
+                )
+            ]
+        )
+        arr.header.stamp = self.get_clock().now().to_msg()
+        # the context may be shutting down (the last split is written after it)
+        with contextlib.suppress(Exception):
+            self.pub_diag.publish(arr)
 
     def close(self) -> None:
         """Write what is buffered as the last split."""
@@ -387,6 +670,8 @@ def _finish(node: RecorderNode) -> None:
 
 def main(args: list[str] | None = None) -> int:
     """Run the recorder node until Ctrl-C / SIGTERM, write the last split; returns the exit code."""
+    if hasattr(signal, "SIGXFSZ"):  # a file-size limit is a write error to report, not the end
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     return run_node(RecorderNode, NODE_RECORDER, (RecorderError,), args, before_destroy=_finish)
 
 
