@@ -350,7 +350,8 @@ class RigSession:
             return ""
         if code == 0:
             return ""
-        parts = [] if code is None else [f"the recorder exited with code {code} (data lost)"]
+        log = self.out_dir / "logs" / f"{NODE_RECORDER}.log"
+        parts = [] if code is None else [f"the recorder exited with code {code} (data lost; {log})"]
         if status is not None and (failing or lost):
             parts.append(status[1])
         elif self.recorder_problems:

@@ -1,0 +1,298 @@
+"""A recorder that cannot write (a file-size limit: RLIMIT_FSIZE on its process) says so and
+keeps what it wrote; ``seal-rig run`` and scenario runs then report an incomplete record.
+
+The limit is set on the running recorder with prlimit (the recorder ignores SIGXFSZ, so a write
+beyond the limit fails with EFBIG instead of killing it), raised again to give the space back.
+A full tmpfs (ENOSPC) takes the same path: docs/reliability.md has that run.
+"""
+
+from __future__ import annotations
+
+import json
+import resource
+import signal
+import subprocess
+
+import numpy as np
+import pytest
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray
+from std_srvs.srv import SetBool
+
+from seal_monitor_pkg.core.bag import read_bag
+from seal_sim_pkg.interface.contract import (
+    ERROR,
+    OK,
+    RECORDER_HARDWARE_ID,
+    RECORDER_STATUS_NAME,
+    SERVICE_PAUSE,
+    SIMULATOR_HARDWARE_ID,
+    TOPIC_DIAGNOSTICS,
+    WARN,
+)
+from seal_sim_pkg.testing import BIN, Listener, NodeProcess
+
+from conftest import REPO
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+CONFIG = REPO / "config"
+FS = 20480.0
+#: a split of 1 s at x1 is about 2.4 MB: a limit of 300 kB refuses every data split
+LIMIT_BYTES = 300_000
+UNLIMITED = resource.RLIM_INFINITY
+
+
+def _statuses(msg: DiagnosticArray):
+    out = {}
+    for st in msg.status:
+        if st.hardware_id in (RECORDER_HARDWARE_ID, SIMULATOR_HARDWARE_ID):
+            values = {kv.key: kv.value for kv in st.values}
+            out[st.hardware_id] = (st.level[0], st.name, st.message, values)
+    return out
+
+
+def _latest(box, hw: str):
+    for _, d in reversed(box):
+        if hw in d:
+            return d[hw]
+    return None
+
+
+def _kept(st) -> float:
+    """The data time the bag holds up to, by the recorder's status (nan before any)."""
+    text = st[3]["last_data_time_s"]
+    return float("nan") if text == "-" else float(text)
+
+
+def _limit(pid: int, soft: int) -> None:
+    resource.prlimit(pid, resource.RLIMIT_FSIZE, (soft, UNLIMITED))
+
+
+def _start(L: Listener, env, tmp_path, held_mb: float):
+    diags = L.subscribe(DiagnosticArray, TOPIC_DIAGNOSTICS, 100, _statuses)
+    bag = tmp_path / "bag"
+    rec = NodeProcess(
+        "recorder",
+        ["-p", f"bag_path:={bag}", "-p", f"max_held_mb:={held_mb}"],
+        env,
+        tmp_path / "recorder.log",
+    )
+    sim = NodeProcess(
+        "simulator",
+        [
+            "--params-file",
+            str(CONFIG / "set1_light_contact.yaml"),
+            "-p",
+            "real_time_factor:=1.0",
+            "-p",
+            "wait_for_subscribers:=1",
+        ],
+        env,
+        tmp_path / "sim.log",
+    )
+    return diags, bag, rec, sim
+
+
+def _recorder(L, diags, predicate, timeout, what):
+    def ok() -> bool:
+        st = _latest(diags, RECORDER_HARDWARE_ID)
+        return st is not None and predicate(st)
+
+    L.wait_for(ok, timeout, what)
+    with L.lock:
+        return _latest(diags, RECORDER_HARDWARE_ID)
+
+
+def _bag_count(bag, topic: str) -> int:
+    """Messages of ``topic`` in the splits metadata.yaml lists."""
+    meta = bag / "metadata.yaml"
+    if not meta.is_file():
+        return 0
+    info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+    return sum(
+        t["message_count"]
+        for t in info["topics_with_message_count"]
+        if t["topic_metadata"]["name"] == topic
+    )
+
+
+def _tilt_times(bag) -> np.ndarray:
+    return read_bag(bag).series("tilt")[1][:, 0]
+
+
+def _no_half_splits(bag) -> None:
+    assert not [p.name for p in bag.iterdir() if p.name.startswith(".split_")]
+
+
+def test_a_size_limit_is_reported_the_bag_stays_readable_and_recording_resumes_losing_nothing(
+    ros_env, tmp_path
+):
+    with Listener() as L:
+        diags, bag, rec, sim = _start(L, ros_env, tmp_path, held_mb=256.0)
+        with rec, sim:
+            _recorder(
+                L,
+                diags,
+                lambda st: _kept(st) > 1.0,
+                120,
+                "a bag with a second of data",
+            )
+            _limit(rec.proc.pid, LIMIT_BYTES)
+            st = _recorder(L, diags, lambda st: st[0] == ERROR, 30, "the recorder's ERROR")
+            _, name, message, values = st
+            assert name == RECORDER_STATUS_NAME
+            assert "cannot write the bag: File too large" in message, message
+            kept = float(values["last_data_time_s"])
+            assert f"up to t = {kept:.3f} s" in message and int(values["messages_held"]) > 0
+            # while it cannot write: the bag opens, holds what it says, nothing half written
+            _recorder(L, diags, lambda st: int(st[3]["write_failures"]) >= 3, 30, "3 failures")
+            t = _tilt_times(bag)
+            assert abs(t[-1] - kept) < 1e-6, (t[-1], kept)
+            _no_half_splits(bag)
+            assert rec.alive()
+            _limit(rec.proc.pid, UNLIMITED)  # the space is back
+            st = _recorder(
+                L,
+                diags,
+                lambda st: st[0] == OK and st[3]["messages_held"] == "0",
+                30,
+                "the recorder writing again",
+            )
+            assert st[3]["messages_lost"] == "0" and st[2] == "recording"
+            assert L.call(SetBool, SERVICE_PAUSE, SetBool.Request(data=True)).success
+            L.wait_for(
+                lambda: (
+                    (_latest(diags, SIMULATOR_HARDWARE_ID) or (0, "", "", {}))[3].get("paused")
+                    == "true"
+                ),
+                10,
+                "the simulator paused",
+            )
+            with L.lock:
+                published = int(_latest(diags, SIMULATOR_HARDWARE_ID)[3]["blocks_published"])
+            # the recorder takes what is in flight (on a loaded machine it runs behind)
+            L.wait_for(
+                lambda: _bag_count(bag, "/seal/tilt") == published,
+                60,
+                "every published block in the bag's splits",
+            )
+            assert rec.stop() == 0  # nothing lost: a clean exit
+    run = read_bag(bag)
+    t = run.series("tilt")[1][:, 0]
+    assert run.topics["/seal/tilt"]["count"] == published
+    k = np.rint(t * FS)
+    assert k[0] == 0 and np.all(np.diff(k) == 1)  # every sample, the held ones included
+    _no_half_splits(bag)
+    assert "Traceback" not in rec.log()
+
+
+def test_more_than_it_can_hold_is_dropped_counted_and_the_exit_code_says_so(ros_env, tmp_path):
+    with Listener() as L:
+        diags, bag, rec, sim = _start(L, ros_env, tmp_path, held_mb=3.0)
+        with rec, sim:
+            _recorder(
+                L,
+                diags,
+                lambda st: _kept(st) > 1.0,
+                120,
+                "a bag with a second of data",
+            )
+            _limit(rec.proc.pid, LIMIT_BYTES)
+            st = _recorder(
+                L, diags, lambda st: int(st[3]["messages_lost"]) > 0, 60, "messages dropped"
+            )
+            assert st[0] == ERROR
+            _limit(rec.proc.pid, UNLIMITED)
+            st = _recorder(
+                L,
+                diags,
+                lambda st: st[0] == WARN and st[3]["messages_held"] == "0",
+                30,
+                "the recorder writing again, the record incomplete",
+            )
+            _, _, message, values = st
+            assert "the record is incomplete" in message and "could not be written" in message
+            lost_from, lost_to = float(values["lost_data_from_s"]), float(values["lost_data_to_s"])
+            assert 0.0 < lost_from < lost_to
+            _recorder(
+                L,
+                diags,
+                lambda st: _kept(st) > lost_to + 1.0,
+                30,
+                "data after the loss in the bag",
+            )
+            assert rec.stop() == 1  # data was lost: whoever ran it must know
+    t = _tilt_times(bag)
+    k = np.rint(t * FS)
+    jumps = np.flatnonzero(np.diff(k) != 1)
+    assert len(jumps) >= 1  # the lost data is missing, what came before and after is there
+    gap_from, gap_to = t[jumps[0]], t[jumps[-1] + 1]
+    assert gap_from <= lost_from + 0.02 and gap_to >= lost_to - 0.02, (gap_from, gap_to)
+    assert t[-1] > lost_to
+    assert "Traceback" not in rec.log()
+
+
+def _limited(soft: int):
+    def preexec() -> None:  # the run and its nodes under a file-size limit, not killed by it
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, UNLIMITED))
+
+    return preexec
+
+
+def test_seal_rig_run_reports_an_incomplete_record_and_exits_non_zero(tmp_path):
+    out = tmp_path / "run"
+    res = subprocess.run(
+        [
+            str(BIN / "seal-rig"),
+            "run",
+            "set1_light_contact",
+            "--duration",
+            "3",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        preexec_fn=_limited(1_000_000),
+    )
+    assert res.returncode == 1, res.stdout + res.stderr
+    assert "the record is incomplete: the recorder exited with code 1" in res.stderr, res.stderr
+    assert "INCOMPLETE" in res.stdout
+    # why, in the recorder's own words (on /diagnostics while it runs, in its log at the end)
+    log = (out / "logs" / "recorder.log").read_text()
+    assert "cannot write the bag" in log and "File too large" in log
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["record_incomplete"] and summary["exit_codes"]["recorder"] == 1
+    assert summary["alarm_changes_missed"] == 0
+    read_bag(out / "bag")  # what it holds opens
+    assert "Traceback" not in log
+
+
+def test_a_scenario_run_fails_on_an_incomplete_record(tmp_path):
+    out = tmp_path / "scen"
+    res = subprocess.run(
+        [
+            str(BIN / "seal-rig"),
+            "scenario",
+            "run",
+            "no_contact_steady",
+            "--no-report",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        preexec_fn=_limited(1_000_000),
+    )
+    assert res.returncode == 1, res.stdout + res.stderr
+    result = json.loads((out / "no_contact_steady" / "result.json").read_text())
+    assert not result["passed"]
+    failed = [c for c in result["checks"] if not c["passed"]]
+    assert [c["expectation"] for c in failed] == ["the record is complete"], failed
+    assert "the recorder exited with code 1" in failed[0]["why"]
+    log = (out / "no_contact_steady" / "logs" / "recorder.log").read_text()
+    assert "File too large" in log and "Traceback" not in log
