@@ -418,8 +418,17 @@ def test_a_damaged_bag_is_salvaged_split_by_split(recorded_run, tmp_path):
     bag = tmp_path / "bag"
     shutil.copytree(out / "bag", bag)
     splits = sorted(bag.glob("*.mcap"), key=lambda p: int(p.stem.rsplit("_", 1)[1]))
-    assert len(splits) >= 4, splits
-    truncated, emptied = splits[-3], splits[-2]  # splits with blocks in them
+
+    def tilt_blocks(split: Path) -> int:
+        from rosbags.rosbag2 import Reader
+
+        with Reader(split) as r:
+            return sum(c.msgcount for c in r.connections if c.topic == "/seal/tilt")
+
+    # the last splits with blocks in them (those after the simulator's stop hold none)
+    splits = [f for f in splits if tilt_blocks(f)]
+    assert len(splits) >= 3, splits
+    truncated, emptied = splits[-2], splits[-1]
     truncated.write_bytes(truncated.read_bytes()[: truncated.stat().st_size // 2])
     emptied.write_bytes(b"")
     r = subprocess.run(

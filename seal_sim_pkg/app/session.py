@@ -416,6 +416,18 @@ class RigSession:
         """Start the simulator process (again) with ``args`` (default: the session's)."""
         self._start(NODE_SIMULATOR, self.sim_args if args is None else list(args))
 
+    def stop_monitor(self) -> int | None:
+        """Stop the monitor process (SIGINT); returns its exit code (None: none was running)."""
+        mon = self.procs.pop(NODE_MONITOR, None)
+        if mon is None:
+            return None
+        mon.__exit__(None, None, None)
+        return mon.proc.returncode if mon.proc else None
+
+    def start_monitor(self) -> None:
+        """Start the monitor process (again) with the session's arguments."""
+        self._start(NODE_MONITOR, self.mon_args)
+
     def truth_matched(self) -> int:
         """Publishers of the ground truth matched with this session's truth subscription.
 

@@ -57,6 +57,7 @@ from rosbags.interfaces import (
     QosTime,
 )
 from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import writer as rosbags_writer
 from rosbags.typesys import Stores, get_typestore
 from std_msgs.msg import Float64MultiArray
 
@@ -88,6 +89,11 @@ __all__ = ["DEFAULT_TOPICS", "RecorderNode", "main"]
 DEFAULT_TOPICS = list(RECORDED_TOPICS)
 #: depth of the recorder's subscriptions: that of the deepest stream it records
 RECORD_DEPTH = BLOCK_QOS_DEPTH
+#: default of ``queue_depth``: the recorder's own queue, ten times the publishers' (100 s of
+#: blocks). The middleware fills it in its own threads while this node's Python thread is
+#: busy or starved of CPU (writing a split, a machine loaded far beyond its cores); at the
+#: publishers' depth a recorder that fell 10 s behind lost the oldest messages of every topic
+DEFAULT_QUEUE_DEPTH = 10 * BLOCK_QOS_DEPTH
 #: Types and QoS of the rig's own topics: subscribed at start-up, before their publishers
 #: exist, so that nothing published after the recorder is up is missed (other topics are
 #: subscribed when discovered, with a QoS compatible with their publishers). /clock is
@@ -122,6 +128,42 @@ _YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 class RecorderError(ValueError):
     pass
+
+
+class _LibYAML:
+    """What rosbags' Writer asks of ``ruamel.yaml.YAML(typ='safe')``, done by libyaml.
+
+    The Writer dumps each connection's QoS and the split's metadata twice with ruamel's
+    pure-Python emitter: 0.1-0.2 s a split here, most of the recorder's CPU time at x1 (a split a
+    second), so that on a loaded machine it fell behind the stream and lost the oldest messages.
+    The same documents, the same order, from PyYAML's C emitter.
+    """
+
+    def __init__(self, typ: str = "safe", **_: object) -> None:
+        self.default_flow_style: bool | None = False
+
+    def dump(self, data: object, stream: object) -> None:
+        yaml.dump(
+            data,
+            stream,
+            Dumper=_YAML_DUMPER,
+            default_flow_style=self.default_flow_style,
+            sort_keys=False,
+        )
+
+
+@contextlib.contextmanager
+def _libyaml_for_rosbags():
+    """Run rosbags' Writer with :class:`_LibYAML` (this process's writes only)."""
+    saved = getattr(rosbags_writer, "YAML", None)
+    if saved is None:  # another rosbags: leave it as it is
+        yield
+        return
+    rosbags_writer.YAML = _LibYAML
+    try:
+        yield
+    finally:
+        rosbags_writer.YAML = saved
 
 
 def _data_time(messages: list[tuple[str, int, bytes]], first: bool = False) -> float | None:
@@ -228,7 +270,10 @@ class SegmentedBagWriter:
         try:
             if tmp.exists():
                 shutil.rmtree(tmp)
-            with Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+            with (
+                _libyaml_for_rosbags(),
+                Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP) as w,
+            ):
                 conns = {}
                 for topic, (msgtype, qos) in self.connections.items():
                     conns[topic] = w.add_connection(
@@ -418,6 +463,27 @@ class RecorderNode(Node):
                 f"parameter 'max_held_mb' = {held_mb!r} is out of range: must be in [0, 1e6] MB"
             )
         self.max_held_bytes = int(held_mb * 1e6)
+        self.declare_parameter(
+            "queue_depth",
+            DEFAULT_QUEUE_DEPTH,
+            ParameterDescriptor(
+                description="messages per topic the recorder's subscriptions queue while it is "
+                "busy (its middleware takes them meanwhile)",
+                additional_constraints=f"allowed: [{RECORD_DEPTH}, 1000000]",
+                read_only=True,
+            ),
+        )
+        depth = self.get_parameter("queue_depth").value
+        if (
+            isinstance(depth, bool)
+            or not isinstance(depth, int)
+            or not (RECORD_DEPTH <= depth <= 1_000_000)
+        ):
+            raise RecorderError(
+                f"parameter 'queue_depth' = {depth!r} is out of range: must be an integer in "
+                f"[{RECORD_DEPTH}, 1000000]"
+            )
+        self.queue_depth = int(depth)
         self.writer = SegmentedBagWriter(Path(bag_path))
         # the write path's state (what /diagnostics reports)
         self._held: list[list[tuple[str, int, bytes]]] = []  # splits not yet written, oldest first
@@ -442,7 +508,7 @@ class RecorderNode(Node):
                 type_name, rel, dur = KNOWN_TOPICS[topic]
                 qos = QoSProfile(
                     history=HistoryPolicy.KEEP_LAST,
-                    depth=RECORD_DEPTH,
+                    depth=self.queue_depth,
                     reliability=ReliabilityPolicy.RELIABLE
                     if rel == "reliable"
                     else ReliabilityPolicy.BEST_EFFORT,
@@ -499,7 +565,7 @@ class RecorderNode(Node):
             latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in qos_list)
             qos = QoSProfile(
                 history=HistoryPolicy.KEEP_LAST,
-                depth=RECORD_DEPTH,
+                depth=self.queue_depth,
                 reliability=ReliabilityPolicy.RELIABLE
                 if reliable
                 else ReliabilityPolicy.BEST_EFFORT,

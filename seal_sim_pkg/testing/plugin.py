@@ -24,6 +24,8 @@ from typing import TYPE_CHECKING, Any
 
 import pytest
 
+from ..interface.contract import LEVEL_NAMES
+
 if TYPE_CHECKING:
     from ..app.scenario import ScenarioResult, ScenarioRun
 
@@ -101,9 +103,34 @@ class ScenarioRig:
     # ------------------------------------------------------------------ what happened
     @property
     def alarms(self) -> list[tuple[float, str, str]]:
-        """The monitor's level changes: (data time s, OK/WARN/ERROR/STALE, message)."""
+        """The monitor's level changes: (data time s, OK/WARN/ERROR/STALE, message).
+
+        From the monitor's alarm history (``seal/alarm_changes``): every change, in order.
+        """
         self._run.scenario_time()  # take what arrived
         return [(a.t, a.level_name, a.message) for a in self._run.alarms()]
+
+    @property
+    def alarms_missed(self) -> int:
+        """Changes of the monitor's alarm history that never reached the rig (0 on a sound rig)."""
+        return self._run.rig.alarms_missed()
+
+    @property
+    def indicator_changes(self) -> list[tuple[float, str, str, str]]:
+        """Each indicator's level changes: (data time s, indicator, OK/WARN/ERROR, message).
+
+        Data times on the monitor's clock (a restarted simulator starts it again at 0).
+        """
+        rig = self._run.rig
+        if rig.listener is None:
+            entries = list(rig.indicator_history.entries)
+        else:
+            with rig.listener.lock:
+                entries = list(rig.indicator_history.entries)
+        return [
+            (e.t, e.values.get("indicator", e.name), LEVEL_NAMES[e.level], e.message)
+            for e in entries
+        ]
 
     @property
     def level(self) -> str | None:
