@@ -208,6 +208,13 @@ def run_rig(
             f"seal-rig run: the record is incomplete: {summary['record_incomplete']}",
             file=sys.stderr,
         )
+    elif rig.recorder_problems:  # a disk full for a while: held in memory, written when it could
+        summary["recorder_problems"] = rig.recorder_problems
+        print(
+            f"seal-rig run: the recorder could not write for a while ({rig.recorder_problems[0]}); "
+            "it wrote everything once it could: the record is complete",
+            file=sys.stderr,
+        )
     if (bag_dir / "metadata.yaml").is_file():
         print("writing the report ...", file=sys.stderr)
         status = _Status()

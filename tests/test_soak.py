@@ -1,0 +1,57 @@
+"""The soak's 2-minute version: the rig at x1 under every fault type, a simulator and a monitor
+restart and operating steps, checked against the truth in the bag (bench/soak.py; the hour-long
+run and its table: docs/reliability.md)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from conftest import REPO
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+
+def test_two_minutes_of_chaos_lose_nothing_and_raise_no_alarm_without_a_cause(tmp_path):
+    out = tmp_path / "soak"
+    res = subprocess.run(
+        [
+            sys.executable,
+            str(REPO / "bench" / "soak.py"),
+            "--duration",
+            "120",
+            "--seed",
+            "1",
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    report = res.stdout + res.stderr[-3000:]
+    assert res.returncode == 0, report
+    r = json.loads((out / "soak.json").read_text())
+    # what it did: every fault type, both restarts, a step of the operating point
+    assert len(r["faults"]["by_type"]) == 13 and r["faults"]["accepted"] == r["faults"]["count"]
+    assert r["restarts"] == {"simulator": 1, "monitor": 1} and r["steps"] >= 1
+    # what it checked
+    b = r["blocks"]
+    assert b["runs"] == 2 and b["truth_gaps"] == 0 and b["meter_gaps"] == 0
+    for stream in ("tilt", "film", "contact"):
+        st = b["streams"][stream]
+        assert st["lost"] == 0 and st["extra"] == 0, (stream, st)
+        # every block in the bag: those published, less what faults dropped and a stop cut off
+        sent = st["expected"] - st["lost_to_faults"] - st["unsent_at_stop"]
+        assert st["in_bag"] == sent + st["after_last_truth"], st
+        assert st["unsent_at_stop"] + st["after_last_truth"] <= b["runs"], st
+    assert r["alarms"]["unexplained"] == 0, r["alarms"]["unexplained_list"]
+    assert r["history"]["gaps"] == 0 and r["live_missed"] == 0
+    assert all(x["ok"] for x in r["recovery"]), r["recovery"]
+    assert r["exit_codes"] == {"simulator": 0, "monitor": 0, "recorder": 0}
+    assert "| verdict | PASS |" in res.stdout
+    assert not (out / "bag").exists()  # a passed soak leaves no bag behind
