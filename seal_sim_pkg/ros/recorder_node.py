@@ -638,7 +638,9 @@ class RecorderNode(Node):
             del self._held[:count]
             self._held_bytes -= size
             self.messages_written += len(split)
-            self._written_t = _data_time(split) or self._written_t
+            t = _data_time(split)
+            if t is not None:
+                self._written_t = t
             if self._failing_since is not None:
                 self.get_logger().info(
                     f"writing {self.writer.path} again after "
