@@ -265,6 +265,8 @@ class Soak:
         short = duration < 600.0
         # no fault, no step from just before a restart until the new process is up
         quiet = [(t - 3.0, t + (12.0 if short else 15.0)) for t, _ in restarts]
+        # nor at the end: a late block still held back when the simulator is stopped is never sent
+        quiet.append((duration - 5.0, math.inf))
         next_fault = 5.0
         next_step = self.rng.uniform(min(25.0, duration / 5), min(70.0, duration / 2))
         next_mem = 0.0
