@@ -14,6 +14,7 @@ from __future__ import annotations
 from typing import Final
 
 __all__ = [
+    "ALARM_CHANGES_QOS_DEPTH",
     "ALARM_QOS_DEPTH",
     "BLOCK_KIND",
     "BLOCK_QOS_DEPTH",
@@ -38,6 +39,8 @@ __all__ = [
     "NODE_VIEW",
     "OK",
     "RECORDED_TOPICS",
+    "RECORDER_HARDWARE_ID",
+    "RECORDER_STATUS_NAME",
     "SEAL_REPORT_KEYS",
     "SERVICE_ALARM_RESET",
     "SERVICE_INJECT_FAULT",
@@ -54,10 +57,13 @@ __all__ = [
     "STREAM_KINDS",
     "TILT_CHANNELS",
     "TOPIC_ALARM",
+    "TOPIC_ALARM_CHANGES",
     "TOPIC_CLOCK",
     "TOPIC_CONTACT",
     "TOPIC_DIAGNOSTICS",
     "TOPIC_FILM",
+    "TOPIC_INDICATOR_ALARMS",
+    "TOPIC_INDICATOR_CHANGES",
     "TOPIC_METERS",
     "TOPIC_SPECTRUM",
     "TOPIC_TILT",
@@ -93,6 +99,13 @@ TOPIC_TILT: Final = "seal/tilt"
 TOPIC_FILM: Final = "seal/film_thickness"
 TOPIC_CONTACT: Final = "seal/contact_force"
 TOPIC_ALARM: Final = "seal/contact_alarm"
+#: every level change of the overall alarm, in order, numbered (``sequence``): the alarm history
+#: a slow consumer cannot miss (docs/interfaces.md, "The alarm history")
+TOPIC_ALARM_CHANGES: Final = "seal/alarm_changes"
+#: every level change of each indicator, in order, numbered (one sequence over all indicators)
+TOPIC_INDICATOR_CHANGES: Final = "seal/indicator_changes"
+#: the current state of every indicator (a DiagnosticArray, latched): for late joiners
+TOPIC_INDICATOR_ALARMS: Final = "seal/indicator_alarms"
 TOPIC_SPECTRUM: Final = "seal/spectrum"
 #: the bench's meters beyond the probes: leakage, friction torque and power, face temperature
 TOPIC_METERS: Final = "seal/meters"
@@ -141,7 +154,14 @@ TREND_PERIOD_S: Final = 0.1
 #: the simulator's streams by their kind, in the order it publishes each block of them
 STREAM_KINDS: Final = ("tilt", "film", "contact", METER_KIND)
 #: what the monitor publishes (not replayed from a bag into a monitor under test)
-MONITOR_OUTPUT_TOPICS: Final = (TOPIC_ALARM, TOPIC_SPECTRUM, TOPIC_DIAGNOSTICS)
+MONITOR_OUTPUT_TOPICS: Final = (
+    TOPIC_ALARM,
+    TOPIC_ALARM_CHANGES,
+    TOPIC_INDICATOR_CHANGES,
+    TOPIC_INDICATOR_ALARMS,
+    TOPIC_SPECTRUM,
+    TOPIC_DIAGNOSTICS,
+)
 #: what the recorder records by default (absolute names): not the trends, which are formed from
 #: the block streams (a recorder asked for them knows their types: TOPIC_TYPES)
 RECORDED_TOPICS: Final = tuple(
@@ -150,6 +170,9 @@ RECORDED_TOPICS: Final = tuple(
         *BLOCK_TOPICS,
         TOPIC_METERS,
         TOPIC_ALARM,
+        TOPIC_ALARM_CHANGES,
+        TOPIC_INDICATOR_CHANGES,
+        TOPIC_INDICATOR_ALARMS,
         TOPIC_SPECTRUM,
         TOPIC_TRUTH,
         TOPIC_DIAGNOSTICS,
@@ -163,6 +186,9 @@ TOPIC_TYPES: Final = {
     absolute(TOPIC_CONTACT): "std_msgs/msg/Float64MultiArray",
     absolute(TOPIC_METERS): "std_msgs/msg/Float64MultiArray",
     absolute(TOPIC_ALARM): "diagnostic_msgs/msg/DiagnosticStatus",
+    absolute(TOPIC_ALARM_CHANGES): "diagnostic_msgs/msg/DiagnosticStatus",
+    absolute(TOPIC_INDICATOR_CHANGES): "diagnostic_msgs/msg/DiagnosticStatus",
+    absolute(TOPIC_INDICATOR_ALARMS): "diagnostic_msgs/msg/DiagnosticArray",
     absolute(TOPIC_SPECTRUM): "std_msgs/msg/Float64MultiArray",
     absolute(TOPIC_TRUTH): "diagnostic_msgs/msg/DiagnosticStatus",
     absolute(TOPIC_TREND_TILT_MIN): "geometry_msgs/msg/Vector3Stamped",
@@ -207,6 +233,11 @@ BLOCK_QOS_DEPTH: Final = 1000
 METER_QOS_DEPTH: Final = 1000
 #: The alarm is transient-local with depth 1: a late subscriber gets the current state.
 ALARM_QOS_DEPTH: Final = 1
+#: The alarm history (overall and per-indicator change streams): reliable, transient-local,
+#: keep-last this many changes. A consumer that subscribes as deep loses no change unless it
+#: falls this many changes behind (at the fastest, one change per 10 ms frame: 10 s); a late
+#: joiner gets the last this many changes, the monitor's current state the last of them.
+ALARM_CHANGES_QOS_DEPTH: Final = 1000
 CLOCK_QOS_DEPTH: Final = 10
 DIAGNOSTICS_QOS_DEPTH: Final = 10
 SPECTRUM_QOS_DEPTH: Final = 10
@@ -232,6 +263,9 @@ SIMULATOR_STATUS_NAME: Final = "seal_rig simulator: stream"
 TRUTH_HARDWARE_ID: Final = "seal_rig_truth"
 TRUTH_STATUS_NAME: Final = "seal_rig truth"
 MONITOR_STATUS_NAME: Final = "seal_rig monitor: contact"
+#: the recorder's status on /diagnostics (can it write the bag; what the bag holds)
+RECORDER_HARDWARE_ID: Final = "seal_rig_recorder"
+RECORDER_STATUS_NAME: Final = "seal_rig recorder: bag"
 
 
 def monitor_indicator_status_name(indicator: str) -> str:
