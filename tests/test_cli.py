@@ -222,6 +222,16 @@ def test_simulate_writes_the_series_even_when_the_figures_fail(tmp_path, monkeyp
         assert np.load(out / "series.npz")["t"].size > 0
 
 
+def _catches(pid: int, signum: int) -> bool:
+    """Whether process ``pid`` has a handler for ``signum`` (Linux: SigCgt in /proc/PID/status)."""
+    try:
+        status = open(f"/proc/{pid}/status").read()
+    except OSError:
+        return False
+    caught = int(next(ln.split()[1] for ln in status.splitlines() if ln.startswith("SigCgt")), 16)
+    return bool(caught >> (signum - 1) & 1)
+
+
 def test_simulate_stops_on_a_sigterm_to_its_process_group(tmp_path):
     """`timeout`, a CI runner or systemd signal the whole group: the workers and the run."""
     import os
@@ -245,7 +255,13 @@ def test_simulate_stops_on_a_sigterm_to_its_process_group(tmp_path):
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
-    time.sleep(1.0)  # the workers started, the run integrating
+    # the run has taken SIGTERM (it does once its imports are done: a SIGTERM before that ends
+    # the interpreter by the default action, which is what a loaded machine showed at 1 s),
+    # then the workers start and the run integrates
+    deadline = time.monotonic() + 60.0
+    while not _catches(proc.pid, signal.SIGTERM) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(1.0)
     os.killpg(proc.pid, signal.SIGTERM)
     try:
         assert proc.wait(30) == 128 + signal.SIGTERM

@@ -140,6 +140,10 @@ VERBS_NAMED = {"ros2 param set", "ros2 param get", "ros2 topic echo", "ros2 serv
 NOT_HERE = {
     "ros2 bag": "rosbag2 is C++ (no wheel); bags are written and read with rosbags "
     "(tests/test_recording.py), and rosbag2 reads the same MCAP files",
+    # other projects' tools, named in docs/viewing.md as ways to look at the trends; neither is
+    # on PyPI. The topics they read are checked by tests/test_trend_topics.py
+    "foxglove_bridge": "Foxglove's bridge is a C++ ROS package (no wheel)",
+    "rqt_plot": "rqt is not in the ROS wheels on PyPI",
 }
 
 
