@@ -597,3 +597,14 @@ def test_a_rerun_of_a_sweep_with_a_damaged_part_records_its_cases_again(tmp_path
         warnings.simplefilter("error", SweepPartWarning)
         t = read_records(out)
     assert t.column("case_key").to_pylist() == [c.key for c in spec.cases()]
+
+
+def test_a_missing_config_file_with_a_folder_is_an_error_not_the_shipped_preset(tmp_path):
+    from seal_sim_pkg.interface.files import preset_path
+    from seal_sim_pkg.interface.paramspec import ParameterError
+
+    assert preset_path("set1_no_contact").name == "set1_no_contact.yaml"  # a name: the preset
+    assert preset_path("set1_no_contact.yaml").name == "set1_no_contact.yaml"
+    for given in (tmp_path / "set1_no_contact.yaml", "./set1_no_contact.yaml"):
+        with pytest.raises(ParameterError, match="does not exist"):
+            preset_path(given)

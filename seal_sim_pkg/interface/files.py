@@ -164,10 +164,16 @@ def config_dir() -> Path:
 
 
 def preset_path(name_or_path: str | Path) -> Path:
-    """A config file path: an existing path, or a preset name like ``set2_heavy_contact``."""
+    """A config file path: an existing path, or a preset name like ``set2_heavy_contact``.
+
+    A path with a folder in it (``/x/set1_no_contact.yaml``, ``./mine.yaml``) names a file: when
+    it does not exist that is an error, never the shipped preset of the same name.
+    """
     p = Path(name_or_path)
     if p.is_file():
         return p
+    if len(p.parts) > 1 or str(name_or_path).startswith("."):
+        raise ParameterError(f"config file '{name_or_path}' does not exist")
     stem = p.name[:-5] if p.name.endswith(".yaml") else p.name
     cand = config_dir() / f"{stem}.yaml"
     if cand.is_file():
