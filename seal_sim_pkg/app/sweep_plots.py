@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
@@ -21,6 +20,8 @@ from matplotlib.patches import Patch
 from ..core import linear
 from ..core.analysis import REGIMES
 from ..core.params import SealParameters
+from ..interface.files import load_yaml
+from ..interface.paramspec import ParameterError
 from .pages import write_sweep_index
 from .sweep import SpecError, read_records
 
@@ -242,7 +243,9 @@ def _base_of(out_dir: Path) -> SealParameters | None:
     spec = out_dir / "sweep.yaml"
     if not spec.is_file():
         return None
-    doc = yaml.safe_load(spec.read_text())
+    doc = load_yaml(spec, "sweep record")  # ROS numbers, unique keys, a clear error if damaged
+    if not isinstance(doc, dict):
+        raise ParameterError(f"sweep record '{spec}' holds a {type(doc).__name__}, not a mapping")
     values = dict(doc.get("base_values", {}))
     values.update(doc.get("set") or {})
     for k in ("tau_end", "fidelity"):
