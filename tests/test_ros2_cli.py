@@ -485,7 +485,14 @@ def test_ros2_launch_stops_cleanly(sh, plan):
     assert_clean_log(log, f"{cmd} ({plan})")
     if not any(sig == signal.SIGTERM and target in ("group", "launch") for _, target, sig in steps):
         # launch outlived its nodes (on SIGTERM it leaves them, and their output with it)
-        assert launch_code == 0, log[-3000:]  # launch saw every process finish cleanly
+        last_signal = max(at for at, _, _ in steps)
+        if launch_code == -signal.SIGINT and max(took.values()) < last_signal:
+            # every node had finished cleanly before the last SIGINT; it found launch itself
+            # past its own run loop, its handlers gone (launch's behaviour, not the nodes'):
+            # it ends by SIGINT, printing nothing (assert_clean_log above)
+            assert log.count("process has finished cleanly") >= len(expected), log[-3000:]
+        else:
+            assert launch_code == 0, log[-3000:]  # launch saw every process finish cleanly
         assert log.count("process has finished cleanly") == len(expected), log[-3000:]
         for name in nodes:
             assert re.search(rf"\[{name}\]: stopped \(SIG[A-Z]+\) in [0-9.]+ s, exit code 0", log)
