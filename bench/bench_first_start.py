@@ -28,6 +28,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from seal_sim_pkg.interface.contract import TOPIC_TILT
 from seal_sim_pkg.ros.processes import claim_domain, ros_env
 
 BIN = Path(sys.executable).parent
@@ -112,7 +113,7 @@ def first_block_s(env: dict[str, str], cmd: list[str], work: Path, timeout: floa
         run_env[k] = ros[k]
     run_env["ROS_LOG_DIR"] = str(work / "ros_log")
     listener = Listener("first_start_probe")
-    box = listener.subscribe(Float64MultiArray, "seal/tilt", block_qos(), lambda m: None)
+    box = listener.subscribe(Float64MultiArray, TOPIC_TILT, block_qos(), lambda m: None)
     args = ["--ros-args", "--params-file", str(REPO / "config" / "set1_light_contact.yaml")]
     t0 = time.monotonic()
     proc = subprocess.Popen(
