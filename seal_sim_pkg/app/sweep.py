@@ -93,6 +93,32 @@ RECORD_COLUMNS = ("case_key", "case_index", "status")
 #: the most cases a sweep may have unless raised (``--max-cases``): 100,000 cases of set 1 at
 #: tau_end 3000 are about 30 core-hours and 1 GB of records (docs/performance.md)
 DEFAULT_MAX_CASES = 100_000
+#: Dask settings of the cluster ``seal-rig sweep`` starts (docs/performance.md, "Design
+#: sweeps"): a case is one long single-threaded computation, so the worker's statistical profiler
+#: (a thread taking the GIL every 10 ms to walk the case's stack), the event-loop health tick
+#: every 20 ms (in the worker and in this process, which holds the nanny and the scheduler), the
+#: memory monitor every 100 ms and the system monitor every 500 ms only take CPU and the GIL from
+#: the cases: idle, they cost 11 % of a core for one worker, 1.4 % with these settings. The
+#: nanny's ``MALLOC_TRIM_THRESHOLD_`` is left out: it fixes glibc's mmap threshold at 128 KiB,
+#: a plain process adapts it. ``OMP_NUM_THREADS`` and the like stay 1 (Dask's default): a
+#: worker is one core; the kernels use no thread pool of their own (numba without ``parallel``).
+#: A cluster given by address runs with its own settings (docs/sweeps.md says how to set these).
+WORKER_CONFIG: dict[str, Any] = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "10s",
+    "distributed.admin.system-monitor.disk": False,
+    # workers forked from this process once numba's kernels are loaded here (warm_up) start in
+    # 0.1 s of CPU each; spawned, each imports distributed, numpy, numba and loads the kernels
+    # again (2 s of CPU each). Linux only: elsewhere fork is unsafe (macOS) or missing.
+    "distributed.worker.multiprocessing-method": "fork" if sys.platform == "linux" else "spawn",
+    "distributed.nanny.pre-spawn-environ": {
+        "OMP_NUM_THREADS": 1,
+        "MKL_NUM_THREADS": 1,
+        "OPENBLAS_NUM_THREADS": 1,
+    },
+}
 
 
 class SpecError(ParameterError):
@@ -780,6 +806,7 @@ class SweepReport:
 def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
     import logging
 
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
@@ -788,11 +815,15 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
         return
     n = workers or os.cpu_count() or 1
     with (
+        dask.config.set(WORKER_CONFIG),
         LocalCluster(
             n_workers=n,
             threads_per_worker=1,  # numba kernels hold the GIL: one process per core
             processes=True,
             dashboard_address=None,
+            # the scheduler's HTTP server (health, metrics) on a free local port: not 8787,
+            # which another cluster on this host may hold (a warning, then another port)
+            scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
             silence_logs=logging.ERROR,
         ) as cluster,
         Client(cluster) as client,
@@ -830,7 +861,9 @@ def run_sweep(
     if not todo:
         progress.show(final=True)
         return SweepReport(len(cases), skipped, 0, 0, time.perf_counter() - t_start, 0.0, 0, out)
-    warm_up(todo[0].values)  # compile once here; workers then read numba's cache
+    # compile once here: forked local workers inherit the loaded kernels, other workers read
+    # numba's cache (warm_up's lock orders those of one host)
+    warm_up(todo[0].values)
     writer = _PartWriter(out, flush_seconds)
     with _client(workers, scheduler) as client:
         client.register_plugin(_warm_up_plugin(todo[0].values), name="seal-rig-warm-up")

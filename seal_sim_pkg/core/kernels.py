@@ -77,6 +77,9 @@ from .model import (
     TQ_SC,
     KernelArrays,
 )
+from .numba_startup import defer_blas_check
+
+defer_blas_check()  # before numba's CPU target starts (core/numba_startup.py)
 
 
 def _writable(path: str) -> bool:

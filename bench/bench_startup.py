@@ -1,0 +1,107 @@
+"""Start-up of `seal-rig simulate`: the 3-revolution run with its figures, warm caches.
+
+    .venv/bin/python bench/bench_startup.py [--repeats 7] [--baseline-tree DIR] [--no-plots]
+        [--preset set1_light_contact]
+
+Every repeat runs ``seal-rig simulate PRESET --tau-end 6*pi --out DIR --quiet`` as a new
+process (``python -m seal_sim_pkg.app.cli``), alternating with the same command from
+``--baseline-tree`` (e.g. ``git archive`` of the tree before a change) when given, so both see
+the same load. Prints the medians [range] of the wall time and of the CPU time (user + system of
+the process and its figure workers, ``os.wait4``), the ratio to the baseline, and the load
+average before and after. Caches are warmed by one unmeasured run of each tree first. The
+machine is shared: the wall time counts only when the load average is below the core count.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def once(tree: Path, preset: str, plots: bool) -> tuple[float, float]:
+    """Wall and CPU time (s) of one `seal-rig simulate` process."""
+    out = Path(tempfile.mkdtemp(prefix="bench_startup_"))
+    cmd = [
+        sys.executable,
+        "-m",
+        "seal_sim_pkg.app.cli",
+        "simulate",
+        preset,
+        "--tau-end",
+        repr(3 * 2 * math.pi),
+        "--out",
+        str(out),
+        "--quiet",
+    ]
+    if not plots:
+        cmd.append("--no-plots")
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(
+        cmd, env=env, cwd=tree, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    )
+    assert proc.stderr is not None
+    err = proc.stderr.read()
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    proc.stderr.close()
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed:\n{err.decode()[-3000:]}")
+    if plots and len(list(out.glob("*.png"))) < 6:
+        raise SystemExit(f"{tree}: fewer than 6 figures in {out}")
+    shutil.rmtree(out, ignore_errors=True)
+    return wall, usage.ru_utime + usage.ru_stime
+
+
+def load() -> str:
+    return " ".join(f"{v:.2f}" for v in os.getloadavg())
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--baseline-tree", type=Path, default=None)
+    ap.add_argument("--no-plots", action="store_true")
+    ap.add_argument("--preset", default="set1_light_contact")
+    args = ap.parse_args()
+    trees = {"this tree": REPO}
+    if args.baseline_tree is not None:
+        trees = {"baseline": args.baseline_tree.resolve(), **trees}
+    plots = not args.no_plots
+    print(
+        f"seal-rig simulate {args.preset}, 3 revolutions, "
+        f"{'with figures' if plots else '--no-plots'}; load average {load()}"
+    )
+    for tree in trees.values():
+        once(tree, args.preset, plots)  # warm: numba's cache, the OS's file cache
+    rows: dict[str, list[tuple[float, float]]] = {name: [] for name in trees}
+    for _ in range(args.repeats):
+        for name, tree in trees.items():
+            rows[name].append(once(tree, args.preset, plots))
+    print(f"medians [range] of {args.repeats}; load average {load()}")
+    med = {}
+    for name, rs in rows.items():
+        wall = [r[0] for r in rs]
+        cpu = [r[1] for r in rs]
+        med[name] = (statistics.median(wall), statistics.median(cpu))
+        print(
+            f"  {name}: wall {med[name][0]:.2f} [{min(wall):.2f}-{max(wall):.2f}] s, "
+            f"CPU {med[name][1]:.2f} [{min(cpu):.2f}-{max(cpu):.2f}] s"
+        )
+    if "baseline" in med:
+        b, t = med["baseline"], med["this tree"]
+        print(f"  this tree / baseline: wall {t[0] / b[0]:.2f}, CPU {t[1] / b[1]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
