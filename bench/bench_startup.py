@@ -10,11 +10,16 @@ the same load. Prints the medians [range] of the wall time and of the CPU time (
 the process and its figure workers, ``os.wait4``), the ratio to the baseline, and the load
 average before and after. Caches are warmed by one unmeasured run of each tree first. The
 machine is shared: the wall time counts only when the load average is below the core count.
+
+``--phases`` times instead, in new processes of each tree, the CPU of the main process's phases up
+to the end of the run (numpy, numba's import, the kernels' import, their load from numba's
+cache with the 3 revolutions): what lies on the path before any figure can be drawn.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import shutil
@@ -26,6 +31,38 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+
+PHASES = """
+import json, math, time
+c0 = time.process_time()
+marks = {}
+import numpy
+marks["numpy"] = time.process_time()
+import numba
+marks["numba import"] = time.process_time()
+from seal_sim_pkg.core.params import SealParameters
+from seal_sim_pkg.core.simulation import Simulation
+marks["seal_sim_pkg imports"] = time.process_time()
+p = SealParameters.from_file("config/set1_light_contact.yaml", {"tau_end": 6 * math.pi})
+Simulation(p).run()
+marks["kernels' cache load + run"] = time.process_time()
+out, prev = {}, c0
+for k, v in marks.items():
+    out[k], prev = v - prev, v
+out["total"] = prev - c0
+print(json.dumps(out))
+"""
+
+
+def phases(tree: Path) -> dict[str, float]:
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    r = subprocess.run(
+        [sys.executable, "-c", PHASES], env=env, cwd=tree, capture_output=True, text=True
+    )
+    if r.returncode != 0:
+        raise SystemExit(r.stderr[-3000:])
+    out: dict[str, float] = json.loads(r.stdout.strip().splitlines()[-1])
+    return out
 
 
 def once(tree: Path, preset: str, plots: bool) -> tuple[float, float]:
@@ -63,6 +100,19 @@ def once(tree: Path, preset: str, plots: bool) -> tuple[float, float]:
     return wall, usage.ru_utime + usage.ru_stime
 
 
+def print_phases(trees: dict[str, Path], repeats: int) -> None:
+    for tree in trees.values():
+        phases(tree)  # warm
+    got: dict[str, list[dict[str, float]]] = {name: [] for name in trees}
+    for _ in range(repeats):
+        for name, tree in trees.items():
+            got[name].append(phases(tree))
+    print(f"main process CPU by phase, medians of {repeats}; load average {load()}")
+    for name, rs in got.items():
+        cells = ", ".join(f"{k} {statistics.median(r[k] for r in rs):.3f}" for k in rs[0])
+        print(f"  {name}: {cells} s")
+
+
 def load() -> str:
     return " ".join(f"{v:.2f}" for v in os.getloadavg())
 
@@ -73,11 +123,15 @@ def main() -> None:
     ap.add_argument("--baseline-tree", type=Path, default=None)
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--preset", default="set1_light_contact")
+    ap.add_argument("--phases", action="store_true")
     args = ap.parse_args()
     trees = {"this tree": REPO}
     if args.baseline_tree is not None:
         trees = {"baseline": args.baseline_tree.resolve(), **trees}
     plots = not args.no_plots
+    if args.phases:
+        print_phases(trees, args.repeats)
+        return
     print(
         f"seal-rig simulate {args.preset}, 3 revolutions, "
         f"{'with figures' if plots else '--no-plots'}; load average {load()}"
