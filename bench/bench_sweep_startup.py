@@ -3,7 +3,9 @@
 Every repeat is a new process (as ``seal-rig sweep`` is) that runs a sweep of ``--workers``
 tiny cases (set 1, ``live``, tau_end 30 rad: about 10 ms each) on ``--workers`` workers and
 prints the engine's start-up (``SweepReport.startup_s``: spec, cluster, every worker warmed up),
-the whole sweep and the process's wall time from its start. ``--baseline-tree DIR`` runs the same
+the whole sweep, the process's wall time from its start, and the CPU time of the sweep's
+process and of its workers (``RUSAGE_CHILDREN``: the workers are its children, reaped by their
+nannies). ``--baseline-tree DIR`` runs the same
 from another source tree (e.g. ``git archive`` of the tree before a change), alternating with
 this one, for the ratio in the same conditions. The load average is printed beside.
 
@@ -25,7 +27,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 
 CHILD = """
-import io, json, sys, tempfile, time
+import io, json, resource, sys, tempfile, time
 from pathlib import Path
 t0 = time.perf_counter()
 from seal_sim_pkg.app.sweep import parse_spec, run_sweep
@@ -34,8 +36,12 @@ spec = parse_spec({"base": "set1_light_contact", "tau_end": 30.0, "fidelity": "l
                    "axes": {"rotor_runout": [1.0e-3 + 1.0e-4 * k for k in range(n)]}})
 with tempfile.TemporaryDirectory() as tmp:
     rep = run_sweep(spec, Path(tmp) / "sweep", workers=n, stream=io.StringIO())
+me = resource.getrusage(resource.RUSAGE_SELF)
+kids = resource.getrusage(resource.RUSAGE_CHILDREN)  # the workers, reaped by their nanny here
 print(json.dumps({"startup": rep.startup_s, "sweep": rep.wall_time_s,
-                  "in_process": time.perf_counter() - t0, "ran": rep.ran}))
+                  "in_process": time.perf_counter() - t0, "ran": rep.ran,
+                  "cpu_sweep": me.ru_utime + me.ru_stime,
+                  "cpu_workers": kids.ru_utime + kids.ru_stime}))
 """
 
 
@@ -84,6 +90,8 @@ def main() -> None:
             ("startup", "start-up"),
             ("sweep", "whole sweep"),
             ("process", "process wall"),
+            ("cpu_sweep", "CPU of the sweep's process"),
+            ("cpu_workers", "CPU of the workers"),
         ):
             v = [r[key] for r in rs]
             parts.append(f"{label} {statistics.median(v):.2f} [{min(v):.2f}-{max(v):.2f}] s")
