@@ -98,7 +98,7 @@ DEFAULT_MAX_CASES = 100_000
 #: (a thread taking the GIL every 10 ms to walk the case's stack), the event-loop health tick
 #: every 20 ms (in the worker and in this process, which holds the nanny and the scheduler), the
 #: memory monitor every 100 ms and the system monitor every 500 ms only take CPU and the GIL from
-#: the cases: idle, they cost 11 % of a core for one worker, 1.4 % with these settings. The
+#: the cases: idle, they cost 7 % of a core for one worker, 0.9 % with these settings. The
 #: nanny's ``MALLOC_TRIM_THRESHOLD_`` is left out: it fixes glibc's mmap threshold at 128 KiB,
 #: a plain process adapts it. ``OMP_NUM_THREADS`` and the like stay 1 (Dask's default): a
 #: worker is one core; the kernels use no thread pool of their own (numba without ``parallel``).

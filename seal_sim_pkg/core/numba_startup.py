@@ -4,9 +4,9 @@ The first compilation or cache load in a process initialises numba's CPU target,
 ``numba.np.arraymath``; that module checks once, at its import, that a BLAS is there for
 ``np.dot`` and the like (``_HAVE_BLAS = _check_blas()``), by importing ``scipy.linalg`` (its
 ``cython_blas``; ``scipy.linalg`` itself pulls in ``scipy._lib``'s array-API layer and
-``numpy.f2py``). That import is 0.2 s of the 0.45 s a 3-revolution ``seal-rig simulate`` spends
-loading the kernels from numba's cache (docs/performance.md, "Start-up"), and the kernels use
-no BLAS (no ``np.dot``, ``@`` or ``np.linalg``).
+``numpy.f2py``). That import is 0.2-0.3 s of the 0.45-0.6 s of CPU a 3-revolution ``seal-rig
+simulate`` spent loading the kernels from numba's cache (docs/performance.md, "Start-up"); the
+kernels use no BLAS (no ``np.dot``, ``@`` or ``np.linalg``).
 
 :func:`defer_blas_check` makes that one check at arraymath's import answer from whether scipy
 is installed (``import scipy``, which numba does anyway, is cheap), without importing
