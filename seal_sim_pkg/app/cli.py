@@ -5,7 +5,8 @@ seal-rig simulate CONFIG [--set NAME=VALUE]... [--tau-end TAU] [--output-rate HZ
 seal-rig run CONFIG [--duration SECONDS] [--out DIR] [--set NAME=VALUE]...
 seal-rig analyze BAG [--out DIR] [--quiet]
 seal-rig play BAG [--rate R]
-seal-rig scenario list | check NAME|FILE... | run NAME|FILE...|--all [--junit FILE] --out DIR
+seal-rig scenario list | check NAME|FILE... | run NAME|FILE...|--all [--jobs N] [--junit FILE]
+    --out DIR
 seal-rig sweep SPEC.yaml --out DIR [--workers N | --scheduler ADDRESS]
 seal-rig sweep plot DIR --x NAME --y NAME [--z FIGURE]... [--where NAME=VALUE]...
 seal-rig chart SPEC [--out DIR]
@@ -563,6 +564,22 @@ def _cmd_play(args: argparse.Namespace) -> int:
     return 0
 
 
+def _scenario_jobs(args: argparse.Namespace, n_scenarios: int) -> int:
+    """``--jobs``: checked; by default the cores this process may use (1 with ``--domain``)."""
+    if args.jobs is None:
+        from .scenario import default_jobs
+
+        return 1 if args.domain is not None else default_jobs()  # one domain holds one rig
+    if args.jobs < 1:
+        raise ParameterError(f"--jobs = {args.jobs} is out of range: must be >= 1")
+    if args.domain is not None and args.jobs > 1 and n_scenarios > 1:
+        raise ParameterError(
+            f"--domain = {args.domain} with --jobs = {args.jobs}: one domain holds one rig at a "
+            "time; give --jobs 1 or no --domain"
+        )
+    return int(args.jobs)
+
+
 def _cmd_scenario(args: argparse.Namespace) -> int:
     from ..core.scenario import catalogue, load_scenario
 
@@ -589,6 +606,7 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
         raise ParameterError("scenario run needs --out DIR (results, bags and reports go there)")
     if args.pace is not None and not 0.0 <= args.pace <= 100.0:
         raise ParameterError(f"--pace = {args.pace!r} is out of range: must be in [0, 100]")
+    jobs = _scenario_jobs(args, len(scenarios))
     # every output checked before anything runs: inside --out, unused, not inside a bag; the
     # JUnit file writable now, not found unwritable after every scenario ran
     check_out_dir(args.out)
@@ -615,8 +633,9 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
             echo=lambda line: print(("\r" if tty else "") + line, flush=True),
             progress=progress,
             domain_id=args.domain,
+            jobs=jobs,
         )
-    except KeyboardInterrupt:  # Ctrl-C: the running scenario's nodes are stopped, its bag kept
+    except KeyboardInterrupt:  # Ctrl-C: the running scenarios' nodes are stopped, bags kept
         print("seal-rig scenario run: interrupted; nodes stopped, bags kept", file=sys.stderr)
         return 130
     failed = [r.name for r in results if not r.passed]
@@ -874,6 +893,13 @@ def main(argv: list[str] | None = None) -> int:
     scp.add_argument("--no-report", action="store_true", help="skip the reports (faster)")
     scp.add_argument(
         "--domain", type=int, default=None, help="ROS_DOMAIN_ID to run on (default: a free one)"
+    )
+    scp.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        help="scenarios played side by side, each on its own ROS domain "
+        "(default: the number of cores; 1 with --domain)",
     )
     scp.set_defaults(func=_cmd_scenario)
     swp = sub.add_parser(

@@ -11,12 +11,17 @@ verdict on top and the alarm timeline drawn against the truth (:mod:`.pages`), a
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import multiprocessing
+import os
+import signal
 import time
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -43,12 +48,20 @@ from ..interface.contract import (
     SHARED_SEAL_PARAMETERS,
 )
 from ..interface.files import config_dir, output_dir, preset_path
+from ..interface.paramspec import ParameterError
 from .monitor_overrides import check_monitor_overrides, flat_parameters
 from .pages import write_catalogue_index, write_scenario_report
 from .paths import check_output_file, run_folder
 from .session import AlarmChange, RigSession
 
-__all__ = ["ScenarioResult", "ScenarioRun", "run_catalogue", "run_scenario", "write_junit"]
+__all__ = [
+    "ScenarioResult",
+    "ScenarioRun",
+    "default_jobs",
+    "run_catalogue",
+    "run_scenario",
+    "write_junit",
+]
 
 
 #: how close (s of data time) the truth must come to a call's time before the runner waits for
@@ -106,6 +119,10 @@ class ScenarioResult:
     fault_windows: list[tuple[str, float, float]]
     alarm_events: list[dict[str, Any]]
     error: str = ""
+    #: wall time (s) of the run's phases: ``start`` (a domain claimed, the nodes up and matched,
+    #: the simulator's first status), ``play`` (the stream to the scenario's end), ``stop`` (the
+    #: nodes stopped, the bag closed), ``report`` (the analysis of the bag: summary, figures)
+    phases_s: dict[str, float] = field(default_factory=dict)
 
     def as_json(self) -> dict[str, Any]:
         """The result as ``result.json`` holds it."""
@@ -445,17 +462,30 @@ def run_scenario(
     folder = output_dir(run_folder(out_dir, sc.name))  # inside out_dir and unused
     run = ScenarioRun(sc, folder, pace, domain_id=domain_id)
     error = ""
+    phases: dict[str, float] = {}
+    mark = time.monotonic()
+
+    def phase(name: str) -> None:
+        nonlocal mark
+        now = time.monotonic()
+        phases[name] = phases.get(name, 0.0) + now - mark
+        mark = now
+
     try:
         run.start()
         if echo is not None:
             echo(f"{sc.name}: ROS domain {run.rig.domain_id}")
+        run.begin()
+        phase("start")
         run.play(
             progress=None if progress is None else lambda t: progress(sc.name, t, sc.duration_s)
         )
     except (RuntimeError, TimeoutError) as exc:
         error = str(exc).splitlines()[0]
     finally:
+        phase("play" if run.started else "start")
         run.stop()
+        phase("stop")
     result = run.result(error)
     summary = None
     if report and (run.rig.bag_dir / "metadata.yaml").is_file():
@@ -465,6 +495,8 @@ def run_scenario(
             )
         except Exception as exc:  # a report that fails must not hide the verdict
             (folder / "report_error.txt").write_text(f"{type(exc).__name__}: {exc}\n")
+    phase("report")
+    result.phases_s = {k: round(v, 3) for k, v in phases.items()}
     result.wall_time_s = time.monotonic() - t_start
     (folder / "result.json").write_text(json.dumps(result.as_json(), indent=2, default=str))
     if report:  # the page a person reads first: the verdict on top, then the figures
@@ -485,6 +517,27 @@ def run_scenario(
     return result
 
 
+def default_jobs() -> int:
+    """Scenarios played side by side by default: the cores this process may run on."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:  # not Linux
+        return max(os.cpu_count() or 1, 1)
+
+
+def _run_in_worker(
+    name: str | Path, out_dir: Path, pace: float | None, report: bool
+) -> tuple[ScenarioResult, list[str]]:
+    """One scenario in a worker process of :func:`run_catalogue`; its lines kept for the caller.
+
+    Each worker claims its own ROS domain per scenario (:func:`~.session.free_domain`) and sets
+    its own process's ROS environment: why scenarios run side by side in processes, not threads.
+    """
+    lines: list[str] = []
+    result = run_scenario(name, out_dir, pace, report, echo=lines.append)
+    return result, lines
+
+
 def run_catalogue(
     names: Sequence[str | Path],
     out_dir: Path,
@@ -494,25 +547,92 @@ def run_catalogue(
     echo: Callable[[str], None] | None = None,
     progress: Callable[[str, float, float], None] | None = None,
     domain_id: int | None = None,
+    jobs: int = 1,
 ) -> list[ScenarioResult]:
-    """Play several scenarios one after the other; JUnit XML if asked (written as they end).
+    """Play several scenarios, ``jobs`` of them side by side; JUnit XML if asked.
 
-    More than one: ``out_dir/index.html`` too, rewritten as each scenario ends.
+    ``jobs`` > 1: each scenario in a worker process (``concurrent.futures``, new interpreters),
+    on a ROS domain of its own; the verdicts, result files and reports are those of a run one
+    at a time. The results come back in the order of ``names``; the JUnit file is rewritten as
+    each scenario ends (the ones ended so far, in that order), and with more than one scenario
+    ``out_dir/index.html`` is written once, at the end (also after a Ctrl-C, with the ones that
+    ended). ``progress`` is called for scenarios played one at a time only; ``domain_id`` needs
+    ``jobs`` = 1 (one domain holds one rig).
     """
     if junit is not None:
         check_output_file(junit, "--junit")  # before the first scenario, not after the last
-    results = []
-    for name in names:
-        results.append(run_scenario(name, out_dir, pace, report, echo, progress, domain_id))
+    if jobs < 1:
+        raise ParameterError(f"--jobs = {jobs} is out of range: must be >= 1")
+    if domain_id is not None and jobs > 1 and len(names) > 1:
+        raise ParameterError(
+            f"--domain = {domain_id} with --jobs = {jobs}: one domain holds one rig at a time; "
+            "give --jobs 1 or no --domain"
+        )
+    done: dict[int, ScenarioResult] = {}
+
+    def ended(i: int, result: ScenarioResult) -> None:
+        done[i] = result
         if junit is not None:
-            write_junit(results, junit)
-        if len(names) > 1:  # the catalogue's page, rewritten as each scenario ends
+            write_junit([done[k] for k in sorted(done)], junit)
+
+    try:
+        if jobs == 1 or len(names) <= 1:
+            for i, name in enumerate(names):
+                ended(i, run_scenario(name, out_dir, pace, report, echo, progress, domain_id))
+        else:
+            _run_side_by_side(names, out_dir, pace, report, echo, min(jobs, len(names)), ended)
+    finally:
+        results = [done[k] for k in sorted(done)]
+        if len(names) > 1 and results:  # the catalogue's page, once
             index = write_catalogue_index(results, out_dir, junit, len(names))
+            if echo is not None:
+                echo(f"index: {index}")
     if junit is not None and not results:
         write_junit(results, junit)
-    if len(names) > 1 and echo is not None:
-        echo(f"index: {index}")
     return results
+
+
+def _run_side_by_side(
+    names: Sequence[str | Path],
+    out_dir: Path,
+    pace: float | None,
+    report: bool,
+    echo: Callable[[str], None] | None,
+    jobs: int,
+    ended: Callable[[int, ScenarioResult], None],
+) -> None:
+    """The scenarios on ``jobs`` worker processes; ``ended(index, result)`` as each ends.
+
+    The workers are new interpreters (spawn): this process may hold rclpy's threads, which a
+    fork would copy half-way. The longest scenarios are handed out first, so that the last one
+    to start is short. On a Ctrl-C (which the workers receive too, from the terminal) the
+    scenarios not started are cancelled and the running ones stop their nodes and keep their
+    bags before this returns.
+    """
+    order = sorted(
+        range(len(names)), key=lambda i: -load_scenario(names[i]).duration_s
+    )  # already validated by the caller: loading is cheap
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
+    try:
+        futures = {pool.submit(_run_in_worker, names[i], out_dir, pace, report): i for i in order}
+        for n, fut in enumerate(as_completed(futures), 1):
+            result, lines = fut.result()
+            if echo is not None:
+                for line in lines:
+                    if line.startswith(("PASS ", "FAIL ")):
+                        line = f"[{n}/{len(names)}] {line}"
+                    echo(line)
+            ended(futures[fut], result)
+    except BaseException:
+        # a SIGINT sent to this process alone (not the terminal's group) reaches the workers
+        # here: each stops its scenario's nodes (run_scenario's finally) and returns
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            if proc.is_alive() and proc.pid is not None:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(proc.pid, signal.SIGINT)
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
 
 
 def write_junit(results: list[ScenarioResult], path: Path) -> None:

@@ -9,6 +9,7 @@ covered (from ``metadata.yaml``), and goes on with the rest.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +21,37 @@ from rosbags.interfaces import Connection, ConnectionExtRosbag2
 from rosbags.rosbag2 import Reader
 
 __all__ = ["BagError", "DamagedFile", "RigBag", "TopicInfo", "open_bag"]
+
+
+def _qos_parsed_once() -> None:
+    """Make rosbags' MCAP reader parse each channel's recorded QoS once per distinct text.
+
+    rosbags parses the ``offered_qos_profiles`` YAML of every channel of every split file when
+    it opens a bag, with ruamel.yaml's pure-Python loader: 10-15 ms of CPU each here, 2-3 s for
+    a 4 s scenario's bag of 20 one-second splits, opened twice by its report (the analysis, the
+    recording; docs/performance.md, "Scenario catalogue"). The texts are the same in every split
+    (one recorder, one set of QoS per topic), and the parsed ``Qos`` are immutable named tuples:
+    so the parse is cached by the text's bytes. The values are rosbags' own (its parse, called
+    once per text).
+    """
+    from rosbags.rosbag2 import storage_mcap
+
+    parse = storage_mcap.get_qos
+    if getattr(parse, "cached_by_seal_rig", False):
+        return
+
+    @functools.lru_cache(maxsize=512)
+    def parsed(metadata: bytes) -> tuple[Any, ...]:
+        return tuple(parse(metadata))
+
+    def get_qos(metadata: bytes) -> list[Any]:
+        return list(parsed(bytes(metadata)))
+
+    get_qos.cached_by_seal_rig = True  # type: ignore[attr-defined]
+    storage_mcap.get_qos = get_qos
+
+
+_qos_parsed_once()
 
 
 class BagError(ValueError):

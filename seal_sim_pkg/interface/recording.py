@@ -19,10 +19,11 @@ Entity names: :mod:`seal_sim_pkg.interface.view`; docs/viewing.md shows the layo
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 import time
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -307,8 +308,20 @@ VIEW_TOPICS = (
 )
 
 
+@contextlib.contextmanager
+def _opened(bag: str | Path | Any) -> Iterator[Any]:
+    """A bag folder opened (and closed after), or a :class:`~.bags.RigBag` already open as it is."""
+    from .bags import RigBag, open_bag
+
+    if isinstance(bag, RigBag):
+        yield bag
+        return
+    with open_bag(bag) as rig_bag:
+        yield rig_bag
+
+
 def play_bag(
-    bag: str | Path,
+    bag: str | Path | Any,
     reducer: ViewReducer,
     send: Callable[[ViewBatch], None],
     rate: float = 1.0,
@@ -324,16 +337,15 @@ def play_bag(
     end: fewer, larger batches are less work for the viewer, which takes each as a chunk.
     ``stop`` ends the play early. ``alarms``: take the recorded ``seal/contact_alarm`` (False:
     the caller feeds the levels itself). ``until_s``: stop once the data time passes it (the
-    view then shows the run as it was at that time). Returns counts.
+    view then shows the run as it was at that time). ``bag``: a folder or an open ``RigBag``.
+    Returns counts.
     """
-    from .bags import open_bag
-
     if not (math.isfinite(rate) and 0.0 <= rate <= 1000.0):
         raise ValueError(f"rate = {rate!r} is out of range: must be in [0, 1000] (0: fastest)")
     decode = _decoder()
     unusable = 0
     messages = 0
-    with open_bag(bag) as rig_bag:
+    with _opened(bag) as rig_bag:
         topics = [t for t in VIEW_TOPICS if t in rig_bag.topics]
         wall0 = time.monotonic()
         first_ns: int | None = None
@@ -386,14 +398,12 @@ def _report_levels(reducer: ViewReducer, summary: Mapping[str, Any], t0: float) 
         reducer.add_level(t if math.isfinite(t) else t0, name, level, message)
 
 
-def _bag_header(bag: str | Path) -> tuple[float, int, int]:
+def _bag_header(bag: str | Path | Any) -> tuple[float, int, int]:
     """(data time of the first tilt block, samples of the tilt stream, probes) of a bag."""
-    from .bags import open_bag
-
     decode = _decoder()
     kinds = {absolute(t): k for t, k in BLOCK_KIND.items() if k in ("tilt", "film")}
     t0, samples, probes = math.nan, 0, 0
-    with open_bag(bag) as rig_bag:
+    with _opened(bag) as rig_bag:
         for topic, kind in kinds.items():
             info = rig_bag.topics.get(topic)
             if info is None:
@@ -451,6 +461,18 @@ def _write_recording(
     max_frames: int,
 ) -> str:
     rr = rerun_module()
+    with _opened(bag) as rig_bag:  # opened once for its header and the play
+        return _record(rr, rig_bag, path, summary, max_points_per_channel, max_frames)
+
+
+def _record(
+    rr: Any,
+    bag: Any,
+    path: Path,
+    summary: Mapping[str, Any] | None,
+    max_points_per_channel: int,
+    max_frames: int,
+) -> str:
     t0, samples, probes = _bag_header(bag)
     bins, period = 512.0, 0.1
     if samples and math.isfinite(t0):

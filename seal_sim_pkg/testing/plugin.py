@@ -13,6 +13,13 @@ It imports nothing heavy until a test uses the fixture. A typical test::
 Everything the fixture started is stopped when the test ends, passed or failed. The monitor stays
 up until then, holding its last state (after the scenario's end the simulator goes on at the last
 operating point, paced to wall time). See docs/alarm_testing.md.
+
+``seal_rig_catalogue`` plays whole scenarios to their verdicts, several side by side (as
+``seal-rig scenario run --jobs N``), for tests of a catalogue of your own::
+
+    def test_my_catalogue(seal_rig_catalogue):
+        results = seal_rig_catalogue(["heavy_contact", "probe_stuck", "my/own.yaml"], jobs=2)
+        assert all(r.passed for r in results), [r.name for r in results if not r.passed]
 """
 
 from __future__ import annotations
@@ -29,7 +36,7 @@ from ..interface.contract import LEVEL_NAMES
 if TYPE_CHECKING:
     from ..app.scenario import ScenarioResult, ScenarioRun
 
-__all__ = ["ScenarioRig", "Truth", "seal_rig_scenario"]
+__all__ = ["ScenarioRig", "Truth", "seal_rig_catalogue", "seal_rig_scenario"]
 
 
 @dataclass
@@ -202,3 +209,32 @@ def seal_rig_scenario(tmp_path: Path) -> Iterator[Callable[..., ScenarioRig]]:
     finally:
         for rig in reversed(rigs):
             rig.close()
+
+
+@pytest.fixture
+def seal_rig_catalogue(tmp_path: Path) -> Callable[..., list[ScenarioResult]]:
+    """Factory: ``seal_rig_catalogue(NAMES_OR_FILES, jobs=None, pace=None, report=False)``.
+
+    Plays the scenarios to their ends, ``jobs`` side by side (default: the number of cores),
+    each on its own ROS domain, and returns their results in the order given (the run's folders,
+    bags and ``result.json`` under ``tmp_path/seal_rig-catalogue-K``). Every node is stopped
+    when it returns; a scenario whose rig fails is a failed result, not an exception.
+    """
+    from ..app.scenario import default_jobs, run_catalogue
+
+    runs = 0
+
+    def factory(
+        names: list[str | Path],
+        jobs: int | None = None,
+        pace: float | None = None,
+        report: bool = False,
+    ) -> list[ScenarioResult]:
+        nonlocal runs
+        runs += 1
+        out = tmp_path / f"seal_rig-catalogue-{runs}"
+        return run_catalogue(
+            names, out, pace=pace, report=report, jobs=default_jobs() if jobs is None else jobs
+        )
+
+    return factory
