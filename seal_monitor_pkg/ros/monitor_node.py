@@ -3,7 +3,9 @@
 A thin adapter over :class:`seal_monitor_pkg.analyser.SealAnalyser`:
 
 * subscribes to ``seal/tilt``, ``seal/film_thickness`` and ``seal/contact_force`` (blocks,
-  docs/interfaces.md; reliable keep-last 1000 like the publisher);
+  docs/interfaces.md; reliable keep-last 1000 like the publisher), taken as their CDR bytes and
+  read straight into arrays (:func:`read_block`), and spins on rclpy's events executor (a
+  third of the default executor's CPU per message, docs/performance.md);
 * publishes ``seal/contact_alarm`` (diagnostic_msgs/DiagnosticStatus; reliable,
   transient-local, depth 1: a late subscriber gets the current state) on every level
   change and at 5 Hz; the same status and one per indicator on ``/diagnostics`` (on every
@@ -35,11 +37,14 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
+from seal_monitor_pkg.core.bag import _block_from_cdr
 from seal_sim_pkg.interface.blocks import unpack_block
 from seal_sim_pkg.interface.contract import (
     BLOCK_KIND,
@@ -200,12 +205,16 @@ class MonitorNode(Node):
         self._events_seen = 0  # analyser.events (per indicator) already published
         for topic in BLOCK_TOPICS:
             self.create_subscription(
-                Float64MultiArray, topic, self._make_callback(topic), block_qos()
+                Float64MultiArray, topic, self._make_callback(topic), block_qos(), raw=True
             )
         # the meters (torque, temperature): optional, a rig without them leaves their
         # indicators unset
         self.create_subscription(
-            Float64MultiArray, TOPIC_METERS, self._make_callback(TOPIC_METERS), meter_qos()
+            Float64MultiArray,
+            TOPIC_METERS,
+            self._make_callback(TOPIC_METERS),
+            meter_qos(),
+            raw=True,
         )
         # the simulator's status carries the seal's own sigma and C0: a monitor set to another
         # seal's says so (status values, log)
@@ -222,8 +231,15 @@ class MonitorNode(Node):
         self._beats = 0
         self.blocks_received = 0
         self.busy_s = 0.0
-        self.create_timer(HEARTBEAT_PERIOD_S, self._heartbeat, clock=self._steady)
-        self.create_timer(1.0 / rate, self._publish_spectrum, clock=self._steady)
+        # the timers, and the same work done from the block callbacks when a timer is late by
+        # more than its period: behind the stream (a backlog of blocks), the events executor
+        # runs the subscriptions' events before the timers', and the status (with its data
+        # time, which a scenario runner waits on) would stop until the backlog is gone
+        self._spectrum_period_s = 1.0 / rate
+        now = time.monotonic()
+        self._last_beat = self._last_spectrum = now
+        self.create_timer(HEARTBEAT_PERIOD_S, self._on_heartbeat_timer, clock=self._steady)
+        self.create_timer(self._spectrum_period_s, self._on_spectrum_timer, clock=self._steady)
         self._publish_initial_states()
         self._publish_status(force=True)
         self.get_logger().info(
@@ -237,11 +253,11 @@ class MonitorNode(Node):
     def _make_callback(self, topic: str):
         kind = METER_KIND if topic == TOPIC_METERS else BLOCK_KIND[topic]
 
-        def cb(msg: Float64MultiArray) -> None:
+        def cb(raw: bytes) -> None:
             t0 = time.perf_counter()
             self.blocks_received += 1
             try:
-                channels, rows = unpack_block(msg)
+                channels, rows = read_block(raw)
             except Exception as exc:  # any message it cannot read is bad data, never the end
                 self._unusable(kind, f"{kind}: malformed block: {exc}")
                 return
@@ -282,6 +298,7 @@ class MonitorNode(Node):
             ):
                 self._publish_status()
             self.busy_s += time.perf_counter() - t0
+            self._timers_overdue()
 
         return cb
 
@@ -313,7 +330,24 @@ class MonitorNode(Node):
         self.get_logger().warning(f"unusable message: {reason}", throttle_duration_sec=5.0)
 
     # ------------------------------------------------------------------ output
+    def _on_heartbeat_timer(self) -> None:
+        if time.monotonic() - self._last_beat >= 0.5 * HEARTBEAT_PERIOD_S:
+            self._heartbeat()
+
+    def _on_spectrum_timer(self) -> None:
+        if time.monotonic() - self._last_spectrum >= 0.5 * self._spectrum_period_s:
+            self._publish_spectrum()
+
+    def _timers_overdue(self) -> None:
+        """The timers' work, when the executor has not run them for more than their period."""
+        now = time.monotonic()
+        if now - self._last_beat >= 2.0 * HEARTBEAT_PERIOD_S:
+            self._heartbeat()
+        if now - self._last_spectrum >= 2.0 * self._spectrum_period_s:
+            self._publish_spectrum()
+
     def _heartbeat(self) -> None:
+        self._last_beat = time.monotonic()
         self.analyser.check_stale(time.monotonic())
         self._beats += 1
         self._publish_status(force=True, diagnostics=self._beats % DIAGNOSTICS_EVERY_BEATS == 0)
@@ -486,6 +520,7 @@ class MonitorNode(Node):
         self._publish_indicator_state()
 
     def _publish_spectrum(self) -> None:
+        self._last_spectrum = time.monotonic()
         sp = self.analyser.spectrum
         if sp is None:
             return
@@ -545,9 +580,26 @@ class MonitorNode(Node):
         return SetParametersResult(successful=True)
 
 
+def read_block(raw: bytes) -> tuple[tuple[str, ...], np.ndarray]:
+    """A block message's (channels, rows) from its CDR bytes: what ``unpack_block`` gives.
+
+    A little-endian ``Float64MultiArray`` in the block layout is read straight from the bytes
+    (:func:`seal_monitor_pkg.core.bag._block_from_cdr`, the report's reader: 8 us a message
+    against 25 us for rclpy's deserialisation to a message and ``unpack_block``); anything else
+    takes rclpy's deserialiser and ``unpack_block`` (which reads it, or says what is wrong).
+    The rows are read-only (a view of the message's bytes): the analyser copies them.
+    """
+    block = _block_from_cdr(raw)
+    if block is not None:
+        return block
+    return unpack_block(deserialize_message(raw, Float64MultiArray))
+
+
 def main(args: list[str] | None = None) -> int:
     """Run the monitor node until Ctrl-C / SIGTERM; returns the exit code (2 on bad settings)."""
-    return run_node(MonitorNode, NODE_MONITOR, (SettingsError,), args)
+    return run_node(
+        MonitorNode, NODE_MONITOR, (SettingsError,), args, executor_factory=EventsExecutor
+    )
 
 
 if __name__ == "__main__":

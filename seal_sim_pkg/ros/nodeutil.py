@@ -105,8 +105,12 @@ def run_node(
     config_errors: tuple[type[BaseException], ...],
     args: list[str] | None = None,
     before_destroy: Callable[[Any], None] | None = None,
+    executor_factory: Callable[[], Any] = SingleThreadedExecutor,
 ) -> int:
     """Init rclpy, build the node, spin until SIGINT / SIGTERM, shut down; returns the exit code.
+
+    ``executor_factory``: the executor the node spins on (rclpy's single-threaded one by
+    default; the monitor spins on the events executor, a third of the CPU per message).
 
     A configuration error (bad parameter) is reported on stderr as ``<name>: error: <message>``
     before anything runs (exit code 2). The stop signals are this process's own
@@ -125,13 +129,14 @@ def run_node(
         print(f"{name}: error: bad command line (--ros-args): {exc}", file=sys.stderr)
         return 2
     node = None
-    executor = SingleThreadedExecutor()
+    executor = executor_factory()
     code = 0
     try:
         node = factory()
         executor.add_node(node)
-        wake = node.create_guard_condition(lambda: None)
-        stop.running(wake=wake.trigger)
+        # a stop signal wakes the spin (both executors' wake(): the events executor takes no
+        # guard condition of the node's)
+        stop.running(wake=executor.wake)
         while not stop.requested.is_set():
             executor.spin_once(timeout_sec=SPIN_PERIOD_S)
     except ExternalShutdownException:  # the context was shut down from elsewhere
