@@ -7,9 +7,11 @@ The simulator's blocks (10 ms, ``live``) are formed first (frame_series, as the 
 them); then a new :class:`SealAnalyser` takes every block of the run, in one process, on one
 core, ``--repeats`` times. Printed: CPU time per 10 ms frame and the multiple of real time (rig
 time over CPU time of the analysis), median and range; the baseline in the same process is the
-same stream through the analyser with the order tracker that re-reads its whole order-domain
-buffer every frame (:class:`~seal_monitor_pkg.core.tracking.BufferSpectra`), so the ratio is
-that of the spectra alone. ``--profile``: cProfile's top functions of one pass.
+monitor as it is (``frame``: :class:`~seal_monitor_pkg.core.tracking.OrderTracker`, the
+spectra formed every frame over the segments ending at the frame), against the spectra formed
+as segments complete (``segment``: :class:`~seal_monitor_pkg.core.tracking.SegmentSpectra`),
+with how far the second's indicators and alarm events are from the first's.
+``--profile``: cProfile's top functions of one pass of the monitor as it is.
 """
 
 from __future__ import annotations
@@ -37,19 +39,55 @@ def blocks(config: str, seconds: float) -> tuple[list, object]:
     return feeds, p
 
 
-def one_pass(feeds: list, p: object, tracker: str) -> tuple[float, object]:
+def one_pass(feeds: list, p: object, tracker: str, trace: list | None = None) -> float:
+    """CPU s of one pass; ``trace`` gets (data time, indicator values) per frame and events."""
     from seal_monitor_pkg.core.analyser import SealAnalyser
     from seal_monitor_pkg.core.settings import MonitorSettings
 
     an = SealAnalyser(MonitorSettings(surface_sigma=p.surface_sigma, clearance=p.clearance))
-    if tracker == "buffer":
-        from seal_monitor_pkg.core.tracking import BufferSpectra
+    if tracker == "segment":
+        from seal_monitor_pkg.core.tracking import SegmentSpectra
 
-        an.tracker = BufferSpectra(an.settings)
+        an.tracker = SegmentSpectra(an.settings)
     c0 = time.process_time()
+    if trace is None:
+        for kind, channels, rows in feeds:
+            an.feed(kind, channels, rows)
+        return time.process_time() - c0
     for kind, channels, rows in feeds:
-        an.feed(kind, channels, rows)
-    return time.process_time() - c0, an
+        for ev in an.feed(kind, channels, rows):
+            trace.append(("event", ev.indicator, ev.level, ev.t))
+        if kind == "contact":
+            trace.append(("frame", dict(an.values)))
+    return time.process_time() - c0
+
+
+def deviations(a: list, b: list) -> list[str]:
+    """How the second trace's indicators and events differ from the first's."""
+    out = []
+    fa = [x[1] for x in a if x[0] == "frame"]
+    fb = [x[1] for x in b if x[0] == "frame"]
+    for name in ("nonsync_fraction", "harmonic_count", "poincare_scatter"):
+        d = [
+            abs(x[name] - y[name])
+            for x, y in zip(fa, fb, strict=False)
+            if name in x and name in y and x[name] == x[name] and y[name] == y[name]
+        ]
+        ref = max((abs(x[name]) for x in fa if name in x and x[name] == x[name]), default=0.0)
+        if d:
+            out.append(
+                f"{name}: largest difference {max(d):.4g} (values up to {ref:.4g}), "
+                f"frames differing {sum(v > 1e-12 * max(ref, 1e-300) for v in d)} of {len(d)}"
+            )
+    ea = [x[1:] for x in a if x[0] == "event"]
+    eb = [x[1:] for x in b if x[0] == "event"]
+    out.append(f"alarm events: {len(ea)} and {len(eb)}")
+    for x, y in zip(ea, eb, strict=False):
+        if x != y:
+            out.append(
+                f"  {x[0]} -> level {x[1]} at {x[2]:.3f} s / {y[0]} -> {y[1]} at {y[2]:.3f} s"
+            )
+    return out
 
 
 def main() -> int:
@@ -61,12 +99,12 @@ def main() -> int:
     a = ap.parse_args()
     feeds, p = blocks(a.config, a.seconds)
     n_frames = len(feeds) // 3
-    one_pass(feeds[:300], p, "segments")  # warm-up (caches of layouts, imports)
-    one_pass(feeds[:300], p, "buffer")
-    cpu: dict[str, list[float]] = {"segments": [], "buffer": []}
+    one_pass(feeds[:300], p, "frame")  # warm-up (caches of layouts, imports)
+    one_pass(feeds[:300], p, "segment")
+    cpu: dict[str, list[float]] = {"frame": [], "segment": []}
     for _ in range(a.repeats):  # interleaved: the load changes alike for both
         for tracker in cpu:
-            cpu[tracker].append(one_pass(feeds, p, tracker)[0])
+            cpu[tracker].append(one_pass(feeds, p, tracker))
     print(f"{a.config}, {a.seconds:g} s of rig time, {n_frames} frames, {a.repeats} repeats")
     for tracker, values in cpu.items():
         med = statistics.median(values)
@@ -77,16 +115,23 @@ def main() -> int:
             f"{a.seconds / min(values):.1f}]"
         )
     print(
-        "  buffer / segments (CPU): "
-        f"{statistics.median(cpu['buffer']) / statistics.median(cpu['segments']):.2f}"
+        "  segment / frame (CPU): "
+        f"{statistics.median(cpu['segment']) / statistics.median(cpu['frame']):.2f}"
     )
+    ta: list = []
+    tb: list = []
+    one_pass(feeds, p, "frame", ta)
+    one_pass(feeds, p, "segment", tb)
+    print("  segment against frame:")
+    for line in deviations(ta, tb):
+        print("   ", line)
     if a.profile:
         import cProfile
         import pstats
 
         prof = cProfile.Profile()
         prof.enable()
-        one_pass(feeds, p, "segments")
+        one_pass(feeds, p, "frame")
         prof.disable()
         pstats.Stats(prof).sort_stats("tottime").print_stats(25)
     return 0

@@ -29,30 +29,20 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 
 def one_run(cfg: Path, mode: str, seconds: float) -> dict[str, float]:
+    """One measuring window of the node in ``mode`` (``default+messages`` or ``events+raw``)."""
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.experimental import EventsExecutor
 
     from seal_monitor_pkg.ros import monitor_node
     from seal_sim_pkg.core.params import config_dir
     from seal_sim_pkg.interface.blocks import unpack_block
-    from seal_sim_pkg.testing import NodeProcess, apply_env, release_domain, ros_env
+    from seal_sim_pkg.testing import apply_env, release_domain, ros_env
 
     with tempfile.TemporaryDirectory() as tmp:
         env = ros_env(Path(tmp))
         apply_env(env)
         ctx = rclpy.Context()
-        rclpy.init(
-            context=ctx,
-            args=[
-                "bench",
-                "--ros-args",
-                "--params-file",
-                str(config_dir() / "monitor.yaml"),
-                "--params-file",
-                str(cfg),
-            ],
-        )
+        args = ["bench", "--ros-args", "--params-file", str(config_dir() / "monitor.yaml")]
+        rclpy.init(context=ctx, args=[*args, "--params-file", str(cfg)])
         real_read, real_sub = monitor_node.read_block, monitor_node.MonitorNode.create_subscription
         if mode == "default+messages":  # the node as it was: messages, unpack_block
 
@@ -63,53 +53,65 @@ def one_run(cfg: Path, mode: str, seconds: float) -> dict[str, float]:
             monitor_node.MonitorNode.create_subscription = create_subscription  # type: ignore[method-assign]
             monitor_node.read_block = unpack_block  # type: ignore[assignment]
         try:
-            node = monitor_node.MonitorNode(context=ctx)
-        finally:
+            return _measure(ctx, env, cfg, mode, seconds, Path(tmp))
+        finally:  # the node as it is again
             monitor_node.read_block = real_read
             monitor_node.MonitorNode.create_subscription = real_sub  # type: ignore[method-assign]
-        ex = (
-            SingleThreadedExecutor(context=ctx)
-            if mode == "default+messages"
-            else EventsExecutor(context=ctx)
-        )
-        ex.add_node(node)
-        feed = node.analyser.feed
-        analysis_cpu = [0.0]
-
-        def timed_feed(*args, **kw):  # type: ignore[no-untyped-def]
-            c = time.thread_time()  # the callbacks run in this thread, on either executor
-            try:
-                return feed(*args, **kw)
-            finally:
-                analysis_cpu[0] += time.thread_time() - c
-
-        node.analyser.feed = timed_feed  # type: ignore[method-assign]
-        sim = NodeProcess(
-            "simulator",
-            [
-                *("--params-file", str(cfg), "-p", "real_time_factor:=1.0"),
-                "-p",
-                "wait_for_subscribers:=1",
-            ],
-            env,
-            Path(tmp) / "sim.log",
-        )
-        try:
-            with sim:
-                end = time.monotonic() + 120
-                while node.blocks_received < 30 and time.monotonic() < end:
-                    ex.spin_once(timeout_sec=0.1)
-                n0, b0, c0 = node.blocks_received, analysis_cpu[0], time.process_time()
-                w0 = time.monotonic()
-                while time.monotonic() < w0 + seconds:
-                    ex.spin_once(timeout_sec=0.1)
-                n1, b1, c1 = node.blocks_received, analysis_cpu[0], time.process_time()
-                w1 = time.monotonic()
-        finally:
-            ex.shutdown()
-            node.destroy_node()
             rclpy.try_shutdown(context=ctx)
             release_domain(int(env["ROS_DOMAIN_ID"]))
+
+
+def _measure(ctx, env, cfg, mode, seconds, tmp):  # type: ignore[no-untyped-def]
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.experimental import EventsExecutor
+
+    from seal_monitor_pkg.ros import monitor_node
+    from seal_sim_pkg.testing import NodeProcess
+
+    node = monitor_node.MonitorNode(context=ctx)
+    ex = (
+        SingleThreadedExecutor(context=ctx)
+        if mode == "default+messages"
+        else EventsExecutor(context=ctx)
+    )
+    ex.add_node(node)
+    feed = node.analyser.feed
+    analysis_cpu = [0.0]
+
+    def timed_feed(*args, **kw):  # type: ignore[no-untyped-def]
+        c = time.thread_time()  # the callbacks run in this thread, on either executor
+        try:
+            return feed(*args, **kw)
+        finally:
+            analysis_cpu[0] += time.thread_time() - c
+
+    node.analyser.feed = timed_feed
+    sim_args = ["--params-file", str(cfg), "-p", "real_time_factor:=1.0"]
+    sim = NodeProcess(
+        "simulator", [*sim_args, "-p", "wait_for_subscribers:=1"], env, tmp / "sim.log"
+    )
+    try:
+        with sim:
+            end = time.monotonic() + 120
+            while node.blocks_received < 30 and time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.1)
+            n0, b0, c0, w0 = (
+                node.blocks_received,
+                analysis_cpu[0],
+                time.process_time(),
+                time.monotonic(),
+            )
+            while time.monotonic() < w0 + seconds:
+                ex.spin_once(timeout_sec=0.1)
+            n1, b1, c1, w1 = (
+                node.blocks_received,
+                analysis_cpu[0],
+                time.process_time(),
+                time.monotonic(),
+            )
+    finally:
+        ex.shutdown()
+        node.destroy_node()
     n = max(n1 - n0, 1)
     return {
         "messages_per_s": n / (w1 - w0),

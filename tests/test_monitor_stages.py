@@ -30,7 +30,8 @@ from seal_monitor_pkg.core.checks import (
 from seal_monitor_pkg.core.frame import Block, Frame
 from seal_monitor_pkg.core.meters import MeterPairing, ShearIntegral
 from seal_monitor_pkg.core.settings import MonitorSettings
-from seal_monitor_pkg.core.tracking import OrderTracker, ShaftAngle
+from seal_monitor_pkg.core.spectra import order_spectra
+from seal_monitor_pkg.core.tracking import OrderTracker, SegmentSpectra, ShaftAngle
 
 pytestmark = pytest.mark.unit
 
@@ -237,6 +238,42 @@ def test_the_order_tracker_finds_the_order_1_line_and_restarts(blocks):
     tracker.restart()
     assert tracker.orbit_size() is None and len(tracker.poincare_points()) == 0
     assert tracker.spectrum is sp and tracker.indicators(1.1) == {}
+
+
+def test_spectra_as_segments_complete_are_welch_over_those_segments(blocks):
+    """SegmentSpectra: each spectrum is Welch (order_spectra) over the last completed segments
+    of the fixed grid, to rounding; the Poincare part and the orbit are the order tracker's."""
+    s = settings()
+    nper = s.samples_per_revolution * s.spectrum_revolutions
+    step = nper - nper // 2
+    shaft, frame_wise = ShaftAngle(s.samples_per_revolution), OrderTracker(s)
+    seg_shaft, segments = ShaftAngle(s.samples_per_revolution), SegmentSpectra(s)
+    samples = np.empty((2, 0))  # every order-domain sample since the start
+    formed = 0
+    for k, blk in enumerate(blocks[:100]):
+        fr = frame_of(blk)
+        track = shaft.track(fr.t, fr.shaft_angle, fr.gamma_xi, fr.gamma_eta)
+        frame_wise.add(track)
+        segments.add(seg_shaft.track(fr.t, fr.shaft_angle, fr.gamma_xi, fr.gamma_eta))
+        n = track.last - track.first + 1
+        samples = np.concatenate((samples, frame_wise._od[:, frame_wise._od.shape[1] - n :]), 1)
+        a, b = frame_wise.indicators(0.01 * k), segments.indicators(0.01 * k)
+        assert a.get("poincare_scatter") == b.get("poincare_scatter")
+        done = (samples.shape[1] - nper) // step + 1 if samples.shape[1] >= nper else 0
+        if not done:
+            assert "nonsync_fraction" not in b
+            continue
+        first = max(done - s.spectrum_averages, 0)
+        rows = samples[:, first * step : (done - 1) * step + nper]
+        want = order_spectra(rows[0], rows[1], s.samples_per_revolution, s.spectrum_revolutions)
+        got = segments.spectrum
+        for x, y in ((want.gamma_xi, got.gamma_xi), (want.gamma_eta, got.gamma_eta)):
+            np.testing.assert_allclose(y, x, rtol=1e-12, atol=1e-12 * float(x.max()))
+        np.testing.assert_allclose(got.full, want.full, rtol=1e-12, atol=1e-12 * want.full.max())
+        formed = done
+    assert formed > s.spectrum_averages  # the window has slid over the grid
+    segments.restart()
+    assert segments.indicators(2.0) == {}
 
 
 # ---------------------------------------------------------------------- meters

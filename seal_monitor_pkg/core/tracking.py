@@ -34,11 +34,12 @@ from .spectra import (
     Spectrum,
     _best_return_rms,
     _order_spectra,
+    _welch_layout,
     harmonic_count,
     nonsync_fraction,
 )
 
-__all__ = ["AngleTrack", "OrderTracker", "ShaftAngle"]
+__all__ = ["AngleTrack", "OrderTracker", "SegmentSpectra", "ShaftAngle"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -283,3 +284,111 @@ class OrderTracker:
         od = self._od
         # np.max(np.ptp(od, axis=1)), written out (ptp is max - min)
         return float((od.max(axis=1) - od.min(axis=1)).max()) if od.shape[1] else None
+
+
+class SegmentSpectra(OrderTracker):
+    """:class:`OrderTracker` with its spectra formed as segments complete, not every frame.
+
+    The order-domain samples since the tracking (re)started are cut into segments of
+    ``spectrum_revolutions`` with 50 % overlap on a fixed grid (segment k starts at sample
+    k * step); each segment's power is formed once, when its last sample arrives, and the
+    spectrum is the mean of the last ``spectrum_averages`` of them (Welch over those segments,
+    as :func:`~seal_monitor_pkg.core.spectra.order_spectra` forms it on their samples). The
+    indicators read from the spectrum change only when a segment completes.
+
+    Not the monitor's default: :class:`OrderTracker` forms the spectrum every frame over the
+    segments that end at the frame's last sample, so this one's spectra lag those by up to a
+    segment step (half a segment: 4 revolutions at the default settings) and its indicators
+    differ frame by frame (docs/performance.md, "Spectra as segments complete").
+    """
+
+    def __init__(self, settings: MonitorSettings) -> None:
+        super().__init__(settings)
+        self._restart_segments()
+
+    def _restart_segments(self) -> None:
+        self._seg_done = 0  #: segments formed since the restart
+        self._total = 0  #: order-domain samples since the restart
+        #: the last spectrum_averages segments: their one-sided power (2 x bins), their samples
+        self._seg_power: list[np.ndarray] = []
+        self._seg_rows: list[np.ndarray] = []
+        self._formed: dict[str, float] = {}
+
+    def restart(self) -> None:
+        """Forget the buffer, the Poincare points and the segments (the spectrum is kept)."""
+        super().restart()
+        self._restart_segments()
+
+    def add(self, track: AngleTrack) -> None:
+        """As :meth:`OrderTracker.add`; each segment that completes has its power formed."""
+        if track.fresh:
+            self.restart()
+        super().add(track)
+        if track.last < track.first:
+            return
+        s = self.settings
+        self._total += track.last - track.first + 1
+        spr, revs = s.samples_per_revolution, s.spectrum_revolutions
+        nper = spr * revs
+        step = nper - nper // 2
+        win, _, _, one_sided, _, _ = _welch_layout(spr, revs, nper)
+        while self._seg_done * step + nper <= self._total:
+            after = self._total - (self._seg_done * step + nper)  # samples past its end
+            stop = self._od.shape[1] - after
+            self._seg_done += 1
+            if stop < nper:  # a frame longer than the buffer's spare room: the segment is gone
+                continue
+            seg = self._od[:, stop - nper : stop].copy()
+            # the segment's one-sided power as _order_spectra forms it (its running-sum mean)
+            z = (seg - seg.cumsum(axis=-1)[..., -1:] / nper) * win
+            spec = np.fft.rfft(z, axis=-1)
+            power = spec.real**2 + spec.imag**2
+            power[..., one_sided] *= 2.0
+            keep = s.spectrum_averages
+            self._seg_power = [*self._seg_power, power][-keep:]
+            self._seg_rows = [*self._seg_rows, seg][-keep:]
+            self._formed = {}
+
+    def indicators(self, t_end: float) -> dict[str, float]:
+        """As :meth:`OrderTracker.indicators`, the spectrum's part formed once per segment."""
+        s = self.settings
+        out: dict[str, float] = {}
+        if self._seg_power:
+            if not self._formed:
+                self.spectrum = self._spectrum()
+                sp = self.spectrum
+                amp = np.hypot(sp.gamma_xi, sp.gamma_eta)
+                self._formed = {
+                    "nonsync_fraction": nonsync_fraction(sp.orders, amp, s.spectrum_revolutions),
+                    "harmonic_count": float(harmonic_count(sp.orders, amp, s.harmonic_threshold)),
+                }
+            assert self.spectrum is not None
+            self.spectrum.t = t_end
+            out.update(self._formed)
+        od = self._od
+        if (
+            len(self._poincare) >= min(s.poincare_points, 16)
+            and od.shape[1] >= s.samples_per_revolution
+        ):
+            rms = self._from_poincare(_best_return_rms)
+            out["poincare_scatter"] = rms / max(float(self.orbit_size() or 0.0), 1e-9)
+        return out
+
+    def _spectrum(self) -> Spectrum:
+        """The mean of the kept segments' power as a :class:`Spectrum` (full one when read)."""
+        s = self.settings
+        spr, revs = s.samples_per_revolution, s.spectrum_revolutions
+        nper = spr * revs
+        win, _, f, _, ff, order = _welch_layout(spr, revs, nper)
+        pxy = np.stack(self._seg_power).mean(axis=0)
+        amp_x, amp_y = np.sqrt(2.0 * pxy[0]), np.sqrt(2.0 * pxy[1])
+        amp_x[0], amp_y[0] = np.sqrt(pxy[0, 0]), np.sqrt(pxy[1, 0])
+        rows = list(self._seg_rows)
+
+        def full() -> np.ndarray:
+            segs = np.stack([r[0] + 1j * r[1] for r in rows])
+            z = (segs - segs.mean(axis=-1, keepdims=True)) * win
+            spec = np.fft.fft(z, axis=-1)
+            return np.asarray(np.sqrt((spec.real**2 + spec.imag**2).mean(axis=0)[order]))
+
+        return Spectrum(f.copy(), amp_x, amp_y, ff.copy(), full_of=full)
