@@ -5,6 +5,8 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.seal_rig-installed
 RUN_DIR ?= runs/showcase
 SCENARIO_DIR ?= runs/scenarios
+# scenarios played side by side by `make scenarios` (empty: the number of cores)
+JOBS ?=
 
 .PHONY: setup browser run scenarios simulate test test-unit test-ros2 lint format bench clean
 
@@ -27,10 +29,11 @@ run: setup
 	@echo "report: $(RUN_DIR)/speed_excursion/report.html (alarms.png: the alarm timeline against the truth)"
 	@echo "verdict: $(RUN_DIR)/speed_excursion/result.json, bag: $(RUN_DIR)/speed_excursion/bag"
 
-# the whole scenario catalogue, with JUnit XML (docs/alarm_testing.md)
+# the whole scenario catalogue, with JUnit XML, JOBS side by side (docs/alarm_testing.md)
 scenarios: setup
 	rm -rf $(SCENARIO_DIR)
-	$(VENV)/bin/seal-rig scenario run --all --junit $(SCENARIO_DIR)/results.xml --out $(SCENARIO_DIR)
+	$(VENV)/bin/seal-rig scenario run --all $(if $(JOBS),--jobs $(JOBS)) \
+	  --junit $(SCENARIO_DIR)/results.xml --out $(SCENARIO_DIR)
 
 simulate: setup
 	$(VENV)/bin/seal-rig simulate config/set2_heavy_contact.yaml --tau-end 3000 --out runs/offline_set2_heavy_contact

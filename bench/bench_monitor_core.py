@@ -35,7 +35,7 @@ def blocks(config: str, seconds: float) -> tuple[list, object]:
     feeds = []
     for k in range(1, round(seconds / 0.01) + 1):
         s = sim.advance(k * 0.01)
-        feeds += list(frame_series(s, sim.sample_rate).feeds(("tilt", "film", "contact")))
+        feeds += list(frame_series(s, sim.sample_rate).feeds())  # with the meters, as the node
     return feeds, p
 
 
@@ -98,10 +98,17 @@ def main() -> int:
     ap.add_argument("--profile", action="store_true")
     a = ap.parse_args()
     feeds, p = blocks(a.config, a.seconds)
-    n_frames = len(feeds) // 3
+    n_frames = sum(kind == "tilt" for kind, _, _ in feeds)
+    try:
+        from seal_monitor_pkg.core.tracking import SegmentSpectra  # noqa: F401
+    except ImportError:  # a tree without it (--tree of before): the monitor as it is only
+        modes = ["frame"]
+    else:
+        modes = ["frame", "segment"]
     one_pass(feeds[:300], p, "frame")  # warm-up (caches of layouts, imports)
-    one_pass(feeds[:300], p, "segment")
-    cpu: dict[str, list[float]] = {"frame": [], "segment": []}
+    if len(modes) > 1:
+        one_pass(feeds[:300], p, "segment")
+    cpu: dict[str, list[float]] = {m: [] for m in modes}
     for _ in range(a.repeats):  # interleaved: the load changes alike for both
         for tracker in cpu:
             cpu[tracker].append(one_pass(feeds, p, tracker))
@@ -114,6 +121,8 @@ def main() -> int:
             f"x{a.seconds / med:.1f} real time [{a.seconds / max(values):.1f}-"
             f"{a.seconds / min(values):.1f}]"
         )
+    if len(modes) == 1:
+        return 0
     print(
         "  segment / frame (CPU): "
         f"{statistics.median(cpu['segment']) / statistics.median(cpu['frame']):.2f}"

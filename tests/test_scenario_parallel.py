@@ -37,11 +37,13 @@ def play(out: Path, jobs: int) -> subprocess.CompletedProcess:
 
 
 def files(folder: Path) -> set[str]:
-    """The run's result files (the nodes' logs and the bag's split names left out)."""
+    """The run's result files (the nodes' and ROS's logs, named by process ids, and the bag's
+    splits left out: the bag is read back by the report)."""
+    skip = {"logs", "ros_log", "bag"}
     return {
         str(p.relative_to(folder))
         for p in folder.rglob("*")
-        if p.is_file() and "logs" not in p.parts and "bag" not in p.parts
+        if p.is_file() and not skip & set(p.relative_to(folder).parts)
     }
 
 

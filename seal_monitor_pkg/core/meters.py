@@ -147,8 +147,15 @@ class MeterPairing:
         t = rows[:, 0]
         done = t <= last_end if last_end is not None else np.zeros(t.size, dtype=bool)
         if done.any():
+            # only the frames whose span meets the rows' (a NaN anywhere skips none): the same
+            # reads in the same order as trying all FRAME_FILMS_KEPT, without 200 numpy masks a
+            # block (0.6 ms a meter block here, more than the rest of the frame's analysis)
+            t_done = t[done]
+            lo, hi = float(t_done.min()), float(t_done.max())
             # a copy: a meter clock that went back restarts the pairing (and empties the deque)
             for t0, t1, shear in list(self._frame_films):
+                if t1 < lo or t0 > hi:
+                    continue
                 mine = done & (t >= t0) & (t <= t1)
                 if mine.any() and shear is not None:
                     self._read(channels, rows[mine], shear.value())
