@@ -29,6 +29,7 @@ RESULT_KEYS = {
     "fault_windows",
     "alarm_events",
     "error",
+    "phases_s",
 }
 
 
