@@ -525,6 +525,20 @@ def default_jobs() -> int:
         return max(os.cpu_count() or 1, 1)
 
 
+def _worker_started() -> None:
+    """A worker process of :func:`run_catalogue`: SIGTERM unwinds it (its nodes stopped in order).
+
+    The caller sends it SIGTERM when it is interrupted; as in ``seal-rig``'s own process, the
+    signal raises SystemExit, so ``run_scenario``'s ``finally`` stops the scenario's nodes and
+    the bag is closed before the worker exits.
+    """
+
+    def terminated(signum: int, frame: Any) -> None:
+        raise SystemExit(128 + signum)
+
+    signal.signal(signal.SIGTERM, terminated)
+
+
 def _run_in_worker(
     name: str | Path, out_dir: Path, pace: float | None, report: bool
 ) -> tuple[ScenarioResult, list[str]]:
@@ -605,14 +619,17 @@ def _run_side_by_side(
 
     The workers are new interpreters (spawn): this process may hold rclpy's threads, which a
     fork would copy half-way. The longest scenarios are handed out first, so that the last one
-    to start is short. On a Ctrl-C (which the workers receive too, from the terminal) the
-    scenarios not started are cancelled and the running ones stop their nodes and keep their
-    bags before this returns.
+    to start is short. Interrupted (Ctrl-C, SIGTERM), the scenarios not started are cancelled
+    and the running ones stop their nodes and keep their bags before this returns.
     """
     order = sorted(
         range(len(names)), key=lambda i: -load_scenario(names[i]).duration_s
     )  # already validated by the caller: loading is cheap
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
+    pool = ProcessPoolExecutor(
+        max_workers=jobs,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_worker_started,
+    )
     try:
         futures = {pool.submit(_run_in_worker, names[i], out_dir, pace, report): i for i in order}
         for n, fut in enumerate(as_completed(futures), 1):
@@ -624,12 +641,13 @@ def _run_side_by_side(
                     echo(line)
             ended(futures[fut], result)
     except BaseException:
-        # a SIGINT sent to this process alone (not the terminal's group) reaches the workers
-        # here: each stops its scenario's nodes (run_scenario's finally) and returns
+        # interrupted (Ctrl-C, SIGTERM, an error here): the workers are told (a signal sent to
+        # this process alone does not reach them), each stops its scenario's nodes in order
+        # (run_scenario's finally) and returns
         for proc in list(getattr(pool, "_processes", {}).values()):
             if proc.is_alive() and proc.pid is not None:
                 with contextlib.suppress(ProcessLookupError):
-                    os.kill(proc.pid, signal.SIGINT)
+                    os.kill(proc.pid, signal.SIGTERM)
         pool.shutdown(wait=True, cancel_futures=True)
         raise
     pool.shutdown(wait=True)
