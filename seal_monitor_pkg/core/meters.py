@@ -260,7 +260,10 @@ class MeterPairing:
         rise = -math.inf
         last = self.t
         dropped = 0
-        for ti, ni, qi in zip(t, n, torque, strict=True):
+        # the rows as Python floats: the same IEEE double operations as on numpy's scalars, at a
+        # fraction of their cost per operation (this loop is sequential: each row's baseline is
+        # the one before it moved on); 205 rows a block at set 2's meter rate
+        for ti, ni, qi in zip(t.tolist(), n.tolist(), torque.tolist(), strict=True):
             if abs(ni) < self.METER_MIN_SPEED:
                 # a stopped shaft or no film estimate yet: the baseline starts again after it
                 self._torque_baseline = None
