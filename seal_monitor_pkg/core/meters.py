@@ -260,37 +260,42 @@ class MeterPairing:
         rise = -math.inf
         last = self.t
         dropped = 0
-        # the rows as Python floats: the same IEEE double operations as on numpy's scalars, at a
-        # fraction of their cost per operation (this loop is sequential: each row's baseline is
-        # the one before it moved on); 205 rows a block at set 2's meter rate
+        # the state and the settings as locals, the rows as Python floats: the same IEEE double
+        # operations in the same order as on numpy's scalars and attributes, at a fraction of the
+        # cost per row (this loop is sequential: each row's baseline is the one before it moved
+        # on; 205 rows a block at set 2's meter rate)
+        baseline, since = self._torque_baseline, self._baseline_since
+        tau = s.torque_baseline_s
+        warmup = min(tau, self.TORQUE_WARMUP_S)
+        min_speed = self.METER_MIN_SPEED
+        exp = math.exp
         for ti, ni, qi in zip(t.tolist(), n.tolist(), torque.tolist(), strict=True):
-            if abs(ni) < self.METER_MIN_SPEED:
+            if abs(ni) < min_speed:
                 # a stopped shaft or no film estimate yet: the baseline starts again after it
-                self._torque_baseline = None
-                self._baseline_since = None
-                last = float(ti)
+                baseline = since = None
+                last = ti
                 continue
-            x = float(qi / (abs(ni) * shear))
-            b = self._torque_baseline
-            if torque_dropped_out(float(qi), float(ni), x, b):
+            x = qi / (abs(ni) * shear)
+            b = baseline
+            if torque_dropped_out(qi, ni, x, b):
                 dropped += 1  # not OK (meter_checks): no part in the baseline or the rise
                 continue
             if b is None or b <= 0.0:
-                self._torque_baseline = b = x
-                self._baseline_since = float(ti)
+                baseline = b = x
+                since = ti
             r = x / b - 1.0
-            formed = self._baseline_since is not None and ti - self._baseline_since >= min(
-                s.torque_baseline_s, self.TORQUE_WARMUP_S
-            )
-            if formed:
-                rise = max(rise, r)
+            formed = since is not None and ti - since >= warmup
+            if formed and r > rise:  # max(rise, r), the builtin's comparison
+                rise = r
             if (r < alert or not formed) and last is not None:
                 # the running mean while younger than torque_baseline_s, then exponential
-                dt = float(ti) - last
-                since = self._baseline_since
-                age = float(ti) - since if since is not None else 0.0
-                w = dt / age if 0.0 < age < s.torque_baseline_s else 0.0
-                w = max(w, 1.0 - math.exp(-dt / s.torque_baseline_s))
-                self._torque_baseline = b + (x - b) * min(w, 1.0)
-            last = float(ti)
+                dt = ti - last
+                age = ti - since if since is not None else 0.0
+                w = dt / age if 0.0 < age < tau else 0.0
+                decay = 1.0 - exp(-dt / tau)
+                if decay > w:  # max(w, decay) and min(w, 1.0), the builtins' comparisons
+                    w = decay
+                baseline = b + (x - b) * (1.0 if w > 1.0 else w)
+            last = ti
+        self._torque_baseline, self._baseline_since = baseline, since
         return rise, dropped
