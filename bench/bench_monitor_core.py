@@ -35,7 +35,8 @@ def blocks(config: str, seconds: float) -> tuple[list, object]:
     feeds = []
     for k in range(1, round(seconds / 0.01) + 1):
         s = sim.advance(k * 0.01)
-        feeds += list(frame_series(s, sim.sample_rate).feeds())  # with the meters, as the node
+        # every stream, the meters at their own rate (every meter_stride-th sample), as the node
+        feeds += list(frame_series(s, sim.sample_rate, sim.meter_stride).feeds())
     return feeds, p
 
 

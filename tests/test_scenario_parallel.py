@@ -11,8 +11,10 @@ frame late on a loaded machine moves an alarm by one frame, never more at 4x pac
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
+import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -94,3 +96,28 @@ def test_jobs_is_checked_before_anything_runs(tmp_path):
     )
     assert res.returncode == 2 and "one domain holds one rig" in res.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_ctrl_c_stops_every_running_scenario_and_keeps_their_bags(tmp_path):
+    """A SIGINT to the command alone (not its process group): the workers are told, each stops
+    its scenario's nodes in order and closes its bag, the command exits 130."""
+    from test_shutdown_signals import _assert_bag_closed, _finish, _start, _streaming
+
+    from conftest import wait_until
+
+    out = tmp_path / "o"
+    names = ("speed_excursion", "chattering_at_setpoint")  # long enough to be interrupted
+    proc = _start(["scenario", "run", *names, "--jobs", "2", "--no-report", "--out", str(out)])
+    try:
+        wait_until(lambda: all(_streaming(out / n / "logs") for n in names), 300, "both streams")
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGINT)
+    finally:
+        stdout, stderr = _finish(proc, timeout=180)
+    assert proc.returncode == 130, stdout + stderr
+    assert "interrupted; nodes stopped" in stderr
+    for n in names:
+        _assert_bag_closed(out / n / "bag")
+        for node in ("simulator", "monitor", "recorder"):
+            log = (out / n / "logs" / f"{node}.log").read_text()
+            assert "Traceback" not in log and "stopped (SIG" in log, (n, node, log[-2000:])

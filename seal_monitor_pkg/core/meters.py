@@ -148,8 +148,8 @@ class MeterPairing:
         done = t <= last_end if last_end is not None else np.zeros(t.size, dtype=bool)
         if done.any():
             # only the frames whose span meets the rows' (a NaN anywhere skips none): the same
-            # reads in the same order as trying all FRAME_FILMS_KEPT, without 200 numpy masks a
-            # block (0.6 ms a meter block here, more than the rest of the frame's analysis)
+            # reads in the same order as trying all FRAME_FILMS_KEPT, without their 200 numpy
+            # masks a meter block (docs/performance.md, "The monitor core on set 2")
             t_done = t[done]
             lo, hi = float(t_done.min()), float(t_done.max())
             # a copy: a meter clock that went back restarts the pairing (and empties the deque)
@@ -263,7 +263,7 @@ class MeterPairing:
         # the state and the settings as locals, the rows as Python floats: the same IEEE double
         # operations in the same order as on numpy's scalars and attributes, at a fraction of the
         # cost per row (this loop is sequential: each row's baseline is the one before it moved
-        # on; 205 rows a block at set 2's meter rate)
+        # on; 20 rows a block at the default 2048 Hz)
         baseline, since = self._torque_baseline, self._baseline_since
         tau = s.torque_baseline_s
         warmup = min(tau, self.TORQUE_WARMUP_S)
