@@ -86,6 +86,11 @@ def _measure(ctx, env, cfg, mode, seconds, tmp):  # type: ignore[no-untyped-def]
             analysis_cpu[0] += time.thread_time() - c
 
     node.analyser.feed = timed_feed
+
+    def counts() -> tuple[int, float, float, float]:
+        """Messages received, analysis CPU, process CPU, wall time: now."""
+        return node.blocks_received, analysis_cpu[0], time.process_time(), time.monotonic()
+
     sim_args = ["--params-file", str(cfg), "-p", "real_time_factor:=1.0"]
     sim = NodeProcess(
         "simulator", [*sim_args, "-p", "wait_for_subscribers:=1"], env, tmp / "sim.log"
@@ -95,20 +100,10 @@ def _measure(ctx, env, cfg, mode, seconds, tmp):  # type: ignore[no-untyped-def]
             end = time.monotonic() + 120
             while node.blocks_received < 30 and time.monotonic() < end:
                 ex.spin_once(timeout_sec=0.1)
-            n0, b0, c0, w0 = (
-                node.blocks_received,
-                analysis_cpu[0],
-                time.process_time(),
-                time.monotonic(),
-            )
+            n0, b0, c0, w0 = counts()
             while time.monotonic() < w0 + seconds:
                 ex.spin_once(timeout_sec=0.1)
-            n1, b1, c1, w1 = (
-                node.blocks_received,
-                analysis_cpu[0],
-                time.process_time(),
-                time.monotonic(),
-            )
+            n1, b1, c1, w1 = counts()
     finally:
         ex.shutdown()
         node.destroy_node()

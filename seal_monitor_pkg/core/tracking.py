@@ -255,15 +255,20 @@ class OrderTracker:
             amp = np.hypot(sp.gamma_xi, sp.gamma_eta)
             out["nonsync_fraction"] = nonsync_fraction(sp.orders, amp, s.spectrum_revolutions)
             out["harmonic_count"] = float(harmonic_count(sp.orders, amp, s.harmonic_threshold))
+        self._poincare_scatter(out)
+        return out
+
+    def _poincare_scatter(self, out: dict[str, float]) -> None:
+        """``poincare_scatter`` into ``out`` once there are enough points and a revolution."""
+        s = self.settings
         if (
             len(self._poincare) >= min(s.poincare_points, 16)
-            and od.shape[1] >= s.samples_per_revolution
+            and self._od.shape[1] >= s.samples_per_revolution
         ):
             # poincare_scatter(points, orbit size), its part from the points formed once per set
             # of points
             rms = self._from_poincare(_best_return_rms)
             out["poincare_scatter"] = rms / max(float(self.orbit_size() or 0.0), 1e-9)
-        return out
 
     def poincare_points(self) -> np.ndarray:
         """The kept once-per-revolution tilt points (gamma_xi, gamma_eta), shape (K, 2)."""
@@ -365,13 +370,7 @@ class SegmentSpectra(OrderTracker):
             assert self.spectrum is not None
             self.spectrum.t = t_end
             out.update(self._formed)
-        od = self._od
-        if (
-            len(self._poincare) >= min(s.poincare_points, 16)
-            and od.shape[1] >= s.samples_per_revolution
-        ):
-            rms = self._from_poincare(_best_return_rms)
-            out["poincare_scatter"] = rms / max(float(self.orbit_size() or 0.0), 1e-9)
+        self._poincare_scatter(out)
         return out
 
     def _spectrum(self) -> Spectrum:
