@@ -564,12 +564,14 @@ def _cmd_play(args: argparse.Namespace) -> int:
     return 0
 
 
-def _scenario_jobs(args: argparse.Namespace, n_scenarios: int) -> int:
-    """``--jobs``: checked; by default the cores this process may use (1 with ``--domain``)."""
-    if args.jobs is None:
-        from .scenario import default_jobs
+def _scenario_jobs(args: argparse.Namespace, n_scenarios: int) -> int | None:
+    """``--jobs`` checked, importing nothing (before anything runs); None: the default.
 
-        return 1 if args.domain is not None else default_jobs()  # one domain holds one rig
+    The default is the cores this process may use (``run_catalogue``), 1 with ``--domain``: one
+    domain holds one rig.
+    """
+    if args.jobs is None:
+        return 1 if args.domain is not None else None
     if args.jobs < 1:
         raise ParameterError(f"--jobs = {args.jobs} is out of range: must be >= 1")
     if args.domain is not None and args.jobs > 1 and n_scenarios > 1:

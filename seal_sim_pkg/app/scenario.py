@@ -561,9 +561,9 @@ def run_catalogue(
     echo: Callable[[str], None] | None = None,
     progress: Callable[[str, float, float], None] | None = None,
     domain_id: int | None = None,
-    jobs: int = 1,
+    jobs: int | None = 1,
 ) -> list[ScenarioResult]:
-    """Play several scenarios, ``jobs`` of them side by side; JUnit XML if asked.
+    """Play several scenarios, ``jobs`` of them side by side (None: :func:`default_jobs`).
 
     ``jobs`` > 1: each scenario in a worker process (``concurrent.futures``, new interpreters),
     on a ROS domain of its own; the verdicts, result files and reports are those of a run one
@@ -575,6 +575,8 @@ def run_catalogue(
     """
     if junit is not None:
         check_output_file(junit, "--junit")  # before the first scenario, not after the last
+    if jobs is None:
+        jobs = default_jobs()
     if jobs < 1:
         raise ParameterError(f"--jobs = {jobs} is out of range: must be >= 1")
     if domain_id is not None and jobs > 1 and len(names) > 1:

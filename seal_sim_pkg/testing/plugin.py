@@ -220,7 +220,7 @@ def seal_rig_catalogue(tmp_path: Path) -> Callable[..., list[ScenarioResult]]:
     bags and ``result.json`` under ``tmp_path/seal_rig-catalogue-K``). Every node is stopped
     when it returns; a scenario whose rig fails is a failed result, not an exception.
     """
-    from ..app.scenario import default_jobs, run_catalogue
+    from ..app.scenario import run_catalogue
 
     runs = 0
 
@@ -233,8 +233,6 @@ def seal_rig_catalogue(tmp_path: Path) -> Callable[..., list[ScenarioResult]]:
         nonlocal runs
         runs += 1
         out = tmp_path / f"seal_rig-catalogue-{runs}"
-        return run_catalogue(
-            names, out, pace=pace, report=report, jobs=default_jobs() if jobs is None else jobs
-        )
+        return run_catalogue(names, out, pace=pace, report=report, jobs=jobs)
 
     return factory
