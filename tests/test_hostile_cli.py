@@ -126,3 +126,19 @@ def test_claimed_domains_are_exclusive_across_processes():
     # released: free again
     again = claim_domain(mine.domain_id)
     again.release()
+
+
+def test_analyze_of_a_bag_without_blocks_writes_its_page_and_says_so(tmp_path):
+    """A record cut short before the first block (a full disk at the start): a report, no crash."""
+    from seal_monitor_pkg.core.bag import BlockBagWriter
+    from seal_sim_pkg.interface.contract import TOPIC_ALARM
+
+    bag = tmp_path / "bag"
+    with BlockBagWriter(bag) as w:
+        w.write_seal_report(0.0, 9e-7, 5e-6)
+        w.write_status(TOPIC_ALARM, 0.0, 3, "no data yet", {"level": "STALE"})
+    r = _cli("analyze", str(bag), "--out", str(tmp_path / "an"), "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert "Traceback" not in r.stderr
+    page = (tmp_path / "an" / "report.html").read_text()
+    assert "<html" in page.lower()

@@ -198,7 +198,7 @@ class _Figures:
         self.events = events
         self.suffix = f" - {title}" if title else ""
         self.files: list[Path] = []
-        self.t_end = self.dg.t_last["tilt"]
+        self.t_end = self.dg.t_last.get("tilt", math.nan)  # none: a bag without tilt blocks
         an = self.an
         self.speed = (
             abs(an.shaft_speed) if math.isfinite(an.shaft_speed) and an.shaft_speed > 0 else 1000.0
