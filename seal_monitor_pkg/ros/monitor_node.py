@@ -29,6 +29,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -137,14 +138,14 @@ class MonitorNode(Node):
                 )
             else:
                 ind, key = name.split(".", 1)
-                spec = INDICATORS[ind]
+                indicator = INDICATORS[ind]
                 desc = {
                     "alert": "alert setpoint (WARN)",
                     "danger": "danger setpoint (ERROR)",
                     "deadband": "deadband for clearing",
                     "enabled": "indicator takes part in the alarm",
                 }[key]
-                unit = "" if key == "enabled" else f" [{spec.unit}]"
+                unit = "" if key == "enabled" else f" [{indicator.unit}]"
                 self.declare_parameter(name, value, _descriptor(name, f"{ind}: {desc}{unit}"))
         self.declare_parameter(
             "use_contact_channel",
@@ -234,7 +235,7 @@ class MonitorNode(Node):
         )
 
     # ------------------------------------------------------------------ input
-    def _make_callback(self, topic: str):
+    def _make_callback(self, topic: str) -> Callable[[Float64MultiArray], None]:
         kind = METER_KIND if topic == TOPIC_METERS else BLOCK_KIND[topic]
 
         def cb(msg: Float64MultiArray) -> None:
@@ -318,7 +319,9 @@ class MonitorNode(Node):
         self._beats += 1
         self._publish_status(force=True, diagnostics=self._beats % DIAGNOSTICS_EVERY_BEATS == 0)
 
-    def _status_msg(self, st: Status, name: str, extra: dict | None = None) -> DiagnosticStatus:
+    def _status_msg(
+        self, st: Status, name: str, extra: dict[str, Any] | None = None
+    ) -> DiagnosticStatus:
         values = dict(st.values, **(extra or {}))
         return DiagnosticStatus(
             level=st.level.to_bytes(1, "little"),
@@ -502,7 +505,7 @@ class MonitorNode(Node):
         self.pub_spectrum.publish(msg)
 
     # ------------------------------------------------------------------ services / parameters
-    def _on_reset(self, request, response):
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         events = self.analyser.reset_alarms()
         still = [ch.name for ch in self.analyser.channels.values() if ch.level > 0]
         response.success = True

@@ -126,7 +126,9 @@ def write_series(
     def channel(name: str, values: np.ndarray) -> np.ndarray:
         return np.asarray(values, dtype=np.float64 if name in _FLOAT64_CHANNELS else dtype)
 
-    arrays = {name: channel(name, data[:, i]) for i, name in enumerate(SAMPLE_COLUMNS)}
+    arrays: dict[str, Any] = {
+        name: channel(name, data[:, i]) for i, name in enumerate(SAMPLE_COLUMNS)
+    }
     arrays["tau"] = channel("tau", data[:, 0] * params.shaft_speed)
     arrays["shaft_angle_wrapped"] = channel(
         "shaft_angle_wrapped", np.mod(data[:, SAMPLE_COLUMNS.index("shaft_angle")], 2.0 * math.pi)
@@ -285,7 +287,7 @@ def _figure_worker(jobs: Any, results: Any, parent_pid: int) -> None:
         try:
             if failed is not None:
                 raise failed
-            reply = (index, True, str(_draw_figure(kind, *args)))
+            reply: tuple[int, bool, str | Exception] = (index, True, str(_draw_figure(kind, *args)))
         except Exception as exc:
             reply = (index, False, exc)
         try:

@@ -9,7 +9,7 @@ pass, which draws the figure a second time).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 import numpy as np
@@ -21,6 +21,9 @@ from ..core.model import ModelSetup, pressures
 from ..core.params import SealParameters
 from ..core.simulation import Series
 from .figures import RUN_FIGURES, envelope_trace, figure_data
+
+if TYPE_CHECKING:
+    from matplotlib.typing import RcKeyType
 
 __all__ = [
     "draw_figure",
@@ -35,7 +38,11 @@ DPI = 110
 #: labels in plain Unicode text, never mathtext: building matplotlib's mathtext parser costs
 #: about 0.15 s per process, a third of drawing the five figures of a short run; titles at a
 #: fixed height (no search for overlapping tick labels: 0.02-0.04 s per figure, 10-30 %)
-STYLE = {"text.parse_math": False, "axes.titley": 1.0, "axes.formatter.use_mathtext": False}
+STYLE: dict[RcKeyType, Any] = {
+    "text.parse_math": False,
+    "axes.titley": 1.0,
+    "axes.formatter.use_mathtext": False,
+}
 
 
 def _trace(ax: Any, trace: dict[str, np.ndarray], **style: Any) -> None:

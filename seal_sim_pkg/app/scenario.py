@@ -397,7 +397,7 @@ class ScenarioRun:
             None,
         )
         lat_s = None if first is None or onset is None else first.t - onset
-        lat_revs = None if lat_s is None or onset is None else revolutions(truth, onset, first.t)
+        lat_revs = None if first is None or onset is None else revolutions(truth, onset, first.t)
         false = false_alarms(triples, contacts)
         rig_time = truth[-1].t1 if truth else 0.0
         minutes = max(rig_time / 60.0, 1.0 / 60.0)

@@ -696,7 +696,7 @@ def warm_up(values: Mapping[str, Any] | None = None) -> float:
 def _warm_up_plugin(values: Mapping[str, Any]) -> Any:
     from distributed import WorkerPlugin
 
-    class WarmUp(WorkerPlugin):  # type: ignore[misc]
+    class WarmUp(WorkerPlugin):
         """Warms every worker, also those that join later (adaptive clusters)."""
 
         def __init__(self, values: dict[str, Any]) -> None:

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 import yaml
+from matplotlib.cm import ScalarMappable
 from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
@@ -369,8 +370,10 @@ def plot_sweep(
     ax.legend(handles=handles + extra[0], fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_xlabel(_label(x))
     ax.set_ylabel(_label(y))
-    ax.set_xlim(_Grid.edges(grid.xs)[[0, -1]] if grid.is_grid else None)
-    ax.set_ylim(_Grid.edges(grid.ys)[[0, -1]] if grid.is_grid else None)
+    if grid.is_grid:
+        x_edges, y_edges = _Grid.edges(grid.xs), _Grid.edges(grid.ys)
+        ax.set_xlim(float(x_edges[0]), float(x_edges[-1]))
+        ax.set_ylim(float(y_edges[0]), float(y_edges[-1]))
     ax.set_title(f"regimes ({table.num_rows} cases); thick line: contact boundary")
     path = maps / "regimes.png"
     fig.savefig(path, dpi=110)
@@ -382,6 +385,7 @@ def plot_sweep(
         ax = fig.add_subplot()
         finite = vals[np.isfinite(vals)]
         vmax = float(np.percentile(finite, 99)) if finite.size else None
+        m: ScalarMappable
         if grid.is_grid:
             m = ax.pcolormesh(
                 _Grid.edges(grid.xs), _Grid.edges(grid.ys), grid.values(vals), vmax=vmax
@@ -408,12 +412,18 @@ def plot_sweep(
             if np.any(np.isfinite(ratio))
             else 1.0,
         )
-        kw = {"cmap": "RdBu_r", "vmin": -lim, "vmax": lim}
         if grid.is_grid:
-            m = ax.pcolormesh(_Grid.edges(grid.xs), _Grid.edges(grid.ys), grid.values(ratio), **kw)
+            m = ax.pcolormesh(
+                _Grid.edges(grid.xs),
+                _Grid.edges(grid.ys),
+                grid.values(ratio),
+                cmap="RdBu_r",
+                vmin=-lim,
+                vmax=lim,
+            )
             _boundaries(ax, grid, codes)
         else:
-            m = ax.scatter(xv, yv, c=ratio, s=40, **kw)
+            m = ax.scatter(xv, yv, c=ratio, s=40, cmap="RdBu_r", vmin=-lim, vmax=lim)
         fig.colorbar(m, ax=ax, label="log10(gamma* max: run / linear theory)")
         thick = np.array([c == "thick_film" for c in cmp_["class"]])
         ax.scatter(

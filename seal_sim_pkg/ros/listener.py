@@ -129,15 +129,15 @@ class Listener:
         #: the subscriptions by topic (``get_publisher_count()``: publishers matched)
         self.subscriptions: dict[str, Subscription] = {}
         self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._stop = False
+        self._stop = threading.Event()
         self._thread.start()
 
     def _spin(self) -> None:
-        while not self._stop and self.context.ok():
+        while not self._stop.is_set() and self.context.ok():
             try:
                 self.executor.spin_once(timeout_sec=0.05)
             except Exception:  # context shut down under us
-                if self._stop:
+                if self._stop.is_set():
                     return
                 raise
 
@@ -233,7 +233,7 @@ class Listener:
 
     def close(self) -> None:
         """Stop the spin thread, destroy the node and shut down the listener's own context."""
-        self._stop = True
+        self._stop.set()
         self._thread.join(5)
         self.executor.shutdown()
         self.node.destroy_node()

@@ -124,6 +124,11 @@ def run_node(
     except Exception as exc:  # rcl refuses the command line: say so in one line
         print(f"{name}: error: bad command line (--ros-args): {exc}", file=sys.stderr)
         return 2
+    refused: tuple[type[BaseException], ...] = (
+        *config_errors,
+        rclpy.exceptions.InvalidParameterValueException,
+        rclpy.exceptions.InvalidParameterTypeException,
+    )
     node = None
     executor = SingleThreadedExecutor()
     code = 0
@@ -136,11 +141,7 @@ def run_node(
             executor.spin_once(timeout_sec=SPIN_PERIOD_S)
     except ExternalShutdownException:  # the context was shut down from elsewhere
         pass
-    except (
-        *config_errors,
-        rclpy.exceptions.InvalidParameterValueException,
-        rclpy.exceptions.InvalidParameterTypeException,
-    ) as exc:
+    except refused as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
         code = 2
     finally:

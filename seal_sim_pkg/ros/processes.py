@@ -216,7 +216,7 @@ class NodeProcess:
         self.cmd = [*node_command(exe), *extra_args, "--ros-args", *ros_args]
         self.env = env
         self.log_path = log_path
-        self.proc: subprocess.Popen | None = None
+        self.proc: subprocess.Popen[bytes] | None = None
         self._signalled = False
 
     def __enter__(self) -> NodeProcess:

@@ -38,13 +38,16 @@ import shutil
 import signal
 import sys
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import IO, Any
 
 import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -142,7 +145,7 @@ class _LibYAML:
     def __init__(self, typ: str = "safe", **_: object) -> None:
         self.default_flow_style: bool | None = False
 
-    def dump(self, data: object, stream: object) -> None:
+    def dump(self, data: object, stream: IO[str]) -> None:
         yaml.dump(
             data,
             stream,
@@ -153,17 +156,18 @@ class _LibYAML:
 
 
 @contextlib.contextmanager
-def _libyaml_for_rosbags():
+def _libyaml_for_rosbags() -> Iterator[None]:
     """Run rosbags' Writer with :class:`_LibYAML` (this process's writes only)."""
     saved = getattr(rosbags_writer, "YAML", None)
     if saved is None:  # another rosbags: leave it as it is
         yield
         return
-    rosbags_writer.YAML = _LibYAML
+    # rosbags calls only YAML(typ=...) and .dump(data, stream), which _LibYAML provides
+    setattr(rosbags_writer, "YAML", _LibYAML)  # noqa: B010 (rosbags does not export the name)
     try:
         yield
     finally:
-        rosbags_writer.YAML = saved
+        setattr(rosbags_writer, "YAML", saved)  # noqa: B010
 
 
 def _data_time(messages: list[tuple[str, int, bytes]], first: bool = False) -> float | None:
@@ -190,10 +194,10 @@ def _reason(exc: BaseException) -> str:
     return str(exc) or type(exc).__name__
 
 
-def _qos_to_rosbags(q):
+def _qos_to_rosbags(q: QoSProfile) -> Qos:
     """An rclpy QoSProfile as rosbags' Qos (for offered_qos_profiles)."""
 
-    def t(d):
+    def t(d: Duration) -> QosTime:
         ns = d.nanoseconds
         return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
 
@@ -234,13 +238,14 @@ class SegmentedBagWriter:
                 f"parameter 'bag_path' = '{self.path}' cannot be written: {exc.strerror or exc}"
             ) from None
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
-        self.connections: dict[str, tuple[str, list]] = {}  # topic -> (msgtype, [Qos])
-        self.files: list[dict] = []
+        self.connections: dict[str, tuple[str, list[Qos]]] = {}  # topic -> (msgtype, [Qos])
+        #: metadata.yaml's documents (YAML mappings as rosbags writes them)
+        self.files: list[dict[str, Any]] = []
         self.file_counts: dict[str, dict[str, int]] = {}  # split name -> topic -> messages
-        self.topic_meta: dict[str, dict] = {}
-        self.meta: dict | None = None
+        self.topic_meta: dict[str, dict[str, Any]] = {}
+        self.meta: dict[str, Any] | None = None
         #: each split's entry in metadata.yaml, as text (with the entry it was dumped from)
-        self._entry_text: dict[str, tuple[dict, str]] = {}
+        self._entry_text: dict[str, tuple[dict[str, Any], str]] = {}
         self.segment = 0
         #: splits lost after they were written (the folder or files deleted while recording)
         self.lost: list[str] = []
@@ -250,7 +255,7 @@ class SegmentedBagWriter:
         #: bytes of the split files written
         self.bytes_written = 0
 
-    def add_topic(self, topic: str, msgtype: str, qos_profiles: list) -> None:
+    def add_topic(self, topic: str, msgtype: str, qos_profiles: list[Qos]) -> None:
         self.connections[topic] = (msgtype, qos_profiles)
 
     def write_segment(self, messages: list[tuple[str, int, bytes]]) -> None:
@@ -318,7 +323,7 @@ class SegmentedBagWriter:
                 self._write_metadata()
         return gone
 
-    def _merge(self, seg: dict, name: str) -> None:
+    def _merge(self, seg: dict[str, Any], name: str) -> None:
         if self.meta is None:
             self.meta = dict(seg)
             self.meta["files"] = []
@@ -342,7 +347,7 @@ class SegmentedBagWriter:
             return None
         return int(st.f_bavail * st.f_frsize)
 
-    def _metadata_text(self, m: dict) -> str:
+    def _metadata_text(self, m: dict[str, Any]) -> str:
         """metadata.yaml's text: what changes dumped anew, each split's entry dumped once.
 
         The list of splits grows by one a split; dumped whole after each it cost 1.9 s a split
@@ -403,7 +408,7 @@ class SegmentedBagWriter:
 class RecorderNode(Node):
     """Records the rig's topics into a rosbag2 MCAP bag (see module docstring)."""
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_RECORDER, **kwargs)
         self.declare_parameter(
             "bag_path",
@@ -577,7 +582,7 @@ class RecorderNode(Node):
             self._subscribe(topic, type_name, qos)
             self.writer.add_topic(topic, type_name, [_qos_to_rosbags(q) for q in qos_list[:1]])
 
-    def _make_callback(self, topic: str):
+    def _make_callback(self, topic: str) -> Callable[[bytes], None]:
         clock = self.get_clock()
 
         def cb(data: bytes) -> None:

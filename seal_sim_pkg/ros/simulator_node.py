@@ -35,6 +35,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
@@ -197,7 +198,7 @@ class SimulatorNode(Node):
         self._rebase_pace()
         self._diag_mark = (time.monotonic(), self.node_time)
         self.achieved_real_time_factor = 0.0
-        self._stream_timer = None
+        self._stream_timer: Timer | None = None
         self._make_stream_timer()
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
         self.get_logger().info(
@@ -286,8 +287,7 @@ class SimulatorNode(Node):
                 )
                 self._publish_diagnostics()
                 return
-            self._publish_block()
-            if self.sim.failed:
+            if not self._publish_block():
                 self._report_failure()
                 return
         if self._pace.pace > 0.0:
@@ -350,8 +350,11 @@ class SimulatorNode(Node):
         for pub, msg in self._outbox.due(time.monotonic()):
             pub.publish(msg)
 
-    def _publish_block(self) -> None:
-        """The rig's next block, published: its truth, then the streams (through the outbox)."""
+    def _publish_block(self) -> bool:
+        """The rig's next block, published: its truth, then the streams (through the outbox).
+
+        Returns whether the solver is still running (False: it failed on this block).
+        """
         block = self.rig.next_block()
         if block is not None:
             b = block.blocks
@@ -366,9 +369,10 @@ class SimulatorNode(Node):
             self.blocks_published += 1
             self.samples_published += len(b)
         if self.sim.failed:
-            return
+            return False
         if self.publishes_clock:
             self.pub_clock.publish(Clock(clock=time_msg(self.node_time)))
+        return True
 
     def _report_failure(self) -> None:
         if self._failure_reported:
@@ -448,7 +452,7 @@ class SimulatorNode(Node):
         return DiagnosticStatus.OK, "streaming"
 
     # ------------------------------------------------------------------ services
-    def _on_reset(self, request, response):
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         # the new run starts on the next sample of the node's grid: t stays gapless
         t_node = self.rig.restart()
         self._failure_reported = False
@@ -459,7 +463,9 @@ class SimulatorNode(Node):
         self._publish_diagnostics()
         return response
 
-    def _on_inject_fault(self, request, response):
+    def _on_inject_fault(
+        self, request: Trigger.Request, response: Trigger.Response
+    ) -> Trigger.Response:
         """Fault injection for consumers' integration tests: a broken model input (NaN viscosity).
 
         The solver then fails at its next step exactly as it would on a real numerical
@@ -477,7 +483,7 @@ class SimulatorNode(Node):
         self.get_logger().warning(response.message)
         return response
 
-    def _on_pause(self, request, response):
+    def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         was = self._paused
         self._paused = bool(request.data)
         if was and not self._paused:
@@ -656,7 +662,7 @@ def _yaml_list(text: str, name: str) -> list[Any]:
     return value
 
 
-def _check_node_values(values: dict) -> None:
+def _check_node_values(values: dict[str, Any]) -> None:
     for name, value in values.items():
         spec = SIMULATOR_NODE_SPECS[name][0]
         if name == "probe_angles_deg":
