@@ -5,6 +5,8 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.seal_rig-installed
 RUN_DIR ?= runs/showcase
 SCENARIO_DIR ?= runs/scenarios
+# pytest-xdist workers for the ROS-free tests (auto: one a core)
+TEST_WORKERS ?= auto
 
 .PHONY: setup browser run scenarios simulate test test-unit test-ros2 lint format bench clean
 
@@ -43,12 +45,18 @@ browser:
 	  apt-get update && apt-get install -y --no-install-recommends \
 	    chromium xvfb imagemagick fonts-dejavu-core; }
 
+# everything: the ROS-free tests (unit, validation) on parallel workers, then the tests that start
+# nodes one at a time (each claims a ROS domain of its own, and their pacing and latency checks
+# want the cores they measure on)
 test: setup browser
-	$(PY) -m pytest -ra tests
+	$(PY) -m pytest -ra -n $(TEST_WORKERS) --dist loadfile -m "not ros" tests; free=$$?; \
+	$(PY) -m pytest -ra -m ros tests; ros=$$?; \
+	[ $$free -eq 0 ] && [ $$ros -eq 0 ]
 
-# everything ROS-free and quick (markers in pyproject.toml): the habit between commits
+# everything ROS-free and quick (markers in pyproject.toml): the habit between commits. A test
+# file stays on one worker (--dist loadfile): its module fixtures are computed once
 test-unit: setup
-	$(PY) -m pytest -ra -m "not ros and not slow" tests
+	$(PY) -m pytest -ra -n $(TEST_WORKERS) --dist loadfile -m "not ros and not slow" tests
 
 # the rig under the real ROS 2 command line (ros2 run / launch / topic / param / service,
 # launch_test; a colcon build of the tree) and the nodes under every stop signal (docs/ros2.md).

@@ -32,7 +32,13 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 import numpy as np
 
-from seal_sim_pkg.interface.contract import CONTACT_CHANNELS, METER_CHANNELS, TILT_CHANNELS
+from seal_sim_pkg.core.rig import block_rows
+from seal_sim_pkg.interface.contract import (
+    CONTACT_CHANNELS,
+    METER_CHANNELS,
+    TILT_CHANNELS,
+    film_channels,
+)
 from seal_sim_pkg.interface.view import ViewReducer
 
 FS = 20480
@@ -49,14 +55,20 @@ def streams(seconds: float):
     t = np.arange(n) / FS
     th = SPEED * t
     rng = np.random.default_rng(0)
-    tilt = np.column_stack(
-        (t, np.mod(th, 2 * math.pi), 1e-4 * np.cos(th), 1e-4 * np.sin(th), 1e-7 * np.sin(t))
+    tilt = block_rows(
+        TILT_CHANNELS,
+        t=t,
+        shaft_angle=np.mod(th, 2 * math.pi),
+        gamma_xi=1e-4 * np.cos(th),
+        gamma_eta=1e-4 * np.sin(th),
+        u_z=1e-7 * np.sin(t),
     )
     h = 1e-6 + 1e-7 * np.sin(th)
-    film = np.column_stack((t, h, h + 1e-6, h + 2e-6, h + 3e-6))
-    contact = np.column_stack((t, np.maximum(0.0, rng.normal(size=n)), t, t))
-    meters = np.column_stack((t, *(np.full(n, 1.0) for _ in range(len(METER_CHANNELS) - 1))))
-    film_ch = ("t", "h_min", "probe_0", "probe_1", "probe_2")
+    film_ch = film_channels(3)
+    film = block_rows(film_ch, t=t, h_min=h, probe_0=h + 1e-6, probe_1=h + 2e-6, probe_2=h + 3e-6)
+    f_z = np.maximum(0.0, rng.normal(size=n))
+    contact = block_rows(CONTACT_CHANNELS, t=t, f_z=f_z, m_xi=t, m_eta=t)
+    meters = block_rows(METER_CHANNELS, t=t, **dict.fromkeys(METER_CHANNELS[1:], 1.0))
     for i in range(0, n, 205):
         s = slice(i, i + 205)
         yield (

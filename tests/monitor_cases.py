@@ -26,6 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from seal_sim_pkg.core.rig import block_rows
+
 FS = 20480.0
 BLOCK = 205  # samples per block: 10 ms
 SIGMA, C0 = 7e-7, 5e-6
@@ -104,11 +106,20 @@ def seal_blocks(
         temp = 300.0 + 2.0 * tt + np.where(tt < force_from_s, 0.0, 40.0 * (tt - force_from_s))
         out.append(
             {
-                "tilt": np.column_stack((t, wrap(psi), gxi, geta, uz)),
-                "film": np.column_stack((t, h, *probes)),
-                "contact": np.column_stack((t, f, 0.01 * f, -0.01 * f)),
-                "meters": np.column_stack(
-                    (t[m], np.full(m.sum(), speed), torque[m], temp[m], np.full(m.sum(), BETA))
+                "tilt": block_rows(
+                    TILT, t=t, shaft_angle=wrap(psi), gamma_xi=gxi, gamma_eta=geta, u_z=uz
+                ),
+                "film": block_rows(
+                    FILM, t=t, h_min=h, **{f"probe_{i}": g for i, g in enumerate(probes)}
+                ),
+                "contact": block_rows(CONTACT, t=t, f_z=f, m_xi=0.01 * f, m_eta=-0.01 * f),
+                "meters": block_rows(
+                    METERS,
+                    t=t[m],
+                    shaft_speed=speed,
+                    friction_torque=torque[m],
+                    face_temperature=temp[m],
+                    coning=BETA,
                 ),
             }
         )

@@ -284,3 +284,98 @@ def test_the_rig_and_its_reports_import_and_run_without_the_viewer(tmp_path):
     assert lines[0] == "None"  # no recording.rrd, and no error: the report goes on
     assert "pip install" in lines[1] and "rerun-sdk" in lines[1]
     assert not (tmp_path / "recording.rrd").exists()
+
+
+# ---------------------------------------------------------------------- the size limits
+#: what one can hold in one's head (docs/architecture.md, "Size limits")
+MAX_CLASS_LINES = 400
+MAX_FUNCTION_LINES = 120
+MAX_ARGUMENTS = 12
+#: the numba hot loops, long on purpose (one compiled loop, no calls in its inner steps): the
+#: only functions allowed over MAX_FUNCTION_LINES. Their arguments are bundled all the same
+LONG_FUNCTIONS = {
+    ("seal_sim_pkg/core/kernels.py", "loads"),
+    ("seal_sim_pkg/core/kernels.py", "advance"),
+}
+
+
+def _too_big(path: Path) -> list[str]:
+    where_file = path.relative_to(REPO).as_posix()
+    big = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if not isinstance(node, ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef):
+            continue
+        span = (node.end_lineno or node.lineno) - node.lineno + 1
+        where = f"{where_file}:{node.lineno} {node.name}"
+        if isinstance(node, ast.ClassDef):
+            if span > MAX_CLASS_LINES:
+                big.append(f"class {where}: {span} lines (at most {MAX_CLASS_LINES})")
+            continue
+        args = node.args
+        n = len(args.posonlyargs) + len(args.args) + len(args.kwonlyargs)
+        n -= bool(args.args and args.args[0].arg in ("self", "cls"))
+        if span > MAX_FUNCTION_LINES and (where_file, node.name) not in LONG_FUNCTIONS:
+            big.append(f"function {where}: {span} lines (at most {MAX_FUNCTION_LINES})")
+        if n > MAX_ARGUMENTS:
+            big.append(f"function {where}: {n} arguments (at most {MAX_ARGUMENTS})")
+    return big
+
+
+def test_no_class_over_400_lines_no_function_over_120_no_signature_over_12():
+    big = [msg for path in sorted(MODULES.values()) for msg in _too_big(path)]
+    assert not big, "\n".join(big)
+
+
+def test_the_size_limits_see_what_they_should():
+    long_ones = {
+        (f, name)
+        for f, name in LONG_FUNCTIONS
+        if any(
+            isinstance(node, ast.FunctionDef) and node.name == name
+            for node in ast.walk(ast.parse((REPO / f).read_text()))
+        )
+    }
+    assert long_ones == LONG_FUNCTIONS  # the allow-list names functions that exist
+    assert {p.relative_to(REPO).parts[0] for p in MODULES.values()} == set(PACKAGES)
+    assert len(MODULES) > 70  # every module of both packages, not the cores only
+    sample = REPO / "tests" / "test_architecture.py"  # this file: no class, functions are short
+    assert _too_big(sample) == []
+
+
+#: tables that are not stream blocks (a benchmark's own results, column by column)
+NOT_BLOCKS = {"bench/thermal_startup.py"}
+
+
+def _is_time_column(node: ast.expr) -> bool:
+    """``t``, ``tt``, ``s.t``, ``t[...]``: a block's leading time column."""
+    if isinstance(node, ast.Subscript):
+        node = node.value
+    if isinstance(node, ast.Name):
+        return node.id in ("t", "tt")
+    return isinstance(node, ast.Attribute) and node.attr == "t"
+
+
+def test_no_block_layout_is_framed_by_hand_in_tests_or_benchmarks():
+    """Blocks are made by core.rig (frame_series of a run, block_rows by channel name).
+
+    A ``np.column_stack((t, ...))`` spells a layout by position, which the contract does not
+    guard: a column order changed in the contract would pass unnoticed.
+    """
+    framed = []
+    files = sorted((REPO / "tests").rglob("*.py")) + sorted((REPO / "bench").rglob("*.py"))
+    for path in files:
+        rel = path.relative_to(REPO).as_posix()
+        if rel in NOT_BLOCKS:
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if (
+                isinstance(node, ast.Call)
+                and isinstance(node.func, ast.Attribute)
+                and node.func.attr in ("column_stack", "hstack", "stack")
+                and node.args
+                and isinstance(node.args[0], ast.Tuple | ast.List)
+                and node.args[0].elts
+                and _is_time_column(node.args[0].elts[0])
+            ):
+                framed.append(f"{rel}:{node.lineno}")
+    assert not framed, "blocks framed by hand (use core.rig.block_rows): " + ", ".join(framed)

@@ -8,6 +8,8 @@ import sys
 import numpy as np
 import pytest
 
+from conftest import wait_until
+
 pytestmark = pytest.mark.unit
 
 
@@ -245,7 +247,10 @@ def test_simulate_stops_on_a_sigterm_to_its_process_group(tmp_path):
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
-    time.sleep(1.0)  # the workers started, the run integrating
+    # the command line parsed (its output folder made: SIGTERM is handled from there on), then
+    # the workers started and the run integrating; a loaded machine takes longer to get there
+    wait_until(lambda: (tmp_path / "run").is_dir(), 120, "the run's output folder")
+    time.sleep(1.0)
     os.killpg(proc.pid, signal.SIGTERM)
     try:
         assert proc.wait(30) == 128 + signal.SIGTERM

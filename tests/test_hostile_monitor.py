@@ -8,7 +8,7 @@ import pytest
 
 from seal_monitor_pkg import MonitorSettings, SealAnalyser
 from seal_sim_pkg import Simulation
-from seal_sim_pkg.core.rig import frame_series
+from seal_sim_pkg.core.rig import block_rows, frame_series
 from seal_sim_pkg.interface.contract import (
     ERROR,
     OK,
@@ -67,8 +67,10 @@ def test_a_block_with_a_wrong_layout_is_counted_and_never_raises(clean_frames):
     for i, fr in enumerate(frames[:60]):
         _feed_frame(an, fr, i * FRAME_S)
     t = frames[60]["film"][1][:, 0]
-    assert an.feed("film", ("t", "gap"), np.column_stack((t, t)), wall_time_s=0.6) == []
-    assert an.feed("tilt", ("gamma_xi", "t"), np.column_stack((t, t)), wall_time_s=0.6) == []
+    film = block_rows(("t", "gap"), t=t, gap=t)
+    tilt = block_rows(("gamma_xi", "t"), gamma_xi=t, t=t)
+    assert an.feed("film", ("t", "gap"), film, wall_time_s=0.6) == []
+    assert an.feed("tilt", ("gamma_xi", "t"), tilt, wall_time_s=0.6) == []
     assert an.unusable == {"film": 1, "tilt": 1}
     assert an.overall_level == OK  # bad blocks are ignored; the data clock runs on
     assert "the first channel is ('gamma_xi',), not 't'" in an.status().values["last_unusable"]

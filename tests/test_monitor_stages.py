@@ -7,10 +7,8 @@ AlarmLogic; and the size limits the stages keep (docs/architecture.md, "The moni
 
 from __future__ import annotations
 
-import ast
 import itertools
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -35,7 +33,6 @@ from seal_monitor_pkg.core.tracking import OrderTracker, ShaftAngle
 pytestmark = pytest.mark.unit
 
 LAYOUT = {"tilt": TILT, "film": FILM, "contact": CONTACT, "meters": METERS}
-CORE = Path(__file__).resolve().parents[1] / "seal_monitor_pkg" / "core"
 
 
 def settings(**kw) -> MonitorSettings:
@@ -304,25 +301,3 @@ def test_the_level_changes_kept_are_bounded():
         logic.set_overall(float(k), (OK, STALE)[k % 2], "x")
     assert len(logic.take_changes()) == AlarmLogic.MAX_KEPT_CHANGES
     assert len(logic.overall_events) == 3 * AlarmLogic.MAX_KEPT_CHANGES
-
-
-# ---------------------------------------------------------------------- the limits
-def test_no_class_over_400_lines_no_function_over_120_no_signature_over_12():
-    big = []
-    for path in sorted(CORE.glob("*.py")):
-        for node in ast.walk(ast.parse(path.read_text())):
-            if not isinstance(node, ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef):
-                continue
-            span = (node.end_lineno or 0) - node.lineno + 1
-            where = f"{path.name}:{node.lineno} {node.name}"
-            if isinstance(node, ast.ClassDef) and span > 400:
-                big.append(f"class {where}: {span} lines")
-            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
-                args = node.args
-                n = len(args.posonlyargs) + len(args.args) + len(args.kwonlyargs)
-                n -= bool(args.args and args.args[0].arg in ("self", "cls"))
-                if span > 120:
-                    big.append(f"function {where}: {span} lines")
-                if n > 12:
-                    big.append(f"function {where}: {n} arguments")
-    assert not big, big

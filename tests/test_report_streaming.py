@@ -368,6 +368,7 @@ def test_frames_waiting_for_a_stopped_stream_stay_bounded(monkeypatch):
     from seal_monitor_pkg.core.assembler import FrameAssembler
     from seal_monitor_pkg.core.pipeline import CheckedFrame, CheckedFrames
     from seal_monitor_pkg.core.settings import MonitorSettings
+    from seal_sim_pkg.core.rig import block_rows
     from seal_sim_pkg.interface.contract import CONTACT_CHANNELS, TILT_CHANNELS, film_channels
 
     monkeypatch.setattr(FrameAssembler, "MAX_PENDING_FRAMES", 20)
@@ -377,11 +378,19 @@ def test_frames_waiting_for_a_stopped_stream_stay_bounded(monkeypatch):
     for k in range(200):
         t = (k * per_block + np.arange(1, per_block + 1)) / FS
         psi = np.mod(N_RAD_S * t, 2 * math.pi)
-        tilt = np.column_stack((t, psi, 1e-4 * np.cos(psi), 1e-4 * np.sin(psi), 0.0 * t))
-        film = np.column_stack((t, np.full((4, t.size), C0).T))
+        tilt = block_rows(
+            TILT_CHANNELS,
+            t=t,
+            shaft_angle=psi,
+            gamma_xi=1e-4 * np.cos(psi),
+            gamma_eta=1e-4 * np.sin(psi),
+            u_z=0.0,
+        )
+        film = block_rows(film_channels(3), t=t, h_min=C0, probe_0=C0, probe_1=C0, probe_2=C0)
         blocks = [("tilt", TILT_CHANNELS, tilt), ("film", film_channels(3), film)]
         if k < 10:  # then the contact stream stops
-            blocks.append(("contact", CONTACT_CHANNELS, np.column_stack((t, 0 * t, 0 * t, 0 * t))))
+            contact = block_rows(CONTACT_CHANNELS, t=t, f_z=0.0, m_xi=0.0, m_eta=0.0)
+            blocks.append(("contact", CONTACT_CHANNELS, contact))
         for kind, channels, rows in blocks:
             formed += [c for c in checks.feed(kind, channels, rows) if isinstance(c, CheckedFrame)]
         assert len(checks.assembler._pending) <= 21

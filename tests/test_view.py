@@ -9,8 +9,14 @@ import math
 import numpy as np
 import pytest
 
+from seal_sim_pkg.core.rig import block_rows
 from seal_sim_pkg.core.trend import TrendReducer
-from seal_sim_pkg.interface.contract import CONTACT_CHANNELS, METER_CHANNELS, TILT_CHANNELS
+from seal_sim_pkg.interface.contract import (
+    CONTACT_CHANNELS,
+    METER_CHANNELS,
+    TILT_CHANNELS,
+    film_channels,
+)
 from seal_sim_pkg.interface.view import (
     ALARM_OVERALL_ENTITY,
     FOUR_SIGMA_ENTITY,
@@ -38,8 +44,10 @@ def _blocks(duration_s: float, block: int = 205, spike_at: int | None = None):
     h = 1e-6 + 2e-7 * np.sin(th)
     if spike_at is not None:
         h[spike_at] = 1e-8
-    tilt = np.column_stack((t, np.mod(th, 2 * math.pi), gx, ge, uz))
-    film = np.column_stack((t, h, h + 1e-6))
+    tilt = block_rows(
+        TILT_CHANNELS, t=t, shaft_angle=np.mod(th, 2 * math.pi), gamma_xi=gx, gamma_eta=ge, u_z=uz
+    )
+    film = block_rows(film_channels(1), t=t, h_min=h, probe_0=h + 1e-6)
     for i in range(0, n, block):
         yield tilt[i : i + block], film[i : i + block]
 
@@ -182,15 +190,33 @@ def test_bad_reducer_settings_are_refused_by_name():
 def _rig_blocks(n_blocks: int, block_s: float = 0.01):
     for k in range(n_blocks):
         t = k * block_s + np.arange(205) / FS
-        tilt = np.column_stack(
-            (t, np.mod(SPEED * t, 2 * math.pi), 1e-4 * np.cos(t * 50), -1e-4 * t, 1e-7 * t)
+        tilt = block_rows(
+            TILT_CHANNELS,
+            t=t,
+            shaft_angle=np.mod(SPEED * t, 2 * math.pi),
+            gamma_xi=1e-4 * np.cos(t * 50),
+            gamma_eta=-1e-4 * t,
+            u_z=1e-7 * t,
         )
-        film = np.column_stack((t, 1e-6 - 1e-7 * np.sin(t * 30), t, t, t))
+        film = block_rows(
+            film_channels(3),
+            t=t,
+            h_min=1e-6 - 1e-7 * np.sin(t * 30),
+            probe_0=t,
+            probe_1=t,
+            probe_2=t,
+        )
         f = np.where(np.arange(205) == 100, 5.0 + k, 0.0)
-        contact = np.column_stack((t, f, 0.1 * f, -0.2 * f))
-        rows = slice(0, 205, 10)
-        meters = np.column_stack(
-            (t[rows], *(np.full(21, v) for v in (2000.0, 1e-7, 0.5, 0.0, 320.0, 4e-4)))
+        contact = block_rows(CONTACT_CHANNELS, t=t, f_z=f, m_xi=0.1 * f, m_eta=-0.2 * f)
+        meters = block_rows(
+            METER_CHANNELS,
+            t=t[0:205:10],
+            shaft_speed=2000.0,
+            leakage=1e-7,
+            friction_torque=0.5,
+            friction_power=0.0,
+            face_temperature=320.0,
+            coning=4e-4,
         )
         yield tilt, film, contact, meters
 

@@ -108,64 +108,73 @@ def _descriptor(name: str, description: str, spec: ParamSpec | None = None) -> P
     return ParameterDescriptor(name=name, description=description)
 
 
+def _declare_parameters(node: Node) -> dict[str, Any]:
+    """Declare the monitor's parameters on ``node`` (descriptors: unit, range, meaning).
+
+    Returns the settings' defaults by flat name (``film_margin.alert``, ...).
+    """
+    defaults = MonitorSettings().flat()
+    accept_integers_for_doubles(
+        node,
+        {n for n, v in defaults.items() if isinstance(v, float)}
+        | {"spectrum_rate_hz", "probe_angles_deg"},
+    )
+    for name, value in defaults.items():
+        if name in SETTING_SPECS:
+            spec = SETTING_SPECS[name]
+            node.declare_parameter(
+                name, value, _descriptor(name, f"{spec.description} [{spec.unit}]", spec)
+            )
+        elif name == "probe_angles_deg":
+            node.declare_parameter(
+                name,
+                value,
+                _descriptor(name, "stator-fixed angles of the proximity probes from xi [deg]"),
+            )
+        elif name == "latching":
+            node.declare_parameter(
+                name, value, _descriptor(name, f"latch alarms until {SERVICE_ALARM_RESET}")
+            )
+        else:
+            ind, key = name.split(".", 1)
+            indicator = INDICATORS[ind]
+            desc = {
+                "alert": "alert setpoint (WARN)",
+                "danger": "danger setpoint (ERROR)",
+                "deadband": "deadband for clearing",
+                "enabled": "indicator takes part in the alarm",
+            }[key]
+            unit = "" if key == "enabled" else f" [{indicator.unit}]"
+            node.declare_parameter(name, value, _descriptor(name, f"{ind}: {desc}{unit}"))
+    node.declare_parameter(
+        "use_contact_channel",
+        True,
+        _descriptor(
+            "use_contact_channel",
+            f"analyse the {TOPIC_CONTACT} channel (a load/AE channel on an instrumented rig)",
+        ),
+    )
+    node.declare_parameter(
+        "hardware_id",
+        MONITOR_HARDWARE_ID,
+        _descriptor("hardware_id", "hardware_id in the diagnostics"),
+    )
+    node.declare_parameter(
+        "spectrum_rate_hz",
+        2.0,
+        _descriptor("spectrum_rate_hz", f"{TOPIC_SPECTRUM} publish rate [Hz]"),
+    )
+    warn_unknown_overrides(node)
+    return defaults
+
+
 class MonitorNode(Node):
     """Machinery-protection style monitor of the seal rig."""
 
     def __init__(self, **kwargs: Any) -> None:
         # undeclared names are refused by our own callback, which names them (rclpy's does not)
         super().__init__(NODE_MONITOR, allow_undeclared_parameters=True, **kwargs)
-        defaults = MonitorSettings().flat()
-        accept_integers_for_doubles(
-            self,
-            {n for n, v in defaults.items() if isinstance(v, float)}
-            | {"spectrum_rate_hz", "probe_angles_deg"},
-        )
-        for name, value in defaults.items():
-            if name in SETTING_SPECS:
-                spec = SETTING_SPECS[name]
-                self.declare_parameter(
-                    name, value, _descriptor(name, f"{spec.description} [{spec.unit}]", spec)
-                )
-            elif name == "probe_angles_deg":
-                self.declare_parameter(
-                    name,
-                    value,
-                    _descriptor(name, "stator-fixed angles of the proximity probes from xi [deg]"),
-                )
-            elif name == "latching":
-                self.declare_parameter(
-                    name, value, _descriptor(name, f"latch alarms until {SERVICE_ALARM_RESET}")
-                )
-            else:
-                ind, key = name.split(".", 1)
-                indicator = INDICATORS[ind]
-                desc = {
-                    "alert": "alert setpoint (WARN)",
-                    "danger": "danger setpoint (ERROR)",
-                    "deadband": "deadband for clearing",
-                    "enabled": "indicator takes part in the alarm",
-                }[key]
-                unit = "" if key == "enabled" else f" [{indicator.unit}]"
-                self.declare_parameter(name, value, _descriptor(name, f"{ind}: {desc}{unit}"))
-        self.declare_parameter(
-            "use_contact_channel",
-            True,
-            _descriptor(
-                "use_contact_channel",
-                f"analyse the {TOPIC_CONTACT} channel (a load/AE channel on an instrumented rig)",
-            ),
-        )
-        self.declare_parameter(
-            "hardware_id",
-            MONITOR_HARDWARE_ID,
-            _descriptor("hardware_id", "hardware_id in the diagnostics"),
-        )
-        self.declare_parameter(
-            "spectrum_rate_hz",
-            2.0,
-            _descriptor("spectrum_rate_hz", f"{TOPIC_SPECTRUM} publish rate [Hz]"),
-        )
-        warn_unknown_overrides(self)
+        defaults = _declare_parameters(self)
 
         flat = {name: self.get_parameter(name).value for name in defaults}
         self.settings = MonitorSettings.from_flat(flat)  # raises SettingsError before anything runs

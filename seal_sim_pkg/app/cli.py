@@ -759,13 +759,7 @@ def _input_errors() -> tuple[type[Exception], ...]:
     return (ParameterError,) if bags is None else (ParameterError, bags.BagError)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Parse the ``seal-rig`` command line and run the chosen subcommand; returns its exit code."""
-    parser = argparse.ArgumentParser(
-        prog="seal-rig",
-        description="seal_rig: offline simulation (no ROS needed) and the rig on ROS 2",
-    )
-    sub = parser.add_subparsers(dest="command", required=True)
+def _add_simulate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     sp = sub.add_parser("simulate", help="run one case offline and write summary, series and plots")
     sp.add_argument(
         "config", help="parameter file (ROS 2 params YAML) or preset name, e.g. set2_heavy_contact"
@@ -795,6 +789,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     sp.add_argument("--quiet", action="store_true", help="no progress display")
     sp.set_defaults(func=_cmd_simulate)
+
+
+def _add_run(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     rp = sub.add_parser(
         "run",
         help="run the rig (simulator node and its consumers as processes) on a private ROS domain",
@@ -817,6 +814,9 @@ def main(argv: list[str] | None = None) -> int:
         help="override a node parameter (repeatable)",
     )
     rp.set_defaults(func=_cmd_run)
+
+
+def _add_analyze(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     ap_ = sub.add_parser(
         "analyze", help="run the monitor core offline on a bag; write the report and alarm events"
     )
@@ -835,6 +835,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap_.add_argument("--quiet", action="store_true", help="no progress display")
     ap_.set_defaults(func=_cmd_analyze)
+
+
+def _add_play(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     pp = sub.add_parser(
         "play", help=f"republish a recorded bag (with {TOPIC_CLOCK}) on the current ROS domain"
     )
@@ -854,6 +857,9 @@ def main(argv: list[str] | None = None) -> int:
         help="start once this many subscribers are on each block topic",
     )
     pp.set_defaults(func=_cmd_play)
+
+
+def _add_scenario(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     scp = sub.add_parser(
         "scenario",
         help="alarm integration tests: play scenarios on the rig, score the monitor's alarms",
@@ -878,6 +884,9 @@ def main(argv: list[str] | None = None) -> int:
         "--domain", type=int, default=None, help="ROS_DOMAIN_ID to run on (default: a free one)"
     )
     scp.set_defaults(func=_cmd_scenario)
+
+
+def _add_sweep(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     swp = sub.add_parser(
         "sweep",
         help="run a design sweep on Dask (local cluster or scheduler); "
@@ -899,6 +908,9 @@ def main(argv: list[str] | None = None) -> int:
         help="refuse a spec of more cases than this (default 100,000), before anything runs",
     )
     swp.set_defaults(func=_cmd_sweep)
+
+
+def _add_sweep_plot(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     spl = sub.add_parser("sweep-plot", help="maps of a sweep (also: seal-rig sweep plot DIR)")
     spl.add_argument("dir", help="the sweep's output folder")
     spl.add_argument("--x", required=True, help="parameter on the x axis, e.g. shaft_speed")
@@ -917,12 +929,35 @@ def main(argv: list[str] | None = None) -> int:
     )
     spl.add_argument("--no-linear", action="store_true", help="leave the linear theory out")
     spl.set_defaults(func=_cmd_sweep_plot)
+
+
+def _add_chart(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     chp = sub.add_parser(
         "chart", help="linear theory: forced relative tilt and stability threshold (Fig. 4)"
     )
     chp.add_argument("spec", help="sweep spec, parameter file or preset name")
     chp.add_argument("--out", default="runs/chart", help="output folder (default runs/chart)")
     chp.set_defaults(func=_cmd_chart)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse the ``seal-rig`` command line and run the chosen subcommand; returns its exit code."""
+    parser = argparse.ArgumentParser(
+        prog="seal-rig",
+        description="seal_rig: offline simulation (no ROS needed) and the rig on ROS 2",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    for add in (
+        _add_simulate,
+        _add_run,
+        _add_analyze,
+        _add_play,
+        _add_scenario,
+        _add_sweep,
+        _add_sweep_plot,
+        _add_chart,
+    ):
+        add(sub)
     from .view import add_view_command  # seal-rig view: the live view (rerun-sdk, optional)
 
     add_view_command(sub)

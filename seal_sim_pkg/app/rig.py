@@ -13,6 +13,7 @@ import math
 import signal
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from types import FrameType
 from typing import Any, TextIO
@@ -103,6 +104,56 @@ def run_rig(
         raise ParameterError(
             f"--duration = {duration_s!r} is out of range: must be > 0 s (rig time)"
         )
+    sim_args, mon_args = _node_arguments(cfg, overrides, monitor_config)
+    interrupted = False
+
+    def _sigint(signum: int, frame: FrameType | None) -> None:
+        nonlocal interrupted  # Ctrl-C: stop cleanly, keep what was recorded
+        interrupted = True
+
+    old = signal.signal(signal.SIGINT, _sigint)
+    rig = RigSession(
+        out_dir, sim_args, mon_args, domain_id=domain_id, interrupted=lambda: interrupted
+    )
+    codes: dict[str, int | None] = {}
+    try:
+        rig.start()
+        print(
+            f"seal-rig run: ROS domain {rig.domain_id}: {cfg.stem} for {duration_s:g} s of "
+            f"rig time; logs in {out_dir / 'logs'}",
+            file=sys.stderr,
+        )
+        sim_t, stop_reason = _stream(rig, params, duration_s, out_dir, lambda: interrupted)
+    finally:
+        codes = rig.stop()
+        signal.signal(signal.SIGINT, old)
+    summary = _live_summary(rig, cfg.stem, params, duration_s, sim_t, stop_reason, codes)
+    if summary["record_incomplete"]:
+        print(
+            f"seal-rig run: the record is incomplete: {summary['record_incomplete']}",
+            file=sys.stderr,
+        )
+    elif rig.recorder_problems:  # a disk full for a while: held in memory, written when it could
+        summary["recorder_problems"] = rig.recorder_problems
+        print(
+            f"seal-rig run: the recorder could not write for a while ({rig.recorder_problems[0]}); "
+            "it wrote everything once it could: the record is complete",
+            file=sys.stderr,
+        )
+    if (rig.bag_dir / "metadata.yaml").is_file():
+        _add_report(summary, rig.bag_dir, out_dir, monitor_config, params, cfg.stem, sim_t)
+    try:
+        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    except OSError as exc:
+        summary["report_error"] = summary.get("report_error") or str(exc)
+        print(f"seal-rig run: summary.json could not be written: {exc}", file=sys.stderr)
+    return summary
+
+
+def _node_arguments(
+    cfg: Path, overrides: dict[str, str], monitor_config: Path | None
+) -> tuple[list[str], list[str]]:
+    """The simulator's and the monitor's command-line arguments (after ``--ros-args``)."""
     # the stream starts once the monitor and the recorder are matched on every block topic:
     # both see the run from t = 0
     sim_args = [
@@ -120,69 +171,74 @@ def run_rig(
         str(cfg),
         *_ros_overrides({k: v for k, v in overrides.items() if k in SHARED_SEAL_PARAMETERS}),
     ]
+    return sim_args, mon_args
+
+
+def _stream(
+    rig: RigSession,
+    params: SealParameters,
+    duration_s: float,
+    out_dir: Path,
+    interrupted: Callable[[], bool],
+) -> tuple[float, str]:
+    """Follow the running rig with a status line until ``duration_s`` of rig time or Ctrl-C.
+
+    Returns the rig time reached and why it stopped.
+    """
     status = _Status()
-    interrupted = False
     stop_reason = "duration reached"
-
-    def _sigint(signum: int, frame: FrameType | None) -> None:
-        nonlocal interrupted  # Ctrl-C: stop cleanly, keep what was recorded
-        interrupted = True
-
-    old = signal.signal(signal.SIGINT, _sigint)
-    rig = RigSession(
-        out_dir, sim_args, mon_args, domain_id=domain_id, interrupted=lambda: interrupted
-    )
-    bag_dir = rig.bag_dir
     sim_t = 0.0
-    codes: dict[str, int | None] = {}
-    try:
-        rig.start()
-        print(
-            f"seal-rig run: ROS domain {rig.domain_id}: {cfg.stem} for {duration_s:g} s of "
-            f"rig time; logs in {out_dir / 'logs'}",
-            file=sys.stderr,
+    t_start = time.monotonic()
+    first = None
+    seen = 0
+    while True:
+        time.sleep(0.05)
+        rig.wait(lambda: True, 1.0, "")  # take what arrived; nodes watched
+        if first is None and rig.truth:
+            first = time.monotonic()
+            print(f"streaming after {first - t_start:.1f} s start-up", file=sys.stderr)
+        if rig.truth:
+            sim_t = rig.data_time()
+        last = rig.truth[seen:] or rig.truth[-1:]
+        seen = len(rig.truth)
+        h_sigma = min((r.h_min_over_sigma for r in last), default=math.nan)
+        f_max = max((r.f_z_max_N for r in last), default=math.nan)
+        vals = rig.sim_status
+        rtf = float(vals.get("achieved_real_time_factor", "nan"))
+        level = LEVEL_NAMES.get(rig.level, "-") if rig.level is not None else "-"
+        status.show(
+            f"rig time {sim_t:8.3f} / {duration_s:g} s  x{rtf:5.2f} real time  "
+            f"h_min {h_sigma * params.surface_sigma / params.clearance:6.3f} C0 "
+            f"({h_sigma:5.2f} sigma)  contact force {f_max:8.3f} N  alarm {level}"
         )
-        t_start = time.monotonic()
-        first = None
-        seen = 0
-        while True:
-            time.sleep(0.05)
-            rig.wait(lambda: True, 1.0, "")  # take what arrived; nodes watched
-            if first is None and rig.truth:
-                first = time.monotonic()
-                print(f"streaming after {first - t_start:.1f} s start-up", file=sys.stderr)
-            if rig.truth:
-                sim_t = rig.data_time()
-            last = rig.truth[seen:] or rig.truth[-1:]
-            seen = len(rig.truth)
-            h_sigma = min((r.h_min_over_sigma for r in last), default=math.nan)
-            f_max = max((r.f_z_max_N for r in last), default=math.nan)
-            vals = rig.sim_status
-            rtf = float(vals.get("achieved_real_time_factor", "nan"))
-            level = LEVEL_NAMES.get(rig.level, "-") if rig.level is not None else "-"
-            status.show(
-                f"rig time {sim_t:8.3f} / {duration_s:g} s  x{rtf:5.2f} real time  "
-                f"h_min {h_sigma * params.surface_sigma / params.clearance:6.3f} C0 "
-                f"({h_sigma:5.2f} sigma)  contact force {f_max:8.3f} N  alarm {level}"
+        if sim_t >= duration_s:
+            break
+        if interrupted():
+            stop_reason = "interrupted (Ctrl-C)"
+            break
+        if first is None and time.monotonic() - t_start > 120:
+            raise RuntimeError(
+                "the simulator published nothing within 120 s; see "
+                + str(out_dir / "logs" / "simulator.log")
             )
-            if sim_t >= duration_s:
-                break
-            if interrupted:
-                stop_reason = "interrupted (Ctrl-C)"
-                break
-            if first is None and time.monotonic() - t_start > 120:
-                raise RuntimeError(
-                    "the simulator published nothing within 120 s; see "
-                    + str(out_dir / "logs" / "simulator.log")
-                )
-        status.show(f"rig time {sim_t:8.3f} s: {stop_reason}", force=True)
-        status.done()
-    finally:
-        codes = rig.stop()
-        signal.signal(signal.SIGINT, old)
+    status.show(f"rig time {sim_t:8.3f} s: {stop_reason}", force=True)
+    status.done()
+    return sim_t, stop_reason
+
+
+def _live_summary(
+    rig: RigSession,
+    config_name: str,
+    params: SealParameters,
+    duration_s: float,
+    sim_t: float,
+    stop_reason: str,
+    codes: dict[str, int | None],
+) -> dict[str, Any]:
+    """The run's summary as this process saw it live (the report adds the bag's figures)."""
     h_min_sigma = min((r.h_min_over_sigma for r in rig.truth), default=math.nan)
-    summary = {
-        "config": cfg.stem,
+    return {
+        "config": config_name,
         "duration_s": duration_s,
         "rig_time_s": sim_t,
         "stop_reason": stop_reason,
@@ -203,53 +259,44 @@ def run_rig(
         # the recorder could not write everything (a full disk): the bag holds less than the run
         "record_incomplete": rig.record_incomplete(),
     }
-    if summary["record_incomplete"]:
-        print(
-            f"seal-rig run: the record is incomplete: {summary['record_incomplete']}",
-            file=sys.stderr,
-        )
-    elif rig.recorder_problems:  # a disk full for a while: held in memory, written when it could
-        summary["recorder_problems"] = rig.recorder_problems
-        print(
-            f"seal-rig run: the recorder could not write for a while ({rig.recorder_problems[0]}); "
-            "it wrote everything once it could: the record is complete",
-            file=sys.stderr,
-        )
-    if (bag_dir / "metadata.yaml").is_file():
-        print("writing the report ...", file=sys.stderr)
-        status = _Status()
 
-        def progress(fraction: float, data_s: float) -> None:
-            status.show(
-                f"report: {100 * fraction:5.1f} % of the bag, t = {data_s:.1f} s", fraction >= 1
-            )
 
-        try:
-            offline = analyze_to_dir(
-                bag_dir,
-                out_dir,
-                monitor_config,
-                {"surface_sigma": params.surface_sigma, "clearance": params.clearance},
-                title=cfg.stem,
-                progress=progress,
-            )
-        except OSError as exc:  # the disk that filled up under the bag takes no report either
-            summary["report_error"] = str(exc)
-            print(f"seal-rig run: the report could not be written: {exc}", file=sys.stderr)
-            offline = {}
-        status.done()
-        summary.update(
-            offline
-        )  # offline figures, offline alarm_events and the bag's live_alarm_events
-        summary["bag_path"] = str(bag_dir)
-        # the rig time the bag holds, when this process's listener saw less of the ground truth
-        # (its subscription matched after the stream began, on a loaded machine)
-        span = offline.get("data_time_span_s")
-        if span is not None and math.isfinite(span[1]):
-            summary["rig_time_s"] = max(sim_t, float(span[1]))
+def _add_report(
+    summary: dict[str, Any],
+    bag_dir: Path,
+    out_dir: Path,
+    monitor_config: Path | None,
+    params: SealParameters,
+    title: str,
+    sim_t: float,
+) -> None:
+    """Analyse the recorded bag into ``out_dir`` (the report) and add its figures to ``summary``."""
+    print("writing the report ...", file=sys.stderr)
+    status = _Status()
+
+    def progress(fraction: float, data_s: float) -> None:
+        status.show(
+            f"report: {100 * fraction:5.1f} % of the bag, t = {data_s:.1f} s", fraction >= 1
+        )
+
     try:
-        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
-    except OSError as exc:
-        summary["report_error"] = summary.get("report_error") or str(exc)
-        print(f"seal-rig run: summary.json could not be written: {exc}", file=sys.stderr)
-    return summary
+        offline = analyze_to_dir(
+            bag_dir,
+            out_dir,
+            monitor_config,
+            {"surface_sigma": params.surface_sigma, "clearance": params.clearance},
+            title=title,
+            progress=progress,
+        )
+    except OSError as exc:  # the disk that filled up under the bag takes no report either
+        summary["report_error"] = str(exc)
+        print(f"seal-rig run: the report could not be written: {exc}", file=sys.stderr)
+        offline = {}
+    status.done()
+    summary.update(offline)  # offline figures, offline alarm_events and the bag's live_alarm_events
+    summary["bag_path"] = str(bag_dir)
+    # the rig time the bag holds, when this process's listener saw less of the ground truth
+    # (its subscription matched after the stream began, on a loaded machine)
+    span = offline.get("data_time_span_s")
+    if span is not None and math.isfinite(span[1]):
+        summary["rig_time_s"] = max(sim_t, float(span[1]))

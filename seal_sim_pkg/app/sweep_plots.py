@@ -412,18 +412,12 @@ def plot_sweep(
             if np.any(np.isfinite(ratio))
             else 1.0,
         )
+        kw: dict[str, Any] = {"cmap": "RdBu_r", "vmin": -lim, "vmax": lim}
         if grid.is_grid:
-            m = ax.pcolormesh(
-                _Grid.edges(grid.xs),
-                _Grid.edges(grid.ys),
-                grid.values(ratio),
-                cmap="RdBu_r",
-                vmin=-lim,
-                vmax=lim,
-            )
+            m = ax.pcolormesh(_Grid.edges(grid.xs), _Grid.edges(grid.ys), grid.values(ratio), **kw)
             _boundaries(ax, grid, codes)
         else:
-            m = ax.scatter(xv, yv, c=ratio, s=40, cmap="RdBu_r", vmin=-lim, vmax=lim)
+            m = ax.scatter(xv, yv, c=ratio, s=40, **kw)
         fig.colorbar(m, ax=ax, label="log10(gamma* max: run / linear theory)")
         thick = np.array([c == "thick_film" for c in cmp_["class"]])
         ax.scatter(

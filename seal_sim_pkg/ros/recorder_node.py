@@ -410,6 +410,59 @@ class RecorderNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_RECORDER, **kwargs)
+        bag_path, topics, split = self._declare_parameters()
+        self.writer = SegmentedBagWriter(Path(bag_path))
+        # the write path's state (what /diagnostics reports)
+        self._held: list[list[tuple[str, int, bytes]]] = []  # splits not yet written, oldest first
+        self._held_bytes = 0
+        self.messages_written = 0
+        self.messages_lost = 0
+        #: data time span (s) of the messages dropped (first, last), of the blocks among them
+        self.lost_span: tuple[float, float] | None = None
+        self.write_failures = 0
+        self.write_error = ""  # why the last write failed ('' once a write succeeded again)
+        self._failing_since: float | None = None  # monotonic time the writes began to fail
+        self._written_t: float | None = None  # data time of the last block written
+        #: data time of the last block in the splits metadata.yaml lists (what a reader gets)
+        self.last_data_time: float | None = None
+        self._reported: tuple[int, str] | None = None
+        self.wanted = topics
+        self.subscribed: dict[str, object] = {}
+        self.counts: dict[str, int] = {}
+        self._buffer: list[tuple[str, int, bytes]] = []
+        for topic in topics:
+            if topic in KNOWN_TOPICS:
+                type_name, rel, dur = KNOWN_TOPICS[topic]
+                qos = QoSProfile(
+                    history=HistoryPolicy.KEEP_LAST,
+                    depth=self.queue_depth,
+                    reliability=ReliabilityPolicy.RELIABLE
+                    if rel == "reliable"
+                    else ReliabilityPolicy.BEST_EFFORT,
+                    durability=DurabilityPolicy.TRANSIENT_LOCAL
+                    if dur == "transient_local"
+                    else DurabilityPolicy.VOLATILE,
+                )
+                self._subscribe(topic, type_name, qos)
+        # wall time, also with use_sim_time: splits bound what a kill loses in wall time, and a
+        # topic under a namespace is found before any /clock has come
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.1, self._discover, clock=steady)
+        self.create_timer(split, self._rotate, clock=steady)
+        self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, diagnostics_qos())
+        # a wall-clock timer: the status goes on when /clock (use_sim_time) stops
+        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        self._discover()
+        self.get_logger().info(
+            f"recording {', '.join(topics)} into {bag_path} (MCAP, split every {split:g} s)"
+        )
+
+    def _declare_parameters(self) -> tuple[str, list[str], float]:
+        """Declare and check the parameters; returns bag_path, topics and split_duration_s.
+
+        Also sets ``max_held_bytes`` and ``queue_depth``. A bad value is a RecorderError naming
+        it, before anything is written.
+        """
         self.declare_parameter(
             "bag_path",
             "",
@@ -489,51 +542,7 @@ class RecorderNode(Node):
                 f"[{RECORD_DEPTH}, 1000000]"
             )
         self.queue_depth = int(depth)
-        self.writer = SegmentedBagWriter(Path(bag_path))
-        # the write path's state (what /diagnostics reports)
-        self._held: list[list[tuple[str, int, bytes]]] = []  # splits not yet written, oldest first
-        self._held_bytes = 0
-        self.messages_written = 0
-        self.messages_lost = 0
-        #: data time span (s) of the messages dropped (first, last), of the blocks among them
-        self.lost_span: tuple[float, float] | None = None
-        self.write_failures = 0
-        self.write_error = ""  # why the last write failed ('' once a write succeeded again)
-        self._failing_since: float | None = None  # monotonic time the writes began to fail
-        self._written_t: float | None = None  # data time of the last block written
-        #: data time of the last block in the splits metadata.yaml lists (what a reader gets)
-        self.last_data_time: float | None = None
-        self._reported: tuple[int, str] | None = None
-        self.wanted = topics
-        self.subscribed: dict[str, object] = {}
-        self.counts: dict[str, int] = {}
-        self._buffer: list[tuple[str, int, bytes]] = []
-        for topic in topics:
-            if topic in KNOWN_TOPICS:
-                type_name, rel, dur = KNOWN_TOPICS[topic]
-                qos = QoSProfile(
-                    history=HistoryPolicy.KEEP_LAST,
-                    depth=self.queue_depth,
-                    reliability=ReliabilityPolicy.RELIABLE
-                    if rel == "reliable"
-                    else ReliabilityPolicy.BEST_EFFORT,
-                    durability=DurabilityPolicy.TRANSIENT_LOCAL
-                    if dur == "transient_local"
-                    else DurabilityPolicy.VOLATILE,
-                )
-                self._subscribe(topic, type_name, qos)
-        # wall time, also with use_sim_time: splits bound what a kill loses in wall time, and a
-        # topic under a namespace is found before any /clock has come
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(0.1, self._discover, clock=steady)
-        self.create_timer(split, self._rotate, clock=steady)
-        self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, diagnostics_qos())
-        # a wall-clock timer: the status goes on when /clock (use_sim_time) stops
-        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
-        self._discover()
-        self.get_logger().info(
-            f"recording {', '.join(topics)} into {bag_path} (MCAP, split every {split:g} s)"
-        )
+        return bag_path, topics, split
 
     def _subscribe(self, topic: str, type_name: str, qos: QoSProfile) -> None:
         self.writer.add_topic(topic, type_name, [])

@@ -351,10 +351,7 @@ class SimulatorNode(Node):
             pub.publish(msg)
 
     def _publish_block(self) -> bool:
-        """The rig's next block, published: its truth, then the streams (through the outbox).
-
-        Returns whether the solver is still running (False: it failed on this block).
-        """
+        """The rig's next block published (truth, then the streams); False: the solver failed."""
         block = self.rig.next_block()
         if block is not None:
             b = block.blocks
@@ -368,11 +365,9 @@ class SimulatorNode(Node):
             self.trend.add(b.tilt, b.film, b.contact, b.meters)
             self.blocks_published += 1
             self.samples_published += len(b)
-        if self.sim.failed:
-            return False
-        if self.publishes_clock:
+        if not self.sim.failed and self.publishes_clock:
             self.pub_clock.publish(Clock(clock=time_msg(self.node_time)))
-        return True
+        return not self.sim.failed
 
     def _report_failure(self) -> None:
         if self._failure_reported:
