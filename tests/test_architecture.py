@@ -205,6 +205,7 @@ def test_the_stream_contract_is_spelled_in_one_module_only():
     assert not found, "stream contract names outside interface/contract.py:\n" + "\n".join(found)
 
 
+@pytest.mark.slow  # a fresh interpreter imports and runs the stack
 def test_the_public_api_imports_without_ros():
     code = (
         "import sys\n"
@@ -262,6 +263,7 @@ def test_rerun_is_imported_by_the_view_only_and_only_when_used(module):
     assert "rerun" not in _top_level_imports(MODULES[module]), f"{module}: rerun at import time"
 
 
+@pytest.mark.slow  # a fresh interpreter imports and runs the stack
 def test_the_rig_and_its_reports_import_and_run_without_the_viewer(tmp_path):
     code = (
         "import sys\n"

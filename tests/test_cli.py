@@ -105,6 +105,7 @@ def test_seal_rig_run_passes_whole_numbers_to_double_parameters_as_doubles():
     ]
 
 
+@pytest.mark.slow  # runs with their figure worker processes
 def test_figures_drawn_by_the_workers_equal_those_drawn_in_process(tmp_path):
     """`seal-rig simulate` draws in two forked workers: the very same PNG files, byte for byte."""
     from seal_sim_pkg.app.cli import FigureWorkers, simulate_to_dir
@@ -144,6 +145,7 @@ def test_an_error_in_a_figure_worker_is_raised_by_the_parent():
         pool.files(timeout_s=60.0)
 
 
+@pytest.mark.slow  # runs with their figure worker processes
 def test_figure_workers_stop_on_terminate_with_the_command_lines_sigterm_handler():
     """The pool stops its workers with SIGTERM; the command line handles SIGTERM in Python. The
     workers must die on it however they wait (a worker that inherited the handler once waited for

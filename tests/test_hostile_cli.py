@@ -99,6 +99,7 @@ def test_a_bag_without_the_seals_sigma_is_not_analysed_with_another_seals():
     assert settings_for(run).surface_sigma == 1e-7
 
 
+@pytest.mark.slow  # a command-line process that loads the monitor and the bag reader
 def test_analyze_of_something_that_is_not_a_bag_is_refused(tmp_path):
     _one_line_error(
         _cli("analyze", str(tmp_path), "--out", str(tmp_path / "o")), "no metadata.yaml"

@@ -68,6 +68,7 @@ def _levels(trace):
     return {lvl for _, lvl, *_ in trace}
 
 
+@pytest.mark.slow  # the rig run with its faults into the monitor
 def test_a_torque_meter_reading_zero_is_not_ok_and_no_contact():
     _, trace = _run([DROPOUT])
     assert _levels(trace) == {OK}
@@ -80,6 +81,7 @@ def test_a_torque_meter_reading_zero_is_not_ok_and_no_contact():
     assert np.nanmax(after) < 0.1
 
 
+@pytest.mark.slow  # the rig run with its faults into the monitor
 def test_a_stuck_thermocouple_is_not_ok_and_its_jump_back_is_no_rate():
     _, trace = _run([STUCK])
     assert _levels(trace) == {OK}
@@ -93,6 +95,7 @@ def test_a_stuck_thermocouple_is_not_ok_and_its_jump_back_is_no_rate():
     assert later and all(0.5 < r < 3.0 for r in later)
 
 
+@pytest.mark.slow  # the rig run with its faults into the monitor
 def test_a_slow_drift_of_the_torque_meter_is_followed_by_its_baseline():
     _, trace = _run([DRIFT])
     assert _levels(trace) == {OK}
@@ -100,6 +103,7 @@ def test_a_slow_drift_of_the_torque_meter_is_followed_by_its_baseline():
     assert all(row[4] is None for row in trace)  # a drift is no implausible reading
 
 
+@pytest.mark.slow  # the rig run with its faults into the monitor
 def test_without_the_meter_checks_the_same_faults_raise_contact_alarms(monkeypatch):
     """The checks are what keeps these faults from alarming (the test can fail)."""
     monkeypatch.setattr(meters_module, "torque_dropped_out", lambda *a: False)

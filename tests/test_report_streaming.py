@@ -280,6 +280,7 @@ def _analysis(bag, reader_process):
     return run, result, offline.run_summary(run, settings, result)
 
 
+@pytest.mark.slow  # reader processes
 @pytest.mark.parametrize("start", ["fork", "interpreter"])
 def test_a_reader_process_gives_the_same_analysis(bags, monkeypatch, start):
     """The bag read, digested and its frames checked in a second process (what long bags get):
@@ -310,6 +311,7 @@ def test_a_reader_process_gives_the_same_analysis(bags, monkeypatch, start):
     assert an_b.status().values == an_a.status().values
 
 
+@pytest.mark.slow  # reader processes
 def test_a_reader_process_raises_the_errors_of_the_bag(tmp_path):
     from seal_sim_pkg.interface.bags import BagError
 
@@ -324,6 +326,7 @@ def test_a_reader_process_raises_the_errors_of_the_bag(tmp_path):
             offline.analyze_stream(bad, settings, offline.BagRun(), reader_process=reader_process)
 
 
+@pytest.mark.slow  # reader processes
 def test_a_killed_reader_process_is_an_error_at_once(bags):
     import os
     import signal
@@ -400,6 +403,7 @@ def test_frames_waiting_for_a_stopped_stream_stay_bounded(monkeypatch):
     assert len([c for c in checks.flush() if isinstance(c, CheckedFrame)]) == 20
 
 
+@pytest.mark.slow  # reader processes
 def test_a_reader_process_ends_when_its_caller_is_killed(bags):
     """The caller killed (the OOM killer, a CI timeout): the forked reader does not linger."""
     import os
@@ -473,6 +477,7 @@ def test_an_error_the_caller_cannot_rebuild_is_raised_as_its_text(bags, monkeypa
         rd.header()
 
 
+@pytest.mark.slow  # reader processes
 @pytest.mark.parametrize("reader_process", [False, True])
 def test_the_pass_reports_its_progress(bags, reader_process):
     """progress(fraction, data time done): non-decreasing, ending at 1 and the tilt span."""

@@ -297,6 +297,7 @@ def test_the_foxglove_layout_plots_fields_the_trend_messages_have():
     assert placed == set(layout["configById"])
 
 
+@pytest.mark.slow  # three command-line processes
 def test_seal_rig_view_refuses_bad_input_by_name(tmp_path):
     import subprocess
     import sys
