@@ -280,6 +280,7 @@ def _analysis(bag, reader_process):
     return run, result, offline.run_summary(run, settings, result)
 
 
+@pytest.mark.slow  # reader processes
 @pytest.mark.parametrize("start", ["fork", "interpreter"])
 def test_a_reader_process_gives_the_same_analysis(bags, monkeypatch, start):
     """The bag read, digested and its frames checked in a second process (what long bags get):
@@ -310,6 +311,7 @@ def test_a_reader_process_gives_the_same_analysis(bags, monkeypatch, start):
     assert an_b.status().values == an_a.status().values
 
 
+@pytest.mark.slow  # reader processes
 def test_a_reader_process_raises_the_errors_of_the_bag(tmp_path):
     from seal_sim_pkg.interface.bags import BagError
 
@@ -324,6 +326,7 @@ def test_a_reader_process_raises_the_errors_of_the_bag(tmp_path):
             offline.analyze_stream(bad, settings, offline.BagRun(), reader_process=reader_process)
 
 
+@pytest.mark.slow  # reader processes
 def test_a_killed_reader_process_is_an_error_at_once(bags):
     import os
     import signal
@@ -368,6 +371,7 @@ def test_frames_waiting_for_a_stopped_stream_stay_bounded(monkeypatch):
     from seal_monitor_pkg.core.assembler import FrameAssembler
     from seal_monitor_pkg.core.pipeline import CheckedFrame, CheckedFrames
     from seal_monitor_pkg.core.settings import MonitorSettings
+    from seal_sim_pkg.core.rig import block_rows
     from seal_sim_pkg.interface.contract import CONTACT_CHANNELS, TILT_CHANNELS, film_channels
 
     monkeypatch.setattr(FrameAssembler, "MAX_PENDING_FRAMES", 20)
@@ -377,11 +381,19 @@ def test_frames_waiting_for_a_stopped_stream_stay_bounded(monkeypatch):
     for k in range(200):
         t = (k * per_block + np.arange(1, per_block + 1)) / FS
         psi = np.mod(N_RAD_S * t, 2 * math.pi)
-        tilt = np.column_stack((t, psi, 1e-4 * np.cos(psi), 1e-4 * np.sin(psi), 0.0 * t))
-        film = np.column_stack((t, np.full((4, t.size), C0).T))
+        tilt = block_rows(
+            TILT_CHANNELS,
+            t=t,
+            shaft_angle=psi,
+            gamma_xi=1e-4 * np.cos(psi),
+            gamma_eta=1e-4 * np.sin(psi),
+            u_z=0.0,
+        )
+        film = block_rows(film_channels(3), t=t, h_min=C0, probe_0=C0, probe_1=C0, probe_2=C0)
         blocks = [("tilt", TILT_CHANNELS, tilt), ("film", film_channels(3), film)]
         if k < 10:  # then the contact stream stops
-            blocks.append(("contact", CONTACT_CHANNELS, np.column_stack((t, 0 * t, 0 * t, 0 * t))))
+            contact = block_rows(CONTACT_CHANNELS, t=t, f_z=0.0, m_xi=0.0, m_eta=0.0)
+            blocks.append(("contact", CONTACT_CHANNELS, contact))
         for kind, channels, rows in blocks:
             formed += [c for c in checks.feed(kind, channels, rows) if isinstance(c, CheckedFrame)]
         assert len(checks.assembler._pending) <= 21
@@ -391,6 +403,7 @@ def test_frames_waiting_for_a_stopped_stream_stay_bounded(monkeypatch):
     assert len([c for c in checks.flush() if isinstance(c, CheckedFrame)]) == 20
 
 
+@pytest.mark.slow  # reader processes
 def test_a_reader_process_ends_when_its_caller_is_killed(bags):
     """The caller killed (the OOM killer, a CI timeout): the forked reader does not linger."""
     import os
@@ -464,6 +477,7 @@ def test_an_error_the_caller_cannot_rebuild_is_raised_as_its_text(bags, monkeypa
         rd.header()
 
 
+@pytest.mark.slow  # reader processes
 @pytest.mark.parametrize("reader_process", [False, True])
 def test_the_pass_reports_its_progress(bags, reader_process):
     """progress(fraction, data time done): non-decreasing, ending at 1 and the tilt span."""

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.cm import ScalarMappable
 from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
@@ -372,8 +373,10 @@ def plot_sweep(
     ax.legend(handles=handles + extra[0], fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_xlabel(_label(x))
     ax.set_ylabel(_label(y))
-    ax.set_xlim(_Grid.edges(grid.xs)[[0, -1]] if grid.is_grid else None)
-    ax.set_ylim(_Grid.edges(grid.ys)[[0, -1]] if grid.is_grid else None)
+    if grid.is_grid:
+        x_edges, y_edges = _Grid.edges(grid.xs), _Grid.edges(grid.ys)
+        ax.set_xlim(float(x_edges[0]), float(x_edges[-1]))
+        ax.set_ylim(float(y_edges[0]), float(y_edges[-1]))
     ax.set_title(f"regimes ({table.num_rows} cases); thick line: contact boundary")
     path = maps / "regimes.png"
     fig.savefig(path, dpi=110)
@@ -385,6 +388,7 @@ def plot_sweep(
         ax = fig.add_subplot()
         finite = vals[np.isfinite(vals)]
         vmax = float(np.percentile(finite, 99)) if finite.size else None
+        m: ScalarMappable
         if grid.is_grid:
             m = ax.pcolormesh(
                 _Grid.edges(grid.xs), _Grid.edges(grid.ys), grid.values(vals), vmax=vmax
@@ -411,7 +415,7 @@ def plot_sweep(
             if np.any(np.isfinite(ratio))
             else 1.0,
         )
-        kw = {"cmap": "RdBu_r", "vmin": -lim, "vmax": lim}
+        kw: dict[str, Any] = {"cmap": "RdBu_r", "vmin": -lim, "vmax": lim}
         if grid.is_grid:
             m = ax.pcolormesh(_Grid.edges(grid.xs), _Grid.edges(grid.ys), grid.values(ratio), **kw)
             _boundaries(ax, grid, codes)

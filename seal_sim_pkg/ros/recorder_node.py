@@ -38,13 +38,16 @@ import shutil
 import signal
 import sys
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import IO, Any
 
 import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -142,7 +145,7 @@ class _LibYAML:
     def __init__(self, typ: str = "safe", **_: object) -> None:
         self.default_flow_style: bool | None = False
 
-    def dump(self, data: object, stream: object) -> None:
+    def dump(self, data: object, stream: IO[str]) -> None:
         yaml.dump(
             data,
             stream,
@@ -153,17 +156,18 @@ class _LibYAML:
 
 
 @contextlib.contextmanager
-def _libyaml_for_rosbags():
+def _libyaml_for_rosbags() -> Iterator[None]:
     """Run rosbags' Writer with :class:`_LibYAML` (this process's writes only)."""
     saved = getattr(rosbags_writer, "YAML", None)
     if saved is None:  # another rosbags: leave it as it is
         yield
         return
-    rosbags_writer.YAML = _LibYAML
+    # rosbags calls only YAML(typ=...) and .dump(data, stream), which _LibYAML provides
+    setattr(rosbags_writer, "YAML", _LibYAML)  # noqa: B010 (rosbags does not export the name)
     try:
         yield
     finally:
-        rosbags_writer.YAML = saved
+        setattr(rosbags_writer, "YAML", saved)  # noqa: B010
 
 
 def _data_time(messages: list[tuple[str, int, bytes]], first: bool = False) -> float | None:
@@ -190,10 +194,10 @@ def _reason(exc: BaseException) -> str:
     return str(exc) or type(exc).__name__
 
 
-def _qos_to_rosbags(q):
+def _qos_to_rosbags(q: QoSProfile) -> Qos:
     """An rclpy QoSProfile as rosbags' Qos (for offered_qos_profiles)."""
 
-    def t(d):
+    def t(d: Duration) -> QosTime:
         ns = d.nanoseconds
         return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
 
@@ -234,13 +238,14 @@ class SegmentedBagWriter:
                 f"parameter 'bag_path' = '{self.path}' cannot be written: {exc.strerror or exc}"
             ) from None
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
-        self.connections: dict[str, tuple[str, list]] = {}  # topic -> (msgtype, [Qos])
-        self.files: list[dict] = []
+        self.connections: dict[str, tuple[str, list[Qos]]] = {}  # topic -> (msgtype, [Qos])
+        #: metadata.yaml's documents (YAML mappings as rosbags writes them)
+        self.files: list[dict[str, Any]] = []
         self.file_counts: dict[str, dict[str, int]] = {}  # split name -> topic -> messages
-        self.topic_meta: dict[str, dict] = {}
-        self.meta: dict | None = None
+        self.topic_meta: dict[str, dict[str, Any]] = {}
+        self.meta: dict[str, Any] | None = None
         #: each split's entry in metadata.yaml, as text (with the entry it was dumped from)
-        self._entry_text: dict[str, tuple[dict, str]] = {}
+        self._entry_text: dict[str, tuple[dict[str, Any], str]] = {}
         self.segment = 0
         #: splits lost after they were written (the folder or files deleted while recording)
         self.lost: list[str] = []
@@ -250,7 +255,7 @@ class SegmentedBagWriter:
         #: bytes of the split files written
         self.bytes_written = 0
 
-    def add_topic(self, topic: str, msgtype: str, qos_profiles: list) -> None:
+    def add_topic(self, topic: str, msgtype: str, qos_profiles: list[Qos]) -> None:
         self.connections[topic] = (msgtype, qos_profiles)
 
     def write_segment(self, messages: list[tuple[str, int, bytes]]) -> None:
@@ -318,7 +323,7 @@ class SegmentedBagWriter:
                 self._write_metadata()
         return gone
 
-    def _merge(self, seg: dict, name: str) -> None:
+    def _merge(self, seg: dict[str, Any], name: str) -> None:
         if self.meta is None:
             self.meta = dict(seg)
             self.meta["files"] = []
@@ -342,7 +347,7 @@ class SegmentedBagWriter:
             return None
         return int(st.f_bavail * st.f_frsize)
 
-    def _metadata_text(self, m: dict) -> str:
+    def _metadata_text(self, m: dict[str, Any]) -> str:
         """metadata.yaml's text: what changes dumped anew, each split's entry dumped once.
 
         The list of splits grows by one a split; dumped whole after each it cost 1.9 s a split
@@ -403,8 +408,61 @@ class SegmentedBagWriter:
 class RecorderNode(Node):
     """Records the rig's topics into a rosbag2 MCAP bag (see module docstring)."""
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_RECORDER, **kwargs)
+        bag_path, topics, split = self._declare_parameters()
+        self.writer = SegmentedBagWriter(Path(bag_path))
+        # the write path's state (what /diagnostics reports)
+        self._held: list[list[tuple[str, int, bytes]]] = []  # splits not yet written, oldest first
+        self._held_bytes = 0
+        self.messages_written = 0
+        self.messages_lost = 0
+        #: data time span (s) of the messages dropped (first, last), of the blocks among them
+        self.lost_span: tuple[float, float] | None = None
+        self.write_failures = 0
+        self.write_error = ""  # why the last write failed ('' once a write succeeded again)
+        self._failing_since: float | None = None  # monotonic time the writes began to fail
+        self._written_t: float | None = None  # data time of the last block written
+        #: data time of the last block in the splits metadata.yaml lists (what a reader gets)
+        self.last_data_time: float | None = None
+        self._reported: tuple[int, str] | None = None
+        self.wanted = topics
+        self.subscribed: dict[str, object] = {}
+        self.counts: dict[str, int] = {}
+        self._buffer: list[tuple[str, int, bytes]] = []
+        for topic in topics:
+            if topic in KNOWN_TOPICS:
+                type_name, rel, dur = KNOWN_TOPICS[topic]
+                qos = QoSProfile(
+                    history=HistoryPolicy.KEEP_LAST,
+                    depth=self.queue_depth,
+                    reliability=ReliabilityPolicy.RELIABLE
+                    if rel == "reliable"
+                    else ReliabilityPolicy.BEST_EFFORT,
+                    durability=DurabilityPolicy.TRANSIENT_LOCAL
+                    if dur == "transient_local"
+                    else DurabilityPolicy.VOLATILE,
+                )
+                self._subscribe(topic, type_name, qos)
+        # wall time, also with use_sim_time: splits bound what a kill loses in wall time, and a
+        # topic under a namespace is found before any /clock has come
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.1, self._discover, clock=steady)
+        self.create_timer(split, self._rotate, clock=steady)
+        self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, diagnostics_qos())
+        # a wall-clock timer: the status goes on when /clock (use_sim_time) stops
+        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        self._discover()
+        self.get_logger().info(
+            f"recording {', '.join(topics)} into {bag_path} (MCAP, split every {split:g} s)"
+        )
+
+    def _declare_parameters(self) -> tuple[str, list[str], float]:
+        """Declare and check the parameters; returns bag_path, topics and split_duration_s.
+
+        Also sets ``max_held_bytes`` and ``queue_depth``. A bad value is a RecorderError naming
+        it, before anything is written.
+        """
         self.declare_parameter(
             "bag_path",
             "",
@@ -484,51 +542,7 @@ class RecorderNode(Node):
                 f"[{RECORD_DEPTH}, 1000000]"
             )
         self.queue_depth = int(depth)
-        self.writer = SegmentedBagWriter(Path(bag_path))
-        # the write path's state (what /diagnostics reports)
-        self._held: list[list[tuple[str, int, bytes]]] = []  # splits not yet written, oldest first
-        self._held_bytes = 0
-        self.messages_written = 0
-        self.messages_lost = 0
-        #: data time span (s) of the messages dropped (first, last), of the blocks among them
-        self.lost_span: tuple[float, float] | None = None
-        self.write_failures = 0
-        self.write_error = ""  # why the last write failed ('' once a write succeeded again)
-        self._failing_since: float | None = None  # monotonic time the writes began to fail
-        self._written_t: float | None = None  # data time of the last block written
-        #: data time of the last block in the splits metadata.yaml lists (what a reader gets)
-        self.last_data_time: float | None = None
-        self._reported: tuple[int, str] | None = None
-        self.wanted = topics
-        self.subscribed: dict[str, object] = {}
-        self.counts: dict[str, int] = {}
-        self._buffer: list[tuple[str, int, bytes]] = []
-        for topic in topics:
-            if topic in KNOWN_TOPICS:
-                type_name, rel, dur = KNOWN_TOPICS[topic]
-                qos = QoSProfile(
-                    history=HistoryPolicy.KEEP_LAST,
-                    depth=self.queue_depth,
-                    reliability=ReliabilityPolicy.RELIABLE
-                    if rel == "reliable"
-                    else ReliabilityPolicy.BEST_EFFORT,
-                    durability=DurabilityPolicy.TRANSIENT_LOCAL
-                    if dur == "transient_local"
-                    else DurabilityPolicy.VOLATILE,
-                )
-                self._subscribe(topic, type_name, qos)
-        # wall time, also with use_sim_time: splits bound what a kill loses in wall time, and a
-        # topic under a namespace is found before any /clock has come
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(0.1, self._discover, clock=steady)
-        self.create_timer(split, self._rotate, clock=steady)
-        self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, diagnostics_qos())
-        # a wall-clock timer: the status goes on when /clock (use_sim_time) stops
-        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
-        self._discover()
-        self.get_logger().info(
-            f"recording {', '.join(topics)} into {bag_path} (MCAP, split every {split:g} s)"
-        )
+        return bag_path, topics, split
 
     def _subscribe(self, topic: str, type_name: str, qos: QoSProfile) -> None:
         self.writer.add_topic(topic, type_name, [])
@@ -577,7 +591,7 @@ class RecorderNode(Node):
             self._subscribe(topic, type_name, qos)
             self.writer.add_topic(topic, type_name, [_qos_to_rosbags(q) for q in qos_list[:1]])
 
-    def _make_callback(self, topic: str):
+    def _make_callback(self, topic: str) -> Callable[[bytes], None]:
         clock = self.get_clock()
 
         def cb(data: bytes) -> None:
