@@ -173,6 +173,35 @@ def _declare_parameters(node: Node) -> dict[str, Any]:
     return defaults
 
 
+def _diagnostic(
+    level: int, name: str, message: str, hardware_id: str, values: dict[str, str]
+) -> DiagnosticStatus:
+    """A ``DiagnosticStatus`` of the monitor: its level as the one byte the message holds."""
+    return DiagnosticStatus(
+        level=level.to_bytes(1, "little"),
+        name=name,
+        message=message,
+        hardware_id=hardware_id,
+        values=[KeyValue(key=k, value=v) for k, v in values.items()],
+    )
+
+
+def _indicator_values(
+    name: str, level: int, t: float, onset: float, value: float, alert: float, danger: float
+) -> dict[str, str]:
+    """The values of a change of indicator ``name`` (seal/indicator_changes, docs/interfaces.md)."""
+    return {
+        "indicator": name,
+        "level": LEVEL_NAMES[level],
+        "data_time_s": f"{t:.6f}",
+        "onset_time_s": f"{onset:.6f}",
+        "value": f"{value:.6g}",
+        "unit": INDICATORS[name].unit,
+        "alert": f"{alert:g}",
+        "danger": f"{danger:g}",
+    }
+
+
 class MonitorNode(Node):
     """Machinery-protection style monitor of the seal rig."""
 
@@ -366,13 +395,7 @@ class MonitorNode(Node):
         self, st: Status, name: str, extra: dict[str, Any] | None = None
     ) -> DiagnosticStatus:
         values = dict(st.values, **(extra or {}))
-        return DiagnosticStatus(
-            level=st.level.to_bytes(1, "little"),
-            name=name,
-            message=st.message,
-            hardware_id=self.hardware_id,
-            values=[KeyValue(key=k, value=v) for k, v in values.items()],
-        )
+        return _diagnostic(st.level, name, st.message, self.hardware_id, values)
 
     def _publish_status(self, force: bool = False, diagnostics: bool = True) -> None:
         st = self.analyser.status()
@@ -473,26 +496,13 @@ class MonitorNode(Node):
         value: float,
     ) -> DiagnosticStatus:
         self._indicator_seq += 1
-        spec = INDICATORS[name]
         sp = self.analyser.channels[name].setpoints
         values = {
             **self._history_values(self._indicator_seq, previous),
-            "indicator": name,
-            "level": LEVEL_NAMES[level],
-            "data_time_s": f"{t:.6f}",
-            "onset_time_s": f"{onset:.6f}",
-            "value": f"{value:.6g}",
-            "unit": spec.unit,
-            "alert": f"{sp.alert:g}",
-            "danger": f"{sp.danger:g}",
+            **_indicator_values(name, level, t, onset, value, sp.alert, sp.danger),
         }
-        return DiagnosticStatus(
-            level=level.to_bytes(1, "little"),
-            name=monitor_indicator_status_name(name),
-            message=reason,
-            hardware_id=self.hardware_id,
-            values=[KeyValue(key=k, value=v) for k, v in values.items()],
-        )
+        status_name = monitor_indicator_status_name(name)
+        return _diagnostic(level, status_name, reason, self.hardware_id, values)
 
     def _publish_indicator_changes(self) -> None:
         """Every indicator level change not yet published, in order, on the history."""
