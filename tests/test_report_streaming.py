@@ -498,3 +498,17 @@ def test_seal_rig_analyze_shows_its_progress_unless_quiet(bags, tmp_path):
     assert loud.returncode == quiet.returncode == 0, loud.stderr + quiet.stderr
     assert "100.0%" in loud.stderr and "real time" in loud.stderr
     assert "100.0%" not in quiet.stderr
+
+
+def test_a_bag_without_block_data_gets_a_report_that_says_so(tmp_path):
+    """A recorder refused from the start (a full disk) leaves a bag of statuses only: the report
+    says there is nothing to analyse, with no figure and no traceback."""
+    with BlockBagWriter(tmp_path / "bag") as w:
+        w.write_seal_report(0.0, SIGMA, C0)
+        w.write_status(TOPIC_ALARM, 0.0, 3, "no data yet", {"level": "STALE"})
+    s = offline.analyze_to_dir(tmp_path / "bag", tmp_path / "out")
+    assert s["samples"] == 0 and s["note"] == "no block data in the bag"
+    assert [p.rsplit("/", 1)[-1] for p in s["report"]] == ["report.html"]
+    text = (tmp_path / "out" / "report.html").read_text()
+    assert "The bag holds no block data: nothing to analyse." in text
+    assert not list((tmp_path / "out").glob("*.png"))

@@ -198,7 +198,8 @@ class _Figures:
         self.events = events
         self.suffix = f" - {title}" if title else ""
         self.files: list[Path] = []
-        self.t_end = self.dg.t_last["tilt"]
+        # a bag without block data (a recorder refused from the start) has no end in data time
+        self.t_end = self.dg.t_last.get("tilt", math.nan)
         an = self.an
         self.speed = (
             abs(an.shaft_speed) if math.isfinite(an.shaft_speed) and an.shaft_speed > 0 else 1000.0
