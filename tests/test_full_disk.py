@@ -1,17 +1,29 @@
-"""A recorder that cannot write (a file-size limit: RLIMIT_FSIZE on its process) says so and
-keeps what it wrote; ``seal-rig run`` and scenario runs then report an incomplete record.
+"""A recorder that cannot write (a file-size limit, a full disk) says so and keeps what it
+wrote; ``seal-rig run`` and scenario runs then report an incomplete record.
 
-The limit is set on the running recorder with prlimit (the recorder ignores SIGXFSZ, so a write
-beyond the limit fails with EFBIG instead of killing it), raised again to give the space back.
-A full tmpfs (ENOSPC) takes the same path: docs/reliability.md has that run.
+Two ways to refuse the recorder's writes:
+
+* a file-size limit (RLIMIT_FSIZE), everywhere: set on the running recorder with prlimit (the
+  recorder ignores SIGXFSZ, so a write beyond the limit fails with EFBIG instead of killing it),
+  raised again to give the space back;
+* a full disk (ENOSPC): the bag on a small tmpfs, filled by a file the test writes and removes
+  again. Mounting one needs root (CAP_SYS_ADMIN): where it cannot be mounted these tests skip,
+  saying why; the file-size-limit tests, which take the same write path, run everywhere. On a
+  full disk the recorder does not retry while the file system says the held data cannot fit
+  (``statvfs``), a path the size limit does not reach.
 """
 
 from __future__ import annotations
 
+import errno
 import json
+import os
 import resource
 import signal
 import subprocess
+import time
+from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -69,9 +81,10 @@ def _limit(pid: int, soft: int) -> None:
     resource.prlimit(pid, resource.RLIMIT_FSIZE, (soft, UNLIMITED))
 
 
-def _start(L: Listener, env, tmp_path, held_mb: float):
+def _start(L: Listener, env, tmp_path, held_mb: float, disk: Path | None = None):
+    """The recorder (its bag in ``disk``, default ``tmp_path``) and a simulator at x1."""
     diags = L.subscribe(DiagnosticArray, TOPIC_DIAGNOSTICS, 100, _statuses)
-    bag = tmp_path / "bag"
+    bag = (disk or tmp_path) / "bag"
     rec = NodeProcess(
         "recorder",
         ["-p", f"bag_path:={bag}", "-p", f"max_held_mb:={held_mb}"],
@@ -131,66 +144,211 @@ def _no_half_splits(bag) -> None:
     assert not [p.name for p in bag.iterdir() if p.name.startswith(".split_")]
 
 
-def test_a_size_limit_is_reported_the_bag_stays_readable_and_recording_resumes_losing_nothing(
-    ros_env, tmp_path
-):
-    with Listener() as L:
-        diags, bag, rec, sim = _start(L, ros_env, tmp_path, held_mb=256.0)
-        with rec, sim:
-            _recorder(
-                L,
-                diags,
-                lambda st: _kept(st) > 1.0,
-                120,
-                "a bag with a second of data",
-            )
-            _limit(rec.proc.pid, LIMIT_BYTES)
-            st = _recorder(L, diags, lambda st: st[0] == ERROR, 30, "the recorder's ERROR")
-            _, name, message, values = st
-            assert name == RECORDER_STATUS_NAME
-            assert "cannot write the bag: File too large" in message, message
-            kept = float(values["last_data_time_s"])
-            assert f"up to t = {kept:.3f} s" in message and int(values["messages_held"]) > 0
-            # while it cannot write: the bag opens, holds what it says, nothing half written
-            _recorder(L, diags, lambda st: int(st[3]["write_failures"]) >= 3, 30, "3 failures")
-            t = _tilt_times(bag)
-            assert abs(t[-1] - kept) < 1e-6, (t[-1], kept)
-            _no_half_splits(bag)
-            assert rec.alive()
-            _limit(rec.proc.pid, UNLIMITED)  # the space is back
-            st = _recorder(
-                L,
-                diags,
-                lambda st: st[0] == OK and st[3]["messages_held"] == "0",
-                30,
-                "the recorder writing again",
-            )
-            assert st[3]["messages_lost"] == "0" and st[2] == "recording"
-            assert L.call(SetBool, SERVICE_PAUSE, SetBool.Request(data=True)).success
-            L.wait_for(
-                lambda: (
-                    (_latest(diags, SIMULATOR_HARDWARE_ID) or (0, "", "", {}))[3].get("paused")
-                    == "true"
-                ),
-                10,
-                "the simulator paused",
-            )
-            with L.lock:
-                published = int(_latest(diags, SIMULATOR_HARDWARE_ID)[3]["blocks_published"])
-            # the recorder takes what is in flight (on a loaded machine it runs behind)
-            L.wait_for(
-                lambda: _bag_count(bag, "/seal/tilt") == published,
-                60,
-                "every published block in the bag's splits",
-            )
-            assert rec.stop() == 0  # nothing lost: a clean exit
+def _refused_then_resumed(
+    L: Listener,
+    diags,
+    bag: Path,
+    rec: NodeProcess,
+    refuse: Callable[[], None],
+    give_back: Callable[[], None],
+    reason: str,
+) -> int:
+    """Refuse the recorder's writes, check what it says and holds, give the space back, check
+    it writes again and loses nothing; returns the blocks the simulator published."""
+    _recorder(L, diags, lambda st: _kept(st) > 1.0, 120, "a bag with a second of data")
+    refuse()
+    st = _recorder(L, diags, lambda st: st[0] == ERROR, 30, "the recorder's ERROR")
+    assert st[1] == RECORDER_STATUS_NAME
+    assert f"cannot write the bag: {reason}" in st[2], st[2]
+    held = int(st[3]["messages_held"])
+    # while it cannot write: a later status, more held; the bag opens, holds what it says,
+    # nothing half written
+    level, _, message, values = _recorder(
+        L, diags, lambda st: int(st[3]["messages_held"]) > held + 100, 30, "messages held"
+    )
+    assert level == ERROR and "cannot write the bag" in message, message
+    kept = float(values["last_data_time_s"])
+    assert f"up to t = {kept:.3f} s" in message
+    t = _tilt_times(bag)
+    assert abs(t[-1] - kept) < 1e-6, (t[-1], kept)
+    _no_half_splits(bag)
+    assert rec.alive()
+    give_back()  # the space is back
+    st = _recorder(
+        L,
+        diags,
+        lambda st: st[0] == OK and st[3]["messages_held"] == "0",
+        30,
+        "the recorder writing again",
+    )
+    assert st[3]["messages_lost"] == "0" and st[2] == "recording"
+    assert L.call(SetBool, SERVICE_PAUSE, SetBool.Request(data=True)).success
+    L.wait_for(
+        lambda: (
+            (_latest(diags, SIMULATOR_HARDWARE_ID) or (0, "", "", {}))[3].get("paused") == "true"
+        ),
+        10,
+        "the simulator paused",
+    )
+    with L.lock:
+        published = int(_latest(diags, SIMULATOR_HARDWARE_ID)[3]["blocks_published"])
+    # the recorder takes what is in flight (on a loaded machine it runs behind)
+    L.wait_for(
+        lambda: _bag_count(bag, "/seal/tilt") == published,
+        60,
+        "every published block in the bag's splits",
+    )
+    assert rec.stop() == 0  # nothing lost: a clean exit
+    return published
+
+
+def _every_sample_once(bag: Path, published: int) -> None:
     run = read_bag(bag)
     t = run.series("tilt")[1][:, 0]
     assert run.topics["/seal/tilt"]["count"] == published
     k = np.rint(t * FS)
     assert k[0] == 0 and np.all(np.diff(k) == 1)  # every sample, the held ones included
     _no_half_splits(bag)
+
+
+def test_a_size_limit_is_reported_the_bag_stays_readable_and_recording_resumes_losing_nothing(
+    ros_env, tmp_path
+):
+    with Listener() as L:
+        diags, bag, rec, sim = _start(L, ros_env, tmp_path, held_mb=256.0)
+        with rec, sim:
+
+            def refuse() -> None:
+                _limit(rec.proc.pid, LIMIT_BYTES)
+
+            def give_back() -> None:
+                # an EFBIG write is tried again at each split: three failures before the space
+                # comes back
+                _recorder(L, diags, lambda st: int(st[3]["write_failures"]) >= 3, 30, "3 failures")
+                _limit(rec.proc.pid, UNLIMITED)
+
+            published = _refused_then_resumed(
+                L, diags, bag, rec, refuse, give_back, "File too large"
+            )
+    _every_sample_once(bag, published)
     _no_write_path_traceback(rec.log())
+
+
+# ---------------------------------------------------------------------- a full disk (ENOSPC)
+def _mount_tmpfs(where: Path, size_bytes: int) -> str | None:
+    """Mount a tmpfs of ``size_bytes`` at ``where``; None, or why it cannot be mounted."""
+    if not hasattr(os, "geteuid") or os.geteuid() != 0:
+        return (
+            "mounting a small tmpfs needs root: the full-disk (ENOSPC) tests do not run here "
+            "(the file-size-limit tests cover the write path)"
+        )
+    where.mkdir(parents=True, exist_ok=True)
+    try:
+        res = subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", f"size={size_bytes},mode=0755", "tmpfs", str(where)],
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return f"cannot mount a tmpfs ({exc}): the full-disk (ENOSPC) tests do not run here"
+    if res.returncode != 0:
+        why = (res.stderr.strip().splitlines() or [f"exit code {res.returncode}"])[0]
+        return f"cannot mount a tmpfs ({why}): the full-disk (ENOSPC) tests do not run here"
+    return None
+
+
+@pytest.fixture
+def small_tmpfs(tmp_path):
+    """Mounts a tmpfs of the size asked for (bytes) and returns its folder; unmounted after."""
+    mounted: list[Path] = []
+
+    def mount(size_bytes: int) -> Path:
+        where = tmp_path / f"tmpfs{len(mounted)}"
+        why = _mount_tmpfs(where, size_bytes)
+        if why is not None:
+            pytest.skip(why)
+        mounted.append(where)
+        return where
+
+    yield mount
+    for where in mounted:
+        res = subprocess.run(["umount", str(where)], capture_output=True, timeout=30)
+        if res.returncode != 0:  # a process still holds a file there: detach it
+            subprocess.run(["umount", "-l", str(where)], capture_output=True, timeout=30)
+
+
+def _fill(path: Path) -> int:
+    """Take every free byte of the file system that holds ``path`` with that file (bytes)."""
+    n = 0
+    with open(path, "ab", buffering=0) as f:
+        for size in (1 << 20, 1 << 12):
+            chunk = b"\0" * size
+            while True:
+                try:
+                    n += f.write(chunk) or 0
+                except OSError as exc:
+                    if exc.errno != errno.ENOSPC:
+                        raise
+                    break
+    return n
+
+
+def test_a_full_disk_is_reported_the_bag_stays_readable_and_recording_resumes_losing_nothing(
+    ros_env, tmp_path, small_tmpfs
+):
+    disk = small_tmpfs(192 * 1024 * 1024)  # about 70 s of data at x1
+    fillers = [disk / "filler_0", disk / "filler_1"]
+    with Listener() as L:
+        diags, bag, rec, sim = _start(L, ros_env, tmp_path, held_mb=256.0, disk=disk)
+        with rec, sim:
+
+            def refuse() -> None:
+                assert _fill(fillers[0]) > 0
+                # the split that failed is removed again, its space free: taken too, so that
+                # the bag stays as the status says while the test reads it
+                _recorder(L, diags, lambda st: st[0] == ERROR, 30, "the recorder's ERROR")
+                _fill(fillers[1])
+
+            def give_back() -> None:
+                # the recorder does not try while the file system says the held data cannot
+                # fit (an attempt a split would fail each time): at most the one it may have
+                # begun as the disk filled up, in 4 s
+                with L.lock:
+                    failures = int(_latest(diags, RECORDER_HARDWARE_ID)[3]["write_failures"])
+                t_full = time.monotonic()
+                st = _recorder(
+                    L, diags, lambda st: time.monotonic() > t_full + 4.0, 30, "4 s of a full disk"
+                )
+                assert st[0] == ERROR and int(st[3]["free_bytes"]) < int(st[3]["bytes_held"])
+                assert int(st[3]["write_failures"]) <= failures + 1, (failures, st[3])
+                for f in fillers:
+                    f.unlink()
+
+            published = _refused_then_resumed(
+                L, diags, bag, rec, refuse, give_back, "No space left on device"
+            )
+    _every_sample_once(bag, published)
+    _no_write_path_traceback(rec.log())
+
+
+def test_seal_rig_run_on_a_full_disk_reports_an_incomplete_record_and_exits_non_zero(
+    small_tmpfs,
+):
+    disk = small_tmpfs(16 * 1024 * 1024)  # the bag of 10 s at x1 is about 24 MB
+    out = disk / "run"
+    res = subprocess.run(
+        [str(BIN / "seal-rig"), "run", "set1_light_contact", "--duration", "10", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert res.returncode == 1, res.stdout + res.stderr
+    assert "the record is incomplete: the recorder exited with code 1" in res.stderr, res.stderr
+    assert "cannot write the bag: No space left on device" in res.stderr, res.stderr
+    assert "INCOMPLETE" in res.stdout
+    assert "Traceback" not in res.stderr, res.stderr
+    read_bag(out / "bag")  # what it holds opens
 
 
 def test_more_than_it_can_hold_is_dropped_counted_and_the_exit_code_says_so(ros_env, tmp_path):
