@@ -21,7 +21,8 @@ it (``seal/truth``, one record per block):
 
 * **nothing lost outside the faults**: every block of every simulator run is in the bag, on each
   of the three block streams, except those a ``lost_blocks`` fault on that stream dropped; the
-  truth itself has no gap; the meter stream's samples have none;
+  truth itself has no gap; the meter stream's samples have none but where a ``lost_blocks``
+  fault on the meter stream dropped messages;
 * **no contact alarm without contact or a fault that says so**: every change of the monitor
   to WARN or ERROR (from its alarm history as recorded) has contact in the truth from 0.05 s
   before it to 3 s after a contact ends (the catalogue's rule), or else a fault named in the
@@ -260,6 +261,10 @@ class Soak:
         rig, args = self.rig, self.args
         duration = float(args.duration)
         rig.start()
+        # the clock starts with the stream: a simulator starting up on a loaded machine (a
+        # minute at load 20) answers no parameter change in time, and a fault set then was
+        # reported refused although it was applied later
+        rig.wait(lambda: bool(rig.truth), 600.0, "the simulator's first block")
         t0 = time.monotonic()
         restarts = self._plan_restarts(duration)
         short = duration < 600.0
@@ -414,6 +419,7 @@ def check_blocks(data: dict[str, Any]) -> dict[str, Any]:
             if b0 - a1 > 1.5 * dt:
                 truth_gaps += 1
     out["truth_records"] = sum(len(r) for r in truth_runs)
+    out["data_s"] = sum(r[-1][2][0] - r[0][1] for r in truth_runs if r)
     out["truth_gaps"] = truth_gaps
     for stream, recs in data["blocks"].items():
         runs = _runs(recs)
@@ -449,17 +455,32 @@ def check_blocks(data: dict[str, Any]) -> dict[str, Any]:
             st["after_last_truth"] += sum(1 for k in extra if k > last)
             st["extra"] += sum(1 for k in extra if k <= last)
         out["streams"][stream] = st
-    # the meters: every meter sample of each run (none of the faults drops them)
+    # the meters: every meter sample of each run, but for the messages a lost_blocks fault on
+    # the meter stream dropped (the truth of the blocks the gap spans names it)
     meter_runs = _runs([(ts, t, k) for ts, t, k in data["meters"]])
-    gaps = 0
-    for run in meter_runs:
+    if len(meter_runs) != len(truth_runs):
+        out["problems"].append(
+            f"meters: {len(meter_runs)} runs in the bag, the truth has {len(truth_runs)}"
+        )
+    gaps = to_faults = 0
+    for run, truth in zip(meter_runs, truth_runs, strict=False):
         k = np.concatenate([x for _, _, x in run]) if run else np.empty(0)
-        if k.size > 2:
-            d = np.diff(k)
-            stride = np.median(d)
-            gaps += int(np.count_nonzero(d > stride + 0.5))
+        if k.size <= 2:
+            continue
+        t0 = np.array([t for _, t, _ in truth])
+        t1 = np.array([p[0] for _, _, p in truth])
+        d = np.diff(k)
+        stride = np.median(d)
+        for i in np.flatnonzero(d > stride + 0.5):
+            a, b = k[i] / SAMPLE_RATE, k[i + 1] / SAMPLE_RATE  # the samples either side
+            spanned = np.flatnonzero((t1 > a) & (t0 < b))
+            if any(_lost_to_fault(truth[j][2][2], "meters") for j in spanned):
+                to_faults += 1
+            else:
+                gaps += 1
     out["meter_runs"] = len(meter_runs)
     out["meter_gaps"] = gaps
+    out["meter_gaps_to_faults"] = to_faults
     return out
 
 
@@ -554,14 +575,15 @@ def monitor_lag(data: dict[str, Any]) -> dict[str, float]:
     for ts, t, _ in data["status"]:
         if not math.isfinite(t):
             continue
-        # the run whose data time t was recorded last before this status (a status near a
-        # restart may be of either run)
+        # the run this status's data time is of: the current run if it reaches t, else the one
+        # before (analysed late, after a restart); a run long gone that reached t too is not it.
+        # Stamps are the recorder's receive times: a recorder starved of CPU stamps a block's
+        # truth after the monitor's status of it (0 then)
         best = math.inf
-        for stamps, t1 in runs:
-            if t1[0] <= t <= t1[-1]:
-                sent = float(np.interp(t, t1, stamps))
-                if sent <= ts + 0.5e9:
-                    best = min(best, (ts - sent) * 1e-9)
+        for stamps, t1 in reversed([r for r in runs if r[0][0] <= ts][-2:]):
+            if t1[0] - 0.02 <= t <= t1[-1] + 0.02:  # a block's last sample: its t_end, rounded
+                best = max(ts - float(np.interp(t, t1, stamps)), 0.0) * 1e-9
+                break
         if math.isfinite(best):
             lags.append(best)
     if not lags:
@@ -615,15 +637,35 @@ def check_recovery(data: dict[str, Any], restarts: list[dict[str, Any]]) -> list
             for ts, t, _ in data["status"]:
                 if stale is None or ts >= stale["stamp"]:
                     break
-                if ts >= old[0][0] and math.isfinite(t) and t > prev_t:
+                if ts < old[0][0] or not math.isfinite(t):
+                    continue
+                if t < prev_t - 0.5:  # from the run before's data (analysed late) to this run's
+                    prev_t = -math.inf
+                if t > prev_t:
                     if ts > last_ns:
                         ref = ts
                     prev_t = t
             if ref > last_ns:
                 entry["monitor_behind_s"] = (ref - last_ns) * 1e-9
             last_ns = ref
+            # the first change of the new run's data to a level other than STALE: a monitor
+            # behind the stream still analyses the old run's last blocks after the new run's
+            # first went out (a data time beyond what the new run had sent by then)
+            new_stamps = np.array([x[0] for x in new], dtype=float)
+            new_t = np.array([x[2][0] for x in new])
+
+            def of_new_run(
+                c: dict[str, Any], stamps: np.ndarray = new_stamps, t_sent: np.ndarray = new_t
+            ) -> bool:
+                return bool(c["t"] <= float(np.interp(float(c["stamp"]), stamps, t_sent)) + 0.5)
+
             back = next(
-                (c for c in changes if c["stamp"] >= first_ns and c["level"] != STALE), None
+                (
+                    c
+                    for c in changes
+                    if c["stamp"] >= first_ns and c["level"] != STALE and of_new_run(c)
+                ),
+                None,
             )
             entry["stale_after_s"] = None if stale is None else (stale["stamp"] - last_ns) * 1e-9
             entry["stale_bound_s"] = s.stale_timeout_s + STALE_EXTRA_S
@@ -703,6 +745,9 @@ def table(res: dict[str, Any]) -> str:
         "| what | result |",
         "|---|---|",
         f"| run | {res['duration_s']:.0f} s at x1, seed {res['seed']}, load {res['load']} |",
+        f"| pace achieved | {b.get('data_s', math.nan):.0f} s of data in {res['wall_s']:.0f} s "
+        f"of wall time: x{b.get('data_s', math.nan) / res['wall_s']:.2f} (restarts' gaps "
+        "included) |",
         f"| faults injected | {f['count']} ({_items(f['by_type'])}) |",
         f"| operating steps | {res['steps']} (shaft speed among "
         f"{', '.join(f'{s:g}' for s in SPEEDS)} rad/s) |",
@@ -719,7 +764,8 @@ def table(res: dict[str, Any]) -> str:
             "truth without its block |"
         )
     lines += [
-        f"| meter samples | {b['meter_runs']} runs, gaps {b['meter_gaps']} |",
+        f"| meter samples | {b['meter_runs']} runs, {b.get('meter_gaps_to_faults', 0)} gaps "
+        f"where lost_blocks faults dropped meter messages, **{b['meter_gaps']} gaps otherwise** |",
         f"| alarms (changes to WARN/ERROR) | {a['alarms']}: {a['with_contact']} with contact "
         f"({a['with_contact_before_a_restart']} in the grace of a contact the simulator "
         f"stopped in), {a['with_fault']} with a fault named "
