@@ -1,49 +1,243 @@
-"""`reference` and `live` against stored figures of a fine run, on the four presets.
+"""The fidelity levels against stored fine-run figures, the orbit class, the convergence check.
 
-Fine run: 128 uniform theta lines, 8 radial film nodes, 16 contact nodes, ROS34PW2 at
-rtol = atol = 1e-7; tau_end 1200, statistics over the second half (docs/validation.md,
-"Convergence", where a finer run, 256 graded lines x 16 x 16 at 1e-8, agrees with it to 0.005 C0
-and 0.2 %). The bounds are those of docs/validation.md: reference h_min/C0 min and max within
-0.01, contact force peak and mean within 5 %, contact-time fraction within 0.02; live h_min
-within 0.01 C0 and contact statistics within 10 %.
-
-Set 2 is aperiodic: two fine runs (uniform and graded grid) differ by 0.035 C0 in the upper
-envelope over this window, so its h_min maximum is held to that spread (0.04) rather than
-0.01; every other figure of it to the bounds.
+The stored figures (tests/data/convergence_fine.json, written by the command it names) are the
+fine runs of the convergence set (docs/validation.md, "The convergence set": 256 graded lines x
+16 radial film nodes x 16 contact nodes, ROS34PW2 at 1e-7, tau_end 3000, 256 samples per
+revolution, statistics over the second half) in three realisations each (rotor run-out x1,
+x1.001, x0.999). A level is held to the bounds of docs/validation.md against the range of the
+three: reference h_min/C0 min and max within 0.01, contact force peak and mean within 5 %,
+contact-time fraction within 0.02; live 0.02 C0 and 10 %; and to the fine runs' orbit class.
+The CI subset: a representative case of every kind the set holds (periodic light and no
+contact, aperiodic heavy contact, continuous heavy contact at low coning, the flat face in
+both readings, impact-rebound).
 """
+
+import json
+import math
+import subprocess
+import sys
 
 import pytest
 
-from seal_sim_pkg.core.analysis import summarize
+from seal_sim_pkg.app.convergence import check_convergence, check_lines, finer_level
+from seal_sim_pkg.app.sweep import run_case
+from seal_sim_pkg.core.analysis import (
+    APERIODIC_RETURN_ERROR,
+    IMPACT_CONTACT_TIME_FRACTION,
+    orbit_class,
+    summarize,
+)
+from seal_sim_pkg.core.params import ParameterError, SealParameters, load_parameter_file
 from seal_sim_pkg.core.simulation import Simulation
+from seal_sim_pkg.interface.files import preset_path
 
-from conftest import preset
+from conftest import REPO, preset
 
-pytestmark = [pytest.mark.validation, pytest.mark.slow]
-
-#: fine-run figures: h_min/C0 min, max; contact force max, mean (N); contact time fraction
-FINE = {
-    "set1_light_contact": (0.50377, 0.67877, 16.48, 4.445, 1.000),
-    "set1_no_contact": (0.41638, 0.61167, 0.0, 0.0, 0.000),
-    "set2_heavy_contact": (0.28976, 2.57875, 212.89, 28.752, 0.569),
-    "set1_flat_face": (0.07324, 0.23577, 149.17, 89.995, 1.000),
-}
-BOUNDS = {"reference": (0.01, 0.05, 0.02), "live": (0.01, 0.10, 0.02)}
-HMAX_BOUND = {"set2_heavy_contact": 0.04}
+DATA = REPO / "tests" / "data" / "convergence_fine.json"
+BOUNDS = {"reference": (0.01, 0.05, 0.02), "live": (0.02, 0.10, 0.02)}
 
 
+def _stored() -> dict:
+    return json.loads(DATA.read_text())
+
+
+def _case_params(case: dict, fidelity: str) -> SealParameters:
+    over = dict(case["parameters"])
+    values = {**load_parameter_file(preset_path(over.pop("preset"))), **over}
+    n = float(values["shaft_speed"])
+    window = _stored()["window"]
+    values.update(
+        tau_end=window["tau_end"],
+        sample_rate=window["samples_per_revolution"] * n / (2.0 * math.pi),
+        fidelity=fidelity,
+    )
+    return SealParameters.from_mapping(values)
+
+
+def _subset() -> list[str]:
+    return _stored()["ci_subset"]
+
+
+@pytest.mark.validation
+@pytest.mark.slow
 @pytest.mark.parametrize("fidelity", ["reference", "live"])
-@pytest.mark.parametrize("name", sorted(FINE))
-def test_fidelity_levels_are_converged_against_the_fine_run(name, fidelity):
-    p = preset(name, fidelity=fidelity, tau_end=1200.0)
+@pytest.mark.parametrize("name", _subset())
+def test_fidelity_levels_hold_their_bounds_against_the_stored_fine_runs(name, fidelity):
+    case = _stored()["cases"][name]
+    p = _case_params(case, fidelity)
     sim = Simulation(p)
     s = summarize(sim.run(), p, sim.derived, sim.status, 1.0)
     assert s["status"] == "ok"
-    h_lo, h_hi, f_max, f_mean, ctf = FINE[name]
+    fine = case["fine"]
     dh, df, dctf = BOUNDS[fidelity]
-    got = s["h_min_over_C0"]
-    assert got["min"] == pytest.approx(h_lo, abs=dh)
-    assert got["max"] == pytest.approx(h_hi, abs=HMAX_BOUND.get(name, dh))
-    assert s["contact_force_max_N"] == pytest.approx(f_max, rel=df, abs=1e-3)
-    assert s["contact_force_mean_N"] == pytest.approx(f_mean, rel=df, abs=1e-3)
-    assert s["contact_time_fraction"] == pytest.approx(ctf, abs=dctf)
+    got = {
+        "hmin": s["h_min_over_C0"]["min"],
+        "hmax": s["h_min_over_C0"]["max"],
+        "fmax": s["contact_force_max_N"],
+        "fmean": s["contact_force_mean_N"],
+        "ctf": s["contact_time_fraction"],
+    }
+    for key, value in got.items():
+        lo = min(f[key] for f in fine)
+        hi = max(f[key] for f in fine)
+        if key in ("hmin", "hmax"):
+            tol_lo = tol_hi = dh
+        elif key == "ctf":
+            tol_lo = tol_hi = dctf
+        else:
+            tol_lo, tol_hi = df * lo + 1e-3, df * hi + 1e-3
+        assert lo - tol_lo <= value <= hi + tol_hi, (key, value, lo, hi)
+    assert s["orbit_class"] in {f["orbit_class"] for f in fine}
+
+
+@pytest.mark.unit
+def test_the_stored_fine_runs_name_their_command_and_numerics():
+    doc = _stored()
+    assert "bench/convergence_set.py" in doc["command"]
+    num = doc["fine_numerics"]
+    assert num["n_theta"] >= 256 and num["n_radial"] >= 16 and num["n_radial_contact"] >= 16
+    assert num["rtol"] <= 1e-7 and num["atol"] <= 1e-7
+    for name in doc["ci_subset"]:
+        assert len(doc["cases"][name]["fine"]) == 3, name
+
+
+def _summary(**over):
+    s = {
+        "status": "ok",
+        "derived": {"F_cls": 700.0},
+        "contact_force_max_N": 10.0,
+        "contact_time_fraction": 1.0,
+        "poincare": {"return_error_rel": 0.001},
+    }
+    for k, v in over.items():
+        if k == "return_error":
+            s["poincare"] = {"return_error_rel": v}
+        else:
+            s[k] = v
+    return s
+
+
+@pytest.mark.unit
+def test_orbit_class_names_periodic_aperiodic_and_impact_rebound_motion():
+    assert orbit_class(_summary()) == "periodic"
+    assert orbit_class(_summary(contact_force_max_N=0.0, contact_time_fraction=0.0)) == "periodic"
+    assert orbit_class(_summary(return_error=2 * APERIODIC_RETURN_ERROR)) == "aperiodic"
+    # heavy impacts with the face off the rotor between them, periodic or not
+    impacts = {"contact_force_max_N": 300.0, "contact_time_fraction": 0.5}
+    assert orbit_class(_summary(**impacts)) == "impact_rebound"
+    assert orbit_class(_summary(**impacts, return_error=0.2)) == "impact_rebound"
+    # heavy but continuous contact is not impact-rebound; light intermittent contact neither
+    assert orbit_class(_summary(contact_force_max_N=300.0)) == "periodic"
+    just = IMPACT_CONTACT_TIME_FRACTION
+    assert orbit_class(_summary(contact_force_max_N=300.0, contact_time_fraction=just)) == (
+        "periodic"
+    )
+    assert orbit_class(_summary(contact_force_max_N=50.0, contact_time_fraction=0.5)) == (
+        "periodic"
+    )
+    assert orbit_class({"status": "failed: step size too small", "derived": {}}) == "failed"
+
+
+@pytest.mark.unit
+def test_the_summary_holds_the_orbit_class():
+    p = preset("set1_light_contact", tau_end=60.0)
+    sim = Simulation(p)
+    s = summarize(sim.run(), p, sim.derived, sim.status, 1.0)
+    assert s["orbit_class"] == orbit_class(s)
+
+
+@pytest.mark.unit
+def test_each_level_is_checked_against_the_next_finer_one():
+    assert finer_level("live") == "reference"
+    assert finer_level("reference") == "fine"
+    assert finer_level("custom") == "fine"
+    with pytest.raises(ParameterError, match="'fidelity' = 'fine' is the finest level"):
+        finer_level("fine")
+
+
+@pytest.mark.unit
+def test_the_check_reports_a_converged_case():
+    p = preset("set1_light_contact", tau_end=120.0)
+    rep = check_convergence(p, window_tau=120.0, realisations=1)
+    assert (rep["level"], rep["finer_level"], rep["window_tau"]) == ("live", "reference", [60, 120])
+    assert rep["converged"], rep["problems"]
+    assert rep["run"]["orbit_class"] == rep["finer"][0]["orbit_class"]
+    assert abs(rep["differences"]["h_min_min_C0"]) < 0.02
+    assert "converged" in check_lines(rep)[-1]
+
+
+@pytest.mark.unit
+def test_the_check_warns_where_the_level_is_not_converged():
+    # a deliberately coarse grid: 8 uniform lines and 2 radial nodes on set 2's heavy contact
+    p = preset(
+        "set2_heavy_contact",
+        tau_end=150.0,
+        fidelity="custom",
+        n_theta=8,
+        theta_grading=1.0,
+        theta_grading_tilt=0.0,
+        n_radial=2,
+        n_radial_contact=2,
+        rtol=1e-3,
+        atol=1e-3,
+    )
+    rep = check_convergence(p, window_tau=150.0, realisations=1)
+    assert rep["finer_level"] == "fine"
+    assert not rep["converged"]
+    assert rep["problems"]
+    assert check_lines(rep)[-1].startswith("warning: custom is not converged for this case")
+
+
+@pytest.mark.unit
+def test_the_check_reuses_the_summary_of_a_run_as_long_as_its_window():
+    p = preset("set1_light_contact", tau_end=80.0)
+    sim = Simulation(p)
+    s = summarize(sim.run(), p, sim.derived, sim.status, 1.0)
+    rep = check_convergence(p, s, window_tau=3000.0, realisations=1)
+    assert rep["window_tau"] == [40.0, 80.0]
+    assert rep["run"]["h_min_min"] == s["h_min_over_C0"]["min"]
+    with pytest.raises(ParameterError, match="'realisations' = 2"):
+        check_convergence(p, realisations=2)
+
+
+@pytest.mark.unit
+def test_a_sweep_case_records_its_convergence_check():
+    values = preset("set1_light_contact", tau_end=100.0).as_dict()
+    rec = run_case(values, 0, "k", check_convergence=True)
+    assert rec["status"] == "ok"
+    assert rec["convergence_check.finer_level"] == "reference"
+    assert isinstance(rec["convergence_check.converged"], bool)
+    assert isinstance(rec["convergence_check.problems"], str)
+    assert "convergence_check.differences.h_min_min_C0" in rec
+
+
+@pytest.mark.unit
+def test_simulate_check_convergence_writes_the_report_and_refuses_the_finest_level(tmp_path):
+    def cli(*args):
+        return subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "seal_sim_pkg.app.cli",
+                "simulate",
+                "set1_light_contact",
+                "--tau-end",
+                "100",
+                "--no-plots",
+                "--quiet",
+                *args,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+
+    r = cli("--out", str(tmp_path / "a"), "--check-convergence", "--check-realisations", "1")
+    assert r.returncode == 0, r.stderr
+    assert "convergence check: live against reference over tau 50-100" in r.stdout
+    rep = json.loads((tmp_path / "a" / "summary.json").read_text())["convergence_check"]
+    assert rep["finer_level"] == "reference" and "converged" in rep
+    r = cli("--out", str(tmp_path / "b"), "--set", "fidelity=fine", "--check-convergence")
+    assert r.returncode == 2
+    assert "'fidelity' = 'fine' is the finest level" in r.stderr
+    assert not (tmp_path / "b" / "summary.json").exists()

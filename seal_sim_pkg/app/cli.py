@@ -421,6 +421,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     values.update(overrides)
     params = SealParameters.from_mapping(values)
     check_series_fits(params)
+    if args.check_convergence:  # refuse a bad check before the run
+        from .convergence import finer_level
+
+        finer_level(params.fidelity)
+        if not args.check_window > 0.0:
+            raise ParameterError(
+                f"--check-window = {args.check_window:g} is out of range: must be > 0 rad"
+            )
     out = output_dir(args.out)
     print(
         f"simulating {path.name} ({params.fidelity} fidelity, "
@@ -449,7 +457,34 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     print(f"summary: {out / 'summary.json'}; series: {out / 'series.npz'}")
     if summary["plots"]:
         print("plots:   " + "  ".join(summary["plots"]))
+    if args.check_convergence:
+        _check_convergence(args, params, summary, out)
     return 0 if summary["status"] == "ok" else 3
+
+
+def _check_convergence(
+    args: argparse.Namespace, params: SealParameters, summary: dict[str, Any], out: Path
+) -> None:
+    """``--check-convergence``: the case against the next finer level, into summary.json."""
+    from .convergence import check_convergence, check_lines
+
+    show = None
+    if not args.quiet:
+
+        def show(what: str, fraction: float) -> None:
+            bar = "#" * int(30 * fraction)
+            end = "\n" if fraction >= 1.0 or not sys.stderr.isatty() else ""
+            sys.stderr.write(f"\rcheck: [{bar:<30}] {100 * fraction:5.1f}%  {what}{end}")
+            sys.stderr.flush()
+
+    report = check_convergence(
+        params, summary, args.check_window, args.check_realisations, progress=show
+    )
+    summary["convergence_check"] = report
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    lines = check_lines(report)
+    for line in lines:
+        print(line, file=sys.stderr if line.startswith("warning") else sys.stdout)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -626,7 +661,13 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     where = args.scheduler or f"a local cluster of {args.workers or os.cpu_count()} workers"
     print(f"sweep {args.spec}: {len(cases)} cases on {where} -> {args.out}", file=sys.stderr)
     try:
-        rep = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler)
+        rep = run_sweep(
+            spec,
+            args.out,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            check_convergence=args.check_convergence,
+        )
     except KeyboardInterrupt:
         print("seal-rig sweep: interrupted; finished cases are recorded", file=sys.stderr)
         return 130
@@ -758,6 +799,27 @@ def main(argv: list[str] | None = None) -> int:
         "--no-plots", action="store_true", help="write summary.json and series.npz only"
     )
     sp.add_argument("--quiet", action="store_true", help="no progress display")
+    sp.add_argument(
+        "--check-convergence",
+        action="store_true",
+        help="rerun a window of the case at the next finer fidelity level and report the "
+        "differences (h_min, contact force, orbit class), warning where not converged",
+    )
+    sp.add_argument(
+        "--check-window",
+        type=float,
+        default=3000.0,
+        metavar="TAU",
+        help="run length of the check in tau = n t (rad, default 3000; statistics over its "
+        "second half)",
+    )
+    sp.add_argument(
+        "--check-realisations",
+        type=int,
+        choices=(1, 3),
+        default=3,
+        help="finer runs of the check: 3 (default; also with the run-out changed by +-0.1 %%) or 1",
+    )
     sp.set_defaults(func=_cmd_simulate)
     rp = sub.add_parser(
         "run",
@@ -854,6 +916,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     swp.add_argument(
         "--scheduler", default=None, help="address of a running Dask scheduler, tcp://HOST:PORT"
+    )
+    swp.add_argument(
+        "--check-convergence",
+        action="store_true",
+        help="also run every case at the next finer fidelity level (convergence_check.* "
+        "columns: differences, orbit classes, converged)",
     )
     swp.set_defaults(func=_cmd_sweep)
     spl = sub.add_parser("sweep-plot", help="maps of a sweep (also: seal-rig sweep plot DIR)")

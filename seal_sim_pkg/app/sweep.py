@@ -338,12 +338,31 @@ def _worker_name() -> str:
         return f"{socket.gethostname()}:{os.getpid()}"
 
 
-def run_case(values: Mapping[str, Any], index: int, key: str, title: str = "") -> dict[str, Any]:
-    """Run one case and return its record (never raises: an error is the record's status)."""
+def run_case(
+    values: Mapping[str, Any],
+    index: int,
+    key: str,
+    title: str = "",
+    check_convergence: bool = False,
+) -> dict[str, Any]:
+    """Run one case and return its record (never raises: an error is the record's status).
+
+    ``check_convergence``: also the case against the next finer fidelity level
+    (:func:`seal_sim_pkg.app.convergence.check_convergence`), as ``convergence_check.*``
+    columns (its problems joined into one text column).
+    """
     t0 = time.perf_counter()
     record: dict[str, Any]
     try:
-        summary, _, _ = summary_of_run(SealParameters.from_mapping(values), title)
+        params = SealParameters.from_mapping(values)
+        summary, _, _ = summary_of_run(params, title)
+        if check_convergence:
+            from .convergence import check_convergence as check
+
+            report = check(params, summary)
+            report["problems"] = "; ".join(report["problems"])
+            report["finer_classes"] = ", ".join(report["finer_classes"])
+            summary["convergence_check"] = report
         record = flatten_summary(summary)
     except Exception as exc:  # a failing case is recorded, the others go on
         record = {"status": f"{ERROR_PREFIX} {type(exc).__name__}: {exc}", "regime": "failed"}
@@ -573,12 +592,25 @@ def run_sweep(
     scheduler: str | None = None,
     stream: TextIO | IO[str] = sys.stderr,
     flush_seconds: float = FLUSH_SECONDS,
+    check_convergence: bool = False,
 ) -> SweepReport:
-    """Run every case of ``spec`` not yet recorded under ``out_dir`` (validated first)."""
+    """Run every case of ``spec`` not yet recorded under ``out_dir`` (validated first).
+
+    ``check_convergence``: every case also against the next finer fidelity level
+    (:func:`run_case`).
+    """
     from distributed import as_completed
 
     t_start = time.perf_counter()
     cases = spec.cases()  # SpecError before anything starts
+    if check_convergence:
+        from .convergence import finer_level
+
+        for c in cases:
+            try:
+                finer_level(str(c.values["fidelity"]))
+            except ParameterError as exc:
+                raise SpecError(f"case {c.index} ({_describe(c.overrides)}): {exc}") from None
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     write_spec_copy(spec, out)
@@ -598,7 +630,13 @@ def run_sweep(
         progress.start = time.perf_counter()
         futures = {
             client.submit(
-                run_case, c.values, c.index, c.key, spec.base, key=f"seal-rig-case-{c.key}"
+                run_case,
+                c.values,
+                c.index,
+                c.key,
+                spec.base,
+                check_convergence,
+                key=f"seal-rig-case-{c.key}",
             ): c
             for c in todo
         }

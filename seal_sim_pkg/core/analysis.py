@@ -26,6 +26,8 @@ __all__ = [
     "CONTACT_FORCE_THRESHOLD_N",
     "FILM_LOST_H_OVER_C0",
     "HEAVY_FORCE_FRACTION_OF_F_CLS",
+    "IMPACT_CONTACT_TIME_FRACTION",
+    "ORBIT_CLASSES",
     "REGIMES",
     "SMALL_ANGLE_LIMIT_RAD",
     "classify_regime",
@@ -33,6 +35,8 @@ __all__ = [
     "hann_window",
     "local_maxima",
     "meter_figures",
+    "orbit_class",
+    "orbit_classes_within",
     "order_spectrum",
     "poincare_points",
     "relative_tilt_components",
@@ -49,6 +53,13 @@ APERIODIC_RETURN_ERROR = 0.05
 #: the paper's light contact carries "small contact forces ... compared to those resulting from
 #: the fluid film" (Fig. 6b; set 1: 16 N of 720 N), its heavy contact 210-220 N (Fig. 7).
 HEAVY_FORCE_FRACTION_OF_F_CLS = 0.1
+#: Classes of the steady motion (:func:`orbit_class`): the convergence criterion of the fidelity
+#: levels beside the figures (docs/validation.md, "The convergence set").
+ORBIT_CLASSES = ("periodic", "aperiodic", "impact_rebound")
+#: Contact-time fraction below which heavy contact is an impact-rebound motion: the face leaves
+#: the rotor between impacts (set 2, Fig. 7: 0.57; the tilt-free flat face of Fig. 8: 0.32) rather
+#: than riding on it (continuous heavy contact: 1.00).
+IMPACT_CONTACT_TIME_FRACTION = 0.9
 #: Largest h_min (in C0) of a face the film still carries: set 2's heavy contact (Fig. 7) swings
 #: up to 2.6 C0; above 5 C0 the face has been thrown clear of the rotor.
 FILM_LOST_H_OVER_C0 = 5.0
@@ -241,6 +252,7 @@ def summarize(
     out["poincare"]["best_period_revs"] = k
     out["poincare"]["return_error_rel"] = err
     out["regime"] = classify_regime(out, params)
+    out["orbit_class"] = orbit_class(out)
     return out
 
 
@@ -293,6 +305,59 @@ def _relative_tilt_figures(
         z = (a[sel] + 1j * b[sel])[whole]
         out["static"] = float(abs(z.mean()))
         out["synchronous"] = float(abs(np.mean(z * np.exp(-1j * psi[whole]))))
+    return out
+
+
+def orbit_class(summary: dict[str, Any]) -> str:
+    """The class of the steady motion from its summary figures: one of :data:`ORBIT_CLASSES`.
+
+    * ``impact_rebound``: heavy impacts (peak contact force above
+      :data:`HEAVY_FORCE_FRACTION_OF_F_CLS` of the closing force) and the face off the rotor
+      between them (contact in less than :data:`IMPACT_CONTACT_TIME_FRACTION` of the time),
+      periodic or not: set 2's Fig. 7, the tilt-free flat face's cycle of Fig. 8;
+    * ``aperiodic``: otherwise, a Poincare return error above :data:`APERIODIC_RETURN_ERROR`
+      (no period up to 8 revolutions);
+    * ``periodic``: otherwise (steady, periodic or period-k motion, in contact or not).
+
+    A run that failed or has no statistics is ``failed``.
+    """
+    if summary.get("status") != "ok" or "contact_force_max_N" not in summary:
+        return "failed"
+    f_cls = summary["derived"]["F_cls"]
+    heavy = summary["contact_force_max_N"] > HEAVY_FORCE_FRACTION_OF_F_CLS * f_cls
+    if heavy and summary["contact_time_fraction"] < IMPACT_CONTACT_TIME_FRACTION:
+        return "impact_rebound"
+    if summary["poincare"]["return_error_rel"] > APERIODIC_RETURN_ERROR:
+        return "aperiodic"
+    return "periodic"
+
+
+def orbit_classes_within(
+    summary: dict[str, Any], force_rel: float, time_fraction: float, return_factor: float = 1.5
+) -> set[str]:
+    """The orbit classes of the figures of ``summary`` moved within the given bounds.
+
+    The peak contact force by +-``force_rel`` (relative), the contact-time fraction by
+    +-``time_fraction``, the Poincare return error by the factor ``return_factor`` either way:
+    a motion whose figures lie within these of a class threshold has both classes (a run that
+    differs from it by less than the bounds of docs/validation.md may fall on either side).
+    """
+    if orbit_class(summary) == "failed":
+        return {"failed"}
+    f = summary["contact_force_max_N"]
+    ctf = summary["contact_time_fraction"]
+    err = summary["poincare"]["return_error_rel"]
+    out = set()
+    for fk in (1.0 - force_rel, 1.0, 1.0 + force_rel):
+        for dc in (-time_fraction, 0.0, time_fraction):
+            for ek in (1.0 / return_factor, 1.0, return_factor):
+                moved = {
+                    **summary,
+                    "contact_force_max_N": f * fk,
+                    "contact_time_fraction": min(1.0, max(0.0, ctf + dc)),
+                    "poincare": {"return_error_rel": err * ek},
+                }
+                out.add(orbit_class(moved))
     return out
 
 

@@ -58,6 +58,7 @@ __all__ = [
     "initial_state",
     "minimum_film_thickness",
     "pressures",
+    "radial_rule",
     "rhs",
     "setup_model",
     "shear_rule",
@@ -127,7 +128,7 @@ class ModelSetup:
     table: ContactTable
     const: np.ndarray  # float64[N_CONST]
     table_coeffs: np.ndarray  # (n, 8): per interval, cubic of P_c then of log P_c (kernel layout)
-    fluid_nodes: np.ndarray  # Gauss-Legendre abscissae on [0, 1]
+    fluid_nodes: np.ndarray  # the radial rule's nodes on [0, 1] (radial_rule)
     fluid_weights: np.ndarray
     contact_nodes: np.ndarray
     contact_weights: np.ndarray
@@ -145,6 +146,28 @@ class ModelSetup:
 def _gauss_01(n: int) -> tuple[np.ndarray, np.ndarray]:
     x, w = np.polynomial.legendre.leggauss(int(n))
     return 0.5 * (x + 1.0), 0.5 * w
+
+
+def radial_rule(n_radial: int, grading: float) -> tuple[np.ndarray, np.ndarray]:
+    """The film's radial rule on [0, 1]: nodes s_q and weights (``radial_grading`` a).
+
+    Gauss-Legendre nodes x_q, w_q on [-1, 1] mapped by s = 1/2 + tanh(a x) / (2 tanh a) with
+    the weights of the mapping, w_q a sech^2(a x_q) / (2 tanh a): denser towards both radii
+    (the spacing at the ends a / (tanh a cosh^2 a) times Gauss-Legendre's, e.g. 0.30 at a =
+    1.5), where the thin end of a tilted radial line lies and where the film's pressure, in a
+    layer about h_min / |h_o - h_i| of the dam wide, varies steeply; the end of a line is not
+    known before the run and changes along it, so both are graded. The weights are scaled to
+    sum to 1 (the mapped rule alone integrates a constant to 1e-5 at a = 1.5 with 8 nodes).
+    a = 0 is Gauss-Legendre.
+    """
+    x, w = np.polynomial.legendre.leggauss(int(n_radial))
+    a = float(grading)
+    if a == 0.0:
+        return 0.5 * (x + 1.0), 0.5 * w
+    t = math.tanh(a)
+    s = 0.5 + np.tanh(a * x) / (2.0 * t)
+    ws = w * a / (np.cosh(a * x) ** 2 * (2.0 * t))
+    return s, ws / ws.sum()  # the mapped rule integrates a constant exactly, as Gauss-Legendre
 
 
 #: rows of the fluid quadrature table ``fq`` (6 x N_r), see :func:`fluid_quadrature`
@@ -262,7 +285,7 @@ def setup_model(p: SealParameters, derived: Derived | None = None) -> ModelSetup
     c[C_ACCEL] = 0.0
     c[C_HFLOOR] = FLUID_GAP_FLOOR_FRACTION * p.clearance
     c[C_HSMODEL] = float(HYDROSTATIC_MODELS.index(p.hydrostatic_model))
-    fx, fw = _gauss_01(num["n_radial"])
+    fx, fw = radial_rule(num["n_radial"], num["radial_grading"])
     cx, cw = _gauss_01(num["n_radial_contact"])
     coeffs = np.ascontiguousarray(np.vstack([tab.p_coeffs, tab.coeffs]).T)
     n_theta = int(num["n_theta"])

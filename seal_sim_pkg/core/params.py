@@ -30,6 +30,7 @@ from ..interface.paramspec import ParameterError, ParamSpec
 
 __all__ = [
     "CONTROL_PARAMETERS",
+    "FIDELITY_LEVELS",
     "FIDELITY_SETTINGS",
     "HYDROSTATIC_MODELS",
     "PARAMETER_SPECS",
@@ -157,7 +158,10 @@ PARAMETER_SPECS: dict[str, ParamSpec] = {
     ),
     # numerics
     "fidelity": ParamSpec(
-        "-", "grid and tolerance preset", choices=("live", "reference", "custom")
+        "-",
+        "grid and tolerance preset: live, reference, fine (the convergence study's fine run) or "
+        "custom",
+        choices=("live", "reference", "fine", "custom"),
     ),
     "n_theta": ParamSpec(
         "-", "circumferential nodes N_theta (fidelity 'custom')", 8, 1024, integer=True
@@ -183,6 +187,14 @@ PARAMETER_SPECS: dict[str, ParamSpec] = {
         2,
         64,
         integer=True,
+    ),
+    "radial_grading": ParamSpec(
+        "-",
+        "end grading a of the film's radial rule (fidelity 'custom'): Gauss-Legendre nodes x "
+        "mapped by s = 1/2 + tanh(a x) / (2 tanh a), denser towards both radii, where the thin "
+        "end of a tilted line is; 0 = Gauss-Legendre",
+        0.0,
+        4.0,
     ),
     "n_radial_contact": ParamSpec(
         "-",
@@ -214,6 +226,7 @@ class Numerics(TypedDict):
     theta_grading: float
     theta_grading_tilt: float
     n_radial: int
+    radial_grading: float
     n_radial_contact: int
     rtol: float
     atol: float
@@ -226,6 +239,7 @@ FIDELITY_SETTINGS: dict[str, Numerics] = {
         "theta_grading": 0.25,
         "theta_grading_tilt": 4.0,
         "n_radial": 5,
+        "radial_grading": 0.0,
         "n_radial_contact": 6,
         "rtol": 1.5e-3,
         "atol": 1.5e-3,
@@ -236,12 +250,28 @@ FIDELITY_SETTINGS: dict[str, Numerics] = {
         "theta_grading": 0.25,
         "theta_grading_tilt": 4.0,
         "n_radial": 8,
+        "radial_grading": 0.0,
         "n_radial_contact": 6,
         "rtol": 1.0e-5,
         "atol": 1.0e-5,
         "integrator": "ros34pw2",
     },
+    # the fine run of the convergence study (docs/validation.md): what the levels are held to
+    "fine": {
+        "n_theta": 256,
+        "theta_grading": 0.25,
+        "theta_grading_tilt": 4.0,
+        "n_radial": 16,
+        "radial_grading": 0.0,
+        "n_radial_contact": 16,
+        "rtol": 1.0e-7,
+        "atol": 1.0e-7,
+        "integrator": "ros34pw2",
+    },
 }
+#: the named levels from coarse to fine (``seal-rig simulate --check-convergence`` checks a run
+#: against the next one)
+FIDELITY_LEVELS = ("live", "reference", "fine")
 #: the fidelity levels before the graded grid (uniform 32 lines), for comparisons
 UNIFORM_GRID_SETTINGS: dict[str, Numerics] = {
     "live": {
@@ -249,6 +279,7 @@ UNIFORM_GRID_SETTINGS: dict[str, Numerics] = {
         "theta_grading": 1.0,
         "theta_grading_tilt": 0.0,
         "n_radial": 5,
+        "radial_grading": 0.0,
         "n_radial_contact": 6,
         "rtol": 2.5e-3,
         "atol": 2.5e-3,
@@ -259,6 +290,7 @@ UNIFORM_GRID_SETTINGS: dict[str, Numerics] = {
         "theta_grading": 1.0,
         "theta_grading_tilt": 0.0,
         "n_radial": 6,
+        "radial_grading": 0.0,
         "n_radial_contact": 6,
         "rtol": 3.0e-5,
         "atol": 3.0e-5,
@@ -321,6 +353,7 @@ class SealParameters:
     theta_grading: float = 1.0
     theta_grading_tilt: float = 0.0
     n_radial: int = 5
+    radial_grading: float = 0.0
     n_radial_contact: int = 6
     rtol: float = 1.0e-4
     atol: float = 1.0e-4
@@ -406,6 +439,7 @@ class SealParameters:
                 theta_grading=self.theta_grading,
                 theta_grading_tilt=self.theta_grading_tilt,
                 n_radial=self.n_radial,
+                radial_grading=self.radial_grading,
                 n_radial_contact=self.n_radial_contact,
                 rtol=self.rtol,
                 atol=self.atol,
