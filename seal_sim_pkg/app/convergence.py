@@ -20,6 +20,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from ..core.analysis import orbit_classes_within, summarize
+from ..core.model import FLUID_GAP_FLOOR_FRACTION
 from ..core.params import FIDELITY_LEVELS, ParameterError, SealParameters
 from ..core.simulation import Simulation
 
@@ -50,6 +51,10 @@ _FIGURES = (
     ("contact_force_mean", "contact force mean (N)"),
     ("contact_time_fraction", "contact-time fraction"),
 )
+#: the figures held where a finer run reaches the fluid-gap floor (h_min below
+#: FLUID_GAP_FLOOR_FRACTION C0: the faces interpenetrate; docs/validation.md, "The fluid-gap
+#: floor"), whose extremes are not converged in the radial direction even at the fine level
+_FLOOR_FIGURES = ("contact_force_mean", "contact_time_fraction")
 
 
 def finer_level(fidelity: str) -> str:
@@ -199,6 +204,7 @@ def _judge(
         problems.append(f"the run at its own level {own['status']}")
     if len(ok_runs) < len(runs):
         problems.append("a finer run failed: " + "; ".join(r["status"] for r in runs))
+    out["floor"] = any(r["h_min_min"] < FLUID_GAP_FLOOR_FRACTION for r in ok_runs)
     if not problems:
         ref = ok_runs[0]
         for key, label in _FIGURES:
@@ -213,7 +219,8 @@ def _judge(
             else:
                 tol_lo = tol_hi = dh
                 diffs[key + "_C0"] = own[key] - ref[key]
-            if not lo - tol_lo <= own[key] <= hi + tol_hi:
+            held = key in _FLOOR_FIGURES or not out["floor"]
+            if held and not lo - tol_lo <= own[key] <= hi + tol_hi:
                 rng = f"{lo:.4g}" if lo == hi else f"{lo:.4g} to {hi:.4g}"
                 problems.append(f"{label} {own[key]:.4g} against {rng}")
         if own["orbit_class"] not in allowed:
@@ -244,6 +251,12 @@ def check_lines(report: Mapping[str, Any]) -> list[str]:
             lines.append(f"  {label}: {own[key]:.4g} against {rng}")
         classes = ", ".join(r["orbit_class"] for r in report["finer"])
         lines.append(f"  orbit class: {own['orbit_class']} against {classes}")
+    if report.get("floor"):
+        lines.append(
+            "  the finer runs reach the fluid-gap floor (the faces interpenetrate): h_min and "
+            "the peak force are not converged there; judged on the mean force, the contact time "
+            "and the orbit class"
+        )
     if report["bistable"]:
         lines.append(
             "  the finer realisations end on different orbits (bistable): judged on the range"
