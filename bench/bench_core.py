@@ -2,6 +2,7 @@
 
     .venv/bin/python bench/bench_core.py [--revs 1000] [--baseline-revs 2] [--repeats 5]
     .venv/bin/python bench/bench_core.py --meters [--revs 1000] [--repeats 5]
+    .venv/bin/python bench/bench_core.py --radial-before [--revs 1000] [--repeats 5]
 
 For set 1 and set 2, runs the compiled core (ROS34PW2 + numba right-hand side)
 for ``--revs`` revolutions at `live` and `reference` fidelity, and, in the same
@@ -9,8 +10,10 @@ process, the baseline: the same model (seal_sim_pkg.model, plain vectorised
 numpy right-hand side) integrated with scipy.integrate.solve_ivp (LSODA, rtol
 1e-6, atol 1e-10) for ``--baseline-revs`` revolutions, and the levels before the
 graded grid (uniform 32 lines, ``UNIFORM_GRID_SETTINGS``: "live before",
-"reference before"). Prints simulated seconds per wall second (real-time factor)
-and the ratio to the baseline. With ``--meters``: the cost of the meters and of thermal
+"reference before"; with ``--radial-before`` instead the levels with their radial film rule of
+before, ``RADIAL_BEFORE``: the cost of the radial nodes). Prints simulated seconds per wall
+second (real-time factor) and the ratio to the baseline. With ``--meters``: the cost of the
+meters and of thermal
 coning instead, in the same process: each case and level run as it ships (meters on), with the
 meter kernel replaced by a no-op (the core as it was before the meters), with
 ``thermal_coning: true`` and a coefficient of 0 (the 10 ms landings and re-evaluations on the
@@ -38,10 +41,17 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from seal_sim_pkg.core import model
-from seal_sim_pkg.core.params import UNIFORM_GRID_SETTINGS, SealParameters, preset_path
+from seal_sim_pkg.core.params import (
+    FIDELITY_SETTINGS,
+    UNIFORM_GRID_SETTINGS,
+    SealParameters,
+    preset_path,
+)
 from seal_sim_pkg.core.simulation import Simulation
 
 CASES = {"set1": "set1_light_contact", "set2": "set2_heavy_contact"}
+#: the radial film nodes of the levels before the convergence set (docs/validation.md)
+RADIAL_BEFORE = {"live": 5, "reference": 8}
 TARGETS = {
     ("set1", "live"): 10.0,
     ("set2", "live"): 1.5,
@@ -132,6 +142,11 @@ def main() -> int:
     ap.add_argument(
         "--meters", action="store_true", help="the cost of the meters and of thermal coning"
     )
+    ap.add_argument(
+        "--radial-before",
+        action="store_true",
+        help="compare against the levels with their radial nodes of before, not the uniform grid",
+    )
     args = ap.parse_args()
     if args.meters:
         print(f"# load {os.getloadavg()[0]:.2f}")
@@ -158,7 +173,11 @@ def main() -> int:
         fids = ("live", "reference", "live before", "reference before")
         params = {}
         for fid in fids:
-            if fid.endswith("before"):
+            if fid.endswith("before") and args.radial_before:
+                level = fid.split()[0]
+                before = {**FIDELITY_SETTINGS[level], "n_radial": RADIAL_BEFORE[level]}
+                params[fid] = p_live.replace(fidelity="custom", **before)
+            elif fid.endswith("before"):
                 params[fid] = p_live.replace(
                     fidelity="custom", **UNIFORM_GRID_SETTINGS[fid.split()[0]]
                 )

@@ -4,6 +4,8 @@
         [--cases ID,...] [--groups set1,set2,...] [--workers 1] [--results FILE] [--max-cpu S]
     .venv/bin/python bench/convergence_set.py report [--levels reference,live] [--results FILE]
         [--figures DIR]
+    .venv/bin/python bench/convergence_set.py table [--levels reference,live] [--results FILE]
+    .venv/bin/python bench/convergence_set.py export --ci-subset ID,... [--out FILE]
     .venv/bin/python bench/convergence_set.py cases
 
 The set (docs/validation.md, "The convergence set"): four Sobol samples drawn by the sweep's own
@@ -51,9 +53,9 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 import numpy as np
 
+from seal_sim_pkg.app.convergence import CHECK_BOUNDS, judge_figures
 from seal_sim_pkg.app.sweep import load_spec
-from seal_sim_pkg.core.analysis import orbit_classes_within, summarize
-from seal_sim_pkg.core.model import FLUID_GAP_FLOOR_FRACTION
+from seal_sim_pkg.core.analysis import summarize
 from seal_sim_pkg.core.params import FIDELITY_SETTINGS, SealParameters, load_parameter_file
 from seal_sim_pkg.core.simulation import Simulation
 from seal_sim_pkg.interface.files import preset_path
@@ -94,16 +96,7 @@ FINE = {
 FINER = {**FINE, "n_theta": 512, "n_radial": 32, "n_radial_contact": 32, "rtol": 1e-8, "atol": 1e-8}
 #: realisations of the fine run: run-out factors
 FINE_FACTORS = {"fine": 1.0, "fine+": 1.001, "fine-": 0.999}
-BOUNDS = {"reference": (0.01, 0.05, 0.02), "live": (0.02, 0.10, 0.02)}
-KEYS = ("hmin", "hmax", "fmax", "fmean", "ctf")
-#: the statistics judged where the fine run reaches the fluid-gap floor (h_min below
-#: FLUID_GAP_FLOOR_FRACTION C0: the faces interpenetrate and the film pressure is that of the
-#: floored gap), whose extremes are not converged in the radial direction even at 16-48 nodes
-FLOOR_KEYS = ("fmean", "ctf")
-
-
-def reaches_floor(fine: list[dict[str, Any]]) -> bool:
-    return any(f["hmin"] < FLUID_GAP_FLOOR_FRACTION for f in fine)
+BOUNDS = {k: CHECK_BOUNDS[k] for k in ("reference", "live")}
 
 
 # ----------------------------------------------------------------------------- the set
@@ -297,89 +290,66 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 # ----------------------------------------------------------------------------- judging
-def classes_of(recs: list[dict[str, Any]]) -> list[str]:
-    return [r.get("orbit_class", "failed") if "hmin" in r else "failed" for r in recs]
+#: a record's figures under the names of the convergence check (app/convergence.py)
+FIGURE_NAMES = {
+    "hmin": "h_min_min",
+    "hmax": "h_min_max",
+    "fmax": "contact_force_max",
+    "fmean": "contact_force_mean",
+    "ctf": "contact_time_fraction",
+    "orbit_class": "orbit_class",
+    "return_error": "return_error",
+    "F_cls": "F_cls",
+}
+SHORT = {v: k for k, v in FIGURE_NAMES.items()} | {"orbit_class": "class"}
 
 
-def near_classes(r: dict[str, Any], bounds: tuple[float, float, float]) -> set[str]:
-    """The classes of a run's figures moved within the bounds (analysis.orbit_classes_within)."""
+def figures(r: dict[str, Any]) -> dict[str, Any]:
+    """A recorded run as the figures the convergence check judges (judge_figures)."""
     if "hmin" not in r:
-        return {"failed"}
-    summary = {
-        "status": "ok",
-        "derived": {"F_cls": r["F_cls"]},
-        "contact_force_max_N": r["fmax"],
-        "contact_time_fraction": r["ctf"],
-        "poincare": {"return_error_rel": r["return_error"]},
-    }
-    return orbit_classes_within(summary, bounds[1], bounds[2])
+        return {"status": r["status"], "orbit_class": "failed"}
+    return {"status": r["status"]} | {new: r[old] for old, new in FIGURE_NAMES.items()}
 
 
-def is_bistable(fine: list[dict[str, Any]]) -> bool:
+def is_bistable(fine: list[dict[str, Any]], bounds: tuple[float, float, float]) -> bool:
     """Fine realisations of different classes with no class in common within the bounds."""
-    if len(set(classes_of(fine))) < 2:
-        return False
-    common = set.intersection(*(near_classes(f, BOUNDS["reference"]) for f in fine))
-    return not common
-
-
-def within(
-    r: dict[str, Any],
-    fine: list[dict[str, Any]],
-    bounds: tuple[float, float, float],
-    keys: tuple[str, ...] = KEYS,
-) -> list[str]:
-    """The statistics ``keys`` of ``r`` outside their bound of the range of the fine runs."""
-    dh, df, dctf = bounds
-    bad = []
-    for k in keys:
-        lo, hi = min(f[k] for f in fine), max(f[k] for f in fine)
-        if k in ("hmin", "hmax"):
-            tl, th = dh, dh
-        elif k == "ctf":
-            tl, th = dctf, dctf
-        else:  # relative, with 1 mN absolute for a seal out of contact
-            tl, th = df * lo + 1e-3, df * hi + 1e-3
-        if not lo - tl <= r[k] <= hi + th:
-            bad.append(k)
-    return bad
+    figs = [figures(f) for f in fine]
+    return bool(judge_figures(figs[0], figs, bounds)["bistable"])
 
 
 def judge(
     case_recs: list[dict[str, Any]], level: str, bounds: tuple[float, float, float]
 ) -> dict[str, Any]:
-    """A level on one case: ``ok``, the statistics out of bounds, or missing runs."""
+    """A level on one case: ``ok``, the figures out of bounds, or missing runs.
+
+    The level's run against the range of the fine realisations (``judge_figures``, as
+    ``seal-rig simulate --check-convergence`` does); on a bistable case the level's own three
+    realisations, each against that range and the classes the fine runs show.
+    """
     found = [_find(case_recs, *resolve(v)) for v in FINE_FACTORS]
     fine = [f for f in found if f is not None]
     if not fine:
         return {"verdict": "no fine run"}
     if any("hmin" not in f for f in fine):
         return {"verdict": "fine run failed"}
-    fine_c = classes_of(fine)
-    bistable = len(fine) == len(FINE_FACTORS) and is_bistable(fine)
-    allowed = set().union(*(near_classes(f, bounds) for f in fine))
+    fine_figs = [figures(f) for f in fine]
+    bistable = len(fine) == len(FINE_FACTORS) and is_bistable(fine, bounds)
     num, _ = resolve(level)
     factors = (1.0, 1.001, 0.999) if bistable else (1.0,)
     runs = [_find(case_recs, num, f) for f in factors]
     if any(r is None for r in runs):
         return {"verdict": "missing", "bistable": bistable, "factors": factors}
-    floor = reaches_floor(fine)
+    verdicts = [judge_figures(figures(r), fine_figs, bounds) for r in runs]  # type: ignore[arg-type]
+    bad = sorted({SHORT.get(k, k) for v in verdicts for k in v["outside"]})
+    bad += sorted({p for v in verdicts for p in v["problems"] if "failed" in p})
     out: dict[str, Any] = {
         "bistable": bistable,
-        "floor": floor,
-        "fine_classes": fine_c,
+        "floor": verdicts[0]["floor"],
+        "fine_classes": [f["orbit_class"] for f in fine],
         "runs": runs,
+        "bad": bad,
     }
-    bad: list[str] = []
-    for r in runs:
-        if "hmin" not in r:  # type: ignore[operator]
-            bad.append(r["status"])  # type: ignore[index]
-            continue
-        bad += within(r, fine, bounds, FLOOR_KEYS if floor else KEYS)  # type: ignore[arg-type]
-        if r["orbit_class"] not in allowed:  # type: ignore[index]
-            bad.append(f"class {r['orbit_class']}")  # type: ignore[index]
-    out["bad"] = sorted(set(bad))
-    out["verdict"] = "ok" if not bad else "out: " + ", ".join(out["bad"])
+    out["verdict"] = "ok" if not bad else "out: " + ", ".join(bad)
     if len(fine) < len(FINE_FACTORS):
         out["verdict"] += f" ({len(fine)} fine)"
     return out
@@ -477,17 +447,84 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_export(args: argparse.Namespace) -> int:
-    """The fine runs of every case (three realisations) as the tests' stored figures."""
+def _diff_cells(j: dict[str, Any], run: dict[str, Any], fine: dict[str, Any]) -> str:
+    """A level's differences from the fine run (realisation x1): h_min, forces, class, cost."""
+    if not j["verdict"].startswith(("ok", "out")):
+        return f"({j['verdict']}) | | | |"
+    dh = run["hmin"] - fine["hmin"]
+
+    def rel(k: str) -> str:
+        return f"{100.0 * (run[k] / fine[k] - 1.0):+.1f}" if fine[k] > 1e-3 else "-"
+
+    same = "=" if run["orbit_class"] == fine["orbit_class"] else run["orbit_class"]
+    verdict = "ok" if j["verdict"].startswith("ok") else "**" + j["verdict"][5:] + "**"
+    return f"{dh:+.4f} | {rel('fmax')} / {rel('fmean')} | {same} | {run['cpu_s']:.1f} | {verdict}"
+
+
+def cmd_table(args: argparse.Namespace) -> int:
+    """The table of docs/validation.md: every case with a fine run against the levels."""
     by_case: dict[str, list[dict[str, Any]]] = {}
     for r in read_results(args.results):
         by_case.setdefault(r["case"], []).append(r)
-    keep = ("hmin", "hmax", "fmax", "fmean", "ctf", "orbit_class", "return_error", "F_cls")
+    levels = args.levels.split(",")
+    head = "| case | seal (mrad, rad/s, um) | fine: h_min/C0 | F_c max / mean (N) | ctf | class |"
+    sub = "|---|---|---|---|---|---|"
+    for lev in levels:
+        head += f" {lev}: dh_min (C0) | dF max / mean (%) | class | CPU s | verdict |"
+        sub += "---|---|---|---|---|"
+    print(head + "\n" + sub)
+    counts = {lev: [0, 0] for lev in levels}
+    for cid, case in cases().items():
+        cr = by_case.get(cid, [])
+        found = [_find(cr, *resolve(v)) for v in FINE_FACTORS]
+        fine = [f for f in found if f is not None and "hmin" in f]
+        if not fine:
+            continue
+        f0 = fine[0]
+        h_lo, h_hi = min(f["hmin"] for f in fine), max(f["hmin"] for f in fine)
+        hrange = f"{h_lo:.4f}" if len(fine) == 1 else f"{h_lo:.4f} to {h_hi:.4f}"
+        classes = sorted({f["orbit_class"] for f in fine})
+        marks = ""
+        row_j = []
+        for lev in levels:
+            kind = lev.split("[")[0].split("@")[0]
+            j = judge(cr, lev, BOUNDS["live" if kind == "live" else "reference"])
+            row_j.append(j)
+            if j.get("bistable"):
+                marks = " (bistable)"
+            if j.get("floor"):
+                marks += " (floor)" if "floor" not in marks else ""
+        row = (
+            f"| {cid}{marks} | {_describe(case)} | {hrange} - {f0['hmax']:.3g} | "
+            f"{f0['fmax']:.4g} / {f0['fmean']:.4g} | {f0['ctf']:.2f} | {', '.join(classes)} "
+            f"({len(fine)}; {f0['cpu_s']:.0f} s) |"
+        )
+        for lev, j in zip(levels, row_j, strict=True):
+            run = _find(cr, *resolve(lev))
+            row += " " + (_diff_cells(j, run, f0) if run else "- | | | |") + " |"
+            if j["verdict"].startswith(("ok", "out")):
+                counts[lev][0 if j["verdict"].startswith("ok") else 1] += 1
+        print(row)
+    print()
+    for lev, (ok, out) in counts.items():
+        print(f"# {lev}: {ok} within the bounds, {out} out, of {ok + out} judged")
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    """The fine runs of every case as the tests' stored figures (tests/data/convergence_fine.json).
+
+    Every case with a fine run, its realisations (one, or three with the run-out x1.001 and
+    x0.999) as the figures of the convergence check; the CI subset must have all three.
+    """
+    by_case: dict[str, list[dict[str, Any]]] = {}
+    for r in read_results(args.results):
+        by_case.setdefault(r["case"], []).append(r)
     doc: dict[str, Any] = {
         "command": (
-            "nice -n 10 .venv/bin/python bench/convergence_set.py run --workers 2; "
-            ".venv/bin/python bench/convergence_set.py export --ci-subset "
-            f"'{args.ci_subset}' --out {args.out}"
+            "nice -n 15 .venv/bin/python bench/convergence_set.py run --workers 2 "
+            "[--variants fine+,fine- --cases ...]; .venv/bin/python bench/convergence_set.py "
+            f"export --ci-subset '{args.ci_subset}' --out {args.out}"
         ),
         "fine_numerics": FINE,
         "window": {
@@ -495,23 +532,24 @@ def cmd_export(args: argparse.Namespace) -> int:
             "samples_per_revolution": SAMPLES_PER_REV,
             "statistics": "second half of the run",
         },
-        "realisations": "rotor run-out x1, x1.001, x0.999",
+        "realisations": "rotor run-out x1 (and x1.001, x0.999 where run)",
         "ci_subset": args.ci_subset.split(","),
         "cases": {},
     }
     for cid, case in cases().items():
         fine = [_find(by_case.get(cid, []), *resolve(v)) for v in FINE_FACTORS]
-        if any(f is None or "hmin" not in f for f in fine):
+        fine = [f for f in fine if f is not None and "hmin" in f]
+        if not fine:
             continue
-        figs = [{k: f[k] for k in keep} | {"factor": f["factor"]} for f in fine]  # type: ignore[index]
+        figs = [figures(f) | {"factor": f["factor"], "cpu_s": round(f["cpu_s"], 1)} for f in fine]
         doc["cases"][cid] = {
             "parameters": case["overrides"],
             "fine": figs,
-            "bistable": is_bistable(fine),  # type: ignore[arg-type]
+            "bistable": len(fine) == 3 and is_bistable(fine, BOUNDS["reference"]),
         }
-    missing = [c for c in doc["ci_subset"] if c not in doc["cases"]]
-    if missing:
-        raise SystemExit(f"no fine runs of {missing}")
+    short = [c for c in doc["ci_subset"] if len(doc["cases"].get(c, {}).get("fine", [])) < 3]
+    if short:
+        raise SystemExit(f"the CI subset needs three fine realisations of {short}")
     Path(args.out).write_text(json.dumps(doc, indent=1) + "\n")
     print(f"{len(doc['cases'])} cases -> {args.out}")
     return 0
@@ -578,6 +616,9 @@ def main() -> int:
     pp = sub.add_parser("report")
     pp.add_argument("--levels", default="reference,live")
     pp.add_argument("--results", default=DEFAULT_RESULTS)
+    tp = sub.add_parser("table")
+    tp.add_argument("--levels", default="reference,live")
+    tp.add_argument("--results", default=DEFAULT_RESULTS)
     ep = sub.add_parser("export")
     ep.add_argument("--results", default=DEFAULT_RESULTS)
     ep.add_argument("--ci-subset", required=True, help="comma-separated case ids for the tests")
@@ -592,6 +633,7 @@ def main() -> int:
     cmds = {
         "run": cmd_run,
         "report": cmd_report,
+        "table": cmd_table,
         "export": cmd_export,
         "figures": cmd_figures,
         "cases": cmd_cases,

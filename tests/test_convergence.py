@@ -19,7 +19,14 @@ import sys
 
 import pytest
 
-from seal_sim_pkg.app.convergence import check_convergence, check_lines, finer_level
+from seal_sim_pkg.app.convergence import (
+    CHECK_BOUNDS,
+    check_convergence,
+    check_lines,
+    figures_of_summary,
+    finer_level,
+    judge_figures,
+)
 from seal_sim_pkg.app.sweep import run_case
 from seal_sim_pkg.core.analysis import (
     APERIODIC_RETURN_ERROR,
@@ -34,7 +41,6 @@ from seal_sim_pkg.interface.files import preset_path
 from conftest import REPO, preset
 
 DATA = REPO / "tests" / "data" / "convergence_fine.json"
-BOUNDS = {"reference": (0.01, 0.05, 0.02), "live": (0.02, 0.10, 0.02)}
 
 
 def _stored() -> dict:
@@ -64,30 +70,17 @@ def _subset() -> list[str]:
 @pytest.mark.parametrize("name", _subset())
 def test_fidelity_levels_hold_their_bounds_against_the_stored_fine_runs(name, fidelity):
     case = _stored()["cases"][name]
-    p = _case_params(case, fidelity)
-    sim = Simulation(p)
-    s = summarize(sim.run(), p, sim.derived, sim.status, 1.0)
-    assert s["status"] == "ok"
     fine = case["fine"]
-    dh, df, dctf = BOUNDS[fidelity]
-    got = {
-        "hmin": s["h_min_over_C0"]["min"],
-        "hmax": s["h_min_over_C0"]["max"],
-        "fmax": s["contact_force_max_N"],
-        "fmean": s["contact_force_mean_N"],
-        "ctf": s["contact_time_fraction"],
-    }
-    for key, value in got.items():
-        lo = min(f[key] for f in fine)
-        hi = max(f[key] for f in fine)
-        if key in ("hmin", "hmax"):
-            tol_lo = tol_hi = dh
-        elif key == "ctf":
-            tol_lo = tol_hi = dctf
-        else:
-            tol_lo, tol_hi = df * lo + 1e-3, df * hi + 1e-3
-        assert lo - tol_lo <= value <= hi + tol_hi, (key, value, lo, hi)
-    assert s["orbit_class"] in {f["orbit_class"] for f in fine}
+    # a bistable case is judged on the level's own three realisations (run-out x1, x1.001,
+    # x0.999), each against the range and the classes of the fine realisations
+    factors = [f["factor"] for f in fine] if case["bistable"] else [1.0]
+    for factor in factors:
+        p = _case_params(case, fidelity)
+        p = p.replace(rotor_runout=p.rotor_runout * factor)
+        sim = Simulation(p)
+        s = summarize(sim.run(), p, sim.derived, sim.status, 1.0)
+        verdict = judge_figures(figures_of_summary(s), fine, CHECK_BOUNDS[fidelity])
+        assert verdict["converged"], (factor, verdict["problems"])
 
 
 @pytest.mark.unit
@@ -97,8 +90,49 @@ def test_the_stored_fine_runs_name_their_command_and_numerics():
     num = doc["fine_numerics"]
     assert num["n_theta"] >= 256 and num["n_radial"] >= 16 and num["n_radial_contact"] >= 16
     assert num["rtol"] <= 1e-7 and num["atol"] <= 1e-7
+    assert len(doc["cases"]) >= 40
+    kinds = set()
     for name in doc["ci_subset"]:
-        assert len(doc["cases"][name]["fine"]) == 3, name
+        fine = doc["cases"][name]["fine"]
+        assert [f["factor"] for f in fine] == [1.0, 1.001, 0.999], name
+        kinds |= {f["orbit_class"] for f in fine}
+    # the subset holds every orbit class and a bistable case
+    assert kinds == {"periodic", "aperiodic", "impact_rebound"}
+    assert any(doc["cases"][name]["bistable"] for name in doc["ci_subset"])
+
+
+@pytest.mark.unit
+def test_the_judge_holds_a_run_to_the_range_of_the_realisations():
+    fine = [
+        {
+            "status": "ok",
+            "h_min_min": h,
+            "h_min_max": 0.5,
+            "contact_force_max": 20.0,
+            "contact_force_mean": 4.0,
+            "contact_time_fraction": 1.0,
+            "orbit_class": "periodic",
+            "return_error": 1e-4,
+            "F_cls": 700.0,
+        }
+        for h in (0.30, 0.31, 0.32)
+    ]
+    bounds = CHECK_BOUNDS["reference"]
+    assert judge_figures(fine[0] | {"h_min_min": 0.329}, fine, bounds)["converged"]
+    out = judge_figures(fine[0] | {"h_min_min": 0.331}, fine, bounds)
+    assert out["outside"] == ["h_min_min"] and not out["converged"]
+    out = judge_figures(fine[0] | {"contact_force_mean": 4.3}, fine, bounds)
+    assert out["outside"] == ["contact_force_mean"]
+    # heavy impacts off the rotor: another orbit class than the fine runs' continuous contact
+    heavy = [f | {"contact_force_max": 400.0} for f in fine]
+    impacts = {"contact_time_fraction": 0.5, "orbit_class": "impact_rebound"}
+    out = judge_figures(heavy[0] | impacts, heavy, bounds)
+    assert out["outside"] == ["contact_time_fraction", "orbit_class"]
+    # fine realisations on both sides of a class threshold admit both classes
+    near = [heavy[0] | {"contact_time_fraction": 0.91}, heavy[1] | impacts, heavy[2]]
+    assert judge_figures(heavy[0] | {"contact_time_fraction": 0.89} | impacts, near, bounds)[
+        "converged"
+    ]
 
 
 def _summary(**over):

@@ -30,7 +30,9 @@ __all__ = [
     "REALISATION_STEP",
     "check_convergence",
     "check_lines",
+    "figures_of_summary",
     "finer_level",
+    "judge_figures",
 ]
 
 #: Default run length of the check (rad of tau): the window of the convergence set.
@@ -71,7 +73,7 @@ def finer_level(fidelity: str) -> str:
     return FIDELITY_LEVELS[i + 1]
 
 
-def _figures(summary: Mapping[str, Any]) -> dict[str, Any]:
+def figures_of_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
     if "h_min_over_C0" not in summary:
         return {"status": summary.get("status", "failed"), "orbit_class": "failed"}
     return {
@@ -107,7 +109,7 @@ def _window_run(
     p = params.replace(tau_end=tau_end)
     sim = Simulation(p)
     series = sim.run(progress=progress)
-    return _figures(summarize(series, p, sim.derived, sim.status, sim.wall_time_s))
+    return figures_of_summary(summarize(series, p, sim.derived, sim.status, sim.wall_time_s))
 
 
 def _perturbed(params: SealParameters, factor: float) -> tuple[SealParameters, str]:
@@ -153,7 +155,7 @@ def check_convergence(
         return lambda fraction, _t: progress(what, fraction)
 
     if summary is not None and list(summary.get("steady_window_tau", [])) == window:
-        own = _figures(summary)
+        own = figures_of_summary(summary)
     else:
         own = _window_run(params, tau, stage(f"{params.fidelity} over tau {tau:g}"))
     runs = []
@@ -183,13 +185,25 @@ def check_convergence(
         "run": own,
         "finer": runs,
     }
-    report.update(_judge(own, runs, CHECK_BOUNDS[params.fidelity]))
+    report.update(judge_figures(own, runs, CHECK_BOUNDS[params.fidelity]))
     return report
 
 
-def _judge(
-    own: dict[str, Any], runs: list[dict[str, Any]], bounds: tuple[float, float, float]
+def judge_figures(
+    own: Mapping[str, Any],
+    runs: list[Mapping[str, Any]],
+    bounds: tuple[float, float, float],
 ) -> dict[str, Any]:
+    """A run's figures against those of the finer realisations ``runs``, within ``bounds``.
+
+    Figures as in ``summary.json`` reduced by the check (keys h_min_min, h_min_max,
+    contact_force_max, contact_force_mean, contact_time_fraction, orbit_class, return_error,
+    F_cls, status); ``bounds`` = (h_min/C0, contact force relative, contact-time fraction).
+    Returns finer_classes, bistable, floor, differences (against the first realisation),
+    problems (as text), outside (the keys of the figures out of their bounds, and orbit_class)
+    and converged. The convergence set (``bench/convergence_set.py``) and the tests
+    judge the levels with this function.
+    """
     dh, df, dctf = bounds
     ok_runs = [r for r in runs if "h_min_min" in r]
     classes = sorted({r["orbit_class"] for r in runs})
@@ -199,6 +213,7 @@ def _judge(
     bistable = len(classes) > 1 and not set.intersection(*near)
     out: dict[str, Any] = {"finer_classes": classes, "bistable": bistable}
     problems: list[str] = []
+    outside: list[str] = []
     diffs: dict[str, float] = {}
     if "h_min_min" not in own:
         problems.append(f"the run at its own level {own['status']}")
@@ -223,9 +238,12 @@ def _judge(
             if held and not lo - tol_lo <= own[key] <= hi + tol_hi:
                 rng = f"{lo:.4g}" if lo == hi else f"{lo:.4g} to {hi:.4g}"
                 problems.append(f"{label} {own[key]:.4g} against {rng}")
+                outside.append(key)
         if own["orbit_class"] not in allowed:
             problems.append(f"orbit class {own['orbit_class']} against {', '.join(classes)}")
+            outside.append("orbit_class")
     out["differences"] = diffs
+    out["outside"] = outside
     out["problems"] = problems
     out["converged"] = not problems
     return out

@@ -238,7 +238,9 @@ FIDELITY_SETTINGS: dict[str, Numerics] = {
         "n_theta": 32,
         "theta_grading": 0.25,
         "theta_grading_tilt": 4.0,
-        "n_radial": 5,
+        # 10 radial nodes: the film's layer at the thin end of a steeply tilted line
+        # (docs/validation.md, "The convergence set"); 5 before it
+        "n_radial": 10,
         "radial_grading": 0.0,
         "n_radial_contact": 6,
         "rtol": 1.5e-3,
@@ -249,7 +251,8 @@ FIDELITY_SETTINGS: dict[str, Numerics] = {
         "n_theta": 32,
         "theta_grading": 0.25,
         "theta_grading_tilt": 4.0,
-        "n_radial": 8,
+        # 16 radial nodes (8 before the convergence set, docs/validation.md)
+        "n_radial": 16,
         "radial_grading": 0.0,
         "n_radial_contact": 6,
         "rtol": 1.0e-5,
