@@ -4,7 +4,8 @@
         [--cases ID,...] [--groups set1,set2,...] [--workers 1] [--results FILE] [--max-cpu S]
     .venv/bin/python bench/convergence_set.py report [--levels reference,live] [--results FILE]
         [--figures DIR]
-    .venv/bin/python bench/convergence_set.py table [--levels reference,live] [--results FILE]
+    .venv/bin/python bench/convergence_set.py table [--levels reference,live] [--verdicts LEVELS]
+        [--results FILE]
     .venv/bin/python bench/convergence_set.py export --ci-subset ID,... [--out FILE]
     .venv/bin/python bench/convergence_set.py cases
 
@@ -467,13 +468,17 @@ def cmd_table(args: argparse.Namespace) -> int:
     for r in read_results(args.results):
         by_case.setdefault(r["case"], []).append(r)
     levels = args.levels.split(",")
+    brief = args.verdicts.split(",") if args.verdicts else []
     head = "| case | seal (mrad, rad/s, um) | fine: h_min/C0 | F_c max / mean (N) | ctf | class |"
     sub = "|---|---|---|---|---|---|"
     for lev in levels:
         head += f" {lev}: dh_min (C0) | dF max / mean (%) | class | CPU s | verdict |"
         sub += "---|---|---|---|---|"
+    for lev in brief:
+        head += f" {lev} |"
+        sub += "---|"
     print(head + "\n" + sub)
-    counts = {lev: [0, 0] for lev in levels}
+    counts = {lev: [0, 0, 0, 0] for lev in levels + brief}  # ok, out; above the floor ok, out
     for cid, case in cases().items():
         cr = by_case.get(cid, [])
         found = [_find(cr, *resolve(v)) for v in FINE_FACTORS]
@@ -486,7 +491,7 @@ def cmd_table(args: argparse.Namespace) -> int:
         classes = sorted({f["orbit_class"] for f in fine})
         marks = ""
         row_j = []
-        for lev in levels:
+        for lev in levels + brief:
             kind = lev.split("[")[0].split("@")[0]
             j = judge(cr, lev, BOUNDS["live" if kind == "live" else "reference"])
             row_j.append(j)
@@ -494,20 +499,33 @@ def cmd_table(args: argparse.Namespace) -> int:
                 marks = " (bistable)"
             if j.get("floor"):
                 marks += " (floor)" if "floor" not in marks else ""
+        if f0.get("regime") == "film_lost":
+            marks += " (film lost)"
         row = (
             f"| {cid}{marks} | {_describe(case)} | {hrange} - {f0['hmax']:.3g} | "
             f"{f0['fmax']:.4g} / {f0['fmean']:.4g} | {f0['ctf']:.2f} | {', '.join(classes)} "
             f"({len(fine)}; {f0['cpu_s']:.0f} s) |"
         )
-        for lev, j in zip(levels, row_j, strict=True):
+        for lev, j in zip(levels + brief, row_j, strict=True):
             run = _find(cr, *resolve(lev))
-            row += " " + (_diff_cells(j, run, f0) if run else "- | | | |") + " |"
+            j["verdict"] = j["verdict"].split(" (")[0]
+            if lev in brief:
+                v = j["verdict"]
+                row += " " + (v if v.startswith("ok") else f"**{v[5:]}**" if run else "-") + " |"
+            else:
+                row += " " + (_diff_cells(j, run, f0) if run else "- | | | |") + " |"
             if j["verdict"].startswith(("ok", "out")):
-                counts[lev][0 if j["verdict"].startswith("ok") else 1] += 1
+                k = 0 if j["verdict"].startswith("ok") else 1
+                counts[lev][k] += 1
+                if not j.get("floor"):
+                    counts[lev][2 + k] += 1
         print(row)
     print()
-    for lev, (ok, out) in counts.items():
-        print(f"# {lev}: {ok} within the bounds, {out} out, of {ok + out} judged")
+    for lev, (ok, out, ok_c, out_c) in counts.items():
+        print(
+            f"# {lev}: {ok} within the bounds, {out} out, of {ok + out} judged; where the fine "
+            f"runs stay above the fluid-gap floor: {ok_c} within, {out_c} out"
+        )
     return 0
 
 
@@ -618,6 +636,7 @@ def main() -> int:
     pp.add_argument("--results", default=DEFAULT_RESULTS)
     tp = sub.add_parser("table")
     tp.add_argument("--levels", default="reference,live")
+    tp.add_argument("--verdicts", default="", help="levels shown by their verdict alone")
     tp.add_argument("--results", default=DEFAULT_RESULTS)
     ep = sub.add_parser("export")
     ep.add_argument("--results", default=DEFAULT_RESULTS)
