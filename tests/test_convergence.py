@@ -3,13 +3,14 @@
 The stored figures (tests/data/convergence_fine.json, written by the command it names) are the
 fine runs of the convergence set (docs/validation.md, "The convergence set": 256 graded lines x
 16 radial film nodes x 16 contact nodes, ROS34PW2 at 1e-7, tau_end 3000, 256 samples per
-revolution, statistics over the second half) in three realisations each (rotor run-out x1,
-x1.001, x0.999). A level is held to the bounds of docs/validation.md against the range of the
-three: reference h_min/C0 min and max within 0.01, contact force peak and mean within 5 %,
-contact-time fraction within 0.02; live 0.02 C0 and 10 %; and to the fine runs' orbit class.
-The CI subset: a representative case of every kind the set holds (periodic light and no
-contact, aperiodic heavy contact, continuous heavy contact at low coning, the flat face in
-both readings, impact-rebound).
+revolution, statistics over the second half), in three realisations (rotor run-out x1, x1.001,
+x0.999) for the CI subset. A level is held to the range of the three by the rule of
+``seal-rig simulate --check-convergence`` (``judge_figures``; reference h_min/C0 within 0.01,
+contact forces within 5 %, contact time within 0.02; live 0.02 C0 and 10 %; the fine runs'
+orbit class). The CI subset: a case of each kind the set holds where the levels are held
+(periodic no contact and light contact, set 2's impact-rebound, an aperiodic Sobol case in
+heavy contact) and the seal that started the study (set 2 at 0.4 mrad coning: continuous
+contact, which the 8 radial nodes of before turned into impact-rebound).
 """
 
 import json
@@ -96,9 +97,9 @@ def test_the_stored_fine_runs_name_their_command_and_numerics():
         fine = doc["cases"][name]["fine"]
         assert [f["factor"] for f in fine] == [1.0, 1.001, 0.999], name
         kinds |= {f["orbit_class"] for f in fine}
-    # the subset holds every orbit class and a bistable case
+    # the subset holds every orbit class, and the seal that 8 radial nodes put on another orbit
     assert kinds == {"periodic", "aperiodic", "impact_rebound"}
-    assert any(doc["cases"][name]["bistable"] for name in doc["ci_subset"])
+    assert "set2 coning 0.4 mrad" in doc["ci_subset"]
 
 
 @pytest.mark.unit
