@@ -74,6 +74,7 @@ def finer_level(fidelity: str) -> str:
 
 
 def figures_of_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
+    """The figures of a run's summary that the check judges (:func:`judge_figures`)."""
     if "h_min_over_C0" not in summary:
         return {"status": summary.get("status", "failed"), "orbit_class": "failed"}
     return {
