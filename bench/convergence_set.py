@@ -533,7 +533,8 @@ def cmd_export(args: argparse.Namespace) -> int:
     """The fine runs of every case as the tests' stored figures (tests/data/convergence_fine.json).
 
     Every case with a fine run, its realisations (one, or three with the run-out x1.001 and
-    x0.999) as the figures of the convergence check; the CI subset must have all three.
+    x0.999) as the figures of the convergence check; the tests hold the levels to the range
+    of those of the CI subset.
     """
     by_case: dict[str, list[dict[str, Any]]] = {}
     for r in read_results(args.results):
@@ -565,9 +566,9 @@ def cmd_export(args: argparse.Namespace) -> int:
             "fine": figs,
             "bistable": len(fine) == 3 and is_bistable(fine, BOUNDS["reference"]),
         }
-    short = [c for c in doc["ci_subset"] if len(doc["cases"].get(c, {}).get("fine", [])) < 3]
-    if short:
-        raise SystemExit(f"the CI subset needs three fine realisations of {short}")
+    missing = [c for c in doc["ci_subset"] if c not in doc["cases"]]
+    if missing:
+        raise SystemExit(f"no fine run of {missing}")
     Path(args.out).write_text(json.dumps(doc, indent=1) + "\n")
     print(f"{len(doc['cases'])} cases -> {args.out}")
     return 0

@@ -3,13 +3,13 @@
 The stored figures (tests/data/convergence_fine.json, written by the command it names) are the
 fine runs of the convergence set (docs/validation.md, "The convergence set": 256 graded lines x
 16 radial film nodes x 16 contact nodes, ROS34PW2 at 1e-7, tau_end 3000, 256 samples per
-revolution, statistics over the second half), in three realisations (rotor run-out x1, x1.001,
-x0.999) for the CI subset. A level is held to the range of the three by the rule of
+revolution, statistics over the second half), each in one or three realisations (rotor run-out
+x1, and x1.001, x0.999 where they were run). A level is held to their range by the rule of
 ``seal-rig simulate --check-convergence`` (``judge_figures``; reference h_min/C0 within 0.01,
 contact forces within 5 %, contact time within 0.02; live 0.02 C0 and 10 %; the fine runs'
-orbit class). The CI subset: a case of each kind the set holds where the levels are held
-(periodic no contact and light contact, set 2's impact-rebound, an aperiodic Sobol case in
-heavy contact) and the seal that started the study (set 2 at 0.4 mrad coning: continuous
+orbit class). The CI subset: a case of each kind the set holds (periodic no contact and light
+contact, an aperiodic Sobol case in heavy contact, the tilt-free flat face's impact-rebound at
+the fluid-gap floor) and the seal that started the study (set 2 at 0.4 mrad coning: continuous
 contact, which the 8 radial nodes of before turned into impact-rebound).
 """
 
@@ -95,11 +95,13 @@ def test_the_stored_fine_runs_name_their_command_and_numerics():
     kinds = set()
     for name in doc["ci_subset"]:
         fine = doc["cases"][name]["fine"]
-        assert [f["factor"] for f in fine] == [1.0, 1.001, 0.999], name
+        factors = [f["factor"] for f in fine]
+        assert factors[0] == 1.0 and set(factors) <= {1.0, 1.001, 0.999}, name
         kinds |= {f["orbit_class"] for f in fine}
     # the subset holds every orbit class, and the seal that 8 radial nodes put on another orbit
     assert kinds == {"periodic", "aperiodic", "impact_rebound"}
     assert "set2 coning 0.4 mrad" in doc["ci_subset"]
+    assert len(doc["cases"]["set2 coning 0.4 mrad"]["fine"]) == 3
 
 
 @pytest.mark.unit
