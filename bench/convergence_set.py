@@ -83,17 +83,8 @@ EXTRA: dict[str, tuple[str, dict[str, float]]] = {
     "set2 misalignment 8 mrad": ("set2_heavy_contact", {"static_misalignment": 8e-3}),
     "set2 coning 0.4 mrad": ("set2_heavy_contact", {"coning": 0.4e-3}),
 }
-FINE = {
-    "n_theta": 256,
-    "theta_grading": 0.25,
-    "theta_grading_tilt": 4.0,
-    "n_radial": 16,
-    "radial_grading": 0.0,
-    "n_radial_contact": 16,
-    "rtol": 1e-7,
-    "atol": 1e-7,
-    "integrator": "ros34pw2",
-}
+#: the fine run (`fidelity: fine`): what the levels are held to
+FINE: dict[str, Any] = dict(FIDELITY_SETTINGS["fine"])
 FINER = {**FINE, "n_theta": 512, "n_radial": 32, "n_radial_contact": 32, "rtol": 1e-8, "atol": 1e-8}
 #: realisations of the fine run: run-out factors
 FINE_FACTORS = {"fine": 1.0, "fine+": 1.001, "fine-": 0.999}
