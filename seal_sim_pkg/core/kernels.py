@@ -204,8 +204,9 @@ STATUS_TEXT = {
     W_GROW,
     W_ENPREV,
     W_PI,
-) = range(13)
-N_WS = 13
+    W_TLAND,
+) = range(14)
+N_WS = 14
 #: integrators (ws[W_METHOD])
 METHOD_ROS34PW2 = 0  # Rang & Angermann: order 3 (2), W-method, L-stable, 3 new f per step
 METHOD_SHAMPINE4 = 1  # Shampine (1982) Rosenbrock: order 4 (3), A-stable, 2 new f per step, exact J
@@ -1243,7 +1244,8 @@ def advance(
     Samples at ``sample_times`` (ascending, all > ws[W_T0]) are interpolated on the
     accepted step that contains them. Steps are never shortened to hit t_stop or a
     sample; only a t_stop with ``ws[W_HMAX] < 0`` (a hard stop: control change or
-    ramp end) lands a step exactly on t_stop.
+    ramp end) lands a step exactly on t_stop, and a step that would cross ``ws[W_TLAND]`` (the
+    next such stop, beyond a soft t_stop; +inf for none) lands on it.
 
     Returns the number of sample rows written to ``out``.
     """
@@ -1296,8 +1298,15 @@ def advance(
         if h > h_max:
             h = h_max
         landing = False
+        t_target = t_stop
         if hard and t1 + h >= t_stop:
             h = t_stop - t1
+            landing = True
+        elif ws[W_TLAND] > t1 and t1 + h >= ws[W_TLAND]:
+            # the next control change lies beyond this call's (soft) t_stop: a step never
+            # crosses it, so that a run advanced in any chunks lands where one long run does
+            t_target = ws[W_TLAND]
+            h = t_target - t1
             landing = True
         t_now = t1
         # Collapse threshold: STEP_COLLAPSE_FRACTION of a revolution; at (near) standstill, of the
@@ -1410,7 +1419,7 @@ def advance(
             if not math.isfinite(fn[i]):
                 finite = False
         ws[W_T0] = t_now
-        ws[W_T1] = t_stop if landing else t_now + h
+        ws[W_T1] = t_target if landing else t_now + h
         ws[W_NSTEP] += 1
         if not finite:
             ws[W_STATUS] = ST_NONFINITE

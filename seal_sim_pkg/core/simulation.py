@@ -199,6 +199,7 @@ class Simulation:
         self.ws[kernels.W_METHOD] = self.method
         self.ws[kernels.W_GROW] = self.max_growth
         self.ws[kernels.W_PI] = self.pi_control
+        self.ws[kernels.W_TLAND] = math.inf
         rev = 2.0 * math.pi / self.params.shaft_speed
         self.ws[kernels.W_H] = 1.0e-3 * rev
         self._eval_at_y1()
@@ -356,6 +357,9 @@ class Simulation:
             cone_t = self._coning_updates * CONING_UPDATE_S if self.params.thermal_coning else None
             if cone_t is not None and cone_t <= stop:
                 stop, hard = cone_t, True
+            # the next landing, also when it lies beyond this chunk: no step crosses it
+            lands = [x for x in (self._ramp_end_t, cone_t) if x is not None]
+            self.ws[kernels.W_TLAND] = min(lands) if lands else math.inf
             parts.append(self._advance_kernel(stop, hard))
             if hard and not self.failed and self.ws[kernels.W_T1] >= stop:
                 if self._ramp_end_t is not None and self._ramp_end_t <= stop:
