@@ -16,7 +16,7 @@ then held to the range and to one of the classes the finer runs show.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from ..core.analysis import orbit_classes_within, summarize
@@ -192,7 +192,7 @@ def check_convergence(
 
 def judge_figures(
     own: Mapping[str, Any],
-    runs: list[Mapping[str, Any]],
+    runs: Sequence[Mapping[str, Any]],
     bounds: tuple[float, float, float],
 ) -> dict[str, Any]:
     """A run's figures against those of the finer realisations ``runs``, within ``bounds``.
