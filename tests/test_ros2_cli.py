@@ -321,12 +321,14 @@ def test_ros2_run_and_the_documented_inspection_commands(sh):
     res = sh.run(NODE_INFO, until=lambda r: "/seal/alarm_reset" in r.stdout)
     assert node_info(res.stdout) == documented_node_info(), res.stdout
 
-    res = sh.run(TOPIC_LIST, until=lambda r: "/seal/truth" in r.stdout)
-    for topic in ("/seal/tilt", "/seal/film_thickness", "/seal/contact_force", "/seal/meters"):
-        assert topic in res.stdout.split(), res.stdout
-    assert {"/seal/contact_alarm", "/seal/spectrum", "/seal/truth", "/diagnostics"} <= set(
-        res.stdout.split()
-    )
+    listed = {
+        *("/seal/tilt", "/seal/film_thickness", "/seal/contact_force", "/seal/meters"),
+        *("/seal/contact_alarm", "/seal/spectrum", "/seal/truth", "/diagnostics"),
+    }
+    # the CLI's daemon discovers the three nodes' topics one after another: asked again until
+    # it has them all (or the harness's timeout)
+    res = sh.run(TOPIC_LIST, until=lambda r: listed <= set(r.stdout.split()))
+    assert listed <= set(res.stdout.split()), res.stdout
 
     res = sh.run(ECHO_ALARM, timeout=60, until=lambda r: "data_time_s" in r.stdout)
     assert "name: 'seal_rig monitor: contact'" in res.stdout, res
