@@ -75,16 +75,7 @@ def not_a_knot_value(x: np.ndarray, y: np.ndarray, xi: float) -> float:
     slope = (y[1:] - y[:-1]) / dx
     dx0, dx1, dxm1, dxm2 = float(dx[0]), float(dx[1]), float(dx[-1]), float(dx[-2])
     m0, m1, mm2, mm1 = float(slope[0]), float(slope[1]), float(slope[-2]), float(slope[-1])
-    d = np.empty(n)
-    d[1:-1] = 2 * (dx[:-1] + dx[1:])
-    d[0] = dx1
-    d[-1] = dxm2
-    du = np.empty(n - 1)
-    du[1:] = dx[:-1]
-    du[0] = d0 = float(x[2] - x[0])
-    dl = np.empty(n - 1)
-    dl[:-1] = dx[1:]
-    dl[-1] = d1 = float(x[-1] - x[-3])
+    dl, d, du, d0, d1 = _not_a_knot_matrix(x, dx)
     b = np.empty(n)
     b[1:-1] = 3 * (dx[1:] * slope[:-1] + dx[:-1] * slope[1:])
     b[0] = ((dx0 + 2 * d0) * dx1 * m0 + (dx0 * dx0) * m1) / d0
@@ -102,27 +93,38 @@ def not_a_knot_value(x: np.ndarray, y: np.ndarray, xi: float) -> float:
     return float(y[i]) + s0 * u + c1 * u2 + c0 * (u2 * u)
 
 
-def _slopes(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """The not-a-knot spline's slopes at the knots (m x n), the data's slopes and ``np.diff(x)``.
+def _not_a_knot_matrix(
+    x: np.ndarray, dx: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
+    """The tridiagonal matrix of the not-a-knot slopes (scipy's CubicSpline): dl, d, du, d0, d1.
 
-    scipy.interpolate.CubicSpline's banded system (n >= 4), None when it is singular.
+    ``dx`` is ``np.diff(x)``; d0 = x[2] - x[0] and d1 = x[-1] - x[-3] enter the right-hand side too.
     """
     n = x.shape[0]
-    dx = x[1:] - x[:-1]  # np.diff, without its overhead
-    slope = (y[:, 1:] - y[:, :-1]) / dx
-    # the banded system of scipy.interpolate.CubicSpline for not-a-knot ends (scalars as Python
-    # floats: the same IEEE operations as on scipy's 1-element arrays, x * x for its x**2)
-    dx0, dx1, dxm1, dxm2 = float(dx[0]), float(dx[1]), float(dx[-1]), float(dx[-2])
     d = np.empty(n)
     d[1:-1] = 2 * (dx[:-1] + dx[1:])
-    d[0] = dx1
-    d[-1] = dxm2
+    d[0] = float(dx[1])
+    d[-1] = float(dx[-2])
     du = np.empty(n - 1)
     du[1:] = dx[:-1]
     du[0] = d0 = float(x[2] - x[0])
     dl = np.empty(n - 1)
     dl[:-1] = dx[1:]
     dl[-1] = d1 = float(x[-1] - x[-3])
+    return dl, d, du, d0, d1
+
+
+def _slopes(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The not-a-knot spline's slopes at the knots (m x n), the data's slopes and ``np.diff(x)``.
+
+    scipy.interpolate.CubicSpline's banded system (n >= 4), None when it is singular.
+    """
+    dx = x[1:] - x[:-1]  # np.diff, without its overhead
+    slope = (y[:, 1:] - y[:, :-1]) / dx
+    # the banded system of scipy.interpolate.CubicSpline for not-a-knot ends (scalars as Python
+    # floats: the same IEEE operations as on scipy's 1-element arrays, x * x for its x**2)
+    dx0, dx1, dxm1, dxm2 = float(dx[0]), float(dx[1]), float(dx[-1]), float(dx[-2])
+    dl, d, du, d0, d1 = _not_a_knot_matrix(x, dx)
     b = np.empty(y.shape)  # b.T is the n x m right-hand side in Fortran order: no copy for LAPACK
     b[:, 1:-1] = 3 * (dx[1:] * slope[:, :-1] + dx[:-1] * slope[:, 1:])
     b[:, 0] = ((dx0 + 2 * d0) * dx1 * slope[:, 0] + (dx0 * dx0) * slope[:, 1]) / d0
