@@ -29,12 +29,16 @@ import argparse
 import json
 import math
 import os
+import shutil
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+sys.path.insert(0, os.path.dirname(__file__))
+from timed import timed_run
 
 REPO = Path(__file__).resolve().parents[1]
 CASES = {"set1": ("set1_light_contact", 1000.0), "set2": ("set2_heavy_contact", 2000.0)}
@@ -61,22 +65,11 @@ def simulate(
     ]
     if not plots:
         cmd.append("--no-plots")
-    env = dict(os.environ, PYTHONPATH=str(tree))
-    t0 = time.perf_counter()
-    proc = subprocess.Popen(
-        cmd, env=env, cwd=tree, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
-    )
-    assert proc.stderr is not None
-    err = proc.stderr.read()
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - t0
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    if proc.returncode != 0:
-        raise SystemExit(f"{' '.join(cmd)} failed:\n{err[-3000:]}")
+    run = timed_run(cmd, tree)
     summary = json.loads((out / "summary.json").read_text())
-    summary["_cpu_s"] = usage.ru_utime + usage.ru_stime
-    subprocess.run(["rm", "-rf", str(out)], check=False)
-    return wall, summary
+    summary["_cpu_s"] = run.cpu_s
+    shutil.rmtree(out, ignore_errors=True)
+    return run.wall_s, summary
 
 
 def phases(preset: str, fidelity: str, revs: float) -> dict[str, float]:

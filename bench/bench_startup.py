@@ -27,8 +27,10 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+sys.path.insert(0, os.path.dirname(__file__))
+from timed import load, timed_run
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -82,22 +84,11 @@ def once(tree: Path, preset: str, plots: bool) -> tuple[float, float]:
     ]
     if not plots:
         cmd.append("--no-plots")
-    env = dict(os.environ, PYTHONPATH=str(tree))
-    t0 = time.perf_counter()
-    proc = subprocess.Popen(
-        cmd, env=env, cwd=tree, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
-    )
-    assert proc.stderr is not None
-    err = proc.stderr.read()
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - t0
-    proc.stderr.close()
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise SystemExit(f"{' '.join(cmd)} failed:\n{err.decode()[-3000:]}")
+    run = timed_run(cmd, tree)
     if plots and len(list(out.glob("*.png"))) < 6:
         raise SystemExit(f"{tree}: fewer than 6 figures in {out}")
     shutil.rmtree(out, ignore_errors=True)
-    return wall, usage.ru_utime + usage.ru_stime
+    return run.wall_s, run.cpu_s
 
 
 def print_phases(trees: dict[str, Path], repeats: int) -> None:
@@ -111,10 +102,6 @@ def print_phases(trees: dict[str, Path], repeats: int) -> None:
     for name, rs in got.items():
         cells = ", ".join(f"{k} {statistics.median(r[k] for r in rs):.3f}" for k in rs[0])
         print(f"  {name}: {cells} s")
-
-
-def load() -> str:
-    return " ".join(f"{v:.2f}" for v in os.getloadavg())
 
 
 def main() -> None:

@@ -36,13 +36,13 @@ from __future__ import annotations
 
 import argparse
 import os
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
-
+sys.path.insert(0, os.path.dirname(__file__))
+from timed import timed_run
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -124,19 +124,8 @@ def write(seconds: float, bag: Path, config: str) -> None:
 
 def measure(bag: Path, tree: Path, out: Path) -> tuple[float, float, float]:
     """Wall time (s), CPU time (s) and peak memory (MB) of `seal-rig analyze` run from ``tree``."""
-    env = dict(os.environ, PYTHONPATH=str(tree))
     cmd = [sys.executable, "-m", "seal_sim_pkg.app.cli", "analyze", str(bag), "--out", str(out)]
-    t0 = time.perf_counter()
-    proc = subprocess.Popen(
-        cmd, env=env, cwd=tree, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
-    )
-    assert proc.stderr is not None
-    err = proc.stderr.read()
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - t0
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise SystemExit(f"analyze failed: {err[-2000:]}")
-    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024.0
+    return tuple(timed_run(cmd, tree))
 
 
 def frames(bag: Path) -> None:
