@@ -848,6 +848,11 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
         Client(cluster) as client,
     ):
         yield client
+        # the workers closed before the scheduler: closed with it, a worker's heartbeat in
+        # flight logged a traceback at ERROR ("Failed to communicate with scheduler during
+        # heartbeat", 1 run in 8 here; a known race of distributed's shutdown). Only on a
+        # normal end: after an error or an interrupt the cluster is closed as it is
+        client.retire_workers(close_workers=True)
 
 
 def write_spec_copy(spec: SweepSpec, out_dir: Path) -> None:
