@@ -48,6 +48,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -118,6 +119,9 @@ DATA_TIME_TOPICS = tuple(absolute(t) for t in BLOCK_TOPICS)
 #: bytes a split file takes beyond its messages' (MCAP records, schemas, summary): for the free
 #: space check before a retry
 SPLIT_OVERHEAD_BYTES = 64 * 1024
+#: the recorder's status on /diagnostics, every this long (s, wall time)
+DIAGNOSTICS_PERIOD_S = 1.0
+
 #: a rotation that writes held splits stops after this long (s), the rest waits for the next one
 #: (the node keeps taking messages meanwhile)
 MAX_WRITE_S = 2.0
@@ -448,10 +452,16 @@ class RecorderNode(Node):
         # topic under a namespace is found before any /clock has come
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.1, self._discover, clock=steady)
+        # the rotation and the status are also done from the message callbacks when their timer
+        # is late by more than a period: behind the stream (a backlog), the events executor
+        # runs the subscriptions' events before the timers', and the splits (what a kill loses)
+        # and the status would wait until the backlog is gone
+        self._split_s = split
+        self._last_rotate = self._last_diagnostics = time.monotonic()
         self.create_timer(split, self._rotate, clock=steady)
         self.pub_diag = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, diagnostics_qos())
         # a wall-clock timer: the status goes on when /clock (use_sim_time) stops
-        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics, clock=steady)
         self._discover()
         self.get_logger().info(
             f"recording {', '.join(topics)} into {bag_path} (MCAP, split every {split:g} s)"
@@ -597,6 +607,11 @@ class RecorderNode(Node):
         def cb(data: bytes) -> None:
             self._buffer.append((topic, clock.now().nanoseconds, data))
             self.counts[topic] += 1
+            now = time.monotonic()
+            if now - self._last_rotate >= 2.0 * self._split_s:
+                self._rotate()
+            if now - self._last_diagnostics >= 2.0 * DIAGNOSTICS_PERIOD_S:
+                self._publish_diagnostics()
 
         return cb
 
@@ -628,6 +643,7 @@ class RecorderNode(Node):
         )
 
     def _rotate(self) -> None:
+        self._last_rotate = time.monotonic()
         buf, self._buffer = self._buffer, []
         lost_before = len(self.writer.lost)
         if buf:
@@ -759,6 +775,7 @@ class RecorderNode(Node):
         return level, message, values
 
     def _publish_diagnostics(self) -> None:
+        self._last_diagnostics = time.monotonic()
         level, message, values = self._state()
         self._reported = (level, message)
         arr = DiagnosticArray(
@@ -824,7 +841,16 @@ def main(args: list[str] | None = None) -> int:
     """Run the recorder node until Ctrl-C / SIGTERM, write the last split; returns the exit code."""
     if hasattr(signal, "SIGXFSZ"):  # a file-size limit is a write error to report, not the end
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-    return run_node(RecorderNode, NODE_RECORDER, (RecorderError,), args, before_destroy=_finish)
+    # the events executor: a third of the CPU a message of rclpy's default executor, which
+    # rebuilt its wait set of every subscription for each message (docs/performance.md)
+    return run_node(
+        RecorderNode,
+        NODE_RECORDER,
+        (RecorderError,),
+        args,
+        before_destroy=_finish,
+        executor_factory=EventsExecutor,
+    )
 
 
 if __name__ == "__main__":
