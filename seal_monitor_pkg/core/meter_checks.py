@@ -84,17 +84,31 @@ class TemperatureCheck:
         Returns the rows where the reading steps (the rate's window starts again there),
         whether it is stuck at the block's end, and why it is not OK (None when it is).
         """
-        prev = np.concatenate(([self._last], temp[:-1]))
-        step = np.abs(temp - prev) > TEMPERATURE_STEP_MAX_K  # False against NaN (the first)
-        start = np.maximum.accumulate(np.where(temp != prev, np.arange(temp.size), -1))
-        since = np.where(start >= 0, t[np.maximum(start, 0)], self._run_since)
-        self._last = float(temp[-1])
-        self._run_since = float(since[-1])
-        stuck = bool(t[-1] - since[-1] >= self.stuck_time_s)
+        # one pass over the rows as Python floats (20 a block at the default rates): the same
+        # IEEE comparisons and differences as numpy's elementwise ones on the arrays, without a
+        # dozen numpy calls on 20 elements (docs/performance.md, "The monitor core on set 2")
+        prev = self._last
+        since = self._run_since
+        limit = TEMPERATURE_STEP_MAX_K
+        steps: list[bool] = []
+        first: tuple[int, float] | None = None  # the first step: its row and the reading before
+        times = t.tolist()
+        for i, value in enumerate(temp.tolist()):
+            stepped = abs(value - prev) > limit  # False against NaN (the first)
+            steps.append(stepped)
+            if stepped and first is None:
+                first = (i, prev)
+            if value != prev:  # a new run of equal readings begins here
+                since = times[i]
+            prev = value
+        self._last = prev
+        self._run_since = since
+        stuck = times[-1] - since >= self.stuck_time_s
         why = None
-        if step.any():
-            i = int(np.argmax(step))
-            why = f"face_temperature stepped by {temp[i] - prev[i]:.3g} K at t = {t[i]:.3f} s"
+        if first is not None:
+            i, before = first
+            step = float(temp[i]) - before
+            why = f"face_temperature stepped by {step:.3g} K at t = {times[i]:.3f} s"
         elif stuck:
-            why = f"face_temperature stuck for {t[-1] - since[-1]:.2f} s"
-        return step, stuck, why
+            why = f"face_temperature stuck for {times[-1] - since:.2f} s"
+        return np.array(steps, dtype=bool), stuck, why

@@ -57,18 +57,88 @@ def film_shear_integral(
     g = max((base - h_min) / ri, 0.0)
     if g > coning:  # thinnest at the outer radius
         g = max((base + coning * (ro - ri) - h_min) / ro, 0.0)
-    x, w, sin_th = _shear_rule(n_theta)
-    r = ri + 0.5 * (ro - ri) * (x + 1.0)
-    h = base + coning * (r[None, :] - ri) + r[None, :] * g * sin_th[:, None]
-    inner = np.sum(0.5 * (ro - ri) * w * r**3 / np.maximum(h, sig), axis=1)
-    return float(2.0 * math.pi * np.mean(inner))
+    r, r_from_ri, weight, sin_th = _shear_rule(ri, ro, n_theta)
+    # h = base + coning (r - r_i) + r g sin theta on the (theta, r) grid, and the rule's sums:
+    # the same operations in the same order as the grid formed whole, with what depends on the
+    # radii alone formed once (_shear_rule) and the grid's operations in place
+    h = np.multiply.outer(sin_th, r * g)
+    h += base + coning * r_from_ri
+    np.maximum(h, sig, out=h)
+    np.divide(weight, h, out=h)
+    inner = h.sum(axis=1)
+    return float(2.0 * math.pi * (float(inner.sum()) / inner.size))
 
 
 @functools.lru_cache(maxsize=4)
-def _shear_rule(n_theta: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Gauss-Legendre nodes and weights (12) on [-1, 1] and sin of the uniform theta grid."""
+def _shear_rule(
+    ri: float, ro: float, n_theta: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The rule of :func:`film_shear_integral` on [r_i, r_o], formed once per layout.
+
+    Its radii, r - r_i, its weights 0.5 (r_o - r_i) w r^3 (Gauss-Legendre, 12 nodes) and sin of
+    the uniform theta grid.
+    """
     x, w = np.polynomial.legendre.leggauss(12)
-    return x, w, np.sin(2.0 * math.pi * np.arange(n_theta) / n_theta)
+    r = ri + 0.5 * (ro - ri) * (x + 1.0)
+    weight = 0.5 * (ro - ri) * w * r**3
+    sin_th = np.sin(2.0 * math.pi * np.arange(n_theta) / n_theta)
+    for a in (r, weight, sin_th):
+        a.flags.writeable = False
+    return r, r - ri, weight, sin_th
+
+
+class PointWindow:
+    """Points (time, value) appended at the end and dropped from the front, as two arrays.
+
+    The temperature rate's window: its least squares reads the times and the values as arrays
+    (views), not formed again from a deque of tuples every meter block.
+    """
+
+    __slots__ = ("_hi", "_lo", "_t", "_v")
+
+    def __init__(self, capacity: int = 128) -> None:
+        self._t = np.empty(capacity)
+        self._v = np.empty(capacity)
+        self._lo = self._hi = 0
+
+    def __len__(self) -> int:
+        return self._hi - self._lo
+
+    def clear(self) -> None:
+        """No points."""
+        self._lo = self._hi = 0
+
+    def append(self, t: float, value: float) -> None:
+        """A point at the end (the arrays moved up, or grown, when full)."""
+        lo, hi = self._lo, self._hi
+        if hi == self._t.size:
+            n = hi - lo
+            size = self._t.size * 2 if 2 * n > self._t.size else self._t.size
+            t_new, v_new = np.empty(size), np.empty(size)
+            t_new[:n], v_new[:n] = self._t[lo:hi], self._v[lo:hi]
+            self._t, self._v, lo, hi = t_new, v_new, 0, n
+        self._t[hi] = t
+        self._v[hi] = value
+        self._lo, self._hi = lo, hi + 1
+
+    def drop_before(self, t_min: float) -> None:
+        """Drop the points at the front older than ``t_min``."""
+        lo, hi, times = self._lo, self._hi, self._t
+        while lo < hi and times[lo] < t_min:
+            lo += 1
+        self._lo = lo
+
+    def span(self) -> float:
+        """The newest point's time less the oldest's (at least one point)."""
+        return float(self._t[self._hi - 1] - self._t[self._lo])
+
+    def times(self) -> np.ndarray:
+        """The points' times, oldest first (a view)."""
+        return self._t[self._lo : self._hi]
+
+    def values(self) -> np.ndarray:
+        """The points' values, oldest first (a view)."""
+        return self._v[self._lo : self._hi]
 
 
 class MeterPairing:
@@ -96,7 +166,7 @@ class MeterPairing:
         self.coning: float | None = None
         #: meter blocks read into the indicators
         self.blocks = 0
-        self._temperature_rows: deque[tuple[float, float]] = deque()
+        self._temperature_rows = PointWindow()
         self._temperature_check = TemperatureCheck(settings.stuck_time_s)
         #: why a meter reading is not OK (:mod:`.meter_checks`), None while they are
         self.problem: str | None = None
@@ -118,6 +188,8 @@ class MeterPairing:
         self._values.clear()
         self._pending.clear()
         self._frame_films.clear()
+        #: the kept frames follow one another in data time (each starts after the last ended)
+        self._films_in_order = True
         self._temperature_check.reset()
         self.problem = None
 
@@ -152,10 +224,7 @@ class MeterPairing:
             # masks a meter block (docs/performance.md, "The monitor core on set 2")
             t_done = t[done]
             lo, hi = float(t_done.min()), float(t_done.max())
-            # a copy: a meter clock that went back restarts the pairing (and empties the deque)
-            for t0, t1, shear in list(self._frame_films):
-                if t1 < lo or t0 > hi:
-                    continue
+            for t0, t1, shear in self._films_meeting(lo, hi):
                 mine = done & (t >= t0) & (t <= t1)
                 if mine.any() and shear is not None:
                     self._read(channels, rows[mine], shear.value())
@@ -167,13 +236,39 @@ class MeterPairing:
         while total > self.MAX_PENDING_METER_ROWS and len(self._pending) > 1:
             total -= self._pending.pop(0)[1].shape[0]
 
+    def _films_meeting(
+        self, lo: float, hi: float
+    ) -> list[tuple[float, float, ShearIntegral | None]]:
+        """The kept frames whose span meets [lo, hi], oldest first.
+
+        A copy: reading their rows can restart the pairing and empty the deque.
+
+        The frames are kept in data-time order (:meth:`take_frame` notes whether they still
+        are): then the search runs back from the newest and stops at the first frame that ends
+        before ``lo``, instead of trying all :data:`FRAME_FILMS_KEPT` of them a meter block.
+        """
+        films = self._frame_films
+        if not self._films_in_order:
+            return [f for f in films if not (f[1] < lo or f[0] > hi)]
+        found = []
+        for f in reversed(films):
+            if f[1] < lo:  # it and every frame before it end before the rows
+                break
+            if f[0] <= hi:
+                found.append(f)
+        found.reverse()
+        return found
+
     def take_frame(self, t0: float, t_end: float, shear: ShearIntegral | None) -> None:
         """The frame [t0, t_end] is analysed: its waiting meter rows are read against its film.
 
         ``shear``: its film's shear integral, None when the frame was unusable (its rows are
         then dropped). It is kept for meter rows that are still to come.
         """
-        self._frame_films.append((t0, t_end, shear))
+        films = self._frame_films
+        if films and not t0 >= films[-1][1]:  # out of data-time order (or NaN): search them all
+            self._films_in_order = False
+        films.append((t0, t_end, shear))
         pending, self._pending = self._pending, []
         for channels, rows in pending:
             mine = rows[:, 0] <= t_end
@@ -202,7 +297,7 @@ class MeterPairing:
             t = rows[:, 0]
         if not rows.shape[0]:
             return
-        if not np.all(np.isfinite(rows)):
+        if not np.isfinite(rows).all():
             return  # bad meter data: ignored, the other streams decide the data quality
         self.blocks += 1
         n = rows[:, channels.index("shaft_speed")]
@@ -223,22 +318,23 @@ class MeterPairing:
         problems = [f"friction_torque dropped out ({dropped} rows)"] if dropped else []
         self.problem = "; ".join([*problems, *([why] if why else [])]) or None
         buf = self._temperature_rows
-        if steps.any():  # the rate's window starts again after the (last) step
+        stepped = bool(steps.any())
+        if stepped:  # the rate's window starts again after the (last) step
             buf.clear()
             k = int(steps.size - 1 - np.argmax(steps[::-1]))
             t, temp = t[k:], temp[k:]
         # one point per block (its mean time and temperature): the temperature is smooth over a
         # block, and the window's least squares stays cheap (100 points a second, not 2048)
-        buf.append((float(t.mean()), float(temp.mean())))
-        while buf and buf[0][0] < t[-1] - s.temperature_rate_window_s:
-            buf.popleft()
-        if len(buf) >= 3 and buf[-1][0] - buf[0][0] >= 0.5 * s.temperature_rate_window_s:
-            a = np.asarray(buf)
-            tt = a[:, 0] - a[:, 0].mean()
+        # (the means as sums over the count: np.mean's own operations, without its overhead)
+        buf.append(float(t.sum()) / t.size, float(temp.sum()) / temp.size)
+        buf.drop_before(float(t[-1]) - s.temperature_rate_window_s)
+        if len(buf) >= 3 and buf.span() >= 0.5 * s.temperature_rate_window_s:
+            times, temps = buf.times(), buf.values()
+            tt = times - float(times.sum()) / times.size
             self._values["temperature_rate"] = float(
-                np.dot(tt, a[:, 1] - a[:, 1].mean()) / np.dot(tt, tt)
+                np.dot(tt, temps - float(temps.sum()) / temps.size) / np.dot(tt, tt)
             )
-        if stuck or steps.any():
+        if stuck or stepped:
             self._values.pop("temperature_rate", None)  # not OK: withheld
 
     def _torque_rise(

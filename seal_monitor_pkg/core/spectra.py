@@ -107,9 +107,20 @@ def _order_spectra(
     # formed per call) 210 us. The transforms are numpy.fft's: the same pocketfft as scipy.fft's
     # (equal to the last bit, tests/test_monitor_numerics.py) without scipy's backend dispatch,
     # 7 us a call here
+    xy = np.empty((2, x.shape[-1]))
+    xy[0], xy[1] = x, y
+    return _order_spectra_rows(xy, samples_per_rev, revs_per_segment)
+
+
+def _order_spectra_rows(xy: np.ndarray, samples_per_rev: int, revs_per_segment: int) -> Spectrum:
+    """:func:`_order_spectra` of the tilts as the two rows of ``xy`` (gamma_xi, gamma_eta).
+
+    The analyser's order-domain buffer is such an array: read as it is, not copied into one.
+    """
     win, seg_index, f, one_sided, ff, order = _welch_layout(
-        samples_per_rev, revs_per_segment, x.shape[-1]
+        samples_per_rev, revs_per_segment, xy.shape[-1]
     )
+    nseg = seg_index.shape[0]
 
     def power(z: np.ndarray, onesided: bool) -> np.ndarray:
         # np.take, not z[..., seg_index]: on the 2-row (gamma_xi, gamma_eta) array that fancy
@@ -123,14 +134,13 @@ def _order_spectra(
             seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
         if onesided:
             spec = np.fft.rfft(seg, axis=-1)
-            p = (spec.real**2 + spec.imag**2).mean(axis=-2)
+            # the mean over the segments as np.mean forms it (the sum over their count)
+            p = (spec.real**2 + spec.imag**2).sum(axis=-2) / nseg
             p[..., one_sided] *= 2.0
             return p
         spec = np.fft.fft(seg, axis=-1)
-        return (spec.real**2 + spec.imag**2).mean(axis=-2)
+        return (spec.real**2 + spec.imag**2).sum(axis=-2) / nseg
 
-    xy = np.empty((2, x.shape[-1]))
-    xy[0], xy[1] = x, y
     pxy = power(xy, True)
     pxx, pyy = pxy[0], pxy[1]
     # 'spectrum' scaling gives the mean square per bin: a one-sided sinusoid of amplitude A has
@@ -142,7 +152,7 @@ def _order_spectra(
         amp_x,
         amp_y,
         ff.copy(),
-        full_of=lambda: np.asarray(np.sqrt(power(x + 1j * y, False)[order])),
+        full_of=lambda: np.asarray(np.sqrt(power(xy[0] + 1j * xy[1], False)[order])),
     )
 
 
@@ -178,6 +188,11 @@ def nonsync_fraction(
     "At an integer order" = within 1.5 bins (Hann main lobe) of it.
     """
     sel, far = _nonsync_layout(orders.tobytes(), revs_per_segment, min_order)
+    return _nonsync_of(sel, far, amp)
+
+
+def _nonsync_of(sel: np.ndarray, far: np.ndarray, amp: np.ndarray) -> float:
+    """:func:`nonsync_fraction` on its layout (:func:`_nonsync_layout`)."""
     e = amp[sel] ** 2
     total = float(e.sum())
     if total <= 0.0:
@@ -209,6 +224,13 @@ def harmonic_count(
     no bin is within half an order of k).
     """
     window, found, counted = _harmonic_layout(orders.tobytes(), max_harmonic)
+    return _harmonic_count_of(window, found, counted, amp, threshold)
+
+
+def _harmonic_count_of(
+    window: np.ndarray, found: np.ndarray, counted: np.ndarray, amp: np.ndarray, threshold: float
+) -> int:
+    """:func:`harmonic_count` on its layout (:func:`_harmonic_layout`)."""
     at = np.where(found, amp[window].max(axis=1), 0.0)  # orders 1..max_harmonic
     a1 = float(at[0])
     if a1 <= 0.0:
@@ -233,6 +255,22 @@ def _harmonic_layout(
     window = np.column_stack((np.maximum(nearest - 1, 0), nearest, np.minimum(nearest + 1, last)))
     found = np.abs(orders[nearest] - ks) < 0.5
     return window, found, ks[1:] <= orders[-1]
+
+
+@functools.lru_cache(maxsize=8)
+def spectrum_indicator_layout(
+    samples_per_rev: int, revs_per_segment: int, max_harmonic: int = 20, min_order: float = 0.25
+) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """The layouts of :func:`nonsync_fraction` and :func:`harmonic_count` for these sizes.
+
+    On the orders of :func:`order_spectra` (the same for every spectrum of these sizes), formed
+    once: the analyser reads them without forming the orders' bytes every frame.
+    """
+    f = _welch_layout(samples_per_rev, revs_per_segment, samples_per_rev * revs_per_segment)[2]
+    return (
+        _nonsync_layout(f.tobytes(), revs_per_segment, min_order),
+        _harmonic_layout(f.tobytes(), max_harmonic),
+    )
 
 
 def poincare_scatter(points: np.ndarray, orbit_size: float, max_period: int = 8) -> float:

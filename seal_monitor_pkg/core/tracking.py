@@ -33,10 +33,13 @@ from .settings import MonitorSettings
 from .spectra import (
     Spectrum,
     _best_return_rms,
-    _order_spectra,
+    _harmonic_count_of,
+    _nonsync_of,
+    _order_spectra_rows,
     _welch_layout,
     harmonic_count,
     nonsync_fraction,
+    spectrum_indicator_layout,
 )
 
 __all__ = ["AngleTrack", "OrderTracker", "SegmentSpectra", "ShaftAngle"]
@@ -249,12 +252,19 @@ class OrderTracker:
         od = self._od
         if od.shape[1] >= s.samples_per_revolution * s.spectrum_revolutions:
             # the full (whirl) spectrum formed when read: the node publishes a few a second
-            sp = _order_spectra(od[0], od[1], s.samples_per_revolution, s.spectrum_revolutions)
+            # (the buffer is never changed in place: a new array each frame)
+            sp = _order_spectra_rows(od, s.samples_per_revolution, s.spectrum_revolutions)
             sp.t = t_end
             self.spectrum = sp
             amp = np.hypot(sp.gamma_xi, sp.gamma_eta)
-            out["nonsync_fraction"] = nonsync_fraction(sp.orders, amp, s.spectrum_revolutions)
-            out["harmonic_count"] = float(harmonic_count(sp.orders, amp, s.harmonic_threshold))
+            # nonsync_fraction and harmonic_count on their layouts for these sizes
+            (sel, far), (window, found, counted) = spectrum_indicator_layout(
+                s.samples_per_revolution, s.spectrum_revolutions
+            )
+            out["nonsync_fraction"] = _nonsync_of(sel, far, amp)
+            out["harmonic_count"] = float(
+                _harmonic_count_of(window, found, counted, amp, s.harmonic_threshold)
+            )
         self._poincare_scatter(out)
         return out
 
