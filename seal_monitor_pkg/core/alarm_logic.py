@@ -50,6 +50,9 @@ class AlarmLogic:
         self._changes: list[Status] = []  # statuses of the level changes not yet taken
         self.overall_level = STALE
         self.overall_message = "no data yet"
+        #: the enabled channels in order, and the settings (the object) they were read from
+        self._enabled: list[tuple[str, AlarmChannel]] = []
+        self._enabled_of: MonitorSettings | None = None
 
     def configure(self, settings: MonitorSettings) -> None:
         """New setpoints (the channels' states kept, their delays restart)."""
@@ -65,10 +68,13 @@ class AlarmLogic:
     def update(self, t: float, values: Mapping[str, float]) -> list[AlarmEvent]:
         """Evaluate the enabled channels whose indicator has a value; their level changes."""
         s = self.settings
+        if self._enabled_of is not s:  # the enabled channels, formed once per settings
+            self._enabled = [(n, ch) for n, ch in self.channels.items() if s.enabled(n)]
+            self._enabled_of = s
         events: list[AlarmEvent] = []
-        for name, ch in self.channels.items():
+        for name, ch in self._enabled:
             val = values.get(name, math.nan)
-            if not s.enabled(name) or not math.isfinite(val):
+            if not math.isfinite(val):
                 continue
             ev = ch.update(t, val)
             if ev is not None:

@@ -167,7 +167,7 @@ def frame_quality(
         if arr is None:
             continue
         lo, hi = arr.min(axis=0).tolist(), arr.max(axis=0).tolist()
-        col = {c: j for j, c in enumerate(chans)}
+        col = _column_of(chans)
         bad = [c for c in used if not (math.isfinite(lo[col[c]]) and math.isfinite(hi[col[c]]))]
         if bad:
             return f"non-finite values in {name} channel(s) {', '.join(bad)}", extremes
@@ -208,38 +208,20 @@ def _transducer_not_ok(
     ``extremes``: each checked channel's (min, max) over the frame.
     """
     c0 = s.clearance
-    limits: list[tuple[str, np.ndarray, float, float, str]] = [
-        ("shaft_angle", tilt[:, tc.index("shaft_angle")], -1e-9, TWO_PI + 1e-9, "rad"),
-        (
-            "gamma_xi",
-            tilt[:, tc.index("gamma_xi")],
-            -s.tilt_ok_max_rad,
-            s.tilt_ok_max_rad,
-            "rad",
-        ),
-        (
-            "gamma_eta",
-            tilt[:, tc.index("gamma_eta")],
-            -s.tilt_ok_max_rad,
-            s.tilt_ok_max_rad,
-            "rad",
-        ),
+    # (channel, its block's rows and channels, lo, hi, unit): the column read only when out
+    limits: list[tuple[str, np.ndarray, tuple[str, ...], float, float, str]] = [
+        ("shaft_angle", tilt, tc, -1e-9, TWO_PI + 1e-9, "rad"),
+        ("gamma_xi", tilt, tc, -s.tilt_ok_max_rad, s.tilt_ok_max_rad, "rad"),
+        ("gamma_eta", tilt, tc, -s.tilt_ok_max_rad, s.tilt_ok_max_rad, "rad"),
     ]
     if s.film_source == "h_min":
-        limits.append(
-            (
-                "h_min",
-                film[:, fc.index("h_min")],
-                s.gap_ok_min_C0 * c0,
-                s.gap_ok_max_C0 * c0,
-                "m",
-            )
-        )
+        limits.append(("h_min", film, fc, s.gap_ok_min_C0 * c0, s.gap_ok_max_C0 * c0, "m"))
     if contact is not None:
-        limits.append(("f_z", contact[:, cc.index("f_z")], -1.0, s.contact_force_ok_max_N, "N"))
-    for name, col, lo, hi, unit in limits:
+        limits.append(("f_z", contact, cc, -1.0, s.contact_force_ok_max_N, "N"))
+    for name, rows, chans, lo, hi, unit in limits:
         c_lo, c_hi = extremes[name]
         if c_lo < lo or c_hi > hi:  # some sample is outside: the first of them
+            col = rows[:, chans.index(name)]
             v = float(col[np.argmax((col < lo) | (col > hi))])
             return f"transducer not OK: {name} = {v:.6g} {unit} outside [{lo:.6g}, {hi:.6g}] {unit}"
     return None
@@ -327,18 +309,23 @@ def probe_film(s: MonitorSettings, beta: float, state: ProbeState, frame: Frame)
     y_rows = g_rows - base - rp * (gx * sin_th[:, None] - ge * cos_th[:, None])
     x_rows = -rp * np.sin(th[:, None] - psi[None, :])
     xy, xx = x_rows * y_rows, x_rows * x_rows
-    ok = np.array([status[n] == "ok" for n in names])
+    ok = [status[n] == "ok" for n in names]
     good = [k for k, n in enumerate(names) if status[n] == "ok"]
     tol = s.probe_consistency_C0 * c0
 
     def fit(use: list[int]) -> float:  # least-squares run-out over the frame
         # the sums over the probes' rows in turn: the order numpy summed the (sample, probe)
         # columns in, so the fit is equal to the last bit (rows by take and the sums as
-        # methods: 1 us each, 4.6 us as np.sum(xy[mask]))
+        # methods: 1 us each, 4.6 us as np.sum(xy[mask])); all the rows: the arrays as they
+        # are (the same C-order rows a take of all would copy)
+        if len(use) == len(names):
+            return float(xy.sum() / max(float(xx.sum()), 1e-300))
         return float(xy.take(use, axis=0).sum() / max(float(xx.take(use, axis=0).sum()), 1e-300))
 
     def deviations(runouts: list[float]) -> list[list[float]]:
         """Per run-out, each probe's largest deviation from the gap it implies."""
+        if len(runouts) == 1:  # the same products and differences, without the broadcast
+            return [np.abs(y_rows - runouts[0] * x_rows).max(axis=1).tolist()]
         r = np.asarray(runouts)[:, None, None]
         return np.abs(y_rows[None] - r * x_rows[None]).max(axis=2).tolist()
 
@@ -395,10 +382,11 @@ def _probe_readings(
     status = dict.fromkeys(names, "ok")
     lo, hi = s.gap_ok_min_C0 * c0, s.gap_ok_max_C0 * c0
     t_end = float(t[-1])
-    finite = np.isfinite(g_rows).all(axis=1).tolist()
+    # a row is finite when its extremes are (min and max carry a NaN through, and an infinity
+    # is an extreme)
     g_lo, g_hi = g_rows.min(axis=1).tolist(), g_rows.max(axis=1).tolist()
     for k, name in enumerate(names):
-        if not finite[k]:
+        if not (math.isfinite(g_lo[k]) and math.isfinite(g_hi[k])):
             status[name] = "not OK: no reading (non-finite values)"
             const.pop(name, None)
             continue
@@ -437,10 +425,11 @@ def _film_plane(
     c0, ri, ro = s.clearance, s.inner_radius, s.outer_radius
     rp = s.probe_radius or ro
     names = list(status)
+    n_ok = sum(1 for n in names if status[n] == "ok")
+    if n_ok >= 3 and s.film_source != "probes":  # the film from h_min: no plane needed
+        return ProbeFilm(None, None, status, state)
     ok = np.array([status[n] == "ok" for n in names])
     if ok.sum() >= 3:  # the plane through the good probes (least squares if more)
-        if s.film_source != "probes":  # the film comes from h_min: its plane is not needed
-            return ProbeFilm(None, None, status, state)
         design = np.column_stack((np.ones(int(ok.sum())), rp * sin_th[ok], -rp * cos_th[ok]))
         coef, *_ = np.linalg.lstsq(design, g[:, ok].T, rcond=None)
         h0, a, b = coef[0] - beta * (rp - ri), coef[1], coef[2]
@@ -459,6 +448,12 @@ def _film_plane(
     gam = np.hypot(a, b)
     h = h0 + np.minimum(-ri * gam, beta * (ro - ri) - ro * gam)
     return ProbeFilm(np.asarray(h, dtype=float), None, status, state)
+
+
+@functools.lru_cache(maxsize=64)
+def _column_of(channels: tuple[str, ...]) -> dict[str, int]:
+    """Channel name -> column of a block layout, formed once per layout."""
+    return {c: j for j, c in enumerate(channels)}
 
 
 def _unwrapped_span(psi: np.ndarray) -> float:

@@ -168,6 +168,9 @@ class MeterPairing:
         self.blocks = 0
         self._temperature_rows = PointWindow()
         self._temperature_check = TemperatureCheck(settings.stuck_time_s)
+        #: torque_rise's alert setpoint, and the settings (the object) it was read from
+        self._alert = math.inf
+        self._alert_of: MonitorSettings | None = None
         #: why a meter reading is not OK (:mod:`.meter_checks`), None while they are
         self.problem: str | None = None
         self._values: dict[str, float] = {}
@@ -352,7 +355,9 @@ class MeterPairing:
         baseline (the running mean of a start's first second).
         """
         s = self.settings
-        alert = s.setpoints("torque_rise").alert
+        if self._alert_of is not s:  # the setpoint, read once per settings (the object)
+            self._alert, self._alert_of = s.setpoints("torque_rise").alert, s
+        alert = self._alert
         rise = -math.inf
         last = self.t
         dropped = 0

@@ -19,6 +19,9 @@ __all__ = [
     "min_of_median5",
     "not_a_knot_spline",
     "not_a_knot_value",
+    "spline_at",
+    "spline_slopes",
+    "spline_value_at",
 ]
 
 _dgtsv = lapack.dgtsv
@@ -40,6 +43,18 @@ def not_a_knot_spline(x: np.ndarray, y: np.ndarray, xi: np.ndarray) -> np.ndarra
     solved = _slopes(x, y)
     if solved is None:  # singular: let scipy say so
         return np.asarray(interpolate.CubicSpline(x, y.T)(xi)).T
+    return spline_at(x, y, solved, xi)
+
+
+def spline_at(
+    x: np.ndarray, y: np.ndarray, solved: tuple[np.ndarray, np.ndarray, np.ndarray], xi: np.ndarray
+) -> np.ndarray:
+    """The not-a-knot spline of the curves ``y`` on the knots ``x`` at ``xi``, its slopes solved.
+
+    ``solved``: what :func:`spline_slopes` gives for ``x`` and these curves (or for more curves
+    of which ``y`` are the first rows: each curve's slopes are its own, the same bits whatever
+    the others). :func:`not_a_knot_spline` is this after the solve.
+    """
     s, slope, dx = solved
     # CubicHermiteSpline's coefficients at the intervals of the points (PPoly's search,
     # extrapolating from the end intervals: the interior knots), and PPoly's evaluation
@@ -112,6 +127,37 @@ def _not_a_knot_matrix(
     dl[:-1] = dx[1:]
     dl[-1] = d1 = float(x[-1] - x[-3])
     return dl, d, du, d0, d1
+
+
+def spline_value_at(
+    x: np.ndarray, y: np.ndarray, solved: tuple[np.ndarray, np.ndarray, np.ndarray], xi: float
+) -> float:
+    """:func:`not_a_knot_value` of the curve ``y`` (one row) with its slopes solved.
+
+    ``solved``: the curve's row of :func:`spline_slopes`' solution (slopes, data slopes) and
+    ``np.diff(x)``. The same operations as :func:`not_a_knot_value`'s on Python floats.
+    """
+    sol, slope, dx = solved
+    i = int(x[1:-1].searchsorted(xi, side="right"))
+    s0, s1, sl, h = float(sol[i]), float(sol[i + 1]), float(slope[i]), float(dx[i])
+    t = (s0 + s1 - 2 * sl) / h
+    c0 = t / h
+    c1 = (sl - s0) / h - t
+    u = xi - float(x[i])
+    u2 = u * u
+    return float(y[i]) + s0 * u + c1 * u2 + c0 * (u2 * u)
+
+
+def spline_slopes(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The not-a-knot slopes of the curves ``y`` (m x n) on ``x``: for :func:`spline_at`.
+
+    None when the system is singular or n < 4 (then :func:`not_a_knot_spline` is scipy's).
+    One solve for several curves gives each curve the bits of its own solve (LAPACK's dgtsv
+    eliminates every right-hand side with the same operations; tests/test_monitor_numerics.py).
+    """
+    if x.shape[0] < 4:
+        return None
+    return _slopes(x, y)
 
 
 def _slopes(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:

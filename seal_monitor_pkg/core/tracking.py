@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from .numerics import not_a_knot_spline, not_a_knot_value
+from .numerics import not_a_knot_spline, not_a_knot_value, spline_at, spline_slopes, spline_value_at
 from .settings import MonitorSettings
 from .spectra import (
     Spectrum,
@@ -66,6 +66,9 @@ class AngleTrack:
     last: int  #: of the last (first - 1: the frame reaches none)
     monotone: bool  #: the angle increases throughout (else linear, on the increasing pieces)
     fresh: bool  #: the tracking (re)started at this frame: nothing before it continues
+    #: the spline's slopes of gamma_xi and gamma_eta (numerics.spline_slopes), when the check
+    #: stage solved them with the sample times' (not handed to another process: solved again)
+    spline: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     @property
     def knots(self) -> np.ndarray:
@@ -155,6 +158,15 @@ class ShaftAngle:
         track = AngleTrack(samples[:4], k, first, j1, monotone, fresh)
         if j1 < first:
             return track
+        solved = None
+        if monotone:
+            # one solve of the spline for the tilts and the sample times (the order tracking
+            # resamples the tilts on it, the revolutions' times are read from it): each curve's
+            # slopes the bits of its own solve, one tridiagonal system formed, not two
+            solved = spline_slopes(aa, samples[[1, 2, 4]])
+            if solved is not None:
+                sol, slope, dx = solved
+                track.spline = (sol[:2], slope[:2], dx)
         # the revolutions: the order-domain indices j (first <= j <= j1) with j % spr == 0
         revs = np.arange((-first) % spr, j1 - first + 1, spr)
         if revs.size:
@@ -162,7 +174,10 @@ class ShaftAngle:
             # the time of the last one, from the spline (or the pieces) the tilts are resampled
             # on: the same values as resampling t with them (each curve is solved on its own)
             theta = (first + int(revs[-1])) * dtheta
-            if monotone:
+            if solved is not None:
+                sol, slope, dx = solved
+                self.last_revolution_t = spline_value_at(aa, tt, (sol[2], slope[2], dx), theta)
+            elif monotone:
                 self.last_revolution_t = not_a_knot_value(aa, tt, theta)
             else:
                 self.last_revolution_t = float(
@@ -226,7 +241,10 @@ class OrderTracker:
             return
         spr = s.samples_per_revolution
         theta = np.arange(first, last + 1) * (TWO_PI / spr)
-        ox, oy = resample(track, track.rows, theta)
+        if track.spline is not None:  # solved by the check stage (ShaftAngle.track)
+            ox, oy = spline_at(track.knots, track.rows, track.spline, theta)
+        else:
+            ox, oy = resample(track, track.rows, theta)
         od = np.empty((2, self._od.shape[1] + theta.size))
         od[:, : self._od.shape[1]] = self._od
         od[0, self._od.shape[1] :], od[1, self._od.shape[1] :] = ox, oy
