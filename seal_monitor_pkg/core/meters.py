@@ -218,20 +218,23 @@ class MeterPairing:
         frame ended) are read at once against that frame's shear integral (kept for the last
         :data:`FRAME_FILMS_KEPT` frames); the others wait until their frame is analysed
         (:meth:`take_frame`).
+
+        The rows' times increase (:func:`~.frame.block_problem` refuses a block whose do not):
+        the rows up to a time are a leading slice, found by bisection, and a frame's rows a
+        slice (the rows a mask of the times would select, without the masks).
         """
         t = rows[:, 0]
-        done = t <= last_end if last_end is not None else np.zeros(t.size, dtype=bool)
-        if done.any():
-            # only the frames whose span meets the rows' (a NaN anywhere skips none): the same
-            # reads in the same order as trying all FRAME_FILMS_KEPT, without their 200 numpy
-            # masks a meter block (docs/performance.md, "The monitor core on set 2")
-            t_done = t[done]
-            lo, hi = float(t_done.min()), float(t_done.max())
-            for t0, t1, shear in self._films_meeting(lo, hi):
-                mine = done & (t >= t0) & (t <= t1)
-                if mine.any() and shear is not None:
-                    self._read(channels, rows[mine], shear.value())
-            rows = rows[~done]  # rows of frames not kept, dropped or bad: not analysed
+        n_done = 0 if last_end is None else int(t.searchsorted(last_end, side="right"))
+        if n_done:
+            # only the frames whose span meets the rows' [t[0], t[n_done - 1]]: the same reads
+            # in the same order as trying all FRAME_FILMS_KEPT, without their 200 numpy masks a
+            # meter block (docs/performance.md, "The monitor core on set 2")
+            for t0, t1, shear in self._films_meeting(float(t[0]), float(t[n_done - 1])):
+                i0 = int(t.searchsorted(t0, side="left"))  # the first row at or after t0
+                i1 = min(int(t.searchsorted(t1, side="right")), n_done)  # past the last <= t1
+                if i1 > i0 and shear is not None:
+                    self._read(channels, rows[i0:i1], shear.value())
+            rows = rows[n_done:]  # rows of frames not kept, dropped or bad: not analysed
         if not rows.shape[0]:
             return
         self._pending.append((channels, rows))
@@ -274,11 +277,11 @@ class MeterPairing:
         films.append((t0, t_end, shear))
         pending, self._pending = self._pending, []
         for channels, rows in pending:
-            mine = rows[:, 0] <= t_end
-            if mine.any() and shear is not None:
-                self._read(channels, rows[mine], shear.value())
-            if not mine.all():
-                self._pending.append((channels, rows[~mine]))
+            k = int(rows[:, 0].searchsorted(t_end, side="right"))  # rows up to t_end: a slice
+            if k and shear is not None:
+                self._read(channels, rows[:k], shear.value())
+            if k < rows.shape[0]:
+                self._pending.append((channels, rows[k:]))
 
     def _read(self, channels: tuple[str, ...], rows: np.ndarray, shear: float) -> None:
         """Update the meter indicators from a meter block (rows older than the last are skipped).
@@ -296,7 +299,7 @@ class MeterPairing:
             # the meter clock went back (a restarted source): its baseline starts again
             self.restart()
         elif self.t is not None:
-            rows = rows[t > self.t]
+            rows = rows[int(t.searchsorted(self.t, side="right")) :]  # the rows after self.t
             t = rows[:, 0]
         if not rows.shape[0]:
             return
