@@ -55,6 +55,33 @@ def test_one_curve_at_one_point_is_the_spline_to_the_last_bit():
         assert want == interpolate.CubicSpline(x, y)(xi)
 
 
+def test_one_solve_for_several_curves_gives_each_the_bits_of_its_own():
+    """The shaft angle stage solves the spline once for the tilts and the sample times: each
+    curve's slopes, resampled values and value at one point are those of its own solve."""
+    from seal_monitor_pkg.core.numerics import (
+        not_a_knot_value,
+        spline_at,
+        spline_slopes,
+        spline_value_at,
+    )
+
+    rng = np.random.default_rng(12)
+    for trial in range(500):
+        n = int(rng.integers(4, 300))
+        x = np.cumsum(rng.uniform(1e-3, 0.2, n)) + rng.uniform(-50.0, 50.0)
+        y = rng.normal(size=(3, n)) * 10.0 ** rng.integers(-6, 3, size=(3, 1))
+        xi = np.linspace(x[0] - 0.01, x[-1] + 0.01, int(rng.integers(1, 200)))
+        solved = spline_slopes(x, y)
+        assert solved is not None
+        sol, slope, dx = solved
+        got = spline_at(x, y[:2], (sol[:2], slope[:2], dx), xi)
+        np.testing.assert_array_equal(got, not_a_knot_spline(x, y[:2].copy(), xi), f"{trial}")
+        one = float(rng.uniform(x[0] - 0.01, x[-1] + 0.01))
+        value = spline_value_at(x, y[2], (sol[2], slope[2], dx), one)
+        assert value == not_a_knot_value(x, y[2].copy(), one), trial
+    assert spline_slopes(np.arange(3.0), np.ones((1, 3))) is None  # scipy's special cases
+
+
 def test_the_minimum_of_the_running_median_is_ndimages():
     rng = np.random.default_rng(2)
     for trial in range(2000):

@@ -289,14 +289,18 @@ def _best_return_rms(points: np.ndarray, max_period: int = 8) -> float:
     """Min over k = 1..max_period of RMS |p[i+k] - p[i]| (nan with < max_period + 2 points).
 
     The loop over k of np.sqrt(np.mean(np.sum(d * d, axis=1))), its differences and squares
-    formed for all k at once (the same values), each k's mean over its own row.
+    formed for all k at once (the same values), each k's mean over its own row. The points'
+    coordinates are gathered by ``take`` from the flat (C-order) points, and the sum of a
+    difference's two squares is their one addition (what the sum over that axis of two is).
     """
     n = len(points)
     if n < max_period + 2:
         return math.nan
     hi, lo = _return_index(n, max_period)
-    d = points[hi] - points[lo]
-    d2 = (d * d).sum(axis=2)
+    flat = np.ascontiguousarray(points).ravel()
+    d = flat.take(hi) - flat.take(lo)
+    d *= d
+    d2 = d[..., 0] + d[..., 1]
     best = math.inf
     for k in range(1, max_period + 1):
         best = min(best, math.sqrt(float(d2[k - 1, : n - k].sum()) / (n - k)))
@@ -305,7 +309,12 @@ def _best_return_rms(points: np.ndarray, max_period: int = 8) -> float:
 
 @functools.lru_cache(maxsize=8)
 def _return_index(n: int, max_period: int) -> tuple[np.ndarray, np.ndarray]:
-    """Row k - 1: the indices of p[i + k] and p[i], i < n - 1 (the ones past n - k unused)."""
+    """Row k - 1: the indices of p[i + k] and p[i], i < n - 1 (the ones past n - k unused).
+
+    As indices of the two coordinates in the flat (C-order) n x 2 points: (max_period, n - 1, 2).
+    """
     i = np.arange(n - 1)
     hi = np.minimum(i[None, :] + np.arange(1, max_period + 1)[:, None], n - 1)
-    return hi, np.broadcast_to(i, hi.shape).copy()
+    lo = np.broadcast_to(i, hi.shape)
+    xy = np.arange(2)
+    return 2 * hi[..., None] + xy, 2 * lo[..., None] + xy
