@@ -112,6 +112,27 @@ def test_the_unwrapped_span_is_numpys():
         assert checks._unwrapped_span(psi) == float(np.ptp(np.unwrap(psi)))
 
 
+def test_the_unwrapped_span_by_pieces_is_numpys_at_exact_wraps_and_bad_values():
+    """The span read per piece between wraps: exact multiples of pi, jumps, NaN, infinities."""
+    rng = np.random.default_rng(44)
+    steps = [0.05, -0.05, 0.0, math.pi, -math.pi, 3.0, 0.3, 2 * math.pi, 4.0, -3.5]
+    for trial in range(3000):
+        n = int(rng.integers(2, 400))
+        noise = 0.01 if trial % 3 else 0.0  # exact steps: increments of exactly pi, 2 pi
+        psi = np.mod(
+            np.cumsum(np.full(n, rng.choice(steps)) + noise * rng.normal(size=n)), 2 * math.pi
+        )
+        if trial % 7 == 0:
+            psi = rng.uniform(-20.0, 20.0, n)  # no rotation at all
+        if trial % 5 == 0:
+            psi[n // 2 :] = psi[n // 2]  # a standstill
+        if trial % 11 == 0:
+            psi[int(rng.integers(0, n))] = rng.choice([np.nan, np.inf, -np.inf, 1e308])
+        with np.errstate(invalid="ignore"):
+            got, want = checks._unwrapped_span(psi), float(np.ptp(np.unwrap(psi)))
+        assert got == want or (math.isnan(got) and math.isnan(want)), trial
+
+
 def _harmonic_count_loop(orders, amp, threshold, max_harmonic=20):
     def at(k):
         i = int(np.argmin(np.abs(orders - k)))

@@ -460,7 +460,34 @@ def _unwrapped_span(psi: np.ndarray) -> float:
     """``float(np.ptp(np.unwrap(psi)))`` of a 1-D array of 2 or more angles, written out.
 
     The same operations as np.unwrap's with its default period 2 pi: 45 us there, 12 us here.
+    np.unwrap corrects only the increments of pi or more (the wraps: a few a frame) and adds the
+    running sum of the corrections, constant between wraps; so the span is read per piece
+    between wraps, the piece's extremes plus its correction (rounding is monotonic: the
+    extreme of psi + c is the extreme of psi, plus c), the corrections formed and summed in
+    np.unwrap's order on Python floats (whose % is np.mod's). Anything not finite: np.unwrap's
+    operations themselves (:func:`_unwrapped_span_whole`).
     """
+    dd = psi[1:] - psi[:-1]
+    wraps = np.flatnonzero(np.abs(dd) >= math.pi)
+    starts = [0, *(wraps + 1).tolist()]
+    hi_of, lo_of = np.maximum.reduceat(psi, starts).tolist(), np.minimum.reduceat(psi, starts)
+    lo_of = lo_of.tolist()
+    hi, lo, c = hi_of[0], lo_of[0], 0.0
+    for j, d in enumerate(dd.take(wraps).tolist(), 1):
+        ddmod = (d + math.pi) % TWO_PI - math.pi
+        if ddmod == -math.pi and d > 0:
+            ddmod = math.pi
+        c = c + (ddmod - d)
+        hi, lo = max(hi, hi_of[j] + c), min(lo, lo_of[j] + c)
+    span = hi - lo
+    # (Python's max and min drop a NaN in some orders: every extreme and correction tested)
+    if math.isfinite(span + c + sum(hi_of) + sum(lo_of)):
+        return span
+    return _unwrapped_span_whole(psi)
+
+
+def _unwrapped_span_whole(psi: np.ndarray) -> float:
+    """``float(np.ptp(np.unwrap(psi)))``: np.unwrap's operations on the whole array."""
     dd = psi[1:] - psi[:-1]
     ddmod = np.mod(dd + math.pi, TWO_PI) - math.pi
     ddmod[(ddmod == -math.pi) & (dd > 0)] = math.pi
