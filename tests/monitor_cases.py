@@ -146,19 +146,23 @@ def _whirl_into_contact() -> list[tuple[Any, ...]]:
     return feeds(seal_blocks(1.4, thin_from_s=0.5, force_from_s=1.0, whirl=1.0))
 
 
-def _hostile() -> list[tuple[Any, ...]]:
-    blocks = seal_blocks(1.6, thin_from_s=1.2)
+def inject_faults(blocks: list[dict[str, np.ndarray]]) -> list[dict[str, np.ndarray]]:
+    """A fault every 5 blocks from the 10th to the 130th, of the kinds the monitor must survive.
+
+    ``blocks``: per 10 ms, each stream's rows (the layouts :data:`TILT`, :data:`FILM`,
+    :data:`CONTACT`), changed in place (a lost block: its stream's key deleted); returned.
+    """
     for i, blk in enumerate(blocks):
-        tilt, film = blk["tilt"], blk["film"]
-        case, j = (i // 5) % 16, i % 5
         if not 10 <= i < 130:
             continue
+        tilt, film = blk["tilt"], blk["film"]
+        case, j = (i // 5) % 16, i % 5
         if case == 0 and j == 0:
             tilt[50, 2] = math.nan  # a non-finite tilt
         elif case == 1 and j == 1:
             del blk["tilt"]  # a lost tilt block: the frame is dropped, tracking restarts
         elif case == 2:
-            film[:, 1] = 4.0e-6  # h_min stuck
+            film[:, 1] = 4.0e-6  # h_min stuck for 5 frames
         elif case == 3 and j == 3:
             tilt[100:, 1] = wrap(tilt[100:, 1] + 1.0)  # a double trigger
         elif case == 4:
@@ -166,7 +170,7 @@ def _hostile() -> list[tuple[Any, ...]]:
         elif case == 5:
             film[:, 4] += 2e-7  # probe_2 off what the others and u_z imply
         elif case == 6:
-            tilt[:, 1] = tilt[0, 1]  # standstill (the keyphasor is lost)
+            tilt[:, 1] = tilt[0, 1]  # standstill (the keyphasor is lost), then the linear pieces
         elif case == 7 and j < 3:
             tilt[:, 1] = wrap(-tilt[:, 1])  # reverse rotation
         elif case == 8 and j == 2:
@@ -185,7 +189,12 @@ def _hostile() -> list[tuple[Any, ...]]:
         elif case == 14 and j == 1:
             blk["contact"][7, 1] = math.inf  # a non-finite contact force
         elif case == 15 and j == 2:
-            film[3, 1] = math.nan  # a non-finite h_min
+            film[3, 1] = math.nan  # a non-finite h_min (its source or not)
+    return blocks
+
+
+def _hostile() -> list[tuple[Any, ...]]:
+    blocks = inject_faults(seal_blocks(1.6, thin_from_s=1.2))
     ops = feeds(blocks)
     k = 3 * len(ops) // 4 // 3 * 3  # the clock goes back (a restarted source), then on again
     return ops[:k] + feeds(blocks[10:14]) + ops[k:]

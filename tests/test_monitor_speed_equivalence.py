@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import pickle
 
+import monitor_cases
 import monitor_reference as ref
 import numpy as np
 import pytest
@@ -218,47 +219,10 @@ def test_the_meter_stream_with_its_coning(no_contact):
 
 
 def _hostile(frames):
-    """The frames with a fault every 5 frames, of the kinds the monitor must survive."""
+    """The frames with a fault every 5 frames (monitor_cases.inject_faults), on copies."""
     out = [{k: (c, r.copy()) for k, (c, r) in fr.items()} for fr in frames]
-    for i, fr in enumerate(out):
-        if not 10 <= i < 130:
-            continue
-        tilt, film = fr["tilt"][1], fr["film"][1]
-        case, j = (i // 5) % 16, i % 5
-        if case == 0 and j == 0:
-            tilt[50, 2] = math.nan  # a non-finite tilt
-        elif case == 1 and j == 1:
-            del fr["tilt"]  # a lost tilt block: the frame is dropped, tracking restarts
-        elif case == 2:
-            film[:, 1] = 4.0e-6  # h_min stuck for 5 frames
-        elif case == 3 and j == 3:
-            tilt[100:, 1] = np.mod(tilt[100:, 1] + 1.0, 2 * math.pi)  # a double trigger
-        elif case == 4:
-            film[:, 3] = 0.0  # probe_1 out of its range
-        elif case == 5:
-            film[:, 4] += 2e-7  # probe_2 off what the others and u_z imply
-        elif case == 6:
-            tilt[:, 1] = tilt[0, 1]  # standstill (the keyphasor is lost), then the linear pieces
-        elif case == 7 and j < 3:
-            tilt[:, 1] = np.mod(-tilt[:, 1], 2 * math.pi)  # reverse rotation
-        elif case == 8 and j == 2:
-            del fr["contact"]  # a lost contact block
-        elif case == 9 and j == 4:
-            film[:, 2:] = math.nan  # no probe readings
-        elif case == 10:
-            film[:, 3] = 5.0e-6  # a stuck probe
-        elif case == 11 and j == 1:
-            tilt[20, 3] = 0.2  # gamma_eta outside the transducer's range
-        elif case == 12 and j == 2:
-            film[:, 2] = film[0, 2]  # a stuck probe for one frame, another not OK
-            film[:, 4] = math.nan
-        elif case == 13 and j == 0:
-            del fr["film"]  # a lost film block
-        elif case == 14 and j == 1:
-            fr["contact"][1][7, 1] = math.inf  # a non-finite contact force
-        elif case == 15 and j == 2:
-            film[3, 1] = math.nan  # a non-finite h_min (its source or not)
-    return out
+    rows = monitor_cases.inject_faults([{k: r for k, (_, r) in fr.items()} for fr in out])
+    return [{k: (fr[k][0], got[k]) for k in got} for fr, got in zip(out, rows, strict=True)]
 
 
 def test_hostile_streams(no_contact, heavy_contact):
