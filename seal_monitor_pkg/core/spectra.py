@@ -129,28 +129,29 @@ def _order_spectra_rows(xy: np.ndarray, samples_per_rev: int, revs_per_segment: 
         # one): kept, as the last of np.cumsum, so that the spectra stay equal to the last bit
         seg = z.take(seg_index, axis=-1)
         if onesided:
-            seg = (seg - seg.cumsum(axis=-1)[..., -1:] / seg.shape[-1]) * win
-        else:
-            seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
-        if onesided:
+            # (in place: the same operations without two arrays of the segments' size)
+            seg -= seg.cumsum(axis=-1)[..., -1:] / seg.shape[-1]
+            seg *= win
             spec = np.fft.rfft(seg, axis=-1)
+            sq = spec.real**2
+            sq += spec.imag**2
             # the mean over the segments as np.mean forms it (the sum over their count)
-            p = (spec.real**2 + spec.imag**2).sum(axis=-2) / nseg
+            p = sq.sum(axis=-2) / nseg
             p[..., one_sided] *= 2.0
             return p
+        seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
         spec = np.fft.fft(seg, axis=-1)
         return (spec.real**2 + spec.imag**2).sum(axis=-2) / nseg
 
     pxy = power(xy, True)
-    pxx, pyy = pxy[0], pxy[1]
     # 'spectrum' scaling gives the mean square per bin: a one-sided sinusoid of amplitude A has
-    # A^2 / 2 in its bin, a complex exponential of amplitude A has A^2.
-    amp_x, amp_y = np.sqrt(2.0 * pxx), np.sqrt(2.0 * pyy)
-    amp_x[0], amp_y[0] = np.sqrt(pxx[0]), np.sqrt(pyy[0])
+    # A^2 / 2 in its bin, a complex exponential of amplitude A has A^2 (both tilts at once)
+    amp = np.sqrt(2.0 * pxy)
+    amp[:, 0] = np.sqrt(pxy[:, 0])
     return Spectrum(
         f.copy(),
-        amp_x,
-        amp_y,
+        amp[0],
+        amp[1],
         ff.copy(),
         full_of=lambda: np.asarray(np.sqrt(power(xy[0] + 1j * xy[1], False)[order])),
     )
