@@ -468,7 +468,7 @@ def _unwrapped_span(psi: np.ndarray) -> float:
     operations themselves (:func:`_unwrapped_span_whole`).
     """
     dd = psi[1:] - psi[:-1]
-    wraps = np.flatnonzero(np.abs(dd) >= math.pi)
+    wraps = (np.abs(dd) >= math.pi).nonzero()[0]  # np.flatnonzero, without its wrappers
     starts = [0, *(wraps + 1).tolist()]
     hi_of, lo_of = np.maximum.reduceat(psi, starts).tolist(), np.minimum.reduceat(psi, starts)
     lo_of = lo_of.tolist()
