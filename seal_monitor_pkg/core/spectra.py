@@ -107,9 +107,20 @@ def _order_spectra(
     # formed per call) 210 us. The transforms are numpy.fft's: the same pocketfft as scipy.fft's
     # (equal to the last bit, tests/test_monitor_numerics.py) without scipy's backend dispatch,
     # 7 us a call here
+    xy = np.empty((2, x.shape[-1]))
+    xy[0], xy[1] = x, y
+    return _order_spectra_rows(xy, samples_per_rev, revs_per_segment)
+
+
+def _order_spectra_rows(xy: np.ndarray, samples_per_rev: int, revs_per_segment: int) -> Spectrum:
+    """:func:`_order_spectra` of the tilts as the two rows of ``xy`` (gamma_xi, gamma_eta).
+
+    The analyser's order-domain buffer is such an array: read as it is, not copied into one.
+    """
     win, seg_index, f, one_sided, ff, order = _welch_layout(
-        samples_per_rev, revs_per_segment, x.shape[-1]
+        samples_per_rev, revs_per_segment, xy.shape[-1]
     )
+    nseg = seg_index.shape[0]
 
     def power(z: np.ndarray, onesided: bool) -> np.ndarray:
         # np.take, not z[..., seg_index]: on the 2-row (gamma_xi, gamma_eta) array that fancy
@@ -118,31 +129,31 @@ def _order_spectra(
         # one): kept, as the last of np.cumsum, so that the spectra stay equal to the last bit
         seg = z.take(seg_index, axis=-1)
         if onesided:
-            seg = (seg - seg.cumsum(axis=-1)[..., -1:] / seg.shape[-1]) * win
-        else:
-            seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
-        if onesided:
+            # (in place: the same operations without two arrays of the segments' size)
+            seg -= seg.cumsum(axis=-1)[..., -1:] / seg.shape[-1]
+            seg *= win
             spec = np.fft.rfft(seg, axis=-1)
-            p = (spec.real**2 + spec.imag**2).mean(axis=-2)
+            sq = spec.real**2
+            sq += spec.imag**2
+            # the mean over the segments as np.mean forms it (the sum over their count)
+            p = sq.sum(axis=-2) / nseg
             p[..., one_sided] *= 2.0
             return p
+        seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
         spec = np.fft.fft(seg, axis=-1)
-        return (spec.real**2 + spec.imag**2).mean(axis=-2)
+        return (spec.real**2 + spec.imag**2).sum(axis=-2) / nseg
 
-    xy = np.empty((2, x.shape[-1]))
-    xy[0], xy[1] = x, y
     pxy = power(xy, True)
-    pxx, pyy = pxy[0], pxy[1]
     # 'spectrum' scaling gives the mean square per bin: a one-sided sinusoid of amplitude A has
-    # A^2 / 2 in its bin, a complex exponential of amplitude A has A^2.
-    amp_x, amp_y = np.sqrt(2.0 * pxx), np.sqrt(2.0 * pyy)
-    amp_x[0], amp_y[0] = np.sqrt(pxx[0]), np.sqrt(pyy[0])
+    # A^2 / 2 in its bin, a complex exponential of amplitude A has A^2 (both tilts at once)
+    amp = np.sqrt(2.0 * pxy)
+    amp[:, 0] = np.sqrt(pxy[:, 0])
     return Spectrum(
         f.copy(),
-        amp_x,
-        amp_y,
+        amp[0],
+        amp[1],
         ff.copy(),
-        full_of=lambda: np.asarray(np.sqrt(power(x + 1j * y, False)[order])),
+        full_of=lambda: np.asarray(np.sqrt(power(xy[0] + 1j * xy[1], False)[order])),
     )
 
 
@@ -178,6 +189,11 @@ def nonsync_fraction(
     "At an integer order" = within 1.5 bins (Hann main lobe) of it.
     """
     sel, far = _nonsync_layout(orders.tobytes(), revs_per_segment, min_order)
+    return _nonsync_of(sel, far, amp)
+
+
+def _nonsync_of(sel: np.ndarray, far: np.ndarray, amp: np.ndarray) -> float:
+    """:func:`nonsync_fraction` on its layout (:func:`_nonsync_layout`)."""
     e = amp[sel] ** 2
     total = float(e.sum())
     if total <= 0.0:
@@ -209,6 +225,13 @@ def harmonic_count(
     no bin is within half an order of k).
     """
     window, found, counted = _harmonic_layout(orders.tobytes(), max_harmonic)
+    return _harmonic_count_of(window, found, counted, amp, threshold)
+
+
+def _harmonic_count_of(
+    window: np.ndarray, found: np.ndarray, counted: np.ndarray, amp: np.ndarray, threshold: float
+) -> int:
+    """:func:`harmonic_count` on its layout (:func:`_harmonic_layout`)."""
     at = np.where(found, amp[window].max(axis=1), 0.0)  # orders 1..max_harmonic
     a1 = float(at[0])
     if a1 <= 0.0:
@@ -235,6 +258,22 @@ def _harmonic_layout(
     return window, found, ks[1:] <= orders[-1]
 
 
+@functools.lru_cache(maxsize=8)
+def spectrum_indicator_layout(
+    samples_per_rev: int, revs_per_segment: int, max_harmonic: int = 20, min_order: float = 0.25
+) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """The layouts of :func:`nonsync_fraction` and :func:`harmonic_count` for these sizes.
+
+    On the orders of :func:`order_spectra` (the same for every spectrum of these sizes), formed
+    once: the analyser reads them without forming the orders' bytes every frame.
+    """
+    f = _welch_layout(samples_per_rev, revs_per_segment, samples_per_rev * revs_per_segment)[2]
+    return (
+        _nonsync_layout(f.tobytes(), revs_per_segment, min_order),
+        _harmonic_layout(f.tobytes(), max_harmonic),
+    )
+
+
 def poincare_scatter(points: np.ndarray, orbit_size: float, max_period: int = 8) -> float:
     """Best return error over periods 1..max_period: RMS |p[i+k] - p[i]| / orbit size.
 
@@ -251,14 +290,18 @@ def _best_return_rms(points: np.ndarray, max_period: int = 8) -> float:
     """Min over k = 1..max_period of RMS |p[i+k] - p[i]| (nan with < max_period + 2 points).
 
     The loop over k of np.sqrt(np.mean(np.sum(d * d, axis=1))), its differences and squares
-    formed for all k at once (the same values), each k's mean over its own row.
+    formed for all k at once (the same values), each k's mean over its own row. The points'
+    coordinates are gathered by ``take`` from the flat (C-order) points, and the sum of a
+    difference's two squares is their one addition (what the sum over that axis of two is).
     """
     n = len(points)
     if n < max_period + 2:
         return math.nan
     hi, lo = _return_index(n, max_period)
-    d = points[hi] - points[lo]
-    d2 = (d * d).sum(axis=2)
+    flat = np.ascontiguousarray(points).ravel()
+    d = flat.take(hi) - flat.take(lo)
+    d *= d
+    d2 = d[..., 0] + d[..., 1]
     best = math.inf
     for k in range(1, max_period + 1):
         best = min(best, math.sqrt(float(d2[k - 1, : n - k].sum()) / (n - k)))
@@ -267,7 +310,12 @@ def _best_return_rms(points: np.ndarray, max_period: int = 8) -> float:
 
 @functools.lru_cache(maxsize=8)
 def _return_index(n: int, max_period: int) -> tuple[np.ndarray, np.ndarray]:
-    """Row k - 1: the indices of p[i + k] and p[i], i < n - 1 (the ones past n - k unused)."""
+    """Row k - 1: the indices of p[i + k] and p[i], i < n - 1 (the ones past n - k unused).
+
+    As indices of the two coordinates in the flat (C-order) n x 2 points: (max_period, n - 1, 2).
+    """
     i = np.arange(n - 1)
     hi = np.minimum(i[None, :] + np.arange(1, max_period + 1)[:, None], n - 1)
-    return hi, np.broadcast_to(i, hi.shape).copy()
+    lo = np.broadcast_to(i, hi.shape)
+    xy = np.arange(2)
+    return 2 * hi[..., None] + xy, 2 * lo[..., None] + xy
