@@ -101,6 +101,34 @@ def test_numpys_fft_is_scipys_for_the_welch_segments():
             np.testing.assert_array_equal(np.fft.fft(z, axis=-1), sp_fft.fft(z, axis=-1))
 
 
+def test_the_hann_window_and_the_orders_are_scipys_to_the_last_bit():
+    from scipy import signal
+
+    from seal_monitor_pkg.core.spectra import periodic_hann
+
+    for n in (0, 1, 2, 3, 255, 256, 568, 1024):
+        mine, scipys = periodic_hann(n), signal.windows.hann(n, sym=False)
+        assert mine.shape == scipys.shape
+        assert np.array_equal(mine, scipys), n
+    for n, d in ((256, 1.0 / 71), (568, 1.0 / 71), (1024, 1.0 / 128)):
+        assert np.array_equal(np.fft.rfftfreq(n, d), sp_fft.rfftfreq(n, d))
+        assert np.array_equal(np.fft.fftfreq(n, d), sp_fft.fftfreq(n, d))
+
+
+def test_the_monitor_core_starts_without_scipy_signal_and_interpolate():
+    # their import took about 1 s of every monitor process's start; they are loaded where used
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; import seal_monitor_pkg.core.analyser, seal_monitor_pkg.core.pipeline; "
+        "print(sorted(m for m in ('scipy.signal', 'scipy.interpolate', 'scipy.stats') "
+        "if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout
+
+
 def test_the_unwrapped_span_is_numpys():
     rng = np.random.default_rng(4)
     for trial in range(500):

@@ -12,7 +12,6 @@ straightforward computation).
 from __future__ import annotations
 
 import numpy as np
-from scipy import interpolate
 from scipy.linalg import lapack
 
 __all__ = [
@@ -39,11 +38,21 @@ def not_a_knot_spline(x: np.ndarray, y: np.ndarray, xi: np.ndarray) -> np.ndarra
     """
     n = x.shape[0]
     if n < 4:  # the special cases of scipy's (n = 2, 3): not the monitor's frames
-        return np.asarray(interpolate.CubicSpline(x, y.T)(xi)).T
+        return _scipy_spline(x, y, xi)
     solved = _slopes(x, y)
     if solved is None:  # singular: let scipy say so
-        return np.asarray(interpolate.CubicSpline(x, y.T)(xi)).T
+        return _scipy_spline(x, y, xi)
     return spline_at(x, y, solved, xi)
+
+
+def _scipy_spline(x: np.ndarray, y: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    """The CubicSpline of scipy itself, for the cases the written-out one leaves to it.
+
+    Imported here: scipy.interpolate took 0.5 s of every monitor process's start.
+    """
+    from scipy import interpolate
+
+    return np.asarray(interpolate.CubicSpline(x, y.T)(xi)).T
 
 
 def spline_at(

@@ -19,8 +19,6 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from scipy import fft as sp_fft
-from scipy import signal
 
 __all__ = [
     "Spectrum",
@@ -157,6 +155,23 @@ def _order_spectra_rows(xy: np.ndarray, samples_per_rev: int, revs_per_segment: 
     )
 
 
+def periodic_hann(n: int) -> np.ndarray:
+    """``scipy.signal.windows.hann(n, sym=False)``, the same operations (equal to the last bit).
+
+    Written out because importing scipy.signal (with scipy.stats, optimize, interpolate and
+    special, which it imports) took 0.45 s of every monitor process's start, for this window
+    alone (tests/test_monitor_numerics.py compares the two). scipy forms it as the general
+    cosine window [0.5, 0.5] on n + 1 points, the last dropped.
+    """
+    if n <= 1:
+        return np.ones(n)
+    fac = np.linspace(-np.pi, np.pi, n + 1)
+    w = np.zeros(n + 1)
+    for k, a in enumerate((0.5, 0.5)):
+        w += a * np.cos(k * fac)
+    return w[:-1]
+
+
 @functools.lru_cache(maxsize=8)
 def _welch_layout(
     samples_per_rev: int, revs_per_segment: int, length: int
@@ -168,13 +183,13 @@ def _welch_layout(
     """
     nper = samples_per_rev * revs_per_segment
     step = nper - nper // 2
-    win = signal.windows.hann(nper, sym=False)
+    win = periodic_hann(nper)
     win /= win.sum()
     nseg = (length - nper) // step + 1
     seg_index = np.arange(nper)[None, :] + step * np.arange(nseg)[:, None]
-    f = sp_fft.rfftfreq(nper, 1.0 / samples_per_rev)
+    f = np.fft.rfftfreq(nper, 1.0 / samples_per_rev)
     one_sided = slice(1, -1 if nper % 2 == 0 else None)
-    ff = sp_fft.fftfreq(nper, 1.0 / samples_per_rev)
+    ff = np.fft.fftfreq(nper, 1.0 / samples_per_rev)
     order = np.argsort(ff)
     for a in (win, seg_index, f, ff, order):
         a.flags.writeable = False
