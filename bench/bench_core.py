@@ -3,6 +3,7 @@
     .venv/bin/python bench/bench_core.py [--revs 1000] [--baseline-revs 2] [--repeats 5]
     .venv/bin/python bench/bench_core.py --meters [--revs 1000] [--repeats 5]
     .venv/bin/python bench/bench_core.py --radial-before [--revs 1000] [--repeats 5]
+    .venv/bin/python bench/bench_core.py --refine-before [--revs 1000] [--repeats 5]
 
 For set 1 and set 2, runs the compiled core (ROS34PW2 + numba right-hand side)
 for ``--revs`` revolutions at `live` and `reference` fidelity, and, in the same
@@ -11,7 +12,9 @@ numpy right-hand side) integrated with scipy.integrate.solve_ivp (LSODA, rtol
 1e-6, atol 1e-10) for ``--baseline-revs`` revolutions, and the levels before the
 graded grid (uniform 32 lines, ``UNIFORM_GRID_SETTINGS``: "live before",
 "reference before"; with ``--radial-before`` instead the levels with their radial film rule of
-before, ``RADIAL_BEFORE``: the cost of the radial nodes). Prints simulated seconds per wall
+before, ``RADIAL_BEFORE``: the cost of the radial nodes; with ``--refine-before`` the levels
+without the grid's self-refinement, ``theta_refinements`` 0: its cost where it does not
+engage). Prints simulated seconds per wall
 second (real-time factor) and the ratio to the baseline. With ``--meters``: the cost of the
 meters and of thermal
 coning instead, in the same process: each case and level run as it ships (meters on), with the
@@ -147,6 +150,11 @@ def main() -> int:
         action="store_true",
         help="compare against the levels with their radial nodes of before, not the uniform grid",
     )
+    ap.add_argument(
+        "--refine-before",
+        action="store_true",
+        help="compare against the levels without the circumferential grid's self-refinement",
+    )
     args = ap.parse_args()
     if args.meters:
         print(f"# load {os.getloadavg()[0]:.2f}")
@@ -173,7 +181,11 @@ def main() -> int:
         fids = ("live", "reference", "live before", "reference before")
         params = {}
         for fid in fids:
-            if fid.endswith("before") and args.radial_before:
+            if fid.endswith("before") and args.refine_before:
+                level = fid.split()[0]
+                before = {**FIDELITY_SETTINGS[level], "theta_refinements": 0}
+                params[fid] = p_live.replace(fidelity="custom", **before)
+            elif fid.endswith("before") and args.radial_before:
                 level = fid.split()[0]
                 before = {**FIDELITY_SETTINGS[level], "n_radial": RADIAL_BEFORE[level]}
                 params[fid] = p_live.replace(fidelity="custom", **before)
@@ -202,7 +214,7 @@ def main() -> int:
                 vs += f" = x{cpu[fid] / cpu[fid + ' before']:.2f} of {fid} before"
             print(
                 f"{key:6s} {fid:17s} {args.revs:6.0f} {rtf:8.2f} {tgt:7.1f} {rtf / base:11.1f} "
-                f"{info['steps_per_rev']:10.1f}  {info['status']}, {flag} "
+                f"{info['steps_per_rev']:10.1f}  {info['status']}, {info['theta_lines']} lines, {flag} "
                 f"[{rtfs[0]:.2f}-{rtfs[-1]:.2f}]{vs}"
             )
         sys.stdout.flush()

@@ -139,7 +139,7 @@ def resolve(variant: str) -> tuple[dict[str, Any], float]:
 
 
 #: settings added to the levels after runs were recorded: their value before
-NUMERICS_DEFAULTS = {"radial_grading": 0.0}
+NUMERICS_DEFAULTS = {"radial_grading": 0.0, "theta_refinements": 0}
 
 
 def _norm(num: dict[str, Any]) -> list[tuple[str, Any]]:
@@ -179,6 +179,8 @@ def run_one(
     s = summarize(series, p, sim.derived, sim.status, cpu)
     rec["cpu_s"] = cpu
     rec["steps"] = sim.counters["steps"]
+    # the circumferential lines in force at the end (the grid refines itself: theta_refinements)
+    rec["n_theta_end"] = sim.counters["theta_lines"]
     rec["status"] = s["status"]
     if "h_min_over_C0" not in s:
         return rec

@@ -64,6 +64,8 @@ from .model import (
     C_TDX,
     C_TGAIN,
     C_TGRADE,
+    C_TREFINE,
+    C_TSTRIDE,
     C_TX0,
     FQ_1MS,
     FQ_DAM,
@@ -453,7 +455,9 @@ def _graded_lines(c, y, tq, jb, m, L):
         e4 = eps * eps * eps * eps
         v = 1.0 + gain * g_abs
         eps = math.sqrt(math.sqrt((e4 + 1.0 / (v * v)) / (1.0 + e4)))  # ** 0.25 without pow
-    nt = tq.shape[1]
+    # the lines in force: every stride-th of the table (model.refine_grid)
+    stride = int(c[C_TSTRIDE])
+    nt = tq.shape[1] // stride
     # qn = (-(1 - eps) / (1 + eps)) ** nt by squaring (** calls pow)
     qb = -(1.0 - eps) / (1.0 + eps)
     qn = 1.0
@@ -469,7 +473,7 @@ def _graded_lines(c, y, tq, jb, m, L):
     hb_o = base + beta * dr
     hb_m = base + 0.5 * beta * dr
     for jj in range(m):
-        j = jb + jj
+        j = (jb + jj) * stride
         c2 = tq[TQ_C2, j]
         s2 = tq[TQ_S2, j]
         inv_d = 1.0 / (c2 + e2 * s2)
@@ -560,7 +564,7 @@ def loads(ka, y, want_jac, out_total, out_contact, dload):
     uzd = y[5]
     nr = fq.shape[1]
     nc = cx.shape[0]
-    nt = tq.shape[1]
+    nt = tq.shape[1] // int(c[C_TSTRIDE])  # the lines in force (model.refine_grid)
     base = c0 + y[2]
     t0 = t1 = t2 = 0.0
     k0 = k1 = k2 = 0.0
@@ -1382,6 +1386,16 @@ def advance(arrays, state, rtol, atol, sample_times, t_stop, out):
             y0[i] = y1[i]
             f0[i] = fn[i]
             y1[i] = yt[i]
+        # the grid refines itself once the relative tilt makes the contact band narrower than
+        # its finest spacing (model.band_refinement_tilt, model.refine_grid: the same
+        # operations); at a step's end only, so that the right-hand side is smooth within
+        # every step, whatever the chunks a run is advanced in
+        ga = y1[0] - c[C_GR] * math.cos(y1[6])
+        gb = y1[1] - c[C_GR] * math.sin(y1[6])
+        if c[C_TSTRIDE] > 1.0 and ga * ga + gb * gb > c[C_TREFINE] * c[C_TREFINE]:
+            c[C_TSTRIDE] *= 0.5
+            c[C_TGRADE] *= 0.5
+            c[C_TREFINE] = c[C_TREFINE] * 16.0 if c[C_TSTRIDE] > 1.0 else math.inf
         rhs_jac(ka, y1, n > 0, fn, jac1, tot, con, dload)  # True (*)
         for i in range(n):
             f1[i] = fn[i]
@@ -1554,7 +1568,7 @@ def film_losses(ka, y, vx, vw, out):
     floor = c[C_HFLOOR]
     tilt_free = c[C_HSMODEL] == HS_TILT_FREE
     n = y[7]
-    nt = tq.shape[1]
+    nt = tq.shape[1] // int(c[C_TSTRIDE])  # the lines in force (model.refine_grid)
     dam = 0.25 * dr * dr
     nv = vx.shape[0]
     nc = cx.shape[0]

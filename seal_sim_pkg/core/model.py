@@ -57,8 +57,10 @@ __all__ = [
     "film_losses",
     "forces",
     "graded_nodes",
+    "band_refinement_tilt",
     "grid_grading",
     "initial_state",
+    "refine_grid",
     "minimum_film_thickness",
     "pressures",
     "radial_rule",
@@ -114,8 +116,10 @@ FLUID_GAP_FLOOR_FRACTION = 1.0e-3
     C_HSMODEL,
     C_TGRADE,
     C_TGAIN,
-) = range(25)
-N_CONST = 25
+    C_TSTRIDE,
+    C_TREFINE,
+) = range(27)
+N_CONST = 27
 
 #: values of c[C_HSMODEL]: the hydrostatic film of Eq. 15 (parameter ``hydrostatic_model``)
 HS_NARROW_SEAL = float(HYDROSTATIC_MODELS.index("narrow_seal"))
@@ -300,6 +304,44 @@ def grid_grading(c: np.ndarray, g: float) -> float:
     return float(((e4 + (1.0 + gain * g) ** -2) / (1.0 + e4)) ** 0.25)
 
 
+def band_refinement_tilt(
+    sigma_m: float, r_o_m: float, eps_min: float, n_theta: int, refinements: int
+) -> float:
+    """The relative tilt (rad) beyond which the graded grid no longer resolves the contact band.
+
+    Near the line of thinnest film the gap grows as h = h_min + r_o g (1 - cos phi), about
+    h_min + r_o g phi^2 / 2 (Eq. 12 at the outer radius), so the asperities (Eq. 20's
+    contact, sigma the combined roughness) touch over a band about
+    w = sqrt(sigma / (r_o g)) wide in angle. Once the grading has reached eps_min, the grid's
+    finest spacing is eps_min 2 pi / N_theta; the band is narrower than that spacing from
+    g* = sigma / (r_o (eps_min 2 pi / N_theta)^2) on. There the rule refines itself
+    (``theta_refinements``): N_theta doubles and eps_min halves, so the spacing opposite the
+    thinnest line, 2 pi / (eps_min N_theta), where the film is smooth, stays what it was,
+    and the finest spacing becomes a quarter: the next threshold is 16 g*. Returns +inf
+    when no refinement is left (``refinements`` = 0).
+    """
+    if refinements <= 0:
+        return math.inf
+    spacing = eps_min * 2.0 * math.pi / n_theta
+    return sigma_m / (r_o_m * spacing * spacing)
+
+
+def refine_grid(c: np.ndarray) -> bool:
+    """One refinement of the circumferential grid in ``c`` (see :func:`band_refinement_tilt`).
+
+    Halves the stride through the table of uniform nodes (every line of the coarse grid is
+    a line of the fine one: u_2j of 2 N_theta is u_j of N_theta), halves eps_min and moves
+    the threshold to 16 times the tilt; the last refinement sets it to +inf. Returns whether
+    there was one left. The compiled twin is inlined in :func:`kernels.advance`.
+    """
+    if c[C_TSTRIDE] <= 1.0:
+        return False
+    c[C_TSTRIDE] *= 0.5
+    c[C_TGRADE] *= 0.5
+    c[C_TREFINE] = c[C_TREFINE] * 16.0 if c[C_TSTRIDE] > 1.0 else math.inf
+    return True
+
+
 def theta_quadrature(n_theta: int, grading: float) -> tuple[np.ndarray, np.ndarray]:
     """Graded circumferential rule: node offsets phi_j from the line of thinnest film, weights.
 
@@ -394,10 +436,15 @@ def setup_model(p: SealParameters, derived: Derived | None = None) -> ModelSetup
     coeffs = np.ascontiguousarray(np.vstack([tab.p_coeffs, tab.coeffs]).T)
     n_theta = int(num["n_theta"])
     fq = fluid_quadrature(fx, fw, p.inner_radius, p.outer_radius)
-    tq = theta_table(n_theta)
     c[C_TGRADE] = float(num["theta_grading"])
     tilt = float(num["theta_grading_tilt"])
     c[C_TGAIN] = p.outer_radius / (tilt * p.surface_sigma) if tilt > 0.0 else 0.0
+    refinements = int(num["theta_refinements"])
+    tq = theta_table(n_theta * 2**refinements)
+    c[C_TSTRIDE] = float(2**refinements)
+    c[C_TREFINE] = band_refinement_tilt(
+        p.surface_sigma, p.outer_radius, c[C_TGRADE], n_theta, refinements
+    )
     return ModelSetup(
         p,
         d,
@@ -474,11 +521,13 @@ def theta_grid(
     """Circumferential nodes and weights at state y: node 0 on the line of thinnest film.
 
     theta_j = theta_0 + phi_j with phi_j, w_j of :func:`theta_quadrature` at the grading of the
-    state's relative tilt (:func:`grid_grading`); ``tq``: :func:`theta_table` of ``n_theta``.
+    state's relative tilt (:func:`grid_grading`); ``tq``: the setup's table
+    (:attr:`ModelSetup.theta_table`, of every line the refinements can reach: the lines in
+    force are every c[C_TSTRIDE]-th), or None for :func:`theta_table` of ``n_theta``.
     """
     a, b = relative_tilt(y, c[C_GR])
     theta0 = math.atan2(b, a) - 0.5 * math.pi
-    tq = theta_table(n_theta) if tq is None else tq
+    tq = theta_table(n_theta) if tq is None else tq[:, :: int(c[C_TSTRIDE])]
     cos_phi, sin_phi, w = graded_nodes(tq, grid_grading(c, math.hypot(a, b)))
     return theta0 + np.arctan2(sin_phi, cos_phi), w
 

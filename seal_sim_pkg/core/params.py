@@ -181,6 +181,16 @@ PARAMETER_SPECS: dict[str, ParamSpec] = {
         0.0,
         1.0e4,
     ),
+    "theta_refinements": ParamSpec(
+        "-",
+        "how many times the circumferential grid may refine itself during a run (fidelity "
+        "'custom'): N_theta doubles and theta_grading halves the first time the relative tilt "
+        "makes the contact band, about sqrt(sigma / (r_o g)) wide, narrower than the grid's "
+        "finest spacing; 0 = the grid of n_theta lines throughout",
+        0,
+        4,
+        integer=True,
+    ),
     "n_radial": ParamSpec(
         "-",
         "Gauss-Legendre radial nodes for the fluid film (fidelity 'custom')",
@@ -225,6 +235,7 @@ class Numerics(TypedDict):
     n_theta: int
     theta_grading: float
     theta_grading_tilt: float
+    theta_refinements: int
     n_radial: int
     radial_grading: float
     n_radial_contact: int
@@ -238,6 +249,9 @@ FIDELITY_SETTINGS: dict[str, Numerics] = {
         "n_theta": 32,
         "theta_grading": 0.25,
         "theta_grading_tilt": 4.0,
+        # up to 128 lines where the contact band is narrower than the grid's spacing
+        # (docs/validation.md, "The fluid-gap floor")
+        "theta_refinements": 2,
         # 10 radial nodes: the film's layer at the thin end of a steeply tilted line
         # (docs/validation.md, "The convergence set"); 5 before it
         "n_radial": 10,
@@ -251,6 +265,7 @@ FIDELITY_SETTINGS: dict[str, Numerics] = {
         "n_theta": 32,
         "theta_grading": 0.25,
         "theta_grading_tilt": 4.0,
+        "theta_refinements": 2,
         # 16 radial nodes (8 before the convergence set, docs/validation.md)
         "n_radial": 16,
         "radial_grading": 0.0,
@@ -264,6 +279,7 @@ FIDELITY_SETTINGS: dict[str, Numerics] = {
         "n_theta": 256,
         "theta_grading": 0.25,
         "theta_grading_tilt": 4.0,
+        "theta_refinements": 0,
         "n_radial": 16,
         "radial_grading": 0.0,
         "n_radial_contact": 16,
@@ -281,6 +297,7 @@ UNIFORM_GRID_SETTINGS: dict[str, Numerics] = {
         "n_theta": 32,
         "theta_grading": 1.0,
         "theta_grading_tilt": 0.0,
+        "theta_refinements": 0,
         "n_radial": 5,
         "radial_grading": 0.0,
         "n_radial_contact": 6,
@@ -292,6 +309,7 @@ UNIFORM_GRID_SETTINGS: dict[str, Numerics] = {
         "n_theta": 32,
         "theta_grading": 1.0,
         "theta_grading_tilt": 0.0,
+        "theta_refinements": 0,
         "n_radial": 6,
         "radial_grading": 0.0,
         "n_radial_contact": 6,
@@ -355,6 +373,7 @@ class SealParameters:
     n_theta: int = 32
     theta_grading: float = 1.0
     theta_grading_tilt: float = 0.0
+    theta_refinements: int = 0
     n_radial: int = 5
     radial_grading: float = 0.0
     n_radial_contact: int = 6
@@ -441,6 +460,7 @@ class SealParameters:
                 n_theta=self.n_theta,
                 theta_grading=self.theta_grading,
                 theta_grading_tilt=self.theta_grading_tilt,
+                theta_refinements=self.theta_refinements,
                 n_radial=self.n_radial,
                 radial_grading=self.radial_grading,
                 n_radial_contact=self.n_radial_contact,

@@ -32,6 +32,7 @@ from .kernels import (
     SAMPLE_COLUMNS,
 )
 from .model import (
+    C_TSTRIDE,
     KernelArrays,
     ModelConstants,
     ModelSetup,
@@ -265,13 +266,15 @@ class Simulation:
 
     @property
     def counters(self) -> dict[str, int]:
-        """Steps, rejected steps, right-hand sides and Jacobians so far."""
+        """Steps, rejected steps, right-hand sides and Jacobians so far; the circumferential
+        lines in force (the grid refines itself: ``theta_refinements``, model.refine_grid)."""
         w = self.ws
         return {
             "steps": int(w[kernels.W_NSTEP]),
             "rejected": int(w[kernels.W_NREJ]),
             "rhs_evaluations": int(w[kernels.W_NFEV]),
             "jacobians": int(w[kernels.W_NJEV]),
+            "theta_lines": int(self.arrays.tq.shape[1] // self.const[C_TSTRIDE]),
         }
 
     # ------------------------------------------------------------------ control
