@@ -139,11 +139,14 @@ def resolve(variant: str) -> tuple[dict[str, Any], float]:
 
 
 #: settings added to the levels after runs were recorded: their value before
-NUMERICS_DEFAULTS = {"radial_grading": 0.0, "theta_refinements": 0}
+NUMERICS_DEFAULTS = {"radial_grading": 0.0, "theta_refinements": 0, "n_radial_refined": 0}
 
 
 def _norm(num: dict[str, Any]) -> list[tuple[str, Any]]:
-    return sorted({**NUMERICS_DEFAULTS, **num}.items())
+    out = {**NUMERICS_DEFAULTS, **num}
+    if out["theta_refinements"] == 0 or out["n_radial_refined"] == out["n_radial"]:
+        out["n_radial_refined"] = 0  # the same run: no other radial rule to switch to
+    return sorted(out.items())
 
 
 def run_key(case_id: str, num: dict[str, Any], factor: float) -> str:

@@ -97,3 +97,28 @@ def test_a_run_below_the_threshold_is_the_run_without_refinements():
     assert sim.const[model.C_TSTRIDE] == 4.0
     plain = Simulation(p.replace(fidelity="custom", **{**p.numerics(), "theta_refinements": 0}))
     np.testing.assert_array_equal(plain.run().h_min, series.h_min)
+
+
+def test_live_takes_the_radial_rule_of_reference_with_the_refined_grid():
+    """live's 10 radial film nodes become 16 at the first refinement: the loads of the refined
+    live state are those of 64 lines x 16 nodes, in the kernel and in the numpy model."""
+    p = preset("set1_flat_face", fidelity="live")
+    s = model.setup_model(p)
+    assert s.fluid_table.shape[1] == 10 + 16 and s.fluid_rule()[0].size == 10
+    c = s.const.copy()
+    model.refine_grid(c)
+    assert s.fluid_rule(c)[0].size == 16
+    plain = model.setup_model(p.replace(fidelity="custom", theta_refinements=0, n_radial=16,
+                                        n_theta=64, theta_grading=0.125, theta_grading_tilt=4.0,
+                                        n_radial_contact=6))
+    refined = dataclasses.replace(s, const=c)
+    for y in plausible_states(p, np.random.default_rng(9)):
+        _, _, tot, con = kernels.eval_rhs(s.kernel_arrays(c), y, False)
+        _, _, tot16, con16 = kernels.eval_rhs(plain.kernel_arrays(), y, False)
+        np.testing.assert_allclose(tot, tot16, rtol=1e-13, atol=1e-12 * np.abs(tot16).max())
+        np.testing.assert_allclose(con, con16, rtol=1e-13, atol=1e-9)
+        total, contact = model.forces(refined, y)
+        np.testing.assert_allclose(tot, total, rtol=1e-11, atol=1e-12 * np.abs(total).max())
+    # a second refinement keeps the 16 nodes
+    model.refine_grid(c)
+    assert s.fluid_rule(c)[0].size == 16 and c[model.C_TSTRIDE] == 1.0

@@ -60,6 +60,9 @@ from .model import (
     C_PO,
     C_RI,
     C_RO,
+    C_RQ0,
+    C_RQN,
+    C_RQREF,
     C_SIGMA,
     C_TDX,
     C_TGAIN,
@@ -562,7 +565,10 @@ def loads(ka, y, want_jac, out_total, out_contact, dload):
     ktf = 0.0 if tilt_free else 1.0
     n = y[7]
     uzd = y[5]
-    nr = fq.shape[1]
+    # the radial rule in force: columns q0 .. q0 + nr - 1 of fq (model.refine_grid); none in
+    # a table without columns (the contact alone)
+    q0 = int(c[C_RQ0])
+    nr = int(c[C_RQN]) if fq.shape[1] > 0 else 0
     nc = cx.shape[0]
     nt = tq.shape[1] // int(c[C_TSTRIDE])  # the lines in force (model.refine_grid)
     base = c0 + y[2]
@@ -616,7 +622,7 @@ def loads(ka, y, want_jac, out_total, out_contact, dload):
                 L[L_C1H * LB + jj] = 0.0
                 L[L_C2HR * LB + jj] = 0.0
                 L[L_C1HR * LB + jj] = 0.0
-        for q in range(nr):
+        for q in range(q0, q0 + nr):
             r = fq[FQ_R, q]
             w1 = fq[FQ_W, q] * r
             w2 = fq[FQ_W, q] * fq[FQ_R2, q]
@@ -1396,6 +1402,10 @@ def advance(arrays, state, rtol, atol, sample_times, t_stop, out):
             c[C_TSTRIDE] *= 0.5
             c[C_TGRADE] *= 0.5
             c[C_TREFINE] = c[C_TREFINE] * 16.0 if c[C_TSTRIDE] > 1.0 else math.inf
+            if c[C_RQREF] > 0.0:
+                c[C_RQ0] = c[C_RQN]
+                c[C_RQN] = c[C_RQREF]
+                c[C_RQREF] = 0.0
         rhs_jac(ka, y1, n > 0, fn, jac1, tot, con, dload)  # True (*)
         for i in range(n):
             f1[i] = fn[i]

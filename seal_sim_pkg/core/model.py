@@ -118,8 +118,11 @@ FLUID_GAP_FLOOR_FRACTION = 1.0e-3
     C_TGAIN,
     C_TSTRIDE,
     C_TREFINE,
-) = range(27)
-N_CONST = 27
+    C_RQ0,
+    C_RQN,
+    C_RQREF,
+) = range(30)
+N_CONST = 30
 
 #: values of c[C_HSMODEL]: the hydrostatic film of Eq. 15 (parameter ``hydrostatic_model``)
 HS_NARROW_SEAL = float(HYDROSTATIC_MODELS.index("narrow_seal"))
@@ -238,6 +241,17 @@ class ModelSetup:
     #: (3, n_theta): cos and sin of the node offsets from the thinnest line and their weights,
     #: see theta_quadrature
     theta_table: np.ndarray
+    #: the radial rule once the grid has refined (``n_radial_refined``; empty: no change);
+    #: its columns of ``fluid_table`` follow those of the first rule
+    refined_fluid_nodes: np.ndarray
+    refined_fluid_weights: np.ndarray
+
+    def fluid_rule(self, const: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The film's radial rule (nodes, weights on [0, 1]) in force with ``const``."""
+        c = self.const if const is None else const
+        if c[C_RQ0] > 0.0:
+            return self.refined_fluid_nodes, self.refined_fluid_weights
+        return self.fluid_nodes, self.fluid_weights
 
     def kernel_arrays(self, const: np.ndarray | None = None) -> KernelArrays:
         """The kernels' bundle of this setup, with ``const`` (default: the setup's own)."""
@@ -332,13 +346,21 @@ def refine_grid(c: np.ndarray) -> bool:
     Halves the stride through the table of uniform nodes (every line of the coarse grid is
     a line of the fine one: u_2j of 2 N_theta is u_j of N_theta), halves eps_min and moves
     the threshold to 16 times the tilt; the last refinement sets it to +inf. Returns whether
-    there was one left. The compiled twin is inlined in :func:`kernels.advance`.
+    there was one left. At the first refinement the film's radial rule becomes that of
+    ``n_radial_refined`` where it is set: the layer at the thin edge of a radial line, about
+    h_min / (g (r_o - r_i)) of the dam wide, narrows with the tilt as the band does (docs/
+    validation.md, "Why 8 radial nodes were not enough"). The compiled twin is inlined in
+    :func:`kernels.advance`.
     """
     if c[C_TSTRIDE] <= 1.0:
         return False
     c[C_TSTRIDE] *= 0.5
     c[C_TGRADE] *= 0.5
     c[C_TREFINE] = c[C_TREFINE] * 16.0 if c[C_TSTRIDE] > 1.0 else math.inf
+    if c[C_RQREF] > 0.0:  # the radial rule of the refined grid, from the first refinement on
+        c[C_RQ0] = c[C_RQN]
+        c[C_RQN] = c[C_RQREF]
+        c[C_RQREF] = 0.0
     return True
 
 
@@ -436,6 +458,17 @@ def setup_model(p: SealParameters, derived: Derived | None = None) -> ModelSetup
     coeffs = np.ascontiguousarray(np.vstack([tab.p_coeffs, tab.coeffs]).T)
     n_theta = int(num["n_theta"])
     fq = fluid_quadrature(fx, fw, p.inner_radius, p.outer_radius)
+    # the radial rule once the grid has refined: its columns after those of n_radial
+    n_refined = int(num["n_radial_refined"]) if int(num["theta_refinements"]) > 0 else 0
+    if n_refined == int(num["n_radial"]):
+        n_refined = 0  # the same rule: nothing to switch
+    rx = rw = np.empty(0)
+    if n_refined:
+        rx, rw = radial_rule(n_refined, num["radial_grading"])
+        fq = np.ascontiguousarray(
+            np.hstack([fq, fluid_quadrature(rx, rw, p.inner_radius, p.outer_radius)])
+        )
+    c[C_RQ0], c[C_RQN], c[C_RQREF] = 0.0, float(fx.size), float(n_refined)
     c[C_TGRADE] = float(num["theta_grading"])
     tilt = float(num["theta_grading_tilt"])
     c[C_TGAIN] = p.outer_radius / (tilt * p.surface_sigma) if tilt > 0.0 else 0.0
@@ -460,6 +493,8 @@ def setup_model(p: SealParameters, derived: Derived | None = None) -> ModelSetup
         float(num["atol"]),
         fq,
         tq,
+        rx,
+        rw,
     )
 
 
@@ -576,7 +611,7 @@ def pressures(
     if theta is None:
         theta = theta_grid(c, y, setup.n_theta, setup.theta_table)[0]
     theta = np.asarray(theta)
-    s = setup.fluid_nodes if s is None else np.asarray(s)
+    s = setup.fluid_rule()[0] if s is None else np.asarray(s)
     ri, ro = c[C_RI], c[C_RO]
     r = ri + (ro - ri) * s
     rr = r[None, :]
@@ -603,14 +638,15 @@ def forces(setup: ModelSetup, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     # graded grid about the thinnest line (theta_grid): nodes theta_0 + phi_j, weights w_j
     theta, w_theta = theta_grid(c, y, setup.n_theta, setup.theta_table)
     st, ct = np.sin(theta)[:, None], np.cos(theta)[:, None]
-    s = setup.fluid_nodes[None, :]
+    fluid_nodes, fluid_weights = setup.fluid_rule()
+    s = fluid_nodes[None, :]
     r = ri + dr * s
     h, h_th, h_t = film_geometry(c, y, r, theta[:, None])
     h_i = film_geometry(c, y, np.array([[ri]]), theta[:, None])[0]
     h_o = film_geometry(c, y, np.array([[ro]]), theta[:, None])[0]
     h_m = film_geometry(c, y, np.array([[0.5 * (ri + ro)]]), theta[:, None])[0]
     p_f, _, _ = fluid_pressure(c, h, h_i, h_o, h_m, h_th, h_t, s, y[7])
-    w = w_theta[:, None] * dr * setup.fluid_weights[None, :]
+    w = w_theta[:, None] * dr * fluid_weights[None, :]
     fluid = np.array(
         [np.sum(w * p_f * r**2 * st), -np.sum(w * p_f * r**2 * ct), np.sum(w * p_f * r)]
     )

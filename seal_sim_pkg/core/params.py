@@ -206,6 +206,15 @@ PARAMETER_SPECS: dict[str, ParamSpec] = {
         0.0,
         4.0,
     ),
+    "n_radial_refined": ParamSpec(
+        "-",
+        "Gauss-Legendre radial nodes of the film once the circumferential grid has refined "
+        "itself (fidelity 'custom'; theta_refinements > 0): the thin edge's layer narrows with "
+        "the tilt as the contact band does; 0 = n_radial throughout",
+        0,
+        64,
+        integer=True,
+    ),
     "n_radial_contact": ParamSpec(
         "-",
         "Gauss-Legendre radial nodes over the contacting part of a line (fidelity 'custom')",
@@ -238,6 +247,7 @@ class Numerics(TypedDict):
     theta_refinements: int
     n_radial: int
     radial_grading: float
+    n_radial_refined: int
     n_radial_contact: int
     rtol: float
     atol: float
@@ -256,6 +266,9 @@ FIDELITY_SETTINGS: dict[str, Numerics] = {
         # (docs/validation.md, "The convergence set"); 5 before it
         "n_radial": 10,
         "radial_grading": 0.0,
+        # reference's 16 once the grid has refined: at such tilts 10 miss the thin edge's
+        # layer (docs/validation.md, "The fluid-gap floor")
+        "n_radial_refined": 16,
         "n_radial_contact": 6,
         "rtol": 1.5e-3,
         "atol": 1.5e-3,
@@ -269,6 +282,7 @@ FIDELITY_SETTINGS: dict[str, Numerics] = {
         # 16 radial nodes (8 before the convergence set, docs/validation.md)
         "n_radial": 16,
         "radial_grading": 0.0,
+        "n_radial_refined": 16,
         "n_radial_contact": 6,
         "rtol": 1.0e-5,
         "atol": 1.0e-5,
@@ -282,6 +296,7 @@ FIDELITY_SETTINGS: dict[str, Numerics] = {
         "theta_refinements": 0,
         "n_radial": 16,
         "radial_grading": 0.0,
+        "n_radial_refined": 0,
         "n_radial_contact": 16,
         "rtol": 1.0e-7,
         "atol": 1.0e-7,
@@ -300,6 +315,7 @@ UNIFORM_GRID_SETTINGS: dict[str, Numerics] = {
         "theta_refinements": 0,
         "n_radial": 5,
         "radial_grading": 0.0,
+        "n_radial_refined": 0,
         "n_radial_contact": 6,
         "rtol": 2.5e-3,
         "atol": 2.5e-3,
@@ -312,6 +328,7 @@ UNIFORM_GRID_SETTINGS: dict[str, Numerics] = {
         "theta_refinements": 0,
         "n_radial": 6,
         "radial_grading": 0.0,
+        "n_radial_refined": 0,
         "n_radial_contact": 6,
         "rtol": 3.0e-5,
         "atol": 3.0e-5,
@@ -376,6 +393,7 @@ class SealParameters:
     theta_refinements: int = 0
     n_radial: int = 5
     radial_grading: float = 0.0
+    n_radial_refined: int = 0
     n_radial_contact: int = 6
     rtol: float = 1.0e-4
     atol: float = 1.0e-4
@@ -463,6 +481,7 @@ class SealParameters:
                 theta_refinements=self.theta_refinements,
                 n_radial=self.n_radial,
                 radial_grading=self.radial_grading,
+                n_radial_refined=self.n_radial_refined,
                 n_radial_contact=self.n_radial_contact,
                 rtol=self.rtol,
                 atol=self.atol,
