@@ -214,7 +214,8 @@ def main() -> int:
                 vs += f" = x{cpu[fid] / cpu[fid + ' before']:.2f} of {fid} before"
             print(
                 f"{key:6s} {fid:17s} {args.revs:6.0f} {rtf:8.2f} {tgt:7.1f} {rtf / base:11.1f} "
-                f"{info['steps_per_rev']:10.1f}  {info['status']}, {info['theta_lines']} lines, {flag} "
+                f"{info['steps_per_rev']:10.1f}  {info['status']}, "
+                f"{info['theta_lines']} lines, {flag} "
                 f"[{rtfs[0]:.2f}-{rtfs[-1]:.2f}]{vs}"
             )
         sys.stdout.flush()

@@ -9,8 +9,11 @@ x1, and x1.001, x0.999 where they were run). A level is held to their range by t
 contact forces within 5 %, contact time within 0.02; live 0.02 C0 and 10 %; the fine runs'
 orbit class). The CI subset: a case of each kind the set holds (periodic no contact and light
 contact, an aperiodic Sobol case in heavy contact, the tilt-free flat face's impact-rebound at
-the fluid-gap floor) and the seal that started the study (set 2 at 0.4 mrad coning: continuous
-contact, which the 8 radial nodes of before turned into impact-rebound).
+the fluid-gap floor), the seal that started the study (set 2 at 0.4 mrad coning: continuous
+contact, which the 8 radial nodes of before turned into impact-rebound) and a floor case whose
+contact band outruns the 32-line grid (Sobol case flat_tilt_free-3 at up to 11 mrad of relative
+tilt: its mean contact force +12 % at reference and +42 % at live without the grid's
+refinement, docs/validation.md "The grid refines itself where the contact band outruns it").
 """
 
 import json
@@ -101,6 +104,8 @@ def test_the_stored_fine_runs_name_their_command_and_numerics():
     # the subset holds every orbit class, and the seal that 8 radial nodes put on another orbit
     assert kinds == {"periodic", "aperiodic", "impact_rebound"}
     assert "set2 coning 0.4 mrad" in doc["ci_subset"]
+    # a floor case on which the levels hold only with the refined grid
+    assert "flat_tilt_free-3" in doc["ci_subset"]
     assert len(doc["cases"]["set2 coning 0.4 mrad"]["fine"]) == 3
 
 

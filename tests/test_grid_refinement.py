@@ -44,13 +44,23 @@ def test_unrefined_grid_of_the_table_is_the_grid_of_n_theta_lines_to_the_bit():
     threshold are those of theta_refinements = 0 exactly."""
     p = preset("set1_flat_face", fidelity="reference")
     fine_table = model.setup_model(p)
-    plain = model.setup_model(p.replace(fidelity="custom", theta_refinements=0, n_radial=16,
-                                        n_theta=32, theta_grading=0.25, theta_grading_tilt=4.0,
-                                        n_radial_contact=6, rtol=1e-5, atol=1e-5))
+    plain = model.setup_model(
+        p.replace(
+            fidelity="custom",
+            theta_refinements=0,
+            n_radial=16,
+            n_theta=32,
+            theta_grading=0.25,
+            theta_grading_tilt=4.0,
+            n_radial_contact=6,
+            rtol=1e-5,
+            atol=1e-5,
+        )
+    )
     for y in plausible_states(p, np.random.default_rng(5)):
         a = kernels.eval_rhs(fine_table.kernel_arrays(), y, True)
         b = kernels.eval_rhs(plain.kernel_arrays(), y, True)
-        for x, z in zip(a, b):
+        for x, z in zip(a, b, strict=True):
             np.testing.assert_array_equal(x, z)
 
 
@@ -59,9 +69,17 @@ def test_refined_kernel_loads_equal_the_numpy_model_and_a_plain_grid():
     s = model.setup_model(p)
     c = s.const.copy()
     model.refine_grid(c)
-    plain = model.setup_model(p.replace(fidelity="custom", theta_refinements=0, n_radial=16,
-                                        n_theta=64, theta_grading=0.125, theta_grading_tilt=4.0,
-                                        n_radial_contact=6))
+    plain = model.setup_model(
+        p.replace(
+            fidelity="custom",
+            theta_refinements=0,
+            n_radial=16,
+            n_theta=64,
+            theta_grading=0.125,
+            theta_grading_tilt=4.0,
+            n_radial_contact=6,
+        )
+    )
     for y in plausible_states(p, np.random.default_rng(7)):
         _, _, tot, con = kernels.eval_rhs(s.kernel_arrays(c), y, False)
         refined = dataclasses.replace(s, const=c)
@@ -108,9 +126,17 @@ def test_live_takes_the_radial_rule_of_reference_with_the_refined_grid():
     c = s.const.copy()
     model.refine_grid(c)
     assert s.fluid_rule(c)[0].size == 16
-    plain = model.setup_model(p.replace(fidelity="custom", theta_refinements=0, n_radial=16,
-                                        n_theta=64, theta_grading=0.125, theta_grading_tilt=4.0,
-                                        n_radial_contact=6))
+    plain = model.setup_model(
+        p.replace(
+            fidelity="custom",
+            theta_refinements=0,
+            n_radial=16,
+            n_theta=64,
+            theta_grading=0.125,
+            theta_grading_tilt=4.0,
+            n_radial_contact=6,
+        )
+    )
     refined = dataclasses.replace(s, const=c)
     for y in plausible_states(p, np.random.default_rng(9)):
         _, _, tot, con = kernels.eval_rhs(s.kernel_arrays(c), y, False)
@@ -119,6 +145,7 @@ def test_live_takes_the_radial_rule_of_reference_with_the_refined_grid():
         np.testing.assert_allclose(con, con16, rtol=1e-13, atol=1e-9)
         total, contact = model.forces(refined, y)
         np.testing.assert_allclose(tot, total, rtol=1e-11, atol=1e-12 * np.abs(total).max())
+        np.testing.assert_allclose(con, contact, rtol=1e-11, atol=1e-9)
     # a second refinement keeps the 16 nodes
     model.refine_grid(c)
     assert s.fluid_rule(c)[0].size == 16 and c[model.C_TSTRIDE] == 1.0

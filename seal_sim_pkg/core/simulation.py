@@ -266,8 +266,11 @@ class Simulation:
 
     @property
     def counters(self) -> dict[str, int]:
-        """Steps, rejected steps, right-hand sides and Jacobians so far; the circumferential
-        lines in force (the grid refines itself: ``theta_refinements``, model.refine_grid)."""
+        """Steps, rejected steps, right-hand sides, Jacobians so far; lines in force.
+
+        ``theta_lines``: the circumferential lines in force (the grid refines itself:
+        ``theta_refinements``, model.refine_grid).
+        """
         w = self.ws
         return {
             "steps": int(w[kernels.W_NSTEP]),
