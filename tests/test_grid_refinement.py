@@ -24,10 +24,12 @@ def test_threshold_is_where_the_band_gets_narrower_than_the_finest_spacing():
     g_star = c[model.C_TREFINE]
     spacing = 0.25 * 2 * math.pi / 32  # theta_grading 2 pi / n_theta of the levels
     assert math.sqrt(p.surface_sigma / (p.outer_radius * g_star)) == pytest.approx(spacing)
-    assert c[model.C_TSTRIDE] == 4.0  # two refinements: a table of 128 lines, 32 in force
+    # two refinements: the table holds 32, 64 and 128 lines, the first 32 in force
+    assert fine_table_shape(p) == (3, 32 + 64 + 128)
+    assert (c[model.C_TQ0], c[model.C_TQN], c[model.C_TLEFT]) == (0.0, 32.0, 2.0)
     # one refinement: twice the lines, half the grading, the next threshold 16 times further
     assert model.refine_grid(c)
-    assert (c[model.C_TSTRIDE], c[model.C_TGRADE]) == (2.0, 0.125)
+    assert (c[model.C_TQ0], c[model.C_TQN], c[model.C_TGRADE]) == (32.0, 64.0, 0.125)
     assert c[model.C_TREFINE] == pytest.approx(16 * g_star)
     # the band at 16 g* is a quarter as wide: the finest spacing of the refined grid
     band = math.sqrt(p.surface_sigma / (p.outer_radius * c[model.C_TREFINE]))
@@ -39,9 +41,20 @@ def test_threshold_is_where_the_band_gets_narrower_than_the_finest_spacing():
     assert s0.const[model.C_TREFINE] == math.inf and s0.theta_table.shape == (3, p.n_theta)
 
 
+def fine_table_shape(p):
+    return model.setup_model(p).theta_table.shape
+
+
+def test_each_grid_of_the_table_holds_the_lines_of_the_coarser_one_to_the_bit():
+    tq = model.refinable_theta_table(32, 2)
+    for q0, n in ((0, 32), (32, 64), (96, 128)):
+        np.testing.assert_array_equal(tq[:, q0 : q0 + n], model.theta_table(n))
+    np.testing.assert_array_equal(model.theta_table(128)[:, ::2], model.theta_table(64))
+    np.testing.assert_array_equal(model.theta_table(64)[:, ::2], model.theta_table(32))
+
+
 def test_unrefined_grid_of_the_table_is_the_grid_of_n_theta_lines_to_the_bit():
-    """Every line of the 32-line grid is a line of the 128-line table: the loads below the
-    threshold are those of theta_refinements = 0 exactly."""
+    """Below the threshold the loads are those of theta_refinements = 0 exactly."""
     p = preset("set1_flat_face", fidelity="reference")
     fine_table = model.setup_model(p)
     plain = model.setup_model(
@@ -99,9 +112,9 @@ def test_a_run_refines_once_the_tilt_passes_the_threshold_and_stays_refined():
     a = series.gamma_xi - p.rotor_runout * np.cos(series.shaft_angle)
     b = series.gamma_eta - p.rotor_runout * np.sin(series.shaft_angle)
     assert np.hypot(a, b).max() > g_star  # the flat face tilts past it (9.7 mrad against 7.3)
-    assert sim.const[model.C_TSTRIDE] == 2.0 and sim.const[model.C_TGRADE] == 0.125
+    assert sim.counters["theta_lines"] == 64 and sim.const[model.C_TGRADE] == 0.125
     sim.reset()  # back to the setup's grid
-    assert sim.const[model.C_TSTRIDE] == 4.0 and sim.const[model.C_TREFINE] == g_star
+    assert sim.counters["theta_lines"] == 32 and sim.const[model.C_TREFINE] == g_star
     # the same run advanced in other chunks refines at the same step: the same samples
     other = Simulation(p)
     parts = [other.advance(t) for t in np.linspace(0.0, series.t[-1], 37)[1:]]
@@ -112,7 +125,7 @@ def test_a_run_below_the_threshold_is_the_run_without_refinements():
     p = preset("set1_light_contact", fidelity="live", tau_end=200.0)
     sim = Simulation(p)
     series = sim.run()
-    assert sim.const[model.C_TSTRIDE] == 4.0
+    assert sim.counters["theta_lines"] == 32
     plain = Simulation(p.replace(fidelity="custom", **{**p.numerics(), "theta_refinements": 0}))
     np.testing.assert_array_equal(plain.run().h_min, series.h_min)
 
@@ -148,4 +161,4 @@ def test_live_takes_the_radial_rule_of_reference_with_the_refined_grid():
         np.testing.assert_allclose(con, contact, rtol=1e-11, atol=1e-9)
     # a second refinement keeps the 16 nodes
     model.refine_grid(c)
-    assert s.fluid_rule(c)[0].size == 16 and c[model.C_TSTRIDE] == 1.0
+    assert s.fluid_rule(c)[0].size == 16 and c[model.C_TQN] == 128.0

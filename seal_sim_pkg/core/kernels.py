@@ -67,8 +67,10 @@ from .model import (
     C_TDX,
     C_TGAIN,
     C_TGRADE,
+    C_TLEFT,
+    C_TQ0,
+    C_TQN,
     C_TREFINE,
-    C_TSTRIDE,
     C_TX0,
     FQ_1MS,
     FQ_DAM,
@@ -458,9 +460,9 @@ def _graded_lines(c, y, tq, jb, m, L):
         e4 = eps * eps * eps * eps
         v = 1.0 + gain * g_abs
         eps = math.sqrt(math.sqrt((e4 + 1.0 / (v * v)) / (1.0 + e4)))  # ** 0.25 without pow
-    # the lines in force: every stride-th of the table (model.refine_grid)
-    stride = int(c[C_TSTRIDE])
-    nt = tq.shape[1] // stride
+    # the grid in force: nt columns of the table from q0 (model.refine_grid)
+    q0 = int(c[C_TQ0])
+    nt = int(c[C_TQN])
     # qn = (-(1 - eps) / (1 + eps)) ** nt by squaring (** calls pow)
     qb = -(1.0 - eps) / (1.0 + eps)
     qn = 1.0
@@ -476,7 +478,7 @@ def _graded_lines(c, y, tq, jb, m, L):
     hb_o = base + beta * dr
     hb_m = base + 0.5 * beta * dr
     for jj in range(m):
-        j = (jb + jj) * stride
+        j = q0 + jb + jj
         c2 = tq[TQ_C2, j]
         s2 = tq[TQ_S2, j]
         inv_d = 1.0 / (c2 + e2 * s2)
@@ -570,7 +572,7 @@ def loads(ka, y, want_jac, out_total, out_contact, dload):
     q0 = int(c[C_RQ0])
     nr = int(c[C_RQN]) if fq.shape[1] > 0 else 0
     nc = cx.shape[0]
-    nt = tq.shape[1] // int(c[C_TSTRIDE])  # the lines in force (model.refine_grid)
+    nt = int(c[C_TQN])  # the lines in force (model.refine_grid)
     base = c0 + y[2]
     t0 = t1 = t2 = 0.0
     k0 = k1 = k2 = 0.0
@@ -1398,10 +1400,12 @@ def advance(arrays, state, rtol, atol, sample_times, t_stop, out):
         # every step, whatever the chunks a run is advanced in
         ga = y1[0] - c[C_GR] * math.cos(y1[6])
         gb = y1[1] - c[C_GR] * math.sin(y1[6])
-        if c[C_TSTRIDE] > 1.0 and ga * ga + gb * gb > c[C_TREFINE] * c[C_TREFINE]:
-            c[C_TSTRIDE] *= 0.5
+        if c[C_TLEFT] > 0.0 and ga * ga + gb * gb > c[C_TREFINE] * c[C_TREFINE]:
+            c[C_TQ0] += c[C_TQN]
+            c[C_TQN] *= 2.0
+            c[C_TLEFT] -= 1.0
             c[C_TGRADE] *= 0.5
-            c[C_TREFINE] = c[C_TREFINE] * 16.0 if c[C_TSTRIDE] > 1.0 else math.inf
+            c[C_TREFINE] = c[C_TREFINE] * 16.0 if c[C_TLEFT] > 0.0 else math.inf
             if c[C_RQREF] > 0.0:
                 c[C_RQ0] = c[C_RQN]
                 c[C_RQN] = c[C_RQREF]
@@ -1578,7 +1582,7 @@ def film_losses(ka, y, vx, vw, out):
     floor = c[C_HFLOOR]
     tilt_free = c[C_HSMODEL] == HS_TILT_FREE
     n = y[7]
-    nt = tq.shape[1] // int(c[C_TSTRIDE])  # the lines in force (model.refine_grid)
+    nt = int(c[C_TQN])  # the lines in force (model.refine_grid)
     dam = 0.25 * dr * dr
     nv = vx.shape[0]
     nc = cx.shape[0]

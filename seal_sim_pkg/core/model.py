@@ -63,6 +63,7 @@ __all__ = [
     "minimum_film_thickness",
     "pressures",
     "radial_rule",
+    "refinable_theta_table",
     "refine_grid",
     "rhs",
     "setup_model",
@@ -116,13 +117,15 @@ FLUID_GAP_FLOOR_FRACTION = 1.0e-3
     C_HSMODEL,
     C_TGRADE,
     C_TGAIN,
-    C_TSTRIDE,
+    C_TQ0,
+    C_TQN,
+    C_TLEFT,
     C_TREFINE,
     C_RQ0,
     C_RQN,
     C_RQREF,
-) = range(30)
-N_CONST = 30
+) = range(32)
+N_CONST = 32
 
 #: values of c[C_HSMODEL]: the hydrostatic film of Eq. 15 (parameter ``hydrostatic_model``)
 HS_NARROW_SEAL = float(HYDROSTATIC_MODELS.index("narrow_seal"))
@@ -343,20 +346,21 @@ def band_refinement_tilt(
 def refine_grid(c: np.ndarray) -> bool:
     """One refinement of the circumferential grid in ``c`` (see :func:`band_refinement_tilt`).
 
-    Halves the stride through the table of uniform nodes (every line of the coarse grid is
-    a line of the fine one: u_2j of 2 N_theta is u_j of N_theta), halves eps_min and moves
-    the threshold to 16 times the tilt; the last refinement sets it to +inf. Returns whether
-    there was one left. At the first refinement the film's radial rule becomes that of
-    ``n_radial_refined`` where it is set: the layer at the thin edge of a radial line, about
-    h_min / (g (r_o - r_i)) of the dam wide, narrows with the tilt as the band does (docs/
-    validation.md, "Why 8 radial nodes were not enough"). The compiled twin is inlined in
-    :func:`kernels.advance`.
+    Moves to the next grid of the table (:func:`refinable_theta_table`: the uniform nodes of
+    N_theta, 2 N_theta, ... lines side by side), halves eps_min and moves the threshold to 16
+    times the tilt; the last refinement sets it to +inf. Returns whether there was one left.
+    At the first refinement the film's radial rule becomes that of ``n_radial_refined`` where
+    it is set: the layer at the thin edge of a radial line, about h_min / (g (r_o - r_i)) of
+    the dam wide, narrows with the tilt as the band does (docs/validation.md, "Why 8 radial
+    nodes were not enough"). The compiled twin is inlined in :func:`kernels.advance`.
     """
-    if c[C_TSTRIDE] <= 1.0:
+    if c[C_TLEFT] <= 0.0:
         return False
-    c[C_TSTRIDE] *= 0.5
+    c[C_TQ0] += c[C_TQN]
+    c[C_TQN] *= 2.0
+    c[C_TLEFT] -= 1.0
     c[C_TGRADE] *= 0.5
-    c[C_TREFINE] = c[C_TREFINE] * 16.0 if c[C_TSTRIDE] > 1.0 else math.inf
+    c[C_TREFINE] = c[C_TREFINE] * 16.0 if c[C_TLEFT] > 0.0 else math.inf
     if c[C_RQREF] > 0.0:  # the radial rule of the refined grid, from the first refinement on
         c[C_RQ0] = c[C_RQN]
         c[C_RQN] = c[C_RQREF]
@@ -406,6 +410,18 @@ def theta_table(n_theta: int) -> np.ndarray:
     tq[TQ_S2] = half_s**2
     tq[TQ_SC] = half_s * half_c
     return tq
+
+
+def refinable_theta_table(n_theta: int, refinements: int) -> np.ndarray:
+    """:func:`theta_table` of n_theta, 2 n_theta, ... 2^refinements n_theta lines, side by side.
+
+    The grid in force is c[C_TQN] columns from c[C_TQ0] (:func:`refine_grid`): each one
+    contiguous, as the kernel reads it. Every line of a grid is a line of the next
+    (u_2j of 2 N is u_j of N, to the bit: the angles differ by powers of two).
+    """
+    return np.ascontiguousarray(
+        np.hstack([theta_table(n_theta * 2**k) for k in range(int(refinements) + 1)])
+    )
 
 
 def graded_nodes(tq: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -473,8 +489,8 @@ def setup_model(p: SealParameters, derived: Derived | None = None) -> ModelSetup
     tilt = float(num["theta_grading_tilt"])
     c[C_TGAIN] = p.outer_radius / (tilt * p.surface_sigma) if tilt > 0.0 else 0.0
     refinements = int(num["theta_refinements"])
-    tq = theta_table(n_theta * 2**refinements)
-    c[C_TSTRIDE] = float(2**refinements)
+    tq = refinable_theta_table(n_theta, refinements)
+    c[C_TQ0], c[C_TQN], c[C_TLEFT] = 0.0, float(n_theta), float(refinements)
     c[C_TREFINE] = band_refinement_tilt(
         p.surface_sigma, p.outer_radius, c[C_TGRADE], n_theta, refinements
     )
@@ -557,12 +573,16 @@ def theta_grid(
 
     theta_j = theta_0 + phi_j with phi_j, w_j of :func:`theta_quadrature` at the grading of the
     state's relative tilt (:func:`grid_grading`); ``tq``: the setup's table
-    (:attr:`ModelSetup.theta_table`, of every line the refinements can reach: the lines in
-    force are every c[C_TSTRIDE]-th), or None for :func:`theta_table` of ``n_theta``.
+    (:attr:`ModelSetup.theta_table`, of every grid the refinements can reach: the grid in
+    force is its c[C_TQN] columns from c[C_TQ0]), or None for :func:`theta_table` of ``n_theta``.
     """
     a, b = relative_tilt(y, c[C_GR])
     theta0 = math.atan2(b, a) - 0.5 * math.pi
-    tq = theta_table(n_theta) if tq is None else tq[:, :: int(c[C_TSTRIDE])]
+    if tq is None:
+        tq = theta_table(n_theta)
+    else:
+        q0 = int(c[C_TQ0])
+        tq = tq[:, q0 : q0 + int(c[C_TQN])]
     cos_phi, sin_phi, w = graded_nodes(tq, grid_grading(c, math.hypot(a, b)))
     return theta0 + np.arctan2(sin_phi, cos_phi), w
 

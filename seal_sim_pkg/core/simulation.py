@@ -32,7 +32,7 @@ from .kernels import (
     SAMPLE_COLUMNS,
 )
 from .model import (
-    C_TSTRIDE,
+    C_TQN,
     KernelArrays,
     ModelConstants,
     ModelSetup,
@@ -277,7 +277,7 @@ class Simulation:
             "rejected": int(w[kernels.W_NREJ]),
             "rhs_evaluations": int(w[kernels.W_NFEV]),
             "jacobians": int(w[kernels.W_NJEV]),
-            "theta_lines": int(self.arrays.tq.shape[1] // self.const[C_TSTRIDE]),
+            "theta_lines": int(self.const[C_TQN]),
         }
 
     # ------------------------------------------------------------------ control
