@@ -53,6 +53,7 @@ __all__ = [
     "KernelArrays",
     "ModelConstants",
     "ModelSetup",
+    "band_refinement_tilt",
     "film_geometry",
     "film_losses",
     "forces",
@@ -62,6 +63,8 @@ __all__ = [
     "minimum_film_thickness",
     "pressures",
     "radial_rule",
+    "refinable_theta_table",
+    "refine_grid",
     "rhs",
     "setup_model",
     "shear_rule",
@@ -114,8 +117,15 @@ FLUID_GAP_FLOOR_FRACTION = 1.0e-3
     C_HSMODEL,
     C_TGRADE,
     C_TGAIN,
-) = range(25)
-N_CONST = 25
+    C_TQ0,
+    C_TQN,
+    C_TLEFT,
+    C_TREFINE,
+    C_RQ0,
+    C_RQN,
+    C_RQREF,
+) = range(32)
+N_CONST = 32
 
 #: values of c[C_HSMODEL]: the hydrostatic film of Eq. 15 (parameter ``hydrostatic_model``)
 HS_NARROW_SEAL = float(HYDROSTATIC_MODELS.index("narrow_seal"))
@@ -234,6 +244,17 @@ class ModelSetup:
     #: (3, n_theta): cos and sin of the node offsets from the thinnest line and their weights,
     #: see theta_quadrature
     theta_table: np.ndarray
+    #: the radial rule once the grid has refined (``n_radial_refined``; empty: no change);
+    #: its columns of ``fluid_table`` follow those of the first rule
+    refined_fluid_nodes: np.ndarray
+    refined_fluid_weights: np.ndarray
+
+    def fluid_rule(self, const: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The film's radial rule (nodes, weights on [0, 1]) in force with ``const``."""
+        c = self.const if const is None else const
+        if c[C_RQ0] > 0.0:
+            return self.refined_fluid_nodes, self.refined_fluid_weights
+        return self.fluid_nodes, self.fluid_weights
 
     def kernel_arrays(self, const: np.ndarray | None = None) -> KernelArrays:
         """The kernels' bundle of this setup, with ``const`` (default: the setup's own)."""
@@ -300,6 +321,53 @@ def grid_grading(c: np.ndarray, g: float) -> float:
     return float(((e4 + (1.0 + gain * g) ** -2) / (1.0 + e4)) ** 0.25)
 
 
+def band_refinement_tilt(
+    sigma_m: float, r_o_m: float, eps_min: float, n_theta: int, refinements: int
+) -> float:
+    """The relative tilt (rad) beyond which the graded grid no longer resolves the contact band.
+
+    Near the line of thinnest film the gap grows as h = h_min + r_o g (1 - cos phi), about
+    h_min + r_o g phi^2 / 2 (Eq. 12 at the outer radius), so the asperities (Eq. 20's
+    contact, sigma the combined roughness) touch over a band about
+    w = sqrt(sigma / (r_o g)) wide in angle. Once the grading has reached eps_min, the grid's
+    finest spacing is eps_min 2 pi / N_theta; the band is narrower than that spacing from
+    g* = sigma / (r_o (eps_min 2 pi / N_theta)^2) on. There the rule refines itself
+    (``theta_refinements``): N_theta doubles and eps_min halves, so the spacing opposite the
+    thinnest line, 2 pi / (eps_min N_theta), where the film is smooth, stays what it was,
+    and the finest spacing becomes a quarter: the next threshold is 16 g*. Returns +inf
+    when no refinement is left (``refinements`` = 0).
+    """
+    if refinements <= 0:
+        return math.inf
+    spacing = eps_min * 2.0 * math.pi / n_theta
+    return sigma_m / (r_o_m * spacing * spacing)
+
+
+def refine_grid(c: np.ndarray) -> bool:
+    """One refinement of the circumferential grid in ``c`` (see :func:`band_refinement_tilt`).
+
+    Moves to the next grid of the table (:func:`refinable_theta_table`: the uniform nodes of
+    N_theta, 2 N_theta, ... lines side by side), halves eps_min and moves the threshold to 16
+    times the tilt; the last refinement sets it to +inf. Returns whether there was one left.
+    At the first refinement the film's radial rule becomes that of ``n_radial_refined`` where
+    it is set: the layer at the thin edge of a radial line, about h_min / (g (r_o - r_i)) of
+    the dam wide, narrows with the tilt as the band does (docs/validation.md, "Why 8 radial
+    nodes were not enough"). The compiled twin is inlined in :func:`kernels.advance`.
+    """
+    if c[C_TLEFT] <= 0.0:
+        return False
+    c[C_TQ0] += c[C_TQN]
+    c[C_TQN] *= 2.0
+    c[C_TLEFT] -= 1.0
+    c[C_TGRADE] *= 0.5
+    c[C_TREFINE] = c[C_TREFINE] * 16.0 if c[C_TLEFT] > 0.0 else math.inf
+    if c[C_RQREF] > 0.0:  # the radial rule of the refined grid, from the first refinement on
+        c[C_RQ0] = c[C_RQN]
+        c[C_RQN] = c[C_RQREF]
+        c[C_RQREF] = 0.0
+    return True
+
+
 def theta_quadrature(n_theta: int, grading: float) -> tuple[np.ndarray, np.ndarray]:
     """Graded circumferential rule: node offsets phi_j from the line of thinnest film, weights.
 
@@ -342,6 +410,18 @@ def theta_table(n_theta: int) -> np.ndarray:
     tq[TQ_S2] = half_s**2
     tq[TQ_SC] = half_s * half_c
     return tq
+
+
+def refinable_theta_table(n_theta: int, refinements: int) -> np.ndarray:
+    """:func:`theta_table` of n_theta, 2 n_theta, ... 2^refinements n_theta lines, side by side.
+
+    The grid in force is c[C_TQN] columns from c[C_TQ0] (:func:`refine_grid`): each one
+    contiguous, as the kernel reads it. Every line of a grid is a line of the next
+    (u_2j of 2 N is u_j of N, to the bit: the angles differ by powers of two).
+    """
+    return np.ascontiguousarray(
+        np.hstack([theta_table(n_theta * 2**k) for k in range(int(refinements) + 1)])
+    )
 
 
 def graded_nodes(tq: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -394,10 +474,26 @@ def setup_model(p: SealParameters, derived: Derived | None = None) -> ModelSetup
     coeffs = np.ascontiguousarray(np.vstack([tab.p_coeffs, tab.coeffs]).T)
     n_theta = int(num["n_theta"])
     fq = fluid_quadrature(fx, fw, p.inner_radius, p.outer_radius)
-    tq = theta_table(n_theta)
+    # the radial rule once the grid has refined: its columns after those of n_radial
+    n_refined = int(num["n_radial_refined"]) if int(num["theta_refinements"]) > 0 else 0
+    if n_refined == int(num["n_radial"]):
+        n_refined = 0  # the same rule: nothing to switch
+    rx = rw = np.empty(0)
+    if n_refined:
+        rx, rw = radial_rule(n_refined, num["radial_grading"])
+        fq = np.ascontiguousarray(
+            np.hstack([fq, fluid_quadrature(rx, rw, p.inner_radius, p.outer_radius)])
+        )
+    c[C_RQ0], c[C_RQN], c[C_RQREF] = 0.0, float(fx.size), float(n_refined)
     c[C_TGRADE] = float(num["theta_grading"])
     tilt = float(num["theta_grading_tilt"])
     c[C_TGAIN] = p.outer_radius / (tilt * p.surface_sigma) if tilt > 0.0 else 0.0
+    refinements = int(num["theta_refinements"])
+    tq = refinable_theta_table(n_theta, refinements)
+    c[C_TQ0], c[C_TQN], c[C_TLEFT] = 0.0, float(n_theta), float(refinements)
+    c[C_TREFINE] = band_refinement_tilt(
+        p.surface_sigma, p.outer_radius, c[C_TGRADE], n_theta, refinements
+    )
     return ModelSetup(
         p,
         d,
@@ -413,6 +509,8 @@ def setup_model(p: SealParameters, derived: Derived | None = None) -> ModelSetup
         float(num["atol"]),
         fq,
         tq,
+        rx,
+        rw,
     )
 
 
@@ -474,11 +572,17 @@ def theta_grid(
     """Circumferential nodes and weights at state y: node 0 on the line of thinnest film.
 
     theta_j = theta_0 + phi_j with phi_j, w_j of :func:`theta_quadrature` at the grading of the
-    state's relative tilt (:func:`grid_grading`); ``tq``: :func:`theta_table` of ``n_theta``.
+    state's relative tilt (:func:`grid_grading`); ``tq``: the setup's table
+    (:attr:`ModelSetup.theta_table`, of every grid the refinements can reach: the grid in
+    force is its c[C_TQN] columns from c[C_TQ0]), or None for :func:`theta_table` of ``n_theta``.
     """
     a, b = relative_tilt(y, c[C_GR])
     theta0 = math.atan2(b, a) - 0.5 * math.pi
-    tq = theta_table(n_theta) if tq is None else tq
+    if tq is None:
+        tq = theta_table(n_theta)
+    else:
+        q0 = int(c[C_TQ0])
+        tq = tq[:, q0 : q0 + int(c[C_TQN])]
     cos_phi, sin_phi, w = graded_nodes(tq, grid_grading(c, math.hypot(a, b)))
     return theta0 + np.arctan2(sin_phi, cos_phi), w
 
@@ -527,7 +631,7 @@ def pressures(
     if theta is None:
         theta = theta_grid(c, y, setup.n_theta, setup.theta_table)[0]
     theta = np.asarray(theta)
-    s = setup.fluid_nodes if s is None else np.asarray(s)
+    s = setup.fluid_rule()[0] if s is None else np.asarray(s)
     ri, ro = c[C_RI], c[C_RO]
     r = ri + (ro - ri) * s
     rr = r[None, :]
@@ -554,14 +658,15 @@ def forces(setup: ModelSetup, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     # graded grid about the thinnest line (theta_grid): nodes theta_0 + phi_j, weights w_j
     theta, w_theta = theta_grid(c, y, setup.n_theta, setup.theta_table)
     st, ct = np.sin(theta)[:, None], np.cos(theta)[:, None]
-    s = setup.fluid_nodes[None, :]
+    fluid_nodes, fluid_weights = setup.fluid_rule()
+    s = fluid_nodes[None, :]
     r = ri + dr * s
     h, h_th, h_t = film_geometry(c, y, r, theta[:, None])
     h_i = film_geometry(c, y, np.array([[ri]]), theta[:, None])[0]
     h_o = film_geometry(c, y, np.array([[ro]]), theta[:, None])[0]
     h_m = film_geometry(c, y, np.array([[0.5 * (ri + ro)]]), theta[:, None])[0]
     p_f, _, _ = fluid_pressure(c, h, h_i, h_o, h_m, h_th, h_t, s, y[7])
-    w = w_theta[:, None] * dr * setup.fluid_weights[None, :]
+    w = w_theta[:, None] * dr * fluid_weights[None, :]
     fluid = np.array(
         [np.sum(w * p_f * r**2 * st), -np.sum(w * p_f * r**2 * ct), np.sum(w * p_f * r)]
     )

@@ -181,6 +181,16 @@ PARAMETER_SPECS: dict[str, ParamSpec] = {
         0.0,
         1.0e4,
     ),
+    "theta_refinements": ParamSpec(
+        "-",
+        "how many times the circumferential grid may refine itself during a run (fidelity "
+        "'custom'): N_theta doubles and theta_grading halves the first time the relative tilt "
+        "makes the contact band, about sqrt(sigma / (r_o g)) wide, narrower than the grid's "
+        "finest spacing; 0 = the grid of n_theta lines throughout",
+        0,
+        4,
+        integer=True,
+    ),
     "n_radial": ParamSpec(
         "-",
         "Gauss-Legendre radial nodes for the fluid film (fidelity 'custom')",
@@ -195,6 +205,15 @@ PARAMETER_SPECS: dict[str, ParamSpec] = {
         "end of a tilted line is; 0 = Gauss-Legendre",
         0.0,
         4.0,
+    ),
+    "n_radial_refined": ParamSpec(
+        "-",
+        "Gauss-Legendre radial nodes of the film once the circumferential grid has refined "
+        "itself (fidelity 'custom'; theta_refinements > 0): the thin edge's layer narrows with "
+        "the tilt as the contact band does; 0 = n_radial throughout",
+        0,
+        64,
+        integer=True,
     ),
     "n_radial_contact": ParamSpec(
         "-",
@@ -225,8 +244,10 @@ class Numerics(TypedDict):
     n_theta: int
     theta_grading: float
     theta_grading_tilt: float
+    theta_refinements: int
     n_radial: int
     radial_grading: float
+    n_radial_refined: int
     n_radial_contact: int
     rtol: float
     atol: float
@@ -238,10 +259,16 @@ FIDELITY_SETTINGS: dict[str, Numerics] = {
         "n_theta": 32,
         "theta_grading": 0.25,
         "theta_grading_tilt": 4.0,
+        # up to 128 lines where the contact band is narrower than the grid's spacing
+        # (docs/validation.md, "The fluid-gap floor")
+        "theta_refinements": 2,
         # 10 radial nodes: the film's layer at the thin end of a steeply tilted line
         # (docs/validation.md, "The convergence set"); 5 before it
         "n_radial": 10,
         "radial_grading": 0.0,
+        # reference's 16 once the grid has refined: at such tilts 10 miss the thin edge's
+        # layer (docs/validation.md, "The fluid-gap floor")
+        "n_radial_refined": 16,
         "n_radial_contact": 6,
         "rtol": 1.5e-3,
         "atol": 1.5e-3,
@@ -251,9 +278,11 @@ FIDELITY_SETTINGS: dict[str, Numerics] = {
         "n_theta": 32,
         "theta_grading": 0.25,
         "theta_grading_tilt": 4.0,
+        "theta_refinements": 2,
         # 16 radial nodes (8 before the convergence set, docs/validation.md)
         "n_radial": 16,
         "radial_grading": 0.0,
+        "n_radial_refined": 16,
         "n_radial_contact": 6,
         "rtol": 1.0e-5,
         "atol": 1.0e-5,
@@ -264,8 +293,10 @@ FIDELITY_SETTINGS: dict[str, Numerics] = {
         "n_theta": 256,
         "theta_grading": 0.25,
         "theta_grading_tilt": 4.0,
+        "theta_refinements": 0,
         "n_radial": 16,
         "radial_grading": 0.0,
+        "n_radial_refined": 0,
         "n_radial_contact": 16,
         "rtol": 1.0e-7,
         "atol": 1.0e-7,
@@ -281,8 +312,10 @@ UNIFORM_GRID_SETTINGS: dict[str, Numerics] = {
         "n_theta": 32,
         "theta_grading": 1.0,
         "theta_grading_tilt": 0.0,
+        "theta_refinements": 0,
         "n_radial": 5,
         "radial_grading": 0.0,
+        "n_radial_refined": 0,
         "n_radial_contact": 6,
         "rtol": 2.5e-3,
         "atol": 2.5e-3,
@@ -292,8 +325,10 @@ UNIFORM_GRID_SETTINGS: dict[str, Numerics] = {
         "n_theta": 32,
         "theta_grading": 1.0,
         "theta_grading_tilt": 0.0,
+        "theta_refinements": 0,
         "n_radial": 6,
         "radial_grading": 0.0,
+        "n_radial_refined": 0,
         "n_radial_contact": 6,
         "rtol": 3.0e-5,
         "atol": 3.0e-5,
@@ -355,8 +390,10 @@ class SealParameters:
     n_theta: int = 32
     theta_grading: float = 1.0
     theta_grading_tilt: float = 0.0
+    theta_refinements: int = 0
     n_radial: int = 5
     radial_grading: float = 0.0
+    n_radial_refined: int = 0
     n_radial_contact: int = 6
     rtol: float = 1.0e-4
     atol: float = 1.0e-4
@@ -441,8 +478,10 @@ class SealParameters:
                 n_theta=self.n_theta,
                 theta_grading=self.theta_grading,
                 theta_grading_tilt=self.theta_grading_tilt,
+                theta_refinements=self.theta_refinements,
                 n_radial=self.n_radial,
                 radial_grading=self.radial_grading,
+                n_radial_refined=self.n_radial_refined,
                 n_radial_contact=self.n_radial_contact,
                 rtol=self.rtol,
                 atol=self.atol,

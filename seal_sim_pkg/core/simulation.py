@@ -32,6 +32,7 @@ from .kernels import (
     SAMPLE_COLUMNS,
 )
 from .model import (
+    C_TQN,
     KernelArrays,
     ModelConstants,
     ModelSetup,
@@ -265,13 +266,18 @@ class Simulation:
 
     @property
     def counters(self) -> dict[str, int]:
-        """Steps, rejected steps, right-hand sides and Jacobians so far."""
+        """Steps, rejected steps, right-hand sides, Jacobians so far; lines in force.
+
+        ``theta_lines``: the circumferential lines in force (the grid refines itself:
+        ``theta_refinements``, model.refine_grid).
+        """
         w = self.ws
         return {
             "steps": int(w[kernels.W_NSTEP]),
             "rejected": int(w[kernels.W_NREJ]),
             "rhs_evaluations": int(w[kernels.W_NFEV]),
             "jacobians": int(w[kernels.W_NJEV]),
+            "theta_lines": int(self.const[C_TQN]),
         }
 
     # ------------------------------------------------------------------ control
