@@ -44,6 +44,45 @@ def wait_until(predicate: Callable[[], bool], timeout: float, what: str) -> None
         time.sleep(0.05)
 
 
+#: the rig's sample rate (Hz): sample k of a run is at t = k / FS
+FS = 20480.0
+
+
+def bag_count(bag: Path, topic: str) -> int:
+    """Messages of ``topic`` in the bag's completed splits (its metadata.yaml, rewritten
+    atomically by the recorder at each split; 0 before the first)."""
+    import yaml
+
+    meta = bag / "metadata.yaml"
+    if not meta.is_file():
+        return 0
+    info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+    return sum(
+        t["message_count"]
+        for t in info["topics_with_message_count"]
+        if t["topic_metadata"]["name"] == topic
+    )
+
+
+def bag_times(bag: Path, kind: str = "tilt") -> np.ndarray:
+    """The sample times (s) of one stream of a recorded bag, in order."""
+    from seal_monitor_pkg.core.bag import read_bag
+
+    return read_bag(bag).series(kind)[1][:, 0]
+
+
+def assert_every_sample_once(t: np.ndarray, fs: float = FS) -> None:
+    """Sample times from t = 0 on, one 1 / ``fs`` apart: none missing, none repeated."""
+    k = np.rint(t * fs)
+    assert k[0] == 0, f"first sample at t = {t[0]}"
+    np.testing.assert_array_equal(np.diff(k), 1.0)
+
+
+def assert_no_half_splits(bag: Path) -> None:
+    """No split left half written (the recorder writes ``.split_*`` and renames it)."""
+    assert not [p.name for p in bag.iterdir() if p.name.startswith(".split_")]
+
+
 def preset(name: str, **over) -> SealParameters:
     return SealParameters.from_file(preset_path(name), over)
 

@@ -27,7 +27,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from std_srvs.srv import SetBool
 
@@ -44,12 +43,18 @@ from seal_sim_pkg.interface.contract import (
 )
 from seal_sim_pkg.testing import BIN, Listener, NodeProcess
 
-from conftest import REPO
+from conftest import (
+    FS,
+    REPO,
+    assert_every_sample_once,
+    assert_no_half_splits,
+    bag_count,
+    bag_times,
+)
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 CONFIG = REPO / "config"
-FS = 20480.0
 #: a split of 1 s at x1 is about 2.4 MB: a limit of 300 kB refuses every data split
 LIMIT_BYTES = 300_000
 UNLIMITED = resource.RLIM_INFINITY
@@ -117,31 +122,10 @@ def _recorder(L, diags, predicate, timeout, what):
         return _latest(diags, RECORDER_HARDWARE_ID)
 
 
-def _bag_count(bag, topic: str) -> int:
-    """Messages of ``topic`` in the splits metadata.yaml lists."""
-    meta = bag / "metadata.yaml"
-    if not meta.is_file():
-        return 0
-    info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
-    return sum(
-        t["message_count"]
-        for t in info["topics_with_message_count"]
-        if t["topic_metadata"]["name"] == topic
-    )
-
-
-def _tilt_times(bag) -> np.ndarray:
-    return read_bag(bag).series("tilt")[1][:, 0]
-
-
 def _no_write_path_traceback(log: str) -> None:
     """No traceback through the write path (a SIGINT landing in the interpreter's own cleanup,
     the shutdown path's business, is not one)."""
     assert "recorder_node.py" not in log and "rosbags" not in log, log[-3000:]
-
-
-def _no_half_splits(bag) -> None:
-    assert not [p.name for p in bag.iterdir() if p.name.startswith(".split_")]
 
 
 def _refused_then_resumed(
@@ -169,9 +153,9 @@ def _refused_then_resumed(
     assert level == ERROR and "cannot write the bag" in message, message
     kept = float(values["last_data_time_s"])
     assert f"up to t = {kept:.3f} s" in message
-    t = _tilt_times(bag)
+    t = bag_times(bag)
     assert abs(t[-1] - kept) < 1e-6, (t[-1], kept)
-    _no_half_splits(bag)
+    assert_no_half_splits(bag)
     assert rec.alive()
     give_back()  # the space is back
     st = _recorder(
@@ -194,7 +178,7 @@ def _refused_then_resumed(
         published = int(_latest(diags, SIMULATOR_HARDWARE_ID)[3]["blocks_published"])
     # the recorder takes what is in flight (on a loaded machine it runs behind)
     L.wait_for(
-        lambda: _bag_count(bag, "/seal/tilt") == published,
+        lambda: bag_count(bag, "/seal/tilt") == published,
         60,
         "every published block in the bag's splits",
     )
@@ -204,11 +188,9 @@ def _refused_then_resumed(
 
 def _every_sample_once(bag: Path, published: int) -> None:
     run = read_bag(bag)
-    t = run.series("tilt")[1][:, 0]
     assert run.topics["/seal/tilt"]["count"] == published
-    k = np.rint(t * FS)
-    assert k[0] == 0 and np.all(np.diff(k) == 1)  # every sample, the held ones included
-    _no_half_splits(bag)
+    assert_every_sample_once(run.series("tilt")[1][:, 0])  # the held ones included
+    assert_no_half_splits(bag)
 
 
 def test_a_size_limit_is_reported_the_bag_stays_readable_and_recording_resumes_losing_nothing(
@@ -332,23 +314,40 @@ def test_a_full_disk_is_reported_the_bag_stays_readable_and_recording_resumes_lo
     _no_write_path_traceback(rec.log())
 
 
+def _seal_rig(*args: str, limit_bytes: int | None = None) -> subprocess.CompletedProcess:
+    """``seal-rig ARGS`` to its end; with ``limit_bytes``, it and its nodes under a file-size
+    limit (SIGXFSZ ignored: a write beyond it fails with EFBIG instead of killing the writer)."""
+
+    def limited() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit_bytes, UNLIMITED))
+
+    return subprocess.run(
+        [str(BIN / "seal-rig"), *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        preexec_fn=None if limit_bytes is None else limited,
+    )
+
+
+def _assert_reported_incomplete(res: subprocess.CompletedProcess, out: Path) -> None:
+    """``seal-rig run`` said the record is incomplete, exited 1, and its bag opens."""
+    assert res.returncode == 1, res.stdout + res.stderr
+    assert "the record is incomplete: the recorder exited with code 1" in res.stderr, res.stderr
+    assert "INCOMPLETE" in res.stdout
+    assert "Traceback" not in res.stderr, res.stderr
+    read_bag(out / "bag")  # what it holds opens
+
+
 def test_seal_rig_run_on_a_full_disk_reports_an_incomplete_record_and_exits_non_zero(
     small_tmpfs,
 ):
     disk = small_tmpfs(16 * 1024 * 1024)  # the bag of 10 s at x1 is about 24 MB
     out = disk / "run"
-    res = subprocess.run(
-        [str(BIN / "seal-rig"), "run", "set1_light_contact", "--duration", "10", "--out", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert res.returncode == 1, res.stdout + res.stderr
-    assert "the record is incomplete: the recorder exited with code 1" in res.stderr, res.stderr
+    res = _seal_rig("run", "set1_light_contact", "--duration", "10", "--out", str(out))
+    _assert_reported_incomplete(res, out)
     assert "cannot write the bag: No space left on device" in res.stderr, res.stderr
-    assert "INCOMPLETE" in res.stdout
-    assert "Traceback" not in res.stderr, res.stderr
-    read_bag(out / "bag")  # what it holds opens
 
 
 def test_more_than_it_can_hold_is_dropped_counted_and_the_exit_code_says_so(ros_env, tmp_path):
@@ -387,7 +386,7 @@ def test_more_than_it_can_hold_is_dropped_counted_and_the_exit_code_says_so(ros_
                 "data after the loss in the bag",
             )
             assert rec.stop() == 1  # data was lost: whoever ran it must know
-    t = _tilt_times(bag)
+    t = bag_times(bag)
     k = np.rint(t * FS)
     jumps = np.flatnonzero(np.diff(k) != 1)
     assert len(jumps) >= 1  # the lost data is missing, what came before and after is there
@@ -397,60 +396,31 @@ def test_more_than_it_can_hold_is_dropped_counted_and_the_exit_code_says_so(ros_
     _no_write_path_traceback(rec.log())
 
 
-def _limited(soft: int):
-    def preexec() -> None:  # the run and its nodes under a file-size limit, not killed by it
-        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, UNLIMITED))
-
-    return preexec
-
-
 def test_seal_rig_run_reports_an_incomplete_record_and_exits_non_zero(tmp_path):
     out = tmp_path / "run"
-    res = subprocess.run(
-        [
-            str(BIN / "seal-rig"),
-            "run",
-            "set1_light_contact",
-            "--duration",
-            "3",
-            "--out",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        preexec_fn=_limited(1_000_000),
+    res = _seal_rig(
+        "run", "set1_light_contact", "--duration", "3", "--out", str(out), limit_bytes=1_000_000
     )
-    assert res.returncode == 1, res.stdout + res.stderr
-    assert "the record is incomplete: the recorder exited with code 1" in res.stderr, res.stderr
-    assert "INCOMPLETE" in res.stdout
+    _assert_reported_incomplete(res, out)
     # why, in the recorder's own words (on /diagnostics while it runs, in its log at the end)
     log = (out / "logs" / "recorder.log").read_text()
     assert "cannot write the bag" in log and "File too large" in log
     summary = json.loads((out / "summary.json").read_text())
     assert summary["record_incomplete"] and summary["exit_codes"]["recorder"] == 1
     assert summary["alarm_changes_missed"] == 0
-    read_bag(out / "bag")  # what it holds opens
     _no_write_path_traceback(log)
 
 
 def test_a_scenario_run_fails_on_an_incomplete_record(tmp_path):
     out = tmp_path / "scen"
-    res = subprocess.run(
-        [
-            str(BIN / "seal-rig"),
-            "scenario",
-            "run",
-            "no_contact_steady",
-            "--no-report",
-            "--out",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        preexec_fn=_limited(1_000_000),
+    res = _seal_rig(
+        "scenario",
+        "run",
+        "no_contact_steady",
+        "--no-report",
+        "--out",
+        str(out),
+        limit_bytes=1_000_000,
     )
     assert res.returncode == 1, res.stdout + res.stderr
     result = json.loads((out / "no_contact_steady" / "result.json").read_text())

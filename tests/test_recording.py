@@ -13,7 +13,6 @@ from typing import ClassVar
 
 import numpy as np
 import pytest
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
@@ -25,34 +24,14 @@ from seal_sim_pkg.interface.contract import METER_CHANNELS
 from seal_sim_pkg.ros.qos import block_qos
 from seal_sim_pkg.testing import BIN, Listener, NodeProcess
 
-from conftest import REPO, wait_until
+from conftest import FS, REPO, assert_every_sample_once, bag_count, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 CONFIG = REPO / "config"
-FS = 20480.0
 ALARM_SUB_QOS = QoSProfile(
     depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
-
-
-def _gapless(t: np.ndarray) -> None:
-    k = np.rint(t * FS)
-    assert k[0] == 0
-    np.testing.assert_array_equal(np.diff(k), 1.0)
-
-
-def _bag_count(bag: Path, topic: str) -> int:
-    """Messages of ``topic`` in the bag's completed splits (metadata.yaml, rewritten atomically)."""
-    meta = bag / "metadata.yaml"
-    if not meta.is_file():
-        return 0
-    info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
-    return sum(
-        t["message_count"]
-        for t in info["topics_with_message_count"]
-        if t["topic_metadata"]["name"] == topic
-    )
 
 
 def _data_time(msg: DiagnosticStatus) -> float:
@@ -102,7 +81,7 @@ def test_recorded_bag_holds_every_block_with_types_qos_and_mcap(ros_env, tmp_pat
                 )
             # the recorder takes what is in flight and writes it in its next split
             L.wait_for(
-                lambda: _bag_count(bag, "/seal/tilt") == published,
+                lambda: bag_count(bag, "/seal/tilt") == published,
                 timeout=30,
                 what="every published block in the bag's splits",
             )
@@ -135,7 +114,7 @@ def test_recorded_bag_holds_every_block_with_types_qos_and_mcap(ros_env, tmp_pat
             power = rows[:, channels.index("friction_power")]
             assert rise[0] == 0.0 and np.all(rise >= 0.0) and rise.max() <= 0.5 * power.max() / 15.0
             continue
-        _gapless(run.series(kind)[1][:, 0])
+        assert_every_sample_once(run.series(kind)[1][:, 0])
     assert run.topics["/diagnostics"]["msgtype"] == "diagnostic_msgs/msg/DiagnosticArray"
     assert (
         run.topics["/clock"]["msgtype"] == "rosgraph_msgs/msg/Clock"
@@ -179,7 +158,7 @@ def test_a_sigkilled_recorder_leaves_a_bag_that_opens_with_data_up_to_a_second_b
     assert rec.proc.returncode == -signal.SIGKILL
     run = read_bag(bag)  # opens as is: complete split files and their metadata.yaml
     t = run.series("tilt")[1][:, 0]
-    _gapless(t)
+    assert_every_sample_once(t)
     # at most one split (1 s) plus the split being written when the kill came: writing and fsyncing
     # 1 s of rig data took up to ~0.1 s in CI (a kill 60 ms after a rotation lost 1.06 s)
     assert t[-1] >= t_kill - 1.0 - 0.25, (t[-1], t_kill)
@@ -238,7 +217,7 @@ def test_ctrl_c_stops_seal_rig_run_cleanly_and_keeps_the_record(tmp_path):
     )
     try:
         # Ctrl-C once the bag holds 1.5 s of rig time (150 blocks) in completed splits
-        wait_until(lambda: _bag_count(out / "bag", "/seal/tilt") >= 150, 180, "1.5 s in the bag")
+        wait_until(lambda: bag_count(out / "bag", "/seal/tilt") >= 150, 180, "1.5 s in the bag")
         proc.send_signal(signal.SIGINT)
         stdout, stderr = proc.communicate(timeout=120)
     finally:
