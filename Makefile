@@ -9,6 +9,8 @@ SCENARIO_DIR ?= runs/scenarios
 JOBS ?=
 # pytest-xdist workers for the ROS-free tests (auto: one a core)
 TEST_WORKERS ?= auto
+# pytest-xdist workers for the ROS tests without pacing or latency bounds (each on its own domain)
+ROS_WORKERS ?= 2
 
 .PHONY: setup browser run scenarios simulate test test-unit test-ros2 lint format bench clean
 
@@ -48,13 +50,18 @@ browser:
 	  apt-get update && apt-get install -y --no-install-recommends \
 	    chromium xvfb imagemagick fonts-dejavu-core; }
 
-# everything: the ROS-free tests (unit, validation) on parallel workers, then the tests that start
-# nodes one at a time (each claims a ROS domain of its own, and their pacing and latency checks
-# want the cores they measure on)
+# everything, in three parts: the ROS-free tests (unit, validation) on parallel workers; the tests
+# that start nodes on ROS_WORKERS workers (each test claims a ROS domain of its own, machine-wide);
+# then, one at a time, those that assert pacing, latency or wall-time bounds (marker `timing`):
+# they want the cores they measure on. Each part runs even when an earlier one failed; the last
+# line gives each part's exit code and wall time, and the target fails unless all three passed
 test: setup browser
-	$(PY) -m pytest -ra -n $(TEST_WORKERS) --dist loadfile -m "not ros" tests; free=$$?; \
-	$(PY) -m pytest -ra -m ros tests; ros=$$?; \
-	[ $$free -eq 0 ] && [ $$ros -eq 0 ]
+	t0=$$(date +%s); \
+	$(PY) -m pytest -ra -n $(TEST_WORKERS) --dist loadfile -m "not ros" tests; free=$$?; t1=$$(date +%s); \
+	$(PY) -m pytest -ra -n $(ROS_WORKERS) --dist loadfile -m "ros and not timing" tests; ros=$$?; t2=$$(date +%s); \
+	$(PY) -m pytest -ra -m "ros and timing" tests; timing=$$?; t3=$$(date +%s); \
+	echo "make test: ROS-free exit $$free in $$((t1 - t0)) s, ROS in parallel exit $$ros in $$((t2 - t1)) s, ROS timing exit $$timing in $$((t3 - t2)) s"; \
+	[ $$free -eq 0 ] && [ $$ros -eq 0 ] && [ $$timing -eq 0 ]
 
 # everything ROS-free and quick (markers in pyproject.toml): the habit between commits. A test
 # file stays on one worker (--dist loadfile): its module fixtures are computed once

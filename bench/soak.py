@@ -1,7 +1,7 @@
 """Soak: the rig at x1 under random faults, restarts and operating steps, checked against the truth.
 
     .venv/bin/python bench/soak.py --duration 3600 --out runs/soak      # the hour
-    .venv/bin/python bench/soak.py --duration 120 --out runs/soak-short  # what make test runs
+    .venv/bin/python bench/soak.py --duration 100 --out runs/soak-short  # what make test runs
 
 Simulator, monitor and recorder run as processes on a private ROS domain (``RigSession``, as
 ``seal-rig run`` starts them), the simulator paced to wall time, on the seal of the

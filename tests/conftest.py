@@ -1,6 +1,7 @@
 """Shared fixtures: preset parameter sets, the source tree, a private ROS environment."""
 
 import math
+import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -23,7 +24,10 @@ KINDS = ("unit", "validation", "ros")
 
 
 def pytest_collection_modifyitems(config, items):
-    """Refuse a test without its kind: ``make test-unit`` cannot miss or take one by accident."""
+    """Refuse a test without its kind: ``make test-unit`` cannot miss or take one by accident.
+
+    ``timing`` (pacing, latency, wall-time bounds) goes on ``ros`` tests only.
+    """
     bad = [
         item.nodeid
         for item in items
@@ -32,6 +36,30 @@ def pytest_collection_modifyitems(config, items):
     if bad:
         raise pytest.UsageError(
             "tests need exactly one of the markers " + ", ".join(KINDS) + ":\n  " + "\n  ".join(bad)
+        )
+    not_ros = [
+        item.nodeid
+        for item in items
+        if item.get_closest_marker("timing") is not None and item.get_closest_marker("ros") is None
+    ]
+    if not_ros:
+        raise pytest.UsageError(
+            "the timing marker is for ros tests (ROS-free ones measure in bench/):\n  "
+            + "\n  ".join(not_ros)
+        )
+
+
+def pytest_collection_finish(session):
+    """Refuse ``timing`` tests on more than one pytest-xdist worker (those ``-m`` selected):
+    another test would share the cores they measure on (``make test`` runs them last, alone)."""
+    timing = [i.nodeid for i in session.items if i.get_closest_marker("timing") is not None]
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    if timing and workers > 1:
+        raise pytest.UsageError(
+            f"{len(timing)} timing test(s) selected on {workers} pytest-xdist workers: they "
+            "assert pacing, latency or wall-time bounds and must have the machine to "
+            'themselves; run them without -n, or deselect them (-m "not timing"):\n  '
+            + "\n  ".join(timing)
         )
 
 

@@ -84,6 +84,7 @@ def _monitor(ros_env, tmp_path, sigma=1.0e-7):
     return NodeProcess("monitor", args, ros_env, tmp_path / "monitor.log")
 
 
+@pytest.mark.timing  # STALE within 2.5 s; the source paced here
 def test_the_monitor_survives_bad_blocks_and_turns_stale_on_unusable_data(ros_env, tmp_path):
     with Listener() as L:
         alarms = L.subscribe(

@@ -120,6 +120,7 @@ def test_heavy_contact_raises_error_with_the_onset(ros_env, tmp_path):
     assert "seal_rig monitor: contact" in names and "seal_rig monitor: poincare_scatter" in names
 
 
+@pytest.mark.timing  # STALE within 3.5 s of the stall
 def test_no_contact_stays_ok_and_a_stalled_stream_turns_stale(ros_env, tmp_path):
     with Listener() as L:
         tilt = L.subscribe(

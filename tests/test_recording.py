@@ -124,6 +124,7 @@ def test_recorded_bag_holds_every_block_with_types_qos_and_mcap(ros_env, tmp_pat
     assert "storage_identifier: mcap" in meta and "version: 9" in meta
 
 
+@pytest.mark.timing  # the bag within 1.25 s of the kill
 def test_a_sigkilled_recorder_leaves_a_bag_that_opens_with_data_up_to_a_second_before_the_kill(
     ros_env, tmp_path
 ):

@@ -306,6 +306,7 @@ def documented_node_info() -> dict[str, set[str]]:
 
 @pytest.mark.ros
 @pytest.mark.slow
+@pytest.mark.timing  # ros2 topic hz: 100 blocks/s at the pace the simulator keeps
 def test_ros2_run_and_the_documented_inspection_commands(sh):
     rec = sh.start(RUN_REC, "recorder")
     mon = sh.start(RUN_MON, "monitor")
@@ -450,6 +451,7 @@ def _send(job: Job, nodes: dict[str, int], target: str, sig: int) -> None:
 
 @pytest.mark.ros
 @pytest.mark.slow
+@pytest.mark.timing  # every node stopped within STOP_WITHIN_S
 @pytest.mark.parametrize("plan", list(PLANS))
 def test_ros2_launch_stops_cleanly(sh, plan):
     steps = PLANS[plan]

@@ -16,7 +16,8 @@ import pytest
 
 from seal_monitor_pkg.core.bag import read_bag
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+# timing: the monitor keeps up with a flat-out stream
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timing]
 
 
 def test_the_monitor_keeps_up_with_heavy_contact_streamed_flat_out(tmp_path):

@@ -22,7 +22,8 @@ from seal_sim_pkg.testing import BIN
 
 from conftest import wait_until
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+# timing: every node stops within 5 s
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timing]
 
 STOP_WITHIN_S = 5.0
 STOPPED = re.compile(r"stopped \((SIG[A-Z]+)\) in ([0-9.]+) s, exit code (-?[0-9]+)")

@@ -20,7 +20,7 @@ from std_srvs.srv import SetBool, Trigger
 from seal_sim_pkg.ros.qos import block_qos
 from seal_sim_pkg.testing import BIN, Listener, NodeProcess, block_rows, stacked
 
-from conftest import REPO
+from conftest import REPO, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -67,6 +67,7 @@ def _wait_until_stopped(L: Listener, boxes, diags, state) -> int:
         return len(boxes["tilt"])
 
 
+@pytest.mark.timing  # paced to wall time within 2 %
 def test_stream_is_complete_paced_to_wall_time_and_equal_to_offline(ros_env, tmp_path):
     # the offline run of the same config, through the CLI
     subprocess.run(
@@ -134,6 +135,7 @@ def test_stream_is_complete_paced_to_wall_time_and_equal_to_offline(ros_env, tmp
     assert contact[:, 1].max() > 0.1  # set 1 does touch: the comparison covers contact
 
 
+@pytest.mark.timing  # flat out faster than wall time
 def test_clock_mode_runs_faster_than_wall_time_without_gaps(ros_env, tmp_path):
     with Listener(use_sim_time=True) as L:
         boxes = _subscribe_streams(L)
@@ -182,6 +184,7 @@ def test_clock_mode_runs_faster_than_wall_time_without_gaps(ros_env, tmp_path):
     assert tilt[-1, 0] < clock_values[-1] + 0.02 + 1e-9
 
 
+@pytest.mark.timing  # x2 without a lag WARN
 def test_runtime_control_ramps_and_rejects_bad_changes_while_streaming(ros_env, tmp_path):
     with Listener() as L:
         boxes = _subscribe_streams(L)
@@ -474,25 +477,38 @@ def test_the_subscriber_example_in_interfaces_md_runs(ros_env, tmp_path):
     code = re.search(r"### Subscriber example\s+```python\n(.*?)```", doc, re.S).group(1)
     script = tmp_path / "film_watcher.py"
     script.write_text(code)
-    with NodeProcess("simulator", ["--params-file", str(SET1)], ros_env, tmp_path / "sim.log"):
+    out_path = tmp_path / "film_watcher.log"
+
+    def lines(text: str) -> list[str]:
+        return [ln for ln in text.splitlines() if ln.startswith("[INFO]") and "h_min =" in ln]
+
+    with (
+        NodeProcess("simulator", ["--params-file", str(SET1)], ros_env, tmp_path / "sim.log"),
+        open(out_path, "w") as out_file,
+    ):
         proc = subprocess.Popen(
             [str(BIN / "python"), str(script)],
             env=ros_env,
-            stdout=subprocess.PIPE,
+            stdout=out_file,
             stderr=subprocess.STDOUT,
             text=True,
             start_new_session=True,
         )
-        try:
-            out, _ = proc.communicate(timeout=20)
-        except subprocess.TimeoutExpired:
+        try:  # until it has logged more than 20 blocks, then a Ctrl-C as a user would stop it
+            wait_until(
+                lambda: len(lines(out_path.read_text())) > 20 or proc.poll() is not None,
+                120,
+                "the example's lines",
+            )
+        finally:
             proc.send_signal(signal.SIGINT)
             try:
-                out, _ = proc.communicate(timeout=10)
+                proc.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 proc.kill()
-                out, _ = proc.communicate()
-    lines = [line for line in out.splitlines() if line.startswith("[INFO]") and "h_min =" in line]
-    assert len(lines) > 20, out[-2000:]
+                proc.wait()
+    out = out_path.read_text()
+    logged = lines(out)
+    assert len(logged) > 20, out[-2000:]
     assert "Traceback" not in out, out[-2000:]
-    assert re.search(r"t = \d+\.\d{3} s, h_min = \d+\.\d{3} um", lines[-1])
+    assert re.search(r"t = \d+\.\d{3} s, h_min = \d+\.\d{3} um", logged[-1])

@@ -1,6 +1,12 @@
-"""The soak's 2-minute version: the rig at x1 under every fault type, a simulator and a monitor
+"""The soak's short version, 100 s: the rig at x1 under every fault type, a simulator and a monitor
 restart and operating steps, checked against the truth in the bag (bench/soak.py; the hour-long
-run and its table: docs/reliability.md)."""
+run and its table: docs/reliability.md).
+
+100 s holds what seed 1's schedule asserts with room to spare (the schedule replayed on a fake
+clock): the 13th fault type is injected at 59-62 s, the restarts come at 37 s and 72 s, a step at
+49-52 s; all of it holds with each restart taking up to 20 s (it takes the old process's stop, a
+few seconds). The timing marker: it asserts the monitor's recovery times after each restart.
+"""
 
 from __future__ import annotations
 
@@ -12,17 +18,17 @@ import pytest
 
 from conftest import REPO
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timing]
 
 
-def test_two_minutes_of_chaos_lose_nothing_and_raise_no_alarm_without_a_cause(tmp_path):
+def test_a_hundred_seconds_of_chaos_lose_nothing_and_raise_no_alarm_without_a_cause(tmp_path):
     out = tmp_path / "soak"
     res = subprocess.run(
         [
             sys.executable,
             str(REPO / "bench" / "soak.py"),
             "--duration",
-            "120",
+            "100",
             "--seed",
             "1",
             "--out",
