@@ -58,7 +58,7 @@ browser:
 test: setup browser
 	t0=$$(date +%s); \
 	$(PY) -m pytest -ra -n $(TEST_WORKERS) --dist loadfile -m "not ros" tests; free=$$?; t1=$$(date +%s); \
-	$(PY) -m pytest -ra -n $(ROS_WORKERS) --dist loadfile -m "ros and not timing" tests; ros=$$?; t2=$$(date +%s); \
+	$(PY) -m pytest -ra -n $(ROS_WORKERS) --dist loadfile --no-loadscope-reorder -m "ros and not timing" tests; ros=$$?; t2=$$(date +%s); \
 	$(PY) -m pytest -ra -m "ros and timing" tests; timing=$$?; t3=$$(date +%s); \
 	echo "make test: ROS-free exit $$free in $$((t1 - t0)) s, ROS in parallel exit $$ros in $$((t2 - t1)) s, ROS timing exit $$timing in $$((t3 - t2)) s"; \
 	[ $$free -eq 0 ] && [ $$ros -eq 0 ] && [ $$timing -eq 0 ]

@@ -23,11 +23,28 @@ collect_ignore = ["launch"]
 KINDS = ("unit", "validation", "ros")
 
 
+#: the test files that take longest, handed out first: pytest-xdist (``--dist loadfile
+#: --no-loadscope-reorder``, as ``make test`` runs the ROS tests) gives out files in collection
+#: order, and a long one given out last would leave the other worker idle at the end (their
+#: times: docs/performance.md, "The test suite")
+LONGEST_FIRST = (
+    "test_view_live.py",
+    "test_scenario_parallel.py",
+    "test_report_pages_rig.py",
+    "test_recording.py",
+    "test_simulator_node.py",
+    "test_ros2_cli.py",
+)
+
+
 def pytest_collection_modifyitems(config, items):
     """Refuse a test without its kind: ``make test-unit`` cannot miss or take one by accident.
 
-    ``timing`` (pacing, latency, wall-time bounds) goes on ``ros`` tests only.
+    ``timing`` (pacing, latency, wall-time bounds) goes on ``ros`` tests only. The files of
+    :data:`LONGEST_FIRST` come first, in that order (each file's tests in theirs).
     """
+    rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
     bad = [
         item.nodeid
         for item in items

@@ -44,6 +44,7 @@ def test_list_names_every_scenario_with_its_description():
     assert len(names) >= 20 and "heavy_contact" in names and all(len(r) == 2 and r[1] for r in rows)
 
 
+@pytest.mark.timing  # stream_stall, paced to wall time: STALE within 2 s of the stall
 def test_the_quick_subset_passes_with_junit_results_bags_and_reports(tmp_path):
     out = tmp_path / "scen"
     junit = tmp_path / "results.xml"
