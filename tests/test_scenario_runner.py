@@ -10,6 +10,7 @@ import json
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import pytest
 
@@ -17,8 +18,10 @@ from seal_monitor_pkg.core.bag import read_bag
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-#: the CI subset: a clean seal, a contact, a probe fault, a stalled stream, a restarted simulator
-QUICK = ("no_contact_steady", "heavy_contact", "probe_stuck", "stream_stall", "simulator_restart")
+#: the CI subset: a clean seal, a contact, a probe fault, a restarted simulator (at the default
+#: pace, their expectations in data time), and a stalled stream (paced to wall time: played alone)
+QUICK = ("no_contact_steady", "heavy_contact", "probe_stuck", "simulator_restart")
+PACED = ("stream_stall",)
 
 
 def load_duration(name: str) -> float:
@@ -44,21 +47,32 @@ def test_list_names_every_scenario_with_its_description():
     assert len(names) >= 20 and "heavy_contact" in names and all(len(r) == 2 and r[1] for r in rows)
 
 
-@pytest.mark.timing  # stream_stall, paced to wall time: STALE within 2 s of the stall
-def test_the_quick_subset_passes_with_junit_results_bags_and_reports(tmp_path):
+def _play_and_check(names: tuple[str, ...], tmp_path) -> Path:
+    """``seal-rig scenario run NAMES --junit``: every one passes, with its JUnit case, its
+    result.json, its report and its whole rig time; returns the runs' folder."""
     out = tmp_path / "scen"
     junit = tmp_path / "results.xml"
-    res = seal_rig("scenario", "run", *QUICK, "--junit", str(junit), "--out", str(out))
+    res = seal_rig("scenario", "run", *names, "--junit", str(junit), "--out", str(out))
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     suite = ET.parse(junit).getroot().find("testsuite")
     assert suite is not None
-    assert suite.get("tests") == str(len(QUICK)) and suite.get("failures") == "0"
-    assert {c.get("name") for c in suite.iter("testcase")} == set(QUICK)
-    for name in QUICK:
+    assert suite.get("tests") == str(len(names)) and suite.get("failures") == "0"
+    assert {c.get("name") for c in suite.iter("testcase")} == set(names)
+    for name in names:
         result = json.loads((out / name / "result.json").read_text())
         assert result["passed"] and all(c["passed"] for c in result["checks"]), result
         assert result["rig_time_s"] == pytest.approx(load_duration(name), abs=0.05)
         assert (out / name / "report.html").is_file() and (out / name / "alarms.png").is_file()
+    return out
+
+
+@pytest.mark.timing  # paced to wall time: STALE within 2 s of the stall, OK within 3 s after
+def test_the_stalled_stream_scenario_passes_with_junit_results_bags_and_reports(tmp_path):
+    _play_and_check(PACED, tmp_path)
+
+
+def test_the_quick_subset_passes_with_junit_results_bags_and_reports(tmp_path):
+    out = _play_and_check(QUICK, tmp_path)
     # the truth is recorded, and it is the answer key the verdict used
     heavy = json.loads((out / "heavy_contact" / "result.json").read_text())
     assert heavy["contact_spans"] and heavy["detection_latency_revs"] is not None
