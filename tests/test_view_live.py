@@ -230,6 +230,10 @@ def live(tmp_path_factory):
                     lr.shots.append(shot)
                     if _pixels_like(shot, SERIES_COLORS["film/h_min"]) > 50:
                         break
+            # the screenshots are all the browser test reads: Chromium's software rasterizer
+            # would take a core from the run's report and the replay below until the end
+            _stop(browser, signal.SIGTERM)
+            _stop(xvfb, signal.SIGTERM)
         _wait_for(tmp / "run.log", r"report: \S+", 600, run)
         run.wait(600)
         _stop(view)  # its final status line; live.rrd closed
