@@ -123,9 +123,15 @@ def assert_every_sample_once(t: np.ndarray, fs: float = FS) -> None:
     np.testing.assert_array_equal(np.diff(k), 1.0)
 
 
+def half_splits(bag: Path) -> list[str]:
+    """Splits being written or left half written (the recorder writes ``.split_*``, moves the
+    file into the bag and removes the folder; a failed write removes it too)."""
+    return [p.name for p in bag.iterdir() if p.name.startswith(".split_")]
+
+
 def assert_no_half_splits(bag: Path) -> None:
-    """No split left half written (the recorder writes ``.split_*`` and renames it)."""
-    assert not [p.name for p in bag.iterdir() if p.name.startswith(".split_")]
+    """No split left half written (for a recorder that has stopped)."""
+    assert not half_splits(bag)
 
 
 def preset(name: str, **over) -> SealParameters:

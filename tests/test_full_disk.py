@@ -50,6 +50,8 @@ from conftest import (
     assert_no_half_splits,
     bag_count,
     bag_times,
+    half_splits,
+    wait_until,
 )
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -155,7 +157,8 @@ def _refused_then_resumed(
     assert f"up to t = {kept:.3f} s" in message
     t = bag_times(bag)
     assert abs(t[-1] - kept) < 1e-6, (t[-1], kept)
-    assert_no_half_splits(bag)
+    # a write it is trying meanwhile has its .split_N folder until it fails: then it is gone
+    wait_until(lambda: not half_splits(bag), 10, "the failed split's folder removed")
     assert rec.alive()
     give_back()  # the space is back
     st = _recorder(
