@@ -1,6 +1,7 @@
 """Shared fixtures: preset parameter sets, the source tree, a private ROS environment."""
 
 import math
+import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -22,8 +23,28 @@ collect_ignore = ["launch"]
 KINDS = ("unit", "validation", "ros")
 
 
+#: the test files that take longest, handed out first: pytest-xdist (``--dist loadfile
+#: --no-loadscope-reorder``, as ``make test`` runs the ROS tests) gives out files in collection
+#: order, and a long one given out last would leave the other worker idle at the end (their
+#: times: docs/performance.md, "The test suite")
+LONGEST_FIRST = (
+    "test_view_live.py",
+    "test_scenario_parallel.py",
+    "test_report_pages_rig.py",
+    "test_recording.py",
+    "test_simulator_node.py",
+    "test_ros2_cli.py",
+)
+
+
 def pytest_collection_modifyitems(config, items):
-    """Refuse a test without its kind: ``make test-unit`` cannot miss or take one by accident."""
+    """Refuse a test without its kind: ``make test-unit`` cannot miss or take one by accident.
+
+    ``timing`` (pacing, latency, wall-time bounds) goes on ``ros`` tests only. The files of
+    :data:`LONGEST_FIRST` come first, in that order (each file's tests in theirs).
+    """
+    rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
     bad = [
         item.nodeid
         for item in items
@@ -32,6 +53,30 @@ def pytest_collection_modifyitems(config, items):
     if bad:
         raise pytest.UsageError(
             "tests need exactly one of the markers " + ", ".join(KINDS) + ":\n  " + "\n  ".join(bad)
+        )
+    not_ros = [
+        item.nodeid
+        for item in items
+        if item.get_closest_marker("timing") is not None and item.get_closest_marker("ros") is None
+    ]
+    if not_ros:
+        raise pytest.UsageError(
+            "the timing marker is for ros tests (ROS-free ones measure in bench/):\n  "
+            + "\n  ".join(not_ros)
+        )
+
+
+def pytest_collection_finish(session):
+    """Refuse ``timing`` tests on more than one pytest-xdist worker (those ``-m`` selected):
+    another test would share the cores they measure on (``make test`` runs them last, alone)."""
+    timing = [i.nodeid for i in session.items if i.get_closest_marker("timing") is not None]
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    if timing and workers > 1:
+        raise pytest.UsageError(
+            f"{len(timing)} timing test(s) selected on {workers} pytest-xdist workers: they "
+            "assert pacing, latency or wall-time bounds and must have the machine to "
+            'themselves; run them without -n, or deselect them (-m "not timing"):\n  '
+            + "\n  ".join(timing)
         )
 
 
@@ -42,6 +87,51 @@ def wait_until(predicate: Callable[[], bool], timeout: float, what: str) -> None
         if time.monotonic() > end:
             raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
         time.sleep(0.05)
+
+
+#: the rig's sample rate (Hz): sample k of a run is at t = k / FS
+FS = 20480.0
+
+
+def bag_count(bag: Path, topic: str) -> int:
+    """Messages of ``topic`` in the bag's completed splits (its metadata.yaml, rewritten
+    atomically by the recorder at each split; 0 before the first)."""
+    import yaml
+
+    meta = bag / "metadata.yaml"
+    if not meta.is_file():
+        return 0
+    info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+    return sum(
+        t["message_count"]
+        for t in info["topics_with_message_count"]
+        if t["topic_metadata"]["name"] == topic
+    )
+
+
+def bag_times(bag: Path, kind: str = "tilt") -> np.ndarray:
+    """The sample times (s) of one stream of a recorded bag, in order."""
+    from seal_monitor_pkg.core.bag import read_bag
+
+    return read_bag(bag).series(kind)[1][:, 0]
+
+
+def assert_every_sample_once(t: np.ndarray, fs: float = FS) -> None:
+    """Sample times from t = 0 on, one 1 / ``fs`` apart: none missing, none repeated."""
+    k = np.rint(t * fs)
+    assert k[0] == 0, f"first sample at t = {t[0]}"
+    np.testing.assert_array_equal(np.diff(k), 1.0)
+
+
+def half_splits(bag: Path) -> list[str]:
+    """Splits being written or left half written (the recorder writes ``.split_*``, moves the
+    file into the bag and removes the folder; a failed write removes it too)."""
+    return [p.name for p in bag.iterdir() if p.name.startswith(".split_")]
+
+
+def assert_no_half_splits(bag: Path) -> None:
+    """No split left half written (for a recorder that has stopped)."""
+    assert not half_splits(bag)
 
 
 def preset(name: str, **over) -> SealParameters:
