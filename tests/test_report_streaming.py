@@ -240,8 +240,9 @@ def test_blocks_read_from_their_bytes_are_rosbags_blocks(bags):
     unpack_block give, and a damaged message is never read where rosbags' way would refuse it."""
     from rosbags.typesys import Stores, get_typestore
 
-    from seal_monitor_pkg.core.bag import BAG_BLOCK_TOPICS, _block_from_cdr
+    from seal_monitor_pkg.core.bag import BAG_BLOCK_TOPICS
     from seal_sim_pkg.interface.bags import open_bag
+    from seal_sim_pkg.interface.blocks import block_from_cdr
 
     store = get_typestore(Stores.ROS2_JAZZY)
     rng = np.random.default_rng(7)
@@ -249,7 +250,7 @@ def test_blocks_read_from_their_bytes_are_rosbags_blocks(bags):
     with open_bag(bags / "short") as bag:
         for _, msgtype, _, raw in bag.messages(list(BAG_BLOCK_TOPICS)):
             raw = bytes(raw)
-            fast, slow = _block_from_cdr(raw), _rosbags_block(store, raw, msgtype)
+            fast, slow = block_from_cdr(raw), _rosbags_block(store, raw, msgtype)
             assert fast is not None and slow is not None
             assert fast[0] == slow[0] and fast[1].dtype == slow[1].dtype
             np.testing.assert_array_equal(fast[1], slow[1])
@@ -263,7 +264,7 @@ def test_blocks_read_from_their_bytes_are_rosbags_blocks(bags):
                 else:
                     i = int(rng.integers(0, 200))
                     bad = raw[:i] + bytes([rng.integers(256)]) + raw[i + 1 :]
-                fast = _block_from_cdr(bad)
+                fast = block_from_cdr(bad)
                 if fast is not None:
                     slow = _rosbags_block(store, bad, msgtype)
                     assert slow is not None, "read a message rosbags' way refuses"
@@ -278,6 +279,43 @@ def _analysis(bag, reader_process):
     settings = offline.settings_for(offline.scan_seal_reports(bag))
     result = offline.analyze_stream(bag, settings, run, reader_process=reader_process)
     return run, result, offline.run_summary(run, settings, result)
+
+
+def test_the_recording_plays_blocks_from_their_bytes_as_rosbags_reads_them(bags, monkeypatch):
+    """The view's play of a bag (every report's recording.rrd) takes the blocks from their CDR
+    bytes; what it draws is what it drew from rosbags' messages, batch for batch, to the bit."""
+    from seal_sim_pkg.interface import recording
+    from seal_sim_pkg.interface.view import ViewReducer
+
+    def play():
+        batches = []
+        reducer = ViewReducer(bins_per_second=512.0, period_s=0.1)
+        counts = recording.play_bag(bags / "long", reducer, batches.append, rate=0.0)
+        return counts, batches
+
+    taken = []
+    read = recording.block_from_cdr
+    monkeypatch.setattr(
+        recording, "block_from_cdr", lambda raw: taken.append(read(raw)) or taken[-1]
+    )
+    fast_counts, fast = play()
+    assert len(taken) > 300 and all(b is not None for b in taken)  # every block from its bytes
+    monkeypatch.setattr(recording, "block_from_cdr", lambda raw: None)
+    slow_counts, slow = play()
+    assert fast_counts == slow_counts and fast_counts["blocks"]["tilt"] > 100
+    assert len(fast) == len(slow) > 1
+    for a, b in zip(fast, slow, strict=True):
+        assert a.series.keys() == b.series.keys() and a.states == b.states and a.log == b.log
+        for key, (t, v) in a.series.items():
+            np.testing.assert_array_equal(t, b.series[key][0])
+            np.testing.assert_array_equal(v, b.series[key][1])
+        assert len(a.orbits) == len(b.orbits) and len(a.spectra) == len(b.spectra)
+        for x, y in zip(a.orbits + a.spectra, b.orbits + b.spectra, strict=True):
+            assert x.t == y.t
+            for f in ("path", "revolution_points", "orders", "amplitude"):
+                if hasattr(x, f):
+                    np.testing.assert_array_equal(getattr(x, f), getattr(y, f))
+    assert sum(len(b.orbits) for b in fast) > 0 and sum(len(b.spectra) for b in fast) > 0
 
 
 @pytest.mark.slow  # reader processes

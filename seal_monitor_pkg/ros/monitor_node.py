@@ -45,8 +45,7 @@ from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from seal_monitor_pkg.core.bag import _block_from_cdr
-from seal_sim_pkg.interface.blocks import unpack_block
+from seal_sim_pkg.interface.blocks import block_from_cdr, unpack_block
 from seal_sim_pkg.interface.contract import (
     BLOCK_KIND,
     BLOCK_TOPICS,
@@ -606,12 +605,12 @@ def read_block(raw: bytes) -> tuple[tuple[str, ...], np.ndarray]:
     """A block message's (channels, rows) from its CDR bytes: what ``unpack_block`` gives.
 
     A little-endian ``Float64MultiArray`` in the block layout is read straight from the bytes
-    (:func:`seal_monitor_pkg.core.bag._block_from_cdr`, the report's reader: 8 us a message
+    (:func:`seal_sim_pkg.interface.blocks.block_from_cdr`, as the report reads bags: 8 us a message
     against 25 us for rclpy's deserialisation to a message and ``unpack_block``); anything else
     takes rclpy's deserialiser and ``unpack_block`` (which reads it, or says what is wrong).
     The rows are read-only (a view of the message's bytes): the analyser copies them.
     """
-    block = _block_from_cdr(raw)
+    block = block_from_cdr(raw)
     if block is not None:
         return block
     return unpack_block(deserialize_message(raw, Float64MultiArray))

@@ -13,13 +13,14 @@ messages deserialised from bags by ``rosbags`` alike.
 
 from __future__ import annotations
 
+import struct
 from typing import Any
 
 import numpy as np
 
 from .contract import BLOCK_ROW_LABEL
 
-__all__ = ["BlockFormatError", "unpack_block"]
+__all__ = ["BlockFormatError", "block_from_cdr", "unpack_block"]
 
 
 class BlockFormatError(ValueError):
@@ -45,3 +46,67 @@ def unpack_block(msg: Any, row_label: str = BLOCK_ROW_LABEL) -> tuple[tuple[str,
     if flat.size < off + n * c:
         raise BlockFormatError(f"data holds {flat.size} values, layout needs {off + n * c}")
     return channels, flat[off : off + n * c].reshape(n, c)
+
+
+_U32 = struct.Struct("<I")
+_U32X2 = struct.Struct("<II")
+
+
+def block_from_cdr(raw: bytes | memoryview) -> tuple[tuple[str, ...], np.ndarray] | None:
+    """A block straight from its CDR bytes: what ``unpack_block(deserialize_cdr(raw))`` gives.
+
+    For a little-endian ``std_msgs/msg/Float64MultiArray`` in the block layout, read with
+    struct and np.frombuffer (8 us a message here, where rosbags' deserialiser and unpack_block
+    take 25 us: a third of the cost of reading a bag). Anything else -- big-endian, another
+    layout, a message short or long by a byte, a label that is not UTF-8 -- is None, and the
+    caller takes rosbags' way (which reads it, or says why it cannot): only messages that way
+    reads the same are read here (tests/test_report_streaming.py compares the two on whole bags
+    and on damaged messages). The report's reader, its recording and the monitor node's raw
+    subscription read blocks this way.
+    """
+    size = len(raw)
+    if size < 8 or bytes(raw[:4]) != b"\x00\x01\x00\x00":
+        return None
+    body = 4  # CDR alignment counts from here
+    pos = 0  # offset from body
+    (ndim,) = _U32.unpack_from(raw, body)
+    pos = 4
+    if ndim != 2:
+        return None
+    labels = []
+    dims = []
+    for _ in range(2):
+        pos = (pos + 3) & ~3
+        if body + pos + 4 > size:
+            return None
+        (n_str,) = _U32.unpack_from(raw, body + pos)
+        end = body + pos + 4 + n_str
+        if n_str < 1 or end > size or raw[end - 1] != 0:
+            return None
+        try:
+            labels.append(bytes(raw[body + pos + 4 : end - 1]).decode())
+        except UnicodeDecodeError:
+            return None
+        pos = (pos + 4 + n_str + 3) & ~3
+        if body + pos + 8 > size:
+            return None
+        dims.append(_U32X2.unpack_from(raw, body + pos))
+        pos += 8
+    if body + pos + 8 > size:
+        return None
+    (offset,) = _U32.unpack_from(raw, body + pos)
+    (count,) = _U32.unpack_from(raw, body + pos + 4)
+    if count == 0:  # an empty block: rosbags' way (whatever its alignment of no data)
+        return None
+    pos = (pos + 8 + 7) & ~7
+    end = body + pos + 8 * count
+    if end > size or end + 3 < size:
+        return None
+    if labels[0] != BLOCK_ROW_LABEL:
+        return None
+    n, c = dims[0][0], dims[1][0]
+    channels = tuple(labels[1].split(","))
+    if len(channels) != c or count < offset + n * c:
+        return None
+    flat = np.frombuffer(raw, dtype=np.float64, count=count, offset=body + pos)
+    return channels, flat[offset : offset + n * c].reshape(n, c)

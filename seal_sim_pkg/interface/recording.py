@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from .blocks import BlockFormatError, unpack_block
+from .blocks import BlockFormatError, block_from_cdr, unpack_block
 from .contract import (
     BLOCK_KIND,
     METER_KIND,
@@ -367,14 +367,20 @@ def play_bag(
                             break
                     else:
                         time.sleep(wait)
-            try:
-                msg = decode(raw, msgtype)
-            except Exception:  # a damaged message: counted, the play goes on
-                unusable += 1
-                continue
-            messages += 1
-            if not feed_message(reducer, topic, msg, alarms):
-                unusable += 1
+            stream = _BAG_BLOCKS.get(topic)
+            block = block_from_cdr(raw) if stream is not None else None
+            if block is not None and stream is not None:  # the common case: not deserialised
+                messages += 1
+                reducer.add_block(stream, *block)
+            else:
+                try:
+                    msg = decode(raw, msgtype)
+                except Exception:  # a damaged message: counted, the play goes on
+                    unusable += 1
+                    continue
+                messages += 1
+                if not feed_message(reducer, topic, msg, alarms):
+                    unusable += 1
             now = time.monotonic()
             if (rate > 0.0 and now - last_flush_wall >= flush_period_s) or (
                 rate == 0.0 and ts - last_flush_ns >= flush_period_s * 1e9
