@@ -5,6 +5,7 @@
         [--short-bag /tmp/short_bag]
     .venv/bin/python bench/long_report.py frames --bag /tmp/long_bag [--tree DIR]
     .venv/bin/python bench/long_report.py processes --bag /tmp/long_bag
+    .venv/bin/python bench/long_report.py recording --bag /tmp/long_bag [--repeats 5]
 
 ``write`` records a bag the way the rig does, without ROS nodes: set 2 (heavy contact) at live
 fidelity, 10 ms blocks of the three streams, the simulator's /diagnostics and a monitor-style
@@ -25,6 +26,10 @@ costs per frame, without the fixed cost of imports, pre-scans and figures).
 process and prints the CPU per frame of each process and where the frames were checked (the
 check stages run in the reader; a tree before them formed checks ahead, and says how many
 frames took them).
+
+``recording`` writes the report's ``recording.rrd`` of the bag in this process, the blocks read
+from their CDR bytes (as it does) and through rosbags' deserialiser (as it did), alternated, and
+prints the CPU time of each and their ratio.
 
 ``frames`` runs the analysis loop of `seal-rig analyze` in this process (from ``--tree``, default
 this one) and prints its CPU time per frame split into reading the bag, the monitor core (the
@@ -209,6 +214,33 @@ def processes(bag: Path) -> None:
     )
 
 
+def recording(bag: Path, repeats: int) -> None:
+    """The report's Rerun recording of ``bag``: blocks from their bytes against rosbags' way."""
+    import statistics
+    import tempfile
+
+    from seal_sim_pkg.interface import recording as rec
+
+    out = tempfile.mkdtemp(prefix="long_report_rrd_")
+    read = rec.block_from_cdr
+    cpu: dict[str, list[float]] = {"from the bytes": [], "rosbags": []}
+    rec.write_recording(bag, out, {"timeline": "offline"})  # imports and caches warm
+    for i in range(repeats):
+        for mode in list(cpu) if i % 2 == 0 else list(cpu)[::-1]:
+            rec.block_from_cdr = read if mode == "from the bytes" else lambda raw: None
+            t = time.process_time()
+            rec.write_recording(bag, out, {"timeline": "offline"})
+            cpu[mode].append(time.process_time() - t)
+    rec.block_from_cdr = read
+    med = {k: statistics.median(v) for k, v in cpu.items()}
+    for k, v in cpu.items():
+        print(f"recording.rrd, blocks {k}: {med[k]:.3f} s CPU [{min(v):.3f}-{max(v):.3f}]")
+    print(
+        f"from the bytes / rosbags: {med['from the bytes'] / med['rosbags']:.3f} "
+        f"(medians of {repeats}, {rig_seconds(bag):.0f} s bag); load {os.getloadavg()[0]:.2f}"
+    )
+
+
 def rig_seconds(bag: Path) -> float:
     import yaml
 
@@ -234,6 +266,9 @@ def main() -> int:
     f.add_argument("--tree", type=Path, default=None)
     pr = sub.add_parser("processes")
     pr.add_argument("--bag", type=Path, required=True)
+    rr = sub.add_parser("recording")
+    rr.add_argument("--bag", type=Path, required=True)
+    rr.add_argument("--repeats", type=int, default=5)
     a = ap.parse_args()
     if a.cmd == "write":
         write(a.seconds, a.bag, a.config)
@@ -242,6 +277,9 @@ def main() -> int:
         if a.tree is not None:  # its packages first (none is imported yet)
             sys.path.insert(0, str(a.tree.resolve()))
         frames(a.bag)
+        return 0
+    if a.cmd == "recording":
+        recording(a.bag, a.repeats)
         return 0
     if a.cmd == "processes":
         processes(a.bag)
