@@ -249,7 +249,7 @@ def test_simulate_stops_on_a_sigterm_to_its_process_group(tmp_path):
             "simulate",
             "set2_heavy_contact",
             "--tau-end",
-            "200",
+            "60000",  # minutes of integration: the signal, not the run's end, must stop it
             "--out",
             str(tmp_path / "run"),
             "--quiet",
@@ -260,11 +260,17 @@ def test_simulate_stops_on_a_sigterm_to_its_process_group(tmp_path):
     )
     # the run has taken SIGTERM (it does once its imports are done: a SIGTERM before that ends
     # the interpreter by the default action, which is what a loaded machine showed at 1 s),
-    # then the workers start and the run integrates
+    # and its two figure workers have started: the run integrates
+    children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
     deadline = time.monotonic() + 60.0
-    while not _catches(proc.pid, signal.SIGTERM) and time.monotonic() < deadline:
+    while (
+        time.monotonic() < deadline
+        and proc.poll() is None
+        and not (_catches(proc.pid, signal.SIGTERM) and len(children.read_text().split()) >= 2)
+    ):
         time.sleep(0.05)
-    time.sleep(1.0)
+    time.sleep(0.5)
+    assert proc.poll() is None, "the run ended before it was signalled"
     os.killpg(proc.pid, signal.SIGTERM)
     try:
         assert proc.wait(30) == 128 + signal.SIGTERM
