@@ -152,6 +152,48 @@ def test_a_stop_signal_during_start_up_ends_the_process_at_once():
     assert "probe: SIGTERM during start-up: stopped" in err and "Traceback" not in err
 
 
+HUNG_TEARDOWN = """
+import sys, threading, time
+from seal_sim_pkg.ros import shutdown
+guard = shutdown.install("probe")
+guard.running()
+guard.stopping()
+# a node run in a thread of the process is not the process's: never ended by its watchdog
+inner = []
+t = threading.Thread(target=lambda: inner.append(shutdown.StopSignals("inner")))
+t.start(); t.join()
+assert inner[0].exit_if_teardown_hangs(0, 0.1) is None
+if sys.argv[1] == "done":  # the teardown ends in time: the watchdog is cancelled
+    guard.exit_if_teardown_hangs(0, 0.3).cancel()
+    time.sleep(1.0)
+    print("went on", flush=True)
+    sys.exit(4)
+guard.exit_if_teardown_hangs(int(sys.argv[1]), 0.3)
+print("tearing down", flush=True)
+time.sleep(60)  # rclpy's teardown, blocked for good
+"""
+
+
+@pytest.mark.parametrize("code", [0, 1])
+def test_a_node_whose_teardown_hangs_ends_itself_with_its_code(code):
+    t0 = time.monotonic()
+    res = subprocess.run(
+        [sys.executable, "-c", HUNG_TEARDOWN, str(code)], capture_output=True, text=True, timeout=30
+    )
+    assert res.returncode == code, res.stderr
+    assert time.monotonic() - t0 < 20.0
+    assert "tearing down" in res.stdout
+    assert "probe: rclpy's teardown still not done after 0.3 s: exiting" in res.stderr
+
+
+def test_a_teardown_done_in_time_cancels_the_watchdog():
+    res = subprocess.run(
+        [sys.executable, "-c", HUNG_TEARDOWN, "done"], capture_output=True, text=True, timeout=30
+    )
+    assert res.returncode == 4 and "went on" in res.stdout, res.stderr
+    assert "teardown still not done" not in res.stderr
+
+
 def test_the_entry_module_names_the_nodes():
     res = subprocess.run(
         [sys.executable, "-m", "seal_sim_pkg.ros.entry"], capture_output=True, text=True, cwd=REPO

@@ -489,17 +489,26 @@ def test_ros2_launch_stops_cleanly(sh, plan):
     assert_clean_log(log, f"{cmd} ({plan})")
     if not any(sig == signal.SIGTERM and target in ("group", "launch") for _, target, sig in steps):
         # launch outlived its nodes (on SIGTERM it leaves them, and their output with it)
-        last_signal = max(at for at, _, _ in steps)
-        if launch_code == -signal.SIGINT and max(took.values()) < last_signal:
-            # every node had finished cleanly before the last SIGINT; it found launch itself
-            # past its own run loop, its handlers gone (launch's behaviour, not the nodes'):
-            # it ends by SIGINT, printing nothing (assert_clean_log above)
-            assert log.count("process has finished cleanly") >= len(expected), log[-3000:]
+        bursts = sum(
+            sig == signal.SIGINT and target in ("group", "launch") for _, target, sig in steps
+        )
+        if launch_code == 0:  # launch saw every process finish cleanly
+            assert log.count("process has finished cleanly") == len(expected), log[-3000:]
+            for name in nodes:
+                assert re.search(
+                    rf"\[{name}\]: stopped \(SIG[A-Z]+\) in [0-9.]+ s, exit code 0", log
+                )
         else:
-            assert launch_code == 0, log[-3000:]  # launch saw every process finish cleanly
-        assert log.count("process has finished cleanly") == len(expected), log[-3000:]
-        for name in nodes:
-            assert re.search(rf"\[{name}\]: stopped \(SIG[A-Z]+\) in [0-9.]+ s, exit code 0", log)
+            # several SIGINTs to launch itself: it ends by its own rules (launch's behaviour,
+            # not the nodes', whose exits are asserted above from their own codes): -2, a
+            # SIGINT found it past its run loop, its handlers gone; 2, ros2cli's code for a
+            # KeyboardInterrupt that escaped launch's loop, its nodes' output lost with it
+            assert bursts > 1 and launch_code in (signal.SIGINT, -signal.SIGINT), (
+                launch_code,
+                log[-3000:],
+            )
+            logged = logged_exit_codes(sh.cwd / "ros_log", nodes)  # the nodes' own log files
+            assert logged == dict.fromkeys(expected, 0), logged
     if cmd == LAUNCH_RECORD:
         assert_bag_closed(sh.cwd / "runs" / "heavy_bag", published_until)
 

@@ -97,6 +97,53 @@ def test_seal_rig_run_takes_ctrl_c_three_times(tmp_path):
     _assert_bag_closed(out / "bag")
 
 
+def test_a_ctrl_c_while_the_report_is_written_ends_the_report_and_keeps_the_run(tmp_path):
+    """The run ended by its duration; a Ctrl-C during its report (no repeat of a stop's)."""
+    import threading
+
+    out = tmp_path / "run"
+    flat_out = ["--set", "real_time_factor=0.0"]
+    proc = _start(["run", "set2_heavy_contact", "--duration", "20", *flat_out, "--out", str(out)])
+    lines: list[str] = []
+    reporting = threading.Event()
+
+    def read_stderr() -> None:
+        assert proc.stderr is not None
+        for line in proc.stderr:
+            lines.append(line)
+            if line.startswith("writing the report"):
+                reporting.set()
+
+    reader = threading.Thread(target=read_stderr, daemon=True)
+    reader.start()
+    try:
+        assert reporting.wait(240), "".join(lines)
+        time.sleep(0.2)  # into the bag's analysis
+        assert proc.poll() is None, "the report was written before the Ctrl-C"
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(30)
+        took = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+        reader.join(10)
+    stderr = "".join(lines)
+    assert code == 130, stderr
+    assert took < 5.0, (took, stderr)
+    assert "Traceback" not in stderr and "report interrupted (Ctrl-C)" in stderr, stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["report_interrupted"] is True
+    assert summary["stop_reason"] != "interrupted (Ctrl-C)", summary["stop_reason"]
+    assert summary["exit_codes"] == {"simulator": 0, "monitor": 0, "recorder": 0}
+    assert summary["bag_path"] == str(out / "bag")
+    _assert_bag_closed(out / "bag")
+    # the report's bag reader process went with it
+    left = subprocess.run(["pgrep", "-g", str(proc.pid)], capture_output=True, text=True)
+    assert left.stdout.split() == []
+
+
 def test_seal_rig_run_takes_sigterm_and_a_ctrl_c_while_it_stops(tmp_path):
     """systemd / a CI timeout: SIGTERM; a Ctrl-C on top while the nodes stop."""
     out = tmp_path / "run"

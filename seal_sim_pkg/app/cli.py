@@ -522,6 +522,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"summary: {out / 'summary.json'}; node logs: {out / 'logs'}")
     if summary.get("record_incomplete"):
         print(f"record:  INCOMPLETE: {summary['record_incomplete']}")
+    if summary.get("report_interrupted"):  # the user's Ctrl-C while the report was written
+        return 130
     # a record that lost data, or a report that could not be written, is not a finished run
     return 1 if summary.get("record_incomplete") or summary.get("report_error") else 0
 

@@ -26,7 +26,11 @@ from ..interface.files import config_dir, preset_path
 from ..interface.paramspec import ParameterError
 from .session import RigSession
 
-__all__ = ["run_rig"]
+__all__ = ["REPEATED_CTRL_C_S", "run_rig"]
+
+#: Ctrl-C pressed again within this many seconds of the first is the same request (stop the
+#: rig, then write its report); a later one, while the report is written, ends the report
+REPEATED_CTRL_C_S = 2.0
 
 
 def _ros_overrides(overrides: dict[str, str]) -> list[str]:
@@ -96,7 +100,14 @@ def run_rig(
     domain_id: int | None = None,
     monitor_config: Path | None = None,
 ) -> dict[str, Any]:
-    """Run the rig for ``duration_s`` seconds of rig time; returns the run's summary dict."""
+    """Run the rig for ``duration_s`` seconds of rig time; returns the run's summary dict.
+
+    Ctrl-C stops the rig in order and the bag's report is written; presses while the nodes
+    stop, or within :data:`REPEATED_CTRL_C_S` of the first, are the same request. A Ctrl-C
+    while the report is written (after that) ends the report: summary.json is still written,
+    with the live figures, ``report_error`` and ``report_interrupted``; the bag is complete,
+    and ``seal-rig analyze`` writes its report.
+    """
     overrides = dict(overrides or {})
     cfg = preset_path(config)
     params = _validate_before_start(cfg, overrides)
@@ -106,10 +117,17 @@ def run_rig(
         )
     sim_args, mon_args = _node_arguments(cfg, overrides, monitor_config)
     interrupted = False
+    first_ctrl_c = -math.inf  # monotonic s
 
     def _sigint(signum: int, frame: FrameType | None) -> None:
-        nonlocal interrupted  # Ctrl-C: stop cleanly, keep what was recorded
+        nonlocal interrupted, first_ctrl_c  # Ctrl-C: stop cleanly, keep what was recorded
+        if not interrupted:
+            first_ctrl_c = time.monotonic()
         interrupted = True
+
+    def _sigint_in_report(signum: int, frame: FrameType | None) -> None:
+        if time.monotonic() - first_ctrl_c >= REPEATED_CTRL_C_S:
+            raise KeyboardInterrupt  # not a repeat of the Ctrl-C that stopped the rig
 
     old = signal.signal(signal.SIGINT, _sigint)
     rig = RigSession(
@@ -117,17 +135,37 @@ def run_rig(
     )
     codes: dict[str, int | None] = {}
     try:
-        rig.start()
-        print(
-            f"seal-rig run: ROS domain {rig.domain_id}: {cfg.stem} for {duration_s:g} s of "
-            f"rig time; logs in {out_dir / 'logs'}",
-            file=sys.stderr,
+        try:
+            rig.start()
+            print(
+                f"seal-rig run: ROS domain {rig.domain_id}: {cfg.stem} for {duration_s:g} s of "
+                f"rig time; logs in {out_dir / 'logs'}",
+                file=sys.stderr,
+            )
+            sim_t, stop_reason = _stream(rig, params, duration_s, out_dir, lambda: interrupted)
+        finally:
+            codes = rig.stop()
+            signal.signal(signal.SIGINT, _sigint_in_report)
+        return _finish_run(
+            rig, cfg.stem, params, duration_s, sim_t, stop_reason, codes, out_dir, monitor_config
         )
-        sim_t, stop_reason = _stream(rig, params, duration_s, out_dir, lambda: interrupted)
     finally:
-        codes = rig.stop()
         signal.signal(signal.SIGINT, old)
-    summary = _live_summary(rig, cfg.stem, params, duration_s, sim_t, stop_reason, codes)
+
+
+def _finish_run(
+    rig: RigSession,
+    title: str,
+    params: SealParameters,
+    duration_s: float,
+    sim_t: float,
+    stop_reason: str,
+    codes: dict[str, int | None],
+    out_dir: Path,
+    monitor_config: Path | None,
+) -> dict[str, Any]:
+    """The run's summary from the stopped rig, its report, and summary.json."""
+    summary = _live_summary(rig, title, params, duration_s, sim_t, stop_reason, codes)
     if summary["record_incomplete"]:
         print(
             f"seal-rig run: the record is incomplete: {summary['record_incomplete']}",
@@ -141,7 +179,17 @@ def run_rig(
             file=sys.stderr,
         )
     if (rig.bag_dir / "metadata.yaml").is_file():
-        _add_report(summary, rig.bag_dir, out_dir, monitor_config, params, cfg.stem, sim_t)
+        try:
+            _add_report(summary, rig.bag_dir, out_dir, monitor_config, params, title, sim_t)
+        except KeyboardInterrupt:  # a Ctrl-C of its own, not a repeat of the rig's
+            summary["report_interrupted"] = True
+            summary["report_error"] = "interrupted (Ctrl-C) while the report was written"
+            summary["bag_path"] = str(rig.bag_dir)
+            print(
+                f"\nseal-rig run: report interrupted (Ctrl-C); the bag is complete: "
+                f"seal-rig analyze {rig.bag_dir} --out DIR writes it",
+                file=sys.stderr,
+            )
     try:
         (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     except OSError as exc:

@@ -161,10 +161,15 @@ def run_node(
                 node.get_logger().info(
                     f"stopped ({stop.signal_name()}) in {took:.2f} s, exit code {code}"
                 )
+        # what is left holds no data: should it hang, the process ends itself with its code
+        watchdog = stop.exit_if_teardown_hangs(code)
+        if node is not None:
             executor.remove_node(node)
             node.destroy_node()
         executor.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
+        if watchdog is not None:
+            watchdog.cancel()
         # the node is done, the process only exits now: a late signal must not kill it on the
         # way (at exit Python gives the signals back their default action, which is to die)
         shutdown.ignore_from_now_on()

@@ -35,7 +35,15 @@ from pathlib import Path
 
 from ..interface.lifetime import die_with_parent
 
-__all__ = ["STOP_SIGNALS", "StopSignals", "ignore_from_now_on", "install", "installed", "tell"]
+__all__ = [
+    "STOP_SIGNALS",
+    "TEARDOWN_LIMIT_S",
+    "StopSignals",
+    "ignore_from_now_on",
+    "install",
+    "installed",
+    "tell",
+]
 
 #: the signals that stop a node (SIGQUIT and SIGHUP keep Python's default)
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -43,6 +51,9 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 LAUNCHERS = ("ros2", "launch_test")
 
 STARTING, RUNNING, STOPPING = "starting", "running", "stopping"
+#: how long rclpy's teardown of a stopped node may take before the process ends itself (s);
+#: it takes milliseconds, and ros2 launch allows 5 s after its SIGINT
+TEARDOWN_LIMIT_S = 3.0
 
 
 class StopSignals:
@@ -58,6 +69,9 @@ class StopSignals:
         self.phase = STARTING
         self._lock = threading.Lock()
         self._wake: Callable[[], None] | None = None
+        #: the signals are this process's own (installed from its main thread): the process
+        #: is the node's, and may end itself (:meth:`exit_if_teardown_hangs`)
+        self.owns_process = False
 
     def running(self, wake: Callable[[], None] | None = None) -> None:
         """The node is up: a signal now asks for an orderly stop (``wake`` is called then)."""
@@ -70,6 +84,30 @@ class StopSignals:
         with self._lock:
             self.phase = STOPPING
             self._wake = None
+
+    def exit_if_teardown_hangs(
+        self, code: int, limit_s: float = TEARDOWN_LIMIT_S
+    ) -> threading.Timer | None:
+        """End the process with ``code`` should rclpy's teardown not be done in ``limit_s``.
+
+        Called once the node's own work is done (the recorder's bag closed, the stop logged):
+        what is left, ``remove_node``, ``destroy_node``, the executor's and the context's
+        shutdown, holds no data. It was seen once to block for good in the monitor (its events
+        executor), after its "stopped" line, with every later signal ignored by design: only
+        launch's SIGKILL ended it. Returns the watchdog, to cancel once the teardown is done
+        (None: a process that is not the node's, a node run inside a test, is never ended).
+        """
+        if not self.owns_process:
+            return None
+
+        def overdue() -> None:
+            tell(f"{self.name}: rclpy's teardown still not done after {limit_s:g} s: exiting")
+            os._exit(code)
+
+        timer = threading.Timer(limit_s, overdue)
+        timer.name, timer.daemon = "teardown-watchdog", True
+        timer.start()
+        return timer
 
     def signal_name(self) -> str:
         """The name of the first stop signal received ('' for none)."""
@@ -143,6 +181,7 @@ def install(name: str) -> StopSignals:
         return _installed
     guard = StopSignals(name)
     if threading.current_thread() is threading.main_thread():
+        guard.owns_process = True
         signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
         threading.Thread(target=guard._wait, name="stop-signals", daemon=True).start()
         for s in STOP_SIGNALS:
