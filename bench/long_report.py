@@ -3,6 +3,7 @@
     .venv/bin/python bench/long_report.py write --seconds 3600 --bag /tmp/long_bag
     .venv/bin/python bench/long_report.py measure --bag /tmp/long_bag [--baseline-tree DIR] \
         [--short-bag /tmp/short_bag]
+    .venv/bin/python bench/long_report.py alternate --bag /tmp/bag --baseline-tree DIR [--repeats 3]
     .venv/bin/python bench/long_report.py frames --bag /tmp/long_bag [--tree DIR]
     .venv/bin/python bench/long_report.py processes --bag /tmp/long_bag
     .venv/bin/python bench/long_report.py recording --bag /tmp/long_bag [--repeats 5]
@@ -21,6 +22,10 @@ streaming, from `git archive`) on the bag, for the ratio of the two in one sessi
 (this tree is then run on that bag too). ``--short-bag`` runs each tree on a shorter bag as well
 and prints the wall and CPU time per 10 ms frame that the longer bag adds (what a long recording
 costs per frame, without the fixed cost of imports, pre-scans and figures).
+
+``alternate`` runs `seal-rig analyze BAG` from ``--baseline-tree`` and from this tree, once each
+to warm their caches, then alternated ``--repeats`` times, and prints the medians of wall, CPU
+and peak memory and the ratio of the walls.
 
 ``processes`` runs the analysis beside a reader process (seal_monitor_pkg.core.reader) in this
 process and prints the CPU per frame of each process and where the frames were checked (the
@@ -241,6 +246,31 @@ def recording(bag: Path, repeats: int) -> None:
     )
 
 
+def alternate(bag: Path, baseline: Path, repeats: int, out: Path) -> None:
+    """`seal-rig analyze BAG` from ``baseline`` and from this tree, alternated."""
+    import statistics
+
+    trees = {"baseline": baseline, "this tree": REPO}
+    for name, tree in trees.items():  # caches (numba's, the bytecode) warm
+        measure(bag, tree, out.with_name(f"{out.name}_{name.replace(' ', '_')}"))
+    got: dict[str, list[tuple[float, float, float]]] = {k: [] for k in trees}
+    for i in range(repeats):
+        for name in list(trees) if i % 2 == 0 else list(trees)[::-1]:
+            dest = out.with_name(f"{out.name}_{name.replace(' ', '_')}")
+            got[name].append(measure(bag, trees[name], dest))
+    for name, runs in got.items():
+        wall, cpu, mb = (statistics.median(r[k] for r in runs) for k in range(3))
+        walls = ", ".join(f"{r[0]:.2f}" for r in runs)
+        print(f"{name}: {wall:.2f} s wall [{walls}], {cpu:.2f} s CPU, peak memory {mb:.0f} MB")
+    ratio = statistics.median(r[0] for r in got["this tree"]) / statistics.median(
+        r[0] for r in got["baseline"]
+    )
+    print(
+        f"this tree / baseline (wall): {ratio:.3f} ({rig_seconds(bag):.0f} s bag, medians of "
+        f"{repeats}); load {os.getloadavg()[0]:.2f}"
+    )
+
+
 def rig_seconds(bag: Path) -> float:
     import yaml
 
@@ -266,6 +296,11 @@ def main() -> int:
     f.add_argument("--tree", type=Path, default=None)
     pr = sub.add_parser("processes")
     pr.add_argument("--bag", type=Path, required=True)
+    al = sub.add_parser("alternate")
+    al.add_argument("--bag", type=Path, required=True)
+    al.add_argument("--baseline-tree", type=Path, required=True)
+    al.add_argument("--repeats", type=int, default=3)
+    al.add_argument("--out", type=Path, default=Path("/tmp/long_report_out"))
     rr = sub.add_parser("recording")
     rr.add_argument("--bag", type=Path, required=True)
     rr.add_argument("--repeats", type=int, default=5)
@@ -280,6 +315,9 @@ def main() -> int:
         return 0
     if a.cmd == "recording":
         recording(a.bag, a.repeats)
+        return 0
+    if a.cmd == "alternate":
+        alternate(a.bag, a.baseline_tree, a.repeats, a.out)
         return 0
     if a.cmd == "processes":
         processes(a.bag)

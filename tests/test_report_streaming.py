@@ -564,3 +564,98 @@ def test_a_bag_without_block_data_gets_a_report_that_says_so(tmp_path):
     text = (tmp_path / "out" / "report.html").read_text()
     assert "The bag holds no block data: nothing to analyse." in text
     assert not list((tmp_path / "out").glob("*.png"))
+
+
+def _rrd_content(path):
+    """Every entity's rows of an .rrd file, a multiset (row ids and wall-clock times left out)."""
+    import warnings
+
+    from seal_sim_pkg.interface.recording import TIMELINE, rerun_module
+
+    rr = rerun_module()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        store = rr.chunk.RrdReader(str(path)).stream().collect()
+    out: dict[tuple[str, bool], list[str]] = {}
+    for chunk in store.stream():
+        batch = chunk.to_record_batch()
+        key = (str(chunk.entity_path), bool(chunk.is_static))
+        if key == ("/__properties", True):  # the recording's start time
+            continue
+        columns = {
+            name: (col.cast("int64") if name == TIMELINE else col).to_pylist()
+            for name, col in zip(batch.schema.names, batch.columns, strict=True)
+            if name not in ("rerun.controls.RowId", "log_time")
+        }
+        for i in range(batch.num_rows):
+            out.setdefault(key, []).append(repr(sorted((k, v[i]) for k, v in columns.items())))
+    return {k: sorted(v) for k, v in out.items()}
+
+
+REPORT_LEVELS = {
+    "indicators_final": {"film_margin": 2.5, "contact_force": 80.0},
+    "alarm_events": [
+        {"data_time_s": 0.5, "level": "WARN", "message": "contact suspected"},
+        {"data_time_s": 1.5, "level": "ERROR", "message": "heavy contact"},
+        {"data_time_s": float("nan"), "level": "OK", "message": "no contact"},
+    ],
+    "indicator_events": [{"data_time_s": 0.7, "indicator": "film_margin", "level": "WARN"}],
+}
+
+
+@pytest.mark.slow  # two recordings of a bag: 3-4 s
+@pytest.mark.parametrize("timeline", ["offline", "live"])
+def test_a_recording_written_beside_the_analysis_is_the_one_written_after_it(
+    bags, tmp_path, timeline
+):
+    """The report's recording.rrd from its own process while the analysis runs, the levels
+    handed over at the end: row for row the file written in the caller with the summary."""
+    from seal_sim_pkg.interface.recording import write_recording
+    from seal_sim_pkg.interface.recording_process import RecordingProcess
+
+    summary = {**REPORT_LEVELS, "timeline": timeline}
+    (tmp_path / "after").mkdir()
+    (tmp_path / "beside").mkdir()
+    after = write_recording(bags / "long", tmp_path / "after", summary)
+    with RecordingProcess(bags / "long", tmp_path / "beside", timeline) as beside:
+        beside.levels(summary)
+        written = beside.result()
+    assert written == str((tmp_path / "beside" / "recording.rrd").resolve())
+    a, b = _rrd_content(after), _rrd_content(written)
+    assert a.keys() == b.keys() and a == b
+    # the levels are the summary's (offline; its ERROR) or those recorded in the bag (OK, WARN)
+    states = a[("/alarm/overall", False)]
+    assert any("'ERROR'" in row for row in states) == (timeline == "offline"), states
+    assert any("'WARN'" in row for row in states), states
+    assert len(a) > 20
+
+
+@pytest.mark.slow
+def test_an_abandoned_recording_process_ends_and_leaves_no_file(bags, tmp_path):
+    """The analysis failed or was interrupted (no levels come): the child ends, its file goes."""
+    import time
+
+    from seal_sim_pkg.interface.recording_process import RecordingProcess
+
+    (tmp_path / "out").mkdir()
+    beside = RecordingProcess(bags / "longer", tmp_path / "out")
+    pid = beside._popen.pid
+    time.sleep(1.0)  # into its play
+    beside.close()
+    assert beside._popen.poll() is not None
+    with pytest.raises(ProcessLookupError):
+        import os
+
+        os.kill(pid, 0)
+    assert not (tmp_path / "out" / "recording.rrd").exists()
+
+
+def test_a_recording_process_that_fails_warns_and_the_report_goes_on(tmp_path):
+    from seal_sim_pkg.interface.recording_process import RecordingProcess
+
+    (tmp_path / "out").mkdir()
+    with RecordingProcess(tmp_path / "no_such_bag", tmp_path / "out") as beside:
+        beside.levels(REPORT_LEVELS)
+        with pytest.warns(RuntimeWarning, match="recording.rrd not written: .*no_such_bag"):
+            assert beside.result() is None
+    assert not (tmp_path / "out" / "recording.rrd").exists()

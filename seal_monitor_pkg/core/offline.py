@@ -25,7 +25,7 @@ from seal_sim_pkg.core.analysis import distinct_fraction, spectrum_peaks
 from seal_sim_pkg.interface.bags import RigBag
 from seal_sim_pkg.interface.contract import METER_CHANNELS, SIMULATOR_HARDWARE_ID
 from seal_sim_pkg.interface.files import config_dir, output_dir
-from seal_sim_pkg.interface.recording import write_recording
+from seal_sim_pkg.interface.recording_process import RecordingProcess
 from seal_sim_pkg.interface.seal import parse_seal_values
 
 from .alarms import LEVEL_NAMES, STALE
@@ -433,6 +433,33 @@ def analyze_to_dir(
     in the reader process too).
     """
     out = output_dir(out_dir)
+    # recording.rrd played from the bag by a process of its own while the analysis runs
+    with RecordingProcess(bag, out, timeline) as recording:
+        return _analyze_report(
+            bag,
+            out,
+            monitor_config,
+            overrides,
+            title,
+            timeline,
+            reader_process,
+            progress,
+            recording,
+        )
+
+
+def _analyze_report(
+    bag: str | Path,
+    out: Path,
+    monitor_config: Path | None,
+    overrides: dict[str, Any] | None,
+    title: str,
+    timeline: str,
+    reader_process: bool | None,
+    progress: Progress | None,
+    recording: RecordingProcess,
+) -> dict[str, Any]:
+    """:func:`analyze_to_dir`'s analysis, report and summary; ``recording``: its rrd's writer."""
     given = {"surface_sigma", "clearance"} <= set(overrides or {})
     run = BagRun()
     if reader_process is None:
@@ -454,7 +481,8 @@ def analyze_to_dir(
     summary = run_summary(run, settings, result)
     summary["bag_damaged"] = run.damaged
     summary["timeline"] = timeline
+    recording.levels(summary)  # the offline levels end the recording (docs/viewing.md)
     summary["report"] = [str(p) for p in write_report(run, settings, result, summary, out, title)]
-    summary["recording"] = write_recording(bag, out, summary)  # recording.rrd (docs/viewing.md)
+    summary["recording"] = recording.result()
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary

@@ -46,6 +46,8 @@ from typing import Any
 
 import numpy as np
 
+from seal_sim_pkg.interface.lifetime import interpreter_command
+
 from .bag import (
     BagRun,
     RunDigest,
@@ -131,19 +133,12 @@ class _Interpreter:
 
     def __init__(self, bag: str, seal_reports: bool, fd: int) -> None:
         code = "import sys; from seal_monitor_pkg.core.reader import _serve; _serve(sys.argv[1:])"
-        # this process's module path, and not the working directory first: the child imports the
-        # seal_monitor_pkg its caller runs, not one that happens to be in the cwd (-P; before
-        # Python 3.11, which lacks it, the child runs in / with the bag's absolute path)
-        env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
-        safe = sys.version_info >= (3, 11)
-        flags = ["-P"] if safe else []
-        args = [str(fd), os.path.abspath(bag), "1" if seal_reports else "0"]
+        # the seal_monitor_pkg its caller runs (the bag's absolute path: the child may run in /)
+        argv, env, cwd = interpreter_command(
+            code, str(fd), os.path.abspath(bag), "1" if seal_reports else "0"
+        )
         self._popen = subprocess.Popen(
-            [sys.executable, *flags, "-c", code, *args],
-            pass_fds=(fd,),
-            stdin=subprocess.DEVNULL,
-            env=env,
-            cwd=None if safe else "/",
+            argv, pass_fds=(fd,), stdin=subprocess.DEVNULL, env=env, cwd=cwd
         )
         self.pid = self._popen.pid
 

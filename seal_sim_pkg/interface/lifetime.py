@@ -8,7 +8,7 @@ import os
 import signal
 import sys
 
-__all__ = ["die_with_parent"]
+__all__ = ["die_with_parent", "interpreter_command"]
 
 
 def die_with_parent(parent_pid: int) -> None:
@@ -30,3 +30,18 @@ def die_with_parent(parent_pid: int) -> None:
         return
     if os.getppid() != parent_pid:  # the parent died before the prctl took effect
         os.kill(os.getpid(), signal.SIGTERM)
+
+
+def interpreter_command(code: str, *args: str) -> tuple[list[str], dict[str, str], str | None]:
+    """(argv, environment, working directory) of a new interpreter that runs ``code``.
+
+    With this process's module path, and not the working directory first: the child imports
+    the packages its caller runs, not ones that happen to be in the cwd (``-P``; before Python
+    3.11, which lacks it, the child runs in ``/``: give it absolute paths). Not
+    multiprocessing's spawn, which imports the caller's main script again (a script without a
+    ``__main__`` guard would run a second time).
+    """
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    safe = sys.version_info >= (3, 11)
+    flags = ["-P"] if safe else []
+    return [sys.executable, *flags, "-c", code, *args], env, None if safe else "/"

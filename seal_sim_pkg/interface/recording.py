@@ -478,7 +478,14 @@ def _record(
     summary: Mapping[str, Any] | None,
     max_points_per_channel: int,
     max_frames: int,
+    levels_later: Callable[[], Mapping[str, Any]] | None = None,
 ) -> str:
+    """The recording of ``bag`` into ``path``.
+
+    The report's levels from ``summary`` (see :func:`write_recording`) or, once the streams are
+    in, from ``levels_later()``'s summary (a report whose analysis runs meanwhile:
+    :mod:`.recording_process`).
+    """
     t0, samples, probes = _bag_header(bag)
     bins, period = 512.0, 0.1
     if samples and math.isfinite(t0):
@@ -486,7 +493,9 @@ def _record(
         bins = min(bins, max(1.0, max_points_per_channel / 2.0 / max(span_s, 1e-9)))
         period = min(60.0, max(period, span_s / max_frames))
     reducer = ViewReducer(bins_per_second=bins, period_s=period)
-    offline = summary is not None and summary.get("timeline", "offline") != "live"
+    offline = levels_later is not None or (
+        summary is not None and summary.get("timeline", "offline") != "live"
+    )
     if offline and summary is not None and math.isfinite(t0):
         _report_levels(reducer, summary, t0)
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=f"report-{path.resolve()}")
@@ -494,6 +503,12 @@ def _record(
     sink = RerunSink(rec)
     try:
         play_bag(bag, reducer, sink.send, rate=0.0, flush_period_s=1.0, alarms=not offline)
+        if levels_later is not None:
+            later = levels_later()
+            if math.isfinite(t0):  # the same states and log a reducer of their own forms
+                levels = ViewReducer(bins_per_second=bins, period_s=period)
+                _report_levels(levels, later, t0)
+                sink.send(levels.take())
     finally:
         rec.flush()
         rec.disconnect()
