@@ -28,6 +28,7 @@ from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from types import TracebackType
 
+from ..interface.files import config_dir
 from ..interface.lifetime import die_with_parent
 from ..interface.paramspec import ParameterError
 from .entry import NODE_MODULES
@@ -127,6 +128,9 @@ def claim_domain(requested: int | None = None, avoid: Iterable[int] = ()) -> Dom
 
 _held: dict[int, DomainLock] = {}
 
+#: Fast DDS participant defaults of seal_rig's runs (in config/; see :func:`ros_env`)
+DISCOVERY_PROFILE = "fastdds_discovery.xml"
+
 
 def release_domain(domain_id: int) -> None:
     """Release a domain :func:`ros_env` claimed (a no-op for one it did not)."""
@@ -137,6 +141,11 @@ def release_domain(domain_id: int) -> None:
 
 def ros_env(tmp_path: Path, domain_id: int | None = None) -> dict[str, str]:
     """Environment for one test or run: its own domain, localhost discovery, UDP, temp logs.
+
+    And Fast DDS's participant announced every 0.25 s instead of 3 s
+    (``config/fastdds_discovery.xml``, unless ``FASTRTPS_DEFAULT_PROFILES_FILE`` is set): a
+    node that joins running ones (the simulator after its consumers) is matched within about
+    0.3 s, where it waited 1-4 s for the others' next announcement.
 
     Without ``domain_id`` a free one is claimed (:func:`claim_domain`) and held until
     :func:`release_domain` or the end of the process.
@@ -149,6 +158,7 @@ def ros_env(tmp_path: Path, domain_id: int | None = None) -> dict[str, str]:
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["FASTDDS_BUILTIN_TRANSPORTS"] = "UDPv4"
+    env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(config_dir() / DISCOVERY_PROFILE))
     env["ROS_LOG_DIR"] = str(tmp_path / "ros_log")
     env.setdefault("HOME", str(tmp_path))
     env["PYTHONUNBUFFERED"] = "1"
@@ -160,6 +170,7 @@ ROS_ENV_KEYS = (
     "ROS_DOMAIN_ID",
     "ROS_AUTOMATIC_DISCOVERY_RANGE",
     "FASTDDS_BUILTIN_TRANSPORTS",
+    "FASTRTPS_DEFAULT_PROFILES_FILE",
     "ROS_LOG_DIR",
     "HOME",
 )
