@@ -46,7 +46,7 @@ from .bag import (
     scan_seal_reports,
     tilt_span,
 )
-from .reader import BLOCKS_PER_BATCH, BagReaderProcess, Header, use_reader_process
+from .reader import BLOCKS_PER_BATCH, BagReaderProcess, Header, bag_bytes, use_reader_process
 from .report import write_report
 from .settings import (
     INDICATORS,
@@ -412,6 +412,11 @@ def run_summary(run: BagRun, settings: MonitorSettings, result: dict[str, Any]) 
     return out
 
 
+#: a bag of at least this size gets its recording written beside the analysis even when a
+#: reader process already shares the cores with it
+RECORDING_BESIDE_READER_MIN_BYTES = 128 * 2**20
+
+
 def analyze_to_dir(
     bag: str | Path,
     out_dir: str | Path,
@@ -433,8 +438,13 @@ def analyze_to_dir(
     in the reader process too).
     """
     out = output_dir(out_dir)
-    # recording.rrd played from the bag by a process of its own while the analysis runs
-    with RecordingProcess(bag, out, timeline) as recording:
+    if reader_process is None:
+        reader_process = use_reader_process(bag)
+    # recording.rrd played from the bag by a process of its own while the analysis runs, where
+    # that pays: beside an analysis in one process, or a long bag's reader process (measured:
+    # a 45 MB bag's report beside its reader 6 % slower, 135 MB 2.5 % and 270 MB 8 % faster)
+    beside = not reader_process or bag_bytes(bag) >= RECORDING_BESIDE_READER_MIN_BYTES
+    with RecordingProcess(bag, out, timeline, beside=beside) as recording:
         return _analyze_report(
             bag,
             out,
@@ -462,8 +472,6 @@ def _analyze_report(
     """:func:`analyze_to_dir`'s analysis, report and summary; ``recording``: its rrd's writer."""
     given = {"surface_sigma", "clearance"} <= set(overrides or {})
     run = BagRun()
-    if reader_process is None:
-        reader_process = use_reader_process(bag)
     if reader_process:
         # the seal's reports read by the reader process too, on its one opening of the bag
         with BagReaderProcess(bag, seal_reports=not given) as reader:

@@ -69,6 +69,7 @@ __all__ = [
     "BagReaderProcess",
     "Header",
     "ReaderProcessError",
+    "bag_bytes",
     "use_reader_process",
 ]
 
@@ -106,11 +107,15 @@ def use_reader_process(bag: str | Path) -> bool:
     """Whether :class:`BagReaderProcess` pays for ``bag``: a large bag on a machine of 2+ cores."""
     if (os.cpu_count() or 1) < 2:
         return False
+    return bag_bytes(bag) >= READER_PROCESS_MIN_BYTES[_start_method()]
+
+
+def bag_bytes(bag: str | Path) -> int:
+    """The size of a bag's files (0 for a path that is no folder: its reader says why)."""
     try:
-        size = sum(f.stat().st_size for f in Path(bag).iterdir() if f.is_file())
-    except OSError:  # not a folder: the in-process reader reports what is wrong
-        return False
-    return size >= READER_PROCESS_MIN_BYTES[_start_method()]
+        return sum(f.stat().st_size for f in Path(bag).iterdir() if f.is_file())
+    except OSError:
+        return 0
 
 
 def _start_method() -> str:

@@ -46,6 +46,8 @@ class RecordingProcess:
     ``live``: those the live monitor published, in the bag). Call :meth:`levels` with the
     report's summary once its analysis is done, then :meth:`result`; :meth:`close` (or leaving
     the ``with`` block) ends a child still running and removes its unfinished file.
+    ``beside=False``: no child; :meth:`result` writes the file in this process (where a child
+    would take more of the cores from the analysis than it saves).
     """
 
     def __init__(
@@ -55,6 +57,7 @@ class RecordingProcess:
         timeline: str = "offline",
         max_points_per_channel: int = 500_000,
         max_frames: int = 3000,
+        beside: bool = True,
     ) -> None:
         self.bag = Path(bag)
         self.path = Path(out_dir).resolve() / "recording.rrd"
@@ -64,6 +67,8 @@ class RecordingProcess:
         self._popen: subprocess.Popen[str] | None = None
         self._talk: threading.Thread | None = None
         self._output: tuple[str, str] = ("", "")
+        if not beside:  # written in this process, once the levels are known (result())
+            return
         argv, env, cwd = interpreter_command(
             _CODE,
             str(self.bag.resolve()),
