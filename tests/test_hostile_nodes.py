@@ -229,7 +229,16 @@ def test_the_recorder_refuses_an_unwritable_path_and_reports_a_deleted_bag(ros_e
         while len(list(bag.glob("*.mcap"))) < 2 and time.monotonic() < deadline:
             time.sleep(0.1)
         assert len(list(bag.glob("*.mcap"))) >= 2
-        shutil.rmtree(bag)  # the bag folder deleted while recording
+        # the bag folder deleted while recording, as `rm -rf` does it: once more should the
+        # recorder have written its next split into it between the listing and the rmdir
+        for _ in range(100):
+            try:
+                shutil.rmtree(bag)
+                break
+            except OSError:  # ENOTEMPTY: a split written meanwhile
+                time.sleep(0.01)
+        else:
+            raise AssertionError("the bag folder could not be deleted in 100 tries")
         wait_until(lambda: "deleted while recording" in rec.log(), 60, "the recorder's report")
         wait_until(lambda: len(list(bag.glob("*.mcap"))) >= 1, 60, "a split after the deletion")
         code = rec.stop(signal.SIGINT)

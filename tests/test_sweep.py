@@ -56,7 +56,14 @@ def _write(tmp_path, spec, name="spec.yaml"):
 
 
 def _same_figures(record, summary):
-    """Every summary figure (flattened) equals the record's, timings aside."""
+    """Every summary figure (flattened) equals the record's, timings aside.
+
+    Floats to 1e-9 relative, not to the bit: a kernel compiled in the process and the same kernel
+    loaded from numba's cache differ in the last bits (fastmath; SPEC6's case 3: h_min / C0 at
+    least 0.4985039506996856 compiled, 0.4985039506933095 loaded, even from the cache that
+    compile had just written), and which a process gets depends on the cache's state when it
+    starts (a pytest worker against a fresh `seal-rig simulate` failed CI once so).
+    """
     flat = flatten_summary(summary)
     for k, v in flat.items():
         if k in TIMING_KEYS or k.split(".")[0] == "plots":
@@ -64,6 +71,8 @@ def _same_figures(record, summary):
         r = record[k]
         if isinstance(v, float) and math.isnan(v):
             assert math.isnan(r), k
+        elif isinstance(v, float):
+            assert r == pytest.approx(v, rel=1e-9, abs=1e-300), k
         else:
             assert r == v, k
     for k, v in summary["parameters"].items():
@@ -326,7 +335,9 @@ def test_a_killed_sweep_resumes_and_records_every_case_once(tmp_path):
         tmp_path,
         {
             "base": "set1_light_contact",
-            "tau_end": 4000,
+            # cases long enough that the 16 outlast the first part (written 2 s after the first
+            # case ends) on a fast machine too: at 4000 all were done there before it
+            "tau_end": 16000,
             "axes": {
                 "shaft_speed": {"start": 800, "stop": 1600, "num": 8},
                 "rotor_runout": [1e-3, 2e-3],
