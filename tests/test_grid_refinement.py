@@ -45,6 +45,24 @@ def fine_table_shape(p):
     return model.setup_model(p).theta_table.shape
 
 
+def plain_grid(p, n_theta, **numerics):
+    """The model of ``p`` on a fixed grid of ``n_theta`` lines, no refinement: the levels' grid
+    refined to that many (theta_grading 0.25 at 32 lines, halved at each doubling), 16 radial
+    film nodes (reference's, and live's once refined), 6 contact nodes."""
+    return model.setup_model(
+        p.replace(
+            fidelity="custom",
+            theta_refinements=0,
+            n_radial=16,
+            n_theta=n_theta,
+            theta_grading=0.25 * 32 / n_theta,
+            theta_grading_tilt=4.0,
+            n_radial_contact=6,
+            **numerics,
+        )
+    )
+
+
 def test_each_grid_of_the_table_holds_the_lines_of_the_coarser_one_to_the_bit():
     tq = model.refinable_theta_table(32, 2)
     for q0, n in ((0, 32), (32, 64), (96, 128)):
@@ -57,19 +75,7 @@ def test_unrefined_grid_of_the_table_is_the_grid_of_n_theta_lines_to_the_bit():
     """Below the threshold the loads are those of theta_refinements = 0 exactly."""
     p = preset("set1_flat_face", fidelity="reference")
     fine_table = model.setup_model(p)
-    plain = model.setup_model(
-        p.replace(
-            fidelity="custom",
-            theta_refinements=0,
-            n_radial=16,
-            n_theta=32,
-            theta_grading=0.25,
-            theta_grading_tilt=4.0,
-            n_radial_contact=6,
-            rtol=1e-5,
-            atol=1e-5,
-        )
-    )
+    plain = plain_grid(p, 32, rtol=1e-5, atol=1e-5)
     for y in plausible_states(p, np.random.default_rng(5)):
         a = kernels.eval_rhs(fine_table.kernel_arrays(), y, True)
         b = kernels.eval_rhs(plain.kernel_arrays(), y, True)
@@ -82,17 +88,7 @@ def test_refined_kernel_loads_equal_the_numpy_model_and_a_plain_grid():
     s = model.setup_model(p)
     c = s.const.copy()
     model.refine_grid(c)
-    plain = model.setup_model(
-        p.replace(
-            fidelity="custom",
-            theta_refinements=0,
-            n_radial=16,
-            n_theta=64,
-            theta_grading=0.125,
-            theta_grading_tilt=4.0,
-            n_radial_contact=6,
-        )
-    )
+    plain = plain_grid(p, 64)
     for y in plausible_states(p, np.random.default_rng(7)):
         _, _, tot, con = kernels.eval_rhs(s.kernel_arrays(c), y, False)
         refined = dataclasses.replace(s, const=c)
@@ -139,17 +135,7 @@ def test_live_takes_the_radial_rule_of_reference_with_the_refined_grid():
     c = s.const.copy()
     model.refine_grid(c)
     assert s.fluid_rule(c)[0].size == 16
-    plain = model.setup_model(
-        p.replace(
-            fidelity="custom",
-            theta_refinements=0,
-            n_radial=16,
-            n_theta=64,
-            theta_grading=0.125,
-            theta_grading_tilt=4.0,
-            n_radial_contact=6,
-        )
-    )
+    plain = plain_grid(p, 64)
     refined = dataclasses.replace(s, const=c)
     for y in plausible_states(p, np.random.default_rng(9)):
         _, _, tot, con = kernels.eval_rhs(s.kernel_arrays(c), y, False)
