@@ -1396,8 +1396,9 @@ def advance(arrays, state, rtol, atol, sample_times, t_stop, out):
             y1[i] = yt[i]
         # the grid refines itself once the relative tilt makes the contact band narrower than
         # its finest spacing (model.band_refinement_tilt, model.refine_grid: the same
-        # operations); at a step's end only, so that the right-hand side is smooth within
-        # every step, whatever the chunks a run is advanced in
+        # operations, written here rather than called: numba's cache of this kernel is
+        # invalidated by edits of this file only); at a step's end only, so that the
+        # right-hand side is smooth within every step, whatever the chunks a run is advanced in
         ga = y1[0] - c[C_GR] * math.cos(y1[6])
         gb = y1[1] - c[C_GR] * math.sin(y1[6])
         if c[C_TLEFT] > 0.0 and ga * ga + gb * gb > c[C_TREFINE] * c[C_TREFINE]:
