@@ -465,7 +465,7 @@ def _analyze_report(
     overrides: dict[str, Any] | None,
     title: str,
     timeline: str,
-    reader_process: bool | None,
+    reader_process: bool,
     progress: Progress | None,
     recording: RecordingProcess,
 ) -> dict[str, Any]:

@@ -93,7 +93,7 @@ class RecordingProcess:
     def levels(self, summary: Mapping[str, Any]) -> None:
         """The report's summary (its offline levels); the child ends the file with them."""
         self._summary = summary
-        if self._popen is None or self._popen.stdin is None:
+        if self._popen is None:
             return
         levels = {k: summary.get(k) for k in LEVEL_KEYS} if self.offline else {}
         # handed over (and the child's output read) by a thread: the child takes them only
