@@ -168,6 +168,11 @@ if sys.argv[1] == "done":  # the teardown ends in time: the watchdog is cancelle
     time.sleep(1.0)
     print("went on", flush=True)
     sys.exit(4)
+if sys.argv[1] == "gil":  # blocked in C with the GIL held: no Python thread runs
+    import ctypes
+    guard.exit_if_teardown_hangs(0, 0.3)
+    print("tearing down", flush=True)
+    ctypes.PyDLL(None).sleep(60)  # PyDLL: the call keeps the GIL
 guard.exit_if_teardown_hangs(int(sys.argv[1]), 0.3)
 print("tearing down", flush=True)
 time.sleep(60)  # rclpy's teardown, blocked for good
@@ -184,6 +189,17 @@ def test_a_node_whose_teardown_hangs_ends_itself_with_its_code(code):
     assert time.monotonic() - t0 < 20.0
     assert "tearing down" in res.stdout
     assert "probe: rclpy's teardown still not done after 0.3 s: exiting" in res.stderr
+
+
+def test_a_teardown_blocked_with_the_gil_held_ends_by_faulthandler_with_its_stacks():
+    t0 = time.monotonic()
+    res = subprocess.run(
+        [sys.executable, "-c", HUNG_TEARDOWN, "gil"], capture_output=True, text=True, timeout=30
+    )
+    assert res.returncode == 1, res.stderr  # faulthandler's exit, 1 s after the node's limit
+    assert time.monotonic() - t0 < 20.0
+    assert "tearing down" in res.stdout and "teardown still not done" not in res.stderr
+    assert "Timeout (0:00:01.300000)!" in res.stderr and "<string>" in res.stderr
 
 
 def test_a_teardown_done_in_time_cancels_the_watchdog():

@@ -25,6 +25,7 @@ Standard library only: it is installed before the node's modules (numpy, rclpy) 
 from __future__ import annotations
 
 import contextlib
+import faulthandler
 import os
 import signal
 import sys
@@ -39,6 +40,7 @@ __all__ = [
     "STOP_SIGNALS",
     "TEARDOWN_LIMIT_S",
     "StopSignals",
+    "TeardownWatchdog",
     "ignore_from_now_on",
     "install",
     "installed",
@@ -54,6 +56,8 @@ STARTING, RUNNING, STOPPING = "starting", "running", "stopping"
 #: how long rclpy's teardown of a stopped node may take before the process ends itself (s);
 #: it takes milliseconds, and ros2 launch allows 5 s after its SIGINT
 TEARDOWN_LIMIT_S = 3.0
+#: ... and how much longer faulthandler waits, should the GIL be held (s; :class:`TeardownWatchdog`)
+HARD_LIMIT_EXTRA_S = 1.0
 
 
 class StopSignals:
@@ -87,27 +91,20 @@ class StopSignals:
 
     def exit_if_teardown_hangs(
         self, code: int, limit_s: float = TEARDOWN_LIMIT_S
-    ) -> threading.Timer | None:
+    ) -> TeardownWatchdog | None:
         """End the process with ``code`` should rclpy's teardown not be done in ``limit_s``.
 
         Called once the node's own work is done (the recorder's bag closed, the stop logged):
         what is left, ``remove_node``, ``destroy_node``, the executor's and the context's
-        shutdown, holds no data. It was seen once to block for good in the monitor (its events
-        executor), after its "stopped" line, with every later signal ignored by design: only
-        launch's SIGKILL ended it. Returns the watchdog, to cancel once the teardown is done
-        (None: a process that is not the node's, a node run inside a test, is never ended).
+        shutdown, holds no data. It was seen to block for good (the monitor once, the
+        simulator once), after the "stopped" line, with every later signal ignored by design:
+        only launch's SIGKILL ended it. Returns the watchdog, to cancel once the teardown is
+        done (None: a process that is not the node's, a node run inside a test, is never
+        ended).
         """
         if not self.owns_process:
             return None
-
-        def overdue() -> None:
-            tell(f"{self.name}: rclpy's teardown still not done after {limit_s:g} s: exiting")
-            os._exit(code)
-
-        timer = threading.Timer(limit_s, overdue)
-        timer.name, timer.daemon = "teardown-watchdog", True
-        timer.start()
-        return timer
+        return TeardownWatchdog(self.name, code, limit_s)
 
     def signal_name(self) -> str:
         """The name of the first stop signal received ('' for none)."""
@@ -140,6 +137,32 @@ class StopSignals:
         # a signal delivered to a thread that started before the mask was set runs Python's
         # handler in the main thread instead: the same, without the sigwait thread
         self.take(signum)
+
+
+class TeardownWatchdog:
+    """Ends the process should a stopped node's rclpy teardown hang (:meth:`cancel` once done).
+
+    After ``limit_s`` a thread of ours ends it with the node's ``code``. A teardown blocked in
+    C++ while it holds the GIL lets no Python thread run (seen once, it seems: a simulator
+    whose thread of ours never ended it, SIGKILLed 15 s later): one second later
+    faulthandler's own thread, which needs no GIL, writes every thread's stack to stderr (the
+    node's log: where it hung) and ends the process with exit code 1.
+    """
+
+    def __init__(self, name: str, code: int, limit_s: float) -> None:
+        def overdue() -> None:
+            tell(f"{name}: rclpy's teardown still not done after {limit_s:g} s: exiting")
+            os._exit(code)
+
+        self._timer = threading.Timer(limit_s, overdue)
+        self._timer.name, self._timer.daemon = "teardown-watchdog", True
+        self._timer.start()
+        faulthandler.dump_traceback_later(limit_s + HARD_LIMIT_EXTRA_S, exit=True)
+
+    def cancel(self) -> None:
+        """The teardown is done: neither watchdog ends the process."""
+        self._timer.cancel()
+        faulthandler.cancel_dump_traceback_later()
 
 
 def tell(line: str) -> None:
