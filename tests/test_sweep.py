@@ -58,11 +58,12 @@ def _write(tmp_path, spec, name="spec.yaml"):
 def _same_figures(record, summary):
     """Every summary figure (flattened) equals the record's, timings aside.
 
-    Floats to 1e-9 relative, not to the bit: a kernel compiled in the process and the same kernel
+    Floats to 1e-6 relative, not to the bit: a kernel compiled in the process and the same kernel
     loaded from numba's cache differ in the last bits (fastmath; SPEC6's case 3: h_min / C0 at
     least 0.4985039506996856 compiled, 0.4985039506933095 loaded, even from the cache that
     compile had just written), and which a process gets depends on the cache's state when it
-    starts (a pytest worker against a fresh `seal-rig simulate` failed CI once so).
+    starts. Between a pytest worker and a fresh process CI saw 4e-12 of h_min / C0, 1.6e-9 of
+    u_z / C0's minimum (a small number: 4e-12 of C0) and 1.2e-9 of a spectrum peak's amplitude.
     """
     flat = flatten_summary(summary)
     for k, v in flat.items():
@@ -72,7 +73,7 @@ def _same_figures(record, summary):
         if isinstance(v, float) and math.isnan(v):
             assert math.isnan(r), k
         elif isinstance(v, float):
-            assert r == pytest.approx(v, rel=1e-9, abs=1e-300), k
+            assert r == pytest.approx(v, rel=1e-6, abs=1e-300), k
         else:
             assert r == v, k
     for k, v in summary["parameters"].items():
