@@ -12,6 +12,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
 import yaml
@@ -63,7 +64,8 @@ def _same_figures(record, summary):
     least 0.4985039506996856 compiled, 0.4985039506933095 loaded, even from the cache that
     compile had just written), and which a process gets depends on the cache's state when it
     starts. Between a pytest worker and a fresh process CI saw 4e-12 of h_min / C0, 1.6e-9 of
-    u_z / C0's minimum (a small number: 4e-12 of C0) and 1.2e-9 of a spectrum peak's amplitude.
+    u_z / C0's minimum (a small number: 4e-12 of C0) and 1.2e-9 of a spectrum peak's amplitude,
+    and the Poincare points differed too (lists of floats: to 1e-6 of their largest).
     """
     flat = flatten_summary(summary)
     for k, v in flat.items():
@@ -74,6 +76,12 @@ def _same_figures(record, summary):
             assert math.isnan(r), k
         elif isinstance(v, float):
             assert r == pytest.approx(v, rel=1e-6, abs=1e-300), k
+        elif isinstance(v, list) and np.asarray(v).dtype.kind == "f":  # e.g. Poincare points
+            expected = np.asarray(v, dtype=float)
+            scale = float(np.nanmax(np.abs(expected))) if expected.size else 0.0
+            np.testing.assert_allclose(
+                np.asarray(r, dtype=float), expected, rtol=1e-6, atol=1e-6 * scale, err_msg=k
+            )
         else:
             assert r == v, k
     for k, v in summary["parameters"].items():
