@@ -335,3 +335,40 @@ def test_figure_workers_end_when_the_run_is_killed_outright(tmp_path):
         for pid in workers:
             with contextlib.suppress(ProcessLookupError):
                 os.kill(pid, signal.SIGKILL)
+
+
+_EXIT_SCRIPT = """
+import atexit, sys, tempfile, threading, time
+from pathlib import Path
+from seal_sim_pkg.app.cli import _exit_without_teardown
+
+out = Path(sys.argv[1])
+atexit.register(lambda: (out / "atexit").write_text("ran"))
+tmp = tempfile.TemporaryDirectory(dir=out)  # removed by a weakref finalizer at exit
+(out / "tmp_name").write_text(tmp.name)
+if sys.argv[2] == "thread":  # a thread that is no daemon: the interpreter's exit waits for it
+    threading.Thread(target=lambda: (time.sleep(0.3), (out / "thread").write_text("done"))).start()
+sys.stdout.write("no newline at the end")  # a pipe: held in the buffer until flushed
+_exit_without_teardown(7)
+"""
+
+
+@pytest.mark.parametrize("thread", ["none", "thread"])
+def test_the_exit_without_teardown_runs_the_exit_functions_and_flushes(tmp_path, thread):
+    """`seal-rig simulate|analyze|run` end by os._exit: what is registered for the exit still runs.
+
+    The exit functions (atexit, weakref finalizers such as a temporary folder's removal) run,
+    the buffered output reaches the pipe, the code is the command's; a thread that is no daemon
+    is waited for (the interpreter's own exit then).
+    """
+    r = subprocess.run(
+        [sys.executable, "-c", _EXIT_SCRIPT, str(tmp_path), thread],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 7, r.stderr
+    assert r.stdout == "no newline at the end"
+    assert (tmp_path / "atexit").read_text() == "ran"
+    assert not Path((tmp_path / "tmp_name").read_text()).exists()
+    assert (tmp_path / "thread").exists() == (thread == "thread")

@@ -16,9 +16,9 @@ seal-rig view [--domain N] [--namespace NS] [--web-port P] [--no-browser] | --ba
 from __future__ import annotations
 
 import argparse
+import atexit
 import contextlib
 import json
-import logging
 import math
 import multiprocessing
 import os
@@ -1080,21 +1080,39 @@ def main(argv: list[str] | None = None) -> int:
 
 
 #: commands whose process ends without the interpreter's teardown (``os._exit`` once every output
-#: is written and the streams are flushed): clearing the modules and objects of numba,
-#: matplotlib and the run took 0.2-0.35 s here, a fifth of a short ``seal-rig simulate``, and
-#: nothing of theirs needs it (no atexit work: the figure workers are joined, files closed)
-FAST_EXIT_COMMANDS = ("simulate",)
+#: is written, the exit functions have run and the streams are flushed): clearing the modules and
+#: objects of numba, matplotlib, rclpy and the run took 0.2-0.35 s here (a fifth of a short
+#: ``seal-rig simulate``; 0.3-0.4 s after the report of ``analyze`` and ``run``), and nothing of
+#: theirs needs it: the figure workers, reader and recording processes are joined, the nodes
+#: stopped, the files closed by then
+FAST_EXIT_COMMANDS = ("simulate", "analyze", "run")
+
+
+def _exit_without_teardown(code: int) -> None:
+    """End the process with ``code``: the exit functions, the streams flushed, no teardown.
+
+    Falls back to the interpreter's own exit while a thread that is not a daemon still runs
+    (the interpreter would wait for it).
+    """
+    main = threading.main_thread()
+    if any(t is not main and not t.daemon and t.is_alive() for t in threading.enumerate()):
+        sys.exit(code)
+    # what was registered to run at exit (logging's flush, multiprocessing's joins, weakref
+    # finalizers such as temporary folders' removal) runs as at a normal exit; CPython has no
+    # public call for it
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        # a closed pipe (`| head`) or stream: nothing reaches it
+        with contextlib.suppress(OSError, ValueError):
+            stream.flush()
+    os._exit(code)
 
 
 def console_main() -> None:
     """The ``seal-rig`` executable: :func:`main` on ``sys.argv``, then exit with its code."""
     code = main()
     if sys.argv[1:2] and sys.argv[1] in FAST_EXIT_COMMANDS:
-        logging.shutdown()
-        for stream in (sys.stdout, sys.stderr):
-            with contextlib.suppress(OSError):  # a closed pipe (`| head`): nothing reaches it
-                stream.flush()
-        os._exit(code)
+        _exit_without_teardown(code)
     sys.exit(code)
 
 

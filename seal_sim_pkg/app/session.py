@@ -55,6 +55,14 @@ from ..ros.qos import alarm_subscriber_qos, diagnostics_qos, service_qos, truth_
 
 __all__ = ["AlarmChange", "RigSession", "free_domain"]
 
+#: after the simulator has stopped, the monitor takes what is still in flight until its status
+#: reaches the end of the last block streamed, this long at most (s; its status comes every
+#: 0.2 s) ...
+MONITOR_CATCH_UP_MAX_S = 1.0
+#: ... and at least this long (s): the session's listener takes the last ground truth, whose end
+#: is the mark
+MONITOR_CATCH_UP_MIN_S = 0.1
+
 
 @dataclass(frozen=True)
 class AlarmChange:
@@ -280,7 +288,7 @@ class RigSession:
         if sim is not None:
             sim.__exit__(None, None, None)
             codes[NODE_SIMULATOR] = sim.proc.returncode if sim.proc else None
-            time.sleep(1.0)  # the consumers' queues drain (reliable, in flight)
+            self._monitor_catch_up()
         self.poll()
         consumers = [
             (name, p) for name in (NODE_MONITOR, NODE_RECORDER) if (p := self.procs.pop(name, None))
@@ -298,6 +306,25 @@ class RigSession:
             self.domain.release()
             self.domain = None
         return codes
+
+    def _monitor_catch_up(self) -> None:
+        """Wait until the monitor has analysed the last block streamed (reliable, in flight).
+
+        At most :data:`MONITOR_CATCH_UP_MAX_S`: a monitor that fell behind further, or a frame
+        the simulator never completed, is stopped then. The recorder needs no wait here: it
+        takes what is in flight when it is stopped, until the streams are quiet.
+        """
+        mon = self.procs.get(NODE_MONITOR)
+        if mon is None or not mon.alive():
+            return
+        t0 = time.monotonic()
+        while (waited := time.monotonic() - t0) < MONITOR_CATCH_UP_MAX_S:
+            self.poll()
+            seen = float(self._last_alarm_values.get("data_time_s", "nan"))
+            # the status gives the data time to the microsecond (docs/interfaces.md)
+            if waited >= MONITOR_CATCH_UP_MIN_S and seen >= self.data_time() - 1e-5:
+                return
+            time.sleep(0.01)
 
     def __enter__(self) -> RigSession:
         return self.start()
