@@ -198,6 +198,8 @@ def test_seal_rig_run_writes_bag_report_and_summary(recorded_run):
     levels = [e["level"] for e in summary["alarm_events"]]
     assert "ERROR" in levels and [e["level"] for e in summary["live_alarm_events"]] == levels
     assert "report:" in stdout and "ERROR" in (out / "report.html").read_text()
+    # the live monitor was stopped once it had analysed the last block recorded
+    assert summary["monitor_data_time_s"] == pytest.approx(summary["data_time_span_s"][1], abs=1e-5)
 
 
 def test_ctrl_c_stops_seal_rig_run_cleanly_and_keeps_the_record(tmp_path):

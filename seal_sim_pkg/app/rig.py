@@ -299,6 +299,9 @@ def _live_summary(
         "h_min_over_sigma_min": h_min_sigma if math.isfinite(h_min_sigma) else None,
         "contact_force_max_N": max((r.f_z_max_N for r in rig.truth), default=0.0),
         "exit_codes": codes,
+        # the data time the live monitor had analysed when it was stopped: the end of the last
+        # block streamed, unless it fell more than a second behind (RigSession.stop)
+        "monitor_data_time_s": _float_or_none(rig.monitor_values.get("data_time_s")),
         # as seen by this process; replaced by the bag's when recorded
         "live_alarm_events": [
             {"level": a.level_name, "data_time_s": a.t, "message": a.message} for a in rig.alarms
@@ -307,6 +310,15 @@ def _live_summary(
         # the recorder could not write everything (a full disk): the bag holds less than the run
         "record_incomplete": rig.record_incomplete(),
     }
+
+
+def _float_or_none(text: str | None) -> float | None:
+    """``text`` as a finite float, else None (JSON has no nan)."""
+    try:
+        value = float(text) if text is not None else math.nan
+    except ValueError:
+        return None
+    return value if math.isfinite(value) else None
 
 
 def _add_report(
