@@ -13,12 +13,14 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+import matplotlib
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
+from matplotlib.ticker import LogFormatter
 
 from seal_sim_pkg.interface.contract import METER_CHANNELS
 
@@ -26,7 +28,19 @@ from . import pages
 from .bag import BagRun, Envelope, RunDigest
 from .settings import INDICATORS, MonitorSettings
 
+if TYPE_CHECKING:
+    from matplotlib.typing import RcKeyType
+
 __all__ = ["write_report"]
+
+#: labels in plain Unicode text, never mathtext (as ``seal-rig simulate``'s figures): building
+#: matplotlib's mathtext parser cost 0.15-0.2 s of the 0.9 s the report's figures took; titles at
+#: a fixed height (no search for overlapping tick labels)
+STYLE: dict[RcKeyType, Any] = {
+    "text.parse_math": False,
+    "axes.titley": 1.0,
+    "axes.formatter.use_mathtext": False,
+}
 
 _LEVEL_COLOUR = {"OK": "tab:green", "WARN": "tab:orange", "ERROR": "tab:red", "STALE": "0.6"}
 
@@ -141,6 +155,18 @@ def write_report(
     title: str = "",
 ) -> list[Path]:
     """Write the PNGs and report.html into ``out_dir``; returns the files."""
+    with matplotlib.rc_context(STYLE):
+        return _write_report(run, settings, result, summary, out_dir, title)
+
+
+def _write_report(
+    run: BagRun,
+    settings: MonitorSettings,
+    result: dict[str, Any],
+    summary: dict[str, Any],
+    out_dir: Path,
+    title: str,
+) -> list[Path]:
     dg: RunDigest = result["digest"]
     figures = _Figures(run, settings, result, summary, Path(out_dir), title)
     if dg.samples["tilt"] == 0:  # no figures; the page says so
@@ -151,10 +177,10 @@ def write_report(
         dg.h_envelope,
         dg.film_tail.rows(),
         1.0 / c0,
-        r"$h_{min} / C_0$",
+        "h_min / C₀",
         "h_min.png",
         "Minimum film thickness",
-        ((3 * sig / c0, "--", r"$3\sigma$"), (4 * sig / c0, ":", r"$4\sigma$")),
+        ((3 * sig / c0, "--", "3σ"), (4 * sig / c0, ":", "4σ")),
     )
     figures.spectrum()
     figures.waterfall()
@@ -267,10 +293,8 @@ class _Figures:
         fig = Figure(figsize=(11, 4))
         a1, a2 = fig.subplots(1, 2)
         sel = sp.orders <= settings.max_order
-        a1.semilogy(sp.orders[sel], np.maximum(sp.gamma_xi[sel], 1e-12), label=r"$\gamma_\xi$")
-        a1.semilogy(
-            sp.orders[sel], np.maximum(sp.gamma_eta[sel], 1e-12), label=r"$\gamma_\eta$", alpha=0.8
-        )
+        a1.semilogy(sp.orders[sel], np.maximum(sp.gamma_xi[sel], 1e-12), label="γξ")
+        a1.semilogy(sp.orders[sel], np.maximum(sp.gamma_eta[sel], 1e-12), label="γη", alpha=0.8)
         a1.set_xlabel("shaft order")
         a1.set_ylabel("amplitude (rad)")
         a1.set_title(f"Order spectrum at t = {sp.t:.2f} s" + self.suffix)
@@ -279,7 +303,9 @@ class _Figures:
         a2.semilogy(sp.full_orders[fsel], np.maximum(sp.full[fsel], 1e-12), color="C2")
         a2.set_xlabel("shaft order (> 0 forward, < 0 reverse whirl)")
         a2.set_ylabel("amplitude (rad)")
-        a2.set_title(r"Full spectrum of $\gamma_\xi + i\gamma_\eta$")
+        a2.set_title("Full spectrum of γξ + i γη")
+        for a in (a1, a2):
+            a.yaxis.set_major_formatter(LogFormatter())  # "1e-05", not mathtext
         self.save(fig, "spectrum.png", left=0.07, right=0.98, bottom=0.13, top=0.9, wspace=0.25)
 
     def waterfall(self) -> None:
@@ -297,7 +323,7 @@ class _Figures:
             shading="nearest",
             cmap="viridis",
         )
-        fig.colorbar(mesh, ax=ax, label=r"log$_{10}$ amplitude (rad)")
+        fig.colorbar(mesh, ax=ax, label="log₁₀ amplitude (rad)")
         ax.set_xlabel("shaft order")
         ax.set_ylabel("rig time t (s)")
         ax.set_title("Waterfall of tilt order spectra" + self.suffix)
@@ -319,8 +345,8 @@ class _Figures:
             ax.plot(
                 pts[:, 0] * 1e3, pts[:, 1] * 1e3, "o", ms=4, color="C3", label="once per revolution"
             )
-        ax.set_xlabel(r"$\gamma_\xi$ (mrad)")
-        ax.set_ylabel(r"$\gamma_\eta$ (mrad)")
+        ax.set_xlabel("γξ (mrad)")
+        ax.set_ylabel("γη (mrad)")
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_title("Tilt orbit and Poincare points" + self.suffix, fontsize=10)
         ax.legend(fontsize=8)
