@@ -238,6 +238,25 @@ def test_importing_the_monitor_does_not_load_the_physics_kernels():
     assert r.stdout.strip() == "False"
 
 
+def test_the_figure_workers_of_simulate_carry_neither_numba_nor_the_kernels():
+    """`seal-rig simulate` forks its figure workers before it imports numba and the kernels.
+
+    The command line and the figures' drawing import neither, so the workers import matplotlib
+    while the parent imports numba (on the other core) and none of them carries the kernels.
+    """
+    code = (
+        "import sys, seal_sim_pkg.app.cli\n"
+        "print('numba' in sys.modules, 'matplotlib' in sys.modules)\n"
+        "from seal_sim_pkg.app import plots\n"
+        "print('numba' in sys.modules, 'seal_sim_pkg.core.kernels' in sys.modules)\n"
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=REPO
+    )
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["False", "False", "False", "False"]
+
+
 #: the modules that import rerun (the viewer is optional): inside functions only, so that the rig,
 #: the reports and the public API import without it
 RERUN_MODULES = {"seal_sim_pkg.interface.recording"}

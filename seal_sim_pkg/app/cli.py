@@ -28,23 +28,23 @@ import threading
 import time
 import warnings
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
-from ..core.kernels import METER_COLUMNS, SAMPLE_COLUMNS
 from ..core.params import PARAMETER_SPECS, SealParameters, load_parameter_file
-from ..core.simulation import Series
 from ..interface.contract import TOPIC_CLOCK
 from ..interface.files import load_yaml, output_dir, parse_value, preset_path
 from ..interface.lifetime import die_with_parent
 from ..interface.paramspec import ParameterError
-from .figures import RUN_FIGURES, figure_data
+from .figures import RUN_FIGURES, figure_data, pressure_fields
 from .paths import check_out_dir, check_output_file, check_run_folders
-from .runs import summary_of_run
 
 # The monitor core (scipy.signal, rosbags), matplotlib and the bag reader load with the commands
 # that use them: `seal-rig simulate --no-plots` imports none of them (docs/performance.md).
+
+if TYPE_CHECKING:
+    from ..core.simulation import Series
 
 __all__ = [
     "SERIES_PRECISIONS",
@@ -120,6 +120,8 @@ def write_series(
             f"series precision {precision!r} is not allowed: must be one of "
             + ", ".join(repr(x) for x in SERIES_PRECISIONS)
         )
+    from ..core.kernels import METER_COLUMNS, SAMPLE_COLUMNS
+
     stride = _output_stride(params, output_rate)
     data = series.data[::stride]
     dtype = np.dtype(precision)
@@ -301,7 +303,7 @@ def _draw_figure(kind: str, *args: Any) -> Any:
     from . import plots
 
     if kind == "pressure":
-        return plots.plot_pressure_maps(*args)
+        return plots.draw_pressure_maps(*args)
     return plots.draw_figure(kind, *args)
 
 
@@ -315,45 +317,64 @@ def simulate_to_dir(
     precision: str = "float64",
     plots: bool = True,
     figure_workers: int = 0,
+    figures: FigureWorkers | _FiguresHere | None = None,
 ) -> dict[str, Any]:
     """Run ``params`` and write summary.json, series.npz and (unless ``plots`` is False) the plots.
 
     ``output_rate`` and ``precision`` apply to series.npz only (:func:`write_series`); the summary
     and the plots always use every sample. ``figure_workers`` > 0 draws the figures in that many
-    worker processes started before the run (:class:`FigureWorkers`; the command line uses 2).
+    worker processes started before the run (:class:`FigureWorkers`; the command line uses 2);
+    ``figures``: a drawer started by the caller (:func:`figure_drawer`), closed here.
     """
-    _output_stride(params, output_rate)  # refuse a bad rate before running
-    output_dir(out_dir)
-    figures = _figure_drawer(figure_workers) if plots else None
     try:
-        t_end = params.tau_end / params.shaft_speed
-        summary, series, sim = summary_of_run(
-            params, title, progress=_Progress(t_end) if progress else None
-        )
-        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
-        # the series before the figures: a failure in drawing must not cost the samples
-        write_series(out_dir / "series.npz", series, params, output_rate, precision)
-        summary["plots"] = []
-        if figures is not None:
-            for name in RUN_FIGURES:
-                figures.submit(name, figure_data(name, series, params, summary), out_dir, title)
-            if not sim.failed:
-                # Fig. 6: the pressure fields at the instant of largest contact force in one
-                # more revolution
-                rev = 2.0 * math.pi / params.shaft_speed
-                best_f, best_y, best_t = -1.0, sim.state, sim.time
-                t_next = sim.time
-                for _ in range(64):
-                    t_next += rev / 64
-                    s = sim.advance(t_next)
-                    if len(s) and s.contact_f_z[-1] > best_f:
-                        best_f, best_y = float(s.contact_f_z[-1]), sim.state
-                        best_t = float(s.t[-1])
-                figures.submit("pressure", sim.setup, best_y, out_dir, best_t, title)
-            summary["plots"] = figures.files()
+        _output_stride(params, output_rate)  # refuse a bad rate before running
+        output_dir(out_dir)
+        if figures is None and plots:
+            figures = figure_drawer(figure_workers)
+        return _simulate_to_dir(params, out_dir, title, progress, output_rate, precision, figures)
     finally:
         if figures is not None:
             figures.close()
+
+
+def _simulate_to_dir(
+    params: SealParameters,
+    out_dir: Path,
+    title: str,
+    progress: bool,
+    output_rate: float | None,
+    precision: str,
+    figures: FigureWorkers | _FiguresHere | None,
+) -> dict[str, Any]:
+    """:func:`simulate_to_dir`'s run, files and figures (``figures`` closed by the caller)."""
+    from .runs import summary_of_run  # numba and the kernels: after the figure workers' fork
+
+    t_end = params.tau_end / params.shaft_speed
+    summary, series, sim = summary_of_run(
+        params, title, progress=_Progress(t_end) if progress else None
+    )
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    # the series before the figures: a failure in drawing must not cost the samples
+    write_series(out_dir / "series.npz", series, params, output_rate, precision)
+    summary["plots"] = []
+    if figures is not None:
+        for name in RUN_FIGURES:
+            figures.submit(name, figure_data(name, series, params, summary), out_dir, title)
+        if not sim.failed:
+            # Fig. 6: the pressure fields at the instant of largest contact force in one more
+            # revolution
+            rev = 2.0 * math.pi / params.shaft_speed
+            best_f, best_y, best_t = -1.0, sim.state, sim.time
+            t_next = sim.time
+            for _ in range(64):
+                t_next += rev / 64
+                s = sim.advance(t_next)
+                if len(s) and s.contact_f_z[-1] > best_f:
+                    best_f, best_y = float(s.contact_f_z[-1]), sim.state
+                    best_t = float(s.t[-1])
+            fields = pressure_fields(sim.setup, best_y)
+            figures.submit("pressure", fields, out_dir, best_t, title)
+        summary["plots"] = figures.files()
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
 
@@ -374,8 +395,12 @@ class _FiguresHere:
         pass
 
 
-def _figure_drawer(figure_workers: int) -> FigureWorkers | _FiguresHere:
-    """``figure_workers`` workers where they can be had, else this process."""
+def figure_drawer(figure_workers: int) -> FigureWorkers | _FiguresHere:
+    """``figure_workers`` workers where they can be had, else this process.
+
+    Started before the run's numba and kernels are imported (:func:`simulate_to_dir`), the
+    workers import matplotlib meanwhile and carry neither.
+    """
     workers = FigureWorkers.available(figure_workers)
     if workers:
         try:
@@ -391,6 +416,8 @@ def check_series_fits(params: SealParameters, fraction: float = 0.5) -> None:
     The series is held in memory for the summary and the plots (8 bytes per value, the
     sample columns, the meters and three probes).
     """
+    from ..core.kernels import METER_COLUMNS, SAMPLE_COLUMNS
+
     per_s = params.sample_rate * (len(SAMPLE_COLUMNS) + len(METER_COLUMNS) + 3) * 8.0
     need = per_s * params.tau_end / params.shaft_speed
     avail = _available_memory_bytes()
@@ -425,7 +452,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     values = load_parameter_file(path)
     values.update(overrides)
     params = SealParameters.from_mapping(values)
-    check_series_fits(params)
     check_out_dir(args.out)
     if args.check_convergence:  # refuse a bad check before the run
         from .convergence import finer_level
@@ -435,22 +461,30 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             raise ParameterError(
                 f"--check-window = {args.check_window:g} is out of range: must be > 0 rad"
             )
-    out = output_dir(args.out)
-    print(
-        f"simulating {path.name} ({params.fidelity} fidelity, "
-        f"tau_end = {params.tau_end:g}) -> {out}",
-        file=sys.stderr,
-    )
-    summary = simulate_to_dir(
-        params,
-        out,
-        title=path.stem,
-        progress=not args.quiet,
-        output_rate=args.output_rate,
-        precision=args.series_precision,
-        plots=not args.no_plots,
-        figure_workers=2,
-    )
+    # the figure workers first: they import matplotlib while this process imports numba and the
+    # kernels (from check_series_fits on); a refusal below stops them, with nothing written
+    figures = None if args.no_plots else figure_drawer(2)
+    try:
+        check_series_fits(params)
+        out = output_dir(args.out)
+        print(
+            f"simulating {path.name} ({params.fidelity} fidelity, "
+            f"tau_end = {params.tau_end:g}) -> {out}",
+            file=sys.stderr,
+        )
+        summary = simulate_to_dir(
+            params,
+            out,
+            title=path.stem,
+            progress=not args.quiet,
+            output_rate=args.output_rate,
+            precision=args.series_precision,
+            plots=not args.no_plots,
+            figures=figures,
+        )
+    finally:
+        if figures is not None:
+            figures.close()
     print(f"status: {summary['status']}; real-time factor {summary['real_time_factor']:.2f}")
     if "h_min_over_C0" in summary:
         print(

@@ -20,15 +20,19 @@ import numpy as np
 from ..core.analysis import order_spectrum, poincare_points
 
 if TYPE_CHECKING:
+    from ..core.model import ModelSetup
     from ..core.params import SealParameters
     from ..core.simulation import Series
 
 __all__ = [
     "ORBIT_REVS",
+    "PRESSURE_RADIAL_LINES",
+    "PRESSURE_THETA_LINES",
     "RUN_FIGURES",
     "TRACE_BINS",
     "envelope_trace",
     "figure_data",
+    "pressure_fields",
     "trace_data",
 ]
 
@@ -137,3 +141,21 @@ def figure_data(
     if figure == "contact_force":
         return {"trace": trace_data(tau, series.contact_f_z)}
     raise KeyError(f"no figure {figure!r}; figures: {', '.join(RUN_FIGURES)}")
+
+
+#: the grid of the pressure maps: 360 x 40 cells (1 degree, 1/40 of the dam)
+PRESSURE_THETA_LINES = 361
+PRESSURE_RADIAL_LINES = 41
+
+
+def pressure_fields(setup: ModelSetup, y: np.ndarray) -> tuple[np.ndarray, ...]:
+    """theta, r, P_f, P_c of state ``y`` on the pressure maps' grid (``plots.draw_pressure_maps``).
+
+    From :func:`seal_sim_pkg.core.model.pressures`; a millisecond's work, done where the run is
+    (the figure workers do not import the model and its numba kernels).
+    """
+    from ..core.model import pressures
+
+    theta = np.linspace(0.0, 2.0 * np.pi, PRESSURE_THETA_LINES)
+    s = np.linspace(0.0, 1.0, PRESSURE_RADIAL_LINES)
+    return pressures(setup, y, theta, s)

@@ -17,16 +17,18 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import LogFormatter, NullFormatter
 
-from ..core.model import ModelSetup, pressures
-from ..core.params import SealParameters
-from ..core.simulation import Series
-from .figures import RUN_FIGURES, envelope_trace, figure_data
+from .figures import RUN_FIGURES, envelope_trace, figure_data, pressure_fields
 
 if TYPE_CHECKING:
     from matplotlib.typing import RcKeyType
 
+    from ..core.model import ModelSetup
+    from ..core.params import SealParameters
+    from ..core.simulation import Series
+
 __all__ = [
     "draw_figure",
+    "draw_pressure_maps",
     "envelope_trace",
     "plot_meters",
     "plot_pressure_maps",
@@ -232,21 +234,28 @@ def plot_pressure_maps(
 ) -> Path:
     """Fig. 6: contact pressure P_c(r, theta) and fluid-film pressure P_f(r, theta) at one state.
 
-    Fields from :func:`seal_sim_pkg.core.model.pressures` on a 360 x 40 cell grid (1 degree,
-    1/40 of the dam), drawn over the sealing dam (stator-fixed theta, radius r); writes
+    Fields from :func:`pressure_fields`, drawn by :func:`draw_pressure_maps`; writes
     ``pressure.png``.
     """
+    return draw_pressure_maps(pressure_fields(setup, y), out_dir, t_s, title)
+
+
+def draw_pressure_maps(
+    fields: tuple[np.ndarray, ...], out_dir: str | Path, t_s: float, title: str = ""
+) -> Path:
+    """The pressure maps of ``fields`` (theta, r, P_f, P_c) at rig time ``t_s``.
+
+    Drawn over the sealing dam (stator-fixed theta, radius r); writes ``pressure.png``.
+    """
     with matplotlib.rc_context(STYLE):
-        return _plot_pressure_maps(setup, y, out_dir, t_s, title)
+        return _draw_pressure_maps(fields, out_dir, t_s, title)
 
 
-def _plot_pressure_maps(
-    setup: ModelSetup, y: np.ndarray, out_dir: str | Path, t_s: float, title: str
+def _draw_pressure_maps(
+    fields: tuple[np.ndarray, ...], out_dir: str | Path, t_s: float, title: str
 ) -> Path:
     out = Path(out_dir)
-    theta = np.linspace(0.0, 2.0 * np.pi, 361)
-    s = np.linspace(0.0, 1.0, 41)
-    th, r, p_f, p_c = pressures(setup, y, theta, s)
+    th, r, p_f, p_c = fields
     fig = _figure(11, 4.8, left=0.03, right=0.97, bottom=0.05, top=0.83, wspace=0.3)
     axes = fig.subplots(1, 2, subplot_kw={"projection": "polar"})
     for ax, field, label in (
