@@ -139,8 +139,14 @@ def test_a_ctrl_c_while_the_report_is_written_ends_the_report_and_keeps_the_run(
     assert summary["exit_codes"] == {"simulator": 0, "monitor": 0, "recorder": 0}
     assert summary["bag_path"] == str(out / "bag")
     _assert_bag_closed(out / "bag")
-    # the report's bag reader process went with it
+    # the report's process went with it, and its bag reader and recording processes
     left = subprocess.run(["pgrep", "-g", str(proc.pid)], capture_output=True, text=True)
+    assert left.stdout.split() == []
+    left = subprocess.run(
+        ["pgrep", "-f", "report_process|recording_process|core.reader"],
+        capture_output=True,
+        text=True,
+    )
     assert left.stdout.split() == []
 
 

@@ -8,6 +8,7 @@ the requested rig time or on Ctrl-C. Node logs go to ``DIR/logs/``.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import signal
@@ -18,12 +19,11 @@ from pathlib import Path
 from types import FrameType
 from typing import Any, TextIO
 
-from seal_monitor_pkg.core.offline import analyze_to_dir
-
 from ..core.params import PARAMETER_SPECS, SIMULATOR_NODE_SPECS, SealParameters, load_parameter_file
 from ..interface.contract import LEVEL_NAMES, SHARED_SEAL_PARAMETERS
 from ..interface.files import config_dir, preset_path
 from ..interface.paramspec import ParameterError
+from .report_process import ReportProcess, ReportProcessError
 from .session import RigSession
 
 __all__ = ["REPEATED_CTRL_C_S", "run_rig"]
@@ -134,6 +134,13 @@ def run_rig(
         out_dir, sim_args, mon_args, domain_id=domain_id, interrupted=lambda: interrupted
     )
     codes: dict[str, int | None] = {}
+    reports: list[ReportProcess] = []  # the report's process, started once the stream runs
+
+    def start_report_process() -> None:
+        # no process to be had (EAGAIN, ENOMEM): the report is written here
+        with contextlib.suppress(OSError):
+            reports.append(ReportProcess())
+
     try:
         try:
             rig.start()
@@ -142,15 +149,28 @@ def run_rig(
                 f"rig time; logs in {out_dir / 'logs'}",
                 file=sys.stderr,
             )
-            sim_t, stop_reason = _stream(rig, params, duration_s, out_dir, lambda: interrupted)
+            sim_t, stop_reason = _stream(
+                rig, params, duration_s, out_dir, lambda: interrupted, start_report_process
+            )
         finally:
             codes = rig.stop()
             signal.signal(signal.SIGINT, _sigint_in_report)
         return _finish_run(
-            rig, cfg.stem, params, duration_s, sim_t, stop_reason, codes, out_dir, monitor_config
+            rig,
+            cfg.stem,
+            params,
+            duration_s,
+            sim_t,
+            stop_reason,
+            codes,
+            out_dir,
+            monitor_config,
+            reports[0] if reports else None,
         )
     finally:
         signal.signal(signal.SIGINT, old)
+        for report in reports:
+            report.close()
 
 
 def _finish_run(
@@ -163,8 +183,12 @@ def _finish_run(
     codes: dict[str, int | None],
     out_dir: Path,
     monitor_config: Path | None,
+    report_process: ReportProcess | None,
 ) -> dict[str, Any]:
-    """The run's summary from the stopped rig, its report, and summary.json."""
+    """The run's summary from the stopped rig, its report, and summary.json.
+
+    ``report_process``: the process that writes the report (None: this one does).
+    """
     summary = _live_summary(rig, title, params, duration_s, sim_t, stop_reason, codes)
     if summary["record_incomplete"]:
         print(
@@ -180,7 +204,9 @@ def _finish_run(
         )
     if (rig.bag_dir / "metadata.yaml").is_file():
         try:
-            _add_report(summary, rig.bag_dir, out_dir, monitor_config, params, title, sim_t)
+            _add_report(
+                summary, rig.bag_dir, out_dir, monitor_config, params, title, sim_t, report_process
+            )
         except KeyboardInterrupt:  # a Ctrl-C of its own, not a repeat of the rig's
             summary["report_interrupted"] = True
             summary["report_error"] = "interrupted (Ctrl-C) while the report was written"
@@ -228,10 +254,12 @@ def _stream(
     duration_s: float,
     out_dir: Path,
     interrupted: Callable[[], bool],
+    on_streaming: Callable[[], None],
 ) -> tuple[float, str]:
     """Follow the running rig with a status line until ``duration_s`` of rig time or Ctrl-C.
 
-    Returns the rig time reached and why it stopped.
+    Returns the rig time reached and why it stopped; ``on_streaming`` is called once the
+    stream has begun.
     """
     status = _Status()
     stop_reason = "duration reached"
@@ -245,6 +273,7 @@ def _stream(
         if first is None and rig.truth:
             first = time.monotonic()
             print(f"streaming after {first - t_start:.1f} s start-up", file=sys.stderr)
+            on_streaming()
         if rig.truth:
             sim_t = rig.data_time()
         last = rig.truth[seen:] or rig.truth[-1:]
@@ -329,8 +358,13 @@ def _add_report(
     params: SealParameters,
     title: str,
     sim_t: float,
+    report_process: ReportProcess | None,
 ) -> None:
-    """Analyse the recorded bag into ``out_dir`` (the report) and add its figures to ``summary``."""
+    """Analyse the recorded bag into ``out_dir`` (the report) and add its figures to ``summary``.
+
+    In ``report_process`` when there is one (it forks its bag reader, which this process, with
+    ROS in it, does not), else here; a report process that fails writes it here once more.
+    """
     print("writing the report ...", file=sys.stderr)
     status = _Status()
 
@@ -339,15 +373,25 @@ def _add_report(
             f"report: {100 * fraction:5.1f} % of the bag, t = {data_s:.1f} s", fraction >= 1
         )
 
+    seal = {"surface_sigma": params.surface_sigma, "clearance": params.clearance}
     try:
-        offline = analyze_to_dir(
-            bag_dir,
-            out_dir,
-            monitor_config,
-            {"surface_sigma": params.surface_sigma, "clearance": params.clearance},
-            title=title,
-            progress=progress,
-        )
+        offline: dict[str, Any] | None = None
+        if report_process is not None:
+            try:
+                offline = report_process.analyze(
+                    bag_dir, out_dir, monitor_config, seal, title, progress
+                )
+            except ReportProcessError as exc:
+                print(
+                    f"seal-rig run: the report process failed ({exc}); writing it here",
+                    file=sys.stderr,
+                )
+        if offline is None:
+            from seal_monitor_pkg.core.offline import analyze_to_dir
+
+            offline = analyze_to_dir(
+                bag_dir, out_dir, monitor_config, seal, title=title, progress=progress
+            )
     except OSError as exc:  # the disk that filled up under the bag takes no report either
         summary["report_error"] = str(exc)
         print(f"seal-rig run: the report could not be written: {exc}", file=sys.stderr)

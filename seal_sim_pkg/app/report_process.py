@@ -1,0 +1,168 @@
+"""The report of ``seal-rig run``, written by a process of its own, started while the rig runs.
+
+The run's process has rclpy loaded and, once a node ran, DDS threads that outlive rclpy's
+shutdown: its report's bag reader would be a new interpreter (0.8 s to start and import;
+:mod:`seal_monitor_pkg.core.reader` forks only a process with no ROS in it). A new interpreter
+started once the stream runs, with the monitor core imported and idle until the rig has stopped,
+runs :func:`~seal_monitor_pkg.core.offline.analyze_to_dir` on the bag as ``seal-rig analyze``
+does: it forks its reader. The summary comes back as JSON (what summary.json holds anyway).
+
+The child ends with its caller (``PR_SET_PDEATHSIG``) and ignores Ctrl-C: the caller takes it,
+ends the child and the processes it started, in a process group of their own
+(:meth:`ReportProcess.close`), and says the report was interrupted.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import signal
+import subprocess
+import sys
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from types import TracebackType
+from typing import IO, Any
+
+from ..interface.lifetime import die_with_parent, interpreter_command
+
+__all__ = ["ReportProcess", "ReportProcessError"]
+
+_CODE = "from seal_sim_pkg.app.report_process import _serve; _serve()"
+
+
+class ReportProcessError(RuntimeError):
+    """The report process failed (its error's text) or ended without a summary."""
+
+
+class ReportProcess:
+    """A child interpreter that writes one bag's report (:meth:`analyze`); start it early.
+
+    Use as a context manager, or call :meth:`close`: a child still running is ended then.
+    """
+
+    def __init__(self) -> None:
+        argv, env, cwd = interpreter_command(_CODE, str(os.getpid()))
+        # a process group of its own: ending it ends its bag reader and recording processes too
+        self._popen: subprocess.Popen[str] = subprocess.Popen(
+            argv,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            env=env,
+            cwd=cwd,
+            text=True,
+            process_group=0,
+        )
+
+    def analyze(
+        self,
+        bag: str | Path,
+        out_dir: str | Path,
+        monitor_config: Path | None,
+        overrides: Mapping[str, Any],
+        title: str,
+        progress: Callable[[float, float], None] | None = None,
+    ) -> dict[str, Any]:
+        """``analyze_to_dir(bag, out_dir, monitor_config, overrides, title=title)`` in the child.
+
+        Returns its summary; raises OSError for the child's OSError (a full disk, say), else
+        :class:`ReportProcessError`. ``progress(fraction, data time done in s)`` as the pass
+        goes on.
+        """
+        request = {
+            "bag": os.path.abspath(bag),
+            "out_dir": os.path.abspath(out_dir),
+            "monitor_config": None if monitor_config is None else os.path.abspath(monitor_config),
+            "overrides": dict(overrides),
+            "title": title,
+        }
+        stdin, stdout = self._popen.stdin, self._popen.stdout
+        assert stdin is not None and stdout is not None  # both are pipes
+        try:
+            stdin.write(json.dumps(request) + "\n")
+            stdin.close()
+        except OSError:  # the child is gone: its exit code below
+            pass
+        for line in stdout:
+            msg = json.loads(line)
+            if "progress" in msg:
+                if progress is not None:
+                    progress(*msg["progress"])
+            elif "summary" in msg:
+                return dict(msg["summary"])
+            elif msg.get("error") == "OSError":
+                if msg["errno"] is None:
+                    raise OSError(msg["message"])
+                raise OSError(msg["errno"], msg["strerror"], msg["filename"])
+            else:
+                raise ReportProcessError(msg.get("message", repr(msg)))
+        code = self._popen.wait()
+        raise ReportProcessError(f"the report process ended (exit code {code}) with no report")
+
+    def close(self) -> None:
+        """End the child if it still runs (with the processes it started), and wait for it."""
+        if self._popen.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(self._popen.pid, signal.SIGKILL)
+        self._popen.wait()
+        for stream in (self._popen.stdin, self._popen.stdout):
+            if stream is not None:
+                with contextlib.suppress(OSError):  # a pipe the child left unread
+                    stream.close()
+
+    def __enter__(self) -> ReportProcess:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
+def _send(channel: IO[str], msg: Mapping[str, Any]) -> None:
+    channel.write(json.dumps(msg, default=float) + "\n")
+    channel.flush()
+
+
+def _serve() -> None:
+    """The child: import the monitor core, wait for the request, write the report."""
+    die_with_parent(int(sys.argv[1]))
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the caller's to take
+    # the answers on a descriptor of their own: whatever prints goes to stderr
+    channel = os.fdopen(os.dup(sys.stdout.fileno()), "w")
+    sys.stdout = sys.stderr
+    from seal_monitor_pkg.core.offline import analyze_to_dir
+
+    line = sys.stdin.readline()
+    if not line:  # the caller closed without a request
+        return
+    req = json.loads(line)
+    try:
+        summary = analyze_to_dir(
+            req["bag"],
+            req["out_dir"],
+            None if req["monitor_config"] is None else Path(req["monitor_config"]),
+            req["overrides"],
+            title=req["title"],
+            progress=lambda fraction, data_s: _send(channel, {"progress": [fraction, data_s]}),
+        )
+    except OSError as exc:
+        _send(
+            channel,
+            {
+                "error": "OSError",
+                "errno": exc.errno,
+                "strerror": exc.strerror,
+                "filename": None if exc.filename is None else str(exc.filename),
+                "message": str(exc),
+            },
+        )
+        return
+    except Exception as exc:
+        _send(channel, {"error": type(exc).__name__, "message": f"{type(exc).__name__}: {exc}"})
+        return
+    _send(channel, {"summary": summary})

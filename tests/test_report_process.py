@@ -1,0 +1,97 @@
+"""``seal-rig run``'s report written by a process of its own (no ROS in it: it forks its reader).
+
+The same report as ``analyze_to_dir`` in the caller's process, the errors handed over (a disk's
+OSError as an OSError), progress on the way, and a child ended with what it started.
+"""
+
+import contextlib
+import json
+import os
+import signal
+import subprocess
+import threading
+import time
+
+import pytest
+from test_report_streaming import C0, SIGMA, write_bag
+
+from seal_monitor_pkg.core.offline import analyze_to_dir
+from seal_sim_pkg.app.report_process import ReportProcess, ReportProcessError
+
+pytestmark = pytest.mark.unit
+
+SEAL = {"surface_sigma": SIGMA, "clearance": C0}
+
+
+@pytest.fixture(scope="module")
+def bag(tmp_path_factory):
+    path = tmp_path_factory.mktemp("bags") / "bag"
+    write_bag(path, 2.0)
+    return path
+
+
+@pytest.mark.slow  # two reports with their figures: 4-6 s (make test)
+def test_the_report_process_writes_the_report_analyze_to_dir_writes(bag, tmp_path):
+    here = analyze_to_dir(bag, tmp_path / "here", None, SEAL, title="t")
+    seen: list[tuple[float, float]] = []
+    with ReportProcess() as child:
+        there = child.analyze(
+            bag, tmp_path / "there", None, SEAL, "t", lambda f, t: seen.append((f, t))
+        )
+    # summary.json as both processes wrote it, and the summary handed over
+    # the files' paths differ by their folder
+    assert [p.replace("/there/", "/here/") for p in there.pop("report")] == here.pop("report")
+    recording = there.pop("recording")
+    assert (recording and recording.replace("/there/", "/here/")) == here.pop("recording")
+    assert json.dumps(there, default=float) == json.dumps(here, default=float)
+    written = json.loads((tmp_path / "there" / "summary.json").read_text())
+    assert written["alarm_events"] == here["alarm_events"]
+    for name in ("h_min.png", "spectrum.png", "alarms.png"):
+        assert (tmp_path / "there" / name).read_bytes() == (tmp_path / "here" / name).read_bytes()
+    assert seen and seen[-1][0] == 1.0
+
+
+def test_a_disk_error_in_the_report_process_is_an_oserror_here(bag, tmp_path):
+    out = tmp_path / "out"
+    (out / "summary.json").mkdir(parents=True)  # the summary cannot be written
+    with ReportProcess() as child, pytest.raises(OSError) as err:
+        child.analyze(bag, out, None, SEAL, "t")
+    assert err.type is IsADirectoryError and str(out / "summary.json") in str(err.value)
+
+
+def test_another_error_is_named_and_a_killed_child_is_an_error(bag, tmp_path):
+    with ReportProcess() as child, pytest.raises(ReportProcessError, match="surface_sigma"):
+        child.analyze(bag, tmp_path / "out", None, {"surface_sigma": -1.0, "clearance": C0}, "t")
+    with ReportProcess() as child:
+        os.kill(child._popen.pid, signal.SIGKILL)
+        with pytest.raises(ReportProcessError, match="exit code -9"):
+            child.analyze(bag, tmp_path / "out2", None, SEAL, "t")
+
+
+@pytest.mark.slow  # a report begun: 2-3 s
+def test_closing_ends_the_child_and_the_processes_it_started(tmp_path):
+    """Ended while its bag reader and recording processes run: none of them is left."""
+    big = tmp_path / "big"
+    write_bag(big, 20.0)  # a bag of 16 MB and more: a forked reader
+    child = ReportProcess()
+    pid = child._popen.pid
+    done = threading.Event()
+
+    def analyse() -> None:
+        with contextlib.suppress(Exception):  # the child is ended below
+            child.analyze(big, tmp_path / "out", None, SEAL, "t", lambda f, t: done.set())
+
+    worker = threading.Thread(target=analyse, daemon=True)
+    worker.start()
+    assert done.wait(120), "no progress from the report process"
+    group = subprocess.run(["pgrep", "-g", str(pid)], capture_output=True, text=True)
+    assert len(group.stdout.split()) >= 2, group.stdout  # the child and its reader
+    child.close()
+    worker.join(30)
+    deadline = time.monotonic() + 5.0
+    while time.monotonic() < deadline:
+        left = subprocess.run(["pgrep", "-g", str(pid)], capture_output=True, text=True)
+        if not left.stdout.split():
+            break
+        time.sleep(0.05)
+    assert left.stdout.split() == []
