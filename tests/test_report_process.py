@@ -95,3 +95,45 @@ def test_closing_ends_the_child_and_the_processes_it_started(tmp_path):
             break
         time.sleep(0.05)
     assert left.stdout.split() == []
+
+
+@pytest.mark.slow  # two reports with their figures: 4-6 s (make test)
+def test_the_figures_drawn_in_a_forked_child_are_those_drawn_here(bag, tmp_path, monkeypatch):
+    """Where a fork is safe, a child draws half of the report's figures: the same files."""
+    from seal_monitor_pkg.core import report
+
+    forked: list[bool] = []
+    start = report._FigureChild.__init__
+
+    def counted(self, *args):
+        forked.append(True)
+        start(self, *args)
+
+    monkeypatch.setattr(report._FigureChild, "__init__", counted)
+    monkeypatch.setattr(report, "fork_is_safe", lambda: True)  # whatever else ran in this process
+    split = analyze_to_dir(bag, tmp_path / "split", None, SEAL, title="t")
+    assert forked == [True]
+    monkeypatch.setattr(report, "fork_is_safe", lambda: False)
+    here = analyze_to_dir(bag, tmp_path / "here", None, SEAL, title="t")
+    assert forked == [True]
+    names = [p.rsplit("/", 1)[-1] for p in here["report"]]
+    assert names == [p.rsplit("/", 1)[-1] for p in split["report"]]
+    # the synthetic bag has no meter stream: no meters.png
+    assert set(names) >= {"h_min.png", "waterfall.png", "spectrum.png", "report.html"}
+    for name in names:
+        assert (tmp_path / "split" / name).read_bytes() == (tmp_path / "here" / name).read_bytes()
+
+
+def test_a_figure_child_that_dies_leaves_its_figures_to_the_parent(bag, tmp_path, monkeypatch):
+    from seal_monitor_pkg.core import report
+
+    def dies(figures, jobs, conn, parent_pid):
+        os._exit(3)
+
+    monkeypatch.setattr(report, "_child_draws", dies)
+    monkeypatch.setattr(report, "fork_is_safe", lambda: True)
+    summary = analyze_to_dir(bag, tmp_path / "out", None, SEAL, title="t")
+    names = [p.rsplit("/", 1)[-1] for p in summary["report"]]
+    assert {"h_min.png", "waterfall.png"} <= set(names)  # the child's (no meter stream here)
+    for name in ("h_min.png", "waterfall.png"):
+        assert (tmp_path / "out" / name).stat().st_size > 1000

@@ -489,8 +489,12 @@ def _analyze_report(
     summary = run_summary(run, settings, result)
     summary["bag_damaged"] = run.damaged
     summary["timeline"] = timeline
-    recording.levels(summary)  # the offline levels end the recording (docs/viewing.md)
-    summary["report"] = [str(p) for p in write_report(run, settings, result, summary, out, title)]
+    # the offline levels end the recording (docs/viewing.md); handed over once the report's
+    # figure child is forked (the hand-over is a thread)
+    files = write_report(
+        run, settings, result, summary, out, title, before_drawing=lambda: recording.levels(summary)
+    )
+    summary["report"] = [str(p) for p in files]
     summary["recording"] = recording.result()
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary

@@ -118,19 +118,27 @@ def bag_bytes(bag: str | Path) -> int:
         return 0
 
 
-def _start_method() -> str:
-    """``fork`` when this process has no other thread, else ``interpreter``.
+def fork_is_safe() -> bool:
+    """Whether this process may fork a child that goes on in Python: no other thread, no ROS.
 
-    A thread of the parent (ROS nodes' executors, DDS) could hold a lock at a fork. The other way
-    is a new interpreter that imports this module (0.8 s more) -- not multiprocessing's spawn,
-    which imports the caller's main script again (a script without a ``__main__`` guard would run
-    a second time).
+    A thread of the parent (ROS nodes' executors, DDS, which outlive rclpy's shutdown) could
+    hold a lock at a fork, which the child would then wait on for ever.
     """
-    if "fork" in multiprocessing.get_all_start_methods() and (
-        threading.active_count() == 1 and "rclpy" not in sys.modules
-    ):
-        return "fork"
-    return "interpreter"
+    return (
+        "fork" in multiprocessing.get_all_start_methods()
+        and threading.active_count() == 1
+        and "rclpy" not in sys.modules
+    )
+
+
+def _start_method() -> str:
+    """``fork`` where :func:`fork_is_safe`, else ``interpreter``.
+
+    The other way is a new interpreter that imports this module (0.8 s more) -- not
+    multiprocessing's spawn, which imports the caller's main script again (a script without a
+    ``__main__`` guard would run a second time).
+    """
+    return "fork" if fork_is_safe() else "interpreter"
 
 
 class _Interpreter:

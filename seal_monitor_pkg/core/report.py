@@ -11,7 +11,13 @@ recording costs what a short one does.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import multiprocessing
+import os
+import signal
+from collections.abc import Callable
+from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -23,9 +29,11 @@ from matplotlib.patches import Rectangle
 from matplotlib.ticker import LogFormatter
 
 from seal_sim_pkg.interface.contract import METER_CHANNELS
+from seal_sim_pkg.interface.lifetime import die_with_parent
 
 from . import pages
 from .bag import BagRun, Envelope, RunDigest
+from .reader import fork_is_safe
 from .settings import INDICATORS, MonitorSettings
 
 if TYPE_CHECKING:
@@ -153,10 +161,23 @@ def write_report(
     summary: dict[str, Any],
     out_dir: Path,
     title: str = "",
+    before_drawing: Callable[[], None] | None = None,
 ) -> list[Path]:
-    """Write the PNGs and report.html into ``out_dir``; returns the files."""
+    """Write the PNGs and report.html into ``out_dir``; returns the files.
+
+    The figures are drawn in two processes where a fork is safe (this process has no other
+    thread and no ROS in it): a forked child draws :data:`CHILD_FIGURES`; the files are the same.
+    ``before_drawing`` is called once the child is started (what starts a thread, after it).
+    """
     with matplotlib.rc_context(STYLE):
-        return _write_report(run, settings, result, summary, out_dir, title)
+        return _write_report(run, settings, result, summary, Path(out_dir), title, before_drawing)
+
+
+#: the figures a forked child draws (:func:`write_report`): about half of the figures' CPU
+#: (h_min 0.13, waterfall 0.16, meters 0.19 s of the 0.9 s of a report's seven figures)
+CHILD_FIGURES = frozenset({"h_min.png", "waterfall.png", "meters.png"})
+
+_Jobs = list[tuple[str, Callable[[], None]]]
 
 
 def _write_report(
@@ -166,39 +187,125 @@ def _write_report(
     summary: dict[str, Any],
     out_dir: Path,
     title: str,
+    before_drawing: Callable[[], None] | None,
 ) -> list[Path]:
     dg: RunDigest = result["digest"]
-    figures = _Figures(run, settings, result, summary, Path(out_dir), title)
+    figures = _Figures(run, settings, result, summary, out_dir, title)
     if dg.samples["tilt"] == 0:  # no figures; the page says so
+        if before_drawing is not None:
+            before_drawing()
         figures.index()
         return figures.files
     sig, c0 = settings.surface_sigma, settings.clearance
-    figures.envelope_and_zoom(
-        dg.h_envelope,
-        dg.film_tail.rows(),
-        1.0 / c0,
-        "h_min / C₀",
-        "h_min.png",
-        "Minimum film thickness",
-        ((3 * sig / c0, "--", "3σ"), (4 * sig / c0, ":", "4σ")),
-    )
-    figures.spectrum()
-    figures.waterfall()
-    figures.orbit()
+    jobs: _Jobs = [
+        (
+            "h_min.png",
+            lambda: figures.envelope_and_zoom(
+                dg.h_envelope,
+                dg.film_tail.rows(),
+                1.0 / c0,
+                "h_min / C₀",
+                "h_min.png",
+                "Minimum film thickness",
+                ((3 * sig / c0, "--", "3σ"), (4 * sig / c0, ":", "4σ")),
+            ),
+        ),
+        ("spectrum.png", figures.spectrum),
+        ("waterfall.png", figures.waterfall),
+        ("orbit.png", figures.orbit),
+    ]
     if dg.samples["contact"]:
-        figures.envelope_and_zoom(
-            dg.f_envelope,
-            dg.contact_tail.rows(),
-            1.0,
-            "axial contact force (N)",
-            "contact_force.png",
-            "Asperity contact force",
-            worst="max",
+        jobs.append(
+            (
+                "contact_force.png",
+                lambda: figures.envelope_and_zoom(
+                    dg.f_envelope,
+                    dg.contact_tail.rows(),
+                    1.0,
+                    "axial contact force (N)",
+                    "contact_force.png",
+                    "Asperity contact force",
+                    worst="max",
+                ),
+            )
         )
-    figures.meters()
-    figures.alarms()
+    jobs += [("meters.png", figures.meters), ("alarms.png", figures.alarms)]
+    drawn = _draw_split(figures, jobs, before_drawing)
+    figures.files = [p for name, _ in jobs for p in drawn.get(name, [])]
     figures.index()
     return figures.files
+
+
+def _draw(figures: _Figures, jobs: _Jobs) -> dict[str, list[Path]]:
+    """Run ``jobs``; the files each one wrote (none where it had nothing to draw)."""
+    out: dict[str, list[Path]] = {}
+    for name, job in jobs:
+        n = len(figures.files)
+        job()
+        out[name] = figures.files[n:]
+    return out
+
+
+def _draw_split(
+    figures: _Figures, jobs: _Jobs, before_drawing: Callable[[], None] | None
+) -> dict[str, list[Path]]:
+    """:func:`_draw` of ``jobs``, the :data:`CHILD_FIGURES` in a forked child where that is safe.
+
+    A child that fails (or cannot be started) leaves its figures to this process, which then
+    raises what drawing them raises.
+    """
+    theirs = [j for j in jobs if j[0] in CHILD_FIGURES]
+    child = None
+    if fork_is_safe():
+        with contextlib.suppress(OSError):  # no process to be had: all drawn here
+            child = _FigureChild(figures, theirs)
+    if before_drawing is not None:
+        before_drawing()
+    drawn = _draw(figures, [j for j in jobs if child is None or j[0] not in CHILD_FIGURES])
+    if child is not None:
+        got = child.result()
+        drawn.update(got if got is not None else _draw(figures, theirs))
+    return drawn
+
+
+class _FigureChild:
+    """A forked child that draws ``jobs`` (:func:`_draw`) and hands over the files' names."""
+
+    def __init__(self, figures: _Figures, jobs: _Jobs) -> None:
+        ctx = multiprocessing.get_context("fork")
+        self._conn, child_end = ctx.Pipe(duplex=False)
+        self._proc = ctx.Process(
+            target=_child_draws, args=(figures, jobs, child_end, os.getpid()), daemon=True
+        )
+        self._proc.start()
+        child_end.close()
+
+    def result(self, timeout_s: float = 600.0) -> dict[str, list[Path]] | None:
+        """The files of each job, or None when the child failed (or took ``timeout_s``)."""
+        msg: Any = None
+        try:
+            if self._conn.poll(timeout_s):
+                msg = self._conn.recv()
+        except (EOFError, OSError):  # the child is gone
+            msg = None
+        finally:
+            self._conn.close()
+            self._proc.join(5.0)
+            if self._proc.is_alive():
+                self._proc.kill()
+                self._proc.join()
+        return msg if isinstance(msg, dict) else None
+
+
+def _child_draws(figures: _Figures, jobs: _Jobs, conn: Connection, parent_pid: int) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to take
+    die_with_parent(parent_pid)
+    try:
+        drawn: dict[str, list[Path]] | str = _draw(figures, jobs)
+    except Exception as exc:  # the parent draws them and raises it
+        drawn = f"{type(exc).__name__}: {exc}"
+    conn.send(drawn)
+    conn.close()
 
 
 class _Figures:
