@@ -147,38 +147,34 @@ def frame_quality(
     )
     extremes: dict[str, tuple[float, float]] = {}
     for name, arr in (("film", film), ("contact", contact)):
-        if arr is not None and (arr.shape[0] != t.size or not (arr[:, 0] == t).all()):
+        # (np.count_nonzero of the unequal, not .all() of the equal: the same test, a NaN
+        # unequal to all, 0.2 us where .all() takes 0.8)
+        if arr is not None and (arr.shape[0] != t.size or np.count_nonzero(arr[:, 0] != t)):
             return (
                 f"the {name} block of the frame at t = {t[0]:.6f} s has other sample times",
                 extremes,
             )
-    # the probes are checked one by one (a probe without a reading is left out of the film
-    # estimate, never the frame); h_min only when it is the film margin's source
-    film_used = tuple(
-        c for c in fc if not c.startswith("probe_") and (c != "h_min" or s.film_source == "h_min")
-    )
-    # each channel's extremes, once: a column is finite when both are (min and max carry a
-    # NaN through, and an infinity is an extreme); they serve the range and stuck tests too
-    for name, arr, chans, used, tested in (
-        ("tilt", tilt, tc, tc, ("shaft_angle", "gamma_xi", "gamma_eta")),
-        ("film", film, fc, film_used, ("h_min",) if s.film_source == "h_min" else ()),
-        ("contact", contact, cc, cc, ("f_z",)),
+    # each channel's extremes, once (Block.extremes, which the probe check reads too): a column
+    # is finite when both are (min and max carry a NaN through, and an infinity is an extreme);
+    # they serve the range and stuck tests too
+    for name, block, (used, tested) in (
+        ("tilt", frame.tilt, _tilt_plan(tc)),
+        ("film", frame.film, _film_plan(fc, s.film_source)),
+        ("contact", frame.contact, _contact_plan(cc)),
     ):
-        if arr is None:
+        if block is None:
             continue
-        lo, hi = arr.min(axis=0).tolist(), arr.max(axis=0).tolist()
-        col = _column_of(chans)
-        bad = [c for c in used if not (math.isfinite(lo[col[c]]) and math.isfinite(hi[col[c]]))]
+        lo, hi = block.extremes()
+        bad = [c for c, j in used if not (math.isfinite(lo[j]) and math.isfinite(hi[j]))]
         if bad:
             return f"non-finite values in {name} channel(s) {', '.join(bad)}", extremes
-        extremes.update((c, (lo[col[c]], hi[col[c]])) for c in tested)
+        for c, j in tested:
+            extremes[c] = (lo[j], hi[j])
     not_ok = _transducer_not_ok(s, tc, tilt, fc, film, cc, contact, extremes)
     if not_ok is not None:
         return not_ok, extremes
-    angle = tilt[:, tc.index("shaft_angle")]
-    if angle.size > 2:
-        d = angle[1:] - angle[:-1]  # np.diff
-        d = (d + math.pi) % TWO_PI - math.pi  # increments, the wrap at 2 pi undone
+    if t.size > 2:
+        d = frame.angle_increments()  # the wrap at 2 pi undone
         # |d - median(d)| <= max(d) - min(d): within 0.25 rad there is no jump, whatever
         # the median (formed, 15 us, only when that does not decide)
         if float(d.max() - d.min()) > 0.25:
@@ -207,24 +203,80 @@ def _transducer_not_ok(
 
     ``extremes``: each checked channel's (min, max) over the frame.
     """
-    c0 = s.clearance
-    # (channel, its block's rows and channels, lo, hi, unit): the column read only when out
-    limits: list[tuple[str, np.ndarray, tuple[str, ...], float, float, str]] = [
-        ("shaft_angle", tilt, tc, -1e-9, TWO_PI + 1e-9, "rad"),
-        ("gamma_xi", tilt, tc, -s.tilt_ok_max_rad, s.tilt_ok_max_rad, "rad"),
-        ("gamma_eta", tilt, tc, -s.tilt_ok_max_rad, s.tilt_ok_max_rad, "rad"),
-    ]
-    if s.film_source == "h_min":
-        limits.append(("h_min", film, fc, s.gap_ok_min_C0 * c0, s.gap_ok_max_C0 * c0, "m"))
-    if contact is not None:
-        limits.append(("f_z", contact, cc, -1.0, s.contact_force_ok_max_N, "N"))
-    for name, rows, chans, lo, hi, unit in limits:
+    for name, lo, hi, unit in _transducer_limits(s, contact is not None):
         c_lo, c_hi = extremes[name]
-        if c_lo < lo or c_hi > hi:  # some sample is outside: the first of them
+        if c_lo < lo or c_hi > hi:  # some sample is outside: the first of them (the column
+            # read only then)
+            rows, chans = (
+                (contact, cc) if name == "f_z" else (film, fc) if name == "h_min" else (tilt, tc)
+            )
+            assert rows is not None
             col = rows[:, chans.index(name)]
             v = float(col[np.argmax((col < lo) | (col > hi))])
             return f"transducer not OK: {name} = {v:.6g} {unit} outside [{lo:.6g}, {hi:.6g}] {unit}"
     return None
+
+
+#: the settings (the object) the transducer limits were last formed for, and the limits
+_LIMITS_OF: list[tuple[MonitorSettings, bool, list[tuple[str, float, float, str]]]] = []
+
+
+def _transducer_limits(s: MonitorSettings, contact: bool) -> list[tuple[str, float, float, str]]:
+    """(channel, lo, hi, unit) of each transducer range tested, formed once per settings.
+
+    The same for every frame of one settings object and contact layout (the settings are
+    frozen): formed once, not per frame (3 us a frame).
+    """
+    for of, with_contact, limits in _LIMITS_OF:
+        if of is s and with_contact == contact:
+            return limits
+    c0 = s.clearance
+    limits = [
+        ("shaft_angle", -1e-9, TWO_PI + 1e-9, "rad"),
+        ("gamma_xi", -s.tilt_ok_max_rad, s.tilt_ok_max_rad, "rad"),
+        ("gamma_eta", -s.tilt_ok_max_rad, s.tilt_ok_max_rad, "rad"),
+    ]
+    if s.film_source == "h_min":
+        limits.append(("h_min", s.gap_ok_min_C0 * c0, s.gap_ok_max_C0 * c0, "m"))
+    if contact:
+        limits.append(("f_z", -1.0, s.contact_force_ok_max_N, "N"))
+    _LIMITS_OF[:] = [*_LIMITS_OF[-3:], (s, contact, limits)]
+    return limits
+
+
+_Plan = tuple[tuple[tuple[str, int], ...], tuple[tuple[str, int], ...]]
+
+
+@functools.lru_cache(maxsize=64)
+def _tilt_plan(tc: tuple[str, ...]) -> _Plan:
+    """The tilt block's channels tested for finite values and those whose extremes are kept."""
+    col = _column_of(tc)
+    return tuple((c, col[c]) for c in tc), tuple(
+        (c, col[c]) for c in ("shaft_angle", "gamma_xi", "gamma_eta")
+    )
+
+
+@functools.lru_cache(maxsize=64)
+def _film_plan(fc: tuple[str, ...], film_source: str) -> _Plan:
+    """The film block's channels tested for finite values and those whose extremes are kept.
+
+    The probes are checked one by one (a probe without a reading is left out of the film
+    estimate, never the frame); h_min only when it is the film margin's source.
+    """
+    col = _column_of(fc)
+    used = tuple(
+        (c, col[c])
+        for c in fc
+        if not c.startswith("probe_") and (c != "h_min" or film_source == "h_min")
+    )
+    return used, (("h_min", col["h_min"]),) if film_source == "h_min" else ()
+
+
+@functools.lru_cache(maxsize=64)
+def _contact_plan(cc: tuple[str, ...]) -> _Plan:
+    """The contact block's (all its channels tested, f_z kept)."""
+    col = _column_of(cc)
+    return tuple((c, col[c]) for c in cc), (("f_z", col["f_z"]),) if cc else ()
 
 
 @dataclass(frozen=True)
@@ -298,7 +350,10 @@ def probe_film(s: MonitorSettings, beta: float, state: ProbeState, frame: Frame)
     # along a row, a contiguous one (on the columns of film numpy's reductions cost 3-5x)
     g_rows = film.T[cols]
     g = g_rows.T
-    status = _probe_readings(s, names, g_rows, t, const)
+    lo, hi = frame.film.extremes()  # the probes' extremes, as frame_quality formed them
+    status = _probe_readings(
+        s, names, g_rows, t, const, ([lo[j] for j in cols], [hi[j] for j in cols])
+    )
     # consistency with u_z and the tilts (gamma_r fitted over the frame): per probe j and
     # sample i, y = g - (C0 + u_z + beta (r_p - r_i)) - r_p (gamma_xi sin th - gamma_eta cos th)
     # and x = -r_p sin(th - psi)
@@ -373,10 +428,12 @@ def _probe_readings(
     g_rows: np.ndarray,
     t: np.ndarray,
     const: dict[str, tuple[float, float]],
+    extremes: tuple[list[float], list[float]] | None = None,
 ) -> dict[str, str]:
     """Each probe's range and stuck tests (``const``, the probes constant since, updated).
 
-    On each probe's extremes, formed for all at once. Returns per probe "ok" or why not.
+    On each probe's extremes (``extremes``: their minima and maxima, when formed already; else
+    formed here for all at once). Returns per probe "ok" or why not.
     """
     c0 = s.clearance
     status = dict.fromkeys(names, "ok")
@@ -384,7 +441,9 @@ def _probe_readings(
     t_end = float(t[-1])
     # a row is finite when its extremes are (min and max carry a NaN through, and an infinity
     # is an extreme)
-    g_lo, g_hi = g_rows.min(axis=1).tolist(), g_rows.max(axis=1).tolist()
+    if extremes is None:
+        extremes = g_rows.min(axis=1).tolist(), g_rows.max(axis=1).tolist()
+    g_lo, g_hi = extremes
     for k, name in enumerate(names):
         if not (math.isfinite(g_lo[k]) and math.isfinite(g_hi[k])):
             status[name] = "not OK: no reading (non-finite values)"

@@ -29,6 +29,8 @@ REQUIRED_CHANNELS = {
 #: the streams a frame is joined from
 FRAME_KINDS = ("tilt", "film", "contact")
 
+TWO_PI = 2.0 * math.pi
+
 
 def block_problem(kind: str, channels: tuple[str, ...], rows: np.ndarray) -> str | None:
     """Why a block cannot be analysed (its layout or its sample clock), or None if it can.
@@ -87,16 +89,28 @@ class Block:
     channel by channel, and numpy's reductions down a strided column of a row-major block cost 3x.
     """
 
-    __slots__ = ("channels", "columns", "rows")
+    __slots__ = ("_extremes", "channels", "columns", "rows")
 
     def __init__(self, channels: tuple[str, ...], rows: np.ndarray) -> None:
         self.channels = channels  #: channel names, ``t`` first
-        self.rows = rows  #: N x C samples
+        self.rows = rows  #: N x C samples (not changed once in a block)
         self.columns = _column_index(channels)  #: channel name -> column of ``rows``
+        self._extremes: tuple[list[float], list[float]] | None = None
 
     def column(self, name: str) -> np.ndarray:
         """The samples of channel ``name`` (a view)."""
         return self.rows[:, self.columns[name]]
+
+    def extremes(self) -> tuple[list[float], list[float]]:
+        """Each column's minimum and maximum over the block (two lists), formed once.
+
+        A column's extremes carry a NaN through (and an infinity is one): the data-quality
+        test and the probe check both read them (checks.py), one reduction each for the block.
+        """
+        if self._extremes is None:
+            rows = self.rows
+            self._extremes = (rows.min(axis=0).tolist(), rows.max(axis=0).tolist())
+        return self._extremes
 
     def __reduce__(self) -> tuple[type[Block], tuple[Any, ...]]:
         return (Block, (self.channels, self.rows))
@@ -111,12 +125,26 @@ class Frame:
     contact block).
     """
 
-    __slots__ = ("contact", "film", "tilt")
+    __slots__ = ("_increments", "contact", "film", "tilt")
 
     def __init__(self, tilt: Block, film: Block, contact: Block | None = None) -> None:
         self.tilt = tilt
         self.film = film
         self.contact = contact
+        self._increments: np.ndarray | None = None
+
+    def angle_increments(self) -> np.ndarray:
+        """The shaft angle's increments from sample to sample, wrapped to [-pi, pi) (N - 1).
+
+        ``(np.diff(a) + pi) % 2 pi - pi``: the data-quality test reads them (a keyphasor's
+        jump) and the shaft angle's tracking continues the unwrapped angle with them; formed
+        once for the frame.
+        """
+        if self._increments is None:
+            a = self.shaft_angle
+            d = a[1:] - a[:-1]  # np.diff
+            self._increments = (d + math.pi) % TWO_PI - math.pi
+        return self._increments
 
     @property
     def key(self) -> float:

@@ -157,24 +157,30 @@ def spline_value_at(
     return float(y[i]) + s0 * u + c1 * u2 + c0 * (u2 * u)
 
 
-def spline_slopes(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+def spline_slopes(
+    x: np.ndarray, y: np.ndarray, dx: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """The not-a-knot slopes of the curves ``y`` (m x n) on ``x``: for :func:`spline_at`.
 
     None when the system is singular or n < 4 (then :func:`not_a_knot_spline` is scipy's).
     One solve for several curves gives each curve the bits of its own solve (LAPACK's dgtsv
     eliminates every right-hand side with the same operations; tests/test_monitor_numerics.py).
+    ``dx``: ``x[1:] - x[:-1]``, when the caller formed it.
     """
     if x.shape[0] < 4:
         return None
-    return _slopes(x, y)
+    return _slopes(x, y, dx)
 
 
-def _slopes(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+def _slopes(
+    x: np.ndarray, y: np.ndarray, dx: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """The not-a-knot spline's slopes at the knots (m x n), the data's slopes and ``np.diff(x)``.
 
     scipy.interpolate.CubicSpline's banded system (n >= 4), None when it is singular.
     """
-    dx = x[1:] - x[:-1]  # np.diff, without its overhead
+    if dx is None:
+        dx = x[1:] - x[:-1]  # np.diff, without its overhead
     slope = (y[:, 1:] - y[:, :-1]) / dx
     # the banded system of scipy.interpolate.CubicSpline for not-a-knot ends (scalars as Python
     # floats: the same IEEE operations as on scipy's 1-element arrays, x * x for its x**2)

@@ -285,7 +285,9 @@ class CheckedFrames:
         problem = ready.clock_fault if ready.clock_fault is not None else verdict.problem
         track = None
         if problem is None:
-            track = self.shaft.track(t, fr.shaft_angle, fr.gamma_xi, fr.gamma_eta)
+            track = self.shaft.track(
+                t, fr.shaft_angle, fr.gamma_xi, fr.gamma_eta, fr.angle_increments()
+            )
             # the order tracking restarts when the keyphasor returns: a revolution across the
             # gap would be resampled from a wrong angle and show as harmonics
             problem = self.shaft.keyphasor_lost(t_end, s.keyphasor_timeout_s)

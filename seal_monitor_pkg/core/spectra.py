@@ -128,7 +128,7 @@ def _order_spectra_rows(xy: np.ndarray, samples_per_rev: int, revs_per_segment: 
         seg = z.take(seg_index, axis=-1)
         if onesided:
             # (in place: the same operations without two arrays of the segments' size)
-            seg -= seg.cumsum(axis=-1)[..., -1:] / seg.shape[-1]
+            seg -= (_running_sums(seg) / seg.shape[-1])[..., None]
             seg *= win
             spec = np.fft.rfft(seg, axis=-1)
             sq = spec.real**2
@@ -153,6 +153,19 @@ def _order_spectra_rows(xy: np.ndarray, samples_per_rev: int, revs_per_segment: 
         ff.copy(),
         full_of=lambda: np.asarray(np.sqrt(power(xy[0] + 1j * xy[1], False)[order])),
     )
+
+
+def _running_sums(seg: np.ndarray) -> np.ndarray:
+    """``seg.cumsum(axis=-1)[..., -1]``: each row's plain running sum (not numpy's pairwise).
+
+    The same additions in the same order, as a reduction over the samples made the outer axis
+    in memory (a transposed copy): numpy then adds each sample to all the rows' sums at once,
+    from -0.0 (the sum's identity: -0.0 + x is x for every x, -0.0 and NaN included), where the
+    cumsum ran one row at a time through memory (each addition waiting on the stored one
+    before). 10 us for the 8 segments of 512 where the cumsum took 16 us (measured on this
+    machine; tests/test_monitor_numerics.py compares the two).
+    """
+    return np.add.reduce(np.ascontiguousarray(seg.T), axis=0, initial=-0.0).T
 
 
 def periodic_hann(n: int) -> np.ndarray:

@@ -118,9 +118,18 @@ class ShaftAngle:
         return None
 
     def track(
-        self, t: np.ndarray, ang_wrapped: np.ndarray, gxi: np.ndarray, geta: np.ndarray
+        self,
+        t: np.ndarray,
+        ang_wrapped: np.ndarray,
+        gxi: np.ndarray,
+        geta: np.ndarray,
+        increments: np.ndarray | None = None,
     ) -> AngleTrack:
-        """One frame's samples: its :class:`AngleTrack`; revolutions and speed counted."""
+        """One frame's samples: its :class:`AngleTrack`; revolutions and speed counted.
+
+        ``increments``: ``ang_wrapped``'s own increments wrapped as here
+        (:meth:`~.frame.Frame.angle_increments`, which the data-quality test formed), if at hand.
+        """
         n = t.size
         fresh = self._last is None
         if self._last is None:
@@ -132,9 +141,14 @@ class ShaftAngle:
             # continue the unwrapped angle: per-sample increments wrapped to (-pi, pi]
             # (np.diff of [a_prev[-1] % 2 pi, *ang_wrapped], written out)
             d = np.empty(n)
-            d[0] = ang_wrapped[0] - prev[0, -1] % TWO_PI
-            d[1:] = ang_wrapped[1:] - ang_wrapped[:-1]
-            d = (d + math.pi) % TWO_PI - math.pi
+            if increments is None:
+                d[0] = ang_wrapped[0] - prev[0, -1] % TWO_PI
+                d[1:] = ang_wrapped[1:] - ang_wrapped[:-1]
+                d = (d + math.pi) % TWO_PI - math.pi
+            else:  # the same operations, the first on Python floats (whose % is np.mod's)
+                d0 = float(ang_wrapped[0]) - float(prev[0, -1]) % TWO_PI
+                d[0] = (d0 + math.pi) % TWO_PI - math.pi
+                d[1:] = increments
             ang = prev[0, -1] + d.cumsum()
             k = prev.shape[1]
             samples = np.empty((5, k + n))
@@ -163,7 +177,7 @@ class ShaftAngle:
             # one solve of the spline for the tilts and the sample times (the order tracking
             # resamples the tilts on it, the revolutions' times are read from it): each curve's
             # slopes the bits of its own solve, one tridiagonal system formed, not two
-            solved = spline_slopes(aa, samples[[1, 2, 4]])
+            solved = spline_slopes(aa, samples[[1, 2, 4]], inc)
             if solved is not None:
                 sol, slope, dx = solved
                 track.spline = (sol[:2], slope[:2], dx)
