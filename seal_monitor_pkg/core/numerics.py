@@ -208,8 +208,12 @@ def min_of_median5(x: np.ndarray) -> float:
     p = np.empty(n + 4)  # mirrored ends: x2 x1 | x0 ... x[n-1] | x[n-2] x[n-3]
     p[2:-2] = x
     p[0], p[1], p[-2], p[-1] = x[2], x[1], x[-2], x[-3]
-    a, b, c, d, e = p[:-4], p[1:-3], p[3:-1], p[4:], p[2:-2]
-    f = np.maximum(np.minimum(a, b), np.minimum(c, d))
-    g = np.minimum(np.maximum(a, b), np.maximum(c, d))
+    # a, b, c, d, e = p[:-4], p[1:-3], p[3:-1], p[4:], p[2:-2]: min(a, b) and min(c, d) are
+    # the minima of neighbours p[j], p[j + 1] at j = i and j = i + 3, formed once for all j
+    # (the same pairs in the same order; likewise the maxima): 8 numpy calls, not 10
+    lo2, hi2 = np.minimum(p[:-1], p[1:]), np.maximum(p[:-1], p[1:])
+    f = np.maximum(lo2[:-3], lo2[3:])
+    g = np.minimum(hi2[:-3], hi2[3:])
+    e = p[2:-2]
     med = np.maximum(np.minimum(e, f), np.minimum(np.maximum(e, f), g))
     return float(med.min())

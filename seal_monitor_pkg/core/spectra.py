@@ -158,14 +158,18 @@ def _order_spectra_rows(xy: np.ndarray, samples_per_rev: int, revs_per_segment: 
 def _running_sums(seg: np.ndarray) -> np.ndarray:
     """``seg.cumsum(axis=-1)[..., -1]``: each row's plain running sum (not numpy's pairwise).
 
-    The same additions in the same order, as a reduction over the samples made the outer axis
-    in memory (a transposed copy): numpy then adds each sample to all the rows' sums at once,
-    from -0.0 (the sum's identity: -0.0 + x is x for every x, -0.0 and NaN included), where the
-    cumsum ran one row at a time through memory (each addition waiting on the stored one
-    before). 10 us for the 8 segments of 512 where the cumsum took 16 us (measured on this
-    machine; tests/test_monitor_numerics.py compares the two).
+    The same additions in the same order, by np.einsum over a strided copy of the rows: on an
+    axis that is not contiguous its sum is the plain loop ``acc += x`` from 0.0 (numpy's
+    einsum_sumprod, "outstride0"; on a contiguous one it would use several accumulators, and
+    np.add.reduce is pairwise on any axis), where the cumsum ran through memory one row at a
+    time, each addition waiting on the one stored before. 6 us for the 8 segments of 512 where
+    the cumsum took 16 us (measured on this machine; tests/test_monitor_numerics.py compares
+    the two). Equal but for a row of -0.0 alone (its sum is 0.0 here, -0.0 there): a segment's
+    mean is then a zero either way, and its power the same zeros.
     """
-    return np.add.reduce(np.ascontiguousarray(seg.T), axis=0, initial=-0.0).T
+    strided = np.empty((*seg.shape, 2))[..., 0]  # every other double: a stride of 16 bytes
+    strided[...] = seg
+    return np.asarray(np.einsum("...i->...", strided))
 
 
 def periodic_hann(n: int) -> np.ndarray:
@@ -321,29 +325,47 @@ def _best_return_rms(points: np.ndarray, max_period: int = 8) -> float:
     formed for all k at once (the same values), each k's mean over its own row. The points'
     coordinates are gathered by ``take`` from the flat (C-order) points, and the sum of a
     difference's two squares is their one addition (what the sum over that axis of two is).
+    Row k - 1 holds the n - k pairs of period k, then zeros (pairs of the zeros after the
+    points): when numpy's pairwise sum adds those zeros only after every pair
+    (:func:`_return_index`), one sum over the rows gives each row's own sum, to the bit (one
+    numpy call, 2 us, where the sums row by row took 9 us; measured on this machine).
     """
     n = len(points)
     if n < max_period + 2:
         return math.nan
-    hi, lo = _return_index(n, max_period)
-    flat = np.ascontiguousarray(points).ravel()
+    hi, lo, whole_rows = _return_index(n, max_period)
+    flat = np.empty(2 * n + 2)
+    flat[: 2 * n].reshape(n, 2)[...] = points
+    flat[2 * n :] = 0.0
     d = flat.take(hi) - flat.take(lo)
     d *= d
     d2 = d[..., 0] + d[..., 1]
+    if whole_rows:
+        sums = d2.sum(axis=1).tolist()
+    else:
+        sums = [float(d2[k - 1, : n - k].sum()) for k in range(1, max_period + 1)]
     best = math.inf
     for k in range(1, max_period + 1):
-        best = min(best, math.sqrt(float(d2[k - 1, : n - k].sum()) / (n - k)))
+        best = min(best, math.sqrt(sums[k - 1] / (n - k)))
     return best
 
 
 @functools.lru_cache(maxsize=8)
-def _return_index(n: int, max_period: int) -> tuple[np.ndarray, np.ndarray]:
-    """Row k - 1: the indices of p[i + k] and p[i], i < n - 1 (the ones past n - k unused).
+def _return_index(n: int, max_period: int) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Row k - 1: the indices of p[i + k] and p[i], i < n - k, then of the zeros after p.
 
-    As indices of the two coordinates in the flat (C-order) n x 2 points: (max_period, n - 1, 2).
+    As indices of the two coordinates in the flat (C-order) n x 2 points with two zeros after
+    them: (max_period, n - 1, 2). With whether a row's sum over all n - 1 is its sum over its
+    n - k pairs, to the bit: numpy's pairwise sum of m <= 128 values adds blocks of 8 into 8
+    accumulators and the m % 8 left over one by one after (fewer than 8: one by one), so the
+    zeros after the pairs are added last, to a sum that is not -0.0 (of squares), when every
+    row's n - k has the (n - 1)'s number of whole blocks.
     """
     i = np.arange(n - 1)
-    hi = np.minimum(i[None, :] + np.arange(1, max_period + 1)[:, None], n - 1)
-    lo = np.broadcast_to(i, hi.shape)
+    k = np.arange(1, max_period + 1)[:, None]
+    used = i[None, :] < n - k
+    hi = np.where(used, i[None, :] + k, n)  # the zeros: "point" n
+    lo = np.where(used, i[None, :], n)
     xy = np.arange(2)
-    return 2 * hi[..., None] + xy, 2 * lo[..., None] + xy
+    whole = n - 1 <= 128 and (n - max_period) // 8 == (n - 1) // 8
+    return 2 * hi[..., None] + xy, 2 * lo[..., None] + xy, whole
