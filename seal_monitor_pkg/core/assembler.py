@@ -291,6 +291,12 @@ class FrameAssembler:
         True while another clock is remembered (continued within ``TRACK_MEMORY_FRAMES``): a
         second source may still stream, however bursty its delivery.
         """
+        tracks = self._tracks
+        if len(tracks) == 1 and 0.0 < t0 - tracks[0][0] <= self.TRACK_WINDOW_S:
+            # the one clock continued (every frame but after a fault): what the general case
+            # below does then, without its lists
+            tracks[0][0], tracks[0][1] = t_end, float(self.frames)
+            return False
         track = self._track_of(t0)
         if track is None:
             track = [t_end, float(self.frames)]

@@ -348,7 +348,10 @@ def probe_film(s: MonitorSettings, beta: float, state: ProbeState, frame: Frame)
     rp = s.probe_radius or ro
     # the probes' gaps as rows (probe, sample): each probe's tests, fits and deviations run
     # along a row, a contiguous one (on the columns of film numpy's reductions cost 3-5x)
-    g_rows = film.T[cols]
+    # (a slice of the rows when the probes' columns follow one another: a view, not a copy)
+    first = cols[0]
+    contiguous = cols == list(range(first, first + len(cols)))
+    g_rows = film.T[first : first + len(cols)] if contiguous else film.T[cols]
     g = g_rows.T
     lo, hi = frame.film.extremes()  # the probes' extremes, as frame_quality formed them
     status = _probe_readings(

@@ -314,8 +314,11 @@ class CheckedFrames:
             shear = ShearIntegral(s, float(uz.sum()) / uz.size, float(h.sum()) / h.size, beta)
             assert track is not None  # a frame that passed its checks was tracked
             track.samples[3, track.overlap :] = h  # the film margin is the analysis's
-        f_z = fr.f_z
-        contact_force = float(f_z.max()) if f_z is not None else math.nan
+        contact = fr.contact
+        # the largest f_z: its column's maximum as the quality test formed it (Block.extremes)
+        contact_force = (
+            contact.extremes()[1][contact.columns["f_z"]] if contact is not None else math.nan
+        )
         self.meters.take_frame(t0, t_end, shear)
         torque_rise, temperature_rate = self.meters.values_at(t_end)
         return CheckedFrame(

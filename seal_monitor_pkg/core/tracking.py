@@ -157,16 +157,18 @@ class ShaftAngle:
         samples[3, k:] = math.nan
         self._last = samples[:, -self.OVERLAP :].copy()
         aa, tt = samples[0], samples[4]
-        if aa.size > 1 and tt[-1] > tt[0]:
-            self.shaft_speed = float((ang[-1] - aa[0]) / (tt[-1] - tt[0]))
+        # the ends as Python floats: the same IEEE operations as on numpy's scalars
+        a_first, a_last, t_first, t_last = float(aa[0]), float(aa[-1]), float(tt[0]), float(tt[-1])
+        if aa.size > 1 and t_last > t_first:
+            self.shaft_speed = (a_last - a_first) / (t_last - t_first)
         spr = self.samples_per_revolution
         dtheta = TWO_PI / spr
         if self._next is None:
-            self._next = math.ceil(aa[0] / dtheta - 1e-9)
+            self._next = math.ceil(a_first / dtheta - 1e-9)
             if self.last_revolution_t is None:
-                self.last_revolution_t = float(tt[0])
+                self.last_revolution_t = t_first
         first = self._next
-        j1 = math.floor(aa[-1] / dtheta + 1e-9)
+        j1 = math.floor(a_last / dtheta + 1e-9)
         inc = aa[1:] - aa[:-1]
         monotone = bool(inc.min() > 0.0) if inc.size else False
         track = AngleTrack(samples[:4], k, first, j1, monotone, fresh)
@@ -181,13 +183,14 @@ class ShaftAngle:
             if solved is not None:
                 sol, slope, dx = solved
                 track.spline = (sol[:2], slope[:2], dx)
-        # the revolutions: the order-domain indices j (first <= j <= j1) with j % spr == 0
-        revs = np.arange((-first) % spr, j1 - first + 1, spr)
-        if revs.size:
-            self.revolutions += int(revs.size)
+        # the revolutions: the order-domain indices j (first <= j <= j1) with j % spr == 0,
+        # first + range((-first) % spr, j1 - first + 1, spr) (counted, not formed)
+        revs = range((-first) % spr, j1 - first + 1, spr)
+        if revs:
+            self.revolutions += len(revs)
             # the time of the last one, from the spline (or the pieces) the tilts are resampled
             # on: the same values as resampling t with them (each curve is solved on its own)
-            theta = (first + int(revs[-1])) * dtheta
+            theta = (first + revs[-1]) * dtheta
             if solved is not None:
                 sol, slope, dx = solved
                 self.last_revolution_t = spline_value_at(aa, tt, (sol[2], slope[2], dx), theta)
@@ -263,9 +266,11 @@ class OrderTracker:
         od[:, : self._od.shape[1]] = self._od
         od[0, self._od.shape[1] :], od[1, self._od.shape[1] :] = ox, oy
         self._od = od[:, -self._od_cap :]
-        revs = np.arange((-first) % spr, theta.size, spr)
-        if revs.size:
-            pts = np.empty((self._poincare.shape[0] + revs.size, 2))
+        # the revolutions' samples: every spr-th from the first whole revolution (a slice)
+        revs = slice((-first) % spr, None, spr)
+        n_revs = len(range(theta.size)[revs])
+        if n_revs:
+            pts = np.empty((self._poincare.shape[0] + n_revs, 2))
             pts[: self._poincare.shape[0]] = self._poincare
             pts[self._poincare.shape[0] :, 0] = ox[revs]
             pts[self._poincare.shape[0] :, 1] = oy[revs]
@@ -329,8 +334,13 @@ class OrderTracker:
     def orbit_size(self) -> float | None:
         """Peak-to-peak extent of the order-domain tilt orbit in the buffer (rad), None if empty."""
         od = self._od
-        # np.max(np.ptp(od, axis=1)), written out (ptp is max - min)
-        return float((od.max(axis=1) - od.min(axis=1)).max()) if od.shape[1] else None
+        if not od.shape[1]:
+            return None
+        # np.max(np.ptp(od, axis=1)), written out (ptp is max - min), the two rows' on Python
+        # floats (numpy's maximum of the two: a NaN carried through)
+        (hi_x, hi_y), (lo_x, lo_y) = od.max(axis=1).tolist(), od.min(axis=1).tolist()
+        px, py = hi_x - lo_x, hi_y - lo_y
+        return px if px != px or px >= py else py
 
 
 class SegmentSpectra(OrderTracker):
