@@ -161,6 +161,33 @@ def test_the_unwrapped_span_by_pieces_is_numpys_at_exact_wraps_and_bad_values():
         assert got == want or (math.isnan(got) and math.isnan(want)), trial
 
 
+def test_a_whole_revolution_from_the_increments_is_the_spans_decision():
+    """Near a revolution, at exact multiples of pi, with jumps and bad values: as the span says."""
+    from seal_monitor_pkg.core.frame import Block, Frame
+
+    rng = np.random.default_rng(45)
+    steps = [0.05, -0.05, 0.0, math.pi, -math.pi, 3.0, 0.3, 2 * math.pi, 4.0, -3.5]
+    for trial in range(4000):
+        n = int(rng.integers(2, 400))
+        if trial % 4 == 0:  # a span of about one revolution: the decision at its edge
+            step = 2 * math.pi / (n - 1) * (1.0 + rng.choice([0.0, 1e-16, -1e-16, 1e-9, -1e-9]))
+            psi = np.mod(rng.uniform(0, 6) + step * np.arange(n), 2 * math.pi)
+        else:
+            noise = 0.01 if trial % 3 else 0.0
+            psi = np.mod(
+                np.cumsum(np.full(n, rng.choice(steps)) + noise * rng.normal(size=n)), 2 * math.pi
+            )
+        if trial % 11 == 0:
+            psi[int(rng.integers(0, n))] = rng.choice([np.nan, np.inf, -np.inf, 1e308])
+        rows = np.column_stack((np.arange(n) * 1e-4, psi))
+        frame = Frame(Block(("t", "shaft_angle"), rows), Block(("t",), rows[:, :1]))
+        with np.errstate(invalid="ignore"):
+            want = checks._unwrapped_span(psi) >= 2 * math.pi
+            lo, hi = frame.tilt.extremes()
+            got = checks._whole_revolution(psi, frame.angle_increments(), lo[1], hi[1])
+            assert got == want, trial
+
+
 def _harmonic_count_loop(orders, amp, threshold, max_harmonic=20):
     def at(k):
         i = int(np.argmin(np.abs(orders - k)))

@@ -364,8 +364,16 @@ def probe_film(s: MonitorSettings, beta: float, state: ProbeState, frame: Frame)
     gx, ge = tilt[:, tc.index("gamma_xi")], tilt[:, tc.index("gamma_eta")]
     psi = tilt[:, tc.index("shaft_angle")]
     base = c0 + uz + beta * (rp - ri)
-    y_rows = g_rows - base - rp * (gx * sin_th[:, None] - ge * cos_th[:, None])
-    x_rows = -rp * np.sin(th[:, None] - psi[None, :])
+    # y = g - base - rp (gx sin th - ge cos th), x = -rp sin(th - psi): the same operations, the
+    # later ones in place (no array of the rows' size formed for each)
+    y_rows = g_rows - base
+    tilt_gap = gx * sin_th[:, None]
+    tilt_gap -= ge * cos_th[:, None]
+    tilt_gap *= rp
+    y_rows -= tilt_gap
+    x_rows = th[:, None] - psi[None, :]
+    np.sin(x_rows, out=x_rows)
+    x_rows *= -rp
     xy, xx = x_rows * y_rows, x_rows * x_rows
     ok = [status[n] == "ok" for n in names]
     good = [k for k, n in enumerate(names) if status[n] == "ok"]
@@ -388,7 +396,9 @@ def probe_film(s: MonitorSettings, beta: float, state: ProbeState, frame: Frame)
         return np.abs(y_rows[None] - r * x_rows[None]).max(axis=2).tolist()
 
     dev: list[float] | None = None  # of the run-out estimate
-    if psi.size > 1 and good and _unwrapped_span(psi) >= TWO_PI:
+    col_psi = frame.tilt.columns["shaft_angle"]
+    psi_lo, psi_hi = frame.tilt.extremes()[0][col_psi], frame.tilt.extremes()[1][col_psi]
+    if psi.size > 1 and good and _whole_revolution(psi, frame.angle_increments(), psi_lo, psi_hi):
         # a whole revolution: the run-out is well determined
         estimate = fit(good)
         dev = deviations([estimate])[0]
@@ -516,6 +526,27 @@ def _film_plane(
 def _column_of(channels: tuple[str, ...]) -> dict[str, int]:
     """Channel name -> column of a block layout, formed once per layout."""
     return {c: j for j, c in enumerate(channels)}
+
+
+def _whole_revolution(psi: np.ndarray, steps: np.ndarray, lo: float, hi: float) -> bool:
+    """``_unwrapped_span(psi) >= 2 pi``, read off the wrapped increments when far from equal.
+
+    ``steps``: psi's n increments wrapped to [-pi, pi) (Frame.angle_increments); ``lo``, ``hi``:
+    psi's extremes. With psi within [-2 pi, 4 pi] they are the increments np.unwrap adds up
+    (unless one is -pi: then np.unwrap may take +pi), each to 1e-15 of it, and their running
+    sums span what np.unwrap's values span to within the rounding of two running sums of n
+    terms of at most 4 pi (< 2e-15 n^2: the classic bound n u sum |x|) and of n increments:
+    decided on those (4 numpy calls, 3 us) unless within 1e-9 + 4e-15 n^2 of a revolution,
+    where (and for anything else) the span itself decides (12 calls, 7 us; measured on this
+    machine).
+    """
+    n = steps.size
+    if n and lo >= -TWO_PI and hi <= 2 * TWO_PI and float(steps.min()) > -math.pi:
+        run = steps.cumsum()  # the angle from psi[0] on
+        span = max(float(run.max()), 0.0) - min(float(run.min()), 0.0)
+        if abs(span - TWO_PI) > 1e-9 + 4e-15 * n * n:
+            return span > TWO_PI
+    return _unwrapped_span(psi) >= TWO_PI
 
 
 def _unwrapped_span(psi: np.ndarray) -> float:
