@@ -12,7 +12,7 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
-from .alarms import DANGER, OK, STALE, AlarmChannel, AlarmEvent
+from .alarms import DANGER, OK, STALE, AlarmChannel, AlarmEvent, ChannelState, describe_state
 from .settings import INDICATORS, MonitorSettings
 
 __all__ = ["AlarmLogic", "Status"]
@@ -49,10 +49,26 @@ class AlarmLogic:
         self.overall_events: list[tuple[float, int, int, str]] = []  # (t, level, previous, message)
         self._changes: list[Status] = []  # statuses of the level changes not yet taken
         self.overall_level = STALE
-        self.overall_message = "no data yet"
+        self._message = "no data yet"
+        #: a message formed when first read: (its first word, the states of the channels it
+        #: describes, the notes after them), or None (``_message`` is the message)
+        self._message_of: tuple[str, list[ChannelState], list[str]] | None = None
         #: the enabled channels in order, and the settings (the object) they were read from
         self._enabled: list[tuple[str, AlarmChannel]] = []
         self._enabled_of: MonitorSettings | None = None
+
+    @property
+    def overall_message(self) -> str:
+        """What the overall level says."""
+        if self._message_of is not None:
+            word, states, notes = self._message_of
+            self._message = f"{word}: " + "; ".join([*map(describe_state, states), *notes])
+            self._message_of = None
+        return self._message
+
+    @overall_message.setter
+    def overall_message(self, message: str) -> None:
+        self._message, self._message_of = message, None
 
     def configure(self, settings: MonitorSettings) -> None:
         """New setpoints (the channels' states kept, their delays restart)."""
@@ -101,12 +117,19 @@ class AlarmLogic:
             ch for n, ch in self.channels.items() if film_problem is None or n != "film_margin"
         ]
         worst = max((ch.level for ch in channels), default=OK)
-        parts = [ch.describe() for ch in channels if ch.level == worst and worst > OK]
+        # the states the message describes (their words formed when the message is read: a
+        # consumer reads a few a second, the analyser forms one a frame)
+        states = [ch.state() for ch in channels if ch.level == worst and worst > OK]
+        notes = []
         if film_problem is not None:
             if worst == OK:
                 self.set_overall(t, STALE, film_problem)
                 return
-            parts.append(f"film margin not measured ({film_problem})")
+            notes.append(f"film margin not measured ({film_problem})")
+        word = "heavy contact / instability" if worst == DANGER else "contact suspected"
+        if worst > OK and worst == self.overall_level:  # no change: what set_overall does then
+            self._message_of = (word, states, notes)
+            return
         if worst == OK:
             msg = f"no contact: film margin {film_margin:.2f} sigma"
             notes = [f"{n} {st}" for n, st in probe_status.items() if st != "ok"]
@@ -115,8 +138,7 @@ class AlarmLogic:
             if notes:
                 msg += " (" + "; ".join(notes) + ")"
         else:
-            word = "heavy contact / instability" if worst == DANGER else "contact suspected"
-            msg = f"{word}: " + "; ".join(parts)
+            msg = f"{word}: " + "; ".join([*map(describe_state, states), *notes])
         self.set_overall(t, worst, msg)
 
     def set_overall(self, t: float, level: int, message: str) -> Status | None:

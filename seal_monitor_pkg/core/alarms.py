@@ -119,33 +119,36 @@ class AlarmChannel:
         sp = self.setpoints
         self.value = value
         raw = sp.level_of(value)
+        # (the state's dicts as locals: a channel per indicator is updated every frame)
+        violating, clear = self._violating_since, self._clear_since
         for lvl in (ALERT, DANGER):
             if raw >= lvl:
-                if self._violating_since[lvl] is None:
-                    self._violating_since[lvl] = t
-                self._clear_since[lvl] = None
+                if violating[lvl] is None:
+                    violating[lvl] = t
+                clear[lvl] = None
             else:
-                self._violating_since[lvl] = None
+                violating[lvl] = None
                 if sp.clear_of(value, lvl):
-                    if self._clear_since[lvl] is None:
-                        self._clear_since[lvl] = t
+                    if clear[lvl] is None:
+                        clear[lvl] = t
                 else:
-                    self._clear_since[lvl] = None
+                    clear[lvl] = None
         # raise
         up = OK
+        on_by = sp.on_delay_s - 1e-12
         for lvl in (ALERT, DANGER):
-            since = self._violating_since[lvl]
-            if since is not None and t - since >= sp.on_delay_s - 1e-12:
+            since = violating[lvl]
+            if since is not None and t - since >= on_by:
                 up = lvl
         new = self.live_level
         if up > new:
             new = up
             for lvl in range(self.live_level + 1, up + 1):
-                onset = self._violating_since[lvl]  # set: every level up to ``up`` is violated
+                onset = violating[lvl]  # set: every level up to ``up`` is violated
                 self._onsets[lvl] = math.nan if onset is None else onset
         # lower (each level only after its own off-delay with deadband)
         while new > up and new > OK:
-            since = self._clear_since[new]
+            since = clear[new]
             if since is not None and t - since >= sp.off_delay_s - 1e-12:
                 new -= 1
             else:
@@ -168,22 +171,34 @@ class AlarmChannel:
             t, self.name, level, prev, self.onset_t, self.value, reason_prefix + self.describe()
         )
 
+    def state(self) -> ChannelState:
+        """What :meth:`describe` reads, as a value (the words formed from it later)."""
+        return (self.name, self.unit, self.setpoints, self.value, self.level, self.live_level)
+
     def describe(self) -> str:
         """The state in words, as the alarm message says it."""
-        sp = self.setpoints
-        v = f"{self.value:.4g}{(' ' + self.unit) if self.unit else ''}"
-        rel = ">=" if sp.high_is_bad else "<="
-        if self.level > self.live_level:
-            which = "danger" if self.level == DANGER else "alert"
-            return f"{self.name} reached {which} (latched; now {v}, awaiting reset)"
-        if self.level > sp.level_of(self.value) and math.isfinite(self.value):
-            which = "danger" if self.level == DANGER else "alert"
-            return (
-                f"{self.name} {v} back inside {which} {getattr(sp, which):g}, "
-                "clearing after the off-delay"
-            )
-        if self.level == DANGER:
-            return f"{self.name} {v} {rel} danger {sp.danger:g}"
-        if self.level == ALERT:
-            return f"{self.name} {v} {rel} alert {sp.alert:g}"
-        return f"{self.name} {v} normal"
+        return describe_state(self.state())
+
+
+#: (name, unit, setpoints, value, level, live level) of a channel (AlarmChannel.state)
+ChannelState = tuple[str, str, Setpoints, float, int, int]
+
+
+def describe_state(state: ChannelState) -> str:
+    """A channel's state in words (:meth:`AlarmChannel.describe`)."""
+    name, unit, sp, value, level, live_level = state
+    v = f"{value:.4g}{(' ' + unit) if unit else ''}"
+    rel = ">=" if sp.high_is_bad else "<="
+    if level > live_level:
+        which = "danger" if level == DANGER else "alert"
+        return f"{name} reached {which} (latched; now {v}, awaiting reset)"
+    if level > sp.level_of(value) and math.isfinite(value):
+        which = "danger" if level == DANGER else "alert"
+        return (
+            f"{name} {v} back inside {which} {getattr(sp, which):g}, clearing after the off-delay"
+        )
+    if level == DANGER:
+        return f"{name} {v} {rel} danger {sp.danger:g}"
+    if level == ALERT:
+        return f"{name} {v} {rel} alert {sp.alert:g}"
+    return f"{name} {v} normal"

@@ -78,12 +78,26 @@ def spline_at(
         slope.take(i, axis=1),
         dx.take(i),
     )
-    t = (s0 + s1 - 2 * sl) / h
+    # t = (s0 + s1 - 2 sl) / h, c0 = t / h, c1 = (sl - s0) / h - t and the value
+    # y + s0 u + c1 u^2 + c0 (u^2 u), in that order; in place (each array formed once)
+    t = s0 + s1
+    t -= 2 * sl
+    t /= h
     c0 = t / h
-    c1 = (sl - s0) / h - t
+    c1 = sl - s0
+    c1 /= h
+    c1 -= t
     u = xi - x.take(i)
     u2 = u * u
-    return np.asarray(y.take(i, axis=1) + s0 * u + c1 * u2 + c0 * (u2 * u))
+    out = y.take(i, axis=1)
+    term = s0 * u
+    out += term
+    np.multiply(c1, u2, out=term)
+    out += term
+    u2 *= u
+    np.multiply(c0, u2, out=term)
+    out += term
+    return out
 
 
 def not_a_knot_value(x: np.ndarray, y: np.ndarray, xi: float) -> float:
@@ -127,7 +141,8 @@ def _not_a_knot_matrix(
     """
     n = x.shape[0]
     d = np.empty(n)
-    d[1:-1] = 2 * (dx[:-1] + dx[1:])
+    np.add(dx[:-1], dx[1:], out=d[1:-1])
+    d[1:-1] *= 2  # 2 (dx[:-1] + dx[1:])
     d[0] = float(dx[1])
     d[-1] = float(dx[-2])
     du = np.empty(n - 1)
@@ -182,13 +197,17 @@ def _slopes(
     """
     if dx is None:
         dx = x[1:] - x[:-1]  # np.diff, without its overhead
-    slope = (y[:, 1:] - y[:, :-1]) / dx
+    slope = y[:, 1:] - y[:, :-1]
+    slope /= dx
     # the banded system of scipy.interpolate.CubicSpline for not-a-knot ends (scalars as Python
     # floats: the same IEEE operations as on scipy's 1-element arrays, x * x for its x**2)
     dx0, dx1, dxm1, dxm2 = float(dx[0]), float(dx[1]), float(dx[-1]), float(dx[-2])
     dl, d, du, d0, d1 = _not_a_knot_matrix(x, dx)
     b = np.empty(y.shape)  # b.T is the n x m right-hand side in Fortran order: no copy for LAPACK
-    b[:, 1:-1] = 3 * (dx[1:] * slope[:, :-1] + dx[:-1] * slope[:, 1:])
+    inner = b[:, 1:-1]  # 3 (dx[1:] slope[:, :-1] + dx[:-1] slope[:, 1:]), in place
+    np.multiply(dx[1:], slope[:, :-1], out=inner)
+    inner += dx[:-1] * slope[:, 1:]
+    inner *= 3
     # the end rows ((dx0 + 2 d0) dx1 s0 + dx0^2 s1) / d0 and (dxm1^2 sm2 + (2 d1 + dxm1) dxm2 sm1)
     # / d1 per curve on Python floats, the factors formed first as numpy's scalar-times-array
     # expressions formed them: the same operations, 2 us where the 8 numpy calls on the curves'
