@@ -116,7 +116,7 @@ class AlarmLogic:
         channels = [
             ch for n, ch in self.channels.items() if film_problem is None or n != "film_margin"
         ]
-        worst = max((ch.level for ch in channels), default=OK)
+        worst = max([ch.level for ch in channels], default=OK)
         # the states the message describes (their words formed when the message is read: a
         # consumer reads a few a second, the analyser forms one a frame)
         states = [ch.state() for ch in channels if ch.level == worst and worst > OK]

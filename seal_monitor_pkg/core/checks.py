@@ -497,7 +497,7 @@ def _film_plane(
     c0, ri, ro = s.clearance, s.inner_radius, s.outer_radius
     rp = s.probe_radius or ro
     names = list(status)
-    n_ok = sum(1 for n in names if status[n] == "ok")
+    n_ok = list(status.values()).count("ok")
     if n_ok >= 3 and s.film_source != "probes":  # the film from h_min: no plane needed
         return ProbeFilm(None, None, status, state)
     ok = np.array([status[n] == "ok" for n in names])

@@ -61,7 +61,7 @@ def film_shear_integral(
     # h = base + coning (r - r_i) + r g sin theta on the (theta, r) grid, and the rule's sums:
     # the same operations in the same order as the grid formed whole, with what depends on the
     # radii alone formed once (_shear_rule) and the grid's operations in place
-    h = np.multiply.outer(sin_th, r * g)
+    h = sin_th[:, None] * (r * g)  # np.multiply.outer's products, without its overhead
     h += base + coning * r_from_ri
     np.maximum(h, sig, out=h)
     np.divide(weight, h, out=h)

@@ -134,7 +134,8 @@ def _order_spectra_rows(xy: np.ndarray, samples_per_rev: int, revs_per_segment: 
             sq = spec.real**2
             sq += spec.imag**2
             # the mean over the segments as np.mean forms it (the sum over their count)
-            p = sq.sum(axis=-2) / nseg
+            p = sq.sum(axis=-2)
+            p /= nseg
             p[..., one_sided] *= 2.0
             return p
         seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
@@ -144,7 +145,8 @@ def _order_spectra_rows(xy: np.ndarray, samples_per_rev: int, revs_per_segment: 
     pxy = power(xy, True)
     # 'spectrum' scaling gives the mean square per bin: a one-sided sinusoid of amplitude A has
     # A^2 / 2 in its bin, a complex exponential of amplitude A has A^2 (both tilts at once)
-    amp = np.sqrt(2.0 * pxy)
+    amp = 2.0 * pxy
+    np.sqrt(amp, out=amp)
     amp[:, 0] = np.sqrt(pxy[:, 0])
     return Spectrum(
         f.copy(),
@@ -261,20 +263,31 @@ def harmonic_count(
 
 
 def _harmonic_count_of(
-    window: np.ndarray, found: np.ndarray, counted: np.ndarray, amp: np.ndarray, threshold: float
+    window: np.ndarray,
+    found: tuple[bool, ...],
+    counted: tuple[bool, ...],
+    amp: np.ndarray,
+    threshold: float,
 ) -> int:
-    """:func:`harmonic_count` on its layout (:func:`_harmonic_layout`)."""
-    at = np.where(found, amp[window].max(axis=1), 0.0)  # orders 1..max_harmonic
-    a1 = float(at[0])
+    """:func:`harmonic_count` on its layout (:func:`_harmonic_layout`).
+
+    The windows' maxima as Python floats and the 20 orders' tests on them in a loop: the same
+    comparisons as numpy's elementwise ones (np.where, >, &, count_nonzero), 2 us where those
+    took 5 us (measured on this machine).
+    """
+    peaks = amp.take(window).max(axis=1).tolist()  # orders 1..max_harmonic
+    at = [p if f else 0.0 for p, f in zip(peaks, found, strict=True)]
+    a1 = at[0]
     if a1 <= 0.0:
         return 0
-    return int(np.count_nonzero(counted & (at[1:] > threshold * a1)))
+    limit = threshold * a1
+    return sum(1 for a, c in zip(at[1:], counted, strict=True) if c and a > limit)
 
 
 @functools.lru_cache(maxsize=16)
 def _harmonic_layout(
     orders_bytes: bytes, max_harmonic: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, tuple[bool, ...], tuple[bool, ...]]:
     """Per order 1..max_harmonic, formed once per layout: the bins of its window.
 
     The window: the nearest bin (the first of equals) and its neighbours, repeated at the ends;
@@ -287,13 +300,13 @@ def _harmonic_layout(
     last = orders.size - 1
     window = np.column_stack((np.maximum(nearest - 1, 0), nearest, np.minimum(nearest + 1, last)))
     found = np.abs(orders[nearest] - ks) < 0.5
-    return window, found, ks[1:] <= orders[-1]
+    return window, tuple(found.tolist()), tuple((ks[1:] <= orders[-1]).tolist())
 
 
 @functools.lru_cache(maxsize=8)
 def spectrum_indicator_layout(
     samples_per_rev: int, revs_per_segment: int, max_harmonic: int = 20, min_order: float = 0.25
-) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]:
+) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, tuple[bool, ...], tuple[bool, ...]]]:
     """The layouts of :func:`nonsync_fraction` and :func:`harmonic_count` for these sizes.
 
     On the orders of :func:`order_spectra` (the same for every spectrum of these sizes), formed

@@ -149,10 +149,12 @@ class ShaftAngle:
                 d0 = float(ang_wrapped[0]) - float(prev[0, -1]) % TWO_PI
                 d[0] = (d0 + math.pi) % TWO_PI - math.pi
                 d[1:] = increments
-            ang = prev[0, -1] + d.cumsum()
             k = prev.shape[1]
             samples = np.empty((5, k + n))
             samples[:, :k] = prev
+            # the previous angle plus the running sum, formed in its row
+            ang = np.cumsum(d, out=samples[0, k:])
+            ang += prev[0, -1]
         samples[0, k:], samples[1, k:], samples[2, k:], samples[4, k:] = ang, gxi, geta, t
         samples[3, k:] = math.nan
         self._last = samples[:, -self.OVERLAP :].copy()
