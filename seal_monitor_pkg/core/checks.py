@@ -86,6 +86,11 @@ def check_quality(
     stuck_since = state.stuck_since
     if problem is None:
         problem, stuck_since = _stuck(s, t, extremes, stuck_since)
+    if stuck_since is state.stuck_since and (gaps, missing) == (
+        state.data_gaps,
+        state.samples_missing,
+    ):  # nothing changed: the same (frozen) state on
+        return QualityVerdict(problem, gap, state)
     return QualityVerdict(problem, gap, QualityState(stuck_since, gaps, missing))
 
 
@@ -96,11 +101,11 @@ def _stuck(
     stuck_since: Mapping[str, tuple[float, float]],
 ) -> tuple[str | None, Mapping[str, tuple[float, float]]]:
     """A channel constant for ``stuck_time_s`` (its message), and the constant channels since."""
+    checked = ("gamma_xi", "gamma_eta", "h_min") if s.film_source == "h_min" else _TILTS
+    if not any(chan in stuck_since or extremes[chan][0] == extremes[chan][1] for chan in checked):
+        return None, stuck_since  # none constant, none was: nothing to note (no copy)
     t_end = float(t[-1])
     since = dict(stuck_since)
-    checked = ["gamma_xi", "gamma_eta"]
-    if s.film_source == "h_min":
-        checked.append("h_min")
     for chan in checked:
         lo, hi = extremes[chan]
         prev = since.get(chan)
@@ -112,6 +117,9 @@ def _stuck(
         else:
             since.pop(chan, None)
     return None, since
+
+
+_TILTS = ("gamma_xi", "gamma_eta")
 
 
 class QualityCheck:

@@ -303,7 +303,9 @@ class MeterPairing:
             t = rows[:, 0]
         if not rows.shape[0]:
             return
-        if not np.isfinite(rows).all():
+        # all finite when their sum is (else the test itself: a sum can overflow); one numpy
+        # call where np.isfinite(rows).all() takes two
+        if not math.isfinite(float(np.add.reduce(rows, axis=None))) and not np.isfinite(rows).all():
             return  # bad meter data: ignored, the other streams decide the data quality
         self.blocks += 1
         n = rows[:, channels.index("shaft_speed")]
@@ -324,7 +326,7 @@ class MeterPairing:
         problems = [f"friction_torque dropped out ({dropped} rows)"] if dropped else []
         self.problem = "; ".join([*problems, *([why] if why else [])]) or None
         buf = self._temperature_rows
-        stepped = bool(steps.any())
+        stepped = np.count_nonzero(steps) > 0  # steps.any()
         if stepped:  # the rate's window starts again after the (last) step
             buf.clear()
             k = int(steps.size - 1 - np.argmax(steps[::-1]))

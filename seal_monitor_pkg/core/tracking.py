@@ -153,7 +153,7 @@ class ShaftAngle:
             samples = np.empty((5, k + n))
             samples[:, :k] = prev
             # the previous angle plus the running sum, formed in its row
-            ang = np.cumsum(d, out=samples[0, k:])
+            ang = np.add.accumulate(d, out=samples[0, k:])  # d.cumsum()
             ang += prev[0, -1]
         samples[0, k:], samples[1, k:], samples[2, k:], samples[4, k:] = ang, gxi, geta, t
         samples[3, k:] = math.nan
