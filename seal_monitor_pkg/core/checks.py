@@ -372,8 +372,7 @@ def probe_film(s: MonitorSettings, beta: float, state: ProbeState, frame: Frame)
     gx, ge = tilt[:, tc.index("gamma_xi")], tilt[:, tc.index("gamma_eta")]
     psi = tilt[:, tc.index("shaft_angle")]
     base = c0 + uz + beta * (rp - ri)
-    # y = g - base - rp (gx sin th - ge cos th), x = -rp sin(th - psi): the same operations, the
-    # later ones in place (no array of the rows' size formed for each)
+    # y = g - base - rp (gx sin th - ge cos th), x = -rp sin(th - psi); the later steps in place
     y_rows = g_rows - base
     tilt_gap = gx * sin_th[:, None]
     tilt_gap -= ge * cos_th[:, None]
