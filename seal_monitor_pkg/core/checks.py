@@ -76,7 +76,7 @@ def check_quality(
         # dt is the median sample spacing; it is at least the smallest, so a gap within 1.5
         # of the smallest is none (the median, 15 us, formed only when that does not decide)
         d_t = t[1:] - t[:-1]
-        if t.size > 1 and jump > 1.5 * float(d_t.min()):
+        if t.size > 1 and jump > 1.5 * float(np.minimum.reduce(d_t)):
             dt = float(np.median(np.diff(t)))
             if dt > 0 and jump > 1.5 * dt:
                 gap = True  # a missing block: spectra and Poincare restart
@@ -185,7 +185,7 @@ def frame_quality(
         d = frame.angle_increments()  # the wrap at 2 pi undone
         # |d - median(d)| <= max(d) - min(d): within 0.25 rad there is no jump, whatever
         # the median (formed, 15 us, only when that does not decide)
-        if float(d.max() - d.min()) > 0.25:
+        if float(np.maximum.reduce(d) - np.minimum.reduce(d)) > 0.25:
             step = float(np.median(d))
             jump = np.abs(d - step)
             if float(jump.max()) > max(0.25, 10.0 * abs(step)):
@@ -398,7 +398,7 @@ def probe_film(s: MonitorSettings, beta: float, state: ProbeState, frame: Frame)
     def deviations(runouts: list[float]) -> list[list[float]]:
         """Per run-out, each probe's largest deviation from the gap it implies."""
         if len(runouts) == 1:  # the same products and differences, without the broadcast
-            return [np.abs(y_rows - runouts[0] * x_rows).max(axis=1).tolist()]
+            return [np.maximum.reduce(np.abs(y_rows - runouts[0] * x_rows), axis=1).tolist()]
         r = np.asarray(runouts)[:, None, None]
         return np.abs(y_rows[None] - r * x_rows[None]).max(axis=2).tolist()
 
@@ -548,9 +548,9 @@ def _whole_revolution(psi: np.ndarray, steps: np.ndarray, lo: float, hi: float) 
     machine).
     """
     n = steps.size
-    if n and lo >= -TWO_PI and hi <= 2 * TWO_PI and float(steps.min()) > -math.pi:
+    if n and lo >= -TWO_PI and hi <= 2 * TWO_PI and float(np.minimum.reduce(steps)) > -math.pi:
         run = steps.cumsum()  # the angle from psi[0] on
-        span = max(float(run.max()), 0.0) - min(float(run.min()), 0.0)
+        span = max(float(np.maximum.reduce(run)), 0.0) - min(float(np.minimum.reduce(run)), 0.0)
         if abs(span - TWO_PI) > 1e-9 + 4e-15 * n * n:
             return span > TWO_PI
     return _unwrapped_span(psi) >= TWO_PI

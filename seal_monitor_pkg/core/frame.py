@@ -111,7 +111,10 @@ class Block:
         """
         if self._extremes is None:
             rows = self.rows
-            self._extremes = (rows.min(axis=0).tolist(), rows.max(axis=0).tolist())
+            # (ufunc methods: ndarray.min and max pass through numpy's Python wrappers,
+            # numerics' docstring)
+            lo, hi = np.minimum.reduce(rows, axis=0), np.maximum.reduce(rows, axis=0)
+            self._extremes = (lo.tolist(), hi.tolist())
         return self._extremes
 
     def __reduce__(self) -> tuple[type[Block], tuple[Any, ...]]:

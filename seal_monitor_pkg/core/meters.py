@@ -65,8 +65,8 @@ def film_shear_integral(
     h += base + coning * r_from_ri
     np.maximum(h, sig, out=h)
     np.divide(weight, h, out=h)
-    inner = h.sum(axis=1)
-    return float(2.0 * math.pi * (float(inner.sum()) / inner.size))
+    inner = np.add.reduce(h, axis=1)  # h.sum(axis=1) (numerics' docstring: ufunc methods)
+    return float(2.0 * math.pi * (float(np.add.reduce(inner)) / inner.size))
 
 
 @functools.lru_cache(maxsize=4)
@@ -334,13 +334,13 @@ class MeterPairing:
         # one point per block (its mean time and temperature): the temperature is smooth over a
         # block, and the window's least squares stays cheap (100 points a second, not 2048)
         # (the means as sums over the count: np.mean's own operations, without its overhead)
-        buf.append(float(t.sum()) / t.size, float(temp.sum()) / temp.size)
+        buf.append(float(np.add.reduce(t)) / t.size, float(np.add.reduce(temp)) / temp.size)
         buf.drop_before(float(t[-1]) - s.temperature_rate_window_s)
         if len(buf) >= 3 and buf.span() >= 0.5 * s.temperature_rate_window_s:
             times, temps = buf.times(), buf.values()
-            tt = times - float(times.sum()) / times.size
+            tt = times - float(np.add.reduce(times)) / times.size
             self._values["temperature_rate"] = float(
-                np.dot(tt, temps - float(temps.sum()) / temps.size) / np.dot(tt, tt)
+                np.dot(tt, temps - float(np.add.reduce(temps)) / temps.size) / np.dot(tt, tt)
             )
         if stuck or stepped:
             self._values.pop("temperature_rate", None)  # not OK: withheld

@@ -7,6 +7,11 @@ here does the same floating-point operations as the call it replaces, in the sam
 results are equal (bit for bit where stated; tests/test_monitor_numerics.py compares each with the
 scipy call, and tests/test_monitor_speed_equivalence.py the analyser frame by frame with the
 straightforward computation).
+
+The monitor core calls its reductions on small arrays as ufunc methods (``np.add.reduce(x)``,
+``np.minimum.reduce(x, axis=0)``, ``axis=None`` for all of an array): ndarray.sum, min and max
+are the same reductions through numpy's Python wrappers (numpy/_core/_methods.py), 0.1-0.2 us a
+call more (measured on this machine), and a frame makes some 30 of them.
 """
 
 from __future__ import annotations
@@ -242,4 +247,4 @@ def min_of_median5(x: np.ndarray) -> float:
     g = np.minimum(hi2[:-3], hi2[3:])
     e = p[2:-2]
     med = np.maximum(np.minimum(e, f), np.minimum(np.maximum(e, f), g))
-    return float(med.min())
+    return float(np.minimum.reduce(med))

@@ -311,7 +311,8 @@ class CheckedFrames:
             if uz is None:
                 uz = np.zeros(h.size)
             # the means as sums over the count: np.mean's own operations, without its overhead
-            shear = ShearIntegral(s, float(uz.sum()) / uz.size, float(h.sum()) / h.size, beta)
+            u_sum, h_sum = float(np.add.reduce(uz)), float(np.add.reduce(h))  # .sum()
+            shear = ShearIntegral(s, u_sum / uz.size, h_sum / h.size, beta)
             assert track is not None  # a frame that passed its checks was tracked
             track.samples[3, track.overlap :] = h  # the film margin is the analysis's
         contact = fr.contact

@@ -134,7 +134,7 @@ def _order_spectra_rows(xy: np.ndarray, samples_per_rev: int, revs_per_segment: 
             sq = spec.real**2
             sq += spec.imag**2
             # the mean over the segments as np.mean forms it (the sum over their count)
-            p = sq.sum(axis=-2)
+            p = np.add.reduce(sq, axis=-2)  # sq.sum(axis=-2)
             p /= nseg
             p[..., one_sided] *= 2.0
             return p
@@ -229,10 +229,10 @@ def nonsync_fraction(
 def _nonsync_of(sel: np.ndarray, far: np.ndarray, amp: np.ndarray) -> float:
     """:func:`nonsync_fraction` on its layout (:func:`_nonsync_layout`)."""
     e = amp[sel] ** 2
-    total = float(e.sum())
+    total = float(np.add.reduce(e))
     if total <= 0.0:
         return 0.0
-    return float(e[far].sum() / total)
+    return float(np.add.reduce(e[far]) / total)
 
 
 @functools.lru_cache(maxsize=16)
@@ -275,7 +275,7 @@ def _harmonic_count_of(
     comparisons as numpy's elementwise ones (np.where, >, &, count_nonzero), 2 us where those
     took 5 us (measured on this machine).
     """
-    peaks = amp.take(window).max(axis=1).tolist()  # orders 1..max_harmonic
+    peaks = np.maximum.reduce(amp.take(window), axis=1).tolist()  # orders 1..max_harmonic
     at = [p if f else 0.0 for p, f in zip(peaks, found, strict=True)]
     a1 = at[0]
     if a1 <= 0.0:
@@ -354,7 +354,7 @@ def _best_return_rms(points: np.ndarray, max_period: int = 8) -> float:
     d *= d
     d2 = d[..., 0] + d[..., 1]
     if whole_rows:
-        sums = d2.sum(axis=1).tolist()
+        sums = np.add.reduce(d2, axis=1).tolist()
     else:
         sums = [float(d2[k - 1, : n - k].sum()) for k in range(1, max_period + 1)]
     best = math.inf

@@ -172,7 +172,7 @@ class ShaftAngle:
         first = self._next
         j1 = math.floor(a_last / dtheta + 1e-9)
         inc = aa[1:] - aa[:-1]
-        monotone = bool(inc.min() > 0.0) if inc.size else False
+        monotone = bool(np.minimum.reduce(inc) > 0.0) if inc.size else False
         track = AngleTrack(samples[:4], k, first, j1, monotone, fresh)
         if j1 < first:
             return track
@@ -340,7 +340,8 @@ class OrderTracker:
             return None
         # np.max(np.ptp(od, axis=1)), written out (ptp is max - min), the two rows' on Python
         # floats (numpy's maximum of the two: a NaN carried through)
-        (hi_x, hi_y), (lo_x, lo_y) = od.max(axis=1).tolist(), od.min(axis=1).tolist()
+        hi, lo = np.maximum.reduce(od, axis=1), np.minimum.reduce(od, axis=1)
+        (hi_x, hi_y), (lo_x, lo_y) = hi.tolist(), lo.tolist()
         px, py = hi_x - lo_x, hi_y - lo_y
         return px if px != px or px >= py else py
 
