@@ -87,6 +87,21 @@ def _shear_rule(
     return r, r - ri, weight, sin_th
 
 
+@functools.lru_cache(maxsize=16)
+def _meter_columns(channels: tuple[str, ...]) -> tuple[int, int, int, int | None]:
+    """The meter layout's columns of shaft_speed, friction_torque, face_temperature, coning.
+
+    Coning None when the stream does not carry it; formed once per layout.
+    """
+    coning = channels.index("coning") if "coning" in channels else None
+    return (
+        channels.index("shaft_speed"),
+        channels.index("friction_torque"),
+        channels.index("face_temperature"),
+        coning,
+    )
+
+
 class PointWindow:
     """Points (time, value) appended at the end and dropped from the front, as two arrays.
 
@@ -308,11 +323,10 @@ class MeterPairing:
         if not math.isfinite(float(np.add.reduce(rows, axis=None))) and not np.isfinite(rows).all():
             return  # bad meter data: ignored, the other streams decide the data quality
         self.blocks += 1
-        n = rows[:, channels.index("shaft_speed")]
-        torque = rows[:, channels.index("friction_torque")]
-        temp = rows[:, channels.index("face_temperature")]
-        if "coning" in channels:
-            beta = float(rows[-1, channels.index("coning")])
+        j_speed, j_torque, j_temp, j_coning = _meter_columns(channels)
+        n, torque, temp = rows[:, j_speed], rows[:, j_torque], rows[:, j_temp]
+        if j_coning is not None:
+            beta = float(rows[-1, j_coning])
             if coning_stepped(self.coning, beta):
                 # another film (meter_checks): the torque's baseline starts again
                 self._torque_baseline = None
@@ -375,6 +389,7 @@ class MeterPairing:
         warmup = min(tau, self.TORQUE_WARMUP_S)
         min_speed = self.METER_MIN_SPEED
         exp = math.exp
+        dropped_out = torque_dropped_out  # (the module's, read once a block)
         for ti, ni, qi in zip(t.tolist(), n.tolist(), torque.tolist(), strict=True):
             if abs(ni) < min_speed:
                 # a stopped shaft or no film estimate yet: the baseline starts again after it
@@ -383,7 +398,7 @@ class MeterPairing:
                 continue
             x = qi / (abs(ni) * shear)
             b = baseline
-            if torque_dropped_out(qi, ni, x, b):
+            if dropped_out(qi, ni, x, b):
                 dropped += 1  # not OK (meter_checks): no part in the baseline or the rise
                 continue
             if b is None or b <= 0.0:

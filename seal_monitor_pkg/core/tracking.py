@@ -264,9 +264,13 @@ class OrderTracker:
             ox, oy = spline_at(track.knots, track.rows, track.spline, theta)
         else:
             ox, oy = resample(track, track.rows, theta)
-        od = np.empty((2, self._od.shape[1] + theta.size))
-        od[:, : self._od.shape[1]] = self._od
-        od[0, self._od.shape[1] :], od[1, self._od.shape[1] :] = ox, oy
+        # the buffer's last _od_cap samples of the old ones and the new: the old ones that stay
+        # copied, not all of them
+        n_old, m = self._od.shape[1], theta.size
+        keep = max(0, min(n_old, self._od_cap - m))
+        od = np.empty((2, keep + m))
+        od[:, :keep] = self._od[:, n_old - keep :]
+        od[0, keep:], od[1, keep:] = ox, oy
         self._od = od[:, -self._od_cap :]
         # the revolutions' samples: every spr-th from the first whole revolution (a slice)
         revs = slice((-first) % spr, None, spr)
