@@ -161,6 +161,33 @@ def test_the_unwrapped_span_by_pieces_is_numpys_at_exact_wraps_and_bad_values():
         assert got == want or (math.isnan(got) and math.isnan(want)), trial
 
 
+def test_a_whole_revolution_from_the_increments_is_the_spans_decision():
+    """Near a revolution, at exact multiples of pi, with jumps and bad values: as the span says."""
+    from seal_monitor_pkg.core.frame import Block, Frame
+
+    rng = np.random.default_rng(45)
+    steps = [0.05, -0.05, 0.0, math.pi, -math.pi, 3.0, 0.3, 2 * math.pi, 4.0, -3.5]
+    for trial in range(4000):
+        n = int(rng.integers(2, 400))
+        if trial % 4 == 0:  # a span of about one revolution: the decision at its edge
+            step = 2 * math.pi / (n - 1) * (1.0 + rng.choice([0.0, 1e-16, -1e-16, 1e-9, -1e-9]))
+            psi = np.mod(rng.uniform(0, 6) + step * np.arange(n), 2 * math.pi)
+        else:
+            noise = 0.01 if trial % 3 else 0.0
+            psi = np.mod(
+                np.cumsum(np.full(n, rng.choice(steps)) + noise * rng.normal(size=n)), 2 * math.pi
+            )
+        if trial % 11 == 0:
+            psi[int(rng.integers(0, n))] = rng.choice([np.nan, np.inf, -np.inf, 1e308])
+        rows = np.column_stack((np.arange(n) * 1e-4, psi))
+        frame = Frame(Block(("t", "shaft_angle"), rows), Block(("t",), rows[:, :1]))
+        with np.errstate(invalid="ignore"):
+            want = checks._unwrapped_span(psi) >= 2 * math.pi
+            lo, hi = frame.tilt.extremes()
+            got = checks._whole_revolution(psi, frame.angle_increments(), lo[1], hi[1])
+            assert got == want, trial
+
+
 def _harmonic_count_loop(orders, amp, threshold, max_harmonic=20):
     def at(k):
         i = int(np.argmin(np.abs(orders - k)))
@@ -243,3 +270,19 @@ def test_the_block_tests_are_the_references():
         rows = np.column_stack([t] + [np.zeros(n)] * (len(channels) - 1 + int(rng.integers(2))))
         got = analyser.block_problem(kind, channels, rows)
         assert got == ref.block_problem(kind, channels, rows)
+
+
+def test_the_running_sums_are_the_last_of_cumsum_to_the_bit():
+    from seal_monitor_pkg.core.spectra import _running_sums
+
+    rng = np.random.default_rng(7)
+    for shape in ((2, 4, 512), (2, 1, 64), (2, 9, 1024), (3, 7), (5,)):
+        for _ in range(20):
+            x = rng.normal(size=shape) * 10.0 ** rng.uniform(-9, 3)
+            want = x.cumsum(axis=-1)[..., -1]
+            assert np.array_equal(_running_sums(x).view(np.int64), want.view(np.int64))
+    zeros = np.full((2, 3, 8), -0.0)  # a row of -0.0 alone: a zero (its sign aside)
+    assert np.array_equal(_running_sums(zeros), zeros.cumsum(axis=-1)[..., -1])
+    x = rng.normal(size=(2, 3, 16))
+    x[0, 1, 5], x[1, 2, 0] = math.nan, math.inf
+    assert np.array_equal(_running_sums(x), x.cumsum(axis=-1)[..., -1], equal_nan=True)

@@ -61,12 +61,12 @@ def film_shear_integral(
     # h = base + coning (r - r_i) + r g sin theta on the (theta, r) grid, and the rule's sums:
     # the same operations in the same order as the grid formed whole, with what depends on the
     # radii alone formed once (_shear_rule) and the grid's operations in place
-    h = np.multiply.outer(sin_th, r * g)
+    h = sin_th[:, None] * (r * g)  # np.multiply.outer's products, without its overhead
     h += base + coning * r_from_ri
     np.maximum(h, sig, out=h)
     np.divide(weight, h, out=h)
-    inner = h.sum(axis=1)
-    return float(2.0 * math.pi * (float(inner.sum()) / inner.size))
+    inner = np.add.reduce(h, axis=1)  # h.sum(axis=1) (numerics' docstring: ufunc methods)
+    return float(2.0 * math.pi * (float(np.add.reduce(inner)) / inner.size))
 
 
 @functools.lru_cache(maxsize=4)
@@ -85,6 +85,21 @@ def _shear_rule(
     for a in (r, weight, sin_th):
         a.flags.writeable = False
     return r, r - ri, weight, sin_th
+
+
+@functools.lru_cache(maxsize=16)
+def _meter_columns(channels: tuple[str, ...]) -> tuple[int, int, int, int | None]:
+    """The meter layout's columns of shaft_speed, friction_torque, face_temperature, coning.
+
+    Coning None when the stream does not carry it; formed once per layout.
+    """
+    coning = channels.index("coning") if "coning" in channels else None
+    return (
+        channels.index("shaft_speed"),
+        channels.index("friction_torque"),
+        channels.index("face_temperature"),
+        coning,
+    )
 
 
 class PointWindow:
@@ -303,14 +318,15 @@ class MeterPairing:
             t = rows[:, 0]
         if not rows.shape[0]:
             return
-        if not np.isfinite(rows).all():
+        # all finite when their sum is (else the test itself: a sum can overflow); one numpy
+        # call where np.isfinite(rows).all() takes two
+        if not math.isfinite(float(np.add.reduce(rows, axis=None))) and not np.isfinite(rows).all():
             return  # bad meter data: ignored, the other streams decide the data quality
         self.blocks += 1
-        n = rows[:, channels.index("shaft_speed")]
-        torque = rows[:, channels.index("friction_torque")]
-        temp = rows[:, channels.index("face_temperature")]
-        if "coning" in channels:
-            beta = float(rows[-1, channels.index("coning")])
+        j_speed, j_torque, j_temp, j_coning = _meter_columns(channels)
+        n, torque, temp = rows[:, j_speed], rows[:, j_torque], rows[:, j_temp]
+        if j_coning is not None:
+            beta = float(rows[-1, j_coning])
             if coning_stepped(self.coning, beta):
                 # another film (meter_checks): the torque's baseline starts again
                 self._torque_baseline = None
@@ -324,7 +340,7 @@ class MeterPairing:
         problems = [f"friction_torque dropped out ({dropped} rows)"] if dropped else []
         self.problem = "; ".join([*problems, *([why] if why else [])]) or None
         buf = self._temperature_rows
-        stepped = bool(steps.any())
+        stepped = np.count_nonzero(steps) > 0  # steps.any()
         if stepped:  # the rate's window starts again after the (last) step
             buf.clear()
             k = int(steps.size - 1 - np.argmax(steps[::-1]))
@@ -332,13 +348,13 @@ class MeterPairing:
         # one point per block (its mean time and temperature): the temperature is smooth over a
         # block, and the window's least squares stays cheap (100 points a second, not 2048)
         # (the means as sums over the count: np.mean's own operations, without its overhead)
-        buf.append(float(t.sum()) / t.size, float(temp.sum()) / temp.size)
+        buf.append(float(np.add.reduce(t)) / t.size, float(np.add.reduce(temp)) / temp.size)
         buf.drop_before(float(t[-1]) - s.temperature_rate_window_s)
         if len(buf) >= 3 and buf.span() >= 0.5 * s.temperature_rate_window_s:
             times, temps = buf.times(), buf.values()
-            tt = times - float(times.sum()) / times.size
+            tt = times - float(np.add.reduce(times)) / times.size
             self._values["temperature_rate"] = float(
-                np.dot(tt, temps - float(temps.sum()) / temps.size) / np.dot(tt, tt)
+                np.dot(tt, temps - float(np.add.reduce(temps)) / temps.size) / np.dot(tt, tt)
             )
         if stuck or stepped:
             self._values.pop("temperature_rate", None)  # not OK: withheld
@@ -373,6 +389,7 @@ class MeterPairing:
         warmup = min(tau, self.TORQUE_WARMUP_S)
         min_speed = self.METER_MIN_SPEED
         exp = math.exp
+        dropped_out = torque_dropped_out  # (the module's, read once a block)
         for ti, ni, qi in zip(t.tolist(), n.tolist(), torque.tolist(), strict=True):
             if abs(ni) < min_speed:
                 # a stopped shaft or no film estimate yet: the baseline starts again after it
@@ -381,7 +398,7 @@ class MeterPairing:
                 continue
             x = qi / (abs(ni) * shear)
             b = baseline
-            if torque_dropped_out(qi, ni, x, b):
+            if dropped_out(qi, ni, x, b):
                 dropped += 1  # not OK (meter_checks): no part in the baseline or the rise
                 continue
             if b is None or b <= 0.0:

@@ -7,6 +7,11 @@ here does the same floating-point operations as the call it replaces, in the sam
 results are equal (bit for bit where stated; tests/test_monitor_numerics.py compares each with the
 scipy call, and tests/test_monitor_speed_equivalence.py the analyser frame by frame with the
 straightforward computation).
+
+The monitor core calls its reductions on small arrays as ufunc methods (``np.add.reduce(x)``,
+``np.minimum.reduce(x, axis=0)``, ``axis=None`` for all of an array): ndarray.sum, min and max
+are the same reductions through numpy's Python wrappers (numpy/_core/_methods.py), 0.1-0.2 us a
+call more (measured on this machine), and a frame makes some 30 of them.
 """
 
 from __future__ import annotations
@@ -70,19 +75,34 @@ def spline_at(
     # c3 + c2 u + c1 u^2 + c0 u^3
     # (np.take, not s[:, i]: that fancy index comes back with the curves innermost in memory,
     # and every operation after it costs twice as much)
+    # (s[:, 1:].take(i), not s.take(i + 1): the same values without forming i + 1)
     i = x[1:-1].searchsorted(xi, side="right")
     s0, s1, sl, h = (
         s.take(i, axis=1),
-        s.take(i + 1, axis=1),
+        s[:, 1:].take(i, axis=1),
         slope.take(i, axis=1),
-        dx[i],
+        dx.take(i),
     )
-    t = (s0 + s1 - 2 * sl) / h
+    # t = (s0 + s1 - 2 sl) / h, c0 = t / h, c1 = (sl - s0) / h - t and the value
+    # y + s0 u + c1 u^2 + c0 (u^2 u), in that order; in place (each array formed once)
+    t = s0 + s1
+    t -= 2 * sl
+    t /= h
     c0 = t / h
-    c1 = (sl - s0) / h - t
-    u = xi - x[i]
+    c1 = sl - s0
+    c1 /= h
+    c1 -= t
+    u = xi - x.take(i)
     u2 = u * u
-    return np.asarray(y.take(i, axis=1) + s0 * u + c1 * u2 + c0 * (u2 * u))
+    out = y.take(i, axis=1)
+    term = s0 * u
+    out += term
+    np.multiply(c1, u2, out=term)
+    out += term
+    u2 *= u
+    np.multiply(c0, u2, out=term)
+    out += term
+    return out
 
 
 def not_a_knot_value(x: np.ndarray, y: np.ndarray, xi: float) -> float:
@@ -126,7 +146,8 @@ def _not_a_knot_matrix(
     """
     n = x.shape[0]
     d = np.empty(n)
-    d[1:-1] = 2 * (dx[:-1] + dx[1:])
+    np.add(dx[:-1], dx[1:], out=d[1:-1])
+    d[1:-1] *= 2  # 2 (dx[:-1] + dx[1:])
     d[0] = float(dx[1])
     d[-1] = float(dx[-2])
     du = np.empty(n - 1)
@@ -157,33 +178,49 @@ def spline_value_at(
     return float(y[i]) + s0 * u + c1 * u2 + c0 * (u2 * u)
 
 
-def spline_slopes(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+def spline_slopes(
+    x: np.ndarray, y: np.ndarray, dx: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """The not-a-knot slopes of the curves ``y`` (m x n) on ``x``: for :func:`spline_at`.
 
     None when the system is singular or n < 4 (then :func:`not_a_knot_spline` is scipy's).
     One solve for several curves gives each curve the bits of its own solve (LAPACK's dgtsv
     eliminates every right-hand side with the same operations; tests/test_monitor_numerics.py).
+    ``dx``: ``x[1:] - x[:-1]``, when the caller formed it.
     """
     if x.shape[0] < 4:
         return None
-    return _slopes(x, y)
+    return _slopes(x, y, dx)
 
 
-def _slopes(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+def _slopes(
+    x: np.ndarray, y: np.ndarray, dx: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """The not-a-knot spline's slopes at the knots (m x n), the data's slopes and ``np.diff(x)``.
 
     scipy.interpolate.CubicSpline's banded system (n >= 4), None when it is singular.
     """
-    dx = x[1:] - x[:-1]  # np.diff, without its overhead
-    slope = (y[:, 1:] - y[:, :-1]) / dx
+    if dx is None:
+        dx = x[1:] - x[:-1]  # np.diff, without its overhead
+    slope = y[:, 1:] - y[:, :-1]
+    slope /= dx
     # the banded system of scipy.interpolate.CubicSpline for not-a-knot ends (scalars as Python
     # floats: the same IEEE operations as on scipy's 1-element arrays, x * x for its x**2)
     dx0, dx1, dxm1, dxm2 = float(dx[0]), float(dx[1]), float(dx[-1]), float(dx[-2])
     dl, d, du, d0, d1 = _not_a_knot_matrix(x, dx)
     b = np.empty(y.shape)  # b.T is the n x m right-hand side in Fortran order: no copy for LAPACK
-    b[:, 1:-1] = 3 * (dx[1:] * slope[:, :-1] + dx[:-1] * slope[:, 1:])
-    b[:, 0] = ((dx0 + 2 * d0) * dx1 * slope[:, 0] + (dx0 * dx0) * slope[:, 1]) / d0
-    b[:, -1] = ((dxm1 * dxm1) * slope[:, -2] + (2 * d1 + dxm1) * dxm2 * slope[:, -1]) / d1
+    inner = b[:, 1:-1]  # 3 (dx[1:] slope[:, :-1] + dx[:-1] slope[:, 1:]), in place
+    np.multiply(dx[1:], slope[:, :-1], out=inner)
+    inner += dx[:-1] * slope[:, 1:]
+    inner *= 3
+    # the end rows ((dx0 + 2 d0) dx1 s0 + dx0^2 s1) / d0 and (dxm1^2 sm2 + (2 d1 + dxm1) dxm2 sm1)
+    # / d1 per curve on Python floats, the factors formed first as numpy's scalar-times-array
+    # expressions formed them: the same operations, 2 us where the 8 numpy calls on the curves'
+    # columns took 5 us (measured)
+    p0, q0 = (dx0 + 2 * d0) * dx1, dx0 * dx0
+    p1, q1 = dxm1 * dxm1, (2 * d1 + dxm1) * dxm2
+    b[:, 0] = [(p0 * u + q0 * v) / d0 for u, v in slope[:, :2].tolist()]
+    b[:, -1] = [(p1 * u + q1 * v) / d1 for u, v in slope[:, -2:].tolist()]
     _, _, _, sol, info = _dgtsv(dl, d, du, b.T, 1, 1, 1, 1)
     if info != 0:
         return None
@@ -202,8 +239,12 @@ def min_of_median5(x: np.ndarray) -> float:
     p = np.empty(n + 4)  # mirrored ends: x2 x1 | x0 ... x[n-1] | x[n-2] x[n-3]
     p[2:-2] = x
     p[0], p[1], p[-2], p[-1] = x[2], x[1], x[-2], x[-3]
-    a, b, c, d, e = p[:-4], p[1:-3], p[3:-1], p[4:], p[2:-2]
-    f = np.maximum(np.minimum(a, b), np.minimum(c, d))
-    g = np.minimum(np.maximum(a, b), np.maximum(c, d))
+    # a, b, c, d, e = p[:-4], p[1:-3], p[3:-1], p[4:], p[2:-2]: min(a, b) and min(c, d) are
+    # the minima of neighbours p[j], p[j + 1] at j = i and j = i + 3, formed once for all j
+    # (the same pairs in the same order; likewise the maxima): 8 numpy calls, not 10
+    lo2, hi2 = np.minimum(p[:-1], p[1:]), np.maximum(p[:-1], p[1:])
+    f = np.maximum(lo2[:-3], lo2[3:])
+    g = np.minimum(hi2[:-3], hi2[3:])
+    e = p[2:-2]
     med = np.maximum(np.minimum(e, f), np.minimum(np.maximum(e, f), g))
-    return float(med.min())
+    return float(np.minimum.reduce(med))

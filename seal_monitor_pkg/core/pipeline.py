@@ -285,7 +285,9 @@ class CheckedFrames:
         problem = ready.clock_fault if ready.clock_fault is not None else verdict.problem
         track = None
         if problem is None:
-            track = self.shaft.track(t, fr.shaft_angle, fr.gamma_xi, fr.gamma_eta)
+            track = self.shaft.track(
+                t, fr.shaft_angle, fr.gamma_xi, fr.gamma_eta, fr.angle_increments()
+            )
             # the order tracking restarts when the keyphasor returns: a revolution across the
             # gap would be resampled from a wrong angle and show as harmonics
             problem = self.shaft.keyphasor_lost(t_end, s.keyphasor_timeout_s)
@@ -309,11 +311,15 @@ class CheckedFrames:
             if uz is None:
                 uz = np.zeros(h.size)
             # the means as sums over the count: np.mean's own operations, without its overhead
-            shear = ShearIntegral(s, float(uz.sum()) / uz.size, float(h.sum()) / h.size, beta)
+            u_sum, h_sum = float(np.add.reduce(uz)), float(np.add.reduce(h))  # .sum()
+            shear = ShearIntegral(s, u_sum / uz.size, h_sum / h.size, beta)
             assert track is not None  # a frame that passed its checks was tracked
             track.samples[3, track.overlap :] = h  # the film margin is the analysis's
-        f_z = fr.f_z
-        contact_force = float(f_z.max()) if f_z is not None else math.nan
+        contact = fr.contact
+        # the largest f_z: its column's maximum as the quality test formed it (Block.extremes)
+        contact_force = (
+            contact.extremes()[1][contact.columns["f_z"]] if contact is not None else math.nan
+        )
         self.meters.take_frame(t0, t_end, shear)
         torque_rise, temperature_rate = self.meters.values_at(t_end)
         return CheckedFrame(

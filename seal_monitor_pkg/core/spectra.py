@@ -128,13 +128,14 @@ def _order_spectra_rows(xy: np.ndarray, samples_per_rev: int, revs_per_segment: 
         seg = z.take(seg_index, axis=-1)
         if onesided:
             # (in place: the same operations without two arrays of the segments' size)
-            seg -= seg.cumsum(axis=-1)[..., -1:] / seg.shape[-1]
+            seg -= (_running_sums(seg) / seg.shape[-1])[..., None]
             seg *= win
             spec = np.fft.rfft(seg, axis=-1)
             sq = spec.real**2
             sq += spec.imag**2
             # the mean over the segments as np.mean forms it (the sum over their count)
-            p = sq.sum(axis=-2) / nseg
+            p = np.add.reduce(sq, axis=-2)  # sq.sum(axis=-2)
+            p /= nseg
             p[..., one_sided] *= 2.0
             return p
         seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
@@ -144,7 +145,8 @@ def _order_spectra_rows(xy: np.ndarray, samples_per_rev: int, revs_per_segment: 
     pxy = power(xy, True)
     # 'spectrum' scaling gives the mean square per bin: a one-sided sinusoid of amplitude A has
     # A^2 / 2 in its bin, a complex exponential of amplitude A has A^2 (both tilts at once)
-    amp = np.sqrt(2.0 * pxy)
+    amp = 2.0 * pxy
+    np.sqrt(amp, out=amp)
     amp[:, 0] = np.sqrt(pxy[:, 0])
     return Spectrum(
         f.copy(),
@@ -153,6 +155,23 @@ def _order_spectra_rows(xy: np.ndarray, samples_per_rev: int, revs_per_segment: 
         ff.copy(),
         full_of=lambda: np.asarray(np.sqrt(power(xy[0] + 1j * xy[1], False)[order])),
     )
+
+
+def _running_sums(seg: np.ndarray) -> np.ndarray:
+    """``seg.cumsum(axis=-1)[..., -1]``: each row's plain running sum (not numpy's pairwise).
+
+    The same additions in the same order, by np.einsum over a strided copy of the rows: on an
+    axis that is not contiguous its sum is the plain loop ``acc += x`` from 0.0 (numpy's
+    einsum_sumprod, "outstride0"; on a contiguous one it would use several accumulators, and
+    np.add.reduce is pairwise on any axis), where the cumsum ran through memory one row at a
+    time, each addition waiting on the one stored before. 6 us for the 8 segments of 512 where
+    the cumsum took 16 us (measured on this machine; tests/test_monitor_numerics.py compares
+    the two). Equal but for a row of -0.0 alone (its sum is 0.0 here, -0.0 there): a segment's
+    mean is then a zero either way, and its power the same zeros.
+    """
+    strided = np.empty((*seg.shape, 2))[..., 0]  # every other double: a stride of 16 bytes
+    strided[...] = seg
+    return np.asarray(np.einsum("...i->...", strided))
 
 
 def periodic_hann(n: int) -> np.ndarray:
@@ -210,10 +229,10 @@ def nonsync_fraction(
 def _nonsync_of(sel: np.ndarray, far: np.ndarray, amp: np.ndarray) -> float:
     """:func:`nonsync_fraction` on its layout (:func:`_nonsync_layout`)."""
     e = amp[sel] ** 2
-    total = float(e.sum())
+    total = float(np.add.reduce(e))
     if total <= 0.0:
         return 0.0
-    return float(e[far].sum() / total)
+    return float(np.add.reduce(e[far]) / total)
 
 
 @functools.lru_cache(maxsize=16)
@@ -244,20 +263,31 @@ def harmonic_count(
 
 
 def _harmonic_count_of(
-    window: np.ndarray, found: np.ndarray, counted: np.ndarray, amp: np.ndarray, threshold: float
+    window: np.ndarray,
+    found: tuple[bool, ...],
+    counted: tuple[bool, ...],
+    amp: np.ndarray,
+    threshold: float,
 ) -> int:
-    """:func:`harmonic_count` on its layout (:func:`_harmonic_layout`)."""
-    at = np.where(found, amp[window].max(axis=1), 0.0)  # orders 1..max_harmonic
-    a1 = float(at[0])
+    """:func:`harmonic_count` on its layout (:func:`_harmonic_layout`).
+
+    The windows' maxima as Python floats and the 20 orders' tests on them in a loop: the same
+    comparisons as numpy's elementwise ones (np.where, >, &, count_nonzero), 2 us where those
+    took 5 us (measured on this machine).
+    """
+    peaks = np.maximum.reduce(amp.take(window), axis=1).tolist()  # orders 1..max_harmonic
+    at = [p if f else 0.0 for p, f in zip(peaks, found, strict=True)]
+    a1 = at[0]
     if a1 <= 0.0:
         return 0
-    return int(np.count_nonzero(counted & (at[1:] > threshold * a1)))
+    limit = threshold * a1
+    return sum(1 for a, c in zip(at[1:], counted, strict=True) if c and a > limit)
 
 
 @functools.lru_cache(maxsize=16)
 def _harmonic_layout(
     orders_bytes: bytes, max_harmonic: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, tuple[bool, ...], tuple[bool, ...]]:
     """Per order 1..max_harmonic, formed once per layout: the bins of its window.
 
     The window: the nearest bin (the first of equals) and its neighbours, repeated at the ends;
@@ -270,13 +300,13 @@ def _harmonic_layout(
     last = orders.size - 1
     window = np.column_stack((np.maximum(nearest - 1, 0), nearest, np.minimum(nearest + 1, last)))
     found = np.abs(orders[nearest] - ks) < 0.5
-    return window, found, ks[1:] <= orders[-1]
+    return window, tuple(found.tolist()), tuple((ks[1:] <= orders[-1]).tolist())
 
 
 @functools.lru_cache(maxsize=8)
 def spectrum_indicator_layout(
     samples_per_rev: int, revs_per_segment: int, max_harmonic: int = 20, min_order: float = 0.25
-) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]:
+) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, tuple[bool, ...], tuple[bool, ...]]]:
     """The layouts of :func:`nonsync_fraction` and :func:`harmonic_count` for these sizes.
 
     On the orders of :func:`order_spectra` (the same for every spectrum of these sizes), formed
@@ -308,29 +338,47 @@ def _best_return_rms(points: np.ndarray, max_period: int = 8) -> float:
     formed for all k at once (the same values), each k's mean over its own row. The points'
     coordinates are gathered by ``take`` from the flat (C-order) points, and the sum of a
     difference's two squares is their one addition (what the sum over that axis of two is).
+    Row k - 1 holds the n - k pairs of period k, then zeros (pairs of the zeros after the
+    points): when numpy's pairwise sum adds those zeros only after every pair
+    (:func:`_return_index`), one sum over the rows gives each row's own sum, to the bit (one
+    numpy call, 2 us, where the sums row by row took 9 us; measured on this machine).
     """
     n = len(points)
     if n < max_period + 2:
         return math.nan
-    hi, lo = _return_index(n, max_period)
-    flat = np.ascontiguousarray(points).ravel()
+    hi, lo, whole_rows = _return_index(n, max_period)
+    flat = np.empty(2 * n + 2)
+    flat[: 2 * n].reshape(n, 2)[...] = points
+    flat[2 * n :] = 0.0
     d = flat.take(hi) - flat.take(lo)
     d *= d
     d2 = d[..., 0] + d[..., 1]
+    if whole_rows:
+        sums = np.add.reduce(d2, axis=1).tolist()
+    else:
+        sums = [float(d2[k - 1, : n - k].sum()) for k in range(1, max_period + 1)]
     best = math.inf
     for k in range(1, max_period + 1):
-        best = min(best, math.sqrt(float(d2[k - 1, : n - k].sum()) / (n - k)))
+        best = min(best, math.sqrt(sums[k - 1] / (n - k)))
     return best
 
 
 @functools.lru_cache(maxsize=8)
-def _return_index(n: int, max_period: int) -> tuple[np.ndarray, np.ndarray]:
-    """Row k - 1: the indices of p[i + k] and p[i], i < n - 1 (the ones past n - k unused).
+def _return_index(n: int, max_period: int) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Row k - 1: the indices of p[i + k] and p[i], i < n - k, then of the zeros after p.
 
-    As indices of the two coordinates in the flat (C-order) n x 2 points: (max_period, n - 1, 2).
+    As indices of the two coordinates in the flat (C-order) n x 2 points with two zeros after
+    them: (max_period, n - 1, 2). With whether a row's sum over all n - 1 is its sum over its
+    n - k pairs, to the bit: numpy's pairwise sum of m <= 128 values adds blocks of 8 into 8
+    accumulators and the m % 8 left over one by one after (fewer than 8: one by one), so the
+    zeros after the pairs are added last, to a sum that is not -0.0 (of squares), when every
+    row's n - k has the (n - 1)'s number of whole blocks.
     """
     i = np.arange(n - 1)
-    hi = np.minimum(i[None, :] + np.arange(1, max_period + 1)[:, None], n - 1)
-    lo = np.broadcast_to(i, hi.shape)
+    k = np.arange(1, max_period + 1)[:, None]
+    used = i[None, :] < n - k
+    hi = np.where(used, i[None, :] + k, n)  # the zeros: "point" n
+    lo = np.where(used, i[None, :], n)
     xy = np.arange(2)
-    return 2 * hi[..., None] + xy, 2 * lo[..., None] + xy
+    whole = n - 1 <= 128 and (n - max_period) // 8 == (n - 1) // 8
+    return 2 * hi[..., None] + xy, 2 * lo[..., None] + xy, whole

@@ -118,9 +118,18 @@ class ShaftAngle:
         return None
 
     def track(
-        self, t: np.ndarray, ang_wrapped: np.ndarray, gxi: np.ndarray, geta: np.ndarray
+        self,
+        t: np.ndarray,
+        ang_wrapped: np.ndarray,
+        gxi: np.ndarray,
+        geta: np.ndarray,
+        increments: np.ndarray | None = None,
     ) -> AngleTrack:
-        """One frame's samples: its :class:`AngleTrack`; revolutions and speed counted."""
+        """One frame's samples: its :class:`AngleTrack`; revolutions and speed counted.
+
+        ``increments``: ``ang_wrapped``'s own increments wrapped as here
+        (:meth:`~.frame.Frame.angle_increments`, which the data-quality test formed), if at hand.
+        """
         n = t.size
         fresh = self._last is None
         if self._last is None:
@@ -132,29 +141,38 @@ class ShaftAngle:
             # continue the unwrapped angle: per-sample increments wrapped to (-pi, pi]
             # (np.diff of [a_prev[-1] % 2 pi, *ang_wrapped], written out)
             d = np.empty(n)
-            d[0] = ang_wrapped[0] - prev[0, -1] % TWO_PI
-            d[1:] = ang_wrapped[1:] - ang_wrapped[:-1]
-            d = (d + math.pi) % TWO_PI - math.pi
-            ang = prev[0, -1] + d.cumsum()
+            if increments is None:
+                d[0] = ang_wrapped[0] - prev[0, -1] % TWO_PI
+                d[1:] = ang_wrapped[1:] - ang_wrapped[:-1]
+                d = (d + math.pi) % TWO_PI - math.pi
+            else:  # the same operations, the first on Python floats (whose % is np.mod's)
+                d0 = float(ang_wrapped[0]) - float(prev[0, -1]) % TWO_PI
+                d[0] = (d0 + math.pi) % TWO_PI - math.pi
+                d[1:] = increments
             k = prev.shape[1]
             samples = np.empty((5, k + n))
             samples[:, :k] = prev
+            # the previous angle plus the running sum, formed in its row
+            ang = np.add.accumulate(d, out=samples[0, k:])  # d.cumsum()
+            ang += prev[0, -1]
         samples[0, k:], samples[1, k:], samples[2, k:], samples[4, k:] = ang, gxi, geta, t
         samples[3, k:] = math.nan
         self._last = samples[:, -self.OVERLAP :].copy()
         aa, tt = samples[0], samples[4]
-        if aa.size > 1 and tt[-1] > tt[0]:
-            self.shaft_speed = float((ang[-1] - aa[0]) / (tt[-1] - tt[0]))
+        # the ends as Python floats: the same IEEE operations as on numpy's scalars
+        a_first, a_last, t_first, t_last = float(aa[0]), float(aa[-1]), float(tt[0]), float(tt[-1])
+        if aa.size > 1 and t_last > t_first:
+            self.shaft_speed = (a_last - a_first) / (t_last - t_first)
         spr = self.samples_per_revolution
         dtheta = TWO_PI / spr
         if self._next is None:
-            self._next = math.ceil(aa[0] / dtheta - 1e-9)
+            self._next = math.ceil(a_first / dtheta - 1e-9)
             if self.last_revolution_t is None:
-                self.last_revolution_t = float(tt[0])
+                self.last_revolution_t = t_first
         first = self._next
-        j1 = math.floor(aa[-1] / dtheta + 1e-9)
+        j1 = math.floor(a_last / dtheta + 1e-9)
         inc = aa[1:] - aa[:-1]
-        monotone = bool(inc.min() > 0.0) if inc.size else False
+        monotone = bool(np.minimum.reduce(inc) > 0.0) if inc.size else False
         track = AngleTrack(samples[:4], k, first, j1, monotone, fresh)
         if j1 < first:
             return track
@@ -163,17 +181,18 @@ class ShaftAngle:
             # one solve of the spline for the tilts and the sample times (the order tracking
             # resamples the tilts on it, the revolutions' times are read from it): each curve's
             # slopes the bits of its own solve, one tridiagonal system formed, not two
-            solved = spline_slopes(aa, samples[[1, 2, 4]])
+            solved = spline_slopes(aa, samples[[1, 2, 4]], inc)
             if solved is not None:
                 sol, slope, dx = solved
                 track.spline = (sol[:2], slope[:2], dx)
-        # the revolutions: the order-domain indices j (first <= j <= j1) with j % spr == 0
-        revs = np.arange((-first) % spr, j1 - first + 1, spr)
-        if revs.size:
-            self.revolutions += int(revs.size)
+        # the revolutions: the order-domain indices j (first <= j <= j1) with j % spr == 0,
+        # first + range((-first) % spr, j1 - first + 1, spr) (counted, not formed)
+        revs = range((-first) % spr, j1 - first + 1, spr)
+        if revs:
+            self.revolutions += len(revs)
             # the time of the last one, from the spline (or the pieces) the tilts are resampled
             # on: the same values as resampling t with them (each curve is solved on its own)
-            theta = (first + int(revs[-1])) * dtheta
+            theta = (first + revs[-1]) * dtheta
             if solved is not None:
                 sol, slope, dx = solved
                 self.last_revolution_t = spline_value_at(aa, tt, (sol[2], slope[2], dx), theta)
@@ -245,13 +264,19 @@ class OrderTracker:
             ox, oy = spline_at(track.knots, track.rows, track.spline, theta)
         else:
             ox, oy = resample(track, track.rows, theta)
-        od = np.empty((2, self._od.shape[1] + theta.size))
-        od[:, : self._od.shape[1]] = self._od
-        od[0, self._od.shape[1] :], od[1, self._od.shape[1] :] = ox, oy
+        # the buffer's last _od_cap samples of the old ones and the new: the old ones that stay
+        # copied, not all of them
+        n_old, m = self._od.shape[1], theta.size
+        keep = max(0, min(n_old, self._od_cap - m))
+        od = np.empty((2, keep + m))
+        od[:, :keep] = self._od[:, n_old - keep :]
+        od[0, keep:], od[1, keep:] = ox, oy
         self._od = od[:, -self._od_cap :]
-        revs = np.arange((-first) % spr, theta.size, spr)
-        if revs.size:
-            pts = np.empty((self._poincare.shape[0] + revs.size, 2))
+        # the revolutions' samples: every spr-th from the first whole revolution (a slice)
+        revs = slice((-first) % spr, None, spr)
+        n_revs = len(range(theta.size)[revs])
+        if n_revs:
+            pts = np.empty((self._poincare.shape[0] + n_revs, 2))
             pts[: self._poincare.shape[0]] = self._poincare
             pts[self._poincare.shape[0] :, 0] = ox[revs]
             pts[self._poincare.shape[0] :, 1] = oy[revs]
@@ -315,8 +340,14 @@ class OrderTracker:
     def orbit_size(self) -> float | None:
         """Peak-to-peak extent of the order-domain tilt orbit in the buffer (rad), None if empty."""
         od = self._od
-        # np.max(np.ptp(od, axis=1)), written out (ptp is max - min)
-        return float((od.max(axis=1) - od.min(axis=1)).max()) if od.shape[1] else None
+        if not od.shape[1]:
+            return None
+        # np.max(np.ptp(od, axis=1)), written out (ptp is max - min), the two rows' on Python
+        # floats (numpy's maximum of the two: a NaN carried through)
+        hi, lo = np.maximum.reduce(od, axis=1), np.minimum.reduce(od, axis=1)
+        (hi_x, hi_y), (lo_x, lo_y) = hi.tolist(), lo.tolist()
+        px, py = hi_x - lo_x, hi_y - lo_y
+        return px if px != px or px >= py else py
 
 
 class SegmentSpectra(OrderTracker):
