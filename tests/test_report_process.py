@@ -137,3 +137,37 @@ def test_a_figure_child_that_dies_leaves_its_figures_to_the_parent(bag, tmp_path
     assert {"h_min.png", "waterfall.png"} <= set(names)  # the child's (no meter stream here)
     for name in ("h_min.png", "waterfall.png"):
         assert (tmp_path / "out" / name).stat().st_size > 1000
+
+
+@pytest.mark.slow  # a report begun: 3-6 s
+def test_a_report_ended_midway_leaves_no_recording_and_no_process(tmp_path):
+    """A small bag: analysed in the child with its recording process beside (recording.rrd written
+    meanwhile); ended once the file is begun, as a Ctrl-C ends it: the child unwinds, its
+    recording process is ended and the unfinished file removed."""
+    small = tmp_path / "small"
+    write_bag(small, 6.0)  # below 16 MB: analysed in the child, the recording beside it
+    out = tmp_path / "out"
+    out.mkdir()
+    child = ReportProcess()
+    pid = child._popen.pid
+
+    def stop_once_the_recording_is_begun(fraction: float, data_s: float) -> None:
+        # the child held at its first progress (mid-analysis) until its recording process has
+        # begun the file, then let go and ended at once
+        os.kill(pid, signal.SIGSTOP)
+        try:
+            end = time.monotonic() + 30.0
+            while not (out / "recording.rrd").exists() and time.monotonic() < end:
+                time.sleep(0.01)
+        finally:
+            os.kill(pid, signal.SIGCONT)
+        assert (out / "recording.rrd").exists(), "no recording begun"
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        child.analyze(small, out, None, SEAL, "t", stop_once_the_recording_is_begun)
+    assert child._popen.poll() is not None  # ended before the caller went on
+    assert child._popen.returncode == 128 + signal.SIGTERM  # it unwound (not killed)
+    assert not (out / "recording.rrd").exists()
+    left = subprocess.run(["pgrep", "-g", str(pid)], capture_output=True, text=True)
+    assert left.stdout.split() == []

@@ -22,7 +22,7 @@ import subprocess
 import sys
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from types import TracebackType
+from types import FrameType, TracebackType
 from typing import IO, Any
 
 from ..interface.lifetime import die_with_parent, interpreter_command
@@ -30,6 +30,8 @@ from ..interface.lifetime import die_with_parent, interpreter_command
 __all__ = ["ReportProcess", "ReportProcessError"]
 
 _CODE = "from seal_sim_pkg.app.report_process import _serve; _serve()"
+#: how long a child asked to stop (SIGTERM) has to unwind before it is killed (s)
+TERM_WAIT_S = 3.0
 
 
 class ReportProcessError(RuntimeError):
@@ -43,6 +45,7 @@ class ReportProcess:
     """
 
     def __init__(self) -> None:
+        self._out_dir: Path | None = None  # the report's folder, once asked for
         argv, env, cwd = interpreter_command(_CODE, str(os.getpid()))
         # a process group of its own: ending it ends its bag reader and recording processes too
         self._popen: subprocess.Popen[str] = subprocess.Popen(
@@ -70,13 +73,23 @@ class ReportProcess:
         :class:`ReportProcessError`. ``progress(fraction, data time done in s)`` as the pass
         goes on.
         """
+        self._out_dir = Path(os.path.abspath(out_dir))
         request = {
             "bag": os.path.abspath(bag),
-            "out_dir": os.path.abspath(out_dir),
+            "out_dir": str(self._out_dir),
             "monitor_config": None if monitor_config is None else os.path.abspath(monitor_config),
             "overrides": dict(overrides),
             "title": title,
         }
+        try:
+            return self._answer(request, progress)
+        except BaseException:  # a Ctrl-C, say: the child ends before the caller goes on
+            self.close()
+            raise
+
+    def _answer(
+        self, request: Mapping[str, Any], progress: Callable[[float, float], None] | None
+    ) -> dict[str, Any]:
         stdin, stdout = self._popen.stdin, self._popen.stdout
         assert stdin is not None and stdout is not None  # both are pipes
         try:
@@ -101,11 +114,23 @@ class ReportProcess:
         raise ReportProcessError(f"the report process ended (exit code {code}) with no report")
 
     def close(self) -> None:
-        """End the child if it still runs (with the processes it started), and wait for it."""
+        """End the child if it still runs (with the processes it started), and wait for it.
+
+        SIGTERM first: the child unwinds its analysis, which ends its reader and recording
+        processes and removes the unfinished ``recording.rrd``; what is left after
+        :data:`TERM_WAIT_S` is killed with its process group, and the recording removed here.
+        """
         if self._popen.poll() is None:
-            with contextlib.suppress(ProcessLookupError):
+            self._popen.terminate()
+            with contextlib.suppress(subprocess.TimeoutExpired):  # killed below
+                self._popen.wait(TERM_WAIT_S)
+            killed = False
+            with contextlib.suppress(ProcessLookupError):  # the group is gone: nothing left
                 os.killpg(self._popen.pid, signal.SIGKILL)
-        self._popen.wait()
+                killed = self._popen.poll() is None
+            self._popen.wait()
+            if killed and self._out_dir is not None:  # its recording was not ended
+                (self._out_dir / "recording.rrd").unlink(missing_ok=True)
         for stream in (self._popen.stdin, self._popen.stdout):
             if stream is not None:
                 with contextlib.suppress(OSError):  # a pipe the child left unread
@@ -128,10 +153,16 @@ def _send(channel: IO[str], msg: Mapping[str, Any]) -> None:
     channel.flush()
 
 
+def _stop(signum: int, frame: FrameType | None) -> None:
+    raise SystemExit(128 + signum)
+
+
 def _serve() -> None:
     """The child: import the monitor core, wait for the request, write the report."""
     die_with_parent(int(sys.argv[1]))
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the caller's to take
+    # asked to stop (or the caller died): unwind, so that the analysis ends what it started
+    signal.signal(signal.SIGTERM, _stop)
     # the answers on a descriptor of their own: whatever prints goes to stderr
     channel = os.fdopen(os.dup(sys.stdout.fileno()), "w")
     sys.stdout = sys.stderr
