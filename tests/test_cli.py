@@ -348,18 +348,22 @@ tmp = tempfile.TemporaryDirectory(dir=out)  # removed by a weakref finalizer at 
 (out / "tmp_name").write_text(tmp.name)
 if sys.argv[2] == "thread":  # a thread that is no daemon: the interpreter's exit waits for it
     threading.Thread(target=lambda: (time.sleep(0.3), (out / "thread").write_text("done"))).start()
+if sys.argv[2] == "signal":  # a SIGTERM on the way out (its default action would be to die)
+    import os, signal
+    atexit.register(lambda: (os.kill(os.getpid(), signal.SIGTERM), time.sleep(0.2)))
 sys.stdout.write("no newline at the end")  # a pipe: held in the buffer until flushed
 _exit_without_teardown(7)
 """
 
 
-@pytest.mark.parametrize("thread", ["none", "thread"])
+@pytest.mark.parametrize("thread", ["none", "thread", "signal"])
 def test_the_exit_without_teardown_runs_the_exit_functions_and_flushes(tmp_path, thread):
     """`seal-rig simulate|analyze|run` end by os._exit: what is registered for the exit still runs.
 
     The exit functions (atexit, weakref finalizers such as a temporary folder's removal) run,
     the buffered output reaches the pipe, the code is the command's; a thread that is no daemon
-    is waited for (the interpreter's own exit then).
+    is waited for (the interpreter's own exit then); a stop signal on the way out changes
+    nothing.
     """
     r = subprocess.run(
         [sys.executable, "-c", _EXIT_SCRIPT, str(tmp_path), thread],

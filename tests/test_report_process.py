@@ -60,12 +60,17 @@ def test_a_disk_error_in_the_report_process_is_an_oserror_here(bag, tmp_path):
 
 
 def test_another_error_is_named_and_a_killed_child_is_an_error(bag, tmp_path):
-    with ReportProcess() as child, pytest.raises(ReportProcessError, match="surface_sigma"):
+    """The analysis's own error is reported (seal-rig run records it: no second attempt); a
+    child that ended with no answer is not (the run's process writes the report then)."""
+    with ReportProcess() as child, pytest.raises(ReportProcessError, match="surface_sigma") as err:
         child.analyze(bag, tmp_path / "out", None, {"surface_sigma": -1.0, "clearance": C0}, "t")
+    assert err.value.reported is True
+    assert child._popen.returncode == 0  # it ended by itself once it had answered
     with ReportProcess() as child:
         os.kill(child._popen.pid, signal.SIGKILL)
-        with pytest.raises(ReportProcessError, match="exit code -9"):
+        with pytest.raises(ReportProcessError, match="exit code -9") as err:
             child.analyze(bag, tmp_path / "out2", None, SEAL, "t")
+    assert err.value.reported is False
 
 
 @pytest.mark.slow  # a report begun: 2-3 s
@@ -103,16 +108,24 @@ def test_the_figures_drawn_in_a_forked_child_are_those_drawn_here(bag, tmp_path,
     from seal_monitor_pkg.core import report
 
     forked: list[bool] = []
-    start = report._FigureChild.__init__
+    answers: list[object] = []
+    start, result = report._FigureChild.__init__, report._FigureChild.result
 
     def counted(self, *args):
         forked.append(True)
         start(self, *args)
 
+    def kept(self, *args):
+        answers.append(result(self, *args))
+        return answers[-1]
+
     monkeypatch.setattr(report._FigureChild, "__init__", counted)
+    monkeypatch.setattr(report._FigureChild, "result", kept)
     monkeypatch.setattr(report, "fork_is_safe", lambda: True)  # whatever else ran in this process
     split = analyze_to_dir(bag, tmp_path / "split", None, SEAL, title="t")
     assert forked == [True]
+    # the child drew its figures (it did not leave them to this process)
+    assert isinstance(answers[0], dict) and answers[0]["h_min.png"], answers
     monkeypatch.setattr(report, "fork_is_safe", lambda: False)
     here = analyze_to_dir(bag, tmp_path / "here", None, SEAL, title="t")
     assert forked == [True]

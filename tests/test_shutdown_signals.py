@@ -142,12 +142,14 @@ def test_a_ctrl_c_while_the_report_is_written_ends_the_report_and_keeps_the_run(
     # the report's process went with it, and its bag reader and recording processes
     left = subprocess.run(["pgrep", "-g", str(proc.pid)], capture_output=True, text=True)
     assert left.stdout.split() == []
+    # (their command lines: `python -c "from seal_sim_pkg... import _serve; ..."`)
     left = subprocess.run(
-        ["pgrep", "-f", "report_process|recording_process|core.reader"],
+        ["pgrep", "-f", r"(report_process|recording_process|core\.reader) import _serve"],
         capture_output=True,
         text=True,
     )
     assert left.stdout.split() == []
+    assert not (out / "recording.rrd").exists()  # no unfinished recording
 
 
 def test_seal_rig_run_takes_sigterm_and_a_ctrl_c_while_it_stops(tmp_path):

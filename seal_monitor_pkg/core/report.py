@@ -259,9 +259,14 @@ def _draw_split(
     if fork_is_safe():
         with contextlib.suppress(OSError):  # no process to be had: all drawn here
             child = _FigureChild(figures, theirs)
-    if before_drawing is not None:
-        before_drawing()
-    drawn = _draw(figures, [j for j in jobs if child is None or j[0] not in CHILD_FIGURES])
+    try:
+        if before_drawing is not None:
+            before_drawing()
+        drawn = _draw(figures, [j for j in jobs if child is None or j[0] not in CHILD_FIGURES])
+    except BaseException:  # a Ctrl-C, a figure that failed: the child goes with it
+        if child is not None:
+            child.kill()
+        raise
     if child is not None:
         got = child.result()
         drawn.update(got if got is not None else _draw(figures, theirs))
@@ -269,7 +274,11 @@ def _draw_split(
 
 
 class _FigureChild:
-    """A forked child that draws ``jobs`` (:func:`_draw`) and hands over the files' names."""
+    """A forked child that draws ``jobs`` (:func:`_draw`) and hands over the files' names.
+
+    It holds what the parent had open at the fork, such as the recording process's stdin: that
+    process sees the end of its levels once this child has ended too (after its figures).
+    """
 
     def __init__(self, figures: _Figures, jobs: _Jobs) -> None:
         ctx = multiprocessing.get_context("fork")
@@ -279,6 +288,12 @@ class _FigureChild:
         )
         self._proc.start()
         child_end.close()
+
+    def kill(self) -> None:
+        """End the child at once (what it has not drawn is not drawn)."""
+        self._conn.close()
+        self._proc.kill()
+        self._proc.join()
 
     def result(self, timeout_s: float = 600.0) -> dict[str, list[Path]] | None:
         """The files of each job, or None when the child failed (or took ``timeout_s``)."""
@@ -299,6 +314,7 @@ class _FigureChild:
 
 def _child_draws(figures: _Figures, jobs: _Jobs, conn: Connection, parent_pid: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to take
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the command line's handler
     die_with_parent(parent_pid)
     try:
         drawn: dict[str, list[Path]] | str = _draw(figures, jobs)

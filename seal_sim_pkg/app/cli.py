@@ -1131,6 +1131,10 @@ def _exit_without_teardown(code: int) -> None:
     main = threading.main_thread()
     if any(t is not main and not t.daemon and t.is_alive() for t in threading.enumerate()):
         sys.exit(code)
+    # the command is done: a late stop signal must not end it on the way out with another code
+    # (at its own exit Python gives the signals back their default action, which is to die)
+    for stop in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(stop, signal.SIG_IGN)
     # what was registered to run at exit (logging's flush, multiprocessing's joins, weakref
     # finalizers such as temporary folders' removal) runs as at a normal exit; CPython has no
     # public call for it
@@ -1144,8 +1148,14 @@ def _exit_without_teardown(code: int) -> None:
 
 def console_main() -> None:
     """The ``seal-rig`` executable: :func:`main` on ``sys.argv``, then exit with its code."""
-    code = main()
-    if sys.argv[1:2] and sys.argv[1] in FAST_EXIT_COMMANDS:
+    fast = bool(sys.argv[1:2]) and sys.argv[1] in FAST_EXIT_COMMANDS
+    try:
+        code = main()
+    except SystemExit as exc:  # a SIGTERM's 128 + 15, once the nodes have stopped
+        if not (fast and isinstance(exc.code, int)):
+            raise
+        code = exc.code
+    if fast:
         _exit_without_teardown(code)
     sys.exit(code)
 

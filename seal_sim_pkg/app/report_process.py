@@ -35,7 +35,15 @@ TERM_WAIT_S = 3.0
 
 
 class ReportProcessError(RuntimeError):
-    """The report process failed (its error's text) or ended without a summary."""
+    """The report process failed (its error's text) or ended without a summary.
+
+    ``reported``: the child's analysis raised it and said so (where it ended with no answer,
+    False: the report may be written elsewhere).
+    """
+
+    def __init__(self, message: str, reported: bool) -> None:
+        super().__init__(message)
+        self.reported = reported
 
 
 class ReportProcess:
@@ -46,8 +54,10 @@ class ReportProcess:
 
     def __init__(self) -> None:
         self._out_dir: Path | None = None  # the report's folder, once asked for
+        self._answered = False  # the child has sent its summary or its error
         argv, env, cwd = interpreter_command(_CODE, str(os.getpid()))
-        # a process group of its own: ending it ends its bag reader and recording processes too
+        # a session (and process group) of its own: ending the group ends its bag reader and
+        # recording processes too; a terminal's Ctrl-C does not reach it (the caller's to take)
         self._popen: subprocess.Popen[str] = subprocess.Popen(
             argv,
             stdin=subprocess.PIPE,
@@ -55,7 +65,7 @@ class ReportProcess:
             env=env,
             cwd=cwd,
             text=True,
-            process_group=0,
+            start_new_session=True,
         )
 
     def analyze(
@@ -98,20 +108,29 @@ class ReportProcess:
         except OSError:  # the child is gone: its exit code below
             pass
         for line in stdout:
-            msg = json.loads(line)
+            try:
+                msg = json.loads(line)
+            except ValueError:
+                msg = None
+            if not isinstance(msg, dict):  # not an answer (the channel is the child's alone)
+                print(f"report process: {line.rstrip()}", file=sys.stderr)
+                continue
             if "progress" in msg:
                 if progress is not None:
                     progress(*msg["progress"])
-            elif "summary" in msg:
+                continue
+            self._answered = True
+            if "summary" in msg:
                 return dict(msg["summary"])
-            elif msg.get("error") == "OSError":
+            if msg.get("error") == "OSError":
                 if msg["errno"] is None:
                     raise OSError(msg["message"])
                 raise OSError(msg["errno"], msg["strerror"], msg["filename"])
-            else:
-                raise ReportProcessError(msg.get("message", repr(msg)))
+            raise ReportProcessError(msg.get("message", repr(msg)), reported=True)
         code = self._popen.wait()
-        raise ReportProcessError(f"the report process ended (exit code {code}) with no report")
+        raise ReportProcessError(
+            f"the report process ended (exit code {code}) with no report", reported=False
+        )
 
     def close(self) -> None:
         """End the child if it still runs (with the processes it started), and wait for it.
@@ -120,6 +139,9 @@ class ReportProcess:
         processes and removes the unfinished ``recording.rrd``; what is left after
         :data:`TERM_WAIT_S` is killed with its process group, and the recording removed here.
         """
+        if self._answered:  # it ends by itself once it has answered
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self._popen.wait(TERM_WAIT_S)
         if self._popen.poll() is None:
             self._popen.terminate()
             with contextlib.suppress(subprocess.TimeoutExpired):  # killed below
@@ -163,8 +185,10 @@ def _serve() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the caller's to take
     # asked to stop (or the caller died): unwind, so that the analysis ends what it started
     signal.signal(signal.SIGTERM, _stop)
-    # the answers on a descriptor of their own: whatever prints goes to stderr
+    # the answers on a descriptor of their own: whatever prints goes to stderr, this process's
+    # and its children's (descriptor 1 is stderr from here on)
     channel = os.fdopen(os.dup(sys.stdout.fileno()), "w")
+    os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
     sys.stdout = sys.stderr
     from seal_monitor_pkg.core.offline import analyze_to_dir
 
@@ -181,19 +205,18 @@ def _serve() -> None:
             title=req["title"],
             progress=lambda fraction, data_s: _send(channel, {"progress": [fraction, data_s]}),
         )
+        answer: dict[str, Any] = {"summary": summary}
     except OSError as exc:
-        _send(
-            channel,
-            {
-                "error": "OSError",
-                "errno": exc.errno,
-                "strerror": exc.strerror,
-                "filename": None if exc.filename is None else str(exc.filename),
-                "message": str(exc),
-            },
-        )
-        return
+        answer = {
+            "error": "OSError",
+            "errno": exc.errno,
+            "strerror": exc.strerror,
+            "filename": None if exc.filename is None else str(exc.filename),
+            "message": str(exc),
+        }
     except Exception as exc:
-        _send(channel, {"error": type(exc).__name__, "message": f"{type(exc).__name__}: {exc}"})
-        return
-    _send(channel, {"summary": summary})
+        answer = {"error": type(exc).__name__, "message": f"{type(exc).__name__}: {exc}"}
+    _send(channel, answer)
+    # answered, the work's processes joined: no teardown (a stop signal now finds it gone)
+    sys.stderr.flush()
+    os._exit(0)

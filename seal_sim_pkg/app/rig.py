@@ -382,6 +382,8 @@ def _add_report(
                     bag_dir, out_dir, monitor_config, seal, title, progress
                 )
             except ReportProcessError as exc:
+                if exc.reported:  # the analysis itself failed: once is enough
+                    raise
                 print(
                     f"seal-rig run: the report process failed ({exc}); writing it here",
                     file=sys.stderr,
@@ -392,7 +394,7 @@ def _add_report(
             offline = analyze_to_dir(
                 bag_dir, out_dir, monitor_config, seal, title=title, progress=progress
             )
-    except OSError as exc:  # the disk that filled up under the bag takes no report either
+    except (OSError, ReportProcessError) as exc:  # a full disk, an analysis that failed
         summary["report_error"] = str(exc)
         print(f"seal-rig run: the report could not be written: {exc}", file=sys.stderr)
         offline = {}

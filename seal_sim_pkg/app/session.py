@@ -59,8 +59,8 @@ __all__ = ["AlarmChange", "RigSession", "free_domain"]
 #: reaches the end of the last block streamed, this long at most (s; its status comes every
 #: 0.2 s) ...
 MONITOR_CATCH_UP_MAX_S = 1.0
-#: ... and at least this long (s): the session's listener takes the last ground truth, whose end
-#: is the mark
+#: ... and until the ground truth has not grown for this long (s): the session's listener has
+#: taken the last of it, whose end is the mark
 MONITOR_CATCH_UP_MIN_S = 0.1
 
 
@@ -317,12 +317,15 @@ class RigSession:
         mon = self.procs.get(NODE_MONITOR)
         if mon is None or not mon.alive():
             return
-        t0 = time.monotonic()
-        while (waited := time.monotonic() - t0) < MONITOR_CATCH_UP_MAX_S:
+        t0 = changed = time.monotonic()
+        last = self.data_time()
+        while (now := time.monotonic()) - t0 < MONITOR_CATCH_UP_MAX_S:
             self.poll()
+            if (mark := self.data_time()) != last:  # the listener still takes ground truth
+                last, changed = mark, now
             seen = float(self._last_alarm_values.get("data_time_s", "nan"))
             # the status gives the data time to the microsecond (docs/interfaces.md)
-            if waited >= MONITOR_CATCH_UP_MIN_S and seen >= self.data_time() - 1e-5:
+            if now - changed >= MONITOR_CATCH_UP_MIN_S and seen >= mark - 1e-5:
                 return
             time.sleep(0.01)
 
