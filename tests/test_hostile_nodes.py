@@ -21,6 +21,7 @@ from std_srvs.srv import SetBool
 
 from seal_sim_pkg import Simulation
 from seal_sim_pkg.core.rig import frame_series
+from seal_sim_pkg.interface.contract import SIMULATOR_HARDWARE_ID
 from seal_sim_pkg.ros.blocks import pack_block
 from seal_sim_pkg.ros.qos import alarm_subscriber_qos, block_qos, service_qos
 from seal_sim_pkg.testing import BIN, Listener, NodeProcess
@@ -184,7 +185,14 @@ def test_parameters_integers_for_doubles_unknown_names_and_a_service_storm(ros_e
             ) as sim,
             _monitor(ros_env, tmp_path),
         ):
-            L.wait_for(lambda: len(diags) > 0, timeout=90, what="the simulator streaming")
+            # the simulator's own diagnostics (the monitor publishes on /diagnostics too)
+            L.wait_for(
+                lambda: any(
+                    st.hardware_id == SIMULATOR_HARDWARE_ID for _, d in diags for st in d.status
+                ),
+                timeout=90,
+                what="the simulator streaming",
+            )
             assert "shaft_sped" in sim.log() and "does not have" in sim.log()
             # run time: `ros2 param set /simulator shaft_speed 1100` sends an integer
             res = _set(L, "simulator", "shaft_speed", 1100, ParameterType.PARAMETER_INTEGER)
