@@ -330,7 +330,7 @@ def _live_summary(
         "exit_codes": codes,
         # the data time the live monitor had analysed when it was stopped: the end of the last
         # block streamed, unless it fell more than a second behind (RigSession.stop)
-        "monitor_data_time_s": _float_or_none(rig.monitor_values.get("data_time_s")),
+        "monitor_data_time_s": (seen if math.isfinite(seen := rig.monitor_data_time()) else None),
         # as seen by this process; replaced by the bag's when recorded
         "live_alarm_events": [
             {"level": a.level_name, "data_time_s": a.t, "message": a.message} for a in rig.alarms
@@ -339,15 +339,6 @@ def _live_summary(
         # the recorder could not write everything (a full disk): the bag holds less than the run
         "record_incomplete": rig.record_incomplete(),
     }
-
-
-def _float_or_none(text: str | None) -> float | None:
-    """``text`` as a finite float, else None (JSON has no nan)."""
-    try:
-        value = float(text) if text is not None else math.nan
-    except ValueError:
-        return None
-    return value if math.isfinite(value) else None
 
 
 def _add_report(

@@ -300,8 +300,7 @@ class ScenarioRun:
         end = time.monotonic() + timeout_s
         while time.monotonic() < end:
             self.rig.poll()
-            seen = float(self.rig.monitor_values.get("data_time_s", "nan"))
-            if seen + self._offset >= t - 0.05:
+            if self.rig.monitor_data_time() + self._offset >= t - 0.05:
                 return
             time.sleep(0.02)
 

@@ -323,7 +323,7 @@ class RigSession:
             self.poll()
             if (mark := self.data_time()) != last:  # the listener still takes ground truth
                 last, changed = mark, now
-            seen = float(self._last_alarm_values.get("data_time_s", "nan"))
+            seen = self.monitor_data_time()
             # the status gives the data time to the microsecond (docs/interfaces.md)
             if now - changed >= MONITOR_CATCH_UP_MIN_S and seen >= mark - 1e-5:
                 return
@@ -412,6 +412,13 @@ class RigSession:
     def monitor_values(self) -> dict[str, str]:
         """The values of the monitor's latest status."""
         return self._last_alarm_values
+
+    def monitor_data_time(self) -> float:
+        """The data time the monitor's latest status says it has analysed up to, nan before."""
+        try:
+            return float(self._last_alarm_values.get("data_time_s", "nan"))
+        except ValueError:  # not a number: as if not said
+            return math.nan
 
     def data_time(self) -> float:
         """The latest data time of the ground truth (the end of its last block), nan before."""
