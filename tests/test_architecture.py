@@ -206,6 +206,15 @@ def test_the_stream_contract_is_spelled_in_one_module_only():
 
 
 @pytest.mark.slow  # a fresh interpreter imports and runs the stack
+def _python(code: str, timeout: float) -> subprocess.CompletedProcess[str]:
+    """``code`` run by a new interpreter in the repository; it must exit 0."""
+    r = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout, cwd=REPO
+    )
+    assert r.returncode == 0, r.stderr
+    return r
+
+
 def test_the_public_api_imports_without_ros():
     code = (
         "import sys\n"
@@ -219,10 +228,7 @@ def test_the_public_api_imports_without_ros():
         "s = Simulation(p).run()\n"
         "print(len(s) > 0, SealAnalyser(MonitorSettings()).status().level)\n"
     )
-    r = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=REPO
-    )
-    assert r.returncode == 0, r.stderr
+    r = _python(code, timeout=300)
     assert r.stdout.split() == ["True", "3"]
 
 
@@ -231,10 +237,7 @@ def test_importing_the_monitor_does_not_load_the_physics_kernels():
         "import sys, seal_monitor_pkg, seal_sim_pkg.interface.contract; "
         "print('numba' in sys.modules)"
     )
-    r = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=REPO
-    )
-    assert r.returncode == 0, r.stderr
+    r = _python(code, timeout=120)
     assert r.stdout.strip() == "False"
 
 
@@ -250,10 +253,7 @@ def test_the_figure_workers_of_simulate_carry_neither_numba_nor_the_kernels():
         "from seal_sim_pkg.app import plots\n"
         "print('numba' in sys.modules, 'seal_sim_pkg.core.kernels' in sys.modules)\n"
     )
-    r = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=REPO
-    )
-    assert r.returncode == 0, r.stderr
+    r = _python(code, timeout=120)
     assert r.stdout.split() == ["False", "False", "False", "False"]
 
 
@@ -297,10 +297,7 @@ def test_the_rig_and_its_reports_import_and_run_without_the_viewer(tmp_path):
         "except ViewerUnavailableError as exc:\n"
         "    print('unavailable:', exc)\n"
     )
-    r = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=REPO
-    )
-    assert r.returncode == 0, r.stderr
+    r = _python(code, timeout=300)
     lines = r.stdout.splitlines()
     assert lines[0] == "None"  # no recording.rrd, and no error: the report goes on
     assert "pip install" in lines[1] and "rerun-sdk" in lines[1]
