@@ -205,7 +205,6 @@ def test_the_stream_contract_is_spelled_in_one_module_only():
     assert not found, "stream contract names outside interface/contract.py:\n" + "\n".join(found)
 
 
-@pytest.mark.slow  # a fresh interpreter imports and runs the stack
 def _python(code: str, timeout: float) -> subprocess.CompletedProcess[str]:
     """``code`` run by a new interpreter in the repository; it must exit 0."""
     r = subprocess.run(
@@ -215,6 +214,7 @@ def _python(code: str, timeout: float) -> subprocess.CompletedProcess[str]:
     return r
 
 
+@pytest.mark.slow  # a fresh interpreter imports and runs the stack
 def test_the_public_api_imports_without_ros():
     code = (
         "import sys\n"
