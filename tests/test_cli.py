@@ -2,6 +2,7 @@
 
 import contextlib
 import json
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -153,12 +154,10 @@ def test_figure_workers_stop_on_terminate_with_the_command_lines_sigterm_handler
     import time
 
     from seal_sim_pkg.app import plots  # noqa: F401  (the workers' import, done once here)
-    from seal_sim_pkg.app.cli import FigureWorkers
+    from seal_sim_pkg.app.cli import FigureWorkers, terminated
 
-    def terminated(signum, frame):
-        raise SystemExit(128 + signum)
-
-    previous = signal.signal(signal.SIGTERM, terminated)
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    signal.signal(signal.SIGTERM, terminated)
     try:
         t0 = time.monotonic()
         for _ in range(20):
@@ -170,7 +169,8 @@ def test_figure_workers_stop_on_terminate_with_the_command_lines_sigterm_handler
         with pytest.raises(KeyError):
             pool.files(timeout_s=60.0)
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def test_a_dead_figure_worker_is_an_error_at_once_not_a_wait():
@@ -335,6 +335,56 @@ def test_figure_workers_end_when_the_run_is_killed_outright(tmp_path):
         for pid in workers:
             with contextlib.suppress(ProcessLookupError):
                 os.kill(pid, signal.SIGKILL)
+
+
+_SIGTERM_SCRIPT = """
+import ctypes, os, signal, sys, time
+from pathlib import Path
+from seal_sim_pkg.app import cli
+
+signal.signal(signal.SIGTERM, cli.terminated)
+sys.unraisablehook = cli._unraisable
+out = Path(sys.argv[1])
+
+
+@ctypes.CFUNCTYPE(None)
+def called_from_c():  # numba's compiler calls llvmlite's object cache so
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(1)  # the handler runs here: its SystemExit is "ignored" by ctypes
+
+
+try:
+    if sys.argv[2] == "in_a_callback_from_c":
+        called_from_c()
+    else:
+        os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(30)  # (the SIGTERM ends this)
+    (out / "slept").write_text("the SIGTERM was lost")
+finally:  # the nodes stopped in order: a Ctrl-C and a SIGTERM on top change nothing
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGINT):
+        os.kill(os.getpid(), sig)
+        time.sleep(0.05)
+    (out / "stopped").write_text("to the end")
+"""
+
+
+@pytest.mark.parametrize("where", ["in_python", "in_a_callback_from_c"])
+def test_a_sigterm_ends_the_command_and_stop_signals_after_it_are_the_same_request(tmp_path, where):
+    """The command line's SIGTERM handler: exit 128 + 15 once the finally blocks have run to
+    their end, whatever Ctrl-C or SIGTERM arrives meanwhile (a Ctrl-C there once ended
+    `seal-rig run` with 130 and another message); a SIGTERM handled inside a callback from C,
+    where its SystemExit is swallowed, still ends the command (`simulate` ran on and failed on
+    its killed figure workers)."""
+    r = subprocess.run(
+        [sys.executable, "-c", _SIGTERM_SCRIPT, str(tmp_path), where],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 128 + signal.SIGTERM, r.stderr
+    assert "Traceback" not in r.stderr and "KeyboardInterrupt" not in r.stderr, r.stderr
+    assert (tmp_path / "stopped").read_text() == "to the end"
+    assert not (tmp_path / "slept").exists()
 
 
 _EXIT_SCRIPT = """

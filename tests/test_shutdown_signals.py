@@ -69,6 +69,16 @@ def _signals(proc: subprocess.Popen, plan: list[tuple[float, int]]) -> None:
         proc.send_signal(sig)
 
 
+def _storm(proc: subprocess.Popen, signals: tuple[int, ...], every_s: float, for_s: float) -> None:
+    """``signals`` in turn every ``every_s`` until ``proc`` has exited (at most ``for_s``)."""
+    deadline = time.monotonic() + for_s
+    n = 0
+    while proc.poll() is None and time.monotonic() < deadline:
+        proc.send_signal(signals[n % len(signals)])  # (nothing once it has exited)
+        n += 1
+        time.sleep(every_s)
+
+
 def _finish(proc: subprocess.Popen, timeout: float = 120) -> tuple[str, str]:
     try:
         return proc.communicate(timeout=timeout)
@@ -153,17 +163,23 @@ def test_a_ctrl_c_while_the_report_is_written_ends_the_report_and_keeps_the_run(
 
 
 def test_seal_rig_run_takes_sigterm_and_a_ctrl_c_while_it_stops(tmp_path):
-    """systemd / a CI timeout: SIGTERM; a Ctrl-C on top while the nodes stop."""
+    """systemd / a CI timeout: SIGTERM; Ctrl-Cs on top while the nodes stop, and after.
+
+    The same request, to the end: a Ctrl-C every 50 ms until the command has exited, so that
+    some land after the nodes have stopped (one there once ended it with 130, as if before the
+    stream; a SIGTERM held during the stop hid that). A SIGTERM on top: tests/test_cli.py.
+    """
     out = tmp_path / "run"
     proc = _start(["run", "set2_heavy_contact", "--duration", "600", "--out", str(out)])
     try:
         wait_until(lambda: _streaming(out / "logs"), 240, "the stream")
         time.sleep(2.5)
-        _signals(proc, [(0.0, signal.SIGTERM), (0.5, signal.SIGINT), (1.2, signal.SIGTERM)])
+        proc.send_signal(signal.SIGTERM)
+        _storm(proc, (signal.SIGINT,), every_s=0.05, for_s=30.0)
     finally:
         stdout, stderr = _finish(proc)
     assert proc.returncode == 128 + signal.SIGTERM, stdout + stderr
-    assert "Traceback" not in stderr, stderr
+    assert "Traceback" not in stderr and "interrupted" not in stderr, stderr
     _assert_nodes_stopped_cleanly(out / "logs", ("simulator", "monitor", "recorder"))
     _assert_bag_closed(out / "bag")
 

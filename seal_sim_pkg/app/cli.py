@@ -540,7 +540,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     try:
         summary = run_rig(args.config, args.duration, out, overrides, domain_id=args.domain)
     except KeyboardInterrupt:
-        print("seal-rig run: interrupted before the stream started; nodes stopped", file=sys.stderr)
+        print("seal-rig run: interrupted; nodes stopped", file=sys.stderr)
         return 130
     print(f"run: {summary['stop_reason']} at rig time {summary['rig_time_s']:.3f} s")
     if summary["h_min_over_C0_min"] is not None:
@@ -1098,11 +1098,9 @@ def main(argv: list[str] | None = None) -> int:
         argv = ["sweep-plot", *argv[2:]]
     args = parser.parse_args(argv)
 
-    def terminated(signum: int, frame: Any) -> None:
-        raise SystemExit(128 + signum)  # the finally blocks stop the nodes in order
-
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, terminated)
+        sys.unraisablehook = _unraisable
     try:
         return int(args.func(args))
     except _input_errors() as exc:  # bad input, named: before anything runs
@@ -1111,6 +1109,44 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # the outputs cannot be written (disk full, folder gone, ...)
         print(f"seal-rig {args.command}: error: {exc}", file=sys.stderr)
         return 2
+
+
+class Terminated(SystemExit):
+    """The SystemExit of a stop signal: code ``128 + signum``."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(128 + signum)
+        self.signum = signum
+
+
+def terminated(signum: int, frame: Any) -> None:
+    """The command line's SIGTERM handler: the command ends with ``128 + signum``.
+
+    The SystemExit unwinds the command, its ``finally`` blocks stop the nodes in order. A Ctrl-C
+    or a SIGTERM from then on is the same request: ignored, so that it neither interrupts those
+    blocks nor changes the exit code.
+    """
+    for stop in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(stop, signal.SIG_IGN)
+    raise Terminated(signum)
+
+
+def _unraisable(hook: Any) -> None:
+    """``sys.unraisablehook``: a stop signal's SystemExit that C code swallowed comes again.
+
+    Python runs a signal handler at the next bytecode, which may be in a callback from C: numba's
+    compiler calls llvmlite's object-cache callback through ctypes, and an exception raised there
+    is "ignored". The SIGTERM would be lost (and set aside by then) and the command run on; it is
+    sent again a moment later, once the C code has returned (from a thread: delivered at once,
+    it could be handled in this hook, which swallows too).
+    """
+    if isinstance(hook.exc_value, Terminated):
+        signal.signal(hook.exc_value.signum, terminated)
+        again = threading.Timer(0.01, os.kill, (os.getpid(), hook.exc_value.signum))
+        again.daemon = True
+        again.start()
+        return
+    sys.__unraisablehook__(hook)
 
 
 #: commands whose process ends without the interpreter's teardown (``os._exit`` once every output

@@ -141,6 +141,7 @@ def run_rig(
         with contextlib.suppress(OSError):
             reports.append(ReportProcess())
 
+    streamed = False  # the stream ended by its duration or a Ctrl-C (not by an exception)
     try:
         try:
             rig.start()
@@ -152,9 +153,14 @@ def run_rig(
             sim_t, stop_reason = _stream(
                 rig, params, duration_s, out_dir, lambda: interrupted, start_report_process
             )
+            streamed = True
         finally:
             codes = rig.stop()
-            signal.signal(signal.SIGINT, _sigint_in_report)
+            # a SIGTERM's SystemExit (or an error) ends the run here, with no report: a Ctrl-C
+            # from now on is not one during a report (the command line's SIGTERM handler has
+            # set SIGINT and SIGTERM aside as the same request)
+            if streamed:
+                signal.signal(signal.SIGINT, _sigint_in_report)
         return _finish_run(
             rig,
             cfg.stem,
@@ -168,7 +174,8 @@ def run_rig(
             reports[0] if reports else None,
         )
     finally:
-        signal.signal(signal.SIGINT, old)
+        if signal.getsignal(signal.SIGINT) in (_sigint, _sigint_in_report):
+            signal.signal(signal.SIGINT, old)  # (not once a SIGTERM has set it aside)
         for report in reports:
             report.close()
 
