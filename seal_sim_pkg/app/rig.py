@@ -141,7 +141,6 @@ def run_rig(
         with contextlib.suppress(OSError):
             reports.append(ReportProcess())
 
-    streamed = False  # the stream ended by its duration or a Ctrl-C (not by an exception)
     try:
         try:
             rig.start()
@@ -153,14 +152,12 @@ def run_rig(
             sim_t, stop_reason = _stream(
                 rig, params, duration_s, out_dir, lambda: interrupted, start_report_process
             )
-            streamed = True
         finally:
             codes = rig.stop()
-            # a SIGTERM's SystemExit (or an error) ends the run here, with no report: a Ctrl-C
-            # from now on is not one during a report (the command line's SIGTERM handler has
-            # set SIGINT and SIGTERM aside as the same request)
-            if streamed:
-                signal.signal(signal.SIGINT, _sigint_in_report)
+        # the stream ended by its duration or a Ctrl-C: the report's Ctrl-C from here on (a
+        # SIGTERM's SystemExit, or an error, ends the run above with no report; the command
+        # line's SIGTERM handler has set SIGINT and SIGTERM aside as the same request)
+        signal.signal(signal.SIGINT, _sigint_in_report)
         return _finish_run(
             rig,
             cfg.stem,
