@@ -137,6 +137,31 @@ def test_the_figures_drawn_in_a_forked_child_are_those_drawn_here(bag, tmp_path,
         assert (tmp_path / "split" / name).read_bytes() == (tmp_path / "here" / name).read_bytes()
 
 
+@pytest.mark.slow  # two reports with their figures: 4-6 s (make test)
+@pytest.mark.parametrize("reader_process", [False, True], ids=["rrd_beside", "rrd_after"])
+def test_the_report_links_the_files_its_folder_holds_once_written(bag, tmp_path, reader_process):
+    """summary.json and recording.rrd are in the folder before the page that links them.
+
+    (The page linked what was there when it was written: the recording process's file only if
+    that had begun it, summary.json only in a folder analysed before.)
+    """
+    import re
+
+    from seal_monitor_pkg.core.pages import RUN_FILES
+
+    out = tmp_path / "out"
+    summary = analyze_to_dir(bag, out, None, SEAL, title="t", reader_process=reader_process)
+    assert summary["recording"] == str((out / "recording.rrd").resolve())
+    page = (out / "report.html").read_text(encoding="utf-8")
+    files = re.search(r'<ul class="files">(.*?)</ul>', page)
+    assert files, "no Files list"
+    linked = re.findall(r'<a href="([^"]+)">', files.group(1))
+    assert linked == ["summary.json", "recording.rrd"]
+    # and what it links is what the folder holds of the run's files
+    assert linked == [n for n, _ in RUN_FILES if (out / n.rstrip("/")).exists()]
+    assert json.loads((out / "summary.json").read_text())["report"] == summary["report"]
+
+
 def test_a_figure_child_that_dies_leaves_its_figures_to_the_parent(bag, tmp_path, monkeypatch):
     from seal_monitor_pkg.core import report
 

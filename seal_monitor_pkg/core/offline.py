@@ -489,12 +489,24 @@ def _analyze_report(
     summary = run_summary(run, settings, result)
     summary["bag_damaged"] = run.damaged
     summary["timeline"] = timeline
+
+    def files_in_place(files: list[Path]) -> None:
+        # the run's files before the page that links those in the folder (not a race with
+        # the recording's process): the recording ended, summary.json written
+        summary["report"] = [str(p) for p in files]
+        summary["recording"] = recording.result()
+        (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+
     # the offline levels end the recording (docs/viewing.md); handed over once the report's
     # figure child is forked (the hand-over is a thread)
-    files = write_report(
-        run, settings, result, summary, out, title, before_drawing=lambda: recording.levels(summary)
+    write_report(
+        run,
+        settings,
+        result,
+        summary,
+        out,
+        title,
+        before_drawing=lambda: recording.levels(summary),
+        before_page=files_in_place,
     )
-    summary["report"] = [str(p) for p in files]
-    summary["recording"] = recording.result()
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary

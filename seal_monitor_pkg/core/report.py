@@ -162,15 +162,21 @@ def write_report(
     out_dir: Path,
     title: str = "",
     before_drawing: Callable[[], None] | None = None,
+    before_page: Callable[[list[Path]], None] | None = None,
 ) -> list[Path]:
     """Write the PNGs and report.html into ``out_dir``; returns the files.
 
     The figures are drawn in two processes where a fork is safe (this process has no other
     thread and no ROS in it): a forked child draws :data:`CHILD_FIGURES`; the files are the same.
     ``before_drawing`` is called once the child is started (what starts a thread, after it).
+    ``before_page`` is called with the report's files (the figures, then report.html) once the
+    figures are drawn, before report.html is written: the page links the run's files that are in
+    ``out_dir`` then (:data:`.pages.RUN_FILES`), so what it should link must be written by then.
     """
     with matplotlib.rc_context(STYLE):
-        return _write_report(run, settings, result, summary, Path(out_dir), title, before_drawing)
+        return _write_report(
+            run, settings, result, summary, Path(out_dir), title, before_drawing, before_page
+        )
 
 
 #: the figures a forked child draws (:func:`write_report`): about half of the figures' CPU
@@ -188,13 +194,14 @@ def _write_report(
     out_dir: Path,
     title: str,
     before_drawing: Callable[[], None] | None,
+    before_page: Callable[[list[Path]], None] | None,
 ) -> list[Path]:
     dg: RunDigest = result["digest"]
     figures = _Figures(run, settings, result, summary, out_dir, title)
     if dg.samples["tilt"] == 0:  # no figures; the page says so
         if before_drawing is not None:
             before_drawing()
-        figures.index()
+        figures.index(before_page)
         return figures.files
     sig, c0 = settings.surface_sigma, settings.clearance
     jobs: _Jobs = [
@@ -232,7 +239,7 @@ def _write_report(
     jobs += [("meters.png", figures.meters), ("alarms.png", figures.alarms)]
     drawn = _draw_split(figures, jobs, before_drawing)
     figures.files = [p for name, _ in jobs for p in drawn.get(name, [])]
-    figures.index()
+    figures.index(before_page)
     return figures.files
 
 
@@ -554,8 +561,13 @@ class _Figures:
             top=0.8 if ax_n is ax else 0.86,
         )
 
-    def index(self) -> None:
-        """report.html: headline figures, alarm events, figures (:func:`pages.run_report`)."""
+    def index(self, before_page: Callable[[list[Path]], None] | None = None) -> None:
+        """report.html: headline figures, alarm events, figures (:func:`pages.run_report`).
+
+        ``before_page``: as :func:`write_report`'s.
+        """
+        if before_page is not None:
+            before_page([*self.files, self.out / "report.html"])
         self.files.append(
             _write_page(
                 self.out,
