@@ -119,7 +119,7 @@ def _plot_meters(
 
 
 def _write_page(
-    out: Path,
+    path: Path,
     summary: dict[str, Any],
     figures: list[Path],
     title: str,
@@ -127,7 +127,10 @@ def _write_page(
     settings: MonitorSettings,
     truth: list[dict[str, str]],
 ) -> Path:
-    """report.html: headline figures, alarm events, figures (:func:`pages.run_report`)."""
+    """``path`` (report.html): headline figures, alarm events, figures (:func:`pages.run_report`).
+
+    Its Files list links the run's files in its folder.
+    """
     setpoints = {
         ind: (
             float(settings.indicator_value(ind, "alert")),
@@ -137,8 +140,8 @@ def _write_page(
         if settings.enabled(ind)
     }
     change = _operating_change(truth)
-    doc = pages.run_report(summary, figures, title, events, setpoints, change, out)
-    return pages.write_page(out / "report.html", doc)
+    doc = pages.run_report(summary, figures, title, events, setpoints, change, path.parent)
+    return pages.write_page(path, doc)
 
 
 def _operating_change(truth: list[dict[str, str]]) -> str:
@@ -566,11 +569,12 @@ class _Figures:
 
         ``before_page``: as :func:`write_report`'s.
         """
+        path = self.out / "report.html"
         if before_page is not None:
-            before_page([*self.files, self.out / "report.html"])
+            before_page([*self.files, path])
         self.files.append(
             _write_page(
-                self.out,
+                path,
                 self.summary,
                 self.files,
                 self.title,
