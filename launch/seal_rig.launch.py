@@ -15,7 +15,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from launch import LaunchDescription
-from seal_sim_pkg.app.launch_setup import ARGUMENTS, rig_launch
+from seal_sim_pkg.app.launch_setup import ARGUMENTS, rig_launch, sigint_through_launch_loop
 
 
 def _rig(context):
@@ -35,6 +35,9 @@ def _rig(context):
 
 
 def generate_launch_description():
+    # a Ctrl-C or `timeout -s INT` reaches launch through its event loop only: Python's
+    # KeyboardInterrupt, raised as well, could leave launch waiting for good after its nodes
+    sigint_through_launch_loop()
     return LaunchDescription(
         [
             *(

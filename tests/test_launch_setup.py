@@ -215,3 +215,75 @@ def test_the_entry_module_names_the_nodes():
         [sys.executable, "-m", "seal_sim_pkg.ros.entry"], capture_output=True, text=True, cwd=REPO
     )
     assert res.returncode == 1 and "simulator,monitor,recorder" in res.stderr
+
+
+#: an event loop that takes SIGINT through a wakeup fd, as launch's does, under a storm of them
+LAUNCH_LOOP = r"""
+import asyncio, os, signal, socket, sys, threading
+from seal_sim_pkg.app.launch_setup import sigint_through_launch_loop
+
+if sys.argv[1] == "user handler":
+    signal.signal(signal.SIGINT, lambda s, f: print("user handler", flush=True))
+in_thread = []
+worker = threading.Thread(target=lambda: in_thread.append(sigint_through_launch_loop()))
+worker.start()
+worker.join()
+print("from a thread", in_thread[0])
+print("installed", sigint_through_launch_loop())
+print("installed again", sigint_through_launch_loop())
+loop = asyncio.new_event_loop()
+read, write = socket.socketpair()
+read.setblocking(False)
+write.setblocking(False)
+signal.set_wakeup_fd(write.fileno())
+seen = []
+loop.add_reader(read.fileno(), lambda: seen.extend(read.recv(4096)))
+
+
+async def storm():
+    for _ in range(200):
+        os.kill(os.getpid(), signal.SIGINT)
+        await asyncio.sleep(0)
+    await asyncio.sleep(0.2)
+
+
+try:
+    loop.run_until_complete(storm())
+except KeyboardInterrupt:
+    print("KeyboardInterrupt")
+print("through the loop", len(seen), set(seen) == {signal.SIGINT}, flush=True)
+"""
+
+
+def test_sigint_reaches_launch_through_its_loop_alone():
+    """After the launch file's call, a SIGINT raises no KeyboardInterrupt in ``ros2 launch``'s
+    process (which can strike inside asyncio and leave launch waiting for good after its
+    nodes): launch's loop still gets every one through the wakeup fd."""
+    res = subprocess.run(
+        [sys.executable, "-c", LAUNCH_LOOP, "default"],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=60,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    lines = res.stdout.splitlines()
+    assert lines[:3] == ["from a thread False", "installed True", "installed again False"], lines
+    assert "KeyboardInterrupt" not in res.stdout and "Traceback" not in res.stderr, res
+    count, every = lines[3].split()[-2:]
+    assert lines[3].startswith("through the loop") and every == "True", lines
+    assert 0 < int(count) <= 200, lines  # signals pending together are delivered once
+
+
+def test_a_sigint_handler_of_launch_s_user_is_left_in_place():
+    res = subprocess.run(
+        [sys.executable, "-c", LAUNCH_LOOP, "user handler"],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=60,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    lines = res.stdout.splitlines()
+    assert lines[:3] == ["from a thread False", "installed False", "installed again False"], lines
+    assert lines.count("user handler") > 0 and "KeyboardInterrupt" not in res.stdout, lines

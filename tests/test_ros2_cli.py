@@ -429,6 +429,12 @@ PLANS = {
         (0.8, "nodes", signal.SIGINT),
         (1.5, "nodes", signal.SIGINT),
     ],
+    # SIGINTs to launch itself, one every 2 ms for 1 s: Python's KeyboardInterrupt, raised by
+    # each, could strike inside launch's asyncio loop and leave launch waiting for good after
+    # its nodes had ended (a lost wakeup: 16 of 20 launches of three `sleep` hung so)
+    "a SIGINT to launch every 2 ms for 1 s": [
+        (i * 0.002, "launch", signal.SIGINT) for i in range(500)
+    ],
     # launch escalating to SIGTERM while the nodes stop
     "SIGINT, then SIGTERM": [(0.0, "group", signal.SIGINT), (0.2, "nodes", signal.SIGTERM)],
     # systemd's stop: SIGTERM to every process (launch itself cancels and leaves them)

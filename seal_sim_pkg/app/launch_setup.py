@@ -32,6 +32,8 @@ from __future__ import annotations
 
 import math
 import re
+import signal
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -55,7 +57,7 @@ from ..interface.files import config_dir, load_ros_parameters, preset_path
 from ..interface.paramspec import ParameterError
 from .monitor_overrides import check_monitor_overrides, flat_parameters
 
-__all__ = ["ARGUMENTS", "NodeLaunch", "RigLaunch", "rig_launch"]
+__all__ = ["ARGUMENTS", "NodeLaunch", "RigLaunch", "rig_launch", "sigint_through_launch_loop"]
 
 #: the launch arguments: name -> (default, description); ``--show-args`` prints these
 ARGUMENTS: dict[str, tuple[str, str]] = {
@@ -98,6 +100,34 @@ ARGUMENTS: dict[str, tuple[str, str]] = {
         "timeline are left out (seal-rig scenario run plays them)",
     ),
 }
+
+
+def _sigint_seen_by_the_loop(signum: int, frame: object) -> None:
+    """SIGINT in ``ros2 launch``'s process: nothing here (launch's loop takes it, its wakeup fd)."""
+
+
+def sigint_through_launch_loop() -> bool:
+    """Have the ``ros2 launch`` process take SIGINT through launch's event loop alone.
+
+    launch handles SIGINT on its asyncio loop, where a wakeup fd brings it (the shutdown, then
+    SIGINT to each process), and ignores the KeyboardInterrupt that Python's default handler
+    raises as well. That exception can strike inside asyncio's own code, between a future's
+    result and the wakeup of the task that awaits it (CPython's bpo-39622): launch's event task
+    is never woken, the shutdown is never processed, and launch waits for good after its
+    processes have ended (seen once after ``timeout -s INT``, which signals launch and its whole
+    process group; a SIGINT every 2 ms for 1 s hung 16 of 20 launches of three ``sleep``). A
+    Python handler that does nothing raises nothing, and the wakeup fd is still written (the C
+    handler writes it for any Python handler; not for ``SIG_IGN``). Put in place of Python's
+    default handler only (not over one its user set), from the main thread (where launch runs);
+    returns whether it was.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return False
+    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        return False
+    signal.signal(signal.SIGINT, _sigint_seen_by_the_loop)
+    return True
+
 
 _NAMESPACE = re.compile(r"^/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$")
 
