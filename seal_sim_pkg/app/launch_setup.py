@@ -26,6 +26,9 @@ the namespace and the remappings:
 Parameters go to the nodes as values, not as the files themselves: a preset's sections are named
 ``simulator:`` and ``monitor:``, which rcl does not match to a namespaced node
 (``/rig1/simulator``).
+
+:func:`sigint_through_launch_loop` is for the ``ros2 launch`` process itself: the launch file
+has it take SIGINT through launch's event loop alone.
 """
 
 from __future__ import annotations
